@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.22)
+project(keepout VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# KEEPOUT_SANITIZE: empty, "address" (ASan + UBSan) or "thread" (TSan).
+set(KEEPOUT_SANITIZE "" CACHE STRING "Sanitizer build: address or thread")
+if(KEEPOUT_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(KEEPOUT_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT KEEPOUT_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "KEEPOUT_SANITIZE must be empty, address or thread, not '${KEEPOUT_SANITIZE}'")
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+
+include(cmake/keepout.cmake)
+enable_testing()
+include(GoogleTest)
+
+# Where tests look for ../shared/data (they skip with a message when it is absent).
+set(KEEPOUT_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Shared real data")
+
+add_subdirectory(keepout)
+add_subdirectory(apps)
+add_subdirectory(bench)

@@ -1,0 +1,50 @@
+# keepout: the two commands are `make demo` and `make test`; both install what is missing first.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+
+.PHONY: all deps build test demo bench test-asan test-tsan format lint clean
+
+all: build
+
+deps:
+	@scripts/install-deps.sh
+
+# Configure once (or again when the cache is gone), then build incrementally.
+$(BUILD)/CMakeCache.txt: | deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+demo: build
+	$(BUILD)/bin/keepout demo --out out/demo
+
+bench: build
+	$(BUILD)/bin/keepout bench selection
+
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
+test-asan: deps
+	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_SANITIZE=address
+	cmake --build build-asan -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --test-dir build-asan --output-on-failure -j $(JOBS)
+
+test-tsan: deps
+	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_SANITIZE=thread
+	cmake --build build-tsan -j $(JOBS)
+	TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-tsan --output-on-failure -j $(JOBS)
+
+format:
+	@scripts/install-deps.sh dev
+	git ls-files '*.h' '*.cc' | xargs clang-format -i
+
+lint: build
+	@scripts/install-deps.sh dev
+	git ls-files 'keepout/*.cc' 'apps/*.cc' 'bench/*.cc' | xargs -P $(JOBS) -n 1 clang-tidy -p $(BUILD) --quiet
+
+clean:
+	rm -rf $(BUILD) build-asan build-tsan out

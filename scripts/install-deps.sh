@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages keepout needs. Idempotent: it calls apt-get (and `apt-get update`)
+# only when a package is missing, so `make test` on a prepared machine costs nothing here.
+#
+#   scripts/install-deps.sh            build + test dependencies of the library, apps and tests
+#   scripts/install-deps.sh dev        + clang-format, clang-tidy (make format / make lint)
+#   scripts/install-deps.sh bench      + the thesis's baseline libraries for bench/ (PCL, VTK: later)
+set -euo pipefail
+
+core=(
+  build-essential cmake pkg-config
+  libeigen3-dev          # math
+  libyaml-cpp-dev        # ROS camera_info YAML
+  libopencv-dev          # OpenCV FileStorage YAML, reference projection in tests, image I/O
+  nlohmann-json3-dev     # lasso and report JSON
+  libcli11-dev           # the keepout command line
+  libgtest-dev libgmock-dev
+  libbenchmark-dev
+)
+dev=(clang-format clang-tidy)
+bench=()
+
+wanted=("${core[@]}")
+for group in "$@"; do
+  case "$group" in
+    dev) wanted+=("${dev[@]}") ;;
+    bench) wanted+=("${bench[@]}") ;;
+    *) echo "install-deps: unknown group '$group' (expected: dev, bench)" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+for pkg in "${wanted[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q 'install ok installed' || missing+=("$pkg")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "install-deps: installing ${missing[*]}"
+sudo=""
+[ "$(id -u)" -eq 0 ] || sudo="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"
