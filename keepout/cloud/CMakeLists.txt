@@ -1,1 +1,2 @@
-# cloud
+keepout_library(keepout_cloud SOURCES point_cloud.cc
+                PUBLIC Eigen3::Eigen keepout_common)

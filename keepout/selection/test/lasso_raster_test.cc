@@ -1,0 +1,109 @@
+#include "keepout/selection/lasso_raster.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "keepout/selection/pnpoly.h"
+#include "lasso_generators.h"
+
+namespace keepout {
+namespace {
+
+using V = Eigen::Vector2d;
+
+// Every answer of the raster must equal PNPOLY's, on random points, on pixel centres, on the
+// vertices themselves and on points along the edges.
+void ExpectAgreesWithPnpoly(const Lasso& lasso, int width, int height, std::mt19937& rng) {
+  const LassoRaster raster(lasso, width, height);
+  const auto& vs = lasso.vertices();
+  auto check = [&](double u, double v) {
+    ASSERT_EQ(raster.Contains(u, v), PnpolyContains(vs.data(), vs.size(), u, v))
+        << "at (" << u << ", " << v << ") with " << vs.size() << " vertices";
+  };
+  std::uniform_real_distribution<double> u(-0.2 * width, 1.2 * width), v(-0.2 * height, 1.2 * height);
+  for (int i = 0; i < 20000; ++i) check(u(rng), v(rng));
+  for (int r = -2; r < height + 2; r += 3) {
+    for (int c = -2; c < width + 2; c += 3) check(c, r);
+  }
+  std::uniform_real_distribution<double> t(0, 1);
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    const V a = vs[i], b = vs[(i + 1) % vs.size()];
+    check(a.x(), a.y());
+    for (int k = 0; k < 5; ++k) {
+      const V p = a + t(rng) * (b - a);
+      check(p.x(), p.y());
+      check(std::nextafter(p.x(), 1e9), p.y());
+      check(std::nextafter(p.x(), -1e9), p.y());
+    }
+  }
+}
+
+TEST(LassoRasterTest, StarLassosAgreeWithPnpoly) {
+  std::mt19937 rng(1);
+  for (int trial = 0; trial < 30; ++trial) {
+    const int n = 3 + trial * 17;
+    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::StarLasso(rng, n, {320, 240}, 20, 230)), 640,
+                           480, rng);
+  }
+}
+
+TEST(LassoRasterTest, SpikyLassosAgreeWithPnpoly) {
+  std::mt19937 rng(2);
+  for (int trial = 0; trial < 20; ++trial) {
+    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::SpikyLasso(rng, 40 + 20 * trial, {300, 250}, 260)),
+                           640, 480, rng);
+  }
+}
+
+TEST(LassoRasterTest, SelfIntersectingScribblesAgreeWithPnpoly) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 30; ++trial) {
+    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::ScribbleLasso(rng, 5 + 7 * trial, {-50, -40}, {690, 520})),
+                           640, 480, rng);
+  }
+}
+
+TEST(LassoRasterTest, IntegerVertexLassosAgreeWithPnpoly) {
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 40; ++trial) {
+    auto vertices = testing::IntegerLasso(rng, 3 + trial, 64, 48);
+    if (Lasso::Problem(vertices)) continue;
+    ExpectAgreesWithPnpoly(Lasso::FromVertices(vertices), 64, 48, rng);
+  }
+}
+
+TEST(LassoRasterTest, CellsAreClassifiedByTheirWholeArea) {
+  // An independent look at the fill: every point of a cell not marked boundary must have the
+  // cell's answer under PNPOLY.
+  std::mt19937 rng(5);
+  const Lasso lasso = Lasso::FromVertices(testing::StarLasso(rng, 60, {100, 80}, 10, 75));
+  const LassoRaster raster(lasso, 200, 160);
+  std::uniform_real_distribution<double> offset(-0.5, 0.5);
+  std::size_t trusted = 0;
+  for (int row = 0; row < raster.rows(); ++row) {
+    for (int col = 0; col < raster.cols(); ++col) {
+      const auto code = raster.cell(col, row);
+      if (code == LassoRaster::kBoundary) continue;
+      ++trusted;
+      for (int k = 0; k < 4; ++k) {
+        const double u = raster.col0() + col + offset(rng), v = raster.row0() + row + offset(rng);
+        ASSERT_EQ(code == LassoRaster::kInside,
+                  PnpolyContains(lasso.vertices().data(), lasso.size(), u, v));
+      }
+    }
+  }
+  EXPECT_GT(trusted, raster.CountCells(LassoRaster::kBoundary));
+  EXPECT_GT(raster.CountCells(LassoRaster::kInside), 1000u);
+}
+
+TEST(LassoRasterTest, HugeAndOffImageLassosStayExact) {
+  std::mt19937 rng(6);
+  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-1e12, -3e11}, {2e12, 5}, {300, 4e11}}), 640, 480, rng);
+  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-100, 100}, {200, -50}, {900, 600}, {100, 700}}), 640, 480, rng);
+  const LassoRaster outside(Lasso::FromVertices({{700, 10}, {900, 10}, {800, 100}}), 640, 480);
+  EXPECT_TRUE(outside.grid_empty());
+}
+
+}  // namespace
+}  // namespace keepout
