@@ -37,9 +37,10 @@ struct PointCloud {
 
 /// True if the point is finite and in front of the camera (z > 0): the points selection considers.
 inline bool IsValidCameraPoint(const Eigen::Vector3f& p) {
-  // x - x is 0 for finite x and NaN for inf or NaN; z > 0 is false for NaN.
-  return p.z() > 0.0f && (p.x() - p.x()) == 0.0f && (p.y() - p.y()) == 0.0f &&
-         (p.z() - p.z()) == 0.0f;
+  // x - x is 0 for finite x and NaN for inf or NaN; z > 0 is false for NaN. Bitwise & keeps the
+  // test branch-free in the selection's hot loops.
+  return (p.z() > 0.0f) & ((p.x() - p.x()) == 0.0f) & ((p.y() - p.y()) == 0.0f) &
+         ((p.z() - p.z()) == 0.0f);
 }
 
 /// The points at `indices`, with their normals and colours, as an unorganised cloud.

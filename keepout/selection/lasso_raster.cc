@@ -38,8 +38,11 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
   const int col1 = last_cell(bound_u1_, image_width);
   const int row1 = last_cell(bound_v1_, image_height);
   if (col1 < col0_ || row1 < row0_) {
+    // No grid: the 2 x 2 ring sends every position to the exact test (which finds it outside).
     cols_ = rows_ = 0;
     row_offsets_.assign(1, 0);
+    cells_.assign(4, kBoundary);
+    Pack();
     return;
   }
   cols_ = col1 - col0_ + 1;
@@ -48,6 +51,11 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
   grid_u1_ = col0_ + cols_ - 0.5;
   grid_v0_ = row0_ - 0.5;
   grid_v1_ = row0_ + rows_ - 0.5;
+  stride_ = static_cast<std::size_t>(cols_) + 2;
+  ring_u0_ = grid_u0_ - 1.0;
+  ring_v0_ = grid_v0_ - 1.0;
+  ring_max_col_ = cols_ + 1.0;
+  ring_max_row_ = rows_ + 1.0;
 
   // For each edge, the grid rows whose (widened) band it meets. Used for the row edge lists and
   // for marking boundary cells.
@@ -75,7 +83,7 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
 
   // Scanline fill at each row's centre line: a cell centre c is inside iff an odd number of
   // intercepts lie strictly right of it (PNPOLY toggles when u < intercept).
-  cells_.assign(static_cast<std::size_t>(rows_) * cols_, kOutside);
+  cells_.assign(static_cast<std::size_t>(rows_ + 2) * stride_, kOutside);
   std::vector<double> intercepts;
   for (int r = 0; r < rows_; ++r) {
     const double v = row0_ + r;
@@ -87,7 +95,7 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
     std::sort(intercepts.begin(), intercepts.end());
     // Centres c with exactly k intercepts <= c lie in [x_{k-1}, x_k); inside iff (m - k) is odd.
     const std::size_t m = intercepts.size();
-    std::uint8_t* row_cells = cells_.data() + static_cast<std::size_t>(r) * cols_;
+    std::uint8_t* row_cells = cells_.data() + Index(0, r);
     for (std::size_t k = 0; k <= m; ++k) {
       if ((m - k) % 2 == 0) continue;
       const double from = k == 0 ? -INFINITY : intercepts[k - 1];
@@ -125,14 +133,52 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
       const double c_hi = std::min(std::floor(u_hi + margin + 0.5), col0_ + cols_ - 1.0);
       if (c_hi < c_lo) continue;
       const int a = static_cast<int>(c_lo) - col0_, b = static_cast<int>(c_hi) - col0_;
-      std::memset(cells_.data() + static_cast<std::size_t>(r) * cols_ + a, kBoundary,
+      std::memset(cells_.data() + Index(a, r), kBoundary,
                   static_cast<std::size_t>(b - a + 1));
     }
+  }
+
+  // The ring: a side is kBoundary where the widened bounding box runs past the grid (off the
+  // image), so positions clamped onto it get the exact test; elsewhere they are outside.
+  const bool past_left = bound_u0_ < grid_u0_, past_right = bound_u1_ >= grid_u1_;
+  const bool past_top = bound_v0_ < grid_v0_, past_bottom = bound_v1_ >= grid_v1_;
+  auto mark_ring = [&](int c, int r) {
+    const bool left = c < 0, right = c == cols_, top = r < 0, bottom = r == rows_;
+    const bool may_be_inside = (!left || past_left) && (!right || past_right) &&
+                               (!top || past_top) && (!bottom || past_bottom);
+    cells_[Index(c, r)] = may_be_inside ? kBoundary : kOutside;
+  };
+  for (int c = -1; c <= cols_; ++c) {
+    mark_ring(c, -1);
+    mark_ring(c, rows_);
+  }
+  for (int r = 0; r < rows_; ++r) {
+    mark_ring(-1, r);
+    mark_ring(cols_, r);
+  }
+  Pack();
+}
+
+void LassoRaster::Pack() {
+  outside_index_ = cells_.size();
+  // + the always-outside cell (code 0), and zero padding to whole bytes.
+  const std::size_t bytes = (cells_.size() + 1 + 3) / 4;
+  std::vector<std::uint8_t> padded(bytes * 4, kOutside);
+  std::copy(cells_.begin(), cells_.end(), padded.begin());
+  packed_.resize(bytes);
+  const std::uint8_t* c = padded.data();
+  for (std::size_t k = 0; k < bytes; ++k, c += 4) {
+    packed_[k] = static_cast<std::uint8_t>(c[0] | (c[1] << 2) | (c[2] << 4) | (c[3] << 6));
   }
 }
 
 std::size_t LassoRaster::CountCells(Cell kind) const {
-  return static_cast<std::size_t>(std::count(cells_.begin(), cells_.end(), kind));
+  std::size_t count = 0;
+  for (int r = 0; r < rows_; ++r) {
+    const auto row = cells_.begin() + static_cast<std::ptrdiff_t>(Index(0, r));
+    count += static_cast<std::size_t>(std::count(row, row + cols_, kind));
+  }
+  return count;
 }
 
 bool LassoRaster::ContainsInRow(int row, double u, double v) const {

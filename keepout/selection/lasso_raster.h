@@ -6,6 +6,10 @@
 
 #include <Eigen/Core>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "keepout/selection/lasso.h"
 
 namespace keepout {
@@ -36,7 +40,7 @@ class LassoRaster {
   int rows() const { return rows_; }
   /// Cell at grid coordinates (0 <= col < cols, 0 <= row < rows).
   Cell cell(int col, int row) const {
-    return static_cast<Cell>(cells_[static_cast<std::size_t>(row) * cols_ + col]);
+    return static_cast<Cell>(cells_[Index(col, row)]);
   }
   /// Number of cells of each kind, for statistics and tests.
   std::size_t CountCells(Cell kind) const;
@@ -46,20 +50,61 @@ class LassoRaster {
   /// PNPOLY against every edge (the fallback outside the grid).
   bool ContainsAnyRow(double u, double v) const;
 
-  /// The full decision for any pixel position, as the selection's projected path makes it.
-  bool Contains(double u, double v) const {
-    if (!(u >= bound_u0_ && u <= bound_u1_ && v >= bound_v0_ && v <= bound_v1_)) return false;
-    if (u >= grid_u0_ && u < grid_u1_ && v >= grid_v0_ && v < grid_v1_) {
-      const int col = static_cast<int>(u - grid_u0_);
-      const int row = static_cast<int>(v - grid_v0_);
-      const std::uint8_t code = cells_[static_cast<std::size_t>(row) * cols_ + col];
-      if (code != kBoundary) return code == kInside;
-      return ContainsInRow(row, u, v);
+  /// Branch-free first look at a pixel position: kInside or kOutside where that is the answer,
+  /// kBoundary where the exact test must decide (near an edge, or inside the lasso's bounding box
+  /// but off the image grid). Safe for any input, NaN and infinities included.
+  ///
+  /// Positions off the grid clamp onto a ring of cells around it, marked kBoundary on the sides
+  /// where the lasso's bounding box runs past the image and kOutside elsewhere, so one clamped
+  /// load decides every position.
+  Cell Classify(double u, double v) const {
+    const double cu = ClampToRing(u - ring_u0_, ring_max_col_);
+    const double cv = ClampToRing(v - ring_v0_, ring_max_row_);
+    const std::size_t index = static_cast<std::size_t>(static_cast<int>(cv)) * stride_ +
+                              static_cast<std::size_t>(static_cast<int>(cu));
+    return static_cast<Cell>((packed_[index >> 2] >> ((index & 3) << 1)) & 3);
+  }
+
+  /// Classify() split in two for vectorised loops: CellIndex() is pure arithmetic (the clamped
+  /// ring cell of a position), CellAt() the lookup. kOutsideIndex names a cell that is always
+  /// kOutside, for positions the caller already knows to be unselectable.
+  struct RingFrame {
+    double u0, v0, max_col, max_row;
+    std::size_t stride;
+  };
+  RingFrame ring_frame() const { return {ring_u0_, ring_v0_, ring_max_col_, ring_max_row_, stride_}; }
+  std::size_t outside_index() const { return outside_index_; }
+  Cell CellAt(std::size_t index) const {
+    return static_cast<Cell>((packed_[index >> 2] >> ((index & 3) << 1)) & 3);
+  }
+
+  /// The exact test for a position Classify() called kBoundary.
+  bool ContainsExact(double u, double v) const {
+    if ((u >= grid_u0_) & (u < grid_u1_) & (v >= grid_v0_) & (v < grid_v1_)) {
+      return ContainsInRow(static_cast<int>(v - grid_v0_), u, v);
     }
     return ContainsAnyRow(u, v);
   }
 
+  /// The full decision for any pixel position: identical to PnpolyContains().
+  bool Contains(double u, double v) const {
+    const Cell code = Classify(u, v);
+    return code == kBoundary ? ContainsExact(u, v) : code == kInside;
+  }
+
  private:
+  // min(max(x, 0), hi) without branches (a ternary compiles to jumps that mispredict on randomly
+  // placed points); NaN maps to 0.
+  static double ClampToRing(double x, double hi) {
+#if defined(__SSE2__)
+    const __m128d clamped = _mm_min_sd(_mm_max_sd(_mm_set_sd(x), _mm_setzero_pd()), _mm_set_sd(hi));
+    return _mm_cvtsd_f64(clamped);
+#else
+    x = x > 0.0 ? x : 0.0;
+    return x < hi ? x : hi;
+#endif
+  }
+
   struct Edge {
     double ui, vi, uj, vj;  // PNPOLY's vertex i and vertex j = i - 1
   };
@@ -69,13 +114,25 @@ class LassoRaster {
 
   std::vector<Edge> edges_;
   int col0_ = 0, row0_ = 0, cols_ = 0, rows_ = 0;
+  // Grid cell (col, row) with the ring around it: (rows + 2) x (cols + 2), row-major.
+  std::size_t Index(int col, int row) const {
+    return static_cast<std::size_t>(row + 1) * stride_ + static_cast<std::size_t>(col + 1);
+  }
+  std::size_t stride_ = 2;
   std::vector<std::uint8_t> cells_;
+  // The same cells at 2 bits each, for Classify(): a quarter of the memory, so that randomly
+  // ordered points find it in cache.
+  std::vector<std::uint8_t> packed_;
+  std::size_t outside_index_ = 0;  // one cell past the ring, always kOutside
+  void Pack();
   std::vector<std::uint32_t> row_offsets_;  // CSR: edges of grid row r are row_edges_[off[r], off[r+1])
   std::vector<std::uint32_t> row_edges_;
   // The lasso's bounding box, widened by the margin: outside it no edge can toggle.
   double bound_u0_, bound_u1_, bound_v0_, bound_v1_;
   // The grid's extent in pixel coordinates: [col0 - 0.5, col0 + cols - 0.5), same for rows.
   double grid_u0_ = 0, grid_u1_ = 0, grid_v0_ = 0, grid_v1_ = 0;
+  // Classify()'s frame: the ring's top-left corner, and the last ring column and row.
+  double ring_u0_ = 0, ring_v0_ = 0, ring_max_col_ = 1, ring_max_row_ = 1;
 };
 
 }  // namespace keepout

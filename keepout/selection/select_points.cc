@@ -8,6 +8,7 @@
 
 #include "keepout/common/error.h"
 #include "keepout/selection/lasso_raster.h"
+#include "keepout/selection/pnpoly.h"
 
 namespace keepout {
 namespace {
@@ -40,9 +41,11 @@ void ForEachPart(int parts, std::size_t count, const Body& body) {
   for (std::thread& worker : workers) worker.join();
 }
 
-// Per-thread output: indices in ascending order within the part, and the valid-point count.
+// Per-thread output: indices in ascending order within the part (a region of one scratch buffer
+// that the calling thread allocates, so that workers never fault fresh pages in), and the count
+// of valid points.
 struct Part {
-  std::unique_ptr<std::uint32_t[]> indices;
+  std::uint32_t* indices = nullptr;
   std::size_t selected = 0;
   std::size_t valid = 0;
 };
@@ -52,77 +55,181 @@ std::vector<std::uint32_t> Concatenate(const std::vector<Part>& parts) {
   for (const Part& part : parts) total += part.selected;
   std::vector<std::uint32_t> out;
   out.reserve(total);
-  for (const Part& part : parts) out.insert(out.end(), part.indices.get(), part.indices.get() + part.selected);
+  for (const Part& part : parts) out.insert(out.end(), part.indices, part.indices + part.selected);
   return out;
 }
 
 std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t begin, std::size_t end) {
   std::size_t valid = 0;
-  for (std::size_t i = begin; i < end; ++i) valid += IsValidCameraPoint(points[i]) ? 1 : 0;
+  for (std::size_t i = begin; i < end; ++i) valid += IsValidCameraPoint(points[i]);
   return valid;
 }
 
-// Organised cloud of the camera's size: pixel (col, row), no projection. Only the grid rows are
-// visited for selection; every point is visited for the valid count.
-void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, int threads,
-                     std::vector<Part>* parts) {
+// The hot loops below are branch-free except for the rare kBoundary cells: the index is written
+// unconditionally and the count advances by 0 or 1, so that randomly ordered clouds cost no
+// branch mispredictions.
+
+// Organised cloud of the camera's size: pixel (col, row), no projection. Grid rows [row_begin,
+// row_end) are selected; the valid count covers whole image rows, so that the parts together
+// count every point.
+// Grid rows [row_begin, row_end): selected indices to `out`, their count returned; the valid
+// points of those image rows (grid columns and the rest of the row) added to *valid.
+[[gnu::noinline]] std::size_t SelectPixelGridRows(const PointCloud& cloud, const LassoRaster& raster,
+                                                  std::size_t row_begin, std::size_t row_end,
+                                                  std::uint32_t* out, std::size_t* valid_out) {
   const std::size_t width = cloud.width;
-  const std::size_t rows = static_cast<std::size_t>(raster.rows());
   const int cols = raster.cols();
-  ForEachPart(threads, rows, [&](int p, std::size_t row_begin, std::size_t row_end) {
-    Part& part = (*parts)[p];
-    // Points before the first grid row and after the last are counted by the first and last part.
-    const std::size_t first = (raster.row0() + row_begin) * width;
-    const std::size_t last = (raster.row0() + row_end) * width;
-    part.valid = CountValid(cloud.points, p == 0 ? 0 : first, p == threads - 1 ? cloud.size() : last);
-    part.indices.reset(new std::uint32_t[(row_end - row_begin) * static_cast<std::size_t>(cols)]);
-    std::size_t n = 0;
-    for (std::size_t r = row_begin; r < row_end; ++r) {
-      const int row = static_cast<int>(r);
-      const std::size_t image_row = static_cast<std::size_t>(raster.row0()) + r;
-      const std::size_t base = image_row * width + static_cast<std::size_t>(raster.col0());
-      for (int col = 0; col < cols; ++col) {
-        const LassoRaster::Cell code = raster.cell(col, row);
-        if (code == LassoRaster::kOutside) continue;
-        const std::size_t index = base + static_cast<std::size_t>(col);
-        if (!IsValidCameraPoint(cloud.points[index])) continue;
-        if (code == LassoRaster::kInside ||
-            raster.ContainsInRow(row, static_cast<double>(raster.col0() + col),
-                                 static_cast<double>(image_row))) {
-          part.indices[n++] = static_cast<std::uint32_t>(index);
-        }
+  const std::size_t col0 = static_cast<std::size_t>(raster.col0());
+  const std::size_t row0 = static_cast<std::size_t>(raster.row0());
+  const Eigen::Vector3f* points = cloud.points.data();
+  std::size_t n = 0, valid = 0;
+  for (std::size_t r = row_begin; r < row_end; ++r) {
+    const int row = static_cast<int>(r);
+    const std::size_t image_row = row0 + r;
+    const std::size_t row_start = image_row * width;
+    valid += CountValid(cloud.points, row_start, row_start + col0);
+    valid += CountValid(cloud.points, row_start + col0 + cols, row_start + width);
+    const std::size_t base = row_start + col0;
+    for (int col = 0; col < cols; ++col) {
+      const std::size_t index = base + static_cast<std::size_t>(col);
+      const bool is_valid = IsValidCameraPoint(points[index]);
+      valid += is_valid;
+      const unsigned code = is_valid ? raster.cell(col, row) : LassoRaster::kOutside;
+      out[n] = static_cast<std::uint32_t>(index);
+      n += code == LassoRaster::kInside;
+      if (code == LassoRaster::kBoundary) [[unlikely]] {
+        out[n] = static_cast<std::uint32_t>(index);
+        n += raster.ContainsInRow(row, static_cast<double>(col0 + col), static_cast<double>(image_row));
       }
     }
-    part.selected = n;
+  }
+  *valid_out += valid;
+  return n;
+}
+
+// Organised cloud of the camera's size: pixel (col, row), no projection. Only grid rows are
+// classified; image rows above the grid are counted by the first part, rows below by the last.
+void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, int threads,
+                     std::uint32_t* scratch, std::vector<Part>* parts) {
+  const std::size_t width = cloud.width;
+  const std::size_t grid_rows = static_cast<std::size_t>(raster.rows());
+  const std::size_t row0 = static_cast<std::size_t>(raster.row0());
+  ForEachPart(threads, grid_rows, [&](int p, std::size_t row_begin, std::size_t row_end) {
+    Part& part = (*parts)[p];
+    part.valid = 0;
+    if (p == 0) part.valid += CountValid(cloud.points, 0, row0 * width);
+    if (p == threads - 1) part.valid += CountValid(cloud.points, (row0 + grid_rows) * width, cloud.size());
+    part.indices = scratch + row_begin * static_cast<std::size_t>(raster.cols());
+    part.selected = SelectPixelGridRows(cloud, raster, row_begin, row_end, part.indices, &part.valid);
   });
 }
 
-// Any cloud: project each valid point with the camera model and look its pixel up.
-void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
-                     int threads, std::vector<Part>* parts) {
-  const bool distorted = camera.HasDistortion();
+// Any cloud: project each point with the camera model and classify its pixel.
+//
+// Undistorted cameras run in blocks, in two passes: the first computes every point's ring cell
+// index with pure arithmetic, which the compiler vectorises (an AVX2 clone where the CPU has it);
+// the second looks the cells up and appends. Points in boundary cells recompute the same double
+// projection for the exact test. Distorted cameras project point by point.
+constexpr std::size_t kBlock = 256;
+
+// Returns the number of valid points of the block.
+__attribute__((target_clones("avx512f", "avx2", "default")))
+std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_t count,
+                          const PinholeProjector& project, const LassoRaster::RingFrame& frame,
+                          std::uint32_t outside_index, std::uint32_t* __restrict cell) {
+  const double fx = project.fx, fy = project.fy, cx = project.cx, cy = project.cy, skew = project.skew;
+  const double u0 = frame.u0, v0 = frame.v0, max_col = frame.max_col, max_row = frame.max_row;
+  const std::uint32_t stride = static_cast<std::uint32_t>(frame.stride);
+  std::uint32_t valid = 0;
+  for (std::uint32_t j = 0; j < count; ++j) {
+    const float x = points[j].x(), y = points[j].y(), z = points[j].z();
+    const bool ok = (z > 0.0f) & ((x - x) == 0.0f) & ((y - y) == 0.0f) & ((z - z) == 0.0f);
+    const double inv_z = 1.0 / static_cast<double>(z);
+    const double xn = static_cast<double>(x) * inv_z;
+    const double yn = static_cast<double>(y) * inv_z;
+    // The same operations, in the same order, as PinholeProjector (bit-identical pixels).
+    const double u = fx * xn + skew * yn + cx;
+    const double v = fy * yn + cy;
+    double cu = u - u0, cv = v - v0;
+    cu = cu > 0.0 ? cu : 0.0;
+    cv = cv > 0.0 ? cv : 0.0;
+    cu = cu < max_col ? cu : max_col;
+    cv = cv < max_row ? cv : max_row;
+    const std::uint32_t index = static_cast<std::uint32_t>(static_cast<int>(cv)) * stride +
+                                static_cast<std::uint32_t>(static_cast<int>(cu));
+    cell[j] = ok ? index : outside_index;
+    valid += ok;
+  }
+  return valid;
+}
+
+[[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud, const CameraModel& camera,
+                                                     const LassoRaster& raster, std::size_t begin,
+                                                     std::size_t end, std::uint32_t* out,
+                                                     std::size_t* valid_out) {
   const PinholeProjector project(camera);
+  const LassoRaster::RingFrame frame = raster.ring_frame();
+  const Eigen::Vector3f* points = cloud.points.data();
+  const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
+  std::uint32_t cell[kBlock];
+  std::size_t n = 0, valid = 0;
+  for (std::size_t block = begin; block < end; block += kBlock) {
+    const std::uint32_t count = static_cast<std::uint32_t>(std::min(kBlock, end - block));
+    valid += CellIndices(points + block, count, project, frame, outside_index, cell);
+    for (std::uint32_t j = 0; j < count; ++j) {
+      const unsigned code = raster.CellAt(cell[j]);
+      const std::uint32_t i = static_cast<std::uint32_t>(block + j);
+      out[n] = i;
+      n += code == LassoRaster::kInside;
+      if (code == LassoRaster::kBoundary) [[unlikely]] {
+        const Eigen::Vector3f& p = points[i];
+        double u, v;
+        project(p.x(), p.y(), p.z(), &u, &v);
+        out[n] = i;
+        n += raster.ContainsExact(u, v);
+      }
+    }
+  }
+  *valid_out = valid;
+  return n;
+}
+
+[[gnu::noinline]] std::size_t SelectProjectedDistorted(const PointCloud& cloud, const CameraModel& camera,
+                                                       const LassoRaster& raster, std::size_t begin,
+                                                       std::size_t end, std::uint32_t* out,
+                                                       std::size_t* valid_out) {
+  std::size_t n = 0, valid = 0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Eigen::Vector3f& point = cloud.points[i];
+    if (!IsValidCameraPoint(point)) continue;
+    ++valid;
+    const Eigen::Vector2d pixel = camera.Project(point.cast<double>());
+    if (raster.Contains(pixel.x(), pixel.y())) out[n++] = static_cast<std::uint32_t>(i);
+  }
+  *valid_out = valid;
+  return n;
+}
+
+void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
+                     int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
+  const bool distorted = camera.HasDistortion();
   ForEachPart(threads, cloud.size(), [&](int p, std::size_t begin, std::size_t end) {
     Part& part = (*parts)[p];
-    part.indices.reset(new std::uint32_t[end - begin]);
-    std::size_t n = 0, valid = 0;
-    for (std::size_t i = begin; i < end; ++i) {
-      const Eigen::Vector3f& point = cloud.points[i];
-      if (!IsValidCameraPoint(point)) continue;
-      ++valid;
-      double u, v;
-      if (distorted) {
-        const Eigen::Vector2d pixel = camera.Project(point.cast<double>());
-        u = pixel.x();
-        v = pixel.y();
-      } else {
-        project(point.x(), point.y(), point.z(), &u, &v);
-      }
-      if (raster.Contains(u, v)) part.indices[n++] = static_cast<std::uint32_t>(i);
-    }
-    part.selected = n;
-    part.valid = valid;
+    part.indices = scratch + begin;
+    part.selected = distorted ? SelectProjectedDistorted(cloud, camera, raster, begin, end,
+                                                         part.indices, &part.valid)
+                              : SelectProjectedPinhole(cloud, camera, raster, begin, end,
+                                                       part.indices, &part.valid);
   });
+}
+
+// Few points against few edges: PNPOLY itself is cheaper than building a raster.
+SelectionResult SelectDirect(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso,
+                             bool pixel_grid) {
+  SelectionResult result;
+  result.indices = SelectPointsPnpoly(cloud, camera, lasso, pixel_grid);
+  result.valid = CountValid(cloud.points, 0, cloud.size());
+  return result;
 }
 
 }  // namespace
@@ -153,8 +260,9 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
     throw InputError("point cloud has " + std::to_string(cloud.size()) +
                      " points; selection supports fewer than 2^32");
   }
-  const LassoRaster raster(lasso, camera.width, camera.height);
-  if (raster.grid_empty()) {
+  const Eigen::Vector2d lo = lasso.min_corner().cwiseMax(Eigen::Vector2d(-0.5, -0.5));
+  const Eigen::Vector2d hi = lasso.max_corner().cwiseMin(Eigen::Vector2d(camera.width - 0.5, camera.height - 0.5));
+  if (!(lo.x() <= hi.x() && lo.y() <= hi.y())) {
     std::ostringstream s;
     s << "lasso lies entirely outside the " << camera.width << "x" << camera.height
       << " camera image (u in [" << lasso.min_corner().x() << ", " << lasso.max_corner().x()
@@ -162,27 +270,35 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
       << "]); was it drawn for another camera?";
     throw InputError(s.str());
   }
-
-  SelectionResult result;
-  result.points = cloud.size();
   const bool pixel_grid = options.organised_as_pixels && cloud.organized() &&
                           cloud.width == static_cast<std::size_t>(camera.width) &&
                           cloud.height == static_cast<std::size_t>(camera.height);
-  result.path = pixel_grid ? SelectionPath::kPixelGrid : SelectionPath::kProjected;
-  if (pixel_grid) {
-    const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
-    const int threads = std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
-    std::vector<Part> parts(static_cast<std::size_t>(threads));
-    SelectPixelGrid(cloud, raster, threads, &parts);
-    result.indices = Concatenate(parts);
-    for (const Part& part : parts) result.valid += part.valid;
+  const double raster_cells = (hi.x() - lo.x() + 1) * (hi.y() - lo.y() + 1);
+
+  SelectionResult result;
+  if (!pixel_grid && static_cast<double>(cloud.size()) * static_cast<double>(lasso.size()) < raster_cells / 4) {
+    result = SelectDirect(cloud, camera, lasso, pixel_grid);
   } else {
-    const int threads = ThreadCount(options, cloud.size());
-    std::vector<Part> parts(static_cast<std::size_t>(threads));
-    SelectProjected(cloud, camera, raster, threads, &parts);
+    const LassoRaster raster(lasso, camera.width, camera.height);
+    std::vector<Part> parts;
+    std::unique_ptr<std::uint32_t[]> scratch;  // uninitialised: only written regions are read
+    if (pixel_grid) {
+      const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
+      const int threads = std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
+      parts.resize(static_cast<std::size_t>(threads));
+      scratch.reset(new std::uint32_t[cells]);
+      SelectPixelGrid(cloud, raster, threads, scratch.get(), &parts);
+    } else {
+      const int threads = ThreadCount(options, cloud.size());
+      parts.resize(static_cast<std::size_t>(threads));
+      scratch.reset(new std::uint32_t[cloud.size()]);
+      SelectProjected(cloud, camera, raster, threads, scratch.get(), &parts);
+    }
     result.indices = Concatenate(parts);
     for (const Part& part : parts) result.valid += part.valid;
   }
+  result.points = cloud.size();
+  result.path = pixel_grid ? SelectionPath::kPixelGrid : SelectionPath::kProjected;
   result.outcome = result.valid == 0         ? SelectionOutcome::kNoValidPoints
                    : result.indices.empty() ? SelectionOutcome::kNothingInside
                                             : SelectionOutcome::kSelected;
