@@ -2,6 +2,6 @@
 add_subdirectory(common)
 add_subdirectory(camera)
 add_subdirectory(cloud)
-add_subdirectory(pointer)
 add_subdirectory(selection)
+add_subdirectory(pointer)
 add_subdirectory(sim)
