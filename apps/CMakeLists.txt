@@ -1,1 +1,9 @@
+# The `keepout` command, installed in the build tree at build/bin/keepout.
+add_executable(keepout keepout_main.cc select_command.cc demo_command.cc bench_command.cc)
+target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_render keepout_sim CLI11::CLI11)
+keepout_warnings(keepout)
 
+# End-to-end checks of the command's contract (exit codes, outputs, JSON line).
+add_test(NAME cli_contract COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:keepout>
+                                   ${KEEPOUT_SHARED_DATA_DIR})

@@ -1,0 +1,31 @@
+#pragma once
+
+// The keepout subcommands. keepout_main.cc parses the command line (CLI11 stays in that one
+// file: it is slow to compile) and calls these; they throw InputError for bad input.
+
+#include <string>
+#include <vector>
+
+namespace keepout::apps {
+
+struct SelectOptions {
+  std::string cloud_path;
+  std::string camera_path;
+  std::string lasso_path;
+  std::string out_path;
+  bool json = false;
+  bool project = false;  ///< project an organised cloud instead of reading pixels off its grid
+  int threads = 0;
+};
+int RunSelect(const SelectOptions& options);
+
+struct DemoOptions {
+  std::string out_dir = "out/demo";
+  unsigned seed = 1;
+};
+int RunDemo(const DemoOptions& options);
+
+/// Runs a benchmark program that sits beside the keepout executable.
+int RunBench(const std::string& name, const std::vector<std::string>& args);
+
+}  // namespace keepout::apps

@@ -1,0 +1,79 @@
+// keepout: the command line. Each subcommand lives in its own file; see commands.h.
+
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/commands.h"
+#include "keepout/common/error.h"
+
+int main(int argc, char** argv) {
+  using namespace keepout::apps;
+  CLI::App app{
+      "keepout: safety volumes drawn on the endoscope image, for robot-assisted surgery.\n"
+      "Draw an area with the master arm, select the 3D points inside it, keep the tool out."};
+  app.require_subcommand(1);
+  std::string active = "keepout";
+
+  SelectOptions select;
+  CLI::App* select_cmd = app.add_subcommand(
+      "select", "Select the points of a cloud whose projection lies inside a lasso (even-odd rule)");
+  select_cmd->add_option("--cloud", select.cloud_path, "Point cloud (.ply or .pcd), camera frame, metres")
+      ->required()->check(CLI::ExistingFile);
+  select_cmd->add_option("--camera", select.camera_path, "Camera YAML (ROS camera_info or OpenCV FileStorage)")
+      ->required()->check(CLI::ExistingFile);
+  select_cmd->add_option("--lasso", select.lasso_path, "Lasso JSON: {\"vertices\": [[u, v], ...]} in pixels")
+      ->required()->check(CLI::ExistingFile);
+  select_cmd->add_option("--out", select.out_path, "Output: .txt (indices, one per line) or .ply (the points)")
+      ->required();
+  select_cmd->add_flag("--json", select.json, "Print one JSON line: points, valid, selected, select_ms");
+  select_cmd->add_flag("--project", select.project,
+                       "Project an organised cloud with the camera instead of using its pixel grid");
+  select_cmd->add_option("--threads", select.threads, "Worker threads (0: all cores for large clouds)")
+      ->check(CLI::NonNegativeNumber);
+
+  DemoOptions demo;
+  CLI::App* demo_cmd = app.add_subcommand(
+      "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
+  demo_cmd->add_option("--out", demo.out_dir, "Output folder")->capture_default_str();
+  demo_cmd->add_option("--seed", demo.seed, "Scene and hand seed")->capture_default_str();
+
+  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
+  bench_cmd->require_subcommand(1);
+  CLI::App* bench_selection = bench_cmd->add_subcommand(
+      "selection", "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)");
+  bench_selection->allow_extras();
+  bench_selection->prefix_command();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::fprintf(stderr, "keepout: %s (see keepout --help)\n", e.what());
+    return 2;
+  }
+
+  try {
+    if (*select_cmd) {
+      active = "keepout select";
+      return RunSelect(select);
+    }
+    if (*demo_cmd) {
+      active = "keepout demo";
+      return RunDemo(demo);
+    }
+    if (*bench_selection) {
+      active = "keepout bench selection";
+      return RunBench("selection", bench_selection->remaining());
+    }
+  } catch (const keepout::InputError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", active.c_str(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: internal error: %s\n", active.c_str(), e.what());
+    return 1;
+  }
+  return 2;
+}

@@ -1,0 +1,101 @@
+#!/usr/bin/env bash
+# The `keepout` command's contract (issue: foundation): outputs, the --json line, and errors as one
+# line on stderr with exit status 2 and no output file left behind.
+#   cli_test.sh KEEPOUT_BINARY [SHARED_DATA_DIR]
+set -u
+keepout=$1
+data=${2:-}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+passed=0
+failed=0
+pass() { passed=$((passed + 1)); }
+fail() { echo "FAIL: $*"; failed=$((failed + 1)); }
+
+# An error: exit 2, exactly one line on stderr, and the named output file absent.
+expect_error() {
+  local what=$1 out=$2 words=$3
+  shift 3
+  "$keepout" "$@" >"$work/stdout" 2>"$work/stderr"
+  local status=$?
+  local lines
+  lines=$(wc -l <"$work/stderr")
+  if [ "$status" -ne 2 ]; then fail "$what: exit $status, expected 2"; return; fi
+  if [ "$lines" -ne 1 ]; then fail "$what: $lines stderr lines: $(cat "$work/stderr")"; return; fi
+  if ! grep -q -- "$words" "$work/stderr"; then fail "$what: stderr lacks '$words': $(cat "$work/stderr")"; return; fi
+  if [ -e "$out" ]; then fail "$what: left $out behind"; return; fi
+  if ls "$work"/*.tmp-* >/dev/null 2>&1; then fail "$what: left a temporary file"; return; fi
+  pass
+}
+
+"$keepout" --help | grep -q "select" && "$keepout" --help | grep -q "demo" && "$keepout" --help | grep -q "bench" \
+  && pass || fail "--help does not list the subcommands"
+
+# The demo writes the scene, and its outputs feed `select`.
+if "$keepout" demo --out "$work/demo" >"$work/demo.log" 2>&1; then pass; else fail "demo: $(cat "$work/demo.log")"; fi
+for f in selection.png selected.ply cloud.pcd camera.yaml lasso.json; do
+  [ -s "$work/demo/$f" ] && pass || fail "demo did not write $f"
+done
+grep -q "answers identical" "$work/demo.log" && pass || fail "demo: keepout and PNPOLY did not agree"
+
+d=$work/demo
+json=$("$keepout" select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/sel.txt" --json)
+if [[ "$json" =~ ^\{\"points\":\ ([0-9]+),\ \"valid\":\ ([0-9]+),\ \"selected\":\ ([0-9]+),\ \"select_ms\":\ ([0-9.]+)\}$ ]]; then
+  pass
+  points=${BASH_REMATCH[1]} valid=${BASH_REMATCH[2]} selected=${BASH_REMATCH[3]}
+  [ "$points" -eq 307200 ] && pass || fail "points $points, expected 307200"
+  [ "$valid" -le "$points" ] && [ "$selected" -le "$valid" ] && [ "$selected" -gt 0 ] && pass || fail "counts $json"
+  [ "$(wc -l <"$work/sel.txt")" -eq "$selected" ] && pass || fail "sel.txt has not $selected lines"
+  sort -n -c "$work/sel.txt" 2>/dev/null && [ "$(sort -n -u "$work/sel.txt" | wc -l)" -eq "$selected" ] \
+    && pass || fail "indices are not ascending and unique"
+  # The demo's own selection (selected.ply) has the same number of points.
+  grep -a -q "element vertex $selected" "$d/selected.ply" && pass || fail "demo selected.ply disagrees"
+else
+  fail "--json line is '$json'"
+fi
+
+# Points out as PLY; the projected path (--project) on an organised cloud gives the same count
+# here, as the cloud was rendered from this camera (up to points on the lasso's edges).
+"$keepout" select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/sel.ply" >/dev/null \
+  && head -c 400 "$work/sel.ply" | grep -a -q "element vertex" && pass || fail "select --out .ply"
+pj=$("$keepout" select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/p.txt" --project --json)
+p_sel=$(echo "$pj" | sed -E 's/.*"selected": ([0-9]+).*/\1/')
+diff=$((p_sel - ${selected:-0}))
+[ "${diff#-}" -le 20 ] && pass || fail "--project selected $p_sel vs $selected"
+
+# Errors.
+echo '{"vertices": [[1, 1], [5, 5]]}' >"$work/two.json"
+expect_error "degenerate lasso" "$work/o1.txt" "2 distinct vertices" \
+  select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$work/two.json" --out "$work/o1.txt"
+echo '{"vertices": [[1000, 1000], [1100, 1000], [1050, 1100]]}' >"$work/far.json"
+expect_error "lasso outside the image" "$work/o2.txt" "entirely outside" \
+  select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$work/far.json" --out "$work/o2.txt"
+sed 's/image_width: 640/image_width: wide/' "$d/camera.yaml" >"$work/badcam.yaml"
+expect_error "malformed camera" "$work/o3.txt" "image_width" \
+  select --cloud "$d/cloud.pcd" --camera "$work/badcam.yaml" --lasso "$d/lasso.json" --out "$work/o3.txt"
+expect_error "unknown output type" "$work/o4.csv" "expected .txt" \
+  select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/o4.csv"
+printf 'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan nan nan\nnan 1 2\n' >"$work/nan.ply"
+expect_error "all-NaN cloud" "$work/o5.txt" "no valid point" \
+  select --cloud "$work/nan.ply" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/o5.txt"
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n' >"$work/short.ply"
+expect_error "truncated cloud" "$work/o6.txt" "truncated" \
+  select --cloud "$work/short.ply" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/o6.txt"
+expect_error "missing argument" "$work/o7.txt" "cloud" \
+  select --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/o7.txt"
+expect_error "missing output folder" "$work/nodir/o8.txt" "cannot create" \
+  select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/nodir/o8.txt"
+
+# A real OpenCV FileStorage calibration (the thesis lab's ECM) is read; the demo cloud is then
+# projected into its 720x576 image.
+if [ -n "$data" ] && [ -f "$data/atar-kidney/ecml_intrinsics.yaml" ]; then
+  echo '{"vertices": [[200, 150], [520, 160], [500, 420], [220, 400]]}' >"$work/box.json"
+  "$keepout" select --cloud "$d/cloud.pcd" --camera "$data/atar-kidney/ecml_intrinsics.yaml" \
+    --lasso "$work/box.json" --out "$work/atar.txt" >"$work/atar.log" 2>&1 \
+    && grep -q "projected" "$work/atar.log" && pass || fail "ATAR camera: $(cat "$work/atar.log")"
+else
+  echo "skip: shared data absent, ATAR camera not tried"
+fi
+
+echo "cli: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
