@@ -44,7 +44,8 @@ format:
 
 lint: build
 	@scripts/install-deps.sh dev
-	git ls-files 'keepout/*.cc' 'apps/*.cc' 'bench/*.cc' | xargs -P $(JOBS) -n 1 clang-tidy -p $(BUILD) --quiet
+	git ls-files 'keepout/*.cc' 'apps/*.cc' 'bench/*.cc' | xargs -P $(JOBS) -n 1 clang-tidy -p $(BUILD) --quiet \
+	  --extra-arg=-Wno-bitwise-instead-of-logical
 
 clean:
 	rm -rf $(BUILD) build-asan build-tsan out

@@ -22,6 +22,7 @@ int RunBench(const std::string& name, const std::vector<std::string>& args) {
   std::vector<std::string> storage{program.string()};
   storage.insert(storage.end(), args.begin(), args.end());
   std::vector<char*> argv;
+  argv.reserve(storage.size() + 1);
   for (std::string& arg : storage) argv.push_back(arg.data());
   argv.push_back(nullptr);
   ::execv(program.c_str(), argv.data());

@@ -9,7 +9,9 @@
 #include "apps/commands.h"
 #include "keepout/common/error.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Main(int argc, char** argv) {
   using namespace keepout::apps;
   CLI::App app{
       "keepout: safety volumes drawn on the endoscope image, for robot-assisted surgery.\n"
@@ -76,4 +78,17 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "keepout: internal error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "keepout: internal error\n");
+  }
+  return 1;
 }

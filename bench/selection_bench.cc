@@ -58,7 +58,7 @@ std::vector<Case> MakeCases() {
     }
   }
   const CameraModel sxga = Camera(1280, 1024);
-  cases.push_back({"unorganised/1310720x1000", RandomViewCloud(sxga, 1280 * 1024, 0.06, 0.12, 9),
+  cases.push_back({"unorganised/1310720x1000", RandomViewCloud(sxga, std::size_t{1280} * 1024, 0.06, 0.12, 9),
                    sxga, LoopFor(sxga, 1000, 11), false});
   return cases;
 }
@@ -81,7 +81,9 @@ class RatioReporter : public benchmark::ConsoleReporter {
     std::printf("\nSelection, median ms (same process, same data)\n");
     std::printf("%-28s %12s %14s %14s %10s\n", "case", "pnpoly", "keepout 1 thr", "keepout all",
                 "ratio");
-    for (const auto& [name, by_method] : ms_) {
+    for (const auto& entry : ms_) {
+      const std::string& name = entry.first;
+      const std::map<std::string, double>& by_method = entry.second;
       auto get = [&](const char* m) {
         auto it = by_method.find(m);
         return it == by_method.end() ? -1.0 : it->second;

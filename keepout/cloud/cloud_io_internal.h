@@ -3,6 +3,7 @@
 // Helpers shared by the PLY and PCD readers and writers. Not part of the public API.
 
 #include <bit>
+#include <cmath>
 #include <charconv>
 #include <cstdint>
 #include <cstring>
@@ -104,7 +105,7 @@ inline std::uint8_t ColourByte(double value, Scalar type) {
   const double scaled = IsFloat(type) ? value * 255.0 : value;
   if (!(scaled > 0)) return 0;
   if (scaled >= 255) return 255;
-  return static_cast<std::uint8_t>(scaled + 0.5);
+  return static_cast<std::uint8_t>(std::lround(scaled));
 }
 
 std::string ReadWholeFile(const std::string& path);

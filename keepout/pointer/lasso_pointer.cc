@@ -24,7 +24,7 @@ void PointerConfig::Validate() const {
   }
 }
 
-LassoPointer::LassoPointer(PointerConfig config) : config_(std::move(config)) {
+LassoPointer::LassoPointer(const PointerConfig& config) : config_(config) {
   config_.Validate();
   const MasterWorkspace& w = config_.workspace;
   pixel_per_m_ = {(config_.image_width - 1) / (w.x_max_m - w.x_min_m),

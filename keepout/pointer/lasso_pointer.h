@@ -62,7 +62,7 @@ struct PointerUpdate {
 class LassoPointer {
  public:
   /// @throws InputError for a bad configuration.
-  explicit LassoPointer(PointerConfig config);
+  explicit LassoPointer(const PointerConfig& config);
 
   PointerUpdate Update(const MasterSample& sample);
 

@@ -8,7 +8,7 @@
 
 namespace keepout {
 
-std::vector<Eigen::Vector2d> DeduplicateLassoVertices(std::vector<Eigen::Vector2d> vertices) {
+std::vector<Eigen::Vector2d> DeduplicateLassoVertices(const std::vector<Eigen::Vector2d>& vertices) {
   std::vector<Eigen::Vector2d> out;
   out.reserve(vertices.size());
   for (const Eigen::Vector2d& v : vertices) {
@@ -58,9 +58,9 @@ std::optional<std::string> Lasso::Problem(const std::vector<Eigen::Vector2d>& ve
   return std::nullopt;
 }
 
-Lasso Lasso::FromVertices(std::vector<Eigen::Vector2d> vertices, double min_area_px2) {
+Lasso Lasso::FromVertices(const std::vector<Eigen::Vector2d>& vertices, double min_area_px2) {
   if (auto problem = Problem(vertices, min_area_px2)) throw InputError(*problem);
-  return Lasso(DeduplicateLassoVertices(std::move(vertices)));
+  return Lasso(DeduplicateLassoVertices(vertices));
 }
 
 Lasso::Lasso(std::vector<Eigen::Vector2d> vertices) : vertices_(std::move(vertices)) {

@@ -20,7 +20,7 @@ class Lasso {
   /// first) and validates them.
   /// @throws InputError naming the problem: a non-finite vertex, fewer than 3 distinct vertices,
   ///         or (almost) no area.
-  static Lasso FromVertices(std::vector<Eigen::Vector2d> vertices,
+  static Lasso FromVertices(const std::vector<Eigen::Vector2d>& vertices,
                             double min_area_px2 = kDefaultMinAreaPx2);
 
   /// The problem FromVertices would report, or nullopt if the vertices make a valid lasso.
@@ -43,6 +43,6 @@ class Lasso {
 };
 
 /// Removes repeated consecutive vertices and a closing vertex equal to the first.
-std::vector<Eigen::Vector2d> DeduplicateLassoVertices(std::vector<Eigen::Vector2d> vertices);
+std::vector<Eigen::Vector2d> DeduplicateLassoVertices(const std::vector<Eigen::Vector2d>& vertices);
 
 }  // namespace keepout

@@ -30,7 +30,7 @@ Lasso ParseLassoJson(const std::string& text, const std::string& source) {
       }
       vertices.emplace_back(v[0].get<double>(), v[1].get<double>());
     }
-    return Lasso::FromVertices(std::move(vertices));
+    return Lasso::FromVertices(vertices);
   } catch (const InputError& e) {
     throw InputError(source + ": " + e.what());
   }

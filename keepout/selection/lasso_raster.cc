@@ -105,7 +105,7 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
       double c_to = std::min(std::ceil(to) - 1.0, col0_ + cols_ - 1.0);
       if (c_to >= c_from) {
         const int a = static_cast<int>(c_from) - col0_, b = static_cast<int>(c_to) - col0_;
-        std::memset(row_cells + a, kInside, static_cast<std::size_t>(b - a + 1));
+        std::memset(row_cells + a, kInside, static_cast<std::size_t>(b - a) + 1);
       }
     }
   }
@@ -133,8 +133,7 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
       const double c_hi = std::min(std::floor(u_hi + margin + 0.5), col0_ + cols_ - 1.0);
       if (c_hi < c_lo) continue;
       const int a = static_cast<int>(c_lo) - col0_, b = static_cast<int>(c_hi) - col0_;
-      std::memset(cells_.data() + Index(a, r), kBoundary,
-                  static_cast<std::size_t>(b - a + 1));
+      std::memset(cells_.data() + Index(a, r), kBoundary, static_cast<std::size_t>(b - a) + 1);
     }
   }
 

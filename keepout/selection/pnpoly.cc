@@ -12,7 +12,8 @@ std::vector<std::uint32_t> SelectPointsPnpoly(const PointCloud& cloud, const Cam
     if (!IsValidCameraPoint(p)) continue;
     Eigen::Vector2d pixel;
     if (organised_pixels) {
-      pixel = {static_cast<double>(i % cloud.width), static_cast<double>(i / cloud.width)};
+      const std::size_t row = i / cloud.width, col = i % cloud.width;
+      pixel = {static_cast<double>(col), static_cast<double>(row)};
     } else {
       pixel = camera.Project(p.cast<double>());
     }

@@ -15,7 +15,7 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
   const Eigen::Vector2d m_per_px((w.x_max_m - w.x_min_m) / (config.image_width - 1),
                                  (config.y_up ? -1.0 : 1.0) * (w.y_max_m - w.y_min_m) / (config.image_height - 1));
   // The absolute map's inverse for the first vertex.
-  const Eigen::Vector2d first = outline_px.front();
+  const Eigen::Vector2d& first = outline_px.front();
   const double nx = 2.0 * first.x() / (config.image_width - 1) - 1.0;
   double ny = 2.0 * first.y() / (config.image_height - 1) - 1.0;
   if (config.y_up) ny = -ny;
@@ -56,7 +56,8 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
   bool repositioned = !script.reposition_halfway;
   int repositions = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d a = outline_px[i], b = outline_px[(i + 1) % n];
+    const Eigen::Vector2d& a = outline_px[i];
+    const Eigen::Vector2d& b = outline_px[(i + 1) % n];
     const double length = (b - a).norm();
     const int steps = std::max(1, static_cast<int>(std::ceil(length / step_px)));
     for (int k = 1; k <= steps; ++k) {

@@ -45,7 +45,7 @@ PointCloud RandomViewCloud(const CameraModel& camera, std::size_t count, double 
   return PointCloud::Unorganized(std::move(points));
 }
 
-std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, Eigen::Vector2d centre, double r_min,
+std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, const Eigen::Vector2d& centre, double r_min,
                                            double r_max, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> phase(0, 2 * std::numbers::pi), weight(0.3, 1.0);

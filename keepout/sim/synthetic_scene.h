@@ -31,7 +31,7 @@ PointCloud RandomViewCloud(const CameraModel& camera, std::size_t count, double 
 
 /// A hand-drawn-looking closed curve: `vertices` points around `centre`, radius varying smoothly
 /// (a few harmonics) between about r_min and r_max, so it is concave but not self-intersecting.
-std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, Eigen::Vector2d centre, double r_min,
+std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, const Eigen::Vector2d& centre, double r_min,
                                            double r_max, std::uint32_t seed);
 
 }  // namespace keepout

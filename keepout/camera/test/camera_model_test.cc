@@ -94,7 +94,7 @@ TEST(CameraModelTest, RectifiedTakesTheProjectionMatrix) {
 }
 
 TEST(CameraModelTest, ValidateNamesTheField) {
-  auto expect_error = [](CameraModel camera, const std::string& field) {
+  auto expect_error = [](const CameraModel& camera, const std::string& field) {
     try {
       camera.Validate();
       ADD_FAILURE() << "expected an error naming " << field;

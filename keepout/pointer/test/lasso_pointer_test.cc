@@ -21,7 +21,7 @@ PointerConfig Config() {
   return config;
 }
 
-MasterSample Sample(double t, V3 p, double gripper = 1.0, bool clutch = false) {
+MasterSample Sample(double t, const V3& p, double gripper = 1.0, bool clutch = false) {
   MasterSample s;
   s.time_s = t;
   s.p_M = p;

@@ -28,7 +28,8 @@ void ExpectAgreesWithPnpoly(const Lasso& lasso, int width, int height, std::mt19
   }
   std::uniform_real_distribution<double> t(0, 1);
   for (std::size_t i = 0; i < vs.size(); ++i) {
-    const V a = vs[i], b = vs[(i + 1) % vs.size()];
+    const V& a = vs[i];
+    const V& b = vs[(i + 1) % vs.size()];
     check(a.x(), a.y());
     for (int k = 0; k < 5; ++k) {
       const V p = a + t(rng) * (b - a);

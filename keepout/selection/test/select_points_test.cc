@@ -131,7 +131,8 @@ TEST(SelectPointsTest, OrganisedShortcutMatchesProjection) {
       std::size_t compared = 0;
       for (std::size_t i = 0; i < cloud.size(); ++i) {
         if (in_grid[i] == in_projected[i]) { ++compared; continue; }
-        const V pixel(static_cast<double>(i % cloud.width), static_cast<double>(i / cloud.width));
+        const std::size_t row = i / cloud.width, col = i % cloud.width;
+        const V pixel(static_cast<double>(col), static_cast<double>(row));
         const V projected_pixel = camera.Project(cloud.points[i].cast<double>());
         // Allowed only where the point sits on an edge: PNPOLY's answer flips within rounding.
         double nearest = INFINITY;

@@ -49,7 +49,8 @@ TEST(ScriptedMasterTest, DrawsTheOutlineThroughThePointer) {
   for (const Eigen::Vector2d& v : lasso->vertices()) {
     double nearest = 1e9;
     for (std::size_t i = 0; i < outline.size(); ++i) {
-      const Eigen::Vector2d a = outline[i], b = outline[(i + 1) % outline.size()];
+      const Eigen::Vector2d& a = outline[i];
+      const Eigen::Vector2d& b = outline[(i + 1) % outline.size()];
       const double t = std::clamp((v - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
       nearest = std::min(nearest, (a + t * (b - a) - v).norm());
     }
