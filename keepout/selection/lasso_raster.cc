@@ -160,14 +160,22 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
 
 void LassoRaster::Pack() {
   outside_index_ = cells_.size();
-  // + the always-outside cell (code 0), and zero padding to whole bytes.
-  const std::size_t bytes = (cells_.size() + 1 + 3) / 4;
-  std::vector<std::uint8_t> padded(bytes * 4, kOutside);
-  std::copy(cells_.begin(), cells_.end(), padded.begin());
-  packed_.resize(bytes);
-  const std::uint8_t* c = padded.data();
-  for (std::size_t k = 0; k < bytes; ++k, c += 4) {
-    packed_[k] = static_cast<std::uint8_t>(c[0] | (c[1] << 2) | (c[2] << 4) | (c[3] << 6));
+  // + the always-outside cell (code 0), padded with outside cells to whole 32-bit words, which
+  // the vectorised lookup gathers.
+  const std::size_t cells = cells_.size();
+  packed_.assign(((cells + 1 + 15) / 16) * 4, 0);
+  // Four cells (each 0..2) read as one little-endian word w = c0 | c1 << 8 | c2 << 16 | c3 << 24
+  // pack into one byte as (w | w >> 6 | w >> 12 | w >> 18) & 0xFF; the compiler vectorises this.
+  const std::uint8_t* c = cells_.data();
+  std::uint8_t* packed = packed_.data();
+  const std::size_t whole = cells / 4;
+  for (std::size_t k = 0; k < whole; ++k) {
+    std::uint32_t w;
+    std::memcpy(&w, c + 4 * k, 4);
+    packed[k] = static_cast<std::uint8_t>(w | (w >> 6) | (w >> 12) | (w >> 18));
+  }
+  for (std::size_t i = whole * 4; i < cells; ++i) {
+    packed_[i >> 2] = static_cast<std::uint8_t>(packed_[i >> 2] | (cells_[i] << ((i & 3) << 1)));
   }
 }
 

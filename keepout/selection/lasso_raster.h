@@ -77,6 +77,9 @@ class LassoRaster {
   Cell CellAt(std::size_t index) const {
     return static_cast<Cell>((packed_[index >> 2] >> ((index & 3) << 1)) & 3);
   }
+  /// The 2-bit cells as little-endian 32-bit words (cell i in word i / 16, bits 2 (i % 16)), for
+  /// vector gathers.
+  const std::uint8_t* packed_words() const { return packed_.data(); }
 
   /// The exact test for a position Classify() called kBoundary.
   bool ContainsExact(double u, double v) const {

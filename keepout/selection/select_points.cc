@@ -6,6 +6,10 @@
 #include <sstream>
 #include <thread>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "keepout/common/error.h"
 #include "keepout/selection/lasso_raster.h"
 #include "keepout/selection/pnpoly.h"
@@ -127,9 +131,10 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, int thr
 // Any cloud: project each point with the camera model and classify its pixel.
 //
 // Undistorted cameras run in blocks, in two passes: the first computes every point's ring cell
-// index with pure arithmetic, which the compiler vectorises (an AVX2 clone where the CPU has it);
-// the second looks the cells up and appends. Points in boundary cells recompute the same double
-// projection for the exact test. Distorted cameras project point by point.
+// index with pure arithmetic, which the compiler vectorises (AVX-512 and AVX2 clones, chosen at
+// run time); the second looks the cells up and appends (AVX-512 gathers and compress-stores where
+// the CPU has them). Points in boundary cells recompute the exact double projection for PNPOLY's
+// test. Distorted cameras project point by point.
 constexpr std::size_t kBlock = 256;
 
 // Returns the number of valid points of the block.
@@ -147,7 +152,9 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
     const double inv_z = 1.0 / static_cast<double>(z);
     const double xn = static_cast<double>(x) * inv_z;
     const double yn = static_cast<double>(y) * inv_z;
-    // The same operations, in the same order, as PinholeProjector (bit-identical pixels).
+    // PinholeProjector's formula. A vector clone may fuse multiply-adds and differ from it in the
+    // last bit; that cannot change an answer: trusted cells lie at least the raster's margin from
+    // every edge, and boundary cells recompute PinholeProjector's exact pixel before testing.
     const double u = fx * xn + skew * yn + cx;
     const double v = fy * yn + cy;
     double cu = u - u0, cv = v - v0;
@@ -163,32 +170,95 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
   return valid;
 }
 
+// Pass 2, portable: looks up `count` cells and appends the selected indices (ascending).
+std::size_t LookUpCells(const PointCloud& cloud, const PinholeProjector& project, const LassoRaster& raster,
+                        std::uint32_t first, std::uint32_t count, const std::uint32_t* cell, std::uint32_t* out) {
+  std::size_t n = 0;
+  for (std::uint32_t j = 0; j < count; ++j) {
+    const unsigned code = raster.CellAt(cell[j]);
+    const std::uint32_t i = first + j;
+    out[n] = i;
+    n += code == LassoRaster::kInside;
+    if (code == LassoRaster::kBoundary) [[unlikely]] {
+      const Eigen::Vector3f& p = cloud.points[i];
+      double u, v;
+      project(p.x(), p.y(), p.z(), &u, &v);
+      out[n] = i;
+      n += raster.ContainsExact(u, v);
+    }
+  }
+  return n;
+}
+
+#if defined(__x86_64__)
+// Pass 2 with AVX-512, 16 cells at a time: gather each cell's 32-bit word of the packed mask,
+// shift its 2 bits down, and compress-store the indices of inside cells. A group holding a
+// boundary cell goes through the portable loop, which keeps the output in ascending order.
+// GCC 12's own AVX-512 header trips -Wmaybe-uninitialized (its _mm512_undefined_epi32 idiom).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+__attribute__((target("avx512f")))
+std::size_t LookUpCellsAvx512(const PointCloud& cloud, const PinholeProjector& project, const LassoRaster& raster,
+                              std::uint32_t first, std::uint32_t count, const std::uint32_t* cell, std::uint32_t* out) {
+  const __m512i one = _mm512_set1_epi32(1), two = _mm512_set1_epi32(2), three = _mm512_set1_epi32(3);
+  const __m512i fifteen = _mm512_set1_epi32(15);
+  const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const void* words = raster.packed_words();
+  std::size_t n = 0;
+  std::uint32_t j = 0;
+  for (; j + 16 <= count; j += 16) {
+    const __m512i index = _mm512_loadu_si512(cell + j);
+    const __m512i word = _mm512_i32gather_epi32(_mm512_srli_epi32(index, 4), words, 4);
+    const __m512i shift = _mm512_slli_epi32(_mm512_and_si512(index, fifteen), 1);
+    const __m512i code = _mm512_and_si512(_mm512_srlv_epi32(word, shift), three);
+    if (_mm512_cmpeq_epi32_mask(code, two) != 0) [[unlikely]] {
+      n += LookUpCells(cloud, project, raster, first + j, 16, cell + j, out + n);
+      continue;
+    }
+    const __mmask16 inside = _mm512_cmpeq_epi32_mask(code, one);
+    const __m512i indices = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(first + j)), lanes);
+    _mm512_mask_compressstoreu_epi32(out + n, inside, indices);
+    n += static_cast<std::size_t>(__builtin_popcount(inside));
+  }
+  return n + LookUpCells(cloud, project, raster, first + j, count - j, cell + j, out + n);
+}
+#pragma GCC diagnostic pop
+#endif
+
+bool CpuHasAvx512() {
+#if defined(__x86_64__)
+  static const bool has = __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
+}
+
 [[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud, const CameraModel& camera,
-                                                     const LassoRaster& raster, std::size_t begin,
-                                                     std::size_t end, std::uint32_t* out,
+                                                     const LassoRaster& raster, bool vector_lookup,
+                                                     std::size_t begin, std::size_t end, std::uint32_t* out,
                                                      std::size_t* valid_out) {
   const PinholeProjector project(camera);
   const LassoRaster::RingFrame frame = raster.ring_frame();
-  const Eigen::Vector3f* points = cloud.points.data();
   const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
+#if defined(__x86_64__)
+  const bool avx512 = vector_lookup && CpuHasAvx512();
+#else
+  (void)vector_lookup;
+#endif
   std::uint32_t cell[kBlock];
   std::size_t n = 0, valid = 0;
   for (std::size_t block = begin; block < end; block += kBlock) {
     const std::uint32_t count = static_cast<std::uint32_t>(std::min(kBlock, end - block));
-    valid += CellIndices(points + block, count, project, frame, outside_index, cell);
-    for (std::uint32_t j = 0; j < count; ++j) {
-      const unsigned code = raster.CellAt(cell[j]);
-      const std::uint32_t i = static_cast<std::uint32_t>(block + j);
-      out[n] = i;
-      n += code == LassoRaster::kInside;
-      if (code == LassoRaster::kBoundary) [[unlikely]] {
-        const Eigen::Vector3f& p = points[i];
-        double u, v;
-        project(p.x(), p.y(), p.z(), &u, &v);
-        out[n] = i;
-        n += raster.ContainsExact(u, v);
-      }
+    valid += CellIndices(cloud.points.data() + block, count, project, frame, outside_index, cell);
+    const std::uint32_t first = static_cast<std::uint32_t>(block);
+#if defined(__x86_64__)
+    if (avx512) {
+      n += LookUpCellsAvx512(cloud, project, raster, first, count, cell, out + n);
+      continue;
     }
+#endif
+    n += LookUpCells(cloud, project, raster, first, count, cell, out + n);
   }
   *valid_out = valid;
   return n;
@@ -211,14 +281,14 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
 }
 
 void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
-                     int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
+                     bool vector_lookup, int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
   const bool distorted = camera.HasDistortion();
   ForEachPart(threads, cloud.size(), [&](int p, std::size_t begin, std::size_t end) {
     Part& part = (*parts)[p];
     part.indices = scratch + begin;
     part.selected = distorted ? SelectProjectedDistorted(cloud, camera, raster, begin, end,
                                                          part.indices, &part.valid)
-                              : SelectProjectedPinhole(cloud, camera, raster, begin, end,
+                              : SelectProjectedPinhole(cloud, camera, raster, vector_lookup, begin, end,
                                                        part.indices, &part.valid);
   });
 }
@@ -292,7 +362,7 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
       const int threads = ThreadCount(options, cloud.size());
       parts.resize(static_cast<std::size_t>(threads));
       scratch.reset(new std::uint32_t[cloud.size()]);
-      SelectProjected(cloud, camera, raster, threads, scratch.get(), &parts);
+      SelectProjected(cloud, camera, raster, options.vector_lookup, threads, scratch.get(), &parts);
     }
     result.indices = Concatenate(parts);
     for (const Part& part : parts) result.valid += part.valid;

@@ -30,6 +30,9 @@ struct SelectionOptions {
   /// Use the pixel-grid path for an organised cloud whose size matches the camera image.
   /// Off: always project (for an organised cloud that is not in this camera's frame).
   bool organised_as_pixels = true;
+  /// Use AVX-512 for the cell lookup where the CPU has it. Off: the portable path (the tests
+  /// compare the two).
+  bool vector_lookup = true;
 };
 
 struct SelectionResult {

@@ -74,11 +74,14 @@ TEST(SelectPointsTest, ProjectedPathEqualsPnpoly) {
     for (const Lasso& lasso : RandomLassos(rng)) {
       const auto expected = SelectPointsPnpoly(cloud, camera, lasso, false);
       for (int threads : {1, 2, 3}) {
-        SelectionOptions options;
-        options.threads = threads;
-        const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
-        EXPECT_EQ(result.path, SelectionPath::kProjected);
-        ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << threads << " threads";
+        for (bool vector_lookup : {true, false}) {  // AVX-512 (where the CPU has it) and portable
+          SelectionOptions options;
+          options.threads = threads;
+          options.vector_lookup = vector_lookup;
+          const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
+          EXPECT_EQ(result.path, SelectionPath::kProjected);
+          ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << threads << " threads";
+        }
       }
     }
   }
