@@ -37,6 +37,12 @@ std::optional<std::string> Lasso::Problem(const std::vector<Eigen::Vector2d>& ve
         << ")";
       return s.str();
     }
+    if (vertices[i].cwiseAbs().maxCoeff() > kMaxCoordinatePx) {
+      std::ostringstream s;
+      s << "lasso vertex " << i << " (" << vertices[i].x() << ", " << vertices[i].y()
+        << ") is beyond " << kMaxCoordinatePx << " px: not a pixel of any image";
+      return s.str();
+    }
   }
   std::vector<Eigen::Vector2d> unique = vertices;
   auto less = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {

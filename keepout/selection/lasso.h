@@ -15,11 +15,14 @@ class Lasso {
  public:
   /// Smallest area (px²) a lasso may span; less than this is a slip of the hand, not an area.
   static constexpr double kDefaultMinAreaPx2 = 1.0;
+  /// Vertices farther than this from the origin are rejected: far beyond any image, and near
+  /// enough to the limits of double that the even-odd arithmetic could overflow.
+  static constexpr double kMaxCoordinatePx = 1e15;
 
   /// Cleans the vertices (drops repeated consecutive vertices and a closing vertex equal to the
   /// first) and validates them.
-  /// @throws InputError naming the problem: a non-finite vertex, fewer than 3 distinct vertices,
-  ///         or (almost) no area.
+  /// @throws InputError naming the problem: a non-finite vertex, a vertex beyond
+  ///         kMaxCoordinatePx, fewer than 3 distinct vertices, or (almost) no area.
   static Lasso FromVertices(const std::vector<Eigen::Vector2d>& vertices,
                             double min_area_px2 = kDefaultMinAreaPx2);
 

@@ -38,6 +38,7 @@ TEST(LassoTest, RejectsDegenerateLassos) {
   ExpectRejected({{0, 0}, {100, 0}, {50, 0.001}}, "almost no area");
   ExpectRejected({{0, 0}, {NAN, 3}, {4, 4}}, "vertex 1 is not finite");
   ExpectRejected({{0, 0}, {3, 3}, {4, INFINITY}}, "vertex 2 is not finite");
+  ExpectRejected({{0, 0}, {1e300, 3}, {4, 4}}, "vertex 1 (1e+300, 3) is beyond");
 }
 
 TEST(LassoTest, AcceptsSelfIntersectingFigureEight) {
