@@ -42,6 +42,8 @@ class LassoRaster {
   Cell cell(int col, int row) const {
     return static_cast<Cell>(cells_[Index(col, row)]);
   }
+  /// The cells of grid row `row`, columns 0 .. cols - 1.
+  const std::uint8_t* row_cells(int row) const { return cells_.data() + Index(0, row); }
   /// Number of cells of each kind, for statistics and tests.
   std::size_t CountCells(Cell kind) const;
 

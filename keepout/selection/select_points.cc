@@ -63,29 +63,100 @@ std::vector<std::uint32_t> Concatenate(const std::vector<Part>& parts) {
   return out;
 }
 
-std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t begin, std::size_t end) {
+__attribute__((target_clones("avx512f", "avx2", "default")))
+std::size_t CountValidPoints(const Eigen::Vector3f* __restrict points, std::size_t count) {
   std::size_t valid = 0;
-  for (std::size_t i = begin; i < end; ++i) valid += IsValidCameraPoint(points[i]);
+  for (std::size_t i = 0; i < count; ++i) valid += IsValidCameraPoint(points[i]);
   return valid;
+}
+
+std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t begin, std::size_t end) {
+  return end > begin ? CountValidPoints(points.data() + begin, end - begin) : 0;
+}
+
+// A grid row, pass 1 (vectorised): each cell's code, or kOutside where the point is invalid.
+// Returns the number of valid points.
+__attribute__((target_clones("avx512f", "avx2", "default")))
+std::uint32_t EffectiveCodes(const Eigen::Vector3f* __restrict points, const std::uint8_t* __restrict cells,
+                             std::uint32_t count, std::uint8_t* __restrict codes) {
+  std::uint32_t valid = 0;
+  for (std::uint32_t j = 0; j < count; ++j) {
+    const bool ok = IsValidCameraPoint(points[j]);
+    codes[j] = ok ? cells[j] : static_cast<std::uint8_t>(0);
+    valid += ok;
+  }
+  return valid;
+}
+
+// Pass 2, portable: appends index first + j of every inside code, and of every boundary code that
+// `exact(j)` accepts, in ascending order.
+template <typename Exact>
+std::size_t AppendCodes(const std::uint8_t* codes, std::uint32_t count, std::uint32_t first,
+                        const Exact& exact, std::uint32_t* out) {
+  std::size_t n = 0;
+  for (std::uint32_t j = 0; j < count; ++j) {
+    const unsigned code = codes[j];
+    out[n] = first + j;
+    n += code == LassoRaster::kInside;
+    if (code == LassoRaster::kBoundary) [[unlikely]] {
+      out[n] = first + j;
+      n += exact(j);
+    }
+  }
+  return n;
 }
 
 // The hot loops below are branch-free except for the rare kBoundary cells: the index is written
 // unconditionally and the count advances by 0 or 1, so that randomly ordered clouds cost no
 // branch mispredictions.
 
-// Organised cloud of the camera's size: pixel (col, row), no projection. Grid rows [row_begin,
-// row_end) are selected; the valid count covers whole image rows, so that the parts together
-// count every point.
+bool CpuHasAvx512();
+
+#if defined(__x86_64__)
+// Pass 2 with AVX-512, 16 codes at a time: compress-store the indices of inside codes; a group
+// holding a boundary code goes through the portable loop, which keeps the order.
+#pragma GCC diagnostic push
+// GCC 12's own AVX-512 header trips -Wmaybe-uninitialized (its _mm512_undefined_epi32 idiom).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+template <typename Exact>
+__attribute__((target("avx512f")))
+std::size_t AppendCodesAvx512(const std::uint8_t* codes, std::uint32_t count, std::uint32_t first,
+                              const Exact& exact, std::uint32_t* out) {
+  const __m512i one = _mm512_set1_epi32(1), two = _mm512_set1_epi32(2);
+  const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  std::size_t n = 0;
+  std::uint32_t j = 0;
+  for (; j + 16 <= count; j += 16) {
+    const __m512i code = _mm512_cvtepu8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(codes + j)));
+    if (_mm512_cmpeq_epi32_mask(code, two) != 0) [[unlikely]] {
+      n += AppendCodes(codes + j, 16, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
+      continue;
+    }
+    const __mmask16 inside = _mm512_cmpeq_epi32_mask(code, one);
+    _mm512_mask_compressstoreu_epi32(out + n, inside, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(first + j)), lanes));
+    n += static_cast<std::size_t>(__builtin_popcount(inside));
+  }
+  return n + AppendCodes(codes + j, count - j, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
+}
+#pragma GCC diagnostic pop
+#endif
+
 // Grid rows [row_begin, row_end): selected indices to `out`, their count returned; the valid
 // points of those image rows (grid columns and the rest of the row) added to *valid.
 [[gnu::noinline]] std::size_t SelectPixelGridRows(const PointCloud& cloud, const LassoRaster& raster,
-                                                  std::size_t row_begin, std::size_t row_end,
-                                                  std::uint32_t* out, std::size_t* valid_out) {
+                                                  bool vector_lookup, std::size_t row_begin,
+                                                  std::size_t row_end, std::uint32_t* out,
+                                                  std::size_t* valid_out) {
   const std::size_t width = cloud.width;
-  const int cols = raster.cols();
+  const std::uint32_t cols = static_cast<std::uint32_t>(raster.cols());
   const std::size_t col0 = static_cast<std::size_t>(raster.col0());
   const std::size_t row0 = static_cast<std::size_t>(raster.row0());
-  const Eigen::Vector3f* points = cloud.points.data();
+#if defined(__x86_64__)
+  const bool avx512 = vector_lookup && CpuHasAvx512();
+#else
+  (void)vector_lookup;
+#endif
+  std::vector<std::uint8_t> codes(cols);
   std::size_t n = 0, valid = 0;
   for (std::size_t r = row_begin; r < row_end; ++r) {
     const int row = static_cast<int>(r);
@@ -94,18 +165,18 @@ std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t b
     valid += CountValid(cloud.points, row_start, row_start + col0);
     valid += CountValid(cloud.points, row_start + col0 + cols, row_start + width);
     const std::size_t base = row_start + col0;
-    for (int col = 0; col < cols; ++col) {
-      const std::size_t index = base + static_cast<std::size_t>(col);
-      const bool is_valid = IsValidCameraPoint(points[index]);
-      valid += is_valid;
-      const unsigned code = is_valid ? raster.cell(col, row) : LassoRaster::kOutside;
-      out[n] = static_cast<std::uint32_t>(index);
-      n += code == LassoRaster::kInside;
-      if (code == LassoRaster::kBoundary) [[unlikely]] {
-        out[n] = static_cast<std::uint32_t>(index);
-        n += raster.ContainsInRow(row, static_cast<double>(col0 + col), static_cast<double>(image_row));
-      }
+    valid += EffectiveCodes(cloud.points.data() + base, raster.row_cells(row), cols, codes.data());
+    const auto exact = [&](std::uint32_t col) {
+      return raster.ContainsInRow(row, static_cast<double>(col0 + col), static_cast<double>(image_row));
+    };
+    const std::uint32_t first = static_cast<std::uint32_t>(base);
+#if defined(__x86_64__)
+    if (avx512) {
+      n += AppendCodesAvx512(codes.data(), cols, first, exact, out + n);
+      continue;
     }
+#endif
+    n += AppendCodes(codes.data(), cols, first, exact, out + n);
   }
   *valid_out += valid;
   return n;
@@ -113,7 +184,7 @@ std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t b
 
 // Organised cloud of the camera's size: pixel (col, row), no projection. Only grid rows are
 // classified; image rows above the grid are counted by the first part, rows below by the last.
-void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, int threads,
+void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool vector_lookup, int threads,
                      std::uint32_t* scratch, std::vector<Part>* parts) {
   const std::size_t width = cloud.width;
   const std::size_t grid_rows = static_cast<std::size_t>(raster.rows());
@@ -124,7 +195,7 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, int thr
     if (p == 0) part.valid += CountValid(cloud.points, 0, row0 * width);
     if (p == threads - 1) part.valid += CountValid(cloud.points, (row0 + grid_rows) * width, cloud.size());
     part.indices = scratch + row_begin * static_cast<std::size_t>(raster.cols());
-    part.selected = SelectPixelGridRows(cloud, raster, row_begin, row_end, part.indices, &part.valid);
+    part.selected = SelectPixelGridRows(cloud, raster, vector_lookup, row_begin, row_end, part.indices, &part.valid);
   });
 }
 
@@ -357,7 +428,7 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
       const int threads = std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
       parts.resize(static_cast<std::size_t>(threads));
       scratch.reset(new std::uint32_t[cells]);
-      SelectPixelGrid(cloud, raster, threads, scratch.get(), &parts);
+      SelectPixelGrid(cloud, raster, options.vector_lookup, threads, scratch.get(), &parts);
     } else {
       const int threads = ThreadCount(options, cloud.size());
       parts.resize(static_cast<std::size_t>(threads));

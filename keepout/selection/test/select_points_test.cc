@@ -107,6 +107,7 @@ TEST(SelectPointsTest, OrganisedPixelPathEqualsPnpolyAtPixelCentres) {
     for (int threads : {1, 2}) {
       SelectionOptions options;
       options.threads = threads;
+      options.vector_lookup = threads == 1;  // AVX-512 (where the CPU has it) and portable
       const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
       EXPECT_EQ(result.path, SelectionPath::kPixelGrid);
       ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices";
