@@ -14,6 +14,14 @@
 #include "keepout/selection/lasso_raster.h"
 #include "keepout/selection/pnpoly.h"
 
+// Vectorised loops are built for AVX-512, AVX2 and baseline x86-64, chosen at load time. Not under
+// ThreadSanitizer: the clones' ifunc resolvers run before its runtime starts, and crash.
+#if defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
+#define KEEPOUT_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define KEEPOUT_VECTOR_CLONES
+#endif
+
 namespace keepout {
 namespace {
 
@@ -24,6 +32,16 @@ int ThreadCount(const SelectionOptions& options, std::size_t work) {
   if (options.threads > 0) return options.threads;
   if (work < kParallelThreshold) return 1;
   return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+}
+
+// AVX-512 for the lookups below, where the CPU has it (checked once).
+bool CpuHasAvx512() {
+#if defined(__x86_64__)
+  static const bool has = __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
 }
 
 // Runs body(part, begin, end) over [0, count) split into `parts` contiguous ranges, part 0 on the
@@ -63,7 +81,7 @@ std::vector<std::uint32_t> Concatenate(const std::vector<Part>& parts) {
   return out;
 }
 
-__attribute__((target_clones("avx512f", "avx2", "default")))
+KEEPOUT_VECTOR_CLONES
 std::size_t CountValidPoints(const Eigen::Vector3f* __restrict points, std::size_t count) {
   std::size_t valid = 0;
   for (std::size_t i = 0; i < count; ++i) valid += IsValidCameraPoint(points[i]);
@@ -76,7 +94,7 @@ std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t b
 
 // A grid row, pass 1 (vectorised): each cell's code, or kOutside where the point is invalid.
 // Returns the number of valid points.
-__attribute__((target_clones("avx512f", "avx2", "default")))
+KEEPOUT_VECTOR_CLONES
 std::uint32_t EffectiveCodes(const Eigen::Vector3f* __restrict points, const std::uint8_t* __restrict cells,
                              std::uint32_t count, std::uint8_t* __restrict codes) {
   std::uint32_t valid = 0;
@@ -89,7 +107,9 @@ std::uint32_t EffectiveCodes(const Eigen::Vector3f* __restrict points, const std
 }
 
 // Pass 2, portable: appends index first + j of every inside code, and of every boundary code that
-// `exact(j)` accepts, in ascending order.
+// `exact(j)` accepts, in ascending order. Branch-free except for the rare boundary codes: the
+// index is written unconditionally and the count advances by 0 or 1, so that randomly ordered
+// clouds cost no branch mispredictions.
 template <typename Exact>
 std::size_t AppendCodes(const std::uint8_t* codes, std::uint32_t count, std::uint32_t first,
                         const Exact& exact, std::uint32_t* out) {
@@ -105,12 +125,6 @@ std::size_t AppendCodes(const std::uint8_t* codes, std::uint32_t count, std::uin
   }
   return n;
 }
-
-// The hot loops below are branch-free except for the rare kBoundary cells: the index is written
-// unconditionally and the count advances by 0 or 1, so that randomly ordered clouds cost no
-// branch mispredictions.
-
-bool CpuHasAvx512();
 
 #if defined(__x86_64__)
 // Pass 2 with AVX-512, 16 codes at a time: compress-store the indices of inside codes; a group
@@ -209,7 +223,7 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool ve
 constexpr std::size_t kBlock = 256;
 
 // Returns the number of valid points of the block.
-__attribute__((target_clones("avx512f", "avx2", "default")))
+KEEPOUT_VECTOR_CLONES
 std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_t count,
                           const PinholeProjector& project, const LassoRaster::RingFrame& frame,
                           std::uint32_t outside_index, std::uint32_t* __restrict cell) {
@@ -241,69 +255,33 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
   return valid;
 }
 
-// Pass 2, portable: looks up `count` cells and appends the selected indices (ascending).
-std::size_t LookUpCells(const PointCloud& cloud, const PinholeProjector& project, const LassoRaster& raster,
-                        std::uint32_t first, std::uint32_t count, const std::uint32_t* cell, std::uint32_t* out) {
-  std::size_t n = 0;
-  for (std::uint32_t j = 0; j < count; ++j) {
-    const unsigned code = raster.CellAt(cell[j]);
-    const std::uint32_t i = first + j;
-    out[n] = i;
-    n += code == LassoRaster::kInside;
-    if (code == LassoRaster::kBoundary) [[unlikely]] {
-      const Eigen::Vector3f& p = cloud.points[i];
-      double u, v;
-      project(p.x(), p.y(), p.z(), &u, &v);
-      out[n] = i;
-      n += raster.ContainsExact(u, v);
-    }
-  }
-  return n;
+// The codes of `count` ring cells, portable.
+void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count, std::uint8_t* codes) {
+  for (std::uint32_t j = 0; j < count; ++j) codes[j] = raster.CellAt(cell[j]);
 }
 
 #if defined(__x86_64__)
-// Pass 2 with AVX-512, 16 cells at a time: gather each cell's 32-bit word of the packed mask,
-// shift its 2 bits down, and compress-store the indices of inside cells. A group holding a
-// boundary cell goes through the portable loop, which keeps the output in ascending order.
-// GCC 12's own AVX-512 header trips -Wmaybe-uninitialized (its _mm512_undefined_epi32 idiom).
+// The same with AVX-512, 16 cells at a time: gather each cell's 32-bit word of the packed mask and
+// shift its 2 bits down.
 #pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 header, as above
 __attribute__((target("avx512f")))
-std::size_t LookUpCellsAvx512(const PointCloud& cloud, const PinholeProjector& project, const LassoRaster& raster,
-                              std::uint32_t first, std::uint32_t count, const std::uint32_t* cell, std::uint32_t* out) {
-  const __m512i one = _mm512_set1_epi32(1), two = _mm512_set1_epi32(2), three = _mm512_set1_epi32(3);
-  const __m512i fifteen = _mm512_set1_epi32(15);
-  const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+void CodesOfCellsAvx512(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count,
+                        std::uint8_t* codes) {
+  const __m512i three = _mm512_set1_epi32(3), fifteen = _mm512_set1_epi32(15);
   const void* words = raster.packed_words();
-  std::size_t n = 0;
   std::uint32_t j = 0;
   for (; j + 16 <= count; j += 16) {
     const __m512i index = _mm512_loadu_si512(cell + j);
     const __m512i word = _mm512_i32gather_epi32(_mm512_srli_epi32(index, 4), words, 4);
     const __m512i shift = _mm512_slli_epi32(_mm512_and_si512(index, fifteen), 1);
     const __m512i code = _mm512_and_si512(_mm512_srlv_epi32(word, shift), three);
-    if (_mm512_cmpeq_epi32_mask(code, two) != 0) [[unlikely]] {
-      n += LookUpCells(cloud, project, raster, first + j, 16, cell + j, out + n);
-      continue;
-    }
-    const __mmask16 inside = _mm512_cmpeq_epi32_mask(code, one);
-    const __m512i indices = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(first + j)), lanes);
-    _mm512_mask_compressstoreu_epi32(out + n, inside, indices);
-    n += static_cast<std::size_t>(__builtin_popcount(inside));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(codes + j), _mm512_cvtepi32_epi8(code));
   }
-  return n + LookUpCells(cloud, project, raster, first + j, count - j, cell + j, out + n);
+  CodesOfCells(raster, cell + j, count - j, codes + j);
 }
 #pragma GCC diagnostic pop
 #endif
-
-bool CpuHasAvx512() {
-#if defined(__x86_64__)
-  static const bool has = __builtin_cpu_supports("avx512f");
-  return has;
-#else
-  return false;
-#endif
-}
 
 [[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud, const CameraModel& camera,
                                                      const LassoRaster& raster, bool vector_lookup,
@@ -317,19 +295,30 @@ bool CpuHasAvx512() {
 #else
   (void)vector_lookup;
 #endif
+  const Eigen::Vector3f* points = cloud.points.data();
   std::uint32_t cell[kBlock];
+  std::uint8_t codes[kBlock];
   std::size_t n = 0, valid = 0;
   for (std::size_t block = begin; block < end; block += kBlock) {
     const std::uint32_t count = static_cast<std::uint32_t>(std::min(kBlock, end - block));
-    valid += CellIndices(cloud.points.data() + block, count, project, frame, outside_index, cell);
     const std::uint32_t first = static_cast<std::uint32_t>(block);
+    valid += CellIndices(points + block, count, project, frame, outside_index, cell);
+    // Boundary cells: PNPOLY's exact test at the canonical projection.
+    const auto exact = [&](std::uint32_t j) {
+      const Eigen::Vector3f& p = points[first + j];
+      double u, v;
+      project(p.x(), p.y(), p.z(), &u, &v);
+      return raster.ContainsExact(u, v);
+    };
 #if defined(__x86_64__)
     if (avx512) {
-      n += LookUpCellsAvx512(cloud, project, raster, first, count, cell, out + n);
+      CodesOfCellsAvx512(raster, cell, count, codes);
+      n += AppendCodesAvx512(codes, count, first, exact, out + n);
       continue;
     }
 #endif
-    n += LookUpCells(cloud, project, raster, first, count, cell, out + n);
+    CodesOfCells(raster, cell, count, codes);
+    n += AppendCodes(codes, count, first, exact, out + n);
   }
   *valid_out = valid;
   return n;
