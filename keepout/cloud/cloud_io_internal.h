@@ -6,6 +6,7 @@
 #include <cmath>
 #include <charconv>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <string_view>
@@ -106,6 +107,15 @@ inline std::uint8_t ColourByte(double value, Scalar type) {
   if (!(scaled > 0)) return 0;
   if (scaled >= 255) return 255;
   return static_cast<std::uint8_t>(std::lround(scaled));
+}
+
+/// A float as ascii PLY and PCD text: 9 significant digits (exact for float), "nan", "inf".
+inline std::string FloatText(float value) {
+  if (std::isnan(value)) return "nan";
+  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.9g", static_cast<double>(value));
+  return buffer;
 }
 
 std::string ReadWholeFile(const std::string& path);

@@ -278,14 +278,6 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
   return cloud;
 }
 
-std::string FloatText(float value) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", static_cast<double>(value));
-  return buffer;
-}
-
 }  // namespace
 
 PointCloud ParsePcd(const std::string& bytes, const std::string& source) {
@@ -329,12 +321,12 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
     }
     if (format == PcdFormat::kAscii) {
       const auto& p = cloud.points[i];
-      out << FloatText(p.x()) << ' ' << FloatText(p.y()) << ' ' << FloatText(p.z());
+      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' ' << cloud_io::FloatText(p.z());
       if (cloud.has_normals()) {
         const auto& nrm = cloud.normals[i];
-        out << ' ' << FloatText(nrm.x()) << ' ' << FloatText(nrm.y()) << ' ' << FloatText(nrm.z());
+        out << ' ' << cloud_io::FloatText(nrm.x()) << ' ' << cloud_io::FloatText(nrm.y()) << ' ' << cloud_io::FloatText(nrm.z());
       }
-      if (cloud.has_colors()) out << ' ' << FloatText(rgb);
+      if (cloud.has_colors()) out << ' ' << cloud_io::FloatText(rgb);
       out << '\n';
     } else {
       static_assert(std::endian::native == std::endian::little, "binary PCD is little endian");

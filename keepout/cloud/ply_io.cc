@@ -268,14 +268,6 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
   return cloud;
 }
 
-std::string FloatText(float value) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", static_cast<double>(value));
-  return buffer;
-}
-
 }  // namespace
 
 PointCloud ParsePly(const std::string& bytes, const std::string& source) {
@@ -304,10 +296,10 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (format == PlyFormat::kAscii) {
       const auto& p = cloud.points[i];
-      out << FloatText(p.x()) << ' ' << FloatText(p.y()) << ' ' << FloatText(p.z());
+      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' ' << cloud_io::FloatText(p.z());
       if (cloud.has_normals()) {
         const auto& n = cloud.normals[i];
-        out << ' ' << FloatText(n.x()) << ' ' << FloatText(n.y()) << ' ' << FloatText(n.z());
+        out << ' ' << cloud_io::FloatText(n.x()) << ' ' << cloud_io::FloatText(n.y()) << ' ' << cloud_io::FloatText(n.z());
       }
       if (cloud.has_colors()) {
         const auto& c = cloud.colors[i];
