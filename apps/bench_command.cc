@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+
 #include "keepout/common/error.h"
 
 namespace keepout::apps {

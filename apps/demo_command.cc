@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/common/error.h"
@@ -30,7 +31,8 @@ double MedianMs(int runs, const F& f) {
   for (int i = 0; i < runs; ++i) {
     const auto start = std::chrono::steady_clock::now();
     f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
   }
   std::sort(ms.begin(), ms.end());
   return ms[ms.size() / 2];
@@ -51,40 +53,50 @@ int RunDemo(const DemoOptions& options) {
   TissueSurface surface;
   surface.seed = options.seed;
   const PointCloud cloud = RenderTissueSurface(camera, surface);
-  std::printf("scene     %zux%zu organised cloud, tissue at %.0f mm with a %.0f mm dome (%.0f%% of pixels without depth)\n",
-              cloud.width, cloud.height, surface.base_depth_m * 1e3, surface.dome_height_m * 1e3,
-              surface.hole_fraction * 100);
+  std::printf(
+      "scene     %zux%zu organised cloud, tissue at %.0f mm with a %.0f mm dome (%.0f%% of pixels "
+      "without depth)\n",
+      cloud.width, cloud.height, surface.base_depth_m * 1e3, surface.dome_height_m * 1e3,
+      surface.hole_fraction * 100);
 
   // 2. The surgeon draws the safety area around the dome with the left master arm.
   PointerConfig config;
   config.workspace = MasterWorkspace::LeftMtm();
   config.image_width = camera.width;
   config.image_height = camera.height;
-  const std::vector<Eigen::Vector2d> intended = HandDrawnLoop(64, {320, 240}, 95, 150, options.seed);
+  const std::vector<Eigen::Vector2d> intended =
+      HandDrawnLoop(64, {320, 240}, 95, 150, options.seed);
   MasterScript script;
   script.seed = options.seed;
   ScriptSummary summary;
-  const std::vector<MasterSample> samples = TraceOutlineWithMaster(intended, config, script, &summary);
+  const std::vector<MasterSample> samples =
+      TraceOutlineWithMaster(intended, config, script, &summary);
   LassoPointer pointer(config);
   std::optional<Lasso> lasso;
   for (const MasterSample& sample : samples) {
     const PointerUpdate update = pointer.Update(sample);
-    if (update.event == PointerEvent::kLassoRejected) throw InputError("the drawn lasso was rejected: " + update.reason);
+    if (update.event == PointerEvent::kLassoRejected)
+      throw InputError("the drawn lasso was rejected: " + update.reason);
     if (update.event == PointerEvent::kLassoClosed) lasso = update.lasso;
   }
   if (!lasso) throw InputError("the simulated surgeon never closed the lasso");
-  std::printf("pointer   %zu master samples at %.0f Hz over %.1f s, %d clutch reposition, lasso of %zu vertices\n",
-              summary.samples, script.sample_rate_hz, summary.duration_s, summary.clutch_repositions, lasso->size());
+  std::printf(
+      "pointer   %zu master samples at %.0f Hz over %.1f s, %d clutch reposition, lasso of %zu "
+      "vertices\n",
+      summary.samples, script.sample_rate_hz, summary.duration_s, summary.clutch_repositions,
+      lasso->size());
 
   // 3. Selection, against the thesis's algorithm on the same data.
   SelectionResult result;
   const double ours_ms = MedianMs(15, [&] { result = SelectPoints(cloud, camera, *lasso); });
   std::vector<std::uint32_t> reference;
-  const double pnpoly_ms = MedianMs(3, [&] { reference = SelectPointsPnpoly(cloud, camera, *lasso, true); });
+  const double pnpoly_ms =
+      MedianMs(3, [&] { reference = SelectPointsPnpoly(cloud, camera, *lasso, true); });
   const bool agree = reference == result.indices;
   std::printf("selection %s\n", result.Describe().c_str());
-  std::printf("          keepout %.3f ms, thesis PNPOLY %.1f ms (median): %.0fx faster; answers %s\n", ours_ms,
-              pnpoly_ms, pnpoly_ms / ours_ms, agree ? "identical" : "DIFFER");
+  std::printf(
+      "          keepout %.3f ms, thesis PNPOLY %.1f ms (median): %.0fx faster; answers %s\n",
+      ours_ms, pnpoly_ms, pnpoly_ms / ours_ms, agree ? "identical" : "DIFFER");
   if (!agree) throw InputError("keepout and PNPOLY disagree; please report this");
 
   // 4. What a researcher looks at, and the inputs to rerun the selection by hand.
@@ -93,10 +105,13 @@ int RunDemo(const DemoOptions& options) {
   WriteLassoJson(out / "lasso.json", *lasso);
   WritePointCloud(out / "selected.ply", ExtractPoints(cloud, result.indices));
   WritePng(out / "selection.png", RenderSelectionView(cloud, camera, *lasso, result.indices));
-  std::printf("wrote     %s/{selection.png, selected.ply, cloud.pcd, camera.yaml, lasso.json}\n", out.c_str());
-  std::printf("again     build/bin/keepout select --cloud %s/cloud.pcd --camera %s/camera.yaml --lasso %s/lasso.json "
-              "--out %s/selected.txt --json\n",
-              out.c_str(), out.c_str(), out.c_str(), out.c_str());
+  std::printf("wrote     %s/{selection.png, selected.ply, cloud.pcd, camera.yaml, lasso.json}\n",
+              out.c_str());
+  std::printf(
+      "again     build/bin/keepout select --cloud %s/cloud.pcd --camera %s/camera.yaml --lasso "
+      "%s/lasso.json "
+      "--out %s/selected.txt --json\n",
+      out.c_str(), out.c_str(), out.c_str(), out.c_str());
   return 0;
 }
 

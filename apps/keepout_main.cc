@@ -4,9 +4,9 @@
 #include <exception>
 #include <string>
 
+#include "apps/commands.h"
 #include <CLI/CLI.hpp>
 
-#include "apps/commands.h"
 #include "keepout/common/error.h"
 
 namespace {
@@ -21,19 +21,33 @@ int Main(int argc, char** argv) {
 
   SelectOptions select;
   CLI::App* select_cmd = app.add_subcommand(
-      "select", "Select the points of a cloud whose projection lies inside a lasso (even-odd rule)");
-  select_cmd->add_option("--cloud", select.cloud_path, "Point cloud (.ply or .pcd), camera frame, metres")
-      ->required()->check(CLI::ExistingFile);
-  select_cmd->add_option("--camera", select.camera_path, "Camera YAML (ROS camera_info or OpenCV FileStorage)")
-      ->required()->check(CLI::ExistingFile);
-  select_cmd->add_option("--lasso", select.lasso_path, "Lasso JSON: {\"vertices\": [[u, v], ...]} in pixels")
-      ->required()->check(CLI::ExistingFile);
-  select_cmd->add_option("--out", select.out_path, "Output: .txt (indices, one per line) or .ply (the points)")
+      "select",
+      "Select the points of a cloud whose projection lies inside a lasso (even-odd rule)");
+  select_cmd
+      ->add_option("--cloud", select.cloud_path, "Point cloud (.ply or .pcd), camera frame, metres")
+      ->required()
+      ->check(CLI::ExistingFile);
+  select_cmd
+      ->add_option("--camera", select.camera_path,
+                   "Camera YAML (ROS camera_info or OpenCV FileStorage)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  select_cmd
+      ->add_option("--lasso", select.lasso_path,
+                   "Lasso JSON: {\"vertices\": [[u, v], ...]} in pixels")
+      ->required()
+      ->check(CLI::ExistingFile);
+  select_cmd
+      ->add_option("--out", select.out_path,
+                   "Output: .txt (indices, one per line) or .ply (the points)")
       ->required();
-  select_cmd->add_flag("--json", select.json, "Print one JSON line: points, valid, selected, select_ms");
-  select_cmd->add_flag("--project", select.project,
-                       "Project an organised cloud with the camera instead of using its pixel grid");
-  select_cmd->add_option("--threads", select.threads, "Worker threads (0: all cores for large clouds)")
+  select_cmd->add_flag("--json", select.json,
+                       "Print one JSON line: points, valid, selected, select_ms");
+  select_cmd->add_flag(
+      "--project", select.project,
+      "Project an organised cloud with the camera instead of using its pixel grid");
+  select_cmd
+      ->add_option("--threads", select.threads, "Worker threads (0: all cores for large clouds)")
       ->check(CLI::NonNegativeNumber);
 
   DemoOptions demo;
@@ -42,10 +56,12 @@ int Main(int argc, char** argv) {
   demo_cmd->add_option("--out", demo.out_dir, "Output folder")->capture_default_str();
   demo_cmd->add_option("--seed", demo.seed, "Scene and hand seed")->capture_default_str();
 
-  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
+  CLI::App* bench_cmd =
+      app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
   bench_cmd->require_subcommand(1);
   CLI::App* bench_selection = bench_cmd->add_subcommand(
-      "selection", "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)");
+      "selection",
+      "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)");
   bench_selection->allow_extras();
   bench_selection->prefix_command();
 

@@ -52,14 +52,15 @@ std::vector<Case> MakeCases() {
     const CameraModel camera = Camera(w, h);
     const PointCloud cloud = RenderTissueSurface(camera);
     for (int edges : {523, 1000}) {
-      cases.push_back({"organised/" + std::to_string(w) + "x" + std::to_string(h) + "x" +
-                           std::to_string(edges),
-                       cloud, camera, LoopFor(camera, edges, 5), true});
+      cases.push_back(
+          {"organised/" + std::to_string(w) + "x" + std::to_string(h) + "x" + std::to_string(edges),
+           cloud, camera, LoopFor(camera, edges, 5), true});
     }
   }
   const CameraModel sxga = Camera(1280, 1024);
-  cases.push_back({"unorganised/1310720x1000", RandomViewCloud(sxga, std::size_t{1280} * 1024, 0.06, 0.12, 9),
-                   sxga, LoopFor(sxga, 1000, 11), false});
+  cases.push_back({"unorganised/1310720x1000",
+                   RandomViewCloud(sxga, std::size_t{1280} * 1024, 0.06, 0.12, 9), sxga,
+                   LoopFor(sxga, 1000, 11), false});
   return cases;
 }
 
@@ -106,8 +107,10 @@ int main(int argc, char** argv) {
   bool quick = false;
   std::vector<char*> args;
   for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--quick") == 0) quick = true;
-    else args.push_back(argv[i]);
+    if (std::strcmp(argv[i], "--quick") == 0)
+      quick = true;
+    else
+      args.push_back(argv[i]);
   }
   std::fprintf(stderr, "bench selection: generating clouds and lassos...\n");
   static const std::vector<Case> cases = MakeCases();
@@ -120,12 +123,15 @@ int main(int argc, char** argv) {
       return 1;
     }
     const bool slow = c.cloud.size() > 100000;
-    auto* base = benchmark::RegisterBenchmark(("pnpoly/" + c.name).c_str(), [&c](benchmark::State& state) {
-      for (auto _ : state) {
-        benchmark::DoNotOptimize(SelectPointsPnpoly(c.cloud, c.camera, c.lasso, c.organised));
-      }
-    });
-    base->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(slow ? std::min(3, repetitions) : repetitions)
+    auto* base =
+        benchmark::RegisterBenchmark(("pnpoly/" + c.name).c_str(), [&c](benchmark::State& state) {
+          for (auto _ : state) {
+            benchmark::DoNotOptimize(SelectPointsPnpoly(c.cloud, c.camera, c.lasso, c.organised));
+          }
+        });
+    base->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Repetitions(slow ? std::min(3, repetitions) : repetitions)
         ->ReportAggregatesOnly(true);
     if (slow) base->Iterations(1);
     for (int threads : {1, 0}) {
@@ -134,9 +140,13 @@ int main(int argc, char** argv) {
           [&c, threads](benchmark::State& state) {
             SelectionOptions options;
             options.threads = threads;
-            for (auto _ : state) benchmark::DoNotOptimize(SelectPoints(c.cloud, c.camera, c.lasso, options));
+            for (auto _ : state)
+              benchmark::DoNotOptimize(SelectPoints(c.cloud, c.camera, c.lasso, options));
           });
-      ours->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(repetitions)->ReportAggregatesOnly(true)
+      ours->Unit(benchmark::kMillisecond)
+          ->UseRealTime()
+          ->Repetitions(repetitions)
+          ->ReportAggregatesOnly(true)
           ->MinTime(quick ? 0.01 : 0.2);
     }
   }

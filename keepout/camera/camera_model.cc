@@ -1,7 +1,8 @@
 #include "keepout/camera/camera_model.h"
 
-#include <Eigen/Dense>
 #include <sstream>
+
+#include <Eigen/Dense>
 
 #include "keepout/common/error.h"
 
@@ -106,14 +107,18 @@ void CameraModel::Validate() const {
       break;
     case DistortionModel::kPlumbBob:
       if (n != 4 && n != 5) {
-        throw InputError("distortion_coefficients: plumb_bob takes 4 or 5 values (k1 k2 p1 p2 k3), "
-                         "got " + Str(n));
+        throw InputError(
+            "distortion_coefficients: plumb_bob takes 4 or 5 values (k1 k2 p1 p2 k3), "
+            "got " +
+            Str(n));
       }
       break;
     case DistortionModel::kRationalPolynomial:
       if (n != 8) {
-        throw InputError("distortion_coefficients: rational_polynomial takes 8 values "
-                         "(k1 k2 p1 p2 k3 k4 k5 k6), got " + Str(n));
+        throw InputError(
+            "distortion_coefficients: rational_polynomial takes 8 values "
+            "(k1 k2 p1 p2 k3 k4 k5 k6), got " +
+            Str(n));
       }
       break;
   }
@@ -121,8 +126,10 @@ void CameraModel::Validate() const {
     if (!std::isfinite(d)) throw InputError("distortion_coefficients: contains a non-finite value");
   }
   if (!rectification.allFinite()) throw InputError("rectification_matrix: non-finite value");
-  const double orthogonality = (rectification * rectification.transpose() -
-                                Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double orthogonality =
+      (rectification * rectification.transpose() - Eigen::Matrix3d::Identity())
+          .cwiseAbs()
+          .maxCoeff();
   if (orthogonality > 1e-5 || rectification.determinant() < 0) {
     throw InputError("rectification_matrix: not a rotation (|R R^T - I| = " + Str(orthogonality) +
                      ", det = " + Str(rectification.determinant()) + ")");
@@ -132,7 +139,8 @@ void CameraModel::Validate() const {
     if (!projection.allFinite()) throw InputError("projection_matrix: contains a non-finite value");
     if (projection(2, 0) != 0 || projection(2, 1) != 0 || projection(2, 2) != 1 ||
         projection(1, 0) != 0 || projection(2, 3) != 0) {
-      throw InputError("projection_matrix: expected the form [fx' s cx' Tx; 0 fy' cy' Ty; 0 0 1 0]");
+      throw InputError(
+          "projection_matrix: expected the form [fx' s cx' Tx; 0 fy' cy' Ty; 0 0 1 0]");
     }
     if (!(projection(0, 0) > 0) || !(projection(1, 1) > 0)) {
       throw InputError("projection_matrix: focal lengths must be > 0");
@@ -172,15 +180,14 @@ std::optional<Eigen::Vector2d> CameraModel::Undistort(const Eigen::Vector2d& dis
     if (!std::isfinite(det) || std::abs(det) < 1e-12) return std::nullopt;
     x -= jacobian.inverse() * residual;
   }
-  return (Distort(x) - distorted).norm() < 1e-10 ? std::optional<Eigen::Vector2d>(x)
-                                                  : std::nullopt;
+  return (Distort(x) - distorted).norm() < 1e-10 ? std::optional<Eigen::Vector2d>(x) : std::nullopt;
 }
 
 Eigen::Vector2d CameraModel::Project(const Eigen::Vector3d& p_C) const {
   if (!p_C.allFinite() || !(p_C.z() > 0)) return Eigen::Vector2d::Constant(NAN);
   Eigen::Vector2d pixel;
   if (!HasDistortion()) {
-    PinholeProjector(*this)(p_C.x(), p_C.y(), p_C.z(), &pixel.x(), &pixel.y());
+    PinholeProjector (*this)(p_C.x(), p_C.y(), p_C.z(), &pixel.x(), &pixel.y());
     return pixel;
   }
   const double inv_z = 1.0 / p_C.z();

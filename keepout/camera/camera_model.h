@@ -24,9 +24,9 @@ const char* DistortionModelName(DistortionModel model);
 /// distortion, and the ROS extras R (rectification) and P (projection) kept for round trips.
 ///
 /// Frames and pixels follow DESIGN §2: the optical frame C has x right, y down, z forward; pixel
-/// (u, v) has the centre of the top-left pixel at (0, 0). Project() maps a point of the camera's own
-/// optical frame to the pixels of its own image (distortion applied). For a cloud in a rectified
-/// frame, use the rectified camera (Rectified()).
+/// (u, v) has the centre of the top-left pixel at (0, 0). Project() maps a point of the camera's
+/// own optical frame to the pixels of its own image (distortion applied). For a cloud in a
+/// rectified frame, use the rectified camera (Rectified()).
 struct CameraModel {
   std::string name;
   int width = 0;   ///< image width in pixels

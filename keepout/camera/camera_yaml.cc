@@ -1,11 +1,11 @@
 #include "keepout/camera/camera_yaml.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <fstream>
-#include <opencv2/core.hpp>
 #include <sstream>
 #include <vector>
+
+#include <opencv2/core.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -77,8 +77,9 @@ std::vector<double> RosMatrix(const YAML::Node& root, const std::string& field, 
   }
   if (file_rows < 0 || file_cols < 0 ||
       static_cast<std::size_t>(file_rows) * static_cast<std::size_t>(file_cols) != data.size()) {
-    throw InputError(field + ": data has " + std::to_string(data.size()) + " values but rows x cols = " +
-                     std::to_string(file_rows) + " x " + std::to_string(file_cols));
+    throw InputError(field + ": data has " + std::to_string(data.size()) +
+                     " values but rows x cols = " + std::to_string(file_rows) + " x " +
+                     std::to_string(file_cols));
   }
   if (!any_cols && (file_rows != rows || file_cols != cols)) {
     throw InputError(field + ": expected " + std::to_string(rows) + "x" + std::to_string(cols) +
@@ -118,9 +119,11 @@ CameraModel ParseRos(const std::string& text) {
       root["distortion_model"] ? root["distortion_model"].as<std::string>("") : "";
   camera.distortion_model = ParseDistortionModel(model, camera.distortion.size());
   const std::vector<double> r = RosMatrix(root, "rectification_matrix", 3, 3, false);
-  if (!r.empty()) camera.rectification = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.data());
+  if (!r.empty())
+    camera.rectification = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.data());
   const std::vector<double> p = RosMatrix(root, "projection_matrix", 3, 4, false);
-  if (!p.empty()) camera.projection = Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(p.data());
+  if (!p.empty())
+    camera.projection = Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>>(p.data());
   return camera;
 }
 
@@ -141,8 +144,9 @@ std::string FormatRos(const CameraModel& camera) {
   s << "camera_name: " << (camera.name.empty() ? "camera" : camera.name) << "\n";
   s << RosMatrixText("camera_matrix", camera.K());
   s << "distortion_model: "
-    << (camera.distortion_model == DistortionModel::kNone ? "plumb_bob"
-                                                           : DistortionModelName(camera.distortion_model))
+    << (camera.distortion_model == DistortionModel::kNone
+            ? "plumb_bob"
+            : DistortionModelName(camera.distortion_model))
     << "\n";
   Eigen::RowVectorXd d = Eigen::RowVectorXd::Zero(5);
   if (!camera.distortion.empty()) {
@@ -200,7 +204,8 @@ CameraModel ParseOpenCv(const std::string& text) {
   std::string name;
   cv::Mat k = OpenCvMatrix(fs, {"camera_matrix", "K"}, true, &name);
   if (k.rows != 3 || k.cols != 3) {
-    throw InputError(name + ": expected 3x3, got " + std::to_string(k.rows) + "x" + std::to_string(k.cols));
+    throw InputError(name + ": expected 3x3, got " + std::to_string(k.rows) + "x" +
+                     std::to_string(k.cols));
   }
   SetFromK(std::vector<double>(k.begin<double>(), k.end<double>()), &camera);
   cv::Mat d = OpenCvMatrix(fs, {"distortion_coefficients", "D", "dist_coeffs"}, false, &name);
@@ -239,7 +244,8 @@ std::string FormatOpenCv(const CameraModel& camera) {
   fs << "camera_matrix" << ToCv(camera.K());
   fs << "distortion_model" << DistortionModelName(camera.distortion_model);
   cv::Mat d(1, static_cast<int>(camera.distortion.size()), CV_64F);
-  for (std::size_t i = 0; i < camera.distortion.size(); ++i) d.at<double>(0, static_cast<int>(i)) = camera.distortion[i];
+  for (std::size_t i = 0; i < camera.distortion.size(); ++i)
+    d.at<double>(0, static_cast<int>(i)) = camera.distortion[i];
   if (!camera.distortion.empty()) fs << "distortion_coefficients" << d;
   fs << "rectification_matrix" << ToCv(camera.rectification);
   fs << "projection_matrix" << ToCv(camera.ProjectionOrDefault());

@@ -30,7 +30,8 @@ namespace {
 
 std::string Extension(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
 }
 
@@ -40,14 +41,16 @@ PointCloud ReadPointCloud(const std::filesystem::path& path) {
   const std::string ext = Extension(path);
   if (ext == ".ply") return ReadPly(path);
   if (ext == ".pcd") return ReadPcd(path);
-  throw InputError(path.string() + ": unsupported point cloud format '" + ext + "' (expected .ply or .pcd)");
+  throw InputError(path.string() + ": unsupported point cloud format '" + ext +
+                   "' (expected .ply or .pcd)");
 }
 
 void WritePointCloud(const std::filesystem::path& path, const PointCloud& cloud) {
   const std::string ext = Extension(path);
   if (ext == ".ply") return WritePly(path, cloud);
   if (ext == ".pcd") return WritePcd(path, cloud);
-  throw InputError(path.string() + ": unsupported point cloud format '" + ext + "' (expected .ply or .pcd)");
+  throw InputError(path.string() + ": unsupported point cloud format '" + ext +
+                   "' (expected .ply or .pcd)");
 }
 
 std::string LzfDecompress(const std::string& compressed, std::size_t size) {
@@ -59,7 +62,8 @@ std::string LzfDecompress(const std::string& compressed, std::size_t size) {
   const std::size_t in_size = compressed.size();
   std::size_t ip = 0, op = 0;
   auto corrupt = [&](const char* what) {
-    return InputError(std::string("binary_compressed data is corrupt (") + what + " at byte " + std::to_string(ip) + ")");
+    return InputError(std::string("binary_compressed data is corrupt (") + what + " at byte " +
+                      std::to_string(ip) + ")");
   };
   while (ip < in_size) {
     const unsigned ctrl = in[ip++];
@@ -84,7 +88,9 @@ std::string LzfDecompress(const std::string& compressed, std::size_t size) {
       for (std::size_t k = 0; k < length; ++k, ++op) out[op] = out[op - distance];
     }
   }
-  if (op != size) throw InputError("binary_compressed data is corrupt (decompressed " + std::to_string(op) + " of " + std::to_string(size) + " bytes)");
+  if (op != size)
+    throw InputError("binary_compressed data is corrupt (decompressed " + std::to_string(op) +
+                     " of " + std::to_string(size) + " bytes)");
   return out;
 }
 

@@ -3,8 +3,8 @@
 // Helpers shared by the PLY and PCD readers and writers. Not part of the public API.
 
 #include <bit>
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -21,10 +21,20 @@ enum class Scalar { kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64, kF32, kF64 };
 
 inline std::size_t ScalarSize(Scalar s) {
   switch (s) {
-    case Scalar::kI8: case Scalar::kU8: return 1;
-    case Scalar::kI16: case Scalar::kU16: return 2;
-    case Scalar::kI32: case Scalar::kU32: case Scalar::kF32: return 4;
-    case Scalar::kI64: case Scalar::kU64: case Scalar::kF64: return 8;
+    case Scalar::kI8:
+    case Scalar::kU8:
+      return 1;
+    case Scalar::kI16:
+    case Scalar::kU16:
+      return 2;
+    case Scalar::kI32:
+    case Scalar::kU32:
+    case Scalar::kF32:
+      return 4;
+    case Scalar::kI64:
+    case Scalar::kU64:
+    case Scalar::kF64:
+      return 8;
   }
   return 0;
 }
@@ -40,16 +50,56 @@ inline double LoadScalar(const char* p, Scalar s, bool swap) {
     for (std::size_t i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
   }
   switch (s) {
-    case Scalar::kI8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
-    case Scalar::kU8: { std::uint8_t v; std::memcpy(&v, b, 1); return v; }
-    case Scalar::kI16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-    case Scalar::kU16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case Scalar::kI32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
-    case Scalar::kU32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case Scalar::kI64: { std::int64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case Scalar::kU64: { std::uint64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case Scalar::kF32: { float v; std::memcpy(&v, b, 4); return v; }
-    case Scalar::kF64: { double v; std::memcpy(&v, b, 8); return v; }
+    case Scalar::kI8: {
+      std::int8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case Scalar::kU8: {
+      std::uint8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case Scalar::kI16: {
+      std::int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Scalar::kU16: {
+      std::uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Scalar::kI32: {
+      std::int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Scalar::kU32: {
+      std::uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Scalar::kI64: {
+      std::int64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case Scalar::kU64: {
+      std::uint64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case Scalar::kF32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Scalar::kF64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
   }
   return 0;
 }

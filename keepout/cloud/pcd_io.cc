@@ -40,8 +40,8 @@ std::optional<Scalar> PcdScalar(char type, std::size_t size) {
     Scalar scalar;
   };
   static constexpr Entry kTable[] = {
-      {'F', 4, Scalar::kF32}, {'F', 8, Scalar::kF64}, {'I', 1, Scalar::kI8},  {'I', 2, Scalar::kI16},
-      {'I', 4, Scalar::kI32}, {'I', 8, Scalar::kI64}, {'U', 1, Scalar::kU8},  {'U', 2, Scalar::kU16},
+      {'F', 4, Scalar::kF32}, {'F', 8, Scalar::kF64}, {'I', 1, Scalar::kI8}, {'I', 2, Scalar::kI16},
+      {'I', 4, Scalar::kI32}, {'I', 8, Scalar::kI64}, {'U', 1, Scalar::kU8}, {'U', 2, Scalar::kU16},
       {'U', 4, Scalar::kU32}, {'U', 8, Scalar::kU64}};
   for (const Entry& e : kTable) {
     if (e.type == type && e.size == size) return e.scalar;
@@ -72,7 +72,8 @@ PcdHeader ParseHeader(const std::string& bytes) {
     auto counts_of = [&](std::vector<std::size_t>* out) {
       for (std::size_t i = 1; i < words.size(); ++i) {
         std::size_t v;
-        if (!cloud_io::ParseCount(words[i], &v)) throw InputError(where + "'" + std::string(words[i]) + "' is not a count");
+        if (!cloud_io::ParseCount(words[i], &v))
+          throw InputError(where + "'" + std::string(words[i]) + "' is not a count");
         out->push_back(v);
       }
     };
@@ -101,11 +102,16 @@ PcdHeader ParseHeader(const std::string& bytes) {
       single(&header.points);
       header.have_points = true;
     } else if (key == "DATA") {
-      if (words.size() != 2) throw InputError(where + "expected ascii, binary or binary_compressed");
-      if (words[1] == "ascii") header.data = PcdData::kAscii;
-      else if (words[1] == "binary") header.data = PcdData::kBinary;
-      else if (words[1] == "binary_compressed") header.data = PcdData::kCompressed;
-      else throw InputError(where + "unknown data type '" + std::string(words[1]) + "'");
+      if (words.size() != 2)
+        throw InputError(where + "expected ascii, binary or binary_compressed");
+      if (words[1] == "ascii")
+        header.data = PcdData::kAscii;
+      else if (words[1] == "binary")
+        header.data = PcdData::kBinary;
+      else if (words[1] == "binary_compressed")
+        header.data = PcdData::kCompressed;
+      else
+        throw InputError(where + "unknown data type '" + std::string(words[1]) + "'");
       have_data = true;
     } else {
       throw InputError(where + "unknown header entry");
@@ -114,7 +120,8 @@ PcdHeader ParseHeader(const std::string& bytes) {
   header.body_offset = pos;
   if (names.empty()) throw InputError("header has no FIELDS");
   if (counts.empty()) counts.assign(names.size(), 1);
-  if (sizes.size() != names.size() || types.size() != names.size() || counts.size() != names.size()) {
+  if (sizes.size() != names.size() || types.size() != names.size() ||
+      counts.size() != names.size()) {
     throw InputError("header: FIELDS (" + std::to_string(names.size()) + "), SIZE (" +
                      std::to_string(sizes.size()) + "), TYPE (" + std::to_string(types.size()) +
                      ") and COUNT (" + std::to_string(counts.size()) + ") disagree");
@@ -125,7 +132,8 @@ PcdHeader ParseHeader(const std::string& bytes) {
     f.size = sizes[i];
     f.count = counts[i];
     if (types[i].size() != 1 || !PcdScalar(types[i][0], f.size)) {
-      throw InputError("header: field " + f.name + " has TYPE " + types[i] + " with SIZE " + std::to_string(f.size));
+      throw InputError("header: field " + f.name + " has TYPE " + types[i] + " with SIZE " +
+                       std::to_string(f.size));
     }
     if (f.count == 0) throw InputError("header: field " + f.name + " has COUNT 0");
     f.type = types[i][0];
@@ -139,7 +147,8 @@ PcdHeader ParseHeader(const std::string& bytes) {
   if (!header.have_points) header.points = header.width * header.height;
   if (header.width * header.height != header.points) {
     throw InputError("header: WIDTH x HEIGHT = " + std::to_string(header.width) + " x " +
-                     std::to_string(header.height) + " but POINTS = " + std::to_string(header.points));
+                     std::to_string(header.height) +
+                     " but POINTS = " + std::to_string(header.points));
   }
   return header;
 }
@@ -154,13 +163,20 @@ FieldMap MapFields(const PcdHeader& header) {
   FieldMap m;
   for (int i = 0; i < static_cast<int>(header.fields.size()); ++i) {
     const std::string& n = header.fields[i].name;
-    if (n == "x") m.xyz[0] = i;
-    else if (n == "y") m.xyz[1] = i;
-    else if (n == "z") m.xyz[2] = i;
-    else if (n == "normal_x") m.normal[0] = i;
-    else if (n == "normal_y") m.normal[1] = i;
-    else if (n == "normal_z") m.normal[2] = i;
-    else if ((n == "rgb" || n == "rgba") && header.fields[i].size == 4) m.rgb = i;
+    if (n == "x")
+      m.xyz[0] = i;
+    else if (n == "y")
+      m.xyz[1] = i;
+    else if (n == "z")
+      m.xyz[2] = i;
+    else if (n == "normal_x")
+      m.normal[0] = i;
+    else if (n == "normal_y")
+      m.normal[1] = i;
+    else if (n == "normal_z")
+      m.normal[2] = i;
+    else if ((n == "rgb" || n == "rgba") && header.fields[i].size == 4)
+      m.rgb = i;
   }
   if (m.xyz[0] < 0 || m.xyz[1] < 0 || m.xyz[2] < 0) throw InputError("fields have no x, y and z");
   return m;
@@ -168,7 +184,8 @@ FieldMap MapFields(const PcdHeader& header) {
 
 // PCL packs rgb as 0x00RRGGBB in the bits of a float (or a uint32 for rgba).
 std::array<std::uint8_t, 3> UnpackRgb(std::uint32_t bits) {
-  return {static_cast<std::uint8_t>(bits >> 16), static_cast<std::uint8_t>(bits >> 8), static_cast<std::uint8_t>(bits)};
+  return {static_cast<std::uint8_t>(bits >> 16), static_cast<std::uint8_t>(bits >> 8),
+          static_cast<std::uint8_t>(bits)};
 }
 
 std::uint32_t RgbBits(const char* p) {
@@ -192,10 +209,12 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
     if (normals) cloud.normals.resize(n);
     if (colours) cloud.colors.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      cloud.points[i] = Eigen::Vector3f(static_cast<float>(value_of(i, m.xyz[0])), static_cast<float>(value_of(i, m.xyz[1])),
+      cloud.points[i] = Eigen::Vector3f(static_cast<float>(value_of(i, m.xyz[0])),
+                                        static_cast<float>(value_of(i, m.xyz[1])),
                                         static_cast<float>(value_of(i, m.xyz[2])));
       if (normals) {
-        cloud.normals[i] = Eigen::Vector3f(static_cast<float>(value_of(i, m.normal[0])), static_cast<float>(value_of(i, m.normal[1])),
+        cloud.normals[i] = Eigen::Vector3f(static_cast<float>(value_of(i, m.normal[0])),
+                                           static_cast<float>(value_of(i, m.normal[1])),
                                            static_cast<float>(value_of(i, m.normal[2])));
       }
       if (colours) cloud.colors[i] = UnpackRgb(rgb_bits_of(i));
@@ -206,7 +225,8 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
   switch (header.data) {
     case PcdData::kAscii: {
       cloud_io::AsciiTokens tokens(bytes, header.body_offset);
-      if (n > available / 2 + 1) throw InputError("data is truncated: " + std::to_string(n) + " points declared");
+      if (n > available / 2 + 1)
+        throw InputError("data is truncated: " + std::to_string(n) + " points declared");
       const std::size_t stride = header.fields.size();
       std::vector<double> table(n * stride);  // the first value of each field of each point
       std::vector<std::uint32_t> rgb(colours ? n : 0);
@@ -215,9 +235,12 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
           for (std::size_t c = 0; c < header.fields[f].count; ++c) {
             const std::string_view word = tokens.Next();
             double value;
-            if (word.empty()) throw InputError("file ends at point " + std::to_string(i) + " of " + std::to_string(n) + " (truncated?)");
+            if (word.empty())
+              throw InputError("file ends at point " + std::to_string(i) + " of " +
+                               std::to_string(n) + " (truncated?)");
             if (!cloud_io::ParseNumber(word, &value)) {
-              throw InputError("point " + std::to_string(i) + ", field " + header.fields[f].name + ": '" + std::string(word) + "' is not a number");
+              throw InputError("point " + std::to_string(i) + ", field " + header.fields[f].name +
+                               ": '" + std::string(word) + "' is not a number");
             }
             if (c != 0) continue;
             table[i * stride + f] = value;
@@ -233,20 +256,26 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
           }
         }
       }
-      build([&](std::size_t i, int f) { return table[i * stride + f]; }, [&](std::size_t i) { return rgb[i]; });
+      build([&](std::size_t i, int f) { return table[i * stride + f]; },
+            [&](std::size_t i) { return rgb[i]; });
       break;
     }
     case PcdData::kBinary: {
       if (header.record_size > 0 && available / header.record_size < n) {
-        throw InputError("binary data is truncated: " + std::to_string(n) + " points x " + std::to_string(header.record_size) +
-                         " bytes declared, " + std::to_string(available) + " present");
+        throw InputError("binary data is truncated: " + std::to_string(n) + " points x " +
+                         std::to_string(header.record_size) + " bytes declared, " +
+                         std::to_string(available) + " present");
       }
       const char* base = bytes.data() + header.body_offset;
-      build([&](std::size_t i, int f) {
-              const PcdField& field = header.fields[f];
-              return cloud_io::LoadScalar(base + i * header.record_size + field.offset, field.scalar, false);
-            },
-            [&](std::size_t i) { return RgbBits(base + i * header.record_size + header.fields[m.rgb].offset); });
+      build(
+          [&](std::size_t i, int f) {
+            const PcdField& field = header.fields[f];
+            return cloud_io::LoadScalar(base + i * header.record_size + field.offset, field.scalar,
+                                        false);
+          },
+          [&](std::size_t i) {
+            return RgbBits(base + i * header.record_size + header.fields[m.rgb].offset);
+          });
       break;
     }
     case PcdData::kCompressed: {
@@ -256,10 +285,12 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
       std::memcpy(&size, bytes.data() + header.body_offset + 4, 4);
       if (compressed_size > available - 8) throw InputError("binary_compressed data is truncated");
       if (size != n * header.record_size) {
-        throw InputError("binary_compressed: uncompressed size " + std::to_string(size) + " does not match " +
-                         std::to_string(n) + " points x " + std::to_string(header.record_size) + " bytes");
+        throw InputError("binary_compressed: uncompressed size " + std::to_string(size) +
+                         " does not match " + std::to_string(n) + " points x " +
+                         std::to_string(header.record_size) + " bytes");
       }
-      const std::string raw = LzfDecompress(bytes.substr(header.body_offset + 8, compressed_size), size);
+      const std::string raw =
+          LzfDecompress(bytes.substr(header.body_offset + 8, compressed_size), size);
       // Field-major: all values of field 0, then all of field 1, ...
       std::vector<std::size_t> field_start;
       std::size_t offset = 0;
@@ -267,11 +298,15 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
         field_start.push_back(offset);
         offset += n * f.size * f.count;
       }
-      build([&](std::size_t i, int f) {
-              const PcdField& field = header.fields[f];
-              return cloud_io::LoadScalar(raw.data() + field_start[f] + i * field.size * field.count, field.scalar, false);
-            },
-            [&](std::size_t i) { return RgbBits(raw.data() + field_start[m.rgb] + i * 4 * header.fields[m.rgb].count); });
+      build(
+          [&](std::size_t i, int f) {
+            const PcdField& field = header.fields[f];
+            return cloud_io::LoadScalar(raw.data() + field_start[f] + i * field.size * field.count,
+                                        field.scalar, false);
+          },
+          [&](std::size_t i) {
+            return RgbBits(raw.data() + field_start[m.rgb] + i * 4 * header.fields[m.rgb].count);
+          });
       break;
     }
   }
@@ -309,9 +344,11 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
     counts += " 1";
   }
   out << "# .PCD v0.7 - Point Cloud Data file format (written by keepout)\nVERSION 0.7\n"
-      << "FIELDS " << fields << "\nSIZE " << sizes << "\nTYPE " << types << "\nCOUNT " << counts << "\n"
+      << "FIELDS " << fields << "\nSIZE " << sizes << "\nTYPE " << types << "\nCOUNT " << counts
+      << "\n"
       << "WIDTH " << cloud.width << "\nHEIGHT " << cloud.height << "\nVIEWPOINT 0 0 0 1 0 0 0\n"
-      << "POINTS " << cloud.size() << "\nDATA " << (format == PcdFormat::kAscii ? "ascii" : "binary") << "\n";
+      << "POINTS " << cloud.size() << "\nDATA "
+      << (format == PcdFormat::kAscii ? "ascii" : "binary") << "\n";
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     float rgb = 0;
     if (cloud.has_colors()) {
@@ -321,17 +358,20 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
     }
     if (format == PcdFormat::kAscii) {
       const auto& p = cloud.points[i];
-      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' ' << cloud_io::FloatText(p.z());
+      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' '
+          << cloud_io::FloatText(p.z());
       if (cloud.has_normals()) {
         const auto& nrm = cloud.normals[i];
-        out << ' ' << cloud_io::FloatText(nrm.x()) << ' ' << cloud_io::FloatText(nrm.y()) << ' ' << cloud_io::FloatText(nrm.z());
+        out << ' ' << cloud_io::FloatText(nrm.x()) << ' ' << cloud_io::FloatText(nrm.y()) << ' '
+            << cloud_io::FloatText(nrm.z());
       }
       if (cloud.has_colors()) out << ' ' << cloud_io::FloatText(rgb);
       out << '\n';
     } else {
       static_assert(std::endian::native == std::endian::little, "binary PCD is little endian");
       out.write(reinterpret_cast<const char*>(cloud.points[i].data()), 12);
-      if (cloud.has_normals()) out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 12);
+      if (cloud.has_normals())
+        out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 12);
       if (cloud.has_colors()) out.write(reinterpret_cast<const char*>(&rgb), 4);
     }
   }
@@ -340,7 +380,9 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
 
 void WritePcd(const std::filesystem::path& path, const PointCloud& cloud, PcdFormat format) {
   const std::string bytes = FormatPcd(cloud, format);
-  WriteFileAtomically(path, [&](std::ostream& out) { out.write(bytes.data(), static_cast<std::streamsize>(bytes.size())); });
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
 }
 
 }  // namespace keepout

@@ -59,17 +59,22 @@ PlyHeader ParseHeader(const std::string& bytes) {
     ++line_number;
     const auto words = cloud_io::Words(line);
     if (line_number == 1) {
-      if (words.size() != 1 || words[0] != "ply") throw InputError("not a PLY file (no 'ply' magic line)");
+      if (words.size() != 1 || words[0] != "ply")
+        throw InputError("not a PLY file (no 'ply' magic line)");
       continue;
     }
     if (words.empty()) continue;
     const std::string where = "header line " + std::to_string(line_number) + ": ";
     if (words[0] == "format") {
       if (words.size() < 2) throw InputError(where + "format needs a type");
-      if (words[1] == "ascii") header.encoding = Encoding::kAscii;
-      else if (words[1] == "binary_little_endian") header.encoding = Encoding::kLittle;
-      else if (words[1] == "binary_big_endian") header.encoding = Encoding::kBig;
-      else throw InputError(where + "unknown format '" + std::string(words[1]) + "'");
+      if (words[1] == "ascii")
+        header.encoding = Encoding::kAscii;
+      else if (words[1] == "binary_little_endian")
+        header.encoding = Encoding::kLittle;
+      else if (words[1] == "binary_big_endian")
+        header.encoding = Encoding::kBig;
+      else
+        throw InputError(where + "unknown format '" + std::string(words[1]) + "'");
       have_format = true;
     } else if (words[0] == "comment") {
       std::size_t w = 0, h = 0;
@@ -100,7 +105,8 @@ PlyHeader ParseHeader(const std::string& bytes) {
         property.name = std::string(words[4]);
       } else if (words.size() == 3) {
         const auto type = PlyScalar(words[1]);
-        if (!type) throw InputError(where + "unknown property type '" + std::string(words[1]) + "'");
+        if (!type)
+          throw InputError(where + "unknown property type '" + std::string(words[1]) + "'");
         property.type = *type;
         property.name = std::string(words[2]);
       } else {
@@ -131,15 +137,24 @@ VertexFields MapVertexFields(const PlyElement& vertex) {
     const PlyProperty& p = vertex.properties[i];
     if (p.is_list) continue;
     const std::string& n = p.name;
-    if (n == "x") f.xyz[0] = i;
-    else if (n == "y") f.xyz[1] = i;
-    else if (n == "z") f.xyz[2] = i;
-    else if (n == "nx" || n == "normal_x") f.normal[0] = i;
-    else if (n == "ny" || n == "normal_y") f.normal[1] = i;
-    else if (n == "nz" || n == "normal_z") f.normal[2] = i;
-    else if (n == "red" || n == "r" || n == "diffuse_red") f.colour[0] = i;
-    else if (n == "green" || n == "g" || n == "diffuse_green") f.colour[1] = i;
-    else if (n == "blue" || n == "b" || n == "diffuse_blue") f.colour[2] = i;
+    if (n == "x")
+      f.xyz[0] = i;
+    else if (n == "y")
+      f.xyz[1] = i;
+    else if (n == "z")
+      f.xyz[2] = i;
+    else if (n == "nx" || n == "normal_x")
+      f.normal[0] = i;
+    else if (n == "ny" || n == "normal_y")
+      f.normal[1] = i;
+    else if (n == "nz" || n == "normal_z")
+      f.normal[2] = i;
+    else if (n == "red" || n == "r" || n == "diffuse_red")
+      f.colour[0] = i;
+    else if (n == "green" || n == "g" || n == "diffuse_green")
+      f.colour[1] = i;
+    else if (n == "blue" || n == "b" || n == "diffuse_blue")
+      f.colour[2] = i;
   }
   if (f.xyz[0] < 0 || f.xyz[1] < 0 || f.xyz[2] < 0) {
     throw InputError("vertex element has no x, y and z properties");
@@ -151,7 +166,8 @@ bool AllSet(const int (&fields)[3]) { return fields[0] >= 0 && fields[1] >= 0 &&
 
 void StoreVertex(const std::vector<double>& values, const PlyElement& vertex, const VertexFields& f,
                  bool normals, bool colours, PointCloud* cloud) {
-  cloud->points.emplace_back(static_cast<float>(values[f.xyz[0]]), static_cast<float>(values[f.xyz[1]]),
+  cloud->points.emplace_back(static_cast<float>(values[f.xyz[0]]),
+                             static_cast<float>(values[f.xyz[1]]),
                              static_cast<float>(values[f.xyz[2]]));
   if (normals) {
     cloud->normals.emplace_back(static_cast<float>(values[f.normal[0]]),
@@ -159,9 +175,10 @@ void StoreVertex(const std::vector<double>& values, const PlyElement& vertex, co
                                 static_cast<float>(values[f.normal[2]]));
   }
   if (colours) {
-    cloud->colors.push_back({cloud_io::ColourByte(values[f.colour[0]], vertex.properties[f.colour[0]].type),
-                             cloud_io::ColourByte(values[f.colour[1]], vertex.properties[f.colour[1]].type),
-                             cloud_io::ColourByte(values[f.colour[2]], vertex.properties[f.colour[2]].type)});
+    cloud->colors.push_back(
+        {cloud_io::ColourByte(values[f.colour[0]], vertex.properties[f.colour[0]].type),
+         cloud_io::ColourByte(values[f.colour[1]], vertex.properties[f.colour[1]].type),
+         cloud_io::ColourByte(values[f.colour[2]], vertex.properties[f.colour[2]].type)});
   }
 }
 
@@ -193,14 +210,15 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
                                std::to_string(element.count) + " (truncated?)");
             }
             if (!cloud_io::ParseNumber(word, &value)) {
-              throw InputError(element.name + " " + std::to_string(r) + ", property " + p.name + ": '" +
-                               std::string(word) + "' is not a number");
+              throw InputError(element.name + " " + std::to_string(r) + ", property " + p.name +
+                               ": '" + std::string(word) + "' is not a number");
             }
             return value;
           };
           if (p.is_list) {
             const double n = next();
-            if (!(n >= 0) || n != std::floor(n)) throw InputError(element.name + " " + std::to_string(r) + ": bad list length");
+            if (!(n >= 0) || n != std::floor(n))
+              throw InputError(element.name + " " + std::to_string(r) + ": bad list length");
             for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) next();
           } else {
             values[k] = next();
@@ -211,7 +229,8 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
       if (is_vertex) break;  // the rest (faces, ...) is not ours
     }
   } else {
-    const bool swap = (header.encoding == Encoding::kBig) != (std::endian::native == std::endian::big);
+    const bool swap =
+        (header.encoding == Encoding::kBig) != (std::endian::native == std::endian::big);
     std::size_t pos = header.body_offset;
     for (const PlyElement& element : header.elements) {
       const bool is_vertex = &element == vertex;
@@ -222,9 +241,9 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
         stride += cloud_io::ScalarSize(p.type);
       }
       if (fixed && element.count > 0 && (bytes.size() - pos) / element.count < stride) {
-        throw InputError(element.name + " data is truncated: " + std::to_string(element.count) + " x " +
-                         std::to_string(stride) + " bytes declared, " + std::to_string(bytes.size() - pos) +
-                         " present");
+        throw InputError(element.name + " data is truncated: " + std::to_string(element.count) +
+                         " x " + std::to_string(stride) + " bytes declared, " +
+                         std::to_string(bytes.size() - pos) + " present");
       }
       if (is_vertex) cloud.points.reserve(element.count);
       for (std::size_t r = 0; r < element.count; ++r) {
@@ -243,9 +262,11 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
           };
           if (p.is_list) {
             const double n = take(p.count_type);
-            if (!(n >= 0)) throw InputError(element.name + " " + std::to_string(r) + ": negative list length");
+            if (!(n >= 0))
+              throw InputError(element.name + " " + std::to_string(r) + ": negative list length");
             const std::size_t skip = static_cast<std::size_t>(n) * cloud_io::ScalarSize(p.type);
-            if (skip > bytes.size() - pos) throw InputError(element.name + " list data is truncated");
+            if (skip > bytes.size() - pos)
+              throw InputError(element.name + " list data is truncated");
             pos += skip;
           } else {
             values[k] = take(p.type);
@@ -287,7 +308,8 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
   std::ostringstream out;
   out << "ply\nformat " << (format == PlyFormat::kAscii ? "ascii" : "binary_little_endian")
       << " 1.0\ncomment written by keepout\n";
-  if (cloud.organized()) out << "comment keepout organized " << cloud.width << " " << cloud.height << "\n";
+  if (cloud.organized())
+    out << "comment keepout organized " << cloud.width << " " << cloud.height << "\n";
   out << "element vertex " << cloud.size() << "\n";
   out << "property float x\nproperty float y\nproperty float z\n";
   if (cloud.has_normals()) out << "property float nx\nproperty float ny\nproperty float nz\n";
@@ -296,10 +318,12 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (format == PlyFormat::kAscii) {
       const auto& p = cloud.points[i];
-      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' ' << cloud_io::FloatText(p.z());
+      out << cloud_io::FloatText(p.x()) << ' ' << cloud_io::FloatText(p.y()) << ' '
+          << cloud_io::FloatText(p.z());
       if (cloud.has_normals()) {
         const auto& n = cloud.normals[i];
-        out << ' ' << cloud_io::FloatText(n.x()) << ' ' << cloud_io::FloatText(n.y()) << ' ' << cloud_io::FloatText(n.z());
+        out << ' ' << cloud_io::FloatText(n.x()) << ' ' << cloud_io::FloatText(n.y()) << ' '
+            << cloud_io::FloatText(n.z());
       }
       if (cloud.has_colors()) {
         const auto& c = cloud.colors[i];
@@ -307,9 +331,11 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
       }
       out << '\n';
     } else {
-      static_assert(std::endian::native == std::endian::little, "binary PLY writer assumes little endian");
+      static_assert(std::endian::native == std::endian::little,
+                    "binary PLY writer assumes little endian");
       out.write(reinterpret_cast<const char*>(cloud.points[i].data()), 12);
-      if (cloud.has_normals()) out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 12);
+      if (cloud.has_normals())
+        out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 12);
       if (cloud.has_colors()) out.write(reinterpret_cast<const char*>(cloud.colors[i].data()), 3);
     }
   }
@@ -318,7 +344,9 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
 
 void WritePly(const std::filesystem::path& path, const PointCloud& cloud, PlyFormat format) {
   const std::string bytes = FormatPly(cloud, format);
-  WriteFileAtomically(path, [&](std::ostream& out) { out.write(bytes.data(), static_cast<std::streamsize>(bytes.size())); });
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
 }
 
 }  // namespace keepout

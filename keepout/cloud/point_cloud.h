@@ -16,8 +16,8 @@ struct PointCloud {
   std::size_t width = 0;
   std::size_t height = 0;
   std::vector<Eigen::Vector3f> points;
-  std::vector<Eigen::Vector3f> normals;               ///< empty, or one per point
-  std::vector<std::array<std::uint8_t, 3>> colors;    ///< empty, or one RGB per point
+  std::vector<Eigen::Vector3f> normals;             ///< empty, or one per point
+  std::vector<std::array<std::uint8_t, 3>> colors;  ///< empty, or one RGB per point
 
   static PointCloud Unorganized(std::vector<Eigen::Vector3f> points);
   /// @throws InputError if points.size() != width * height.

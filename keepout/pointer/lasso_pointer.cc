@@ -13,7 +13,8 @@ void PointerConfig::Validate() const {
     throw InputError("pointer: image size " + std::to_string(image_width) + "x" +
                      std::to_string(image_height) + " is too small");
   }
-  if (!(std::isfinite(close_below_rad) && std::isfinite(open_above_rad) && close_below_rad < open_above_rad)) {
+  if (!(std::isfinite(close_below_rad) && std::isfinite(open_above_rad) &&
+        close_below_rad < open_above_rad)) {
     std::ostringstream s;
     s << "pointer: gripper thresholds need close_below (" << close_below_rad << ") < open_above ("
       << open_above_rad << ")";
@@ -27,8 +28,9 @@ void PointerConfig::Validate() const {
 LassoPointer::LassoPointer(const PointerConfig& config) : config_(config) {
   config_.Validate();
   const MasterWorkspace& w = config_.workspace;
-  pixel_per_m_ = {(config_.image_width - 1) / (w.x_max_m - w.x_min_m),
-                  (config_.y_up ? -1.0 : 1.0) * (config_.image_height - 1) / (w.y_max_m - w.y_min_m)};
+  pixel_per_m_ = {
+      (config_.image_width - 1) / (w.x_max_m - w.x_min_m),
+      (config_.y_up ? -1.0 : 1.0) * (config_.image_height - 1) / (w.y_max_m - w.y_min_m)};
 }
 
 Eigen::Vector2d LassoPointer::Clamp(const Eigen::Vector2d& pixel) const {
@@ -45,7 +47,8 @@ PointerUpdate LassoPointer::Update(const MasterSample& sample) {
     update.drawing = drawing_;
     return update;
   };
-  if (!sample.p_M.allFinite() || !std::isfinite(sample.gripper_rad) || !std::isfinite(sample.time_s)) {
+  if (!sample.p_M.allFinite() || !std::isfinite(sample.gripper_rad) ||
+      !std::isfinite(sample.time_s)) {
     return ignore("master sample is not finite");
   }
   if (placed_ && !(sample.time_s > last_time_s_)) return ignore("master sample is out of order");
@@ -76,7 +79,8 @@ PointerUpdate LassoPointer::Update(const MasterSample& sample) {
     stroke_.assign(1, pixel_);
     update.event = PointerEvent::kStrokeStarted;
   } else if (drawing_) {
-    if ((pixel_ - stroke_.back()).norm() >= config_.min_vertex_spacing_px) stroke_.push_back(pixel_);
+    if ((pixel_ - stroke_.back()).norm() >= config_.min_vertex_spacing_px)
+      stroke_.push_back(pixel_);
     if (released) {
       if (pixel_ != stroke_.back()) stroke_.push_back(pixel_);
       drawing_ = false;

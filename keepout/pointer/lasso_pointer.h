@@ -30,10 +30,10 @@ struct PointerConfig {
 
 /// One reading of the master arm.
 struct MasterSample {
-  double time_s = 0;            ///< must increase from sample to sample
+  double time_s = 0;             ///< must increase from sample to sample
   Eigen::Vector3d p_M{0, 0, 0};  ///< master tip in the MTM base frame (m)
-  double gripper_rad = 1.0;     ///< gripper opening angle
-  bool clutch = false;          ///< clutch pedal pressed
+  double gripper_rad = 1.0;      ///< gripper opening angle
+  bool clutch = false;           ///< clutch pedal pressed
 };
 
 enum class PointerEvent {

@@ -24,7 +24,8 @@ Eigen::Vector2d MasterWorkspace::Normalise(const Eigen::Vector3d& p_M) const {
           2.0 * (p_M.y() - y_min_m) / (y_max_m - y_min_m) - 1.0};
 }
 
-Eigen::Vector2d NormalisedToPixel(const Eigen::Vector2d& normalised, int width, int height, bool y_up) {
+Eigen::Vector2d NormalisedToPixel(const Eigen::Vector2d& normalised, int width, int height,
+                                  bool y_up) {
   const double ny = y_up ? -normalised.y() : normalised.y();
   return {0.5 * (normalised.x() + 1.0) * (width - 1), 0.5 * (ny + 1.0) * (height - 1)};
 }

@@ -23,6 +23,7 @@ struct MasterWorkspace {
 
 /// Thesis appendix A.3, with pixel centres: normalised [-1, 1]² onto u in [0, W-1] and v in
 /// [0, H-1]. With `y_up`, +1 in y is the top row (v = 0): moving the hand up moves the pointer up.
-Eigen::Vector2d NormalisedToPixel(const Eigen::Vector2d& normalised, int width, int height, bool y_up);
+Eigen::Vector2d NormalisedToPixel(const Eigen::Vector2d& normalised, int width, int height,
+                                  bool y_up);
 
 }  // namespace keepout

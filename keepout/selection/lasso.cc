@@ -8,7 +8,8 @@
 
 namespace keepout {
 
-std::vector<Eigen::Vector2d> DeduplicateLassoVertices(const std::vector<Eigen::Vector2d>& vertices) {
+std::vector<Eigen::Vector2d> DeduplicateLassoVertices(
+    const std::vector<Eigen::Vector2d>& vertices) {
   std::vector<Eigen::Vector2d> out;
   out.reserve(vertices.size());
   for (const Eigen::Vector2d& v : vertices) {

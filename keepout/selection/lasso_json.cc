@@ -1,8 +1,9 @@
 #include "keepout/selection/lasso_json.h"
 
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -49,7 +50,8 @@ std::string FormatLassoJson(const Lasso& lasso) {
   out.precision(17);
   out << "{\"vertices\": [";
   for (std::size_t i = 0; i < lasso.size(); ++i) {
-    out << (i ? ", " : "") << "[" << lasso.vertices()[i].x() << ", " << lasso.vertices()[i].y() << "]";
+    out << (i ? ", " : "") << "[" << lasso.vertices()[i].x() << ", " << lasso.vertices()[i].y()
+        << "]";
   }
   out << "]}\n";
   return out.str();

@@ -17,8 +17,8 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
   // The margin keeps rounding (in PNPOLY's intercept and in a point's cell index) far from
   // mattering: a cell is only trusted when no edge comes within `margin` of it. It grows with the
   // coordinates' magnitude, so that double rounding stays negligible for any finite lasso.
-  const double scale =
-      std::max({1.0, lasso.min_corner().cwiseAbs().maxCoeff(), lasso.max_corner().cwiseAbs().maxCoeff()});
+  const double scale = std::max(
+      {1.0, lasso.min_corner().cwiseAbs().maxCoeff(), lasso.max_corner().cwiseAbs().maxCoeff()});
   const double margin = 1e-3 + 1e-9 * scale;
   bound_u0_ = lasso.min_corner().x() - margin;
   bound_u1_ = lasso.max_corner().x() + margin;
@@ -28,7 +28,8 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
   // Grid: the image pixels whose cells meet the widened bounding box. Compare in double before
   // converting, so that a huge lasso cannot overflow an int.
   auto first_cell = [](double coordinate, int size) {
-    return static_cast<int>(std::clamp(std::floor(coordinate + 0.5), 0.0, static_cast<double>(size)));
+    return static_cast<int>(
+        std::clamp(std::floor(coordinate + 0.5), 0.0, static_cast<double>(size)));
   };
   auto last_cell = [](double coordinate, int size) {
     return static_cast<int>(std::clamp(std::floor(coordinate + 0.5), -1.0, size - 1.0));
@@ -90,7 +91,8 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
     intercepts.clear();
     for (std::uint32_t k = row_offsets_[r]; k < row_offsets_[r + 1]; ++k) {
       const Edge& e = edges_[row_edges_[k]];
-      if ((e.vi > v) != (e.vj > v)) intercepts.push_back((e.uj - e.ui) * (v - e.vi) / (e.vj - e.vi) + e.ui);
+      if ((e.vi > v) != (e.vj > v))
+        intercepts.push_back((e.uj - e.ui) * (v - e.vi) / (e.vj - e.vi) + e.ui);
     }
     std::sort(intercepts.begin(), intercepts.end());
     // Centres c with exactly k intercepts <= c lie in [x_{k-1}, x_k); inside iff (m - k) is odd.

@@ -39,9 +39,7 @@ class LassoRaster {
   int cols() const { return cols_; }
   int rows() const { return rows_; }
   /// Cell at grid coordinates (0 <= col < cols, 0 <= row < rows).
-  Cell cell(int col, int row) const {
-    return static_cast<Cell>(cells_[Index(col, row)]);
-  }
+  Cell cell(int col, int row) const { return static_cast<Cell>(cells_[Index(col, row)]); }
   /// The cells of grid row `row`, columns 0 .. cols - 1.
   const std::uint8_t* row_cells(int row) const { return cells_.data() + Index(0, row); }
   /// Number of cells of each kind, for statistics and tests.
@@ -74,7 +72,9 @@ class LassoRaster {
     double u0, v0, max_col, max_row;
     std::size_t stride;
   };
-  RingFrame ring_frame() const { return {ring_u0_, ring_v0_, ring_max_col_, ring_max_row_, stride_}; }
+  RingFrame ring_frame() const {
+    return {ring_u0_, ring_v0_, ring_max_col_, ring_max_row_, stride_};
+  }
   std::size_t outside_index() const { return outside_index_; }
   Cell CellAt(std::size_t index) const {
     return static_cast<Cell>((packed_[index >> 2] >> ((index & 3) << 1)) & 3);
@@ -130,7 +130,8 @@ class LassoRaster {
   std::vector<std::uint8_t> packed_;
   std::size_t outside_index_ = 0;  // one cell past the ring, always kOutside
   void Pack();
-  std::vector<std::uint32_t> row_offsets_;  // CSR: edges of grid row r are row_edges_[off[r], off[r+1])
+  // CSR: the edges of grid row r are row_edges_[row_offsets_[r], row_offsets_[r + 1]).
+  std::vector<std::uint32_t> row_offsets_;
   std::vector<std::uint32_t> row_edges_;
   // The lasso's bounding box, widened by the margin: outside it no edge can toggle.
   double bound_u0_, bound_u1_, bound_v0_, bound_v1_;

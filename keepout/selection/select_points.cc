@@ -88,15 +88,17 @@ std::size_t CountValidPoints(const Eigen::Vector3f* __restrict points, std::size
   return valid;
 }
 
-std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t begin, std::size_t end) {
+std::size_t CountValid(const std::vector<Eigen::Vector3f>& points, std::size_t begin,
+                       std::size_t end) {
   return end > begin ? CountValidPoints(points.data() + begin, end - begin) : 0;
 }
 
 // A grid row, pass 1 (vectorised): each cell's code, or kOutside where the point is invalid.
 // Returns the number of valid points.
 KEEPOUT_VECTOR_CLONES
-std::uint32_t EffectiveCodes(const Eigen::Vector3f* __restrict points, const std::uint8_t* __restrict cells,
-                             std::uint32_t count, std::uint8_t* __restrict codes) {
+std::uint32_t EffectiveCodes(const Eigen::Vector3f* __restrict points,
+                             const std::uint8_t* __restrict cells, std::uint32_t count,
+                             std::uint8_t* __restrict codes) {
   std::uint32_t valid = 0;
   for (std::uint32_t j = 0; j < count; ++j) {
     const bool ok = IsValidCameraPoint(points[j]);
@@ -133,34 +135,41 @@ std::size_t AppendCodes(const std::uint8_t* codes, std::uint32_t count, std::uin
 // GCC 12's own AVX-512 header trips -Wmaybe-uninitialized (its _mm512_undefined_epi32 idiom).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 template <typename Exact>
-__attribute__((target("avx512f")))
-std::size_t AppendCodesAvx512(const std::uint8_t* codes, std::uint32_t count, std::uint32_t first,
-                              const Exact& exact, std::uint32_t* out) {
+__attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint8_t* codes,
+                                                                 std::uint32_t count,
+                                                                 std::uint32_t first,
+                                                                 const Exact& exact,
+                                                                 std::uint32_t* out) {
   const __m512i one = _mm512_set1_epi32(1), two = _mm512_set1_epi32(2);
   const __m512i lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   std::size_t n = 0;
   std::uint32_t j = 0;
   for (; j + 16 <= count; j += 16) {
-    const __m512i code = _mm512_cvtepu8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(codes + j)));
+    const __m512i code =
+        _mm512_cvtepu8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(codes + j)));
     if (_mm512_cmpeq_epi32_mask(code, two) != 0) [[unlikely]] {
-      n += AppendCodes(codes + j, 16, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
+      n += AppendCodes(
+          codes + j, 16, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
       continue;
     }
     const __mmask16 inside = _mm512_cmpeq_epi32_mask(code, one);
-    _mm512_mask_compressstoreu_epi32(out + n, inside, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(first + j)), lanes));
+    _mm512_mask_compressstoreu_epi32(
+        out + n, inside, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(first + j)), lanes));
     n += static_cast<std::size_t>(__builtin_popcount(inside));
   }
-  return n + AppendCodes(codes + j, count - j, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
+  return n + AppendCodes(
+                 codes + j, count - j, first + j, [&](std::uint32_t k) { return exact(j + k); },
+                 out + n);
 }
 #pragma GCC diagnostic pop
 #endif
 
 // Grid rows [row_begin, row_end): selected indices to `out`, their count returned; the valid
 // points of those image rows (grid columns and the rest of the row) added to *valid.
-[[gnu::noinline]] std::size_t SelectPixelGridRows(const PointCloud& cloud, const LassoRaster& raster,
-                                                  bool vector_lookup, std::size_t row_begin,
-                                                  std::size_t row_end, std::uint32_t* out,
-                                                  std::size_t* valid_out) {
+[[gnu::noinline]] std::size_t SelectPixelGridRows(const PointCloud& cloud,
+                                                  const LassoRaster& raster, bool vector_lookup,
+                                                  std::size_t row_begin, std::size_t row_end,
+                                                  std::uint32_t* out, std::size_t* valid_out) {
   const std::size_t width = cloud.width;
   const std::uint32_t cols = static_cast<std::uint32_t>(raster.cols());
   const std::size_t col0 = static_cast<std::size_t>(raster.col0());
@@ -181,7 +190,8 @@ std::size_t AppendCodesAvx512(const std::uint8_t* codes, std::uint32_t count, st
     const std::size_t base = row_start + col0;
     valid += EffectiveCodes(cloud.points.data() + base, raster.row_cells(row), cols, codes.data());
     const auto exact = [&](std::uint32_t col) {
-      return raster.ContainsInRow(row, static_cast<double>(col0 + col), static_cast<double>(image_row));
+      return raster.ContainsInRow(row, static_cast<double>(col0 + col),
+                                  static_cast<double>(image_row));
     };
     const std::uint32_t first = static_cast<std::uint32_t>(base);
 #if defined(__x86_64__)
@@ -198,8 +208,8 @@ std::size_t AppendCodesAvx512(const std::uint8_t* codes, std::uint32_t count, st
 
 // Organised cloud of the camera's size: pixel (col, row), no projection. Only grid rows are
 // classified; image rows above the grid are counted by the first part, rows below by the last.
-void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool vector_lookup, int threads,
-                     std::uint32_t* scratch, std::vector<Part>* parts) {
+void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool vector_lookup,
+                     int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
   const std::size_t width = cloud.width;
   const std::size_t grid_rows = static_cast<std::size_t>(raster.rows());
   const std::size_t row0 = static_cast<std::size_t>(raster.row0());
@@ -207,9 +217,11 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool ve
     Part& part = (*parts)[p];
     part.valid = 0;
     if (p == 0) part.valid += CountValid(cloud.points, 0, row0 * width);
-    if (p == threads - 1) part.valid += CountValid(cloud.points, (row0 + grid_rows) * width, cloud.size());
+    if (p == threads - 1)
+      part.valid += CountValid(cloud.points, (row0 + grid_rows) * width, cloud.size());
     part.indices = scratch + row_begin * static_cast<std::size_t>(raster.cols());
-    part.selected = SelectPixelGridRows(cloud, raster, vector_lookup, row_begin, row_end, part.indices, &part.valid);
+    part.selected = SelectPixelGridRows(cloud, raster, vector_lookup, row_begin, row_end,
+                                        part.indices, &part.valid);
   });
 }
 
@@ -227,7 +239,8 @@ KEEPOUT_VECTOR_CLONES
 std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_t count,
                           const PinholeProjector& project, const LassoRaster::RingFrame& frame,
                           std::uint32_t outside_index, std::uint32_t* __restrict cell) {
-  const double fx = project.fx, fy = project.fy, cx = project.cx, cy = project.cy, skew = project.skew;
+  const double fx = project.fx, fy = project.fy, cx = project.cx, cy = project.cy,
+               skew = project.skew;
   const double u0 = frame.u0, v0 = frame.v0, max_col = frame.max_col, max_row = frame.max_row;
   const std::uint32_t stride = static_cast<std::uint32_t>(frame.stride);
   std::uint32_t valid = 0;
@@ -256,7 +269,8 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
 }
 
 // The codes of `count` ring cells, portable.
-void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count, std::uint8_t* codes) {
+void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count,
+                  std::uint8_t* codes) {
   for (std::uint32_t j = 0; j < count; ++j) codes[j] = raster.CellAt(cell[j]);
 }
 
@@ -265,9 +279,10 @@ void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uin
 // shift its 2 bits down.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 header, as above
-__attribute__((target("avx512f")))
-void CodesOfCellsAvx512(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count,
-                        std::uint8_t* codes) {
+__attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& raster,
+                                                           const std::uint32_t* cell,
+                                                           std::uint32_t count,
+                                                           std::uint8_t* codes) {
   const __m512i three = _mm512_set1_epi32(3), fifteen = _mm512_set1_epi32(15);
   const void* words = raster.packed_words();
   std::uint32_t j = 0;
@@ -283,10 +298,11 @@ void CodesOfCellsAvx512(const LassoRaster& raster, const std::uint32_t* cell, st
 #pragma GCC diagnostic pop
 #endif
 
-[[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud, const CameraModel& camera,
+[[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud,
+                                                     const CameraModel& camera,
                                                      const LassoRaster& raster, bool vector_lookup,
-                                                     std::size_t begin, std::size_t end, std::uint32_t* out,
-                                                     std::size_t* valid_out) {
+                                                     std::size_t begin, std::size_t end,
+                                                     std::uint32_t* out, std::size_t* valid_out) {
   const PinholeProjector project(camera);
   const LassoRaster::RingFrame frame = raster.ring_frame();
   const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
@@ -324,7 +340,8 @@ void CodesOfCellsAvx512(const LassoRaster& raster, const std::uint32_t* cell, st
   return n;
 }
 
-[[gnu::noinline]] std::size_t SelectProjectedDistorted(const PointCloud& cloud, const CameraModel& camera,
+[[gnu::noinline]] std::size_t SelectProjectedDistorted(const PointCloud& cloud,
+                                                       const CameraModel& camera,
                                                        const LassoRaster& raster, std::size_t begin,
                                                        std::size_t end, std::uint32_t* out,
                                                        std::size_t* valid_out) {
@@ -341,15 +358,16 @@ void CodesOfCellsAvx512(const LassoRaster& raster, const std::uint32_t* cell, st
 }
 
 void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
-                     bool vector_lookup, int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
+                     bool vector_lookup, int threads, std::uint32_t* scratch,
+                     std::vector<Part>* parts) {
   const bool distorted = camera.HasDistortion();
   ForEachPart(threads, cloud.size(), [&](int p, std::size_t begin, std::size_t end) {
     Part& part = (*parts)[p];
     part.indices = scratch + begin;
     part.selected = distorted ? SelectProjectedDistorted(cloud, camera, raster, begin, end,
                                                          part.indices, &part.valid)
-                              : SelectProjectedPinhole(cloud, camera, raster, vector_lookup, begin, end,
-                                                       part.indices, &part.valid);
+                              : SelectProjectedPinhole(cloud, camera, raster, vector_lookup, begin,
+                                                       end, part.indices, &part.valid);
   });
 }
 
@@ -391,7 +409,8 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
                      " points; selection supports fewer than 2^32");
   }
   const Eigen::Vector2d lo = lasso.min_corner().cwiseMax(Eigen::Vector2d(-0.5, -0.5));
-  const Eigen::Vector2d hi = lasso.max_corner().cwiseMin(Eigen::Vector2d(camera.width - 0.5, camera.height - 0.5));
+  const Eigen::Vector2d hi =
+      lasso.max_corner().cwiseMin(Eigen::Vector2d(camera.width - 0.5, camera.height - 0.5));
   if (!(lo.x() <= hi.x() && lo.y() <= hi.y())) {
     std::ostringstream s;
     s << "lasso lies entirely outside the " << camera.width << "x" << camera.height
@@ -406,7 +425,8 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
   const double raster_cells = (hi.x() - lo.x() + 1) * (hi.y() - lo.y() + 1);
 
   SelectionResult result;
-  if (!pixel_grid && static_cast<double>(cloud.size()) * static_cast<double>(lasso.size()) < raster_cells / 4) {
+  if (!pixel_grid &&
+      static_cast<double>(cloud.size()) * static_cast<double>(lasso.size()) < raster_cells / 4) {
     result = SelectDirect(cloud, camera, lasso, pixel_grid);
   } else {
     const LassoRaster raster(lasso, camera.width, camera.height);
@@ -414,7 +434,8 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
     std::unique_ptr<std::uint32_t[]> scratch;  // uninitialised: only written regions are read
     if (pixel_grid) {
       const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
-      const int threads = std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
+      const int threads =
+          std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
       parts.resize(static_cast<std::size_t>(threads));
       scratch.reset(new std::uint32_t[cells]);
       SelectPixelGrid(cloud, raster, options.vector_lookup, threads, scratch.get(), &parts);
@@ -429,7 +450,7 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
   }
   result.points = cloud.size();
   result.path = pixel_grid ? SelectionPath::kPixelGrid : SelectionPath::kProjected;
-  result.outcome = result.valid == 0         ? SelectionOutcome::kNoValidPoints
+  result.outcome = result.valid == 0        ? SelectionOutcome::kNoValidPoints
                    : result.indices.empty() ? SelectionOutcome::kNothingInside
                                             : SelectionOutcome::kSelected;
   return result;

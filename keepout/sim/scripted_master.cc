@@ -12,8 +12,9 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
                                                  ScriptSummary* summary) {
   const MasterWorkspace& w = config.workspace;
   // Metres of hand per pixel of pointer, per axis (the inverse of the pointer's gain).
-  const Eigen::Vector2d m_per_px((w.x_max_m - w.x_min_m) / (config.image_width - 1),
-                                 (config.y_up ? -1.0 : 1.0) * (w.y_max_m - w.y_min_m) / (config.image_height - 1));
+  const Eigen::Vector2d m_per_px(
+      (w.x_max_m - w.x_min_m) / (config.image_width - 1),
+      (config.y_up ? -1.0 : 1.0) * (w.y_max_m - w.y_min_m) / (config.image_height - 1));
   // The absolute map's inverse for the first vertex.
   const Eigen::Vector2d& first = outline_px.front();
   const double nx = 2.0 * first.x() / (config.image_width - 1) - 1.0;
@@ -32,7 +33,8 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
     const double a = 2 * std::numbers::pi * script.tremor_hz * t;
     MasterSample s;
     s.time_s = t;
-    s.p_M = hand + script.tremor_amplitude_m * Eigen::Vector3d(std::sin(a + phase_x), std::sin(1.07 * a + phase_y), 0.0);
+    s.p_M = hand + script.tremor_amplitude_m *
+                       Eigen::Vector3d(std::sin(a + phase_x), std::sin(1.07 * a + phase_y), 0.0);
     s.gripper_rad = gripper;
     s.clutch = clutch;
     samples.push_back(s);
@@ -67,7 +69,8 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
       walked += length / steps;
       if (!repositioned && walked >= 0.5 * perimeter) {
         // Clutch, bring the hand a third of the way back to the workspace centre, release.
-        const Eigen::Vector3d centre(0.5 * (w.x_min_m + w.x_max_m), 0.5 * (w.y_min_m + w.y_max_m), 0.0);
+        const Eigen::Vector3d centre(0.5 * (w.x_min_m + w.x_max_m), 0.5 * (w.y_min_m + w.y_max_m),
+                                     0.0);
         const Eigen::Vector3d start = hand;
         const int clutch_steps = static_cast<int>(0.4 / dt);
         for (int c = 1; c <= clutch_steps; ++c) {

@@ -11,8 +11,8 @@ namespace keepout {
 
 /// How the simulated surgeon's hand moves while drawing.
 struct MasterScript {
-  double sample_rate_hz = 100.0;   ///< the dVRK publishes master poses at 100 Hz by default
-  double speed_px_per_s = 250.0;   ///< pointer speed along the outline
+  double sample_rate_hz = 100.0;       ///< the dVRK publishes master poses at 100 Hz by default
+  double speed_px_per_s = 250.0;       ///< pointer speed along the outline
   double tremor_amplitude_m = 0.0001;  ///< physiological tremor, about 0.1 mm at 8–12 Hz
   double tremor_hz = 10.0;
   bool reposition_halfway = true;  ///< clutch and move the hand back halfway, as surgeons do

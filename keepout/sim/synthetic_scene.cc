@@ -21,9 +21,10 @@ PointCloud RenderTissueSurface(const CameraModel& camera, const TissueSurface& s
       }
       const double r2 = ((col - cu) * (col - cu) + (row - cv) * (row - cv)) /
                         (surface.dome_radius_px * surface.dome_radius_px);
-      const double depth = surface.base_depth_m +
-                           surface.wave_amplitude_m * std::sin(col * 0.021) * std::cos(row * 0.017) -
-                           surface.dome_height_m * std::exp(-r2);
+      const double depth =
+          surface.base_depth_m +
+          surface.wave_amplitude_m * std::sin(col * 0.021) * std::cos(row * 0.017) -
+          surface.dome_height_m * std::exp(-r2);
       points.emplace_back((*ray * depth).cast<float>());
     }
   }
@@ -45,8 +46,8 @@ PointCloud RandomViewCloud(const CameraModel& camera, std::size_t count, double 
   return PointCloud::Unorganized(std::move(points));
 }
 
-std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, const Eigen::Vector2d& centre, double r_min,
-                                           double r_max, std::uint32_t seed) {
+std::vector<Eigen::Vector2d> HandDrawnLoop(int vertices, const Eigen::Vector2d& centre,
+                                           double r_min, double r_max, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> phase(0, 2 * std::numbers::pi), weight(0.3, 1.0);
   constexpr int kHarmonics = 5;

@@ -39,7 +39,8 @@ void ExpectMatchesOpenCv(const CameraModel& camera) {
 }
 
 TEST(CameraModelTest, PlumbBobMatchesOpenCv) {
-  ExpectMatchesOpenCv(Distorted(DistortionModel::kPlumbBob, {-0.28, 0.09, 0.0012, -0.0007, -0.015}));
+  ExpectMatchesOpenCv(
+      Distorted(DistortionModel::kPlumbBob, {-0.28, 0.09, 0.0012, -0.0007, -0.015}));
 }
 
 TEST(CameraModelTest, RationalPolynomialMatchesOpenCv) {

@@ -13,7 +13,8 @@ namespace {
 namespace fs = std::filesystem;
 
 CameraModel Sample() {
-  CameraModel camera = CameraModel::Pinhole(1280, 1024, 1012.3456789012345, 1011.1, 640.25, 511.75, 0.5);
+  CameraModel camera =
+      CameraModel::Pinhole(1280, 1024, 1012.3456789012345, 1011.1, 640.25, 511.75, 0.5);
   camera.name = "left";
   camera.distortion_model = DistortionModel::kPlumbBob;
   camera.distortion = {-0.1234567890123, 0.0456, 0.00012, -0.00034, 0.0101};
@@ -108,8 +109,9 @@ TEST(CameraYamlTest, MalformedRosFilesNameTheField) {
   ExpectRosError(Replace(s, "data: [423.0, 0.0, 320.5, 0.0, 421.5, 240.5, 0.0, 0.0, 1.0]",
                          "data: [423.0, 0.0, 320.5, 0.0, 421.5, 240.5, 0.0, 0.0]"),
                  "camera_matrix");
-  ExpectRosError(Replace(s, "0.0, 421.5, 240.5, 0.0, 0.0, 1.0]", "0.0, 421.5, 240.5, 0.0, 0.0, 2.0]"),
-                 "camera_matrix");
+  ExpectRosError(
+      Replace(s, "0.0, 421.5, 240.5, 0.0, 0.0, 1.0]", "0.0, 421.5, 240.5, 0.0, 0.0, 2.0]"),
+      "camera_matrix");
   ExpectRosError(Replace(s, "data: [423.0,", "data: [-423.0,"), "camera_matrix");
   ExpectRosError(Replace(s, "distortion_model: plumb_bob", "distortion_model: equidistant"),
                  "distortion_model");

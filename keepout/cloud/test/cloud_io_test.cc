@@ -16,7 +16,8 @@ namespace {
 namespace fs = std::filesystem;
 
 bool SameFloat(float a, float b) {
-  return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b) || (std::isnan(a) && std::isnan(b));
+  return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b) ||
+         (std::isnan(a) && std::isnan(b));
 }
 
 void ExpectSameCloud(const PointCloud& a, const PointCloud& b) {
@@ -27,7 +28,8 @@ void ExpectSameCloud(const PointCloud& a, const PointCloud& b) {
   ASSERT_EQ(a.has_colors(), b.has_colors());
   for (std::size_t i = 0; i < a.size(); ++i) {
     for (int k = 0; k < 3; ++k) {
-      ASSERT_TRUE(SameFloat(a.points[i][k], b.points[i][k])) << "point " << i << ": " << a.points[i][k] << " vs " << b.points[i][k];
+      ASSERT_TRUE(SameFloat(a.points[i][k], b.points[i][k]))
+          << "point " << i << ": " << a.points[i][k] << " vs " << b.points[i][k];
       if (a.has_normals()) {
         ASSERT_TRUE(SameFloat(a.normals[i][k], b.normals[i][k])) << "normal " << i;
       }
@@ -49,8 +51,12 @@ PointCloud RandomOrganisedCloud(std::size_t width, std::size_t height, bool norm
     Eigen::Vector3f p(value(rng), value(rng), 0.05f + value(rng) * value(rng));
     if (pick(rng) < 0.1f) p.setConstant(NAN);
     cloud.points.push_back(p);
-    if (normals) cloud.normals.push_back(Eigen::Vector3f(value(rng), value(rng), value(rng)).normalized());
-    if (colours) cloud.colors.push_back({static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng))});
+    if (normals)
+      cloud.normals.push_back(Eigen::Vector3f(value(rng), value(rng), value(rng)).normalized());
+    if (colours)
+      cloud.colors.push_back({static_cast<std::uint8_t>(byte(rng)),
+                              static_cast<std::uint8_t>(byte(rng)),
+                              static_cast<std::uint8_t>(byte(rng))});
   }
   return cloud;
 }
@@ -142,14 +148,26 @@ std::string LzfLiterals(const std::string& raw) {
 
 TEST(CloudIoTest, LzfBackReferences) {
   // "abc", then a back reference of length 6 at distance 3: ctrl = (6 - 2) << 5, distance - 1 = 2.
-  const std::string compressed = std::string("\x02" "abc", 4) + std::string("\x80\x02", 2);
+  const std::string compressed = std::string(
+                                     "\x02"
+                                     "abc",
+                                     4) +
+                                 std::string("\x80\x02", 2);
   EXPECT_EQ(LzfDecompress(compressed, 9), "abcabcabc");
   // A long reference (length byte): 7 + 3 + 2 = 12 copies of 'z'.
   const std::string long_ref = std::string("\x00z", 2) + std::string("\xE0\x03\x00", 3);
   EXPECT_EQ(LzfDecompress(long_ref, 13), std::string(13, 'z'));
-  EXPECT_THROW(LzfDecompress(std::string("\x80\x05", 2), 4), InputError);   // before the start
-  EXPECT_THROW(LzfDecompress(std::string("\x05" "ab", 3), 6), InputError);  // truncated literal
-  EXPECT_THROW(LzfDecompress(std::string("\x01" "ab", 3), 5), InputError);  // too short
+  EXPECT_THROW(LzfDecompress(std::string("\x80\x05", 2), 4), InputError);  // before the start
+  EXPECT_THROW(LzfDecompress(std::string("\x05"
+                                         "ab",
+                                         3),
+                             6),
+               InputError);  // truncated literal
+  EXPECT_THROW(LzfDecompress(std::string("\x01"
+                                         "ab",
+                                         3),
+                             5),
+               InputError);  // too short
 }
 
 TEST(CloudIoTest, ReadsBinaryCompressedPcd) {
@@ -174,7 +192,8 @@ TEST(CloudIoTest, ReadsBinaryCompressedPcd) {
       "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z normal_x normal_y normal_z rgb\nSIZE 4 4 4 4 4 4 4\n"
       "TYPE F F F F F F F\nCOUNT 1 1 1 1 1 1 1\nWIDTH 12\nHEIGHT 5\nVIEWPOINT 0 0 0 1 0 0 0\n"
       "POINTS 60\nDATA binary_compressed\n";
-  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(compressed.size()), static_cast<std::uint32_t>(raw.size())};
+  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(compressed.size()),
+                                  static_cast<std::uint32_t>(raw.size())};
   bytes.append(reinterpret_cast<const char*>(sizes), 8);
   bytes += compressed;
   ExpectSameCloud(ParsePcd(bytes), cloud);
@@ -191,29 +210,46 @@ void ExpectError(Parse parse, const std::string& bytes, const std::string& words
 }
 
 TEST(CloudIoTest, MalformedPlyFilesSayWhat) {
-  const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float "
+      "z\nend_header\n";
   ExpectError(ParsePly, "plx\n", "not a PLY");
   ExpectError(ParsePly, "ply\nformat utf8 1.0\nend_header\n", "unknown format");
   ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 2\n", "end_header");
   ExpectError(ParsePly, head + "1 2 3\n4 5\n", "truncated");
   ExpectError(ParsePly, head + "1 2 3\n4 five 6\n", "vertex 1, property y: 'five' is not a number");
-  ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "no x, y and z");
-  ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 1\nproperty vec3 x\nend_header\n", "unknown property type");
+  ExpectError(ParsePly,
+              "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n",
+              "no x, y and z");
+  ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 1\nproperty vec3 x\nend_header\n",
+              "unknown property type");
   // A huge declared count in a tiny binary file is caught before anything is allocated.
-  ExpectError(ParsePly, "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234", "truncated");
+  ExpectError(ParsePly,
+              "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float "
+              "x\nproperty float y\nproperty float z\nend_header\n1234",
+              "truncated");
 }
 
 TEST(CloudIoTest, MalformedPcdFilesSayWhat) {
-  const std::string ok = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n";
+  const std::string ok =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS "
+      "2\nDATA ascii\n";
   EXPECT_EQ(ParsePcd(ok + "1 2 3\n4 5 6\n").size(), 2u);
-  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "disagree");
-  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 2\nPOINTS 3\nDATA ascii\n", "POINTS = 3");
-  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n", "field z has TYPE F with SIZE 2");
+  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
+              "disagree");
+  ExpectError(ParsePcd,
+              "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 2\nPOINTS 3\nDATA ascii\n",
+              "POINTS = 3");
+  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
+              "field z has TYPE F with SIZE 2");
   ExpectError(ParsePcd, ok + "1 2 3\n", "truncated");
   ExpectError(ParsePcd, ok + "1 2 3\n4 x 6\n", "point 1, field y");
-  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nDATA binary\n0123456789", "truncated");
-  ExpectError(ParsePcd, "FIELDS a b\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n", "no x, y and z");
-  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA lzma\n", "unknown data type");
+  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nDATA binary\n0123456789",
+              "truncated");
+  ExpectError(ParsePcd, "FIELDS a b\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n",
+              "no x, y and z");
+  ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA lzma\n",
+              "unknown data type");
   const char sizes_and_bad_data[] = "\x05\x00\x00\x00\x0c\x00\x00\x00\x20\x01\x02\x03\x04";
   ExpectError(ParsePcd,
               "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n" +

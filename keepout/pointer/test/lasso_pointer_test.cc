@@ -84,7 +84,11 @@ TEST(LassoPointerTest, ClutchFreezesThePointerWhileTheHandRepositions) {
   pointer.Update(Sample(0.0, {-0.06, 0.065, 0}));
   const V2 before = pointer.Update(Sample(0.1, {-0.05, 0.07, 0})).pixel;
   for (int i = 0; i < 20; ++i) {
-    EXPECT_EQ(pointer.Update(Sample(0.2 + 0.01 * i, {-0.05 - 0.005 * i, 0.07 - 0.003 * i, 0.01}, 1.0, true)).pixel, before);
+    EXPECT_EQ(
+        pointer
+            .Update(Sample(0.2 + 0.01 * i, {-0.05 - 0.005 * i, 0.07 - 0.003 * i, 0.01}, 1.0, true))
+            .pixel,
+        before);
   }
   // Released: relative motion from where it froze, no jump to the hand's absolute position.
   const V3 hand = {-0.05 - 0.005 * 19, 0.07 - 0.003 * 19, 0.01};
@@ -117,15 +121,18 @@ TEST(LassoPointerTest, DrawsAClosedLassoWithSpacedVertices) {
   const V3 centre(-0.06, 0.065, 0);
   const double radius = 0.03;
   pointer.Update(Sample(0, centre + V3(radius, 0, 0)));
-  EXPECT_EQ(pointer.Update(Sample(0.01, centre + V3(radius, 0, 0), 0.1)).event, PointerEvent::kStrokeStarted);
+  EXPECT_EQ(pointer.Update(Sample(0.01, centre + V3(radius, 0, 0), 0.1)).event,
+            PointerEvent::kStrokeStarted);
   EXPECT_TRUE(pointer.drawing());
   for (int i = 1; i <= 400; ++i) {
     const double a = 2 * std::numbers::pi * i / 400.0;
-    const PointerUpdate u = pointer.Update(Sample(0.01 + 0.005 * i, centre + radius * V3(std::cos(a), std::sin(a), 0), 0.1));
+    const PointerUpdate u = pointer.Update(
+        Sample(0.01 + 0.005 * i, centre + radius * V3(std::cos(a), std::sin(a), 0), 0.1));
     EXPECT_TRUE(u.drawing);
   }
   const std::vector<V2> stroke = pointer.stroke();
-  for (std::size_t i = 1; i < stroke.size(); ++i) EXPECT_GE((stroke[i] - stroke[i - 1]).norm(), 3.0 - 1e-9);
+  for (std::size_t i = 1; i < stroke.size(); ++i)
+    EXPECT_GE((stroke[i] - stroke[i - 1]).norm(), 3.0 - 1e-9);
   const PointerUpdate done = pointer.Update(Sample(3, centre + V3(radius, 0, 0), 0.9));
   ASSERT_EQ(done.event, PointerEvent::kLassoClosed) << done.reason;
   EXPECT_FALSE(done.drawing);
@@ -134,8 +141,10 @@ TEST(LassoPointerTest, DrawsAClosedLassoWithSpacedVertices) {
   // (639 px over 0.32 m in x, 479 px over 0.19 m in y). Every vertex lies on it, and the lasso
   // encloses about its area, pi rx ry.
   const V2 c = AbsolutePixel(config, centre);
-  const double rx = radius * (config.image_width - 1) / 0.32, ry = radius * (config.image_height - 1) / 0.19;
-  EXPECT_NEAR(Lasso::FanArea(done.lasso->vertices()), std::numbers::pi * rx * ry, 0.02 * std::numbers::pi * rx * ry);
+  const double rx = radius * (config.image_width - 1) / 0.32,
+               ry = radius * (config.image_height - 1) / 0.19;
+  EXPECT_NEAR(Lasso::FanArea(done.lasso->vertices()), std::numbers::pi * rx * ry,
+              0.02 * std::numbers::pi * rx * ry);
   for (const V2& v : done.lasso->vertices()) {
     EXPECT_NEAR(std::hypot((v.x() - c.x()) / rx, (v.y() - c.y()) / ry), 1.0, 1e-6);
   }
@@ -150,7 +159,8 @@ TEST(LassoPointerTest, DegenerateStrokesAreRejectedWithAReason) {
   EXPECT_NE(u.reason.find("distinct vertices"), std::string::npos) << u.reason;
 
   pointer.Update(Sample(0.3, {-0.06, 0.065, 0}, 0.1));  // a straight line
-  for (int i = 1; i <= 20; ++i) pointer.Update(Sample(0.3 + 0.01 * i, {-0.06 + 0.002 * i, 0.065, 0}, 0.1));
+  for (int i = 1; i <= 20; ++i)
+    pointer.Update(Sample(0.3 + 0.01 * i, {-0.06 + 0.002 * i, 0.065, 0}, 0.1));
   u = pointer.Update(Sample(1.0, {-0.02, 0.065, 0}, 0.9));
   EXPECT_EQ(u.event, PointerEvent::kLassoRejected);
   EXPECT_NE(u.reason.find("almost no area"), std::string::npos) << u.reason;

@@ -13,8 +13,9 @@
 namespace keepout::testing {
 
 /// A concave star: n vertices at sorted angles, radii in [r_min, r_max].
-inline std::vector<Eigen::Vector2d> StarLasso(std::mt19937& rng, int n, const Eigen::Vector2d& centre,
-                                              double r_min, double r_max) {
+inline std::vector<Eigen::Vector2d> StarLasso(std::mt19937& rng, int n,
+                                              const Eigen::Vector2d& centre, double r_min,
+                                              double r_max) {
   std::uniform_real_distribution<double> angle(0, 2 * std::numbers::pi), radius(r_min, r_max);
   std::vector<double> angles(static_cast<std::size_t>(n));
   for (double& a : angles) a = angle(rng);
@@ -28,8 +29,8 @@ inline std::vector<Eigen::Vector2d> StarLasso(std::mt19937& rng, int n, const Ei
 }
 
 /// Spikes: alternating tiny and large radii, so that thin slivers reach far out.
-inline std::vector<Eigen::Vector2d> SpikyLasso(std::mt19937& rng, int n, const Eigen::Vector2d& centre,
-                                               double r_max) {
+inline std::vector<Eigen::Vector2d> SpikyLasso(std::mt19937& rng, int n,
+                                               const Eigen::Vector2d& centre, double r_max) {
   std::uniform_real_distribution<double> jitter(0.9, 1.0), tiny(0.02, 0.1);
   std::vector<Eigen::Vector2d> out;
   for (int i = 0; i < n; ++i) {
@@ -41,7 +42,8 @@ inline std::vector<Eigen::Vector2d> SpikyLasso(std::mt19937& rng, int n, const E
 }
 
 /// Random vertices in a box in random order: a self-intersecting scribble.
-inline std::vector<Eigen::Vector2d> ScribbleLasso(std::mt19937& rng, int n, const Eigen::Vector2d& lo,
+inline std::vector<Eigen::Vector2d> ScribbleLasso(std::mt19937& rng, int n,
+                                                  const Eigen::Vector2d& lo,
                                                   const Eigen::Vector2d& hi) {
   std::uniform_real_distribution<double> u(lo.x(), hi.x()), v(lo.y(), hi.y());
   std::vector<Eigen::Vector2d> out;

@@ -8,13 +8,15 @@ namespace keepout {
 namespace {
 
 TEST(LassoJsonTest, RoundTripsExactly) {
-  const Lasso lasso = Lasso::FromVertices({{0.1, 0.2}, {100.123456789012, 3.5}, {50, 80.000000001}});
+  const Lasso lasso =
+      Lasso::FromVertices({{0.1, 0.2}, {100.123456789012, 3.5}, {50, 80.000000001}});
   const Lasso back = ParseLassoJson(FormatLassoJson(lasso));
   EXPECT_EQ(back.vertices(), lasso.vertices());
 }
 
 TEST(LassoJsonTest, ReadsTheDocumentedLayout) {
-  const Lasso lasso = ParseLassoJson(R"({"vertices": [[10, 10], [200, 15.5], [120, 300]], "note": "ignored"})");
+  const Lasso lasso =
+      ParseLassoJson(R"({"vertices": [[10, 10], [200, 15.5], [120, 300]], "note": "ignored"})");
   EXPECT_EQ(lasso.size(), 3u);
   EXPECT_EQ(lasso.vertices()[1], Eigen::Vector2d(200, 15.5));
 }

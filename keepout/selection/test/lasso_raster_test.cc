@@ -2,10 +2,10 @@
 
 #include <random>
 
+#include "lasso_generators.h"
 #include <gtest/gtest.h>
 
 #include "keepout/selection/pnpoly.h"
-#include "lasso_generators.h"
 
 namespace keepout {
 namespace {
@@ -21,7 +21,8 @@ void ExpectAgreesWithPnpoly(const Lasso& lasso, int width, int height, std::mt19
     ASSERT_EQ(raster.Contains(u, v), PnpolyContains(vs.data(), vs.size(), u, v))
         << "at (" << u << ", " << v << ") with " << vs.size() << " vertices";
   };
-  std::uniform_real_distribution<double> u(-0.2 * width, 1.2 * width), v(-0.2 * height, 1.2 * height);
+  std::uniform_real_distribution<double> u(-0.2 * width, 1.2 * width),
+      v(-0.2 * height, 1.2 * height);
   for (int i = 0; i < 20000; ++i) check(u(rng), v(rng));
   for (int r = -2; r < height + 2; r += 3) {
     for (int c = -2; c < width + 2; c += 3) check(c, r);
@@ -44,24 +45,26 @@ TEST(LassoRasterTest, StarLassosAgreeWithPnpoly) {
   std::mt19937 rng(1);
   for (int trial = 0; trial < 30; ++trial) {
     const int n = 3 + trial * 17;
-    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::StarLasso(rng, n, {320, 240}, 20, 230)), 640,
-                           480, rng);
+    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::StarLasso(rng, n, {320, 240}, 20, 230)),
+                           640, 480, rng);
   }
 }
 
 TEST(LassoRasterTest, SpikyLassosAgreeWithPnpoly) {
   std::mt19937 rng(2);
   for (int trial = 0; trial < 20; ++trial) {
-    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::SpikyLasso(rng, 40 + 20 * trial, {300, 250}, 260)),
-                           640, 480, rng);
+    ExpectAgreesWithPnpoly(
+        Lasso::FromVertices(testing::SpikyLasso(rng, 40 + 20 * trial, {300, 250}, 260)), 640, 480,
+        rng);
   }
 }
 
 TEST(LassoRasterTest, SelfIntersectingScribblesAgreeWithPnpoly) {
   std::mt19937 rng(3);
   for (int trial = 0; trial < 30; ++trial) {
-    ExpectAgreesWithPnpoly(Lasso::FromVertices(testing::ScribbleLasso(rng, 5 + 7 * trial, {-50, -40}, {690, 520})),
-                           640, 480, rng);
+    ExpectAgreesWithPnpoly(
+        Lasso::FromVertices(testing::ScribbleLasso(rng, 5 + 7 * trial, {-50, -40}, {690, 520})),
+        640, 480, rng);
   }
 }
 
@@ -100,8 +103,10 @@ TEST(LassoRasterTest, CellsAreClassifiedByTheirWholeArea) {
 
 TEST(LassoRasterTest, HugeAndOffImageLassosStayExact) {
   std::mt19937 rng(6);
-  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-1e12, -3e11}, {2e12, 5}, {300, 4e11}}), 640, 480, rng);
-  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-100, 100}, {200, -50}, {900, 600}, {100, 700}}), 640, 480, rng);
+  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-1e12, -3e11}, {2e12, 5}, {300, 4e11}}), 640, 480,
+                         rng);
+  ExpectAgreesWithPnpoly(Lasso::FromVertices({{-100, 100}, {200, -50}, {900, 600}, {100, 700}}),
+                         640, 480, rng);
   const LassoRaster outside(Lasso::FromVertices({{700, 10}, {900, 10}, {800, 100}}), 640, 480);
   EXPECT_TRUE(outside.grid_empty());
 }

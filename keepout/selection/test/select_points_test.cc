@@ -3,11 +3,11 @@
 #include <cmath>
 #include <random>
 
+#include "lasso_generators.h"
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
 #include "keepout/selection/pnpoly.h"
-#include "lasso_generators.h"
 
 namespace keepout {
 namespace {
@@ -23,7 +23,8 @@ CameraModel TestCamera(bool distorted) {
   return camera;
 }
 
-// A random unorganised cloud at endoscope range, with NaN, infinite and behind-camera points mixed in.
+// A random unorganised cloud at endoscope range, with NaN, infinite and behind-camera points mixed
+// in.
 PointCloud RandomCloud(std::mt19937& rng, std::size_t n) {
   std::uniform_real_distribution<float> xy(-0.8f, 0.8f), z(0.04f, 0.15f), pick(0.f, 1.f);
   std::vector<Eigen::Vector3f> points(n);
@@ -31,10 +32,14 @@ PointCloud RandomCloud(std::mt19937& rng, std::size_t n) {
     const float depth = z(rng);
     p = {xy(rng) * depth, xy(rng) * depth, depth};
     const float r = pick(rng);
-    if (r < 0.03f) p.x() = NAN;
-    else if (r < 0.05f) p.z() = -p.z();
-    else if (r < 0.06f) p.y() = INFINITY;
-    else if (r < 0.07f) p.z() = 0.0f;
+    if (r < 0.03f)
+      p.x() = NAN;
+    else if (r < 0.05f)
+      p.z() = -p.z();
+    else if (r < 0.06f)
+      p.y() = INFINITY;
+    else if (r < 0.07f)
+      p.z() = 0.0f;
   }
   return PointCloud::Unorganized(std::move(points));
 }
@@ -80,7 +85,8 @@ TEST(SelectPointsTest, ProjectedPathEqualsPnpoly) {
           options.vector_lookup = vector_lookup;
           const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
           EXPECT_EQ(result.path, SelectionPath::kProjected);
-          ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << threads << " threads";
+          ASSERT_EQ(result.indices, expected)
+              << lasso.size() << " vertices, " << threads << " threads";
         }
       }
     }
@@ -91,8 +97,10 @@ TEST(SelectPointsTest, ValidCountsFiniteFrontPoints) {
   std::mt19937 rng(12);
   const PointCloud cloud = RandomCloud(rng, 5000);
   std::size_t valid = 0;
-  for (const auto& p : cloud.points) valid += (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()) && p.z() > 0);
-  const SelectionResult result = SelectPoints(cloud, TestCamera(false), Lasso::FromVertices({{0, 0}, {639, 0}, {639, 479}, {0, 479}}));
+  for (const auto& p : cloud.points)
+    valid += (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()) && p.z() > 0);
+  const SelectionResult result = SelectPoints(
+      cloud, TestCamera(false), Lasso::FromVertices({{0, 0}, {639, 0}, {639, 479}, {0, 479}}));
   EXPECT_EQ(result.valid, valid);
   EXPECT_EQ(result.points, cloud.size());
   EXPECT_LT(result.valid, result.points);
@@ -111,7 +119,11 @@ TEST(SelectPointsTest, OrganisedPixelPathEqualsPnpolyAtPixelCentres) {
       const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
       EXPECT_EQ(result.path, SelectionPath::kPixelGrid);
       ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices";
-      EXPECT_EQ(result.valid, SelectPointsPnpoly(cloud, camera, Lasso::FromVertices({{-1, -1}, {700, -1}, {700, 500}, {-1, 500}}), true).size());
+      EXPECT_EQ(result.valid,
+                SelectPointsPnpoly(
+                    cloud, camera,
+                    Lasso::FromVertices({{-1, -1}, {700, -1}, {700, 500}, {-1, 500}}), true)
+                    .size());
     }
   }
 }
@@ -134,7 +146,10 @@ TEST(SelectPointsTest, OrganisedShortcutMatchesProjection) {
       for (auto i : projected) in_projected[i] = true;
       std::size_t compared = 0;
       for (std::size_t i = 0; i < cloud.size(); ++i) {
-        if (in_grid[i] == in_projected[i]) { ++compared; continue; }
+        if (in_grid[i] == in_projected[i]) {
+          ++compared;
+          continue;
+        }
         const std::size_t row = i / cloud.width, col = i % cloud.width;
         const V pixel(static_cast<double>(col), static_cast<double>(row));
         const V projected_pixel = camera.Project(cloud.points[i].cast<double>());
@@ -175,16 +190,18 @@ TEST(SelectPointsTest, EmptyAndInvalidCloudsSayWhy) {
   EXPECT_NE(empty.Describe().find("empty"), std::string::npos);
 
   const SelectionResult nan = SelectPoints(
-      PointCloud::Unorganized(std::vector<Eigen::Vector3f>(1000, Eigen::Vector3f::Constant(NAN))), camera, lasso);
+      PointCloud::Unorganized(std::vector<Eigen::Vector3f>(1000, Eigen::Vector3f::Constant(NAN))),
+      camera, lasso);
   EXPECT_EQ(nan.outcome, SelectionOutcome::kNoValidPoints);
   EXPECT_NE(nan.Describe().find("no valid point"), std::string::npos);
 
   const SelectionResult behind = SelectPoints(
-      PointCloud::Unorganized(std::vector<Eigen::Vector3f>(100, Eigen::Vector3f(0, 0, -0.1f))), camera, lasso);
+      PointCloud::Unorganized(std::vector<Eigen::Vector3f>(100, Eigen::Vector3f(0, 0, -0.1f))),
+      camera, lasso);
   EXPECT_EQ(behind.outcome, SelectionOutcome::kNoValidPoints);
 
-  const SelectionResult miss = SelectPoints(
-      PointCloud::Unorganized({Eigen::Vector3f(-0.05f, -0.04f, 0.1f)}), camera, lasso);
+  const SelectionResult miss =
+      SelectPoints(PointCloud::Unorganized({Eigen::Vector3f(-0.05f, -0.04f, 0.1f)}), camera, lasso);
   EXPECT_EQ(miss.outcome, SelectionOutcome::kNothingInside);
   EXPECT_EQ(miss.valid, 1u);
 }
@@ -196,7 +213,8 @@ TEST(SelectPointsTest, LassoOutsideTheImageIsAnError) {
     SelectPoints(cloud, TestCamera(false), Lasso::FromVertices({{700, 10}, {900, 10}, {800, 100}}));
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("entirely outside the 640x480"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("entirely outside the 640x480"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -205,7 +223,8 @@ TEST(SelectPointsTest, LassoPartlyOutsideTheImageFollowsTheRule) {
   const CameraModel camera = TestCamera(false);
   const PointCloud cloud = RandomCloud(rng, 40000);  // some points project outside the image
   const Lasso lasso = Lasso::FromVertices({{-300, -200}, {400, 100}, {1000, 900}, {100, 300}});
-  EXPECT_EQ(SelectPoints(cloud, camera, lasso).indices, SelectPointsPnpoly(cloud, camera, lasso, false));
+  EXPECT_EQ(SelectPoints(cloud, camera, lasso).indices,
+            SelectPointsPnpoly(cloud, camera, lasso, false));
 }
 
 }  // namespace

@@ -56,7 +56,8 @@ TEST(ScriptedMasterTest, DrawsTheOutlineThroughThePointer) {
     }
     EXPECT_LT(nearest, tremor_px + 1e-6) << v.transpose();
   }
-  EXPECT_NEAR(Lasso::FanArea(lasso->vertices()), Lasso::FanArea(outline), 0.02 * Lasso::FanArea(outline));
+  EXPECT_NEAR(Lasso::FanArea(lasso->vertices()), Lasso::FanArea(outline),
+              0.02 * Lasso::FanArea(outline));
 }
 
 }  // namespace
