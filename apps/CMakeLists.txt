@@ -1,7 +1,8 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
-add_executable(keepout keepout_main.cc select_command.cc demo_command.cc bench_command.cc)
+add_executable(keepout keepout_main.cc select_command.cc closest_command.cc demo_command.cc bench_command.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_render keepout_sim CLI11::CLI11)
+target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_render keepout_sim
+                                      CLI11::CLI11)
 keepout_warnings(keepout)
 
 # End-to-end checks of the command's contract (exit codes, outputs, JSON line).

@@ -19,6 +19,13 @@ struct SelectOptions {
 };
 int RunSelect(const SelectOptions& options);
 
+struct ClosestOptions {
+  std::string geometry_path;
+  std::string queries_path;
+  std::string out_path;
+};
+int RunClosest(const ClosestOptions& options);
+
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;

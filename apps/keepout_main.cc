@@ -50,6 +50,21 @@ int Main(int argc, char** argv) {
       ->add_option("--threads", select.threads, "Worker threads (0: all cores for large clouds)")
       ->check(CLI::NonNegativeNumber);
 
+  ClosestOptions closest;
+  CLI::App* closest_cmd = app.add_subcommand(
+      "closest", "Exact closest points on a point set (nearest sample) or a triangle mesh");
+  closest_cmd
+      ->add_option("--geometry", closest.geometry_path,
+                   "Point set (.ply or .pcd) or mesh (.ply with faces)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  closest_cmd->add_option("--queries", closest.queries_path, "CSV rows x,y,z in metres, no header")
+      ->required()
+      ->check(CLI::ExistingFile);
+  closest_cmd
+      ->add_option("--out", closest.out_path, "CSV rows cx,cy,cz,distance, one per query, in order")
+      ->required();
+
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
       "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
@@ -77,6 +92,10 @@ int Main(int argc, char** argv) {
     if (*select_cmd) {
       active = "keepout select";
       return RunSelect(select);
+    }
+    if (*closest_cmd) {
+      active = "keepout closest";
+      return RunClosest(closest);
     }
     if (*demo_cmd) {
       active = "keepout demo";

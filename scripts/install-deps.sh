@@ -10,6 +10,7 @@ set -euo pipefail
 core=(
   build-essential cmake pkg-config
   libeigen3-dev          # math
+  libnanoflann-dev       # k-d tree for closest-point queries
   libyaml-cpp-dev        # ROS camera_info YAML
   libopencv-dev          # OpenCV FileStorage YAML, reference projection in tests, image I/O
   nlohmann-json3-dev     # lasso and report JSON

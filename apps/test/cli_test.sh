@@ -86,6 +86,31 @@ expect_error "missing argument" "$work/o7.txt" "cloud" \
 expect_error "missing output folder" "$work/nodir/o8.txt" "cannot create" \
   select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/nodir/o8.txt"
 
+# closest: answers that can be worked out by hand, for a point set and for a mesh.
+printf 'FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n0 0 0.1\n0.01 0 0.1\n0 0.02 0.1\n' >"$work/pts.pcd"
+printf '0.009,0,0.1\n 0 , 0.03 , 0.1\nnan,0,0\n' >"$work/q.csv"
+if "$keepout" closest --geometry "$work/pts.pcd" --queries "$work/q.csv" --out "$work/c.csv" >/dev/null; then
+  awk -F, 'NR==1 && ($1-0.01)^2+$2^2+($3-0.1)^2 < 1e-14 && ($4-0.001)^2 < 1e-14 {ok++}
+           NR==2 && $1^2+($2-0.02)^2 < 1e-14 && ($4-0.01)^2 < 1e-14 {ok++}
+           NR==3 && $1=="nan" {ok++} END {exit ok==3 ? 0 : 1}' "$work/c.csv" && pass || fail "closest on points: $(cat "$work/c.csv")"
+else
+  fail "closest on points"
+fi
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n' >"$work/tri.ply"
+printf '0.25,0.25,2\n2,2,0\n' >"$work/qm.csv"
+if "$keepout" closest --geometry "$work/tri.ply" --queries "$work/qm.csv" --out "$work/cm.csv" >/dev/null; then
+  awk -F, 'NR==1 && ($1-0.25)^2+($2-0.25)^2+$3^2 < 1e-14 && ($4-2)^2 < 1e-14 {ok++}
+           NR==2 && ($1-0.5)^2+($2-0.5)^2+$3^2 < 1e-14 && ($4-sqrt(4.5))^2 < 1e-12 {ok++}
+           END {exit ok==2 ? 0 : 1}' "$work/cm.csv" && pass || fail "closest on a mesh: $(cat "$work/cm.csv")"
+else
+  fail "closest on a mesh"
+fi
+printf '1,2\n' >"$work/bad.csv"
+expect_error "closest: bad query row" "$work/c2.csv" "line 1: expected x,y,z" \
+  closest --geometry "$work/pts.pcd" --queries "$work/bad.csv" --out "$work/c2.csv"
+expect_error "closest: no finite point" "$work/c3.csv" "no finite point" \
+  closest --geometry "$work/nan.ply" --queries "$work/q.csv" --out "$work/c3.csv"
+
 # A real OpenCV FileStorage calibration (the thesis lab's ECM) is read; the demo cloud is then
 # projected into its 720x576 image.
 if [ -n "$data" ] && [ -f "$data/atar-kidney/ecml_intrinsics.yaml" ]; then

@@ -5,6 +5,7 @@
 
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/cloud_io_internal.h"
+#include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
 
 namespace keepout {
@@ -182,7 +183,33 @@ void StoreVertex(const std::vector<double>& values, const PlyElement& vertex, co
   }
 }
 
-PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
+bool IsFaceIndexList(const PlyElement& element, const PlyProperty& property) {
+  return element.name == "face" && property.is_list &&
+         (property.name == "vertex_indices" || property.name == "vertex_index");
+}
+
+// Splits a polygon into a fan of triangles.
+void AddPolygon(const std::vector<double>& corners, std::size_t face,
+                std::vector<std::array<std::uint32_t, 3>>* triangles) {
+  if (corners.size() < 3) {
+    throw InputError("face " + std::to_string(face) + " has " + std::to_string(corners.size()) +
+                     " corners");
+  }
+  for (double c : corners) {
+    if (!(c >= 0) || c != std::floor(c) || c > 4294967295.0) {
+      throw InputError("face " + std::to_string(face) + ": bad vertex index");
+    }
+  }
+  for (std::size_t k = 1; k + 1 < corners.size(); ++k) {
+    triangles->push_back({static_cast<std::uint32_t>(corners[0]),
+                          static_cast<std::uint32_t>(corners[k]),
+                          static_cast<std::uint32_t>(corners[k + 1])});
+  }
+}
+
+// Reads the vertices and, when `triangles` is given, the faces.
+PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
+                     std::vector<std::array<std::uint32_t, 3>>* triangles = nullptr) {
   const PlyElement* vertex = nullptr;
   for (const PlyElement& e : header.elements) {
     if (e.name == "vertex") vertex = &e;
@@ -192,7 +219,13 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
   const bool normals = AllSet(fields.normal), colours = AllSet(fields.colour);
 
   PointCloud cloud;
-  std::vector<double> values;
+  std::vector<double> values, corners;
+  bool have_vertices = false;
+  // Elements after the vertices are read only for the faces.
+  auto done = [&](const PlyElement& element) {
+    if (&element == vertex) have_vertices = true;
+    return have_vertices && (!triangles || element.name == "face");
+  };
   if (header.encoding == Encoding::kAscii) {
     cloud_io::AsciiTokens tokens(bytes, header.body_offset);
     for (const PlyElement& element : header.elements) {
@@ -217,16 +250,23 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
           };
           if (p.is_list) {
             const double n = next();
-            if (!(n >= 0) || n != std::floor(n))
+            if (!(n >= 0) || n != std::floor(n)) {
               throw InputError(element.name + " " + std::to_string(r) + ": bad list length");
-            for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) next();
+            }
+            const bool keep = triangles && IsFaceIndexList(element, p);
+            corners.clear();
+            for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) {
+              const double value = next();
+              if (keep) corners.push_back(value);
+            }
+            if (keep) AddPolygon(corners, r, triangles);
           } else {
             values[k] = next();
           }
         }
         if (is_vertex) StoreVertex(values, element, fields, normals, colours, &cloud);
       }
-      if (is_vertex) break;  // the rest (faces, ...) is not ours
+      if (done(element)) break;  // the rest is not ours
     }
   } else {
     const bool swap =
@@ -265,16 +305,25 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header) {
             if (!(n >= 0))
               throw InputError(element.name + " " + std::to_string(r) + ": negative list length");
             const std::size_t skip = static_cast<std::size_t>(n) * cloud_io::ScalarSize(p.type);
-            if (skip > bytes.size() - pos)
+            if (skip > bytes.size() - pos) {
               throw InputError(element.name + " list data is truncated");
-            pos += skip;
+            }
+            if (triangles && IsFaceIndexList(element, p)) {
+              corners.clear();
+              for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) {
+                corners.push_back(take(p.type));
+              }
+              AddPolygon(corners, r, triangles);
+            } else {
+              pos += skip;
+            }
           } else {
             values[k] = take(p.type);
           }
         }
         if (is_vertex) StoreVertex(values, element, fields, normals, colours, &cloud);
       }
-      if (is_vertex) break;
+      if (done(element)) break;
     }
   }
   const std::size_t n = cloud.points.size();
@@ -296,6 +345,32 @@ PointCloud ParsePly(const std::string& bytes, const std::string& source) {
     return ParseBody(bytes, ParseHeader(bytes));
   } catch (const InputError& e) {
     throw InputError(source + ": " + e.what());
+  }
+}
+
+TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& source) {
+  try {
+    TriangleMesh mesh;
+    mesh.vertices = ParseBody(bytes, ParseHeader(bytes), &mesh.triangles).points;
+    mesh.Validate();
+    return mesh;
+  } catch (const InputError& e) {
+    throw InputError(source + ": " + e.what());
+  }
+}
+
+TriangleMesh ReadPlyMesh(const std::filesystem::path& path) {
+  return ParsePlyMesh(cloud_io::ReadWholeFile(path.string()), path.string());
+}
+
+void TriangleMesh::Validate() const {
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    for (std::uint32_t v : triangles[t]) {
+      if (v >= vertices.size()) {
+        throw InputError("triangle " + std::to_string(t) + " uses vertex " + std::to_string(v) +
+                         " of " + std::to_string(vertices.size()));
+      }
+    }
   }
 }
 

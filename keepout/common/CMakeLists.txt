@@ -1,2 +1,7 @@
 keepout_library(keepout_common SOURCES atomic_file.cc)
 keepout_test(keepout_common_test SOURCES test/atomic_file_test.cc LIBS keepout_common)
+
+# Test-only: counts operator new, for tests that prove code allocates nothing.
+add_library(keepout_allocation_guard STATIC test_utilities/allocation_guard.cc)
+target_include_directories(keepout_allocation_guard PUBLIC ${PROJECT_SOURCE_DIR})
+keepout_warnings(keepout_allocation_guard)

@@ -133,7 +133,9 @@ std::size_t AppendCodes(const std::uint8_t* codes, std::uint32_t count, std::uin
 // holding a boundary code goes through the portable loop, which keeps the order.
 #pragma GCC diagnostic push
 // GCC 12's own AVX-512 header trips -Wmaybe-uninitialized (its _mm512_undefined_epi32 idiom).
+#if !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 template <typename Exact>
 __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint8_t* codes,
                                                                  std::uint32_t count,
@@ -278,7 +280,10 @@ void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uin
 // The same with AVX-512, 16 cells at a time: gather each cell's 32-bit word of the packed mask and
 // shift its 2 bits down.
 #pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 header, as above
+// GCC 12's AVX-512 header, as above.
+#if !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& raster,
                                                            const std::uint32_t* cell,
                                                            std::uint32_t count,

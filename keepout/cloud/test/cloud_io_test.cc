@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -255,6 +256,35 @@ TEST(CloudIoTest, MalformedPcdFilesSayWhat) {
               "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n" +
                   std::string(sizes_and_bad_data, sizeof sizes_and_bad_data - 1),
               "corrupt");
+}
+
+TEST(CloudIoTest, ReadsMeshFaces) {
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float "
+      "z\n"
+      "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 2 2\n";
+  const TriangleMesh mesh = ParsePlyMesh(head + "4 0 1 2 3\n3 1 4 2\n");
+  ASSERT_EQ(mesh.triangles.size(), 3u);  // the quad splits into a fan of two
+  EXPECT_EQ(mesh.triangles[0], (std::array<std::uint32_t, 3>{0, 1, 2}));
+  EXPECT_EQ(mesh.triangles[1], (std::array<std::uint32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(mesh.triangles[2], (std::array<std::uint32_t, 3>{1, 4, 2}));
+  // The same mesh in binary, faces before vertices.
+  std::string bin =
+      "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar uint "
+      "vertex_indices\n"
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  bin.push_back(3);
+  for (std::uint32_t i : {2u, 1u, 0u}) bin.append(reinterpret_cast<const char*>(&i), 4);
+  for (float f : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f})
+    bin.append(reinterpret_cast<const char*>(&f), 4);
+  const TriangleMesh binary = ParsePlyMesh(bin);
+  ASSERT_EQ(binary.triangles.size(), 1u);
+  EXPECT_EQ(binary.triangles[0], (std::array<std::uint32_t, 3>{2, 1, 0}));
+  EXPECT_EQ(binary.vertices[1], Eigen::Vector3f(1, 0, 0));
+  ExpectError(ParsePlyMesh, head + "4 0 1 2 3\n3 1 9 2\n", "triangle 2 uses vertex 9 of 5");
+  ExpectError(ParsePlyMesh, head + "4 0 1 2 3\n2 1 4\n", "face 1 has 2 corners");
+  EXPECT_TRUE(ParsePlyMesh(FormatPly(RandomOrganisedCloud(4, 3, false, false))).triangles.empty());
 }
 
 // Real files written by PCL and by the Stanford zipper tool (via trimesh).

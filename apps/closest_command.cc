@@ -1,0 +1,109 @@
+// `keepout closest`: exact closest points on a point set or a triangle mesh, for a list of
+// queries. The point-set answer is the nearest sample (not the tangent-plane projection the
+// safety volume uses).
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/commands.h"
+#include "keepout/cloud/cloud_io.h"
+#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/common/atomic_file.h"
+#include "keepout/common/error.h"
+#include "keepout/proximity/mesh_index.h"
+#include "keepout/proximity/point_set_index.h"
+
+namespace keepout::apps {
+namespace {
+
+// Rows `x,y,z` (metres), no header; `nan` and `inf` are accepted (they give a `nan` answer).
+std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open queries file");
+  std::vector<Eigen::Vector3d> queries;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    Eigen::Vector3d q;
+    std::size_t start = 0;
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t comma = k < 2 ? line.find(',', start) : line.size();
+      if (comma == std::string::npos) {
+        throw InputError(path + ": line " + std::to_string(number) + ": expected x,y,z, got '" + line + "'");
+      }
+      std::string field = line.substr(start, comma - start);
+      field.erase(0, field.find_first_not_of(" \t"));
+      field.erase(field.find_last_not_of(" \t") + 1);
+      const char* first = field.data();
+      if (!field.empty() && field[0] == '+') ++first;
+      const auto [ptr, error] = std::from_chars(first, field.data() + field.size(), q[k]);
+      if (error != std::errc() || ptr != field.data() + field.size() || field.empty()) {
+        throw InputError(path + ": line " + std::to_string(number) + ": '" + field + "' is not a number");
+      }
+      start = comma + 1;
+    }
+    queries.push_back(q);
+  }
+  return queries;
+}
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+}  // namespace
+
+int RunClosest(const ClosestOptions& options) {
+  const std::vector<Eigen::Vector3d> queries = ReadQueries(options.queries_path);
+  const std::string ext = Lower(std::filesystem::path(options.geometry_path).extension().string());
+  TriangleMesh mesh;
+  if (ext == ".ply") {
+    mesh = ReadPlyMesh(options.geometry_path);
+  } else {
+    mesh.vertices = ReadPointCloud(options.geometry_path).points;  // .pcd, or an error naming the type
+  }
+
+  std::vector<ClosestPoint> answers(queries.size());
+  const auto start = std::chrono::steady_clock::now();
+  std::string what;
+  if (!mesh.triangles.empty()) {
+    const MeshIndex index(mesh);
+    for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = index.Nearest(queries[i]);
+    what = std::to_string(mesh.triangles.size()) + " triangles";
+  } else {
+    const PointSetIndex index(mesh.vertices);
+    if (index.size() == 0) throw InputError(options.geometry_path + ": has no finite point");
+    for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = index.Nearest(queries[i]);
+    what = std::to_string(index.size()) + " points";
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+
+  WriteFileAtomically(options.out_path, [&](std::ostream& out) {
+    char row[128];
+    for (const ClosestPoint& a : answers) {
+      if (a.found()) {
+        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g\n", a.point.x(), a.point.y(), a.point.z(), a.distance);
+      } else {
+        std::snprintf(row, sizeof row, "nan,nan,nan,nan\n");
+      }
+      out << row;
+    }
+  });
+  std::printf("%zu queries against %s in %.3f ms (index build included) -> %s\n", queries.size(), what.c_str(), ms,
+              options.out_path.c_str());
+  return 0;
+}
+
+}  // namespace keepout::apps

@@ -1,0 +1,36 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "keepout/proximity/closest_point.h"
+
+namespace keepout {
+
+/// Exact nearest-sample queries over a point set (a k-d tree from nanoflann).
+///
+/// The points are copied in double precision, so that the distance a query reports is computed
+/// exactly as brute force computes it. Non-finite points are left out (nothing is ever closest
+/// to them); ClosestPoint::index refers to the input order. Immutable after construction.
+class PointSetIndex {
+ public:
+  explicit PointSetIndex(const std::vector<Eigen::Vector3f>& points);
+  ~PointSetIndex();
+  PointSetIndex(const PointSetIndex&) = delete;
+  PointSetIndex& operator=(const PointSetIndex&) = delete;
+
+  /// The nearest sample. Allocates nothing and throws nothing; an empty index or a non-finite
+  /// query gives an answer with found() == false.
+  ClosestPoint Nearest(const Eigen::Vector3d& query) const noexcept;
+
+  /// Number of (finite) points indexed.
+  std::size_t size() const;
+
+ private:
+  struct Tree;
+  std::unique_ptr<Tree> tree_;
+};
+
+}  // namespace keepout

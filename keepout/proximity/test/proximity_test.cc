@@ -1,0 +1,208 @@
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/common/error.h"
+#include "keepout/common/test_utilities/allocation_guard.h"
+#include "keepout/proximity/closest_point.h"
+#include "keepout/proximity/mesh_index.h"
+#include "keepout/proximity/point_set_index.h"
+
+namespace keepout {
+namespace {
+
+using V = Eigen::Vector3d;
+
+using testing::AllocationGuard;
+
+// The triangle routine, against an independent check: the answer lies on the triangle, and no
+// point of a dense sampling of the triangle is closer.
+TEST(ClosestPointTest, TriangleAgainstDenseSampling) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> coord(-1, 1);
+  for (int trial = 0; trial < 300; ++trial) {
+    const V a(coord(rng), coord(rng), coord(rng)), b(coord(rng), coord(rng), coord(rng)),
+        c(coord(rng), coord(rng), coord(rng));
+    const V p = 2 * V(coord(rng), coord(rng), coord(rng));
+    const V q = ClosestPointOnTriangle(p, a, b, c);
+    // On the triangle: barycentric coordinates in [0, 1].
+    const V n = (b - a).cross(c - a);
+    EXPECT_NEAR(n.normalized().dot(q - a), 0.0, 1e-12);
+    const double area = n.norm();
+    const double wa = (b - q).cross(c - q).norm() / area, wb = (c - q).cross(a - q).norm() / area,
+                 wc = (a - q).cross(b - q).norm() / area;
+    EXPECT_NEAR(wa + wb + wc, 1.0, 1e-9);
+    const double best = (q - p).norm();
+    constexpr int kSteps = 60;
+    for (int i = 0; i <= kSteps; ++i) {
+      for (int j = 0; i + j <= kSteps; ++j) {
+        const V s = a + (b - a) * (double(i) / kSteps) + (c - a) * (double(j) / kSteps);
+        ASSERT_GE((s - p).norm(), best - 1e-12) << "trial " << trial;
+      }
+    }
+  }
+}
+
+TEST(ClosestPointTest, TriangleRegionsInClosedForm) {
+  const V a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
+  EXPECT_TRUE(ClosestPointOnTriangle({0.2, 0.3, 0.7}, a, b, c).isApprox(V(0.2, 0.3, 0)));  // face
+  EXPECT_EQ(ClosestPointOnTriangle({-1, -1, 0.5}, a, b, c), a);                          // vertex A
+  EXPECT_EQ(ClosestPointOnTriangle({2, -0.5, 0}, a, b, c), b);                           // vertex B
+  EXPECT_TRUE(ClosestPointOnTriangle({0.5, -2, 1}, a, b, c).isApprox(V(0.5, 0, 0)));      // edge AB
+  EXPECT_TRUE(ClosestPointOnTriangle({1, 1, 0}, a, b, c).isApprox(V(0.5, 0.5, 0)));      // edge BC
+  // Degenerate: a segment and a point.
+  EXPECT_TRUE(ClosestPointOnTriangle({0.5, 1, 0}, a, b, V(2, 0, 0)).isApprox(V(0.5, 0, 0)));
+  EXPECT_EQ(ClosestPointOnTriangle({3, 4, 0}, a, a, a), a);
+}
+
+std::vector<Eigen::Vector3f> RandomPoints(std::mt19937& rng, std::size_t n) {
+  std::uniform_real_distribution<float> coord(-0.05f, 0.05f);
+  std::vector<Eigen::Vector3f> points(n);
+  for (auto& p : points) p = {coord(rng), coord(rng), 0.08f + coord(rng)};
+  return points;
+}
+
+TEST(PointSetIndexTest, EqualsBruteForce) {
+  std::mt19937 rng(2);
+  std::vector<Eigen::Vector3f> points = RandomPoints(rng, 5000);
+  points[7] = Eigen::Vector3f(NAN, 0, 0);  // left out
+  points[9] = Eigen::Vector3f(0, INFINITY, 0);
+  const PointSetIndex index(points);
+  EXPECT_EQ(index.size(), points.size() - 2);
+  std::uniform_real_distribution<double> coord(-0.08, 0.08);
+  for (int q = 0; q < 3000; ++q) {
+    const V query = q % 10 == 0 ? points[q].cast<double>() : V(coord(rng), coord(rng), 0.08 + coord(rng));
+    double best = INFINITY;
+    for (const auto& p : points) {
+      if (!p.allFinite()) continue;
+      const V d = p.cast<double>() - query;
+      best = std::min(best, std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()));
+    }
+    const ClosestPoint answer = index.Nearest(query);
+    ASSERT_TRUE(answer.found());
+    ASSERT_DOUBLE_EQ(answer.distance, best) << q;
+    ASSERT_DOUBLE_EQ((points[answer.index].cast<double>() - query).norm(), best);
+    EXPECT_EQ(answer.point, points[answer.index].cast<double>());
+  }
+}
+
+TEST(PointSetIndexTest, EmptyAndNonFiniteGiveNoAnswer) {
+  const PointSetIndex empty(std::vector<Eigen::Vector3f>{});
+  EXPECT_FALSE(empty.Nearest({0, 0, 0}).found());
+  const PointSetIndex nan_only({Eigen::Vector3f::Constant(NAN)});
+  EXPECT_FALSE(nan_only.Nearest({0, 0, 0}).found());
+  std::mt19937 rng(3);
+  const PointSetIndex index(RandomPoints(rng, 100));
+  EXPECT_FALSE(index.Nearest({NAN, 0, 0}).found());
+  EXPECT_FALSE(index.Nearest({0, -INFINITY, 0}).found());
+  EXPECT_TRUE(index.Nearest({1e30, 0, 0}).found());
+}
+
+TriangleMesh GridMesh(int n, std::mt19937& rng) {
+  // A wavy sheet, like a tissue surface, n x n vertices.
+  std::uniform_real_distribution<float> jitter(-0.0002f, 0.0002f);
+  TriangleMesh mesh;
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const float x = 0.001f * static_cast<float>(c), y = 0.001f * static_cast<float>(r);
+      mesh.vertices.emplace_back(x + jitter(rng), y + jitter(rng), 0.08f + 0.003f * std::sin(x * 300) * std::cos(y * 200));
+    }
+  }
+  for (int r = 0; r + 1 < n; ++r) {
+    for (int c = 0; c + 1 < n; ++c) {
+      const std::uint32_t i = static_cast<std::uint32_t>(r * n + c), right = i + 1, down = i + static_cast<std::uint32_t>(n);
+      mesh.triangles.push_back({i, right, down});
+      mesh.triangles.push_back({right, down + 1, down});
+    }
+  }
+  return mesh;
+}
+
+void ExpectMeshMatchesBruteForce(const TriangleMesh& mesh, std::mt19937& rng, int queries, double spread) {
+  const MeshIndex index(mesh);
+  Eigen::AlignedBox3d box;
+  for (const auto& v : mesh.vertices) box.extend(v.cast<double>());
+  std::uniform_real_distribution<double> unit(0, 1);
+  for (int q = 0; q < queries; ++q) {
+    const V query = box.min() - spread * box.sizes() +
+                    (1 + 2 * spread) * box.sizes().cwiseProduct(V(unit(rng), unit(rng), unit(rng)));
+    double best = INFINITY;
+    for (const auto& t : mesh.triangles) {
+      const V c = ClosestPointOnTriangle(query, mesh.vertices[t[0]].cast<double>(), mesh.vertices[t[1]].cast<double>(),
+                                         mesh.vertices[t[2]].cast<double>());
+      best = std::min(best, (c - query).norm());
+    }
+    const ClosestPoint answer = index.Nearest(query);
+    ASSERT_TRUE(answer.found());
+    ASSERT_DOUBLE_EQ(answer.distance, best) << q;
+    EXPECT_NEAR((answer.point - query).norm(), best, 1e-15);
+  }
+}
+
+TEST(MeshIndexTest, GridMeshEqualsBruteForce) {
+  std::mt19937 rng(4);
+  ExpectMeshMatchesBruteForce(GridMesh(40, rng), rng, 1000, 0.3);
+}
+
+TEST(MeshIndexTest, TriangleSoupEqualsBruteForce) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> coord(-1, 1);
+  TriangleMesh soup;
+  for (std::uint32_t t = 0; t < 700; ++t) {
+    const Eigen::Vector3f centre(coord(rng), coord(rng), coord(rng));
+    for (int k = 0; k < 3; ++k) soup.vertices.push_back(centre + 0.2f * Eigen::Vector3f(coord(rng), coord(rng), coord(rng)));
+    soup.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
+  }
+  soup.triangles.push_back({0, 0, 1});  // degenerate
+  ExpectMeshMatchesBruteForce(soup, rng, 1000, 0.5);
+}
+
+TEST(MeshIndexTest, BadMeshesAndQueries) {
+  TriangleMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  mesh.triangles = {{0, 1, 3}};
+  EXPECT_THROW(MeshIndex{mesh}, InputError);
+  mesh.triangles = {{0, 1, 2}};
+  mesh.vertices[2].x() = NAN;
+  EXPECT_THROW(MeshIndex{mesh}, InputError);
+  const MeshIndex empty(TriangleMesh{});
+  EXPECT_FALSE(empty.Nearest({0, 0, 0}).found());
+}
+
+TEST(ProximityTest, TheGuardSeesAllocations) {
+  const AllocationGuard guard;
+  std::vector<int> values(100);
+  EXPECT_GE(guard.allocations(), 1);
+}
+
+TEST(ProximityTest, QueriesAllocateNothing) {
+  std::mt19937 rng(6);
+  const PointSetIndex points(RandomPoints(rng, 20000));
+  const MeshIndex mesh(GridMesh(60, rng));
+  std::uniform_real_distribution<double> coord(-0.1, 0.1);
+  double sum = 0;
+  const AllocationGuard guard;
+  for (int q = 0; q < 5000; ++q) {
+    const V query(coord(rng), coord(rng), 0.08 + coord(rng));
+    sum += points.Nearest(query).distance + mesh.Nearest(query).distance;
+  }
+  sum += points.Nearest({NAN, 0, 0}).found() + mesh.Nearest({0, NAN, 0}).found();
+  EXPECT_EQ(guard.allocations(), 0);
+  EXPECT_GT(sum, 0);
+}
+
+TEST(MeshIndexTest, StanfordBunny) {
+  const std::filesystem::path path = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "stanford-bunny-mesh" / "bunny.ply";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
+  const TriangleMesh bunny = ReadPlyMesh(path);
+  EXPECT_EQ(bunny.vertices.size(), 8171u);
+  EXPECT_EQ(bunny.triangles.size(), 16301u);
+  std::mt19937 rng(7);
+  ExpectMeshMatchesBruteForce(bunny, rng, 200, 0.2);
+}
+
+}  // namespace
+}  // namespace keepout
