@@ -23,8 +23,14 @@ test: build
 demo: build
 	$(BUILD)/bin/keepout demo --out out/demo
 
-bench: build
+# The benchmarks need the thesis's baseline libraries (VTK): install them, then re-configure so
+# that CMake finds them.
+bench: deps
+	@scripts/install-deps.sh bench
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+	cmake --build $(BUILD) -j $(JOBS)
 	$(BUILD)/bin/keepout bench selection
+	$(BUILD)/bin/keepout bench closest
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
 test-asan: deps

@@ -18,7 +18,8 @@ int RunBench(const std::string& name, const std::vector<std::string>& args) {
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe");
   const std::filesystem::path program = self.parent_path() / ("keepout-bench-" + name);
   if (!std::filesystem::exists(program)) {
-    throw InputError("benchmark program " + program.string() + " is missing; run `make` first");
+    throw InputError("benchmark program " + program.string() +
+                     " is missing: `make bench` installs its baseline libraries and builds it");
   }
   std::vector<std::string> storage{program.string()};
   storage.insert(storage.end(), args.begin(), args.end());

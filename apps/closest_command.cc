@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
@@ -23,6 +24,15 @@
 
 namespace keepout::apps {
 namespace {
+
+InputError LineError(const std::string& path, int line, const std::string& what) {
+  std::string message = path;
+  message += ": line ";
+  message += std::to_string(line);
+  message += ": ";
+  message += what;
+  return InputError(message);
+}
 
 // Rows `x,y,z` (metres), no header; `nan` and `inf` are accepted (they give a `nan` answer).
 std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
@@ -40,7 +50,7 @@ std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
     for (int k = 0; k < 3; ++k) {
       const std::size_t comma = k < 2 ? line.find(',', start) : line.size();
       if (comma == std::string::npos) {
-        throw InputError(path + ": line " + std::to_string(number) + ": expected x,y,z, got '" + line + "'");
+        throw LineError(path, number, "expected x,y,z, got '" + line + "'");
       }
       std::string field = line.substr(start, comma - start);
       field.erase(0, field.find_first_not_of(" \t"));
@@ -49,7 +59,7 @@ std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
       if (!field.empty() && field[0] == '+') ++first;
       const auto [ptr, error] = std::from_chars(first, field.data() + field.size(), q[k]);
       if (error != std::errc() || ptr != field.data() + field.size() || field.empty()) {
-        throw InputError(path + ": line " + std::to_string(number) + ": '" + field + "' is not a number");
+        throw LineError(path, number, "'" + field + "' is not a number");
       }
       start = comma + 1;
     }
@@ -59,7 +69,8 @@ std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
 }
 
 std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
 }
 
@@ -72,7 +83,8 @@ int RunClosest(const ClosestOptions& options) {
   if (ext == ".ply") {
     mesh = ReadPlyMesh(options.geometry_path);
   } else {
-    mesh.vertices = ReadPointCloud(options.geometry_path).points;  // .pcd, or an error naming the type
+    mesh.vertices =
+        ReadPointCloud(options.geometry_path).points;  // .pcd, or an error naming the type
   }
 
   std::vector<ClosestPoint> answers(queries.size());
@@ -88,21 +100,23 @@ int RunClosest(const ClosestOptions& options) {
     for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = index.Nearest(queries[i]);
     what = std::to_string(index.size()) + " points";
   }
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 
   WriteFileAtomically(options.out_path, [&](std::ostream& out) {
     char row[128];
     for (const ClosestPoint& a : answers) {
       if (a.found()) {
-        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g\n", a.point.x(), a.point.y(), a.point.z(), a.distance);
+        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g\n", a.point.x(), a.point.y(),
+                      a.point.z(), a.distance);
       } else {
         std::snprintf(row, sizeof row, "nan,nan,nan,nan\n");
       }
       out << row;
     }
   });
-  std::printf("%zu queries against %s in %.3f ms (index build included) -> %s\n", queries.size(), what.c_str(), ms,
-              options.out_path.c_str());
+  std::printf("%zu queries against %s in %.3f ms (index build included) -> %s\n", queries.size(),
+              what.c_str(), ms, options.out_path.c_str());
   return 0;
 }
 

@@ -79,6 +79,11 @@ int Main(int argc, char** argv) {
       "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)");
   bench_selection->allow_extras();
   bench_selection->prefix_command();
+  CLI::App* bench_closest = bench_cmd->add_subcommand(
+      "closest",
+      "keepout k-d tree and BVH vs VTK's locators (10 k to 1 M points, 100 k triangles)");
+  bench_closest->allow_extras();
+  bench_closest->prefix_command();
 
   try {
     app.parse(argc, argv);
@@ -104,6 +109,10 @@ int Main(int argc, char** argv) {
     if (*bench_selection) {
       active = "keepout bench selection";
       return RunBench("selection", bench_selection->remaining());
+    }
+    if (*bench_closest) {
+      active = "keepout bench closest";
+      return RunBench("closest", bench_closest->remaining());
     }
   } catch (const keepout::InputError& e) {
     std::fprintf(stderr, "%s: error: %s\n", active.c_str(), e.what());

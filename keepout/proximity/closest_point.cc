@@ -21,7 +21,8 @@ Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
   // A (nearly) degenerate triangle: the closest of its three edges.
   const double area2 = ab.cross(ac).squaredNorm();
   if (!(area2 > 1e-24 * ab.squaredNorm() * ac.squaredNorm()) || area2 == 0) {
-    const Eigen::Vector3d candidates[3] = {ClosestPointOnSegment(p, a, b), ClosestPointOnSegment(p, b, c),
+    const Eigen::Vector3d candidates[3] = {ClosestPointOnSegment(p, a, b),
+                                           ClosestPointOnSegment(p, b, c),
                                            ClosestPointOnSegment(p, c, a)};
     const Eigen::Vector3d* best = &candidates[0];
     for (const Eigen::Vector3d& q : candidates) {
@@ -48,7 +49,8 @@ Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
   if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
   // Edge region BC.
   const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
   // Face region.
   const double denominator = 1.0 / (va + vb + vc);
   return a + ab * (vb * denominator) + ac * (vc * denominator);

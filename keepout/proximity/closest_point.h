@@ -12,7 +12,7 @@ struct ClosestPoint {
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   Eigen::Vector3d point = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   double distance = std::numeric_limits<double>::infinity();  ///< |query - point|, metres
-  std::uint32_t index = kNone;  ///< the sample or triangle it lies on
+  std::uint32_t index = kNone;                                ///< the sample or triangle it lies on
   /// False for an empty geometry or a non-finite query.
   bool found() const { return index != kNone; }
 };

@@ -52,7 +52,8 @@ std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth
                    [&](std::uint32_t a, std::uint32_t b) {
                      const auto& ta = triangles_[a];
                      const auto& tb = triangles_[b];
-                     return ta[0][axis] + ta[1][axis] + ta[2][axis] < tb[0][axis] + tb[1][axis] + tb[2][axis];
+                     return ta[0][axis] + ta[1][axis] + ta[2][axis] <
+                            tb[0][axis] + tb[1][axis] + tb[2][axis];
                    });
   Build(begin, middle, depth + 1);  // the left child is index + 1
   const std::uint32_t right = Build(middle, end, depth + 1);
@@ -86,7 +87,8 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query) const noexcept {
       }
       continue;
     }
-    const std::uint32_t left = static_cast<std::uint32_t>(&node - nodes_.data()) + 1, right = node.first;
+    const std::uint32_t left = static_cast<std::uint32_t>(&node - nodes_.data()) + 1,
+                        right = node.first;
     const double dl = nodes_[left].box.squaredExteriorDistance(query);
     const double dr = nodes_[right].box.squaredExteriorDistance(query);
     // Push the farther child first, so the nearer is visited next.

@@ -31,8 +31,8 @@ class MeshIndex {
  private:
   struct Node {
     Eigen::AlignedBox3d box;
-    std::uint32_t first = 0;   // leaf: first triangle in order_; inner: right child
-    std::uint32_t count = 0;   // leaf: number of triangles; inner: 0 (left child is this + 1)
+    std::uint32_t first = 0;  // leaf: first triangle in order_; inner: right child
+    std::uint32_t count = 0;  // leaf: number of triangles; inner: 0 (left child is this + 1)
   };
   std::uint32_t Build(std::uint32_t begin, std::uint32_t end, int depth);
 

@@ -1,6 +1,7 @@
 #include "keepout/proximity/point_set_index.h"
 
 #include <cmath>
+
 #include <nanoflann.hpp>
 
 namespace keepout {
@@ -10,21 +11,24 @@ struct PointSetIndex::Tree {
   struct Points {
     std::vector<Eigen::Vector3d> xyz;
     std::size_t kdtree_get_point_count() const { return xyz.size(); }
-    double kdtree_get_pt(std::size_t i, std::size_t dim) const { return xyz[i][static_cast<Eigen::Index>(dim)]; }
+    double kdtree_get_pt(std::size_t i, std::size_t dim) const {
+      return xyz[i][static_cast<Eigen::Index>(dim)];
+    }
     template <class Box>
     bool kdtree_get_bbox(Box&) const {
       return false;
     }
   };
-  using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>, Points, 3,
-                                                     std::uint32_t>;
+  using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>,
+                                                     Points, 3, std::uint32_t>;
 
   Points points;
   std::vector<std::uint32_t> original;  // input index of each indexed point
   std::unique_ptr<KdTree> tree;
 };
 
-PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points) : tree_(std::make_unique<Tree>()) {
+PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points)
+    : tree_(std::make_unique<Tree>()) {
   tree_->points.xyz.reserve(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) continue;
@@ -33,7 +37,8 @@ PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points) : tree_
   }
   if (!tree_->points.xyz.empty()) {
     // The constructor of nanoflann 1.4 builds the index.
-    tree_->tree = std::make_unique<Tree::KdTree>(3, tree_->points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    tree_->tree = std::make_unique<Tree::KdTree>(3, tree_->points,
+                                                 nanoflann::KDTreeSingleIndexAdaptorParams(10));
   }
 }
 
@@ -48,7 +53,13 @@ ClosestPoint PointSetIndex::Nearest(const Eigen::Vector3d& query) const noexcept
   double distance2 = 0;
   nanoflann::KNNResultSet<double, std::uint32_t> result(1);
   result.init(&index, &distance2);
-  tree_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
+  try {
+    // Throws only for an index that was never built, which the constructor rules out; the catch
+    // keeps the noexcept promise structural (and costs nothing when nothing is thrown).
+    tree_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
+  } catch (...) {
+    return answer;
+  }
   if (result.size() == 0) return answer;
   answer.point = tree_->points.xyz[index];
   answer.distance = std::sqrt(distance2);

@@ -49,10 +49,10 @@ TEST(ClosestPointTest, TriangleAgainstDenseSampling) {
 TEST(ClosestPointTest, TriangleRegionsInClosedForm) {
   const V a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
   EXPECT_TRUE(ClosestPointOnTriangle({0.2, 0.3, 0.7}, a, b, c).isApprox(V(0.2, 0.3, 0)));  // face
-  EXPECT_EQ(ClosestPointOnTriangle({-1, -1, 0.5}, a, b, c), a);                          // vertex A
-  EXPECT_EQ(ClosestPointOnTriangle({2, -0.5, 0}, a, b, c), b);                           // vertex B
-  EXPECT_TRUE(ClosestPointOnTriangle({0.5, -2, 1}, a, b, c).isApprox(V(0.5, 0, 0)));      // edge AB
-  EXPECT_TRUE(ClosestPointOnTriangle({1, 1, 0}, a, b, c).isApprox(V(0.5, 0.5, 0)));      // edge BC
+  EXPECT_EQ(ClosestPointOnTriangle({-1, -1, 0.5}, a, b, c), a);                       // vertex A
+  EXPECT_EQ(ClosestPointOnTriangle({2, -0.5, 0}, a, b, c), b);                        // vertex B
+  EXPECT_TRUE(ClosestPointOnTriangle({0.5, -2, 1}, a, b, c).isApprox(V(0.5, 0, 0)));  // edge AB
+  EXPECT_TRUE(ClosestPointOnTriangle({1, 1, 0}, a, b, c).isApprox(V(0.5, 0.5, 0)));   // edge BC
   // Degenerate: a segment and a point.
   EXPECT_TRUE(ClosestPointOnTriangle({0.5, 1, 0}, a, b, V(2, 0, 0)).isApprox(V(0.5, 0, 0)));
   EXPECT_EQ(ClosestPointOnTriangle({3, 4, 0}, a, a, a), a);
@@ -74,7 +74,8 @@ TEST(PointSetIndexTest, EqualsBruteForce) {
   EXPECT_EQ(index.size(), points.size() - 2);
   std::uniform_real_distribution<double> coord(-0.08, 0.08);
   for (int q = 0; q < 3000; ++q) {
-    const V query = q % 10 == 0 ? points[q].cast<double>() : V(coord(rng), coord(rng), 0.08 + coord(rng));
+    const V query =
+        q % 10 == 0 ? points[q].cast<double>() : V(coord(rng), coord(rng), 0.08 + coord(rng));
     double best = INFINITY;
     for (const auto& p : points) {
       if (!p.allFinite()) continue;
@@ -108,12 +109,14 @@ TriangleMesh GridMesh(int n, std::mt19937& rng) {
   for (int r = 0; r < n; ++r) {
     for (int c = 0; c < n; ++c) {
       const float x = 0.001f * static_cast<float>(c), y = 0.001f * static_cast<float>(r);
-      mesh.vertices.emplace_back(x + jitter(rng), y + jitter(rng), 0.08f + 0.003f * std::sin(x * 300) * std::cos(y * 200));
+      mesh.vertices.emplace_back(x + jitter(rng), y + jitter(rng),
+                                 0.08f + 0.003f * std::sin(x * 300) * std::cos(y * 200));
     }
   }
   for (int r = 0; r + 1 < n; ++r) {
     for (int c = 0; c + 1 < n; ++c) {
-      const std::uint32_t i = static_cast<std::uint32_t>(r * n + c), right = i + 1, down = i + static_cast<std::uint32_t>(n);
+      const std::uint32_t i = static_cast<std::uint32_t>(r * n + c), right = i + 1,
+                          down = i + static_cast<std::uint32_t>(n);
       mesh.triangles.push_back({i, right, down});
       mesh.triangles.push_back({right, down + 1, down});
     }
@@ -121,7 +124,8 @@ TriangleMesh GridMesh(int n, std::mt19937& rng) {
   return mesh;
 }
 
-void ExpectMeshMatchesBruteForce(const TriangleMesh& mesh, std::mt19937& rng, int queries, double spread) {
+void ExpectMeshMatchesBruteForce(const TriangleMesh& mesh, std::mt19937& rng, int queries,
+                                 double spread) {
   const MeshIndex index(mesh);
   Eigen::AlignedBox3d box;
   for (const auto& v : mesh.vertices) box.extend(v.cast<double>());
@@ -131,7 +135,8 @@ void ExpectMeshMatchesBruteForce(const TriangleMesh& mesh, std::mt19937& rng, in
                     (1 + 2 * spread) * box.sizes().cwiseProduct(V(unit(rng), unit(rng), unit(rng)));
     double best = INFINITY;
     for (const auto& t : mesh.triangles) {
-      const V c = ClosestPointOnTriangle(query, mesh.vertices[t[0]].cast<double>(), mesh.vertices[t[1]].cast<double>(),
+      const V c = ClosestPointOnTriangle(query, mesh.vertices[t[0]].cast<double>(),
+                                         mesh.vertices[t[1]].cast<double>(),
                                          mesh.vertices[t[2]].cast<double>());
       best = std::min(best, (c - query).norm());
     }
@@ -153,7 +158,8 @@ TEST(MeshIndexTest, TriangleSoupEqualsBruteForce) {
   TriangleMesh soup;
   for (std::uint32_t t = 0; t < 700; ++t) {
     const Eigen::Vector3f centre(coord(rng), coord(rng), coord(rng));
-    for (int k = 0; k < 3; ++k) soup.vertices.push_back(centre + 0.2f * Eigen::Vector3f(coord(rng), coord(rng), coord(rng)));
+    for (int k = 0; k < 3; ++k)
+      soup.vertices.push_back(centre + 0.2f * Eigen::Vector3f(coord(rng), coord(rng), coord(rng)));
     soup.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
   }
   soup.triangles.push_back({0, 0, 1});  // degenerate
@@ -195,7 +201,8 @@ TEST(ProximityTest, QueriesAllocateNothing) {
 }
 
 TEST(MeshIndexTest, StanfordBunny) {
-  const std::filesystem::path path = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "stanford-bunny-mesh" / "bunny.ply";
+  const std::filesystem::path path =
+      std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "stanford-bunny-mesh" / "bunny.ply";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared data absent: " << path;
   const TriangleMesh bunny = ReadPlyMesh(path);
   EXPECT_EQ(bunny.vertices.size(), 8171u);
