@@ -247,8 +247,8 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
   const std::uint32_t stride = static_cast<std::uint32_t>(frame.stride);
   std::uint32_t valid = 0;
   for (std::uint32_t j = 0; j < count; ++j) {
+    const bool ok = IsValidCameraPoint(points[j]);
     const float x = points[j].x(), y = points[j].y(), z = points[j].z();
-    const bool ok = (z > 0.0f) & ((x - x) == 0.0f) & ((y - y) == 0.0f) & ((z - z) == 0.0f);
     const double inv_z = 1.0 / static_cast<double>(z);
     const double xn = static_cast<double>(x) * inv_z;
     const double yn = static_cast<double>(y) * inv_z;
