@@ -1,0 +1,39 @@
+#pragma once
+
+#include <Eigen/Core>
+
+namespace keepout {
+
+/// The visco-elastic wall of thesis eq. 3.2, with the defaults of §4.1.
+struct ForceLawParams {
+  double kp_N_per_m = 1000.0;   ///< stiffness
+  double kd_Ns_per_m = 10.0;    ///< damping
+  double f_max_N = 4.0;         ///< the force never exceeds this
+  double margin_m = 0.0;        ///< the wall stands this far in front of the surface
+  double thickness_m = 0.010;   ///< the volume reaches this far behind the surface
+
+  /// @throws InputError naming the first parameter that is negative or not finite.
+  void Validate() const;
+};
+
+/// Where the tool is relative to the safety surface: c is the closest surface point, n the unit
+/// normal there (pointing out of the tissue, towards the camera), d = n·(x − c) the signed
+/// distance of tool tip x (positive in front of the surface).
+struct SurfaceQuery {
+  Eigen::Vector3d c_C{0, 0, 0};
+  Eigen::Vector3d n_C{0, 0, 1};
+  double d_m = 0;
+};
+
+/// True where the force acts: −thickness ≤ d < margin.
+bool InsideVolume(const SurfaceQuery& query, const ForceLawParams& params) noexcept;
+
+/// Thesis eq. 3.2 along the normal: f = kp (p_d − p_c) + kd (ṗ_d − ṗ_c) with the desired point
+/// p_d = c + margin·n and ṗ_d = 0, i.e. the normal force kp (margin − d) − kd (n·v). It is
+/// unilateral (never pulls the tool in: a negative normal force becomes 0), exactly zero outside
+/// the volume, and clamped to ‖f‖ ≤ f_max. Non-finite inputs, and a normal whose length is off
+/// 1 by more than 1e-3, give zero force.
+Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_tool_C,
+                          const ForceLawParams& params) noexcept;
+
+}  // namespace keepout
