@@ -28,7 +28,7 @@ bool InsideVolume(const SurfaceQuery& query, const ForceLawParams& params) noexc
 
 Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_tool_C,
                           const ForceLawParams& params) noexcept {
-  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  const auto zero = Eigen::Vector3d::Zero();
   if (!std::isfinite(query.d_m) || !query.n_C.allFinite() || !v_tool_C.allFinite()) return zero;
   // A normal that is not unit length is a fault upstream: no force rather than a scaled one.
   const double n_norm = query.n_C.norm();
