@@ -4,6 +4,14 @@
 //
 //   build/bin/keepout bench closest [--queries N] [--max-distance-mm D]
 
+#include <vtkCellArray.h>
+#include <vtkCellLocator.h>
+#include <vtkNew.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkStaticCellLocator.h>
+#include <vtkStaticPointLocator.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,14 +21,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <vtkCellArray.h>
-#include <vtkCellLocator.h>
-#include <vtkNew.h>
-#include <vtkPoints.h>
-#include <vtkPolyData.h>
-#include <vtkStaticCellLocator.h>
-#include <vtkStaticPointLocator.h>
 
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/proximity/mesh_index.h"
@@ -90,7 +90,8 @@ Timing Measure(const std::string& method, const std::function<void()>& build,
   const auto start = Clock::now();
   build();
   t.build_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  for (int warm = 0; warm < 200; ++warm) query(queries[static_cast<std::size_t>(warm) % queries.size()]);
+  for (int warm = 0; warm < 200; ++warm)
+    query(queries[static_cast<std::size_t>(warm) % queries.size()]);
   std::vector<double> us;
   us.reserve(queries.size());
   t.distances.reserve(queries.size());
@@ -120,7 +121,8 @@ vtkNew<vtkPolyData> ToVtk(const std::vector<Eigen::Vector3f>& vertices,
       cells->InsertNextCell(3, ids);
     }
   } else {
-    for (vtkIdType i = 0; i < static_cast<vtkIdType>(vertices.size()); ++i) cells->InsertNextCell(1, &i);
+    for (vtkIdType i = 0; i < static_cast<vtkIdType>(vertices.size()); ++i)
+      cells->InsertNextCell(1, &i);
   }
   vtkNew<vtkPolyData> data;
   data->SetPoints(points);
@@ -152,8 +154,8 @@ void Report(const std::string& name, const std::vector<Timing>& timings) {
     }
     char note[64] = "";
     if (disagree) std::snprintf(note, sizeof note, "(%zu answers differ)", disagree);
-    std::printf("%-22s %-24s %10.1f %10.3f %10.3f %8.1fx %s\n", name.c_str(), t.method.c_str(), t.build_ms,
-                t.mean_us, t.p999_us, t.mean_us / ours.mean_us, note);
+    std::printf("%-22s %-24s %10.1f %10.3f %10.3f %8.1fx %s\n", name.c_str(), t.method.c_str(),
+                t.build_ms, t.mean_us, t.p999_us, t.mean_us / ours.mean_us, note);
   }
 }
 
@@ -170,11 +172,12 @@ int main(int argc, char** argv) {
   }
   const std::vector<Eigen::Vector3d> queries = Queries(query_count, max_distance_mm * 1e-3, 99);
   std::printf(
-      "Closest point, %zu queries within %.1f mm of a tissue-like surface (4 mm waves; same process, "
+      "Closest point, %zu queries within %.1f mm of a tissue-like surface (4 mm waves; same "
+      "process, "
       "same data)\n",
       query_count, max_distance_mm);
-  std::printf("%-22s %-24s %10s %10s %10s %9s\n", "geometry", "method", "build ms", "mean us", "p99.9 us",
-              "vs keepout");
+  std::printf("%-22s %-24s %10s %10s %10s %9s\n", "geometry", "method", "build ms", "mean us",
+              "p99.9 us", "vs keepout");
   for (std::size_t n : {10'000u, 100'000u, 1'000'000u}) {
     std::fprintf(stderr, "bench closest: %zu points...\n", n);
     const std::vector<Eigen::Vector3f> points = SurfacePoints(n, 7);
@@ -186,19 +189,32 @@ int main(int argc, char** argv) {
     vtkNew<vtkPolyData> data = ToVtk(points, nullptr);
     vtkNew<vtkCellLocator> cell_locator;
     timings.push_back(Measure(
-        "vtkCellLocator", [&] { cell_locator->SetDataSet(data); cell_locator->BuildLocator(); },
+        "vtkCellLocator",
+        [&] {
+          cell_locator->SetDataSet(data);
+          cell_locator->BuildLocator();
+        },
         CellQuery(cell_locator.Get()), queries));
     vtkNew<vtkStaticCellLocator> static_cell;
     timings.push_back(Measure(
-        "vtkStaticCellLocator", [&] { static_cell->SetDataSet(data); static_cell->BuildLocator(); },
+        "vtkStaticCellLocator",
+        [&] {
+          static_cell->SetDataSet(data);
+          static_cell->BuildLocator();
+        },
         CellQuery(static_cell.Get()), queries));
     vtkNew<vtkStaticPointLocator> static_point;
     timings.push_back(Measure(
-        "vtkStaticPointLocator", [&] { static_point->SetDataSet(data); static_point->BuildLocator(); },
+        "vtkStaticPointLocator",
+        [&] {
+          static_point->SetDataSet(data);
+          static_point->BuildLocator();
+        },
         [&](const Eigen::Vector3d& q) {
           double x[3] = {q.x(), q.y(), q.z()}, p[3];
           data->GetPoint(static_point->FindClosestPoint(x), p);
-          return std::sqrt((p[0] - x[0]) * (p[0] - x[0]) + (p[1] - x[1]) * (p[1] - x[1]) + (p[2] - x[2]) * (p[2] - x[2]));
+          return std::sqrt((p[0] - x[0]) * (p[0] - x[0]) + (p[1] - x[1]) * (p[1] - x[1]) +
+                           (p[2] - x[2]) * (p[2] - x[2]));
         },
         queries));
     char name[32];
@@ -215,11 +231,19 @@ int main(int argc, char** argv) {
   vtkNew<vtkPolyData> data = ToVtk(mesh.vertices, &mesh.triangles);
   vtkNew<vtkCellLocator> cell_locator;
   timings.push_back(Measure(
-      "vtkCellLocator", [&] { cell_locator->SetDataSet(data); cell_locator->BuildLocator(); },
+      "vtkCellLocator",
+      [&] {
+        cell_locator->SetDataSet(data);
+        cell_locator->BuildLocator();
+      },
       CellQuery(cell_locator.Get()), queries));
   vtkNew<vtkStaticCellLocator> static_cell;
   timings.push_back(Measure(
-      "vtkStaticCellLocator", [&] { static_cell->SetDataSet(data); static_cell->BuildLocator(); },
+      "vtkStaticCellLocator",
+      [&] {
+        static_cell->SetDataSet(data);
+        static_cell->BuildLocator();
+      },
       CellQuery(static_cell.Get()), queries));
   char name[32];
   std::snprintf(name, sizeof name, "%zu triangles", mesh.triangles.size());

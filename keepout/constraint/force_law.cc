@@ -35,8 +35,8 @@ Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_to
   if (!(std::abs(n_norm - 1.0) < 1e-3)) return zero;
   if (!InsideVolume(query, params)) return zero;
   const Eigen::Vector3d n = query.n_C / n_norm;
-  const double normal = params.kp_N_per_m * (params.margin_m - query.d_m) -
-                        params.kd_Ns_per_m * n.dot(v_tool_C);
+  const double normal =
+      params.kp_N_per_m * (params.margin_m - query.d_m) - params.kd_Ns_per_m * n.dot(v_tool_C);
   // NaN cannot reach here, but an overflowing product (1e30 velocities) gives +-inf: clamp.
   const double magnitude = std::clamp(normal, 0.0, params.f_max_N);
   return magnitude * n;

@@ -6,11 +6,11 @@ namespace keepout {
 
 /// The visco-elastic wall of thesis eq. 3.2, with the defaults of §4.1.
 struct ForceLawParams {
-  double kp_N_per_m = 1000.0;   ///< stiffness
-  double kd_Ns_per_m = 10.0;    ///< damping
-  double f_max_N = 4.0;         ///< the force never exceeds this
-  double margin_m = 0.0;        ///< the wall stands this far in front of the surface
-  double thickness_m = 0.010;   ///< the volume reaches this far behind the surface
+  double kp_N_per_m = 1000.0;  ///< stiffness
+  double kd_Ns_per_m = 10.0;   ///< damping
+  double f_max_N = 4.0;        ///< the force never exceeds this
+  double margin_m = 0.0;       ///< the wall stands this far in front of the surface
+  double thickness_m = 0.010;  ///< the volume reaches this far behind the surface
 
   /// @throws InputError naming the first parameter that is negative or not finite.
   void Validate() const;

@@ -19,7 +19,10 @@ class VelocityEstimator {
   /// Feeds the latest sample; a repeated stamp (no new pose this tick) changes nothing. A
   /// non-finite sample or an older stamp resets the estimator.
   void Update(const Eigen::Vector3d& p_C, double stamp_s) noexcept;
-  void Reset() noexcept { have_sample_ = false; v_.setZero(); }
+  void Reset() noexcept {
+    have_sample_ = false;
+    v_.setZero();
+  }
 
   const Eigen::Vector3d& velocity() const { return v_; }
 

@@ -13,7 +13,8 @@ PoseWatchdog::Output PoseWatchdog::Tick(double now_s, double stamp_s, bool pose_
   const bool good = pose_finite && std::isfinite(stamp_s) && stamp_s != 0 && !went_back &&
                     std::isfinite(now_s) && now_s - stamp_s <= params_.max_age_s;
   const bool fresh = good && stamp_s != last_stamp_s_;
-  if (std::isfinite(stamp_s)) last_stamp_s_ = went_back ? stamp_s : std::max(last_stamp_s_, stamp_s);
+  if (std::isfinite(stamp_s))
+    last_stamp_s_ = went_back ? stamp_s : std::max(last_stamp_s_, stamp_s);
 
   if (!good) {
     armed_ = false;

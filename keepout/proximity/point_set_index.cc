@@ -67,4 +67,19 @@ ClosestPoint PointSetIndex::Nearest(const Eigen::Vector3d& query) const noexcept
   return answer;
 }
 
+std::size_t PointSetIndex::KNearest(const Eigen::Vector3d& query, std::size_t k,
+                                    std::uint32_t* indices, double* distances2) const noexcept {
+  if (!tree_->tree || !query.allFinite() || k == 0) return 0;
+  nanoflann::KNNResultSet<double, std::uint32_t> result(k);
+  result.init(indices, distances2);
+  try {
+    tree_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
+  } catch (...) {
+    return 0;
+  }
+  const std::size_t found = result.size();
+  for (std::size_t i = 0; i < found; ++i) indices[i] = tree_->original[indices[i]];
+  return found;
+}
+
 }  // namespace keepout

@@ -25,6 +25,12 @@ class PointSetIndex {
   /// query gives an answer with found() == false.
   ClosestPoint Nearest(const Eigen::Vector3d& query) const noexcept;
 
+  /// The k nearest samples, nearest first, into caller-owned buffers of at least k entries:
+  /// input indices and squared distances. Returns how many were found (fewer than k only for a
+  /// small index; 0 for an empty index or a non-finite query). Allocates nothing.
+  std::size_t KNearest(const Eigen::Vector3d& query, std::size_t k, std::uint32_t* indices,
+                       double* distances2) const noexcept;
+
   /// Number of (finite) points indexed.
   std::size_t size() const;
 

@@ -34,13 +34,15 @@ TEST(ForceLawTest, ConstantVelocityApproachMatchesTheClosedForm) {
   for (int tick = 0; tick < 600; ++tick) {
     const double t = tick * 1e-3;
     const double stamp = std::floor(t * 100) / 100;  // the latest 100 Hz pose
-    const double z = 0.004 - speed * stamp;           // inside from 0.2 s on
+    const double z = 0.004 - speed * stamp;          // inside from 0.2 s on
     estimator.Update({0, 0, z}, stamp);
     if (tick >= 300) {
       EXPECT_NEAR(estimator.velocity().z(), -speed, 1e-6) << tick;
       const V f = WallForce(Flat(z), estimator.velocity(), params);
       const double depth = -z;
-      EXPECT_NEAR(f.norm(), std::min(params.kp_N_per_m * depth + params.kd_Ns_per_m * speed, params.f_max_N), 1e-6);
+      EXPECT_NEAR(f.norm(),
+                  std::min(params.kp_N_per_m * depth + params.kd_Ns_per_m * speed, params.f_max_N),
+                  1e-6);
       EXPECT_NEAR(f.normalized().dot(V(0, 0, 1)), 1.0, 1e-12);
     }
   }
@@ -48,9 +50,9 @@ TEST(ForceLawTest, ConstantVelocityApproachMatchesTheClosedForm) {
 
 TEST(ForceLawTest, SaturatesAtFMax) {
   const ForceLawParams params;
-  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.008), V::Zero(), params).norm(), 4.0);   // 8 N unclamped
-  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.002), V::Zero(), params).norm(), 2.0);   // 2 N
-  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.001), V(0, 0, -1), params).norm(), 4.0); // 1 + 10 N
+  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.008), V::Zero(), params).norm(), 4.0);    // 8 N unclamped
+  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.002), V::Zero(), params).norm(), 2.0);    // 2 N
+  EXPECT_DOUBLE_EQ(WallForce(Flat(-0.001), V(0, 0, -1), params).norm(), 4.0);  // 1 + 10 N
 }
 
 TEST(ForceLawTest, ExactlyZeroOutsideTheVolume) {
@@ -77,11 +79,20 @@ TEST(ForceLawTest, NeverPullsTheToolIn) {
 TEST(ForceLawTest, RandomInputsGiveBoundedFiniteForce) {
   const ForceLawParams params;
   std::mt19937_64 rng(1);
-  const double specials[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
-                             -std::numeric_limits<double>::infinity(), 1e30, -1e30, 0.0, -0.0, 1e-300};
+  const double specials[] = {std::numeric_limits<double>::quiet_NaN(),
+                             std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(),
+                             1e30,
+                             -1e30,
+                             0.0,
+                             -0.0,
+                             1e-300};
   std::uniform_real_distribution<double> value(-0.05, 0.05);
   std::uniform_int_distribution<int> pick(0, 15);
-  auto draw = [&] { const int k = pick(rng); return k < 8 ? specials[k] : value(rng); };
+  auto draw = [&] {
+    const int k = pick(rng);
+    return k < 8 ? specials[k] : value(rng);
+  };
   const testing::AllocationGuard guard;
   for (int i = 0; i < 10'000'000; ++i) {
     SurfaceQuery q;
@@ -90,7 +101,8 @@ TEST(ForceLawTest, RandomInputsGiveBoundedFiniteForce) {
     q.d_m = draw();
     const V f = WallForce(q, V(draw(), draw(), draw()), params);
     if (!f.allFinite() || f.norm() > params.f_max_N * (1 + 1e-12)) {
-      FAIL() << "input " << i << ": f = " << f.transpose() << " for d = " << q.d_m << ", n = " << q.n_C.transpose();
+      FAIL() << "input " << i << ": f = " << f.transpose() << " for d = " << q.d_m
+             << ", n = " << q.n_C.transpose();
     }
   }
   EXPECT_EQ(guard.allocations(), 0);

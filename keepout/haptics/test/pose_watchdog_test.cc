@@ -97,7 +97,8 @@ TEST(PoseWatchdogTest, TickAllocatesNothing) {
   PoseWatchdog watchdog;
   const testing::AllocationGuard guard;
   double sum = 0;
-  for (int tick = 1; tick <= 10000; ++tick) sum += watchdog.Tick(tick * 1e-3, Stamp100Hz(tick * 1e-3), tick % 777 != 0).scale;
+  for (int tick = 1; tick <= 10000; ++tick)
+    sum += watchdog.Tick(tick * 1e-3, Stamp100Hz(tick * 1e-3), tick % 777 != 0).scale;
   EXPECT_EQ(guard.allocations(), 0);
   EXPECT_GT(sum, 0);
 }

@@ -90,6 +90,32 @@ TEST(PointSetIndexTest, EqualsBruteForce) {
   }
 }
 
+TEST(PointSetIndexTest, KNearestEqualsBruteForce) {
+  std::mt19937 rng(12);
+  const std::vector<Eigen::Vector3f> points = RandomPoints(rng, 3000);
+  const PointSetIndex index(points);
+  std::uniform_real_distribution<double> coord(-0.06, 0.06);
+  for (int q = 0; q < 300; ++q) {
+    const V query(coord(rng), coord(rng), 0.08 + coord(rng));
+    std::vector<double> all;
+    for (const auto& p : points) all.push_back((p.cast<double>() - query).squaredNorm());
+    std::sort(all.begin(), all.end());
+    std::uint32_t ids[12];
+    double d2[12];
+    ASSERT_EQ(index.KNearest(query, 12, ids, d2), 12u);
+    for (int i = 0; i < 12; ++i) {
+      ASSERT_DOUBLE_EQ(d2[i], all[i]) << q << " " << i;
+      ASSERT_DOUBLE_EQ((points[ids[i]].cast<double>() - query).squaredNorm(), d2[i]);
+    }
+  }
+  std::uint32_t ids[4];
+  double d2[4];
+  EXPECT_EQ(PointSetIndex({Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(1, 0, 0)})
+                .KNearest({0, 0, 0}, 4, ids, d2),
+            2u);
+  EXPECT_EQ(index.KNearest({NAN, 0, 0}, 4, ids, d2), 0u);
+}
+
 TEST(PointSetIndexTest, EmptyAndNonFiniteGiveNoAnswer) {
   const PointSetIndex empty(std::vector<Eigen::Vector3f>{});
   EXPECT_FALSE(empty.Nearest({0, 0, 0}).found());
@@ -194,6 +220,9 @@ TEST(ProximityTest, QueriesAllocateNothing) {
   for (int q = 0; q < 5000; ++q) {
     const V query(coord(rng), coord(rng), 0.08 + coord(rng));
     sum += points.Nearest(query).distance + mesh.Nearest(query).distance;
+    std::uint32_t ids[16];
+    double d2[16];
+    sum += static_cast<double>(points.KNearest(query, 16, ids, d2));
   }
   sum += points.Nearest({NAN, 0, 0}).found() + mesh.Nearest({0, NAN, 0}).found();
   EXPECT_EQ(guard.allocations(), 0);
