@@ -98,6 +98,7 @@ TEST(PointSetIndexTest, KNearestEqualsBruteForce) {
   for (int q = 0; q < 300; ++q) {
     const V query(coord(rng), coord(rng), 0.08 + coord(rng));
     std::vector<double> all;
+    all.reserve(points.size());
     for (const auto& p : points) all.push_back((p.cast<double>() - query).squaredNorm());
     std::sort(all.begin(), all.end());
     std::uint32_t ids[12];
