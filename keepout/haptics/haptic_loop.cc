@@ -1,0 +1,142 @@
+#include "keepout/haptics/haptic_loop.h"
+
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+
+namespace keepout {
+namespace {
+
+std::int64_t MonotonicNs() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void SleepUntil(std::int64_t deadline_ns) noexcept {
+  timespec ts;
+  ts.tv_sec = static_cast<time_t>(deadline_ns / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+double HapticLoop::Now() noexcept { return static_cast<double>(MonotonicNs()) * 1e-9; }
+
+HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink sink, void* user)
+    : config_(config), request_realtime_(request_realtime), sink_(sink), user_(user), controller_(config) {}
+
+HapticLoop::~HapticLoop() { Stop(); }
+
+void HapticLoop::Start() {
+  if (running_.exchange(true)) return;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void HapticLoop::Stop() {
+  if (!running_.exchange(false)) return;
+  thread_.join();
+}
+
+void HapticLoop::SetVolume(std::shared_ptr<const PointSetVolume> volume) {
+  const std::lock_guard<std::mutex> lock(keep_mutex_);
+  const PointSetVolume* raw = volume.get();
+  if (volume) keep_.push_back(std::move(volume));
+  volume_.store(raw, std::memory_order_seq_cst);
+  // Free what neither the loop holds (its hazard pointer) nor is current.
+  const PointSetVolume* held = in_use_.load(std::memory_order_seq_cst);
+  keep_.erase(std::remove_if(keep_.begin(), keep_.end(),
+                             [&](const std::shared_ptr<const PointSetVolume>& v) {
+                               return v.get() != raw && v.get() != held;
+                             }),
+              keep_.end());
+}
+
+const PointSetVolume* HapticLoop::AcquireVolume() noexcept {
+  // Hazard pointer: publish what we are about to use, then check that it is still current; if
+  // SetVolume swapped in between, try again. SetVolume reads in_use_ after storing volume_, so a
+  // volume is only ever freed when the loop cannot be holding it.
+  const PointSetVolume* volume = volume_.load(std::memory_order_seq_cst);
+  while (true) {
+    in_use_.store(volume, std::memory_order_seq_cst);
+    const PointSetVolume* again = volume_.load(std::memory_order_seq_cst);
+    if (again == volume) return volume;
+    volume = again;
+  }
+}
+
+void HapticLoop::Run() noexcept {
+  if (request_realtime_) {
+    sched_param param{};
+    param.sched_priority = std::min(80, sched_get_priority_max(SCHED_FIFO));
+    realtime_.store(pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0);
+  }
+  const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz));
+  std::int64_t deadline = MonotonicNs();
+  std::int64_t last = 0;
+  ToolSample tool;
+  ForceSample sample;
+  while (running_.load(std::memory_order_acquire)) {
+    const std::int64_t now_ns = MonotonicNs();
+    if (last != 0) {
+      const std::int64_t period = now_ns - last;
+      const std::size_t bin = std::min<std::size_t>(kBins - 1, static_cast<std::size_t>(std::max<std::int64_t>(0, period) / 1000));
+      histogram_[bin].fetch_add(1, std::memory_order_relaxed);
+      if (period > max_period_ns_.load(std::memory_order_relaxed)) max_period_ns_.store(period, std::memory_order_relaxed);
+    }
+    last = now_ns;
+    ticks_.fetch_add(1, std::memory_order_relaxed);
+
+    tool_.Read(&tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
+    const PointSetVolume* volume = AcquireVolume();
+    const double now_s = static_cast<double>(now_ns) * 1e-9;
+    const HapticOutput out = controller_.Step(now_s, tool, volume);
+    sample = {now_s, out.f_C.x(), out.f_C.y(), out.f_C.z(), out.d_m, out.scale, out.fault};
+    output_.Write(sample);
+    if (sink_) sink_(sample, user_);
+
+    deadline += period_ns;
+    if (MonotonicNs() > deadline + period_ns) {  // more than a period late: skip, do not burst
+      overruns_.fetch_add(1, std::memory_order_relaxed);
+      deadline = MonotonicNs() + period_ns;
+    }
+    SleepUntil(deadline);
+  }
+  // Leave the master without force.
+  sample = {Now(), 0, 0, 0, sample.d_m, 0, true};
+  output_.Write(sample);
+  if (sink_) sink_(sample, user_);
+  in_use_.store(nullptr, std::memory_order_seq_cst);
+}
+
+LoopStats HapticLoop::Stats() const {
+  LoopStats stats;
+  stats.ticks = ticks_.load(std::memory_order_relaxed);
+  stats.overruns = overruns_.load(std::memory_order_relaxed);
+  stats.period_max_us = static_cast<double>(max_period_ns_.load(std::memory_order_relaxed)) * 1e-3;
+  stats.realtime_priority = realtime_.load();
+  std::uint64_t total = 0;
+  std::array<std::uint32_t, kBins> counts;
+  for (std::size_t i = 0; i < kBins; ++i) total += counts[i] = histogram_[i].load(std::memory_order_relaxed);
+  auto percentile = [&](double q) {
+    const std::uint64_t target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < kBins; ++i) {
+      seen += counts[i];
+      if (seen >= target && seen > 0) return static_cast<double>(i) + 0.5;  // bin centre, us
+    }
+    return 0.0;
+  };
+  stats.period_p50_us = percentile(0.5);
+  stats.period_p99_us = percentile(0.99);
+  stats.period_p999_us = percentile(0.999);
+  return stats;
+}
+
+}  // namespace keepout

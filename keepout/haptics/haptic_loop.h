@@ -1,0 +1,94 @@
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "keepout/haptics/haptic_controller.h"
+#include "keepout/haptics/latest_value_slot.h"
+
+namespace keepout {
+
+/// What the loop last applied, for readers outside it (trivially copyable, for the slot).
+struct ForceSample {
+  double time_s = 0;
+  double fx = 0, fy = 0, fz = 0;  ///< newtons, camera frame
+  double d_m = 0;
+  double scale = 0;
+  bool fault = true;
+};
+
+/// Timing of the loop, from a lock-free histogram the loop fills.
+struct LoopStats {
+  std::uint64_t ticks = 0;
+  std::uint64_t overruns = 0;  ///< ticks that started more than a period late
+  double period_p50_us = 0, period_p99_us = 0, period_p999_us = 0, period_max_us = 0;
+  bool realtime_priority = false;  ///< whether SCHED_FIFO was granted (when requested)
+};
+
+/// The haptic thread (thesis §3.4 "HapticsThread", DESIGN §2): a HapticController ticking at
+/// config.rate_hz on absolute-time sleeps.
+///
+/// Inputs arrive through lock-free slots (SetTool) and an atomically swapped volume
+/// (SetVolume). Inside the loop: no allocation, no locks shared with other threads, no I/O. A
+/// volume is handed over with a hazard-pointer handshake and freed by SetVolume's caller, never by
+/// the loop. Each tick's force goes to `sink` (called on the loop thread, so it must be real-time
+/// safe itself) and to a slot that LatestForce() reads. Tool stamps must be in Now()'s clock.
+class HapticLoop {
+ public:
+  using ForceSink = void (*)(const ForceSample& sample, void* user);
+
+  /// @throws InputError for a bad configuration.
+  explicit HapticLoop(const HapticConfig& config, bool request_realtime = true,
+                      ForceSink sink = nullptr, void* user = nullptr);
+  ~HapticLoop();
+  HapticLoop(const HapticLoop&) = delete;
+  HapticLoop& operator=(const HapticLoop&) = delete;
+
+  /// Starts the thread (a no-op if running).
+  void Start();
+  /// Stops and joins it (a no-op if stopped). The last force it sent is zero.
+  void Stop();
+
+  /// The latest tool pose (any thread; one writer).
+  void SetTool(const ToolSample& tool) noexcept { tool_.Write(tool); }
+  /// A new safety volume, or null for none (any non-loop thread).
+  void SetVolume(std::shared_ptr<const PointSetVolume> volume);
+
+  bool LatestForce(ForceSample* out) const noexcept { return output_.Read(out); }
+  LoopStats Stats() const;
+
+  /// The loop's clock (CLOCK_MONOTONIC), seconds.
+  static double Now() noexcept;
+
+ private:
+  void Run() noexcept;
+  const PointSetVolume* AcquireVolume() noexcept;
+
+  static constexpr std::size_t kBins = 20000;  // period histogram, 1 us bins up to 20 ms
+  HapticConfig config_;
+  bool request_realtime_;
+  ForceSink sink_;
+  void* user_;
+  HapticController controller_;
+  LatestValueSlot<ToolSample> tool_;
+  LatestValueSlot<ForceSample> output_;
+
+  std::atomic<const PointSetVolume*> volume_{nullptr};
+  std::atomic<const PointSetVolume*> in_use_{nullptr};  // the loop's hazard pointer
+  std::mutex keep_mutex_;  // non-loop threads only
+  std::vector<std::shared_ptr<const PointSetVolume>> keep_;
+
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+  std::array<std::atomic<std::uint32_t>, kBins> histogram_{};
+  std::atomic<std::uint64_t> ticks_{0}, overruns_{0};
+  std::atomic<std::int64_t> max_period_ns_{0};
+  std::atomic<bool> realtime_{false};
+};
+
+}  // namespace keepout
