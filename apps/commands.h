@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 namespace keepout::apps {
 
 struct SelectOptions {
@@ -25,6 +27,15 @@ struct ClosestOptions {
   std::string out_path;
 };
 int RunClosest(const ClosestOptions& options);
+
+struct ForceOptions {
+  std::string volume_path;
+  std::string trajectory_path;
+  std::string out_path;
+  Eigen::Vector3d camera_origin{0, 0, 0};
+  double kp = 1000, kd = 10, f_max = 4, margin = 0, thickness = 0.010, rate_hz = 1000;
+};
+int RunForce(const ForceOptions& options);
 
 struct DemoOptions {
   std::string out_dir = "out/demo";

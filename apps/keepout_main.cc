@@ -65,6 +65,34 @@ int Main(int argc, char** argv) {
       ->add_option("--out", closest.out_path, "CSV rows cx,cy,cz,distance, one per query, in order")
       ->required();
 
+  ForceOptions force;
+  std::vector<double> camera_origin;
+  CLI::App* force_cmd = app.add_subcommand(
+      "force", "Feel a tool trajectory offline: the haptic loop's code in simulated time");
+  force_cmd
+      ->add_option("--volume", force.volume_path,
+                   "Selected points (.ply or .pcd); normals estimated if absent")
+      ->required()
+      ->check(CLI::ExistingFile);
+  force_cmd
+      ->add_option("--trajectory", force.trajectory_path,
+                   "CSV rows t,x,y,z (s, m), no header; nan or inf = bad pose")
+      ->required()
+      ->check(CLI::ExistingFile);
+  force_cmd->add_option("--out", force.out_path, "CSV rows t,fx,fy,fz,d, one per loop tick")
+      ->required();
+  force_cmd->add_option("--camera-origin", camera_origin, "Normals face this point: x,y,z (m)")
+      ->delimiter(',')
+      ->expected(3);
+  force_cmd->add_option("--kp", force.kp, "Stiffness (N/m)")->capture_default_str();
+  force_cmd->add_option("--kd", force.kd, "Damping (N s/m)")->capture_default_str();
+  force_cmd->add_option("--fmax", force.f_max, "Force limit (N)")->capture_default_str();
+  force_cmd->add_option("--margin", force.margin, "Wall in front of the surface (m)")
+      ->capture_default_str();
+  force_cmd->add_option("--thickness", force.thickness, "Volume behind the surface (m)")
+      ->capture_default_str();
+  force_cmd->add_option("--rate", force.rate_hz, "Loop rate (Hz)")->capture_default_str();
+
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
       "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
@@ -101,6 +129,12 @@ int Main(int argc, char** argv) {
     if (*closest_cmd) {
       active = "keepout closest";
       return RunClosest(closest);
+    }
+    if (*force_cmd) {
+      active = "keepout force";
+      if (camera_origin.size() == 3)
+        force.camera_origin = {camera_origin[0], camera_origin[1], camera_origin[2]};
+      return RunForce(force);
     }
     if (*demo_cmd) {
       active = "keepout demo";

@@ -111,6 +111,30 @@ expect_error "closest: bad query row" "$work/c2.csv" "line 1: expected x,y,z" \
 expect_error "closest: no finite point" "$work/c3.csv" "no finite point" \
   closest --geometry "$work/nan.ply" --queries "$work/q.csv" --out "$work/c3.csv"
 
+# force: a 100 Hz approach into a flat patch facing the camera (normal -z), 10 mm/s from 5 mm in
+# front to 3 mm deep, then a dropped (NaN) pose. Expected at the end: kp 3 mm + kd 10 mm/s = 3.1 N
+# along -z; right after the NaN pose: zero.
+{
+  printf 'ply\nformat ascii 1.0\nelement vertex 1681\nproperty float x\nproperty float y\nproperty float z\nend_header\n'
+  awk 'BEGIN { for (r = -20; r <= 20; r++) for (c = -20; c <= 20; c++) printf "%.4f %.4f 0.08\n", c * 0.0005, r * 0.0005 }'
+} >"$work/patch.ply"
+awk 'BEGIN { for (i = 0; i <= 80; i++) printf "%.2f,0,0,%.6f\n", i * 0.01, 0.075 + 0.0001 * i;
+             printf "0.81,nan,0,0.083\n"; printf "0.82,0,0,0.083\n" }' >"$work/traj.csv"
+if "$keepout" force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f.csv" >/dev/null; then
+  awk -F, '$1 == "0.800000" && ($4 + 3.1)^2 < 1e-4 && $2 == 0 && $3 == 0 && ($5 + 0.003)^2 < 1e-10 {ok++}
+           $1 == "0.810000" && $4 == 0 {ok++}
+           $1 == "0.100000" && $4 == 0 {ok++}
+           END {exit ok == 3 ? 0 : 1}' "$work/f.csv" && pass || fail "force: $(grep -E '^0\.(1|8|81)0000' "$work/f.csv")"
+  [ "$(wc -l <"$work/f.csv")" -eq 821 ] && pass || fail "force: $(wc -l <"$work/f.csv") ticks, expected 821"
+else
+  fail "force"
+fi
+printf '0.0,0,0\n' >"$work/badtraj.csv"
+expect_error "force: bad trajectory row" "$work/f2.csv" "expected t,x,y,z" \
+  force --volume "$work/patch.ply" --trajectory "$work/badtraj.csv" --out "$work/f2.csv"
+expect_error "force: bad parameter" "$work/f3.csv" "kd" \
+  force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f3.csv" --kd -1
+
 # A real OpenCV FileStorage calibration (the thesis lab's ECM) is read; the demo cloud is then
 # projected into its 720x576 image.
 if [ -n "$data" ] && [ -f "$data/atar-kidney/ecml_intrinsics.yaml" ]; then

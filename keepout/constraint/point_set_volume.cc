@@ -10,8 +10,13 @@
 namespace keepout {
 
 PointSetVolume::PointSetVolume(const std::vector<Eigen::Vector3f>& points_C,
-                               const Eigen::Vector3d& camera_origin_C, double edge_factor)
+                               const Eigen::Vector3d& camera_origin_C, double edge_factor,
+                               const std::vector<Eigen::Vector3f>& normals_C)
     : index_(points_C), edge_factor_(edge_factor) {
+  if (!normals_C.empty() && normals_C.size() != points_C.size()) {
+    throw InputError("safety volume: " + std::to_string(normals_C.size()) + " normals for " +
+                     std::to_string(points_C.size()) + " points");
+  }
   if (index_.size() < static_cast<std::size_t>(kNormalNeighbours)) {
     throw InputError("safety volume: " + std::to_string(index_.size()) +
                      " finite points; it needs at least " + std::to_string(kNormalNeighbours));
@@ -36,8 +41,13 @@ PointSetVolume::PointSetVolume(const std::vector<Eigen::Vector3f>& points_C,
       covariance += e * e.transpose();
       if (j > 0) spacing += std::sqrt(d2[j]);
     }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-    Eigen::Vector3d n = solver.eigenvectors().col(0);  // the smallest eigenvalue's direction
+    Eigen::Vector3d n;
+    if (!normals_C.empty() && normals_C[i].allFinite() && normals_C[i].norm() > 0) {
+      n = normals_C[i].cast<double>();
+    } else {
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+      n = solver.eigenvectors().col(0);  // the smallest eigenvalue's direction
+    }
     if (n.dot(camera_origin_C - points_[i]) < 0) n = -n;
     normals_[i] = n.normalized();
     spacing_[i] = spacing / static_cast<double>(k - 1);

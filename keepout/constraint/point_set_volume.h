@@ -26,10 +26,14 @@ class PointSetVolume {
   static constexpr double kDefaultEdgeFactor = 2.0;
 
   /// @param camera_origin_C normals point towards it (the camera centre, usually 0).
-  /// @throws InputError if fewer than kNormalNeighbours finite points remain.
+  /// @param normals_C normals to use instead of estimating them (empty: estimate); they are
+  ///        normalised and flipped to face the camera.
+  /// @throws InputError if fewer than kNormalNeighbours finite points remain, or normals_C is
+  ///         neither empty nor one per point.
   PointSetVolume(const std::vector<Eigen::Vector3f>& points_C,
                  const Eigen::Vector3d& camera_origin_C = Eigen::Vector3d::Zero(),
-                 double edge_factor = kDefaultEdgeFactor);
+                 double edge_factor = kDefaultEdgeFactor,
+                 const std::vector<Eigen::Vector3f>& normals_C = {});
 
   /// c, n and d for tool tip x. Allocates nothing, throws nothing; a non-finite x, or an x past
   /// the patch's edge, gives d = +inf (outside every volume).
@@ -41,7 +45,7 @@ class PointSetVolume {
   std::size_t size() const { return index_.size(); }
 
  private:
-  std::vector<Eigen::Vector3d> points_;   // input order, in double
+  std::vector<Eigen::Vector3d> points_;  // input order, in double
   std::vector<Eigen::Vector3d> normals_;
   std::vector<double> spacing_;
   PointSetIndex index_;

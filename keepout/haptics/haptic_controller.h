@@ -12,7 +12,7 @@ namespace keepout {
 
 /// The tool tip as the pose stream delivers it (trivially copyable, for LatestValueSlot).
 struct ToolSample {
-  double stamp_s = 0;  ///< 0: no pose yet
+  double stamp_s = 0;          ///< 0: no pose yet
   double x = 0, y = 0, z = 0;  ///< p_CT, metres
   Eigen::Vector3d p_C() const { return {x, y, z}; }
 };
@@ -21,7 +21,7 @@ struct HapticConfig {
   double rate_hz = 1000.0;
   ForceLawParams law;
   PoseWatchdogParams watchdog;
-  double ramp_s = 0.2;              ///< force fade-in when a volume appears or the loop re-arms
+  double ramp_s = 0.2;  ///< force fade-in when a volume appears or the loop re-arms
   double velocity_cutoff_hz = 30.0;
 
   /// @throws InputError naming the bad setting.

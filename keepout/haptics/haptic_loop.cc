@@ -29,8 +29,13 @@ void SleepUntil(std::int64_t deadline_ns) noexcept {
 
 double HapticLoop::Now() noexcept { return static_cast<double>(MonotonicNs()) * 1e-9; }
 
-HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink sink, void* user)
-    : config_(config), request_realtime_(request_realtime), sink_(sink), user_(user), controller_(config) {}
+HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink sink,
+                       void* user)
+    : config_(config),
+      request_realtime_(request_realtime),
+      sink_(sink),
+      user_(user),
+      controller_(config) {}
 
 HapticLoop::~HapticLoop() { Stop(); }
 
@@ -86,14 +91,17 @@ void HapticLoop::Run() noexcept {
     const std::int64_t now_ns = MonotonicNs();
     if (last != 0) {
       const std::int64_t period = now_ns - last;
-      const std::size_t bin = std::min<std::size_t>(kBins - 1, static_cast<std::size_t>(std::max<std::int64_t>(0, period) / 1000));
+      const std::size_t bin = std::min<std::size_t>(
+          kBins - 1, static_cast<std::size_t>(std::max<std::int64_t>(0, period) / 1000));
       histogram_[bin].fetch_add(1, std::memory_order_relaxed);
-      if (period > max_period_ns_.load(std::memory_order_relaxed)) max_period_ns_.store(period, std::memory_order_relaxed);
+      if (period > max_period_ns_.load(std::memory_order_relaxed))
+        max_period_ns_.store(period, std::memory_order_relaxed);
     }
     last = now_ns;
     ticks_.fetch_add(1, std::memory_order_relaxed);
 
-    tool_.Read(&tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
+    tool_.Read(
+        &tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
     const PointSetVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
     const HapticOutput out = controller_.Step(now_s, tool, volume);
@@ -123,9 +131,11 @@ LoopStats HapticLoop::Stats() const {
   stats.realtime_priority = realtime_.load();
   std::uint64_t total = 0;
   std::array<std::uint32_t, kBins> counts;
-  for (std::size_t i = 0; i < kBins; ++i) total += counts[i] = histogram_[i].load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < kBins; ++i)
+    total += counts[i] = histogram_[i].load(std::memory_order_relaxed);
   auto percentile = [&](double q) {
-    const std::uint64_t target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
+    const std::uint64_t target =
+        static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
     std::uint64_t seen = 0;
     for (std::size_t i = 0; i < kBins; ++i) {
       seen += counts[i];

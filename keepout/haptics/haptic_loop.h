@@ -80,7 +80,7 @@ class HapticLoop {
 
   std::atomic<const PointSetVolume*> volume_{nullptr};
   std::atomic<const PointSetVolume*> in_use_{nullptr};  // the loop's hazard pointer
-  std::mutex keep_mutex_;  // non-loop threads only
+  std::mutex keep_mutex_;                               // non-loop threads only
   std::vector<std::shared_ptr<const PointSetVolume>> keep_;
 
   std::atomic<bool> running_{false};

@@ -19,7 +19,9 @@ std::vector<Eigen::Vector3f> FlatPatch(std::mt19937& rng) {
   std::uniform_real_distribution<float> jitter(-0.0001f, 0.0001f);
   std::vector<Eigen::Vector3f> points;
   for (int r = -20; r <= 20; ++r) {
-    for (int c = -20; c <= 20; ++c) points.emplace_back(0.0005f * static_cast<float>(c) + jitter(rng), 0.0005f * static_cast<float>(r) + jitter(rng), 0.08f);
+    for (int c = -20; c <= 20; ++c)
+      points.emplace_back(0.0005f * static_cast<float>(c) + jitter(rng),
+                          0.0005f * static_cast<float>(r) + jitter(rng), 0.08f);
   }
   return points;
 }
@@ -52,7 +54,7 @@ TEST(PointSetVolumeTest, NoForcePastThePatchEdges) {
   std::mt19937 rng(2);
   const PointSetVolume volume(FlatPatch(rng));
   const ForceLawParams params;
-  const V inside(0.0095, 0.0, 0.0805);   // 0.5 mm deep, near the edge: still the patch
+  const V inside(0.0095, 0.0, 0.0805);  // 0.5 mm deep, near the edge: still the patch
   const V beside(0.0150, 0.0, 0.0805);  // 5 mm beyond the edge, as deep
   EXPECT_GT(WallForce(volume.Query(inside), V::Zero(), params).norm(), 0.4);
   EXPECT_TRUE(std::isinf(volume.Query(beside).d_m));
@@ -76,7 +78,8 @@ TEST(PointSetVolumeTest, SphereCapFacingTheCamera) {
   const PointSetVolume volume(points);
   for (std::size_t i = 0; i < points.size(); i += 97) {
     const V radial = (points[i].cast<double>() - centre).normalized();
-    EXPECT_GT(volume.normal(i).dot(radial), std::cos(3.0 * M_PI / 180)) << i;  // outward, to the camera
+    EXPECT_GT(volume.normal(i).dot(radial), std::cos(3.0 * M_PI / 180))
+        << i;  // outward, to the camera
   }
   std::uniform_real_distribution<double> depth(-0.004, 0.004);
   for (int i = 0; i < 300; ++i) {
@@ -100,7 +103,8 @@ TEST(PointSetVolumeTest, TooFewPointsIsAnError) {
   std::vector<Eigen::Vector3f> points(11, Eigen::Vector3f(0, 0, 0.08f));
   for (std::size_t i = 0; i < points.size(); ++i) points[i].x() = 0.001f * static_cast<float>(i);
   EXPECT_THROW(PointSetVolume{points}, InputError);
-  EXPECT_THROW(PointSetVolume(std::vector<Eigen::Vector3f>(100, Eigen::Vector3f::Constant(NAN))), InputError);
+  EXPECT_THROW(PointSetVolume(std::vector<Eigen::Vector3f>(100, Eigen::Vector3f::Constant(NAN))),
+               InputError);
 }
 
 TEST(PointSetVolumeTest, QueryAllocatesNothing) {

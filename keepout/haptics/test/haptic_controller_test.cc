@@ -16,7 +16,8 @@ using V = Eigen::Vector3d;
 PointSetVolume FlatVolume() {
   std::vector<Eigen::Vector3f> points;
   for (int r = -20; r <= 20; ++r) {
-    for (int c = -20; c <= 20; ++c) points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), 0.08f);
+    for (int c = -20; c <= 20; ++c)
+      points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), 0.08f);
   }
   return PointSetVolume(points);
 }
@@ -74,7 +75,7 @@ TEST(HapticControllerTest, StaleStreamFadesOutAndReturnsSmoothly) {
     last = out.f_C.norm();
   }
   EXPECT_NEAR(fault_at, 0.49 + 0.025 + 0.001, 1.5e-3);  // the last pose (0.49) turned stale
-  EXPECT_NEAR(last, 2.0, 1e-6);                          // and it came back
+  EXPECT_NEAR(last, 2.0, 1e-6);                         // and it came back
   EXPECT_LE(max_step, 2.0 / 10 + 1e-6);  // fade-out over 10 ticks; ramp-in over 200 ms
 }
 
@@ -106,7 +107,8 @@ TEST(HapticControllerTest, NonFinitePoseGivesZeroForceAtOnce) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};
   auto deep = [](double) { return 0.002; };
-  for (int tick = 1; tick <= 400; ++tick) controller.Step(tick * 1e-3, Stream(tick * 1e-3, +deep), &volume);
+  for (int tick = 1; tick <= 400; ++tick)
+    controller.Step(tick * 1e-3, Stream(tick * 1e-3, +deep), &volume);
   ToolSample bad = Stream(0.401, +deep);
   bad.x = NAN;
   const HapticOutput out = controller.Step(0.401, bad, &volume);
@@ -121,7 +123,10 @@ TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
   const double specials[] = {NAN, INFINITY, -INFINITY, 1e30, -1e30, 0.0};
   std::uniform_real_distribution<double> near(-0.012, 0.012);
   std::uniform_int_distribution<int> pick(0, 11);
-  auto draw = [&](double centre) { const int k = pick(rng); return k < 6 ? specials[k] : centre + near(rng); };
+  auto draw = [&](double centre) {
+    const int k = pick(rng);
+    return k < 6 ? specials[k] : centre + near(rng);
+  };
   const testing::AllocationGuard guard;
   double t = 0;
   for (int i = 0; i < 1'000'000; ++i) {
@@ -132,7 +137,8 @@ TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
     tool.y = draw(0);
     tool.z = draw(0.08);
     const HapticOutput out = controller.Step(t, tool, i % 1000 < 900 ? &volume : nullptr);
-    if (!out.f_C.allFinite() || out.f_C.norm() > 4.0 * (1 + 1e-12)) FAIL() << "input " << i << ": " << out.f_C.transpose();
+    if (!out.f_C.allFinite() || out.f_C.norm() > 4.0 * (1 + 1e-12))
+      FAIL() << "input " << i << ": " << out.f_C.transpose();
   }
   EXPECT_EQ(guard.allocations(), 0);
 }

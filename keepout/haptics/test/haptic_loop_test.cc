@@ -16,7 +16,8 @@ const double kSurfaceZ = static_cast<double>(0.08f);
 std::shared_ptr<const PointSetVolume> FlatVolume(float z = 0.08f) {
   std::vector<Eigen::Vector3f> points;
   for (int r = -20; r <= 20; ++r) {
-    for (int c = -20; c <= 20; ++c) points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), z);
+    for (int c = -20; c <= 20; ++c)
+      points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), z);
   }
   return std::make_shared<const PointSetVolume>(points);
 }
@@ -87,10 +88,12 @@ TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
   ToolFeeder feeder(&loop, 0.0);
   std::thread swapper([&] {
     for (int i = 0; i < 60; ++i) {
-      loop.SetVolume(i % 7 == 3 ? nullptr : FlatVolume(0.08f - 0.0001f * static_cast<float>(i % 5)));
+      loop.SetVolume(i % 7 == 3 ? nullptr
+                                : FlatVolume(0.08f - 0.0001f * static_cast<float>(i % 5)));
       std::this_thread::sleep_for(2ms);
     }
-    loop.SetVolume(FlatVolume(static_cast<float>(kSurfaceZ - 0.003)));  // the tool 3 mm deep in this one
+    loop.SetVolume(
+        FlatVolume(static_cast<float>(kSurfaceZ - 0.003)));  // the tool 3 mm deep in this one
   });
   swapper.join();
   std::this_thread::sleep_for(600ms);  // re-arm and ramp in on the last volume
