@@ -11,9 +11,10 @@ namespace keepout {
 /// Hands the latest value of a small trivially copyable type from one writer thread (a ROS
 /// callback) to readers (the haptic loop) without locks or allocation.
 ///
-/// A sequence lock whose payload lives in relaxed atomic words (after Boehm, "Can seqlocks get
-/// along with programming language memory models?"), so there is no data race for the compiler or
-/// for ThreadSanitizer. A reader never blocks the writer; it retries a bounded number of times if
+/// A sequence lock whose payload lives in atomic words (release stores, acquire loads; after
+/// Boehm, "Can seqlocks get along with programming language memory models?"), so there is no data
+/// race for the compiler or for ThreadSanitizer, and no standalone fence (which GCC's TSan cannot
+/// check). A reader never blocks the writer; it retries a bounded number of times if
 /// it caught a write half-way, and then reports failure instead of spinning.
 template <typename T>
 class LatestValueSlot {
@@ -27,8 +28,8 @@ class LatestValueSlot {
     std::memcpy(words.data(), &value, sizeof(T));
     const std::uint64_t seq = sequence_.load(std::memory_order_relaxed);
     sequence_.store(seq + 1, std::memory_order_relaxed);  // odd: a write is under way
-    std::atomic_thread_fence(std::memory_order_release);
-    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(words[i], std::memory_order_relaxed);
+    // Release stores: a reader that sees any new word also sees the odd sequence before it.
+    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(words[i], std::memory_order_release);
     sequence_.store(seq + 2, std::memory_order_release);
   }
 
@@ -40,8 +41,8 @@ class LatestValueSlot {
       if (before == 0) return false;
       if (before & 1) continue;
       std::array<std::uint64_t, kWords> words;
-      for (std::size_t i = 0; i < kWords; ++i) words[i] = words_[i].load(std::memory_order_relaxed);
-      std::atomic_thread_fence(std::memory_order_acquire);
+      // Acquire loads: the sequence check below cannot move before them.
+      for (std::size_t i = 0; i < kWords; ++i) words[i] = words_[i].load(std::memory_order_acquire);
       if (sequence_.load(std::memory_order_relaxed) == before) {
         std::memcpy(static_cast<void*>(out), words.data(), sizeof(T));  // T is trivially copyable
         return true;
