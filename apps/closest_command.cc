@@ -4,16 +4,14 @@
 
 #include <algorithm>
 #include <cctype>
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/csv_rows.h"
 
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/triangle_mesh.h"
@@ -25,45 +23,11 @@
 namespace keepout::apps {
 namespace {
 
-InputError LineError(const std::string& path, int line, const std::string& what) {
-  std::string message = path;
-  message += ": line ";
-  message += std::to_string(line);
-  message += ": ";
-  message += what;
-  return InputError(message);
-}
-
 // Rows `x,y,z` (metres), no header; `nan` and `inf` are accepted (they give a `nan` answer).
 std::vector<Eigen::Vector3d> ReadQueries(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open queries file");
   std::vector<Eigen::Vector3d> queries;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos) continue;
-    Eigen::Vector3d q;
-    std::size_t start = 0;
-    for (int k = 0; k < 3; ++k) {
-      const std::size_t comma = k < 2 ? line.find(',', start) : line.size();
-      if (comma == std::string::npos) {
-        throw LineError(path, number, "expected x,y,z, got '" + line + "'");
-      }
-      std::string field = line.substr(start, comma - start);
-      field.erase(0, field.find_first_not_of(" \t"));
-      field.erase(field.find_last_not_of(" \t") + 1);
-      const char* first = field.data();
-      if (!field.empty() && field[0] == '+') ++first;
-      const auto [ptr, error] = std::from_chars(first, field.data() + field.size(), q[k]);
-      if (error != std::errc() || ptr != field.data() + field.size() || field.empty()) {
-        throw LineError(path, number, "'" + field + "' is not a number");
-      }
-      start = comma + 1;
-    }
-    queries.push_back(q);
+  for (const std::vector<double>& row : ReadNumberRows(path, 3, "x,y,z")) {
+    queries.emplace_back(row[0], row[1], row[2]);
   }
   return queries;
 }

@@ -2,14 +2,14 @@
 // time, against a safety volume made of selected points. For checking what the surgeon would
 // feel, offline.
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/csv_rows.h"
+
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -24,37 +24,13 @@ struct Row {
 
 // Rows t,x,y,z; x, y, z may be nan or inf (a non-finite pose); t must be finite and not decrease.
 std::vector<Row> ReadTrajectory(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open trajectory file");
   std::vector<Row> rows;
-  std::string line;
   int number = 0;
-  while (std::getline(in, line)) {
+  for (const std::vector<double>& v : ReadNumberRows(path, 4, "t,x,y,z")) {
     ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos) continue;
-    double v[4];
-    std::size_t start = 0;
-    for (int k = 0; k < 4; ++k) {
-      const std::size_t comma = k < 3 ? line.find(',', start) : line.size();
-      std::string field = comma == std::string::npos ? "" : line.substr(start, comma - start);
-      field.erase(0, field.find_first_not_of(" \t"));
-      field.erase(field.find_last_not_of(" \t") + 1);
-      const auto [ptr, error] = std::from_chars(field.data(), field.data() + field.size(), v[k]);
-      if (comma == std::string::npos || field.empty() || error != std::errc() ||
-          ptr != field.data() + field.size()) {
-        std::string message = path;
-        message += ": line ";
-        message += std::to_string(number);
-        message += ": expected t,x,y,z, got '";
-        message += line;
-        message += "'";
-        throw InputError(message);
-      }
-      start = comma + 1;
-    }
     if (!std::isfinite(v[0]) || (!rows.empty() && v[0] < rows.back().t)) {
-      throw InputError(path + ": line " + std::to_string(number) + ": time must be finite and not decrease");
+      throw InputError(path + ": row " + std::to_string(number) +
+                       ": time must be finite and not decrease");
     }
     rows.push_back({v[0], v[1], v[2], v[3]});
   }
@@ -75,8 +51,8 @@ int RunForce(const ForceOptions& options) {
   config.Validate();
   const std::vector<Row> rows = ReadTrajectory(options.trajectory_path);
   const PointCloud cloud = ReadPointCloud(options.volume_path);
-  const PointSetVolume volume(cloud.points, options.camera_origin, PointSetVolume::kDefaultEdgeFactor,
-                              cloud.normals);
+  const PointSetVolume volume(cloud.points, options.camera_origin,
+                              PointSetVolume::kDefaultEdgeFactor, cloud.normals);
   HapticController controller(config);
 
   // Tick from the first row to the last; at each tick the pose is the latest row at or before it
@@ -100,13 +76,13 @@ int RunForce(const ForceOptions& options) {
     }
     const HapticOutput out = controller.Step(t, tool, &volume);
     // + 0.0 prints a zero force as 0, not -0.
-    std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g\n", t, out.f_C.x() + 0.0, out.f_C.y() + 0.0,
-                  out.f_C.z() + 0.0, out.d_m);
+    std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g\n", t, out.f_C.x() + 0.0,
+                  out.f_C.y() + 0.0, out.f_C.z() + 0.0, out.d_m);
     csv += line;
   }
   WriteFileAtomically(options.out_path, [&](std::ostream& out) { out << csv; });
-  std::printf("%zu ticks at %.0f Hz over %.3f s against %zu points -> %s\n", ticks, config.rate_hz, t1 - t0,
-              volume.size(), options.out_path.c_str());
+  std::printf("%zu ticks at %.0f Hz over %.3f s against %zu points -> %s\n", ticks, config.rate_hz,
+              t1 - t0, volume.size(), options.out_path.c_str());
   return 0;
 }
 

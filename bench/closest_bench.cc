@@ -145,6 +145,27 @@ std::function<double(const Eigen::Vector3d&)> CellQuery(Locator* locator) {
   };
 }
 
+// The thesis's vtkCellLocator and VTK's faster vtkStaticCellLocator on the same data.
+void AddVtkCellLocators(vtkPolyData* data, const std::vector<Eigen::Vector3d>& queries,
+                        std::vector<Timing>* timings) {
+  vtkNew<vtkCellLocator> cell_locator;
+  timings->push_back(Measure(
+      "vtkCellLocator",
+      [&] {
+        cell_locator->SetDataSet(data);
+        cell_locator->BuildLocator();
+      },
+      CellQuery(cell_locator.Get()), queries));
+  vtkNew<vtkStaticCellLocator> static_cell;
+  timings->push_back(Measure(
+      "vtkStaticCellLocator",
+      [&] {
+        static_cell->SetDataSet(data);
+        static_cell->BuildLocator();
+      },
+      CellQuery(static_cell.Get()), queries));
+}
+
 void Report(const std::string& name, const std::vector<Timing>& timings) {
   const Timing& ours = timings.front();
   for (const Timing& t : timings) {
@@ -187,22 +208,7 @@ int main(int argc, char** argv) {
         "keepout k-d tree", [&] { ours = std::make_unique<PointSetIndex>(points); },
         [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, queries));
     vtkNew<vtkPolyData> data = ToVtk(points, nullptr);
-    vtkNew<vtkCellLocator> cell_locator;
-    timings.push_back(Measure(
-        "vtkCellLocator",
-        [&] {
-          cell_locator->SetDataSet(data);
-          cell_locator->BuildLocator();
-        },
-        CellQuery(cell_locator.Get()), queries));
-    vtkNew<vtkStaticCellLocator> static_cell;
-    timings.push_back(Measure(
-        "vtkStaticCellLocator",
-        [&] {
-          static_cell->SetDataSet(data);
-          static_cell->BuildLocator();
-        },
-        CellQuery(static_cell.Get()), queries));
+    AddVtkCellLocators(data, queries, &timings);
     vtkNew<vtkStaticPointLocator> static_point;
     timings.push_back(Measure(
         "vtkStaticPointLocator",
@@ -229,22 +235,7 @@ int main(int argc, char** argv) {
       "keepout BVH", [&] { ours = std::make_unique<MeshIndex>(mesh); },
       [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, queries));
   vtkNew<vtkPolyData> data = ToVtk(mesh.vertices, &mesh.triangles);
-  vtkNew<vtkCellLocator> cell_locator;
-  timings.push_back(Measure(
-      "vtkCellLocator",
-      [&] {
-        cell_locator->SetDataSet(data);
-        cell_locator->BuildLocator();
-      },
-      CellQuery(cell_locator.Get()), queries));
-  vtkNew<vtkStaticCellLocator> static_cell;
-  timings.push_back(Measure(
-      "vtkStaticCellLocator",
-      [&] {
-        static_cell->SetDataSet(data);
-        static_cell->BuildLocator();
-      },
-      CellQuery(static_cell.Get()), queries));
+  AddVtkCellLocators(data, queries, &timings);
   char name[32];
   std::snprintf(name, sizeof name, "%zu triangles", mesh.triangles.size());
   Report(name, timings);
