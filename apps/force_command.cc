@@ -56,7 +56,9 @@ int RunForce(const ForceOptions& options) {
   HapticController controller(config);
 
   // Tick from the first row to the last; at each tick the pose is the latest row at or before it
-  // (its time is the pose's stamp), as a pose stream would deliver it.
+  // (its time is the pose's stamp), as a pose stream would deliver it. The loop's simulated clock
+  // runs 1 s ahead of the trajectory's, so that no stamp is 0 (the watchdog's "no pose yet").
+  constexpr double kClockOffset = 1.0;
   const double period = 1.0 / config.rate_hz;
   const double t0 = rows.front().t, t1 = rows.back().t;
   const std::size_t ticks = static_cast<std::size_t>(std::floor((t1 - t0) / period + 1e-9)) + 1;
@@ -68,19 +70,19 @@ int RunForce(const ForceOptions& options) {
   for (std::size_t k = 0; k < ticks; ++k) {
     const double t = t0 + static_cast<double>(k) * period;
     while (next < rows.size() && rows[next].t <= t + 1e-12) {
-      tool.stamp_s = rows[next].t == 0 ? 1e-12 : rows[next].t;  // 0 means "no pose" to the watchdog
+      tool.stamp_s = rows[next].t - t0 + kClockOffset;
       tool.x = rows[next].x;
       tool.y = rows[next].y;
       tool.z = rows[next].z;
       ++next;
     }
-    const HapticOutput out = controller.Step(t, tool, &volume);
+    const HapticOutput out = controller.Step(t - t0 + kClockOffset, tool, &volume);
     // + 0.0 prints a zero force as 0, not -0.
     std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g\n", t, out.f_C.x() + 0.0,
                   out.f_C.y() + 0.0, out.f_C.z() + 0.0, out.d_m);
     csv += line;
   }
-  WriteFileAtomically(options.out_path, [&](std::ostream& out) { out << csv; });
+  WriteFileAtomically(options.out_path, csv);
   std::printf("%zu ticks at %.0f Hz over %.3f s against %zu points -> %s\n", ticks, config.rate_hz,
               t1 - t0, volume.size(), options.out_path.c_str());
   return 0;

@@ -288,7 +288,7 @@ std::string FormatCameraYaml(const CameraModel& camera, CameraYamlFlavour flavou
 void WriteCameraYaml(const std::filesystem::path& path, const CameraModel& camera,
                      CameraYamlFlavour flavour) {
   const std::string text = FormatCameraYaml(camera, flavour);
-  WriteFileAtomically(path, [&](std::ostream& out) { out << text; });
+  WriteFileAtomically(path, text);
 }
 
 }  // namespace keepout

@@ -380,9 +380,7 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
 
 void WritePcd(const std::filesystem::path& path, const PointCloud& cloud, PcdFormat format) {
   const std::string bytes = FormatPcd(cloud, format);
-  WriteFileAtomically(path, [&](std::ostream& out) {
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  });
+  WriteFileAtomically(path, bytes);
 }
 
 }  // namespace keepout

@@ -419,9 +419,7 @@ std::string FormatPly(const PointCloud& cloud, PlyFormat format) {
 
 void WritePly(const std::filesystem::path& path, const PointCloud& cloud, PlyFormat format) {
   const std::string bytes = FormatPly(cloud, format);
-  WriteFileAtomically(path, [&](std::ostream& out) {
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  });
+  WriteFileAtomically(path, bytes);
 }
 
 }  // namespace keepout

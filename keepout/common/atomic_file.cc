@@ -39,4 +39,10 @@ void WriteFileAtomically(const std::filesystem::path& path,
   }
 }
 
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {
+  WriteFileAtomically(path, [bytes](std::ostream& out) {
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
 }  // namespace keepout

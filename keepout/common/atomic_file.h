@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <functional>
 #include <ostream>
+#include <string_view>
 
 namespace keepout {
 
@@ -13,5 +14,8 @@ namespace keepout {
 /// @throws InputError if the file cannot be created or written (names the path).
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(std::ostream&)>& write);
+
+/// The same for bytes already in memory.
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
 
 }  // namespace keepout

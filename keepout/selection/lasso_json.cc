@@ -59,7 +59,7 @@ std::string FormatLassoJson(const Lasso& lasso) {
 
 void WriteLassoJson(const std::filesystem::path& path, const Lasso& lasso) {
   const std::string text = FormatLassoJson(lasso);
-  WriteFileAtomically(path, [&](std::ostream& out) { out << text; });
+  WriteFileAtomically(path, text);
 }
 
 }  // namespace keepout

@@ -35,11 +35,13 @@ int ThreadCount(const SelectionOptions& options, std::size_t work) {
 }
 
 // AVX-512 for the lookups below, where the CPU has it (checked once).
-bool CpuHasAvx512() {
+// Whether to take the AVX-512 lookups: asked for (tests turn it off) and the CPU has them.
+bool UseAvx512(bool vector_lookup) {
 #if defined(__x86_64__)
   static const bool has = __builtin_cpu_supports("avx512f");
-  return has;
+  return vector_lookup && has;
 #else
+  (void)vector_lookup;
   return false;
 #endif
 }
@@ -176,11 +178,7 @@ __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint
   const std::uint32_t cols = static_cast<std::uint32_t>(raster.cols());
   const std::size_t col0 = static_cast<std::size_t>(raster.col0());
   const std::size_t row0 = static_cast<std::size_t>(raster.row0());
-#if defined(__x86_64__)
-  const bool avx512 = vector_lookup && CpuHasAvx512();
-#else
-  (void)vector_lookup;
-#endif
+  [[maybe_unused]] const bool avx512 = UseAvx512(vector_lookup);
   std::vector<std::uint8_t> codes(cols);
   std::size_t n = 0, valid = 0;
   for (std::size_t r = row_begin; r < row_end; ++r) {
@@ -311,11 +309,7 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
   const PinholeProjector project(camera);
   const LassoRaster::RingFrame frame = raster.ring_frame();
   const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
-#if defined(__x86_64__)
-  const bool avx512 = vector_lookup && CpuHasAvx512();
-#else
-  (void)vector_lookup;
-#endif
+  [[maybe_unused]] const bool avx512 = UseAvx512(vector_lookup);
   const Eigen::Vector3f* points = cloud.points.data();
   std::uint32_t cell[kBlock];
   std::uint8_t codes[kBlock];
