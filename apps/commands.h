@@ -34,6 +34,7 @@ struct ForceOptions {
   std::string out_path;
   Eigen::Vector3d camera_origin{0, 0, 0};
   double kp = 1000, kd = 10, f_max = 4, margin = 0, thickness = 0.010, rate_hz = 1000;
+  bool passivity = true;
 };
 int RunForce(const ForceOptions& options);
 

@@ -48,6 +48,7 @@ int RunForce(const ForceOptions& options) {
   config.law.f_max_N = options.f_max;
   config.law.margin_m = options.margin;
   config.law.thickness_m = options.thickness;
+  config.passivity.enabled = options.passivity;
   config.Validate();
   const std::vector<Row> rows = ReadTrajectory(options.trajectory_path);
   const PointCloud cloud = ReadPointCloud(options.volume_path);

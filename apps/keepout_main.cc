@@ -92,6 +92,8 @@ int Main(int argc, char** argv) {
   force_cmd->add_option("--thickness", force.thickness, "Volume behind the surface (m)")
       ->capture_default_str();
   force_cmd->add_option("--rate", force.rate_hz, "Loop rate (Hz)")->capture_default_str();
+  force_cmd->add_flag("!--no-passivity", force.passivity,
+                      "Turn the passivity observer/controller off (the plain law)");
 
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(

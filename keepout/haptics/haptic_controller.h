@@ -4,6 +4,7 @@
 
 #include "keepout/constraint/force_law.h"
 #include "keepout/constraint/force_ramp.h"
+#include "keepout/constraint/passivity_controller.h"
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/constraint/velocity_estimator.h"
 #include "keepout/haptics/pose_watchdog.h"
@@ -14,7 +15,14 @@ namespace keepout {
 struct ToolSample {
   double stamp_s = 0;          ///< 0: no pose yet
   double x = 0, y = 0, z = 0;  ///< p_CT, metres
+  /// The master's own position, rotated into the camera frame (any fixed scale), if the stream
+  /// has it: the passivity observer sums the energy at the master's port from its
+  /// displacements. A teleoperated tool's pose arrives late and at 100 Hz, and an observer fed
+  /// with it sees a delayed wall as a perfect one. Without it, the tool position stands in.
+  bool has_master = false;
+  double mx = 0, my = 0, mz = 0;
   Eigen::Vector3d p_C() const { return {x, y, z}; }
+  Eigen::Vector3d master_C() const { return {mx, my, mz}; }
 };
 
 struct HapticConfig {
@@ -23,6 +31,7 @@ struct HapticConfig {
   PoseWatchdogParams watchdog;
   double ramp_s = 0.2;  ///< force fade-in when a volume appears or the loop re-arms
   double velocity_cutoff_hz = 30.0;
+  PassivityParams passivity;  ///< on by default
 
   /// @throws InputError naming the bad setting.
   void Validate() const;
@@ -33,11 +42,13 @@ struct HapticOutput {
   Eigen::Vector3d f_C{0, 0, 0};  ///< force on the master, camera frame, newtons
   double d_m = 0;                ///< signed distance to the surface (+inf: no surface here)
   double scale = 0;              ///< watchdog x ramp factor applied
+  double passivity_scale = 1;    ///< what the passivity controller kept of the force, [0, 1]
   bool fault = true;             ///< the pose stream is not trusted: the force is fading or 0
 };
 
 /// One tick of the haptic loop, shared by the real-time thread and the simulated-time tools:
-/// watchdog, velocity estimate, closest point on the volume, force law, ramp-in. Real-time safe:
+/// watchdog, velocity estimate, closest point on the volume, force law, ramp-in, passivity
+/// controller. Real-time safe:
 /// no allocation, no locks, no I/O, no exceptions; any fault leads to zero force.
 class HapticController {
  public:
@@ -53,6 +64,8 @@ class HapticController {
   PoseWatchdog watchdog_;
   VelocityEstimator velocity_;
   ForceRamp ramp_;
+  PassivityController passivity_;
+  double last_scale_ = 0;
   const PointSetVolume* last_volume_ = nullptr;
 };
 
