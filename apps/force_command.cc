@@ -1,9 +1,11 @@
 // `keepout force`: a tool trajectory through the haptic loop's own per-tick code, in simulated
-// time, against a safety volume made of selected points. For checking what the surgeon would
-// feel, offline.
+// time, against a safety volume made of selected points or a mesh. For checking what the surgeon
+// would feel, offline.
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,8 +13,10 @@
 #include "apps/csv_rows.h"
 
 #include "keepout/cloud/cloud_io.h"
+#include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/mesh_volume.h"
 #include "keepout/haptics/haptic_controller.h"
 
 namespace keepout::apps {
@@ -51,9 +55,25 @@ int RunForce(const ForceOptions& options) {
   config.passivity.enabled = options.passivity;
   config.Validate();
   const std::vector<Row> rows = ReadTrajectory(options.trajectory_path);
-  const PointCloud cloud = ReadPointCloud(options.volume_path);
-  const PointSetVolume volume(cloud.points, options.camera_origin,
-                              PointSetVolume::kDefaultEdgeFactor, cloud.normals);
+  // A PLY with faces is a mesh volume; otherwise the selected points are.
+  std::unique_ptr<SafetyVolume> volume;
+  std::string what;
+  const std::string ext = std::filesystem::path(options.volume_path).extension().string();
+  if (ext == ".ply" || ext == ".PLY") {
+    const TriangleMesh mesh = ReadPlyMesh(options.volume_path);
+    if (!mesh.triangles.empty()) {
+      auto mesh_volume = std::make_unique<MeshVolume>(mesh, options.camera_origin);
+      what = std::to_string(mesh_volume->triangle_count()) + " triangles";
+      volume = std::move(mesh_volume);
+    }
+  }
+  if (!volume) {
+    const PointCloud cloud = ReadPointCloud(options.volume_path);
+    auto point_volume = std::make_unique<PointSetVolume>(
+        cloud.points, options.camera_origin, PointSetVolume::kDefaultEdgeFactor, cloud.normals);
+    what = std::to_string(point_volume->size()) + " points";
+    volume = std::move(point_volume);
+  }
   HapticController controller(config);
 
   // Tick from the first row to the last; at each tick the pose is the latest row at or before it
@@ -77,15 +97,15 @@ int RunForce(const ForceOptions& options) {
       tool.z = rows[next].z;
       ++next;
     }
-    const HapticOutput out = controller.Step(t - t0 + kClockOffset, tool, &volume);
+    const HapticOutput out = controller.Step(t - t0 + kClockOffset, tool, volume.get());
     // + 0.0 prints a zero force as 0, not -0.
     std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g\n", t, out.f_C.x() + 0.0,
                   out.f_C.y() + 0.0, out.f_C.z() + 0.0, out.d_m);
     csv += line;
   }
   WriteFileAtomically(options.out_path, csv);
-  std::printf("%zu ticks at %.0f Hz over %.3f s against %zu points -> %s\n", ticks, config.rate_hz,
-              t1 - t0, volume.size(), options.out_path.c_str());
+  std::printf("%zu ticks at %.0f Hz over %.3f s against %s -> %s\n", ticks, config.rate_hz, t1 - t0,
+              what.c_str(), options.out_path.c_str());
   return 0;
 }
 

@@ -71,7 +71,7 @@ int Main(int argc, char** argv) {
       "force", "Feel a tool trajectory offline: the haptic loop's code in simulated time");
   force_cmd
       ->add_option("--volume", force.volume_path,
-                   "Selected points (.ply or .pcd); normals estimated if absent")
+                   "Selected points (.ply or .pcd; normals estimated if absent), or a .ply mesh")
       ->required()
       ->check(CLI::ExistingFile);
   force_cmd

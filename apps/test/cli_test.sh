@@ -129,6 +129,14 @@ if "$keepout" force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --o
 else
   fail "force"
 fi
+# The same patch as a mesh (two triangles, 20 mm square) gives the same force.
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n-0.01 -0.01 0.08\n0.01 -0.01 0.08\n0.01 0.01 0.08\n-0.01 0.01 0.08\n3 0 1 2\n3 0 2 3\n' >"$work/patch_mesh.ply"
+if "$keepout" force --volume "$work/patch_mesh.ply" --trajectory "$work/traj.csv" --out "$work/fm.csv" >"$work/fm.log"; then
+  grep -q "2 triangles" "$work/fm.log" && cmp -s "$work/f.csv" "$work/fm.csv" && pass \
+    || fail "force on a mesh: $(cat "$work/fm.log"); $(diff "$work/f.csv" "$work/fm.csv" | head -4)"
+else
+  fail "force on a mesh"
+fi
 printf '0.0,0,0\n' >"$work/badtraj.csv"
 expect_error "force: bad trajectory row" "$work/f2.csv" "expected t,x,y,z" \
   force --volume "$work/patch.ply" --trajectory "$work/badtraj.csv" --out "$work/f2.csv"

@@ -6,8 +6,8 @@
 namespace keepout {
 
 Eigen::Vector3d PassivityController::Apply(const Eigen::Vector3d& f_C,
-                                           const Eigen::Vector3d& port_C,
-                                           double stored_J, double charged_J) noexcept {
+                                           const Eigen::Vector3d& port_C, double stored_J,
+                                           double charged_J) noexcept {
   if (!params_.enabled) return f_C;
   if (!f_C.allFinite() || !port_C.allFinite() || !std::isfinite(stored_J) ||
       !std::isfinite(charged_J)) {

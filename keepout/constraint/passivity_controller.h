@@ -47,8 +47,8 @@ class PassivityController {
   /// @param charged_J energy put into the spring this tick without motion, by a force that
   ///        ramps in with the tool already inside: the spring may give that back.
   /// @return the force to apply: f_C scaled by a factor in [0, 1].
-  Eigen::Vector3d Apply(const Eigen::Vector3d& f_C, const Eigen::Vector3d& port_C,
-                        double stored_J, double charged_J = 0) noexcept;
+  Eigen::Vector3d Apply(const Eigen::Vector3d& f_C, const Eigen::Vector3d& port_C, double stored_J,
+                        double charged_J = 0) noexcept;
 
   /// The observed energy absorbed by the wall so far (after the controller acted), joules.
   double energy_J() const noexcept { return energy_J_; }

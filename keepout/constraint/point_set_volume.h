@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-#include "keepout/constraint/force_law.h"
+#include "keepout/constraint/safety_volume.h"
 #include "keepout/proximity/point_set_index.h"
 
 namespace keepout {
@@ -19,7 +19,7 @@ namespace keepout {
 /// straight along its normal and does not feel bumpy at the sample spacing. Past the edge of the
 /// patch (the tool's foot on the tangent plane farther than `edge_factor` spacings from the
 /// nearest sample) there is no surface: the query says so with d = +inf, and no force follows.
-class PointSetVolume {
+class PointSetVolume final : public SafetyVolume {
  public:
   static constexpr int kNormalNeighbours = 12;  ///< samples in each PCA
   static constexpr int kQueryNeighbours = 6;    ///< tangent planes blended per query
@@ -37,7 +37,7 @@ class PointSetVolume {
 
   /// c, n and d for tool tip x. Allocates nothing, throws nothing; a non-finite x, or an x past
   /// the patch's edge, gives d = +inf (outside every volume).
-  SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept;
+  SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept override;
 
   /// The estimated normal and spacing of input point i (NaN for a non-finite input point).
   const Eigen::Vector3d& normal(std::size_t i) const { return normals_[i]; }

@@ -33,7 +33,7 @@ HapticController::HapticController(const HapticConfig& config)
 }
 
 HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
-                                    const PointSetVolume* volume) noexcept {
+                                    const SafetyVolume* volume) noexcept {
   HapticOutput out;
   const Eigen::Vector3d p = tool.p_C();
   const bool finite = p.allFinite() && (!tool.has_master || tool.master_C().allFinite());

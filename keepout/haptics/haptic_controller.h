@@ -6,6 +6,7 @@
 #include "keepout/constraint/force_ramp.h"
 #include "keepout/constraint/passivity_controller.h"
 #include "keepout/constraint/point_set_volume.h"
+#include "keepout/constraint/safety_volume.h"
 #include "keepout/constraint/velocity_estimator.h"
 #include "keepout/haptics/pose_watchdog.h"
 
@@ -57,7 +58,7 @@ class HapticController {
 
   /// `volume` may be null (no safety volume: zero force). A volume that differs from the last
   /// tick's starts the ramp-in, so a new volume with the tool already inside never jumps.
-  HapticOutput Step(double now_s, const ToolSample& tool, const PointSetVolume* volume) noexcept;
+  HapticOutput Step(double now_s, const ToolSample& tool, const SafetyVolume* volume) noexcept;
 
  private:
   HapticConfig config_;
@@ -66,7 +67,7 @@ class HapticController {
   ForceRamp ramp_;
   PassivityController passivity_;
   double last_scale_ = 0;
-  const PointSetVolume* last_volume_ = nullptr;
+  const SafetyVolume* last_volume_ = nullptr;
 };
 
 }  // namespace keepout

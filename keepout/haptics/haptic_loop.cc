@@ -49,28 +49,28 @@ void HapticLoop::Stop() {
   thread_.join();
 }
 
-void HapticLoop::SetVolume(std::shared_ptr<const PointSetVolume> volume) {
+void HapticLoop::SetVolume(std::shared_ptr<const SafetyVolume> volume) {
   const std::lock_guard<std::mutex> lock(keep_mutex_);
-  const PointSetVolume* raw = volume.get();
+  const SafetyVolume* raw = volume.get();
   if (volume) keep_.push_back(std::move(volume));
   volume_.store(raw, std::memory_order_seq_cst);
   // Free what neither the loop holds (its hazard pointer) nor is current.
-  const PointSetVolume* held = in_use_.load(std::memory_order_seq_cst);
+  const SafetyVolume* held = in_use_.load(std::memory_order_seq_cst);
   keep_.erase(std::remove_if(keep_.begin(), keep_.end(),
-                             [&](const std::shared_ptr<const PointSetVolume>& v) {
+                             [&](const std::shared_ptr<const SafetyVolume>& v) {
                                return v.get() != raw && v.get() != held;
                              }),
               keep_.end());
 }
 
-const PointSetVolume* HapticLoop::AcquireVolume() noexcept {
+const SafetyVolume* HapticLoop::AcquireVolume() noexcept {
   // Hazard pointer: publish what we are about to use, then check that it is still current; if
   // SetVolume swapped in between, try again. SetVolume reads in_use_ after storing volume_, so a
   // volume is only ever freed when the loop cannot be holding it.
-  const PointSetVolume* volume = volume_.load(std::memory_order_seq_cst);
+  const SafetyVolume* volume = volume_.load(std::memory_order_seq_cst);
   while (true) {
     in_use_.store(volume, std::memory_order_seq_cst);
-    const PointSetVolume* again = volume_.load(std::memory_order_seq_cst);
+    const SafetyVolume* again = volume_.load(std::memory_order_seq_cst);
     if (again == volume) return volume;
     volume = again;
   }
@@ -102,7 +102,7 @@ void HapticLoop::Run() noexcept {
 
     tool_.Read(
         &tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
-    const PointSetVolume* volume = AcquireVolume();
+    const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
     const HapticOutput out = controller_.Step(now_s, tool, volume);
     sample = {now_s, out.f_C.x(), out.f_C.y(), out.f_C.z(), out.d_m, out.scale, out.fault};

@@ -57,7 +57,7 @@ class HapticLoop {
   /// The latest tool pose (any thread; one writer).
   void SetTool(const ToolSample& tool) noexcept { tool_.Write(tool); }
   /// A new safety volume, or null for none (any non-loop thread).
-  void SetVolume(std::shared_ptr<const PointSetVolume> volume);
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume);
 
   bool LatestForce(ForceSample* out) const noexcept { return output_.Read(out); }
   LoopStats Stats() const;
@@ -67,7 +67,7 @@ class HapticLoop {
 
  private:
   void Run() noexcept;
-  const PointSetVolume* AcquireVolume() noexcept;
+  const SafetyVolume* AcquireVolume() noexcept;
 
   static constexpr std::size_t kBins = 20000;  // period histogram, 1 us bins up to 20 ms
   HapticConfig config_;
@@ -78,10 +78,10 @@ class HapticLoop {
   LatestValueSlot<ToolSample> tool_;
   LatestValueSlot<ForceSample> output_;
 
-  std::atomic<const PointSetVolume*> volume_{nullptr};
-  std::atomic<const PointSetVolume*> in_use_{nullptr};  // the loop's hazard pointer
-  std::mutex keep_mutex_;                               // non-loop threads only
-  std::vector<std::shared_ptr<const PointSetVolume>> keep_;
+  std::atomic<const SafetyVolume*> volume_{nullptr};
+  std::atomic<const SafetyVolume*> in_use_{nullptr};  // the loop's hazard pointer
+  std::mutex keep_mutex_;                             // non-loop threads only
+  std::vector<std::shared_ptr<const SafetyVolume>> keep_;
 
   std::atomic<bool> running_{false};
   std::thread thread_;

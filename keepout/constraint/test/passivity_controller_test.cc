@@ -25,7 +25,8 @@ double ReturnedEnergy(int lag, bool enabled, double* worst_miss, double* dissipa
   V last_f = V::Zero(), last_step = V::Zero();
   for (int i = 0; i < 20000; ++i) {
     const double s = i * 1e-3;  // in and out at 3-6 Hz, 1 to 4 mm deep
-    z.push_back(-0.0015 + (0.0015 + 0.001 * std::sin(s)) * std::sin(2 * M_PI * (3 * s + 0.1 * s * s)));
+    z.push_back(-0.0015 +
+                (0.0015 + 0.001 * std::sin(s)) * std::sin(2 * M_PI * (3 * s + 0.1 * s * s)));
     const double late = z[static_cast<std::size_t>(std::max(0, i - lag))];
     const V f(0, 0, late < 0 ? -k * late : 0.0);
     const double pen = std::max(0.0, -z.back());
@@ -52,7 +53,8 @@ TEST(PassivityControllerTest, NeverReturnsMoreEnergyThanItTookIn) {
     const double plain = ReturnedEnergy(lag, false, &unused, &unused);
     // 100 in-and-out cycles; each may miss by a tick's misprediction, plus the slack.
     const double bound = PassivityParams{}.reserve_J + 100 * miss;
-    std::printf("lag %d: returned %.3g J (plain law %.3g J), bound %.3g J\n", lag, returned, plain, bound);
+    std::printf("lag %d: returned %.3g J (plain law %.3g J), bound %.3g J\n", lag, returned, plain,
+                bound);
     EXPECT_LE(returned, bound) << "lag " << lag;
     EXPECT_GT(plain, 2 * bound);  // the sampled, late spring alone is active: the test can fail
     EXPECT_GT(dissipated, 0.0);

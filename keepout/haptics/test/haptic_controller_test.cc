@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "keepout/common/test_utilities/allocation_guard.h"
+#include "keepout/constraint/mesh_volume.h"
 
 namespace keepout {
 namespace {
@@ -35,8 +36,25 @@ ToolSample Stream(double t, double (*depth_at)(double)) {
 
 double Approach(double t) { return -0.002 + 0.02 * t; }  // 20 mm/s into the patch, contact at 0.1 s
 
-TEST(HapticControllerTest, ApproachMatchesTheForceLaw) {
-  const PointSetVolume volume = FlatVolume();
+// The same patch as a mesh: 40 x 40 quads of 0.5 mm.
+MeshVolume FlatMesh() {
+  TriangleMesh mesh;
+  for (int r = -20; r <= 20; ++r) {
+    for (int c = -20; c <= 20; ++c)
+      mesh.vertices.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r),
+                                 0.08f);
+  }
+  for (std::uint32_t r = 0; r < 40; ++r) {
+    for (std::uint32_t c = 0; c < 40; ++c) {
+      const std::uint32_t a = r * 41 + c;
+      mesh.triangles.push_back({a, a + 1, a + 42});
+      mesh.triangles.push_back({a, a + 42, a + 41});
+    }
+  }
+  return MeshVolume(mesh);
+}
+
+void ExpectApproachMatchesTheForceLaw(const SafetyVolume& volume) {
   HapticController controller{HapticConfig{}};
   for (int tick = 1; tick <= 400; ++tick) {
     const double t = tick * 1e-3;
@@ -55,6 +73,14 @@ TEST(HapticControllerTest, ApproachMatchesTheForceLaw) {
       EXPECT_NEAR(out.f_C.normalized().z(), -1.0, 1e-9);  // out of the tissue, towards the camera
     }
   }
+}
+
+TEST(HapticControllerTest, ApproachMatchesTheForceLaw) {
+  ExpectApproachMatchesTheForceLaw(FlatVolume());
+}
+
+TEST(HapticControllerTest, AMeshVolumeFeelsTheSame) {
+  ExpectApproachMatchesTheForceLaw(FlatMesh());
 }
 
 TEST(HapticControllerTest, StaleStreamFadesOutAndReturnsSmoothly) {

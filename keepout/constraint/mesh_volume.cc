@@ -1,0 +1,165 @@
+#include "keepout/constraint/mesh_volume.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <unordered_map>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+Eigen::Vector3d Vertex(const TriangleMesh& mesh, std::uint32_t i) {
+  return mesh.vertices[i].cast<double>();
+}
+
+std::uint64_t EdgeKey(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<std::uint64_t>(a) << 32) | b;
+}
+
+}  // namespace
+
+TriangleMesh MeshVolume::KeptTriangles(const TriangleMesh& mesh) {
+  mesh.Validate();
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (!mesh.vertices[i].allFinite()) {
+      throw InputError("mesh volume: vertex " + std::to_string(i) + " is not finite");
+    }
+  }
+  TriangleMesh kept;
+  kept.vertices = mesh.vertices;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = Vertex(mesh, t[0]), b = Vertex(mesh, t[1]), c = Vertex(mesh, t[2]);
+    const double scale = std::max({(b - a).squaredNorm(), (c - a).squaredNorm(), 1e-300});
+    if ((b - a).cross(c - a).squaredNorm() > 1e-24 * scale * scale) kept.triangles.push_back(t);
+  }
+  if (kept.triangles.empty()) {
+    throw InputError("mesh volume: the mesh has no triangle of non-zero area (" +
+                     std::to_string(mesh.triangles.size()) + " triangles given)");
+  }
+  return kept;
+}
+
+MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_origin_C,
+                       Orientation orientation)
+    : mesh_(KeptTriangles(mesh)), index_(mesh_) {
+  const std::size_t n = mesh_.triangles.size();
+  faces_.resize(n);
+  vertex_normal_.assign(mesh_.vertices.size(), Eigen::Vector3d::Zero());
+  vertex_on_boundary_.assign(mesh_.vertices.size(), 0);
+  std::unordered_map<std::uint64_t, std::array<std::uint32_t, 3>> edges;  // count, face, face
+  edges.reserve(3 * n);
+  for (std::size_t f = 0; f < n; ++f) {
+    Face& face = faces_[f];
+    face.v = mesh_.triangles[f];
+    const Eigen::Vector3d p[3] = {Vertex(mesh_, face.v[0]), Vertex(mesh_, face.v[1]),
+                                  Vertex(mesh_, face.v[2])};
+    Eigen::Vector3d normal = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
+    if (orientation == Orientation::kTowardsCamera) {
+      const Eigen::Vector3d centroid = (p[0] + p[1] + p[2]) / 3;
+      if (normal.dot(camera_origin_C - centroid) < 0) normal = -normal;
+    }
+    face.normal = normal;
+    for (int i = 0; i < 3; ++i) {
+      // The angle at corner i weighs this face's share of the vertex's pseudo-normal.
+      const Eigen::Vector3d u = (p[(i + 1) % 3] - p[i]).normalized();
+      const Eigen::Vector3d w = (p[(i + 2) % 3] - p[i]).normalized();
+      const double angle = std::acos(std::clamp(u.dot(w), -1.0, 1.0));
+      vertex_normal_[face.v[i]] += angle * normal;
+      auto& e = edges[EdgeKey(face.v[i], face.v[(i + 1) % 3])];
+      if (e[0] < 2) e[1 + e[0]] = static_cast<std::uint32_t>(f);
+      ++e[0];
+    }
+  }
+  for (std::size_t f = 0; f < n; ++f) {
+    Face& face = faces_[f];
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t a = face.v[i], b = face.v[(i + 1) % 3];
+      const auto& e = edges.at(EdgeKey(a, b));
+      face.boundary[i] = e[0] == 1;
+      if (face.boundary[i]) {
+        face.edge_normal[i] = face.normal;
+        vertex_on_boundary_[a] = vertex_on_boundary_[b] = 1;
+        ++boundary_edges_;
+      } else {
+        // Two faces (a non-manifold edge with more uses the first two).
+        const Eigen::Vector3d sum = faces_[e[1]].normal + faces_[e[2]].normal;
+        face.edge_normal[i] = sum.norm() > 1e-12 ? sum.normalized() : face.normal;
+      }
+    }
+  }
+  for (Eigen::Vector3d& v : vertex_normal_) {
+    if (v.norm() > 1e-12) v.normalize();
+  }
+}
+
+SurfaceQuery MeshVolume::Query(const Eigen::Vector3d& x_C) const noexcept {
+  SurfaceQuery out;
+  out.d_m = std::numeric_limits<double>::infinity();
+  const ClosestPoint closest = index_.Nearest(x_C);
+  if (!closest.found()) return out;
+  const Face& face = faces_[closest.index];
+  const Eigen::Vector3d a = Vertex(mesh_, face.v[0]), b = Vertex(mesh_, face.v[1]),
+                        c = Vertex(mesh_, face.v[2]);
+  // Barycentric coordinates of the closest point: which feature it lies on.
+  const Eigen::Vector3d e0 = b - a, e1 = c - a, r = closest.point - a;
+  const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1);
+  const double d20 = r.dot(e0), d21 = r.dot(e1);
+  const double denominator = d00 * d11 - d01 * d01;
+  const double wb = (d11 * d20 - d01 * d21) / denominator;
+  const double wc = (d00 * d21 - d01 * d20) / denominator;
+  const double w[3] = {1 - wb - wc, wb, wc};
+  constexpr double kOnFeature = 1e-9;
+  int zeros = 0, corner = -1;
+  for (int i = 0; i < 3; ++i) {
+    if (w[i] <= kOnFeature) {
+      ++zeros;
+    } else {
+      corner = i;  // with two zeros, the one corner left
+    }
+  }
+  Eigen::Vector3d pseudo = face.normal;
+  bool on_boundary = false;
+  if (zeros == 1) {
+    // On the edge opposite the zero weight: edge (v[i], v[i+1]) is opposite corner i+2.
+    int zero = 0;
+    while (w[zero] > kOnFeature) ++zero;
+    const int edge = (zero + 1) % 3;
+    pseudo = face.edge_normal[edge];
+    on_boundary = face.boundary[edge];
+  } else if (zeros >= 2 && corner >= 0) {
+    pseudo = vertex_normal_[face.v[corner]];
+    on_boundary = vertex_on_boundary_[face.v[corner]] != 0;
+  }
+  const Eigen::Vector3d offset = x_C - closest.point;
+  const double distance = offset.norm();
+  if (on_boundary) {
+    // Past the edge of an open patch the offset leaves the face's normal line.
+    const double lateral = (offset - offset.dot(face.normal) * face.normal).norm();
+    if (lateral > 1e-9 + 1e-6 * distance) return out;
+  }
+  if (!(distance > 0)) {
+    out.c_C = closest.point;
+    out.n_C = pseudo;
+    out.d_m = 0;
+    return out;
+  }
+  const double along = offset.dot(pseudo);
+  const double sign = along >= 0 ? 1.0 : -1.0;
+  if ((offset - along * pseudo).norm() <= 1e-9 + 1e-6 * distance) {
+    // Straight above a face, or above a flat edge or vertex: push along the surface normal, not
+    // along an offset that rounding tilts when the tool is close.
+    out.n_C = pseudo;
+    out.d_m = along;
+  } else {
+    out.n_C = sign * offset / distance;
+    out.d_m = sign * distance;
+  }
+  out.c_C = x_C - out.d_m * out.n_C;
+  return out;
+}
+
+}  // namespace keepout

@@ -1,0 +1,133 @@
+#include "keepout/constraint/mesh_volume.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+#include "keepout/common/test_utilities/allocation_guard.h"
+
+namespace keepout {
+namespace {
+
+using V = Eigen::Vector3d;
+constexpr double kHalf = 0.0078125;  // 2^-7 m: exact in float
+
+// An axis-aligned cube of half-size kHalf about the origin, wound counter-clockwise from outside.
+TriangleMesh Cube() {
+  TriangleMesh mesh;
+  for (int i = 0; i < 8; ++i) {
+    mesh.vertices.emplace_back(static_cast<float>(i & 1 ? kHalf : -kHalf),
+                               static_cast<float>(i & 2 ? kHalf : -kHalf),
+                               static_cast<float>(i & 4 ? kHalf : -kHalf));
+  }
+  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                     {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    mesh.triangles.push_back({q[0], q[1], q[2]});
+    mesh.triangles.push_back({q[0], q[2], q[3]});
+  }
+  return mesh;
+}
+
+// The cube's signed distance in closed form.
+double CubeDistance(const V& p) {
+  const V q = p.cwiseAbs() - V::Constant(kHalf);
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+// A flat grid patch at z = 80 mm facing the camera: n x n quads of 1 mm, centred on the axis.
+TriangleMesh Patch(int n) {
+  TriangleMesh mesh;
+  for (int r = 0; r <= n; ++r) {
+    for (int c = 0; c <= n; ++c)
+      mesh.vertices.emplace_back(0.001f * static_cast<float>(c - n / 2),
+                                 0.001f * static_cast<float>(r - n / 2), 0.08f);
+  }
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const std::uint32_t a = static_cast<std::uint32_t>(r * (n + 1) + c);
+      mesh.triangles.push_back({a, a + 1, a + static_cast<std::uint32_t>(n) + 2});
+      mesh.triangles.push_back({a, a + static_cast<std::uint32_t>(n) + 2,
+                                a + static_cast<std::uint32_t>(n) + 1});
+    }
+  }
+  return mesh;
+}
+
+TEST(MeshVolumeTest, ClosedCubeMatchesTheClosedFormSignedDistance) {
+  const MeshVolume volume(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  EXPECT_EQ(volume.boundary_edge_count(), 0u);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf);
+  for (int i = 0; i < 20000; ++i) {
+    const V x(u(rng), u(rng), u(rng));
+    const SurfaceQuery q = volume.Query(x);
+    ASSERT_NEAR(q.d_m, CubeDistance(x), 1e-12) << x.transpose();
+    ASSERT_NEAR(q.n_C.norm(), 1.0, 1e-12);
+    ASSERT_LT((q.c_C + q.d_m * q.n_C - x).norm(), 1e-12);
+  }
+  // Off a corner and off an edge, where only the pseudo-normal gives the sign.
+  EXPECT_NEAR(volume.Query(V::Constant(2 * kHalf)).d_m, std::sqrt(3.0) * kHalf, 1e-12);
+  EXPECT_NEAR(volume.Query(V(2 * kHalf, 2 * kHalf, 0)).d_m, std::sqrt(2.0) * kHalf, 1e-12);
+}
+
+TEST(MeshVolumeTest, OpenPatchIsExactInsideAndSilentPastItsEdges) {
+  const MeshVolume volume(Patch(20));  // 20 x 20 mm, camera at the origin
+  EXPECT_EQ(volume.boundary_edge_count(), 80u);
+  const double surface = static_cast<double>(0.08f);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> lateral(-0.0099, 0.0099), depth(-0.01, 0.01);
+  for (int i = 0; i < 20000; ++i) {
+    // Grid vertices and edges too: every third query snaps onto the grid's lines.
+    double x = lateral(rng), y = lateral(rng);
+    if (i % 3 == 0) x = std::round(x * 1000) / 1000;
+    if (i % 6 == 0) y = std::round(y * 1000) / 1000;
+    const double z = surface + depth(rng);
+    const SurfaceQuery q = volume.Query(V(x, y, z));
+    ASSERT_NEAR(q.d_m, surface - z, 1e-12) << x << " " << y << " " << z;  // +: towards the camera
+    ASSERT_NEAR((q.n_C - V(0, 0, -1)).norm(), 0.0, 1e-9);
+  }
+  // Past the edges: no surface there, whether in front of the patch or behind it.
+  for (const V& x : {V(0.0105, 0, surface + 0.002), V(0, -0.012, surface - 0.001),
+                     V(0.011, 0.011, surface)}) {
+    EXPECT_EQ(volume.Query(x).d_m, INFINITY) << x.transpose();
+  }
+  // Right above the boundary edge the wall still stands.
+  EXPECT_NEAR(volume.Query(V(0.010, 0.003, surface + 0.001)).d_m, -0.001, 1e-12);
+}
+
+TEST(MeshVolumeTest, BadMeshesAreRejected) {
+  TriangleMesh none = Cube();
+  none.triangles.clear();
+  EXPECT_THROW(MeshVolume{none}, InputError);
+  TriangleMesh flat;
+  flat.vertices = {{0, 0, 0.1f}, {0.001f, 0, 0.1f}, {0.002f, 0, 0.1f}};
+  flat.triangles = {{0, 1, 2}, {0, 0, 1}};
+  EXPECT_THROW(MeshVolume{flat}, InputError);  // only zero-area triangles
+  TriangleMesh nan = Cube();
+  nan.vertices[3].x() = NAN;
+  EXPECT_THROW(MeshVolume{nan}, InputError);
+  TriangleMesh out_of_range = Cube();
+  out_of_range.triangles[0][1] = 99;
+  EXPECT_THROW(MeshVolume{out_of_range}, InputError);
+  // A degenerate triangle among good ones is left out.
+  TriangleMesh mixed = Patch(4);
+  mixed.triangles.push_back({0, 0, 1});
+  EXPECT_EQ(MeshVolume(mixed).triangle_count(), 32u);
+}
+
+TEST(MeshVolumeTest, QueriesAllocateNothingAndNonFiniteIsOutside) {
+  const MeshVolume volume(Patch(10));
+  const testing::AllocationGuard guard;
+  double sum = 0;
+  for (int i = 0; i < 1000; ++i) sum += volume.Query(V(4e-6 * i, 0, 0.081)).d_m;
+  EXPECT_EQ(volume.Query(V(NAN, 0, 0.08)).d_m, INFINITY);
+  EXPECT_EQ(volume.Query(V(0, INFINITY, 0.08)).d_m, INFINITY);
+  EXPECT_EQ(guard.allocations(), 0);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+}  // namespace
+}  // namespace keepout
