@@ -41,8 +41,8 @@ class MeshVolume final : public SafetyVolume {
 
  private:
   struct Face {
-    std::array<std::uint32_t, 3> v;  // vertex indices
-    Eigen::Vector3d normal;          // unit, oriented
+    std::array<std::uint32_t, 3> v;              // vertex indices
+    Eigen::Vector3d normal;                      // unit, oriented
     std::array<Eigen::Vector3d, 3> edge_normal;  // pseudo-normal of edge (v[i], v[i+1])
     std::array<bool, 3> boundary;                // whether that edge has only this face
   };

@@ -1,10 +1,12 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "keepout/cloud/point_cloud.h"
 #include "keepout/constraint/safety_volume.h"
 #include "keepout/proximity/point_set_index.h"
 
@@ -35,6 +37,18 @@ class PointSetVolume final : public SafetyVolume {
                  double edge_factor = kDefaultEdgeFactor,
                  const std::vector<Eigen::Vector3f>& normals_C = {});
 
+  /// The fast path from a lasso to a volume (draw-to-feel): the selected pixels of an organised
+  /// cloud. Each normal is the PCA of the valid pixels in the 5 x 5 window around it (selected
+  /// or not: the surface goes on past the lasso), leaving out neighbours across a depth jump
+  /// (more than `max_jump` x depth per pixel step); the spacing is the mean distance to the
+  /// 8-neighbours kept. No neighbour search, and `threads` threads share the rows.
+  /// @throws InputError if the cloud is not organised, an index is out of range, or fewer than
+  ///         kNormalNeighbours selected points are valid.
+  static std::unique_ptr<PointSetVolume> FromOrganisedSelection(
+      const PointCloud& cloud, const std::vector<std::uint32_t>& indices,
+      const Eigen::Vector3d& camera_origin_C = Eigen::Vector3d::Zero(),
+      double edge_factor = kDefaultEdgeFactor, int threads = 2, double max_jump = 0.02);
+
   /// c, n and d for tool tip x. Allocates nothing, throws nothing; a non-finite x, or an x past
   /// the patch's edge, gives d = +inf (outside every volume).
   SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept override;
@@ -45,6 +59,11 @@ class PointSetVolume final : public SafetyVolume {
   std::size_t size() const { return index_.size(); }
 
  private:
+  struct Estimated {};  // normals and spacing given, already oriented
+  PointSetVolume(Estimated, const std::vector<Eigen::Vector3f>& points_C,
+                 std::vector<Eigen::Vector3d> normals, std::vector<double> spacing,
+                 double edge_factor);
+
   std::vector<Eigen::Vector3d> points_;  // input order, in double
   std::vector<Eigen::Vector3d> normals_;
   std::vector<double> spacing_;

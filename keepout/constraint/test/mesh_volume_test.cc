@@ -49,8 +49,8 @@ TriangleMesh Patch(int n) {
     for (int c = 0; c < n; ++c) {
       const std::uint32_t a = static_cast<std::uint32_t>(r * (n + 1) + c);
       mesh.triangles.push_back({a, a + 1, a + static_cast<std::uint32_t>(n) + 2});
-      mesh.triangles.push_back({a, a + static_cast<std::uint32_t>(n) + 2,
-                                a + static_cast<std::uint32_t>(n) + 1});
+      mesh.triangles.push_back(
+          {a, a + static_cast<std::uint32_t>(n) + 2, a + static_cast<std::uint32_t>(n) + 1});
     }
   }
   return mesh;
@@ -90,8 +90,8 @@ TEST(MeshVolumeTest, OpenPatchIsExactInsideAndSilentPastItsEdges) {
     ASSERT_NEAR((q.n_C - V(0, 0, -1)).norm(), 0.0, 1e-9);
   }
   // Past the edges: no surface there, whether in front of the patch or behind it.
-  for (const V& x : {V(0.0105, 0, surface + 0.002), V(0, -0.012, surface - 0.001),
-                     V(0.011, 0.011, surface)}) {
+  for (const V& x :
+       {V(0.0105, 0, surface + 0.002), V(0, -0.012, surface - 0.001), V(0.011, 0.011, surface)}) {
     EXPECT_EQ(volume.Query(x).d_m, INFINITY) << x.transpose();
   }
   // Right above the boundary edge the wall still stands.

@@ -92,6 +92,92 @@ TEST(PointSetVolumeTest, SphereCapFacingTheCamera) {
   }
 }
 
+// An organised 160 x 120 view (f = 150 px) of the sphere above in front of a wall 150 mm away,
+// with every 7th pixel a hole (no depth).
+PointCloud SphereView(const V& centre, double radius) {
+  const std::size_t w = 160, h = 120;
+  std::vector<Eigen::Vector3f> points(w * h);
+  for (std::size_t r = 0; r < h; ++r) {
+    for (std::size_t c = 0; c < w; ++c) {
+      const V ray =
+          V((static_cast<double>(c) - 79.5) / 150, (static_cast<double>(r) - 59.5) / 150, 1)
+              .normalized();
+      const double b = ray.dot(centre), disc = b * b - centre.squaredNorm() + radius * radius;
+      const double t = disc >= 0 ? b - std::sqrt(disc) : 0.15 / ray.z();
+      points[r * w + c] = (t * ray).cast<float>();
+      if ((r * w + c) % 7 == 0) points[r * w + c].setConstant(NAN);
+    }
+  }
+  return PointCloud::Organized(w, h, std::move(points));
+}
+
+TEST(PointSetVolumeTest, OrganisedGridPathMatchesTheSphereAndTheSearchPath) {
+  const V centre(0, 0, 0.11);
+  const double radius = 0.03;
+  const PointCloud cloud = SphereView(centre, radius);
+  // The lasso: a disc of pixels over the cap, with the wall around it.
+  std::vector<std::uint32_t> selected;
+  for (std::uint32_t i = 0; i < cloud.size(); ++i) {
+    const double dc = static_cast<double>(i % 160) - 79.5, dr = static_cast<double>(i / 160) - 59.5;
+    if (dc * dc + dr * dr < 50.0 * 50.0) selected.push_back(i);
+  }
+  const auto grid = PointSetVolume::FromOrganisedSelection(cloud, selected);
+  int on_sphere = 0, on_wall = 0, wall_facing = 0;
+  for (std::size_t s = 0; s < selected.size(); ++s) {
+    const V p = cloud.points[selected[s]].cast<double>();
+    if (!p.allFinite()) {
+      EXPECT_FALSE(grid->normal(s).allFinite());
+      continue;
+    }
+    const V radial = (p - centre).normalized();
+    if (std::abs((p - centre).norm() - radius) < 1e-6 && -radial.z() > 0.5) {  // not grazing
+      ++on_sphere;
+      ASSERT_GT(grid->normal(s).dot(radial), std::cos(3.0 * M_PI / 180)) << s;
+    } else if (p.z() > 0.1499) {  // the wall: the sphere in front of it must not tilt it
+      ++on_wall;
+      wall_facing += grid->normal(s).z() < -0.9999 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(on_sphere, 1000);
+  EXPECT_GT(on_wall, 500);
+  EXPECT_EQ(wall_facing, on_wall);  // the depth jump keeps the two surfaces apart
+  const auto mixed = PointSetVolume::FromOrganisedSelection(cloud, selected, V::Zero(),
+                                                            PointSetVolume::kDefaultEdgeFactor, 2,
+                                                            /*max_jump=*/1e9);
+  int mixed_facing = 0;
+  for (std::size_t s = 0; s < selected.size(); ++s) {
+    const V p = cloud.points[selected[s]].cast<double>();
+    if (p.allFinite() && p.z() > 0.1499) mixed_facing += mixed->normal(s).z() < -0.9999 ? 1 : 0;
+  }
+  EXPECT_LT(mixed_facing, on_wall);  // without it, the rim's normals tilt
+  // Against the sphere in closed form and the neighbour-search path on the same points.
+  const PointCloud points = ExtractPoints(cloud, selected);
+  const PointSetVolume search(points.points);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> unit(-1, 1), depth(-0.003, 0.003);
+  for (int i = 0; i < 300; ++i) {
+    const V dir = V(0.4 * unit(rng), 0.4 * unit(rng), -1).normalized();
+    const V x = centre + (radius + depth(rng)) * dir;
+    const SurfaceQuery q = grid->Query(x);
+    ASSERT_FALSE(std::isinf(q.d_m)) << x.transpose();
+    EXPECT_NEAR(q.d_m, (x - centre).norm() - radius, 5e-5) << x.transpose();
+    EXPECT_NEAR(q.d_m, search.Query(x).d_m, 5e-5) << x.transpose();
+    EXPECT_GT(q.n_C.dot(dir), std::cos(3.0 * M_PI / 180));
+  }
+}
+
+TEST(PointSetVolumeTest, OrganisedGridPathRejectsBadInput) {
+  const PointCloud cloud = SphereView(V(0, 0, 0.11), 0.03);
+  EXPECT_THROW(PointSetVolume::FromOrganisedSelection(cloud, {0, 1, 99999999}), InputError);
+  EXPECT_THROW(PointSetVolume::FromOrganisedSelection(cloud, {1, 2, 3}), InputError);  // too few
+  EXPECT_THROW(
+      PointSetVolume::FromOrganisedSelection(PointCloud::Unorganized(cloud.points), {1, 2, 3}),
+      InputError);
+  std::vector<std::uint32_t> holes;
+  for (std::uint32_t i = 0; i < cloud.size(); i += 7) holes.push_back(i);  // all without depth
+  EXPECT_THROW(PointSetVolume::FromOrganisedSelection(cloud, holes), InputError);
+}
+
 TEST(PointSetVolumeTest, NormalsFaceTheGivenCamera) {
   std::mt19937 rng(4);
   const auto points = FlatPatch(rng);
