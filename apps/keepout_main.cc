@@ -114,6 +114,12 @@ int Main(int argc, char** argv) {
       "keepout k-d tree and BVH vs VTK's locators (10 k to 1 M points, 100 k triangles)");
   bench_closest->allow_extras();
   bench_closest->prefix_command();
+  CLI::App* bench_haptics = bench_cmd->add_subcommand(
+      "haptics",
+      "The real 1 kHz loop on a 640x480 volume with a moving tool, and draw-to-feel vs the thesis "
+      "path ([--seconds N] [--load P] [--pose-rate HZ] [--repeats R])");
+  bench_haptics->allow_extras();
+  bench_haptics->prefix_command();
 
   try {
     app.parse(argc, argv);
@@ -149,6 +155,10 @@ int Main(int argc, char** argv) {
     if (*bench_closest) {
       active = "keepout bench closest";
       return RunBench("closest", bench_closest->remaining());
+    }
+    if (*bench_haptics) {
+      active = "keepout bench haptics";
+      return RunBench("haptics", bench_haptics->remaining());
     }
   } catch (const keepout::InputError& e) {
     std::fprintf(stderr, "%s: error: %s\n", active.c_str(), e.what());

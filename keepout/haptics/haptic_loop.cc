@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 namespace keepout {
 namespace {
@@ -96,6 +98,8 @@ void HapticLoop::Run() noexcept {
       histogram_[bin].fetch_add(1, std::memory_order_relaxed);
       if (period > max_period_ns_.load(std::memory_order_relaxed))
         max_period_ns_.store(period, std::memory_order_relaxed);
+      if (period < min_period_ns_.load(std::memory_order_relaxed))
+        min_period_ns_.store(period, std::memory_order_relaxed);
     }
     last = now_ns;
     ticks_.fetch_add(1, std::memory_order_relaxed);
@@ -108,6 +112,11 @@ void HapticLoop::Run() noexcept {
     sample = {now_s, out.f_C.x(), out.f_C.y(), out.f_C.z(), out.d_m, out.scale, out.fault};
     output_.Write(sample);
     if (sink_) sink_(sample, user_);
+    const std::int64_t step_ns = MonotonicNs() - now_ns;
+    step_histogram_[std::min<std::size_t>(kBins - 1, static_cast<std::size_t>(step_ns / 1000))]
+        .fetch_add(1, std::memory_order_relaxed);
+    if (step_ns > max_step_ns_.load(std::memory_order_relaxed))
+      max_step_ns_.store(step_ns, std::memory_order_relaxed);
 
     deadline += period_ns;
     if (MonotonicNs() > deadline + period_ns) {  // more than a period late: skip, do not burst
@@ -123,29 +132,54 @@ void HapticLoop::Run() noexcept {
   in_use_.store(nullptr, std::memory_order_seq_cst);
 }
 
+namespace {
+
+// The q-quantile of a 1 us-bin histogram, at the bin's centre.
+double Percentile(const std::vector<std::uint64_t>& counts, double q) {
+  std::uint64_t total = 0;
+  for (const std::uint64_t n : counts) total += n;
+  if (total == 0) return 0.0;
+  const auto target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    seen += counts[i];
+    if (seen >= std::max<std::uint64_t>(target, 1)) return static_cast<double>(i) + 0.5;
+  }
+  return static_cast<double>(counts.size());
+}
+
+}  // namespace
+
 LoopStats HapticLoop::Stats() const {
   LoopStats stats;
   stats.ticks = ticks_.load(std::memory_order_relaxed);
   stats.overruns = overruns_.load(std::memory_order_relaxed);
+  stats.nominal_period_us = 1e6 / config_.rate_hz;
   stats.period_max_us = static_cast<double>(max_period_ns_.load(std::memory_order_relaxed)) * 1e-3;
+  stats.step_max_us = static_cast<double>(max_step_ns_.load(std::memory_order_relaxed)) * 1e-3;
   stats.realtime_priority = realtime_.load();
-  std::uint64_t total = 0;
-  std::array<std::uint32_t, kBins> counts;
-  for (std::size_t i = 0; i < kBins; ++i)
-    total += counts[i] = histogram_[i].load(std::memory_order_relaxed);
-  auto percentile = [&](double q) {
-    const std::uint64_t target =
-        static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
-    std::uint64_t seen = 0;
-    for (std::size_t i = 0; i < kBins; ++i) {
-      seen += counts[i];
-      if (seen >= target && seen > 0) return static_cast<double>(i) + 0.5;  // bin centre, us
-    }
-    return 0.0;
-  };
-  stats.period_p50_us = percentile(0.5);
-  stats.period_p99_us = percentile(0.99);
-  stats.period_p999_us = percentile(0.999);
+  std::vector<std::uint64_t> periods(kBins), steps(kBins), errors(kBins, 0);
+  const auto nominal = static_cast<std::size_t>(std::llround(stats.nominal_period_us));
+  for (std::size_t i = 0; i < kBins; ++i) {
+    periods[i] = histogram_[i].load(std::memory_order_relaxed);
+    steps[i] = step_histogram_[i].load(std::memory_order_relaxed);
+    errors[i > nominal ? i - nominal : nominal - i] += periods[i];
+  }
+  stats.period_p50_us = Percentile(periods, 0.5);
+  stats.period_p99_us = Percentile(periods, 0.99);
+  stats.period_p999_us = Percentile(periods, 0.999);
+  stats.step_p50_us = Percentile(steps, 0.5);
+  stats.step_p99_us = Percentile(steps, 0.99);
+  stats.step_p999_us = Percentile(steps, 0.999);
+  // Bins hold whole microseconds: the error's percentile is as coarse; its max is exact.
+  stats.period_error_p999_us = std::max(0.0, Percentile(errors, 0.999) - 0.5);
+  const std::int64_t min_ns = min_period_ns_.load(std::memory_order_relaxed);
+  if (stats.ticks > 1 && min_ns != INT64_MAX) {
+    const double nominal_ns = 1e9 / config_.rate_hz;
+    stats.period_error_max_us =
+        std::max(stats.period_max_us * 1e3 - nominal_ns, nominal_ns - static_cast<double>(min_ns)) *
+        1e-3;
+  }
   return stats;
 }
 

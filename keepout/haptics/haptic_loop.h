@@ -26,7 +26,13 @@ struct ForceSample {
 struct LoopStats {
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;  ///< ticks that started more than a period late
+  double nominal_period_us = 0;
+  /// Time between the starts of successive ticks (1 us bins).
   double period_p50_us = 0, period_p99_us = 0, period_p999_us = 0, period_max_us = 0;
+  /// |period − nominal|: how far a tick strayed from its slot.
+  double period_error_p999_us = 0, period_error_max_us = 0;
+  /// The work of one tick (read the pose, query the volume, the force law, publish).
+  double step_p50_us = 0, step_p99_us = 0, step_p999_us = 0, step_max_us = 0;
   bool realtime_priority = false;  ///< whether SCHED_FIFO was granted (when requested)
 };
 
@@ -86,8 +92,9 @@ class HapticLoop {
   std::atomic<bool> running_{false};
   std::thread thread_;
   std::array<std::atomic<std::uint32_t>, kBins> histogram_{};
+  std::array<std::atomic<std::uint32_t>, kBins> step_histogram_{};
   std::atomic<std::uint64_t> ticks_{0}, overruns_{0};
-  std::atomic<std::int64_t> max_period_ns_{0};
+  std::atomic<std::int64_t> max_period_ns_{0}, min_period_ns_{INT64_MAX}, max_step_ns_{0};
   std::atomic<bool> realtime_{false};
 };
 

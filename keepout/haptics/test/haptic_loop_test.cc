@@ -66,6 +66,13 @@ TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
   EXPECT_LE(stats.period_p50_us, stats.period_p99_us);
   EXPECT_LE(stats.period_p99_us, stats.period_p999_us);
   EXPECT_LE(stats.period_p999_us, stats.period_max_us + 1);
+  EXPECT_EQ(stats.nominal_period_us, 1000.0);
+  EXPECT_LE(stats.step_p50_us, stats.step_p999_us);
+  EXPECT_LE(stats.step_p999_us, stats.step_max_us + 1);
+  EXPECT_GT(stats.step_max_us, 0.0);
+  // The error's max covers the longest period's excess, and its p99.9 never exceeds its max.
+  EXPECT_GE(stats.period_error_max_us + 1e-9, stats.period_max_us - stats.nominal_period_us);
+  EXPECT_LE(stats.period_error_p999_us, stats.period_error_max_us + 1);
 }
 
 TEST(HapticLoopTest, AStaleStreamBringsTheForceToZero) {

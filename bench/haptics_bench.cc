@@ -1,0 +1,267 @@
+// Haptic loop benchmark: the real loop thread against a synthetic moving tool and a 640x480
+// volume, optionally with other processes loading every core; then draw-to-feel, the time from
+// a closed lasso to its volume being live in the running loop, against the thesis's path (PNPOLY
+// over every point, then a neighbour-search volume), in the same process on the same data.
+//
+//   build/bin/keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] [--repeats R]
+
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "keepout/constraint/point_set_volume.h"
+#include "keepout/haptics/haptic_loop.h"
+#include "keepout/selection/pnpoly.h"
+#include "keepout/selection/select_points.h"
+#include "keepout/sim/synthetic_scene.h"
+
+namespace keepout {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+struct Options {
+  double seconds = 10;
+  int load = 0;
+  double pose_rate_hz = 1000;
+  int repeats = 10;
+};
+
+[[noreturn]] void Usage(const char* problem) {
+  std::fprintf(stderr,
+               "keepout bench haptics: %s\n"
+               "usage: keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] "
+               "[--repeats R]\n",
+               problem);
+  std::exit(2);
+}
+
+Options Parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (i + 1 >= argc) Usage(("missing value after " + arg).c_str());
+    char* end = nullptr;
+    const double value = std::strtod(argv[++i], &end);
+    if (*end != '\0' || !std::isfinite(value) || value <= 0) {
+      Usage((arg + " needs a positive number").c_str());
+    }
+    if (arg == "--seconds") {
+      o.seconds = value;
+    } else if (arg == "--load") {
+      o.load = static_cast<int>(value);
+    } else if (arg == "--pose-rate") {
+      o.pose_rate_hz = value;
+    } else if (arg == "--repeats") {
+      o.repeats = static_cast<int>(value);
+    } else {
+      Usage(("unknown option " + arg).c_str());
+    }
+  }
+  return o;
+}
+
+// Other processes that keep every core busy, as a surgeon's workstation running the stereo
+// pipeline and the display would. They die with this process.
+std::vector<pid_t> StartLoad(int processes) {
+  std::vector<pid_t> children;
+  for (int i = 0; i < processes; ++i) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      volatile double x = 1;
+      while (true) x = std::sqrt(x + 1.0);
+    }
+    if (pid > 0) children.push_back(pid);
+  }
+  return children;
+}
+
+void StopLoad(const std::vector<pid_t>& children) {
+  for (const pid_t pid : children) kill(pid, SIGKILL);
+  for (const pid_t pid : children) waitpid(pid, nullptr, 0);
+}
+
+// What the loop's sink saw (the sink runs on the loop thread: atomics only).
+struct SinkCounts {
+  std::atomic<std::uint64_t> ticks{0}, pushing{0}, faults{0};
+};
+
+void CountForce(const ForceSample& sample, void* user) {
+  auto* counts = static_cast<SinkCounts*>(user);
+  counts->ticks.fetch_add(1, std::memory_order_relaxed);
+  if (sample.fx != 0 || sample.fy != 0 || sample.fz != 0) {
+    counts->pushing.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (sample.fault) counts->faults.fetch_add(1, std::memory_order_relaxed);
+}
+
+// The tool: a Lissajous sweep over the image (about 50 mm/s at 90 mm), dipping 5 mm into the
+// tissue and rising 5 mm out of it once a second, along the pixel's ray.
+ToolSample ToolAt(const PointCloud& cloud, double t, double stamp) {
+  const double u = 320 + 200 * std::sin(2 * std::numbers::pi * 0.11 * t);
+  const double v = 240 + 150 * std::sin(2 * std::numbers::pi * 0.07 * t + 0.5);
+  const auto col = static_cast<std::size_t>(u), row = static_cast<std::size_t>(v);
+  ToolSample tool;
+  tool.stamp_s = stamp;
+  for (std::size_t k = 0; k < 9; ++k) {  // the nearest pixel with depth
+    const std::size_t r = std::min(cloud.height - 1, row + k / 3), c = std::min(cloud.width - 1, col + k % 3);
+    const Eigen::Vector3f& p = cloud.points[r * cloud.width + c];
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3d ray = p.cast<double>();
+    const Eigen::Vector3d x =
+        ray + 0.005 * std::sin(2 * std::numbers::pi * 1.0 * t) * ray.normalized();
+    tool.x = x.x();
+    tool.y = x.y();
+    tool.z = x.z();
+    return tool;
+  }
+  tool.x = tool.y = 0;
+  tool.z = 0.09;
+  return tool;
+}
+
+void PrintStats(const LoopStats& s, const SinkCounts& counts) {
+  std::printf("  ticks %llu, overruns %llu, SCHED_FIFO %s\n",
+              static_cast<unsigned long long>(s.ticks),
+              static_cast<unsigned long long>(s.overruns), s.realtime_priority ? "yes" : "no");
+  std::printf("  period (nominal %.0f us): p50 %.1f  p99 %.1f  p99.9 %.1f  max %.1f us\n",
+              s.nominal_period_us, s.period_p50_us, s.period_p99_us, s.period_p999_us,
+              s.period_max_us);
+  std::printf("  period error: p99.9 %.0f us, max %.1f us\n", s.period_error_p999_us,
+              s.period_error_max_us);
+  std::printf("  tick work: p50 %.1f  p99 %.1f  p99.9 %.1f  max %.1f us\n", s.step_p50_us,
+              s.step_p99_us, s.step_p999_us, s.step_max_us);
+  const double ticks = static_cast<double>(std::max<std::uint64_t>(1, counts.ticks.load()));
+  std::printf("  force on %.0f %% of ticks, fault on %.2f %%\n",
+              100.0 * static_cast<double>(counts.pushing.load()) / ticks,
+              100.0 * static_cast<double>(counts.faults.load()) / ticks);
+}
+
+// Blocks until the loop has ticked after `after` (the volume swapped in before it is then live).
+void WaitForTick(const HapticLoop& loop, double after) {
+  ForceSample sample;
+  while (!(loop.LatestForce(&sample) && sample.time_s > after)) std::this_thread::yield();
+}
+
+int Run(const Options& options) {
+  const CameraModel camera = CameraModel::Pinhole(640, 480, 560, 560, 319.5, 239.5);
+  const PointCloud cloud = RenderTissueSurface(camera);
+  std::vector<std::uint32_t> all;
+  for (std::uint32_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.points[i].allFinite()) all.push_back(i);
+  }
+  std::printf("bench haptics: building the 640x480 volume (%zu points)...\n", all.size());
+  std::shared_ptr<const SafetyVolume> full = PointSetVolume::FromOrganisedSelection(cloud, all);
+
+  SinkCounts counts;
+  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &CountForce, &counts);
+  loop.SetVolume(full);
+  const std::vector<pid_t> load = StartLoad(options.load);
+  loop.Start();
+  std::atomic<bool> stop{false};
+  const double start = HapticLoop::Now();
+  std::thread feeder([&] {
+    const auto period = std::chrono::duration<double>(1.0 / options.pose_rate_hz);
+    auto next = Clock::now();
+    while (!stop.load()) {
+      const double now = HapticLoop::Now();
+      loop.SetTool(ToolAt(cloud, now - start, now));
+      next += std::chrono::duration_cast<Clock::duration>(period);
+      std::this_thread::sleep_until(next);
+    }
+  });
+
+  std::printf("bench haptics: %.0f s at 1 kHz, tool poses at %.0f Hz, %d loading processes\n",
+              options.seconds, options.pose_rate_hz, options.load);
+  for (double waited = 0; waited < options.seconds;) {
+    const double step = std::min(5.0, options.seconds - waited);
+    std::this_thread::sleep_for(std::chrono::duration<double>(step));
+    waited += step;
+    if (waited < options.seconds) std::printf("  ... %.0f s\n", waited);
+    std::fflush(stdout);
+  }
+  std::printf("Loop timing, %zu-point volume:\n", all.size());
+  PrintStats(loop.Stats(), counts);
+
+  // Draw-to-feel with the loop running: a lasso over 20 % of the image.
+  const Lasso lasso = Lasso::FromVertices(HandDrawnLoop(200, {320, 240}, 150, 130, 3));
+  std::vector<double> ours, ours_select, ours_volume, ours_live, thesis, thesis_select,
+      thesis_volume;
+  std::size_t selected = 0;
+  for (int r = 0; r < options.repeats; ++r) {
+    {
+      const auto t0 = Clock::now();
+      const SelectionResult selection = SelectPoints(cloud, camera, lasso);
+      const auto t1 = Clock::now();
+      std::shared_ptr<const SafetyVolume> volume =
+          PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
+      const auto t2 = Clock::now();
+      loop.SetVolume(volume);
+      WaitForTick(loop, HapticLoop::Now());
+      const auto t3 = Clock::now();
+      selected = selection.indices.size();
+      ours.push_back(Ms(t0, t3));
+      ours_select.push_back(Ms(t0, t1));
+      ours_volume.push_back(Ms(t1, t2));
+      ours_live.push_back(Ms(t2, t3));
+    }
+    if (r < std::max(3, options.repeats / 3)) {  // the baseline is slow: fewer runs
+      const auto t0 = Clock::now();
+      const std::vector<std::uint32_t> indices = SelectPointsPnpoly(cloud, camera, lasso, false);
+      const auto t1 = Clock::now();
+      std::shared_ptr<const SafetyVolume> volume =
+          std::make_shared<const PointSetVolume>(ExtractPoints(cloud, indices).points);
+      const auto t2 = Clock::now();
+      loop.SetVolume(volume);
+      WaitForTick(loop, HapticLoop::Now());
+      const auto t3 = Clock::now();
+      thesis.push_back(Ms(t0, t3));
+      thesis_select.push_back(Ms(t0, t1));
+      thesis_volume.push_back(Ms(t1, t2));
+    }
+  }
+  stop.store(true);
+  feeder.join();
+  loop.Stop();
+  StopLoad(load);
+
+  std::printf("Draw-to-feel, lasso over %.1f %% of 640x480 (%zu points), medians of %zu and %zu:\n",
+              100.0 * static_cast<double>(selected) / static_cast<double>(cloud.size()), selected,
+              ours.size(), thesis.size());
+  std::printf("  keepout: %.1f ms (select %.2f, volume %.1f, live in the loop %.2f)\n",
+              Median(ours), Median(ours_select), Median(ours_volume), Median(ours_live));
+  std::printf("  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
+              Median(thesis), Median(thesis_select), Median(thesis_volume));
+  std::printf("  ratio: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
+  return 0;
+}
+
+}  // namespace
+}  // namespace keepout
+
+int main(int argc, char** argv) { return keepout::Run(keepout::Parse(argc, argv)); }
