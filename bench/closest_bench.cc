@@ -3,6 +3,9 @@
 // p99.9 query latency, and the ratio of means.
 //
 //   build/bin/keepout bench closest [--queries N] [--max-distance-mm D]
+//
+// Two query sets: independent random tool positions, and a tool path sampled at 1 kHz (what the
+// haptic loop asks).
 
 #include <vtkCellArray.h>
 #include <vtkCellLocator.h>
@@ -18,6 +21,7 @@
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -76,9 +80,22 @@ std::vector<Eigen::Vector3d> Queries(std::size_t n, double max_distance_m, std::
   return queries;
 }
 
+// A tool tip sampled at 1 kHz as the haptic loop sees it: sweeping the tissue at about 30 mm/s
+// while rising and dipping `max_distance_m` about it once every 2 s.
+std::vector<Eigen::Vector3d> ToolPath(std::size_t n, double max_distance_m) {
+  std::vector<Eigen::Vector3d> queries(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) * 1e-3, pi = 3.141592653589793;
+    const double x = 0.035 * std::sin(2 * pi * 0.13 * t),
+                 y = 0.035 * std::sin(2 * pi * 0.09 * t + 1);
+    queries[i] = {x, y, Height(x, y) + max_distance_m * std::sin(2 * pi * 0.5 * t)};
+  }
+  return queries;
+}
+
 struct Timing {
   std::string method;
-  double build_ms = 0, mean_us = 0, p999_us = 0;
+  double build_ms = 0, mean_us = 0, p99_us = 0, p999_us = 0;
   std::vector<double> distances;
 };
 
@@ -105,6 +122,7 @@ Timing Measure(const std::string& method, const std::function<void()>& build,
   for (double x : us) sum += x;
   t.mean_us = sum / static_cast<double>(us.size());
   std::sort(us.begin(), us.end());
+  t.p99_us = us[std::min(us.size() - 1, us.size() * 99 / 100)];
   t.p999_us = us[std::min(us.size() - 1, us.size() * 999 / 1000)];
   return t;
 }
@@ -175,8 +193,9 @@ void Report(const std::string& name, const std::vector<Timing>& timings) {
     }
     char note[64] = "";
     if (disagree) std::snprintf(note, sizeof note, "(%zu answers differ)", disagree);
-    std::printf("%-22s %-24s %10.1f %10.3f %10.3f %8.1fx %s\n", name.c_str(), t.method.c_str(),
-                t.build_ms, t.mean_us, t.p999_us, t.mean_us / ours.mean_us, note);
+    std::printf("%-22s %-24s %10.1f %10.3f %10.3f %10.3f %8.1fx %s\n", name.c_str(),
+                t.method.c_str(), t.build_ms, t.mean_us, t.p99_us, t.p999_us,
+                t.mean_us / ours.mean_us, note);
   }
 }
 
@@ -197,8 +216,9 @@ int main(int argc, char** argv) {
       "process, "
       "same data)\n",
       query_count, max_distance_mm);
-  std::printf("%-22s %-24s %10s %10s %10s %9s\n", "geometry", "method", "build ms", "mean us",
-              "p99.9 us", "vs keepout");
+  std::printf("%-22s %-24s %10s %10s %10s %10s %9s\n", "geometry", "method", "build ms", "mean us",
+              "p99 us", "p99.9 us", "vs keepout");
+  const std::vector<Eigen::Vector3d> path = ToolPath(query_count, max_distance_mm * 1e-3);
   for (std::size_t n : {10'000u, 100'000u, 1'000'000u}) {
     std::fprintf(stderr, "bench closest: %zu points...\n", n);
     const std::vector<Eigen::Vector3f> points = SurfacePoints(n, 7);
@@ -226,6 +246,21 @@ int main(int argc, char** argv) {
     char name[32];
     std::snprintf(name, sizeof name, "%zu points", n);
     Report(name, timings);
+    // Along the tool path, as the haptic loop asks.
+    std::vector<Timing> along;
+    along.push_back(Measure(
+        "keepout k-d tree", [] {},
+        [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path));
+    vtkNew<vtkStaticCellLocator> static_cell;
+    along.push_back(Measure(
+        "vtkStaticCellLocator",
+        [&] {
+          static_cell->SetDataSet(data);
+          static_cell->BuildLocator();
+        },
+        CellQuery(static_cell.Get()), path));
+    std::snprintf(name, sizeof name, "%zu pts, tool path", n);
+    Report(name, along);
   }
   std::fprintf(stderr, "bench closest: mesh...\n");
   const TriangleMesh mesh = SurfaceMesh(225);  // 2 x 224^2 = 100,352 triangles

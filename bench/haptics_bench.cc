@@ -6,9 +6,6 @@
 //   build/bin/keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] [--repeats R]
 
 #include <signal.h>
-#include <sys/prctl.h>
-#include <sys/types.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -23,6 +20,10 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <sys/prctl.h>
+#include <sys/types.h>
+#include <sys/wait.h>
 
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/haptics/haptic_loop.h"
@@ -129,7 +130,8 @@ ToolSample ToolAt(const PointCloud& cloud, double t, double stamp) {
   ToolSample tool;
   tool.stamp_s = stamp;
   for (std::size_t k = 0; k < 9; ++k) {  // the nearest pixel with depth
-    const std::size_t r = std::min(cloud.height - 1, row + k / 3), c = std::min(cloud.width - 1, col + k % 3);
+    const std::size_t r = std::min(cloud.height - 1, row + k / 3),
+                      c = std::min(cloud.width - 1, col + k % 3);
     const Eigen::Vector3f& p = cloud.points[r * cloud.width + c];
     if (!p.allFinite()) continue;
     const Eigen::Vector3d ray = p.cast<double>();
@@ -147,8 +149,8 @@ ToolSample ToolAt(const PointCloud& cloud, double t, double stamp) {
 
 void PrintStats(const LoopStats& s, const SinkCounts& counts) {
   std::printf("  ticks %llu, overruns %llu, SCHED_FIFO %s\n",
-              static_cast<unsigned long long>(s.ticks),
-              static_cast<unsigned long long>(s.overruns), s.realtime_priority ? "yes" : "no");
+              static_cast<unsigned long long>(s.ticks), static_cast<unsigned long long>(s.overruns),
+              s.realtime_priority ? "yes" : "no");
   std::printf("  period (nominal %.0f us): p50 %.1f  p99 %.1f  p99.9 %.1f  max %.1f us\n",
               s.nominal_period_us, s.period_p50_us, s.period_p99_us, s.period_p999_us,
               s.period_max_us);
@@ -255,8 +257,9 @@ int Run(const Options& options) {
               ours.size(), thesis.size());
   std::printf("  keepout: %.1f ms (select %.2f, volume %.1f, live in the loop %.2f)\n",
               Median(ours), Median(ours_select), Median(ours_volume), Median(ours_live));
-  std::printf("  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
-              Median(thesis), Median(thesis_select), Median(thesis_volume));
+  std::printf(
+      "  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
+      Median(thesis), Median(thesis_select), Median(thesis_volume));
   std::printf("  ratio: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
   return 0;
 }
