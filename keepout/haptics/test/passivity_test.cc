@@ -44,7 +44,8 @@ struct Trace {
 // holds its force over each tick; the physics integrates at 100 kHz. Tool poses are the master's
 // position 5 ms late, published at 100 Hz and stamped when measured. The master's own position
 // reaches the loop every tick, as the dVRK's encoders do.
-Trace PushIntoTheWall(bool passivity, bool master_port = true) {
+Trace PushIntoTheWall(bool passivity, bool master_port = true, double start_depth = -0.005,
+                      double hand_N = 1.0) {
   const PointSetVolume volume = FlatVolume();
   HapticConfig config;
   config.passivity.enabled = passivity;
@@ -52,7 +53,7 @@ Trace PushIntoTheWall(bool passivity, bool master_port = true) {
   const double mass = 0.2, damping = 0.02, dt = 1e-5, delay = 0.005;
   const int substeps = 100, per_pose = 1000, delay_steps = 500;
   std::vector<double> history;  // the master's depth at each physics step
-  double z = kSurfaceZ - 0.005, v = 0, force = 0;
+  double z = kSurfaceZ + start_depth, v = 0, force = 0;
   ToolSample tool;
   Trace trace;
   for (int step = 0; step < 300'000; ++step) {  // 3 s
@@ -71,7 +72,7 @@ Trace PushIntoTheWall(bool passivity, bool master_port = true) {
       trace.depth.push_back(z - kSurfaceZ);
       trace.force.push_back(-force);
     }
-    const double hand = t >= 0.3 ? 1.0 : 0.0;
+    const double hand = t >= 0.3 ? hand_N : 0.0;
     v += (hand + force - damping * v) / mass * dt;
     z += v * dt;
   }
@@ -102,6 +103,14 @@ TEST(PassivityTest, TheControllerStopsTheOscillationAndHoldsTheHand) {
   const double mean_depth = held.Window(2.0, 3.0, false, held.depth);
   EXPECT_GT(mean_depth, 0.0005);
   EXPECT_LT(mean_depth, 0.002);
+}
+
+TEST(PassivityTest, AWallThatAppearsAroundTheToolStillPushesItOut) {
+  // The lasso closes with the tool 3 mm inside and the hand relaxed: the ramp charges the spring,
+  // and the controller lets it give that energy back.
+  const Trace trace = PushIntoTheWall(true, true, 0.003, 0.0);
+  EXPECT_LT(trace.Window(1.0, 3.0, false, trace.depth), 0.0);  // out of the wall
+  EXPECT_LT(trace.Window(1.0, 3.0, false, trace.force), 1e-3);
 }
 
 TEST(PassivityTest, TheDelayedToolPoseAloneCannotSeeTheActiveWall) {
