@@ -2,6 +2,7 @@
 add_subdirectory(common)
 add_subdirectory(camera)
 add_subdirectory(cloud)
+add_subdirectory(stereo)
 add_subdirectory(selection)
 add_subdirectory(pointer)
 add_subdirectory(proximity)

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "keepout/camera/opencv_storage.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 
@@ -162,34 +163,6 @@ std::string FormatRos(const CameraModel& camera) {
 // ---------------------------------------------------------------------------------------------
 // OpenCV FileStorage YAML
 
-cv::Mat OpenCvMatrix(const cv::FileStorage& fs, const std::vector<std::string>& names,
-                     bool required, std::string* found_name) {
-  for (const std::string& name : names) {
-    const cv::FileNode node = fs[name];
-    if (node.empty()) continue;
-    *found_name = name;
-    cv::Mat m;
-    try {
-      node >> m;
-    } catch (const cv::Exception&) {
-      throw InputError(name + ": not a valid !!opencv-matrix");
-    }
-    if (m.empty()) throw InputError(name + ": not a valid !!opencv-matrix (empty)");
-    m.convertTo(m, CV_64F);
-    return m;
-  }
-  *found_name = names.front();
-  if (required) throw InputError(names.front() + ": missing");
-  return {};
-}
-
-int OpenCvInt(const cv::FileStorage& fs, const std::string& field) {
-  const cv::FileNode node = fs[field];
-  if (node.empty()) throw InputError(field + ": missing");
-  if (!node.isInt()) throw InputError(field + ": not an integer");
-  return static_cast<int>(node);
-}
-
 CameraModel ParseOpenCv(const std::string& text) {
   cv::FileStorage fs;
   try {
@@ -199,28 +172,29 @@ CameraModel ParseOpenCv(const std::string& text) {
   }
   if (!fs.isOpened()) throw InputError("not a readable OpenCV FileStorage YAML");
   CameraModel camera;
-  camera.width = OpenCvInt(fs, "image_width");
-  camera.height = OpenCvInt(fs, "image_height");
+  camera.width = internal::OpenCvInt(fs, "image_width");
+  camera.height = internal::OpenCvInt(fs, "image_height");
   std::string name;
-  cv::Mat k = OpenCvMatrix(fs, {"camera_matrix", "K"}, true, &name);
+  cv::Mat k = internal::OpenCvMatrix(fs, {"camera_matrix", "K"}, true, &name);
   if (k.rows != 3 || k.cols != 3) {
     throw InputError(name + ": expected 3x3, got " + std::to_string(k.rows) + "x" +
                      std::to_string(k.cols));
   }
   SetFromK(std::vector<double>(k.begin<double>(), k.end<double>()), &camera);
-  cv::Mat d = OpenCvMatrix(fs, {"distortion_coefficients", "D", "dist_coeffs"}, false, &name);
+  cv::Mat d =
+      internal::OpenCvMatrix(fs, {"distortion_coefficients", "D", "dist_coeffs"}, false, &name);
   if (!d.empty()) {
     if (d.rows != 1 && d.cols != 1) throw InputError(name + ": expected a single row or column");
     camera.distortion.assign(d.begin<double>(), d.end<double>());
   }
   const std::string model = fs["distortion_model"].empty() ? "" : fs["distortion_model"].string();
   camera.distortion_model = ParseDistortionModel(model, camera.distortion.size());
-  cv::Mat r = OpenCvMatrix(fs, {"rectification_matrix", "R"}, false, &name);
+  cv::Mat r = internal::OpenCvMatrix(fs, {"rectification_matrix", "R"}, false, &name);
   if (!r.empty()) {
     if (r.rows != 3 || r.cols != 3) throw InputError(name + ": expected 3x3");
     for (int i = 0; i < 9; ++i) camera.rectification(i / 3, i % 3) = r.at<double>(i / 3, i % 3);
   }
-  cv::Mat p = OpenCvMatrix(fs, {"projection_matrix", "P"}, false, &name);
+  cv::Mat p = internal::OpenCvMatrix(fs, {"projection_matrix", "P"}, false, &name);
   if (!p.empty()) {
     if (p.rows != 3 || p.cols != 4) throw InputError(name + ": expected 3x4");
     for (int i = 0; i < 12; ++i) camera.projection(i / 4, i % 4) = p.at<double>(i / 4, i % 4);
@@ -228,27 +202,18 @@ CameraModel ParseOpenCv(const std::string& text) {
   return camera;
 }
 
-template <typename Matrix>
-cv::Mat ToCv(const Matrix& m) {
-  cv::Mat out(static_cast<int>(m.rows()), static_cast<int>(m.cols()), CV_64F);
-  for (int r = 0; r < out.rows; ++r) {
-    for (int c = 0; c < out.cols; ++c) out.at<double>(r, c) = m(r, c);
-  }
-  return out;
-}
-
 std::string FormatOpenCv(const CameraModel& camera) {
   cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
   fs << "image_width" << camera.width << "image_height" << camera.height;
   if (!camera.name.empty()) fs << "camera_name" << camera.name;
-  fs << "camera_matrix" << ToCv(camera.K());
+  fs << "camera_matrix" << internal::ToCv(camera.K());
   fs << "distortion_model" << DistortionModelName(camera.distortion_model);
   cv::Mat d(1, static_cast<int>(camera.distortion.size()), CV_64F);
   for (std::size_t i = 0; i < camera.distortion.size(); ++i)
     d.at<double>(0, static_cast<int>(i)) = camera.distortion[i];
   if (!camera.distortion.empty()) fs << "distortion_coefficients" << d;
-  fs << "rectification_matrix" << ToCv(camera.rectification);
-  fs << "projection_matrix" << ToCv(camera.ProjectionOrDefault());
+  fs << "rectification_matrix" << internal::ToCv(camera.rectification);
+  fs << "projection_matrix" << internal::ToCv(camera.ProjectionOrDefault());
   return fs.releaseAndGetString();
 }
 

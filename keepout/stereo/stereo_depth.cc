@@ -1,0 +1,173 @@
+#include "keepout/stereo/stereo_depth.h"
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+cv::Mat ToCv(const Eigen::Matrix3d& m) {
+  cv::Mat out(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
+  }
+  return out;
+}
+
+cv::Mat Distortion(const CameraModel& camera) {
+  cv::Mat d(1, static_cast<int>(camera.distortion.size()), CV_64F);
+  for (std::size_t i = 0; i < camera.distortion.size(); ++i)
+    d.at<double>(0, static_cast<int>(i)) = camera.distortion[i];
+  return camera.distortion.empty() ? cv::Mat() : d;
+}
+
+cv::Mat Gray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+}  // namespace
+
+void SgbmParams::Validate() const {
+  auto fail = [](const std::string& what) { throw InputError("stereo: " + what); };
+  if (num_disparities <= 0 || num_disparities % 16 != 0 || num_disparities > 1024) {
+    fail("num_disparities = " + std::to_string(num_disparities) +
+         " must be a positive multiple of 16 (at most 1024)");
+  }
+  if (min_disparity < -1024 || min_disparity > 1024) fail("min_disparity out of [-1024, 1024]");
+  if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
+    fail("block_size = " + std::to_string(block_size) + " must be odd, 1 to 11");
+  }
+  if (p1 < 0 || p2 < 0 || (p2 > 0 && p2 <= p1)) fail("needs 0 <= p1 < p2 (or both 0)");
+  if (uniqueness_percent < 0 || uniqueness_percent > 100) fail("uniqueness must be 0 to 100");
+  if (speckle_window < 0 || speckle_range < 0) fail("speckle settings must be >= 0");
+  if (!(min_depth_m > 0) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
+    fail("needs 0 < min_depth < max_depth");
+  }
+}
+
+StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool rectified)
+    : params_(params), rectified_(rectified), width_(rig.left.width), height_(rig.left.height) {
+  rig.Validate();
+  params_.Validate();
+  const cv::Size size(width_, height_);
+  if (rectified) {
+    if ((rig.R - Eigen::Matrix3d::Identity()).norm() > 1e-9 || std::abs(rig.T.y()) > 0 ||
+        std::abs(rig.T.z()) > 0 || !(rig.T.x() < 0)) {
+      throw InputError("stereo: a rectified pair needs R = I and T = (-baseline, 0, 0)");
+    }
+    if (rig.left.HasDistortion()) throw InputError("stereo: a rectified camera has no distortion");
+    rectified_left_ = rig.left;
+    f_ = rig.left.fx;
+    cx_left_ = cx_right_ = rig.left.cx;
+    cy_ = rig.left.cy;
+    baseline_m_ = -rig.T.x();
+    if (std::abs(rig.left.fx - rig.left.fy) > 1e-9 * rig.left.fx || rig.left.skew != 0) {
+      throw InputError("stereo: a rectified camera needs fx = fy and no skew");
+    }
+    return;
+  }
+  cv::Mat r1, r2, p1, p2, q;
+  cv::Mat t(3, 1, CV_64F);
+  for (int i = 0; i < 3; ++i) t.at<double>(i) = rig.T[i];
+  cv::stereoRectify(ToCv(rig.left.K()), Distortion(rig.left), ToCv(rig.right.K()),
+                    Distortion(rig.right), size, ToCv(rig.R), t, r1, r2, p1, p2, q,
+                    cv::CALIB_ZERO_DISPARITY, 0.0, size);
+  cv::initUndistortRectifyMap(ToCv(rig.left.K()), Distortion(rig.left), r1, p1, size, CV_32FC1,
+                              map_lx_, map_ly_);
+  cv::initUndistortRectifyMap(ToCv(rig.right.K()), Distortion(rig.right), r2, p2, size, CV_32FC1,
+                              map_rx_, map_ry_);
+  f_ = p1.at<double>(0, 0);
+  cx_left_ = p1.at<double>(0, 2);
+  cx_right_ = p2.at<double>(0, 2);
+  cy_ = p1.at<double>(1, 2);
+  baseline_m_ = -p2.at<double>(0, 3) / p2.at<double>(0, 0);
+  if (!(baseline_m_ > 0)) {
+    throw InputError("stereo: rectification puts the right camera on the left (T.x must be < 0 "
+                     "for x_R = R x_L + T)");
+  }
+  rectified_left_ = CameraModel::Pinhole(width_, height_, f_, p1.at<double>(1, 1), cx_left_, cy_);
+  rectified_left_.name = rig.left.name.empty() ? "left_rectified" : rig.left.name;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) r1_(r, c) = r1.at<double>(r, c);
+    for (int c = 0; c < 4; ++c) rectified_left_.projection(r, c) = p1.at<double>(r, c);
+  }
+  rectified_left_.rectification = r1_;
+}
+
+cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
+                               const cv::Mat& right_rectified) const {
+  const int b = params_.block_size;
+  const cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      params_.min_disparity, params_.num_disparities, b, params_.p1 > 0 ? params_.p1 : 8 * b * b,
+      params_.p2 > 0 ? params_.p2 : 32 * b * b, params_.disp12_max_diff, params_.pre_filter_cap,
+      params_.uniqueness_percent, params_.speckle_window, params_.speckle_range,
+      params_.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
+  cv::Mat fixed;  // 16 x disparity; (min_disparity - 1) x 16 where invalid
+  sgbm->compute(Gray(left_rectified), Gray(right_rectified), fixed);
+  cv::Mat disparity(fixed.size(), CV_32F);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int r = 0; r < fixed.rows; ++r) {
+    const auto* in = fixed.ptr<std::int16_t>(r);
+    auto* out = disparity.ptr<float>(r);
+    for (int c = 0; c < fixed.cols; ++c) {
+      out[c] = in[c] < params_.min_disparity * 16 ? nan : static_cast<float>(in[c]) / 16.0f;
+    }
+  }
+  return disparity;
+}
+
+StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) const {
+  for (const auto& [image, name] : {std::pair{&left, "left"}, std::pair{&right, "right"}}) {
+    if (image->empty()) throw InputError(std::string("stereo: the ") + name + " image is empty");
+    if (image->cols != width_ || image->rows != height_) {
+      throw InputError(std::string("stereo: the ") + name + " image is " +
+                       std::to_string(image->cols) + "x" + std::to_string(image->rows) +
+                       "; the calibration is for " + std::to_string(width_) + "x" +
+                       std::to_string(height_));
+    }
+  }
+  StereoFrame frame;
+  cv::Mat right_rectified;
+  if (rectified_) {
+    frame.left_rectified = left;
+    right_rectified = right;
+  } else {
+    cv::remap(left, frame.left_rectified, map_lx_, map_ly_, cv::INTER_LINEAR);
+    cv::remap(right, right_rectified, map_rx_, map_ry_, cv::INTER_LINEAR);
+  }
+  frame.disparity = Disparity(frame.left_rectified, right_rectified);
+  // Z = f b / (d - (cx_l - cx_r)); with zero-disparity rectification the offset is 0.
+  const double offset = cx_left_ - cx_right_, fb = f_ * baseline_m_;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Eigen::Vector3f> points(static_cast<std::size_t>(width_) * height_);
+  for (int r = 0; r < height_; ++r) {
+    const float* d = frame.disparity.ptr<float>(r);
+    for (int c = 0; c < width_; ++c) {
+      Eigen::Vector3f& p = points[static_cast<std::size_t>(r) * width_ + c];
+      const double disparity = static_cast<double>(d[c]) - offset;
+      const double z = disparity > 0 ? fb / disparity : -1;
+      if (!std::isfinite(d[c]) || !(z >= params_.min_depth_m && z <= params_.max_depth_m)) {
+        p.setConstant(nan);
+        frame.disparity.ptr<float>(r)[c] = nan;
+        continue;
+      }
+      p = Eigen::Vector3d((c - cx_left_) * z / f_, (r - cy_) * z / rectified_left_.fy, z)
+              .cast<float>();
+      ++frame.valid;
+    }
+  }
+  frame.cloud = PointCloud::Organized(static_cast<std::size_t>(width_),
+                                      static_cast<std::size_t>(height_), std::move(points));
+  return frame;
+}
+
+}  // namespace keepout

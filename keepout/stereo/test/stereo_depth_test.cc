@@ -1,0 +1,209 @@
+#include "keepout/stereo/stereo_depth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "keepout/common/error.h"
+#include "keepout/sim/synthetic_stereo.h"
+
+namespace keepout {
+namespace {
+
+double Percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// A 5 mm endoscope at 640x480 looking at textured tissue 65-75 mm away: a slightly rotated right
+// camera, and lens distortion on both.
+StereoRig SyntheticRig() {
+  StereoRig rig;
+  rig.left = CameraModel::Pinhole(640, 480, 560, 560, 321, 238);
+  rig.left.distortion_model = DistortionModel::kPlumbBob;
+  rig.left.distortion = {-0.08, 0.01, 0, 0, 0};
+  rig.right = CameraModel::Pinhole(640, 480, 558, 559, 318, 242);
+  rig.right.distortion_model = DistortionModel::kPlumbBob;
+  rig.right.distortion = {-0.07, 0.008, 0, 0, 0};
+  rig.R = Eigen::AngleAxisd(0.008, Eigen::Vector3d(0.1, 1, 0.05).normalized()).toRotationMatrix();
+  rig.T = {-0.005, 0.0001, -0.0001};
+  return rig;
+}
+
+TEST(StereoDepthTest, ASyntheticPairReconstructsWithinOnePercent) {
+  const StereoRig rig = SyntheticRig();
+  StereoScene scene;
+  scene.base_depth_m = 0.07;
+  scene.wave_amplitude_m = 0.005;
+  const auto [left, right] = RenderStereoPair(rig, scene);
+  const StereoDepth depth(rig);
+  const StereoFrame frame = depth.Compute(left, right);
+  ASSERT_TRUE(frame.cloud.organized());
+  EXPECT_EQ(frame.cloud.width, 640u);
+  // Each point must lie on the true surface: rotate it back into the left camera's frame and
+  // compare its depth with the surface's along the same ray.
+  const Eigen::Matrix3d to_left = depth.R1().transpose();
+  std::vector<double> errors, signed_errors;
+  for (const Eigen::Vector3f& p : frame.cloud.points) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3d x = to_left * p.cast<double>();
+    const std::optional<Eigen::Vector3d> truth = scene.Intersect(Eigen::Vector3d::Zero(), x);
+    ASSERT_TRUE(truth.has_value());
+    errors.push_back(std::abs(x.norm() - truth->norm()) / truth->norm());
+    signed_errors.push_back((x.norm() - truth->norm()) / truth->norm());
+  }
+  const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
+  std::printf("synthetic pair: %.1f %% valid, depth error median %.3f %%, p95 %.3f %% (signed "
+              "median %+.3f %%)\n",
+              100 * valid, 100 * Percentile(errors, 0.5), 100 * Percentile(errors, 0.95),
+              100 * Percentile(signed_errors, 0.5));
+  EXPECT_EQ(errors.size(), frame.valid);
+  EXPECT_GT(valid, 0.7);
+  EXPECT_LT(Percentile(errors, 0.95), 0.01);
+  EXPECT_LT(Percentile(errors, 0.5), 0.005);
+}
+
+TEST(StereoDepthTest, InvalidPixelsAreNaNNeverFarAway) {
+  const StereoRig rig = SyntheticRig();
+  const auto [left, right] = RenderStereoPair(rig);
+  cv::Mat blank_right = right.clone();
+  blank_right(cv::Rect(200, 100, 120, 120)).setTo(128);  // nothing to match there
+  SgbmParams params;
+  params.max_depth_m = 0.2;
+  const StereoFrame frame = StereoDepth(rig, params).Compute(left, blank_right);
+  std::size_t nan = 0;
+  for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+    const Eigen::Vector3f& p = frame.cloud.points[i];
+    const float d = frame.disparity.at<float>(static_cast<int>(i / 640), static_cast<int>(i % 640));
+    if (!p.allFinite()) {
+      ++nan;
+      EXPECT_TRUE(std::isnan(d));
+      continue;
+    }
+    EXPECT_GT(d, 0.0f);
+    EXPECT_LE(p.z(), 0.2f);
+    EXPECT_GE(p.z(), 0.01f);
+  }
+  EXPECT_GT(nan, 120u * 120u / 2);  // the blank square (and the left border) have no depth
+  EXPECT_EQ(nan + frame.valid, frame.cloud.size());
+}
+
+TEST(StereoDepthTest, BadInputIsNamed) {
+  const StereoRig rig = SyntheticRig();
+  const StereoDepth depth(rig);
+  EXPECT_THROW(depth.Compute(cv::Mat(), cv::Mat()), InputError);
+  EXPECT_THROW(depth.Compute(cv::Mat(100, 100, CV_8UC1), cv::Mat(100, 100, CV_8UC1)), InputError);
+  SgbmParams bad;
+  bad.num_disparities = 60;
+  EXPECT_THROW(StereoDepth(rig, bad), InputError);
+  bad = {};
+  bad.block_size = 4;
+  EXPECT_THROW(StereoDepth(rig, bad), InputError);
+  EXPECT_THROW(StereoDepth(rig, {}, /*rectified=*/true), InputError);  // R != I
+}
+
+// Middlebury: bad-pixel rates over pixels with known ground truth, ours next to plain OpenCV SGBM
+// (its default parameters, with enough disparities for the scene).
+struct BadPixels {
+  double over1 = 0, over2 = 0, invalid = 0;
+};
+
+BadPixels Evaluate(const cv::Mat& disparity, const cv::Mat& truth, double scale) {
+  BadPixels rates;
+  int known = 0;
+  const int border = 18;  // the standard evaluation leaves the outer border out (tsukuba: 18)
+  for (int r = border; r < truth.rows - border; ++r) {
+    for (int c = border; c < truth.cols - border; ++c) {
+      const int g = truth.at<std::uint8_t>(r, c);
+      if (g == 0) continue;
+      ++known;
+      const float d = disparity.at<float>(r, c);
+      const double error = std::isfinite(d) ? std::abs(d - g / scale) : INFINITY;
+      rates.over1 += error > 1 ? 1 : 0;
+      rates.over2 += error > 2 ? 1 : 0;
+      rates.invalid += std::isfinite(d) ? 0 : 1;
+    }
+  }
+  rates.over1 /= known;
+  rates.over2 /= known;
+  rates.invalid /= known;
+  return rates;
+}
+
+cv::Mat PlainSgbm(const cv::Mat& left, const cv::Mat& right, int disparities) {
+  cv::Mat fixed, out;
+  cv::StereoSGBM::create(0, disparities)->compute(left, right, fixed);
+  fixed.convertTo(out, CV_32F, 1.0 / 16);
+  out.setTo(NAN, fixed < 0);
+  return out;
+}
+
+TEST(StereoDepthTest, MiddleburyBadPixelRates) {
+  const std::filesystem::path root = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "middlebury-classic";
+  struct Case {
+    const char *name, *left, *right, *truth;
+    double scale;
+    int disparities;
+  };
+  const Case cases[] = {{"tsukuba", "im3.png", "im4.png", "disp3.pgm", 16, 16},
+                        {"venus", "im2.png", "im6.png", "disp2.pgm", 8, 32}};
+  for (const Case& c : cases) {
+    const std::filesystem::path folder = root / c.name;
+    if (!std::filesystem::exists(folder / c.truth)) {
+      GTEST_SKIP() << "shared data absent: " << folder;
+    }
+    const cv::Mat left = cv::imread((folder / c.left).string(), cv::IMREAD_GRAYSCALE);
+    const cv::Mat right = cv::imread((folder / c.right).string(), cv::IMREAD_GRAYSCALE);
+    const cv::Mat truth = cv::imread((folder / c.truth).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(left.empty() || right.empty() || truth.empty());
+    const StereoRig rig =
+        StereoRig::Rectified(CameraModel::Pinhole(left.cols, left.rows, 500, 500,
+                                                  left.cols / 2.0, left.rows / 2.0),
+                             0.1);
+    SgbmParams params;
+    params.num_disparities = c.disparities;
+    const BadPixels ours = Evaluate(StereoDepth(rig, params, true).Disparity(left, right), truth,
+                                    c.scale);
+    const BadPixels plain = Evaluate(PlainSgbm(left, right, c.disparities), truth, c.scale);
+    std::printf("%s: keepout bad>1 %.1f %%, bad>2 %.1f %% (invalid %.1f %%); plain SGBM bad>1 "
+                "%.1f %%, bad>2 %.1f %% (invalid %.1f %%)\n",
+                c.name, 100 * ours.over1, 100 * ours.over2, 100 * ours.invalid,
+                100 * plain.over1, 100 * plain.over2, 100 * plain.invalid);
+    EXPECT_LT(ours.over2, 0.15) << c.name;
+    EXPECT_LE(ours.over2, plain.over2 + 0.01) << c.name;
+  }
+}
+
+TEST(StereoDepthTest, HamlynHeartPhantomGivesACloudInFrontOfTheEndoscope) {
+  const std::filesystem::path folder =
+      std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "hamlyn-heart-phantom";
+  if (!std::filesystem::exists(folder / "f7_dynamic_deint_L_0100.png")) {
+    GTEST_SKIP() << "shared data absent: " << folder;
+  }
+  const cv::Mat left = cv::imread((folder / "f7_dynamic_deint_L_0100.png").string());
+  const cv::Mat right = cv::imread((folder / "f7_dynamic_deint_R_0100.png").string());
+  const StereoRig rig = ReadHamlynCalibration(folder, left.cols, left.rows);
+  const StereoFrame frame = StereoDepth(rig).Compute(left, right);
+  std::vector<double> z;
+  for (const Eigen::Vector3f& p : frame.cloud.points) {
+    if (p.allFinite()) z.push_back(p.z());
+  }
+  const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
+  std::printf("Hamlyn phantom: %.1f %% valid, depth p5 %.1f mm, median %.1f mm, p95 %.1f mm\n",
+              100 * valid, 1e3 * Percentile(z, 0.05), 1e3 * Percentile(z, 0.5),
+              1e3 * Percentile(z, 0.95));
+  EXPECT_GT(valid, 0.4);
+  // The phantom sits a few centimetres in front of the endoscope.
+  EXPECT_GT(Percentile(z, 0.05), 0.02);
+  EXPECT_LT(Percentile(z, 0.95), 0.2);
+}
+
+}  // namespace
+}  // namespace keepout
