@@ -38,6 +38,21 @@ struct ForceOptions {
 };
 int RunForce(const ForceOptions& options);
 
+struct StereoOptions {
+  std::string left_path, right_path, calib_path, out_path;
+  std::string disparity_path, camera_out_path, picture_path;
+  bool rectified = false;
+  int min_disparity = 0, num_disparities = 64;
+  bool json = false;
+};
+int RunStereo(const StereoOptions& options);
+
+struct ConvertCalibOptions {
+  std::string hamlyn_dir, out_path;
+  int width = 0, height = 0;
+};
+int RunConvertCalib(const ConvertCalibOptions& options);
+
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;

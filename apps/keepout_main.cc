@@ -1,5 +1,6 @@
 // keepout: the command line. Each subcommand lives in its own file; see commands.h.
 
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -95,6 +96,50 @@ int Main(int argc, char** argv) {
   force_cmd->add_flag("!--no-passivity", force.passivity,
                       "Turn the passivity observer/controller off (the plain law)");
 
+  StereoOptions stereo;
+  CLI::App* stereo_cmd = app.add_subcommand(
+      "stereo", "A stereo pair to an organised cloud (left rectified camera frame, metres)");
+  stereo_cmd->add_option("--left", stereo.left_path, "Left image (any format OpenCV reads)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  stereo_cmd->add_option("--right", stereo.right_path, "Right image")
+      ->required()
+      ->check(CLI::ExistingFile);
+  stereo_cmd
+      ->add_option("--calib", stereo.calib_path,
+                   "Stereo YAML (OpenCV FileStorage: K1 D1 K2 D2 R T), or LEFT.yaml,RIGHT.yaml "
+                   "(ROS camera_info of a rectified pair)")
+      ->required();
+  stereo_cmd->add_option("--out", stereo.out_path, "Organised cloud: .ply or .pcd")->required();
+  stereo_cmd->add_flag("--rectified", stereo.rectified,
+                       "The pair is already rectified (K1 is the rectified camera)");
+  stereo_cmd->add_option("--disparity", stereo.disparity_path,
+                         "16-bit PNG, disparity x 256, 0 = invalid (KITTI)");
+  stereo_cmd->add_option("--camera-out", stereo.camera_out_path,
+                         "The left rectified camera as ROS camera_info YAML (R1 as rectification)");
+  stereo_cmd->add_option("--picture", stereo.picture_path,
+                         "PNG: the rectified left image beside the depth");
+  stereo_cmd->add_option("--min-disparity", stereo.min_disparity, "SGBM minimum disparity (px)")
+      ->capture_default_str();
+  stereo_cmd
+      ->add_option("--num-disparities", stereo.num_disparities,
+                   "SGBM disparity range (px, a multiple of 16)")
+      ->capture_default_str();
+  stereo_cmd->add_flag("--json", stereo.json,
+                       "Print one JSON line: width, height, valid, stereo_ms");
+
+  ConvertCalibOptions convert;
+  CLI::App* convert_cmd = app.add_subcommand(
+      "convert-calib",
+      "Hamlyn plain-text calibration (intrinsics, distortion, l2r in mm) to stereo YAML");
+  convert_cmd
+      ->add_option("--hamlyn", convert.hamlyn_dir, "Folder with calib.*.txt and calib.l2r.4x4")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  convert_cmd->add_option("--width", convert.width, "Image width (px)")->required();
+  convert_cmd->add_option("--height", convert.height, "Image height (px)")->required();
+  convert_cmd->add_option("--out", convert.out_path, "Stereo YAML to write")->required();
+
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
       "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
@@ -120,6 +165,10 @@ int Main(int argc, char** argv) {
       "path ([--seconds N] [--load P] [--pose-rate HZ] [--repeats R])");
   bench_haptics->allow_extras();
   bench_haptics->prefix_command();
+  CLI::App* bench_stereo = bench_cmd->add_subcommand(
+      "stereo", "The depth pipeline vs plain OpenCV SGBM, 640x480 and 720x576 ([--frames N])");
+  bench_stereo->allow_extras();
+  bench_stereo->prefix_command();
 
   try {
     app.parse(argc, argv);
@@ -144,6 +193,14 @@ int Main(int argc, char** argv) {
         force.camera_origin = {camera_origin[0], camera_origin[1], camera_origin[2]};
       return RunForce(force);
     }
+    if (*stereo_cmd) {
+      active = "keepout stereo";
+      return RunStereo(stereo);
+    }
+    if (*convert_cmd) {
+      active = "keepout convert-calib";
+      return RunConvertCalib(convert);
+    }
     if (*demo_cmd) {
       active = "keepout demo";
       return RunDemo(demo);
@@ -156,12 +213,19 @@ int Main(int argc, char** argv) {
       active = "keepout bench closest";
       return RunBench("closest", bench_closest->remaining());
     }
+    if (*bench_stereo) {
+      active = "keepout bench stereo";
+      return RunBench("stereo", bench_stereo->remaining());
+    }
     if (*bench_haptics) {
       active = "keepout bench haptics";
       return RunBench("haptics", bench_haptics->remaining());
     }
   } catch (const keepout::InputError& e) {
-    std::fprintf(stderr, "%s: error: %s\n", active.c_str(), e.what());
+    // One line on stderr, whatever a library put in the message.
+    std::string message = e.what();
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    std::fprintf(stderr, "%s: error: %s\n", active.c_str(), message.c_str());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: internal error: %s\n", active.c_str(), e.what());

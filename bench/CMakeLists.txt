@@ -8,6 +8,10 @@ add_executable(keepout-bench-haptics haptics_bench.cc)
 target_link_libraries(keepout-bench-haptics PRIVATE keepout_haptics keepout_selection keepout_sim)
 keepout_warnings(keepout-bench-haptics)
 
+add_executable(keepout-bench-stereo stereo_bench.cc)
+target_link_libraries(keepout-bench-stereo PRIVATE keepout_stereo keepout_sim opencv_calib3d)
+keepout_warnings(keepout-bench-stereo)
+
 # Closest points against VTK's locators. VTK is a bench-only dependency (scripts/install-deps.sh
 # bench); without it this benchmark is not built. Name the components, or Debian's VTK looks for Qt.
 find_package(VTK QUIET COMPONENTS CommonCore CommonDataModel)

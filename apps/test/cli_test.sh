@@ -154,5 +154,31 @@ else
   echo "skip: shared data absent, ATAR camera not tried"
 fi
 
+# stereo and convert-calib: errors need no data; the Hamlyn phantom pair when it is present.
+expect_error "stereo: bad output type" "$work/s.xyz" "expected .ply or .pcd" \
+  stereo --left "$d/selection.png" --right "$d/selection.png" --calib "$work/none.yaml" --out "$work/s.xyz"
+printf 'not a calibration\n' >"$work/bad_rig.yaml"
+expect_error "stereo: bad calibration" "$work/s.ply" "bad_rig.yaml" \
+  stereo --left "$d/selection.png" --right "$d/selection.png" --calib "$work/bad_rig.yaml" --out "$work/s.ply"
+if [ -n "$data" ] && [ -f "$data/hamlyn-heart-phantom/calib.l2r.4x4" ]; then
+  h="$data/hamlyn-heart-phantom"
+  "$keepout" convert-calib --hamlyn "$h" --width 360 --height 288 --out "$work/hamlyn.yaml" >/dev/null \
+    && grep -q "^T:" "$work/hamlyn.yaml" && pass || fail "convert-calib"
+  if "$keepout" stereo --left "$h/f7_dynamic_deint_L_0100.png" --right "$h/f7_dynamic_deint_R_0100.png" \
+      --calib "$work/hamlyn.yaml" --out "$work/heart.pcd" --disparity "$work/disp.png" \
+      --camera-out "$work/rect.yaml" --picture "$work/heart.png" --json >"$work/stereo.json"; then
+    grep -qE '^\{"width": 360, "height": 288, "valid": [0-9]+, "stereo_ms": [0-9.]+\}$' "$work/stereo.json" \
+      && grep -q "^WIDTH 360" "$work/heart.pcd" && grep -q "^HEIGHT 288" "$work/heart.pcd" \
+      && [ -s "$work/disp.png" ] && [ -s "$work/heart.png" ] && grep -q "rectification_matrix" "$work/rect.yaml" \
+      && pass || fail "stereo on the Hamlyn pair: $(cat "$work/stereo.json")"
+  else
+    fail "stereo on the Hamlyn pair"
+  fi
+  expect_error "stereo: wrong image size" "$work/s2.ply" "calibration is for" \
+    stereo --left "$d/selection.png" --right "$d/selection.png" --calib "$work/hamlyn.yaml" --out "$work/s2.ply"
+else
+  echo "skip: shared data absent, stereo not run on the Hamlyn pair"
+fi
+
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

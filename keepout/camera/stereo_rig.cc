@@ -44,9 +44,9 @@ CameraModel CameraFrom(const cv::Mat& k, const cv::Mat& d, int width, int height
       std::abs(k.at<double>(2, 1)) > 0 || k.at<double>(2, 2) != 1.0) {
     throw InputError(k_name + ": expected [fx s cx; 0 fy cy; 0 0 1]");
   }
-  CameraModel camera = CameraModel::Pinhole(width, height, k.at<double>(0, 0), k.at<double>(1, 1),
-                                            k.at<double>(0, 2), k.at<double>(1, 2),
-                                            k.at<double>(0, 1));
+  CameraModel camera =
+      CameraModel::Pinhole(width, height, k.at<double>(0, 0), k.at<double>(1, 1),
+                           k.at<double>(0, 2), k.at<double>(1, 2), k.at<double>(0, 1));
   if (!d.empty()) {
     if (d.rows != 1 && d.cols != 1) throw InputError(d_name + ": expected one row or column");
     camera.distortion.assign(d.begin<double>(), d.end<double>());
@@ -137,10 +137,11 @@ StereoRig ParseStereoRig(const std::string& text, const std::string& source) {
   try {
     cv::FileStorage fs;
     try {
-      fs.open(text,
-              cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-    } catch (const cv::Exception& e) {
-      throw InputError("OpenCV YAML syntax error: " + e.msg);
+      fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    } catch (const cv::Exception&) {
+      throw InputError(
+          "not an OpenCV FileStorage YAML (expected %YAML:1.0 and K1, D1, K2, D2, "
+          "R, T)");
     }
     if (!fs.isOpened()) throw InputError("not a readable OpenCV FileStorage YAML");
     const int width = internal::OpenCvInt(fs, "image_width");
@@ -202,16 +203,16 @@ StereoRig ReadRosStereoPair(const std::filesystem::path& left_path,
                      ": a rectified pair needs projection_matrix in both files");
   }
   if (std::abs(pl(0, 0) - pr(0, 0)) > 1e-9 * pl(0, 0) ||
-      std::abs(pl(1, 1) - pr(1, 1)) > 1e-9 * pl(1, 1) ||
-      std::abs(pl(1, 2) - pr(1, 2)) > 1e-6) {
+      std::abs(pl(1, 1) - pr(1, 1)) > 1e-9 * pl(1, 1) || std::abs(pl(1, 2) - pr(1, 2)) > 1e-6) {
     throw InputError(right_path.string() +
                      ": projection_matrix differs from the left one in fx, fy or cy; the pair "
                      "is not rectified");
   }
   const double baseline = -pr(0, 3) / pr(0, 0);
   if (!(baseline > 0)) {
-    throw InputError(right_path.string() + ": projection_matrix P[0][3] = " +
-                     std::to_string(pr(0, 3)) + " must be -fx * baseline (< 0) for the right camera");
+    throw InputError(right_path.string() +
+                     ": projection_matrix P[0][3] = " + std::to_string(pr(0, 3)) +
+                     " must be -fx * baseline (< 0) for the right camera");
   }
   StereoRig rig;
   rig.left = left.Rectified();

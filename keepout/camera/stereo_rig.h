@@ -9,8 +9,9 @@
 
 namespace keepout {
 
-/// A calibrated stereo endoscope (keepout/stereo turns its images into a cloud): the two cameras and the rigid motion from the left camera's
-/// frame to the right's, x_R = R·x_L + T (OpenCV's stereoCalibrate convention; T in metres).
+/// A calibrated stereo endoscope (keepout/stereo turns its images into a cloud): the two cameras
+/// and the rigid motion from the left camera's frame to the right's, x_R = R·x_L + T (OpenCV's
+/// stereoCalibrate convention; T in metres).
 struct StereoRig {
   CameraModel left, right;
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();

@@ -9,7 +9,8 @@ namespace {
 // A deterministic hash of an integer lattice point to [0, 1).
 double Hash(std::int64_t i, std::int64_t j, std::uint32_t seed) {
   std::uint64_t h = static_cast<std::uint64_t>(i) * 0x9E3779B97F4A7C15ull ^
-                    static_cast<std::uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^ seed * 0x165667B19E3779F9ull;
+                    static_cast<std::uint64_t>(j) * 0xC2B2AE3D27D4EB4Full ^
+                    seed * 0x165667B19E3779F9ull;
   h ^= h >> 31;
   h *= 0xBF58476D1CE4E5B9ull;
   h ^= h >> 29;

@@ -1,10 +1,14 @@
 #include "keepout/stereo/stereo_depth.h"
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
@@ -58,6 +62,12 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
     : params_(params), rectified_(rectified), width_(rig.left.width), height_(rig.left.height) {
   rig.Validate();
   params_.Validate();
+  const int b = params_.block_size;
+  matcher_ = cv::StereoSGBM::create(
+      params_.min_disparity, params_.num_disparities, b, params_.p1 > 0 ? params_.p1 : 8 * b * b,
+      params_.p2 > 0 ? params_.p2 : 32 * b * b, params_.disp12_max_diff, params_.pre_filter_cap,
+      params_.uniqueness_percent, params_.speckle_window, params_.speckle_range,
+      params_.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
   const cv::Size size(width_, height_);
   if (rectified) {
     if ((rig.R - Eigen::Matrix3d::Identity()).norm() > 1e-9 || std::abs(rig.T.y()) > 0 ||
@@ -81,18 +91,19 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
   cv::stereoRectify(ToCv(rig.left.K()), Distortion(rig.left), ToCv(rig.right.K()),
                     Distortion(rig.right), size, ToCv(rig.R), t, r1, r2, p1, p2, q,
                     cv::CALIB_ZERO_DISPARITY, 0.0, size);
-  cv::initUndistortRectifyMap(ToCv(rig.left.K()), Distortion(rig.left), r1, p1, size, CV_32FC1,
-                              map_lx_, map_ly_);
-  cv::initUndistortRectifyMap(ToCv(rig.right.K()), Distortion(rig.right), r2, p2, size, CV_32FC1,
-                              map_rx_, map_ry_);
+  cv::initUndistortRectifyMap(ToCv(rig.left.K()), Distortion(rig.left), r1, p1, size, CV_16SC2,
+                              map_l1_, map_l2_);
+  cv::initUndistortRectifyMap(ToCv(rig.right.K()), Distortion(rig.right), r2, p2, size, CV_16SC2,
+                              map_r1_, map_r2_);
   f_ = p1.at<double>(0, 0);
   cx_left_ = p1.at<double>(0, 2);
   cx_right_ = p2.at<double>(0, 2);
   cy_ = p1.at<double>(1, 2);
   baseline_m_ = -p2.at<double>(0, 3) / p2.at<double>(0, 0);
   if (!(baseline_m_ > 0)) {
-    throw InputError("stereo: rectification puts the right camera on the left (T.x must be < 0 "
-                     "for x_R = R x_L + T)");
+    throw InputError(
+        "stereo: rectification puts the right camera on the left (T.x must be < 0 "
+        "for x_R = R x_L + T)");
   }
   rectified_left_ = CameraModel::Pinhole(width_, height_, f_, p1.at<double>(1, 1), cx_left_, cy_);
   rectified_left_.name = rig.left.name.empty() ? "left_rectified" : rig.left.name;
@@ -105,14 +116,8 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
 
 cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
                                const cv::Mat& right_rectified) const {
-  const int b = params_.block_size;
-  const cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
-      params_.min_disparity, params_.num_disparities, b, params_.p1 > 0 ? params_.p1 : 8 * b * b,
-      params_.p2 > 0 ? params_.p2 : 32 * b * b, params_.disp12_max_diff, params_.pre_filter_cap,
-      params_.uniqueness_percent, params_.speckle_window, params_.speckle_range,
-      params_.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
   cv::Mat fixed;  // 16 x disparity; (min_disparity - 1) x 16 where invalid
-  sgbm->compute(Gray(left_rectified), Gray(right_rectified), fixed);
+  matcher_->compute(Gray(left_rectified), Gray(right_rectified), fixed);
   cv::Mat disparity(fixed.size(), CV_32F);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int r = 0; r < fixed.rows; ++r) {
@@ -128,6 +133,9 @@ cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
 StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) const {
   for (const auto& [image, name] : {std::pair{&left, "left"}, std::pair{&right, "right"}}) {
     if (image->empty()) throw InputError(std::string("stereo: the ") + name + " image is empty");
+    if (image->depth() != CV_8U) {
+      throw InputError(std::string("stereo: the ") + name + " image must have 8-bit channels");
+    }
     if (image->cols != width_ || image->rows != height_) {
       throw InputError(std::string("stereo: the ") + name + " image is " +
                        std::to_string(image->cols) + "x" + std::to_string(image->rows) +
@@ -141,32 +149,46 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
     frame.left_rectified = left;
     right_rectified = right;
   } else {
-    cv::remap(left, frame.left_rectified, map_lx_, map_ly_, cv::INTER_LINEAR);
-    cv::remap(right, right_rectified, map_rx_, map_ry_, cv::INTER_LINEAR);
+    cv::remap(left, frame.left_rectified, map_l1_, map_l2_, cv::INTER_LINEAR);
+    cv::remap(right, right_rectified, map_r1_, map_r2_, cv::INTER_LINEAR);
   }
   frame.disparity = Disparity(frame.left_rectified, right_rectified);
-  // Z = f b / (d - (cx_l - cx_r)); with zero-disparity rectification the offset is 0.
-  const double offset = cx_left_ - cx_right_, fb = f_ * baseline_m_;
+  // Z = f b / (d - (cx_l - cx_r)); with zero-disparity rectification the offset is 0. Each point
+  // keeps the colour its pixel saw (RGB; grey images give grey). Rows in parallel.
+  const double offset = cx_left_ - cx_right_, fb = f_ * baseline_m_, fy = rectified_left_.fy;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<Eigen::Vector3f> points(static_cast<std::size_t>(width_) * height_);
-  for (int r = 0; r < height_; ++r) {
-    const float* d = frame.disparity.ptr<float>(r);
-    for (int c = 0; c < width_; ++c) {
-      Eigen::Vector3f& p = points[static_cast<std::size_t>(r) * width_ + c];
-      const double disparity = static_cast<double>(d[c]) - offset;
-      const double z = disparity > 0 ? fb / disparity : -1;
-      if (!std::isfinite(d[c]) || !(z >= params_.min_depth_m && z <= params_.max_depth_m)) {
-        p.setConstant(nan);
-        frame.disparity.ptr<float>(r)[c] = nan;
-        continue;
+  std::vector<std::array<std::uint8_t, 3>> colors(points.size());
+  std::vector<std::size_t> valid_in_row(static_cast<std::size_t>(height_), 0);
+  const cv::Mat& image = frame.left_rectified;
+  const int channels = image.channels();
+  cv::parallel_for_(cv::Range(0, height_), [&](const cv::Range& rows) {
+    for (int r = rows.start; r < rows.end; ++r) {
+      float* d = frame.disparity.ptr<float>(r);
+      const std::uint8_t* pixel = image.ptr<std::uint8_t>(r);
+      const std::size_t base = static_cast<std::size_t>(r) * static_cast<std::size_t>(width_);
+      for (int c = 0; c < width_; ++c) {
+        const std::uint8_t* px = pixel + c * channels;
+        colors[base + c] = channels >= 3 ? std::array<std::uint8_t, 3>{px[2], px[1], px[0]}
+                                         : std::array<std::uint8_t, 3>{px[0], px[0], px[0]};
+        Eigen::Vector3f& p = points[base + c];
+        const double disparity = static_cast<double>(d[c]) - offset;
+        const double z = disparity > 0 ? fb / disparity : -1;
+        if (!std::isfinite(d[c]) || !(z >= params_.min_depth_m && z <= params_.max_depth_m)) {
+          p.setConstant(nan);
+          d[c] = nan;
+          continue;
+        }
+        p = Eigen::Vector3f(static_cast<float>((c - cx_left_) * z / f_),
+                            static_cast<float>((r - cy_) * z / fy), static_cast<float>(z));
+        ++valid_in_row[static_cast<std::size_t>(r)];
       }
-      p = Eigen::Vector3d((c - cx_left_) * z / f_, (r - cy_) * z / rectified_left_.fy, z)
-              .cast<float>();
-      ++frame.valid;
     }
-  }
+  });
+  for (const std::size_t n : valid_in_row) frame.valid += n;
   frame.cloud = PointCloud::Organized(static_cast<std::size_t>(width_),
                                       static_cast<std::size_t>(height_), std::move(points));
+  frame.cloud.colors = std::move(colors);
   return frame;
 }
 

@@ -3,6 +3,7 @@
 #include <cstddef>
 
 #include <Eigen/Core>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
 #include "keepout/camera/camera_model.h"
@@ -34,16 +35,17 @@ struct SgbmParams {
 
 /// What one stereo pair gives.
 struct StereoFrame {
-  PointCloud cloud;       ///< organised, left rectified camera frame, metres; NaN: no depth
-  cv::Mat disparity;      ///< CV_32F, pixels; NaN where invalid
-  cv::Mat left_rectified; ///< the rectified left image (what the cloud's pixels saw)
-  std::size_t valid = 0;  ///< points with depth
+  PointCloud cloud;        ///< organised, left rectified camera frame, metres; NaN: no depth
+  cv::Mat disparity;       ///< CV_32F, pixels; NaN where invalid
+  cv::Mat left_rectified;  ///< the rectified left image (what the cloud's pixels saw)
+  std::size_t valid = 0;   ///< points with depth
 };
 
 /// The depth pipeline (thesis §3.2): rectify (OpenCV stereoRectify and initUndistortRectifyMap,
 /// precomputed once per rig), match (SGBM), and turn disparities into an organised cloud in the
 /// left rectified camera's frame. Invalid disparities (OpenCV's sentinel values, and any depth
-/// out of range) become NaN, never far-away points.
+/// out of range) become NaN, never far-away points. Compute() reuses its matcher's buffers, so one
+/// StereoDepth serves one thread at a time.
 class StereoDepth {
  public:
   /// @param rectified the images are already rectified (then the rig must have R = I and
@@ -67,7 +69,8 @@ class StereoDepth {
   SgbmParams params_;
   bool rectified_;
   int width_, height_;
-  cv::Mat map_lx_, map_ly_, map_rx_, map_ry_;
+  cv::Mat map_l1_, map_l2_, map_r1_, map_r2_;  // fixed-point remap tables
+  cv::Ptr<cv::StereoSGBM> matcher_;
   CameraModel rectified_left_;
   Eigen::Matrix3d r1_ = Eigen::Matrix3d::Identity();
   double baseline_m_ = 0;

@@ -60,10 +60,11 @@ TEST(StereoDepthTest, ASyntheticPairReconstructsWithinOnePercent) {
     signed_errors.push_back((x.norm() - truth->norm()) / truth->norm());
   }
   const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
-  std::printf("synthetic pair: %.1f %% valid, depth error median %.3f %%, p95 %.3f %% (signed "
-              "median %+.3f %%)\n",
-              100 * valid, 100 * Percentile(errors, 0.5), 100 * Percentile(errors, 0.95),
-              100 * Percentile(signed_errors, 0.5));
+  std::printf(
+      "synthetic pair: %.1f %% valid, depth error median %.3f %%, p95 %.3f %% (signed "
+      "median %+.3f %%)\n",
+      100 * valid, 100 * Percentile(errors, 0.5), 100 * Percentile(errors, 0.95),
+      100 * Percentile(signed_errors, 0.5));
   EXPECT_EQ(errors.size(), frame.valid);
   EXPECT_GT(valid, 0.7);
   EXPECT_LT(Percentile(errors, 0.95), 0.01);
@@ -146,7 +147,8 @@ cv::Mat PlainSgbm(const cv::Mat& left, const cv::Mat& right, int disparities) {
 }
 
 TEST(StereoDepthTest, MiddleburyBadPixelRates) {
-  const std::filesystem::path root = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "middlebury-classic";
+  const std::filesystem::path root =
+      std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "middlebury-classic";
   struct Case {
     const char *name, *left, *right, *truth;
     double scale;
@@ -163,19 +165,19 @@ TEST(StereoDepthTest, MiddleburyBadPixelRates) {
     const cv::Mat right = cv::imread((folder / c.right).string(), cv::IMREAD_GRAYSCALE);
     const cv::Mat truth = cv::imread((folder / c.truth).string(), cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(left.empty() || right.empty() || truth.empty());
-    const StereoRig rig =
-        StereoRig::Rectified(CameraModel::Pinhole(left.cols, left.rows, 500, 500,
-                                                  left.cols / 2.0, left.rows / 2.0),
-                             0.1);
+    const StereoRig rig = StereoRig::Rectified(
+        CameraModel::Pinhole(left.cols, left.rows, 500, 500, left.cols / 2.0, left.rows / 2.0),
+        0.1);
     SgbmParams params;
     params.num_disparities = c.disparities;
-    const BadPixels ours = Evaluate(StereoDepth(rig, params, true).Disparity(left, right), truth,
-                                    c.scale);
+    const BadPixels ours =
+        Evaluate(StereoDepth(rig, params, true).Disparity(left, right), truth, c.scale);
     const BadPixels plain = Evaluate(PlainSgbm(left, right, c.disparities), truth, c.scale);
-    std::printf("%s: keepout bad>1 %.1f %%, bad>2 %.1f %% (invalid %.1f %%); plain SGBM bad>1 "
-                "%.1f %%, bad>2 %.1f %% (invalid %.1f %%)\n",
-                c.name, 100 * ours.over1, 100 * ours.over2, 100 * ours.invalid,
-                100 * plain.over1, 100 * plain.over2, 100 * plain.invalid);
+    std::printf(
+        "%s: keepout bad>1 %.1f %%, bad>2 %.1f %% (invalid %.1f %%); plain SGBM bad>1 "
+        "%.1f %%, bad>2 %.1f %% (invalid %.1f %%)\n",
+        c.name, 100 * ours.over1, 100 * ours.over2, 100 * ours.invalid, 100 * plain.over1,
+        100 * plain.over2, 100 * plain.invalid);
     EXPECT_LT(ours.over2, 0.15) << c.name;
     EXPECT_LE(ours.over2, plain.over2 + 0.01) << c.name;
   }

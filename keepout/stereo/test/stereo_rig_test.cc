@@ -107,7 +107,8 @@ TEST(StereoRigTest, ReadsARectifiedRosPair) {
 }
 
 TEST(StereoRigTest, ReadsTheHamlynCalibration) {
-  const std::filesystem::path folder = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "hamlyn-heart-phantom";
+  const std::filesystem::path folder =
+      std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "hamlyn-heart-phantom";
   if (!std::filesystem::exists(folder / "calib.l2r.4x4")) {
     GTEST_SKIP() << "shared data absent: " << folder;
   }
