@@ -1,12 +1,17 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc csv_rows.cc demo_command.cc bench_command.cc
-                       stereo_command.cc)
+                       stereo_command.cc calibrate_command.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_stereo
-                                      opencv_imgcodecs opencv_imgproc
+                                      opencv_imgcodecs opencv_imgproc opencv_calib3d
                                       CLI11::CLI11)
 keepout_warnings(keepout)
 
+# Renders board views with known intrinsics for the calibrate checks below.
+add_executable(keepout-test-board-views test/board_views.cc)
+target_link_libraries(keepout-test-board-views PRIVATE keepout_camera keepout_sim opencv_imgcodecs opencv_imgproc)
+keepout_warnings(keepout-test-board-views)
+
 # End-to-end checks of the command's contract (exit codes, outputs, JSON line).
 add_test(NAME cli_contract COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:keepout>
-                                   ${KEEPOUT_SHARED_DATA_DIR})
+                                   ${KEEPOUT_SHARED_DATA_DIR} $<TARGET_FILE:keepout-test-board-views>)

@@ -53,6 +53,18 @@ struct ConvertCalibOptions {
 };
 int RunConvertCalib(const ConvertCalibOptions& options);
 
+struct CalibrateOptions {
+  std::string images_dir, board, out_path;
+  bool stereo = false;
+};
+int RunCalibrate(const CalibrateOptions& options);
+
+struct BoardOptions {
+  std::string board, out_path;
+  int width_px = 2000;
+};
+int RunBoard(const BoardOptions& options);
+
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;

@@ -140,6 +140,31 @@ int Main(int argc, char** argv) {
   convert_cmd->add_option("--height", convert.height, "Image height (px)")->required();
   convert_cmd->add_option("--out", convert.out_path, "Stereo YAML to write")->required();
 
+  CalibrateOptions calibrate;
+  CLI::App* calibrate_cmd = app.add_subcommand(
+      "calibrate", "ChArUco calibration from board images: one camera, or a stereo pair");
+  calibrate_cmd
+      ->add_option("--images", calibrate.images_dir,
+                   "Folder of board images (with --stereo: its left/ and right/ subfolders)")
+      ->required();
+  calibrate_cmd
+      ->add_option("--board", calibrate.board,
+                   "SX,SY,SQUARE_M,MARKER_M,DICT, e.g. 9,7,0.003,0.0022,DICT_4X4_50")
+      ->required();
+  calibrate_cmd
+      ->add_option("--out", calibrate.out_path,
+                   "ROS camera_info YAML (with --stereo: the stereo YAML, plus _left/_right ROS "
+                   "files beside it)")
+      ->required();
+  calibrate_cmd->add_flag("--stereo", calibrate.stereo, "Calibrate a stereo pair");
+
+  BoardOptions board;
+  CLI::App* board_cmd = app.add_subcommand("board", "Write a ChArUco board to print, as PNG");
+  board_cmd->add_option("--board", board.board, "SX,SY,SQUARE_M,MARKER_M,DICT")->required();
+  board_cmd->add_option("--out", board.out_path, "PNG to write")->required();
+  board_cmd->add_option("--width-px", board.width_px, "Image width in pixels")
+      ->capture_default_str();
+
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
       "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
@@ -200,6 +225,14 @@ int Main(int argc, char** argv) {
     if (*convert_cmd) {
       active = "keepout convert-calib";
       return RunConvertCalib(convert);
+    }
+    if (*calibrate_cmd) {
+      active = "keepout calibrate";
+      return RunCalibrate(calibrate);
+    }
+    if (*board_cmd) {
+      active = "keepout board";
+      return RunBoard(board);
     }
     if (*demo_cmd) {
       active = "keepout demo";

@@ -9,10 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "apps/commands.h"
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include "apps/commands.h"
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
@@ -149,17 +148,17 @@ int RunStereo(const StereoOptions& options) {
     std::printf("{\"width\": %zu, \"height\": %zu, \"valid\": %zu, \"stereo_ms\": %.3f}\n",
                 frame.cloud.width, frame.cloud.height, frame.valid, stereo_ms);
   } else {
-    std::printf("%zux%zu cloud, %zu points with depth (%.1f %%), baseline %.2f mm, in %.1f ms -> %s\n",
-                frame.cloud.width, frame.cloud.height, frame.valid,
-                100.0 * static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size()),
-                1e3 * depth.baseline_m(), stereo_ms, options.out_path.c_str());
+    std::printf(
+        "%zux%zu cloud, %zu points with depth (%.1f %%), baseline %.2f mm, in %.1f ms -> %s\n",
+        frame.cloud.width, frame.cloud.height, frame.valid,
+        100.0 * static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size()),
+        1e3 * depth.baseline_m(), stereo_ms, options.out_path.c_str());
   }
   return 0;
 }
 
 int RunConvertCalib(const ConvertCalibOptions& options) {
-  const StereoRig rig =
-      ReadHamlynCalibration(options.hamlyn_dir, options.width, options.height);
+  const StereoRig rig = ReadHamlynCalibration(options.hamlyn_dir, options.width, options.height);
   WriteStereoRig(options.out_path, rig);
   std::printf("%dx%d stereo rig, baseline %.3f mm -> %s\n", options.width, options.height,
               1e3 * rig.baseline_m(), options.out_path.c_str());

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The `keepout` command's contract (issue: foundation): outputs, the --json line, and errors as one
 # line on stderr with exit status 2 and no output file left behind.
-#   cli_test.sh KEEPOUT_BINARY [SHARED_DATA_DIR]
+#   cli_test.sh KEEPOUT_BINARY [SHARED_DATA_DIR] [BOARD_VIEWS_BINARY]
 set -u
 keepout=$1
 data=${2:-}
+board_views=${3:-}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 passed=0
@@ -178,6 +179,33 @@ if [ -n "$data" ] && [ -f "$data/hamlyn-heart-phantom/calib.l2r.4x4" ]; then
     stereo --left "$d/selection.png" --right "$d/selection.png" --calib "$work/hamlyn.yaml" --out "$work/s2.ply"
 else
   echo "skip: shared data absent, stereo not run on the Hamlyn pair"
+fi
+
+# calibrate: board views rendered with fx 600, fy 604 and a 5 mm baseline come back within 1 %.
+board="9,7,0.003,0.0022,DICT_4X4_50"
+"$keepout" board --board "$board" --out "$work/board.png" >/dev/null && [ -s "$work/board.png" ] \
+  && pass || fail "board"
+expect_error "calibrate: bad board" "$work/cal.yaml" "SX,SY" \
+  calibrate --images "$work" --board "9,7,0.003" --out "$work/cal.yaml"
+mkdir -p "$work/empty"
+expect_error "calibrate: no images" "$work/cal.yaml" "no images" \
+  calibrate --images "$work/empty" --board "$board" --out "$work/cal.yaml"
+if [ -n "$board_views" ]; then
+  "$board_views" "$work/views" && "$board_views" "$work/pairs" --stereo
+  if "$keepout" calibrate --images "$work/views" --board "$board" --out "$work/cal.yaml" >"$work/cal.log"; then
+    awk '/^camera_matrix:/ {m = 1} m && /data:/ {gsub(/[][,]/, " "); fx = $2; fy = $6; m = 0}
+         END {exit (fx - 600)^2 < 36 && (fy - 604)^2 < 36.5 ? 0 : 1}' "$work/cal.yaml" \
+      && grep -q "reprojection error" "$work/cal.log" && pass || fail "calibrate: $(cat "$work/cal.log")"
+  else
+    fail "calibrate"
+  fi
+  if "$keepout" calibrate --images "$work/pairs" --board "$board" --out "$work/rig.yaml" --stereo >"$work/rig.log"; then
+    [ -s "$work/rig_left.yaml" ] && [ -s "$work/rig_right.yaml" ] \
+      && grep -qE "baseline 4\.9[5-9]|baseline 5\.0[0-5]" "$work/rig.log" && pass \
+      || fail "calibrate --stereo: $(cat "$work/rig.log")"
+  else
+    fail "calibrate --stereo"
+  fi
 fi
 
 echo "cli: $passed passed, $failed failed"

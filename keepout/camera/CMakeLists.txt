@@ -1,5 +1,8 @@
 keepout_library(keepout_camera SOURCES camera_model.cc camera_yaml.cc opencv_storage.cc stereo_rig.cc
+                        charuco.cc
                 PUBLIC Eigen3::Eigen keepout_common
-                PRIVATE yaml-cpp opencv_core)
+                PUBLIC opencv_core
+                PRIVATE yaml-cpp opencv_aruco opencv_calib3d opencv_imgproc)
 keepout_test(keepout_camera_test SOURCES test/camera_model_test.cc test/camera_yaml_test.cc
-             LIBS keepout_camera opencv_core opencv_calib3d)
+                     test/charuco_test.cc
+             LIBS keepout_camera keepout_sim opencv_core opencv_calib3d opencv_imgproc)
