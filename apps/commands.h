@@ -43,6 +43,8 @@ struct StereoOptions {
   std::string disparity_path, camera_out_path, picture_path;
   bool rectified = false;
   int min_disparity = 0, num_disparities = 64;
+  int block_size = 5, uniqueness = 5, speckle_window = 100;
+  double min_depth = 0.01, max_depth = 0.30;
   bool json = false;
 };
 int RunStereo(const StereoOptions& options);
