@@ -6,10 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "apps/commands.h"
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
-
-#include "apps/commands.h"
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/charuco.h"
@@ -92,8 +91,9 @@ int RunCalibrate(const CalibrateOptions& options) {
   const std::vector<cv::Mat> left = ReadImages(ListImages(folder / "left"), &left_names);
   const std::vector<cv::Mat> right = ReadImages(ListImages(folder / "right"), &right_names);
   if (left.size() != right.size()) {
-    throw InputError(folder.string() + ": " + std::to_string(left.size()) + " images in left/ but " +
-                     std::to_string(right.size()) + " in right/; they pair in name order");
+    throw InputError(folder.string() + ": " + std::to_string(left.size()) +
+                     " images in left/ but " + std::to_string(right.size()) +
+                     " in right/; they pair in name order");
   }
   std::printf("calibrating from %zu pairs...\n", left.size());
   std::fflush(stdout);
@@ -106,7 +106,8 @@ int RunCalibrate(const CalibrateOptions& options) {
   Rectify(&ros);
   const std::filesystem::path out(options.out_path);
   const std::filesystem::path stem = out.parent_path() / out.stem();
-  const std::string left_path = stem.string() + "_left.yaml", right_path = stem.string() + "_right.yaml";
+  const std::string left_path = stem.string() + "_left.yaml",
+                    right_path = stem.string() + "_right.yaml";
   const std::string left_text = FormatCameraYaml(ros.left, CameraYamlFlavour::kRos);
   const std::string right_text = FormatCameraYaml(ros.right, CameraYamlFlavour::kRos);
   WriteFileAtomically(out, rig_text);

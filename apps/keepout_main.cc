@@ -125,6 +125,17 @@ int Main(int argc, char** argv) {
       ->add_option("--num-disparities", stereo.num_disparities,
                    "SGBM disparity range (px, a multiple of 16)")
       ->capture_default_str();
+  stereo_cmd->add_option("--block-size", stereo.block_size, "SGBM block size (odd, 1-11)")
+      ->capture_default_str();
+  stereo_cmd->add_option("--uniqueness", stereo.uniqueness, "SGBM uniqueness margin (%)")
+      ->capture_default_str();
+  stereo_cmd
+      ->add_option("--speckle-window", stereo.speckle_window, "Speckle filter window (0: off)")
+      ->capture_default_str();
+  stereo_cmd->add_option("--min-depth", stereo.min_depth, "Nearer is not tissue: NaN (m)")
+      ->capture_default_str();
+  stereo_cmd->add_option("--max-depth", stereo.max_depth, "Farther is not tissue: NaN (m)")
+      ->capture_default_str();
   stereo_cmd->add_flag("--json", stereo.json,
                        "Print one JSON line: width, height, valid, stereo_ms");
 

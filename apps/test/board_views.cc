@@ -32,8 +32,8 @@ int main(int argc, char** argv) {
   cv::Mat print;
   cv::GaussianBlur(board.Draw(720), print, cv::Size(5, 5), 1.0);
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> tilt(-0.44, 0.44), spin(-0.26, 0.26),
-      shift(-0.009, 0.009), depth(0.055, 0.07);
+  std::uniform_real_distribution<double> tilt(-0.44, 0.44), spin(-0.26, 0.26), shift(-0.009, 0.009),
+      depth(0.055, 0.07);
   const Eigen::Vector3d centre_B(9 * 0.003 / 2, 7 * 0.003 / 2, 0);
   const Eigen::Vector3d T(-0.005, 0, 0);
   std::filesystem::create_directories(stereo ? dir / "left" : dir);

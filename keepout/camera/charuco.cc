@@ -17,14 +17,22 @@ namespace {
 
 cv::Ptr<cv::aruco::Dictionary> Dictionary(const std::string& name) {
   static const std::map<std::string, int> names = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},   {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},     {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},   {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
   const auto it = names.find(name);
   if (it == names.end()) {
@@ -36,10 +44,9 @@ cv::Ptr<cv::aruco::Dictionary> Dictionary(const std::string& name) {
 
 cv::Ptr<cv::aruco::CharucoBoard> Board(const CharucoBoardSpec& spec) {
   spec.Validate();
-  return cv::aruco::CharucoBoard::create(spec.squares_x, spec.squares_y,
-                                         static_cast<float>(spec.square_m),
-                                         static_cast<float>(spec.marker_m),
-                                         Dictionary(spec.dictionary));
+  return cv::aruco::CharucoBoard::create(
+      spec.squares_x, spec.squares_y, static_cast<float>(spec.square_m),
+      static_cast<float>(spec.marker_m), Dictionary(spec.dictionary));
 }
 
 cv::Mat Gray(const cv::Mat& image) {
@@ -70,9 +77,9 @@ constexpr std::size_t kMinCorners = 6;
 constexpr int kMinImages = 4;
 
 CameraModel ToCamera(const cv::Mat& k, const cv::Mat& d, cv::Size size) {
-  CameraModel camera = CameraModel::Pinhole(size.width, size.height, k.at<double>(0, 0),
-                                            k.at<double>(1, 1), k.at<double>(0, 2),
-                                            k.at<double>(1, 2), k.at<double>(0, 1));
+  CameraModel camera =
+      CameraModel::Pinhole(size.width, size.height, k.at<double>(0, 0), k.at<double>(1, 1),
+                           k.at<double>(0, 2), k.at<double>(1, 2), k.at<double>(0, 1));
   camera.distortion_model = DistortionModel::kPlumbBob;
   camera.distortion.assign(d.begin<double>(), d.end<double>());
   camera.distortion.resize(5, 0.0);
@@ -85,8 +92,8 @@ cv::Size CommonSize(const std::vector<cv::Mat>& images, const std::vector<std::s
   const cv::Size size = images.front().size();
   for (std::size_t i = 0; i < images.size(); ++i) {
     if (images[i].size() != size) {
-      throw InputError("calibration: " + names[i] + " is " + std::to_string(images[i].cols) +
-                       "x" + std::to_string(images[i].rows) + ", the first image " +
+      throw InputError("calibration: " + names[i] + " is " + std::to_string(images[i].cols) + "x" +
+                       std::to_string(images[i].rows) + ", the first image " +
                        std::to_string(size.width) + "x" + std::to_string(size.height));
     }
   }

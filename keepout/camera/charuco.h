@@ -29,7 +29,7 @@ struct CharucoBoardSpec {
 
 struct CalibrationResult {
   CameraModel camera;
-  double rms_px = 0;   ///< reprojection error over the used images
+  double rms_px = 0;  ///< reprojection error over the used images
   int images_used = 0;
   std::vector<std::string> skipped;  ///< images where too few corners were found
 };

@@ -14,7 +14,8 @@ cv::Mat RenderPlanarTarget(const CameraModel& camera, const cv::Mat& board, doub
     cv::cvtColor(board, grey, cv::COLOR_BGR2GRAY);
   }
   // Where each camera pixel's ray meets the board, in the print's pixels (centres at integers).
-  cv::Mat map_x(camera.height, camera.width, CV_32FC1), map_y(camera.height, camera.width, CV_32FC1);
+  cv::Mat map_x(camera.height, camera.width, CV_32FC1),
+      map_y(camera.height, camera.width, CV_32FC1);
   const Eigen::Vector3d normal = R_CB.col(2);
   const double scale_x = grey.cols / width_m, scale_y = grey.rows / height_m;
   for (int row = 0; row < camera.height; ++row) {

@@ -67,10 +67,11 @@ TEST(CharucoTest, RecoversKnownIntrinsicsWithinOnePercent) {
   images.push_back(cv::Mat(480, 640, CV_8UC1, cv::Scalar(255)));  // a blank frame is skipped
   names.push_back("blank");
   const CalibrationResult result = CalibrateCharuco(images, names, kBoard);
-  std::printf("mono: fx %.2f (600), fy %.2f (604), cx %.2f (323.5), cy %.2f (236), k1 %.4f "
-              "(-0.12), rms %.3f px, %d images\n",
-              result.camera.fx, result.camera.fy, result.camera.cx, result.camera.cy,
-              result.camera.distortion[0], result.rms_px, result.images_used);
+  std::printf(
+      "mono: fx %.2f (600), fy %.2f (604), cx %.2f (323.5), cy %.2f (236), k1 %.4f "
+      "(-0.12), rms %.3f px, %d images\n",
+      result.camera.fx, result.camera.fy, result.camera.cx, result.camera.cy,
+      result.camera.distortion[0], result.rms_px, result.images_used);
   EXPECT_NEAR(result.camera.fx, 600, 6);
   EXPECT_NEAR(result.camera.fy, 604, 6.04);
   EXPECT_NEAR(result.camera.cx, 323.5, 6);
@@ -100,11 +101,11 @@ TEST(CharucoTest, StereoRecoversTheBaseline) {
   }
   const StereoCalibrationResult result = CalibrateCharucoStereo(ls, rs, names, kBoard);
   const double angle = Eigen::AngleAxisd(result.rig.R * R_RL.transpose()).angle();
-  std::printf("stereo: baseline %.4f mm (%.4f), rotation error %.3f deg, T (%.4f %.4f %.4f) mm, "
-              "rms %.3f px\n",
-              1e3 * result.rig.baseline_m(), 1e3 * T.norm(), angle * 180 / M_PI,
-              1e3 * result.rig.T.x(), 1e3 * result.rig.T.y(), 1e3 * result.rig.T.z(),
-              result.rms_stereo_px);
+  std::printf(
+      "stereo: baseline %.4f mm (%.4f), rotation error %.3f deg, T (%.4f %.4f %.4f) mm, "
+      "rms %.3f px\n",
+      1e3 * result.rig.baseline_m(), 1e3 * T.norm(), angle * 180 / M_PI, 1e3 * result.rig.T.x(),
+      1e3 * result.rig.T.y(), 1e3 * result.rig.T.z(), result.rms_stereo_px);
   EXPECT_NEAR(result.rig.baseline_m(), T.norm(), 0.01 * T.norm());
   EXPECT_LT(angle, 0.2 * M_PI / 180);
   EXPECT_NEAR(result.rig.left.fx, 600, 6);
@@ -115,10 +116,12 @@ TEST(CharucoTest, StereoRecoversTheBaseline) {
 TEST(CharucoTest, BadBoardsAndTooFewViews) {
   EXPECT_THROW(CharucoBoardSpec::Parse("9,7,0.003,0.0022"), InputError);
   EXPECT_THROW(CharucoBoardSpec::Parse("9,x,0.003,0.0022,DICT_4X4_50"), InputError);
-  EXPECT_THROW(CharucoBoardSpec::Parse("9,7,0.003,0.004,DICT_4X4_50"), InputError);  // marker > square
+  EXPECT_THROW(CharucoBoardSpec::Parse("9,7,0.003,0.004,DICT_4X4_50"),
+               InputError);                                                    // marker > square
   EXPECT_THROW(CharucoBoardSpec::Parse("9,7,3,2.2,DICT_4X4_50"), InputError);  // millimetres
   EXPECT_THROW(CharucoBoardSpec::Parse("9,7,0.003,0.0022,DICT_9X9_1"), InputError);
-  EXPECT_THROW(CharucoBoardSpec::Parse("20,20,0.003,0.0022,DICT_4X4_50"), InputError);  // 200 markers
+  EXPECT_THROW(CharucoBoardSpec::Parse("20,20,0.003,0.0022,DICT_4X4_50"),
+               InputError);  // 200 markers
   EXPECT_EQ(CharucoBoardSpec::Parse("9,7,0.003,0.0022,4x4_50").dictionary, "DICT_4X4_50");
   const std::vector<cv::Mat> blank(5, cv::Mat(480, 640, CV_8UC1, cv::Scalar(255)));
   EXPECT_THROW(CalibrateCharuco(blank, {"a", "b", "c", "d", "e"}, kBoard), InputError);
