@@ -351,7 +351,9 @@ PointCloud ParsePly(const std::string& bytes, const std::string& source) {
 TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& source) {
   try {
     TriangleMesh mesh;
-    mesh.vertices = ParseBody(bytes, ParseHeader(bytes), &mesh.triangles).points;
+    PointCloud cloud = ParseBody(bytes, ParseHeader(bytes), &mesh.triangles);
+    mesh.vertices = std::move(cloud.points);
+    mesh.normals = std::move(cloud.normals);
     mesh.Validate();
     return mesh;
   } catch (const InputError& e) {
@@ -364,6 +366,10 @@ TriangleMesh ReadPlyMesh(const std::filesystem::path& path) {
 }
 
 void TriangleMesh::Validate() const {
+  if (!normals.empty() && normals.size() != vertices.size()) {
+    throw InputError(std::to_string(normals.size()) + " normals for " +
+                     std::to_string(vertices.size()) + " vertices");
+  }
   for (std::size_t t = 0; t < triangles.size(); ++t) {
     for (std::uint32_t v : triangles[t]) {
       if (v >= vertices.size()) {

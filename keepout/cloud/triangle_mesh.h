@@ -14,8 +14,10 @@ namespace keepout {
 struct TriangleMesh {
   std::vector<Eigen::Vector3f> vertices;
   std::vector<std::array<std::uint32_t, 3>> triangles;
+  std::vector<Eigen::Vector3f> normals;  ///< empty, or one per vertex
 
-  /// @throws InputError naming the first triangle with an index out of range.
+  /// @throws InputError naming the first triangle with an index out of range, or a normals list
+  ///         of the wrong length.
   void Validate() const;
 };
 
@@ -24,5 +26,19 @@ struct TriangleMesh {
 /// @throws InputError naming the file and the problem.
 TriangleMesh ReadPlyMesh(const std::filesystem::path& path);
 TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& source = "PLY");
+
+/// Reads a mesh by its extension: .ply, .obj (v, vn, f; polygons split into fans; negative
+/// indices) or .stl (ascii or binary; coincident corners merged into shared vertices).
+/// @throws InputError naming the file, the line or the problem.
+TriangleMesh ReadMesh(const std::filesystem::path& path);
+TriangleMesh ParseObj(const std::string& text, const std::string& source = "OBJ");
+TriangleMesh ParseStl(const std::string& bytes, const std::string& source = "STL");
+
+/// Writes a mesh by its extension (.ply binary little-endian with normals if any, .obj, .stl
+/// binary), atomically. @throws InputError for another extension.
+void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh);
+std::string FormatPlyMesh(const TriangleMesh& mesh);
+std::string FormatObj(const TriangleMesh& mesh);
+std::string FormatStl(const TriangleMesh& mesh);
 
 }  // namespace keepout

@@ -1,0 +1,128 @@
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <cstdio>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+// An open box without its top: 8 vertices, 10 triangles, some shared corners.
+TriangleMesh Box(bool normals) {
+  TriangleMesh mesh;
+  for (int i = 0; i < 8; ++i) {
+    mesh.vertices.emplace_back(i & 1 ? 0.01f : -0.01f, i & 2 ? 0.02f : -0.02f,
+                               i & 4 ? 0.09f : 0.08f);
+  }
+  mesh.triangles = {{0, 2, 3}, {0, 3, 1}, {0, 1, 5}, {0, 5, 4}, {2, 6, 7},
+                    {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  if (normals) {
+    for (const auto& v : mesh.vertices) mesh.normals.push_back(v.normalized());
+  }
+  return mesh;
+}
+
+void ExpectSame(const TriangleMesh& a, const TriangleMesh& b) {
+  ASSERT_EQ(a.triangles.size(), b.triangles.size());
+  // Compare by corner positions: a format may renumber the vertices (STL has none).
+  for (std::size_t t = 0; t < a.triangles.size(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(a.vertices[a.triangles[t][k]], b.vertices[b.triangles[t][k]]) << t << " " << k;
+    }
+  }
+}
+
+TEST(MeshIoTest, RoundTripsThroughPlyObjAndStl) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "keepout_mesh_io";
+  std::filesystem::create_directories(dir);
+  for (const char* ext : {".ply", ".obj", ".stl"}) {
+    const TriangleMesh mesh = Box(std::string(ext) != ".stl");
+    const std::filesystem::path path = dir / (std::string("box") + ext);
+    WriteMesh(path, mesh);
+    const TriangleMesh back = ReadMesh(path);
+    ExpectSame(mesh, back);
+    EXPECT_EQ(back.vertices.size(), 8u) << ext;  // STL's corners merged back into 8 vertices
+    if (std::string(ext) != ".stl") {
+      ASSERT_EQ(back.normals.size(), 8u) << ext;
+      EXPECT_NEAR((back.normals[5] - mesh.normals[5]).norm(), 0.0f, 1e-6f) << ext;
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MeshIoTest, ReadsObjPolygonsNegativeIndicesAndAsciiStl) {
+  const TriangleMesh quad =
+      ParseObj("# a quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 4/1\nf -4 -3 -2\n");
+  ASSERT_EQ(quad.triangles.size(), 3u);  // a fan of 2, then one more
+  EXPECT_EQ(quad.triangles[1], (std::array<std::uint32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(quad.triangles[2], (std::array<std::uint32_t, 3>{0, 1, 2}));
+  const TriangleMesh stl = ParseStl(
+      "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+      "endloop\nendfacet\nfacet normal 0 0 1\nouter loop\nvertex 1 0 0\nvertex 1 1 0\n"
+      "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n");
+  EXPECT_EQ(stl.triangles.size(), 2u);
+  EXPECT_EQ(stl.vertices.size(), 4u);
+}
+
+TEST(MeshIoTest, MalformedMeshesAreNamed) {
+  auto expect = [](auto parse, const std::string& text, const std::string& words) {
+    try {
+      parse(text);
+      ADD_FAILURE() << "no error for: " << words;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  auto obj = [](const std::string& t) { return ParseObj(t, "m.obj"); };
+  auto stl = [](const std::string& t) { return ParseStl(t, "m.stl"); };
+  expect(obj, "v 0 0 0\nv 1 0 0\nf 1 2 3\n", "line 3: vertex 3 of 2");
+  expect(obj, "v 0 0 x\n", "line 1: 'x' is not a finite number");
+  expect(obj, "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2\n", "needs 3 or more");
+  expect(obj, "# nothing\n", "no vertices");
+  expect(stl, "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\n", "needs 3 vertices");
+  expect(stl, std::string(100, 'x'), "neither ascii STL");
+  std::string binary(84 + 50, '\0');
+  binary[80] = 1;
+  const float nan = NAN;
+  std::memcpy(binary.data() + 84 + 12, &nan, 4);
+  expect(stl, binary, "non-finite corner");
+  EXPECT_THROW(ReadMesh("mesh.off"), InputError);
+  EXPECT_THROW(WriteMesh("mesh.off", Box(false)), InputError);
+  TriangleMesh bad = Box(false);
+  bad.triangles[0][2] = 99;
+  EXPECT_THROW(WriteMesh(std::filesystem::temp_directory_path() / "bad.stl", bad), InputError);
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::temp_directory_path() / "bad.stl"));
+}
+
+}  // namespace
+}  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// The thesis lab's own meshes (ATAR): the kidney as Blender OBJ, the kidney-with-tumour task as
+// binary STL.
+TEST(MeshIoTest, ReadsTheAtarKidneyMeshes) {
+  const std::filesystem::path dir = std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "atar-kidney";
+  if (!std::filesystem::exists(dir / "kidney.obj")) GTEST_SKIP() << "shared data absent: " << dir;
+  for (const char* name : {"kidney.obj", "task_kidney_tumor2.stl"}) {
+    const TriangleMesh mesh = ReadMesh(dir / name);
+    Eigen::AlignedBox3f box;
+    for (const auto& v : mesh.vertices) box.extend(v);
+    std::printf("%s: %zu vertices, %zu triangles, %.1f x %.1f x %.1f mm\n", name,
+                mesh.vertices.size(), mesh.triangles.size(), 1e3 * box.sizes().x(),
+                1e3 * box.sizes().y(), 1e3 * box.sizes().z());
+    EXPECT_GT(mesh.triangles.size(), 1000u) << name;
+    EXPECT_LT(mesh.vertices.size(), 3 * mesh.triangles.size()) << name;  // corners are shared
+  }
+}
+
+}  // namespace
+}  // namespace keepout
