@@ -67,6 +67,12 @@ struct BoardOptions {
 };
 int RunBoard(const BoardOptions& options);
 
+struct ReconstructOptions {
+  std::string cloud_path, method = "grid", out_path, camera_path;
+  bool json = false;
+};
+int RunReconstruct(const ReconstructOptions& options);
+
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;

@@ -176,6 +176,22 @@ int Main(int argc, char** argv) {
   board_cmd->add_option("--width-px", board.width_px, "Image width in pixels")
       ->capture_default_str();
 
+  ReconstructOptions reconstruct;
+  CLI::App* reconstruct_cmd = app.add_subcommand(
+      "reconstruct", "A cloud to a triangle mesh along its pixel grid (PLY, OBJ or STL)");
+  reconstruct_cmd->add_option("--cloud", reconstruct.cloud_path, "Point cloud (.ply or .pcd)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  reconstruct_cmd->add_option("--method", reconstruct.method, "grid")->capture_default_str();
+  reconstruct_cmd->add_option("--out", reconstruct.out_path, "Mesh: .ply, .obj or .stl")
+      ->required();
+  reconstruct_cmd
+      ->add_option("--camera", reconstruct.camera_path,
+                   "Camera YAML: puts an unorganised cloud (a selection) on its pixel grid")
+      ->check(CLI::ExistingFile);
+  reconstruct_cmd->add_flag("--json", reconstruct.json,
+                            "Print one JSON line: points, vertices, faces, reconstruct_ms");
+
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
       "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
@@ -244,6 +260,10 @@ int Main(int argc, char** argv) {
     if (*board_cmd) {
       active = "keepout board";
       return RunBoard(board);
+    }
+    if (*reconstruct_cmd) {
+      active = "keepout reconstruct";
+      return RunReconstruct(reconstruct);
     }
     if (*demo_cmd) {
       active = "keepout demo";

@@ -181,6 +181,19 @@ else
   echo "skip: shared data absent, stereo not run on the Hamlyn pair"
 fi
 
+# reconstruct: the demo's organised cloud meshed along its grid; a selection put back on the
+# camera's grid first; then the mesh is a safety volume for `force`.
+json=$("$keepout" reconstruct --cloud "$d/cloud.pcd" --out "$work/tissue.ply" --json)
+echo "$json" | grep -qE '^\{"points": [0-9]+, "vertices": [0-9]+, "faces": [0-9]+, "reconstruct_ms": [0-9.]+\}$' \
+  && [ -s "$work/tissue.ply" ] && pass || fail "reconstruct --json: $json"
+"$keepout" select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/region.ply" >/dev/null
+"$keepout" reconstruct --cloud "$work/region.ply" --camera "$d/camera.yaml" --out "$work/region.stl" >/dev/null \
+  && [ -s "$work/region.stl" ] && pass || fail "reconstruct a selection with --camera"
+expect_error "reconstruct: unorganised without a camera" "$work/r2.ply" "organised" \
+  reconstruct --cloud "$work/region.ply" --out "$work/r2.ply"
+expect_error "reconstruct: poisson not available" "$work/r3.ply" "poisson" \
+  reconstruct --cloud "$d/cloud.pcd" --method poisson --out "$work/r3.ply"
+
 # calibrate: board views rendered with fx 600, fy 604 and a 5 mm baseline come back within 1 %.
 board="9,7,0.003,0.0022,DICT_4X4_50"
 "$keepout" board --board "$board" --out "$work/board.png" >/dev/null && [ -s "$work/board.png" ] \

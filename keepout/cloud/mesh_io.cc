@@ -154,8 +154,7 @@ TriangleMesh ParseObj(const std::string& text, const std::string& source) {
         for (std::string token; words >> token;) {
           corners.push_back(ObjIndex(token, mesh.vertices.size(), number));
           const std::size_t slash = token.rfind('/');
-          if (slash != std::string::npos && slash + 1 < token.size() &&
-              token.find('/') != slash) {
+          if (slash != std::string::npos && slash + 1 < token.size() && token.find('/') != slash) {
             normal_of.resize(mesh.vertices.size(), kNoNormal);
             normal_of[corners.back()] = ObjIndex(token.substr(slash + 1), vn.size(), number);
             any_normals = true;

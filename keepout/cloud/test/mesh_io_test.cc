@@ -1,9 +1,8 @@
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-
-#include <cstdio>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -58,8 +57,8 @@ TEST(MeshIoTest, RoundTripsThroughPlyObjAndStl) {
 }
 
 TEST(MeshIoTest, ReadsObjPolygonsNegativeIndicesAndAsciiStl) {
-  const TriangleMesh quad =
-      ParseObj("# a quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 4/1\nf -4 -3 -2\n");
+  const TriangleMesh quad = ParseObj(
+      "# a quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 4/1\nf -4 -3 -2\n");
   ASSERT_EQ(quad.triangles.size(), 3u);  // a fan of 2, then one more
   EXPECT_EQ(quad.triangles[1], (std::array<std::uint32_t, 3>{0, 2, 3}));
   EXPECT_EQ(quad.triangles[2], (std::array<std::uint32_t, 3>{0, 1, 2}));
@@ -86,7 +85,8 @@ TEST(MeshIoTest, MalformedMeshesAreNamed) {
   expect(obj, "v 0 0 x\n", "line 1: 'x' is not a finite number");
   expect(obj, "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2\n", "needs 3 or more");
   expect(obj, "# nothing\n", "no vertices");
-  expect(stl, "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\n", "needs 3 vertices");
+  expect(stl, "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\n",
+         "needs 3 vertices");
   expect(stl, std::string(100, 'x'), "neither ascii STL");
   std::string binary(84 + 50, '\0');
   binary[80] = 1;
