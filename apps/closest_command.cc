@@ -44,8 +44,8 @@ int RunClosest(const ClosestOptions& options) {
   const std::vector<Eigen::Vector3d> queries = ReadQueries(options.queries_path);
   const std::string ext = Lower(std::filesystem::path(options.geometry_path).extension().string());
   TriangleMesh mesh;
-  if (ext == ".ply") {
-    mesh = ReadPlyMesh(options.geometry_path);
+  if (ext == ".ply" || ext == ".obj" || ext == ".stl") {
+    mesh = ReadMesh(options.geometry_path);  // a PLY without faces is a point set
   } else {
     mesh.vertices =
         ReadPointCloud(options.geometry_path).points;  // .pcd, or an error naming the type

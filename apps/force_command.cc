@@ -2,6 +2,7 @@
 // time, against a safety volume made of selected points or a mesh. For checking what the surgeon
 // would feel, offline.
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -58,9 +59,10 @@ int RunForce(const ForceOptions& options) {
   // A PLY with faces is a mesh volume; otherwise the selected points are.
   std::unique_ptr<SafetyVolume> volume;
   std::string what;
-  const std::string ext = std::filesystem::path(options.volume_path).extension().string();
-  if (ext == ".ply" || ext == ".PLY") {
-    const TriangleMesh mesh = ReadPlyMesh(options.volume_path);
+  std::string ext = std::filesystem::path(options.volume_path).extension().string();
+  for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (ext == ".ply" || ext == ".obj" || ext == ".stl") {
+    const TriangleMesh mesh = ReadMesh(options.volume_path);
     if (!mesh.triangles.empty()) {
       auto mesh_volume = std::make_unique<MeshVolume>(mesh, options.camera_origin);
       what = std::to_string(mesh_volume->triangle_count()) + " triangles";

@@ -51,9 +51,8 @@ TEST(GridMeshTest, AFlatViewGivesTwoTrianglesAQuad) {
 
 TEST(GridMeshTest, DoesNotBridgeADepthJump) {
   // Tissue at 80 mm; an artery 10 mm in front of it over columns 15-24.
-  const PointCloud cloud = View(40, 30, [](std::size_t, std::size_t c) {
-    return c >= 15 && c < 25 ? 0.07 : 0.08;
-  });
+  const PointCloud cloud =
+      View(40, 30, [](std::size_t, std::size_t c) { return c >= 15 && c < 25 ? 0.07 : 0.08; });
   const TriangleMesh mesh = TriangulateGrid(cloud, {});
   for (const auto& t : mesh.triangles) {
     const float z0 = mesh.vertices[t[0]].z();
@@ -69,7 +68,8 @@ TEST(GridMeshTest, DoesNotBridgeADepthJump) {
 
 TEST(GridMeshTest, KeepsTheSelectionsBoundaryAndHoles) {
   PointCloud cloud = View(40, 30, [](std::size_t r, std::size_t c) {
-    return 0.08 + 0.002 * std::sin(0.3 * static_cast<double>(c)) * std::cos(0.2 * static_cast<double>(r));
+    return 0.08 +
+           0.002 * std::sin(0.3 * static_cast<double>(c)) * std::cos(0.2 * static_cast<double>(r));
   });
   cloud.points[15 * 40 + 20].setConstant(NAN);  // a specular hole in the middle
   std::vector<std::uint32_t> disc;
@@ -85,8 +85,8 @@ TEST(GridMeshTest, KeepsTheSelectionsBoundaryAndHoles) {
   std::size_t expected = 0;
   for (std::size_t r = 0; r + 1 < 30; ++r) {
     for (std::size_t c = 0; c + 1 < 40; ++c) {
-      const int k = use[r * 40 + c] + use[r * 40 + c + 1] + use[(r + 1) * 40 + c] +
-                    use[(r + 1) * 40 + c + 1];
+      const int k =
+          use[r * 40 + c] + use[r * 40 + c + 1] + use[(r + 1) * 40 + c] + use[(r + 1) * 40 + c + 1];
       expected += k == 4 ? 2 : (k == 3 ? 1 : 0);
     }
   }
@@ -116,7 +116,8 @@ TEST(GridMeshTest, AMeshVolumeFeelsLikeThePointSetVolume) {
   const V centre(0, 0, 0.11);
   const double radius = 0.03;
   const PointCloud cloud = View(160, 120, [&](std::size_t r, std::size_t c) {
-    const V ray = V((static_cast<double>(c) - 79.5) / 150, (static_cast<double>(r) - 59.5) / 150, 1);
+    const V ray =
+        V((static_cast<double>(c) - 79.5) / 150, (static_cast<double>(r) - 59.5) / 150, 1);
     const V u = ray.normalized();
     const double b = u.dot(centre), disc = b * b - centre.squaredNorm() + radius * radius;
     return disc >= 0 ? (b - std::sqrt(disc)) * u.z() : NAN;  // depth along z, as View scales rays
