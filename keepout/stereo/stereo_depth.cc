@@ -5,10 +5,10 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
@@ -154,7 +154,7 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
   }
   frame.disparity = Disparity(frame.left_rectified, right_rectified);
   // Z = f b / (d - (cx_l - cx_r)); with zero-disparity rectification the offset is 0. Each point
-  // keeps the colour its pixel saw (RGB; grey images give grey). Rows in parallel.
+  // keeps the colour its pixel saw (RGB; grey images give grey).
   const double offset = cx_left_ - cx_right_, fb = f_ * baseline_m_, fy = rectified_left_.fy;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<Eigen::Vector3f> points(static_cast<std::size_t>(width_) * height_);
@@ -162,8 +162,8 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
   std::vector<std::size_t> valid_in_row(static_cast<std::size_t>(height_), 0);
   const cv::Mat& image = frame.left_rectified;
   const int channels = image.channels();
-  cv::parallel_for_(cv::Range(0, height_), [&](const cv::Range& rows) {
-    for (int r = rows.start; r < rows.end; ++r) {
+  auto convert = [&](int row_begin, int row_end) {
+    for (int r = row_begin; r < row_end; ++r) {
       float* d = frame.disparity.ptr<float>(r);
       const std::uint8_t* pixel = image.ptr<std::uint8_t>(r);
       const std::size_t base = static_cast<std::size_t>(r) * static_cast<std::size_t>(width_);
@@ -184,7 +184,13 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
         ++valid_in_row[static_cast<std::size_t>(r)];
       }
     }
-  });
+  };
+  // Two threads share the rows (std::thread, so ThreadSanitizer sees the hand-over; OpenCV's
+  // pool is TBB, which it cannot).
+  const int half = height_ / 2;
+  std::thread second(convert, half, height_);
+  convert(0, half);
+  second.join();
   for (const std::size_t n : valid_in_row) frame.valid += n;
   frame.cloud = PointCloud::Organized(static_cast<std::size_t>(width_),
                                       static_cast<std::size_t>(height_), std::move(points));
