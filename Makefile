@@ -31,6 +31,8 @@ bench: deps
 	cmake --build $(BUILD) -j $(JOBS)
 	$(BUILD)/bin/keepout bench selection
 	$(BUILD)/bin/keepout bench closest
+	$(BUILD)/bin/keepout bench haptics
+	$(BUILD)/bin/keepout bench stereo
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
 test-asan: deps

@@ -1,19 +1,28 @@
 // `keepout demo`: the main job on the built-in scene. Until the nephrectomy simulation lands it
-// runs the first stage of the pipeline end to end: a simulated surgeon draws a safety area with
-// the master arm (pointer, clutch, gripper), keepout selects the tissue points inside it, checks
-// the answer against the thesis's PNPOLY, and writes what a researcher would look at.
+// runs the pipeline end to end: a simulated surgeon draws a safety area with the master arm
+// (pointer, clutch, gripper), keepout selects the tissue points inside it (checked against the
+// thesis's PNPOLY), turns them into a safety volume, and a simulated tool probes it through the
+// haptic loop's own code, against the point set and against its grid mesh.
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "apps/commands.h"
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
+#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/mesh_volume.h"
+#include "keepout/constraint/point_set_volume.h"
+#include "keepout/haptics/haptic_controller.h"
 #include "keepout/pointer/lasso_pointer.h"
 #include "keepout/render/selection_view.h"
 #include "keepout/selection/lasso_json.h"
@@ -21,6 +30,7 @@
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/synthetic_scene.h"
+#include "keepout/surface/grid_mesh.h"
 
 namespace keepout::apps {
 namespace {
@@ -36,6 +46,31 @@ double MedianMs(int runs, const F& f) {
   }
   std::sort(ms.begin(), ms.end());
   return ms[ms.size() / 2];
+}
+
+// A tool pushed along the ray of `p_C` (a tissue point) at 20 mm/s, from 5 mm in front of it to
+// 5 mm inside, its pose arriving at 100 Hz into the 1 kHz loop, in simulated time. Returns the
+// force at each tick; rows t,f,d go to `csv`.
+std::vector<double> Probe(const SafetyVolume& volume, const Eigen::Vector3d& p_C,
+                          std::string* csv) {
+  HapticController controller{HapticConfig{}};
+  const Eigen::Vector3d ray = p_C.normalized();
+  std::vector<double> force;
+  ToolSample tool;
+  char line[96];
+  for (int tick = 0; tick <= 800; ++tick) {
+    const double t = tick * 1e-3;
+    if (tick % 10 == 0) {
+      const double depth = t < 0.3 ? -0.005 : std::min(0.005, -0.005 + 0.02 * (t - 0.3));
+      const Eigen::Vector3d x = p_C + depth * ray;
+      tool = {1.0 + t, x.x(), x.y(), x.z()};
+    }
+    const HapticOutput out = controller.Step(1.0 + t, tool, &volume);
+    force.push_back(out.f_C.norm());
+    std::snprintf(line, sizeof line, "%.3f,%.6f,%.6g\n", t, out.f_C.norm(), out.d_m);
+    *csv += line;
+  }
+  return force;
 }
 
 }  // namespace
@@ -99,14 +134,48 @@ int RunDemo(const DemoOptions& options) {
       ours_ms, pnpoly_ms, pnpoly_ms / ours_ms, agree ? "identical" : "DIFFER");
   if (!agree) throw InputError("keepout and PNPOLY disagree; please report this");
 
-  // 4. What a researcher looks at, and the inputs to rerun the selection by hand.
+  // 4. The safety volume, and what the surgeon feels: a tool pushed into the dome's top.
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::unique_ptr<PointSetVolume> volume =
+      PointSetVolume::FromOrganisedSelection(cloud, result.indices);
+  const auto t1 = std::chrono::steady_clock::now();
+  const TriangleMesh mesh = TriangulateGrid(cloud, result.indices);
+  const MeshVolume mesh_volume(mesh);
+  const auto t2 = std::chrono::steady_clock::now();
+  std::printf(
+      "volume    %zu points with normals in %.1f ms; grid mesh of %zu triangles, as a "
+      "volume, in %.1f ms\n",
+      volume->size(), std::chrono::duration<double, std::milli>(t1 - t0).count(),
+      mesh.triangles.size(), std::chrono::duration<double, std::milli>(t2 - t1).count());
+  Eigen::Vector3d top = Eigen::Vector3d::Constant(NAN);
+  for (int k = 0; k < 25 && !top.allFinite(); ++k) {  // the dome's top, or a pixel next to it
+    const auto i = static_cast<std::size_t>((240 + k / 5) * 640 + 320 + k % 5);
+    if (cloud.points[i].allFinite()) top = cloud.points[i].cast<double>();
+  }
+  std::string points_csv = "t,f,d\n", mesh_csv = "t,f,d\n";
+  const std::vector<double> f_points = Probe(*volume, top, &points_csv);
+  const std::vector<double> f_mesh = Probe(mesh_volume, top, &mesh_csv);
+  // 2 mm along the ray at 0.65 s, moving at 20 mm/s.
+  std::printf(
+      "haptics   a tool pushed 5 mm into the dome at 20 mm/s (100 Hz poses): 2 mm in, it "
+      "feels %.2f N on the points and %.2f N on the mesh; at most %.2f N (the 4 N cap)\n",
+      f_points[650], f_mesh[650],
+      std::max(*std::max_element(f_points.begin(), f_points.end()),
+               *std::max_element(f_mesh.begin(), f_mesh.end())));
+
+  // 5. What a researcher looks at, and the inputs to rerun the selection by hand.
+  WriteMesh(out / "selected_mesh.ply", mesh);
+  WriteFileAtomically(out / "probe_points.csv", points_csv);
+  WriteFileAtomically(out / "probe_mesh.csv", mesh_csv);
   WritePointCloud(out / "cloud.pcd", cloud);
   WriteCameraYaml(out / "camera.yaml", camera, CameraYamlFlavour::kRos);
   WriteLassoJson(out / "lasso.json", *lasso);
   WritePointCloud(out / "selected.ply", ExtractPoints(cloud, result.indices));
   WritePng(out / "selection.png", RenderSelectionView(cloud, camera, *lasso, result.indices));
-  std::printf("wrote     %s/{selection.png, selected.ply, cloud.pcd, camera.yaml, lasso.json}\n",
-              out.c_str());
+  std::printf(
+      "wrote     %s/{selection.png, selected.ply, selected_mesh.ply, probe_points.csv, "
+      "probe_mesh.csv, cloud.pcd, camera.yaml, lasso.json}\n",
+      out.c_str());
   std::printf(
       "again     build/bin/keepout select --cloud %s/cloud.pcd --camera %s/camera.yaml --lasso "
       "%s/lasso.json "

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <string>
-#include <unordered_map>
 
 #include "keepout/common/error.h"
 
@@ -50,8 +49,14 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
   faces_.resize(n);
   vertex_normal_.assign(mesh_.vertices.size(), Eigen::Vector3d::Zero());
   vertex_on_boundary_.assign(mesh_.vertices.size(), 0);
-  std::unordered_map<std::uint64_t, std::array<std::uint32_t, 3>> edges;  // count, face, face
-  edges.reserve(3 * n);
+  // Half-edges, sorted by their undirected edge: faces sharing an edge end up side by side.
+  struct HalfEdge {
+    std::uint64_t key;
+    std::uint32_t face;
+    std::uint32_t local;  // edge (v[local], v[local + 1]) of that face
+  };
+  std::vector<HalfEdge> half_edges;
+  half_edges.reserve(3 * n);
   for (std::size_t f = 0; f < n; ++f) {
     Face& face = faces_[f];
     face.v = mesh_.triangles[f];
@@ -69,27 +74,34 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
       const Eigen::Vector3d w = (p[(i + 2) % 3] - p[i]).normalized();
       const double angle = std::acos(std::clamp(u.dot(w), -1.0, 1.0));
       vertex_normal_[face.v[i]] += angle * normal;
-      auto& e = edges[EdgeKey(face.v[i], face.v[(i + 1) % 3])];
-      if (e[0] < 2) e[1 + e[0]] = static_cast<std::uint32_t>(f);
-      ++e[0];
+      half_edges.push_back({EdgeKey(face.v[i], face.v[(i + 1) % 3]), static_cast<std::uint32_t>(f),
+                            static_cast<std::uint32_t>(i)});
     }
   }
-  for (std::size_t f = 0; f < n; ++f) {
-    Face& face = faces_[f];
-    for (int i = 0; i < 3; ++i) {
-      const std::uint32_t a = face.v[i], b = face.v[(i + 1) % 3];
-      const auto& e = edges.at(EdgeKey(a, b));
-      face.boundary[i] = e[0] == 1;
+  std::sort(half_edges.begin(), half_edges.end(), [](const HalfEdge& x, const HalfEdge& y) {
+    return x.key != y.key ? x.key < y.key : x.face < y.face;
+  });
+  for (std::size_t s = 0; s < half_edges.size();) {
+    std::size_t e = s + 1;
+    while (e < half_edges.size() && half_edges[e].key == half_edges[s].key) ++e;
+    // A run of one is a boundary edge; of two, an interior edge (a non-manifold edge with more
+    // faces uses its first two).
+    Eigen::Vector3d shared = Eigen::Vector3d::Zero();
+    if (e - s >= 2)
+      shared = faces_[half_edges[s].face].normal + faces_[half_edges[s + 1].face].normal;
+    for (std::size_t h = s; h < e; ++h) {
+      Face& face = faces_[half_edges[h].face];
+      const std::uint32_t i = half_edges[h].local;
+      face.boundary[i] = e - s == 1;
       if (face.boundary[i]) {
         face.edge_normal[i] = face.normal;
-        vertex_on_boundary_[a] = vertex_on_boundary_[b] = 1;
+        vertex_on_boundary_[face.v[i]] = vertex_on_boundary_[face.v[(i + 1) % 3]] = 1;
         ++boundary_edges_;
       } else {
-        // Two faces (a non-manifold edge with more uses the first two).
-        const Eigen::Vector3d sum = faces_[e[1]].normal + faces_[e[2]].normal;
-        face.edge_normal[i] = sum.norm() > 1e-12 ? sum.normalized() : face.normal;
+        face.edge_normal[i] = shared.norm() > 1e-12 ? shared.normalized() : face.normal;
       }
     }
+    s = e;
   }
   for (Eigen::Vector3d& v : vertex_normal_) {
     if (v.norm() > 1e-12) v.normalize();

@@ -25,8 +25,16 @@ MeshIndex::MeshIndex(const TriangleMesh& mesh) {
   order_.resize(triangles_.size());
   for (std::uint32_t i = 0; i < order_.size(); ++i) order_[i] = i;
   if (!triangles_.empty()) {
+    centroids_.reserve(triangles_.size());
+    for (const auto& t : triangles_) centroids_.push_back((t[0] + t[1] + t[2]) / 3.0);
     nodes_.reserve(2 * triangles_.size());
     Build(0, static_cast<std::uint32_t>(triangles_.size()), 0);
+    centroids_ = {};
+    // Store the triangles leaf by leaf, so a leaf's are contiguous in memory.
+    std::vector<std::array<Eigen::Vector3d, 3>> sorted;
+    sorted.reserve(triangles_.size());
+    for (const std::uint32_t t : order_) sorted.push_back(triangles_[t]);
+    triangles_ = std::move(sorted);
   }
 }
 
@@ -37,7 +45,7 @@ std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth
   for (std::uint32_t i = begin; i < end; ++i) {
     const auto& t = triangles_[order_[i]];
     for (const Eigen::Vector3d& v : t) box.extend(v);
-    centres.extend((t[0] + t[1] + t[2]) / 3.0);
+    centres.extend(centroids_[order_[i]]);
   }
   nodes_[index].box = box;
   if (end - begin <= 4 || depth >= kMaxDepth) {
@@ -48,13 +56,9 @@ std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth
   int axis;
   centres.sizes().maxCoeff(&axis);
   const std::uint32_t middle = begin + (end - begin) / 2;
-  std::nth_element(order_.begin() + begin, order_.begin() + middle, order_.begin() + end,
-                   [&](std::uint32_t a, std::uint32_t b) {
-                     const auto& ta = triangles_[a];
-                     const auto& tb = triangles_[b];
-                     return ta[0][axis] + ta[1][axis] + ta[2][axis] <
-                            tb[0][axis] + tb[1][axis] + tb[2][axis];
-                   });
+  std::nth_element(
+      order_.begin() + begin, order_.begin() + middle, order_.begin() + end,
+      [&](std::uint32_t a, std::uint32_t b) { return centroids_[a][axis] < centroids_[b][axis]; });
   Build(begin, middle, depth + 1);  // the left child is index + 1
   const std::uint32_t right = Build(middle, end, depth + 1);
   nodes_[index].first = right;
@@ -76,7 +80,7 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query) const noexcept {
     if (node.box.squaredExteriorDistance(query) >= best2) continue;
     if (node.count > 0) {
       for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
-        const auto& t = triangles_[order_[i]];
+        const auto& t = triangles_[i];
         const Eigen::Vector3d c = ClosestPointOnTriangle(query, t[0], t[1], t[2]);
         const double d2 = (c - query).squaredNorm();
         if (d2 < best2) {

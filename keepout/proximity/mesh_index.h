@@ -36,8 +36,9 @@ class MeshIndex {
   };
   std::uint32_t Build(std::uint32_t begin, std::uint32_t end, int depth);
 
-  std::vector<std::array<Eigen::Vector3d, 3>> triangles_;
-  std::vector<std::uint32_t> order_;  // triangle indices, grouped by leaf
+  std::vector<std::array<Eigen::Vector3d, 3>> triangles_;  // leaf by leaf once built
+  std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
+  std::vector<Eigen::Vector3d> centroids_;  // input order; only while building
   std::vector<Node> nodes_;
   static constexpr int kMaxDepth = 60;  // the stack below holds a path plus siblings
 };
