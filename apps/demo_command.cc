@@ -149,7 +149,9 @@ int RunDemo(const DemoOptions& options) {
       mesh.triangles.size(), std::chrono::duration<double, std::milli>(t2 - t1).count());
   Eigen::Vector3d top = Eigen::Vector3d::Constant(NAN);
   for (int k = 0; k < 25 && !top.allFinite(); ++k) {  // the dome's top, or a pixel next to it
-    const auto i = static_cast<std::size_t>((240 + k / 5) * 640 + 320 + k % 5);
+    const std::size_t row = 240 + static_cast<std::size_t>(k / 5),
+                      col = 320 + static_cast<std::size_t>(k % 5);
+    const std::size_t i = row * 640 + col;
     if (cloud.points[i].allFinite()) top = cloud.points[i].cast<double>();
   }
   std::string points_csv = "t,f,d\n", mesh_csv = "t,f,d\n";

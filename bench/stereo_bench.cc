@@ -62,7 +62,9 @@ int main(int argc, char** argv) {
     StereoScene scene;
     scene.base_depth_m = 0.07;
     std::fprintf(stderr, "bench stereo: rendering %dx%d...\n", w, h);
-    const auto [left, right] = RenderStereoPair(rig, scene);
+    const std::pair<cv::Mat, cv::Mat> pair = RenderStereoPair(rig, scene);
+    const cv::Mat& left = pair.first;
+    const cv::Mat& right = pair.second;
     for (int disparities : {64, 128}) {
       SgbmParams params;
       params.num_disparities = disparities;

@@ -190,6 +190,7 @@ CalibrationResult CalibrateCharuco(const std::vector<cv::Mat>& images,
   const cv::Ptr<cv::aruco::CharucoBoard> board = Board(spec);
   const cv::Size size = CommonSize(images, names);
   std::vector<Corners> all;
+  all.reserve(images.size());
   for (const cv::Mat& image : images) all.push_back(Detect(image, board));
   return Calibrate(all, names, board, size);
 }

@@ -244,7 +244,10 @@ StereoRig ReadHamlynCalibration(const std::filesystem::path& folder, int width, 
   const std::filesystem::path l2r = folder / "calib.l2r.4x4";
   const std::vector<double> m = ReadNumbers(l2r, 16);
   Eigen::Matrix3d r;
-  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = m[static_cast<std::size_t>((i / 3) * 4 + i % 3)];
+  for (std::size_t row = 0; row < 3; ++row) {
+    for (std::size_t col = 0; col < 3; ++col)
+      r(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(col)) = m[row * 4 + col];
+  }
   if (m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1) {
     throw InputError(l2r.string() + ": the last row must be 0 0 0 1");
   }

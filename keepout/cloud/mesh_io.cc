@@ -196,13 +196,13 @@ TriangleMesh ParseStl(const std::string& bytes, const std::string& source) {
         for (std::uint32_t t = 0; t < count; ++t) {
           const char* p = bytes.data() + 84 + 50ull * t + 12;  // past the facet normal
           std::array<std::uint32_t, 3> tri;
-          for (int k = 0; k < 3; ++k) {
+          for (std::size_t k = 0; k < 3; ++k) {
             const Eigen::Vector3f v(ReadLeFloat(p + 12 * k), ReadLeFloat(p + 12 * k + 4),
                                     ReadLeFloat(p + 12 * k + 8));
             if (!v.allFinite()) {
               throw InputError("triangle " + std::to_string(t) + " has a non-finite corner");
             }
-            tri[static_cast<std::size_t>(k)] = merger.Add(v);
+            tri[k] = merger.Add(v);
           }
           mesh.triangles.push_back(tri);
         }

@@ -69,7 +69,8 @@ std::pair<cv::Mat, cv::Mat> RenderStereoPair(const StereoRig& rig, const StereoS
         double sum = 0;
         int hits = 0;
         for (int s = 0; s < 4; ++s) {
-          const Eigen::Vector2d pixel(col - 0.25 + 0.5 * (s % 2), row - 0.25 + 0.5 * (s / 2));
+          const int sx = s % 2, sy = s / 2;  // the 2 x 2 samples
+          const Eigen::Vector2d pixel(col - 0.25 + 0.5 * sx, row - 0.25 + 0.5 * sy);
           const std::optional<Eigen::Vector3d> ray = camera.Unproject(pixel);
           if (!ray) continue;
           const std::optional<Eigen::Vector3d> p = scene.Intersect(centre, to_left * *ray);

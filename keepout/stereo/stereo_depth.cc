@@ -168,7 +168,7 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
       const std::uint8_t* pixel = image.ptr<std::uint8_t>(r);
       const std::size_t base = static_cast<std::size_t>(r) * static_cast<std::size_t>(width_);
       for (int c = 0; c < width_; ++c) {
-        const std::uint8_t* px = pixel + c * channels;
+        const std::uint8_t* px = pixel + static_cast<std::ptrdiff_t>(c) * channels;
         colors[base + c] = channels >= 3 ? std::array<std::uint8_t, 3>{px[2], px[1], px[0]}
                                          : std::array<std::uint8_t, 3>{px[0], px[0], px[0]};
         Eigen::Vector3f& p = points[base + c];

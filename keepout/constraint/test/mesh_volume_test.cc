@@ -42,8 +42,8 @@ TriangleMesh Patch(int n) {
   TriangleMesh mesh;
   for (int r = 0; r <= n; ++r) {
     for (int c = 0; c <= n; ++c)
-      mesh.vertices.emplace_back(0.001f * static_cast<float>(c - n / 2),
-                                 0.001f * static_cast<float>(r - n / 2), 0.08f);
+      mesh.vertices.emplace_back(0.001f * static_cast<float>(2 * c - n) / 2,
+                                 0.001f * static_cast<float>(2 * r - n) / 2, 0.08f);
   }
   for (int r = 0; r < n; ++r) {
     for (int c = 0; c < n; ++c) {

@@ -118,7 +118,8 @@ TEST(PointSetVolumeTest, OrganisedGridPathMatchesTheSphereAndTheSearchPath) {
   // The lasso: a disc of pixels over the cap, with the wall around it.
   std::vector<std::uint32_t> selected;
   for (std::uint32_t i = 0; i < cloud.size(); ++i) {
-    const double dc = static_cast<double>(i % 160) - 79.5, dr = static_cast<double>(i / 160) - 59.5;
+    const std::uint32_t row = i / 160, col = i % 160;
+    const double dc = static_cast<double>(col) - 79.5, dr = static_cast<double>(row) - 59.5;
     if (dc * dc + dr * dr < 50.0 * 50.0) selected.push_back(i);
   }
   const auto grid = PointSetVolume::FromOrganisedSelection(cloud, selected);

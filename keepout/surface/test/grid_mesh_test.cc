@@ -74,7 +74,8 @@ TEST(GridMeshTest, KeepsTheSelectionsBoundaryAndHoles) {
   cloud.points[15 * 40 + 20].setConstant(NAN);  // a specular hole in the middle
   std::vector<std::uint32_t> disc;
   for (std::uint32_t i = 0; i < cloud.size(); ++i) {
-    const double dr = static_cast<double>(i / 40) - 14.5, dc = static_cast<double>(i % 40) - 19.5;
+    const std::uint32_t row = i / 40, col = i % 40;
+    const double dr = static_cast<double>(row) - 14.5, dc = static_cast<double>(col) - 19.5;
     if (dr * dr + dc * dc < 10.0 * 10.0) disc.push_back(i);
   }
   const TriangleMesh mesh = TriangulateGrid(cloud, disc);
