@@ -12,6 +12,7 @@
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/charuco.h"
+#include "keepout/camera/opencv_storage.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -41,22 +42,16 @@ void Report(const char* which, const CalibrationResult& result) {
   }
 }
 
-cv::Mat ToCv(const Eigen::Matrix3d& m) {
-  cv::Mat out(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
-  }
-  return out;
-}
-
 // The rectification a ROS stereo pair carries (R1/R2 and P1/P2 of OpenCV's stereoRectify).
 void Rectify(StereoRig* rig) {
-  auto d = [](const CameraModel& c) { return cv::Mat(c.distortion, true).reshape(1, 1); };
-  cv::Mat r1, r2, p1, p2, q, t(3, 1, CV_64F);
-  for (int i = 0; i < 3; ++i) t.at<double>(i) = rig->T[i];
+  using internal::DistortionRow;
+  using internal::ToCv;
+  cv::Mat r1, r2, p1, p2, q;
+  const cv::Mat t = ToCv(rig->T);
   const cv::Size size(rig->left.width, rig->left.height);
-  cv::stereoRectify(ToCv(rig->left.K()), d(rig->left), ToCv(rig->right.K()), d(rig->right), size,
-                    ToCv(rig->R), t, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY, 0.0, size);
+  cv::stereoRectify(ToCv(rig->left.K()), DistortionRow(rig->left.distortion), ToCv(rig->right.K()),
+                    DistortionRow(rig->right.distortion), size, ToCv(rig->R), t, r1, r2, p1, p2, q,
+                    cv::CALIB_ZERO_DISPARITY, 0.0, size);
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) {
       rig->left.rectification(r, c) = r1.at<double>(r, c);

@@ -10,6 +10,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "keepout/camera/opencv_storage.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -238,13 +239,10 @@ StereoCalibrationResult CalibrateCharucoStereo(const std::vector<cv::Mat>& left,
                      " pairs see the board in both images; it needs at least " +
                      std::to_string(kMinImages));
   }
-  auto k_of = [](const CameraModel& c) {
-    cv::Mat k = (cv::Mat_<double>(3, 3) << c.fx, c.skew, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-    return k;
-  };
-  auto d_of = [](const CameraModel& c) { return cv::Mat(c.distortion, true).reshape(1, 1); };
-  cv::Mat k1 = k_of(result.left.camera), d1 = d_of(result.left.camera);
-  cv::Mat k2 = k_of(result.right.camera), d2 = d_of(result.right.camera);
+  cv::Mat k1 = internal::ToCv(result.left.camera.K());
+  cv::Mat d1 = internal::DistortionRow(result.left.camera.distortion);
+  cv::Mat k2 = internal::ToCv(result.right.camera.K());
+  cv::Mat d2 = internal::DistortionRow(result.right.camera.distortion);
   cv::Mat rot, t, e, f;
   result.rms_stereo_px = cv::stereoCalibrate(object, pl, pr, k1, d1, k2, d2, size, rot, t, e, f,
                                              cv::CALIB_FIX_INTRINSIC);

@@ -29,4 +29,9 @@ cv::Mat ToCv(const Matrix& m) {
   return out;
 }
 
+/// A camera's distortion coefficients as one CV_64F row; empty when it has none.
+inline cv::Mat DistortionRow(const std::vector<double>& coefficients) {
+  return coefficients.empty() ? cv::Mat() : cv::Mat(coefficients, true).reshape(1, 1);
+}
+
 }  // namespace keepout::internal

@@ -11,25 +11,11 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "keepout/camera/opencv_storage.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
 namespace {
-
-cv::Mat ToCv(const Eigen::Matrix3d& m) {
-  cv::Mat out(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
-  }
-  return out;
-}
-
-cv::Mat Distortion(const CameraModel& camera) {
-  cv::Mat d(1, static_cast<int>(camera.distortion.size()), CV_64F);
-  for (std::size_t i = 0; i < camera.distortion.size(); ++i)
-    d.at<double>(0, static_cast<int>(i)) = camera.distortion[i];
-  return camera.distortion.empty() ? cv::Mat() : d;
-}
 
 cv::Mat Gray(const cv::Mat& image) {
   if (image.channels() == 1) return image;
@@ -86,14 +72,16 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
     return;
   }
   cv::Mat r1, r2, p1, p2, q;
-  cv::Mat t(3, 1, CV_64F);
-  for (int i = 0; i < 3; ++i) t.at<double>(i) = rig.T[i];
-  cv::stereoRectify(ToCv(rig.left.K()), Distortion(rig.left), ToCv(rig.right.K()),
-                    Distortion(rig.right), size, ToCv(rig.R), t, r1, r2, p1, p2, q,
-                    cv::CALIB_ZERO_DISPARITY, 0.0, size);
-  cv::initUndistortRectifyMap(ToCv(rig.left.K()), Distortion(rig.left), r1, p1, size, CV_16SC2,
+  const cv::Mat t = internal::ToCv(rig.T);
+  cv::stereoRectify(internal::ToCv(rig.left.K()), internal::DistortionRow(rig.left.distortion),
+                    internal::ToCv(rig.right.K()), internal::DistortionRow(rig.right.distortion),
+                    size, internal::ToCv(rig.R), t, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY,
+                    0.0, size);
+  cv::initUndistortRectifyMap(internal::ToCv(rig.left.K()),
+                              internal::DistortionRow(rig.left.distortion), r1, p1, size, CV_16SC2,
                               map_l1_, map_l2_);
-  cv::initUndistortRectifyMap(ToCv(rig.right.K()), Distortion(rig.right), r2, p2, size, CV_16SC2,
+  cv::initUndistortRectifyMap(internal::ToCv(rig.right.K()),
+                              internal::DistortionRow(rig.right.distortion), r2, p2, size, CV_16SC2,
                               map_r1_, map_r2_);
   f_ = p1.at<double>(0, 0);
   cx_left_ = p1.at<double>(0, 2);
