@@ -178,11 +178,30 @@ int Main(int argc, char** argv) {
 
   ReconstructOptions reconstruct;
   CLI::App* reconstruct_cmd = app.add_subcommand(
-      "reconstruct", "A cloud to a triangle mesh along its pixel grid (PLY, OBJ or STL)");
+      "reconstruct",
+      "A cloud to a triangle mesh (PLY, OBJ or STL): along its pixel grid, or screened Poisson");
   reconstruct_cmd->add_option("--cloud", reconstruct.cloud_path, "Point cloud (.ply or .pcd)")
       ->required()
       ->check(CLI::ExistingFile);
-  reconstruct_cmd->add_option("--method", reconstruct.method, "grid")->capture_default_str();
+  reconstruct_cmd
+      ->add_option("--method", reconstruct.method,
+                   "grid (an organised cloud's pixel grid) or poisson (any cloud; normals from the "
+                   "cloud, or estimated and turned towards the camera)")
+      ->check(CLI::IsMember({"grid", "poisson"}))
+      ->capture_default_str();
+  reconstruct_cmd
+      ->add_option("--depth", reconstruct.depth,
+                   "poisson: 2^N grid cells along the longest side of the points' box (4 to 10)")
+      ->capture_default_str();
+  reconstruct_cmd
+      ->add_option("--trim-mm", reconstruct.trim_mm,
+                   "poisson: remove faces farther than this from the points, so that a single "
+                   "view stays open (0: keep the closed surface)")
+      ->capture_default_str();
+  reconstruct_cmd
+      ->add_option("--budget-ms", reconstruct.budget_ms,
+                   "poisson: stop with an error past this time")
+      ->capture_default_str();
   reconstruct_cmd->add_option("--out", reconstruct.out_path, "Mesh: .ply, .obj or .stl")
       ->required();
   reconstruct_cmd

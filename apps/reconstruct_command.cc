@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,7 +14,9 @@
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/point_set_volume.h"
 #include "keepout/surface/grid_mesh.h"
+#include "keepout/surface/poisson.h"
 
 namespace keepout::apps {
 namespace {
@@ -38,40 +41,98 @@ PointCloud Organise(const PointCloud& cloud, const CameraModel& camera) {
 
 }  // namespace
 
+// Screened Poisson on the cloud's finite points. Normals: the cloud's own, or estimated by the
+// safety-volume code (turned towards the camera at the origin), which also gives each sample's
+// spacing, and so its area.
+TriangleMesh ReconstructWithPoisson(const PointCloud& cloud, const ReconstructOptions& options,
+                                    std::size_t* used) {
+  std::vector<Eigen::Vector3f> points, normals;
+  std::vector<float> areas;
+  std::vector<std::uint32_t> finite;
+  for (std::uint32_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.points[i].allFinite()) finite.push_back(i);
+  }
+  *used = finite.size();
+  if (finite.size() < kPoissonMinPoints) {
+    throw InputError(options.cloud_path + ": " + std::to_string(finite.size()) +
+                     " finite points; Poisson reconstruction needs at least " +
+                     std::to_string(kPoissonMinPoints));
+  }
+  for (const std::uint32_t i : finite) points.push_back(cloud.points[i]);
+  if (cloud.has_normals()) {
+    for (const std::uint32_t i : finite) normals.push_back(cloud.normals[i]);
+  } else {
+    // Both volumes number their normals in the order of `finite`. A point whose neighbours give
+    // no tangent plane (isolated, or on a line of pixels) has no normal and is left out.
+    const std::unique_ptr<PointSetVolume> volume =
+        cloud.organized() ? PointSetVolume::FromOrganisedSelection(cloud, finite)
+                          : std::make_unique<PointSetVolume>(points);
+    std::vector<Eigen::Vector3f> kept;
+    bool spacing_known = true;
+    for (std::size_t k = 0; k < finite.size(); ++k) {
+      const Eigen::Vector3d& normal = volume->normal(k);
+      if (!normal.allFinite()) continue;
+      kept.push_back(points[k]);
+      normals.push_back(normal.cast<float>());
+      const double spacing = volume->spacing(k);
+      spacing_known = spacing_known && std::isfinite(spacing) && spacing > 0;
+      areas.push_back(static_cast<float>(spacing * spacing));
+    }
+    points = std::move(kept);
+    *used = points.size();
+    if (!spacing_known) areas.clear();  // the reconstruction estimates them
+  }
+  PoissonParams params;
+  params.depth = options.depth;
+  params.trim_distance_m = options.trim_mm * 1e-3;
+  params.time_budget_s = options.budget_ms * 1e-3;
+  if (!(options.trim_mm >= 0) || !std::isfinite(options.trim_mm)) {
+    throw InputError("--trim-mm " + std::to_string(options.trim_mm) + ": expected >= 0");
+  }
+  return ReconstructPoisson(points, normals, areas, params);
+}
+
 int RunReconstruct(const ReconstructOptions& options) {
-  if (options.method != "grid") {
-    throw InputError("--method " + options.method +
-                     ": this build reconstructs with the organised grid only (--method grid); "
-                     "Poisson is not available yet");
-  }
   PointCloud cloud = ReadPointCloud(options.cloud_path);
-  if (!options.camera_path.empty()) {
-    const CameraModel camera = ReadCameraYaml(options.camera_path);
-    const bool fits = cloud.organized() && cloud.width == static_cast<std::size_t>(camera.width) &&
-                      cloud.height == static_cast<std::size_t>(camera.height);
-    if (!fits) cloud = Organise(cloud, camera);
-  }
-  if (!cloud.organized()) {
-    throw InputError(options.cloud_path +
-                     ": --method grid needs an organised cloud (a PCD with WIDTH x HEIGHT, or a "
-                     "PLY keepout wrote), or --camera to put the points on its pixel grid");
-  }
   const auto start = std::chrono::steady_clock::now();
-  const TriangleMesh mesh = TriangulateGrid(cloud, {});
+  TriangleMesh mesh;
+  std::size_t points = 0;
+  if (options.method == "poisson") {
+    mesh = ReconstructWithPoisson(cloud, options, &points);
+    if (mesh.triangles.empty()) {
+      throw InputError(options.cloud_path + ": the Poisson surface has no face within --trim-mm " +
+                       std::to_string(options.trim_mm) + " of the points");
+    }
+  } else {
+    if (!options.camera_path.empty()) {
+      const CameraModel camera = ReadCameraYaml(options.camera_path);
+      const bool fits = cloud.organized() &&
+                        cloud.width == static_cast<std::size_t>(camera.width) &&
+                        cloud.height == static_cast<std::size_t>(camera.height);
+      if (!fits) cloud = Organise(cloud, camera);
+    }
+    if (!cloud.organized()) {
+      throw InputError(options.cloud_path +
+                       ": --method grid needs an organised cloud (a PCD with WIDTH x HEIGHT, or "
+                       "a PLY keepout wrote), or --camera to put the points on its pixel grid; "
+                       "--method poisson takes any cloud");
+    }
+    mesh = TriangulateGrid(cloud, {});
+    if (mesh.triangles.empty()) {
+      throw InputError(options.cloud_path + ": no 2x2 pixel quad has three valid points to mesh");
+    }
+    for (const auto& p : cloud.points) points += IsValidCameraPoint(p) ? 1 : 0;
+  }
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  if (mesh.triangles.empty()) {
-    throw InputError(options.cloud_path + ": no 2x2 pixel quad has three valid points to mesh");
-  }
   WriteMesh(options.out_path, mesh);
-  std::size_t valid = 0;
-  for (const auto& p : cloud.points) valid += IsValidCameraPoint(p) ? 1 : 0;
   if (options.json) {
     std::printf("{\"points\": %zu, \"vertices\": %zu, \"faces\": %zu, \"reconstruct_ms\": %.3f}\n",
-                valid, mesh.vertices.size(), mesh.triangles.size(), ms);
+                points, mesh.vertices.size(), mesh.triangles.size(), ms);
   } else {
-    std::printf("%zu points -> %zu vertices, %zu triangles in %.2f ms -> %s\n", valid,
-                mesh.vertices.size(), mesh.triangles.size(), ms, options.out_path.c_str());
+    std::printf("%zu points -> %zu vertices, %zu triangles (%s) in %.2f ms -> %s\n", points,
+                mesh.vertices.size(), mesh.triangles.size(), options.method.c_str(), ms,
+                options.out_path.c_str());
   }
   return 0;
 }

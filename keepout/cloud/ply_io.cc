@@ -3,6 +3,8 @@
 #include <optional>
 #include <sstream>
 
+#include <Eigen/Geometry>
+
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/cloud_io_internal.h"
 #include "keepout/cloud/triangle_mesh.h"
@@ -377,6 +379,19 @@ void TriangleMesh::Validate() const {
                          " of " + std::to_string(vertices.size()));
       }
     }
+  }
+}
+
+void TriangleMesh::ComputeVertexNormals() {
+  normals.assign(vertices.size(), Eigen::Vector3f::Zero());
+  for (const auto& t : triangles) {
+    const Eigen::Vector3f &a = vertices[t[0]], &b = vertices[t[1]], &c = vertices[t[2]];
+    const Eigen::Vector3f area_normal = (b - a).cross(c - a);  // twice the area, along n
+    for (const std::uint32_t v : t) normals[v] += area_normal;
+  }
+  for (Eigen::Vector3f& normal : normals) {
+    const float norm = normal.norm();
+    normal = norm > 0 ? Eigen::Vector3f(normal / norm) : Eigen::Vector3f::Constant(NAN);
   }
 }
 

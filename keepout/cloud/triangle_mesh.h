@@ -19,6 +19,10 @@ struct TriangleMesh {
   /// @throws InputError naming the first triangle with an index out of range, or a normals list
   ///         of the wrong length.
   void Validate() const;
+
+  /// Sets each vertex normal to the area-weighted mean of its faces' normals (following the
+  /// triangles' winding); a vertex without faces gets NaN.
+  void ComputeVertexNormals();
 };
 
 /// Reads a PLY's vertices and faces; polygons with more than 3 corners are split into a fan.

@@ -109,15 +109,7 @@ TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uin
       }
     }
   }
-  // Vertex normals: the area-weighted mean of the faces around each vertex (all face the camera).
-  mesh.normals.assign(mesh.vertices.size(), Eigen::Vector3f::Zero());
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3f &a = mesh.vertices[t[0]], &b = mesh.vertices[t[1]],
-                          &c = mesh.vertices[t[2]];
-    const Eigen::Vector3f area_normal = (b - a).cross(c - a);  // twice the area, along n
-    for (const std::uint32_t v : t) mesh.normals[v] += area_normal;
-  }
-  for (Eigen::Vector3f& normal : mesh.normals) normal.normalize();
+  mesh.ComputeVertexNormals();  // area-weighted: all face the camera
   return mesh;
 }
 
