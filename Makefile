@@ -23,7 +23,7 @@ test: build
 demo: build
 	$(BUILD)/bin/keepout demo --out out/demo
 
-# The benchmarks need the thesis's baseline libraries (VTK): install them, then re-configure so
+# The benchmarks need the thesis's baseline libraries (VTK, PCL): install them, then re-configure so
 # that CMake finds them.
 bench: deps
 	@scripts/install-deps.sh bench
@@ -33,6 +33,7 @@ bench: deps
 	$(BUILD)/bin/keepout bench closest
 	$(BUILD)/bin/keepout bench haptics
 	$(BUILD)/bin/keepout bench stereo
+	$(BUILD)/bin/keepout bench surface
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
 test-asan: deps

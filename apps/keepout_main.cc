@@ -241,6 +241,13 @@ int Main(int argc, char** argv) {
   bench_stereo->allow_extras();
   bench_stereo->prefix_command();
 
+  CLI::App* bench_surface = bench_cmd->add_subcommand(
+      "surface",
+      "keepout's Poisson vs PCL's (Table 3.2 sizes to 100 k points, bunny, kidney) and the grid "
+      "mesh vs PCL's OrganizedFastMesh ([--repeats N] [--quick])");
+  bench_surface->allow_extras();
+  bench_surface->prefix_command();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -295,6 +302,10 @@ int Main(int argc, char** argv) {
     if (*bench_closest) {
       active = "keepout bench closest";
       return RunBench("closest", bench_closest->remaining());
+    }
+    if (*bench_surface) {
+      active = "keepout bench surface";
+      return RunBench("surface", bench_surface->remaining());
     }
     if (*bench_stereo) {
       active = "keepout bench stereo";

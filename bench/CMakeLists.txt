@@ -14,6 +14,10 @@ keepout_warnings(keepout-bench-stereo)
 
 # Closest points against VTK's locators. VTK is a bench-only dependency (scripts/install-deps.sh
 # bench); without it this benchmark is not built. Name the components, or Debian's VTK looks for Qt.
+# With PCL's dependencies installed, Debian's VTK config also declares its MPI module, whose
+# link interface names MPI::MPI_C: find MPI first (quietly; absent MPI is fine).
+enable_language(C)
+find_package(MPI QUIET COMPONENTS C)
 find_package(VTK QUIET COMPONENTS CommonCore CommonDataModel)
 if(VTK_FOUND)
   add_executable(keepout-bench-closest closest_bench.cc)
@@ -22,4 +26,17 @@ if(VTK_FOUND)
   keepout_warnings(keepout-bench-closest)
 else()
   message(STATUS "VTK not found: keepout-bench-closest is not built (scripts/install-deps.sh bench)")
+endif()
+
+# Surface reconstruction against PCL's Poisson and OrganizedFastMesh (the thesis's library).
+# PCL is a bench-only dependency (scripts/install-deps.sh bench).
+find_package(PCL 1.13 QUIET COMPONENTS common surface)
+if(PCL_FOUND)
+  add_executable(keepout-bench-surface surface_bench.cc)
+  target_include_directories(keepout-bench-surface SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(keepout-bench-surface PRIVATE keepout_surface keepout_proximity ${PCL_LIBRARIES})
+  target_compile_definitions(keepout-bench-surface PRIVATE KEEPOUT_SHARED_DATA_DIR="${KEEPOUT_SHARED_DATA_DIR}")
+  keepout_warnings(keepout-bench-surface)
+else()
+  message(STATUS "PCL not found: keepout-bench-surface is not built (scripts/install-deps.sh bench)")
 endif()

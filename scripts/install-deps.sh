@@ -4,7 +4,7 @@
 #
 #   scripts/install-deps.sh            build + test dependencies of the library, apps and tests
 #   scripts/install-deps.sh dev        + clang-format, clang-tidy (make format / make lint)
-#   scripts/install-deps.sh bench      + the thesis's baseline libraries for bench/ (VTK)
+#   scripts/install-deps.sh bench      + the thesis's baseline libraries for bench/ (VTK, PCL)
 set -euo pipefail
 
 core=(
@@ -19,7 +19,7 @@ core=(
   libbenchmark-dev
 )
 dev=(clang-format clang-tidy)
-bench=(libvtk9-dev)  # vtkCellLocator, the thesis's closest-point baseline (bench/ only)
+bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)
 
 wanted=("${core[@]}")
 for group in "$@"; do

@@ -383,7 +383,7 @@ void TriangleMesh::Validate() const {
 }
 
 void TriangleMesh::ComputeVertexNormals() {
-  normals.assign(vertices.size(), Eigen::Vector3f::Zero());
+  normals.assign(vertices.size(), Eigen::Vector3f::Zero());  // reuses the storage
   for (const auto& t : triangles) {
     const Eigen::Vector3f &a = vertices[t[0]], &b = vertices[t[1]], &c = vertices[t[2]];
     const Eigen::Vector3f area_normal = (b - a).cross(c - a);  // twice the area, along n

@@ -14,6 +14,13 @@ namespace keepout {
 
 TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uint32_t>& selected,
                              const GridMeshParams& params) {
+  TriangleMesh mesh;
+  TriangulateGrid(cloud, selected, params, mesh);
+  return mesh;
+}
+
+void TriangulateGrid(const PointCloud& cloud, const std::vector<std::uint32_t>& selected,
+                     const GridMeshParams& params, TriangleMesh& mesh) {
   if (!cloud.organized()) {
     throw InputError("grid mesh: the cloud is not organised (it needs WIDTH x HEIGHT, height > 1)");
   }
@@ -43,28 +50,34 @@ TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uin
   }
   const std::size_t bw = c1 - c0 + 1, bh = r1 - r0 + 1;
   auto local = [&](std::size_t i) { return (i / w - r0) * bw + (i % w - c0); };
-  // Which points take part: selected, finite and in front of the camera.
-  std::vector<char> use(bw * bh, selected.empty() ? 1 : 0);
+  // Which points take part: selected, finite and in front of the camera. Scratch buffers are
+  // kept per thread, so that a new lasso does not pay for fresh pages again.
+  thread_local std::vector<char> use;
+  thread_local std::vector<float> range;  // distance to the camera of each used point
+  thread_local std::vector<std::uint32_t> vertex_of;
+  use.assign(bw * bh, selected.empty() ? 1 : 0);
   for (const std::uint32_t i : selected) use[local(i)] = 1;
+  const Eigen::Vector3f origin = params.camera_origin_C.cast<float>();
+  range.resize(bw * bh);
   for (std::size_t r = r0; r <= r1; ++r) {
     for (std::size_t c = c0; c <= c1; ++c) {
-      char& u = use[(r - r0) * bw + (c - c0)];
-      if (u && !IsValidCameraPoint(cloud.points[r * w + c])) u = 0;
+      const std::size_t l = (r - r0) * bw + (c - c0);
+      if (use[l] && !IsValidCameraPoint(cloud.points[r * w + c])) use[l] = 0;
+      if (use[l]) range[l] = (cloud.points[r * w + c] - origin).norm();
     }
   }
-  const double jump = params.max_relative_jump;
-  const Eigen::Vector3f origin = params.camera_origin_C.cast<float>();
+  const auto jump = static_cast<float>(params.max_relative_jump);
   auto depth_ok = [&](std::size_t a, std::size_t b, std::size_t c) {
-    const float da = (cloud.points[a] - origin).norm(), db = (cloud.points[b] - origin).norm(),
-                dc = (cloud.points[c] - origin).norm();
+    const float da = range[local(a)], db = range[local(b)], dc = range[local(c)];
     const float lo = std::min({da, db, dc}), hi = std::max({da, db, dc});
-    return static_cast<double>(hi - lo) <= jump * static_cast<double>(lo);
+    return hi - lo <= jump * lo;
   };
-  TriangleMesh mesh;
+  mesh.vertices.clear();
+  mesh.triangles.clear();
   const std::size_t expected = selected.empty() ? n : selected.size();
   mesh.vertices.reserve(expected);
   mesh.triangles.reserve(2 * expected);
-  std::vector<std::uint32_t> vertex_of(bw * bh, std::numeric_limits<std::uint32_t>::max());
+  vertex_of.assign(bw * bh, std::numeric_limits<std::uint32_t>::max());
   auto vertex = [&](std::size_t i) {
     std::uint32_t& v = vertex_of[local(i)];
     if (v == std::numeric_limits<std::uint32_t>::max()) {
@@ -75,11 +88,10 @@ TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uin
   };
   auto add = [&](std::size_t a, std::size_t b, std::size_t c) {
     if (!depth_ok(a, b, c)) return;
-    const Eigen::Vector3d pa = cloud.points[a].cast<double>(), pb = cloud.points[b].cast<double>(),
-                          pc = cloud.points[c].cast<double>();
-    const Eigen::Vector3d normal = (pb - pa).cross(pc - pa);
+    const Eigen::Vector3f &pa = cloud.points[a], &pb = cloud.points[b], &pc = cloud.points[c];
+    const Eigen::Vector3f normal = (pb - pa).cross(pc - pa);
     if (!(normal.squaredNorm() > 0)) return;  // collinear points make no face
-    const bool faces = normal.dot(params.camera_origin_C - (pa + pb + pc) / 3) > 0;
+    const bool faces = normal.dot(origin - (pa + pb + pc) / 3) > 0;
     mesh.triangles.push_back(faces ? std::array{vertex(a), vertex(b), vertex(c)}
                                    : std::array{vertex(a), vertex(c), vertex(b)});
   };
@@ -110,7 +122,6 @@ TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uin
     }
   }
   mesh.ComputeVertexNormals();  // area-weighted: all face the camera
-  return mesh;
 }
 
 }  // namespace keepout

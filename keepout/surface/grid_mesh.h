@@ -27,4 +27,8 @@ struct GridMeshParams {
 TriangleMesh TriangulateGrid(const PointCloud& cloud, const std::vector<std::uint32_t>& selected,
                              const GridMeshParams& params = {});
 
+/// The same into `mesh`, reusing its storage (a lasso drawn again pays no new allocation).
+void TriangulateGrid(const PointCloud& cloud, const std::vector<std::uint32_t>& selected,
+                     const GridMeshParams& params, TriangleMesh& mesh);
+
 }  // namespace keepout

@@ -694,7 +694,7 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   // its nearest samples' tangent planes, as the point-set volume sees it). The indicator places
   // the surface to a fraction of a cell; this puts it where the points are.
   if (params.refine) {
-    constexpr std::size_t kK = 6;
+    constexpr std::size_t kK = 6;  // as the point-set volume blends (kQueryNeighbours)
     std::uint32_t ids[kK];
     double d2[kK];
     for (Eigen::Vector3f& vertex : mesh.vertices) {
