@@ -152,12 +152,12 @@ void Compare(const std::string& name, const Samples& s,
     ours = ReconstructPoisson(s.points, s.normals, {}, params, &stats);
   });
   std::vector<Eigen::Vector3f> pcl8;
-  const double pcl8_ms = MedianMs(std::max(1, repeats / 2), [&] { pcl8 = PclPoisson(s, 8); });
+  const double pcl8_ms = MedianMs((repeats + 1) / 2, [&] { pcl8 = PclPoisson(s, 8); });
   std::vector<Eigen::Vector3f> pcl5;
-  const double pcl5_ms = MedianMs(std::max(1, repeats / 2), [&] { pcl5 = PclPoisson(s, 5); });
+  const double pcl5_ms = MedianMs((repeats + 1) / 2, [&] { pcl5 = PclPoisson(s, 5); });
   std::printf("%-14s %7zu pts | keepout depth %d %8.1f ms (grid %dx%dx%d, %d it) | PCL depth 8 "
               "%8.1f ms (%5.1fx) | PCL depth 5 %7.1f ms (%4.1fx)\n",
-              name.c_str(), s.points.size(), params.depth, ours_ms, stats.grid_nodes[0],
+              name.c_str(), s.points.size(), stats.depth, ours_ms, stats.grid_nodes[0],
               stats.grid_nodes[1], stats.grid_nodes[2], stats.iterations, pcl8_ms,
               pcl8_ms / ours_ms, pcl5_ms, pcl5_ms / ours_ms);
   std::printf("    keepout: splat %.1f, solve %.1f, extract %.1f, refine %.1f, trim %.1f ms; %zu "
@@ -277,13 +277,13 @@ int main(int argc, char** argv) {
   }
   std::printf("Surface reconstruction: keepout vs PCL, medians of %d runs (PCL: %d); distances "
               "in mm\n\n",
-              repeats, std::max(1, repeats / 2));
+              repeats, (repeats + 1) / 2);
   CompareGrid(repeats);
   std::printf("\nPoisson on a spherical cap (radius 30 mm, 110 mm away), Table 3.2 sizes:\n");
   const V centre(0, 0, 0.11);
   auto sphere = [&](const V& x) { return std::abs((x - centre).norm() - 0.03); };
   std::vector<std::size_t> sizes = {30, 307, 1358, 3125, 3960, 5699, 100000};
-  if (quick) sizes = {1358, 5699};
+  if (quick) sizes = {30, 5699, 100000};
   for (const std::size_t n : sizes) Compare("cap", Cap(n), sphere, repeats, 0.002);
   const std::filesystem::path data = KEEPOUT_SHARED_DATA_DIR;
   std::printf("\nPoisson on data meshes (20,000 points sampled by area, face normals; truth: the mesh):\n");

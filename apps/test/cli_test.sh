@@ -191,8 +191,28 @@ echo "$json" | grep -qE '^\{"points": [0-9]+, "vertices": [0-9]+, "faces": [0-9]
   && [ -s "$work/region.stl" ] && pass || fail "reconstruct a selection with --camera"
 expect_error "reconstruct: unorganised without a camera" "$work/r2.ply" "organised" \
   reconstruct --cloud "$work/region.ply" --out "$work/r2.ply"
-expect_error "reconstruct: poisson not available" "$work/r3.ply" "poisson" \
-  reconstruct --cloud "$d/cloud.pcd" --method poisson --out "$work/r3.ply"
+# poisson: the selection (unorganised, normals estimated towards the camera) to a trimmed mesh
+# whose vertices all lie within --trim-mm of the points; the mesh is a safety volume.
+json=$("$keepout" reconstruct --cloud "$work/region.ply" --method poisson --out "$work/region_poisson.ply" --json)
+echo "$json" | grep -qE '^\{"points": [0-9]+, "vertices": [0-9]+, "faces": [0-9]+, "reconstruct_ms": [0-9.]+\}$' \
+  && [ -s "$work/region_poisson.ply" ] && pass || fail "reconstruct --method poisson --json: $json"
+# The flat patch of `force` above, meshed by Poisson: the same forces along the same approach.
+"$keepout" reconstruct --cloud "$work/patch.ply" --method poisson --trim-mm 1 --out "$work/patch_poisson.ply" >/dev/null \
+  && "$keepout" force --volume "$work/patch_poisson.ply" --trajectory "$work/traj.csv" --out "$work/fp.csv" >/dev/null \
+  && awk -F, '$1 == "0.800000" && ($4 + 3.1)^2 < 1e-4 && $2^2 < 1e-4 && $3^2 < 1e-4 {ok++}
+              $1 == "0.810000" && $4 == 0 {ok++}
+              END {exit ok == 2 ? 0 : 1}' "$work/fp.csv" && pass \
+  || fail "force on a Poisson mesh: $(grep -E '^0\.(8|81)0000' "$work/fp.csv" 2>/dev/null)"
+printf 'ply\nformat ascii 1.0\nelement vertex 10\nproperty float x\nproperty float y\nproperty float z\nend_header\n' >"$work/few.ply"
+awk 'BEGIN { for (i = 0; i < 10; i++) printf "%.4f 0.001 0.08\n", i * 0.001 }' >>"$work/few.ply"
+expect_error "reconstruct poisson: too few points" "$work/r3.ply" "at least 20" \
+  reconstruct --cloud "$work/few.ply" --method poisson --out "$work/r3.ply"
+expect_error "reconstruct poisson: depth" "$work/r4.ply" "depth 12" \
+  reconstruct --cloud "$work/region.ply" --method poisson --depth 12 --out "$work/r4.ply"
+expect_error "reconstruct poisson: time budget" "$work/r5.ply" "time budget" \
+  reconstruct --cloud "$work/region.ply" --method poisson --budget-ms 0.001 --out "$work/r5.ply"
+expect_error "reconstruct: unknown method" "$work/r6.ply" "method" \
+  reconstruct --cloud "$work/region.ply" --method marching --out "$work/r6.ply"
 
 # calibrate: board views rendered with fx 600, fy 604 and a 5 mm baseline come back within 1 %.
 board="9,7,0.003,0.0022,DICT_4X4_50"

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <numbers>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include <Eigen/Cholesky>
@@ -47,6 +48,17 @@ class Deadline {
   Clock::time_point start_;
   double budget_s_;
 };
+
+// f(i) for i in [0, count) on two threads (the machine's two cores); f must be thread-safe.
+template <typename F>
+void ParallelFor(std::size_t count, F&& f) {
+  const std::size_t half = count / 2;
+  std::thread second([&] {
+    for (std::size_t i = half; i < count; ++i) f(i);
+  });
+  for (std::size_t i = 0; i < half; ++i) f(i);
+  second.join();
+}
 
 // A grid of nodes; node (i, j, k) is at origin + cell * (i, j, k) on the finest level.
 struct Grid {
@@ -478,9 +490,32 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
     lo = lo.cwiseMin(p.cast<double>());
     hi = hi.cwiseMax(p.cast<double>());
   }
+  // Each sample's area, and the depth: no finer than half the median sample spacing, where a
+  // sample's normal would be splatted onto fewer cells than its area covers.
+  const PointSetIndex index(points_m);
+  std::vector<double> area_m2(count);
+  if (areas_m2.empty()) {
+    // A disc reaching the 8th neighbour holds about 8 samples.
+    constexpr std::size_t kK = 8;
+    ParallelFor(count, [&](std::size_t i) {
+      std::uint32_t ids[kK + 1];
+      double d2[kK + 1];
+      const std::size_t found = index.KNearest(points_m[i].cast<double>(), kK + 1, ids, d2);
+      area_m2[i] = std::numbers::pi * d2[found - 1] / static_cast<double>(found - 1);
+    });
+  } else {
+    for (std::size_t i = 0; i < count; ++i) area_m2[i] = areas_m2[i];
+  }
   constexpr int kMargin = 3;
-  const int longest = 1 << params.depth;
-  const int levels = params.depth - 1;  // the coarsest has 4 cells along the longest side
+  std::vector<double> sorted_area = area_m2;
+  std::nth_element(sorted_area.begin(), sorted_area.begin() + count / 2, sorted_area.end());
+  const double spacing = std::sqrt(sorted_area[count / 2]);
+  const double cells_needed = (hi - lo).maxCoeff() / (0.5 * spacing) + 2 * kMargin;
+  const int depth =
+      std::min(params.depth, std::max(4, static_cast<int>(std::ceil(std::log2(cells_needed)))));
+  st.depth = depth;
+  const int longest = 1 << depth;
+  const int levels = depth - 1;  // the coarsest has 4 cells along the longest side
   const int multiple = 1 << (levels - 1);
   const double cell = (hi - lo).maxCoeff() / (longest - 2 * kMargin);
   int cells[3];
@@ -507,20 +542,8 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
     q[i] = (points_m[i].cast<double>() - origin) / cell;
     n[i] = normals[i].cast<double>().normalized();
   }
-  const PointSetIndex index(points_m);
   std::vector<double> area(count);
-  if (areas_m2.empty()) {
-    // A disc reaching the 8th neighbour holds about 8 samples.
-    constexpr std::size_t kK = 8;
-    std::uint32_t ids[kK + 1];
-    double d2[kK + 1];
-    for (std::size_t i = 0; i < count; ++i) {
-      const std::size_t found = index.KNearest(points_m[i].cast<double>(), kK + 1, ids, d2);
-      area[i] = std::numbers::pi * d2[found - 1] / static_cast<double>(found - 1) / (cell * cell);
-    }
-  } else {
-    for (std::size_t i = 0; i < count; ++i) area[i] = areas_m2[i] / (cell * cell);
-  }
+  for (std::size_t i = 0; i < count; ++i) area[i] = area_m2[i] / (cell * cell);
   std::vector<double> beta(count);
   for (std::size_t i = 0; i < count; ++i) beta[i] = params.screening * area[i];
 
@@ -695,24 +718,33 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   // the surface to a fraction of a cell; this puts it where the points are.
   if (params.refine) {
     constexpr std::size_t kK = 6;  // as the point-set volume blends (kQueryNeighbours)
-    std::uint32_t ids[kK];
-    double d2[kK];
-    for (Eigen::Vector3f& vertex : mesh.vertices) {
+    constexpr double kTrust = 0.1;  // cells of spread that shrink a move to 37 %
+    ParallelFor(mesh.vertices.size(), [&](std::size_t vi) {
+      Eigen::Vector3f& vertex = mesh.vertices[vi];
+      std::uint32_t ids[kK];
+      double d2[kK];
       const Vector3d v = vertex.cast<double>();
       const std::size_t found = index.KNearest(v, kK, ids, d2);
-      if (found == 0) continue;
+      if (found == 0) return;
       const double sigma2 = std::max(d2[found - 1], 1e-18);
-      double weight_sum = 0, offset = 0;
+      double weight_sum = 0, offset = 0, offset2 = 0;
       Vector3d direction = Vector3d::Zero();
       for (std::size_t k = 0; k < found; ++k) {
         const double w = std::exp(-d2[k] / sigma2);
-        offset += w * n[ids[k]].dot(v - points_m[ids[k]].cast<double>());
+        const double o = n[ids[k]].dot(v - points_m[ids[k]].cast<double>());
+        offset += w * o;
+        offset2 += w * o * o;
         direction += w * n[ids[k]];
         weight_sum += w;
       }
-      if (!(direction.norm() > 1e-9 * weight_sum)) continue;
-      vertex = (v - offset / weight_sum * direction.normalized()).cast<float>();
-    }
+      if (!(direction.norm() > 1e-9 * weight_sum)) return;
+      offset /= weight_sum;
+      // Where the neighbours' planes disagree (samples sparse for the curvature), the blend is
+      // no better than the indicator: the move shrinks as exp(-(spread / 0.1 cell)^2).
+      const double spread2 = std::max(0.0, offset2 / weight_sum - offset * offset);
+      const double trust = std::exp(-spread2 / (kTrust * kTrust * cell * cell));
+      vertex = (v - trust * offset * direction.normalized()).cast<float>();
+    });
   }
   st.refine_ms = deadline.ElapsedMs() - st.splat_ms - st.solve_ms - st.extract_ms;
   deadline.Check("refinement");

@@ -15,6 +15,7 @@ namespace keepout {
 struct PoissonParams {
   /// The grid has 2^depth cells along the longest side of the points' bounding box (plus a
   /// margin), and as many cells of the same size as the other sides need: cells are cubes.
+  /// Sparse samples lower it: a cell is never smaller than half the median sample spacing.
   int depth = 6;
   /// Screening weight alpha (Kazhdan & Hoppe 2013): how strongly the indicator's iso-surface is
   /// pulled through the samples, against following the normals. Per unit of sample area, in
@@ -33,6 +34,7 @@ struct PoissonParams {
 };
 
 struct PoissonStats {
+  int depth = 0;                    ///< used: params.depth, or less for sparse samples
   std::array<int, 3> grid_nodes{};  ///< along x, y, z
   double cell_m = 0;
   int iterations = 0;                ///< of the solve
