@@ -69,9 +69,9 @@ int RunBoard(const BoardOptions& options);
 
 struct ReconstructOptions {
   std::string cloud_path, method = "grid", out_path, camera_path;
-  int depth = 6;           // poisson: 2^depth cells along the longest side
-  double trim_mm = 2.0;    // poisson: no vertex farther from the points (0: keep it closed)
-  double budget_ms = 2000; // poisson: stop and report past this
+  int depth = 6;            // poisson: 2^depth cells along the longest side
+  double trim_mm = 2.0;     // poisson: no vertex farther from the points (0: keep it closed)
+  double budget_ms = 2000;  // poisson: stop and report past this
   bool json = false;
 };
 int RunReconstruct(const ReconstructOptions& options);

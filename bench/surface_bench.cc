@@ -12,13 +12,6 @@
 // of Table 3.2 and at 100 k points; the Stanford bunny and the ATAR kidney (their vertices and
 // normals) when ../shared/data holds them; a 640 x 480 organised view with a 20 % region.
 
-#include <pcl/PolygonMesh.h>
-#include <pcl/conversions.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/surface/organized_fast_mesh.h>
-#include <pcl/surface/poisson.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -32,6 +25,12 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <pcl/PolygonMesh.h>
+#include <pcl/conversions.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/surface/organized_fast_mesh.h>
+#include <pcl/surface/poisson.h>
 
 #include "keepout/cloud/point_cloud.h"
 #include "keepout/cloud/triangle_mesh.h"
@@ -148,26 +147,28 @@ void Compare(const std::string& name, const Samples& s,
   params.time_budget_s = 60;
   PoissonStats stats;
   TriangleMesh ours;
-  const double ours_ms = MedianMs(repeats, [&] {
-    ours = ReconstructPoisson(s.points, s.normals, {}, params, &stats);
-  });
+  const double ours_ms = MedianMs(
+      repeats, [&] { ours = ReconstructPoisson(s.points, s.normals, {}, params, &stats); });
   std::vector<Eigen::Vector3f> pcl8;
   const double pcl8_ms = MedianMs((repeats + 1) / 2, [&] { pcl8 = PclPoisson(s, 8); });
   std::vector<Eigen::Vector3f> pcl5;
   const double pcl5_ms = MedianMs((repeats + 1) / 2, [&] { pcl5 = PclPoisson(s, 5); });
-  std::printf("%-14s %7zu pts | keepout depth %d %8.1f ms (grid %dx%dx%d, %d it) | PCL depth 8 "
-              "%8.1f ms (%5.1fx) | PCL depth 5 %7.1f ms (%4.1fx)\n",
-              name.c_str(), s.points.size(), stats.depth, ours_ms, stats.grid_nodes[0],
-              stats.grid_nodes[1], stats.grid_nodes[2], stats.iterations, pcl8_ms,
-              pcl8_ms / ours_ms, pcl5_ms, pcl5_ms / ours_ms);
-  std::printf("    keepout: splat %.1f, solve %.1f, extract %.1f, refine %.1f, trim %.1f ms; %zu "
-              "faces\n",
-              stats.splat_ms, stats.solve_ms, stats.extract_ms, stats.refine_ms, stats.trim_ms,
-              ours.triangles.size());
+  std::printf(
+      "%-14s %7zu pts | keepout depth %d %8.1f ms (grid %dx%dx%d, %d it) | PCL depth 8 "
+      "%8.1f ms (%5.1fx) | PCL depth 5 %7.1f ms (%4.1fx)\n",
+      name.c_str(), s.points.size(), stats.depth, ours_ms, stats.grid_nodes[0], stats.grid_nodes[1],
+      stats.grid_nodes[2], stats.iterations, pcl8_ms, pcl8_ms / ours_ms, pcl5_ms,
+      pcl5_ms / ours_ms);
+  std::printf(
+      "    keepout: splat %.1f, solve %.1f, extract %.1f, refine %.1f, trim %.1f ms; %zu "
+      "faces\n",
+      stats.splat_ms, stats.solve_ms, stats.extract_ms, stats.refine_ms, stats.trim_ms,
+      ours.triangles.size());
   PrintQuality("keepout (trimmed)", Measure(ours.vertices, truth, input));
   PrintQuality("PCL depth 8", Measure(pcl8, truth, input));
   if (trim_m > 0) {
-    PrintQuality("PCL depth 8, trimmed as ours", Measure(Trimmed(pcl8, input, trim_m), truth, input));
+    PrintQuality("PCL depth 8, trimmed as ours",
+                 Measure(Trimmed(pcl8, input, trim_m), truth, input));
   }
   PrintQuality("PCL depth 5", Measure(pcl5, truth, input));
   std::fflush(stdout);
@@ -206,7 +207,8 @@ void CompareDataMesh(const std::string& name, const std::filesystem::path& path,
     s.normals.push_back(normal.normalized().cast<float>());
   }
   const MeshIndex truth(mesh);
-  Compare(name, s, [&](const V& x) { return truth.Nearest(x).distance; }, repeats, 0.002);
+  Compare(
+      name, s, [&](const V& x) { return truth.Nearest(x).distance; }, repeats, 0.002);
 }
 
 // A 640 x 480 view of a wavy surface; the region is a centred rectangle of 20 % of the pixels.
@@ -225,8 +227,7 @@ void CompareGrid(int repeats) {
   std::vector<std::uint32_t> region;
   const std::size_t rw = 286, rh = 215, c0 = (w - rw) / 2, r0 = (h - rh) / 2;
   pcl::PointCloud<pcl::PointXYZ>::Ptr masked(new pcl::PointCloud<pcl::PointXYZ>(
-      static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h),
-      pcl::PointXYZ(NAN, NAN, NAN)));
+      static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h), pcl::PointXYZ(NAN, NAN, NAN)));
   masked->is_dense = false;
   for (std::size_t r = r0; r < r0 + rh; ++r) {
     for (std::size_t c = c0; c < c0 + rw; ++c) {
@@ -249,11 +250,12 @@ void CompareGrid(int repeats) {
     polygons.clear();
     fast_mesh.reconstruct(polygons);
   });
-  std::printf("grid mesh      %7zu px (%.1f %% of 640x480) | keepout %.2f ms (a fresh mesh: "
-              "%.2f ms), %zu faces with normals | PCL OrganizedFastMesh %.2f ms, %zu faces, no "
-              "normals (%.1fx)\n",
-              region.size(), 100.0 * static_cast<double>(region.size()) / (w * h), ours_ms,
-              cold_ms, ours.triangles.size(), pcl_ms, polygons.size(), pcl_ms / ours_ms);
+  std::printf(
+      "grid mesh      %7zu px (%.1f %% of 640x480) | keepout %.2f ms (a fresh mesh: "
+      "%.2f ms), %zu faces with normals | PCL OrganizedFastMesh %.2f ms, %zu faces, no "
+      "normals (%.1fx)\n",
+      region.size(), 100.0 * static_cast<double>(region.size()) / (w * h), ours_ms, cold_ms,
+      ours.triangles.size(), pcl_ms, polygons.size(), pcl_ms / ours_ms);
 }
 
 }  // namespace
@@ -275,9 +277,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("Surface reconstruction: keepout vs PCL, medians of %d runs (PCL: %d); distances "
-              "in mm\n\n",
-              repeats, (repeats + 1) / 2);
+  std::printf(
+      "Surface reconstruction: keepout vs PCL, medians of %d runs (PCL: %d); distances "
+      "in mm\n\n",
+      repeats, (repeats + 1) / 2);
   CompareGrid(repeats);
   std::printf("\nPoisson on a spherical cap (radius 30 mm, 110 mm away), Table 3.2 sizes:\n");
   const V centre(0, 0, 0.11);
@@ -286,7 +289,8 @@ int main(int argc, char** argv) {
   if (quick) sizes = {30, 5699, 100000};
   for (const std::size_t n : sizes) Compare("cap", Cap(n), sphere, repeats, 0.002);
   const std::filesystem::path data = KEEPOUT_SHARED_DATA_DIR;
-  std::printf("\nPoisson on data meshes (20,000 points sampled by area, face normals; truth: the mesh):\n");
+  std::printf(
+      "\nPoisson on data meshes (20,000 points sampled by area, face normals; truth: the mesh):\n");
   CompareDataMesh("bunny", data / "stanford-bunny-mesh" / "bunny.ply", repeats);
   CompareDataMesh("ATAR kidney", data / "atar-kidney" / "kidney.obj", repeats);
   return 0;

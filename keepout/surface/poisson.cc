@@ -106,15 +106,15 @@ double Dot(const std::vector<double>& a, const std::vector<double>& b) {
 // indicator at the samples (trilinear weights at this level's resolution).
 struct Level {
   Grid grid;
-  double lap = 1;    // 2^l: the gradient energy of a coarser grid, in its own cell units
-  double scale = 1;  // finest-level positions / scale = this level's positions
+  double lap = 1;              // 2^l: the gradient energy of a coarser grid, in its own cell units
+  double scale = 1;            // finest-level positions / scale = this level's positions
   std::vector<double> degree;  // neighbours of each node (Neumann boundary: fewer at the faces)
-  std::vector<std::size_t> corner;  // 8 per sample: the nodes of its trilinear weights
-  std::vector<double> weight;       // 8 per sample: the weights
-  std::vector<std::size_t> stencil_node;  // or S as rows: the nodes it touches,
-  std::vector<double> stencil;            // 27 coefficients per node,
+  std::vector<std::size_t> corner;         // 8 per sample: the nodes of its trilinear weights
+  std::vector<double> weight;              // 8 per sample: the weights
+  std::vector<std::size_t> stencil_node;   // or S as rows: the nodes it touches,
+  std::vector<double> stencil;             // 27 coefficients per node,
   std::ptrdiff_t stencil_offset[27] = {};  // to the nodes at offsets (-1..1)^3
-  std::vector<double> diag;    // of A
+  std::vector<double> diag;                // of A
   std::vector<double> x, b, r, ax;
 };
 
@@ -134,8 +134,8 @@ class Solver {
       for (int k = 0; k < g.nz; ++k) {
         for (int j = 0; j < g.ny; ++j) {
           for (int i = 0; i < g.nx; ++i) {
-            level.degree[g.Index(i, j, k)] = (i > 0) + (i < g.nx - 1) + (j > 0) + (j < g.ny - 1) +
-                                             (k > 0) + (k < g.nz - 1);
+            level.degree[g.Index(i, j, k)] =
+                (i > 0) + (i < g.nx - 1) + (j > 0) + (j < g.ny - 1) + (k > 0) + (k < g.nz - 1);
           }
         }
       }
@@ -304,13 +304,11 @@ class Solver {
     for (std::size_t i = 0; i < level.x.size(); ++i) level.r[i] = level.b[i] - level.ax[i];
     Level& coarse = levels_[static_cast<std::size_t>(l) + 1];
     std::fill(coarse.b.begin(), coarse.b.end(), 0.0);
-    Transfer(level.grid, coarse.grid, [&](std::size_t f, std::size_t c, double w) {
-      coarse.b[c] += w * level.r[f];
-    });
+    Transfer(level.grid, coarse.grid,
+             [&](std::size_t f, std::size_t c, double w) { coarse.b[c] += w * level.r[f]; });
     VCycle(l + 1);
-    Transfer(level.grid, coarse.grid, [&](std::size_t f, std::size_t c, double w) {
-      level.x[f] += w * coarse.x[c];
-    });
+    Transfer(level.grid, coarse.grid,
+             [&](std::size_t f, std::size_t c, double w) { level.x[f] += w * coarse.x[c]; });
     Smooth(l, kSweeps);
   }
 
@@ -374,8 +372,9 @@ class Solver {
   Eigen::LDLT<Eigen::MatrixXd> coarsest_;
 };
 
-void Validate(const std::vector<Eigen::Vector3f>& points, const std::vector<Eigen::Vector3f>& normals,
-              const std::vector<float>& areas, const PoissonParams& params) {
+void Validate(const std::vector<Eigen::Vector3f>& points,
+              const std::vector<Eigen::Vector3f>& normals, const std::vector<float>& areas,
+              const PoissonParams& params) {
   if (normals.size() != points.size()) {
     throw InputError(std::to_string(normals.size()) + " normals for " +
                      std::to_string(points.size()) + " points: give one normal per point");
@@ -394,8 +393,9 @@ void Validate(const std::vector<Eigen::Vector3f>& points, const std::vector<Eige
   }
   if (!(params.time_budget_s > 0) || !(params.screening >= 0) || !(params.tolerance > 0) ||
       params.max_iterations < 1 || !std::isfinite(params.trim_distance_m)) {
-    throw InputError("Poisson parameters out of range (time budget and tolerance must be > 0, "
-                     "screening >= 0, at least one iteration, a finite trim distance)");
+    throw InputError(
+        "Poisson parameters out of range (time budget and tolerance must be > 0, "
+        "screening >= 0, at least one iteration, a finite trim distance)");
   }
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) {
@@ -422,7 +422,7 @@ void Validate(const std::vector<Eigen::Vector3f>& points, const std::vector<Eige
   }
   covariance /= static_cast<double>(points.size());
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
-  const Vector3d lambda = pca.eigenvalues();  // ascending
+  const Vector3d& lambda = pca.eigenvalues();  // ascending
   if (!(lambda[2] > 1e-18)) {
     throw InputError("all " + std::to_string(points.size()) +
                      " points coincide: there is no surface to reconstruct");
@@ -434,10 +434,12 @@ void Validate(const std::vector<Eigen::Vector3f>& points, const std::vector<Eige
   if (lambda[0] <= 1e-10 * lambda[2]) {
     const Vector3d plane_normal = pca.eigenvectors().col(0);
     double along = 0;
-    for (const auto& n : normals) along += std::abs(plane_normal.dot(n.cast<double>().normalized()));
+    for (const auto& n : normals)
+      along += std::abs(plane_normal.dot(n.cast<double>().normalized()));
     if (along / static_cast<double>(points.size()) < 0.5) {
-      throw InputError("the points lie in a plane but their normals lie in that plane too: the "
-                       "normals do not describe the surface; estimate them again");
+      throw InputError(
+          "the points lie in a plane but their normals lie in that plane too: the "
+          "normals do not describe the surface; estimate them again");
     }
   }
 }
@@ -637,9 +639,14 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   // set: the edge is keyed by its lower node and the bits it adds (7 kinds per node).
   TriangleMesh mesh;
   std::vector<std::int32_t> edge_vertex(grid.size() * 7, -1);
-  const std::size_t corner_offset[8] = {
-      0, 1, grid.sy(), grid.sy() + 1, grid.sz(), grid.sz() + 1, grid.sz() + grid.sy(),
-      grid.sz() + grid.sy() + 1};
+  const std::size_t corner_offset[8] = {0,
+                                        1,
+                                        grid.sy(),
+                                        grid.sy() + 1,
+                                        grid.sz(),
+                                        grid.sz() + 1,
+                                        grid.sz() + grid.sy(),
+                                        grid.sz() + grid.sy() + 1};
   static constexpr int kAxisBit[3] = {1, 2, 4};
   static constexpr int kPermutations[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2},
                                               {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
@@ -662,7 +669,8 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
         };
         auto vertex = [&](int u, int v) -> std::uint32_t {
           if ((u & v) != u) std::swap(u, v);  // u: the corner with fewer bits
-          const std::size_t key = (base + corner_offset[u]) * 7 + static_cast<std::size_t>((u ^ v) - 1);
+          const std::size_t key =
+              (base + corner_offset[u]) * 7 + static_cast<std::size_t>((u ^ v) - 1);
           std::int32_t& id = edge_vertex[key];
           if (id < 0) {
             const double t = std::clamp(f[u] / (f[u] - f[v]), 1e-4, 1 - 1e-4);
@@ -717,7 +725,7 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   // its nearest samples' tangent planes, as the point-set volume sees it). The indicator places
   // the surface to a fraction of a cell; this puts it where the points are.
   if (params.refine) {
-    constexpr std::size_t kK = 6;  // as the point-set volume blends (kQueryNeighbours)
+    constexpr std::size_t kK = 6;   // as the point-set volume blends (kQueryNeighbours)
     constexpr double kTrust = 0.1;  // cells of spread that shrink a move to 37 %
     ParallelFor(mesh.vertices.size(), [&](std::size_t vi) {
       Eigen::Vector3f& vertex = mesh.vertices[vi];

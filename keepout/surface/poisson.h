@@ -37,9 +37,9 @@ struct PoissonStats {
   int depth = 0;                    ///< used: params.depth, or less for sparse samples
   std::array<int, 3> grid_nodes{};  ///< along x, y, z
   double cell_m = 0;
-  int iterations = 0;                ///< of the solve
-  double relative_residual = 0;      ///< |r| / |b| at its end
-  std::size_t untrimmed_faces = 0;   ///< faces extracted before trimming (near the points)
+  int iterations = 0;               ///< of the solve
+  double relative_residual = 0;     ///< |r| / |b| at its end
+  std::size_t untrimmed_faces = 0;  ///< faces extracted before trimming (near the points)
   double splat_ms = 0, solve_ms = 0, extract_ms = 0, refine_ms = 0, trim_ms = 0;
 };
 

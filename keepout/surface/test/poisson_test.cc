@@ -105,7 +105,8 @@ TEST(PoissonTest, ASphereReconstructsWatertightAndRound) {
   // Faces point out, and the enclosed volume is the ball's.
   EXPECT_NEAR(SignedVolume(mesh) / (4.0 / 3.0 * M_PI * radius * radius * radius), 1.0, 0.01);
   std::vector<double> error;
-  for (const auto& v : mesh.vertices) error.push_back(std::abs((v.cast<double>() - centre).norm() - radius));
+  for (const auto& v : mesh.vertices)
+    error.push_back(std::abs((v.cast<double>() - centre).norm() - radius));
   EXPECT_LT(Percentile(error, 0.5), 0.05e-3);
   EXPECT_LT(Percentile(error, 1.0), 0.2e-3);
   EXPECT_LE(stats.relative_residual, PoissonParams{}.tolerance);
@@ -243,8 +244,9 @@ TEST(PoissonTest, BadInputIsRejectedByName) {
     line.normals.emplace_back(0, 0, -1);
     same.points.emplace_back(0, 0, 0.1f);
     same.normals.emplace_back(0, 0, -1);
-    flat_sideways.points.emplace_back(0.001f * static_cast<float>(i % 7),
-                                      0.001f * static_cast<float>(i / 7), 0.1f);
+    const int row = i / 7, column = i % 7;  // a 7-wide grid in the plane z = 0.1
+    flat_sideways.points.emplace_back(0.001f * static_cast<float>(column),
+                                      0.001f * static_cast<float>(row), 0.1f);
     flat_sideways.normals.emplace_back(1, 0, 0);
   }
   expect_error(line, "collinear");
