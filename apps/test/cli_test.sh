@@ -193,11 +193,12 @@ expect_error "reconstruct: unorganised without a camera" "$work/r2.ply" "organis
   reconstruct --cloud "$work/region.ply" --out "$work/r2.ply"
 # poisson: the selection (unorganised, normals estimated towards the camera) to a trimmed mesh
 # whose vertices all lie within --trim-mm of the points; the mesh is a safety volume.
-json=$("$keepout" reconstruct --cloud "$work/region.ply" --method poisson --out "$work/region_poisson.ply" --json)
+# (--budget-ms: the sanitizer builds run 10x slower; the budget itself is checked below.)
+json=$("$keepout" reconstruct --cloud "$work/region.ply" --method poisson --budget-ms 60000 --out "$work/region_poisson.ply" --json)
 echo "$json" | grep -qE '^\{"points": [0-9]+, "vertices": [0-9]+, "faces": [0-9]+, "reconstruct_ms": [0-9.]+\}$' \
   && [ -s "$work/region_poisson.ply" ] && pass || fail "reconstruct --method poisson --json: $json"
 # The flat patch of `force` above, meshed by Poisson: the same forces along the same approach.
-"$keepout" reconstruct --cloud "$work/patch.ply" --method poisson --trim-mm 1 --out "$work/patch_poisson.ply" >/dev/null \
+"$keepout" reconstruct --cloud "$work/patch.ply" --method poisson --trim-mm 1 --budget-ms 60000 --out "$work/patch_poisson.ply" >/dev/null \
   && "$keepout" force --volume "$work/patch_poisson.ply" --trajectory "$work/traj.csv" --out "$work/fp.csv" >/dev/null \
   && awk -F, '$1 == "0.800000" && ($4 + 3.1)^2 < 1e-4 && $2^2 < 1e-4 && $3^2 < 1e-4 {ok++}
               $1 == "0.810000" && $4 == 0 {ok++}

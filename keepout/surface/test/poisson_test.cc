@@ -81,8 +81,15 @@ double Percentile(std::vector<double> values, double p) {
   return values[static_cast<std::size_t>(p * static_cast<double>(values.size() - 1))];
 }
 
-PoissonParams Closed() {
+// Tests check results, not speed: a budget that a sanitizer build's 10x slowdown cannot trip.
+PoissonParams Unhurried() {
   PoissonParams params;
+  params.time_budget_s = 120;
+  return params;
+}
+
+PoissonParams Closed() {
+  PoissonParams params = Unhurried();
   params.trim_distance_m = 0;
   return params;
 }
@@ -117,7 +124,7 @@ TEST(PoissonTest, AnOpenPatchStaysOpenAndNearItsPoints) {
   // A view of a sphere cap (radius 30 mm, centre 110 mm from the camera), normals to the camera.
   const V centre(0, 0, 0.11);
   const Samples s = SphereSamples(5699, centre, 0.03, 0.6);
-  const PoissonParams params;  // trimmed at 2 mm
+  const PoissonParams params = Unhurried();  // trimmed at 2 mm
   const TriangleMesh mesh = ReconstructPoisson(s.points, s.normals, {}, params);
   ASSERT_GT(mesh.triangles.size(), 1000u);
   const EdgeCount edges = CountEdges(mesh);
@@ -149,7 +156,7 @@ struct Quality {
 Quality CapQuality(bool refine) {
   const V centre(0, 0, 0.11);
   const Samples cap = SphereSamples(5699, centre, 0.03, 0.6);
-  PoissonParams params;
+  PoissonParams params = Unhurried();
   params.refine = refine;
   std::vector<double> error;
   for (const auto& v : ReconstructPoisson(cap.points, cap.normals, {}, params).vertices) {
@@ -172,7 +179,7 @@ Quality SheetQuality(bool refine) {
       sheet.normals.push_back(V(gx, gy, -1).normalized().cast<float>());
     }
   }
-  PoissonParams params;
+  PoissonParams params = Unhurried();
   params.refine = refine;
   std::vector<double> error;
   for (const auto& v : ReconstructPoisson(sheet.points, sheet.normals, {}, params).vertices) {
@@ -206,7 +213,7 @@ TEST(PoissonTest, AFlatPatchWithItsNormalsIsFine) {
       s.normals.emplace_back(0, 0, -1);
     }
   }
-  const TriangleMesh mesh = ReconstructPoisson(s.points, s.normals);
+  const TriangleMesh mesh = ReconstructPoisson(s.points, s.normals, {}, Unhurried());
   ASSERT_GT(mesh.triangles.size(), 100u);
   for (const auto& v : mesh.vertices) EXPECT_NEAR(v.z(), 0.08, 0.05e-3);
 }
@@ -267,7 +274,7 @@ TEST(PoissonTest, AMeshVolumeFeelsLikeThePointSetVolume) {
   const V centre(0, 0, 0.11);
   const double radius = 0.03;
   const Samples s = SphereSamples(20000, centre, radius, 0.6);
-  const MeshVolume mesh(ReconstructPoisson(s.points, s.normals));
+  const MeshVolume mesh(ReconstructPoisson(s.points, s.normals, {}, Unhurried()));
   const PointSetVolume points(s.points, V::Zero(), PointSetVolume::kDefaultEdgeFactor, s.normals);
   const ForceLawParams law;
   std::mt19937 rng(5);
