@@ -1,7 +1,7 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc csv_rows.cc demo_command.cc bench_command.cc
                        stereo_command.cc calibrate_command.cc
-                       reconstruct_command.cc)
+                       reconstruct_command.cc poisson_samples.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_stereo keepout_surface
                                       opencv_imgcodecs opencv_imgproc opencv_calib3d

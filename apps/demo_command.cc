@@ -2,7 +2,7 @@
 // runs the pipeline end to end: a simulated surgeon draws a safety area with the master arm
 // (pointer, clutch, gripper), keepout selects the tissue points inside it (checked against the
 // thesis's PNPOLY), turns them into a safety volume, and a simulated tool probes it through the
-// haptic loop's own code, against the point set and against its grid mesh.
+// haptic loop's own code, against the point set, its grid mesh and its Poisson mesh.
 
 #include <algorithm>
 #include <chrono>
@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/poisson_samples.h"
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
@@ -31,6 +32,7 @@
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/synthetic_scene.h"
 #include "keepout/surface/grid_mesh.h"
+#include "keepout/surface/poisson.h"
 
 namespace keepout::apps {
 namespace {
@@ -142,11 +144,22 @@ int RunDemo(const DemoOptions& options) {
   const TriangleMesh mesh = TriangulateGrid(cloud, result.indices);
   const MeshVolume mesh_volume(mesh);
   const auto t2 = std::chrono::steady_clock::now();
+  // The thesis's other surface: Poisson over the same points and normals, trimmed at 2 mm.
+  std::vector<Eigen::Vector3f> selected_points;
+  for (const std::uint32_t i : result.indices) selected_points.push_back(cloud.points[i]);
+  const PoissonSamples oriented = SamplesFromVolume(selected_points, *volume);
+  PoissonStats poisson_stats;
+  const TriangleMesh poisson = ReconstructPoisson(
+      oriented.points, oriented.normals, oriented.areas_m2, PoissonParams{}, &poisson_stats);
+  const MeshVolume poisson_volume(poisson);
+  const auto t3 = std::chrono::steady_clock::now();
+  auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   std::printf(
-      "volume    %zu points with normals in %.1f ms; grid mesh of %zu triangles, as a "
+      "volume    %zu points with normals in %.1f ms; grid mesh of %zu triangles, as a volume, in "
+      "%.1f ms;\n          Poisson mesh (depth %d, trimmed at 2 mm) of %zu triangles, as a "
       "volume, in %.1f ms\n",
-      volume->size(), std::chrono::duration<double, std::milli>(t1 - t0).count(),
-      mesh.triangles.size(), std::chrono::duration<double, std::milli>(t2 - t1).count());
+      volume->size(), ms(t0, t1), mesh.triangles.size(), ms(t1, t2), poisson_stats.depth,
+      poisson.triangles.size(), ms(t2, t3));
   Eigen::Vector3d top = Eigen::Vector3d::Constant(NAN);
   for (int k = 0; k < 25 && !top.allFinite(); ++k) {  // the dome's top, or a pixel next to it
     const std::size_t row = 240 + static_cast<std::size_t>(k / 5),
@@ -154,29 +167,35 @@ int RunDemo(const DemoOptions& options) {
     const std::size_t i = row * 640 + col;
     if (cloud.points[i].allFinite()) top = cloud.points[i].cast<double>();
   }
-  std::string points_csv = "t,f,d\n", mesh_csv = "t,f,d\n";
+  std::string points_csv = "t,f,d\n", mesh_csv = "t,f,d\n", poisson_csv = "t,f,d\n";
   const std::vector<double> f_points = Probe(*volume, top, &points_csv);
   const std::vector<double> f_mesh = Probe(mesh_volume, top, &mesh_csv);
+  const std::vector<double> f_poisson = Probe(poisson_volume, top, &poisson_csv);
   // 2 mm along the ray at 0.65 s, moving at 20 mm/s.
   std::printf(
       "haptics   a tool pushed 5 mm into the dome at 20 mm/s (100 Hz poses): 2 mm in, it "
-      "feels %.2f N on the points and %.2f N on the mesh; at most %.2f N (the 4 N cap)\n",
-      f_points[650], f_mesh[650],
-      std::max(*std::max_element(f_points.begin(), f_points.end()),
-               *std::max_element(f_mesh.begin(), f_mesh.end())));
+      "feels %.2f N on the points, %.2f N on the grid mesh and %.2f N on the Poisson mesh; at "
+      "most %.2f N (the 4 N cap)\n",
+      f_points[650], f_mesh[650], f_poisson[650],
+      std::max({*std::max_element(f_points.begin(), f_points.end()),
+                *std::max_element(f_mesh.begin(), f_mesh.end()),
+                *std::max_element(f_poisson.begin(), f_poisson.end())}));
 
   // 5. What a researcher looks at, and the inputs to rerun the selection by hand.
   WriteMesh(out / "selected_mesh.ply", mesh);
   WriteFileAtomically(out / "probe_points.csv", points_csv);
   WriteFileAtomically(out / "probe_mesh.csv", mesh_csv);
+  WriteMesh(out / "selected_poisson.ply", poisson);
+  WriteFileAtomically(out / "probe_poisson.csv", poisson_csv);
   WritePointCloud(out / "cloud.pcd", cloud);
   WriteCameraYaml(out / "camera.yaml", camera, CameraYamlFlavour::kRos);
   WriteLassoJson(out / "lasso.json", *lasso);
   WritePointCloud(out / "selected.ply", ExtractPoints(cloud, result.indices));
   WritePng(out / "selection.png", RenderSelectionView(cloud, camera, *lasso, result.indices));
   std::printf(
-      "wrote     %s/{selection.png, selected.ply, selected_mesh.ply, probe_points.csv, "
-      "probe_mesh.csv, cloud.pcd, camera.yaml, lasso.json}\n",
+      "wrote     %s/{selection.png, selected.ply, selected_mesh.ply, selected_poisson.ply, "
+      "probe_points.csv, probe_mesh.csv, probe_poisson.csv, cloud.pcd, camera.yaml, "
+      "lasso.json}\n",
       out.c_str());
   std::printf(
       "again     build/bin/keepout select --cloud %s/cloud.pcd --camera %s/camera.yaml --lasso "

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/poisson_samples.h"
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
@@ -62,25 +63,15 @@ TriangleMesh ReconstructWithPoisson(const PointCloud& cloud, const ReconstructOp
   if (cloud.has_normals()) {
     for (const std::uint32_t i : finite) normals.push_back(cloud.normals[i]);
   } else {
-    // Both volumes number their normals in the order of `finite`. A point whose neighbours give
-    // no tangent plane (isolated, or on a line of pixels) has no normal and is left out.
+    // Both volumes number their normals in the order of `finite`.
     const std::unique_ptr<PointSetVolume> volume =
         cloud.organized() ? PointSetVolume::FromOrganisedSelection(cloud, finite)
                           : std::make_unique<PointSetVolume>(points);
-    std::vector<Eigen::Vector3f> kept;
-    bool spacing_known = true;
-    for (std::size_t k = 0; k < finite.size(); ++k) {
-      const Eigen::Vector3d& normal = volume->normal(k);
-      if (!normal.allFinite()) continue;
-      kept.push_back(points[k]);
-      normals.push_back(normal.cast<float>());
-      const double spacing = volume->spacing(k);
-      spacing_known = spacing_known && std::isfinite(spacing) && spacing > 0;
-      areas.push_back(static_cast<float>(spacing * spacing));
-    }
-    points = std::move(kept);
+    PoissonSamples samples = SamplesFromVolume(points, *volume);
+    points = std::move(samples.points);
+    normals = std::move(samples.normals);
+    areas = std::move(samples.areas_m2);
     *used = points.size();
-    if (!spacing_known) areas.clear();  // the reconstruction estimates them
   }
   PoissonParams params;
   params.depth = options.depth;

@@ -34,7 +34,7 @@ expect_error() {
 
 # The demo writes the scene, and its outputs feed `select`.
 if "$keepout" demo --out "$work/demo" >"$work/demo.log" 2>&1; then pass; else fail "demo: $(cat "$work/demo.log")"; fi
-for f in selection.png selected.ply selected_mesh.ply probe_points.csv probe_mesh.csv cloud.pcd camera.yaml lasso.json; do
+for f in selection.png selected.ply selected_mesh.ply selected_poisson.ply probe_points.csv probe_mesh.csv probe_poisson.csv cloud.pcd camera.yaml lasso.json; do
   [ -s "$work/demo/$f" ] && pass || fail "demo did not write $f"
 done
 grep -q "answers identical" "$work/demo.log" && pass || fail "demo: keepout and PNPOLY did not agree"
