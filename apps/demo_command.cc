@@ -149,8 +149,10 @@ int RunDemo(const DemoOptions& options) {
   for (const std::uint32_t i : result.indices) selected_points.push_back(cloud.points[i]);
   const PoissonSamples oriented = SamplesFromVolume(selected_points, *volume);
   PoissonStats poisson_stats;
+  PoissonParams poisson_params;
+  poisson_params.time_budget_s = 30;  // not the live path; a sanitizer build runs 10x slower
   const TriangleMesh poisson = ReconstructPoisson(
-      oriented.points, oriented.normals, oriented.areas_m2, PoissonParams{}, &poisson_stats);
+      oriented.points, oriented.normals, oriented.areas_m2, poisson_params, &poisson_stats);
   const MeshVolume poisson_volume(poisson);
   const auto t3 = std::chrono::steady_clock::now();
   auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };

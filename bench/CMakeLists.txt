@@ -37,6 +37,13 @@ if(PCL_FOUND)
   target_link_libraries(keepout-bench-surface PRIVATE keepout_surface keepout_proximity ${PCL_LIBRARIES})
   target_compile_definitions(keepout-bench-surface PRIVATE KEEPOUT_SHARED_DATA_DIR="${KEEPOUT_SHARED_DATA_DIR}")
   keepout_warnings(keepout-bench-surface)
+  # The reference test: keepout's Poisson against PCL's on the same points. Not in the sanitizer
+  # builds (PCL is not instrumented, and its threads are invisible to TSan).
+  if(KEEPOUT_SANITIZE STREQUAL "")
+    keepout_test(keepout_poisson_reference_test SOURCES test/poisson_reference_test.cc
+                 LIBS keepout_surface keepout_proximity ${PCL_LIBRARIES})
+    target_include_directories(keepout_poisson_reference_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  endif()
 else()
   message(STATUS "PCL not found: keepout-bench-surface is not built (scripts/install-deps.sh bench)")
 endif()
