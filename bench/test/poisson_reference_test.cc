@@ -2,18 +2,17 @@
 // the same oriented points. Built only where PCL is installed (scripts/install-deps.sh bench):
 // PCL stays out of the library and out of the default test build.
 
-#include <pcl/PolygonMesh.h>
-#include <pcl/conversions.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/surface/poisson.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <pcl/PolygonMesh.h>
+#include <pcl/conversions.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/surface/poisson.h>
 
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/proximity/mesh_index.h"
