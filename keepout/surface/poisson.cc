@@ -509,12 +509,25 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
     for (std::size_t i = 0; i < count; ++i) area_m2[i] = areas_m2[i];
   }
   constexpr int kMargin = 3;
-  std::vector<double> sorted_area = area_m2;
-  std::nth_element(sorted_area.begin(), sorted_area.begin() + count / 2, sorted_area.end());
-  const double spacing = std::sqrt(sorted_area[count / 2]);
+  // Repeated points have no neighbour at any distance (area 0): the spacing is the median of
+  // the others', and a repeated point gets a tenth of it.
+  std::vector<double> sorted_area;
+  for (const double a : area_m2) {
+    if (a > 0) sorted_area.push_back(a);
+  }
+  double spacing = 0;
+  if (!sorted_area.empty()) {
+    const std::size_t middle = sorted_area.size() / 2;
+    std::nth_element(sorted_area.begin(), sorted_area.begin() + static_cast<long>(middle),
+                     sorted_area.end());
+    spacing = std::sqrt(sorted_area[middle]);
+  }
+  if (!(spacing > 0)) spacing = (hi - lo).maxCoeff() / std::sqrt(static_cast<double>(count));
+  for (double& a : area_m2) a = std::max(a, 0.01 * spacing * spacing);
   const double cells_needed = (hi - lo).maxCoeff() / (0.5 * spacing) + 2 * kMargin;
-  const int depth =
-      std::min(params.depth, std::max(4, static_cast<int>(std::ceil(std::log2(cells_needed)))));
+  const int depth = cells_needed < std::ldexp(1.0, params.depth)
+                        ? std::max(4, static_cast<int>(std::ceil(std::log2(cells_needed))))
+                        : params.depth;
   st.depth = depth;
   const int longest = 1 << depth;
   const int levels = depth - 1;  // the coarsest has 4 cells along the longest side

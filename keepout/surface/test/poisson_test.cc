@@ -218,6 +218,27 @@ TEST(PoissonTest, AFlatPatchWithItsNormalsIsFine) {
   for (const auto& v : mesh.vertices) EXPECT_NEAR(v.z(), 0.08, 0.05e-3);
 }
 
+TEST(PoissonTest, RepeatedPointsAreHarmless) {
+  // Every sample ten times (its 8 nearest neighbours are its copies), a tenth of them 53 times:
+  // the same sphere.
+  const V centre(0, 0, 0.1);
+  const Samples once = SphereSamples(3000, centre, 0.02);
+  Samples repeated;
+  for (std::size_t i = 0; i < once.points.size(); ++i) {
+    const int copies = i % 10 == 0 ? 53 : 10;  // no point has a neighbour of its own
+    for (int c = 0; c < copies; ++c) {
+      repeated.points.push_back(once.points[i]);
+      repeated.normals.push_back(once.normals[i]);
+    }
+  }
+  const TriangleMesh mesh = ReconstructPoisson(repeated.points, repeated.normals, {}, Closed());
+  ASSERT_GT(mesh.triangles.size(), 1000u);
+  EXPECT_EQ(CountEdges(mesh).boundary, 0u);
+  for (const auto& v : mesh.vertices) {
+    ASSERT_NEAR((v.cast<double>() - centre).norm(), 0.02, 0.2e-3);
+  }
+}
+
 TEST(PoissonTest, BadInputIsRejectedByName) {
   const Samples sphere = SphereSamples(200, V(0, 0, 0.1), 0.01);
   auto expect_error = [](const Samples& s, const std::string& words,
