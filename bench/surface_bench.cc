@@ -24,13 +24,10 @@
 #include <string>
 #include <vector>
 
+#include "bench/pcl_poisson.h"
 #include <Eigen/Geometry>
-#include <pcl/PolygonMesh.h>
-#include <pcl/conversions.h>
-#include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/surface/organized_fast_mesh.h>
-#include <pcl/surface/poisson.h>
 
 #include "keepout/cloud/point_cloud.h"
 #include "keepout/cloud/triangle_mesh.h"
@@ -58,23 +55,8 @@ double MedianMs(int repeats, const std::function<void()>& run) {
   return ms[ms.size() / 2];
 }
 
-struct Samples {
-  std::vector<Eigen::Vector3f> points, normals;
-};
-
-Samples Cap(std::size_t n) {
-  const V centre(0, 0, 0.11);
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0)), z_min = std::cos(0.6);
-  Samples s;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double z = 1 - (1 - z_min) * (static_cast<double>(i) + 0.5) / static_cast<double>(n);
-    const double r = std::sqrt(1 - z * z), phi = golden * static_cast<double>(i);
-    const V dir(r * std::cos(phi), r * std::sin(phi), -z);
-    s.points.push_back((centre + 0.03 * dir).cast<float>());
-    s.normals.push_back(dir.cast<float>());
-  }
-  return s;
-}
+using bench::Cap;
+using bench::Samples;
 
 // Mean and 95th percentile of the vertices' distance to the truth, and the farthest vertex from
 // an input point, all in mm.
@@ -96,31 +78,6 @@ Quality Measure(const std::vector<Eigen::Vector3f>& vertices,
   std::sort(d.begin(), d.end());
   q.p95 = d[static_cast<std::size_t>(0.95 * static_cast<double>(d.size() - 1))];
   return q;
-}
-
-// PCL's Poisson at its defaults (depth 8), given the same oriented points.
-std::vector<Eigen::Vector3f> PclPoisson(const Samples& s, int depth) {
-  pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
-  for (std::size_t i = 0; i < s.points.size(); ++i) {
-    pcl::PointNormal p;
-    p.x = s.points[i].x();
-    p.y = s.points[i].y();
-    p.z = s.points[i].z();
-    p.normal_x = s.normals[i].x();
-    p.normal_y = s.normals[i].y();
-    p.normal_z = s.normals[i].z();
-    cloud->push_back(p);
-  }
-  pcl::Poisson<pcl::PointNormal> poisson;
-  poisson.setDepth(depth);
-  poisson.setInputCloud(cloud);
-  pcl::PolygonMesh mesh;
-  poisson.reconstruct(mesh);
-  pcl::PointCloud<pcl::PointXYZ> vertices;
-  pcl::fromPCLPointCloud2(mesh.cloud, vertices);
-  std::vector<Eigen::Vector3f> out;
-  for (const auto& p : vertices) out.emplace_back(p.x, p.y, p.z);
-  return out;
 }
 
 // The same trimming rule as ours, applied to PCL's vertices afterwards (for a fair comparison).
@@ -150,9 +107,11 @@ void Compare(const std::string& name, const Samples& s,
   const double ours_ms = MedianMs(
       repeats, [&] { ours = ReconstructPoisson(s.points, s.normals, {}, params, &stats); });
   std::vector<Eigen::Vector3f> pcl8;
-  const double pcl8_ms = MedianMs((repeats + 1) / 2, [&] { pcl8 = PclPoisson(s, 8); });
+  const double pcl8_ms =
+      MedianMs((repeats + 1) / 2, [&] { pcl8 = bench::PclPoisson(s, 8).vertices; });
   std::vector<Eigen::Vector3f> pcl5;
-  const double pcl5_ms = MedianMs((repeats + 1) / 2, [&] { pcl5 = PclPoisson(s, 5); });
+  const double pcl5_ms =
+      MedianMs((repeats + 1) / 2, [&] { pcl5 = bench::PclPoisson(s, 5).vertices; });
   std::printf(
       "%-14s %7zu pts | keepout depth %d %8.1f ms (grid %dx%dx%d, %d it) | PCL depth 8 "
       "%8.1f ms (%5.1fx) | PCL depth 5 %7.1f ms (%4.1fx)\n",

@@ -107,7 +107,6 @@ double Dot(const std::vector<double>& a, const std::vector<double>& b) {
 struct Level {
   Grid grid;
   double lap = 1;              // 2^l: the gradient energy of a coarser grid, in its own cell units
-  double scale = 1;            // finest-level positions / scale = this level's positions
   std::vector<double> degree;  // neighbours of each node (Neumann boundary: fewer at the faces)
   std::vector<std::size_t> corner;         // 8 per sample: the nodes of its trilinear weights
   std::vector<double> weight;              // 8 per sample: the weights
@@ -128,7 +127,6 @@ class Solver {
       Level level;
       level.grid = g;
       level.lap = std::ldexp(1.0, l);
-      level.scale = std::ldexp(1.0, l);
       const std::size_t n = g.size();
       level.degree.resize(n);
       for (int k = 0; k < g.nz; ++k) {
@@ -144,7 +142,8 @@ class Solver {
       level.corner.reserve(8 * q.size());
       level.weight.reserve(8 * q.size());
       for (std::size_t s = 0; s < q.size(); ++s) {
-        ForEachCorner(g, q[s] / level.scale, [&](std::size_t node, double w) {
+        // Positions scale as the cells, by lap = 2^l.
+        ForEachCorner(g, q[s] / level.lap, [&](std::size_t node, double w) {
           level.diag[node] += beta[s] * w * w;
           level.corner.push_back(node);
           level.weight.push_back(w);
