@@ -126,6 +126,86 @@ void AppendLe(std::string* out, const void* value, std::size_t bytes) {
   }
 }
 
+
+// Reads the header line by line from `pos`, skipping blank lines.
+std::string VtkLine(const std::string& bytes, std::size_t* pos) {
+  while (*pos < bytes.size()) {
+    const std::size_t end = std::min(bytes.find('\n', *pos), bytes.size());
+    std::string line = bytes.substr(*pos, end - *pos);
+    *pos = end + 1;
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    if (!line.empty()) return line;
+  }
+  throw InputError("ends early");
+}
+
+// Values of a legacy VTK data block: ASCII tokens, or big-endian binary of `type`.
+class VtkReader {
+ public:
+  VtkReader(const std::string& bytes, bool binary) : bytes_(bytes), binary_(binary) {}
+  std::size_t pos = 0;
+
+  double Next(const std::string& type) {
+    if (!binary_) {
+      while (pos < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos]))) ++pos;
+      const std::size_t start = pos;
+      while (pos < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[pos]))) ++pos;
+      if (start == pos) throw InputError("ends inside a data block");
+      const std::string token = bytes_.substr(start, pos - start);
+      char* end = nullptr;
+      const double v = std::strtod(token.c_str(), &end);
+      if (*end != '\0') throw InputError("'" + token + "' is not a number");
+      return v;
+    }
+    const std::size_t size = type == "double" || type == "vtktypeint64" || type == "long" ? 8 : 4;
+    if (pos + size > bytes_.size()) throw InputError("ends inside a binary block");
+    unsigned char b[8];
+    for (std::size_t i = 0; i < size; ++i) b[i] = static_cast<unsigned char>(bytes_[pos + size - 1 - i]);
+    pos += size;
+    if (type == "float") { float f; std::memcpy(&f, b, 4); return f; }
+    if (type == "double") { double d; std::memcpy(&d, b, 8); return d; }
+    if (size == 8) { std::int64_t i; std::memcpy(&i, b, 8); return static_cast<double>(i); }
+    std::int32_t i;
+    std::memcpy(&i, b, 4);
+    return i;
+  }
+  // After a binary block, the next header starts on a new line.
+  void EndBlock() {
+    if (binary_ && pos < bytes_.size() && bytes_[pos] == '\n') ++pos;
+  }
+
+ private:
+  const std::string& bytes_;
+  bool binary_;
+};
+
+std::size_t VtkCount(const std::string& token, const std::string& what) {
+  char* end = nullptr;
+  const long long n = std::strtoll(token.c_str(), &end, 10);
+  if (token.empty() || *end != '\0' || n < 0 || n > (1ll << 31)) {
+    throw InputError("bad " + what + " count '" + token + "'");
+  }
+  return static_cast<std::size_t>(n);
+}
+
+void AddFan(const std::vector<std::uint32_t>& cell, std::size_t vertex_count, TriangleMesh* mesh) {
+  for (const std::uint32_t v : cell) {
+    if (v >= vertex_count) {
+      throw InputError("a cell uses point " + std::to_string(v) + " of " +
+                       std::to_string(vertex_count));
+    }
+  }
+  for (std::size_t k = 2; k < cell.size(); ++k) mesh->triangles.push_back({cell[0], cell[k - 1], cell[k]});
+}
+
+void AddStrip(const std::vector<std::uint32_t>& cell, std::size_t vertex_count, TriangleMesh* mesh) {
+  for (std::size_t k = 2; k < cell.size(); ++k) {
+    std::vector<std::uint32_t> tri = k % 2 == 0 ? std::vector<std::uint32_t>{cell[k - 2], cell[k - 1], cell[k]}
+                                                : std::vector<std::uint32_t>{cell[k - 1], cell[k - 2], cell[k]};
+    AddFan(tri, vertex_count, mesh);
+  }
+}
+
 }  // namespace
 
 TriangleMesh ParseObj(const std::string& text, const std::string& source) {
@@ -216,12 +296,126 @@ TriangleMesh ParseStl(const std::string& bytes, const std::string& source) {
   }
 }
 
+
+TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source) {
+  try {
+    std::size_t pos = 0;
+    if (VtkLine(bytes, &pos).rfind("# vtk DataFile", 0) != 0) {
+      throw InputError("not a legacy VTK file (no '# vtk DataFile' line)");
+    }
+    VtkLine(bytes, &pos);  // title
+    const std::string encoding = Lower(VtkLine(bytes, &pos));
+    if (encoding != "ascii" && encoding != "binary") {
+      throw InputError("expected ASCII or BINARY, got '" + encoding + "'");
+    }
+    const std::string dataset = VtkLine(bytes, &pos);
+    if (dataset != "DATASET POLYDATA") {
+      throw InputError("only DATASET POLYDATA is a surface mesh, got '" + dataset + "'");
+    }
+    VtkReader reader(bytes, encoding == "binary");
+    reader.pos = pos;
+    TriangleMesh mesh;
+    bool have_points = false;
+    while (true) {
+      std::size_t line_pos = reader.pos;
+      while (line_pos < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[line_pos]))) ++line_pos;
+      if (line_pos >= bytes.size()) break;
+      std::size_t p = line_pos;
+      std::istringstream header(VtkLine(bytes, &p));
+      reader.pos = p;
+      std::string keyword, a, b;
+      header >> keyword >> a >> b;
+      if (keyword == "METADATA") {  // information keys, up to a blank line
+        const std::size_t blank = bytes.find("\n\n", p - 1);
+        reader.pos = blank == std::string::npos ? bytes.size() : blank + 2;
+        continue;
+      }
+      if (keyword == "POINT_DATA" || keyword == "CELL_DATA" || keyword == "FIELD") {
+        break;  // attributes: not geometry
+      }
+      if (keyword == "POINTS") {
+        const std::size_t n = VtkCount(a, "POINTS");
+        if (b != "float" && b != "double") throw InputError("POINTS of type '" + b + "'");
+        mesh.vertices.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          for (int k = 0; k < 3; ++k) {
+            const double v = reader.Next(b);
+            if (!std::isfinite(v)) throw InputError("point " + std::to_string(i) + " is not finite");
+            mesh.vertices[i][k] = static_cast<float>(v);
+          }
+        }
+        reader.EndBlock();
+        have_points = true;
+      } else if (keyword == "POLYGONS" || keyword == "TRIANGLE_STRIPS" || keyword == "LINES" ||
+                 keyword == "VERTICES") {
+        if (!have_points) throw InputError(keyword + " before POINTS");
+        const std::size_t cells = VtkCount(a, keyword);
+        const std::size_t size = VtkCount(b, keyword + " size");
+        const bool keep = keyword == "POLYGONS" || keyword == "TRIANGLE_STRIPS";
+        // VTK 5.1 writes OFFSETS and CONNECTIVITY arrays; older files a count before each cell.
+        std::size_t peek = reader.pos;
+        while (peek < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[peek]))) ++peek;
+        if (bytes.compare(peek, 7, "OFFSETS") == 0) {
+          std::size_t q = peek;
+          std::istringstream offsets_header(VtkLine(bytes, &q));
+          std::string word, type;
+          offsets_header >> word >> type;
+          reader.pos = q;
+          std::vector<std::size_t> offsets(cells);
+          for (auto& o : offsets) o = static_cast<std::size_t>(reader.Next(type));
+          reader.EndBlock();
+          std::istringstream connectivity_header(VtkLine(bytes, &reader.pos));
+          connectivity_header >> word >> type;
+          if (word != "CONNECTIVITY") throw InputError("OFFSETS without CONNECTIVITY");
+          const std::size_t total = size;
+          std::vector<std::uint32_t> ids(total);
+          for (auto& id : ids) id = static_cast<std::uint32_t>(reader.Next(type));
+          reader.EndBlock();
+          for (std::size_t c = 0; c + 1 < cells; ++c) {
+            if (offsets[c] > offsets[c + 1] || offsets[c + 1] > total) throw InputError("bad OFFSETS");
+            const std::vector<std::uint32_t> cell(ids.begin() + static_cast<long>(offsets[c]),
+                                                  ids.begin() + static_cast<long>(offsets[c + 1]));
+            if (keyword == "POLYGONS") AddFan(cell, mesh.vertices.size(), &mesh);
+            if (keyword == "TRIANGLE_STRIPS") AddStrip(cell, mesh.vertices.size(), &mesh);
+          }
+          continue;
+        }
+        std::size_t read = 0;
+        std::vector<std::uint32_t> cell;
+        for (std::size_t c = 0; c < cells; ++c) {
+          const double count = reader.Next("int");
+          if (count < 0 || read + 1 + static_cast<std::size_t>(count) > size) {
+            throw InputError(keyword + " cell " + std::to_string(c) + " overruns the block");
+          }
+          cell.resize(static_cast<std::size_t>(count));
+          for (auto& v : cell) {
+            const double id = reader.Next("int");
+            if (id < 0) throw InputError(keyword + " cell " + std::to_string(c) + " has a negative index");
+            v = static_cast<std::uint32_t>(id);
+          }
+          read += 1 + cell.size();
+          if (keep && keyword == "POLYGONS") AddFan(cell, mesh.vertices.size(), &mesh);
+          if (keep && keyword == "TRIANGLE_STRIPS") AddStrip(cell, mesh.vertices.size(), &mesh);
+        }
+        reader.EndBlock();
+      } else {
+        throw InputError("unexpected section '" + keyword + "'");
+      }
+    }
+    if (!have_points) throw InputError("no POINTS");
+    return mesh;
+  } catch (const InputError& e) {
+    throw InputError(source + ": " + e.what());
+  }
+}
+
 TriangleMesh ReadMesh(const std::filesystem::path& path) {
   const std::string ext = Lower(path.extension().string());
   if (ext == ".ply") return ReadPlyMesh(path);
   if (ext == ".obj") return ParseObj(cloud_io::ReadWholeFile(path.string()), path.string());
   if (ext == ".stl") return ParseStl(cloud_io::ReadWholeFile(path.string()), path.string());
-  throw InputError(path.string() + ": expected a .ply, .obj or .stl mesh");
+  if (ext == ".vtk") return ParseLegacyVtk(cloud_io::ReadWholeFile(path.string()), path.string());
+  throw InputError(path.string() + ": expected a .ply, .obj, .stl or .vtk mesh");
 }
 
 std::string FormatPlyMesh(const TriangleMesh& mesh) {

@@ -37,6 +37,7 @@ TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& source = 
 TriangleMesh ReadMesh(const std::filesystem::path& path);
 TriangleMesh ParseObj(const std::string& text, const std::string& source = "OBJ");
 TriangleMesh ParseStl(const std::string& bytes, const std::string& source = "STL");
+TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source = "VTK");
 
 /// Writes a mesh by its extension (.ply binary little-endian with normals if any, .obj, .stl
 /// binary), atomically. @throws InputError for another extension.

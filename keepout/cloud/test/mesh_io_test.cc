@@ -126,3 +126,111 @@ TEST(MeshIoTest, ReadsTheAtarKidneyMeshes) {
 
 }  // namespace
 }  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// A unit cube as legacy VTK: 8 points, 6 quads (split into 12 triangles), with point data after
+// the geometry that the reader must skip.
+std::string CubeVtk(bool binary) {
+  const float points[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                              {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                           {2, 3, 7, 6}, {1, 2, 6, 5}, {0, 4, 7, 3}};
+  std::string out = "# vtk DataFile Version 3.0\ncube\n";
+  out += binary ? "BINARY\n" : "ASCII\n";
+  out += "DATASET POLYDATA\nPOINTS 8 float\n";
+  auto big_endian = [&out](const void* value) {
+    const auto* b = static_cast<const unsigned char*>(value);
+    for (int i = 3; i >= 0; --i) out.push_back(static_cast<char>(b[i]));
+  };
+  for (const auto& p : points) {
+    for (const float v : p) {
+      if (binary) {
+        big_endian(&v);
+      } else {
+        out += std::to_string(v) + " ";
+      }
+    }
+  }
+  out += "\nPOLYGONS 6 30\n";
+  for (const auto& q : quads) {
+    const int cell[5] = {4, q[0], q[1], q[2], q[3]};
+    for (const int v : cell) {
+      if (binary) {
+        big_endian(&v);
+      } else {
+        out += std::to_string(v) + " ";
+      }
+    }
+  }
+  out += "\nPOINT_DATA 8\nSCALARS s float 1\nLOOKUP_TABLE default\n0 1 2 3 4 5 6 7\n";
+  return out;
+}
+
+// The enclosed volume by the divergence theorem: 1 for the unit cube with outward winding.
+double EnclosedVolume(const TriangleMesh& mesh) {
+  double volume = 0;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(),
+                          b = mesh.vertices[t[1]].cast<double>(),
+                          c = mesh.vertices[t[2]].cast<double>();
+    volume += a.dot(b.cross(c)) / 6;
+  }
+  return volume;
+}
+
+TEST(MeshIoTest, ReadsLegacyVtkAsciiAndBinary) {
+  for (const bool binary : {false, true}) {
+    const TriangleMesh mesh = ParseLegacyVtk(CubeVtk(binary), "cube.vtk");
+    EXPECT_EQ(mesh.vertices.size(), 8u);
+    ASSERT_EQ(mesh.triangles.size(), 12u) << "binary " << binary;
+    EXPECT_NEAR(EnclosedVolume(mesh), 1.0, 1e-6) << "binary " << binary;
+    EXPECT_EQ(mesh.vertices[6], Eigen::Vector3f(1, 1, 1));
+  }
+}
+
+TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
+  auto message = [](const std::string& text) {
+    try {
+      ParseLegacyVtk(text, "x.vtk");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string cube = CubeVtk(false);
+  EXPECT_NE(message("hello\n").find("not a legacy VTK"), std::string::npos);
+  std::string grid = cube;
+  grid.replace(grid.find("POLYDATA"), 8, "STRUCTURED_GRID");
+  EXPECT_NE(message(grid).find("only DATASET POLYDATA"), std::string::npos);
+  std::string out_of_range = cube;
+  out_of_range.replace(out_of_range.find("4 0 3 2 1"), 9, "4 0 3 2 9");
+  EXPECT_NE(message(out_of_range).find("uses point 9 of 8"), std::string::npos);
+  EXPECT_NE(message(cube.substr(0, cube.find("POLYGONS") + 20)).find("x.vtk: "),
+            std::string::npos);
+  const std::string binary = CubeVtk(true);
+  EXPECT_NE(message(binary.substr(0, 90)).find("ends inside"), std::string::npos);
+}
+
+// SciKit-Surgery's kidney and tumours: binary legacy VTK, surfaces in millimetres.
+TEST(MeshIoTest, ReadsTheSciKitSurgeryKidney) {
+  const std::filesystem::path dir =
+      std::filesystem::path(KEEPOUT_SHARED_DATA_DIR) / "anatomy-sksurgeryvtk" / "Kidney";
+  if (!std::filesystem::exists(dir / "kidney.vtk")) GTEST_SKIP() << "shared data absent: " << dir;
+  const TriangleMesh kidney = ReadMesh(dir / "kidney.vtk");
+  EXPECT_EQ(kidney.vertices.size(), 8905u);
+  EXPECT_EQ(kidney.triangles.size(), 17794u);
+  const TriangleMesh tumours = ReadMesh(dir / "tumors.vtk");
+  EXPECT_EQ(tumours.vertices.size(), 4943u);
+  EXPECT_EQ(tumours.triangles.size(), 10000u);
+  Eigen::AlignedBox3f box;
+  for (const auto& v : kidney.vertices) box.extend(v);
+  std::printf("kidney.vtk %.1f x %.1f x %.1f (mm), enclosed %.0f mm^3\n", box.sizes().x(),
+              box.sizes().y(), box.sizes().z(), std::abs(EnclosedVolume(kidney)));
+  EXPECT_GT(box.sizes().maxCoeff(), 50.0f);  // a human kidney, 10-13 cm long, in mm
+  EXPECT_LT(box.sizes().maxCoeff(), 200.0f);
+}
+
+}  // namespace
+}  // namespace keepout
