@@ -1,0 +1,91 @@
+#include "keepout/sim/site_map.h"
+
+#include <cmath>
+#include <limits>
+
+#include "keepout/common/error.h"
+#include "keepout/render/triangle_raster.h"
+
+namespace keepout {
+namespace {
+
+void DrawMesh(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObject object,
+              double cell_m, double half_extent_m, TriangleRaster* raster) {
+  std::vector<Eigen::Vector2d> pixel(mesh.vertices.size());
+  std::vector<double> height(mesh.vertices.size());
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3d p = mesh.vertices[i].cast<double>();
+    const Eigen::Vector2d uv = scene.ToPlane(p);
+    pixel[i] = {(uv.x() + half_extent_m) / cell_m - 0.5, (uv.y() + half_extent_m) / cell_m - 0.5};
+    height[i] = scene.normal_C.dot(p - scene.site_C);
+  }
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    raster->Draw(pixel[tri[0]], pixel[tri[1]], pixel[tri[2]], height[tri[0]], height[tri[1]],
+                 height[tri[2]], static_cast<std::int32_t>(t), static_cast<std::uint8_t>(object));
+  }
+}
+
+}  // namespace
+
+SceneObject SiteMap::At(const Eigen::Vector2d& uv) const {
+  const double half = 0.5 * size * cell_m;
+  const double x = std::floor((uv.x() + half) / cell_m), y = std::floor((uv.y() + half) / cell_m);
+  if (!(x >= 0 && y >= 0 && x < size && y < size)) return SceneObject::kNone;
+  return static_cast<SceneObject>(
+      object[static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
+             static_cast<std::size_t>(x)]);
+}
+
+SiteMap MapSite(const NephrectomyScene& scene, double cell_m, double half_extent_m) {
+  if (!(cell_m > 0) || !(half_extent_m > 10 * cell_m)) {
+    throw InputError("a site map needs cell_m > 0 and half_extent_m > 10 cells");
+  }
+  SiteMap map;
+  map.cell_m = cell_m;
+  map.size = static_cast<int>(std::ceil(2 * half_extent_m / cell_m));
+  const double half = 0.5 * map.size * cell_m;
+  TriangleRaster raster(map.size, map.size);
+  DrawMesh(scene, scene.kidney, SceneObject::kKidney, cell_m, half, &raster);
+  DrawMesh(scene, scene.tumour, SceneObject::kTumour, cell_m, half, &raster);
+  for (const TriangleMesh& artery : scene.arteries) {
+    DrawMesh(scene, artery, SceneObject::kArtery, cell_m, half, &raster);
+  }
+  map.object = raster.object();
+  Eigen::Vector2d sum(0, 0);
+  std::size_t count = 0;
+  for (int y = 0; y < map.size; ++y) {
+    for (int x = 0; x < map.size; ++x) {
+      if (map.object[static_cast<std::size_t>(y * map.size + x)] !=
+          static_cast<std::uint8_t>(SceneObject::kTumour)) {
+        continue;
+      }
+      sum += Eigen::Vector2d((x + 0.5) * cell_m - half, (y + 0.5) * cell_m - half);
+      ++count;
+    }
+  }
+  if (count == 0) throw InputError("the tumour is not visible from above its site");
+  map.tumour_area_m2 = static_cast<double>(count) * cell_m * cell_m;
+  map.tumour_centre = sum / static_cast<double>(count);
+  if (map.At(map.tumour_centre) != SceneObject::kTumour) {
+    throw InputError("the tumour's footprint does not contain its centroid (not star-shaped)");
+  }
+  const double step = 0.25 * cell_m;
+  for (int k = 0; k < SiteMap::kBins; ++k) {
+    const Eigen::Vector2d dir = SiteMap::Direction(k);
+    double r = 0;
+    while (map.At(map.tumour_centre + (r + step) * dir) == SceneObject::kTumour) r += step;
+    map.tumour_radius[static_cast<std::size_t>(k)] = r;
+    double gap = std::numeric_limits<double>::infinity();
+    for (double s = r + step; s < r + 0.015; s += step) {
+      if (map.At(map.tumour_centre + s * dir) == SceneObject::kArtery) {
+        gap = s - r;
+        break;
+      }
+    }
+    map.passage[static_cast<std::size_t>(k)] = gap;
+  }
+  return map;
+}
+
+}  // namespace keepout

@@ -1,0 +1,42 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "keepout/sim/nephrectomy_scene.h"
+
+namespace keepout {
+
+enum class SceneObject : std::uint8_t { kNone = 0, kKidney = 1, kTumour = 2, kArtery = 3 };
+
+/// The task site seen straight down its normal (an orthographic map in the plane of
+/// NephrectomyScene::ToPlane): which object is on top in each cell, the tumour's footprint and
+/// area (A_t of thesis eq. 4.1), and, around it, the passages left to the arteries.
+struct SiteMap {
+  static constexpr int kBins = 360;  ///< one-degree directions around the tumour's centre
+
+  double cell_m = 0;
+  int size = 0;                      ///< cells a side; the map is centred on the site
+  std::vector<std::uint8_t> object;  ///< SceneObject of the top-most surface, row-major
+  double tumour_area_m2 = 0;
+  Eigen::Vector2d tumour_centre{0, 0};  ///< footprint centroid, plane coordinates
+  /// From the centre along direction k degrees (u towards v): how far the footprint reaches, and
+  /// the width of free kidney from its edge to the first artery (+inf: none within 15 mm).
+  std::array<double, kBins> tumour_radius{};
+  std::array<double, kBins> passage{};
+
+  SceneObject At(const Eigen::Vector2d& uv) const;
+  static Eigen::Vector2d Direction(double bin) {
+    const double a = bin * 3.14159265358979323846 / 180.0;
+    return {std::cos(a), std::sin(a)};
+  }
+};
+
+/// Rasterizes every triangle of the scene onto the plane, keeping the highest along the normal.
+/// @throws InputError if the tumour covers no cell, or its centre does not lie on it.
+SiteMap MapSite(const NephrectomyScene& scene, double cell_m = 5e-5, double half_extent_m = 0.03);
+
+}  // namespace keepout

@@ -1,0 +1,40 @@
+#pragma once
+
+#include <utility>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "keepout/camera/camera_model.h"
+#include "keepout/camera/stereo_rig.h"
+#include "keepout/cloud/point_cloud.h"
+#include "keepout/sim/nephrectomy_scene.h"
+
+namespace keepout {
+
+/// One eye of the virtual stereo endoscope.
+struct EndoscopeImage {
+  PointCloud cloud;  ///< organised, the camera's size, in its frame; exact, NaN where no surface
+  cv::Mat colour;    ///< CV_8UC3 BGR: textured tissue lit from the endoscope
+  cv::Mat object;    ///< CV_8U, the SceneObject seen at each pixel
+};
+
+/// Renders the scene through a camera without distortion placed at p_cam = R p_C + T (identity:
+/// the left camera). Each pixel centre's depth is exact for the meshes (1/z is interpolated across
+/// each triangle, which is exact for a plane seen by a pinhole camera). The texture is a fixed
+/// function of the surface point, so both eyes see the same tissue and stereo can match it.
+/// @throws InputError for a camera with distortion, or an invalid camera.
+EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel& camera,
+                               const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity(),
+                               const Eigen::Vector3d& T = Eigen::Vector3d::Zero());
+
+/// Both eyes of a rig (the right one at x_R = R x_L + T).
+std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyScene& scene,
+                                                              const StereoRig& rig);
+
+/// The built-in endoscope: 640x480 (the dVRK console's SD view), f = 700 px, 5 mm baseline,
+/// already rectified.
+StereoRig DefaultEndoscopeRig(double focal_px = 700.0, double baseline_m = 0.005, int width = 640,
+                              int height = 480);
+
+}  // namespace keepout
