@@ -40,8 +40,9 @@ class PassivityController {
   }
 
   /// @param f_C the wall force this tick.
-  /// @param port_C the position of the master's port this tick, in the same frame (metres; any
-  ///        fixed positive scale of it gives the same answer). The energy is summed from its
+  /// @param port_C the position of the master's port this tick, in the same frame and in the
+  ///        tool's units (metres of tool motion: a teleoperated master's position times the
+  ///        motion scale), because the energy is bounded by what the spring stores. The energy is summed from its
   ///        displacements, so the observer is exact for a force held over each tick.
   /// @param stored_J what the virtual spring stores now, ½·kp·penetration² (times the ramp).
   /// @param charged_J energy put into the spring this tick without motion, by a force that

@@ -16,9 +16,10 @@ namespace keepout {
 struct ToolSample {
   double stamp_s = 0;          ///< 0: no pose yet
   double x = 0, y = 0, z = 0;  ///< p_CT, metres
-  /// The master's own position, rotated into the camera frame (any fixed scale), if the stream
-  /// has it: the passivity observer sums the energy at the master's port from its
-  /// displacements. A teleoperated tool's pose arrives late and at 100 Hz, and an observer fed
+  /// The master's own position, rotated into the camera frame and multiplied by the
+  /// teleoperation's motion scale (so that it moves as far as the tool does), if the stream has
+  /// it: the passivity observer sums the energy at the master's port from its displacements and
+  /// compares it with what the wall's spring stores, so the port must be in the tool's units. A teleoperated tool's pose arrives late and at 100 Hz, and an observer fed
   /// with it sees a delayed wall as a perfect one. Without it, the tool position stands in.
   bool has_master = false;
   double mx = 0, my = 0, mz = 0;

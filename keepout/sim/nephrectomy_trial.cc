@@ -1,0 +1,378 @@
+#include "keepout/sim/nephrectomy_trial.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "keepout/common/error.h"
+#include "keepout/constraint/point_set_volume.h"
+#include "keepout/pointer/lasso_pointer.h"
+#include "keepout/selection/select_points.h"
+#include "keepout/sim/scripted_master.h"
+#include "keepout/sim/trial_metrics.h"
+
+namespace keepout {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// An Ornstein-Uhlenbeck process: mean 0, standard deviation sigma, correlation time tau.
+class Drift {
+ public:
+  Drift(double sigma, double tau) : sigma_(sigma), tau_(tau) {}
+  double Step(double dt, std::mt19937_64* rng) {
+    const double decay = std::exp(-dt / tau_);
+    value_ = decay * value_ + sigma_ * std::sqrt(1 - decay * decay) * normal_(*rng);
+    return value_;
+  }
+  double value() const { return value_; }
+  void set(double v) { value_ = v; }
+
+ private:
+  double sigma_, tau_, value_ = 0;
+  std::normal_distribution<double> normal_;
+};
+
+// Physiological tremor on one axis: three sines between 8 and 12 Hz, RMS `amplitude`.
+class Tremor {
+ public:
+  Tremor(double amplitude, std::mt19937_64* rng) {
+    std::uniform_real_distribution<double> hz(8.0, 12.0), phase(0, 2 * kPi);
+    for (int k = 0; k < 3; ++k) {
+      omega_[k] = 2 * kPi * hz(*rng);
+      phase_[k] = phase(*rng);
+    }
+    amplitude_ = amplitude * std::sqrt(2.0 / 3.0);
+  }
+  double At(double t) const {
+    double sum = 0;
+    for (int k = 0; k < 3; ++k) sum += std::sin(omega_[k] * t + phase_[k]);
+    return amplitude_ * sum;
+  }
+
+ private:
+  double omega_[3], phase_[3], amplitude_;
+};
+
+// Bin k of a 360-bin circular profile at angle theta (radians), linearly interpolated.
+double Profile(const std::array<double, SiteMap::kBins>& bins, double theta) {
+  double deg = theta * 180.0 / kPi;
+  deg = deg - 360.0 * std::floor(deg / 360.0);
+  const auto k0 = static_cast<std::size_t>(deg) % SiteMap::kBins;
+  const std::size_t k1 = (k0 + 1) % SiteMap::kBins;
+  const double w = deg - std::floor(deg);
+  return (1 - w) * bins[k0] + w * bins[k1];
+}
+
+// The surgeon's planned margin in each direction: `margin`, or half the passage where the
+// passage is narrower than twice that, anticipated (a minimum over ±10°) and smoothed (±5°).
+std::array<double, SiteMap::kBins> PlannedMargin(const SiteMap& map, double margin) {
+  std::array<double, SiteMap::kBins> wanted{}, low{}, smooth{};
+  for (int k = 0; k < SiteMap::kBins; ++k) {
+    wanted[static_cast<std::size_t>(k)] =
+        std::min(margin, 0.5 * map.passage[static_cast<std::size_t>(k)]);
+  }
+  auto at = [](const std::array<double, SiteMap::kBins>& a, int k) {
+    return a[static_cast<std::size_t>(((k % SiteMap::kBins) + SiteMap::kBins) % SiteMap::kBins)];
+  };
+  for (int k = 0; k < SiteMap::kBins; ++k) {
+    double m = kInf;
+    for (int j = -10; j <= 10; ++j) m = std::min(m, at(wanted, k + j));
+    low[static_cast<std::size_t>(k)] = m;
+  }
+  for (int k = 0; k < SiteMap::kBins; ++k) {
+    double sum = 0;
+    for (int j = -5; j <= 5; ++j) sum += at(low, k + j);
+    smooth[static_cast<std::size_t>(k)] = sum / 11;
+  }
+  return smooth;
+}
+
+// The outline of the arteries the surgeon means to draw (left image pixels): the artery pixels
+// grown by `margin_px`, their outer contour (the largest, if they fall apart), pushed in and out
+// by a smooth error of up to `error_px`.
+std::vector<Eigen::Vector2d> IntendedOutline(const cv::Mat& object, double margin_px,
+                                             double error_px, std::mt19937_64* rng) {
+  cv::Mat mask = object == static_cast<int>(SceneObject::kArtery);
+  const int grow = std::max(0, static_cast<int>(std::lround(margin_px)));
+  if (grow > 0) {
+    cv::dilate(mask, mask,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
+  }
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (contours.empty()) throw InputError("no artery is in view: there is no safety area to draw");
+  const auto& largest = *std::max_element(
+      contours.begin(), contours.end(),
+      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
+  std::vector<cv::Point> simple;
+  cv::approxPolyDP(largest, simple, 1.0, true);
+  const std::size_t n = simple.size();
+  if (n < 3) throw InputError("the arteries' outline is degenerate");
+  // A smooth error along the outline's normal: a few harmonics of its length.
+  std::uniform_real_distribution<double> phase(0, 2 * kPi);
+  const double p1 = phase(*rng), p2 = phase(*rng), p3 = phase(*rng);
+  std::vector<Eigen::Vector2d> outline;
+  outline.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d prev(simple[(i + n - 1) % n].x, simple[(i + n - 1) % n].y);
+    const Eigen::Vector2d here(simple[i].x, simple[i].y);
+    const Eigen::Vector2d next(simple[(i + 1) % n].x, simple[(i + 1) % n].y);
+    Eigen::Vector2d tangent = next - prev;
+    if (tangent.norm() < 1e-9) tangent = {1, 0};
+    const Eigen::Vector2d normal(tangent.y(), -tangent.x());
+    const double s = 2 * kPi * static_cast<double>(i) / static_cast<double>(n);
+    const double e = error_px * (0.6 * std::sin(3 * s + p1) + 0.3 * std::sin(7 * s + p2) +
+                                 0.1 * std::sin(13 * s + p3));
+    outline.push_back(here + e * normal.normalized());
+  }
+  return outline;
+}
+
+std::uint64_t TrialSeed(const Participant& p, int repetition, Modality modality) {
+  std::seed_seq seq{p.seed, static_cast<std::uint32_t>(p.id), static_cast<std::uint32_t>(repetition),
+                    static_cast<std::uint32_t>(modality)};
+  std::uint32_t out[2];
+  seq.generate(out, out + 2);
+  return (static_cast<std::uint64_t>(out[0]) << 32) | out[1];
+}
+
+}  // namespace
+
+const char* ModalityName(Modality modality) {
+  return modality == Modality::kConstrained ? "constrained" : "unconstrained";
+}
+
+void TrialConfig::Validate() const {
+  auto positive = [](double v, const char* name) {
+    if (!(v > 0) || !std::isfinite(v)) {
+      throw InputError(std::string(name) + " = " + std::to_string(v) + " must be > 0");
+    }
+  };
+  positive(time_limit_s, "time_limit_s");
+  positive(tick_s, "tick_s");
+  positive(tool_radius_m, "tool_radius_m");
+  positive(jaw_length_m, "jaw_length_m");
+  positive(contact_tolerance_m, "contact_tolerance_m");
+  positive(trajectory_period_s, "trajectory_period_s");
+  if (!(collision_debounce_s >= 0)) throw InputError("collision_debounce_s must be >= 0");
+  haptics.Validate();
+  surgeon.Validate();
+}
+
+NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig)
+    : scene_(std::move(scene)), rig_(rig) {
+  scene_.Validate();
+  rig_.Validate();
+  map_ = MapSite(scene_);
+  auto [left, right] = RenderEndoscopePair(scene_, rig_);
+  left_ = std::move(left);
+  right_ = std::move(right);
+  kidney_ = std::make_unique<MeshVolume>(scene_.kidney, Eigen::Vector3d::Zero(),
+                                         MeshVolume::Orientation::kWinding);
+  for (const TriangleMesh& artery : scene_.arteries) {
+    arteries_.push_back(std::make_unique<MeshVolume>(artery, Eigen::Vector3d::Zero(),
+                                                     MeshVolume::Orientation::kWinding));
+  }
+}
+
+double NephrectomyTask::KidneyDistance(const Eigen::Vector3d& p_C) const {
+  return kidney_->Query(p_C).d_m;
+}
+
+double NephrectomyTask::ArteryClearance(const Eigen::Vector3d& tip_C,
+                                        const TrialConfig& config) const {
+  // The jaws: a segment from the tip back along the line of sight, sampled every 0.3 mm.
+  const Eigen::Vector3d back = -tip_C.normalized();
+  const int samples = 1 + static_cast<int>(std::ceil(config.jaw_length_m / 0.0003));
+  double nearest = kInf;
+  for (const auto& artery : arteries_) {
+    const double at_tip = artery->Query(tip_C).d_m;
+    nearest = std::min(nearest, at_tip);
+    if (at_tip > config.jaw_length_m + 0.001) continue;  // the whole jaw is clear of this one
+    for (int k = 1; k < samples; ++k) {
+      const double s = config.jaw_length_m * k / (samples - 1);
+      nearest = std::min(nearest, artery->Query(tip_C + s * back).d_m);
+    }
+  }
+  return nearest - config.tool_radius_m;
+}
+
+TrialResult NephrectomyTask::Run(Modality modality, const Participant& participant,
+                                 int repetition, const TrialConfig& config,
+                                 TrialRecording* recording) const {
+  config.Validate();
+  const SurgeonModel& body = config.surgeon;
+  const double skill = std::clamp(participant.skill, 0.0, 1.0);
+  std::mt19937_64 rng(TrialSeed(participant, repetition, modality));
+  TrialResult result;
+  result.modality = modality;
+  result.participant = participant.id;
+  result.repetition = repetition;
+  TrialRecording local;
+  TrialRecording& rec = recording ? *recording : local;
+  rec = {};
+
+  // 1. Constrained: the surgeon draws the safety area around the arteries with the master.
+  std::unique_ptr<PointSetVolume> volume;
+  if (modality == Modality::kConstrained) {
+    PointerConfig pointer_config;
+    pointer_config.workspace = MasterWorkspace::RightMtm();
+    pointer_config.image_width = rig_.left.width;
+    pointer_config.image_height = rig_.left.height;
+    std::string last_reason;
+    for (int attempt = 0; attempt < 3 && !rec.lasso; ++attempt) {
+      const std::vector<Eigen::Vector2d> outline = IntendedOutline(
+          left_.object, BySkill(body.outline_margin_novice_px, body.outline_margin_expert_px, skill),
+          BySkill(body.outline_error_novice_px, body.outline_error_expert_px, skill), &rng);
+      MasterScript script;
+      script.seed = static_cast<std::uint32_t>(rng());
+      script.tremor_amplitude_m = BySkill(0.00015, 0.00005, skill);
+      ScriptSummary summary;
+      const std::vector<MasterSample> samples =
+          TraceOutlineWithMaster(outline, pointer_config, script, &summary);
+      LassoPointer pointer(pointer_config);
+      for (const MasterSample& sample : samples) {
+        const PointerUpdate update = pointer.Update(sample);
+        if (update.event == PointerEvent::kLassoClosed) rec.lasso = update.lasso;
+        if (update.event == PointerEvent::kLassoRejected) last_reason = update.reason;
+      }
+      result.drawing_time_s += summary.duration_s;
+    }
+    if (!rec.lasso) throw InputError("the simulated surgeon could not draw the area: " + last_reason);
+    rec.selected = SelectPoints(left_.cloud, rig_.left, *rec.lasso).indices;
+    volume = PointSetVolume::FromOrganisedSelection(left_.cloud, rec.selected);
+    result.volume_points = volume->size();
+  }
+
+  // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,
+  //    counter-clockwise from near the top.
+  const double margin = BySkill(body.margin_novice_m, body.margin_expert_m, skill);
+  const std::array<double, SiteMap::kBins> planned = PlannedMargin(map_, margin);
+  const double speed = BySkill(body.speed_novice_m_per_s, body.speed_expert_m_per_s, skill);
+  const double reaction = BySkill(body.reaction_novice_s, body.reaction_expert_s, skill);
+  const double pause = BySkill(body.pause_novice_s, body.pause_expert_s, skill);
+  Drift across(BySkill(body.drift_novice_m, body.drift_expert_m, skill), body.drift_time_s);
+  Drift depth(body.depth_drift_m, body.drift_time_s);
+  Drift pace(body.speed_variation, 2.0);
+  const double tremor_rms = BySkill(body.tremor_novice_m, body.tremor_expert_m, skill);
+  const Tremor tremor_x(tremor_rms, &rng), tremor_y(tremor_rms, &rng), tremor_z(tremor_rms, &rng);
+  double theta = kPi / 2 + std::uniform_real_distribution<double>(-0.5, 0.5)(rng);
+
+  const Eigen::Vector2d o = map_.tumour_centre;
+  const double tumour_edge_floor = 0.2 * margin;  // never aims closer to the tumour than this
+  auto intended = [&](double angle, double offset) {
+    const double r = Profile(map_.tumour_radius, angle) +
+                     std::max(Profile(planned, angle) + offset, tumour_edge_floor);
+    const Eigen::Vector2d uv = o + r * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+    const SurfaceQuery s = kidney_->Query(scene_.FromPlane(uv, 0.005));
+    const double surface = scene_.normal_C.dot(s.c_C - scene_.site_C);
+    return scene_.FromPlane(uv, surface - body.press_depth_m);
+  };
+
+  HandOnMaster hand(body, intended(theta, 0));
+  Eigen::Vector3d aim_prev = hand.tool_C();
+
+  HapticController controller(config.haptics);
+  CutTracker cut(o, map_.tumour_area_m2);
+  CollisionCounter collisions(config.collision_debounce_s);
+  const double dt = config.tick_s;
+  double next_sample = 0, paused_until = -1, react_at = -1, ready_at = 0;
+  bool react_pauses = false;
+  double best_clearance = kInf;
+  bool was_cutting = false;
+  double t = 0;
+  for (; t < config.time_limit_s; t += dt) {
+    // The hand: where the surgeon means the tool to be, plus drift and tremor.
+    const double offset = across.Step(dt, &rng);
+    const double lift = depth.Step(dt, &rng);
+    const double pace_now = pace.Step(dt, &rng);
+    const Eigen::Vector3d aim = intended(theta, offset) + lift * scene_.normal_C +
+                                Eigen::Vector3d(tremor_x.At(t), tremor_y.At(t), tremor_z.At(t));
+    const Eigen::Vector3d aim_velocity = t > 0 ? Eigen::Vector3d((aim - aim_prev) / dt)
+                                               : Eigen::Vector3d::Zero();
+    aim_prev = aim;
+    const Eigen::Vector3d tool = hand.tool_C();
+    const Eigen::Vector3d port = body.motion_scale * hand.master();  // in the tool's units
+
+    // The haptic loop's tick, on the library's own code.
+    ToolSample pose;
+    pose.stamp_s = 1.0 + t;
+    pose.x = tool.x();
+    pose.y = tool.y();
+    pose.z = tool.z();
+    pose.has_master = true;
+    pose.mx = port.x();
+    pose.my = port.y();
+    pose.mz = port.z();
+    const HapticOutput out = controller.Step(1.0 + t, pose, volume.get());
+    const Eigen::Vector3d force = out.f_C;
+    result.peak_force_N = std::max(result.peak_force_N, force.norm());
+
+    // What happens in the scene.
+    const double clearance = ArteryClearance(tool, config);
+    const bool colliding = clearance < 0;
+    const bool cutting = KidneyDistance(tool) <= config.contact_tolerance_m;
+    collisions.Update(t, colliding);
+    result.max_penetration_m = std::max(result.max_penetration_m, -clearance);
+    if (cutting && !was_cutting && !rec.cut_C.empty()) rec.cut_breaks.push_back(rec.cut_C.size());
+    if (cutting) rec.cut_C.push_back(tool);
+    was_cutting = cutting;
+    cut.Update(scene_.ToPlane(tool), cutting);
+    const double volume_d = volume ? out.d_m : kInf;
+    if (clearance < best_clearance) {
+      best_clearance = clearance;
+      rec.snapshot_t = t;
+      rec.snapshot_cut_points = rec.cut_C.size();
+      rec.snapshot = {t, tool, force, clearance, volume_d, cutting, colliding};
+    }
+    if (t >= next_sample) {
+      rec.samples.push_back({t, tool, force, clearance, volume_d, cutting, colliding});
+      next_sample += config.trajectory_period_s;
+    }
+    if (cut.encloses()) {
+      result.completed = true;
+      break;
+    }
+
+    // The surgeon notices hazards after a reaction time and steers back towards the tumour: a
+    // visible collision (then also stops for a moment, as after a mistake), and with the aids
+    // the proximity bar turning red (a warning: steering, no stop).
+    const bool warned = modality == Modality::kConstrained && volume_d < body.warn_distance_m;
+    if ((colliding || warned) && react_at < 0 && t >= ready_at) {
+      react_at = t + reaction;
+      react_pauses = colliding;
+    }
+    if (react_at >= 0 && t >= react_at) {
+      across.set(std::min(across.value(), 0.0) - 0.4 * margin);
+      if (react_pauses || colliding) paused_until = t + pause;
+      ready_at = std::max(paused_until, t + reaction);
+      react_at = -1;
+    }
+
+    // Along the path, slower in narrow passages, not at all while pausing.
+    if (t >= paused_until) {
+      const double gap = Profile(map_.passage, theta);
+      const double free_width = std::isfinite(gap) ? gap - 2 * config.tool_radius_m : kInf;
+      const double fitts = std::clamp(free_width / body.full_speed_width_m, 0.35, 1.0);
+      const double r = Profile(map_.tumour_radius, theta) + Profile(planned, theta);
+      theta += speed * (1 + pace_now) * fitts * dt / r;
+    }
+
+    // The master: the hand's spring and damper, and the constraint's force.
+    hand.Step(aim, aim_velocity, force, dt);
+  }
+  collisions.Finish(t);
+  result.collisions = collisions.collisions();
+  result.collision_time_s = collisions.total_time_s();
+  result.healthy_removed_pct = cut.healthy_removed_pct();
+  result.task_time_s = result.completed ? t : config.time_limit_s;
+  return result;
+}
+
+}  // namespace keepout

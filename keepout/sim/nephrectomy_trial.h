@@ -1,0 +1,112 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "keepout/camera/stereo_rig.h"
+#include "keepout/constraint/mesh_volume.h"
+#include "keepout/haptics/haptic_controller.h"
+#include "keepout/selection/lasso.h"
+#include "keepout/sim/nephrectomy_scene.h"
+#include "keepout/sim/simulated_surgeon.h"
+#include "keepout/sim/site_map.h"
+#include "keepout/sim/virtual_endoscope.h"
+
+namespace keepout {
+
+/// Thesis §4.1: without the safety area, force or visual aids; or with all three.
+enum class Modality { kUnconstrained, kConstrained };
+const char* ModalityName(Modality modality);
+
+struct TrialConfig {
+  double time_limit_s = 120.0;  ///< then the trial stops with completed = false
+  double tick_s = 1e-3;         ///< the haptic loop's period; poses arrive every tick
+  double tool_radius_m = 0.0005;
+  double jaw_length_m = 0.003;  ///< the jaws, from the tip back towards the camera, can collide
+  double contact_tolerance_m = 0.0003;  ///< the tip touches the kidney within this of its surface
+  double collision_debounce_s = 0.1;
+  double trajectory_period_s = 0.01;
+  HapticConfig haptics;  ///< the library's defaults: kp 1000 N/m, kd 10 N s/m, 4 N
+  SurgeonModel surgeon;
+  /// @throws InputError naming the bad setting.
+  void Validate() const;
+};
+
+/// One trial's metrics, as thesis §4.2 records them, and a few more.
+struct TrialResult {
+  Modality modality = Modality::kUnconstrained;
+  int participant = 0;
+  int repetition = 0;
+  int collisions = 0;
+  double collision_time_s = 0;
+  double healthy_removed_pct = 0;
+  double task_time_s = 0;  ///< tumour removal only (drawing the area is not counted, as in §4.3)
+  bool completed = false;
+  double max_penetration_m = 0;  ///< deepest the jaws went into an artery
+  double peak_force_N = 0;
+  double drawing_time_s = 0;     ///< constrained: drawing the safety area
+  std::size_t volume_points = 0; ///< constrained: points in the safety volume
+};
+
+struct TrialSample {
+  double t = 0;
+  Eigen::Vector3d tool_C{0, 0, 0}, force_C{0, 0, 0};
+  double artery_clearance_m = 0;  ///< jaws to the nearest artery wall (negative: inside)
+  double volume_distance_m = 0;   ///< signed distance to the safety volume (+inf: none)
+  bool cutting = false, colliding = false;
+};
+
+/// What a trial leaves for pictures and files.
+struct TrialRecording {
+  std::vector<TrialSample> samples;  ///< every trajectory_period_s
+  std::optional<Lasso> lasso;        ///< the drawn safety area (constrained)
+  std::vector<std::uint32_t> selected;  ///< its pixels in the left image
+  std::vector<Eigen::Vector3d> cut_C;   ///< the cut line, in order
+  std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where the tool lifted and resumed
+  /// The overlay's moment: the tool's closest approach to an artery.
+  double snapshot_t = 0;
+  std::size_t snapshot_cut_points = 0;
+  TrialSample snapshot;
+};
+
+/// The virtual partial nephrectomy: a scene seen by the virtual endoscope, and trials in it by a
+/// simulated surgeon through the library's own pipeline. A constrained trial draws the area
+/// with the master through LassoPointer, selects the left cloud's points inside it, builds the
+/// point-set volume from them and runs the cut through HapticController at the loop's rate; the
+/// force moves the master, which moves the tool.
+class NephrectomyTask {
+ public:
+  /// Renders the endoscope's views and maps the site once. @throws InputError for a bad scene.
+  explicit NephrectomyTask(NephrectomyScene scene, const StereoRig& rig = DefaultEndoscopeRig());
+
+  /// One trial; the same participant, repetition and modality give the same trial.
+  /// @throws InputError for a bad configuration, or a safety area that cannot be drawn.
+  TrialResult Run(Modality modality, const Participant& participant, int repetition,
+                  const TrialConfig& config = {}, TrialRecording* recording = nullptr) const;
+
+  const NephrectomyScene& scene() const { return scene_; }
+  const StereoRig& rig() const { return rig_; }
+  const SiteMap& map() const { return map_; }
+  const EndoscopeImage& left() const { return left_; }
+  const EndoscopeImage& right() const { return right_; }
+
+  /// Signed clearance between a tool (tip at p_C, jaws back towards the camera) and the nearest
+  /// artery wall; negative inside.
+  double ArteryClearance(const Eigen::Vector3d& tip_C, const TrialConfig& config) const;
+  /// Signed distance of p_C from the kidney's surface (positive outside).
+  double KidneyDistance(const Eigen::Vector3d& p_C) const;
+
+ private:
+  NephrectomyScene scene_;
+  StereoRig rig_;
+  SiteMap map_;
+  EndoscopeImage left_, right_;
+  std::unique_ptr<MeshVolume> kidney_;
+  std::vector<std::unique_ptr<MeshVolume>> arteries_;
+};
+
+}  // namespace keepout

@@ -1,0 +1,195 @@
+#include "keepout/sim/nephrectomy_trial.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+#include "keepout/constraint/point_set_volume.h"
+#include "keepout/sim/trial_metrics.h"
+
+namespace keepout {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Scripted contacts with known answers: three separate touches of 0.2, 0.5 and 0.3 s, and a
+// flicker (off for 20 ms, under the 0.1 s debounce) inside the second.
+TEST(CollisionCounterTest, CountsEntriesAndTheirDurations) {
+  CollisionCounter counter(0.1);
+  auto touching = [](double t) {
+    if (t >= 1.0 && t < 1.2) return true;
+    if (t >= 2.0 && t < 2.5) return !(t >= 2.2 && t < 2.22);
+    return t >= 4.0 && t < 4.3;
+  };
+  for (int i = 0; i <= 5000; ++i) counter.Update(i * 1e-3, touching(i * 1e-3));
+  counter.Finish(5.0);
+  EXPECT_EQ(counter.collisions(), 3);
+  // Each contact lasts from its first touching sample to its last: 1 ms less than its span.
+  EXPECT_NEAR(counter.total_time_s(), 0.2 + 0.5 + 0.3, 4e-3);
+  // A gap longer than the debounce makes two collisions.
+  CollisionCounter strict(0.01);
+  for (int i = 0; i <= 5000; ++i) strict.Update(i * 1e-3, touching(i * 1e-3));
+  strict.Finish(5.0);
+  EXPECT_EQ(strict.collisions(), 4);
+  EXPECT_NEAR(strict.total_time_s(), 1.0 - 0.02, 5e-3);
+  // A collision still open at the end counts up to the end.
+  CollisionCounter open(0.1);
+  open.Update(0.0, false);
+  open.Update(1.0, true);
+  open.Update(1.5, true);
+  open.Finish(2.0);
+  EXPECT_EQ(open.collisions(), 1);
+  EXPECT_NEAR(open.total_time_s(), 1.0, 1e-12);
+}
+
+// A cut round a circle of radius rho encloses a regular polygon: A_s = (N/2) rho² sin(2 pi / N).
+TEST(CutTrackerTest, AreaAndCoverageOfKnownCuts) {
+  const Eigen::Vector2d centre(0.001, -0.002);
+  const double tumour_area = kPi * 0.008 * 0.008;
+  const double rho = 0.009;
+  const int n = 720;
+  CutTracker cut(centre, tumour_area);
+  for (int i = 0; i <= n; ++i) {
+    const double a = 2 * kPi * i / n + 0.3;
+    if (i < n - 1) {
+      EXPECT_FALSE(cut.encloses()) << i;
+    }
+    cut.Update(centre + rho * Eigen::Vector2d(std::cos(a), std::sin(a)), true);
+  }
+  EXPECT_TRUE(cut.encloses());
+  const double polygon = 0.5 * n * rho * rho * std::sin(2 * kPi / n);  // the last is the first
+  EXPECT_NEAR(cut.enclosed_area_m2(), polygon, 1e-3 * polygon);
+  EXPECT_NEAR(cut.healthy_removed_pct(), (81.0 - 64.0) / 64.0 * 100, 0.1);
+
+  // A gap (the tool lifted over 40°) leaves those directions uncut until the cut comes back.
+  CutTracker gappy(centre, tumour_area);
+  for (int i = 0; i <= n; ++i) {
+    const double deg = 360.0 * i / n;
+    gappy.Update(centre + rho * Eigen::Vector2d(std::cos(deg * kPi / 180), std::sin(deg * kPi / 180)),
+                 !(deg > 100 && deg < 140));
+  }
+  EXPECT_FALSE(gappy.encloses());
+  EXPECT_NEAR(gappy.covered_bins(), 360 - 40, 2);
+  // A square cut of side 2 s around the centre: A_s = 4 s².
+  CutTracker square(centre, tumour_area);
+  const double s = 0.01;
+  const Eigen::Vector2d corners[] = {{s, s}, {-s, s}, {-s, -s}, {s, -s}, {s, s}};
+  for (int c = 0; c < 4; ++c) {
+    for (int i = 0; i < 100; ++i) {
+      square.Update(centre + corners[c] + (corners[c + 1] - corners[c]) * i / 100.0, true);
+    }
+  }
+  square.Update(centre + corners[4], true);
+  EXPECT_TRUE(square.encloses());
+  EXPECT_NEAR(square.enclosed_area_m2(), 4 * s * s, 1e-12);
+}
+
+class NephrectomyTrialTest : public ::testing::Test {
+ protected:
+  static const NephrectomyTask& Task() {
+    static const NephrectomyTask task(MakeNephrectomyScene());
+    return task;
+  }
+};
+
+TEST_F(NephrectomyTrialTest, PilotRuns) {
+  for (int id = 1; id <= 4; ++id) {
+    const Participant p = MakeParticipant(id, 1);
+    for (const Modality m : {Modality::kUnconstrained, Modality::kConstrained}) {
+      TrialRecording rec;
+      const TrialResult r = Task().Run(m, p, 1, {}, &rec);
+      std::printf("P%d skill %.2f %-13s collisions %d (%.2f s) healthy %.1f%% time %.1f s %s "
+                  "pen %.2f mm peak %.2f N pts %zu draw %.1f s\n",
+                  id, p.skill, ModalityName(m), r.collisions, r.collision_time_s,
+                  r.healthy_removed_pct, r.task_time_s, r.completed ? "done" : "TIMEOUT",
+                  r.max_penetration_m * 1e3, r.peak_force_N, r.volume_points, r.drawing_time_s);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// A flat wall (a point-set volume on the plane z = 80 mm, facing the camera) that the hand means
+// to enter by 2 mm: at rest the tool stops at k_hand e / (k_hand + kp scale), the closed form of
+// the spring-and-wall balance, with the library's haptic controller in the loop.
+TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
+  std::vector<Eigen::Vector3f> points;
+  for (int i = -40; i <= 40; ++i) {
+    for (int j = -40; j <= 40; ++j) points.emplace_back(static_cast<float>(i) * 2.5e-4f, static_cast<float>(j) * 2.5e-4f, 0.08f);
+  }
+  const PointSetVolume wall(points);
+  for (const double scale : {0.2, 0.4, 1.0}) {
+    SurgeonModel model;
+    model.motion_scale = scale;
+    const Eigen::Vector3d start(0, 0, 0.075);
+    HandOnMaster hand(model, start);
+    HapticController controller{HapticConfig{}};
+    const double e = 0.002;
+    const Eigen::Vector3d aim(0, 0, 0.08 + e);
+    double t = 0;
+    Eigen::Vector3d force = Eigen::Vector3d::Zero();
+    double deepest = 0;
+    for (int tick = 0; tick < 4000; ++tick, t += 1e-3) {
+      const Eigen::Vector3d tool = hand.tool_C();
+      ToolSample pose;
+      pose.stamp_s = 1 + t;
+      pose.x = tool.x();
+      pose.y = tool.y();
+      pose.z = tool.z();
+      pose.has_master = true;
+      pose.mx = scale * hand.master().x();  // the port in the tool's units
+      pose.my = scale * hand.master().y();
+      pose.mz = scale * hand.master().z();
+      force = controller.Step(1 + t, pose, &wall).f_C;
+      hand.Step(aim, Eigen::Vector3d::Zero(), force, 1e-3);
+      deepest = std::max(deepest, hand.tool_C().z() - 0.08);
+    }
+    const double expected = model.hand_stiffness_N_per_m * e /
+                            (model.hand_stiffness_N_per_m + 1000.0 * scale);
+    const double penetration = hand.tool_C().z() - 0.08;
+    std::printf("scale %.1f: rests %.3f mm into the wall (closed form %.3f), deepest %.3f mm, "
+                "%.2f N\n", scale, penetration * 1e3, expected * 1e3, deepest * 1e3, force.norm());
+    EXPECT_NEAR(penetration, expected, 0.02 * expected);
+    EXPECT_NEAR(force.norm(), 1000.0 * penetration, 0.02 * 1000.0 * penetration);
+    // Without the wall the tool reaches the aim.
+    HandOnMaster free_hand(model, start);
+    for (int tick = 0; tick < 4000; ++tick) free_hand.Step(aim, Eigen::Vector3d::Zero(), {0, 0, 0}, 1e-3);
+    EXPECT_NEAR((free_hand.tool_C() - aim).norm(), 0, 1e-6);
+  }
+}
+
+// The whole trial: a surgeon who never reacts and drifts widely, through the same noise, goes
+// less deep into the arteries when the constraint pushes back.
+TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
+  TrialConfig config;
+  config.surgeon.reaction_novice_s = config.surgeon.reaction_expert_s = 1e3;  // never reacts
+  config.surgeon.drift_novice_m = config.surgeon.drift_expert_m = 0.0012;
+  config.time_limit_s = 90;
+  double free_depth = 0, constrained_depth = 0, free_time = 0, constrained_time = 0;
+  for (int id = 1; id <= 3; ++id) {
+    const Participant p = MakeParticipant(id, 7);
+    const TrialResult a = Task().Run(Modality::kUnconstrained, p, 1, config);
+    const TrialResult b = Task().Run(Modality::kConstrained, p, 1, config);
+    free_depth += a.max_penetration_m;
+    constrained_depth += b.max_penetration_m;
+    free_time += a.collision_time_s;
+    constrained_time += b.collision_time_s;
+    EXPECT_EQ(a.peak_force_N, 0);  // no area, no force
+    EXPECT_GT(b.peak_force_N, 0.1);
+    EXPECT_LE(b.peak_force_N, 4.0 + 1e-9);
+  }
+  std::printf("deepest into an artery: %.2f mm free, %.2f mm constrained; in collision %.1f s "
+              "against %.1f s\n", free_depth / 3 * 1e3, constrained_depth / 3 * 1e3, free_time,
+              constrained_time);
+  EXPECT_LT(constrained_depth, 0.7 * free_depth);
+  EXPECT_LT(constrained_time, free_time);
+}
+
+}  // namespace
+}  // namespace keepout

@@ -1,0 +1,89 @@
+#include "keepout/sim/trial_metrics.h"
+
+#include <cmath>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
+
+void CollisionCounter::Update(double t, bool touching) {
+  if (touching && !touching_) {
+    if (open_ && t - last_end_ <= debounce_s_) {
+      // The same collision resumes.
+    } else {
+      if (open_) closed_time_ += last_end_ - start_;
+      ++collisions_;
+      start_ = t;
+      open_ = true;
+    }
+  } else if (!touching && touching_) {
+    last_end_ = t;
+  }
+  touching_ = touching;
+  if (touching_) last_end_ = t;
+}
+
+void CollisionCounter::Finish(double t) {
+  if (touching_) last_end_ = t;
+  if (open_) closed_time_ += last_end_ - start_;
+  open_ = false;
+  touching_ = false;
+}
+
+double CollisionCounter::total_time_s() const {
+  return closed_time_ + (open_ ? last_end_ - start_ : 0.0);
+}
+
+CutTracker::CutTracker(const Eigen::Vector2d& centre, double tumour_area_m2)
+    : centre_(centre), tumour_area_m2_(tumour_area_m2) {
+  if (!centre.allFinite() || !(tumour_area_m2 > 0)) {
+    throw InputError("a cut tracker needs a finite centre and a tumour area > 0");
+  }
+}
+
+void CutTracker::Mark(double from, double to) {
+  // The shorter way round from one direction to the other (segments are short).
+  double delta = std::remainder(to - from, 2 * kPi);
+  const double start = delta >= 0 ? from : from + delta;
+  delta = std::abs(delta);
+  const double deg = 180.0 / kPi;
+  const double a0 = start * deg, a1 = (start + delta) * deg;
+  for (long k = static_cast<long>(std::floor(a0)); k <= static_cast<long>(std::floor(a1)); ++k) {
+    const auto bin = static_cast<std::size_t>(((k % kBins) + kBins) % kBins);
+    if (!bin_[bin]) {
+      bin_[bin] = true;
+      ++covered_;
+    }
+  }
+}
+
+void CutTracker::Update(const Eigen::Vector2d& uv, bool cutting) {
+  if (!uv.allFinite()) cutting = false;
+  if (cutting) {
+    if (was_cutting_ && !path_.empty()) {
+      const Eigen::Vector2d a = path_.back() - centre_, b = uv - centre_;
+      Mark(std::atan2(a.y(), a.x()), std::atan2(b.y(), b.x()));
+    }
+    path_.push_back(uv);
+  }
+  was_cutting_ = cutting;
+}
+
+double CutTracker::enclosed_area_m2() const {
+  if (path_.size() < 3) return 0;
+  double twice = 0;
+  for (std::size_t i = 0; i < path_.size(); ++i) {
+    const Eigen::Vector2d a = path_[i] - centre_, b = path_[(i + 1) % path_.size()] - centre_;
+    twice += a.x() * b.y() - a.y() * b.x();
+  }
+  return 0.5 * std::abs(twice);
+}
+
+double CutTracker::healthy_removed_pct() const {
+  return (enclosed_area_m2() - tumour_area_m2_) / tumour_area_m2_ * 100.0;
+}
+
+}  // namespace keepout
