@@ -1,0 +1,162 @@
+#include "keepout/study/trial_table.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "keepout/common/atomic_file.h"
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        field += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        field += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      fields.push_back(field);
+      field.clear();
+    } else if (c != '\r') {
+      field += c;
+    }
+  }
+  fields.push_back(field);
+  for (std::string& f : fields) {
+    const auto first = f.find_first_not_of(" \t");
+    const auto last = f.find_last_not_of(" \t");
+    f = first == std::string::npos ? "" : f.substr(first, last - first + 1);
+  }
+  return fields;
+}
+
+std::string Number(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", v);
+  return buffer;
+}
+
+}  // namespace
+
+std::string FormatTrialsCsv(const std::vector<TrialRow>& rows) {
+  std::string out =
+      "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,"
+      "task_time_s,completed\n";
+  for (const TrialRow& r : rows) {
+    std::string participant = r.participant;
+    if (participant.find_first_of(",\"") != std::string::npos) {
+      std::string escaped = "\"";
+      for (const char c : participant) escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
+      participant = escaped + "\"";
+    }
+    out += r.modality + "," + participant + "," + std::to_string(r.repetition) + "," +
+           std::to_string(r.collisions) + "," + Number(r.collision_time_s) + "," +
+           Number(r.healthy_removed_pct) + "," + Number(r.task_time_s) + "," +
+           (r.completed ? "true" : "false") + "\n";
+  }
+  return out;
+}
+
+std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string& source) {
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  std::map<std::string, std::size_t> column;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> names = SplitCsvLine(line);
+    for (std::size_t i = 0; i < names.size(); ++i) column[names[i]] = i;
+    break;
+  }
+  if (column.empty()) throw InputError(source + ": empty, expected a header line");
+  for (const char* required : {"modality", "participant", "collisions", "collision_time_s",
+                               "healthy_removed_pct", "task_time_s"}) {
+    if (!column.count(required)) {
+      throw InputError(source + ": the header has no '" + required + "' column");
+    }
+  }
+  std::vector<TrialRow> rows;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> fields = SplitCsvLine(line);
+    const std::string where = source + ": line " + std::to_string(number);
+    auto field = [&](const std::string& name) -> const std::string& {
+      const std::size_t i = column.at(name);
+      if (i >= fields.size()) throw InputError(where + ": no '" + name + "' value");
+      return fields[i];
+    };
+    auto real = [&](const std::string& name) {
+      const std::string& s = field(name);
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      if (s.empty() || *end != '\0' || !std::isfinite(v) || v < 0) {
+        throw InputError(where + ": " + name + " '" + s + "' is not a finite number >= 0");
+      }
+      return v;
+    };
+    auto count = [&](const std::string& name) {
+      const double v = real(name);
+      if (v != std::floor(v) || v > 1e9) {
+        throw InputError(where + ": " + name + " '" + field(name) + "' is not a whole number");
+      }
+      return static_cast<int>(v);
+    };
+    TrialRow row;
+    row.modality = field("modality");
+    if (row.modality != "unconstrained" && row.modality != "constrained") {
+      throw InputError(where + ": modality '" + row.modality +
+                       "' is neither 'unconstrained' nor 'constrained'");
+    }
+    row.participant = field("participant");
+    if (row.participant.empty()) throw InputError(where + ": the participant is empty");
+    if (column.count("repetition")) row.repetition = count("repetition");
+    row.collisions = count("collisions");
+    row.collision_time_s = real("collision_time_s");
+    row.healthy_removed_pct = real("healthy_removed_pct");
+    row.task_time_s = real("task_time_s");
+    if (column.count("completed")) {
+      const std::string& c = field("completed");
+      if (c == "true" || c == "1") {
+        row.completed = true;
+      } else if (c == "false" || c == "0") {
+        row.completed = false;
+      } else {
+        throw InputError(where + ": completed '" + c + "' is neither true nor false");
+      }
+    }
+    rows.push_back(row);
+  }
+  if (rows.empty()) throw InputError(source + ": no trials after the header");
+  return rows;
+}
+
+std::vector<TrialRow> ReadTrialsCsv(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw InputError(path.string() + ": cannot open");
+  std::ostringstream text;
+  text << file.rdbuf();
+  return ParseTrialsCsv(text.str(), path.string());
+}
+
+void WriteTrialsCsv(const std::filesystem::path& path, const std::vector<TrialRow>& rows) {
+  WriteFileAtomically(path, FormatTrialsCsv(rows));
+}
+
+}  // namespace keepout

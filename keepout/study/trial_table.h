@@ -1,0 +1,33 @@
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace keepout {
+
+/// One trial of a user study, simulated or recorded from real users (thesis §4.2).
+struct TrialRow {
+  std::string modality;     ///< "unconstrained" or "constrained"
+  std::string participant;  ///< any label: "3", "P03"
+  int repetition = 1;
+  int collisions = 0;
+  double collision_time_s = 0;
+  double healthy_removed_pct = 0;
+  double task_time_s = 0;
+  bool completed = true;
+};
+
+/// CSV with a header: modality, participant, repetition, collisions, collision_time_s,
+/// healthy_removed_pct, task_time_s, completed (true/false).
+std::string FormatTrialsCsv(const std::vector<TrialRow>& rows);
+/// Columns may come in any order and others are ignored; repetition (default 1) and completed
+/// (default true) may be missing.
+/// @throws InputError naming the line and column of anything malformed: a missing column, an
+///         unknown modality, a value that is not a finite number (or not a count), no rows.
+std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string& source = "CSV");
+std::vector<TrialRow> ReadTrialsCsv(const std::filesystem::path& path);
+/// Writes atomically.
+void WriteTrialsCsv(const std::filesystem::path& path, const std::vector<TrialRow>& rows);
+
+}  // namespace keepout
