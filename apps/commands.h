@@ -76,11 +76,32 @@ struct ReconstructOptions {
 };
 int RunReconstruct(const ReconstructOptions& options);
 
+struct PipelineOptions {
+  std::string out_dir = "out/pipeline";
+  unsigned seed = 1;
+};
+int RunPipeline(const PipelineOptions& options);
+
+/// The virtual partial nephrectomy (thesis chapter 4).
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;
+  double time_limit_s = 120;  ///< per trial; shorter for a quick check
 };
 int RunDemo(const DemoOptions& options);
+struct StudyOptions {
+  int participants = 10, repetitions = 3;
+  std::string out_dir = "out/study";
+  unsigned seed = 1;
+  double time_limit_s = 120;
+  int threads = 0;  ///< 0: one per core
+};
+int RunStudy(const StudyOptions& options);
+struct AnalyzeOptions {
+  std::string trials_path, out_dir;
+  std::string title = "keepout study: constrained against unconstrained";
+};
+int RunAnalyze(const AnalyzeOptions& options);
 
 /// Runs a benchmark program that sits beside the keepout executable.
 int RunBench(const std::string& name, const std::vector<std::string>& args);

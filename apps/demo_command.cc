@@ -1,209 +1,122 @@
-// `keepout demo`: the main job on the built-in scene. Until the nephrectomy simulation lands it
-// runs the pipeline end to end: a simulated surgeon draws a safety area with the master arm
-// (pointer, clutch, gripper), keepout selects the tissue points inside it (checked against the
-// thesis's PNPOLY), turns them into a safety volume, and a simulated tool probes it through the
-// haptic loop's own code, against the point set, its grid mesh and its Poisson mesh.
+// `keepout demo`: the main job. The virtual partial nephrectomy of thesis chapter 4 on the
+// built-in scene: one unconstrained and one constrained trial by a default simulated participant,
+// through the library's own pointer, selection, safety volume and haptic loop.
 
-#include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <memory>
 #include <string>
 #include <vector>
 
-#include "apps/commands.h"
-#include "apps/poisson_samples.h"
+#include <opencv2/imgproc.hpp>
 
-#include "keepout/camera/camera_yaml.h"
-#include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "apps/commands.h"
+#include "apps/trial_output.h"
+
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
-#include "keepout/constraint/mesh_volume.h"
-#include "keepout/constraint/point_set_volume.h"
-#include "keepout/haptics/haptic_controller.h"
-#include "keepout/pointer/lasso_pointer.h"
 #include "keepout/render/selection_view.h"
-#include "keepout/selection/lasso_json.h"
-#include "keepout/selection/pnpoly.h"
-#include "keepout/selection/select_points.h"
-#include "keepout/sim/scripted_master.h"
-#include "keepout/sim/synthetic_scene.h"
-#include "keepout/surface/grid_mesh.h"
-#include "keepout/surface/poisson.h"
+#include "keepout/sim/nephrectomy_trial.h"
+#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout::apps {
 namespace {
 
-template <typename F>
-double MedianMs(int runs, const F& f) {
-  std::vector<double> ms;
-  for (int i = 0; i < runs; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count());
-  }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
-}
-
-// A tool pushed along the ray of `p_C` (a tissue point) at 20 mm/s, from 5 mm in front of it to
-// 5 mm inside, its pose arriving at 100 Hz into the 1 kHz loop, in simulated time. Returns the
-// force at each tick; rows t,f,d go to `csv`.
-std::vector<double> Probe(const SafetyVolume& volume, const Eigen::Vector3d& p_C,
-                          std::string* csv) {
-  HapticController controller{HapticConfig{}};
-  const Eigen::Vector3d ray = p_C.normalized();
-  std::vector<double> force;
-  ToolSample tool;
-  char line[96];
-  for (int tick = 0; tick <= 800; ++tick) {
-    const double t = tick * 1e-3;
-    if (tick % 10 == 0) {
-      const double depth = t < 0.3 ? -0.005 : std::min(0.005, -0.005 + 0.02 * (t - 0.3));
-      const Eigen::Vector3d x = p_C + depth * ray;
-      tool = {1.0 + t, x.x(), x.y(), x.z()};
-    }
-    const HapticOutput out = controller.Step(1.0 + t, tool, &volume);
-    force.push_back(out.f_C.norm());
-    std::snprintf(line, sizeof line, "%.3f,%.6f,%.6g\n", t, out.f_C.norm(), out.d_m);
-    *csv += line;
-  }
-  return force;
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 }  // namespace
 
 int RunDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
+  if (!(options.time_limit_s > 0)) throw InputError("--time-limit must be > 0 seconds");
   const fs::path out = options.out_dir;
   std::error_code error;
   fs::create_directories(out, error);
   if (error) throw InputError("--out " + out.string() + ": " + error.message());
 
-  // 1. The scene: the da Vinci console's 640x480 view of a tissue surface 90 mm away, with a
-  //    dome (a kidney pole) rising 12 mm towards the camera.
-  const CameraModel camera = CameraModel::Pinhole(640, 480, 560.0, 560.0, 319.5, 239.5);
-  TissueSurface surface;
-  surface.seed = options.seed;
-  const PointCloud cloud = RenderTissueSurface(camera, surface);
+  // 1. The scene and the endoscope's view of it.
+  auto start = std::chrono::steady_clock::now();
+  const ProceduralScene params;
+  const NephrectomyTask task(MakeNephrectomyScene(params));
+  const SiteMap& map = task.map();
   std::printf(
-      "scene     %zux%zu organised cloud, tissue at %.0f mm with a %.0f mm dome (%.0f%% of pixels "
-      "without depth)\n",
-      cloud.width, cloud.height, surface.base_depth_m * 1e3, surface.dome_height_m * 1e3,
-      surface.hole_fraction * 100);
-
-  // 2. The surgeon draws the safety area around the dome with the left master arm.
-  PointerConfig config;
-  config.workspace = MasterWorkspace::LeftMtm();
-  config.image_width = camera.width;
-  config.image_height = camera.height;
-  const std::vector<Eigen::Vector2d> intended =
-      HandDrawnLoop(64, {320, 240}, 95, 150, options.seed);
-  MasterScript script;
-  script.seed = options.seed;
-  ScriptSummary summary;
-  const std::vector<MasterSample> samples =
-      TraceOutlineWithMaster(intended, config, script, &summary);
-  LassoPointer pointer(config);
-  std::optional<Lasso> lasso;
-  for (const MasterSample& sample : samples) {
-    const PointerUpdate update = pointer.Update(sample);
-    if (update.event == PointerEvent::kLassoRejected)
-      throw InputError("the drawn lasso was rejected: " + update.reason);
-    if (update.event == PointerEvent::kLassoClosed) lasso = update.lasso;
+      "scene     kidney, tumour (%.0f mm² on the kidney) and two renal arteries leaving "
+      "passages of %.1f and %.1f mm, %.0f mm from the endoscope (built in %.1f s)\n",
+      map.tumour_area_m2 * 1e6, params.passage_below_m * 1e3, params.passage_right_m * 1e3,
+      params.camera_distance_m * 1e3, SecondsSince(start));
+  start = std::chrono::steady_clock::now();
+  cv::Mat left_grey, right_grey;
+  cv::cvtColor(task.left().colour, left_grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(task.right().colour, right_grey, cv::COLOR_BGR2GRAY);
+  const StereoFrame stereo = StereoDepth(task.rig(), SgbmParams{}, true).Compute(left_grey, right_grey);
+  std::vector<double> dz;
+  for (std::size_t i = 0; i < stereo.cloud.points.size(); ++i) {
+    if (stereo.cloud.points[i].allFinite() && task.left().cloud.points[i].allFinite()) {
+      dz.push_back(std::abs(stereo.cloud.points[i].z() - task.left().cloud.points[i].z()));
+    }
   }
-  if (!lasso) throw InputError("the simulated surgeon never closed the lasso");
+  std::sort(dz.begin(), dz.end());
   std::printf(
-      "pointer   %zu master samples at %.0f Hz over %.1f s, %d clutch reposition, lasso of %zu "
-      "vertices\n",
-      summary.samples, script.sample_rate_hz, summary.duration_s, summary.clutch_repositions,
-      lasso->size());
+      "endoscope %dx%d stereo pair, %.0f mm baseline; SGBM on it recovers %zu depths, median "
+      "error %.2f mm against the exact cloud (%.1f s); the trials use the exact cloud\n",
+      task.rig().left.width, task.rig().left.height, task.rig().baseline_m() * 1e3, dz.size(),
+      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, SecondsSince(start));
 
-  // 3. Selection, against the thesis's algorithm on the same data.
-  SelectionResult result;
-  const double ours_ms = MedianMs(15, [&] { result = SelectPoints(cloud, camera, *lasso); });
-  std::vector<std::uint32_t> reference;
-  const double pnpoly_ms =
-      MedianMs(3, [&] { reference = SelectPointsPnpoly(cloud, camera, *lasso, true); });
-  const bool agree = reference == result.indices;
-  std::printf("selection %s\n", result.Describe().c_str());
-  std::printf(
-      "          keepout %.3f ms, thesis PNPOLY %.1f ms (median): %.0fx faster; answers %s\n",
-      ours_ms, pnpoly_ms, pnpoly_ms / ours_ms, agree ? "identical" : "DIFFER");
-  if (!agree) throw InputError("keepout and PNPOLY disagree; please report this");
-
-  // 4. The safety volume, and what the surgeon feels: a tool pushed into the dome's top.
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::unique_ptr<PointSetVolume> volume =
-      PointSetVolume::FromOrganisedSelection(cloud, result.indices);
-  const auto t1 = std::chrono::steady_clock::now();
-  const TriangleMesh mesh = TriangulateGrid(cloud, result.indices);
-  const MeshVolume mesh_volume(mesh);
-  const auto t2 = std::chrono::steady_clock::now();
-  // The thesis's other surface: Poisson over the same points and normals, trimmed at 2 mm.
-  std::vector<Eigen::Vector3f> selected_points;
-  for (const std::uint32_t i : result.indices) selected_points.push_back(cloud.points[i]);
-  const PoissonSamples oriented = SamplesFromVolume(selected_points, *volume);
-  PoissonStats poisson_stats;
-  PoissonParams poisson_params;
-  poisson_params.time_budget_s = 30;  // not the live path; a sanitizer build runs 10x slower
-  const TriangleMesh poisson = ReconstructPoisson(
-      oriented.points, oriented.normals, oriented.areas_m2, poisson_params, &poisson_stats);
-  const MeshVolume poisson_volume(poisson);
-  const auto t3 = std::chrono::steady_clock::now();
-  auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
-  std::printf(
-      "volume    %zu points with normals in %.1f ms; grid mesh of %zu triangles, as a volume, in "
-      "%.1f ms;\n          Poisson mesh (depth %d, trimmed at 2 mm) of %zu triangles, as a "
-      "volume, in %.1f ms\n",
-      volume->size(), ms(t0, t1), mesh.triangles.size(), ms(t1, t2), poisson_stats.depth,
-      poisson.triangles.size(), ms(t2, t3));
-  Eigen::Vector3d top = Eigen::Vector3d::Constant(NAN);
-  for (int k = 0; k < 25 && !top.allFinite(); ++k) {  // the dome's top, or a pixel next to it
-    const std::size_t row = 240 + static_cast<std::size_t>(k / 5),
-                      col = 320 + static_cast<std::size_t>(k % 5);
-    const std::size_t i = row * 640 + col;
-    if (cloud.points[i].allFinite()) top = cloud.points[i].cast<double>();
+  // 2. The two trials.
+  const Participant participant = MakeParticipant(1, options.seed);
+  TrialConfig config;
+  config.time_limit_s = options.time_limit_s;
+  std::vector<TrialResult> results;
+  TrialRecording unconstrained, constrained;
+  for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
+    start = std::chrono::steady_clock::now();
+    TrialRecording& recording =
+        modality == Modality::kConstrained ? constrained : unconstrained;
+    std::fprintf(stderr, "trial     participant %d (skill %.2f), %s...\n", participant.id,
+                 participant.skill, ModalityName(modality));
+    results.push_back(task.Run(modality, participant, 1, config, &recording));
+    const TrialResult& r = results.back();
+    std::printf("trial     %-13s %s in %.1f s of simulated time (%zu ticks at 1 kHz, %.1f s)%s\n",
+                ModalityName(modality), r.completed ? "cut round the tumour" : "stopped",
+                r.task_time_s, static_cast<std::size_t>(r.task_time_s * 1e3), SecondsSince(start),
+                modality == Modality::kConstrained
+                    ? (", after drawing the area (" + std::to_string(r.volume_points) +
+                       " points) in " + std::to_string(static_cast<int>(r.drawing_time_s)) + " s")
+                          .c_str()
+                    : "");
   }
-  std::string points_csv = "t,f,d\n", mesh_csv = "t,f,d\n", poisson_csv = "t,f,d\n";
-  const std::vector<double> f_points = Probe(*volume, top, &points_csv);
-  const std::vector<double> f_mesh = Probe(mesh_volume, top, &mesh_csv);
-  const std::vector<double> f_poisson = Probe(poisson_volume, top, &poisson_csv);
-  // 2 mm along the ray at 0.65 s, moving at 20 mm/s.
-  std::printf(
-      "haptics   a tool pushed 5 mm into the dome at 20 mm/s (100 Hz poses): 2 mm in, it "
-      "feels %.2f N on the points, %.2f N on the grid mesh and %.2f N on the Poisson mesh; at "
-      "most %.2f N (the 4 N cap)\n",
-      f_points[650], f_mesh[650], f_poisson[650],
-      std::max({*std::max_element(f_points.begin(), f_points.end()),
-                *std::max_element(f_mesh.begin(), f_mesh.end()),
-                *std::max_element(f_poisson.begin(), f_poisson.end())}));
 
-  // 5. What a researcher looks at, and the inputs to rerun the selection by hand.
-  WriteMesh(out / "selected_mesh.ply", mesh);
-  WriteFileAtomically(out / "probe_points.csv", points_csv);
-  WriteFileAtomically(out / "probe_mesh.csv", mesh_csv);
-  WriteMesh(out / "selected_poisson.ply", poisson);
-  WriteFileAtomically(out / "probe_poisson.csv", poisson_csv);
-  WritePointCloud(out / "cloud.pcd", cloud);
-  WriteCameraYaml(out / "camera.yaml", camera, CameraYamlFlavour::kRos);
-  WriteLassoJson(out / "lasso.json", *lasso);
-  WritePointCloud(out / "selected.ply", ExtractPoints(cloud, result.indices));
-  WritePng(out / "selection.png", RenderSelectionView(cloud, camera, *lasso, result.indices));
+  // 3. The table, as thesis §4.2 records it.
+  std::printf("\n%-14s %10s %14s %12s %10s %9s %9s %8s\n", "modality", "collisions",
+              "collision (s)", "healthy (%)", "time (s)", "completed", "deepest", "peak");
+  for (const TrialResult& r : results) {
+    std::printf("%-14s %10d %14.2f %12.1f %10.1f %9s %6.2f mm %6.2f N\n", ModalityName(r.modality),
+                r.collisions, r.collision_time_s, r.healthy_removed_pct, r.task_time_s,
+                r.completed ? "yes" : "no", r.max_penetration_m * 1e3, r.peak_force_N);
+  }
+  std::printf("\n");
+
+  // 4. Files.
+  WriteFileAtomically(out / "report.json",
+                      FormatReportJson(results, participant.skill, options.seed));
+  WriteFileAtomically(out / "trajectory.csv",
+                      FormatTrajectoryCsv(results[0], unconstrained, true) +
+                          FormatTrajectoryCsv(results[1], constrained, false));
+  WritePng(out / "overlay_left.png", RenderTrialOverlay(task, constrained, false));
+  WritePng(out / "overlay_right.png", RenderTrialOverlay(task, constrained, true));
+  WritePng(out / "unconstrained_left.png", RenderTrialOverlay(task, unconstrained, false));
+  WritePng(out / "endoscope_left.png", task.left().colour);
+  WritePng(out / "endoscope_right.png", task.right().colour);
   std::printf(
-      "wrote     %s/{selection.png, selected.ply, selected_mesh.ply, selected_poisson.ply, "
-      "probe_points.csv, probe_mesh.csv, probe_poisson.csv, cloud.pcd, camera.yaml, "
-      "lasso.json}\n",
-      out.c_str());
-  std::printf(
-      "again     build/bin/keepout select --cloud %s/cloud.pcd --camera %s/camera.yaml --lasso "
-      "%s/lasso.json "
-      "--out %s/selected.txt --json\n",
-      out.c_str(), out.c_str(), out.c_str(), out.c_str());
+      "wrote     %s/{report.json, trajectory.csv, overlay_left.png, overlay_right.png, "
+      "unconstrained_left.png, endoscope_left.png, endoscope_right.png}\n"
+      "          the overlays show the constrained trial at the tool's closest approach to an "
+      "artery (%.1f s)\n"
+      "next      build/bin/keepout study --out out/study   (10 participants x 3 repetitions, "
+      "with the statistics)\n",
+      out.c_str(), constrained.snapshot_t);
   return 0;
 }
 

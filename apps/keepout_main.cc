@@ -213,9 +213,47 @@ int Main(int argc, char** argv) {
 
   DemoOptions demo;
   CLI::App* demo_cmd = app.add_subcommand(
-      "demo", "The main job on the built-in scene: draw with a simulated master, select, show");
+      "demo",
+      "The main job: the virtual partial nephrectomy, one unconstrained and one constrained "
+      "trial by a simulated surgeon, with the metrics table and the AR overlays");
   demo_cmd->add_option("--out", demo.out_dir, "Output folder")->capture_default_str();
-  demo_cmd->add_option("--seed", demo.seed, "Scene and hand seed")->capture_default_str();
+  demo_cmd->add_option("--seed", demo.seed, "Participant and noise seed")->capture_default_str();
+  demo_cmd->add_option("--time-limit", demo.time_limit_s, "Seconds of simulated time per trial")
+      ->capture_default_str();
+
+  StudyOptions study;
+  CLI::App* study_cmd = app.add_subcommand(
+      "study",
+      "The thesis's user study in simulation: participants x repetitions x both modalities, "
+      "then `analyze` on the trials");
+  study_cmd->add_option("--participants", study.participants)->capture_default_str();
+  study_cmd->add_option("--repetitions", study.repetitions)->capture_default_str();
+  study_cmd->add_option("--out", study.out_dir, "Output folder")->capture_default_str();
+  study_cmd->add_option("--seed", study.seed, "Participants' skills and noise")
+      ->capture_default_str();
+  study_cmd->add_option("--time-limit", study.time_limit_s, "Seconds of simulated time per trial")
+      ->capture_default_str();
+  study_cmd->add_option("--threads", study.threads, "Trials in parallel (0: one per core)")
+      ->capture_default_str();
+
+  AnalyzeOptions analyze;
+  CLI::App* analyze_cmd = app.add_subcommand(
+      "analyze",
+      "Thesis Tables 4.1-4.2 from a trials CSV (simulated or recorded): medians, rank-sum and "
+      "Lilliefors tests, report.md, summary.json, box plots");
+  analyze_cmd->add_option("--trials", analyze.trials_path, "trials.csv")
+      ->required()
+      ->check(CLI::ExistingFile);
+  analyze_cmd->add_option("--out", analyze.out_dir, "Output folder")->required();
+  analyze_cmd->add_option("--title", analyze.title, "The report's title")->capture_default_str();
+
+  PipelineOptions pipeline;
+  CLI::App* pipeline_cmd = app.add_subcommand(
+      "pipeline",
+      "The pipeline with timings on a synthetic tissue surface: draw with a simulated master, "
+      "select (against PNPOLY), build point-set, grid and Poisson volumes, probe them");
+  pipeline_cmd->add_option("--out", pipeline.out_dir, "Output folder")->capture_default_str();
+  pipeline_cmd->add_option("--seed", pipeline.seed, "Scene and hand seed")->capture_default_str();
 
   CLI::App* bench_cmd =
       app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
@@ -294,6 +332,18 @@ int Main(int argc, char** argv) {
     if (*demo_cmd) {
       active = "keepout demo";
       return RunDemo(demo);
+    }
+    if (*study_cmd) {
+      active = "keepout study";
+      return RunStudy(study);
+    }
+    if (*analyze_cmd) {
+      active = "keepout analyze";
+      return RunAnalyze(analyze);
+    }
+    if (*pipeline_cmd) {
+      active = "keepout pipeline";
+      return RunPipeline(pipeline);
     }
     if (*bench_selection) {
       active = "keepout bench selection";

@@ -69,13 +69,15 @@ double Profile(const std::array<double, SiteMap::kBins>& bins, double theta) {
   return (1 - w) * bins[k0] + w * bins[k1];
 }
 
-// The surgeon's planned margin in each direction: `margin`, or half the passage where the
-// passage is narrower than twice that, anticipated (a minimum over ±10°) and smoothed (±5°).
-std::array<double, SiteMap::kBins> PlannedMargin(const SiteMap& map, double margin) {
+// The surgeon's planned margin in each direction: `margin`, moved `awareness` of the way to the
+// middle of a passage narrower than twice that, anticipated (a minimum over ±10°) and smoothed
+// (±5°).
+std::array<double, SiteMap::kBins> PlannedMargin(const SiteMap& map, double margin,
+                                                 double awareness) {
   std::array<double, SiteMap::kBins> wanted{}, low{}, smooth{};
   for (int k = 0; k < SiteMap::kBins; ++k) {
-    wanted[static_cast<std::size_t>(k)] =
-        std::min(margin, 0.5 * map.passage[static_cast<std::size_t>(k)]);
+    const double middle = 0.5 * map.passage[static_cast<std::size_t>(k)];
+    wanted[static_cast<std::size_t>(k)] = margin - awareness * std::max(0.0, margin - middle);
   }
   auto at = [](const std::array<double, SiteMap::kBins>& a, int k) {
     return a[static_cast<std::size_t>(((k % SiteMap::kBins) + SiteMap::kBins) % SiteMap::kBins)];
@@ -253,7 +255,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,
   //    counter-clockwise from near the top.
   const double margin = BySkill(body.margin_novice_m, body.margin_expert_m, skill);
-  const std::array<double, SiteMap::kBins> planned = PlannedMargin(map_, margin);
+  const std::array<double, SiteMap::kBins> planned = PlannedMargin(map_, margin, body.passage_awareness);
   const double speed = BySkill(body.speed_novice_m_per_s, body.speed_expert_m_per_s, skill);
   const double reaction = BySkill(body.reaction_novice_s, body.reaction_expert_s, skill);
   const double pause = BySkill(body.pause_novice_s, body.pause_expert_s, skill);
@@ -284,6 +286,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   const double dt = config.tick_s;
   double next_sample = 0, paused_until = -1, react_at = -1, ready_at = 0;
   bool react_pauses = false;
+  double avoid = 0;
+  const double avoid_decay = std::exp(-config.tick_s / body.avoid_memory_s);
   double best_clearance = kInf;
   bool was_cutting = false;
   double t = 0;
@@ -292,7 +296,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const double offset = across.Step(dt, &rng);
     const double lift = depth.Step(dt, &rng);
     const double pace_now = pace.Step(dt, &rng);
-    const Eigen::Vector3d aim = intended(theta, offset) + lift * scene_.normal_C +
+    const Eigen::Vector3d aim = intended(theta, offset + avoid) + lift * scene_.normal_C +
                                 Eigen::Vector3d(tremor_x.At(t), tremor_y.At(t), tremor_z.At(t));
     const Eigen::Vector3d aim_velocity = t > 0 ? Eigen::Vector3d((aim - aim_prev) / dt)
                                                : Eigen::Vector3d::Zero();
@@ -340,18 +344,23 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       break;
     }
 
-    // The surgeon notices hazards after a reaction time and steers back towards the tumour: a
-    // visible collision (then also stops for a moment, as after a mistake), and with the aids
-    // the proximity bar turning red (a warning: steering, no stop).
-    const bool warned = modality == Modality::kConstrained && volume_d < body.warn_distance_m;
-    if ((colliding || warned) && react_at < 0 && t >= ready_at) {
-      react_at = t + reaction;
+    // The surgeon reacts to cues (SurgeonModel): a visible collision, and with the aids the red
+    // bar and the felt force. Each reaction steps away from the artery; a collision also stops.
+    avoid *= avoid_decay;
+    if (react_at < 0 && t >= ready_at) {
+      const bool warned = modality == Modality::kConstrained && volume_d < body.warn_distance_m;
+      const bool felt = force.norm() > body.force_cue_N;
+      if (felt) {
+        react_at = t + body.haptic_reaction_s;
+      } else if (colliding || warned) {
+        react_at = t + reaction;
+      }
       react_pauses = colliding;
     }
     if (react_at >= 0 && t >= react_at) {
-      across.set(std::min(across.value(), 0.0) - 0.4 * margin);
+      avoid -= body.avoid_step_m;
       if (react_pauses || colliding) paused_until = t + pause;
-      ready_at = std::max(paused_until, t + reaction);
+      ready_at = t + std::min(reaction, body.haptic_reaction_s);
       react_at = -1;
     }
 

@@ -59,6 +59,8 @@ void SurgeonModel::Validate() const {
   positive(margin_novice_m, "margin_novice_m");
   positive(margin_expert_m, "margin_expert_m");
   non_negative(press_depth_m, "press_depth_m");
+  non_negative(passage_awareness, "passage_awareness");
+  if (passage_awareness > 1) throw InputError("surgeon passage_awareness must be <= 1");
   non_negative(drift_novice_m, "drift_novice_m");
   non_negative(drift_expert_m, "drift_expert_m");
   positive(drift_time_s, "drift_time_s");
@@ -75,6 +77,10 @@ void SurgeonModel::Validate() const {
   non_negative(pause_novice_s, "pause_novice_s");
   non_negative(pause_expert_s, "pause_expert_s");
   non_negative(warn_distance_m, "warn_distance_m");
+  non_negative(haptic_reaction_s, "haptic_reaction_s");
+  non_negative(avoid_step_m, "avoid_step_m");
+  positive(avoid_memory_s, "avoid_memory_s");
+  non_negative(force_cue_N, "force_cue_N");
   non_negative(outline_margin_novice_px, "outline_margin_novice_px");
   non_negative(outline_margin_expert_px, "outline_margin_expert_px");
   non_negative(outline_error_novice_px, "outline_error_novice_px");

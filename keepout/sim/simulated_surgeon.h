@@ -30,9 +30,13 @@ struct SurgeonModel {
   double hand_damping_ratio = 0.7;
   double motion_scale = 0.4;  ///< tool motion per master motion (dVRK teleoperation: 0.2-0.5)
 
-  // The intended cut: this far outside the tumour's edge (tool centre), or through the middle
-  // of a passage narrower than twice that.
+  // The intended cut: this far outside the tumour's edge (tool centre). In a passage narrower
+  // than twice the margin the plan moves `passage_awareness` of the way towards its middle.
+  // 0 by default, in both modalities: the plan is the same, only the feedback differs. (Thesis
+  // §4.3, Fig. 4.11: without the constraint, users kept "more or less the same distance from
+  // the tumour, even in the narrower passages".)
   double margin_novice_m = 0.0016, margin_expert_m = 0.0008;
+  double passage_awareness = 0.0;
   double press_depth_m = 0.0006;  ///< how far below the kidney's surface the tool is held
 
   // Motor noise: drift (an Ornstein-Uhlenbeck process across the path and in depth) and
@@ -48,12 +52,20 @@ struct SurgeonModel {
   double speed_variation = 0.25;
   double full_speed_width_m = 0.003;
 
-  // Reactions: the surgeon notices a hazard after a delay, steers back towards the tumour and,
-  // after a collision, pauses. Without aids the hazard is seeing the tool touch an artery; with the visual aids, the
-  // proximity bar turning red (the tool within `warn_distance_m` of the safety volume).
+  // Reactions. The surgeon notices a cue after a reaction time and steers away from the
+  // artery, towards the tumour, by `avoid_step_m`; the correction fades over `avoid_memory_s`
+  // (the passage is behind). While the cue lasts, each reaction time brings another step. The
+  // cues: seeing the tool touch an artery (then the surgeon also stops for a moment, as after
+  // a mistake); with the aids, the proximity bar turning red (the tool within
+  // `warn_distance_m` of the safety volume); with the force, feeling more than `force_cue_N`
+  // push on the hand, which people react to faster than to sight.
   double reaction_novice_s = 0.45, reaction_expert_s = 0.25;
+  double haptic_reaction_s = 0.15;
   double pause_novice_s = 0.8, pause_expert_s = 0.3;
+  double avoid_step_m = 0.00035;
+  double avoid_memory_s = 3.0;
   double warn_distance_m = 0.001;
+  double force_cue_N = 0.3;
 
   // Drawing the safety area: the outline of the arteries as the surgeon sees them, this far
   // outside their edge, traced with a smooth error of up to this many pixels.

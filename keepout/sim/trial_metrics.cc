@@ -1,5 +1,6 @@
 #include "keepout/sim/trial_metrics.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "keepout/common/error.h"
@@ -68,18 +69,45 @@ void CutTracker::Update(const Eigen::Vector2d& uv, bool cutting) {
       Mark(std::atan2(a.y(), a.x()), std::atan2(b.y(), b.x()));
     }
     path_.push_back(uv);
+    const Eigen::Vector2d d = uv - centre_;
+    double deg = std::atan2(d.y(), d.x()) * 180 / kPi;
+    if (deg < 0) deg += 360;
+    radii_[static_cast<std::size_t>(deg) % kBins].push_back(d.norm());
   }
   was_cutting_ = cutting;
 }
 
 double CutTracker::enclosed_area_m2() const {
-  if (path_.size() < 3) return 0;
-  double twice = 0;
-  for (std::size_t i = 0; i < path_.size(); ++i) {
-    const Eigen::Vector2d a = path_[i] - centre_, b = path_[(i + 1) % path_.size()] - centre_;
-    twice += a.x() * b.y() - a.y() * b.x();
+  if (!encloses()) return 0;
+  double area = 0;
+  std::vector<double> r;
+  for (int k = 0; k < kBins; ++k) {
+    r = radii_[static_cast<std::size_t>(k)];
+    double median = 0;
+    if (!r.empty()) {
+      std::sort(r.begin(), r.end());
+      median = r.size() % 2 ? r[r.size() / 2] : 0.5 * (r[r.size() / 2 - 1] + r[r.size() / 2]);
+    } else {
+      // A direction swept by one long segment holds no point: its radius is where the segment
+      // crosses it.
+      const double a = (k + 0.5) * kPi / 180;
+      const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+      for (std::size_t i = 1; i < path_.size(); ++i) {
+        const Eigen::Vector2d p = path_[i - 1] - centre_, q = path_[i] - centre_;
+        const double cross_p = dir.x() * p.y() - dir.y() * p.x();
+        const double cross_q = dir.x() * q.y() - dir.y() * q.x();
+        if (cross_p * cross_q > 0) continue;
+        const double s = cross_p / (cross_p - cross_q);
+        const Eigen::Vector2d x = p + s * (q - p);
+        if (x.dot(dir) > 0) {
+          median = x.norm();
+          break;
+        }
+      }
+    }
+    area += 0.5 * median * median * (kPi / 180);
   }
-  return 0.5 * std::abs(twice);
+  return area;
 }
 
 double CutTracker::healthy_removed_pct() const {

@@ -46,8 +46,10 @@ class CutTracker {
   /// The cut surrounds the tumour: every direction is cut.
   bool encloses() const { return covered_ == kBins; }
   int covered_bins() const { return covered_; }
-  /// A_s: the area of the polygon of the cut points in order, closed back to the first (its
-  /// absolute signed area, so a stretch cut twice back and forth adds nothing).
+  /// A_s: the area inside the cut, ½ Σ r_k² Δθ over the one-degree directions, r_k the median
+  /// distance from the centre of the cut points in direction k. A clean single pass gives the
+  /// polygon's area to within the bins' resolution; a stretch cut twice (after the tool lifted)
+  /// is counted once, not twice as a polygon's winding would. 0 until the cut encloses.
   double enclosed_area_m2() const;
   /// Thesis eq. 4.1: (A_s − A_t) / A_t · 100.
   double healthy_removed_pct() const;
@@ -58,6 +60,7 @@ class CutTracker {
   Eigen::Vector2d centre_;
   double tumour_area_m2_;
   std::vector<Eigen::Vector2d> path_;
+  std::array<std::vector<double>, kBins> radii_;
   bool was_cutting_ = false;
   std::array<bool, kBins> bin_{};
   int covered_ = 0;

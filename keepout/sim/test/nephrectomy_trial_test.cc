@@ -59,9 +59,16 @@ TEST(CutTrackerTest, AreaAndCoverageOfKnownCuts) {
     cut.Update(centre + rho * Eigen::Vector2d(std::cos(a), std::sin(a)), true);
   }
   EXPECT_TRUE(cut.encloses());
-  const double polygon = 0.5 * n * rho * rho * std::sin(2 * kPi / n);  // the last is the first
-  EXPECT_NEAR(cut.enclosed_area_m2(), polygon, 1e-3 * polygon);
-  EXPECT_NEAR(cut.healthy_removed_pct(), (81.0 - 64.0) / 64.0 * 100, 0.1);
+  EXPECT_NEAR(cut.enclosed_area_m2(), kPi * rho * rho, 1e-4 * kPi * rho * rho);
+  EXPECT_NEAR(cut.healthy_removed_pct(), (81.0 - 64.0) / 64.0 * 100, 0.02);
+  // Going round a second time, 1 mm further out over half the circle, counts that stretch
+  // once, at its median radius, not twice.
+  for (int i = 0; i <= n / 2; ++i) {
+    const double a = 2 * kPi * i / n + 0.3;
+    cut.Update(centre + (rho + 0.001) * Eigen::Vector2d(std::cos(a), std::sin(a)), true);
+  }
+  EXPECT_NEAR(cut.enclosed_area_m2(),
+              0.5 * kPi * rho * rho + 0.5 * kPi * std::pow(rho + 0.0005, 2), 1e-3 * kPi * rho * rho);
 
   // A gap (the tool lifted over 40°) leaves those directions uncut until the cut comes back.
   CutTracker gappy(centre, tumour_area);
@@ -83,7 +90,13 @@ TEST(CutTrackerTest, AreaAndCoverageOfKnownCuts) {
   }
   square.Update(centre + corners[4], true);
   EXPECT_TRUE(square.encloses());
-  EXPECT_NEAR(square.enclosed_area_m2(), 4 * s * s, 1e-12);
+  EXPECT_NEAR(square.enclosed_area_m2(), 4 * s * s, 2e-3 * 4 * s * s);
+  // Four long strokes, one per side, leave most directions without a point: the radius comes
+  // from where each stroke crosses them.
+  CutTracker coarse(centre, tumour_area);
+  for (const Eigen::Vector2d& corner : corners) coarse.Update(centre + corner, true);
+  EXPECT_TRUE(coarse.encloses());
+  EXPECT_NEAR(coarse.enclosed_area_m2(), 4 * s * s, 2e-3 * 4 * s * s);
 }
 
 class NephrectomyTrialTest : public ::testing::Test {
@@ -93,21 +106,6 @@ class NephrectomyTrialTest : public ::testing::Test {
     return task;
   }
 };
-
-TEST_F(NephrectomyTrialTest, PilotRuns) {
-  for (int id = 1; id <= 4; ++id) {
-    const Participant p = MakeParticipant(id, 1);
-    for (const Modality m : {Modality::kUnconstrained, Modality::kConstrained}) {
-      TrialRecording rec;
-      const TrialResult r = Task().Run(m, p, 1, {}, &rec);
-      std::printf("P%d skill %.2f %-13s collisions %d (%.2f s) healthy %.1f%% time %.1f s %s "
-                  "pen %.2f mm peak %.2f N pts %zu draw %.1f s\n",
-                  id, p.skill, ModalityName(m), r.collisions, r.collision_time_s,
-                  r.healthy_removed_pct, r.task_time_s, r.completed ? "done" : "TIMEOUT",
-                  r.max_penetration_m * 1e3, r.peak_force_N, r.volume_points, r.drawing_time_s);
-    }
-  }
-}
 
 }  // namespace
 }  // namespace keepout
@@ -169,6 +167,7 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
 TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
   TrialConfig config;
   config.surgeon.reaction_novice_s = config.surgeon.reaction_expert_s = 1e3;  // never reacts
+  config.surgeon.haptic_reaction_s = 1e3;
   config.surgeon.drift_novice_m = config.surgeon.drift_expert_m = 0.0012;
   config.time_limit_s = 90;
   double free_depth = 0, constrained_depth = 0, free_time = 0, constrained_time = 0;

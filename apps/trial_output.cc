@@ -1,0 +1,126 @@
+#include "apps/trial_output.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "keepout/render/ar_overlay.h"
+
+namespace keepout::apps {
+
+TrialRow ToRow(const TrialResult& r) {
+  return {ModalityName(r.modality), std::to_string(r.participant), r.repetition, r.collisions,
+          r.collision_time_s,       r.healthy_removed_pct,          r.task_time_s, r.completed};
+}
+
+std::string FormatReportJson(const std::vector<TrialResult>& results, double skill,
+                             unsigned seed) {
+  nlohmann::ordered_json trials = nlohmann::ordered_json::array();
+  for (const TrialResult& r : results) {
+    nlohmann::ordered_json t;
+    t["modality"] = ModalityName(r.modality);
+    t["participant"] = r.participant;
+    t["collisions"] = r.collisions;
+    t["collision_time_s"] = r.collision_time_s;
+    t["healthy_removed_pct"] = r.healthy_removed_pct;
+    t["task_time_s"] = r.task_time_s;
+    t["completed"] = r.completed;
+    t["repetition"] = r.repetition;
+    t["max_penetration_mm"] = r.max_penetration_m * 1e3;
+    t["peak_force_N"] = r.peak_force_N;
+    t["drawing_time_s"] = r.drawing_time_s;
+    t["volume_points"] = r.volume_points;
+    trials.push_back(t);
+  }
+  nlohmann::ordered_json json;
+  json["trials"] = trials;
+  json["participant_skill"] = skill;
+  json["seed"] = seed;
+  return json.dump(2) + "\n";
+}
+
+std::string FormatTrajectoryCsv(const TrialResult& result, const TrialRecording& recording,
+                                bool header) {
+  std::string out;
+  if (header) {
+    out = "t,x,y,z,fx,fy,fz,distance,modality,volume_distance,cutting,colliding\n";
+  }
+  char line[256];
+  for (const TrialSample& s : recording.samples) {
+    std::snprintf(line, sizeof line,
+                  "%.3f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.6f,%s,%.6g,%d,%d\n", s.t, s.tool_C.x(),
+                  s.tool_C.y(), s.tool_C.z(), s.force_C.x(), s.force_C.y(), s.force_C.z(),
+                  s.artery_clearance_m, ModalityName(result.modality),
+                  std::isfinite(s.volume_distance_m) ? s.volume_distance_m : INFINITY,
+                  s.cutting ? 1 : 0, s.colliding ? 1 : 0);
+    out += line;
+  }
+  return out;
+}
+
+cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& recording,
+                           bool right) {
+  ArOverlay overlay;
+  const PointCloud& cloud = task.left().cloud;
+  if (recording.lasso) {
+    for (const std::uint32_t i : recording.selected) {
+      if (cloud.points[i].allFinite()) overlay.region_C.push_back(cloud.points[i].cast<double>());
+    }
+    // The outline on the tissue: each vertex at the depth of the nearest valid pixel.
+    for (const Eigen::Vector2d& v : recording.lasso->vertices()) {
+      const long col = std::lround(v.x()), row = std::lround(v.y());
+      for (long r = 0; r < 4; ++r) {
+        bool found = false;
+        for (long dy = -r; dy <= r && !found; ++dy) {
+          for (long dx = -r; dx <= r && !found; ++dx) {
+            const long y = row + dy, x = col + dx;
+            if (x < 0 || y < 0 || x >= static_cast<long>(cloud.width) ||
+                y >= static_cast<long>(cloud.height)) {
+              continue;
+            }
+            const Eigen::Vector3f& p = cloud.points[static_cast<std::size_t>(y) * cloud.width +
+                                                    static_cast<std::size_t>(x)];
+            if (p.allFinite()) {
+              overlay.lasso_C.push_back(p.cast<double>());
+              found = true;
+            }
+          }
+        }
+        if (found) break;
+      }
+    }
+  }
+  const std::size_t cut = std::min(recording.snapshot_cut_points, recording.cut_C.size());
+  overlay.cut_C.assign(recording.cut_C.begin(), recording.cut_C.begin() + static_cast<long>(cut));
+  for (const std::size_t b : recording.cut_breaks) {
+    if (b < cut) overlay.cut_breaks.push_back(b);
+  }
+  overlay.has_tool = true;
+  overlay.tool_C = recording.snapshot.tool_C;
+  overlay.tool_in_contact = recording.snapshot.cutting;
+  overlay.proximity_m = recording.snapshot.volume_distance_m;
+  if (!right) return RenderArOverlay(task.left().colour, task.rig().left, overlay);
+  return RenderArOverlay(task.right().colour, task.rig().right, overlay, task.rig().R,
+                         task.rig().T);
+}
+
+void Progress(const std::string& label, std::size_t done, std::size_t total) {
+  // A log (not a terminal) gets a line at every tenth, not a redrawn bar.
+  if (!isatty(fileno(stderr))) {
+    if (total == 0 || (10 * done / total != 10 * (done - 1) / total) || done == total) {
+      std::fprintf(stderr, "%s %zu/%zu\n", label.c_str(), done, total);
+    }
+    return;
+  }
+  constexpr int kWidth = 30;
+  const int filled = total ? static_cast<int>(kWidth * done / total) : kWidth;
+  std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label.c_str(), std::string(static_cast<std::size_t>(filled), '#').c_str(),
+               std::string(static_cast<std::size_t>(kWidth - filled), '.').c_str(), done, total);
+  if (done == total) std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
+}  // namespace keepout::apps
