@@ -17,6 +17,7 @@ core=(
   libcli11-dev           # the keepout command line
   libgtest-dev libgmock-dev
   libbenchmark-dev
+  gnuplot-nox            # the study's box plots (keepout analyze)
 )
 dev=(clang-format clang-tidy)
 bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)

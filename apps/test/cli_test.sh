@@ -30,16 +30,17 @@ expect_error() {
 }
 
 "$keepout" --help | grep -q "select" && "$keepout" --help | grep -q "demo" && "$keepout" --help | grep -q "bench" \
+  && "$keepout" --help | grep -q "study" && "$keepout" --help | grep -q "analyze" && "$keepout" --help | grep -q "pipeline" \
   && pass || fail "--help does not list the subcommands"
 
-# The demo writes the scene, and its outputs feed `select`.
-if "$keepout" demo --out "$work/demo" >"$work/demo.log" 2>&1; then pass; else fail "demo: $(cat "$work/demo.log")"; fi
+# The pipeline tour writes its scene, and its outputs feed `select`.
+if "$keepout" pipeline --out "$work/pipeline" >"$work/pipeline.log" 2>&1; then pass; else fail "pipeline: $(cat "$work/pipeline.log")"; fi
 for f in selection.png selected.ply selected_mesh.ply selected_poisson.ply probe_points.csv probe_mesh.csv probe_poisson.csv cloud.pcd camera.yaml lasso.json; do
-  [ -s "$work/demo/$f" ] && pass || fail "demo did not write $f"
+  [ -s "$work/pipeline/$f" ] && pass || fail "pipeline did not write $f"
 done
-grep -q "answers identical" "$work/demo.log" && pass || fail "demo: keepout and PNPOLY did not agree"
+grep -q "answers identical" "$work/pipeline.log" && pass || fail "pipeline: keepout and PNPOLY did not agree"
 
-d=$work/demo
+d=$work/pipeline
 json=$("$keepout" select --cloud "$d/cloud.pcd" --camera "$d/camera.yaml" --lasso "$d/lasso.json" --out "$work/sel.txt" --json)
 if [[ "$json" =~ ^\{\"points\":\ ([0-9]+),\ \"valid\":\ ([0-9]+),\ \"selected\":\ ([0-9]+),\ \"select_ms\":\ ([0-9.]+)\}$ ]]; then
   pass
@@ -50,7 +51,7 @@ if [[ "$json" =~ ^\{\"points\":\ ([0-9]+),\ \"valid\":\ ([0-9]+),\ \"selected\":
   sort -n -c "$work/sel.txt" 2>/dev/null && [ "$(sort -n -u "$work/sel.txt" | wc -l)" -eq "$selected" ] \
     && pass || fail "indices are not ascending and unique"
   # The demo's own selection (selected.ply) has the same number of points.
-  grep -a -q "element vertex $selected" "$d/selected.ply" && pass || fail "demo selected.ply disagrees"
+  grep -a -q "element vertex $selected" "$d/selected.ply" && pass || fail "pipeline selected.ply disagrees"
 else
   fail "--json line is '$json'"
 fi
@@ -241,6 +242,61 @@ if [ -n "$board_views" ]; then
     fail "calibrate --stereo"
   fi
 fi
+
+# The main job, shortened (15 s of simulated time a trial): the virtual nephrectomy's files,
+# the report's schema and the table.
+if "$keepout" demo --out "$work/demo" --time-limit 15 >"$work/demo.log" 2>"$work/demo.err"; then pass
+else fail "demo: $(cat "$work/demo.log" "$work/demo.err")"; fi
+for f in report.json overlay_left.png overlay_right.png trajectory.csv; do
+  [ -s "$work/demo/$f" ] && pass || fail "demo did not write $f"
+done
+r=$work/demo/report.json
+[ "$(grep -c '"modality": "unconstrained"' "$r")" -eq 1 ] && [ "$(grep -c '"modality": "constrained"' "$r")" -eq 1 ] \
+  && pass || fail "report.json lacks one trial per modality: $(cat "$r")"
+for key in '"participant": [0-9]' '"collisions": [0-9]' '"collision_time_s": [0-9.e-]' \
+           '"healthy_removed_pct": -\?[0-9.e-]' '"task_time_s": [0-9.e-]' '"completed": \(true\|false\)'; do
+  [ "$(grep -c "$key" "$r")" -eq 2 ] && pass || fail "report.json: '$key' not in both trials"
+done
+head -1 "$work/demo/trajectory.csv" | grep -q '^t,x,y,z,fx,fy,fz,distance' && pass || fail "trajectory.csv header"
+[ "$(wc -l <"$work/demo/trajectory.csv")" -gt 2000 ] && pass || fail "trajectory.csv is short"
+grep -q "^unconstrained .*[0-9]" "$work/demo.log" && grep -q "^constrained .*[0-9]" "$work/demo.log" \
+  && pass || fail "demo printed no metrics table: $(cat "$work/demo.log")"
+grep -q "trial .*constrained" "$work/demo.err" && pass || fail "demo showed no progress"
+expect_error "demo: bad time limit" "$work/demo2/report.json" "time-limit" demo --out "$work/demo2" --time-limit 0
+
+# study and analyze: the protocol in small, then the statistics on a recorded-style table.
+if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit 60 >"$work/study.log" 2>&1; then pass
+else fail "study: $(cat "$work/study.log")"; fi
+[ "$(wc -l <"$work/study/trials.csv")" -eq 7 ] && pass || fail "study: trials.csv has not 6 rows"
+head -1 "$work/study/trials.csv" | grep -q "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,task_time_s,completed" \
+  && pass || fail "study: trials.csv header"
+for f in report.md summary.json; do [ -s "$work/study/$f" ] && pass || fail "study did not write $f"; done
+if command -v gnuplot >/dev/null; then
+  for f in collisions.png collision_time_s.png healthy_removed_pct.png task_time_s.png; do
+    [ -s "$work/study/$f" ] && pass || fail "study did not plot $f"
+  done
+fi
+grep -q "Table 4.1" "$work/study/report.md" && grep -q "29.09" "$work/study/report.md" && pass || fail "report.md"
+for m in collisions collision_time_s healthy_removed_pct task_time_s; do
+  grep -q "\"$m\": {" "$work/study/summary.json" && pass || fail "summary.json lacks $m"
+done
+[ "$(grep -c '"lilliefors_p"' "$work/study/summary.json")" -eq 4 ] && pass || fail "summary.json lilliefors_p"
+cat >"$work/recorded.csv" <<'CSV'
+participant,task_time_s,modality,collisions,collision_time_s,healthy_removed_pct
+A,41.2,unconstrained,2,4.1,30.5
+A,30.1,constrained,0,0,19.0
+B,38.0,unconstrained,1,2.5,27.0
+B,35.5,constrained,1,0.7,22.1
+C,45.3,unconstrained,3,6.0,31.2
+C,33.0,constrained,0,0,20.4
+CSV
+if "$keepout" analyze --trials "$work/recorded.csv" --out "$work/an" >"$work/an.log" 2>&1; then pass
+else fail "analyze: $(cat "$work/an.log")"; fi
+grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_constrained": 0' "$work/an/summary.json" \
+  && pass || fail "analyze medians: $(cat "$work/an/summary.json")"
+printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
+expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
+expect_error "study: one participant" "$work/st2/trials.csv" "participants" study --participants 1 --out "$work/st2"
 
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -281,7 +281,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   Eigen::Vector3d aim_prev = hand.tool_C();
 
   HapticController controller(config.haptics);
-  CutTracker cut(o, map_.tumour_area_m2);
+  CutTracker cut(o, map_.tumour_area_m2, &map_.tumour_radius);
   CollisionCounter collisions(config.collision_debounce_s);
   const double dt = config.tick_s;
   double next_sample = 0, paused_until = -1, react_at = -1, ready_at = 0;

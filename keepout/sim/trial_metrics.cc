@@ -38,8 +38,10 @@ double CollisionCounter::total_time_s() const {
   return closed_time_ + (open_ ? last_end_ - start_ : 0.0);
 }
 
-CutTracker::CutTracker(const Eigen::Vector2d& centre, double tumour_area_m2)
+CutTracker::CutTracker(const Eigen::Vector2d& centre, double tumour_area_m2,
+                       const std::array<double, 360>* tumour_radius)
     : centre_(centre), tumour_area_m2_(tumour_area_m2) {
+  if (tumour_radius) tumour_radius_ = *tumour_radius;
   if (!centre.allFinite() || !(tumour_area_m2 > 0)) {
     throw InputError("a cut tracker needs a finite centre and a tumour area > 0");
   }
@@ -78,13 +80,14 @@ void CutTracker::Update(const Eigen::Vector2d& uv, bool cutting) {
 }
 
 double CutTracker::enclosed_area_m2() const {
-  if (!encloses()) return 0;
   double area = 0;
   std::vector<double> r;
   for (int k = 0; k < kBins; ++k) {
     r = radii_[static_cast<std::size_t>(k)];
     double median = 0;
-    if (!r.empty()) {
+    if (!bin_[static_cast<std::size_t>(k)]) {
+      median = tumour_radius_[static_cast<std::size_t>(k)];
+    } else if (!r.empty()) {
       std::sort(r.begin(), r.end());
       median = r.size() % 2 ? r[r.size() / 2] : 0.5 * (r[r.size() / 2 - 1] + r[r.size() / 2]);
     } else {

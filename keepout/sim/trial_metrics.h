@@ -37,8 +37,11 @@ class CollisionCounter {
 class CutTracker {
  public:
   static constexpr int kBins = 360;
-  /// @param centre the tumour footprint's centre; @param tumour_area_m2 A_t.
-  CutTracker(const Eigen::Vector2d& centre, double tumour_area_m2);
+  /// @param centre the tumour footprint's centre; @param tumour_area_m2 A_t;
+  /// @param tumour_radius the footprint's edge in each direction (optional: for the area of a
+  ///        cut that does not enclose yet).
+  CutTracker(const Eigen::Vector2d& centre, double tumour_area_m2,
+             const std::array<double, 360>* tumour_radius = nullptr);
   /// A tool position (plane coordinates) and whether it cuts there (gripper closed and in
   /// contact with the kidney). Consecutive cutting positions form the cut line; each segment marks
   /// the one-degree directions it sweeps around the centre.
@@ -49,7 +52,9 @@ class CutTracker {
   /// A_s: the area inside the cut, ½ Σ r_k² Δθ over the one-degree directions, r_k the median
   /// distance from the centre of the cut points in direction k. A clean single pass gives the
   /// polygon's area to within the bins' resolution; a stretch cut twice (after the tool lifted)
-  /// is counted once, not twice as a polygon's winding would. 0 until the cut encloses.
+  /// is counted once, not twice as a polygon's winding would. Until the cut encloses, the
+  /// directions not cut yet count the tumour's own edge (so an unfinished cut reports the
+  /// healthy tissue removed so far); without the tumour's edge they count 0.
   double enclosed_area_m2() const;
   /// Thesis eq. 4.1: (A_s − A_t) / A_t · 100.
   double healthy_removed_pct() const;
@@ -61,6 +66,7 @@ class CutTracker {
   double tumour_area_m2_;
   std::vector<Eigen::Vector2d> path_;
   std::array<std::vector<double>, kBins> radii_;
+  std::array<double, kBins> tumour_radius_{};
   bool was_cutting_ = false;
   std::array<bool, kBins> bin_{};
   int covered_ = 0;

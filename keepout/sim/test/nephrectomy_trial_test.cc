@@ -79,6 +79,16 @@ TEST(CutTrackerTest, AreaAndCoverageOfKnownCuts) {
   }
   EXPECT_FALSE(gappy.encloses());
   EXPECT_NEAR(gappy.covered_bins(), 360 - 40, 2);
+  // Unfinished, it counts the tumour's edge where it has not cut: a tumour of radius 8 mm.
+  std::array<double, 360> edge;
+  edge.fill(0.008);
+  CutTracker partial(centre, tumour_area, &edge);
+  for (int i = 0; i <= n / 4; ++i) {
+    const double a = 2 * kPi * i / n;
+    partial.Update(centre + rho * Eigen::Vector2d(std::cos(a), std::sin(a)), true);
+  }
+  EXPECT_FALSE(partial.encloses());
+  EXPECT_NEAR(partial.healthy_removed_pct(), 0.25 * (81.0 - 64.0) / 64.0 * 100, 0.3);
   // A square cut of side 2 s around the centre: A_s = 4 s².
   CutTracker square(centre, tumour_area);
   const double s = 0.01;
