@@ -8,10 +8,9 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgproc.hpp>
-
 #include "apps/commands.h"
 #include "apps/trial_output.h"
+#include <opencv2/imgproc.hpp>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -50,7 +49,8 @@ int RunDemo(const DemoOptions& options) {
   cv::Mat left_grey, right_grey;
   cv::cvtColor(task.left().colour, left_grey, cv::COLOR_BGR2GRAY);
   cv::cvtColor(task.right().colour, right_grey, cv::COLOR_BGR2GRAY);
-  const StereoFrame stereo = StereoDepth(task.rig(), SgbmParams{}, true).Compute(left_grey, right_grey);
+  const StereoFrame stereo =
+      StereoDepth(task.rig(), SgbmParams{}, true).Compute(left_grey, right_grey);
   std::vector<double> dz;
   for (std::size_t i = 0; i < stereo.cloud.points.size(); ++i) {
     if (stereo.cloud.points[i].allFinite() && task.left().cloud.points[i].allFinite()) {
@@ -72,8 +72,7 @@ int RunDemo(const DemoOptions& options) {
   TrialRecording unconstrained, constrained;
   for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
     start = std::chrono::steady_clock::now();
-    TrialRecording& recording =
-        modality == Modality::kConstrained ? constrained : unconstrained;
+    TrialRecording& recording = modality == Modality::kConstrained ? constrained : unconstrained;
     std::fprintf(stderr, "trial     participant %d (skill %.2f), %s...\n", participant.id,
                  participant.skill, ModalityName(modality));
     results.push_back(task.Run(modality, participant, 1, config, &recording));

@@ -70,9 +70,8 @@ int RunStudy(const StudyOptions& options) {
       Progress("trials   ", ++done, jobs.size());
     }
   };
-  const unsigned threads = options.threads > 0
-                               ? static_cast<unsigned>(options.threads)
-                               : std::max(1u, std::thread::hardware_concurrency());
+  const unsigned threads = options.threads > 0 ? static_cast<unsigned>(options.threads)
+                                               : std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> pool;
   for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
   for (std::thread& t : pool) t.join();
@@ -122,8 +121,9 @@ int RunAnalyze(const AnalyzeOptions& options) {
                 mean ? s.mean_constrained : s.median_constrained, s.rank_sum.p_value, thesis[m]);
   }
   std::printf("\nwrote     %s/{report.md, summary.json%s}\n", out.c_str(),
-              plots.empty() ? "" : ", collisions.png, collision_time_s.png, "
-                                   "healthy_removed_pct.png, task_time_s.png");
+              plots.empty() ? ""
+                            : ", collisions.png, collision_time_s.png, "
+                              "healthy_removed_pct.png, task_time_s.png");
   if (!plot_error.empty()) throw InputError(plot_error);
   return 0;
 }

@@ -1,9 +1,9 @@
 #include "apps/trial_output.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
-
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -12,12 +12,11 @@
 namespace keepout::apps {
 
 TrialRow ToRow(const TrialResult& r) {
-  return {ModalityName(r.modality), std::to_string(r.participant), r.repetition, r.collisions,
-          r.collision_time_s,       r.healthy_removed_pct,          r.task_time_s, r.completed};
+  return {ModalityName(r.modality), std::to_string(r.participant), r.repetition,  r.collisions,
+          r.collision_time_s,       r.healthy_removed_pct,         r.task_time_s, r.completed};
 }
 
-std::string FormatReportJson(const std::vector<TrialResult>& results, double skill,
-                             unsigned seed) {
+std::string FormatReportJson(const std::vector<TrialResult>& results, double skill, unsigned seed) {
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
   for (const TrialResult& r : results) {
     nlohmann::ordered_json t;
@@ -50,10 +49,9 @@ std::string FormatTrajectoryCsv(const TrialResult& result, const TrialRecording&
   }
   char line[256];
   for (const TrialSample& s : recording.samples) {
-    std::snprintf(line, sizeof line,
-                  "%.3f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.6f,%s,%.6g,%d,%d\n", s.t, s.tool_C.x(),
-                  s.tool_C.y(), s.tool_C.z(), s.force_C.x(), s.force_C.y(), s.force_C.z(),
-                  s.artery_clearance_m, ModalityName(result.modality),
+    std::snprintf(line, sizeof line, "%.3f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.6f,%s,%.6g,%d,%d\n", s.t,
+                  s.tool_C.x(), s.tool_C.y(), s.tool_C.z(), s.force_C.x(), s.force_C.y(),
+                  s.force_C.z(), s.artery_clearance_m, ModalityName(result.modality),
                   std::isfinite(s.volume_distance_m) ? s.volume_distance_m : INFINITY,
                   s.cutting ? 1 : 0, s.colliding ? 1 : 0);
     out += line;
@@ -117,7 +115,8 @@ void Progress(const std::string& label, std::size_t done, std::size_t total) {
   }
   constexpr int kWidth = 30;
   const int filled = total ? static_cast<int>(kWidth * done / total) : kWidth;
-  std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label.c_str(), std::string(static_cast<std::size_t>(filled), '#').c_str(),
+  std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label.c_str(),
+               std::string(static_cast<std::size_t>(filled), '#').c_str(),
                std::string(static_cast<std::size_t>(kWidth - filled), '.').c_str(), done, total);
   if (done == total) std::fprintf(stderr, "\n");
   std::fflush(stderr);

@@ -126,7 +126,6 @@ void AppendLe(std::string* out, const void* value, std::size_t bytes) {
   }
 }
 
-
 // Reads the header line by line from `pos`, skipping blank lines.
 std::string VtkLine(const std::string& bytes, std::size_t* pos) {
   while (*pos < bytes.size()) {
@@ -160,11 +159,24 @@ class VtkReader {
     const std::size_t size = type == "double" || type == "vtktypeint64" || type == "long" ? 8 : 4;
     if (pos + size > bytes_.size()) throw InputError("ends inside a binary block");
     unsigned char b[8];
-    for (std::size_t i = 0; i < size; ++i) b[i] = static_cast<unsigned char>(bytes_[pos + size - 1 - i]);
+    for (std::size_t i = 0; i < size; ++i)
+      b[i] = static_cast<unsigned char>(bytes_[pos + size - 1 - i]);
     pos += size;
-    if (type == "float") { float f; std::memcpy(&f, b, 4); return f; }
-    if (type == "double") { double d; std::memcpy(&d, b, 8); return d; }
-    if (size == 8) { std::int64_t i; std::memcpy(&i, b, 8); return static_cast<double>(i); }
+    if (type == "float") {
+      float f;
+      std::memcpy(&f, b, 4);
+      return f;
+    }
+    if (type == "double") {
+      double d;
+      std::memcpy(&d, b, 8);
+      return d;
+    }
+    if (size == 8) {
+      std::int64_t i;
+      std::memcpy(&i, b, 8);
+      return static_cast<double>(i);
+    }
     std::int32_t i;
     std::memcpy(&i, b, 4);
     return i;
@@ -195,13 +207,16 @@ void AddFan(const std::vector<std::uint32_t>& cell, std::size_t vertex_count, Tr
                        std::to_string(vertex_count));
     }
   }
-  for (std::size_t k = 2; k < cell.size(); ++k) mesh->triangles.push_back({cell[0], cell[k - 1], cell[k]});
+  for (std::size_t k = 2; k < cell.size(); ++k)
+    mesh->triangles.push_back({cell[0], cell[k - 1], cell[k]});
 }
 
-void AddStrip(const std::vector<std::uint32_t>& cell, std::size_t vertex_count, TriangleMesh* mesh) {
+void AddStrip(const std::vector<std::uint32_t>& cell, std::size_t vertex_count,
+              TriangleMesh* mesh) {
   for (std::size_t k = 2; k < cell.size(); ++k) {
-    std::vector<std::uint32_t> tri = k % 2 == 0 ? std::vector<std::uint32_t>{cell[k - 2], cell[k - 1], cell[k]}
-                                                : std::vector<std::uint32_t>{cell[k - 1], cell[k - 2], cell[k]};
+    std::vector<std::uint32_t> tri =
+        k % 2 == 0 ? std::vector<std::uint32_t>{cell[k - 2], cell[k - 1], cell[k]}
+                   : std::vector<std::uint32_t>{cell[k - 1], cell[k - 2], cell[k]};
     AddFan(tri, vertex_count, mesh);
   }
 }
@@ -296,7 +311,6 @@ TriangleMesh ParseStl(const std::string& bytes, const std::string& source) {
   }
 }
 
-
 TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source) {
   try {
     std::size_t pos = 0;
@@ -318,7 +332,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
     bool have_points = false;
     while (true) {
       std::size_t line_pos = reader.pos;
-      while (line_pos < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[line_pos]))) ++line_pos;
+      while (line_pos < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[line_pos])))
+        ++line_pos;
       if (line_pos >= bytes.size()) break;
       std::size_t p = line_pos;
       std::istringstream header(VtkLine(bytes, &p));
@@ -340,7 +355,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
         for (std::size_t i = 0; i < n; ++i) {
           for (int k = 0; k < 3; ++k) {
             const double v = reader.Next(b);
-            if (!std::isfinite(v)) throw InputError("point " + std::to_string(i) + " is not finite");
+            if (!std::isfinite(v))
+              throw InputError("point " + std::to_string(i) + " is not finite");
             mesh.vertices[i][k] = static_cast<float>(v);
           }
         }
@@ -372,7 +388,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
           for (auto& id : ids) id = static_cast<std::uint32_t>(reader.Next(type));
           reader.EndBlock();
           for (std::size_t c = 0; c + 1 < cells; ++c) {
-            if (offsets[c] > offsets[c + 1] || offsets[c + 1] > total) throw InputError("bad OFFSETS");
+            if (offsets[c] > offsets[c + 1] || offsets[c + 1] > total)
+              throw InputError("bad OFFSETS");
             const std::vector<std::uint32_t> cell(ids.begin() + static_cast<long>(offsets[c]),
                                                   ids.begin() + static_cast<long>(offsets[c + 1]));
             if (keyword == "POLYGONS") AddFan(cell, mesh.vertices.size(), &mesh);
@@ -390,7 +407,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
           cell.resize(static_cast<std::size_t>(count));
           for (auto& v : cell) {
             const double id = reader.Next("int");
-            if (id < 0) throw InputError(keyword + " cell " + std::to_string(c) + " has a negative index");
+            if (id < 0)
+              throw InputError(keyword + " cell " + std::to_string(c) + " has a negative index");
             v = static_cast<std::uint32_t>(id);
           }
           read += 1 + cell.size();

@@ -79,8 +79,8 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
     const auto tip = ToPixel(eye, R, T, overlay.tool_C);
     const auto top =
         ToPixel(eye, R, T, overlay.tool_C + 0.03 * overlay.shaft_direction_C.normalized());
-    const cv::Scalar body = overlay.tool_in_contact ? cv::Scalar(60, 220, 60)
-                                                    : cv::Scalar(200, 200, 200);
+    const cv::Scalar body =
+        overlay.tool_in_contact ? cv::Scalar(60, 220, 60) : cv::Scalar(200, 200, 200);
     if (tip && top) cv::line(out, *tip, *top, cv::Scalar(90, 90, 90), 7, cv::LINE_AA);
     if (tip && top) cv::line(out, *tip, *top, body, 3, cv::LINE_AA);
     if (tip) cv::circle(out, *tip, 5, body, cv::FILLED, cv::LINE_AA);

@@ -26,9 +26,11 @@ void TriangleRaster::Draw(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
   const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
   if (area == 0 || !std::isfinite(area)) return;
   const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
-  const int x1 = std::min(width_ - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
+  const int x1 =
+      std::min(width_ - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
   const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
-  const int y1 = std::min(height_ - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+  const int y1 =
+      std::min(height_ - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
   const double inv_area = 1.0 / area;
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {

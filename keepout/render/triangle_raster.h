@@ -20,8 +20,8 @@ class TriangleRaster {
   /// Draws triangle `id` of `object` with corners at image positions a, b, c (pixel centres at
   /// integer coordinates) carrying keys ka, kb, kc. Pixels whose centre lies inside (edges
   /// included) and whose interpolated key beats the stored one take it.
-  void Draw(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
-            double ka, double kb, double kc, std::int32_t id, std::uint8_t object);
+  void Draw(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, double ka,
+            double kb, double kc, std::int32_t id, std::uint8_t object);
 
   int width() const { return width_; }
   int height() const { return height_; }

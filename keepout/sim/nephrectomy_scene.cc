@@ -57,8 +57,8 @@ TriangleMesh LargestPiece(const TriangleMesh& mesh) {
   }
   std::vector<std::size_t> count(mesh.vertices.size(), 0);
   for (const auto& t : mesh.triangles) ++count[find(t[0])];
-  const auto root = static_cast<std::uint32_t>(
-      std::max_element(count.begin(), count.end()) - count.begin());
+  const auto root =
+      static_cast<std::uint32_t>(std::max_element(count.begin(), count.end()) - count.begin());
   TriangleMesh piece;
   std::vector<std::uint32_t> remap(mesh.vertices.size(), 0xffffffffu);
   for (const auto& t : mesh.triangles) {
@@ -129,8 +129,7 @@ SurfaceQuery SurfaceUnder(const NephrectomyScene& scene, const MeshVolume& kidne
 // A curve in plane coordinates lifted onto the kidney: each centreline point rests `lift` above
 // the surface under it, along the plane's normal (so that the tube's outline seen from above is
 // the curve, whatever the slope).
-std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene,
-                                            const MeshVolume& kidney,
+std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene, const MeshVolume& kidney,
                                             const std::vector<Eigen::Vector2d>& curve,
                                             double lift) {
   std::vector<Eigen::Vector3d> out;
@@ -186,7 +185,6 @@ TriangleMesh SphereAt(const NephrectomyScene& scene, const ProceduralScene& para
                        Eigen::Vector3d::Constant(R), 128, 64);
 }
 
-
 struct ViewOfTumour {
   Eigen::Vector3d site, normal;
   double visible_m2 = 0;
@@ -217,8 +215,8 @@ ViewOfTumour BestViewOfTumour(const TriangleMesh& kidney, const TriangleMesh& tu
       }
       for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
         const auto& tri = mesh.triangles[t];
-        raster->Draw(pixel[tri[0]], pixel[tri[1]], pixel[tri[2]], height[tri[0]],
-                     height[tri[1]], height[tri[2]], static_cast<std::int32_t>(t), object);
+        raster->Draw(pixel[tri[0]], pixel[tri[1]], pixel[tri[2]], height[tri[0]], height[tri[1]],
+                     height[tri[2]], static_cast<std::int32_t>(t), object);
       }
     };
     TriangleRaster both(size, size), kidney_only(size, size);
@@ -338,9 +336,8 @@ TriangleMesh TubeMesh(const std::vector<Eigen::Vector3d>& centreline, double rad
   Eigen::Vector3d tangent = (line[1] - line[0]).normalized();
   Eigen::Vector3d side = tangent.unitOrthogonal();
   for (std::size_t i = 0; i < line.size(); ++i) {
-    const Eigen::Vector3d next_tangent =
-        i + 1 < line.size() ? (line[i + 1] - line[i]).normalized()
-                            : (line[i] - line[i - 1]).normalized();
+    const Eigen::Vector3d next_tangent = i + 1 < line.size() ? (line[i + 1] - line[i]).normalized()
+                                                             : (line[i] - line[i - 1]).normalized();
     const Eigen::Vector3d t = i == 0 ? tangent : (tangent + next_tangent).normalized();
     side = (side - side.dot(t) * t).normalized();
     const Eigen::Vector3d up = t.cross(side);
@@ -375,9 +372,8 @@ NephrectomyScene MakeNephrectomyScene(const ProceduralScene& params) {
   params.Validate();
   NephrectomyScene scene;
   scene.site_C = {0, 0, params.camera_distance_m};
-  scene.kidney = EllipsoidMesh(
-      scene.site_C + Eigen::Vector3d(0, 0, params.kidney_semi_axes_m.z()),
-      params.kidney_semi_axes_m, 360, 180);
+  scene.kidney = EllipsoidMesh(scene.site_C + Eigen::Vector3d(0, 0, params.kidney_semi_axes_m.z()),
+                               params.kidney_semi_axes_m, 360, 180);
   scene.tumour = SphereAt(scene, params);
   AddArteries(&scene, params);
   scene.Validate();

@@ -137,8 +137,8 @@ std::vector<Eigen::Vector2d> IntendedOutline(const cv::Mat& object, double margi
 }
 
 std::uint64_t TrialSeed(const Participant& p, int repetition, Modality modality) {
-  std::seed_seq seq{p.seed, static_cast<std::uint32_t>(p.id), static_cast<std::uint32_t>(repetition),
-                    static_cast<std::uint32_t>(modality)};
+  std::seed_seq seq{p.seed, static_cast<std::uint32_t>(p.id),
+                    static_cast<std::uint32_t>(repetition), static_cast<std::uint32_t>(modality)};
   std::uint32_t out[2];
   seq.generate(out, out + 2);
   return (static_cast<std::uint64_t>(out[0]) << 32) | out[1];
@@ -205,9 +205,8 @@ double NephrectomyTask::ArteryClearance(const Eigen::Vector3d& tip_C,
   return nearest - config.tool_radius_m;
 }
 
-TrialResult NephrectomyTask::Run(Modality modality, const Participant& participant,
-                                 int repetition, const TrialConfig& config,
-                                 TrialRecording* recording) const {
+TrialResult NephrectomyTask::Run(Modality modality, const Participant& participant, int repetition,
+                                 const TrialConfig& config, TrialRecording* recording) const {
   config.Validate();
   const SurgeonModel& body = config.surgeon;
   const double skill = std::clamp(participant.skill, 0.0, 1.0);
@@ -230,7 +229,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     std::string last_reason;
     for (int attempt = 0; attempt < 3 && !rec.lasso; ++attempt) {
       const std::vector<Eigen::Vector2d> outline = IntendedOutline(
-          left_.object, BySkill(body.outline_margin_novice_px, body.outline_margin_expert_px, skill),
+          left_.object,
+          BySkill(body.outline_margin_novice_px, body.outline_margin_expert_px, skill),
           BySkill(body.outline_error_novice_px, body.outline_error_expert_px, skill), &rng);
       MasterScript script;
       script.seed = static_cast<std::uint32_t>(rng());
@@ -246,7 +246,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       }
       result.drawing_time_s += summary.duration_s;
     }
-    if (!rec.lasso) throw InputError("the simulated surgeon could not draw the area: " + last_reason);
+    if (!rec.lasso)
+      throw InputError("the simulated surgeon could not draw the area: " + last_reason);
     rec.selected = SelectPoints(left_.cloud, rig_.left, *rec.lasso).indices;
     volume = PointSetVolume::FromOrganisedSelection(left_.cloud, rec.selected);
     result.volume_points = volume->size();
@@ -255,7 +256,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,
   //    counter-clockwise from near the top.
   const double margin = BySkill(body.margin_novice_m, body.margin_expert_m, skill);
-  const std::array<double, SiteMap::kBins> planned = PlannedMargin(map_, margin, body.passage_awareness);
+  const std::array<double, SiteMap::kBins> planned =
+      PlannedMargin(map_, margin, body.passage_awareness);
   const double speed = BySkill(body.speed_novice_m_per_s, body.speed_expert_m_per_s, skill);
   const double reaction = BySkill(body.reaction_novice_s, body.reaction_expert_s, skill);
   const double pause = BySkill(body.pause_novice_s, body.pause_expert_s, skill);
@@ -298,8 +300,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const double pace_now = pace.Step(dt, &rng);
     const Eigen::Vector3d aim = intended(theta, offset + avoid) + lift * scene_.normal_C +
                                 Eigen::Vector3d(tremor_x.At(t), tremor_y.At(t), tremor_z.At(t));
-    const Eigen::Vector3d aim_velocity = t > 0 ? Eigen::Vector3d((aim - aim_prev) / dt)
-                                               : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d aim_velocity =
+        t > 0 ? Eigen::Vector3d((aim - aim_prev) / dt) : Eigen::Vector3d::Zero();
     aim_prev = aim;
     const Eigen::Vector3d tool = hand.tool_C();
     const Eigen::Vector3d port = body.motion_scale * hand.master();  // in the tool's units

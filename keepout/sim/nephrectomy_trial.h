@@ -48,8 +48,8 @@ struct TrialResult {
   bool completed = false;
   double max_penetration_m = 0;  ///< deepest the jaws went into an artery
   double peak_force_N = 0;
-  double drawing_time_s = 0;     ///< constrained: drawing the safety area
-  std::size_t volume_points = 0; ///< constrained: points in the safety volume
+  double drawing_time_s = 0;      ///< constrained: drawing the safety area
+  std::size_t volume_points = 0;  ///< constrained: points in the safety volume
 };
 
 struct TrialSample {
@@ -62,8 +62,8 @@ struct TrialSample {
 
 /// What a trial leaves for pictures and files.
 struct TrialRecording {
-  std::vector<TrialSample> samples;  ///< every trajectory_period_s
-  std::optional<Lasso> lasso;        ///< the drawn safety area (constrained)
+  std::vector<TrialSample> samples;     ///< every trajectory_period_s
+  std::optional<Lasso> lasso;           ///< the drawn safety area (constrained)
   std::vector<std::uint32_t> selected;  ///< its pixels in the left image
   std::vector<Eigen::Vector3d> cut_C;   ///< the cut line, in order
   std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where the tool lifted and resumed

@@ -42,8 +42,7 @@ void HandOnMaster::Step(const Eigen::Vector3d& aim_C, const Eigen::Vector3d& aim
 void SurgeonModel::Validate() const {
   auto positive = [](double v, const char* name) {
     if (!(v > 0) || !std::isfinite(v)) {
-      throw InputError(std::string("surgeon ") + name + " = " + std::to_string(v) +
-                       " must be > 0");
+      throw InputError(std::string("surgeon ") + name + " = " + std::to_string(v) + " must be > 0");
     }
   };
   auto non_negative = [](double v, const char* name) {

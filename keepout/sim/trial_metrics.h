@@ -26,9 +26,9 @@ class CollisionCounter {
   double debounce_s_;
   int collisions_ = 0;
   bool touching_ = false;
-  bool open_ = false;        // a collision that may still continue
+  bool open_ = false;  // a collision that may still continue
   double start_ = 0, last_end_ = 0;
-  double closed_time_ = 0;   // durations of finished collisions
+  double closed_time_ = 0;  // durations of finished collisions
 };
 
 /// The simulated cut around the tumour, in the task plane (thesis §4.1-4.2): the path of the tool

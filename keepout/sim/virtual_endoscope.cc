@@ -27,12 +27,13 @@ double ValueNoise(const Eigen::Vector3d& p, double cell) {
     h ^= h >> 29;
     return static_cast<double>(h >> 11) / 9007199254740992.0;
   };
-  const long x = static_cast<long>(f.x()), y = static_cast<long>(f.y()), z = static_cast<long>(f.z());
+  const long x = static_cast<long>(f.x()), y = static_cast<long>(f.y()),
+             z = static_cast<long>(f.z());
   double value = 0;
   for (int k = 0; k < 8; ++k) {
     const int dx = k & 1, dy = (k >> 1) & 1, dz = (k >> 2) & 1;
-    const double weight = (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) *
-                          (dz ? w.z() : 1 - w.z());
+    const double weight =
+        (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) * (dz ? w.z() : 1 - w.z());
     value += weight * corner(x + dx, y + dy, z + dz);
   }
   return value;
@@ -41,10 +42,14 @@ double ValueNoise(const Eigen::Vector3d& p, double cell) {
 // Base colours (BGR) of the tissues, and how much their texture varies.
 Eigen::Vector3d BaseColour(SceneObject object) {
   switch (object) {
-    case SceneObject::kKidney: return {70, 80, 165};
-    case SceneObject::kTumour: return {95, 175, 215};
-    case SceneObject::kArtery: return {45, 35, 190};
-    case SceneObject::kNone: break;
+    case SceneObject::kKidney:
+      return {70, 80, 165};
+    case SceneObject::kTumour:
+      return {95, 175, 215};
+    case SceneObject::kArtery:
+      return {45, 35, 190};
+    case SceneObject::kNone:
+      break;
   }
   return {20, 10, 10};
 }
@@ -66,8 +71,8 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
     objects.push_back(SceneObject::kArtery);
   }
   // Triangle ids run over all meshes in order; keep each face's plane for the exact depth.
-  std::vector<Eigen::Vector3d> face_normal;  // in the rendered camera's frame
-  std::vector<double> face_offset;           // n·x = offset on the face
+  std::vector<Eigen::Vector3d> face_normal;   // in the rendered camera's frame
+  std::vector<double> face_offset;            // n·x = offset on the face
   std::vector<Eigen::Vector3d> face_point_C;  // a corner in C, for the texture
   std::vector<std::uint8_t> face_object;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
@@ -94,22 +99,21 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
       face_offset.push_back(n.normalized().dot(cam[t[0]]));
       face_point_C.push_back(mesh.vertices[t[0]].cast<double>());
       face_object.push_back(static_cast<std::uint8_t>(objects[m]));
-      raster.Draw(pixel[t[0]], pixel[t[1]], pixel[t[2]], inv_z[t[0]], inv_z[t[1]], inv_z[t[2]],
-                  id, static_cast<std::uint8_t>(objects[m]));
+      raster.Draw(pixel[t[0]], pixel[t[1]], pixel[t[2]], inv_z[t[0]], inv_z[t[1]], inv_z[t[2]], id,
+                  static_cast<std::uint8_t>(objects[m]));
     }
   }
   EndoscopeImage image;
   image.cloud.width = static_cast<std::size_t>(camera.width);
   image.cloud.height = static_cast<std::size_t>(camera.height);
-  image.cloud.points.assign(image.cloud.width * image.cloud.height,
-                            Eigen::Vector3f::Constant(NAN));
+  image.cloud.points.assign(image.cloud.width * image.cloud.height, Eigen::Vector3f::Constant(NAN));
   image.colour = cv::Mat(camera.height, camera.width, CV_8UC3, cv::Scalar(20, 10, 10));
   image.object = cv::Mat(camera.height, camera.width, CV_8U, cv::Scalar(0));
   const Eigen::Matrix3d R_inv = R.transpose();
   for (int row = 0; row < camera.height; ++row) {
     for (int col = 0; col < camera.width; ++col) {
-      const std::size_t i = static_cast<std::size_t>(row) * image.cloud.width +
-                            static_cast<std::size_t>(col);
+      const std::size_t i =
+          static_cast<std::size_t>(row) * image.cloud.width + static_cast<std::size_t>(col);
       const std::int32_t id = raster.id()[i];
       if (id == TriangleRaster::kEmpty) continue;
       const auto face = static_cast<std::size_t>(id);

@@ -2,12 +2,13 @@
 
 #include <fcntl.h>
 #include <spawn.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+
+#include <sys/wait.h>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -39,7 +40,8 @@ std::vector<std::string> WriteBoxPlots(const StudySummary& summary,
   // The data: one gnuplot index block per metric and modality.
   std::string data = "# keepout study: participant means, one block per metric and modality\n";
   for (std::size_t m = 0; m < 4; ++m) {
-    for (const auto* values : {&summary.metrics[m].unconstrained, &summary.metrics[m].constrained}) {
+    for (const auto* values :
+         {&summary.metrics[m].unconstrained, &summary.metrics[m].constrained}) {
       data += std::string("# ") + kStudyMetrics[m] +
               (values == &summary.metrics[m].constrained ? " constrained\n" : " unconstrained\n");
       for (const double v : *values) {

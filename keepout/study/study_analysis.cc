@@ -26,10 +26,14 @@ double Mean(const std::vector<double>& v) {
 
 double Value(const TrialRow& row, std::size_t metric) {
   switch (metric) {
-    case 0: return row.collisions;
-    case 1: return row.collision_time_s;
-    case 2: return row.healthy_removed_pct;
-    default: return row.task_time_s;
+    case 0:
+      return row.collisions;
+    case 1:
+      return row.collision_time_s;
+    case 2:
+      return row.healthy_removed_pct;
+    default:
+      return row.task_time_s;
   }
 }
 
@@ -88,7 +92,8 @@ StudySummary AnalyzeTrials(const std::vector<TrialRow>& rows) {
         const double mean = it == sums.end() ? NAN : it->second.first[m] / it->second.second;
         (constrained ? metric.by_participant_constrained : metric.by_participant_unconstrained)
             .push_back(mean);
-        if (it != sums.end()) (constrained ? metric.constrained : metric.unconstrained).push_back(mean);
+        if (it != sums.end())
+          (constrained ? metric.constrained : metric.unconstrained).push_back(mean);
       }
     }
     if (metric.unconstrained.empty() || metric.constrained.empty()) {
@@ -103,8 +108,8 @@ StudySummary AnalyzeTrials(const std::vector<TrialRow>& rows) {
     metric.rank_sum = RankSumTest(metric.unconstrained, metric.constrained);
     std::vector<double> pooled = metric.unconstrained;
     pooled.insert(pooled.end(), metric.constrained.begin(), metric.constrained.end());
-    const bool spread = std::any_of(pooled.begin(), pooled.end(),
-                                    [&](double v) { return v != pooled.front(); });
+    const bool spread =
+        std::any_of(pooled.begin(), pooled.end(), [&](double v) { return v != pooled.front(); });
     if (spread && pooled.size() >= 4) metric.lilliefors = LillieforsTest(pooled);
   }
   return summary;
@@ -146,14 +151,15 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
   out += exact ? ", exact permutation distribution (ties as mid-ranks).\n\n"
                : ", normal approximation with tie and continuity corrections.\n\n";
   out += "## Table 4.1: median values\n\n";
-  out += "| metric | unconstrained | constrained | p | thesis unconstrained | thesis constrained | "
-         "thesis p | same direction | p < 0.05 |\n|---|---|---|---|---|---|---|---|---|\n";
+  out +=
+      "| metric | unconstrained | constrained | p | thesis unconstrained | thesis constrained | "
+      "thesis p | same direction | p < 0.05 |\n|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t m = 0; m < 3; ++m) {
     const MetricSummary& s = summary.metrics[m];
     const ThesisRow& t = kThesis[m];
-    const bool same = (s.median_constrained < s.median_unconstrained) ==
-                          (t.constrained < t.unconstrained) &&
-                      s.median_constrained != s.median_unconstrained;
+    const bool same =
+        (s.median_constrained < s.median_unconstrained) == (t.constrained < t.unconstrained) &&
+        s.median_constrained != s.median_unconstrained;
     out += std::string("| ") + t.label + " | " + Fixed(s.median_unconstrained, m == 2 ? 2 : 4) +
            " | " + Fixed(s.median_constrained, m == 2 ? 2 : 4) + " | " + P(s.rank_sum.p_value) +
            " | " + Fixed(t.unconstrained, m == 2 ? 2 : 4) + " | " +
@@ -162,21 +168,24 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
   }
   const MetricSummary& time = summary.metrics[3];
   out += "\n## Table 4.2: mean tumour removal time\n\n";
-  out += "| | unconstrained | constrained | p | thesis unconstrained | thesis constrained | "
-         "same direction |\n|---|---|---|---|---|---|---|\n";
+  out +=
+      "| | unconstrained | constrained | p | thesis unconstrained | thesis constrained | "
+      "same direction |\n|---|---|---|---|---|---|---|\n";
   out += "| Average time (s) | " + Fixed(time.mean_unconstrained, 4) + " | " +
          Fixed(time.mean_constrained, 4) + " | " + P(time.rank_sum.p_value) + " | " +
          Fixed(kThesis[3].unconstrained, 4) + " | " + Fixed(kThesis[3].constrained, 4) + " | " +
          ((time.mean_constrained < time.mean_unconstrained) ? "yes" : "no") + " |\n";
   out += "\n## Means, and normality\n\n";
-  out += "Lilliefors' test on the participant means of both modalities together (the thesis "
-         "found p < 0.001 for each metric, hence the rank-sum test).\n\n";
-  out += "| metric | mean unconstrained | mean constrained | Lilliefors D | Lilliefors p |\n"
-         "|---|---|---|---|---|\n";
+  out +=
+      "Lilliefors' test on the participant means of both modalities together (the thesis "
+      "found p < 0.001 for each metric, hence the rank-sum test).\n\n";
+  out +=
+      "| metric | mean unconstrained | mean constrained | Lilliefors D | Lilliefors p |\n"
+      "|---|---|---|---|---|\n";
   for (std::size_t m = 0; m < 4; ++m) {
     const MetricSummary& s = summary.metrics[m];
-    out += std::string("| ") + kStudyMetrics[m] + " | " + Fixed(s.mean_unconstrained, 4) +
-           " | " + Fixed(s.mean_constrained, 4) + " | " +
+    out += std::string("| ") + kStudyMetrics[m] + " | " + Fixed(s.mean_unconstrained, 4) + " | " +
+           Fixed(s.mean_constrained, 4) + " | " +
            (s.lilliefors ? Fixed(s.lilliefors->d, 4) : std::string("-")) + " | " +
            (s.lilliefors ? P(s.lilliefors->p_value) : std::string("undefined (no spread)")) +
            " |\n";
@@ -186,7 +195,8 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
     for (const std::string& file : plot_files) out += "![" + file + "](" + file + ")\n";
   }
   out += "\n## Per participant (mean of repetitions)\n\n| participant |";
-  for (const char* m : kStudyMetrics) out += std::string(" ") + m + " unconstrained | " + m + " constrained |";
+  for (const char* m : kStudyMetrics)
+    out += std::string(" ") + m + " unconstrained | " + m + " constrained |";
   out += "\n|---|";
   for (std::size_t m = 0; m < 8; ++m) out += "---|";
   out += "\n";

@@ -11,8 +11,8 @@
 namespace keepout {
 
 /// The four metrics of thesis §4.2, in the order of its tables.
-inline constexpr std::array<const char*, 4> kStudyMetrics = {
-    "collisions", "collision_time_s", "healthy_removed_pct", "task_time_s"};
+inline constexpr std::array<const char*, 4> kStudyMetrics = {"collisions", "collision_time_s",
+                                                             "healthy_removed_pct", "task_time_s"};
 
 struct MetricSummary {
   /// One value per participant: the mean of their repetitions (as §4.2 does).

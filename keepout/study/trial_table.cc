@@ -61,7 +61,8 @@ std::string FormatTrialsCsv(const std::vector<TrialRow>& rows) {
     std::string participant = r.participant;
     if (participant.find_first_of(",\"") != std::string::npos) {
       std::string escaped = "\"";
-      for (const char c : participant) escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
+      for (const char c : participant)
+        escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
       participant = escaped + "\"";
     }
     out += r.modality + "," + participant + "," + std::to_string(r.repetition) + "," +

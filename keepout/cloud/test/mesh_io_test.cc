@@ -207,8 +207,7 @@ TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
   std::string out_of_range = cube;
   out_of_range.replace(out_of_range.find("4 0 3 2 1"), 9, "4 0 3 2 9");
   EXPECT_NE(message(out_of_range).find("uses point 9 of 8"), std::string::npos);
-  EXPECT_NE(message(cube.substr(0, cube.find("POLYGONS") + 20)).find("x.vtk: "),
-            std::string::npos);
+  EXPECT_NE(message(cube.substr(0, cube.find("POLYGONS") + 20)).find("x.vtk: "), std::string::npos);
   const std::string binary = CubeVtk(true);
   EXPECT_NE(message(binary.substr(0, 90)).find("ends inside"), std::string::npos);
 }

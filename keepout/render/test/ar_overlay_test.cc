@@ -17,9 +17,9 @@ Eigen::Vector3d At(double u, double v, double z) {
 }
 
 TEST(ArOverlayTest, ColoursTheAreaByTheToolsDistance) {
-  EXPECT_EQ(ProximityColour(0), cv::Vec3b(0, 0, 255));    // red
+  EXPECT_EQ(ProximityColour(0), cv::Vec3b(0, 0, 255));      // red
   EXPECT_EQ(ProximityColour(0.5), cv::Vec3b(0, 255, 255));  // yellow
-  EXPECT_EQ(ProximityColour(1), cv::Vec3b(0, 200, 0));    // green
+  EXPECT_EQ(ProximityColour(1), cv::Vec3b(0, 200, 0));      // green
   EXPECT_EQ(ProximityColour(7), ProximityColour(1));
   const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   ArOverlay overlay;

@@ -17,7 +17,8 @@ TEST(TriangleRasterTest, CoversWithoutGapsAndKeepsTheNearest) {
   for (int y = 0; y < 20; ++y) {
     for (int x = 0; x < 20; ++x) {
       const bool inside = x >= 2 && x <= 12 && y >= 2 && y <= 12;
-      EXPECT_EQ(raster.object()[static_cast<std::size_t>(y * 20 + x)] == 1, inside) << x << "," << y;
+      EXPECT_EQ(raster.object()[static_cast<std::size_t>(y * 20 + x)] == 1, inside)
+          << x << "," << y;
       covered += inside;
     }
   }

@@ -162,7 +162,8 @@ TEST(NephrectomySceneTest, LoadsSharedOrganMeshes) {
   const std::filesystem::path data(KEEPOUT_SHARED_DATA_DIR);
   const std::filesystem::path sks = data / "anatomy-sksurgeryvtk" / "Kidney";
   const std::filesystem::path atar = data / "atar-kidney";
-  if (!std::filesystem::exists(sks / "kidney.vtk") || !std::filesystem::exists(atar / "kidney.obj")) {
+  if (!std::filesystem::exists(sks / "kidney.vtk") ||
+      !std::filesystem::exists(atar / "kidney.obj")) {
     GTEST_SKIP() << "shared data absent: " << data;
   }
   for (const SceneMeshes& files :
@@ -173,7 +174,8 @@ TEST(NephrectomySceneTest, LoadsSharedOrganMeshes) {
     std::size_t tumour_pixels = 0;
     for (int r = 0; r < left.object.rows; ++r) {
       for (int c = 0; c < left.object.cols; ++c) {
-        tumour_pixels += left.object.at<std::uint8_t>(r, c) == static_cast<int>(SceneObject::kTumour);
+        tumour_pixels +=
+            left.object.at<std::uint8_t>(r, c) == static_cast<int>(SceneObject::kTumour);
       }
     }
     std::printf("%s: tumour %.1f mm² on the map, %zu pixels in view; passages %.2f / %.2f mm\n",

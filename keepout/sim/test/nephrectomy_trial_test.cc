@@ -67,15 +67,16 @@ TEST(CutTrackerTest, AreaAndCoverageOfKnownCuts) {
     const double a = 2 * kPi * i / n + 0.3;
     cut.Update(centre + (rho + 0.001) * Eigen::Vector2d(std::cos(a), std::sin(a)), true);
   }
-  EXPECT_NEAR(cut.enclosed_area_m2(),
-              0.5 * kPi * rho * rho + 0.5 * kPi * std::pow(rho + 0.0005, 2), 1e-3 * kPi * rho * rho);
+  EXPECT_NEAR(cut.enclosed_area_m2(), 0.5 * kPi * rho * rho + 0.5 * kPi * std::pow(rho + 0.0005, 2),
+              1e-3 * kPi * rho * rho);
 
   // A gap (the tool lifted over 40°) leaves those directions uncut until the cut comes back.
   CutTracker gappy(centre, tumour_area);
   for (int i = 0; i <= n; ++i) {
     const double deg = 360.0 * i / n;
-    gappy.Update(centre + rho * Eigen::Vector2d(std::cos(deg * kPi / 180), std::sin(deg * kPi / 180)),
-                 !(deg > 100 && deg < 140));
+    gappy.Update(
+        centre + rho * Eigen::Vector2d(std::cos(deg * kPi / 180), std::sin(deg * kPi / 180)),
+        !(deg > 100 && deg < 140));
   }
   EXPECT_FALSE(gappy.encloses());
   EXPECT_NEAR(gappy.covered_bins(), 360 - 40, 2);
@@ -129,7 +130,8 @@ namespace {
 TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
   std::vector<Eigen::Vector3f> points;
   for (int i = -40; i <= 40; ++i) {
-    for (int j = -40; j <= 40; ++j) points.emplace_back(static_cast<float>(i) * 2.5e-4f, static_cast<float>(j) * 2.5e-4f, 0.08f);
+    for (int j = -40; j <= 40; ++j)
+      points.emplace_back(static_cast<float>(i) * 2.5e-4f, static_cast<float>(j) * 2.5e-4f, 0.08f);
   }
   const PointSetVolume wall(points);
   for (const double scale : {0.2, 0.4, 1.0}) {
@@ -158,16 +160,19 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
       hand.Step(aim, Eigen::Vector3d::Zero(), force, 1e-3);
       deepest = std::max(deepest, hand.tool_C().z() - 0.08);
     }
-    const double expected = model.hand_stiffness_N_per_m * e /
-                            (model.hand_stiffness_N_per_m + 1000.0 * scale);
+    const double expected =
+        model.hand_stiffness_N_per_m * e / (model.hand_stiffness_N_per_m + 1000.0 * scale);
     const double penetration = hand.tool_C().z() - 0.08;
-    std::printf("scale %.1f: rests %.3f mm into the wall (closed form %.3f), deepest %.3f mm, "
-                "%.2f N\n", scale, penetration * 1e3, expected * 1e3, deepest * 1e3, force.norm());
+    std::printf(
+        "scale %.1f: rests %.3f mm into the wall (closed form %.3f), deepest %.3f mm, "
+        "%.2f N\n",
+        scale, penetration * 1e3, expected * 1e3, deepest * 1e3, force.norm());
     EXPECT_NEAR(penetration, expected, 0.02 * expected);
     EXPECT_NEAR(force.norm(), 1000.0 * penetration, 0.02 * 1000.0 * penetration);
     // Without the wall the tool reaches the aim.
     HandOnMaster free_hand(model, start);
-    for (int tick = 0; tick < 4000; ++tick) free_hand.Step(aim, Eigen::Vector3d::Zero(), {0, 0, 0}, 1e-3);
+    for (int tick = 0; tick < 4000; ++tick)
+      free_hand.Step(aim, Eigen::Vector3d::Zero(), {0, 0, 0}, 1e-3);
     EXPECT_NEAR((free_hand.tool_C() - aim).norm(), 0, 1e-6);
   }
 }
@@ -193,9 +198,10 @@ TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
     EXPECT_GT(b.peak_force_N, 0.1);
     EXPECT_LE(b.peak_force_N, 4.0 + 1e-9);
   }
-  std::printf("deepest into an artery: %.2f mm free, %.2f mm constrained; in collision %.1f s "
-              "against %.1f s\n", free_depth / 3 * 1e3, constrained_depth / 3 * 1e3, free_time,
-              constrained_time);
+  std::printf(
+      "deepest into an artery: %.2f mm free, %.2f mm constrained; in collision %.1f s "
+      "against %.1f s\n",
+      free_depth / 3 * 1e3, constrained_depth / 3 * 1e3, free_time, constrained_time);
   EXPECT_LT(constrained_depth, 0.7 * free_depth);
   EXPECT_LT(constrained_time, free_time);
 }

@@ -23,12 +23,18 @@ TrialRow Row(const std::string& modality, const std::string& participant, int re
 // Three participants, two repetitions each; unconstrained means 3, 4, 5 collisions and
 // constrained 0, 1, 2: U = 9 of 9, and the exact two-sided p is 2 / C(6, 3) = 0.1.
 std::vector<TrialRow> Example() {
-  return {Row("unconstrained", "P1", 1, 2, 1.0, 30, 40), Row("unconstrained", "P1", 2, 4, 3.0, 34, 44),
-          Row("unconstrained", "P2", 1, 4, 2.0, 20, 50), Row("unconstrained", "P2", 2, 4, 2.0, 22, 52),
-          Row("unconstrained", "P3", 1, 5, 6.0, 25, 30, false), Row("unconstrained", "P3", 2, 5, 4.0, 27, 36),
-          Row("constrained", "P1", 1, 0, 0.0, 20, 38), Row("constrained", "P1", 2, 0, 0.0, 18, 34),
-          Row("constrained", "P2", 1, 1, 0.5, 15, 45), Row("constrained", "P2", 2, 1, 0.5, 17, 41),
-          Row("constrained", "P3", 1, 2, 1.0, 21, 30), Row("constrained", "P3", 2, 2, 1.5, 23, 33)};
+  return {Row("unconstrained", "P1", 1, 2, 1.0, 30, 40),
+          Row("unconstrained", "P1", 2, 4, 3.0, 34, 44),
+          Row("unconstrained", "P2", 1, 4, 2.0, 20, 50),
+          Row("unconstrained", "P2", 2, 4, 2.0, 22, 52),
+          Row("unconstrained", "P3", 1, 5, 6.0, 25, 30, false),
+          Row("unconstrained", "P3", 2, 5, 4.0, 27, 36),
+          Row("constrained", "P1", 1, 0, 0.0, 20, 38),
+          Row("constrained", "P1", 2, 0, 0.0, 18, 34),
+          Row("constrained", "P2", 1, 1, 0.5, 15, 45),
+          Row("constrained", "P2", 2, 1, 0.5, 17, 41),
+          Row("constrained", "P3", 1, 2, 1.0, 21, 30),
+          Row("constrained", "P3", 2, 2, 1.5, 23, 33)};
 }
 
 TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
@@ -131,9 +137,10 @@ TEST(StudyAnalysisTest, SummaryJsonHasTheContractedSchema) {
 
 TEST(StudyAnalysisTest, ReportPutsTheThesisBesideOurs) {
   const std::string report = FormatStudyReport(AnalyzeTrials(Example()), "Study", {"c.png"});
-  for (const char* expected : {"| Number of collisions | 4.0000 | 1.0000 | 0.1000 | 1.7500 | 0.5000 | < 0.001 | yes | no |",
-                               "4.2015", "0.7835", "29.09", "20.25", "40.7951", "32.6393",
-                               "![c.png](c.png)", "| P3 |"}) {
+  for (const char* expected :
+       {"| Number of collisions | 4.0000 | 1.0000 | 0.1000 | 1.7500 | 0.5000 | < 0.001 | yes | no "
+        "|",
+        "4.2015", "0.7835", "29.09", "20.25", "40.7951", "32.6393", "![c.png](c.png)", "| P3 |"}) {
     EXPECT_NE(report.find(expected), std::string::npos) << expected << "\n" << report;
   }
 }
