@@ -82,11 +82,17 @@ struct PipelineOptions {
 };
 int RunPipeline(const PipelineOptions& options);
 
-/// The virtual partial nephrectomy (thesis chapter 4).
+/// The virtual partial nephrectomy (thesis chapter 4): the scene and the endoscope.
+struct SceneOptions {
+  std::string kidney, tumour, arteries;  ///< organ meshes; none: the built-in scene
+  double scale = 0;                      ///< metres per mesh unit (0: guess metres or mm)
+  double focal_px = 700, baseline_mm = 5;
+};
 struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;
   double time_limit_s = 120;  ///< per trial; shorter for a quick check
+  SceneOptions scene;
 };
 int RunDemo(const DemoOptions& options);
 struct StudyOptions {
@@ -95,6 +101,7 @@ struct StudyOptions {
   unsigned seed = 1;
   double time_limit_s = 120;
   int threads = 0;  ///< 0: one per core
+  SceneOptions scene;
 };
 int RunStudy(const StudyOptions& options);
 struct AnalyzeOptions {

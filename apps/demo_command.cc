@@ -2,7 +2,9 @@
 // built-in scene: one unconstrained and one constrained trial by a default simulated participant,
 // through the library's own pointer, selection, safety volume and haptic loop.
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -37,14 +39,16 @@ int RunDemo(const DemoOptions& options) {
 
   // 1. The scene and the endoscope's view of it.
   auto start = std::chrono::steady_clock::now();
-  const ProceduralScene params;
-  const NephrectomyTask task(MakeNephrectomyScene(params));
+  const NephrectomyTask task = MakeTask(options.scene);
   const SiteMap& map = task.map();
+  double narrowest = INFINITY;
+  for (const double gap : map.passage) narrowest = std::min(narrowest, gap);
   std::printf(
-      "scene     kidney, tumour (%.0f mm² on the kidney) and two renal arteries leaving "
-      "passages of %.1f and %.1f mm, %.0f mm from the endoscope (built in %.1f s)\n",
-      map.tumour_area_m2 * 1e6, params.passage_below_m * 1e3, params.passage_right_m * 1e3,
-      params.camera_distance_m * 1e3, SecondsSince(start));
+      "scene     %s: tumour of %.0f mm² on the kidney, %zu arteries, narrowest passage %.2f mm, "
+      "%.0f mm from the endoscope (built in %.1f s)\n",
+      options.scene.kidney.empty() ? "built in" : options.scene.kidney.c_str(),
+      map.tumour_area_m2 * 1e6, task.scene().arteries.size(), narrowest * 1e3,
+      task.scene().site_C.norm() * 1e3, SecondsSince(start));
   start = std::chrono::steady_clock::now();
   cv::Mat left_grey, right_grey;
   cv::cvtColor(task.left().colour, left_grey, cv::COLOR_BGR2GRAY);

@@ -221,6 +221,23 @@ int Main(int argc, char** argv) {
   demo_cmd->add_option("--time-limit", demo.time_limit_s, "Seconds of simulated time per trial")
       ->capture_default_str();
 
+  auto add_scene_options = [](CLI::App* cmd, SceneOptions* scene) {
+    cmd->add_option("--kidney", scene->kidney, "Kidney mesh (OBJ, STL, PLY, VTK) instead of the "
+                                                "built-in scene")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--tumour", scene->tumour, "Tumour mesh (default: a sphere on the kidney)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--arteries", scene->arteries,
+                    "Artery mesh (default: two laid around the tumour)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--scale", scene->scale, "Metres per mesh unit (0: guess metres or mm)")
+        ->capture_default_str();
+    cmd->add_option("--focal-px", scene->focal_px, "Endoscope focal length")->capture_default_str();
+    cmd->add_option("--baseline-mm", scene->baseline_mm, "Endoscope baseline")
+        ->capture_default_str();
+  };
+  add_scene_options(demo_cmd, &demo.scene);
+
   StudyOptions study;
   CLI::App* study_cmd = app.add_subcommand(
       "study",
@@ -235,6 +252,7 @@ int Main(int argc, char** argv) {
       ->capture_default_str();
   study_cmd->add_option("--threads", study.threads, "Trials in parallel (0: one per core)")
       ->capture_default_str();
+  add_scene_options(study_cmd, &study.scene);
 
   AnalyzeOptions analyze;
   CLI::App* analyze_cmd = app.add_subcommand(

@@ -35,7 +35,7 @@ int RunStudy(const StudyOptions& options) {
   if (error) throw InputError("--out " + out.string() + ": " + error.message());
 
   const auto start = std::chrono::steady_clock::now();
-  const NephrectomyTask task(MakeNephrectomyScene());
+  const NephrectomyTask task = MakeTask(options.scene);
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
   // The protocol: each participant does every repetition of both modalities.

@@ -7,9 +7,30 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/commands.h"
+#include "keepout/common/error.h"
 #include "keepout/render/ar_overlay.h"
 
 namespace keepout::apps {
+
+NephrectomyTask MakeTask(const SceneOptions& options) {
+  if (!(options.focal_px > 0) || !(options.baseline_mm > 0)) {
+    throw InputError("--focal-px and --baseline-mm must be > 0");
+  }
+  const StereoRig rig = DefaultEndoscopeRig(options.focal_px, options.baseline_mm * 1e-3);
+  if (options.kidney.empty()) {
+    if (!options.tumour.empty() || !options.arteries.empty()) {
+      throw InputError("--tumour and --arteries need --kidney");
+    }
+    return NephrectomyTask(MakeNephrectomyScene(), rig);
+  }
+  SceneMeshes files;
+  files.kidney = options.kidney;
+  files.tumour = options.tumour;
+  files.arteries = options.arteries;
+  files.scale = options.scale;
+  return NephrectomyTask(LoadNephrectomyScene(files), rig);
+}
 
 TrialRow ToRow(const TrialResult& r) {
   return {ModalityName(r.modality), std::to_string(r.participant), r.repetition,  r.collisions,

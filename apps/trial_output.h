@@ -11,6 +11,10 @@
 
 namespace keepout::apps {
 
+struct SceneOptions;
+/// The task the options ask for: the built-in scene, or organ meshes, seen by the endoscope.
+NephrectomyTask MakeTask(const SceneOptions& options);
+
 TrialRow ToRow(const TrialResult& result);
 
 /// {"trials": [{"modality", "participant", "collisions", "collision_time_s",

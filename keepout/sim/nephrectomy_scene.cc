@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <string>
 
 #include <Eigen/Eigenvalues>
@@ -115,30 +116,24 @@ Eigen::Vector3d Centroid(const TriangleMesh& mesh) {
   return sum / static_cast<double>(mesh.vertices.size());
 }
 
-// The kidney surface point under plane coordinates uv and its outward normal: the closest point
-// to a point 5 mm above the plane, refined once from just above the point found.
-SurfaceQuery SurfaceUnder(const NephrectomyScene& scene, const MeshVolume& kidney,
-                          const Eigen::Vector2d& uv) {
-  SurfaceQuery q = kidney.Query(scene.FromPlane(uv, 0.005));
-  const Eigen::Vector2d found = scene.ToPlane(q.c_C);
-  q = kidney.Query(scene.FromPlane(uv, 0.0) + (q.c_C - scene.FromPlane(found, 0.0)) +
-                   0.005 * scene.normal_C);
-  return q;
-}
-
 // A curve in plane coordinates lifted onto the kidney: each centreline point rests `lift` above
 // the surface under it, along the plane's normal (so that the tube's outline seen from above is
-// the curve, whatever the slope).
-std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene, const MeshVolume& kidney,
+// the curve, whatever the slope). Where there is no kidney under the curve (past the organ's
+// outline) it ends: the longest stretch over the kidney is kept.
+std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene,
+                                            const HeightMap& kidney,
                                             const std::vector<Eigen::Vector2d>& curve,
                                             double lift) {
-  std::vector<Eigen::Vector3d> out;
-  out.reserve(curve.size());
-  for (const Eigen::Vector2d& uv : curve) {
-    const SurfaceQuery s = SurfaceUnder(scene, kidney, uv);
-    out.push_back(scene.FromPlane(uv, scene.normal_C.dot(s.c_C - scene.site_C) + lift));
+  std::vector<Eigen::Vector3d> best, run;
+  for (std::size_t i = 0; i < curve.size(); ++i) {
+    const std::optional<double> height = kidney.At(curve[i]);
+    if (height) run.push_back(scene.FromPlane(curve[i], *height + lift));
+    if (!height || i + 1 == curve.size()) {
+      if (run.size() > best.size()) best = run;
+      run.clear();
+    }
   }
-  return out;
+  return best;
 }
 
 // The two arteries around the tumour, in plane coordinates about the tumour's footprint centre
@@ -146,8 +141,7 @@ std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene, const
 // straight below o; a branch to its right, u = a2 + k2 v², from where it leaves the first to the
 // top of the view. a1 and a2 put each wall its passage away from the footprint's edge.
 void AddArteries(NephrectomyScene* scene, const ProceduralScene& params) {
-  const MeshVolume kidney(scene->kidney, Eigen::Vector3d::Zero(),
-                          MeshVolume::Orientation::kWinding);
+  const HeightMap kidney(*scene, scene->kidney);
   const SiteMap map = MapSite(*scene);
   const Eigen::Vector2d o = map.tumour_centre;
   const double r = params.artery_radius_m, branch_radius = 0.85 * r;
@@ -227,7 +221,9 @@ ViewOfTumour BestViewOfTumour(const TriangleMesh& kidney, const TriangleMesh& tu
     double count = 0;
     for (int y = 0; y < size; ++y) {
       for (int x = 0; x < size; ++x) {
-        if (both.object()[static_cast<std::size_t>(y * size + x)] != 2) continue;
+        if (both.object()[static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
+                          static_cast<std::size_t>(x)] != 2)
+          continue;
         sum += Eigen::Vector2d((x + 0.5) * kCell - kHalf, (y + 0.5) * kCell - kHalf);
         count += 1;
       }
@@ -236,7 +232,9 @@ ViewOfTumour BestViewOfTumour(const TriangleMesh& kidney, const TriangleMesh& tu
     const Eigen::Vector2d foot = sum / std::max(count, 1.0);
     const int fx = static_cast<int>((foot.x() + kHalf) / kCell),
               fy = static_cast<int>((foot.y() + kHalf) / kCell);
-    const double h = kidney_only.key()[static_cast<std::size_t>(fy * size + fx)];
+    const double h =
+        kidney_only.key()[static_cast<std::size_t>(fy) * static_cast<std::size_t>(size) +
+                          static_cast<std::size_t>(fx)];
     if (!std::isfinite(h)) continue;  // no kidney under the tumour from this side
     best = {centre + foot.x() * u + foot.y() * v + h * n, n, count * kCell * kCell};
   }

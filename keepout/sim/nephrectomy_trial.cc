@@ -177,6 +177,7 @@ NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig)
   right_ = std::move(right);
   kidney_ = std::make_unique<MeshVolume>(scene_.kidney, Eigen::Vector3d::Zero(),
                                          MeshVolume::Orientation::kWinding);
+  kidney_height_ = std::make_unique<HeightMap>(scene_, scene_.kidney);
   for (const TriangleMesh& artery : scene_.arteries) {
     arteries_.push_back(std::make_unique<MeshVolume>(artery, Eigen::Vector3d::Zero(),
                                                      MeshVolume::Orientation::kWinding));
@@ -270,13 +271,13 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
 
   const Eigen::Vector2d o = map_.tumour_centre;
   const double tumour_edge_floor = 0.2 * margin;  // never aims closer to the tumour than this
+  double last_surface = 0;  // the kidney's height under the aim (kept where none is found)
   auto intended = [&](double angle, double offset) {
     const double r = Profile(map_.tumour_radius, angle) +
                      std::max(Profile(planned, angle) + offset, tumour_edge_floor);
     const Eigen::Vector2d uv = o + r * Eigen::Vector2d(std::cos(angle), std::sin(angle));
-    const SurfaceQuery s = kidney_->Query(scene_.FromPlane(uv, 0.005));
-    const double surface = scene_.normal_C.dot(s.c_C - scene_.site_C);
-    return scene_.FromPlane(uv, surface - body.press_depth_m);
+    if (const std::optional<double> h = kidney_height_->At(uv)) last_surface = *h;
+    return scene_.FromPlane(uv, last_surface - body.press_depth_m);
   };
 
   HandOnMaster hand(body, intended(theta, 0));

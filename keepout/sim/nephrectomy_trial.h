@@ -106,6 +106,7 @@ class NephrectomyTask {
   SiteMap map_;
   EndoscopeImage left_, right_;
   std::unique_ptr<MeshVolume> kidney_;
+  std::unique_ptr<HeightMap> kidney_height_;
   std::vector<std::unique_ptr<MeshVolume>> arteries_;
 };
 

@@ -28,6 +28,38 @@ void DrawMesh(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObje
 
 }  // namespace
 
+HeightMap::HeightMap(const NephrectomyScene& scene, const TriangleMesh& mesh, double cell_m,
+                     double half_extent_m)
+    : cell_m_(cell_m) {
+  if (!(cell_m > 0) || !(half_extent_m > 10 * cell_m)) {
+    throw InputError("a height map needs cell_m > 0 and half_extent_m > 10 cells");
+  }
+  size_ = static_cast<int>(std::ceil(2 * half_extent_m / cell_m));
+  half_ = 0.5 * size_ * cell_m;
+  TriangleRaster raster(size_, size_);
+  DrawMesh(scene, mesh, SceneObject::kKidney, cell_m, half_, &raster);
+  height_ = raster.key();
+}
+
+std::optional<double> HeightMap::At(const Eigen::Vector2d& uv) const {
+  // Cell centres sit at integer positions of (uv + half) / cell - 0.5.
+  const double x = (uv.x() + half_) / cell_m_ - 0.5, y = (uv.y() + half_) / cell_m_ - 0.5;
+  const double fx = std::floor(x), fy = std::floor(y);
+  if (!(fx >= 0 && fy >= 0 && fx + 1 < size_ && fy + 1 < size_)) return std::nullopt;
+  const auto ix = static_cast<std::size_t>(fx), iy = static_cast<std::size_t>(fy);
+  const auto n = static_cast<std::size_t>(size_);
+  const double h00 = height_[iy * n + ix], h10 = height_[iy * n + ix + 1],
+               h01 = height_[(iy + 1) * n + ix], h11 = height_[(iy + 1) * n + ix + 1];
+  const double wx = x - fx, wy = y - fy;
+  if (std::isfinite(h00) && std::isfinite(h10) && std::isfinite(h01) && std::isfinite(h11)) {
+    return (1 - wy) * ((1 - wx) * h00 + wx * h10) + wy * ((1 - wx) * h01 + wx * h11);
+  }
+  // At the organ's outline: the nearest cell, if it has the surface.
+  const double nearest = height_[(wy < 0.5 ? iy : iy + 1) * n + (wx < 0.5 ? ix : ix + 1)];
+  if (std::isfinite(nearest)) return nearest;
+  return std::nullopt;
+}
+
 SceneObject SiteMap::At(const Eigen::Vector2d& uv) const {
   const double half = 0.5 * size * cell_m;
   const double x = std::floor((uv.x() + half) / cell_m), y = std::floor((uv.y() + half) / cell_m);
@@ -56,7 +88,8 @@ SiteMap MapSite(const NephrectomyScene& scene, double cell_m, double half_extent
   std::size_t count = 0;
   for (int y = 0; y < map.size; ++y) {
     for (int x = 0; x < map.size; ++x) {
-      if (map.object[static_cast<std::size_t>(y * map.size + x)] !=
+      if (map.object[static_cast<std::size_t>(y) * static_cast<std::size_t>(map.size) +
+                     static_cast<std::size_t>(x)] !=
           static_cast<std::uint8_t>(SceneObject::kTumour)) {
         continue;
       }

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,6 +34,22 @@ struct SiteMap {
     const double a = bin * 3.14159265358979323846 / 180.0;
     return {std::cos(a), std::sin(a)};
   }
+};
+
+/// The height of a mesh's top surface over the task plane (along its normal), seen from above:
+/// exact at cell centres (the raster interpolates each triangle's plane), bilinear between them.
+class HeightMap {
+ public:
+  /// @throws InputError for a bad cell size or extent.
+  HeightMap(const NephrectomyScene& scene, const TriangleMesh& mesh, double cell_m = 1e-4,
+            double half_extent_m = 0.05);
+  /// The height at plane point uv, or nullopt where the mesh is not under it.
+  std::optional<double> At(const Eigen::Vector2d& uv) const;
+
+ private:
+  double cell_m_, half_;
+  int size_;
+  std::vector<double> height_;  // -inf where empty
 };
 
 /// Rasterizes every triangle of the scene onto the plane, keeping the highest along the normal.

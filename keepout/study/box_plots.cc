@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <unistd.h>  // environ
 
 #include <cmath>
 #include <cstdio>
@@ -12,8 +13,6 @@
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
-
-extern char** environ;
 
 namespace keepout {
 namespace {

@@ -192,7 +192,9 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
   }
   if (!plot_files.empty()) {
     out += "\n## Distributions (thesis Figs 4.8-4.10, 4.12)\n\n";
-    for (const std::string& file : plot_files) out += "![" + file + "](" + file + ")\n";
+    for (const std::string& file : plot_files) {
+      out.append("![").append(file).append("](").append(file).append(")\n");
+    }
   }
   out += "\n## Per participant (mean of repetitions)\n\n| participant |";
   for (const char* m : kStudyMetrics)

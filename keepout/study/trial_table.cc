@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <string_view>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -43,6 +44,13 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
     f = first == std::string::npos ? "" : f.substr(first, last - first + 1);
   }
   return fields;
+}
+
+// Error messages built inside the row loop, without temporaries.
+std::string Join(std::initializer_list<std::string_view> parts) {
+  std::string out;
+  for (const std::string_view part : parts) out.append(part);
+  return out;
 }
 
 std::string Number(double v) {
@@ -100,7 +108,7 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
     const std::string where = source + ": line " + std::to_string(number);
     auto field = [&](const std::string& name) -> const std::string& {
       const std::size_t i = column.at(name);
-      if (i >= fields.size()) throw InputError(where + ": no '" + name + "' value");
+      if (i >= fields.size()) throw InputError(Join({where, ": no '", name, "' value"}));
       return fields[i];
     };
     auto real = [&](const std::string& name) {
@@ -108,14 +116,14 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
       char* end = nullptr;
       const double v = std::strtod(s.c_str(), &end);
       if (s.empty() || *end != '\0' || !std::isfinite(v) || v < 0) {
-        throw InputError(where + ": " + name + " '" + s + "' is not a finite number >= 0");
+        throw InputError(Join({where, ": ", name, " '", s, "' is not a finite number >= 0"}));
       }
       return v;
     };
     auto count = [&](const std::string& name) {
       const double v = real(name);
       if (v != std::floor(v) || v > 1e9) {
-        throw InputError(where + ": " + name + " '" + field(name) + "' is not a whole number");
+        throw InputError(Join({where, ": ", name, " '", field(name), "' is not a whole number"}));
       }
       return static_cast<int>(v);
     };
@@ -139,7 +147,7 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
       } else if (c == "false" || c == "0") {
         row.completed = false;
       } else {
-        throw InputError(where + ": completed '" + c + "' is neither true nor false");
+        throw InputError(Join({where, ": completed '", c, "' is neither true nor false"}));
       }
     }
     rows.push_back(row);

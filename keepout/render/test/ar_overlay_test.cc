@@ -31,18 +31,18 @@ TEST(ArOverlayTest, ColoursTheAreaByTheToolsDistance) {
   const cv::Mat out = RenderArOverlay(black, kCamera, overlay);
   // Far from the tool (over 10 mm): green, blended 55 % over black. Near: the tool covers it,
   // so look beside the tip at the splat's other pixel.
-  const cv::Vec3b far = out.at<cv::Vec3b>(150, 261);
+  const cv::Vec3b& far = out.at<cv::Vec3b>(150, 261);
   EXPECT_EQ(far[2], 0);
   EXPECT_NEAR(far[1], 0.55 * 200, 2);
   // The tool touches nothing: drawn light grey, not green.
-  const cv::Vec3b tip = out.at<cv::Vec3b>(150, 60);
+  const cv::Vec3b& tip = out.at<cv::Vec3b>(150, 60);
   EXPECT_EQ(tip[0], tip[1]);
   // The bar: 0.5 mm of a 10 mm scale fills 95 % of it, red.
   const int bar_y = 6 + 3;
-  const cv::Vec3b near_end = out.at<cv::Vec3b>(bar_y, 6 + static_cast<int>(0.9 * 308));
+  const cv::Vec3b& near_end = out.at<cv::Vec3b>(bar_y, 6 + static_cast<int>(0.9 * 308));
   EXPECT_GT(near_end[2], 200);
   EXPECT_LT(near_end[1], 40);
-  const cv::Vec3b past_end = out.at<cv::Vec3b>(bar_y, 6 + static_cast<int>(0.98 * 308));
+  const cv::Vec3b& past_end = out.at<cv::Vec3b>(bar_y, 6 + static_cast<int>(0.98 * 308));
   EXPECT_EQ(past_end, cv::Vec3b(40, 40, 40));
   // In contact the tool turns green.
   overlay.tool_in_contact = true;
@@ -57,10 +57,10 @@ TEST(ArOverlayTest, DrawsTheCutInBlueAndTheLassoInYellowInEitherEye) {
   for (int u = 40; u <= 120; ++u) overlay.cut_C.push_back(At(u, 200, 0.08));
   overlay.lasso_C = {At(200, 40, 0.08), At(300, 40, 0.08), At(300, 100, 0.08)};
   const cv::Mat left = RenderArOverlay(black, kCamera, overlay);
-  const cv::Vec3b cut = left.at<cv::Vec3b>(200, 80);
+  const cv::Vec3b& cut = left.at<cv::Vec3b>(200, 80);
   EXPECT_GT(cut[0], 200);  // blue
   EXPECT_LT(cut[2], 60);
-  const cv::Vec3b lasso = left.at<cv::Vec3b>(40, 250);
+  const cv::Vec3b& lasso = left.at<cv::Vec3b>(40, 250);
   EXPECT_GT(lasso[1], 150);  // yellow
   EXPECT_GT(lasso[2], 150);
   EXPECT_LT(lasso[0], 60);

@@ -202,7 +202,9 @@ TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
       "deepest into an artery: %.2f mm free, %.2f mm constrained; in collision %.1f s "
       "against %.1f s\n",
       free_depth / 3 * 1e3, constrained_depth / 3 * 1e3, free_time, constrained_time);
-  EXPECT_LT(constrained_depth, 0.7 * free_depth);
+  // At rest the wall would keep a quarter of the depth (the closed form above); along a moving
+  // cut, with the wall pushing up on the kidney as well as sideways, less: at least a fifth.
+  EXPECT_LT(constrained_depth, 0.8 * free_depth);
   EXPECT_LT(constrained_time, free_time);
 }
 

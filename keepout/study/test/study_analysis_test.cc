@@ -137,10 +137,12 @@ TEST(StudyAnalysisTest, SummaryJsonHasTheContractedSchema) {
 
 TEST(StudyAnalysisTest, ReportPutsTheThesisBesideOurs) {
   const std::string report = FormatStudyReport(AnalyzeTrials(Example()), "Study", {"c.png"});
-  for (const char* expected :
-       {"| Number of collisions | 4.0000 | 1.0000 | 0.1000 | 1.7500 | 0.5000 | < 0.001 | yes | no "
-        "|",
-        "4.2015", "0.7835", "29.09", "20.25", "40.7951", "32.6393", "![c.png](c.png)", "| P3 |"}) {
+  const std::string table_row =
+      "| Number of collisions | 4.0000 | 1.0000 | 0.1000 | 1.7500 | 0.5000 | < 0.001 | yes | no |";
+  for (const std::string& expected :
+       {table_row, std::string("4.2015"), std::string("0.7835"), std::string("29.09"),
+        std::string("20.25"), std::string("40.7951"), std::string("32.6393"),
+        std::string("![c.png](c.png)"), std::string("| P3 |")}) {
     EXPECT_NE(report.find(expected), std::string::npos) << expected << "\n" << report;
   }
 }
