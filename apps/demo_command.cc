@@ -19,6 +19,7 @@
 #include "keepout/render/selection_view.h"
 #include "keepout/sim/nephrectomy_trial.h"
 #include "keepout/stereo/stereo_depth.h"
+#include "keepout/study/cut_plot.h"
 
 namespace keepout::apps {
 namespace {
@@ -112,14 +113,43 @@ int RunDemo(const DemoOptions& options) {
   WritePng(out / "unconstrained_left.png", RenderTrialOverlay(task, unconstrained, false));
   WritePng(out / "endoscope_left.png", task.left().colour);
   WritePng(out / "endoscope_right.png", task.right().colour);
+  // Thesis Fig. 4.11: the tumour's outline, the arteries' near walls and both cuts, from above.
+  std::vector<PlotPath> paths(4);
+  paths[0] = {"tumour", {}, "#d4a017"};
+  paths[1] = {"artery wall nearest the tumour", {}, "#c0392b"};
+  for (int k = 0; k <= SiteMap::kBins; ++k) {
+    const std::size_t bin = static_cast<std::size_t>(k % SiteMap::kBins);
+    const Eigen::Vector2d dir = SiteMap::Direction(k);
+    paths[0].points.push_back(map.tumour_centre + map.tumour_radius[bin] * dir);
+    if (std::isfinite(map.passage[bin])) {
+      paths[1].points.push_back(map.tumour_centre +
+                                (map.tumour_radius[bin] + map.passage[bin]) * dir);
+    } else if (!paths[1].points.empty() && paths[1].points.back().allFinite()) {
+      paths[1].points.push_back(Eigen::Vector2d::Constant(NAN));  // a gap in the line
+    }
+  }
+  paths[2] = {"unconstrained cut", {}, "#7f8c8d"};
+  paths[3] = {"constrained cut", {}, "#2471a3"};
+  for (const Eigen::Vector3d& p : unconstrained.cut_C)
+    paths[2].points.push_back(task.scene().ToPlane(p));
+  for (const Eigen::Vector3d& p : constrained.cut_C)
+    paths[3].points.push_back(task.scene().ToPlane(p));
+  std::string figure = ", cut_paths.png";
+  try {
+    WriteCutPathsPlot(out, "cut_paths.png", paths,
+                      "Cut paths around the tumour (thesis Fig. 4.11)");
+  } catch (const InputError& e) {
+    figure.clear();
+    std::fprintf(stderr, "demo: no cut_paths.png: %s\n", e.what());
+  }
   std::printf(
       "wrote     %s/{report.json, trajectory.csv, overlay_left.png, overlay_right.png, "
-      "unconstrained_left.png, endoscope_left.png, endoscope_right.png}\n"
+      "unconstrained_left.png, endoscope_left.png, endoscope_right.png%s}\n"
       "          the overlays show the constrained trial at the tool's closest approach to an "
       "artery (%.1f s)\n"
       "next      build/bin/keepout study --out out/study   (10 participants x 3 repetitions, "
       "with the statistics)\n",
-      out.c_str(), constrained.snapshot_t);
+      out.c_str(), figure.c_str(), constrained.snapshot_t);
   return 0;
 }
 

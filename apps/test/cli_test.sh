@@ -258,6 +258,7 @@ for key in '"participant": [0-9]' '"collisions": [0-9]' '"collision_time_s": [0-
   [ "$(grep -c "$key" "$r")" -eq 2 ] && pass || fail "report.json: '$key' not in both trials"
 done
 head -1 "$work/demo/trajectory.csv" | grep -q '^t,x,y,z,fx,fy,fz,distance' && pass || fail "trajectory.csv header"
+if command -v gnuplot >/dev/null; then [ -s "$work/demo/cut_paths.png" ] && pass || fail "demo: no cut_paths.png"; fi
 [ "$(wc -l <"$work/demo/trajectory.csv")" -gt 2000 ] && pass || fail "trajectory.csv is short"
 grep -q "^unconstrained .*[0-9]" "$work/demo.log" && grep -q "^constrained .*[0-9]" "$work/demo.log" \
   && pass || fail "demo printed no metrics table: $(cat "$work/demo.log")"
@@ -297,6 +298,14 @@ grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_
 printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
 expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
 expect_error "study: one participant" "$work/st2/trials.csv" "participants" study --participants 1 --out "$work/st2"
+expect_error "demo: a tumour without a kidney" "$work/demo3/report.json" "need --kidney" \
+  demo --out "$work/demo3" --tumour "$work/recorded.csv"
+# Organ meshes from outside: ATAR's kidney, with a tumour and arteries laid on it.
+if [ -n "$data" ] && [ -f "$data/atar-kidney/kidney.obj" ]; then
+  if "$keepout" demo --out "$work/demo4" --time-limit 20 --kidney "$data/atar-kidney/kidney.obj" >"$work/demo4.log" 2>&1 \
+     && grep -q "kidney.obj: tumour of" "$work/demo4.log" && [ -s "$work/demo4/report.json" ]; then pass
+  else fail "demo --kidney: $(cat "$work/demo4.log")"; fi
+fi
 
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

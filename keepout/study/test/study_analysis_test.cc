@@ -10,6 +10,7 @@
 
 #include "keepout/common/error.h"
 #include "keepout/study/box_plots.h"
+#include "keepout/study/cut_plot.h"
 #include "keepout/study/trial_table.h"
 
 namespace keepout {
@@ -173,6 +174,34 @@ TEST(BoxPlotsTest, GnuplotDrawsOnePngPerMetric) {
     EXPECT_GT(std::filesystem::file_size(dir / f), 2000u) << f;
     EXPECT_FALSE(std::filesystem::exists(dir / (f + ".tmp")));
   }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CutPlotTest, DrawsTheTumourAndTheCuts) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "keepout_cut_plot";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::vector<PlotPath> paths = {{"tumour", {}, "#d4a017"}, {"cut", {}, "#2471a3"}};
+  for (int k = 0; k <= 360; ++k) {
+    const double a = k * 3.14159265358979 / 180;
+    paths[0].points.emplace_back(0.009 * std::cos(a), 0.009 * std::sin(a));
+    paths[1].points.emplace_back(0.010 * std::cos(a), 0.010 * std::sin(a));
+  }
+  EXPECT_THROW(WriteCutPathsPlot(dir, "cuts.png", {}, "t"), InputError);
+  EXPECT_THROW(WriteCutPathsPlot(dir, "cuts.png", paths, "t", "keepout-no-such-gnuplot"),
+               InputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "cuts.png"));
+  if (std::system("gnuplot --version > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "gnuplot is not installed (scripts/install-deps.sh installs gnuplot-nox)";
+  }
+  WriteCutPathsPlot(dir, "cuts.png", paths, "Cuts");
+  EXPECT_GT(std::filesystem::file_size(dir / "cuts.png"), 2000u);
+  // The data file holds the paths in millimetres, one block each.
+  std::ifstream data(dir / "cuts.dat");
+  std::string line, first_row;
+  while (std::getline(data, line) && (line.empty() || line[0] == '#')) {
+  }
+  EXPECT_EQ(line, "9.0000 0.0000");
   std::filesystem::remove_all(dir);
 }
 
