@@ -87,6 +87,7 @@ struct SceneOptions {
   std::string kidney, tumour, arteries;  ///< organ meshes; none: the built-in scene
   double scale = 0;                      ///< metres per mesh unit (0: guess metres or mm)
   double focal_px = 700, baseline_mm = 5;
+  std::string depth = "exact";  ///< the safety area's cloud: "exact" or "stereo"
 };
 struct DemoOptions {
   std::string out_dir = "out/demo";

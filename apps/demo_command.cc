@@ -65,9 +65,9 @@ int RunDemo(const DemoOptions& options) {
   std::sort(dz.begin(), dz.end());
   std::printf(
       "endoscope %dx%d stereo pair, %.0f mm baseline; SGBM on it recovers %zu depths, median "
-      "error %.2f mm against the exact cloud (%.1f s); the trials use the exact cloud\n",
+      "error %.2f mm against the exact cloud (%.1f s); the safety area uses the %s cloud\n",
       task.rig().left.width, task.rig().left.height, task.rig().baseline_m() * 1e3, dz.size(),
-      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, SecondsSince(start));
+      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, SecondsSince(start), options.scene.depth.c_str());
 
   // 2. The two trials.
   const Participant participant = MakeParticipant(1, options.seed);

@@ -222,8 +222,9 @@ int Main(int argc, char** argv) {
       ->capture_default_str();
 
   auto add_scene_options = [](CLI::App* cmd, SceneOptions* scene) {
-    cmd->add_option("--kidney", scene->kidney, "Kidney mesh (OBJ, STL, PLY, VTK) instead of the "
-                                                "built-in scene")
+    cmd->add_option("--kidney", scene->kidney,
+                    "Kidney mesh (OBJ, STL, PLY, VTK) instead of the "
+                    "built-in scene")
         ->check(CLI::ExistingFile);
     cmd->add_option("--tumour", scene->tumour, "Tumour mesh (default: a sphere on the kidney)")
         ->check(CLI::ExistingFile);
@@ -234,6 +235,9 @@ int Main(int argc, char** argv) {
         ->capture_default_str();
     cmd->add_option("--focal-px", scene->focal_px, "Endoscope focal length")->capture_default_str();
     cmd->add_option("--baseline-mm", scene->baseline_mm, "Endoscope baseline")
+        ->capture_default_str();
+    cmd->add_option("--depth", scene->depth,
+                    "The safety area's cloud: exact, or stereo (SGBM on the rendered pair)")
         ->capture_default_str();
   };
   add_scene_options(demo_cmd, &demo.scene);

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include "apps/commands.h"
 #include <nlohmann/json.hpp>
 
-#include "apps/commands.h"
 #include "keepout/common/error.h"
 #include "keepout/render/ar_overlay.h"
 
@@ -18,18 +18,22 @@ NephrectomyTask MakeTask(const SceneOptions& options) {
     throw InputError("--focal-px and --baseline-mm must be > 0");
   }
   const StereoRig rig = DefaultEndoscopeRig(options.focal_px, options.baseline_mm * 1e-3);
+  if (options.depth != "exact" && options.depth != "stereo") {
+    throw InputError("--depth '" + options.depth + "': expected exact or stereo");
+  }
+  const DepthSource depth = options.depth == "stereo" ? DepthSource::kStereo : DepthSource::kExact;
   if (options.kidney.empty()) {
     if (!options.tumour.empty() || !options.arteries.empty()) {
       throw InputError("--tumour and --arteries need --kidney");
     }
-    return NephrectomyTask(MakeNephrectomyScene(), rig);
+    return NephrectomyTask(MakeNephrectomyScene(), rig, depth);
   }
   SceneMeshes files;
   files.kidney = options.kidney;
   files.tumour = options.tumour;
   files.arteries = options.arteries;
   files.scale = options.scale;
-  return NephrectomyTask(LoadNephrectomyScene(files), rig);
+  return NephrectomyTask(LoadNephrectomyScene(files), rig, depth);
 }
 
 TrialRow ToRow(const TrialResult& r) {
@@ -83,7 +87,7 @@ std::string FormatTrajectoryCsv(const TrialResult& result, const TrialRecording&
 cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& recording,
                            bool right) {
   ArOverlay overlay;
-  const PointCloud& cloud = task.left().cloud;
+  const PointCloud& cloud = task.area_cloud();
   if (recording.lasso) {
     for (const std::uint32_t i : recording.selected) {
       if (cloud.points[i].allFinite()) overlay.region_C.push_back(cloud.points[i].cast<double>());

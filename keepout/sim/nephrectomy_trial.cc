@@ -14,6 +14,7 @@
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/trial_metrics.h"
+#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {
 namespace {
@@ -167,7 +168,7 @@ void TrialConfig::Validate() const {
   surgeon.Validate();
 }
 
-NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig)
+NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, DepthSource depth)
     : scene_(std::move(scene)), rig_(rig) {
   scene_.Validate();
   rig_.Validate();
@@ -175,6 +176,15 @@ NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig)
   auto [left, right] = RenderEndoscopePair(scene_, rig_);
   left_ = std::move(left);
   right_ = std::move(right);
+  if (depth == DepthSource::kStereo) {
+    cv::Mat left_grey, right_grey;
+    cv::cvtColor(left_.colour, left_grey, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right_.colour, right_grey, cv::COLOR_BGR2GRAY);
+    area_cloud_ =
+        StereoDepth(rig_, SgbmParams{}, /*rectified=*/true).Compute(left_grey, right_grey).cloud;
+  } else {
+    area_cloud_ = left_.cloud;
+  }
   kidney_ = std::make_unique<MeshVolume>(scene_.kidney, Eigen::Vector3d::Zero(),
                                          MeshVolume::Orientation::kWinding);
   kidney_height_ = std::make_unique<HeightMap>(scene_, scene_.kidney);
@@ -249,8 +259,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     }
     if (!rec.lasso)
       throw InputError("the simulated surgeon could not draw the area: " + last_reason);
-    rec.selected = SelectPoints(left_.cloud, rig_.left, *rec.lasso).indices;
-    volume = PointSetVolume::FromOrganisedSelection(left_.cloud, rec.selected);
+    rec.selected = SelectPoints(area_cloud_, rig_.left, *rec.lasso).indices;
+    volume = PointSetVolume::FromOrganisedSelection(area_cloud_, rec.selected);
     result.volume_points = volume->size();
   }
 

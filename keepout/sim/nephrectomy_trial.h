@@ -78,10 +78,16 @@ struct TrialRecording {
 /// with the master through LassoPointer, selects the left cloud's points inside it, builds the
 /// point-set volume from them and runs the cut through HapticController at the loop's rate; the
 /// force moves the master, which moves the tool.
+/// Where the safety area's points come from: the endoscope's exact depth, or the stereo
+/// pipeline (keepout/stereo: SGBM on the rendered pair), as on a real console.
+enum class DepthSource { kExact, kStereo };
+
 class NephrectomyTask {
  public:
-  /// Renders the endoscope's views and maps the site once. @throws InputError for a bad scene.
-  explicit NephrectomyTask(NephrectomyScene scene, const StereoRig& rig = DefaultEndoscopeRig());
+  /// Renders the endoscope's views and maps the site once (and with kStereo runs the stereo
+  /// pipeline on the pair). @throws InputError for a bad scene.
+  explicit NephrectomyTask(NephrectomyScene scene, const StereoRig& rig = DefaultEndoscopeRig(),
+                           DepthSource depth = DepthSource::kExact);
 
   /// One trial; the same participant, repetition and modality give the same trial.
   /// @throws InputError for a bad configuration, or a safety area that cannot be drawn.
@@ -93,6 +99,8 @@ class NephrectomyTask {
   const SiteMap& map() const { return map_; }
   const EndoscopeImage& left() const { return left_; }
   const EndoscopeImage& right() const { return right_; }
+  /// The organised cloud the safety area is selected from (the left camera's frame).
+  const PointCloud& area_cloud() const { return area_cloud_; }
 
   /// Signed clearance between a tool (tip at p_C, jaws back towards the camera) and the nearest
   /// artery wall; negative inside.
@@ -105,6 +113,7 @@ class NephrectomyTask {
   StereoRig rig_;
   SiteMap map_;
   EndoscopeImage left_, right_;
+  PointCloud area_cloud_;
   std::unique_ptr<MeshVolume> kidney_;
   std::unique_ptr<HeightMap> kidney_height_;
   std::vector<std::unique_ptr<MeshVolume>> arteries_;

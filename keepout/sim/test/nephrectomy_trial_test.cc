@@ -210,3 +210,31 @@ TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
 
 }  // namespace
 }  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// The safety area from the stereo pipeline's cloud (SGBM on the rendered pair), as on a real
+// console: the cloud is close to the exact one, and the constrained trial gets its volume and
+// force from it.
+TEST(NephrectomyTaskTest, TheAreaCanComeFromStereo) {
+  const NephrectomyTask task(MakeNephrectomyScene(), DefaultEndoscopeRig(), DepthSource::kStereo);
+  std::vector<double> dz;
+  for (std::size_t i = 0; i < task.area_cloud().points.size(); ++i) {
+    const Eigen::Vector3f& s = task.area_cloud().points[i];
+    const Eigen::Vector3f& e = task.left().cloud.points[i];
+    if (s.allFinite() && e.allFinite()) dz.push_back(std::abs(s.z() - e.z()));
+  }
+  ASSERT_GT(dz.size(), 150000u);
+  std::nth_element(dz.begin(), dz.begin() + static_cast<long>(dz.size() / 2), dz.end());
+  EXPECT_LT(dz[dz.size() / 2], 4.6e-4);
+  EXPECT_GT(dz[dz.size() / 2], 0);  // not the exact cloud
+  TrialConfig config;
+  config.time_limit_s = 20;
+  const TrialResult r = task.Run(Modality::kConstrained, MakeParticipant(1, 1), 1, config);
+  EXPECT_GT(r.volume_points, 10000u);
+  EXPECT_GT(r.peak_force_N, 0.1);
+}
+
+}  // namespace
+}  // namespace keepout
