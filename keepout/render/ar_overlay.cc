@@ -101,8 +101,10 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
     }
     cv::rectangle(out, frame, cv::Scalar(220, 220, 220), 1);
     char label[64];
-    if (std::isfinite(overlay.proximity_m)) {
-      std::snprintf(label, sizeof label, "%.1f mm", std::max(0.0, overlay.proximity_m) * 1e3);
+    if (std::isfinite(overlay.proximity_m) && overlay.proximity_m <= 0) {
+      std::snprintf(label, sizeof label, "touching the safety area");
+    } else if (std::isfinite(overlay.proximity_m)) {
+      std::snprintf(label, sizeof label, "%.1f mm", overlay.proximity_m * 1e3);
     } else {
       std::snprintf(label, sizeof label, "far");
     }

@@ -33,7 +33,8 @@ cv::Vec3b ProximityColour(double t);
 
 /// Draws the overlay onto a copy of one eye's image. The eye's camera sits at
 /// p_eye = R p_C + T (identity for the left eye). The proximity bar runs along the top when
-/// there is a safety area: its length and colour grow as the tool approaches.
+/// there is a safety area: its length and colour grow as the tool approaches, and its label gives
+/// the distance ("touching the safety area" inside it, "far" with none).
 /// @throws InputError for an image that is not 8-bit BGR of the camera's size.
 cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const ArOverlay& overlay,
                         const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity(),
