@@ -12,13 +12,11 @@
 
 #include "apps/commands.h"
 #include "apps/trial_output.h"
-#include <opencv2/imgproc.hpp>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/render/selection_view.h"
 #include "keepout/sim/nephrectomy_trial.h"
-#include "keepout/stereo/stereo_depth.h"
 #include "keepout/study/cut_plot.h"
 
 namespace keepout::apps {
@@ -50,24 +48,23 @@ int RunDemo(const DemoOptions& options) {
       options.scene.kidney.empty() ? "built in" : options.scene.kidney.c_str(),
       map.tumour_area_m2 * 1e6, task.scene().arteries.size(), narrowest * 1e3,
       task.scene().site_C.norm() * 1e3, SecondsSince(start));
-  start = std::chrono::steady_clock::now();
-  cv::Mat left_grey, right_grey;
-  cv::cvtColor(task.left().colour, left_grey, cv::COLOR_BGR2GRAY);
-  cv::cvtColor(task.right().colour, right_grey, cv::COLOR_BGR2GRAY);
-  const StereoFrame stereo =
-      StereoDepth(task.rig(), SgbmParams{}, true).Compute(left_grey, right_grey);
+  // The stereo pipeline on the pair, against the exact depth (computed once: with --depth
+  // stereo the task already holds it).
+  const PointCloud stereo = options.scene.depth == "stereo"
+                                ? task.area_cloud()
+                                : StereoCloud(task.rig(), task.left(), task.right());
   std::vector<double> dz;
-  for (std::size_t i = 0; i < stereo.cloud.points.size(); ++i) {
-    if (stereo.cloud.points[i].allFinite() && task.left().cloud.points[i].allFinite()) {
-      dz.push_back(std::abs(stereo.cloud.points[i].z() - task.left().cloud.points[i].z()));
+  for (std::size_t i = 0; i < stereo.points.size(); ++i) {
+    if (stereo.points[i].allFinite() && task.left().cloud.points[i].allFinite()) {
+      dz.push_back(std::abs(stereo.points[i].z() - task.left().cloud.points[i].z()));
     }
   }
   std::sort(dz.begin(), dz.end());
   std::printf(
       "endoscope %dx%d stereo pair, %.0f mm baseline; SGBM on it recovers %zu depths, median "
-      "error %.2f mm against the exact cloud (%.1f s); the safety area uses the %s cloud\n",
+      "error %.2f mm against the exact cloud; the safety area uses the %s cloud\n",
       task.rig().left.width, task.rig().left.height, task.rig().baseline_m() * 1e3, dz.size(),
-      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, SecondsSince(start), options.scene.depth.c_str());
+      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, options.scene.depth.c_str());
 
   // 2. The two trials.
   const Participant participant = MakeParticipant(1, options.seed);
@@ -149,7 +146,7 @@ int RunDemo(const DemoOptions& options) {
       "artery (%.1f s)\n"
       "next      build/bin/keepout study --out out/study   (10 participants x 3 repetitions, "
       "with the statistics)\n",
-      out.c_str(), figure.c_str(), constrained.snapshot_t);
+      out.c_str(), figure.c_str(), constrained.snapshot.t);
   return 0;
 }
 

@@ -111,14 +111,15 @@ int RunAnalyze(const AnalyzeOptions& options) {
   WriteFileAtomically(out / "report.md", FormatStudyReport(summary, options.title, plots));
   std::printf("\n%-22s %14s %14s %9s   %s\n", "median (mean for time)", "unconstrained",
               "constrained", "p", "thesis");
-  const char* thesis[4] = {"1.75 vs 0.50, p < 0.001", "4.20 vs 0.78, p = 0.0013",
-                           "29.09 vs 20.25, p < 0.001", "40.8 vs 32.6 (means)"};
   for (std::size_t m = 0; m < kStudyMetrics.size(); ++m) {
     const MetricSummary& s = summary.metrics[m];
-    const bool mean = m == 3;
-    std::printf("%-22s %14.3f %14.3f %9.4f   %s\n", kStudyMetrics[m],
+    const ThesisResult& t = kThesisResults[m];
+    const bool mean = m == 3;  // Table 4.2 gives mean times
+    const char* p_is = !*t.p ? " (means)" : *t.p == '<' ? ", p " : ", p = ";
+    std::printf("%-22s %14.3f %14.3f %9.4f   %g vs %g%s%s\n", kStudyMetrics[m],
                 mean ? s.mean_unconstrained : s.median_unconstrained,
-                mean ? s.mean_constrained : s.median_constrained, s.rank_sum.p_value, thesis[m]);
+                mean ? s.mean_constrained : s.median_constrained, s.rank_sum.p_value,
+                t.unconstrained, t.constrained, p_is, t.p);
   }
   std::printf("\nwrote     %s/{report.md, summary.json%s}\n", out.c_str(),
               plots.empty() ? ""

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "apps/commands.h"
 #include <nlohmann/json.hpp>
@@ -84,6 +85,30 @@ std::string FormatTrajectoryCsv(const TrialResult& result, const TrialRecording&
   return out;
 }
 
+namespace {
+
+// The organised cloud's point at a pixel, or failing that the first with depth in the growing
+// squares around it, up to 7 x 7 (an outline vertex can fall where there is no depth).
+std::optional<Eigen::Vector3d> PointNear(const PointCloud& cloud, const Eigen::Vector2d& pixel) {
+  const long col = std::lround(pixel.x()), row = std::lround(pixel.y());
+  for (long r = 0; r < 4; ++r) {
+    for (long y = row - r; y <= row + r; ++y) {
+      for (long x = col - r; x <= col + r; ++x) {
+        if (x < 0 || y < 0 || x >= static_cast<long>(cloud.width) ||
+            y >= static_cast<long>(cloud.height)) {
+          continue;
+        }
+        const Eigen::Vector3f& p =
+            cloud.points[static_cast<std::size_t>(y) * cloud.width + static_cast<std::size_t>(x)];
+        if (p.allFinite()) return p.cast<double>();
+      }
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& recording,
                            bool right) {
   ArOverlay overlay;
@@ -92,28 +117,9 @@ cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& re
     for (const std::uint32_t i : recording.selected) {
       if (cloud.points[i].allFinite()) overlay.region_C.push_back(cloud.points[i].cast<double>());
     }
-    // The outline on the tissue: each vertex at the depth of the nearest valid pixel.
+    // The outline on the tissue: each vertex at the nearest pixel with depth.
     for (const Eigen::Vector2d& v : recording.lasso->vertices()) {
-      const long col = std::lround(v.x()), row = std::lround(v.y());
-      for (long r = 0; r < 4; ++r) {
-        bool found = false;
-        for (long dy = -r; dy <= r && !found; ++dy) {
-          for (long dx = -r; dx <= r && !found; ++dx) {
-            const long y = row + dy, x = col + dx;
-            if (x < 0 || y < 0 || x >= static_cast<long>(cloud.width) ||
-                y >= static_cast<long>(cloud.height)) {
-              continue;
-            }
-            const Eigen::Vector3f& p = cloud.points[static_cast<std::size_t>(y) * cloud.width +
-                                                    static_cast<std::size_t>(x)];
-            if (p.allFinite()) {
-              overlay.lasso_C.push_back(p.cast<double>());
-              found = true;
-            }
-          }
-        }
-        if (found) break;
-      }
+      if (const auto p = PointNear(cloud, v)) overlay.lasso_C.push_back(*p);
     }
   }
   const std::size_t cut = std::min(recording.snapshot_cut_points, recording.cut_C.size());

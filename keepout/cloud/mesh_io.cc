@@ -200,24 +200,25 @@ std::size_t VtkCount(const std::string& token, const std::string& what) {
   return static_cast<std::size_t>(n);
 }
 
-void AddFan(const std::vector<std::uint32_t>& cell, std::size_t vertex_count, TriangleMesh* mesh) {
+// One legacy-VTK cell of a section: a polygon becomes a fan, a strip alternates its winding;
+// lines and vertices hold no surface.
+void AddCell(const std::string& section, const std::vector<std::uint32_t>& cell,
+             TriangleMesh* mesh) {
+  if (section != "POLYGONS" && section != "TRIANGLE_STRIPS") return;
   for (const std::uint32_t v : cell) {
-    if (v >= vertex_count) {
+    if (v >= mesh->vertices.size()) {
       throw InputError("a cell uses point " + std::to_string(v) + " of " +
-                       std::to_string(vertex_count));
+                       std::to_string(mesh->vertices.size()));
     }
   }
-  for (std::size_t k = 2; k < cell.size(); ++k)
-    mesh->triangles.push_back({cell[0], cell[k - 1], cell[k]});
-}
-
-void AddStrip(const std::vector<std::uint32_t>& cell, std::size_t vertex_count,
-              TriangleMesh* mesh) {
   for (std::size_t k = 2; k < cell.size(); ++k) {
-    std::vector<std::uint32_t> tri =
-        k % 2 == 0 ? std::vector<std::uint32_t>{cell[k - 2], cell[k - 1], cell[k]}
-                   : std::vector<std::uint32_t>{cell[k - 1], cell[k - 2], cell[k]};
-    AddFan(tri, vertex_count, mesh);
+    if (section == "POLYGONS") {
+      mesh->triangles.push_back({cell[0], cell[k - 1], cell[k]});
+    } else if (k % 2 == 0) {
+      mesh->triangles.push_back({cell[k - 2], cell[k - 1], cell[k]});
+    } else {
+      mesh->triangles.push_back({cell[k - 1], cell[k - 2], cell[k]});
+    }
   }
 }
 
@@ -367,8 +368,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
         if (!have_points) throw InputError(keyword + " before POINTS");
         const std::size_t cells = VtkCount(a, keyword);
         const std::size_t size = VtkCount(b, keyword + " size");
-        const bool keep = keyword == "POLYGONS" || keyword == "TRIANGLE_STRIPS";
-        // VTK 5.1 writes OFFSETS and CONNECTIVITY arrays; older files a count before each cell.
+        // VTK 5.1 writes OFFSETS (`cells` of them: one more than the cells) and CONNECTIVITY
+        // (`size` ids) arrays; older files a count before each cell.
         std::size_t peek = reader.pos;
         while (peek < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[peek]))) ++peek;
         if (bytes.compare(peek, 7, "OFFSETS") == 0) {
@@ -383,17 +384,15 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
           std::istringstream connectivity_header(VtkLine(bytes, &reader.pos));
           connectivity_header >> word >> type;
           if (word != "CONNECTIVITY") throw InputError("OFFSETS without CONNECTIVITY");
-          const std::size_t total = size;
-          std::vector<std::uint32_t> ids(total);
+          std::vector<std::uint32_t> ids(size);
           for (auto& id : ids) id = static_cast<std::uint32_t>(reader.Next(type));
           reader.EndBlock();
           for (std::size_t c = 0; c + 1 < cells; ++c) {
-            if (offsets[c] > offsets[c + 1] || offsets[c + 1] > total)
+            if (offsets[c] > offsets[c + 1] || offsets[c + 1] > size)
               throw InputError("bad OFFSETS");
             const std::vector<std::uint32_t> cell(ids.begin() + static_cast<long>(offsets[c]),
                                                   ids.begin() + static_cast<long>(offsets[c + 1]));
-            if (keyword == "POLYGONS") AddFan(cell, mesh.vertices.size(), &mesh);
-            if (keyword == "TRIANGLE_STRIPS") AddStrip(cell, mesh.vertices.size(), &mesh);
+            AddCell(keyword, cell, &mesh);
           }
           continue;
         }
@@ -412,8 +411,7 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
             v = static_cast<std::uint32_t>(id);
           }
           read += 1 + cell.size();
-          if (keep && keyword == "POLYGONS") AddFan(cell, mesh.vertices.size(), &mesh);
-          if (keep && keyword == "TRIANGLE_STRIPS") AddStrip(cell, mesh.vertices.size(), &mesh);
+          AddCell(keyword, cell, &mesh);
         }
         reader.EndBlock();
       } else {

@@ -395,6 +395,16 @@ void TriangleMesh::ComputeVertexNormals() {
   }
 }
 
+double TriangleMesh::SignedVolume() const {
+  double volume = 0;
+  for (const auto& t : triangles) {
+    const Eigen::Vector3d a = vertices[t[0]].cast<double>(), b = vertices[t[1]].cast<double>(),
+                          c = vertices[t[2]].cast<double>();
+    volume += a.dot(b.cross(c));
+  }
+  return volume / 6;
+}
+
 PointCloud ReadPly(const std::filesystem::path& path) {
   return ParsePly(cloud_io::ReadWholeFile(path.string()), path.string());
 }

@@ -23,6 +23,10 @@ struct TriangleMesh {
   /// Sets each vertex normal to the area-weighted mean of its faces' normals (following the
   /// triangles' winding); a vertex without faces gets NaN.
   void ComputeVertexNormals();
+
+  /// The volume the triangles enclose by the divergence theorem, Σ a·(b × c) / 6: positive for a
+  /// closed mesh wound counter-clockwise seen from outside, negative for the opposite winding.
+  double SignedVolume() const;
 };
 
 /// Reads a PLY's vertices and faces; polygons with more than 3 corners are split into a fan.

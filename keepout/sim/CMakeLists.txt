@@ -7,4 +7,4 @@ keepout_library(keepout_sim SOURCES synthetic_scene.cc synthetic_stereo.cc synth
                 PRIVATE opencv_imgproc)
 keepout_test(keepout_sim_test SOURCES test/scripted_master_test.cc test/nephrectomy_scene_test.cc
                       test/nephrectomy_trial_test.cc
-             LIBS keepout_sim keepout_stereo opencv_imgproc)
+             LIBS keepout_sim)

@@ -20,20 +20,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double SignedVolume(const TriangleMesh& mesh) {
-  double volume = 0;
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(),
-                          b = mesh.vertices[t[1]].cast<double>(),
-                          c = mesh.vertices[t[2]].cast<double>();
-    volume += a.dot(b.cross(c)) / 6;
-  }
-  return volume;
-}
-
 // Closed meshes face out: flip every triangle if the enclosed volume comes out negative.
 void FaceOut(TriangleMesh* mesh) {
-  if (SignedVolume(*mesh) < 0) {
+  if (mesh->SignedVolume() < 0) {
     for (auto& t : mesh->triangles) std::swap(t[1], t[2]);
   }
 }
@@ -120,8 +109,7 @@ Eigen::Vector3d Centroid(const TriangleMesh& mesh) {
 // the surface under it, along the plane's normal (so that the tube's outline seen from above is
 // the curve, whatever the slope). Where there is no kidney under the curve (past the organ's
 // outline) it ends: the longest stretch over the kidney is kept.
-std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene,
-                                            const HeightMap& kidney,
+std::vector<Eigen::Vector3d> LiftOntoKidney(const NephrectomyScene& scene, const HeightMap& kidney,
                                             const std::vector<Eigen::Vector2d>& curve,
                                             double lift) {
   std::vector<Eigen::Vector3d> best, run;
@@ -198,45 +186,31 @@ ViewOfTumour BestViewOfTumour(const TriangleMesh& kidney, const TriangleMesh& tu
     const double z = 1 - (2 * i + 1) / 200.0, r = std::sqrt(1 - z * z);
     const double phi = i * kPi * (3 - std::sqrt(5.0));
     const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
-    const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
-    auto draw = [&](const TriangleMesh& mesh, std::uint8_t object, TriangleRaster* raster) {
-      std::vector<Eigen::Vector2d> pixel(mesh.vertices.size());
-      std::vector<double> height(mesh.vertices.size());
-      for (std::size_t k = 0; k < mesh.vertices.size(); ++k) {
-        const Eigen::Vector3d d = mesh.vertices[k].cast<double>() - centre;
-        pixel[k] = {(u.dot(d) + kHalf) / kCell - 0.5, (v.dot(d) + kHalf) / kCell - 0.5};
-        height[k] = n.dot(d);
-      }
-      for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-        const auto& tri = mesh.triangles[t];
-        raster->Draw(pixel[tri[0]], pixel[tri[1]], pixel[tri[2]], height[tri[0]], height[tri[1]],
-                     height[tri[2]], static_cast<std::int32_t>(t), object);
-      }
-    };
-    TriangleRaster both(size, size), kidney_only(size, size);
-    draw(kidney, 1, &both);
-    draw(tumour, 2, &both);
-    draw(kidney, 1, &kidney_only);
+    NephrectomyScene view;  // only its frame: looking down -n at the tumour's centre
+    view.site_C = centre;
+    view.normal_C = n;
+    view.u_C = n.unitOrthogonal();
+    view.v_C = n.cross(view.u_C);
+    TriangleRaster both(size, size);
+    DrawOntoPlane(view, kidney, SceneObject::kKidney, kCell, kHalf, &both);
+    DrawOntoPlane(view, tumour, SceneObject::kTumour, kCell, kHalf, &both);
     Eigen::Vector2d sum(0, 0);
     double count = 0;
     for (int y = 0; y < size; ++y) {
       for (int x = 0; x < size; ++x) {
         if (both.object()[static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
-                          static_cast<std::size_t>(x)] != 2)
-          continue;
-        sum += Eigen::Vector2d((x + 0.5) * kCell - kHalf, (y + 0.5) * kCell - kHalf);
-        count += 1;
+                          static_cast<std::size_t>(x)] ==
+            static_cast<std::uint8_t>(SceneObject::kTumour)) {
+          sum += Eigen::Vector2d((x + 0.5) * kCell - kHalf, (y + 0.5) * kCell - kHalf);
+          count += 1;
+        }
       }
     }
     if (count * kCell * kCell <= best.visible_m2) continue;
     const Eigen::Vector2d foot = sum / std::max(count, 1.0);
-    const int fx = static_cast<int>((foot.x() + kHalf) / kCell),
-              fy = static_cast<int>((foot.y() + kHalf) / kCell);
-    const double h =
-        kidney_only.key()[static_cast<std::size_t>(fy) * static_cast<std::size_t>(size) +
-                          static_cast<std::size_t>(fx)];
-    if (!std::isfinite(h)) continue;  // no kidney under the tumour from this side
-    best = {centre + foot.x() * u + foot.y() * v + h * n, n, count * kCell * kCell};
+    const std::optional<double> h = HeightMap(view, kidney, kCell, kHalf).At(foot);
+    if (!h) continue;  // no kidney under the tumour from this side
+    best = {view.FromPlane(foot, *h), n, count * kCell * kCell};
   }
   if (best.visible_m2 <= 0) {
     throw InputError(

@@ -14,7 +14,6 @@
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/trial_metrics.h"
-#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {
 namespace {
@@ -176,15 +175,7 @@ NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, D
   auto [left, right] = RenderEndoscopePair(scene_, rig_);
   left_ = std::move(left);
   right_ = std::move(right);
-  if (depth == DepthSource::kStereo) {
-    cv::Mat left_grey, right_grey;
-    cv::cvtColor(left_.colour, left_grey, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(right_.colour, right_grey, cv::COLOR_BGR2GRAY);
-    area_cloud_ =
-        StereoDepth(rig_, SgbmParams{}, /*rectified=*/true).Compute(left_grey, right_grey).cloud;
-  } else {
-    area_cloud_ = left_.cloud;
-  }
+  if (depth == DepthSource::kStereo) stereo_cloud_ = StereoCloud(rig_, left_, right_);
   kidney_ = std::make_unique<MeshVolume>(scene_.kidney, Eigen::Vector3d::Zero(),
                                          MeshVolume::Orientation::kWinding);
   kidney_height_ = std::make_unique<HeightMap>(scene_, scene_.kidney);
@@ -259,8 +250,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     }
     if (!rec.lasso)
       throw InputError("the simulated surgeon could not draw the area: " + last_reason);
-    rec.selected = SelectPoints(area_cloud_, rig_.left, *rec.lasso).indices;
-    volume = PointSetVolume::FromOrganisedSelection(area_cloud_, rec.selected);
+    rec.selected = SelectPoints(area_cloud(), rig_.left, *rec.lasso).indices;
+    volume = PointSetVolume::FromOrganisedSelection(area_cloud(), rec.selected);
     result.volume_points = volume->size();
   }
 
@@ -318,15 +309,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const Eigen::Vector3d port = body.motion_scale * hand.master();  // in the tool's units
 
     // The haptic loop's tick, on the library's own code.
-    ToolSample pose;
-    pose.stamp_s = 1.0 + t;
-    pose.x = tool.x();
-    pose.y = tool.y();
-    pose.z = tool.z();
-    pose.has_master = true;
-    pose.mx = port.x();
-    pose.my = port.y();
-    pose.mz = port.z();
+    const ToolSample pose{1.0 + t, tool.x(), tool.y(), tool.z(),
+                          true,    port.x(), port.y(), port.z()};
     const HapticOutput out = controller.Step(1.0 + t, pose, volume.get());
     const Eigen::Vector3d force = out.f_C;
     result.peak_force_N = std::max(result.peak_force_N, force.norm());
@@ -341,15 +325,15 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     if (cutting) rec.cut_C.push_back(tool);
     was_cutting = cutting;
     cut.Update(scene_.ToPlane(tool), cutting);
-    const double volume_d = volume ? out.d_m : kInf;
+    const double volume_d = out.d_m;  // +inf without a volume
+    const TrialSample sample{t, tool, force, clearance, volume_d, cutting, colliding};
     if (clearance < best_clearance) {
       best_clearance = clearance;
-      rec.snapshot_t = t;
       rec.snapshot_cut_points = rec.cut_C.size();
-      rec.snapshot = {t, tool, force, clearance, volume_d, cutting, colliding};
+      rec.snapshot = sample;
     }
     if (t >= next_sample) {
-      rec.samples.push_back({t, tool, force, clearance, volume_d, cutting, colliding});
+      rec.samples.push_back(sample);
       next_sample += config.trajectory_period_s;
     }
     if (cut.encloses()) {
@@ -361,7 +345,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     // bar and the felt force. Each reaction steps away from the artery; a collision also stops.
     avoid *= avoid_decay;
     if (react_at < 0 && t >= ready_at) {
-      const bool warned = modality == Modality::kConstrained && volume_d < body.warn_distance_m;
+      const bool warned = volume_d < body.warn_distance_m;  // the bar exists with a volume only
       const bool felt = force.norm() > body.force_cue_N;
       if (felt) {
         react_at = t + body.haptic_reaction_s;

@@ -67,10 +67,10 @@ struct TrialRecording {
   std::vector<std::uint32_t> selected;  ///< its pixels in the left image
   std::vector<Eigen::Vector3d> cut_C;   ///< the cut line, in order
   std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where the tool lifted and resumed
-  /// The overlay's moment: the tool's closest approach to an artery.
-  double snapshot_t = 0;
-  std::size_t snapshot_cut_points = 0;
+  /// The overlay's moment: the tool's closest approach to an artery, and how much of the cut
+  /// was done then.
   TrialSample snapshot;
+  std::size_t snapshot_cut_points = 0;
 };
 
 /// The virtual partial nephrectomy: a scene seen by the virtual endoscope, and trials in it by a
@@ -100,7 +100,7 @@ class NephrectomyTask {
   const EndoscopeImage& left() const { return left_; }
   const EndoscopeImage& right() const { return right_; }
   /// The organised cloud the safety area is selected from (the left camera's frame).
-  const PointCloud& area_cloud() const { return area_cloud_; }
+  const PointCloud& area_cloud() const { return stereo_cloud_ ? *stereo_cloud_ : left_.cloud; }
 
   /// Signed clearance between a tool (tip at p_C, jaws back towards the camera) and the nearest
   /// artery wall; negative inside.
@@ -113,7 +113,7 @@ class NephrectomyTask {
   StereoRig rig_;
   SiteMap map_;
   EndoscopeImage left_, right_;
-  PointCloud area_cloud_;
+  std::optional<PointCloud> stereo_cloud_;  // with DepthSource::kStereo
   std::unique_ptr<MeshVolume> kidney_;
   std::unique_ptr<HeightMap> kidney_height_;
   std::vector<std::unique_ptr<MeshVolume>> arteries_;

@@ -7,10 +7,8 @@
 #include "keepout/render/triangle_raster.h"
 
 namespace keepout {
-namespace {
-
-void DrawMesh(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObject object,
-              double cell_m, double half_extent_m, TriangleRaster* raster) {
+void DrawOntoPlane(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObject object,
+                   double cell_m, double half_extent_m, TriangleRaster* raster) {
   std::vector<Eigen::Vector2d> pixel(mesh.vertices.size());
   std::vector<double> height(mesh.vertices.size());
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
@@ -26,8 +24,6 @@ void DrawMesh(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObje
   }
 }
 
-}  // namespace
-
 HeightMap::HeightMap(const NephrectomyScene& scene, const TriangleMesh& mesh, double cell_m,
                      double half_extent_m)
     : cell_m_(cell_m) {
@@ -37,7 +33,7 @@ HeightMap::HeightMap(const NephrectomyScene& scene, const TriangleMesh& mesh, do
   size_ = static_cast<int>(std::ceil(2 * half_extent_m / cell_m));
   half_ = 0.5 * size_ * cell_m;
   TriangleRaster raster(size_, size_);
-  DrawMesh(scene, mesh, SceneObject::kKidney, cell_m, half_, &raster);
+  DrawOntoPlane(scene, mesh, SceneObject::kKidney, cell_m, half_, &raster);
   height_ = raster.key();
 }
 
@@ -78,10 +74,10 @@ SiteMap MapSite(const NephrectomyScene& scene, double cell_m, double half_extent
   map.size = static_cast<int>(std::ceil(2 * half_extent_m / cell_m));
   const double half = 0.5 * map.size * cell_m;
   TriangleRaster raster(map.size, map.size);
-  DrawMesh(scene, scene.kidney, SceneObject::kKidney, cell_m, half, &raster);
-  DrawMesh(scene, scene.tumour, SceneObject::kTumour, cell_m, half, &raster);
+  DrawOntoPlane(scene, scene.kidney, SceneObject::kKidney, cell_m, half, &raster);
+  DrawOntoPlane(scene, scene.tumour, SceneObject::kTumour, cell_m, half, &raster);
   for (const TriangleMesh& artery : scene.arteries) {
-    DrawMesh(scene, artery, SceneObject::kArtery, cell_m, half, &raster);
+    DrawOntoPlane(scene, artery, SceneObject::kArtery, cell_m, half, &raster);
   }
   map.object = raster.object();
   Eigen::Vector2d sum(0, 0);

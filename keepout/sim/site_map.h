@@ -36,6 +36,13 @@ struct SiteMap {
   }
 };
 
+class TriangleRaster;
+/// Draws a mesh's triangles seen straight down the scene's normal into `raster`, which covers the
+/// square of half side `half_extent_m` around the site in cells of `cell_m`; the key is the
+/// height along the normal, so the top-most surface wins.
+void DrawOntoPlane(const NephrectomyScene& scene, const TriangleMesh& mesh, SceneObject object,
+                   double cell_m, double half_extent_m, TriangleRaster* raster);
+
 /// The height of a mesh's top surface over the task plane (along its normal), seen from above:
 /// exact at cell centres (the raster interpolates each triangle's plane), bilinear between them.
 class HeightMap {

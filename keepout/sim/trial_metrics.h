@@ -20,7 +20,6 @@ class CollisionCounter {
   void Finish(double t);
   int collisions() const { return collisions_; }
   double total_time_s() const;
-  bool in_collision() const { return touching_; }
 
  private:
   double debounce_s_;
@@ -58,7 +57,6 @@ class CutTracker {
   double enclosed_area_m2() const;
   /// Thesis eq. 4.1: (A_s − A_t) / A_t · 100.
   double healthy_removed_pct() const;
-  const std::vector<Eigen::Vector2d>& path() const { return path_; }
 
  private:
   void Mark(double from, double to);

@@ -5,10 +5,12 @@
 #include <cstdint>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
 #include "keepout/render/triangle_raster.h"
 #include "keepout/sim/site_map.h"
+#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {
 namespace {
@@ -71,10 +73,8 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
     objects.push_back(SceneObject::kArtery);
   }
   // Triangle ids run over all meshes in order; keep each face's plane for the exact depth.
-  std::vector<Eigen::Vector3d> face_normal;   // in the rendered camera's frame
-  std::vector<double> face_offset;            // n·x = offset on the face
-  std::vector<Eigen::Vector3d> face_point_C;  // a corner in C, for the texture
-  std::vector<std::uint8_t> face_object;
+  std::vector<Eigen::Vector3d> face_normal;  // in the rendered camera's frame
+  std::vector<double> face_offset;           // n·x = offset on the face
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     const TriangleMesh& mesh = *meshes[m];
     std::vector<Eigen::Vector3d> cam(mesh.vertices.size());
@@ -97,8 +97,6 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
       const auto id = static_cast<std::int32_t>(face_normal.size());
       face_normal.push_back(n.normalized());
       face_offset.push_back(n.normalized().dot(cam[t[0]]));
-      face_point_C.push_back(mesh.vertices[t[0]].cast<double>());
-      face_object.push_back(static_cast<std::uint8_t>(objects[m]));
       raster.Draw(pixel[t[0]], pixel[t[1]], pixel[t[2]], inv_z[t[0]], inv_z[t[1]], inv_z[t[2]], id,
                   static_cast<std::uint8_t>(objects[m]));
     }
@@ -126,8 +124,8 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
       if (!(z > 0) || !std::isfinite(z)) continue;
       const Eigen::Vector3d p = z * ray;
       image.cloud.points[i] = p.cast<float>();
-      const auto object = static_cast<SceneObject>(face_object[face]);
-      image.object.at<std::uint8_t>(row, col) = face_object[face];
+      const auto object = static_cast<SceneObject>(raster.object()[i]);
+      image.object.at<std::uint8_t>(row, col) = raster.object()[i];
       // Texture at the surface point in the scene's frame: the same in both eyes.
       const Eigen::Vector3d p_C = R_inv * (p - T);
       const double texture = 0.55 * ValueNoise(p_C, 0.0004) + 0.45 * ValueNoise(p_C, 0.0015);
@@ -146,6 +144,14 @@ std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyS
                                                               const StereoRig& rig) {
   rig.Validate();
   return {RenderEndoscope(scene, rig.left), RenderEndoscope(scene, rig.right, rig.R, rig.T)};
+}
+
+PointCloud StereoCloud(const StereoRig& rig, const EndoscopeImage& left,
+                       const EndoscopeImage& right) {
+  cv::Mat left_grey, right_grey;
+  cv::cvtColor(left.colour, left_grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right.colour, right_grey, cv::COLOR_BGR2GRAY);
+  return StereoDepth(rig, SgbmParams{}, /*rectified=*/true).Compute(left_grey, right_grey).cloud;
 }
 
 StereoRig DefaultEndoscopeRig(double focal_px, double baseline_m, int width, int height) {

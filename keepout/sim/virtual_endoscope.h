@@ -32,6 +32,11 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
 std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyScene& scene,
                                                               const StereoRig& rig);
 
+/// The depth pipeline (keepout/stereo: SGBM with its defaults) on a rendered pair of a rectified
+/// rig, as a real console would compute it.
+PointCloud StereoCloud(const StereoRig& rig, const EndoscopeImage& left,
+                       const EndoscopeImage& right);
+
 /// The built-in endoscope: 640x480 (the dVRK console's SD view), f = 700 px, 5 mm baseline,
 /// already rectified.
 StereoRig DefaultEndoscopeRig(double focal_px = 700.0, double baseline_m = 0.005, int width = 640,

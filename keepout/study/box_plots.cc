@@ -3,17 +3,9 @@
 #include <cstdio>
 
 #include "keepout/common/atomic_file.h"
-#include "keepout/common/error.h"
 #include "keepout/study/gnuplot.h"
 
 namespace keepout {
-namespace {
-
-constexpr const char* kLabels[4] = {"Number of collisions", "Total duration of collisions (s)",
-                                    "% of healthy tissue removed", "Task time (s)"};
-
-}  // namespace
-
 std::vector<std::string> WriteBoxPlots(const StudySummary& summary,
                                        const std::filesystem::path& dir,
                                        const std::string& gnuplot) {
@@ -49,8 +41,8 @@ std::vector<std::string> WriteBoxPlots(const StudySummary& summary,
   for (std::size_t m = 0; m < 4; ++m) {
     const std::string file = std::string(kStudyMetrics[m]) + ".png";
     files.push_back(file);
-    script += "set title " + GnuplotQuoted(kLabels[m]) + "\nset ylabel " +
-              GnuplotQuoted(kLabels[m]) + "\n";
+    script += "set title " + GnuplotQuoted(kStudyMetricLabels[m]) + "\nset ylabel " +
+              GnuplotQuoted(kStudyMetricLabels[m]) + "\n";
     // A metric that never varies (no collisions at all) still gets an axis.
     script += "set yrange [0:*]\n";
     script += "set output " + GnuplotQuoted((dir / (file + ".tmp")).string()) + "\n";
@@ -63,6 +55,7 @@ std::vector<std::string> WriteBoxPlots(const StudySummary& summary,
   WriteFileAtomically(script_path, script);
 
   std::vector<fs::path> figures;
+  figures.reserve(files.size());
   for (const std::string& f : files) figures.push_back(dir / f);
   RunGnuplot(script_path, figures, gnuplot);
   return files;

@@ -37,20 +37,6 @@ double Value(const TrialRow& row, std::size_t metric) {
   }
 }
 
-// The thesis's Tables 4.1 and 4.2: medians, p as printed, and mean task times.
-struct ThesisRow {
-  const char* label;
-  double unconstrained, constrained;
-  const char* p;
-  bool table_4_1;
-};
-constexpr ThesisRow kThesis[4] = {
-    {"Number of collisions", 1.7500, 0.5000, "< 0.001", true},
-    {"Total duration of collisions (s)", 4.2015, 0.7835, "0.0013", true},
-    {"% of healthy tissue removed", 29.09, 20.25, "< 0.001", true},
-    {"Task time (s)", 40.7951, 32.6393, "", false},
-};
-
 std::string Fixed(double v, int digits) {
   char buffer[48];
   std::snprintf(buffer, sizeof buffer, "%.*f", digits, v);
@@ -156,15 +142,16 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
       "thesis p | same direction | p < 0.05 |\n|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t m = 0; m < 3; ++m) {
     const MetricSummary& s = summary.metrics[m];
-    const ThesisRow& t = kThesis[m];
+    const ThesisResult& t = kThesisResults[m];
     const bool same =
         (s.median_constrained < s.median_unconstrained) == (t.constrained < t.unconstrained) &&
         s.median_constrained != s.median_unconstrained;
-    out += std::string("| ") + t.label + " | " + Fixed(s.median_unconstrained, m == 2 ? 2 : 4) +
-           " | " + Fixed(s.median_constrained, m == 2 ? 2 : 4) + " | " + P(s.rank_sum.p_value) +
-           " | " + Fixed(t.unconstrained, m == 2 ? 2 : 4) + " | " +
-           Fixed(t.constrained, m == 2 ? 2 : 4) + " | " + t.p + " | " + (same ? "yes" : "no") +
-           " | " + (s.rank_sum.p_value < 0.05 ? "yes" : "no") + " |\n";
+    out += std::string("| ") + kStudyMetricLabels[m] + " | " +
+           Fixed(s.median_unconstrained, m == 2 ? 2 : 4) + " | " +
+           Fixed(s.median_constrained, m == 2 ? 2 : 4) + " | " + P(s.rank_sum.p_value) + " | " +
+           Fixed(t.unconstrained, m == 2 ? 2 : 4) + " | " + Fixed(t.constrained, m == 2 ? 2 : 4) +
+           " | " + t.p + " | " + (same ? "yes" : "no") + " | " +
+           (s.rank_sum.p_value < 0.05 ? "yes" : "no") + " |\n";
   }
   const MetricSummary& time = summary.metrics[3];
   out += "\n## Table 4.2: mean tumour removal time\n\n";
@@ -173,7 +160,8 @@ std::string FormatStudyReport(const StudySummary& summary, const std::string& ti
       "same direction |\n|---|---|---|---|---|---|---|\n";
   out += "| Average time (s) | " + Fixed(time.mean_unconstrained, 4) + " | " +
          Fixed(time.mean_constrained, 4) + " | " + P(time.rank_sum.p_value) + " | " +
-         Fixed(kThesis[3].unconstrained, 4) + " | " + Fixed(kThesis[3].constrained, 4) + " | " +
+         Fixed(kThesisResults[3].unconstrained, 4) + " | " +
+         Fixed(kThesisResults[3].constrained, 4) + " | " +
          ((time.mean_constrained < time.mean_unconstrained) ? "yes" : "no") + " |\n";
   out += "\n## Means, and normality\n\n";
   out +=

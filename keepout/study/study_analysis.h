@@ -10,9 +10,25 @@
 
 namespace keepout {
 
-/// The four metrics of thesis §4.2, in the order of its tables.
+/// The four metrics of thesis §4.2, in the order of its tables, and how the tables name them.
 inline constexpr std::array<const char*, 4> kStudyMetrics = {"collisions", "collision_time_s",
                                                              "healthy_removed_pct", "task_time_s"};
+inline constexpr std::array<const char*, 4> kStudyMetricLabels = {
+    "Number of collisions", "Total duration of collisions (s)", "% of healthy tissue removed",
+    "Task time (s)"};
+
+/// The thesis's results per metric: Table 4.1's medians and p as printed, and for the task time
+/// Table 4.2's means (it gives no p).
+struct ThesisResult {
+  double unconstrained, constrained;
+  const char* p;
+};
+inline constexpr std::array<ThesisResult, 4> kThesisResults = {{
+    {1.7500, 0.5000, "< 0.001"},
+    {4.2015, 0.7835, "0.0013"},
+    {29.09, 20.25, "< 0.001"},
+    {40.7951, 32.6393, ""},
+}};
 
 struct MetricSummary {
   /// One value per participant: the mean of their repetitions (as §4.2 does).

@@ -168,24 +168,12 @@ std::string CubeVtk(bool binary) {
   return out;
 }
 
-// The enclosed volume by the divergence theorem: 1 for the unit cube with outward winding.
-double EnclosedVolume(const TriangleMesh& mesh) {
-  double volume = 0;
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(),
-                          b = mesh.vertices[t[1]].cast<double>(),
-                          c = mesh.vertices[t[2]].cast<double>();
-    volume += a.dot(b.cross(c)) / 6;
-  }
-  return volume;
-}
-
 TEST(MeshIoTest, ReadsLegacyVtkAsciiAndBinary) {
   for (const bool binary : {false, true}) {
     const TriangleMesh mesh = ParseLegacyVtk(CubeVtk(binary), "cube.vtk");
     EXPECT_EQ(mesh.vertices.size(), 8u);
     ASSERT_EQ(mesh.triangles.size(), 12u) << "binary " << binary;
-    EXPECT_NEAR(EnclosedVolume(mesh), 1.0, 1e-6) << "binary " << binary;
+    EXPECT_NEAR(mesh.SignedVolume(), 1.0, 1e-6) << "binary " << binary;
     EXPECT_EQ(mesh.vertices[6], Eigen::Vector3f(1, 1, 1));
   }
 }
@@ -226,7 +214,7 @@ TEST(MeshIoTest, ReadsTheSciKitSurgeryKidney) {
   Eigen::AlignedBox3f box;
   for (const auto& v : kidney.vertices) box.extend(v);
   std::printf("kidney.vtk %.1f x %.1f x %.1f (mm), enclosed %.0f mm^3\n", box.sizes().x(),
-              box.sizes().y(), box.sizes().z(), std::abs(EnclosedVolume(kidney)));
+              box.sizes().y(), box.sizes().z(), std::abs(kidney.SignedVolume()));
   EXPECT_GT(box.sizes().maxCoeff(), 50.0f);  // a human kidney, 10-13 cm long, in mm
   EXPECT_LT(box.sizes().maxCoeff(), 200.0f);
 }

@@ -7,28 +7,16 @@
 #include <limits>
 
 #include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/sim/site_map.h"
 #include "keepout/sim/virtual_endoscope.h"
-#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double EnclosedVolume(const TriangleMesh& mesh) {
-  double volume = 0;
-  for (const auto& t : mesh.triangles) {
-    volume += mesh.vertices[t[0]].cast<double>().dot(
-                  mesh.vertices[t[1]].cast<double>().cross(mesh.vertices[t[2]].cast<double>())) /
-              6;
-  }
-  return volume;
-}
 
 // Smallest passage within `half_width` degrees of direction `bin`.
 double NarrowestNear(const SiteMap& map, int bin, int half_width) {
@@ -44,10 +32,10 @@ TEST(NephrectomySceneTest, MeshesAreClosedAndFaceOut) {
   const ProceduralScene params;
   const Eigen::Vector3d& a = params.kidney_semi_axes_m;
   // Inscribed polyhedra hold a little less than the closed forms.
-  EXPECT_NEAR(EnclosedVolume(scene.kidney) / (4.0 / 3 * kPi * a.prod()), 1.0, 2e-3);
-  EXPECT_NEAR(EnclosedVolume(scene.tumour) / (4.0 / 3 * kPi * std::pow(0.01, 3)), 1.0, 2e-3);
+  EXPECT_NEAR(scene.kidney.SignedVolume() / (4.0 / 3 * kPi * a.prod()), 1.0, 2e-3);
+  EXPECT_NEAR(scene.tumour.SignedVolume() / (4.0 / 3 * kPi * std::pow(0.01, 3)), 1.0, 2e-3);
   for (const TriangleMesh& artery : scene.arteries) {
-    EXPECT_GT(EnclosedVolume(artery), 0);
+    EXPECT_GT(artery.SignedVolume(), 0);
     EXPECT_EQ(MeshVolume(artery, Eigen::Vector3d::Zero(), MeshVolume::Orientation::kWinding)
                   .boundary_edge_count(),
               0u);
@@ -125,15 +113,11 @@ TEST(NephrectomySceneTest, EndoscopeDepthIsExactAndStereoRecoversIt) {
   }
   EXPECT_GT(checked, 200);
   // The stereo pipeline on the textured pair: SGBM's depth against the exact one.
-  const StereoDepth depth(rig, SgbmParams{}, /*rectified=*/true);
-  cv::Mat left_grey, right_grey;
-  cv::cvtColor(left.colour, left_grey, cv::COLOR_BGR2GRAY);
-  cv::cvtColor(right.colour, right_grey, cv::COLOR_BGR2GRAY);
-  const StereoFrame frame = depth.Compute(left_grey, right_grey);
+  const PointCloud stereo = StereoCloud(rig, left, right);
   std::vector<double> error;
-  for (std::size_t i = 0; i < frame.cloud.points.size(); ++i) {
-    if (frame.cloud.points[i].allFinite() && left.cloud.points[i].allFinite()) {
-      error.push_back(std::abs(frame.cloud.points[i].z() - left.cloud.points[i].z()));
+  for (std::size_t i = 0; i < stereo.points.size(); ++i) {
+    if (stereo.points[i].allFinite() && left.cloud.points[i].allFinite()) {
+      error.push_back(std::abs(stereo.points[i].z() - left.cloud.points[i].z()));
     }
   }
   ASSERT_GT(error.size(), 0.5 * 640 * 480);

@@ -147,15 +147,9 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
     double deepest = 0;
     for (int tick = 0; tick < 4000; ++tick, t += 1e-3) {
       const Eigen::Vector3d tool = hand.tool_C();
-      ToolSample pose;
-      pose.stamp_s = 1 + t;
-      pose.x = tool.x();
-      pose.y = tool.y();
-      pose.z = tool.z();
-      pose.has_master = true;
-      pose.mx = scale * hand.master().x();  // the port in the tool's units
-      pose.my = scale * hand.master().y();
-      pose.mz = scale * hand.master().z();
+      const Eigen::Vector3d port = scale * hand.master();  // in the tool's units
+      const ToolSample pose{1 + t, tool.x(), tool.y(), tool.z(),
+                            true,  port.x(), port.y(), port.z()};
       force = controller.Step(1 + t, pose, &wall).f_C;
       hand.Step(aim, Eigen::Vector3d::Zero(), force, 1e-3);
       deepest = std::max(deepest, hand.tool_C().z() - 0.08);

@@ -66,16 +66,6 @@ EdgeCount CountEdges(const TriangleMesh& mesh) {
   return count;
 }
 
-double SignedVolume(const TriangleMesh& mesh) {
-  double volume = 0;
-  for (const auto& t : mesh.triangles) {
-    volume += mesh.vertices[t[0]].cast<double>().dot(
-                  mesh.vertices[t[1]].cast<double>().cross(mesh.vertices[t[2]].cast<double>())) /
-              6;
-  }
-  return volume;
-}
-
 double Percentile(std::vector<double> values, double p) {
   std::sort(values.begin(), values.end());
   return values[static_cast<std::size_t>(p * static_cast<double>(values.size() - 1))];
@@ -110,7 +100,7 @@ TEST(PoissonTest, ASphereReconstructsWatertightAndRound) {
                 static_cast<long>(mesh.triangles.size()),
             2);
   // Faces point out, and the enclosed volume is the ball's.
-  EXPECT_NEAR(SignedVolume(mesh) / (4.0 / 3.0 * M_PI * radius * radius * radius), 1.0, 0.01);
+  EXPECT_NEAR(mesh.SignedVolume() / (4.0 / 3.0 * M_PI * radius * radius * radius), 1.0, 0.01);
   std::vector<double> error;
   for (const auto& v : mesh.vertices)
     error.push_back(std::abs((v.cast<double>() - centre).norm() - radius));
