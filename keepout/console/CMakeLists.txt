@@ -1,0 +1,4 @@
+keepout_library(keepout_console SOURCES console_session.cc
+                PUBLIC keepout_pointer keepout_selection keepout_constraint keepout_camera
+                       keepout_cloud)
+keepout_test(keepout_console_test SOURCES test/console_session_test.cc LIBS keepout_console)

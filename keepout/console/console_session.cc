@@ -1,0 +1,201 @@
+#include "keepout/console/console_session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+#include "keepout/common/error.h"
+#include "keepout/selection/select_points.h"
+
+namespace keepout {
+
+const char* ConsoleStateName(ConsoleState state) {
+  switch (state) {
+    case ConsoleState::kIdle: return "idle";
+    case ConsoleState::kDrawing: return "drawing";
+    case ConsoleState::kArmed: return "armed";
+    case ConsoleState::kFault: return "fault";
+  }
+  return "unknown";
+}
+
+void ConsoleConfig::Validate() const {
+  pointer.Validate();
+  if (!(double_tap_s > 0 && double_tap_s <= 2))
+    throw InputError("double_tap_s = " + std::to_string(double_tap_s) + " must be in (0, 2] s");
+  if (!(max_cloud_age_s > 0))
+    throw InputError("max_cloud_age_s = " + std::to_string(max_cloud_age_s) + " must be > 0");
+  if (build_threads < 1 || build_threads > 64)
+    throw InputError("build_threads = " + std::to_string(build_threads) + " must be in [1, 64]");
+  if (!(edge_factor > 0 && std::isfinite(edge_factor)))
+    throw InputError("edge_factor = " + std::to_string(edge_factor) + " must be finite and > 0");
+}
+
+SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) {
+  if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
+  const PointCloud& cloud = job.frame->cloud;
+  const SelectionResult selection = SelectPoints(cloud, job.frame->camera, job.lasso,
+                                                 {.threads = threads});
+  if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
+
+  SafetyArea area;
+  if (cloud.organized()) {
+    area.volume = PointSetVolume::FromOrganisedSelection(cloud, selection.indices,
+                                                         Eigen::Vector3d::Zero(), edge_factor,
+                                                         threads);
+  } else {
+    std::vector<Eigen::Vector3f> points;
+    points.reserve(selection.indices.size());
+    for (const std::uint32_t i : selection.indices) points.push_back(cloud.points[i]);
+    area.volume = std::make_shared<PointSetVolume>(points, Eigen::Vector3d::Zero(), edge_factor);
+  }
+  area.points_C.reserve(selection.indices.size());
+  for (const std::uint32_t i : selection.indices) area.points_C.push_back(cloud.points[i].cast<double>());
+
+  // The outline on the tissue: each vertex takes the cloud's point at its pixel, or the nearest
+  // selected point's depth along its ray where the pixel has none (or the cloud is unorganised).
+  const CameraModel& camera = job.frame->camera;
+  double median_z = 0;
+  {
+    std::vector<double> z;
+    z.reserve(area.points_C.size());
+    for (const auto& p : area.points_C) z.push_back(p.z());
+    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
+    median_z = z[z.size() / 2];
+  }
+  for (const Eigen::Vector2d& px : job.lasso.vertices()) {
+    const long u = std::lround(px.x()), v = std::lround(px.y());
+    if (cloud.organized() && u >= 0 && v >= 0 && static_cast<std::size_t>(u) < cloud.width &&
+        static_cast<std::size_t>(v) < cloud.height) {
+      const Eigen::Vector3f& p = cloud.points[static_cast<std::size_t>(v) * cloud.width +
+                                              static_cast<std::size_t>(u)];
+      if (IsValidCameraPoint(p)) {
+        area.lasso_C.push_back(p.cast<double>());
+        continue;
+      }
+    }
+    if (const auto ray = camera.Unproject(px)) area.lasso_C.push_back(*ray * median_z);
+  }
+  std::ostringstream summary;
+  summary << selection.indices.size() << " of " << selection.valid << " valid points selected";
+  area.summary = summary.str();
+  return area;
+}
+
+ConsoleSession::ConsoleSession(const ConsoleConfig& config) : config_(config) {
+  config_.Validate();
+}
+
+ConsoleState ConsoleSession::state() const {
+  if (drawing()) return ConsoleState::kDrawing;
+  if (!area_) return ConsoleState::kIdle;
+  return tool_fault_ ? ConsoleState::kFault : ConsoleState::kArmed;
+}
+
+void ConsoleSession::Changed(std::string reason) {
+  reason_ = std::move(reason);
+  ++revision_;
+}
+
+void ConsoleSession::LeavePointerMode(std::string reason) {
+  pointer_.reset();
+  pending_job_ = 0;
+  if (area_) reason += "; the previous safety area stays armed";
+  Changed(std::move(reason));
+}
+
+void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
+  const bool press = pressed && !pointer_pedal_;
+  pointer_pedal_ = pressed;
+  if (!press) return;
+  if (pointer_ || pending_job_ != 0) {
+    LeavePointerMode("pointer mode cancelled");
+    return;
+  }
+  PointerConfig pointer = config_.pointer;
+  if (cloud_) {
+    pointer.image_width = cloud_->camera.width;
+    pointer.image_height = cloud_->camera.height;
+  }
+  pointer_.emplace(pointer);
+  Changed("pointer mode: close the gripper to draw, open it to close the area");
+}
+
+void ConsoleSession::OnCameraPedal(bool pressed, double t) {
+  const bool press = pressed && !camera_pedal_;
+  camera_pedal_ = pressed;
+  if (!press) return;
+  if (t - last_camera_press_s_ <= config_.double_tap_s) {
+    last_camera_press_s_ = -1e300;
+    pointer_.reset();
+    pending_job_ = 0;
+    area_.reset();
+    Changed("safety area cleared (camera pedal double tap)");
+    return;
+  }
+  last_camera_press_s_ = t;
+}
+
+std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d& p_M) {
+  if (!pointer_) return std::nullopt;
+  const PointerUpdate update = pointer_->Update({t, p_M, gripper_rad_, clutch_});
+  switch (update.event) {
+    case PointerEvent::kStrokeStarted:
+      Changed("drawing the safety area");
+      return std::nullopt;
+    case PointerEvent::kLassoRejected:
+      LeavePointerMode("the lasso was rejected: " + update.reason);
+      return std::nullopt;
+    case PointerEvent::kLassoClosed: {
+      pointer_.reset();
+      if (!cloud_) {
+        LeavePointerMode("the lasso closed but no point cloud has arrived: check the cloud topic");
+        return std::nullopt;
+      }
+      if (t - cloud_->time_s > config_.max_cloud_age_s) {
+        std::ostringstream why;
+        why << "the lasso closed but the latest point cloud is " << t - cloud_->time_s
+            << " s old (limit " << config_.max_cloud_age_s << " s): is the stereo camera running?";
+        LeavePointerMode(why.str());
+        return std::nullopt;
+      }
+      pending_job_ = next_job_++;
+      Changed("building the safety area");
+      return AreaJob{pending_job_, *update.lasso, cloud_};
+    }
+    case PointerEvent::kNone:
+    case PointerEvent::kSampleIgnored:
+      break;
+  }
+  return std::nullopt;
+}
+
+void ConsoleSession::OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area) {
+  if (job_id != pending_job_ || !area) return;
+  pending_job_ = 0;
+  area_ = std::move(area);
+  if (tool_fault_)
+    Changed("safety area built (" + area_->summary + "), but " + *tool_fault_ +
+            ": zero force until the pose stream is back");
+  else
+    Changed("safety area armed: " + area_->summary);
+}
+
+void ConsoleSession::OnAreaFailed(std::uint64_t job_id, const std::string& reason) {
+  if (job_id != pending_job_) return;
+  LeavePointerMode("no safety area could be built: " + reason);
+}
+
+void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {
+  if (reason == tool_fault_) return;
+  const bool mattered = area_ && !drawing();
+  tool_fault_ = reason;
+  if (!mattered) return;
+  if (reason)
+    Changed(*reason + ": zero force until the pose stream is back");
+  else
+    Changed("pose stream back: safety area armed");
+}
+
+}  // namespace keepout

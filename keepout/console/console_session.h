@@ -1,0 +1,139 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "keepout/camera/camera_model.h"
+#include "keepout/cloud/point_cloud.h"
+#include "keepout/constraint/point_set_volume.h"
+#include "keepout/pointer/lasso_pointer.h"
+#include "keepout/selection/lasso.h"
+
+namespace keepout {
+
+/// What the console is doing (thesis Fig. 3.18), as /keepout/state reports it.
+enum class ConsoleState {
+  kIdle,     ///< no safety area: no force
+  kDrawing,  ///< pointer mode: the master moves the pointer and draws; no force
+  kArmed,    ///< a safety area is in the haptic loop
+  kFault,    ///< armed, but the tool's pose stream is not trusted: the loop holds zero force
+};
+const char* ConsoleStateName(ConsoleState state);
+
+struct ConsoleConfig {
+  PointerConfig pointer;      ///< workspace, gripper hysteresis; the image size comes from the cloud
+  double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
+  double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
+  int build_threads = 2;         ///< threads that build the volume
+  double edge_factor = PointSetVolume::kDefaultEdgeFactor;
+
+  /// @throws InputError naming the bad setting.
+  void Validate() const;
+};
+
+/// The latest cloud from the stereo camera and the camera its pixels belong to (for an organised
+/// cloud from stereo_image_proc: the rectified left camera).
+struct CloudFrame {
+  PointCloud cloud;
+  CameraModel camera;
+  double time_s = 0;  ///< when it arrived, in the session's clock
+};
+
+/// A lasso that closed, to be turned into a safety area off the session's thread.
+struct AreaJob {
+  std::uint64_t id = 0;
+  Lasso lasso;
+  std::shared_ptr<const CloudFrame> frame;
+};
+
+/// A safety area ready for the haptic loop.
+struct SafetyArea {
+  std::shared_ptr<const PointSetVolume> volume;
+  std::vector<Eigen::Vector3d> points_C;  ///< the selected surface points (overlay, RViz)
+  std::vector<Eigen::Vector3d> lasso_C;   ///< the lasso's vertices lifted onto the cloud
+  std::string summary;                    ///< one line: how many points, from which cloud
+};
+
+/// Selection and volume for a closed lasso: SelectPoints on the job's cloud, then the organised
+/// fast path (PointSetVolume::FromOrganisedSelection) or, for an unorganised cloud, the general
+/// constructor. Milliseconds; never on the haptic thread.
+/// @throws InputError saying why there is no area (nothing inside the lasso, too few points, a
+///         lasso outside the image).
+SafetyArea BuildSafetyArea(const AreaJob& job, int threads,
+                           double edge_factor = PointSetVolume::kDefaultEdgeFactor);
+
+/// The console's state machine (thesis Fig. 3.18), free of any middleware so that the ROS node
+/// and the offline replay run exactly the same logic.
+///
+/// - A press of the pointer pedal (the dVRK's COAG) enters pointer mode; the force is off. The
+///   master moves the pointer like a mouse (the clutch freezes it); closing the gripper draws;
+///   opening it closes the lasso, and OnMaster returns an AreaJob for the latest cloud. When it
+///   is built (OnAreaBuilt) the area is armed. Another press leaves pointer mode without a new
+///   area.
+/// - A lasso that is rejected, or whose area cannot be built, keeps the previous area (if any)
+///   and says why in reason().
+/// - Two presses of the camera pedal within double_tap_s clear the area.
+/// - SetToolFault() reports the haptic loop's view of the tool's pose stream: armed becomes fault
+///   and back.
+///
+/// Not thread-safe: the caller serialises calls. Times are seconds on one increasing clock.
+class ConsoleSession {
+ public:
+  /// @throws InputError for a bad configuration.
+  explicit ConsoleSession(const ConsoleConfig& config);
+
+  void OnPointerPedal(bool pressed, double t);
+  void OnClutch(bool pressed) { clutch_ = pressed; }
+  void OnCameraPedal(bool pressed, double t);
+  void OnGripper(double angle_rad) { gripper_rad_ = angle_rad; }
+  /// The master's position in its base frame. Returns a job when a lasso closed.
+  std::optional<AreaJob> OnMaster(double t, const Eigen::Vector3d& p_M);
+  void OnCloud(std::shared_ptr<const CloudFrame> frame) { cloud_ = std::move(frame); }
+  /// The job's area: armed, unless the job is no longer current (pointer mode was re-entered).
+  void OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area);
+  void OnAreaFailed(std::uint64_t job_id, const std::string& reason);
+  /// nullopt: the tool's stream is fine; otherwise why the loop does not trust it.
+  void SetToolFault(const std::optional<std::string>& reason);
+
+  ConsoleState state() const;
+  const std::string& reason() const { return reason_; }
+  /// The armed area, or null (idle, drawing, a build pending).
+  std::shared_ptr<const SafetyArea> area() const { return drawing() ? nullptr : area_; }
+  /// The volume the haptic loop should hold now (null: zero force).
+  std::shared_ptr<const SafetyVolume> volume() const {
+    const auto a = area();
+    return a ? a->volume : nullptr;
+  }
+  bool drawing() const { return pointer_.has_value() || pending_job_ != 0; }
+  /// The pointer in pointer mode (pixel, open stroke), else null.
+  const LassoPointer* pointer() const { return pointer_ ? &*pointer_ : nullptr; }
+  const std::shared_ptr<const CloudFrame>& cloud() const { return cloud_; }
+  /// Bumped on every change of state(), reason() or area(): republish when it moves.
+  std::uint64_t revision() const { return revision_; }
+
+ private:
+  void Changed(std::string reason);
+  void LeavePointerMode(std::string reason);
+
+  ConsoleConfig config_;
+  std::optional<LassoPointer> pointer_;
+  std::shared_ptr<const CloudFrame> cloud_;
+  std::shared_ptr<const SafetyArea> area_;
+  std::optional<std::string> tool_fault_;
+  std::string reason_ = "no safety area: press the pointer pedal to draw one";
+  std::uint64_t revision_ = 1;
+  std::uint64_t next_job_ = 1;
+  std::uint64_t pending_job_ = 0;
+  bool pointer_pedal_ = false;
+  bool camera_pedal_ = false;
+  double last_camera_press_s_ = -1e300;
+  bool clutch_ = false;
+  double gripper_rad_ = 1.0;
+};
+
+}  // namespace keepout

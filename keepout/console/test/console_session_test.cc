@@ -1,0 +1,198 @@
+#include "keepout/console/console_session.h"
+
+#include <cmath>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+// A flat tissue plane at z = 0.1 m filling a 64 x 48 pinhole image.
+std::shared_ptr<CloudFrame> FlatFrame(double t, double z = 0.1) {
+  auto frame = std::make_shared<CloudFrame>();
+  frame->camera = CameraModel::Pinhole(64, 48, 60, 60, 31.5, 23.5);
+  std::vector<Eigen::Vector3f> points;
+  for (int v = 0; v < 48; ++v)
+    for (int u = 0; u < 64; ++u)
+      points.emplace_back(static_cast<float>((u - 31.5) / 60 * z),
+                          static_cast<float>((v - 23.5) / 60 * z), static_cast<float>(z));
+  frame->cloud = PointCloud::Organized(64, 48, std::move(points));
+  frame->time_s = t;
+  return frame;
+}
+
+// The master position that places the pointer at pixel (u, v) of a 64 x 48 image (y up), by the
+// inverse of thesis appendix A.2-A.3 on the default workspace.
+Eigen::Vector3d MasterAt(double u, double v) {
+  const MasterWorkspace w = MasterWorkspace::LeftMtm();
+  const double nx = u / 63.0 * 2 - 1, ny = 1 - v / 47.0 * 2;
+  return {w.x_min_m + (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
+          w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
+}
+
+struct Driver {
+  ConsoleSession session{ConsoleConfig{}};
+  double t = 1;
+  std::optional<AreaJob> Move(double u, double v) {
+    t += 0.01;
+    return session.OnMaster(t, MasterAt(u, v));
+  }
+  // Pointer pedal, gripper closed, a square from (u0, v0) to (u1, v1), gripper open.
+  std::optional<AreaJob> DrawSquare(double u0, double v0, double u1, double v1) {
+    session.OnPointerPedal(true, t);
+    session.OnPointerPedal(false, t);
+    EXPECT_EQ(session.state(), ConsoleState::kDrawing);
+    EXPECT_EQ(Move(u0, v0), std::nullopt);
+    session.OnGripper(0.1);
+    for (double u = u0; u <= u1; u += 1) EXPECT_EQ(Move(u, v0), std::nullopt);
+    for (double v = v0; v <= v1; v += 1) EXPECT_EQ(Move(u1, v), std::nullopt);
+    for (double u = u1; u >= u0; u -= 1) EXPECT_EQ(Move(u, v1), std::nullopt);
+    for (double v = v1; v >= v0; v -= 1) EXPECT_EQ(Move(u0, v), std::nullopt);
+    session.OnGripper(0.6);
+    return Move(u0, v0);
+  }
+};
+
+TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
+  Driver d;
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  d.session.OnCloud(FlatFrame(d.t));
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job.has_value());
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);  // still no force while it builds
+  EXPECT_EQ(d.session.volume(), nullptr);
+
+  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1));
+  // Brute force: the pixel centres strictly inside the square (the even-odd rule on its edges
+  // is tested in selection); every point of the area lies on the plane inside it.
+  for (const auto& p : area->points_C) {
+    const double u = p.x() / 0.1 * 60 + 31.5, v = p.y() / 0.1 * 60 + 23.5;
+    EXPECT_GE(u, 10 - 1e-6);
+    EXPECT_LE(u, 30 + 1e-6);
+    EXPECT_GE(v, 10 - 1e-6);
+    EXPECT_LE(v, 25 + 1e-6);
+  }
+  EXPECT_GE(area->points_C.size(), 19u * 14u);
+  EXPECT_LE(area->points_C.size(), 21u * 16u);
+  EXPECT_FALSE(area->lasso_C.empty());
+  for (const auto& p : area->lasso_C) EXPECT_NEAR(p.z(), 0.1, 1e-6);
+
+  d.session.OnAreaBuilt(job->id, area);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  ASSERT_NE(d.session.volume(), nullptr);
+  // The plane's closed form: 2 mm in front of it over the area, d = 2 mm, n towards the camera.
+  const SurfaceQuery q = d.session.volume()->Query({0.1 * (20 - 31.5) / 60, 0.1 * (17 - 23.5) / 60,
+                                                    0.098});
+  EXPECT_NEAR(q.d_m, 0.002, 1e-6);
+  EXPECT_NEAR(q.n_C.z(), -1, 1e-6);
+}
+
+TEST(ConsoleSessionTest, PointerModeTurnsTheForceOffAndARejectedLassoKeepsThePreviousArea) {
+  Driver d;
+  d.session.OnCloud(FlatFrame(d.t));
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job);
+  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 2));
+  d.session.OnAreaBuilt(job->id, area);
+  ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
+
+  // Pointer mode again: no force while the pointer is in use.
+  d.session.OnPointerPedal(true, d.t);
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  // A tap of the gripper without moving: a degenerate stroke.
+  d.Move(40, 40);
+  d.session.OnGripper(0.1);
+  d.Move(40, 40);
+  d.session.OnGripper(0.6);
+  EXPECT_EQ(d.Move(40, 40), std::nullopt);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  EXPECT_NE(d.session.reason().find("rejected"), std::string::npos) << d.session.reason();
+  EXPECT_NE(d.session.reason().find("previous safety area stays armed"), std::string::npos);
+  EXPECT_EQ(d.session.volume(), area->volume);
+}
+
+TEST(ConsoleSessionTest, CameraPedalDoubleTapClearsButTwoSlowTapsDoNot) {
+  Driver d;
+  d.session.OnCloud(FlatFrame(d.t));
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job);
+  d.session.OnAreaBuilt(job->id, std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1)));
+  d.session.OnCameraPedal(true, 10.0);
+  d.session.OnCameraPedal(false, 10.1);
+  d.session.OnCameraPedal(true, 10.7);  // 0.7 s later: two single taps
+  d.session.OnCameraPedal(false, 10.8);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  d.session.OnCameraPedal(true, 11.0);  // 0.3 s after the last press: a double tap
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  EXPECT_NE(d.session.reason().find("cleared"), std::string::npos);
+}
+
+TEST(ConsoleSessionTest, ToolFaultsShowWhileArmedAndAStaleJobIsDropped) {
+  Driver d;
+  d.session.SetToolFault("PSM1 pose stale");
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);  // nothing to protect yet
+  d.session.OnCloud(FlatFrame(d.t));
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job);
+  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1));
+  // Pointer mode re-entered (pedal) before the build finished: the old job is dropped.
+  d.session.OnPointerPedal(true, d.t);  // cancels the pending build
+  d.session.OnPointerPedal(false, d.t);
+  d.session.OnAreaBuilt(job->id, area);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+
+  d.session.OnCloud(FlatFrame(d.t));  // the camera runs on: a fresh cloud
+  const auto job2 = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job2);
+  d.session.OnAreaBuilt(job2->id, area);
+  EXPECT_EQ(d.session.state(), ConsoleState::kFault);
+  EXPECT_NE(d.session.reason().find("PSM1 pose stale"), std::string::npos);
+  const auto revision = d.session.revision();
+  d.session.SetToolFault(std::nullopt);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  EXPECT_GT(d.session.revision(), revision);
+}
+
+TEST(ConsoleSessionTest, NoCloudStaleCloudAndEmptySelectionSayWhy) {
+  {
+    Driver d;  // no cloud at all
+    EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
+    EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+    EXPECT_NE(d.session.reason().find("no point cloud"), std::string::npos);
+  }
+  {
+    Driver d;  // a cloud 5 s old
+    d.session.OnCloud(FlatFrame(d.t - 5));
+    EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
+    EXPECT_NE(d.session.reason().find("s old"), std::string::npos) << d.session.reason();
+  }
+  {
+    Driver d;  // an all-NaN cloud: the build fails with the selection's reason
+    auto frame = FlatFrame(d.t);
+    for (auto& p : frame->cloud.points) p.setConstant(NAN);
+    d.session.OnCloud(frame);
+    const auto job = d.DrawSquare(10, 10, 30, 25);
+    ASSERT_TRUE(job);
+    try {
+      BuildSafetyArea(*job, 1);
+      FAIL() << "an all-NaN cloud built an area";
+    } catch (const InputError& e) {
+      d.session.OnAreaFailed(job->id, e.what());
+    }
+    EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+    EXPECT_NE(d.session.reason().find("no safety area could be built"), std::string::npos);
+  }
+  ConsoleConfig bad;
+  bad.double_tap_s = 0;
+  EXPECT_THROW(ConsoleSession{bad}, InputError);
+}
+
+}  // namespace
+}  // namespace keepout
