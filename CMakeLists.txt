@@ -40,5 +40,26 @@ include(GoogleTest)
 set(KEEPOUT_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Shared real data")
 
 add_subdirectory(keepout)
+
+# ROS 1 (Debian's packages, catkin-style configs; no catkin needed): the node and `keepout replay`.
+# rosbag's config reaches ament (via pluginlib), which runs Python: it needs Debian's interpreter,
+# which has ament_package, not whatever python3 comes first on PATH (a pyenv shim, say).
+if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+set(KEEPOUT_ROS_FOUND ON)
+foreach(pkg roscpp rosbag geometry_msgs sensor_msgs std_msgs visualization_msgs)
+  find_package(${pkg} CONFIG QUIET)
+  if(NOT ${pkg}_FOUND)
+    set(KEEPOUT_ROS_FOUND OFF)
+  endif()
+endforeach()
+if(KEEPOUT_ROS_FOUND)
+  add_subdirectory(ros)
+else()
+  message(STATUS "ROS 1 not found: keepout_node and `keepout replay` are not built "
+                 "(scripts/install-deps.sh installs ROS 1)")
+endif()
+
 add_subdirectory(apps)
 add_subdirectory(bench)

@@ -12,10 +12,14 @@ namespace keepout {
 
 const char* ConsoleStateName(ConsoleState state) {
   switch (state) {
-    case ConsoleState::kIdle: return "idle";
-    case ConsoleState::kDrawing: return "drawing";
-    case ConsoleState::kArmed: return "armed";
-    case ConsoleState::kFault: return "fault";
+    case ConsoleState::kIdle:
+      return "idle";
+    case ConsoleState::kDrawing:
+      return "drawing";
+    case ConsoleState::kArmed:
+      return "armed";
+    case ConsoleState::kFault:
+      return "fault";
   }
   return "unknown";
 }
@@ -32,18 +36,49 @@ void ConsoleConfig::Validate() const {
     throw InputError("edge_factor = " + std::to_string(edge_factor) + " must be finite and > 0");
 }
 
+std::vector<Eigen::Vector3d> LiftOntoCloud(const CloudFrame& frame,
+                                           const std::vector<Eigen::Vector2d>& pixels) {
+  const PointCloud& cloud = frame.cloud;
+  // The fallback depth: the median of up to ~4096 valid points spread over the cloud.
+  std::vector<double> z;
+  const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 4096);
+  for (std::size_t i = 0; i < cloud.size(); i += stride)
+    if (IsValidCameraPoint(cloud.points[i])) z.push_back(cloud.points[i].z());
+  double fallback_z = NAN;
+  if (!z.empty()) {
+    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
+    fallback_z = z[z.size() / 2];
+  }
+  std::vector<Eigen::Vector3d> lifted;
+  lifted.reserve(pixels.size());
+  for (const Eigen::Vector2d& px : pixels) {
+    const long u = std::lround(px.x()), v = std::lround(px.y());
+    if (cloud.organized() && u >= 0 && v >= 0 && static_cast<std::size_t>(u) < cloud.width &&
+        static_cast<std::size_t>(v) < cloud.height) {
+      const Eigen::Vector3f& p =
+          cloud.points[static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u)];
+      if (IsValidCameraPoint(p)) {
+        lifted.push_back(p.cast<double>());
+        continue;
+      }
+    }
+    if (!std::isfinite(fallback_z)) continue;
+    if (const auto ray = frame.camera.Unproject(px)) lifted.push_back(*ray * fallback_z);
+  }
+  return lifted;
+}
+
 SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) {
   if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
   const PointCloud& cloud = job.frame->cloud;
-  const SelectionResult selection = SelectPoints(cloud, job.frame->camera, job.lasso,
-                                                 {.threads = threads});
+  const SelectionResult selection =
+      SelectPoints(cloud, job.frame->camera, job.lasso, {.threads = threads});
   if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
 
   SafetyArea area;
   if (cloud.organized()) {
-    area.volume = PointSetVolume::FromOrganisedSelection(cloud, selection.indices,
-                                                         Eigen::Vector3d::Zero(), edge_factor,
-                                                         threads);
+    area.volume = PointSetVolume::FromOrganisedSelection(
+        cloud, selection.indices, Eigen::Vector3d::Zero(), edge_factor, threads);
   } else {
     std::vector<Eigen::Vector3f> points;
     points.reserve(selection.indices.size());
@@ -51,32 +86,10 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) 
     area.volume = std::make_shared<PointSetVolume>(points, Eigen::Vector3d::Zero(), edge_factor);
   }
   area.points_C.reserve(selection.indices.size());
-  for (const std::uint32_t i : selection.indices) area.points_C.push_back(cloud.points[i].cast<double>());
+  for (const std::uint32_t i : selection.indices)
+    area.points_C.push_back(cloud.points[i].cast<double>());
 
-  // The outline on the tissue: each vertex takes the cloud's point at its pixel, or the nearest
-  // selected point's depth along its ray where the pixel has none (or the cloud is unorganised).
-  const CameraModel& camera = job.frame->camera;
-  double median_z = 0;
-  {
-    std::vector<double> z;
-    z.reserve(area.points_C.size());
-    for (const auto& p : area.points_C) z.push_back(p.z());
-    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
-    median_z = z[z.size() / 2];
-  }
-  for (const Eigen::Vector2d& px : job.lasso.vertices()) {
-    const long u = std::lround(px.x()), v = std::lround(px.y());
-    if (cloud.organized() && u >= 0 && v >= 0 && static_cast<std::size_t>(u) < cloud.width &&
-        static_cast<std::size_t>(v) < cloud.height) {
-      const Eigen::Vector3f& p = cloud.points[static_cast<std::size_t>(v) * cloud.width +
-                                              static_cast<std::size_t>(u)];
-      if (IsValidCameraPoint(p)) {
-        area.lasso_C.push_back(p.cast<double>());
-        continue;
-      }
-    }
-    if (const auto ray = camera.Unproject(px)) area.lasso_C.push_back(*ray * median_z);
-  }
+  area.lasso_C = LiftOntoCloud(*job.frame, job.lasso.vertices());
   std::ostringstream summary;
   summary << selection.indices.size() << " of " << selection.valid << " valid points selected";
   area.summary = summary.str();

@@ -26,8 +26,8 @@ enum class ConsoleState {
 const char* ConsoleStateName(ConsoleState state);
 
 struct ConsoleConfig {
-  PointerConfig pointer;      ///< workspace, gripper hysteresis; the image size comes from the cloud
-  double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
+  PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
+  double double_tap_s = 0.5;     ///< two camera-pedal presses within this clear the area
   double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
   int build_threads = 2;         ///< threads that build the volume
   double edge_factor = PointSetVolume::kDefaultEdgeFactor;
@@ -58,6 +58,12 @@ struct SafetyArea {
   std::vector<Eigen::Vector3d> lasso_C;   ///< the lasso's vertices lifted onto the cloud
   std::string summary;                    ///< one line: how many points, from which cloud
 };
+
+/// Pixels of the frame's image lifted onto the tissue: the organised cloud's point at each pixel,
+/// or, where it has none (or the cloud is unorganised), the ray through it at the cloud's median
+/// depth. Pixels that cannot be lifted (an all-NaN cloud) are left out.
+std::vector<Eigen::Vector3d> LiftOntoCloud(const CloudFrame& frame,
+                                           const std::vector<Eigen::Vector2d>& pixels);
 
 /// Selection and volume for a closed lasso: SelectPoints on the job's cloud, then the organised
 /// fast path (PointSetVolume::FromOrganisedSelection) or, for an unorganised cloud, the general

@@ -66,6 +66,15 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
   if (!overlay.lasso_C.empty()) {
     polyline(overlay.lasso_C, 0, overlay.lasso_C.size(), true, cv::Scalar(0, 230, 255), 1);
   }
+  if (!overlay.stroke_C.empty()) {
+    polyline(overlay.stroke_C, 0, overlay.stroke_C.size(), false, cv::Scalar(0, 230, 255), 2);
+  }
+  if (overlay.has_pointer) {
+    if (const auto px = ToPixel(eye, R, T, overlay.pointer_C)) {
+      cv::drawMarker(out, *px, cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 17, 4, cv::LINE_AA);
+      cv::drawMarker(out, *px, cv::Scalar(0, 230, 255), cv::MARKER_CROSS, 15, 2, cv::LINE_AA);
+    }
+  }
   // The cut, stroke by stroke.
   std::size_t start = 0;
   std::vector<std::size_t> breaks = overlay.cut_breaks;

@@ -16,9 +16,12 @@ struct ArOverlay {
   /// The safety area's surface points: each is tinted from green (the tool `full_scale_m` or
   /// farther away) to red (touching), by its distance to the tool. Empty: no area, no aids.
   std::vector<Eigen::Vector3d> region_C;
-  std::vector<Eigen::Vector3d> lasso_C;  ///< the drawn outline on the tissue (closed), yellow
-  std::vector<Eigen::Vector3d> cut_C;    ///< the cut so far, blue
-  std::vector<std::size_t> cut_breaks;   ///< indices into cut_C where a new stroke starts
+  std::vector<Eigen::Vector3d> lasso_C;   ///< the drawn outline on the tissue (closed), yellow
+  std::vector<Eigen::Vector3d> stroke_C;  ///< a lasso being drawn (open), yellow
+  bool has_pointer = false;               ///< the surgeon's pointer, a yellow cross (pointer mode)
+  Eigen::Vector3d pointer_C{0, 0, 0};
+  std::vector<Eigen::Vector3d> cut_C;   ///< the cut so far, blue
+  std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where a new stroke starts
   bool has_tool = false;
   Eigen::Vector3d tool_C{0, 0, 0};
   Eigen::Vector3d shaft_direction_C{0.45, -0.45, -0.77};  ///< from the tip up the instrument

@@ -85,8 +85,8 @@ TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
   EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
   ASSERT_NE(d.session.volume(), nullptr);
   // The plane's closed form: 2 mm in front of it over the area, d = 2 mm, n towards the camera.
-  const SurfaceQuery q = d.session.volume()->Query({0.1 * (20 - 31.5) / 60, 0.1 * (17 - 23.5) / 60,
-                                                    0.098});
+  const SurfaceQuery q =
+      d.session.volume()->Query({0.1 * (20 - 31.5) / 60, 0.1 * (17 - 23.5) / 60, 0.098});
   EXPECT_NEAR(q.d_m, 0.002, 1e-6);
   EXPECT_NEAR(q.n_C.z(), -1, 1e-6);
 }

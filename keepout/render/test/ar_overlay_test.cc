@@ -75,5 +75,23 @@ TEST(ArOverlayTest, DrawsTheCutInBlueAndTheLassoInYellowInEitherEye) {
   EXPECT_THROW(RenderArOverlay(cv::Mat(10, 10, CV_8UC3), kCamera, overlay), InputError);
 }
 
+TEST(ArOverlayTest, DrawsTheOpenStrokeAndThePointerWhileDrawing) {
+  const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
+  ArOverlay overlay;
+  overlay.stroke_C = {At(40, 60, 0.08), At(140, 60, 0.08), At(140, 160, 0.08)};
+  overlay.has_pointer = true;
+  overlay.pointer_C = At(250, 200, 0.08);
+  const cv::Mat left = RenderArOverlay(black, kCamera, overlay);
+  auto yellow = [](const cv::Vec3b& c) { return c[1] > 150 && c[2] > 150 && c[0] < 60; };
+  EXPECT_TRUE(yellow(left.at<cv::Vec3b>(60, 90)));    // on the first segment
+  EXPECT_TRUE(yellow(left.at<cv::Vec3b>(110, 140)));  // on the second
+  // Open: nothing on the chord from the last vertex back to the first.
+  EXPECT_EQ(left.at<cv::Vec3b>(110, 90), cv::Vec3b(0, 0, 0));
+  // The pointer's cross: its arms through (250, 200), and nothing at its diagonal.
+  EXPECT_TRUE(yellow(left.at<cv::Vec3b>(200, 245)));
+  EXPECT_TRUE(yellow(left.at<cv::Vec3b>(195, 250)));
+  EXPECT_EQ(left.at<cv::Vec3b>(193, 243), cv::Vec3b(0, 0, 0));
+}
+
 }  // namespace
 }  // namespace keepout

@@ -1,0 +1,73 @@
+# keepout_node configuration: dVRK 2.x (CRTK topics). Every key is optional; what is left out
+# keeps the built-in default shown here. Unknown keys are refused (a typo must not silently keep
+# a default). Load it with `keepout_node --config ros/config/dvrk2.yaml`, or through
+# `roslaunch keepout keepout.launch config:=...`.
+profile: dvrk2            # dvrk2 (CRTK names) or dvrk1 (/dvrk/... names)
+mtm: MTMR                 # the master that draws and feels the force: MTMR or MTML
+psm: PSM1                 # the tool the safety area protects against: PSM1, PSM2, PSM3
+pose_type: PoseStamped    # dVRK 2.2: PoseStamped; dVRK 2.0 and 2.1: TransformStamped
+wrench_type: WrenchStamped
+through_teleop: false     # true: the force goes to /MTMR_PSM1/following/mtm/body/servo_cf
+
+topics:                   # leave empty (or out) for the profile's names
+  mtm_pose: ""            # /MTMR/measured_cp
+  gripper: ""             # /MTMR/gripper/measured_js (sensor_msgs/JointState, position[0], rad)
+  clutch: ""              # /footpedals/clutch (sensor_msgs/Joy): freezes the pointer
+  coag: ""                # /footpedals/coag: a press enters (or leaves) pointer mode
+  camera_pedal: ""        # /footpedals/camera: a double tap clears the safety area
+  psm_pose: ""            # /PSM1/measured_cp
+  wrench: ""              # /MTMR/body/servo_cf
+  wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
+  cloud: /stereo/points2  # organised sensor_msgs/PointCloud2, left rectified camera frame
+  camera_info: /stereo/left/camera_info
+  left_image: ""          # e.g. /stereo/left/image_rect_color: publishes the left AR overlay
+  right_image: ""         # e.g. /stereo/right/image_rect_color
+  right_camera_info: ""   # e.g. /stereo/right/camera_info (needed for the right overlay)
+  state: /keepout/state
+  distance: /keepout/distance
+  volume: /keepout/volume
+  overlay_left: /keepout/overlay/left/image_raw
+  overlay_right: /keepout/overlay/right/image_raw
+
+frames:
+  # p_C = X_CP p_P: the PSM base frame to the camera's optical frame (4x4, row-major, metres).
+  X_CP: [1, 0, 0, 0,
+         0, 1, 0, 0,
+         0, 0, 1, 0,
+         0, 0, 0, 1]
+  # v_M = R_MC v_C: the camera frame to the MTM base frame (3x3, row-major): the force direction.
+  R_MC: [1, 0, 0,
+         0, 1, 0,
+         0, 0, 1]
+  motion_scale: 0.2       # the teleoperation's scale: tool motion per master motion
+
+pointer:
+  gripper_close_below_rad: 0.25   # the gripper counts as closed below this (0 < x < 0.8)
+  gripper_open_above_rad: 0.45    # ... and open again above this (hysteresis)
+  workspace: [0.04, 0.36, -0.03, 0.16]  # x min, x max, y min, y max of the MTM (m) -> the image
+  y_up: true
+  min_vertex_spacing_px: 2.0
+  double_tap_s: 0.5
+  max_cloud_age_s: 1.0    # a lasso closed on an older cloud is refused
+  build_threads: 2
+
+haptics:                  # thesis eq. 3.2
+  rate_hz: 1000
+  kp: 1000                # N/m
+  kd: 10                  # N s/m
+  max_force: 4            # N
+  margin_m: 0.0
+  thickness_m: 0.010
+  max_pose_age_s: 0.025   # an older PSM pose is stale: the force fades to zero
+  fade_s: 0.010
+  rearm_samples: 3
+  ramp_s: 0.2             # a new safety area fades in over this
+  velocity_cutoff_hz: 30
+  passivity: true
+  realtime: true          # ask for SCHED_FIFO (needs rtprio; runs without it)
+  master_max_age_s: 0.025
+
+publish:
+  distance_rate_hz: 100
+  marker_rate_hz: 10
+  overlay_full_scale_m: 0.01   # green at 10 mm and beyond, red at contact

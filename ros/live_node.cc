@@ -1,0 +1,374 @@
+#include "ros/live_node.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "ros/ros_convert.h"
+#include <geometry_msgs/Wrench.h>
+#include <geometry_msgs/WrenchStamped.h>
+#include <opencv2/imgproc.hpp>
+#include <std_msgs/Bool.h>
+#include <std_msgs/Float64.h>
+#include <std_msgs/String.h>
+#include <visualization_msgs/Marker.h>
+
+#include "keepout/common/error.h"
+#include "keepout/render/ar_overlay.h"
+
+namespace keepout::ros_node {
+namespace {
+
+// A camera image as 8-bit BGR (a copy), or an error naming the encoding.
+cv::Mat ToBgr(const sensor_msgs::Image& msg) {
+  int type = 0, code = -1;
+  if (msg.encoding == "bgr8")
+    type = CV_8UC3;
+  else if (msg.encoding == "rgb8")
+    type = CV_8UC3, code = cv::COLOR_RGB2BGR;
+  else if (msg.encoding == "bgra8")
+    type = CV_8UC4, code = cv::COLOR_BGRA2BGR;
+  else if (msg.encoding == "rgba8")
+    type = CV_8UC4, code = cv::COLOR_RGBA2BGR;
+  else if (msg.encoding == "mono8")
+    type = CV_8UC1, code = cv::COLOR_GRAY2BGR;
+  else
+    throw InputError("image encoding '" + msg.encoding + "' is not supported (bgr8, rgb8, mono8)");
+  if (msg.step < msg.width * static_cast<std::uint32_t>(CV_ELEM_SIZE(type)) ||
+      msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height)
+    throw InputError("image: data shorter than height x step");
+  const cv::Mat view(static_cast<int>(msg.height), static_cast<int>(msg.width), type,
+                     const_cast<std::uint8_t*>(msg.data.data()), msg.step);
+  cv::Mat bgr;
+  if (code < 0)
+    bgr = view.clone();
+  else
+    cv::cvtColor(view, bgr, code);
+  return bgr;
+}
+
+// A subscription on `queue`, with TCP_NODELAY (a pose must not wait for Nagle's algorithm).
+template <typename Msg, typename Callback>
+ros::Subscriber SubscribeOn(ros::NodeHandle& nh, const std::string& topic,
+                            ros::CallbackQueue* queue, Callback callback) {
+  ros::SubscribeOptions ops = ros::SubscribeOptions::create<Msg>(
+      topic, 10, boost::function<void(const boost::shared_ptr<const Msg>&)>(callback),
+      ros::VoidPtr(), queue);
+  ops.transport_hints = ros::TransportHints().tcpNoDelay();
+  return nh.subscribe(ops);
+}
+
+}  // namespace
+
+LiveNode::LiveNode(const NodeConfig& config)
+    : config_(config), loop_(config.haptics, config.realtime, &LiveNode::OnTick, this) {
+  sem_init(&tick_, 0, 0);
+  const Topics& t = config_.topics;
+  if (config_.wrench_stamped)
+    wrench_pub_ = nh_.advertise<geometry_msgs::WrenchStamped>(t.wrench, 10);
+  else
+    wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(t.wrench, 10);
+  if (!t.wrench_orientation_absolute.empty())
+    orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
+  state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
+  distance_pub_ = nh_.advertise<std_msgs::Float64>(t.distance, 10);
+  marker_pub_ = nh_.advertise<visualization_msgs::Marker>(t.volume, 2, true);
+  if (!t.left_image.empty())
+    overlay_left_pub_ = nh_.advertise<sensor_msgs::Image>(t.overlay_left, 2);
+  if (!t.right_image.empty())
+    overlay_right_pub_ = nh_.advertise<sensor_msgs::Image>(t.overlay_right, 2);
+  core_ = std::make_unique<NodeCore>(config_, this);
+}
+
+LiveNode::~LiveNode() {
+  Shutdown();
+  sem_destroy(&tick_);
+}
+
+void LiveNode::Start() {
+  const Topics& t = config_.topics;
+  NodeCore* core = core_.get();
+  auto now = [] { return HapticLoop::Now(); };
+  // The fast queue: the arms and the pedals.
+  if (config_.pose_is_transform) {
+    subscribers_.push_back(SubscribeOn<geometry_msgs::TransformStamped>(
+        nh_, t.mtm_pose, &fast_queue_,
+        [core, now](const geometry_msgs::TransformStampedConstPtr& m) {
+          core->OnMtmPose(now(), Position(*m));
+        }));
+    subscribers_.push_back(SubscribeOn<geometry_msgs::TransformStamped>(
+        nh_, t.psm_pose, &fast_queue_,
+        [core, now](const geometry_msgs::TransformStampedConstPtr& m) {
+          core->OnPsmPose(now(), Position(*m));
+        }));
+  } else {
+    subscribers_.push_back(SubscribeOn<geometry_msgs::PoseStamped>(
+        nh_, t.mtm_pose, &fast_queue_, [core, now](const geometry_msgs::PoseStampedConstPtr& m) {
+          core->OnMtmPose(now(), Position(*m));
+        }));
+    subscribers_.push_back(SubscribeOn<geometry_msgs::PoseStamped>(
+        nh_, t.psm_pose, &fast_queue_, [core, now](const geometry_msgs::PoseStampedConstPtr& m) {
+          core->OnPsmPose(now(), Position(*m));
+        }));
+  }
+  subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
+      nh_, t.gripper, &fast_queue_,
+      [core, now](const sensor_msgs::JointStateConstPtr& m) { core->OnGripper(now(), *m); }));
+  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
+      nh_, t.clutch, &fast_queue_,
+      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnClutch(now(), *m); }));
+  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
+      nh_, t.coag, &fast_queue_,
+      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCoag(now(), *m); }));
+  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
+      nh_, t.camera_pedal, &fast_queue_,
+      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCameraPedal(now(), *m); }));
+  // The global queue: the camera.
+  subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
+      t.camera_info, 2,
+      [core, now](const sensor_msgs::CameraInfoConstPtr& m) { core->OnCameraInfo(now(), *m); }));
+  subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
+      t.cloud, 2, [this, core, now](const sensor_msgs::PointCloud2ConstPtr& m) {
+        {
+          const std::lock_guard<std::mutex> lock(frame_mutex_);
+          if (!m->header.frame_id.empty()) frame_id_ = m->header.frame_id;
+        }
+        core->OnCloud(now(), *m);
+      }));
+  if (!t.left_image.empty())
+    subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
+        t.left_image, 1, [this](const sensor_msgs::ImageConstPtr& m) { OnImage(*m, true); }));
+  if (!t.right_image.empty())
+    subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
+        t.right_image, 1, [this](const sensor_msgs::ImageConstPtr& m) { OnImage(*m, false); }));
+  if (!t.right_camera_info.empty())
+    subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
+        t.right_camera_info, 2, [this](const sensor_msgs::CameraInfoConstPtr& m) {
+          try {
+            CameraModel right = FromCameraInfo(*m);
+            const std::lock_guard<std::mutex> lock(frame_mutex_);
+            right_camera_ = std::move(right);
+          } catch (const InputError& e) {
+            Warn(config_.topics.right_camera_info + ": " + e.what());
+          }
+        }));
+  marker_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / config_.marker_rate_hz),
+                                      [this](const ros::WallTimerEvent&) { PublishMarker(); });
+
+  if (orientation_pub_) {  // the wrench is in the MTM's base frame, not the handle's
+    std_msgs::Bool absolute;
+    absolute.data = true;
+    orientation_pub_.publish(absolute);
+  }
+  builder_ = std::thread([this] { BuilderThread(); });
+  publishing_ = true;
+  publisher_ = std::thread([this] { PublisherThread(); });
+  loop_.Start();
+  fast_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &fast_queue_);
+  slow_spinner_ = std::make_unique<ros::AsyncSpinner>(2);
+  fast_spinner_->start();
+  slow_spinner_->start();
+  ROS_INFO_STREAM("keepout: " << DescribeNodeConfig(config_));
+}
+
+void LiveNode::Shutdown() {
+  if (!core_) return;
+  if (fast_spinner_) fast_spinner_->stop();
+  if (slow_spinner_) slow_spinner_->stop();
+  marker_timer_.stop();
+  loop_.Stop();  // its last tick is zero force
+  publishing_ = false;
+  sem_post(&tick_);
+  if (publisher_.joinable()) publisher_.join();
+  {
+    const std::lock_guard<std::mutex> lock(build_mutex_);
+    building_ = false;
+  }
+  build_cv_.notify_all();
+  if (builder_.joinable()) builder_.join();
+  // The last word on the wire is a zero wrench; give the transport time to send it.
+  PublishWrench(Eigen::Vector3d::Zero());
+  std_msgs::String state;
+  state.data = "idle: keepout_node shut down, zero force sent";
+  state_pub_.publish(state);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  subscribers_.clear();
+  core_.reset();
+}
+
+void LiveNode::OnTick(const ForceSample& /*sample*/, void* self) noexcept {
+  sem_post(&static_cast<LiveNode*>(self)->tick_);
+}
+
+void LiveNode::PublisherThread() {
+  double next_distance_s = 0;
+  while (publishing_.load()) {
+    timespec deadline;
+    clock_gettime(CLOCK_REALTIME, &deadline);
+    deadline.tv_nsec += 100'000'000;  // wake at least every 0.1 s to see the stop flag
+    if (deadline.tv_nsec >= 1'000'000'000) {
+      deadline.tv_nsec -= 1'000'000'000;
+      ++deadline.tv_sec;
+    }
+    if (sem_timedwait(&tick_, &deadline) != 0) continue;
+    while (sem_trywait(&tick_) == 0) {  // behind by several ticks: only the latest matters
+    }
+    ForceSample sample;
+    if (!loop_.LatestForce(&sample)) continue;
+    const Eigen::Vector3d f_M = core_->OnForce(HapticLoop::Now(), sample);
+    PublishWrench(f_M);
+    proximity_m_.store(sample.d_m, std::memory_order_relaxed);
+    if (sample.time_s >= next_distance_s) {
+      next_distance_s = sample.time_s + 1.0 / config_.distance_rate_hz;
+      std_msgs::Float64 distance;
+      distance.data = sample.d_m;
+      distance_pub_.publish(distance);
+    }
+  }
+}
+
+void LiveNode::PublishWrench(const Eigen::Vector3d& f_M) {
+  geometry_msgs::Wrench wrench;
+  wrench.force.x = f_M.x();
+  wrench.force.y = f_M.y();
+  wrench.force.z = f_M.z();
+  if (config_.wrench_stamped) {
+    geometry_msgs::WrenchStamped stamped;
+    stamped.header.stamp = ros::Time::now();
+    stamped.header.frame_id = config_.mtm + "_base";
+    stamped.wrench = wrench;
+    wrench_pub_.publish(stamped);
+  } else {
+    wrench_pub_.publish(wrench);
+  }
+}
+
+void LiveNode::SetVolume(std::shared_ptr<const SafetyVolume> volume) {
+  loop_.SetVolume(std::move(volume));
+}
+
+void LiveNode::StateChanged(ConsoleState state, const std::string& reason,
+                            const std::shared_ptr<const SafetyArea>& /*area*/) {
+  std_msgs::String msg;
+  msg.data = std::string(ConsoleStateName(state)) + ": " + reason;
+  state_pub_.publish(msg);
+  if (state == ConsoleState::kFault)
+    ROS_WARN_STREAM("keepout: " << msg.data);
+  else
+    ROS_INFO_STREAM("keepout: " << msg.data);
+}
+
+void LiveNode::Build(AreaJob job) {
+  {
+    const std::lock_guard<std::mutex> lock(build_mutex_);
+    build_job_ = std::move(job);
+  }
+  build_cv_.notify_one();
+}
+
+void LiveNode::BuilderThread() {
+  while (true) {
+    std::optional<AreaJob> job;
+    {
+      std::unique_lock<std::mutex> lock(build_mutex_);
+      build_cv_.wait(lock, [this] { return build_job_.has_value() || !building_; });
+      if (!building_) return;
+      job.swap(build_job_);
+    }
+    core_->RunJob(*job);
+  }
+}
+
+void LiveNode::Warn(const std::string& what) { ROS_WARN_STREAM_THROTTLE(2.0, "keepout: " << what); }
+
+void LiveNode::PublishMarker() {
+  const NodeCore::Snapshot snap = core_->Read();
+  visualization_msgs::Marker marker;
+  {
+    const std::lock_guard<std::mutex> lock(frame_mutex_);
+    marker.header.frame_id = frame_id_;
+  }
+  marker.header.stamp = ros::Time::now();
+  marker.ns = "keepout_safety_area";
+  marker.id = 0;
+  if (!snap.area) {
+    if (!marker_shown_) return;
+    marker.action = visualization_msgs::Marker::DELETE;
+    marker_pub_.publish(marker);
+    marker_shown_ = false;
+    return;
+  }
+  marker.type = visualization_msgs::Marker::POINTS;
+  marker.action = visualization_msgs::Marker::ADD;
+  marker.pose.orientation.w = 1;
+  marker.scale.x = marker.scale.y = 0.001;
+  marker.color.a = 1;
+  const Eigen::Vector3d tool = core_->ToolPosition();
+  marker.points.reserve(snap.area->points_C.size());
+  marker.colors.reserve(snap.area->points_C.size());
+  for (const Eigen::Vector3d& p : snap.area->points_C) {
+    geometry_msgs::Point point;
+    point.x = p.x();
+    point.y = p.y();
+    point.z = p.z();
+    marker.points.push_back(point);
+    const double d = (p - tool).norm();  // NaN before the first tool pose: green
+    const cv::Vec3b bgr = ProximityColour(d / config_.overlay_full_scale_m);
+    std_msgs::ColorRGBA colour;
+    colour.r = static_cast<float>(bgr[2] / 255.0);
+    colour.g = static_cast<float>(bgr[1] / 255.0);
+    colour.b = static_cast<float>(bgr[0] / 255.0);
+    colour.a = 0.8f;
+    marker.colors.push_back(colour);
+  }
+  marker_pub_.publish(marker);
+  marker_shown_ = true;
+}
+
+void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
+  const ros::Publisher& pub = left ? overlay_left_pub_ : overlay_right_pub_;
+  try {
+    const cv::Mat bgr = ToBgr(msg);
+    const NodeCore::Snapshot snap = core_->Read();
+    cv::Mat out = bgr;
+    if (snap.cloud) {
+      CameraModel eye = snap.cloud->camera;
+      Eigen::Vector3d T = Eigen::Vector3d::Zero();
+      if (!left) {
+        const std::lock_guard<std::mutex> lock(frame_mutex_);
+        if (!right_camera_) throw InputError("no right camera_info yet for the right overlay");
+        eye = *right_camera_;
+        const auto P = right_camera_->ProjectionOrDefault();
+        T = {P(0, 3) / P(0, 0), P(1, 3) / P(1, 1), 0};
+      }
+      ArOverlay overlay;
+      overlay.full_scale_m = config_.overlay_full_scale_m;
+      if (snap.area) {
+        overlay.region_C = snap.area->points_C;
+        overlay.lasso_C = snap.area->lasso_C;
+      }
+      if (snap.pointing) {
+        overlay.stroke_C = LiftOntoCloud(*snap.cloud, snap.stroke_px);
+        const auto pointer = LiftOntoCloud(*snap.cloud, {snap.pointer_px});
+        overlay.has_pointer = !pointer.empty();
+        if (overlay.has_pointer) overlay.pointer_C = pointer[0];
+      }
+      const Eigen::Vector3d tool = core_->ToolPosition();
+      overlay.has_tool = std::isfinite(tool.sum());
+      if (overlay.has_tool) overlay.tool_C = tool;
+      overlay.proximity_m = proximity_m_.load(std::memory_order_relaxed);
+      out = RenderArOverlay(bgr, eye, overlay, Eigen::Matrix3d::Identity(), T);
+    }
+    sensor_msgs::Image image;
+    image.header = msg.header;
+    image.height = static_cast<std::uint32_t>(out.rows);
+    image.width = static_cast<std::uint32_t>(out.cols);
+    image.encoding = "bgr8";
+    image.step = static_cast<std::uint32_t>(out.cols * 3);
+    image.data.assign(out.data, out.data + out.total() * 3);
+    pub.publish(image);
+  } catch (const InputError& e) {
+    Warn(std::string(left ? "left" : "right") + " overlay: " + e.what());
+  }
+}
+
+}  // namespace keepout::ros_node

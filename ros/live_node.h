@@ -1,0 +1,87 @@
+#pragma once
+
+#include <semaphore.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "ros/node_config.h"
+#include "ros/node_core.h"
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+
+#include "keepout/haptics/haptic_loop.h"
+
+namespace keepout::ros_node {
+
+/// keepout_node's ROS side: subscriptions, publishers and threads around NodeCore.
+///
+/// - The MTM and PSM poses, the gripper and the pedals arrive on their own callback queue and
+///   thread, so that a cloud being converted never delays the tool's pose.
+/// - Clouds, camera_info, images (the overlay) and the RViz marker timer run on the global queue.
+/// - The haptic loop (keepout/haptics) ticks at the configured rate; each tick wakes the wrench
+///   publisher thread through an atomic (no lock, no allocation on the loop).
+/// - A lasso's area is built on a worker thread.
+class LiveNode final : public NodeOutputs {
+ public:
+  explicit LiveNode(const NodeConfig& config);
+  ~LiveNode() override;
+
+  void Start();
+  /// Zero force: stops the loop, publishes a zero wrench last, and lets it reach the wire.
+  void Shutdown();
+
+  // NodeOutputs
+  void SetTool(const ToolSample& tool) noexcept override { loop_.SetTool(tool); }
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override;
+  void StateChanged(ConsoleState state, const std::string& reason,
+                    const std::shared_ptr<const SafetyArea>& area) override;
+  void Build(AreaJob job) override;
+  void Warn(const std::string& what) override;
+
+ private:
+  static void OnTick(const ForceSample& sample, void* self) noexcept;
+  void PublisherThread();
+  void BuilderThread();
+  void PublishWrench(const Eigen::Vector3d& f_M);
+  void PublishMarker();
+  void OnImage(const sensor_msgs::Image& msg, bool left);
+
+  NodeConfig config_;
+  ros::NodeHandle nh_;
+  ros::CallbackQueue fast_queue_;
+  std::unique_ptr<ros::AsyncSpinner> fast_spinner_, slow_spinner_;
+  ros::Publisher wrench_pub_, orientation_pub_, state_pub_, distance_pub_, marker_pub_;
+  ros::Publisher overlay_left_pub_, overlay_right_pub_;
+  std::vector<ros::Subscriber> subscribers_;
+  ros::WallTimer marker_timer_;
+
+  HapticLoop loop_;
+  std::unique_ptr<NodeCore> core_;
+
+  sem_t tick_;  // posted by the loop (sem_post: lock-free, async-signal-safe)
+  std::atomic<bool> publishing_{false};
+  std::thread publisher_;
+
+  std::mutex build_mutex_;
+  std::condition_variable build_cv_;
+  std::optional<AreaJob> build_job_;
+  bool building_ = true;
+  std::thread builder_;
+
+  std::mutex frame_mutex_;  // the cloud's frame id and the right camera, for the outputs
+  std::string frame_id_ = "camera";
+  std::optional<CameraModel> right_camera_;
+  std::atomic<double> proximity_m_{INFINITY};
+  bool marker_shown_ = false;
+};
+
+}  // namespace keepout::ros_node

@@ -1,0 +1,298 @@
+#include "ros/node_config.h"
+
+#include <cmath>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "keepout/common/error.h"
+
+namespace keepout::ros_node {
+namespace {
+
+// Reads one YAML map, remembering which keys were used so that the rest can be reported.
+class MapReader {
+ public:
+  MapReader(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
+    if (node_ && !node_.IsNull() && !node_.IsMap())
+      throw InputError(Where() + "expected a map of settings");
+  }
+
+  template <typename T>
+  void Get(const std::string& key, T* value) {
+    const YAML::Node child = Take(key);
+    if (!child) return;
+    try {
+      *value = child.as<T>();
+    } catch (const YAML::Exception&) {
+      throw InputError(Key(key) + ": expected " + TypeName<T>() + ", got '" + Dump(child) + "'");
+    }
+    if constexpr (std::is_floating_point_v<T>)
+      if (!std::isfinite(*value)) throw InputError(Key(key) + ": must be finite");
+  }
+
+  void Numbers(const std::string& key, std::size_t count, double* out) {
+    const YAML::Node child = Take(key);
+    if (!child) return;
+    if (!child.IsSequence() || child.size() != count)
+      throw InputError(Key(key) + ": expected a list of " + std::to_string(count) +
+                       " numbers, got '" + Dump(child) + "'");
+    for (std::size_t i = 0; i < count; ++i) {
+      try {
+        out[i] = child[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw InputError(Key(key) + "[" + std::to_string(i) + "]: expected a number, got '" +
+                         Dump(child[i]) + "'");
+      }
+      if (!std::isfinite(out[i]))
+        throw InputError(Key(key) + "[" + std::to_string(i) + "]: must be finite");
+    }
+  }
+
+  /// One of `choices` (case as written).
+  void Choice(const std::string& key, const std::vector<std::string>& choices, std::string* out) {
+    std::string value = *out;
+    Get(key, &value);
+    for (const auto& c : choices)
+      if (value == c) {
+        *out = value;
+        return;
+      }
+    std::string list;
+    for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+    throw InputError(Key(key) + ": '" + value + "' is not one of " + list);
+  }
+
+  MapReader Sub(const std::string& key) { return MapReader(Take(key), Key(key)); }
+
+  /// @throws InputError for the first key nobody asked for.
+  void Finish() const {
+    if (!node_ || !node_.IsMap()) return;
+    for (const auto& entry : node_) {
+      const std::string key = entry.first.as<std::string>();
+      if (!used_.count(key)) throw InputError(Key(key) + ": unknown setting (a typo?)");
+    }
+  }
+
+ private:
+  YAML::Node Take(const std::string& key) {
+    used_.insert(key);
+    if (!node_ || !node_.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node child = node_[key];
+    if (!child || child.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
+    return child;
+  }
+  std::string Where() const { return path_.empty() ? "" : path_ + ": "; }
+  std::string Key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  static std::string Dump(const YAML::Node& node) {
+    YAML::Emitter out;
+    out << YAML::Flow << node;
+    return out.c_str();
+  }
+  template <typename T>
+  static const char* TypeName() {
+    if constexpr (std::is_same_v<T, bool>)
+      return "true or false";
+    else if constexpr (std::is_integral_v<T>)
+      return "an integer";
+    else if constexpr (std::is_floating_point_v<T>)
+      return "a number";
+    else
+      return "a string";
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+void Positive(const char* name, double value) {
+  if (!(value > 0 && std::isfinite(value)))
+    throw InputError(std::string(name) + " = " + std::to_string(value) + " must be finite and > 0");
+}
+
+}  // namespace
+
+void NodeConfig::ResolveTopics() {
+  const bool v2 = profile == Profile::kDvrk2;
+  const std::string m = v2 ? "/" + mtm : "/dvrk/" + mtm;
+  const std::string p = v2 ? "/" + psm : "/dvrk/" + psm;
+  const std::string pedals = v2 ? "/footpedals/" : "/dvrk/footpedals/";
+  auto fill = [](std::string* topic, const std::string& value) {
+    if (topic->empty()) *topic = value;
+  };
+  fill(&topics.mtm_pose, v2 ? m + "/measured_cp" : m + "/position_cartesian_current");
+  fill(&topics.gripper, v2 ? m + "/gripper/measured_js" : m + "/state_gripper_current");
+  fill(&topics.clutch, pedals + "clutch");
+  fill(&topics.coag, pedals + "coag");
+  fill(&topics.camera_pedal, pedals + "camera");
+  fill(&topics.psm_pose, v2 ? p + "/measured_cp" : p + "/position_cartesian_current");
+  if (v2)
+    fill(&topics.wrench, through_teleop ? "/" + mtm + "_" + psm + "/following/mtm/body/servo_cf"
+                                        : m + "/body/servo_cf");
+  else
+    fill(&topics.wrench, m + "/set_wrench_body");
+  fill(&topics.wrench_orientation_absolute,
+       v2 ? m + "/body/set_cf_orientation_absolute" : m + "/set_wrench_body_orientation_absolute");
+  fill(&topics.cloud, "/stereo/points2");
+  fill(&topics.camera_info, "/stereo/left/camera_info");
+}
+
+void NodeConfig::Validate() const {
+  const double close = console.pointer.close_below_rad;
+  if (!(close > 0 && close < 0.8))
+    throw InputError("pointer.gripper_close_below_rad = " + std::to_string(close) +
+                     " must be in (0, 0.8) rad");
+  console.Validate();
+  haptics.Validate();
+  Positive("frames.motion_scale", motion_scale);
+  Positive("haptics.master_max_age_s", master_max_age_s);
+  Positive("publish.distance_rate_hz", distance_rate_hz);
+  Positive("publish.marker_rate_hz", marker_rate_hz);
+  Positive("publish.overlay_full_scale_m", overlay_full_scale_m);
+  const Eigen::Matrix3d R = X_CP.linear();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    throw InputError("frames.X_CP: the upper-left 3x3 must be a rotation");
+  if ((R_MC.transpose() * R_MC - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      R_MC.determinant() < 0)
+    throw InputError("frames.R_MC must be a rotation");
+  for (const std::string* topic :
+       {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
+        &topics.camera_info, &topics.state})
+    if (topic->empty() || (*topic)[0] != '/')
+      throw InputError("topic '" + *topic + "' must be an absolute name starting with '/'");
+}
+
+NodeConfig DefaultNodeConfig() { return ParseNodeConfig(YAML::Node()); }
+
+NodeConfig ParseNodeConfig(const YAML::Node& root) {
+  NodeConfig c;
+  MapReader top(root, "");
+  std::string profile = "dvrk2";
+  top.Choice("profile", {"dvrk2", "dvrk1"}, &profile);
+  c.profile = profile == "dvrk2" ? Profile::kDvrk2 : Profile::kDvrk1;
+  c.wrench_stamped = c.profile == Profile::kDvrk2;
+  top.Get("mtm", &c.mtm);
+  top.Get("psm", &c.psm);
+  if (c.mtm.empty() || c.psm.empty()) throw InputError("mtm and psm must name the arms");
+  c.console.pointer.workspace =
+      c.mtm == "MTML" ? MasterWorkspace::LeftMtm() : MasterWorkspace::RightMtm();
+  std::string pose_type = "PoseStamped";
+  top.Choice("pose_type", {"PoseStamped", "TransformStamped"}, &pose_type);
+  c.pose_is_transform = pose_type == "TransformStamped";
+  std::string wrench_type = c.wrench_stamped ? "WrenchStamped" : "Wrench";
+  top.Choice("wrench_type", {"WrenchStamped", "Wrench"}, &wrench_type);
+  c.wrench_stamped = wrench_type == "WrenchStamped";
+  top.Get("through_teleop", &c.through_teleop);
+
+  MapReader topics = top.Sub("topics");
+  Topics& t = c.topics;
+  for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
+           {"mtm_pose", &t.mtm_pose},
+           {"gripper", &t.gripper},
+           {"clutch", &t.clutch},
+           {"coag", &t.coag},
+           {"camera_pedal", &t.camera_pedal},
+           {"psm_pose", &t.psm_pose},
+           {"wrench", &t.wrench},
+           {"wrench_orientation_absolute", &t.wrench_orientation_absolute},
+           {"cloud", &t.cloud},
+           {"camera_info", &t.camera_info},
+           {"left_image", &t.left_image},
+           {"right_image", &t.right_image},
+           {"right_camera_info", &t.right_camera_info},
+           {"state", &t.state},
+           {"distance", &t.distance},
+           {"volume", &t.volume},
+           {"overlay_left", &t.overlay_left},
+           {"overlay_right", &t.overlay_right}})
+    topics.Get(key, field);
+  topics.Finish();
+
+  MapReader frames = top.Sub("frames");
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Identity();
+  frames.Numbers("X_CP", 16, X.data());
+  if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError("frames.X_CP: the last row must be 0 0 0 1");
+  c.X_CP.matrix() = X;
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Eigen::Matrix3d::Identity();
+  frames.Numbers("R_MC", 9, R.data());
+  c.R_MC = R;
+  frames.Get("motion_scale", &c.motion_scale);
+  frames.Finish();
+
+  MapReader pointer = top.Sub("pointer");
+  PointerConfig& pc = c.console.pointer;
+  pointer.Get("gripper_close_below_rad", &pc.close_below_rad);
+  pointer.Get("gripper_open_above_rad", &pc.open_above_rad);
+  double ws[4] = {pc.workspace.x_min_m, pc.workspace.x_max_m, pc.workspace.y_min_m,
+                  pc.workspace.y_max_m};
+  pointer.Numbers("workspace", 4, ws);
+  pc.workspace = {ws[0], ws[1], ws[2], ws[3]};
+  pointer.Get("y_up", &pc.y_up);
+  pointer.Get("min_vertex_spacing_px", &pc.min_vertex_spacing_px);
+  pointer.Get("double_tap_s", &c.console.double_tap_s);
+  pointer.Get("max_cloud_age_s", &c.console.max_cloud_age_s);
+  pointer.Get("build_threads", &c.console.build_threads);
+  pointer.Finish();
+
+  MapReader haptics = top.Sub("haptics");
+  HapticConfig& h = c.haptics;
+  haptics.Get("rate_hz", &h.rate_hz);
+  haptics.Get("kp", &h.law.kp_N_per_m);
+  haptics.Get("kd", &h.law.kd_Ns_per_m);
+  haptics.Get("max_force", &h.law.f_max_N);
+  haptics.Get("margin_m", &h.law.margin_m);
+  haptics.Get("thickness_m", &h.law.thickness_m);
+  haptics.Get("max_pose_age_s", &h.watchdog.max_age_s);
+  haptics.Get("fade_s", &h.watchdog.fade_s);
+  haptics.Get("rearm_samples", &h.watchdog.rearm_samples);
+  haptics.Get("ramp_s", &h.ramp_s);
+  haptics.Get("velocity_cutoff_hz", &h.velocity_cutoff_hz);
+  haptics.Get("passivity", &h.passivity.enabled);
+  haptics.Get("realtime", &c.realtime);
+  haptics.Get("master_max_age_s", &c.master_max_age_s);
+  haptics.Finish();
+
+  MapReader publish = top.Sub("publish");
+  publish.Get("distance_rate_hz", &c.distance_rate_hz);
+  publish.Get("marker_rate_hz", &c.marker_rate_hz);
+  publish.Get("overlay_full_scale_m", &c.overlay_full_scale_m);
+  publish.Finish();
+  top.Finish();
+
+  c.ResolveTopics();
+  c.Validate();
+  return c;
+}
+
+NodeConfig LoadNodeConfig(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path + ": cannot open the config file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ": not valid YAML (" + e.what() + ")");
+  }
+  try {
+    return ParseNodeConfig(root);
+  } catch (const InputError& e) {
+    throw InputError(path + ": " + e.what());
+  }
+}
+
+std::string DescribeNodeConfig(const NodeConfig& c) {
+  std::ostringstream out;
+  out << "profile " << (c.profile == Profile::kDvrk2 ? "dVRK 2.x (CRTK)" : "dVRK 1.x") << ", "
+      << c.mtm << " + " << c.psm << "; in: " << c.topics.mtm_pose << " ("
+      << (c.pose_is_transform ? "TransformStamped" : "PoseStamped") << "), " << c.topics.gripper
+      << ", " << c.topics.clutch << ", " << c.topics.coag << ", " << c.topics.camera_pedal << ", "
+      << c.topics.psm_pose << ", " << c.topics.cloud << " + " << c.topics.camera_info
+      << "; force out: " << c.topics.wrench << " ("
+      << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz << " Hz";
+  return out.str();
+}
+
+}  // namespace keepout::ros_node

@@ -1,0 +1,80 @@
+#pragma once
+
+#include <string>
+
+#include <Eigen/Geometry>
+#include <yaml-cpp/yaml.h>
+
+#include "keepout/console/console_session.h"
+#include "keepout/haptics/haptic_controller.h"
+
+namespace keepout::ros_node {
+
+/// The dVRK's topic layouts.
+enum class Profile {
+  kDvrk2,  ///< dVRK 2.x, CRTK names: /MTMR/measured_cp, /MTMR/body/servo_cf, /footpedals/*
+  kDvrk1,  ///< dVRK 1.x: /dvrk/MTMR/position_cartesian_current, /dvrk/MTMR/set_wrench_body
+};
+
+/// Every topic the node uses. Defaults come from the profile and the arm names; the config
+/// overrides any of them.
+struct Topics {
+  std::string mtm_pose, gripper, clutch, coag, camera_pedal, psm_pose;
+  std::string wrench, wrench_orientation_absolute;
+  std::string cloud, camera_info;
+  std::string left_image, right_image, right_camera_info;  ///< for the overlay ("": none)
+  std::string state = "/keepout/state", distance = "/keepout/distance", volume = "/keepout/volume",
+              overlay_left = "/keepout/overlay/left/image_raw",
+              overlay_right = "/keepout/overlay/right/image_raw";
+};
+
+/// The node's whole configuration: built-in defaults (the contract), overridden by a YAML
+/// file (--config) or by the parameter server (~ namespace, loaded by keepout.launch).
+struct NodeConfig {
+  Profile profile = Profile::kDvrk2;
+  std::string mtm = "MTMR";
+  std::string psm = "PSM1";
+  /// dVRK 2.2 publishes measured_cp as PoseStamped; 2.0 and 2.1 as TransformStamped.
+  bool pose_is_transform = false;
+  /// Send the force through dVRK teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf).
+  bool through_teleop = false;
+  /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.
+  bool wrench_stamped = true;
+  Topics topics;
+
+  /// p_C = X_CP p_P: the PSM's base frame to the camera's optical frame.
+  Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+  /// v_M = R_MC v_C: camera frame to the MTM's base frame (the force's direction on the master).
+  Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
+  /// Tool motion per master motion (dVRK teleoperation's scale): the passivity port is the
+  /// master's displacement in tool units.
+  double motion_scale = 0.2;
+
+  ConsoleConfig console;
+  HapticConfig haptics;
+  bool realtime = true;             ///< ask for SCHED_FIFO for the haptic thread
+  double master_max_age_s = 0.025;  ///< an older master pose is not used for passivity
+  double distance_rate_hz = 100;
+  double marker_rate_hz = 10;
+  double overlay_full_scale_m = 0.01;  ///< the proximity bar's range
+
+  /// Fills the topic names the config left empty from the profile and arm names.
+  void ResolveTopics();
+  /// @throws InputError naming the bad setting.
+  void Validate() const;
+};
+
+/// The built-in defaults, topics resolved.
+NodeConfig DefaultNodeConfig();
+
+/// Applies a YAML map onto the defaults. Unknown keys are errors (a typo must not silently leave
+/// a default in place), and so are values of the wrong type.
+/// @throws InputError naming the key, e.g. "haptics.kp: expected a number, got 'stiff'".
+NodeConfig ParseNodeConfig(const YAML::Node& root);
+/// @throws InputError naming the file and the key.
+NodeConfig LoadNodeConfig(const std::string& path);
+
+/// A summary for the log: profile, arms, the topics in and out.
+std::string DescribeNodeConfig(const NodeConfig& config);
+
+}  // namespace keepout::ros_node

@@ -1,0 +1,197 @@
+#include "ros/node_core.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "ros/ros_convert.h"
+
+#include "keepout/common/error.h"
+
+namespace keepout::ros_node {
+
+NodeCore::NodeCore(const NodeConfig& config, NodeOutputs* outputs)
+    : config_(config), outputs_(outputs), session_(config.console) {
+  config_.Validate();
+  const std::lock_guard<std::mutex> lock(mutex_);
+  AfterSessionCall();
+}
+
+void NodeCore::AfterSessionCall(std::optional<AreaJob> job) {
+  if (session_.revision() != published_revision_) {
+    published_revision_ = session_.revision();
+    auto volume = session_.volume();
+    if (volume != published_volume_) {
+      published_volume_ = volume;
+      outputs_->SetVolume(std::move(volume));
+    }
+    outputs_->StateChanged(session_.state(), session_.reason(), session_.area());
+  }
+  if (job) outputs_->Build(std::move(*job));
+}
+
+void NodeCore::OnMtmPose(double t, const Eigen::Vector3d& p_M) {
+  master_.Write({t, p_M.x(), p_M.y(), p_M.z()});
+  const std::lock_guard<std::mutex> lock(mutex_);
+  auto job = session_.OnMaster(t, p_M);
+  AfterSessionCall(std::move(job));
+}
+
+void NodeCore::OnGripper(double /*t*/, const sensor_msgs::JointState& msg) {
+  const double angle = GripperAngle(msg);
+  if (!std::isfinite(angle)) {
+    outputs_->Warn("gripper message without a finite position[0]: ignored");
+    return;
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnGripper(angle);
+}
+
+void NodeCore::Pedal(double t, const sensor_msgs::Joy& msg,
+                     void (ConsoleSession::*press)(bool, double)) {
+  const int value = PedalValue(msg);
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (value == 2) {  // a quick tap: press and release
+    (session_.*press)(true, t);
+    (session_.*press)(false, t);
+  } else {
+    (session_.*press)(value == 1, t);
+  }
+  AfterSessionCall();
+}
+
+void NodeCore::OnClutch(double /*t*/, const sensor_msgs::Joy& msg) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnClutch(PedalValue(msg) == 1);
+}
+void NodeCore::OnCoag(double t, const sensor_msgs::Joy& msg) {
+  Pedal(t, msg, &ConsoleSession::OnPointerPedal);
+}
+void NodeCore::OnCameraPedal(double t, const sensor_msgs::Joy& msg) {
+  Pedal(t, msg, &ConsoleSession::OnCameraPedal);
+}
+
+void NodeCore::OnPsmPose(double t, const Eigen::Vector3d& p_P) noexcept {
+  const Eigen::Vector3d p_C = config_.X_CP * p_P;
+  ToolSample tool;
+  tool.stamp_s = t;
+  tool.x = p_C.x();
+  tool.y = p_C.y();
+  tool.z = p_C.z();
+  MasterPose master;
+  if (master_.Read(&master) && t - master.t <= config_.master_max_age_s &&
+      std::isfinite(master.x + master.y + master.z)) {
+    const Eigen::Vector3d m_C =
+        config_.motion_scale *
+        (config_.R_MC.transpose() * Eigen::Vector3d(master.x, master.y, master.z));
+    tool.has_master = true;
+    tool.mx = m_C.x();
+    tool.my = m_C.y();
+    tool.mz = m_C.z();
+  }
+  last_psm_t_.store(t, std::memory_order_relaxed);
+  psm_finite_.store(std::isfinite(p_C.x() + p_C.y() + p_C.z()), std::memory_order_relaxed);
+  tool_.Write(tool);
+  outputs_->SetTool(tool);
+}
+
+Eigen::Vector3d NodeCore::ToolPosition() const {
+  ToolSample tool;
+  if (!tool_.Read(&tool)) return Eigen::Vector3d::Constant(NAN);
+  return tool.p_C();
+}
+
+void NodeCore::OnCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
+  try {
+    CameraModel camera = FromCameraInfo(msg);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    camera_ = std::move(camera);
+  } catch (const InputError& e) {
+    outputs_->Warn(config_.topics.camera_info + ": " + e.what() + ": dropped");
+  }
+}
+
+void NodeCore::OnCloud(double t, const sensor_msgs::PointCloud2& msg) {
+  std::optional<CameraModel> camera;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    camera = camera_;
+  }
+  if (!camera) {
+    outputs_->Warn(config_.topics.cloud + ": no camera_info on " + config_.topics.camera_info +
+                   " yet: the cloud is dropped");
+    return;
+  }
+  auto frame = std::make_shared<CloudFrame>();
+  try {
+    frame->cloud = FromPointCloud2(msg);
+  } catch (const InputError& e) {
+    outputs_->Warn(config_.topics.cloud + ": " + e.what() + ": dropped");
+    return;
+  }
+  frame->camera = *camera;
+  frame->time_s = t;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnCloud(std::move(frame));
+}
+
+void NodeCore::RunJob(const AreaJob& job) {
+  std::shared_ptr<const SafetyArea> area;
+  std::string failure;
+  try {
+    area = std::make_shared<SafetyArea>(
+        BuildSafetyArea(job, config_.console.build_threads, config_.console.edge_factor));
+  } catch (const InputError& e) {
+    failure = e.what();
+  } catch (const std::bad_alloc&) {
+    failure = "out of memory while building the safety area";
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (area)
+    session_.OnAreaBuilt(job.id, std::move(area));
+  else
+    session_.OnAreaFailed(job.id, failure);
+  AfterSessionCall();
+}
+
+Eigen::Vector3d NodeCore::OnForce(double t, const ForceSample& sample) {
+  std::optional<std::string> fault;
+  if (sample.fault) {
+    const double last = last_psm_t_.load(std::memory_order_relaxed);
+    std::ostringstream why;
+    why << config_.topics.psm_pose;
+    if (last == 0)
+      why << ": no pose yet";
+    else if (!psm_finite_.load(std::memory_order_relaxed))
+      why << ": non-finite pose";
+    else if (t - last > config_.haptics.watchdog.max_age_s)
+      why << ": stale (no pose for more than "
+          << static_cast<long>(std::lround(config_.haptics.watchdog.max_age_s * 1000)) << " ms)";
+    else
+      why << ": pose stream re-arming";
+    fault = why.str();
+  }
+  if (fault != last_fault_) {  // the lock only when the verdict changes
+    last_fault_ = fault;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    session_.SetToolFault(fault);
+    AfterSessionCall();
+  }
+  return ToMaster({sample.fx, sample.fy, sample.fz});
+}
+
+NodeCore::Snapshot NodeCore::Read() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  Snapshot s;
+  s.state = session_.state();
+  s.reason = session_.reason();
+  s.area = session_.area();
+  s.cloud = session_.cloud();
+  if (const LassoPointer* pointer = session_.pointer()) {
+    s.pointing = true;
+    s.pointer_px = pointer->pixel();
+    s.stroke_px = pointer->stroke();
+  }
+  return s;
+}
+
+}  // namespace keepout::ros_node

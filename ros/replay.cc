@@ -1,0 +1,157 @@
+#include "ros/replay.h"
+
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include "ros/node_core.h"
+#include "ros/ros_convert.h"
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+
+#include "keepout/common/atomic_file.h"
+#include "keepout/common/error.h"
+
+namespace keepout::ros_node {
+namespace {
+
+// NodeOutputs for the replay: the tool and the volume are read back by the tick loop, builds
+// run inline once the message that closed the lasso has been handled.
+class ReplayOutputs final : public NodeOutputs {
+ public:
+  void SetTool(const ToolSample& tool) noexcept override { tool_ = tool; }
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    volume_ = std::move(volume);
+    if (volume_) ++armed_;
+  }
+  void StateChanged(ConsoleState state, const std::string& /*reason*/,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {
+    state_ = state;
+  }
+  void Build(AreaJob job) override { jobs_.push_back(std::move(job)); }
+  void Warn(const std::string& what) override {
+    if (warnings_.size() < 20) warnings_.push_back(what);
+  }
+
+  ToolSample tool_;
+  std::shared_ptr<const SafetyVolume> volume_;
+  ConsoleState state_ = ConsoleState::kIdle;
+  std::vector<AreaJob> jobs_;
+  std::vector<std::string> warnings_;
+  std::size_t armed_ = 0;
+};
+
+}  // namespace
+
+ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(double)>& progress) {
+  const NodeConfig config =
+      options.config_path.empty() ? DefaultNodeConfig() : LoadNodeConfig(options.config_path);
+  const Topics& t = config.topics;
+  rosbag::Bag bag;
+  try {
+    bag.open(options.bag_path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    throw InputError(options.bag_path + ": cannot read the bag (" + e.what() + ")");
+  }
+  const std::vector<std::string> topics = {t.mtm_pose, t.psm_pose,     t.gripper, t.clutch,
+                                           t.coag,     t.camera_pedal, t.cloud,   t.camera_info};
+  rosbag::View view(bag, rosbag::TopicQuery(topics));
+  if (view.size() == 0)
+    throw InputError(options.bag_path + ": none of the configured input topics is in the bag (" +
+                     t.psm_pose + ", " + t.mtm_pose +
+                     ", ...): was it recorded with another "
+                     "profile or arm? pass the session's --config");
+  bool has_psm = false;
+  for (const rosbag::ConnectionInfo* c : view.getConnections()) has_psm |= c->topic == t.psm_pose;
+  if (!has_psm)
+    throw InputError(options.bag_path + ": no " + t.psm_pose +
+                     " messages: nothing to compute a "
+                     "force from");
+
+  ReplayOutputs outputs;
+  NodeCore core(config, &outputs);
+  HapticController controller(config.haptics);
+  const ros::Time begin = view.getBeginTime();
+  const double t0 = begin.toSec();
+  // The session's clock starts at 1 s (0 means "no pose yet" to the watchdog).
+  auto clock = [&](const ros::Time& stamp) { return 1.0 + (stamp - begin).toSec(); };
+  const double period = 1.0 / config.haptics.rate_hz;
+  const double total_s = (view.getEndTime() - begin).toSec();
+
+  ReplaySummary summary;
+  std::ostringstream csv;
+  csv << std::setprecision(10);
+  csv << "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault\n";
+  double next_tick = 1.0;
+  auto tick_until = [&](double until) {
+    for (; next_tick <= until; next_tick += period) {
+      const HapticOutput out = controller.Step(next_tick, outputs.tool_, outputs.volume_.get());
+      const ForceSample sample{next_tick, out.f_C.x(), out.f_C.y(), out.f_C.z(),
+                               out.d_m,   out.scale,   out.fault};
+      const Eigen::Vector3d f_M = core.OnForce(next_tick, sample);
+      summary.peak_force_N = std::max(summary.peak_force_N, f_M.norm());
+      csv << next_tick - 1.0 + t0 << ',' << ConsoleStateName(outputs.state_) << ',' << f_M.x()
+          << ',' << f_M.y() << ',' << f_M.z() << ',' << out.d_m << ',' << out.scale << ','
+          << (out.fault ? 1 : 0) << '\n';
+      ++summary.ticks;
+    }
+  };
+
+  double last_report = 0;
+  for (const rosbag::MessageInstance& m : view) {
+    const double now = clock(m.getTime());
+    tick_until(now);
+    const std::string& topic = m.getTopic();
+    try {
+      if (topic == t.psm_pose || topic == t.mtm_pose) {
+        Eigen::Vector3d p;
+        if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>())
+          p = Position(*pose);
+        else if (const auto tf = m.instantiate<geometry_msgs::TransformStamped>())
+          p = Position(*tf);
+        else
+          throw InputError(topic + " holds " + m.getDataType() +
+                           ", not PoseStamped or TransformStamped");
+        if (topic == t.psm_pose)
+          core.OnPsmPose(now, p);
+        else
+          core.OnMtmPose(now, p);
+      } else if (topic == t.gripper) {
+        if (const auto js = m.instantiate<sensor_msgs::JointState>()) core.OnGripper(now, *js);
+      } else if (topic == t.clutch || topic == t.coag || topic == t.camera_pedal) {
+        if (const auto joy = m.instantiate<sensor_msgs::Joy>()) {
+          if (topic == t.clutch) core.OnClutch(now, *joy);
+          if (topic == t.coag) core.OnCoag(now, *joy);
+          if (topic == t.camera_pedal) core.OnCameraPedal(now, *joy);
+        }
+      } else if (topic == t.cloud) {
+        if (const auto cloud = m.instantiate<sensor_msgs::PointCloud2>()) core.OnCloud(now, *cloud);
+      } else if (topic == t.camera_info) {
+        if (const auto info = m.instantiate<sensor_msgs::CameraInfo>())
+          core.OnCameraInfo(now, *info);
+      }
+    } catch (const rosbag::BagException& e) {
+      throw InputError(options.bag_path + ": a " + topic + " message cannot be read (" + e.what() +
+                       ")");
+    }
+    std::vector<AreaJob> jobs;
+    jobs.swap(outputs.jobs_);
+    for (const AreaJob& job : jobs) core.RunJob(job);
+    ++summary.messages;
+    if (progress && total_s > 0 && now - 1.0 - last_report >= 0.05 * total_s) {
+      last_report = now - 1.0;
+      progress(last_report / total_s);
+    }
+  }
+  summary.duration_s = total_s;
+  summary.areas_armed = outputs.armed_;
+  WriteFileAtomically(options.out_csv, csv.str());
+  if (progress) progress(1.0);
+  return summary;
+}
+
+}  // namespace keepout::ros_node

@@ -1,0 +1,26 @@
+# The node's message conversions and configuration, without a ROS master.
+keepout_test(keepout_ros_unit_test SOURCES ros_convert_test.cc node_config_test.cc
+             LIBS keepout_ros_core)
+keepout_ros17(keepout_ros_unit_test)
+target_compile_definitions(keepout_ros_unit_test PRIVATE
+                           KEEPOUT_ROS_CONFIG_DIR="${PROJECT_SOURCE_DIR}/ros/config")
+
+# The node against a fake dVRK through a real rosmaster (each test starts its own on a free port).
+add_library(keepout_ros_harness STATIC ros_harness.cc)
+target_include_directories(keepout_ros_harness PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(keepout_ros_harness PUBLIC keepout_ros_core keepout_pointer)
+target_compile_definitions(keepout_ros_harness PRIVATE
+                           KEEPOUT_NODE_BINARY="$<TARGET_FILE:keepout_node>"
+                           KEEPOUT_BINARY="${PROJECT_BINARY_DIR}/bin/keepout"
+                           KEEPOUT_ROS_CONFIG_DIR="${PROJECT_SOURCE_DIR}/ros/config")
+keepout_warnings(keepout_ros_harness)
+keepout_ros17(keepout_ros_harness)
+
+add_executable(keepout_node_test keepout_node_test.cc)
+set_target_properties(keepout_node_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+target_link_libraries(keepout_node_test PRIVATE keepout_ros_harness GTest::gtest_main)
+keepout_warnings(keepout_node_test)
+keepout_ros17(keepout_node_test)
+add_dependencies(keepout_node_test keepout_node keepout)
+# Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
+gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)

@@ -1,0 +1,98 @@
+#include "ros/node_config.h"
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+
+namespace keepout::ros_node {
+namespace {
+
+std::string ErrorOf(const std::string& yaml) {
+  try {
+    ParseNodeConfig(YAML::Load(yaml));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(NodeConfigTest, DefaultsAreTheContract) {
+  const NodeConfig c = DefaultNodeConfig();
+  EXPECT_EQ(c.profile, Profile::kDvrk2);
+  EXPECT_EQ(c.topics.mtm_pose, "/MTMR/measured_cp");
+  EXPECT_EQ(c.topics.gripper, "/MTMR/gripper/measured_js");
+  EXPECT_EQ(c.topics.psm_pose, "/PSM1/measured_cp");
+  EXPECT_EQ(c.topics.clutch, "/footpedals/clutch");
+  EXPECT_EQ(c.topics.coag, "/footpedals/coag");
+  EXPECT_EQ(c.topics.camera_pedal, "/footpedals/camera");
+  EXPECT_EQ(c.topics.wrench, "/MTMR/body/servo_cf");
+  EXPECT_EQ(c.topics.cloud, "/stereo/points2");
+  EXPECT_EQ(c.topics.camera_info, "/stereo/left/camera_info");
+  EXPECT_TRUE(c.wrench_stamped);
+  EXPECT_FALSE(c.pose_is_transform);
+  EXPECT_TRUE(c.X_CP.matrix().isIdentity());
+  EXPECT_TRUE(c.R_MC.isIdentity());
+  EXPECT_GT(c.console.pointer.close_below_rad, 0);
+  EXPECT_LT(c.console.pointer.close_below_rad, 0.8);
+  EXPECT_GT(c.console.pointer.open_above_rad, c.console.pointer.close_below_rad);
+  EXPECT_EQ(c.haptics.law.kp_N_per_m, 1000);
+  EXPECT_EQ(c.haptics.law.kd_Ns_per_m, 10);
+  EXPECT_EQ(c.haptics.law.f_max_N, 4);
+  EXPECT_EQ(c.haptics.rate_hz, 1000);
+}
+
+TEST(NodeConfigTest, TheShippedFilesRestateTheDefaultsAndTheOneXProfile) {
+  const NodeConfig d = DefaultNodeConfig();
+  const NodeConfig two = LoadNodeConfig(std::string(KEEPOUT_ROS_CONFIG_DIR) + "/dvrk2.yaml");
+  EXPECT_EQ(DescribeNodeConfig(two), DescribeNodeConfig(d));
+  EXPECT_EQ(two.console.pointer.workspace.x_min_m, d.console.pointer.workspace.x_min_m);
+  EXPECT_EQ(two.motion_scale, d.motion_scale);
+  const NodeConfig one = LoadNodeConfig(std::string(KEEPOUT_ROS_CONFIG_DIR) + "/dvrk1.yaml");
+  EXPECT_EQ(one.topics.mtm_pose, "/dvrk/MTMR/position_cartesian_current");
+  EXPECT_EQ(one.topics.gripper, "/dvrk/MTMR/state_gripper_current");
+  EXPECT_EQ(one.topics.coag, "/dvrk/footpedals/coag");
+  EXPECT_EQ(one.topics.wrench, "/dvrk/MTMR/set_wrench_body");
+  EXPECT_FALSE(one.wrench_stamped);
+}
+
+TEST(NodeConfigTest, ArmsTeleopFramesAndOverrides) {
+  const NodeConfig c = ParseNodeConfig(YAML::Load(R"(
+mtm: MTML
+psm: PSM2
+through_teleop: true
+pose_type: TransformStamped
+topics: {cloud: /endoscope/points}
+frames:
+  X_CP: [0, -1, 0, 0.1,  1, 0, 0, 0,  0, 0, 1, 0.05,  0, 0, 0, 1]
+  R_MC: [1, 0, 0,  0, -1, 0,  0, 0, -1]
+haptics: {kp: 500, passivity: false}
+)"));
+  EXPECT_EQ(c.topics.mtm_pose, "/MTML/measured_cp");
+  EXPECT_EQ(c.topics.psm_pose, "/PSM2/measured_cp");
+  EXPECT_EQ(c.topics.wrench, "/MTML_PSM2/following/mtm/body/servo_cf");
+  EXPECT_EQ(c.topics.cloud, "/endoscope/points");
+  EXPECT_TRUE(c.pose_is_transform);
+  EXPECT_EQ(c.console.pointer.workspace.x_max_m, MasterWorkspace::LeftMtm().x_max_m);
+  EXPECT_TRUE((c.X_CP * Eigen::Vector3d(1, 0, 0)).isApprox(Eigen::Vector3d(0.1, 1, 0.05)));
+  EXPECT_TRUE((c.R_MC * Eigen::Vector3d(0, 1, 1)).isApprox(Eigen::Vector3d(0, -1, -1)));
+  EXPECT_EQ(c.haptics.law.kp_N_per_m, 500);
+  EXPECT_FALSE(c.haptics.passivity.enabled);
+}
+
+TEST(NodeConfigTest, MistakesAreNamed) {
+  EXPECT_EQ(ErrorOf("haptics: {kp: stiff}"), "haptics.kp: expected a number, got 'stiff'");
+  EXPECT_EQ(ErrorOf("hapitcs: {kp: 3}"), "hapitcs: unknown setting (a typo?)");
+  EXPECT_EQ(ErrorOf("topics: {clouds: /x}"), "topics.clouds: unknown setting (a typo?)");
+  EXPECT_EQ(ErrorOf("profile: dvrk3"), "profile: 'dvrk3' is not one of dvrk2, dvrk1");
+  EXPECT_NE(ErrorOf("pointer: {gripper_close_below_rad: 0.9}").find("(0, 0.8)"), std::string::npos);
+  EXPECT_NE(ErrorOf("frames: {R_MC: [1, 0, 0, 0, 1, 0, 0, 0, 2]}").find("rotation"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("frames: {X_CP: [1, 2]}").find("list of 16 numbers"), std::string::npos);
+  EXPECT_NE(ErrorOf("topics: {cloud: points}").find("absolute"), std::string::npos);
+  EXPECT_NE(ErrorOf("haptics: {max_force: -1}"), "");
+  EXPECT_NE(ErrorOf("[1, 2]").find("map"), std::string::npos);
+  EXPECT_THROW(LoadNodeConfig("/nonexistent/keepout.yaml"), InputError);
+}
+
+}  // namespace
+}  // namespace keepout::ros_node

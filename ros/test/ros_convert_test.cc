@@ -1,0 +1,120 @@
+#include "ros/ros_convert.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+
+namespace keepout::ros_node {
+namespace {
+
+// A 3 x 2 cloud laid out as stereo_image_proc does (x y z then rgb, 16 bytes a point), with a
+// NaN pixel and a row padding of 4 bytes.
+sensor_msgs::PointCloud2 SmallCloud() {
+  sensor_msgs::PointCloud2 msg;
+  msg.width = 3;
+  msg.height = 2;
+  msg.point_step = 16;
+  msg.row_step = 3 * 16 + 4;
+  for (const char* name : {"x", "y", "z", "rgb"}) {
+    sensor_msgs::PointField f;
+    f.name = name;
+    f.offset = static_cast<std::uint32_t>(4 * msg.fields.size());
+    f.datatype = sensor_msgs::PointField::FLOAT32;
+    f.count = 1;
+    msg.fields.push_back(f);
+  }
+  msg.data.assign(msg.row_step * 2, 0);
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) {
+      const float xyz[3] = {static_cast<float>(c), static_cast<float>(r),
+                            (r == 1 && c == 2) ? NAN : 0.5f + static_cast<float>(c)};
+      std::memcpy(&msg.data[r * msg.row_step + c * msg.point_step], xyz, 12);
+    }
+  return msg;
+}
+
+TEST(RosConvertTest, PointCloud2KeepsTheGridThePaddingAndTheHoles) {
+  const PointCloud cloud = FromPointCloud2(SmallCloud());
+  ASSERT_TRUE(cloud.organized());
+  EXPECT_EQ(cloud.width, 3u);
+  EXPECT_EQ(cloud.height, 2u);
+  EXPECT_EQ(cloud.points[1], Eigen::Vector3f(1, 0, 1.5f));  // row 0, col 1
+  EXPECT_EQ(cloud.points[3], Eigen::Vector3f(0, 1, 0.5f));  // row 1, col 0 (after the padding)
+  EXPECT_TRUE(std::isnan(cloud.points[5].z()));
+
+  // Field order does not matter: z first.
+  sensor_msgs::PointCloud2 swapped = SmallCloud();
+  std::swap(swapped.fields[0].offset, swapped.fields[2].offset);
+  EXPECT_EQ(FromPointCloud2(swapped).points[1], Eigen::Vector3f(1.5f, 0, 1));
+}
+
+TEST(RosConvertTest, PointCloud2ErrorsNameTheProblem) {
+  auto expect_error = [](sensor_msgs::PointCloud2 msg, const std::string& words) {
+    try {
+      FromPointCloud2(msg);
+      ADD_FAILURE() << "accepted: " << words;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  auto no_z = SmallCloud();
+  no_z.fields.erase(no_z.fields.begin() + 2);
+  expect_error(no_z, "no 'z' field");
+  auto doubles = SmallCloud();
+  doubles.fields[0].datatype = sensor_msgs::PointField::FLOAT64;
+  expect_error(doubles, "must be FLOAT32");
+  auto short_data = SmallCloud();
+  short_data.data.resize(20);
+  expect_error(short_data, "bytes of data");
+  auto big = SmallCloud();
+  big.is_bigendian = true;
+  expect_error(big, "big-endian");
+  auto empty = SmallCloud();
+  empty.width = 0;
+  expect_error(empty, "empty");
+}
+
+TEST(RosConvertTest, CameraInfoGivesTheRectifiedCameraOfTheCloudsPixels) {
+  sensor_msgs::CameraInfo info;
+  info.width = 640;
+  info.height = 480;
+  info.distortion_model = "plumb_bob";
+  info.D = {-0.3, 0.1, 0, 0, 0};
+  info.K = {700, 0, 320, 0, 705, 240, 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  info.P = {650, 0, 310, -3.25, 0, 650, 235, 0, 0, 0, 1, 0};
+  const CameraModel camera = FromCameraInfo(info);
+  EXPECT_EQ(camera.width, 640);
+  EXPECT_DOUBLE_EQ(camera.fx, 650);
+  EXPECT_DOUBLE_EQ(camera.cy, 235);
+  EXPECT_FALSE(camera.HasDistortion());
+  // Without P: K and D as they are.
+  info.P.fill(0);
+  const CameraModel raw = FromCameraInfo(info);
+  EXPECT_DOUBLE_EQ(raw.fx, 700);
+  EXPECT_TRUE(raw.HasDistortion());
+  info.K[0] = -1;
+  EXPECT_THROW(FromCameraInfo(info), InputError);
+  info.K[0] = 700;
+  info.distortion_model = "fisheye";
+  EXPECT_THROW(FromCameraInfo(info), InputError);
+}
+
+TEST(RosConvertTest, PedalsAndGripper) {
+  sensor_msgs::Joy joy;
+  EXPECT_EQ(PedalValue(joy), 0);
+  joy.buttons = {1};
+  EXPECT_EQ(PedalValue(joy), 1);
+  joy.buttons = {2};
+  EXPECT_EQ(PedalValue(joy), 2);
+  sensor_msgs::JointState js;
+  EXPECT_TRUE(std::isnan(GripperAngle(js)));
+  js.position = {0.3};
+  EXPECT_EQ(GripperAngle(js), 0.3);
+}
+
+}  // namespace
+}  // namespace keepout::ros_node

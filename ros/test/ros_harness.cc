@@ -1,0 +1,367 @@
+#include "ros/test/ros_harness.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/Wrench.h>
+#include <geometry_msgs/WrenchStamped.h>
+#include <netinet/in.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/JointState.h>
+#include <sensor_msgs/Joy.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/String.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+
+#include "keepout/pointer/master_workspace.h"
+
+namespace keepout::ros_node::testing {
+namespace {
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    close(fd);
+    throw std::runtime_error("cannot bind a loopback port");
+  }
+  socklen_t len = sizeof addr;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+void Sleep(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+
+}  // namespace
+
+std::string NodeBinary() { return KEEPOUT_NODE_BINARY; }
+std::string KeepoutBinary() { return KEEPOUT_BINARY; }
+std::string ConfigDir() { return KEEPOUT_ROS_CONFIG_DIR; }
+
+Child::Child(const std::vector<std::string>& argv, const std::filesystem::path& log) {
+  pid_ = fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    setpgid(0, 0);
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+    }
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execvp(args[0], args.data());
+    _exit(127);
+  }
+}
+
+bool Child::Running() {
+  if (pid_ < 0 || status_ != -1) return false;
+  int status = 0;
+  if (waitpid(pid_, &status, WNOHANG) == pid_) {
+    status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return false;
+  }
+  return true;
+}
+
+int Child::Stop(int signal, double timeout_s) {
+  if (!Running()) return status_;
+  kill(pid_, signal);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (!Running()) return status_;
+    Sleep(0.005);
+  }
+  return -1;
+}
+
+Child::~Child() {
+  if (Stop(SIGINT, 5) == -1) {
+    kill(-pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+}
+
+RosWorld& RosWorld::Get() {
+  static RosWorld world;
+  return world;
+}
+
+RosWorld::RosWorld() {
+  char pattern[] = "/tmp/keepout-ros-XXXXXX";
+  dir_ = mkdtemp(pattern);
+  const int port = FreePort();
+  master_uri_ = "http://127.0.0.1:" + std::to_string(port);
+  setenv("ROS_MASTER_URI", master_uri_.c_str(), 1);
+  setenv("ROS_IP", "127.0.0.1", 1);
+  setenv("ROS_HOME", dir_.c_str(), 1);
+  setenv("ROS_LOG_DIR", (dir_ / "log").c_str(), 1);
+  setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
+  master_ = std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/python3", "/usr/bin/rosmaster", "--core", "-p",
+                               std::to_string(port), "-w", "3"},
+      dir_ / "rosmaster.log");
+  int argc = 1;
+  char name[] = "keepout_test";
+  char* argv[] = {name, nullptr};
+  ros::init(argc, argv, "fake_dvrk",
+            ros::init_options::NoSigintHandler | ros::init_options::AnonymousName |
+                ros::init_options::NoRosout);
+  for (int i = 0; i < 200 && !ros::master::check(); ++i) Sleep(0.05);
+  if (!ros::master::check())
+    throw std::runtime_error("rosmaster did not come up on " + master_uri_);
+  ros::start();
+}
+
+RosWorld::~RosWorld() {
+  ros::shutdown();
+  master_.reset();
+  std::error_code ignored;
+  if (!std::getenv("KEEPOUT_KEEP_ROS_LOGS")) std::filesystem::remove_all(dir_, ignored);
+}
+
+FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
+  const bool v1 = options_.dvrk1;
+  const std::string m = v1 ? "/dvrk/MTMR" : "/MTMR", p = v1 ? "/dvrk/PSM1" : "/PSM1";
+  const std::string pedals = v1 ? "/dvrk/footpedals/" : "/footpedals/";
+  mtm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
+      v1 ? m + "/position_cartesian_current" : m + "/measured_cp", 10);
+  psm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
+      v1 ? p + "/position_cartesian_current" : p + "/measured_cp", 10);
+  gripper_pub_ = nh_.advertise<sensor_msgs::JointState>(
+      v1 ? m + "/state_gripper_current" : m + "/gripper/measured_js", 10);
+  clutch_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "clutch", 10);
+  coag_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "coag", 10);
+  camera_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "camera", 10);
+  cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("/stereo/points2", 2);
+  info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/left/camera_info", 2);
+  const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
+  if (v1) {
+    wrench_sub_ = nh_.subscribe<geometry_msgs::Wrench>(
+        m + "/set_wrench_body", 2000,
+        [this](const geometry_msgs::WrenchConstPtr& w) {
+          const std::lock_guard<std::mutex> lock(mutex_);
+          wrenches_.push_back({Now(), {w->force.x, w->force.y, w->force.z}});
+        },
+        ros::VoidConstPtr(), hints);
+  } else {
+    wrench_sub_ = nh_.subscribe<geometry_msgs::WrenchStamped>(
+        m + "/body/servo_cf", 2000,
+        [this](const geometry_msgs::WrenchStampedConstPtr& w) {
+          const std::lock_guard<std::mutex> lock(mutex_);
+          wrenches_.push_back({Now(), {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z}});
+        },
+        ros::VoidConstPtr(), hints);
+  }
+  state_sub_ = nh_.subscribe<std_msgs::String>("/keepout/state", 100,
+                                               [this](const std_msgs::StringConstPtr& s) {
+                                                 const std::lock_guard<std::mutex> lock(mutex_);
+                                                 states_.push_back(s->data);
+                                               });
+  spinner_ = std::make_unique<ros::AsyncSpinner>(2);
+  spinner_->start();
+  SetGripper(0.6);
+  pose_thread_ = std::thread([this] { PoseThread(); });
+  cloud_thread_ = std::thread([this] { CloudThread(); });
+}
+
+FakeDvrk::~FakeDvrk() {
+  running_ = false;
+  pose_thread_.join();
+  cloud_thread_.join();
+  spinner_->stop();
+}
+
+void FakeDvrk::PoseThread() {
+  const auto period = std::chrono::duration<double>(1.0 / options_.rate_hz);
+  auto next = std::chrono::steady_clock::now();
+  std::uint32_t seq = 0;
+  while (running_) {
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+    std::this_thread::sleep_until(next);
+    if (!poses_on_) continue;
+    Eigen::Vector3d mtm, psm;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      mtm = mtm_;
+      psm = psm_offset_ + options_.scale * mtm_;
+    }
+    geometry_msgs::PoseStamped pose;
+    pose.header.seq = seq++;
+    pose.header.stamp = ros::Time::now();
+    pose.pose.orientation.w = 1;
+    pose.pose.position.x = mtm.x();
+    pose.pose.position.y = mtm.y();
+    pose.pose.position.z = mtm.z();
+    mtm_pub_.publish(pose);
+    pose.pose.position.x = psm.x();
+    pose.pose.position.y = psm.y();
+    pose.pose.position.z = psm.z();
+    psm_pub_.publish(pose);
+    last_pose_sent_ = Now();
+  }
+}
+
+void FakeDvrk::CloudThread() {
+  sensor_msgs::CameraInfo info;
+  info.header.frame_id = "camera_left";
+  info.width = kWidth;
+  info.height = kHeight;
+  info.distortion_model = "plumb_bob";
+  info.D = {0, 0, 0, 0, 0};
+  const double cx = (kWidth - 1) / 2.0, cy = (kHeight - 1) / 2.0;
+  info.K = {kF, 0, cx, 0, kF, cy, 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  info.P = {kF, 0, cx, 0, 0, kF, cy, 0, 0, 0, 1, 0};
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header.frame_id = "camera_left";
+  cloud.width = kWidth;
+  cloud.height = kHeight;
+  cloud.point_step = 16;  // x y z and a pad, as stereo_image_proc's xyz + rgb
+  cloud.row_step = cloud.point_step * kWidth;
+  for (const char* name : {"x", "y", "z"}) {
+    sensor_msgs::PointField f;
+    f.name = name;
+    f.offset = static_cast<std::uint32_t>(4 * cloud.fields.size());
+    f.datatype = sensor_msgs::PointField::FLOAT32;
+    f.count = 1;
+    cloud.fields.push_back(f);
+  }
+  cloud.data.resize(cloud.row_step * kHeight);
+  for (int v = 0; v < kHeight; ++v)
+    for (int u = 0; u < kWidth; ++u) {
+      const float z = static_cast<float>(options_.plane_z);
+      const float xyz[3] = {static_cast<float>((u - cx) / kF) * z,
+                            static_cast<float>((v - cy) / kF) * z, z};
+      std::memcpy(&cloud.data[v * cloud.row_step + u * cloud.point_step], xyz, 12);
+    }
+  while (running_) {
+    info.header.stamp = cloud.header.stamp = ros::Time::now();
+    info_pub_.publish(info);
+    cloud_pub_.publish(cloud);
+    Sleep(0.1);
+  }
+}
+
+bool FakeDvrk::WaitForNode(double timeout_s) {
+  const double end = Now() + timeout_s;
+  while (Now() < end) {
+    if (psm_pub_.getNumSubscribers() > 0 && cloud_pub_.getNumSubscribers() > 0 &&
+        coag_pub_.getNumSubscribers() > 0 && wrench_sub_.getNumPublishers() > 0) {
+      Sleep(0.3);  // let the cloud and the camera_info arrive
+      return true;
+    }
+    Sleep(0.02);
+  }
+  return false;
+}
+
+void FakeDvrk::TapPedal(const std::string& pedal) {
+  const ros::Publisher& pub = pedal == "coag"     ? coag_pub_
+                              : pedal == "camera" ? camera_pub_
+                                                  : clutch_pub_;
+  sensor_msgs::Joy joy;
+  joy.buttons = {1};
+  pub.publish(joy);
+  Sleep(0.05);
+  joy.buttons = {0};
+  pub.publish(joy);
+  Sleep(0.05);
+}
+
+void FakeDvrk::SetGripper(double rad) {
+  sensor_msgs::JointState js;
+  js.name = {"gripper"};
+  js.position = {rad};
+  gripper_pub_.publish(js);
+  Sleep(0.03);
+}
+
+void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s) {
+  Eigen::Vector3d start;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    start = mtm_;
+  }
+  const int steps = std::max(1, static_cast<int>(duration_s * 1000));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 1; i <= steps; ++i) {
+    std::this_thread::sleep_until(t0 + std::chrono::microseconds(1000 * i));
+    const std::lock_guard<std::mutex> lock(mutex_);
+    mtm_ = start + (p - start) * (static_cast<double>(i) / steps);
+  }
+}
+
+Eigen::Vector3d FakeDvrk::MtmForPixel(double u, double v) {
+  const MasterWorkspace w = MasterWorkspace::RightMtm();
+  const double nx = u / (kWidth - 1) * 2 - 1, ny = 1 - v / (kHeight - 1) * 2;
+  return {w.x_min_m + (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
+          w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
+}
+
+void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_C) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  psm_offset_ = p_C - options_.scale * mtm_;
+}
+
+Eigen::Vector3d FakeDvrk::Mtm() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return mtm_;
+}
+
+Eigen::Vector3d FakeDvrk::Tool() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return psm_offset_ + options_.scale * mtm_;
+}
+
+void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1) {
+  const Eigen::Vector3d tool = Tool();
+  TapPedal("coag");
+  MoveMtm(MtmForPixel(u0, v0), 0.2);
+  SetGripper(0.1);
+  MoveMtm(MtmForPixel(u1, v0), 0.3);
+  MoveMtm(MtmForPixel(u1, v1), 0.3);
+  MoveMtm(MtmForPixel(u0, v1), 0.3);
+  MoveMtm(MtmForPixel(u0, v0), 0.3);
+  SetGripper(0.6);
+  PlaceTool(tool);  // the surgeon's hand repositions: the tool is back where it was
+}
+
+bool FakeDvrk::WaitForState(const std::string& prefix, double timeout_s) {
+  const double end = Now() + timeout_s;
+  while (Now() < end) {
+    if (LastState().rfind(prefix, 0) == 0) return true;
+    Sleep(0.005);
+  }
+  return false;
+}
+
+std::string FakeDvrk::LastState() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return states_.empty() ? "" : states_.back();
+}
+
+std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<WrenchRecord> out;
+  for (const auto& w : wrenches_)
+    if (w.t >= since_t) out.push_back(w);
+  return out;
+}
+
+}  // namespace keepout::ros_node::testing

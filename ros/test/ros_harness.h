@@ -1,0 +1,129 @@
+#pragma once
+
+// A private ROS world for the node's tests and its latency benchmark: a rosmaster on a free
+// loopback port, keepout_node (and rosbag) as child processes, and a fake dVRK in this process.
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Core>
+#include <ros/ros.h>
+#include <sys/types.h>
+
+namespace keepout::ros_node::testing {
+
+/// A child process (its own process group), stopped with SIGINT, then SIGKILL, when destroyed.
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const std::filesystem::path& log);
+  ~Child();
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  pid_t pid() const { return pid_; }
+  /// Sends `signal` and waits up to `timeout_s`; returns the exit status (-1: still running).
+  int Stop(int signal, double timeout_s);
+  bool Running();
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = -1;
+};
+
+/// rosmaster on a free port; sets ROS_MASTER_URI, ROS_IP and ROS_HOME for this process and its
+/// children, and ros::init()s this process as the fake dVRK. One per process (roscpp initialises
+/// once): Get() starts it on first use; it stops at exit.
+class RosWorld {
+ public:
+  static RosWorld& Get();
+  ~RosWorld();
+  const std::filesystem::path& dir() const { return dir_; }
+  std::string master_uri() const { return master_uri_; }
+
+ private:
+  RosWorld();
+  std::filesystem::path dir_;
+  std::string master_uri_;
+  std::unique_ptr<Child> master_;
+};
+
+/// What the fake dVRK receives from the node.
+struct WrenchRecord {
+  double t = 0;  ///< receipt, ros::WallTime seconds
+  Eigen::Vector3d f{0, 0, 0};
+};
+
+/// The fake dVRK: MTM and PSM poses at `rate_hz` (dVRK teleoperation: the PSM follows the MTM
+/// at `scale` from an offset), gripper and pedals, and a 10 Hz organised cloud of a flat plane at
+/// depth `plane_z` (160 x 120, fx = fy = 150) with its camera_info.
+class FakeDvrk {
+ public:
+  struct Options {
+    bool dvrk1 = false;
+    double rate_hz = 1000;
+    double scale = 0.2;
+    double plane_z = 0.1;
+  };
+  explicit FakeDvrk(const Options& options);
+  ~FakeDvrk();
+
+  /// Waits until keepout_node subscribes to the PSM pose and the cloud and advertises the wrench.
+  bool WaitForNode(double timeout_s);
+  /// A pedal press and release (sensor_msgs/Joy buttons[0] 1 then 0).
+  void TapPedal(const std::string& pedal);  // "coag", "camera", "clutch"
+  void SetGripper(double rad);
+  /// Moves the MTM (base frame) to p over `duration_s`, the PSM following.
+  void MoveMtm(const Eigen::Vector3d& p, double duration_s);
+  /// The MTM position that places the node's pointer at pixel (u, v) (inverse of appendix A).
+  static Eigen::Vector3d MtmForPixel(double u, double v);
+  /// Sets the PSM's offset so that the tool is at p_C (X_CP = identity) for the current MTM.
+  void PlaceTool(const Eigen::Vector3d& p_C);
+  Eigen::Vector3d Tool() const;
+  Eigen::Vector3d Mtm() const;
+  /// Draws the rectangle (u0, v0)-(u1, v1): coag tap, gripper closed, trace, gripper open.
+  void DrawRectangle(double u0, double v0, double u1, double v1);
+  void StopPoses() { poses_on_ = false; }
+  void StartPoses() { poses_on_ = true; }
+  /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
+  bool WaitForState(const std::string& prefix, double timeout_s);
+  std::string LastState();
+  std::vector<WrenchRecord> Wrenches(double since_t = 0);
+  /// The wall time of the last PSM pose published.
+  double LastPoseSent() const { return last_pose_sent_.load(); }
+  static double Now() { return ros::WallTime::now().toSec(); }
+
+  static constexpr int kWidth = 160, kHeight = 120;
+  static constexpr double kF = 150;
+
+ private:
+  void PoseThread();
+  void CloudThread();
+
+  Options options_;
+  ros::NodeHandle nh_;
+  ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
+  ros::Publisher cloud_pub_, info_pub_;
+  ros::Subscriber wrench_sub_, state_sub_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+
+  mutable std::mutex mutex_;
+  Eigen::Vector3d mtm_{0.2, 0.065, 0};
+  Eigen::Vector3d psm_offset_{0, 0, 0.09};
+  std::vector<WrenchRecord> wrenches_;
+  std::vector<std::string> states_;
+
+  std::atomic<bool> running_{true}, poses_on_{true};
+  std::atomic<double> last_pose_sent_{0};
+  std::thread pose_thread_, cloud_thread_;
+};
+
+/// Paths of the binaries under test (compile definitions).
+std::string NodeBinary();
+std::string KeepoutBinary();
+std::string ConfigDir();
+
+}  // namespace keepout::ros_node::testing
