@@ -111,6 +111,12 @@ struct AnalyzeOptions {
 };
 int RunAnalyze(const AnalyzeOptions& options);
 
+struct ReplayCommandOptions {
+  std::string bag_path, config_path, out_csv;
+};
+/// `keepout replay`: a recorded dVRK session through the node's logic (needs ROS 1 at build time).
+int RunReplay(const ReplayCommandOptions& options);
+
 /// Runs a benchmark program that sits beside the keepout executable.
 int RunBench(const std::string& name, const std::vector<std::string>& args);
 

@@ -269,6 +269,19 @@ int Main(int argc, char** argv) {
   analyze_cmd->add_option("--out", analyze.out_dir, "Output folder")->required();
   analyze_cmd->add_option("--title", analyze.title, "The report's title")->capture_default_str();
 
+  ReplayCommandOptions replay;
+  CLI::App* replay_cmd = app.add_subcommand(
+      "replay",
+      "A recorded dVRK session (rosbag) through keepout_node's own logic, offline: the wrench "
+      "at every haptic tick, as CSV");
+  replay_cmd->add_option("--bag", replay.bag_path, "The recorded .bag")
+      ->required()
+      ->check(CLI::ExistingFile);
+  replay_cmd->add_option("--config", replay.config_path,
+                         "The node's YAML config for that session (default: built-in defaults)")
+      ->check(CLI::ExistingFile);
+  replay_cmd->add_option("--out", replay.out_csv, "Output CSV, one row per tick")->required();
+
   PipelineOptions pipeline;
   CLI::App* pipeline_cmd = app.add_subcommand(
       "pipeline",
@@ -362,6 +375,10 @@ int Main(int argc, char** argv) {
     if (*analyze_cmd) {
       active = "keepout analyze";
       return RunAnalyze(analyze);
+    }
+    if (*replay_cmd) {
+      active = "keepout replay";
+      return RunReplay(replay);
     }
     if (*pipeline_cmd) {
       active = "keepout pipeline";

@@ -84,7 +84,7 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
 
   ReplaySummary summary;
   std::ostringstream csv;
-  csv << std::setprecision(10);
+  csv << std::fixed << std::setprecision(6);  // microseconds, micronewtons, micrometres
   csv << "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault\n";
   double next_tick = 1.0;
   auto tick_until = [&](double until) {

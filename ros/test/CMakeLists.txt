@@ -12,7 +12,8 @@ target_link_libraries(keepout_ros_harness PUBLIC keepout_ros_core keepout_pointe
 target_compile_definitions(keepout_ros_harness PRIVATE
                            KEEPOUT_NODE_BINARY="$<TARGET_FILE:keepout_node>"
                            KEEPOUT_BINARY="${PROJECT_BINARY_DIR}/bin/keepout"
-                           KEEPOUT_ROS_CONFIG_DIR="${PROJECT_SOURCE_DIR}/ros/config")
+                           KEEPOUT_ROS_CONFIG_DIR="${PROJECT_SOURCE_DIR}/ros/config"
+                           KEEPOUT_ROS_PACKAGE_DIR="${PROJECT_BINARY_DIR}/ros_package")
 keepout_warnings(keepout_ros_harness)
 keepout_ros17(keepout_ros_harness)
 

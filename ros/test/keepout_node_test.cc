@@ -192,5 +192,105 @@ TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
       << NodeLog();
 }
 
+// The replay CSV: time and force of each tick.
+struct ReplayRow {
+  double t;
+  Eigen::Vector3d f;
+};
+std::vector<ReplayRow> ReadReplay(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault");
+  std::vector<ReplayRow> rows;
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string field[8];
+    for (auto& f : field) std::getline(s, f, ',');
+    rows.push_back(
+        {std::stod(field[0]), {std::stod(field[2]), std::stod(field[3]), std::stod(field[4])}});
+  }
+  return rows;
+}
+
+TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  const auto bag = world_.dir() / "session.bag";
+  Child recorder(
+      {"/usr/bin/python3", "/usr/bin/rosbag", "record", "--tcpnodelay", "-O", bag.string(),
+       "/MTMR/measured_cp", "/MTMR/gripper/measured_js", "/footpedals/clutch", "/footpedals/coag",
+       "/footpedals/camera", "/PSM1/measured_cp", "/stereo/points2", "/stereo/left/camera_info",
+       "/MTMR/body/servo_cf"},
+      world_.dir() / "rosbag.log");
+  ASSERT_TRUE(dvrk.WaitForSubscribers(2, 20)) << "rosbag record did not subscribe";
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  DrawAndArm(&dvrk);
+  PushAndHold(&dvrk, 0.002, 0.4);
+  PushAndHold(&dvrk, 0.005, 0.4);
+  PushAndHold(&dvrk, -0.003, 0.3);  // out again, slowly: the force falls back to zero
+  EXPECT_EQ(recorder.Stop(SIGINT, 15), 0);
+  ASSERT_TRUE(std::filesystem::exists(bag));
+
+  const auto csv = world_.dir() / "replay.csv";
+  Child replay({KeepoutBinary(), "replay", "--bag", bag.string(), "--out", csv.string()},
+               world_.dir() / "replay.log");
+  int status = -1;
+  for (int i = 0; i < 600 && status == -1; ++i) status = replay.Stop(0, 0.1);
+  ASSERT_EQ(status, 0);
+  const std::vector<ReplayRow> rows = ReadReplay(csv);
+  ASSERT_GT(rows.size(), 1000u);
+
+  rosbag::Bag recorded(bag.string());
+  rosbag::View wrenches(recorded, rosbag::TopicQuery("/MTMR/body/servo_cf"));
+  std::vector<double> errors;
+  double live_peak = 0, replay_peak = 0;
+  std::size_t j = 0;
+  for (const rosbag::MessageInstance& m : wrenches) {
+    const auto w = m.instantiate<geometry_msgs::WrenchStamped>();
+    const double t = m.getTime().toSec();
+    if (t < rows.front().t || t > rows.back().t) continue;
+    // The bag's times are rosbag's receipt times, which differ from the node's by the transport
+    // (about a millisecond each way): compare with the replayed ticks within 2 ms.
+    while (j < rows.size() && rows[j].t < t - 0.002) ++j;
+    const Eigen::Vector3d live(w->wrench.force.x, w->wrench.force.y, w->wrench.force.z);
+    double error = INFINITY;
+    for (std::size_t k = j; k < rows.size() && rows[k].t <= t + 0.002; ++k) {
+      error = std::min(error, (live - rows[k].f).norm());
+      replay_peak = std::max(replay_peak, rows[k].f.norm());
+    }
+    errors.push_back(error);
+    live_peak = std::max(live_peak, live.norm());
+  }
+  ASSERT_GT(errors.size(), 1000u);
+  std::sort(errors.begin(), errors.end());
+  const double p99 = errors[errors.size() * 99 / 100];
+  std::printf(
+      "replay against live: %zu wrenches, median error %.4f N, p99 %.4f N, max %.4f N; "
+      "peak %.3f N live, %.3f N replayed\n",
+      errors.size(), errors[errors.size() / 2], p99, errors.back(), live_peak, replay_peak);
+  EXPECT_GT(live_peak, 3.9);  // the 5 mm push reached the 4 N cap
+  EXPECT_NEAR(replay_peak, live_peak, 0.02 * live_peak);
+  EXPECT_LT(p99, 0.02);
+  EXPECT_LT(errors[errors.size() / 2], 0.001);
+}
+
+TEST_F(NodeTest, RoslaunchStartsTheNodeWithTheConfigOnTheParameterServer) {
+  FakeDvrk dvrk(Dvrk(1000, true));
+  const char* old_path = std::getenv("ROS_PACKAGE_PATH");
+  const std::string path = RosPackageDir() + (old_path ? std::string(":") + old_path : "");
+  setenv("ROS_PACKAGE_PATH", path.c_str(), 1);
+  node_ = std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/python3", "/usr/bin/roslaunch", "keepout",
+                               "keepout.launch", "config:=" + ConfigDir() + "/dvrk1.yaml"},
+      LogPath());
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
+  // roslaunch passes SIGINT on to the node: a zero wrench is the last word.
+  EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
+}
+
 }  // namespace
 }  // namespace keepout::ros_node::testing

@@ -50,6 +50,7 @@ void Sleep(double s) { std::this_thread::sleep_for(std::chrono::duration<double>
 std::string NodeBinary() { return KEEPOUT_NODE_BINARY; }
 std::string KeepoutBinary() { return KEEPOUT_BINARY; }
 std::string ConfigDir() { return KEEPOUT_ROS_CONFIG_DIR; }
+std::string RosPackageDir() { return KEEPOUT_ROS_PACKAGE_DIR; }
 
 Child::Child(const std::vector<std::string>& argv, const std::filesystem::path& log) {
   pid_ = fork();
@@ -266,6 +267,18 @@ bool FakeDvrk::WaitForNode(double timeout_s) {
       Sleep(0.3);  // let the cloud and the camera_info arrive
       return true;
     }
+    Sleep(0.02);
+  }
+  return false;
+}
+
+bool FakeDvrk::WaitForSubscribers(int count, double timeout_s) {
+  const double end = Now() + timeout_s;
+  while (Now() < end) {
+    if (static_cast<int>(psm_pub_.getNumSubscribers()) >= count &&
+        static_cast<int>(coag_pub_.getNumSubscribers()) >= count &&
+        static_cast<int>(cloud_pub_.getNumSubscribers()) >= count)
+      return true;
     Sleep(0.02);
   }
   return false;

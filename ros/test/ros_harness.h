@@ -73,6 +73,9 @@ class FakeDvrk {
 
   /// Waits until keepout_node subscribes to the PSM pose and the cloud and advertises the wrench.
   bool WaitForNode(double timeout_s);
+  /// Waits until `count` subscribers listen to the PSM pose, the coag pedal and the cloud (the
+  /// node, and rosbag record when it runs).
+  bool WaitForSubscribers(int count, double timeout_s);
   /// A pedal press and release (sensor_msgs/Joy buttons[0] 1 then 0).
   void TapPedal(const std::string& pedal);  // "coag", "camera", "clutch"
   void SetGripper(double rad);
@@ -125,5 +128,6 @@ class FakeDvrk {
 std::string NodeBinary();
 std::string KeepoutBinary();
 std::string ConfigDir();
+std::string RosPackageDir();
 
 }  // namespace keepout::ros_node::testing
