@@ -34,6 +34,7 @@ bench: deps
 	$(BUILD)/bin/keepout bench haptics
 	$(BUILD)/bin/keepout bench stereo
 	$(BUILD)/bin/keepout bench surface
+	$(BUILD)/bin/keepout bench ros
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
 test-asan: deps

@@ -277,8 +277,9 @@ int Main(int argc, char** argv) {
   replay_cmd->add_option("--bag", replay.bag_path, "The recorded .bag")
       ->required()
       ->check(CLI::ExistingFile);
-  replay_cmd->add_option("--config", replay.config_path,
-                         "The node's YAML config for that session (default: built-in defaults)")
+  replay_cmd
+      ->add_option("--config", replay.config_path,
+                   "The node's YAML config for that session (default: built-in defaults)")
       ->check(CLI::ExistingFile);
   replay_cmd->add_option("--out", replay.out_csv, "Output CSV, one row per tick")->required();
 
@@ -320,6 +321,12 @@ int Main(int argc, char** argv) {
       "mesh vs PCL's OrganizedFastMesh ([--repeats N] [--quick])");
   bench_surface->allow_extras();
   bench_surface->prefix_command();
+  CLI::App* bench_ros = bench_cmd->add_subcommand(
+      "ros",
+      "keepout_node's pose-in to wrench-out latency at 1 kHz vs a bare roscpp echo, on a private "
+      "rosmaster ([--seconds S])");
+  bench_ros->allow_extras();
+  bench_ros->prefix_command();
 
   try {
     app.parse(argc, argv);
@@ -399,6 +406,10 @@ int Main(int argc, char** argv) {
     if (*bench_stereo) {
       active = "keepout bench stereo";
       return RunBench("stereo", bench_stereo->remaining());
+    }
+    if (*bench_ros) {
+      active = "keepout bench ros";
+      return RunBench("ros", bench_ros->remaining());
     }
     if (*bench_haptics) {
       active = "keepout bench haptics";

@@ -18,6 +18,10 @@ core=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   gnuplot-nox            # the study's box plots (keepout analyze)
+  # ROS 1 for keepout_node and `keepout replay` (ros/); the library itself stays ROS-free.
+  libroscpp-dev librosbag-dev
+  libgeometry-msgs-dev libsensor-msgs-dev libstd-msgs-dev libvisualization-msgs-dev
+  python3-rospy python3-roslaunch python3-rosbag python3-rostopic  # rosmaster, roslaunch, rosbag
 )
 dev=(clang-format clang-tidy)
 bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)

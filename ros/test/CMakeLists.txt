@@ -25,3 +25,11 @@ keepout_ros17(keepout_node_test)
 add_dependencies(keepout_node_test keepout_node keepout)
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+
+# Not a test: `keepout bench ros` (pose in -> wrench out latency against a bare roscpp echo).
+add_executable(keepout-bench-ros latency_bench.cc)
+set_target_properties(keepout-bench-ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_link_libraries(keepout-bench-ros PRIVATE keepout_ros_harness)
+keepout_warnings(keepout-bench-ros)
+keepout_ros17(keepout-bench-ros)
+add_dependencies(keepout-bench-ros keepout_node)

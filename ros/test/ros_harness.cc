@@ -165,7 +165,9 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
         m + "/body/servo_cf", 2000,
         [this](const geometry_msgs::WrenchStampedConstPtr& w) {
           const std::lock_guard<std::mutex> lock(mutex_);
-          wrenches_.push_back({Now(), {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z}});
+          wrenches_.push_back({Now(),
+                               {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                               w->header.stamp.toSec()});
         },
         ros::VoidConstPtr(), hints);
   }
@@ -192,6 +194,7 @@ void FakeDvrk::PoseThread() {
   const auto period = std::chrono::duration<double>(1.0 / options_.rate_hz);
   auto next = std::chrono::steady_clock::now();
   std::uint32_t seq = 0;
+  Eigen::Vector3d last_psm = Eigen::Vector3d::Constant(NAN);
   while (running_) {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
     std::this_thread::sleep_until(next);
@@ -204,7 +207,8 @@ void FakeDvrk::PoseThread() {
     }
     geometry_msgs::PoseStamped pose;
     pose.header.seq = seq++;
-    pose.header.stamp = ros::Time::now();
+    const double sent = Now();
+    pose.header.stamp.fromSec(sent);
     pose.pose.orientation.w = 1;
     pose.pose.position.x = mtm.x();
     pose.pose.position.y = mtm.y();
@@ -215,6 +219,11 @@ void FakeDvrk::PoseThread() {
     pose.pose.position.z = psm.z();
     psm_pub_.publish(pose);
     last_pose_sent_ = Now();
+    if (psm != last_psm) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      tool_changes_.push_back(sent);
+    }
+    last_psm = psm;
   }
 }
 
@@ -367,6 +376,11 @@ bool FakeDvrk::WaitForState(const std::string& prefix, double timeout_s) {
 std::string FakeDvrk::LastState() {
   const std::lock_guard<std::mutex> lock(mutex_);
   return states_.empty() ? "" : states_.back();
+}
+
+std::vector<double> FakeDvrk::ToolChanges() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return tool_changes_;
 }
 
 std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t) {

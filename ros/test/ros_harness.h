@@ -55,6 +55,7 @@ class RosWorld {
 struct WrenchRecord {
   double t = 0;  ///< receipt, ros::WallTime seconds
   Eigen::Vector3d f{0, 0, 0};
+  double stamp = 0;  ///< the WrenchStamped's header stamp (0 for a plain Wrench)
 };
 
 /// The fake dVRK: MTM and PSM poses at `rate_hz` (dVRK teleoperation: the PSM follows the MTM
@@ -95,6 +96,8 @@ class FakeDvrk {
   bool WaitForState(const std::string& prefix, double timeout_s);
   std::string LastState();
   std::vector<WrenchRecord> Wrenches(double since_t = 0);
+  /// When each PSM pose that differed from the one before was published (wall time).
+  std::vector<double> ToolChanges();
   /// The wall time of the last PSM pose published.
   double LastPoseSent() const { return last_pose_sent_.load(); }
   static double Now() { return ros::WallTime::now().toSec(); }
@@ -118,6 +121,7 @@ class FakeDvrk {
   Eigen::Vector3d psm_offset_{0, 0, 0.09};
   std::vector<WrenchRecord> wrenches_;
   std::vector<std::string> states_;
+  std::vector<double> tool_changes_;
 
   std::atomic<bool> running_{true}, poses_on_{true};
   std::atomic<double> last_pose_sent_{0};
