@@ -19,7 +19,7 @@ endfunction()
 
 # ROS-free: the node's configuration.
 keepout_library(keepout_ros_config SOURCES node_config.cc
-                PUBLIC keepout_console keepout_haptics yaml-cpp)
+                PUBLIC keepout_console keepout_haptics keepout_stereo yaml-cpp)
 
 # The node's logic and the message conversions, shared by keepout_node and `keepout replay`.
 keepout_library(keepout_ros_core SOURCES ros_convert.cc node_core.cc replay.cc

@@ -18,34 +18,6 @@
 namespace keepout::ros_node {
 namespace {
 
-// A camera image as 8-bit BGR (a copy), or an error naming the encoding.
-cv::Mat ToBgr(const sensor_msgs::Image& msg) {
-  int type = 0, code = -1;
-  if (msg.encoding == "bgr8")
-    type = CV_8UC3;
-  else if (msg.encoding == "rgb8")
-    type = CV_8UC3, code = cv::COLOR_RGB2BGR;
-  else if (msg.encoding == "bgra8")
-    type = CV_8UC4, code = cv::COLOR_BGRA2BGR;
-  else if (msg.encoding == "rgba8")
-    type = CV_8UC4, code = cv::COLOR_RGBA2BGR;
-  else if (msg.encoding == "mono8")
-    type = CV_8UC1, code = cv::COLOR_GRAY2BGR;
-  else
-    throw InputError("image encoding '" + msg.encoding + "' is not supported (bgr8, rgb8, mono8)");
-  if (msg.step < msg.width * static_cast<std::uint32_t>(CV_ELEM_SIZE(type)) ||
-      msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height)
-    throw InputError("image: data shorter than height x step");
-  const cv::Mat view(static_cast<int>(msg.height), static_cast<int>(msg.width), type,
-                     const_cast<std::uint8_t*>(msg.data.data()), msg.step);
-  cv::Mat bgr;
-  if (code < 0)
-    bgr = view.clone();
-  else
-    cv::cvtColor(view, bgr, code);
-  return bgr;
-}
-
 // A subscription on `queue`, with TCP_NODELAY (a pose must not wait for Nagle's algorithm).
 template <typename Msg, typename Callback>
 ros::Subscriber SubscribeOn(ros::NodeHandle& nh, const std::string& topic,
@@ -126,30 +98,30 @@ void LiveNode::Start() {
   subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
       t.camera_info, 2,
       [core, now](const sensor_msgs::CameraInfoConstPtr& m) { core->OnCameraInfo(now(), *m); }));
-  subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
-      t.cloud, 2, [this, core, now](const sensor_msgs::PointCloud2ConstPtr& m) {
-        {
-          const std::lock_guard<std::mutex> lock(frame_mutex_);
-          if (!m->header.frame_id.empty()) frame_id_ = m->header.frame_id;
-        }
-        core->OnCloud(now(), *m);
-      }));
+  if (!config_.stereo_input)
+    subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
+        t.cloud, 2, [this, core, now](const sensor_msgs::PointCloud2ConstPtr& m) {
+          SetFrameId(m->header.frame_id);
+          core->OnCloud(now(), *m);
+        }));
+  // Images: the stereo input (matched when a lasso closes) and the overlays.
   if (!t.left_image.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
-        t.left_image, 1, [this](const sensor_msgs::ImageConstPtr& m) { OnImage(*m, true); }));
+        t.left_image, 2, [this, core, now](const sensor_msgs::ImageConstPtr& m) {
+          if (config_.stereo_input) SetFrameId(m->header.frame_id);
+          core->OnImage(now(), *m, true);
+          OnImage(*m, true);
+        }));
   if (!t.right_image.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
-        t.right_image, 1, [this](const sensor_msgs::ImageConstPtr& m) { OnImage(*m, false); }));
+        t.right_image, 2, [this, core, now](const sensor_msgs::ImageConstPtr& m) {
+          core->OnImage(now(), *m, false);
+          OnImage(*m, false);
+        }));
   if (!t.right_camera_info.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
-        t.right_camera_info, 2, [this](const sensor_msgs::CameraInfoConstPtr& m) {
-          try {
-            CameraModel right = FromCameraInfo(*m);
-            const std::lock_guard<std::mutex> lock(frame_mutex_);
-            right_camera_ = std::move(right);
-          } catch (const InputError& e) {
-            Warn(config_.topics.right_camera_info + ": " + e.what());
-          }
+        t.right_camera_info, 2, [core, now](const sensor_msgs::CameraInfoConstPtr& m) {
+          core->OnRightCameraInfo(now(), *m);
         }));
   marker_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / config_.marker_rate_hz),
                                       [this](const ros::WallTimerEvent&) { PublishMarker(); });
@@ -324,20 +296,27 @@ void LiveNode::PublishMarker() {
   marker_shown_ = true;
 }
 
+void LiveNode::SetFrameId(const std::string& frame_id) {
+  if (frame_id.empty()) return;
+  const std::lock_guard<std::mutex> lock(frame_mutex_);
+  frame_id_ = frame_id;
+}
+
 void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
   const ros::Publisher& pub = left ? overlay_left_pub_ : overlay_right_pub_;
+  if (!pub || pub.getNumSubscribers() == 0) return;  // nobody is looking: draw nothing
   try {
-    const cv::Mat bgr = ToBgr(msg);
+    const cv::Mat bgr = FromImage(msg);
     const NodeCore::Snapshot snap = core_->Read();
     cv::Mat out = bgr;
     if (snap.cloud) {
       CameraModel eye = snap.cloud->camera;
       Eigen::Vector3d T = Eigen::Vector3d::Zero();
       if (!left) {
-        const std::lock_guard<std::mutex> lock(frame_mutex_);
-        if (!right_camera_) throw InputError("no right camera_info yet for the right overlay");
-        eye = *right_camera_;
-        const auto P = right_camera_->ProjectionOrDefault();
+        const std::optional<CameraModel> right = core_->RightCamera();
+        if (!right) throw InputError("no right camera_info yet for the right overlay");
+        eye = *right;
+        const auto P = right->ProjectionOrDefault();
         T = {P(0, 3) / P(0, 0), P(1, 3) / P(1, 1), 0};
       }
       ArOverlay overlay;
@@ -347,8 +326,9 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
         overlay.lasso_C = snap.area->lasso_C;
       }
       if (snap.pointing) {
-        overlay.stroke_C = LiftOntoCloud(*snap.cloud, snap.stroke_px);
-        const auto pointer = LiftOntoCloud(*snap.cloud, {snap.pointer_px});
+        overlay.stroke_C = LiftOntoCloud(snap.cloud->cloud, snap.cloud->camera, snap.stroke_px);
+        const auto pointer =
+            LiftOntoCloud(snap.cloud->cloud, snap.cloud->camera, {snap.pointer_px});
         overlay.has_pointer = !pointer.empty();
         if (overlay.has_pointer) overlay.pointer_C = pointer[0];
       }

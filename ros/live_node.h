@@ -54,6 +54,7 @@ class LiveNode final : public NodeOutputs {
   void PublishWrench(const Eigen::Vector3d& f_M);
   void PublishMarker();
   void OnImage(const sensor_msgs::Image& msg, bool left);
+  void SetFrameId(const std::string& frame_id);
 
   NodeConfig config_;
   ros::NodeHandle nh_;
@@ -77,9 +78,8 @@ class LiveNode final : public NodeOutputs {
   bool building_ = true;
   std::thread builder_;
 
-  std::mutex frame_mutex_;  // the cloud's frame id and the right camera, for the outputs
+  std::mutex frame_mutex_;  // the camera frame's id, for the marker
   std::string frame_id_ = "camera";
-  std::optional<CameraModel> right_camera_;
   std::atomic<double> proximity_m_{INFINITY};
   bool marker_shown_ = false;
 };

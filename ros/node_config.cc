@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "keepout/common/error.h"
+#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout::ros_node {
 namespace {
@@ -137,6 +138,11 @@ void NodeConfig::ResolveTopics() {
        v2 ? m + "/body/set_cf_orientation_absolute" : m + "/set_wrench_body_orientation_absolute");
   fill(&topics.cloud, "/stereo/points2");
   fill(&topics.camera_info, "/stereo/left/camera_info");
+  if (stereo_input) {
+    fill(&topics.left_image, "/stereo/left/image_rect");
+    fill(&topics.right_image, "/stereo/right/image_rect");
+    fill(&topics.right_camera_info, "/stereo/right/camera_info");
+  }
 }
 
 void NodeConfig::Validate() const {
@@ -157,6 +163,16 @@ void NodeConfig::Validate() const {
   if ((R_MC.transpose() * R_MC - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
       R_MC.determinant() < 0)
     throw InputError("frames.R_MC must be a rotation");
+  if (stereo_input) {
+    SgbmParams sgbm;
+    sgbm.num_disparities = stereo_num_disparities;
+    sgbm.block_size = stereo_block_size;
+    try {
+      sgbm.Validate();
+    } catch (const InputError& e) {
+      throw InputError(std::string("stereo: ") + e.what());
+    }
+  }
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
         &topics.camera_info, &topics.state})
@@ -185,6 +201,13 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   top.Choice("wrench_type", {"WrenchStamped", "Wrench"}, &wrench_type);
   c.wrench_stamped = wrench_type == "WrenchStamped";
   top.Get("through_teleop", &c.through_teleop);
+  std::string input = "cloud";
+  top.Choice("input", {"cloud", "stereo"}, &input);
+  c.stereo_input = input == "stereo";
+  MapReader stereo = top.Sub("stereo");
+  stereo.Get("num_disparities", &c.stereo_num_disparities);
+  stereo.Get("block_size", &c.stereo_block_size);
+  stereo.Finish();
 
   MapReader topics = top.Sub("topics");
   Topics& t = c.topics;
@@ -290,6 +313,9 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.pose_is_transform ? "TransformStamped" : "PoseStamped") << "), " << c.topics.gripper
       << ", " << c.topics.clutch << ", " << c.topics.coag << ", " << c.topics.camera_pedal << ", "
       << c.topics.psm_pose << ", " << c.topics.cloud << " + " << c.topics.camera_info
+      << (c.stereo_input
+              ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image + ")"
+              : std::string())
       << "; force out: " << c.topics.wrench << " ("
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz << " Hz";
   return out.str();

@@ -40,6 +40,12 @@ struct NodeConfig {
   bool through_teleop = false;
   /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.
   bool wrench_stamped = true;
+  /// false: an organised PointCloud2 (topics.cloud). true: rectified left and right images with
+  /// their camera_info (topics.left_image, right_image, camera_info, right_camera_info) through
+  /// keepout's stereo pipeline, matched only when a lasso closes.
+  bool stereo_input = false;
+  int stereo_num_disparities = 64;
+  int stereo_block_size = 5;
   Topics topics;
 
   /// p_C = X_CP p_P: the PSM's base frame to the camera's optical frame.

@@ -110,7 +110,66 @@ void NodeCore::OnCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
   }
 }
 
+void NodeCore::OnRightCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
+  try {
+    CameraModel camera = FromCameraInfo(msg);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    right_camera_ = std::move(camera);
+  } catch (const InputError& e) {
+    outputs_->Warn(config_.topics.right_camera_info + ": " + e.what() + ": dropped");
+  }
+}
+
+std::optional<CameraModel> NodeCore::RightCamera() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return right_camera_;
+}
+
+void NodeCore::OnImage(double t, const sensor_msgs::Image& msg, bool left) {
+  if (!config_.stereo_input) return;
+  cv::Mat image;
+  try {
+    image = FromImage(msg);
+  } catch (const InputError& e) {
+    outputs_->Warn((left ? config_.topics.left_image : config_.topics.right_image) + ": " +
+                   e.what() + ": dropped");
+    return;
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  (left ? left_ : right_) = {image, msg.header.stamp.toSec()};
+  if (left_.stamp != right_.stamp || left_.image.empty() || right_.image.empty()) return;
+  if (!camera_ || !right_camera_) {
+    outputs_->Warn("stereo input: waiting for both camera_info topics (" +
+                   config_.topics.camera_info + ", " + config_.topics.right_camera_info + ")");
+    return;
+  }
+  if (!stereo_ || stereo_->rectified_left().width != camera_->width ||
+      stereo_->rectified_left().fx != camera_->fx) {
+    const auto P = right_camera_->ProjectionOrDefault();
+    const double baseline = -P(0, 3) / P(0, 0);
+    SgbmParams sgbm;
+    sgbm.num_disparities = config_.stereo_num_disparities;
+    sgbm.block_size = config_.stereo_block_size;
+    try {
+      stereo_ = std::make_shared<const StereoDepth>(StereoRig::Rectified(*camera_, baseline), sgbm,
+                                                    /*rectified=*/true);
+    } catch (const InputError& e) {
+      outputs_->Warn(std::string("stereo input: ") + e.what() +
+                     " (the right camera_info's P must carry the baseline, P[3] = -fx b)");
+      return;
+    }
+  }
+  auto frame = std::make_shared<CloudFrame>();
+  frame->camera = *camera_;
+  frame->time_s = t;
+  frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
+    return stereo->Compute(l, r).cloud;
+  };
+  session_.OnCloud(std::move(frame));
+}
+
 void NodeCore::OnCloud(double t, const sensor_msgs::PointCloud2& msg) {
+  if (config_.stereo_input) return;
   std::optional<CameraModel> camera;
   {
     const std::lock_guard<std::mutex> lock(mutex_);

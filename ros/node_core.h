@@ -9,6 +9,7 @@
 #include "ros/node_config.h"
 #include <Eigen/Core>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -16,6 +17,7 @@
 #include "keepout/console/console_session.h"
 #include "keepout/haptics/haptic_loop.h"
 #include "keepout/haptics/latest_value_slot.h"
+#include "keepout/stereo/stereo_depth.h"
 
 namespace keepout::ros_node {
 
@@ -55,7 +57,13 @@ class NodeCore {
   /// The PSM tip in its base frame: to the camera frame, with the master's port, to SetTool.
   void OnPsmPose(double t, const Eigen::Vector3d& p_P) noexcept;
   void OnCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
+  void OnRightCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnCloud(double t, const sensor_msgs::PointCloud2& msg);
+  /// A rectified image. With stereo input, a left and a right image with the same stamp make the
+  /// latest "cloud": the pair, matched by keepout's stereo pipeline only when a lasso closes.
+  void OnImage(double t, const sensor_msgs::Image& msg, bool left);
+  /// The right camera (rectified; its P carries the baseline), once its camera_info arrived.
+  std::optional<CameraModel> RightCamera() const;
 
   /// Builds the job's area and arms it (or says why not). Any thread but the loop's.
   void RunJob(const AreaJob& job);
@@ -93,7 +101,13 @@ class NodeCore {
   NodeOutputs* outputs_;
   mutable std::mutex mutex_;  // the session, the camera; never taken on the tool path
   ConsoleSession session_;
-  std::optional<CameraModel> camera_;
+  std::optional<CameraModel> camera_, right_camera_;
+  struct StereoImage {
+    cv::Mat image;
+    double stamp = -1;
+  };
+  StereoImage left_, right_;                   // stereo input: the latest of each
+  std::shared_ptr<const StereoDepth> stereo_;  // for the current cameras
   std::uint64_t published_revision_ = 0;
   std::shared_ptr<const SafetyVolume> published_volume_;
 

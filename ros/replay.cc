@@ -133,6 +133,12 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
       } else if (topic == t.camera_info) {
         if (const auto info = m.instantiate<sensor_msgs::CameraInfo>())
           core.OnCameraInfo(now, *info);
+      } else if (topic == t.right_camera_info) {
+        if (const auto info = m.instantiate<sensor_msgs::CameraInfo>())
+          core.OnRightCameraInfo(now, *info);
+      } else if (topic == t.left_image || topic == t.right_image) {
+        if (const auto image = m.instantiate<sensor_msgs::Image>())
+          core.OnImage(now, *image, topic == t.left_image);
       }
     } catch (const rosbag::BagException& e) {
       throw InputError(options.bag_path + ": a " + topic + " message cannot be read (" + e.what() +

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <opencv2/imgproc.hpp>
+
 #include "keepout/common/error.h"
 
 namespace keepout::ros_node {
@@ -86,6 +88,40 @@ CameraModel FromCameraInfo(const sensor_msgs::CameraInfo& msg) {
     throw InputError(std::string("camera_info: ") + e.what());
   }
   return has_p ? camera.Rectified() : camera;
+}
+
+cv::Mat FromImage(const sensor_msgs::Image& msg) {
+  int type = 0, code = -1;
+  if (msg.encoding == "bgr8") {
+    type = CV_8UC3;
+  } else if (msg.encoding == "rgb8") {
+    type = CV_8UC3;
+    code = cv::COLOR_RGB2BGR;
+  } else if (msg.encoding == "bgra8") {
+    type = CV_8UC4;
+    code = cv::COLOR_BGRA2BGR;
+  } else if (msg.encoding == "rgba8") {
+    type = CV_8UC4;
+    code = cv::COLOR_RGBA2BGR;
+  } else if (msg.encoding == "mono8") {
+    type = CV_8UC1;
+    code = cv::COLOR_GRAY2BGR;
+  } else {
+    throw InputError("image encoding '" + msg.encoding +
+                     "' is not supported (bgr8, rgb8, bgra8, rgba8, mono8)");
+  }
+  if (msg.width == 0 || msg.height == 0) throw InputError("image: empty (0 pixels)");
+  if (msg.step < msg.width * static_cast<std::uint32_t>(CV_ELEM_SIZE(type)) ||
+      msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height)
+    throw InputError("image: data shorter than height x step");
+  const cv::Mat view(static_cast<int>(msg.height), static_cast<int>(msg.width), type,
+                     const_cast<std::uint8_t*>(msg.data.data()), msg.step);
+  cv::Mat bgr;
+  if (code < 0)
+    bgr = view.clone();
+  else
+    cv::cvtColor(view, bgr, code);
+  return bgr;
 }
 
 double GripperAngle(const sensor_msgs::JointState& msg) {

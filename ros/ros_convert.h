@@ -5,7 +5,9 @@
 #include <Eigen/Core>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
+#include <opencv2/core.hpp>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -23,6 +25,10 @@ PointCloud FromPointCloud2(const sensor_msgs::PointCloud2& msg);
 /// (K = P's left 3x3, no distortion) when P is given, else K and D as they are.
 /// @throws InputError for an invalid camera_info (zero size, fx <= 0, ...).
 CameraModel FromCameraInfo(const sensor_msgs::CameraInfo& msg);
+
+/// An 8-bit image (bgr8, rgb8, bgra8, rgba8 or mono8) as a BGR copy.
+/// @throws InputError naming an unsupported encoding or a short buffer.
+cv::Mat FromImage(const sensor_msgs::Image& msg);
 
 inline Eigen::Vector3d Position(const geometry_msgs::PoseStamped& msg) {
   return {msg.pose.position.x, msg.pose.position.y, msg.pose.position.z};

@@ -36,9 +36,8 @@ void ConsoleConfig::Validate() const {
     throw InputError("edge_factor = " + std::to_string(edge_factor) + " must be finite and > 0");
 }
 
-std::vector<Eigen::Vector3d> LiftOntoCloud(const CloudFrame& frame,
+std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const CameraModel& camera,
                                            const std::vector<Eigen::Vector2d>& pixels) {
-  const PointCloud& cloud = frame.cloud;
   // The fallback depth: the median of up to ~4096 valid points spread over the cloud.
   std::vector<double> z;
   const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 4096);
@@ -63,14 +62,17 @@ std::vector<Eigen::Vector3d> LiftOntoCloud(const CloudFrame& frame,
       }
     }
     if (!std::isfinite(fallback_z)) continue;
-    if (const auto ray = frame.camera.Unproject(px)) lifted.push_back(*ray * fallback_z);
+    if (const auto ray = camera.Unproject(px)) lifted.push_back(*ray * fallback_z);
   }
   return lifted;
 }
 
 SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) {
   if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
-  const PointCloud& cloud = job.frame->cloud;
+  PointCloud computed;
+  if (job.frame->cloud.empty() && job.frame->deferred) computed = job.frame->deferred();
+  const PointCloud& cloud =
+      job.frame->deferred && job.frame->cloud.empty() ? computed : job.frame->cloud;
   const SelectionResult selection =
       SelectPoints(cloud, job.frame->camera, job.lasso, {.threads = threads});
   if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
@@ -89,7 +91,7 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) 
   for (const std::uint32_t i : selection.indices)
     area.points_C.push_back(cloud.points[i].cast<double>());
 
-  area.lasso_C = LiftOntoCloud(*job.frame, job.lasso.vertices());
+  area.lasso_C = LiftOntoCloud(cloud, job.frame->camera, job.lasso.vertices());
   std::ostringstream summary;
   summary << selection.indices.size() << " of " << selection.valid << " valid points selected";
   area.summary = summary.str();

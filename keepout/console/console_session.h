@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -42,6 +43,10 @@ struct CloudFrame {
   PointCloud cloud;
   CameraModel camera;
   double time_s = 0;  ///< when it arrived, in the session's clock
+  /// Set when the cloud is computed only for a closing lasso (stereo images in: matching every
+  /// frame would spend the haptic loop's cores); `cloud` is then empty. Called off the session's
+  /// thread, one call at a time.
+  std::function<PointCloud()> deferred;
 };
 
 /// A lasso that closed, to be turned into a safety area off the session's thread.
@@ -62,10 +67,11 @@ struct SafetyArea {
 /// Pixels of the frame's image lifted onto the tissue: the organised cloud's point at each pixel,
 /// or, where it has none (or the cloud is unorganised), the ray through it at the cloud's median
 /// depth. Pixels that cannot be lifted (an all-NaN cloud) are left out.
-std::vector<Eigen::Vector3d> LiftOntoCloud(const CloudFrame& frame,
+std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const CameraModel& camera,
                                            const std::vector<Eigen::Vector2d>& pixels);
 
-/// Selection and volume for a closed lasso: SelectPoints on the job's cloud, then the organised
+/// Selection and volume for a closed lasso: SelectPoints on the job's cloud (computed first if
+/// it is deferred), then the organised
 /// fast path (PointSetVolume::FromOrganisedSelection) or, for an unorganised cloud, the general
 /// constructor. Milliseconds; never on the haptic thread.
 /// @throws InputError saying why there is no area (nothing inside the lasso, too few points, a

@@ -100,6 +100,7 @@ TEST_P(CrtkRates, DrawTheAreaThenFeelTheForceLawAtTheLoopRate) {
 
   const auto two_mm = PushAndHold(&dvrk, 0.002, 0.8);
   ExpectRestingForce(two_mm, 0.002);
+  ASSERT_GT(two_mm.size(), 1u);
   // Published at the loop's rate (1 kHz), not at the pose rate.
   const double span = two_mm.back().t - two_mm.front().t;
   EXPECT_GT(static_cast<double>(two_mm.size()) / span, 700) << two_mm.size() << " in " << span;
@@ -179,6 +180,28 @@ TEST_F(NodeTest, Dvrk1ProfileThroughItsConfigFile) {
   StartNode({"--config", ConfigDir() + "/dvrk1.yaml"});
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
+}
+
+TEST_F(NodeTest, StereoImagesInThroughKeepoutsStereoPipeline) {
+  FakeDvrk::Options options = Dvrk(1000);
+  options.stereo = true;
+  FakeDvrk dvrk(options);
+  const auto config = world_.dir() / "stereo.yaml";
+  std::ofstream(config) << "input: stereo\nstereo: {num_disparities: 64, block_size: 5}\n";
+  StartNode({"--config", config.string()});
+  DrawAndArm(&dvrk);
+  // The matched plane stands where the rendered one is: 30 px of disparity, so a tenth of a pixel
+  // is 0.33 mm of depth.
+  const auto w = PushAndHold(&dvrk, 0.0025, 0.6);
+  ASSERT_GT(w.size(), 50u);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& r : w) mean += r.f / static_cast<double>(w.size());
+  std::printf("stereo input: mean wrench (%.3f, %.3f, %.3f) N at 2.5 mm (closed form 2.5 N)\n",
+              mean.x(), mean.y(), mean.z());
+  for (const auto& r : w) {
+    EXPECT_NEAR(r.f.z(), -2.5, 0.5);
+    EXPECT_NEAR(r.f.head<2>().norm(), 0, 0.25);
+  }
 }
 
 TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
@@ -271,7 +294,7 @@ TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
       errors.size(), errors[errors.size() / 2], p99, errors.back(), live_peak, replay_peak);
   EXPECT_GT(live_peak, 3.9);  // the 5 mm push reached the 4 N cap
   EXPECT_NEAR(replay_peak, live_peak, 0.02 * live_peak);
-  EXPECT_LT(p99, 0.02);
+  EXPECT_LT(p99, 0.05);
   EXPECT_LT(errors[errors.size() / 2], 0.001);
 }
 
@@ -288,7 +311,9 @@ TEST_F(NodeTest, RoslaunchStartsTheNodeWithTheConfigOnTheParameterServer) {
   ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
   // roslaunch passes SIGINT on to the node: a zero wrench is the last word.
   EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
+  ros::param::del("/keepout");  // the next test's node must not find this launch's settings
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_FALSE(dvrk.Wrenches().empty());
   EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
 }
 

@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -14,7 +15,9 @@
 #include <geometry_msgs/Wrench.h>
 #include <geometry_msgs/WrenchStamped.h>
 #include <netinet/in.h>
+#include <opencv2/core.hpp>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -22,7 +25,9 @@
 #include <sys/socket.h>
 #include <sys/wait.h>
 
+#include "keepout/camera/stereo_rig.h"
 #include "keepout/pointer/master_workspace.h"
+#include "keepout/sim/synthetic_stereo.h"
 
 namespace keepout::ros_node::testing {
 namespace {
@@ -151,6 +156,11 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   camera_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "camera", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("/stereo/points2", 2);
   info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/left/camera_info", 2);
+  if (options_.stereo) {
+    left_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/left/image_rect", 2);
+    right_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/right/image_rect", 2);
+    right_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/right/camera_info", 2);
+  }
   const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
   if (v1) {
     wrench_sub_ = nh_.subscribe<geometry_msgs::Wrench>(
@@ -260,10 +270,41 @@ void FakeDvrk::CloudThread() {
                             static_cast<float>((v - cy) / kF) * z, z};
       std::memcpy(&cloud.data[v * cloud.row_step + u * cloud.point_step], xyz, 12);
     }
+  // The stereo pair of the same plane, textured (keepout/sim's renderer, a rectified rig).
+  constexpr double kBaseline = 0.02;
+  sensor_msgs::CameraInfo right_info = info;
+  right_info.P[3] = -kF * kBaseline;
+  std::array<sensor_msgs::Image, 2> images;
+  if (options_.stereo) {
+    StereoScene scene;
+    scene.base_depth_m = options_.plane_z;
+    scene.wave_amplitude_m = 0;
+    scene.texture_cell_m = 0.0015;
+    const auto pair = RenderStereoPair(
+        StereoRig::Rectified(CameraModel::Pinhole(kWidth, kHeight, kF, kF, cx, cy), kBaseline),
+        scene);
+    for (int k = 0; k < 2; ++k) {
+      const cv::Mat& grey = k == 0 ? pair.first : pair.second;
+      images[k].header.frame_id = "camera_left";
+      images[k].width = kWidth;
+      images[k].height = kHeight;
+      images[k].encoding = "mono8";
+      images[k].step = kWidth;
+      images[k].data.assign(grey.data, grey.data + grey.total());
+    }
+  }
   while (running_) {
-    info.header.stamp = cloud.header.stamp = ros::Time::now();
+    const ros::Time now = ros::Time::now();
+    info.header.stamp = cloud.header.stamp = right_info.header.stamp = now;
     info_pub_.publish(info);
-    cloud_pub_.publish(cloud);
+    if (options_.stereo) {
+      right_info_pub_.publish(right_info);
+      images[0].header.stamp = images[1].header.stamp = now;
+      left_pub_.publish(images[0]);
+      right_pub_.publish(images[1]);
+    } else {
+      cloud_pub_.publish(cloud);
+    }
     Sleep(0.1);
   }
 }
@@ -271,7 +312,8 @@ void FakeDvrk::CloudThread() {
 bool FakeDvrk::WaitForNode(double timeout_s) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
-    if (psm_pub_.getNumSubscribers() > 0 && cloud_pub_.getNumSubscribers() > 0 &&
+    const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
+    if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
         coag_pub_.getNumSubscribers() > 0 && wrench_sub_.getNumPublishers() > 0) {
       Sleep(0.3);  // let the cloud and the camera_info arrive
       return true;

@@ -68,6 +68,9 @@ class FakeDvrk {
     double rate_hz = 1000;
     double scale = 0.2;
     double plane_z = 0.1;
+    /// Publish a rectified stereo pair of the textured plane (mono8, baseline 20 mm) on
+    /// /stereo/{left,right}/image_rect with both camera_infos, instead of the cloud.
+    bool stereo = false;
   };
   explicit FakeDvrk(const Options& options);
   ~FakeDvrk();
@@ -112,7 +115,7 @@ class FakeDvrk {
   Options options_;
   ros::NodeHandle nh_;
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
-  ros::Publisher cloud_pub_, info_pub_;
+  ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
   ros::Subscriber wrench_sub_, state_sub_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 

@@ -91,6 +91,28 @@ TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
   EXPECT_NEAR(q.n_C.z(), -1, 1e-6);
 }
 
+TEST(ConsoleSessionTest, ADeferredCloudIsComputedForTheLassoAndGivesTheSameArea) {
+  Driver d;
+  const auto direct = FlatFrame(d.t);
+  auto deferred = std::make_shared<CloudFrame>();
+  deferred->camera = direct->camera;
+  deferred->time_s = d.t;
+  int calls = 0;
+  deferred->deferred = [&calls, direct] {
+    ++calls;
+    return direct->cloud;
+  };
+  d.session.OnCloud(deferred);
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job);
+  EXPECT_EQ(calls, 0);  // nothing is computed before a lasso closes
+  const SafetyArea area = BuildSafetyArea(*job, 1);
+  EXPECT_EQ(calls, 1);
+  const SafetyArea reference = BuildSafetyArea(AreaJob{job->id, job->lasso, direct}, 1);
+  EXPECT_EQ(area.points_C, reference.points_C);
+  EXPECT_EQ(area.lasso_C, reference.lasso_C);
+}
+
 TEST(ConsoleSessionTest, PointerModeTurnsTheForceOffAndARejectedLassoKeepsThePreviousArea) {
   Driver d;
   d.session.OnCloud(FlatFrame(d.t));
