@@ -148,6 +148,13 @@ void LiveNode::Shutdown() {
   if (slow_spinner_) slow_spinner_->stop();
   marker_timer_.stop();
   loop_.Stop();  // its last tick is zero force
+  const LoopStats stats = loop_.Stats();
+  ROS_INFO("keepout: haptic loop: %llu ticks, %llu overruns, period p50 %.0f us p99 %.0f us max "
+           "%.0f us, step p99 %.0f us, SCHED_FIFO %s",
+           static_cast<unsigned long long>(stats.ticks),
+           static_cast<unsigned long long>(stats.overruns), stats.period_p50_us,
+           stats.period_p99_us, stats.period_max_us, stats.step_p99_us,
+           stats.realtime_priority ? "granted" : "not granted (no rtprio)");
   publishing_ = false;
   sem_post(&tick_);
   if (publisher_.joinable()) publisher_.join();

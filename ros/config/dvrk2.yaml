@@ -8,6 +8,10 @@ psm: PSM1                 # the tool the safety area protects against: PSM1, PSM
 pose_type: PoseStamped    # dVRK 2.2: PoseStamped; dVRK 2.0 and 2.1: TransformStamped
 wrench_type: WrenchStamped
 through_teleop: false     # true: the force goes to /MTMR_PSM1/following/mtm/body/servo_cf
+input: cloud              # cloud (topics.cloud) or stereo (rectified images, matched per lasso)
+stereo:                   # input: stereo only
+  num_disparities: 64
+  block_size: 5
 
 topics:                   # leave empty (or out) for the profile's names
   mtm_pose: ""            # /MTMR/measured_cp
@@ -20,9 +24,10 @@ topics:                   # leave empty (or out) for the profile's names
   wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
   cloud: /stereo/points2  # organised sensor_msgs/PointCloud2, left rectified camera frame
   camera_info: /stereo/left/camera_info
-  left_image: ""          # e.g. /stereo/left/image_rect_color: publishes the left AR overlay
-  right_image: ""         # e.g. /stereo/right/image_rect_color
-  right_camera_info: ""   # e.g. /stereo/right/camera_info (needed for the right overlay)
+  left_image: ""          # e.g. /stereo/left/image_rect_color: the left AR overlay
+                          # (input: stereo: /stereo/left/image_rect, the matcher's input too)
+  right_image: ""         # e.g. /stereo/right/image_rect_color (stereo: /stereo/right/image_rect)
+  right_camera_info: ""   # e.g. /stereo/right/camera_info (the right overlay; stereo's baseline)
   state: /keepout/state
   distance: /keepout/distance
   volume: /keepout/volume

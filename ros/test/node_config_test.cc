@@ -79,6 +79,18 @@ haptics: {kp: 500, passivity: false}
   EXPECT_FALSE(c.haptics.passivity.enabled);
 }
 
+TEST(NodeConfigTest, StereoInputNamesTheImagePair) {
+  const NodeConfig c = ParseNodeConfig(YAML::Load("input: stereo"));
+  EXPECT_TRUE(c.stereo_input);
+  EXPECT_EQ(c.topics.left_image, "/stereo/left/image_rect");
+  EXPECT_EQ(c.topics.right_image, "/stereo/right/image_rect");
+  EXPECT_EQ(c.topics.right_camera_info, "/stereo/right/camera_info");
+  EXPECT_FALSE(DefaultNodeConfig().stereo_input);
+  EXPECT_TRUE(DefaultNodeConfig().topics.left_image.empty());  // no overlay unless asked for
+  EXPECT_NE(ErrorOf("input: stereo\nstereo: {num_disparities: 50}").find("stereo: "),
+            std::string::npos);
+}
+
 TEST(NodeConfigTest, MistakesAreNamed) {
   EXPECT_EQ(ErrorOf("haptics: {kp: stiff}"), "haptics.kp: expected a number, got 'stiff'");
   EXPECT_EQ(ErrorOf("hapitcs: {kp: 3}"), "hapitcs: unknown setting (a typo?)");
