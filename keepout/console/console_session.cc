@@ -128,11 +128,15 @@ void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
     LeavePointerMode("pointer mode cancelled");
     return;
   }
-  PointerConfig pointer = config_.pointer;
-  if (cloud_) {
-    pointer.image_width = cloud_->camera.width;
-    pointer.image_height = cloud_->camera.height;
+  if (!cloud_) {  // the pointer maps onto the image: without a camera there is no image yet
+    Changed(std::string("pointer mode needs the camera: no point cloud has arrived yet (check the "
+                        "cloud or stereo topics)") +
+            (area_ ? "; the previous safety area stays armed" : ""));
+    return;
   }
+  PointerConfig pointer = config_.pointer;
+  pointer.image_width = cloud_->camera.width;
+  pointer.image_height = cloud_->camera.height;
   pointer_.emplace(pointer);
   Changed("pointer mode: close the gripper to draw, open it to close the area");
 }

@@ -22,6 +22,11 @@ set_target_properties(keepout_node_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PR
 target_link_libraries(keepout_node_test PRIVATE keepout_ros_harness GTest::gtest_main)
 keepout_warnings(keepout_node_test)
 keepout_ros17(keepout_node_test)
+if(KEEPOUT_SANITIZE STREQUAL "thread")
+  target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_TSAN_BUILD=true)
+else()
+  target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_TSAN_BUILD=false)
+endif()
 add_dependencies(keepout_node_test keepout_node keepout)
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)

@@ -17,6 +17,7 @@ namespace keepout::ros_node::testing {
 namespace {
 
 constexpr double kKp = 1000, kFMax = 4;
+constexpr bool kTsanBuild = KEEPOUT_TSAN_BUILD;
 
 FakeDvrk::Options Dvrk(double rate_hz, bool dvrk1 = false) {
   FakeDvrk::Options o;
@@ -36,20 +37,38 @@ double MaxForce(const std::vector<WrenchRecord>& w) {
 
 class NodeTest : public ::testing::Test {
  protected:
-  void StartNode(const std::vector<std::string>& extra = {}) {
+  // Starts keepout_node with `yaml` as its config (empty: the built-in defaults). Under
+  // ThreadSanitizer every process runs several times slower and the 1 kHz pose stream arrives in
+  // bursts with gaps beyond 25 ms, which the watchdog rightly treats as stale: there the config
+  // also allows poses up to 250 ms old, so that the tests still exercise every thread of the node.
+  void StartNode(const std::string& yaml = "") {
     std::vector<std::string> argv = {NodeBinary()};
-    argv.insert(argv.end(), extra.begin(), extra.end());
+    const std::string config = Config(yaml);
+    if (!config.empty()) argv.insert(argv.end(), {"--config", config});
     node_ = std::make_unique<Child>(argv, LogPath());
   }
-  std::string NodeLog() {
-    std::ifstream in(LogPath());
+  std::string Config(const std::string& yaml) {
+    const std::string text = yaml + (kTsanBuild ? "haptics: {max_pose_age_s: 0.25}\n" : "");
+    if (text.empty()) return "";
+    const auto path = world_.dir() / (TestName() + ".yaml");
+    std::ofstream(path) << text;
+    return path.string();
+  }
+  static std::string ReadFile(const std::filesystem::path& path) {
+    std::ifstream in(path);
     std::stringstream s;
     s << in.rdbuf();
     return s.str();
   }
+  static std::string TestName() {
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '_');
+    return name;
+  }
+  std::string NodeLog() { return ReadFile(LogPath()); }
   // Draws the area with the tool 10 mm in front of the plane, and waits for "armed".
   void DrawAndArm(FakeDvrk* dvrk) {
-    ASSERT_TRUE(dvrk->WaitForNode(20)) << NodeLog();
+    ASSERT_TRUE(dvrk->WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
     dvrk->PlaceTool({0, 0, 0.09});
     const double drawing_from = FakeDvrk::Now();
     dvrk->DrawRectangle(kU0, kV0, kU1, kV1);
@@ -68,11 +87,7 @@ class NodeTest : public ::testing::Test {
     return dvrk->Wrenches(from);
   }
 
-  std::filesystem::path LogPath() const {
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    std::replace(name.begin(), name.end(), '/', '_');
-    return world_.dir() / (name + ".log");
-  }
+  std::filesystem::path LogPath() const { return world_.dir() / (TestName() + ".log"); }
 
   RosWorld& world_ = RosWorld::Get();
   std::unique_ptr<Child> node_;
@@ -103,7 +118,9 @@ TEST_P(CrtkRates, DrawTheAreaThenFeelTheForceLawAtTheLoopRate) {
   ASSERT_GT(two_mm.size(), 1u);
   // Published at the loop's rate (1 kHz), not at the pose rate.
   const double span = two_mm.back().t - two_mm.front().t;
-  EXPECT_GT(static_cast<double>(two_mm.size()) / span, 700) << two_mm.size() << " in " << span;
+  if (!kTsanBuild) {
+    EXPECT_GT(static_cast<double>(two_mm.size()) / span, 700) << two_mm.size() << " in " << span;
+  }
 
   const auto deep = PushAndHold(&dvrk, 0.006, 0.6);  // 6 N by the spring: capped at 4 N
   ExpectRestingForce(deep, 0.006);
@@ -132,6 +149,7 @@ INSTANTIATE_TEST_SUITE_P(PoseRates, CrtkRates, ::testing::Values(100.0, 1000.0),
                          });
 
 TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
+  if (kTsanBuild) GTEST_SKIP() << "a 50 ms deadline is not measurable under ThreadSanitizer";
   FakeDvrk dvrk(Dvrk(1000));
   StartNode();
   DrawAndArm(&dvrk);
@@ -177,7 +195,7 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
 
 TEST_F(NodeTest, Dvrk1ProfileThroughItsConfigFile) {
   FakeDvrk dvrk(Dvrk(1000, true));
-  StartNode({"--config", ConfigDir() + "/dvrk1.yaml"});
+  StartNode(ReadFile(ConfigDir() + "/dvrk1.yaml"));
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
 }
@@ -186,9 +204,7 @@ TEST_F(NodeTest, StereoImagesInThroughKeepoutsStereoPipeline) {
   FakeDvrk::Options options = Dvrk(1000);
   options.stereo = true;
   FakeDvrk dvrk(options);
-  const auto config = world_.dir() / "stereo.yaml";
-  std::ofstream(config) << "input: stereo\nstereo: {num_disparities: 64, block_size: 5}\n";
-  StartNode({"--config", config.string()});
+  StartNode("input: stereo\nstereo: {num_disparities: 64, block_size: 5}\n");
   DrawAndArm(&dvrk);
   // The matched plane stands where the rendered one is: 30 px of disparity, so a tenth of a pixel
   // is 0.33 mm of depth.
@@ -205,13 +221,12 @@ TEST_F(NodeTest, StereoImagesInThroughKeepoutsStereoPipeline) {
 }
 
 TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
-  const auto path = world_.dir() / "bad.yaml";
-  std::ofstream(path) << "haptics:\n  kp: stiff\n";
-  StartNode({"--config", path.string()});
+  StartNode("pointer:\n  double_tap_s: quick\n");
   int status = -1;
   for (int i = 0; i < 100 && status == -1; ++i) status = node_->Stop(0, 0.1);
   EXPECT_EQ(status, 2);
-  EXPECT_NE(NodeLog().find("haptics.kp: expected a number, got 'stiff'"), std::string::npos)
+  EXPECT_NE(NodeLog().find("pointer.double_tap_s: expected a number, got 'quick'"),
+            std::string::npos)
       << NodeLog();
 }
 
@@ -237,6 +252,7 @@ std::vector<ReplayRow> ReadReplay(const std::filesystem::path& path) {
 }
 
 TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
+  if (kTsanBuild) GTEST_SKIP() << "millisecond timing is not measurable under ThreadSanitizer";
   FakeDvrk dvrk(Dvrk(1000));
   StartNode();
   const auto bag = world_.dir() / "session.bag";
@@ -305,7 +321,8 @@ TEST_F(NodeTest, RoslaunchStartsTheNodeWithTheConfigOnTheParameterServer) {
   setenv("ROS_PACKAGE_PATH", path.c_str(), 1);
   node_ = std::make_unique<Child>(
       std::vector<std::string>{"/usr/bin/python3", "/usr/bin/roslaunch", "keepout",
-                               "keepout.launch", "config:=" + ConfigDir() + "/dvrk1.yaml"},
+                               "keepout.launch",
+                               "config:=" + Config(ReadFile(ConfigDir() + "/dvrk1.yaml"))},
       LogPath());
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);

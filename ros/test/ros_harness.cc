@@ -395,7 +395,26 @@ Eigen::Vector3d FakeDvrk::Tool() const {
 
 void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1) {
   const Eigen::Vector3d tool = Tool();
-  TapPedal("coag");
+  // Pointer mode; the node refuses it until its first cloud (or stereo pair) has arrived.
+  // Each tap gets an answer on /keepout/state (drawing, or why not) before the next one.
+  for (int attempt = 0; attempt < 30; ++attempt) {
+    std::size_t answered;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      answered = states_.size();
+    }
+    TapPedal("coag");
+    const double end = Now() + 10;
+    while (Now() < end) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (states_.size() > answered) break;
+      }
+      Sleep(0.005);
+    }
+    if (LastState().rfind("drawing", 0) == 0) break;
+    Sleep(0.3);
+  }
   MoveMtm(MtmForPixel(u0, v0), 0.2);
   SetGripper(0.1);
   MoveMtm(MtmForPixel(u1, v0), 0.3);

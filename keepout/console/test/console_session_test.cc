@@ -184,8 +184,8 @@ TEST(ConsoleSessionTest, ToolFaultsShowWhileArmedAndAStaleJobIsDropped) {
 
 TEST(ConsoleSessionTest, NoCloudStaleCloudAndEmptySelectionSayWhy) {
   {
-    Driver d;  // no cloud at all
-    EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
+    Driver d;  // no cloud at all: no image to point at, pointer mode is refused
+    d.session.OnPointerPedal(true, d.t);
     EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
     EXPECT_NE(d.session.reason().find("no point cloud"), std::string::npos);
   }
