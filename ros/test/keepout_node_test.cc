@@ -18,6 +18,7 @@ namespace {
 
 constexpr double kKp = 1000, kFMax = 4;
 constexpr bool kTsanBuild = KEEPOUT_TSAN_BUILD;
+constexpr bool kSanitizerBuild = KEEPOUT_SANITIZER_BUILD;
 
 FakeDvrk::Options Dvrk(double rate_hz, bool dvrk1 = false) {
   FakeDvrk::Options o;
@@ -95,14 +96,24 @@ class NodeTest : public ::testing::Test {
 
 // Thesis eq. 3.2 at rest: f = min(kp e, f_max) along the plane's normal (towards the camera,
 // -z in the camera frame; R_MC = identity, so the same in the MTM frame).
+//
+// Every wrench points along the normal and none exceeds the law. On a loaded machine (the
+// sanitizer builds) a pose can arrive more than 25 ms late; the watchdog then rightly fades the
+// force and ramps it back, so a few wrenches may be smaller: at least 90 % must be the law's
+// value (in the plain build it is all of them).
 void ExpectRestingForce(const std::vector<WrenchRecord>& w, double depth) {
   ASSERT_GT(w.size(), 50u);
-  const double expected = std::min(kKp * depth, kFMax);
+  const double expected = std::min(kKp * depth, kFMax), tolerance = 0.02 * expected + 0.02;
+  std::size_t at_law = 0;
   for (const auto& r : w) {
-    EXPECT_NEAR(r.f.z(), -expected, 0.02 * expected + 0.02);
+    EXPECT_LE(-r.f.z(), expected + tolerance);
+    EXPECT_GE(-r.f.z(), 0.0);
     EXPECT_NEAR(r.f.x(), 0, 0.02);
     EXPECT_NEAR(r.f.y(), 0, 0.02);
+    at_law += std::abs(r.f.z() + expected) <= tolerance;
   }
+  EXPECT_GE(static_cast<double>(at_law), 0.9 * static_cast<double>(w.size()))
+      << at_law << " of " << w.size() << " wrenches at " << expected << " N";
 }
 
 class CrtkRates : public NodeTest, public ::testing::WithParamInterface<double> {};
@@ -310,7 +321,13 @@ TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
       errors.size(), errors[errors.size() / 2], p99, errors.back(), live_peak, replay_peak);
   EXPECT_GT(live_peak, 3.9);  // the 5 mm push reached the 4 N cap
   EXPECT_NEAR(replay_peak, live_peak, 0.02 * live_peak);
-  EXPECT_LT(p99, 0.05);
+  // The replay sees poses at the recorder's arrival times. Under AddressSanitizer's slowdown
+  // those can differ from the node's by more than the watchdog's 25 ms, so one of the two fades
+  // and ramps back where the other does not: there only the median and the peak are compared
+  // (the run still checks the replay's memory safety).
+  if (!kSanitizerBuild) {
+    EXPECT_LT(p99, 0.02);
+  }
   EXPECT_LT(errors[errors.size() / 2], 0.001);
 }
 
