@@ -100,24 +100,23 @@ Eigen::Vector3d NodeCore::ToolPosition() const {
   return tool.p_C();
 }
 
-void NodeCore::OnCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
+void NodeCore::StoreCamera(const sensor_msgs::CameraInfo& msg, const std::string& topic,
+                           std::optional<CameraModel>* camera) {
   try {
-    CameraModel camera = FromCameraInfo(msg);
+    CameraModel converted = FromCameraInfo(msg);
     const std::lock_guard<std::mutex> lock(mutex_);
-    camera_ = std::move(camera);
+    *camera = std::move(converted);
   } catch (const InputError& e) {
-    outputs_->Warn(config_.topics.camera_info + ": " + e.what() + ": dropped");
+    outputs_->Warn(topic + ": " + e.what() + ": dropped");
   }
 }
 
+void NodeCore::OnCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
+  StoreCamera(msg, config_.topics.camera_info, &camera_);
+}
+
 void NodeCore::OnRightCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& msg) {
-  try {
-    CameraModel camera = FromCameraInfo(msg);
-    const std::lock_guard<std::mutex> lock(mutex_);
-    right_camera_ = std::move(camera);
-  } catch (const InputError& e) {
-    outputs_->Warn(config_.topics.right_camera_info + ": " + e.what() + ": dropped");
-  }
+  StoreCamera(msg, config_.topics.right_camera_info, &right_camera_);
 }
 
 std::optional<CameraModel> NodeCore::RightCamera() const {

@@ -96,6 +96,9 @@ class NodeCore {
   };
   void Pedal(double t, const sensor_msgs::Joy& msg, void (ConsoleSession::*press)(bool, double));
   void AfterSessionCall(std::optional<AreaJob> job = std::nullopt);
+  /// camera_info to *camera (under the lock), or a warning naming the topic.
+  void StoreCamera(const sensor_msgs::CameraInfo& msg, const std::string& topic,
+                   std::optional<CameraModel>* camera);
 
   NodeConfig config_;
   NodeOutputs* outputs_;
