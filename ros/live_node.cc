@@ -56,32 +56,28 @@ LiveNode::~LiveNode() {
   sem_destroy(&tick_);
 }
 
+template <typename Pose>
+void LiveNode::SubscribePoses() {
+  NodeCore* core = core_.get();
+  subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.mtm_pose, &fast_queue_,
+                                           [core](const boost::shared_ptr<const Pose>& m) {
+                                             core->OnMtmPose(HapticLoop::Now(), Position(*m));
+                                           }));
+  subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.psm_pose, &fast_queue_,
+                                           [core](const boost::shared_ptr<const Pose>& m) {
+                                             core->OnPsmPose(HapticLoop::Now(), Position(*m));
+                                           }));
+}
+
 void LiveNode::Start() {
   const Topics& t = config_.topics;
   NodeCore* core = core_.get();
   auto now = [] { return HapticLoop::Now(); };
   // The fast queue: the arms and the pedals.
-  if (config_.pose_is_transform) {
-    subscribers_.push_back(SubscribeOn<geometry_msgs::TransformStamped>(
-        nh_, t.mtm_pose, &fast_queue_,
-        [core, now](const geometry_msgs::TransformStampedConstPtr& m) {
-          core->OnMtmPose(now(), Position(*m));
-        }));
-    subscribers_.push_back(SubscribeOn<geometry_msgs::TransformStamped>(
-        nh_, t.psm_pose, &fast_queue_,
-        [core, now](const geometry_msgs::TransformStampedConstPtr& m) {
-          core->OnPsmPose(now(), Position(*m));
-        }));
-  } else {
-    subscribers_.push_back(SubscribeOn<geometry_msgs::PoseStamped>(
-        nh_, t.mtm_pose, &fast_queue_, [core, now](const geometry_msgs::PoseStampedConstPtr& m) {
-          core->OnMtmPose(now(), Position(*m));
-        }));
-    subscribers_.push_back(SubscribeOn<geometry_msgs::PoseStamped>(
-        nh_, t.psm_pose, &fast_queue_, [core, now](const geometry_msgs::PoseStampedConstPtr& m) {
-          core->OnPsmPose(now(), Position(*m));
-        }));
-  }
+  if (config_.pose_is_transform)
+    SubscribePoses<geometry_msgs::TransformStamped>();
+  else
+    SubscribePoses<geometry_msgs::PoseStamped>();
   subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
       nh_, t.gripper, &fast_queue_,
       [core, now](const sensor_msgs::JointStateConstPtr& m) { core->OnGripper(now(), *m); }));
@@ -149,12 +145,12 @@ void LiveNode::Shutdown() {
   marker_timer_.stop();
   loop_.Stop();  // its last tick is zero force
   const LoopStats stats = loop_.Stats();
-  ROS_INFO("keepout: haptic loop: %llu ticks, %llu overruns, period p50 %.0f us p99 %.0f us max "
-           "%.0f us, step p99 %.0f us, SCHED_FIFO %s",
-           static_cast<unsigned long long>(stats.ticks),
-           static_cast<unsigned long long>(stats.overruns), stats.period_p50_us,
-           stats.period_p99_us, stats.period_max_us, stats.step_p99_us,
-           stats.realtime_priority ? "granted" : "not granted (no rtprio)");
+  ROS_INFO(
+      "keepout: haptic loop: %llu ticks, %llu overruns, period p50 %.0f us p99 %.0f us max "
+      "%.0f us, step p99 %.0f us, SCHED_FIFO %s",
+      static_cast<unsigned long long>(stats.ticks), static_cast<unsigned long long>(stats.overruns),
+      stats.period_p50_us, stats.period_p99_us, stats.period_max_us, stats.step_p99_us,
+      stats.realtime_priority ? "granted" : "not granted (no rtprio)");
   publishing_ = false;
   sem_post(&tick_);
   if (publisher_.joinable()) publisher_.join();
@@ -195,7 +191,6 @@ void LiveNode::PublisherThread() {
     if (!loop_.LatestForce(&sample)) continue;
     const Eigen::Vector3d f_M = core_->OnForce(HapticLoop::Now(), sample);
     PublishWrench(f_M);
-    proximity_m_.store(sample.d_m, std::memory_order_relaxed);
     if (sample.time_s >= next_distance_s) {
       next_distance_s = sample.time_s + 1.0 / config_.distance_rate_hz;
       std_msgs::Float64 distance;
@@ -342,7 +337,8 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
       const Eigen::Vector3d tool = core_->ToolPosition();
       overlay.has_tool = std::isfinite(tool.sum());
       if (overlay.has_tool) overlay.tool_C = tool;
-      overlay.proximity_m = proximity_m_.load(std::memory_order_relaxed);
+      ForceSample latest;
+      overlay.proximity_m = loop_.LatestForce(&latest) ? latest.d_m : INFINITY;
       out = RenderArOverlay(bgr, eye, overlay, Eigen::Matrix3d::Identity(), T);
     }
     sensor_msgs::Image image;

@@ -55,6 +55,9 @@ class LiveNode final : public NodeOutputs {
   void PublishMarker();
   void OnImage(const sensor_msgs::Image& msg, bool left);
   void SetFrameId(const std::string& frame_id);
+  /// The MTM and PSM pose subscriptions, on the fast queue (PoseStamped or TransformStamped).
+  template <typename Pose>
+  void SubscribePoses();
 
   NodeConfig config_;
   ros::NodeHandle nh_;
@@ -80,7 +83,6 @@ class LiveNode final : public NodeOutputs {
 
   std::mutex frame_mutex_;  // the camera frame's id, for the marker
   std::string frame_id_ = "camera";
-  std::atomic<double> proximity_m_{INFINITY};
   bool marker_shown_ = false;
 };
 

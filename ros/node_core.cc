@@ -212,26 +212,45 @@ void NodeCore::RunJob(const AreaJob& job) {
 }
 
 Eigen::Vector3d NodeCore::OnForce(double t, const ForceSample& sample) {
-  std::optional<std::string> fault;
+  // The verdict is compared every tick; its words are written, and the lock taken, only when
+  // it changes.
+  ToolFault fault = ToolFault::kNone;
   if (sample.fault) {
     const double last = last_psm_t_.load(std::memory_order_relaxed);
-    std::ostringstream why;
-    why << config_.topics.psm_pose;
     if (last == 0)
-      why << ": no pose yet";
+      fault = ToolFault::kNoPose;
     else if (!psm_finite_.load(std::memory_order_relaxed))
-      why << ": non-finite pose";
+      fault = ToolFault::kNonFinite;
     else if (t - last > config_.haptics.watchdog.max_age_s)
-      why << ": stale (no pose for more than "
-          << static_cast<long>(std::lround(config_.haptics.watchdog.max_age_s * 1000)) << " ms)";
+      fault = ToolFault::kStale;
     else
-      why << ": pose stream re-arming";
-    fault = why.str();
+      fault = ToolFault::kRearming;
   }
-  if (fault != last_fault_) {  // the lock only when the verdict changes
+  if (fault != last_fault_) {
     last_fault_ = fault;
+    std::optional<std::string> why;
+    if (fault != ToolFault::kNone) {
+      std::ostringstream words;
+      words << config_.topics.psm_pose;
+      switch (fault) {
+        case ToolFault::kNoPose:
+          words << ": no pose yet";
+          break;
+        case ToolFault::kNonFinite:
+          words << ": non-finite pose";
+          break;
+        case ToolFault::kStale:
+          words << ": stale (no pose for more than "
+                << std::lround(config_.haptics.watchdog.max_age_s * 1000) << " ms)";
+          break;
+        default:
+          words << ": pose stream re-arming";
+          break;
+      }
+      why = words.str();
+    }
     const std::lock_guard<std::mutex> lock(mutex_);
-    session_.SetToolFault(fault);
+    session_.SetToolFault(why);
     AfterSessionCall();
   }
   return ToMaster({sample.fx, sample.fy, sample.fz});

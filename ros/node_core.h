@@ -118,7 +118,8 @@ class NodeCore {
   LatestValueSlot<ToolSample> tool_;
   std::atomic<double> last_psm_t_{0};
   std::atomic<bool> psm_finite_{true};
-  std::optional<std::string> last_fault_;  // OnForce's thread only
+  enum class ToolFault { kNone, kNoPose, kNonFinite, kStale, kRearming };
+  ToolFault last_fault_ = ToolFault::kNone;  // OnForce's thread only
 };
 
 }  // namespace keepout::ros_node

@@ -70,9 +70,9 @@ std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const Camera
 SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) {
   if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
   PointCloud computed;
-  if (job.frame->cloud.empty() && job.frame->deferred) computed = job.frame->deferred();
-  const PointCloud& cloud =
-      job.frame->deferred && job.frame->cloud.empty() ? computed : job.frame->cloud;
+  const bool deferred = job.frame->cloud.empty() && job.frame->deferred;
+  if (deferred) computed = job.frame->deferred();
+  const PointCloud& cloud = deferred ? computed : job.frame->cloud;
   const SelectionResult selection =
       SelectPoints(cloud, job.frame->camera, job.lasso, {.threads = threads});
   if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
@@ -82,10 +82,8 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) 
     area.volume = PointSetVolume::FromOrganisedSelection(
         cloud, selection.indices, Eigen::Vector3d::Zero(), edge_factor, threads);
   } else {
-    std::vector<Eigen::Vector3f> points;
-    points.reserve(selection.indices.size());
-    for (const std::uint32_t i : selection.indices) points.push_back(cloud.points[i]);
-    area.volume = std::make_shared<PointSetVolume>(points, Eigen::Vector3d::Zero(), edge_factor);
+    area.volume = std::make_shared<PointSetVolume>(ExtractPoints(cloud, selection.indices).points,
+                                                   Eigen::Vector3d::Zero(), edge_factor);
   }
   area.points_C.reserve(selection.indices.size());
   for (const std::uint32_t i : selection.indices)
@@ -129,9 +127,9 @@ void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
     return;
   }
   if (!cloud_) {  // the pointer maps onto the image: without a camera there is no image yet
-    Changed(std::string("pointer mode needs the camera: no point cloud has arrived yet (check the "
-                        "cloud or stereo topics)") +
-            (area_ ? "; the previous safety area stays armed" : ""));
+    LeavePointerMode(
+        "pointer mode needs the camera: no point cloud has arrived yet (check the cloud or "
+        "stereo topics)");
     return;
   }
   PointerConfig pointer = config_.pointer;
@@ -167,11 +165,7 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
       LeavePointerMode("the lasso was rejected: " + update.reason);
       return std::nullopt;
     case PointerEvent::kLassoClosed: {
-      pointer_.reset();
-      if (!cloud_) {
-        LeavePointerMode("the lasso closed but no point cloud has arrived: check the cloud topic");
-        return std::nullopt;
-      }
+      pointer_.reset();  // pointer mode needs cloud_, which is never reset to null
       if (t - cloud_->time_s > config_.max_cloud_age_s) {
         std::ostringstream why;
         why << "the lasso closed but the latest point cloud is " << t - cloud_->time_s

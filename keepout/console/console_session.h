@@ -105,7 +105,10 @@ class ConsoleSession {
   void OnGripper(double angle_rad) { gripper_rad_ = angle_rad; }
   /// The master's position in its base frame. Returns a job when a lasso closed.
   std::optional<AreaJob> OnMaster(double t, const Eigen::Vector3d& p_M);
-  void OnCloud(std::shared_ptr<const CloudFrame> frame) { cloud_ = std::move(frame); }
+  /// The latest cloud (a null frame is ignored: the last one stays).
+  void OnCloud(std::shared_ptr<const CloudFrame> frame) {
+    if (frame) cloud_ = std::move(frame);
+  }
   /// The job's area: armed, unless the job is no longer current (pointer mode was re-entered).
   void OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area);
   void OnAreaFailed(std::uint64_t job_id, const std::string& reason);
