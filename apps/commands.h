@@ -102,6 +102,8 @@ struct StudyOptions {
   unsigned seed = 1;
   double time_limit_s = 120;
   int threads = 0;  ///< 0: one per core
+  bool reactions = true;  ///< the simulated surgeon reacts to cues (off: the force alone differs)
+  bool ablation = true;   ///< also run {force, cues} x {on, off} and report each
   SceneOptions scene;
 };
 int RunStudy(const StudyOptions& options);

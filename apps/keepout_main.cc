@@ -256,6 +256,16 @@ int Main(int argc, char** argv) {
       ->capture_default_str();
   study_cmd->add_option("--threads", study.threads, "Trials in parallel (0: one per core)")
       ->capture_default_str();
+  study_cmd
+      ->add_option_function<std::string>(
+          "--reactions",
+          [&study](const std::string& v) { study.reactions = v == "on"; },
+          "on: the simulated surgeon reacts to cues (collisions, the bar, the force); off: never, "
+          "so the force on the master is the only difference between the modalities")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->default_str("on");
+  study_cmd->add_flag("!--no-ablation", study.ablation,
+                      "Skip the ablation ({force, cues} x {on, off}: 3 more protocols)");
   add_scene_options(study_cmd, &study.scene);
 
   AnalyzeOptions analyze;

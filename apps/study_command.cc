@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -14,6 +16,8 @@
 
 #include "apps/commands.h"
 #include "apps/trial_output.h"
+
+#include <nlohmann/json.hpp>
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -23,6 +27,130 @@
 #include "keepout/study/trial_table.h"
 
 namespace keepout::apps {
+
+namespace {
+
+std::string ReadTextFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read " + path.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// The protocol: each participant does every repetition of both modalities, trials in parallel.
+std::vector<TrialResult> RunProtocol(const NephrectomyTask& task, const StudyOptions& options,
+                                     const TrialConfig& config, unsigned threads,
+                                     const char* label) {
+  struct Job {
+    Participant participant;
+    int repetition;
+    Modality modality;
+  };
+  std::vector<Job> jobs;
+  for (int p = 1; p <= options.participants; ++p) {
+    const Participant participant = MakeParticipant(p, options.seed);
+    for (int r = 1; r <= options.repetitions; ++r) {
+      jobs.push_back({participant, r, Modality::kUnconstrained});
+      jobs.push_back({participant, r, Modality::kConstrained});
+    }
+  }
+  std::vector<TrialResult> results(jobs.size());
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex progress;
+  std::exception_ptr failure;
+  auto worker = [&] {
+    for (std::size_t i = next++; i < jobs.size(); i = next++) {
+      try {
+        results[i] = task.Run(jobs[i].modality, jobs[i].participant, jobs[i].repetition, config);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(progress);
+        if (!failure) failure = std::current_exception();
+      }
+      const std::lock_guard<std::mutex> lock(progress);
+      Progress(label, ++done, jobs.size());
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+  return results;
+}
+
+struct Variant {
+  const char* key;
+  const char* title;
+  bool force, reactions;
+};
+constexpr Variant kVariants[] = {{"force_and_cues", "force and cues", true, true},
+                                 {"force_only", "force only", true, false},
+                                 {"cues_only", "cues only", false, true},
+                                 {"neither", "neither", false, false}};
+
+std::vector<TrialRow> Rows(const std::vector<TrialResult>& results) {
+  std::vector<TrialRow> rows;
+  rows.reserve(results.size());
+  for (const TrialResult& r : results) rows.push_back(ToRow(r));
+  return rows;
+}
+
+std::pair<int, int> TumourCuts(const std::vector<TrialResult>& results) {
+  int unconstrained = 0, constrained = 0;
+  for (const TrialResult& r : results) {
+    if (!r.cut_tumour) continue;
+    (r.modality == Modality::kConstrained ? constrained : unconstrained) += 1;
+  }
+  return {unconstrained, constrained};
+}
+
+// The ablation (issue: the force alone must protect): each variant's protocol, the metrics'
+// medians and rank-sum p-values, and the trials that cut into the tumour.
+void WriteAblation(const std::filesystem::path& out,
+                   const std::vector<std::pair<Variant, std::vector<TrialResult>>>& runs,
+                   const std::vector<TrialResult>& main_results) {
+  nlohmann::ordered_json summary = nlohmann::ordered_json::parse(ReadTextFile(out / "summary.json"));
+  const auto [tu, tc] = TumourCuts(main_results);
+  summary["tumour_cut_trials"] = {{"unconstrained", tu}, {"constrained", tc}};
+  std::string md = "\n## Ablation: what produces the effect\n\n"
+                   "Each row is the whole protocol again with the force on the master and the "
+                   "simulated surgeon's reactions to cues (a visible collision, the red bar, the "
+                   "felt force) switched on or off. With reactions off, the force is the only "
+                   "difference between the modalities. Medians, unconstrained → constrained, and "
+                   "the rank-sum p-value; tumour cuts are the trials whose cut entered the "
+                   "tumour.\n\n| variant |";
+  for (const char* metric : kStudyMetrics) md += std::string(" ") + metric + " |";
+  md += " tumour cuts |\n|---|";
+  for (std::size_t m = 0; m < kStudyMetrics.size(); ++m) md += "---|";
+  md += "---|\n";
+  nlohmann::ordered_json ablation;
+  for (const auto& [variant, results] : runs) {
+    const StudySummary s = AnalyzeTrials(Rows(results));
+    nlohmann::ordered_json entry;
+    md += std::string("| ") + variant.title + " |";
+    char cell[160];
+    for (std::size_t m = 0; m < kStudyMetrics.size(); ++m) {
+      const MetricSummary& metric = s.metrics[m];
+      entry[kStudyMetrics[m]] = {{"median_unconstrained", metric.median_unconstrained},
+                                 {"median_constrained", metric.median_constrained},
+                                 {"p_value", metric.rank_sum.p_value}};
+      std::snprintf(cell, sizeof cell, " %.3g → %.3g (p %.3g) |", metric.median_unconstrained,
+                    metric.median_constrained, metric.rank_sum.p_value);
+      md += cell;
+    }
+    const auto [u, c] = TumourCuts(results);
+    entry["tumour_cut_trials"] = {{"unconstrained", u}, {"constrained", c}};
+    std::snprintf(cell, sizeof cell, " %d → %d |\n", u, c);
+    md += cell;
+    ablation[variant.key] = entry;
+  }
+  summary["ablation"] = ablation;
+  WriteFileAtomically(out / "summary.json", summary.dump(2) + "\n");
+  WriteFileAtomically(out / "report.md", ReadTextFile(out / "report.md") + md);
+  std::printf("\n%s", md.c_str());
+}
+
+}  // namespace
 
 int RunStudy(const StudyOptions& options) {
   namespace fs = std::filesystem;
@@ -38,48 +166,17 @@ int RunStudy(const StudyOptions& options) {
   const NephrectomyTask task = MakeTask(options.scene);
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
-  // The protocol: each participant does every repetition of both modalities.
-  struct Job {
-    Participant participant;
-    int repetition;
-    Modality modality;
-  };
-  std::vector<Job> jobs;
-  for (int p = 1; p <= options.participants; ++p) {
-    const Participant participant = MakeParticipant(p, options.seed);
-    for (int r = 1; r <= options.repetitions; ++r) {
-      jobs.push_back({participant, r, Modality::kUnconstrained});
-      jobs.push_back({participant, r, Modality::kConstrained});
-    }
-  }
-  std::printf("study     %d participants x %d repetitions x 2 modalities = %zu trials (seed %u)\n",
-              options.participants, options.repetitions, jobs.size(), options.seed);
-  std::vector<TrialResult> results(jobs.size());
-  std::atomic<std::size_t> next{0}, done{0};
-  std::mutex progress;
-  std::exception_ptr failure;
-  auto worker = [&] {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) {
-      try {
-        results[i] = task.Run(jobs[i].modality, jobs[i].participant, jobs[i].repetition, config);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(progress);
-        if (!failure) failure = std::current_exception();
-      }
-      const std::lock_guard<std::mutex> lock(progress);
-      Progress("trials   ", ++done, jobs.size());
-    }
-  };
+  config.reactions = options.reactions;
   const unsigned threads = options.threads > 0 ? static_cast<unsigned>(options.threads)
                                                : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
-  for (std::thread& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
-  std::vector<TrialRow> rows;
-  rows.reserve(results.size());
-  for (const TrialResult& r : results) rows.push_back(ToRow(r));
-  WriteTrialsCsv(out / "trials.csv", rows);
+  std::printf("study     %d participants x %d repetitions x 2 modalities = %d trials (seed %u, "
+              "reactions %s)\n",
+              options.participants, options.repetitions,
+              2 * options.participants * options.repetitions, options.seed,
+              options.reactions ? "on" : "off");
+  const std::vector<TrialResult> results =
+      RunProtocol(task, options, config, threads, "trials   ");
+  WriteTrialsCsv(out / "trials.csv", Rows(results));
   std::printf("trials    %s/trials.csv (%.1f s on %u threads)\n", out.c_str(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
               threads);
@@ -89,7 +186,22 @@ int RunStudy(const StudyOptions& options) {
   analyze.title = "keepout study: " + std::to_string(options.participants) +
                   " simulated participants, " + std::to_string(options.repetitions) +
                   " repetitions (seed " + std::to_string(options.seed) + ")";
-  return RunAnalyze(analyze);
+  const int status = RunAnalyze(analyze);
+  if (status != 0 || !options.ablation) return status;
+  std::vector<std::pair<Variant, std::vector<TrialResult>>> runs;
+  for (const Variant& variant : kVariants) {
+    if (variant.force && variant.reactions == options.reactions) {
+      runs.emplace_back(variant, results);  // the main protocol already ran this one
+      continue;
+    }
+    TrialConfig v = config;
+    v.force = variant.force;
+    v.reactions = variant.reactions;
+    runs.emplace_back(variant, RunProtocol(task, options, v, threads,
+                                           (std::string(variant.key) + " ").c_str()));
+  }
+  WriteAblation(out, runs, results);
+  return 0;
 }
 
 int RunAnalyze(const AnalyzeOptions& options) {

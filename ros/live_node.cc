@@ -65,7 +65,8 @@ void LiveNode::SubscribePoses() {
                                            }));
   subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.psm_pose, &fast_queue_,
                                            [core](const boost::shared_ptr<const Pose>& m) {
-                                             core->OnPsmPose(HapticLoop::Now(), Position(*m));
+                                             const Eigen::Quaterniond q = Orientation(*m);
+                                             core->OnPsmPose(HapticLoop::Now(), Position(*m), &q);
                                            }));
 }
 

@@ -268,8 +268,9 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   haptics.Get("max_force", &h.law.f_max_N);
   haptics.Get("margin_m", &h.law.margin_m);
   haptics.Get("thickness_m", &h.law.thickness_m);
+  haptics.Get("jaw_length_m", &h.tool.jaw_length_m);
+  haptics.Get("tool_radius_m", &h.tool.radius_m);
   haptics.Get("max_pose_age_s", &h.watchdog.max_age_s);
-  haptics.Get("fade_s", &h.watchdog.fade_s);
   haptics.Get("rearm_samples", &h.watchdog.rearm_samples);
   haptics.Get("ramp_s", &h.ramp_s);
   haptics.Get("velocity_cutoff_hz", &h.velocity_cutoff_hz);
@@ -285,6 +286,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   publish.Finish();
   top.Finish();
 
+  c.console.solid.thickness_m = h.law.thickness_m;  // one setting for the solid's depth
   c.ResolveTopics();
   c.Validate();
   return c;

@@ -70,13 +70,22 @@ void NodeCore::OnCameraPedal(double t, const sensor_msgs::Joy& msg) {
   Pedal(t, msg, &ConsoleSession::OnCameraPedal);
 }
 
-void NodeCore::OnPsmPose(double t, const Eigen::Vector3d& p_P) noexcept {
+void NodeCore::OnPsmPose(double t, const Eigen::Vector3d& p_P,
+                         const Eigen::Quaterniond* q_PT) noexcept {
   const Eigen::Vector3d p_C = config_.X_CP * p_P;
   ToolSample tool;
   tool.stamp_s = t;
   tool.x = p_C.x();
   tool.y = p_C.y();
   tool.z = p_C.z();
+  if (q_PT && q_PT->coeffs().allFinite() && std::abs(q_PT->norm() - 1.0) < 1e-2) {
+    const Eigen::Vector3d axis_C =
+        config_.X_CP.linear() * (q_PT->normalized() * Eigen::Vector3d(0, 0, -1));
+    tool.has_axis = true;
+    tool.ax = axis_C.x();
+    tool.ay = axis_C.y();
+    tool.az = axis_C.z();
+  }
   MasterPose master;
   if (master_.Read(&master) && t - master.t <= config_.master_max_age_s &&
       std::isfinite(master.x + master.y + master.z)) {
@@ -197,7 +206,7 @@ void NodeCore::RunJob(const AreaJob& job) {
   std::string failure;
   try {
     area = std::make_shared<SafetyArea>(
-        BuildSafetyArea(job, config_.console.build_threads, config_.console.edge_factor));
+        BuildSafetyArea(job, config_.console.build_threads, config_.console.solid));
   } catch (const InputError& e) {
     failure = e.what();
   } catch (const std::bad_alloc&) {

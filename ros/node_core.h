@@ -8,6 +8,7 @@
 
 #include "ros/node_config.h"
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
@@ -55,7 +56,11 @@ class NodeCore {
   void OnCoag(double t, const sensor_msgs::Joy& msg);
   void OnCameraPedal(double t, const sensor_msgs::Joy& msg);
   /// The PSM tip in its base frame: to the camera frame, with the master's port, to SetTool.
-  void OnPsmPose(double t, const Eigen::Vector3d& p_P) noexcept;
+  /// @param q_PT the tool tip's orientation in P, if the message has one: the jaw axis is its
+  ///        −z (from the tip towards the wrist). A zero or non-unit quaternion (a publisher that
+  ///        leaves it unset) gives no axis: the jaws then point at the camera centre.
+  void OnPsmPose(double t, const Eigen::Vector3d& p_P,
+                 const Eigen::Quaterniond* q_PT = nullptr) noexcept;
   void OnCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnRightCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnCloud(double t, const sensor_msgs::PointCloud2& msg);

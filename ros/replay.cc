@@ -109,15 +109,18 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
     try {
       if (topic == t.psm_pose || topic == t.mtm_pose) {
         Eigen::Vector3d p;
-        if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>())
+        Eigen::Quaterniond q;
+        if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>()) {
           p = Position(*pose);
-        else if (const auto tf = m.instantiate<geometry_msgs::TransformStamped>())
+          q = Orientation(*pose);
+        } else if (const auto tf = m.instantiate<geometry_msgs::TransformStamped>()) {
           p = Position(*tf);
-        else
+          q = Orientation(*tf);
+        } else
           throw InputError(topic + " holds " + m.getDataType() +
                            ", not PoseStamped or TransformStamped");
         if (topic == t.psm_pose)
-          core.OnPsmPose(now, p);
+          core.OnPsmPose(now, p, &q);
         else
           core.OnMtmPose(now, p);
       } else if (topic == t.gripper) {

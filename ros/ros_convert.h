@@ -3,6 +3,7 @@
 // Conversions between ROS 1 messages and keepout's types. Nothing else: no topics, no state.
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <opencv2/core.hpp>
@@ -35,6 +36,15 @@ inline Eigen::Vector3d Position(const geometry_msgs::PoseStamped& msg) {
 }
 inline Eigen::Vector3d Position(const geometry_msgs::TransformStamped& msg) {
   return {msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z};
+}
+
+inline Eigen::Quaterniond Orientation(const geometry_msgs::PoseStamped& msg) {
+  const auto& q = msg.pose.orientation;
+  return {q.w, q.x, q.y, q.z};
+}
+inline Eigen::Quaterniond Orientation(const geometry_msgs::TransformStamped& msg) {
+  const auto& q = msg.transform.rotation;
+  return {q.w, q.x, q.y, q.z};
 }
 
 /// The gripper's opening angle (position[0]); NaN if the message has no position.

@@ -266,7 +266,7 @@ grep -q "trial .*constrained" "$work/demo.err" && pass || fail "demo showed no p
 expect_error "demo: bad time limit" "$work/demo2/report.json" "time-limit" demo --out "$work/demo2" --time-limit 0
 
 # study and analyze: the protocol in small, then the statistics on a recorded-style table.
-if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit 60 >"$work/study.log" 2>&1; then pass
+if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit 60 --no-ablation >"$work/study.log" 2>&1; then pass
 else fail "study: $(cat "$work/study.log")"; fi
 [ "$(wc -l <"$work/study/trials.csv")" -eq 7 ] && pass || fail "study: trials.csv has not 6 rows"
 head -1 "$work/study/trials.csv" | grep -q "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,task_time_s,completed" \
@@ -297,6 +297,16 @@ grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_
   && pass || fail "analyze medians: $(cat "$work/an/summary.json")"
 printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
 expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
+# The ablation: {force, cues} x {on, off}, each with medians and p-values, and tumour cuts.
+if "$keepout" study --participants 2 --repetitions 1 --out "$work/abl" --time-limit 10 --reactions off \
+     >"$work/abl.log" 2>&1; then pass
+else fail "study --reactions off: $(cat "$work/abl.log")"; fi
+for k in force_and_cues force_only cues_only neither tumour_cut_trials; do
+  grep -q "\"$k\"" "$work/abl/summary.json" && pass || fail "summary.json lacks $k"
+done
+grep -q "reactions off" "$work/abl.log" && grep -q "## Ablation" "$work/abl/report.md" \
+  && pass || fail "study --reactions off: no ablation in report.md"
+expect_error "study: bad reactions" "$work/abl2/trials.csv" "reactions" study --reactions maybe --out "$work/abl2"
 expect_error "study: one participant" "$work/st2/trials.csv" "participants" study --participants 1 --out "$work/st2"
 expect_error "demo: a tumour without a kidney" "$work/demo3/report.json" "need --kidney" \
   demo --out "$work/demo3" --tumour "$work/recorded.csv"

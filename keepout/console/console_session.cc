@@ -32,8 +32,7 @@ void ConsoleConfig::Validate() const {
     throw InputError("max_cloud_age_s = " + std::to_string(max_cloud_age_s) + " must be > 0");
   if (build_threads < 1 || build_threads > 64)
     throw InputError("build_threads = " + std::to_string(build_threads) + " must be in [1, 64]");
-  if (!(edge_factor > 0 && std::isfinite(edge_factor)))
-    throw InputError("edge_factor = " + std::to_string(edge_factor) + " must be finite and > 0");
+  solid.Validate();
 }
 
 std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const CameraModel& camera,
@@ -67,7 +66,7 @@ std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const Camera
   return lifted;
 }
 
-SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) {
+SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid) {
   if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
   PointCloud computed;
   const bool deferred = job.frame->cloud.empty() && job.frame->deferred;
@@ -78,20 +77,24 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, double edge_factor) 
   if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
 
   SafetyArea area;
-  if (cloud.organized()) {
-    area.volume = PointSetVolume::FromOrganisedSelection(
-        cloud, selection.indices, Eigen::Vector3d::Zero(), edge_factor, threads);
-  } else {
-    area.volume = std::make_shared<PointSetVolume>(ExtractPoints(cloud, selection.indices).points,
-                                                   Eigen::Vector3d::Zero(), edge_factor);
-  }
+  const bool same_grid = cloud.organized() &&
+                         cloud.width == static_cast<std::size_t>(job.frame->camera.width) &&
+                         cloud.height == static_cast<std::size_t>(job.frame->camera.height);
+  const TriangleMesh solid_mesh =
+      same_grid ? KeepOutSolidMesh(cloud, job.frame->camera, selection.indices, solid)
+                : KeepOutSolidMeshFromPoints(ExtractPoints(cloud, selection.indices).points,
+                                             job.frame->camera, solid);
+  area.triangles = solid_mesh.triangles.size();
+  area.volume = MakeKeepOutSolid(solid_mesh);
   area.points_C.reserve(selection.indices.size());
   for (const std::uint32_t i : selection.indices)
     area.points_C.push_back(cloud.points[i].cast<double>());
 
   area.lasso_C = LiftOntoCloud(cloud, job.frame->camera, job.lasso.vertices());
   std::ostringstream summary;
-  summary << selection.indices.size() << " of " << selection.valid << " valid points selected";
+  summary << selection.indices.size() << " of " << selection.valid
+          << " valid points selected; keep-out solid of " << area.triangles << " triangles, "
+          << solid.thickness_m * 1000 << " mm deep";
   area.summary = summary.str();
   return area;
 }

@@ -11,7 +11,8 @@
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
-#include "keepout/constraint/point_set_volume.h"
+#include "keepout/constraint/keep_out_solid.h"
+#include "keepout/constraint/safety_volume.h"
 #include "keepout/pointer/lasso_pointer.h"
 #include "keepout/selection/lasso.h"
 
@@ -31,7 +32,7 @@ struct ConsoleConfig {
   double double_tap_s = 0.5;     ///< two camera-pedal presses within this clear the area
   double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
   int build_threads = 2;         ///< threads that build the volume
-  double edge_factor = PointSetVolume::kDefaultEdgeFactor;
+  KeepOutSolidParams solid;      ///< the keep-out solid behind the drawn area (thickness)
 
   /// @throws InputError naming the bad setting.
   void Validate() const;
@@ -58,7 +59,8 @@ struct AreaJob {
 
 /// A safety area ready for the haptic loop.
 struct SafetyArea {
-  std::shared_ptr<const PointSetVolume> volume;
+  std::shared_ptr<const SafetyVolume> volume;  ///< the closed keep-out solid (DESIGN §2)
+  std::size_t triangles = 0;                   ///< of the solid's boundary
   std::vector<Eigen::Vector3d> points_C;  ///< the selected surface points (overlay, RViz)
   std::vector<Eigen::Vector3d> lasso_C;   ///< the lasso's vertices lifted onto the cloud
   std::string summary;                    ///< one line: how many points, from which cloud
@@ -71,13 +73,12 @@ std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const Camera
                                            const std::vector<Eigen::Vector2d>& pixels);
 
 /// Selection and volume for a closed lasso: SelectPoints on the job's cloud (computed first if
-/// it is deferred), then the organised
-/// fast path (PointSetVolume::FromOrganisedSelection) or, for an unorganised cloud, the general
-/// constructor. Milliseconds; never on the haptic thread.
+/// it is deferred), then the closed keep-out solid behind the selected surface
+/// (KeepOutSolidMesh for an organised cloud, KeepOutSolidMeshFromPoints for an unorganised one)
+/// as a MeshVolume. Milliseconds; never on the haptic thread.
 /// @throws InputError saying why there is no area (nothing inside the lasso, too few points, a
 ///         lasso outside the image).
-SafetyArea BuildSafetyArea(const AreaJob& job, int threads,
-                           double edge_factor = PointSetVolume::kDefaultEdgeFactor);
+SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid = {});
 
 /// The console's state machine (thesis Fig. 3.18), free of any middleware so that the ROS node
 /// and the offline replay run exactly the same logic.

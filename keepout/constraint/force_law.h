@@ -10,7 +10,9 @@ struct ForceLawParams {
   double kd_Ns_per_m = 10.0;   ///< damping
   double f_max_N = 4.0;        ///< the force never exceeds this
   double margin_m = 0.0;       ///< the wall stands this far in front of the surface
-  double thickness_m = 0.010;  ///< the volume reaches this far behind the surface
+  /// The keep-out solid reaches this far behind the surface (DESIGN §2; an open patch's force
+  /// acts down to this far behind it).
+  double thickness_m = 0.020;
 
   /// @throws InputError naming the first parameter that is negative or not finite.
   void Validate() const;
@@ -35,5 +37,16 @@ bool InsideVolume(const SurfaceQuery& query, const ForceLawParams& params) noexc
 /// 1 by more than 1e-3, give zero force.
 Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_tool_C,
                           const ForceLawParams& params) noexcept;
+
+/// Thesis eq. 3.2 on a proxy (DESIGN §2): f = kp (p_d − p_c) + kd (ṗ_d − ṗ_c) with p_d the
+/// proxy, ṗ_d = 0 for static tissue, and the damping taken along the push direction
+/// u = (p_d − p_c)/|p_d − p_c| only: f = clamp(kp |p_d − p_c| − kd (u·v), 0, f_max) u. The
+/// tangential part of the thesis's damping is left out on purpose: it is a viscous drag on a
+/// tool sliding along the wall (0.5 N at 50 mm/s for kd = 10 N s/m, measured in
+/// force_law_test) that resists the surgeon's motion along the area without keeping the tool
+/// out. Unilateral (never pulls in), exactly zero when the proxy is the tool point, and zero for
+/// non-finite input.
+Eigen::Vector3d ProxyForce(const Eigen::Vector3d& p_proxy_C, const Eigen::Vector3d& p_tool_C,
+                           const Eigen::Vector3d& v_tool_C, const ForceLawParams& params) noexcept;
 
 }  // namespace keepout

@@ -7,6 +7,7 @@
 #include "keepout/constraint/passivity_controller.h"
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/constraint/safety_volume.h"
+#include "keepout/constraint/surface_proxy.h"
 #include "keepout/constraint/velocity_estimator.h"
 #include "keepout/haptics/pose_watchdog.h"
 
@@ -23,15 +24,39 @@ struct ToolSample {
   /// with it sees a delayed wall as a perfect one. Without it, the tool position stands in.
   bool has_master = false;
   double mx = 0, my = 0, mz = 0;
+  /// The jaw axis, a unit vector from the tip towards the wrist (from the PSM's orientation, or
+  /// the simulated tool's). Without it the jaws point from the tip at the camera centre.
+  bool has_axis = false;
+  double ax = 0, ay = 0, az = 0;
   Eigen::Vector3d p_C() const { return {x, y, z}; }
   Eigen::Vector3d master_C() const { return {mx, my, mz}; }
+  Eigen::Vector3d axis_C() const { return {ax, ay, az}; }
+};
+
+/// The part of the instrument the constraint keeps out (DESIGN §2): a capsule, the segment from
+/// the tip back along the jaw axis by `jaw_length` with the instrument's `radius`. Zero length and
+/// radius give the bare tip point.
+struct ToolShape {
+  double jaw_length_m = 0.010;
+  double radius_m = 0.0;
+  /// Segment points are at most this far apart; each has its own proxy, and the force is eq. 3.2
+  /// on the one deepest past its proxy, so the stiffness stays kp whatever the sampling.
+  double sample_spacing_m = 0.001;
+  static constexpr int kMaxSamples = 65;
+
+  /// @throws InputError naming the bad setting.
+  void Validate() const;
+  int samples() const;
 };
 
 struct HapticConfig {
   double rate_hz = 1000.0;
   ForceLawParams law;
   PoseWatchdogParams watchdog;
-  double ramp_s = 0.2;  ///< force fade-in when a volume appears or the loop re-arms
+  ToolShape tool;
+  /// A volume that appears (or the loop re-arming) ramps the force in from zero over this; a
+  /// volume that replaces another blends from the force being sent to the new one's over it.
+  double ramp_s = 0.2;
   double velocity_cutoff_hz = 30.0;
   PassivityParams passivity;  ///< on by default
 
@@ -42,8 +67,13 @@ struct HapticConfig {
 /// What one tick decided.
 struct HapticOutput {
   Eigen::Vector3d f_C{0, 0, 0};  ///< force on the master, camera frame, newtons
-  double d_m = 0;                ///< signed distance to the surface (+inf: no surface here)
-  double scale = 0;              ///< watchdog x ramp factor applied
+  /// The jaws' clearance: the smallest signed distance of the capsule to the volume (its radius
+  /// and the margin counted), negative by the deepest penetration past its proxy when inside;
+  /// +inf where there is no surface.
+  double d_m = 0;
+  Eigen::Vector3d proxy_C{0, 0, 0};  ///< the deepest segment point's proxy (p_d)
+  Eigen::Vector3d contact_C{0, 0, 0};  ///< that segment point (p_c)
+  double scale = 0;  ///< the share of the new volume's force in the blend, 0 during a fault
   double passivity_scale = 1;    ///< what the passivity controller kept of the force, [0, 1]
   bool fault = true;             ///< the pose stream is not trusted: the force is fading or 0
 };
@@ -58,16 +88,23 @@ class HapticController {
   explicit HapticController(const HapticConfig& config);
 
   /// `volume` may be null (no safety volume: zero force). A volume that differs from the last
-  /// tick's starts the ramp-in, so a new volume with the tool already inside never jumps.
+  /// tick's re-seats the proxies and blends from the force being sent, so a new volume never
+  /// steps the force and never drops it; the first volume ramps in from zero.
   HapticOutput Step(double now_s, const ToolSample& tool, const SafetyVolume* volume) noexcept;
 
  private:
   HapticConfig config_;
+  int samples_ = 1;
   PoseWatchdog watchdog_;
   VelocityEstimator velocity_;
   ForceRamp ramp_;
   PassivityController passivity_;
-  double last_scale_ = 0;
+  SurfaceProxy proxies_[ToolShape::kMaxSamples];
+  Eigen::Vector3d blend_from_f_C_{0, 0, 0};
+  double blend_from_J_ = 0;
+  double last_blend_ = 0;
+  Eigen::Vector3d last_f_C_{0, 0, 0};
+  double last_stored_J_ = 0;
   const SafetyVolume* last_volume_ = nullptr;
 };
 

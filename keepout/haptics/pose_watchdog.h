@@ -4,7 +4,6 @@ namespace keepout {
 
 struct PoseWatchdogParams {
   double max_age_s = 0.025;  ///< a pose older than this is stale
-  double fade_s = 0.010;     ///< the force fades to zero within this after a fault
   int rearm_samples = 3;     ///< fresh samples needed before the force may return
 };
 
@@ -14,15 +13,16 @@ struct PoseWatchdogParams {
 ///
 /// Each tick it takes the latest pose's stamp and whether the pose is finite. A zero stamp (no
 /// pose yet), a non-finite pose, a stamp that went backwards, or a pose older than max_age is a
-/// fault: the scale it returns falls linearly to 0 within fade_s and fault() is raised. The
-/// force comes back only after rearm_samples fresh poses (distinct, good, recent stamps), and
+/// fault: the scale it returns is 0 from that tick on and fault() is raised (a pose that cannot be
+/// trusted says nothing about where the tool is, so no force is faded out from it). The force
+/// comes back only after rearm_samples fresh poses (distinct, good, recent stamps), and
 /// then through the caller's ramp-in: `rearmed` says when to start it. Real-time safe.
 class PoseWatchdog {
  public:
   explicit PoseWatchdog(const PoseWatchdogParams& params = {}) noexcept : params_(params) {}
 
   struct Output {
-    double scale = 0;      ///< multiply the force by this, in [0, 1]
+    double scale = 0;      ///< 1 while armed, 0 on every tick of a fault until the re-arm
     bool rearmed = false;  ///< true on the tick the stream became trustworthy again
   };
   Output Tick(double now_s, double stamp_s, bool pose_finite) noexcept;
@@ -33,8 +33,6 @@ class PoseWatchdog {
   PoseWatchdogParams params_;
   bool armed_ = false;
   int fresh_ = 0;
-  double scale_ = 0;
-  double last_now_s_ = 0;
   double last_stamp_s_ = 0;
 };
 

@@ -2,7 +2,7 @@ keepout_library(keepout_sim SOURCES synthetic_scene.cc synthetic_stereo.cc synth
                         scripted_master.cc nephrectomy_scene.cc site_map.cc virtual_endoscope.cc
                         trial_metrics.cc simulated_surgeon.cc nephrectomy_trial.cc
                 PUBLIC keepout_camera keepout_cloud keepout_pointer keepout_constraint keepout_render
-                       keepout_selection keepout_haptics keepout_stereo
+                       keepout_selection keepout_haptics keepout_stereo keepout_console
                        opencv_core
                 PRIVATE opencv_imgproc)
 keepout_test(keepout_sim_test SOURCES test/scripted_master_test.cc test/nephrectomy_scene_test.cc

@@ -9,7 +9,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
-#include "keepout/constraint/point_set_volume.h"
+#include "keepout/console/console_session.h"
+#include "keepout/constraint/keep_out_solid.h"
 #include "keepout/pointer/lasso_pointer.h"
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
@@ -179,6 +180,8 @@ NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, D
   kidney_ = std::make_unique<MeshVolume>(scene_.kidney, Eigen::Vector3d::Zero(),
                                          MeshVolume::Orientation::kWinding);
   kidney_height_ = std::make_unique<HeightMap>(scene_, scene_.kidney);
+  tumour_ = std::make_unique<MeshVolume>(scene_.tumour, Eigen::Vector3d::Zero(),
+                                         MeshVolume::Orientation::kWinding);
   for (const TriangleMesh& artery : scene_.arteries) {
     arteries_.push_back(std::make_unique<MeshVolume>(artery, Eigen::Vector3d::Zero(),
                                                      MeshVolume::Orientation::kWinding));
@@ -189,10 +192,19 @@ double NephrectomyTask::KidneyDistance(const Eigen::Vector3d& p_C) const {
   return kidney_->Query(p_C).d_m;
 }
 
+double NephrectomyTask::TumourDistance(const Eigen::Vector3d& p_C) const {
+  return tumour_->Query(p_C).d_m;
+}
+
+Eigen::Vector3d NephrectomyTask::JawAxis(const Eigen::Vector3d& tip_C) {
+  return tip_C.norm() > 0 ? Eigen::Vector3d(-tip_C.normalized()) : Eigen::Vector3d(0, 0, -1);
+}
+
 double NephrectomyTask::ArteryClearance(const Eigen::Vector3d& tip_C,
                                         const TrialConfig& config) const {
-  // The jaws: a segment from the tip back along the line of sight, sampled every 0.3 mm.
-  const Eigen::Vector3d back = -tip_C.normalized();
+  // The jaws: a segment from the tip back along the line of sight (the axis the haptic loop is
+  // given too), sampled every 0.3 mm.
+  const Eigen::Vector3d back = JawAxis(tip_C);
   const int samples = 1 + static_cast<int>(std::ceil(config.jaw_length_m / 0.0003));
   double nearest = kInf;
   for (const auto& artery : arteries_) {
@@ -222,7 +234,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   rec = {};
 
   // 1. Constrained: the surgeon draws the safety area around the arteries with the master.
-  std::unique_ptr<PointSetVolume> volume;
+  std::shared_ptr<const SafetyVolume> volume, bar_volume;
   if (modality == Modality::kConstrained) {
     PointerConfig pointer_config;
     pointer_config.workspace = MasterWorkspace::RightMtm();
@@ -250,9 +262,18 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     }
     if (!rec.lasso)
       throw InputError("the simulated surgeon could not draw the area: " + last_reason);
+    // The console's own path: selection, then the closed keep-out solid.
+    auto frame = std::make_shared<CloudFrame>();
+    frame->cloud = area_cloud();
+    frame->camera = rig_.left;
+    KeepOutSolidParams solid;
+    solid.thickness_m = config.haptics.law.thickness_m;
+    const SafetyArea area = BuildSafetyArea(AreaJob{1, *rec.lasso, frame}, 1, solid);
     rec.selected = SelectPoints(area_cloud(), rig_.left, *rec.lasso).indices;
-    volume = PointSetVolume::FromOrganisedSelection(area_cloud(), rec.selected);
-    result.volume_points = volume->size();
+    result.volume_points = rec.selected.size();
+    if (config.force) volume = area.volume;
+    // Without the force the bar still shows the distance to the solid.
+    bar_volume = area.volume;
   }
 
   // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,
@@ -284,7 +305,11 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   HandOnMaster hand(body, intended(theta, 0));
   Eigen::Vector3d aim_prev = hand.tool_C();
 
-  HapticController controller(config.haptics);
+  HapticConfig haptics = config.haptics;
+  haptics.tool.jaw_length_m = config.jaw_length_m;
+  haptics.tool.radius_m = config.tool_radius_m;
+  HapticController controller(haptics);
+  HapticController bar(haptics);  // the proximity bar's distance when the force is off
   CutTracker cut(o, map_.tumour_area_m2, &map_.tumour_radius);
   CollisionCounter collisions(config.collision_debounce_s);
   const double dt = config.tick_s;
@@ -309,10 +334,15 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const Eigen::Vector3d port = body.motion_scale * hand.master();  // in the tool's units
 
     // The haptic loop's tick, on the library's own code.
-    const ToolSample pose{1.0 + t, tool.x(), tool.y(), tool.z(),
-                          true,    port.x(), port.y(), port.z()};
+    ToolSample pose{1.0 + t, tool.x(), tool.y(), tool.z(), true, port.x(), port.y(), port.z()};
+    const Eigen::Vector3d axis = JawAxis(tool);
+    pose.has_axis = true;
+    pose.ax = axis.x();
+    pose.ay = axis.y();
+    pose.az = axis.z();
     const HapticOutput out = controller.Step(1.0 + t, pose, volume.get());
     const Eigen::Vector3d force = out.f_C;
+    const double bar_d = volume || !bar_volume ? out.d_m : bar.Step(1.0 + t, pose, bar_volume.get()).d_m;
     result.peak_force_N = std::max(result.peak_force_N, force.norm());
 
     // What happens in the scene.
@@ -325,7 +355,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     if (cutting) rec.cut_C.push_back(tool);
     was_cutting = cutting;
     cut.Update(scene_.ToPlane(tool), cutting);
-    const double volume_d = out.d_m;  // +inf without a volume
+    if (cutting && TumourDistance(tool) < 0) result.cut_tumour = true;
+    const double volume_d = bar_d;  // +inf without a volume
     const TrialSample sample{t, tool, force, clearance, volume_d, cutting, colliding};
     if (clearance < best_clearance) {
       best_clearance = clearance;
@@ -344,7 +375,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     // The surgeon reacts to cues (SurgeonModel): a visible collision, and with the aids the red
     // bar and the felt force. Each reaction steps away from the artery; a collision also stops.
     avoid *= avoid_decay;
-    if (react_at < 0 && t >= ready_at) {
+    if (config.reactions && react_at < 0 && t >= ready_at) {
       const bool warned = volume_d < body.warn_distance_m;  // the bar exists with a volume only
       const bool felt = force.norm() > body.force_cue_N;
       if (felt) {

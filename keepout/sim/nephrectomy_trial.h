@@ -25,8 +25,17 @@ const char* ModalityName(Modality modality);
 struct TrialConfig {
   double time_limit_s = 120.0;  ///< then the trial stops with completed = false
   double tick_s = 1e-3;         ///< the haptic loop's period; poses arrive every tick
+  /// The instrument, a capsule: the jaws from the tip back towards the camera by jaw_length,
+  /// with this radius. The constraint keeps the same capsule out (haptics.tool is set from
+  /// these) and collisions are counted on it.
   double tool_radius_m = 0.0005;
-  double jaw_length_m = 0.003;  ///< the jaws, from the tip back towards the camera, can collide
+  double jaw_length_m = 0.010;
+  /// The surgeon reacts to cues (a visible collision; with the aids, the red bar and the felt
+  /// force) by stepping away and pausing. Off: no reaction at all, so the force on the master is
+  /// the only thing that differs between the modalities (the study's ablation).
+  bool reactions = true;
+  /// The constrained trial's force on the master (off: the area and the bar, no force).
+  bool force = true;
   double contact_tolerance_m = 0.0003;  ///< the tip touches the kidney within this of its surface
   double collision_debounce_s = 0.1;
   double trajectory_period_s = 0.01;
@@ -47,6 +56,7 @@ struct TrialResult {
   double task_time_s = 0;  ///< tumour removal only (drawing the area is not counted, as in §4.3)
   bool completed = false;
   double max_penetration_m = 0;  ///< deepest the jaws went into an artery
+  bool cut_tumour = false;  ///< the cut entered the tumour (a positive margin is the point)
   double peak_force_N = 0;
   double drawing_time_s = 0;      ///< constrained: drawing the safety area
   std::size_t volume_points = 0;  ///< constrained: points in the safety volume
@@ -107,6 +117,10 @@ class NephrectomyTask {
   double ArteryClearance(const Eigen::Vector3d& tip_C, const TrialConfig& config) const;
   /// Signed distance of p_C from the kidney's surface (positive outside).
   double KidneyDistance(const Eigen::Vector3d& p_C) const;
+  /// Signed distance of p_C from the tumour's surface (positive outside).
+  double TumourDistance(const Eigen::Vector3d& p_C) const;
+  /// The simulated tool's jaw axis at tip p_C: from the tip towards the camera centre.
+  static Eigen::Vector3d JawAxis(const Eigen::Vector3d& tip_C);
 
  private:
   NephrectomyScene scene_;
@@ -116,6 +130,7 @@ class NephrectomyTask {
   std::optional<PointCloud> stereo_cloud_;  // with DepthSource::kStereo
   std::unique_ptr<MeshVolume> kidney_;
   std::unique_ptr<HeightMap> kidney_height_;
+  std::unique_ptr<MeshVolume> tumour_;
   std::vector<std::unique_ptr<MeshVolume>> arteries_;
 };
 

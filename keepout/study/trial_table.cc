@@ -111,12 +111,13 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
       if (i >= fields.size()) throw InputError(Join({where, ": no '", name, "' value"}));
       return fields[i];
     };
-    auto real = [&](const std::string& name) {
+    auto real = [&](const std::string& name, double min = 0) {
       const std::string& s = field(name);
       char* end = nullptr;
       const double v = std::strtod(s.c_str(), &end);
-      if (s.empty() || *end != '\0' || !std::isfinite(v) || v < 0) {
-        throw InputError(Join({where, ": ", name, " '", s, "' is not a finite number >= 0"}));
+      if (s.empty() || *end != '\0' || !std::isfinite(v) || v < min) {
+        throw InputError(Join({where, ": ", name, " '", s, "' is not a finite number >= ",
+                               min == 0 ? "0" : "-100"}));
       }
       return v;
     };
@@ -138,7 +139,8 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
     if (column.count("repetition")) row.repetition = count("repetition");
     row.collisions = count("collisions");
     row.collision_time_s = real("collision_time_s");
-    row.healthy_removed_pct = real("healthy_removed_pct");
+    // Eq. 4.1, (A_s − A_t) / A_t: negative when the cut entered the tumour, never below −100.
+    row.healthy_removed_pct = real("healthy_removed_pct", -100);
     row.task_time_s = real("task_time_s");
     if (column.count("completed")) {
       const std::string& c = field("completed");

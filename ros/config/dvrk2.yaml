@@ -62,9 +62,10 @@ haptics:                  # thesis eq. 3.2
   kd: 10                  # N s/m
   max_force: 4            # N
   margin_m: 0.0
-  thickness_m: 0.010
-  max_pose_age_s: 0.025   # an older PSM pose is stale: the force fades to zero
-  fade_s: 0.010
+  thickness_m: 0.020      # the keep-out solid reaches this far behind the drawn surface
+  jaw_length_m: 0.010     # the jaws, from the tip towards the wrist, are kept out (a capsule)
+  tool_radius_m: 0.0      # the instrument's radius (e.g. 0.004 for an 8 mm instrument)
+  max_pose_age_s: 0.025   # an older PSM pose is stale: the force is zero until 3 fresh poses
   rearm_samples: 3
   ramp_s: 0.2             # a new safety area fades in over this
   velocity_cutoff_hz: 30

@@ -1,5 +1,6 @@
 #include "keepout/haptics/haptic_controller.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -83,53 +84,65 @@ TEST(HapticControllerTest, AMeshVolumeFeelsTheSame) {
   ExpectApproachMatchesTheForceLaw(FlatMesh());
 }
 
-TEST(HapticControllerTest, StaleStreamFadesOutAndReturnsSmoothly) {
+TEST(HapticControllerTest, AStaleStreamIsZeroOnEveryTickUntilTheReArmThenRampsIn) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};
   auto hold = [](double) { return 0.002; };  // 2 mm deep: 2 N
-  double last = 0, fault_at = -1, max_step = 0;
+  double last = 0, fault_at = -1, rearm_at = -1, max_step = 0;
   for (int tick = 1; tick <= 1500; ++tick) {
     const double t = tick * 1e-3;
     // The stream stops between 0.5 s and 0.8 s.
     ToolSample tool = Stream(t < 0.5 ? t : (t < 0.8 ? 0.499 : t), +hold);
     const HapticOutput out = controller.Step(t, tool, &volume);
     if (out.fault && t > 0.4 && fault_at < 0) fault_at = t;
-    if (fault_at > 0 && t >= fault_at + 0.010 && t < 0.8) {
-      EXPECT_EQ(out.f_C, V::Zero()) << t;
+    if (fault_at > 0 && !out.fault && rearm_at < 0) rearm_at = t;
+    if (fault_at > 0 && rearm_at < 0) {
+      EXPECT_EQ(out.f_C, V::Zero()) << t;  // every tick of the fault
     }
-    if (t > 0.3) max_step = std::max(max_step, std::abs(out.f_C.norm() - last));
+    if (rearm_at > 0) max_step = std::max(max_step, std::abs(out.f_C.norm() - last));
     last = out.f_C.norm();
   }
   EXPECT_NEAR(fault_at, 0.49 + 0.025 + 0.001, 1.5e-3);  // the last pose (0.49) turned stale
+  EXPECT_NEAR(rearm_at, 0.82, 1.5e-3);                  // the third fresh pose after 0.8
   EXPECT_NEAR(last, 2.0, 1e-6);                         // and it came back
-  EXPECT_LE(max_step, 2.0 / 10 + 1e-6);  // fade-out over 10 ticks; ramp-in over 200 ms
+  EXPECT_LE(max_step, 2.0 / 200 + 1e-6);                // through the 200 ms ramp
 }
 
-TEST(HapticControllerTest, NewVolumeWithTheToolInsideRampsIn) {
-  const PointSetVolume a = FlatVolume(), b = FlatVolume();
+TEST(HapticControllerTest, ANewVolumeBlendsFromTheForceBeingSentNeverThroughZero) {
+  // The second volume's surface stands 1 mm deeper: 3 N becomes 2 N.
+  const PointSetVolume a = FlatVolume();
+  std::vector<Eigen::Vector3f> deeper;
+  for (int r = -20; r <= 20; ++r) {
+    for (int c = -20; c <= 20; ++c)
+      deeper.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), 0.081f);
+  }
+  const PointSetVolume b(deeper);
   HapticController controller{HapticConfig{}};
   auto deep = [](double) { return 0.003; };
+  const double f_b = 1000 * (kSurfaceZ + 0.003 - static_cast<double>(0.081f));
   double before = 0;
   for (int tick = 1; tick <= 1000; ++tick) {
     const double t = tick * 1e-3;
     const PointSetVolume* volume = t < 0.5 ? &a : &b;  // a new lasso at 0.5 s
     const HapticOutput out = controller.Step(t, Stream(t, +deep), volume);
-    if (std::abs(t - 0.5) < 5e-4) {
-      EXPECT_NEAR(before, 3.0, 1e-6);
-      EXPECT_EQ(out.f_C.norm(), 0.0);  // the new volume starts from zero force
+    if (t > 0.25 && t < 0.5) {
+      EXPECT_NEAR(out.f_C.norm(), 3.0, 1e-6) << t;
     }
-    if (std::abs(t - 0.6) < 5e-4) {  // halfway
-      EXPECT_NEAR(out.f_C.norm(), 1.5, 1e-6);
-    }
-    if (t > 0.71) {
-      EXPECT_NEAR(out.f_C.norm(), 3.0, 1e-6);
+    if (t >= 0.5) {
+      // Linear from the force being sent to the new one's over 0.2 s: no step, no gap.
+      const double s = std::clamp((t - 0.5) / 0.2, 0.0, 1.0);
+      EXPECT_NEAR(out.f_C.norm(), (1 - s) * 3.0 + s * f_b, 1e-6) << t;
+      EXPECT_LE(std::abs(out.f_C.norm() - before), (3.0 - f_b) / 200 + 1e-6) << t;
     }
     before = out.f_C.norm();
   }
-  EXPECT_EQ(controller.Step(1.001, Stream(1.001, +deep), nullptr).f_C, V::Zero());  // no volume
+  EXPECT_EQ(controller.Step(1.001, Stream(1.001, +deep), nullptr).f_C, V::Zero());  // cleared
+  // After a clear, a volume ramps in from zero.
+  const HapticOutput again = controller.Step(1.002, Stream(1.002, +deep), &a);
+  EXPECT_NEAR(again.f_C.norm(), 3.0 * 0.0, 1e-9);
 }
 
-TEST(HapticControllerTest, NonFinitePoseGivesZeroForceAtOnce) {
+TEST(HapticControllerTest, ANonFinitePoseGivesZeroOnEveryTickUntilTheReArm) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};
   auto deep = [](double) { return 0.002; };
@@ -140,6 +153,117 @@ TEST(HapticControllerTest, NonFinitePoseGivesZeroForceAtOnce) {
   const HapticOutput out = controller.Step(0.401, bad, &volume);
   EXPECT_EQ(out.f_C, V::Zero());
   EXPECT_TRUE(out.fault);
+  // Then good poses again at 100 Hz: zero until the third fresh one (0.43), then the ramp.
+  bool rearmed = false;
+  for (int tick = 402; tick <= 700; ++tick) {
+    const double t = tick * 1e-3;
+    const HapticOutput o = controller.Step(t, Stream(t, +deep), &volume);
+    if (!o.fault && !rearmed) {
+      rearmed = true;
+      EXPECT_NEAR(t, 0.43, 1.5e-3);
+    }
+    if (!rearmed) {
+      EXPECT_EQ(o.f_C, V::Zero()) << t;
+    }
+    if (rearmed) {
+      EXPECT_LE(o.f_C.norm(), 2.0 * std::min(1.0, (t - 0.43 + 1.5e-3) / 0.2) + 1e-6) << t;
+    }
+  }
+}
+
+// The jaws as a capsule: a closed box solid; the tip stays outside while the jaws cross a wall.
+MeshVolume BoxSolid() {
+  // 20 x 20 x 20 mm box, z from 0.08 to 0.1, x and y in [-0.01, 0.01], wound outwards.
+  TriangleMesh m;
+  for (int i = 0; i < 8; ++i)
+    m.vertices.emplace_back(i & 1 ? 0.01f : -0.01f, i & 2 ? 0.01f : -0.01f, i & 4 ? 0.1f : 0.08f);
+  const std::uint32_t faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6},
+                                      {0, 1, 4}, {1, 5, 4}, {2, 6, 3}, {3, 6, 7},
+                                      {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (const auto& f : faces) m.triangles.push_back({f[0], f[1], f[2]});
+  EXPECT_GT(m.SignedVolume(), 0);
+  return MeshVolume(m, V::Zero(), MeshVolume::Orientation::kWinding);
+}
+
+TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThroughIt) {
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.jaw_length_m = 0.010;
+  HapticController controller(config);
+  // The tip 2 mm left of the box's left wall (x = -0.01) at mid depth, the jaws pointing right
+  // (towards the wrist) and moving in from far left: the last 2 mm... then 3 mm into the box.
+  V last_f = V::Zero();
+  for (int tick = 1; tick <= 600; ++tick) {
+    const double t = tick * 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    const double tip_x = -0.03 + std::min(t, 0.5) * 0.03;  // ends at -0.015: 5 mm outside
+    tool.x = tip_x;
+    tool.z = 0.09;
+    tool.has_axis = true;
+    tool.ax = 1;  // wrist to the right: jaws span [tip_x, tip_x + 10 mm]
+    const HapticOutput out = controller.Step(t, tool, &box);
+    last_f = out.f_C;
+    if (tip_x + 0.010 < -0.01) {
+      EXPECT_EQ(out.f_C, V::Zero()) << t;
+    }
+  }
+  // The jaws reach x = -0.005: 5 mm past the wall, pushed back out along -x at kp x 5 mm, capped.
+  EXPECT_NEAR(last_f.x(), -4.0, 1e-6);
+  EXPECT_NEAR(last_f.y(), 0, 1e-9);
+  EXPECT_NEAR(last_f.z(), 0, 1e-9);
+  // The bare tip point (jaw length 0) feels nothing there.
+  HapticConfig point = config;
+  point.tool.jaw_length_m = 0;
+  HapticController tip_only(point);
+  ToolSample tool;
+  tool.x = -0.015;
+  tool.z = 0.09;
+  for (int tick = 1; tick <= 400; ++tick) {
+    tool.stamp_s = tick * 1e-3;
+    EXPECT_EQ(tip_only.Step(tool.stamp_s, tool, &box).f_C, V::Zero());
+  }
+}
+
+TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.jaw_length_m = 0;
+  config.tool.radius_m = 0.0005;
+  config.law.margin_m = 0.0005;
+  HapticController controller(config);
+  HapticOutput out;
+  for (int tick = 1; tick <= 400; ++tick) {
+    ToolSample tool;
+    tool.stamp_s = tick * 1e-3;
+    tool.z = 0.08 - 0.0005;  // 0.5 mm in front of the top face: 0.5 mm inside the grown solid
+    out = controller.Step(tool.stamp_s, tool, &box);
+  }
+  EXPECT_NEAR(out.f_C.z(), -0.5, 1e-5);  // the box's corners are floats
+  EXPECT_NEAR(out.d_m, -0.0005, 1e-8);
+}
+
+TEST(HapticControllerTest, DampingActsAlongThePushOnlyOnASlidingContact) {
+  // 2 mm into the top face, sliding sideways at 50 mm/s: eq. 3.2 taken literally (ṗ_d = 0, the
+  // whole velocity damped) adds a 0.5 N drag along the slide; keepout's law does not.
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.jaw_length_m = 0;
+  HapticController controller(config);
+  HapticOutput out;
+  for (int tick = 1; tick <= 400; ++tick) {
+    const double t = tick * 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    tool.x = -0.005 + 0.05 * std::max(0.0, t - 0.2);  // walls 5+ mm away
+    tool.z = 0.082;
+    out = controller.Step(t, tool, &box);
+  }
+  const V v(0.05, 0, 0);
+  const V literal = 1000 * (out.proxy_C - out.contact_C) + 10 * (V::Zero() - v);
+  EXPECT_NEAR(literal.x(), -0.5, 1e-3);
+  EXPECT_NEAR(out.f_C.z(), -2.0, 1e-3);
+  EXPECT_NEAR(out.f_C.x(), 0.0, 1e-5);
 }
 
 TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {

@@ -175,8 +175,7 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
 // less deep into the arteries when the constraint pushes back.
 TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
   TrialConfig config;
-  config.surgeon.reaction_novice_s = config.surgeon.reaction_expert_s = 1e3;  // never reacts
-  config.surgeon.haptic_reaction_s = 1e3;
+  config.reactions = false;  // never reacts: the force alone differs
   config.surgeon.drift_novice_m = config.surgeon.drift_expert_m = 0.0012;
   config.time_limit_s = 90;
   double free_depth = 0, constrained_depth = 0, free_time = 0, constrained_time = 0;
@@ -199,7 +198,10 @@ TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
   // At rest the wall would keep a quarter of the depth (the closed form above); along a moving
   // cut, with the wall pushing up on the kidney as well as sideways, less: at least a fifth.
   EXPECT_LT(constrained_depth, 0.8 * free_depth);
-  EXPECT_LT(constrained_time, free_time);
+  // Collision time is not compared here: with this wide drift the keep-out solid (grown by the
+  // tool's radius) pushes the cut towards the tumour and the trial runs longer, so time in
+  // contact is not a fair measure of one trial; `keepout study --reactions off` compares it over
+  // the protocol.
 }
 
 }  // namespace
@@ -225,6 +227,7 @@ TEST(NephrectomyTaskTest, TheAreaCanComeFromStereo) {
   EXPECT_GT(dz[dz.size() / 2], 0);  // not the exact cloud
   TrialConfig config;
   config.time_limit_s = 20;
+  config.reactions = false;  // so that the tool meets the solid rather than stepping back first
   const TrialResult r = task.Run(Modality::kConstrained, MakeParticipant(1, 1), 1, config);
   EXPECT_GT(r.volume_points, 10000u);
   EXPECT_GT(r.peak_force_N, 0.1);

@@ -84,7 +84,7 @@ TEST(TrialTableTest, RejectsMalformedRowsByLineAndColumn) {
             std::string::npos);
   EXPECT_NE(message(header + "constrained,1,1,nan,1,2\n").find("collision_time_s 'nan'"),
             std::string::npos);
-  EXPECT_NE(message(header + "constrained,1,1,0,-3,2\n").find("healthy_removed_pct '-3'"),
+  EXPECT_NE(message(header + "constrained,1,1,0,-300,2\n").find("healthy_removed_pct '-300'"),
             std::string::npos);
   EXPECT_NE(message(header + "constrained,1,1,0\n").find("no 'healthy_removed_pct' value"),
             std::string::npos);

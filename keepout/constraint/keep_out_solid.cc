@@ -1,0 +1,376 @@
+#include "keepout/constraint/keep_out_solid.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <string>
+#include <unordered_map>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+constexpr double kNoDepth = std::numeric_limits<double>::quiet_NaN();
+
+std::uint64_t EdgeKey(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<std::uint64_t>(a) << 32) | b;
+}
+
+// The grid of pixels the solid covers: which pixels are in it, and each one's surface point.
+struct Footprint {
+  int width = 0, height = 0;
+  std::vector<char> in;                 // pixel is part of the solid's footprint
+  std::vector<Eigen::Vector3d> point;   // its surface point (NaN where not yet known)
+  bool known(int r, int c) const { return point[Index(r, c)].allFinite(); }
+  std::size_t Index(int r, int c) const { return static_cast<std::size_t>(r) * width + c; }
+  bool inside(int r, int c) const { return r >= 0 && c >= 0 && r < height && c < width; }
+};
+
+// Gives every footprint pixel without a surface point one: the mean depth of its known
+// 8-neighbours, taken in order of distance from the known pixels (a breadth-first front), on the
+// pixel's own camera ray.
+void FillDepths(Footprint& f, const CameraModel& camera) {
+  std::deque<std::size_t> front;
+  std::vector<char> queued(f.in.size(), 0);
+  for (int r = 0; r < f.height; ++r) {
+    for (int c = 0; c < f.width; ++c) {
+      const std::size_t i = f.Index(r, c);
+      if (!f.in[i] || f.known(r, c)) continue;
+      for (int dr = -1; dr <= 1 && !queued[i]; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          if (f.inside(r + dr, c + dc) && f.known(r + dr, c + dc)) {
+            queued[i] = 1;
+            front.push_back(i);
+            break;
+          }
+        }
+      }
+    }
+  }
+  while (!front.empty()) {
+    const std::size_t i = front.front();
+    front.pop_front();
+    const int r = static_cast<int>(i / f.width), c = static_cast<int>(i % f.width);
+    double sum = 0;
+    int count = 0;
+    for (int dr = -1; dr <= 1; ++dr) {
+      for (int dc = -1; dc <= 1; ++dc) {
+        if (f.inside(r + dr, c + dc) && f.known(r + dr, c + dc)) {
+          sum += f.point[f.Index(r + dr, c + dc)].z();
+          ++count;
+        }
+      }
+    }
+    const auto ray = camera.Unproject(Eigen::Vector2d(c, r));
+    if (count == 0 || !ray) {
+      f.in[i] = 0;  // no ray through this pixel (far outside a distortion's valid range)
+      continue;
+    }
+    f.point[i] = *ray * (sum / count);
+    for (int dr = -1; dr <= 1; ++dr) {
+      for (int dc = -1; dc <= 1; ++dc) {
+        if (!f.inside(r + dr, c + dc)) continue;
+        const std::size_t j = f.Index(r + dr, c + dc);
+        if (f.in[j] && !queued[j] && !f.known(r + dr, c + dc)) {
+          queued[j] = 1;
+          front.push_back(j);
+        }
+      }
+    }
+  }
+}
+
+// Holes of the selection made only of pixels without depth belong to the footprint: flood the
+// unselected pixels from the image border and through every pixel that has depth; what the flood
+// cannot reach is enclosed by selected pixels and has no depth of its own.
+void FillCloudHoles(Footprint& f, const PointCloud& cloud) {
+  std::vector<char> reached(f.in.size(), 0);
+  std::deque<std::size_t> queue;
+  auto seed = [&](int r, int c) {
+    const std::size_t i = f.Index(r, c);
+    if (!f.in[i] && !reached[i]) {
+      reached[i] = 1;
+      queue.push_back(i);
+    }
+  };
+  for (int c = 0; c < f.width; ++c) {
+    seed(0, c);
+    seed(f.height - 1, c);
+  }
+  for (int r = 0; r < f.height; ++r) {
+    seed(r, 0);
+    seed(r, f.width - 1);
+  }
+  // A valid point outside the lasso is outside by the surgeon's drawing: seed it too.
+  for (std::size_t i = 0; i < f.in.size(); ++i) {
+    if (!f.in[i] && !reached[i] && IsValidCameraPoint(cloud.points[i])) {
+      reached[i] = 1;
+      queue.push_back(i);
+    }
+  }
+  while (!queue.empty()) {
+    const std::size_t i = queue.front();
+    queue.pop_front();
+    const int r = static_cast<int>(i / f.width), c = static_cast<int>(i % f.width);
+    const int dr[4] = {-1, 1, 0, 0}, dc[4] = {0, 0, -1, 1};
+    for (int k = 0; k < 4; ++k) {
+      if (f.inside(r + dr[k], c + dc[k])) seed(r + dr[k], c + dc[k]);
+    }
+  }
+  for (std::size_t i = 0; i < f.in.size(); ++i) {
+    if (!f.in[i] && !reached[i]) f.in[i] = 1;
+  }
+}
+
+// The surface's triangles over the footprint, wound to face the camera (negative signed area in
+// (u, v) with v down, which is front-facing for a perspective camera), as pixel indices.
+std::vector<std::array<std::size_t, 3>> GridTriangles(const Footprint& f) {
+  std::vector<std::array<std::size_t, 3>> triangles;
+  for (int r = 0; r + 1 < f.height; ++r) {
+    for (int c = 0; c + 1 < f.width; ++c) {
+      const std::size_t a = f.Index(r, c), b = f.Index(r, c + 1), d = f.Index(r + 1, c),
+                        e = f.Index(r + 1, c + 1);
+      const int count = f.in[a] + f.in[b] + f.in[d] + f.in[e];
+      if (count == 4) {
+        triangles.push_back({a, d, b});
+        triangles.push_back({b, d, e});
+      } else if (count == 3) {
+        // The three corners, in the same (front-facing) turn: a, d, e, b is that order around.
+        std::array<std::size_t, 3> t{};
+        int k = 0;
+        for (const std::size_t v : {a, d, e, b}) {
+          if (f.in[v]) t[k++] = v;
+        }
+        triangles.push_back(t);
+      }
+    }
+  }
+  return triangles;
+}
+
+// Pixels where the triangles around one vertex form more than one fan: a vertex with more than
+// two boundary edges.
+std::vector<std::size_t> PinchedPixels(const std::vector<std::array<std::size_t, 3>>& triangles) {
+  std::unordered_map<std::uint64_t, int> edge_faces;
+  edge_faces.reserve(triangles.size() * 2);
+  auto key = [](std::size_t a, std::size_t b) {
+    if (a > b) std::swap(a, b);
+    return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint64_t>(b);
+  };
+  for (const auto& t : triangles) {
+    for (int i = 0; i < 3; ++i) ++edge_faces[key(t[i], t[(i + 1) % 3])];
+  }
+  std::unordered_map<std::size_t, int> boundary_edges;
+  for (const auto& [k, n] : edge_faces) {
+    if (n == 1) {
+      ++boundary_edges[static_cast<std::size_t>(k >> 32)];
+      ++boundary_edges[static_cast<std::size_t>(k & 0xffffffffu)];
+    }
+  }
+  std::vector<std::size_t> pinched;
+  for (const auto& [v, n] : boundary_edges) {
+    if (n > 2) pinched.push_back(v);
+  }
+  return pinched;
+}
+
+// Builds top, walls and bottom from a front-facing, manifold surface patch.
+TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
+                     const std::vector<std::array<std::uint32_t, 3>>& faces, double thickness) {
+  const auto n = static_cast<std::uint32_t>(top.size());
+  TriangleMesh mesh;
+  mesh.vertices.reserve(2 * n);
+  for (const Eigen::Vector3d& p : top) mesh.vertices.push_back(p.cast<float>());
+  for (const Eigen::Vector3d& p : top) {
+    mesh.vertices.push_back((p * ((p.z() + thickness) / p.z())).cast<float>());
+  }
+  std::unordered_map<std::uint64_t, std::pair<int, std::array<std::uint32_t, 2>>> edges;
+  edges.reserve(faces.size() * 2);
+  for (const auto& t : faces) {
+    mesh.triangles.push_back(t);
+    mesh.triangles.push_back({t[0] + n, t[2] + n, t[1] + n});  // the bottom, facing away
+    for (int i = 0; i < 3; ++i) {
+      auto& entry = edges[EdgeKey(t[i], t[(i + 1) % 3])];
+      ++entry.first;
+      entry.second = {t[i], t[(i + 1) % 3]};
+    }
+  }
+  for (const auto& [key, entry] : edges) {
+    if (entry.first != 1) continue;
+    // The top face runs a -> b along this boundary edge; the wall runs b -> a.
+    const std::uint32_t a = entry.second[0], b = entry.second[1];
+    mesh.triangles.push_back({b, a, a + n});
+    mesh.triangles.push_back({b, a + n, b + n});
+  }
+  return mesh;
+}
+
+}  // namespace
+
+void KeepOutSolidParams::Validate() const {
+  if (!std::isfinite(thickness_m) || !(thickness_m > 0)) {
+    throw InputError("keep-out solid: thickness must be finite and > 0 m, got " +
+                     std::to_string(thickness_m));
+  }
+}
+
+TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera,
+                              const std::vector<std::uint32_t>& indices,
+                              const KeepOutSolidParams& params) {
+  params.Validate();
+  if (!cloud.organized()) throw InputError("keep-out solid: the cloud is not organised");
+  if (cloud.width != static_cast<std::size_t>(camera.width) ||
+      cloud.height != static_cast<std::size_t>(camera.height)) {
+    throw InputError("keep-out solid: the cloud is " + std::to_string(cloud.width) + "x" +
+                     std::to_string(cloud.height) + " but the camera is " +
+                     std::to_string(camera.width) + "x" + std::to_string(camera.height));
+  }
+  Footprint f;
+  f.width = static_cast<int>(cloud.width);
+  f.height = static_cast<int>(cloud.height);
+  f.in.assign(cloud.size(), 0);
+  f.point.assign(cloud.size(), Eigen::Vector3d::Constant(kNoDepth));
+  for (const std::uint32_t i : indices) {
+    if (i >= cloud.size()) {
+      throw InputError("keep-out solid: index " + std::to_string(i) + " is out of range (" +
+                       std::to_string(cloud.size()) + " points)");
+    }
+    if (!IsValidCameraPoint(cloud.points[i])) {
+      throw InputError("keep-out solid: point " + std::to_string(i) + " is not a valid point");
+    }
+    f.in[i] = 1;
+    f.point[i] = cloud.points[i].cast<double>();
+  }
+  FillCloudHoles(f, cloud);
+  // Pinches are mended by adding the pinched pixel's neighbours (their own depth where the cloud
+  // has it); each round only grows the footprint, so this ends.
+  std::vector<std::array<std::size_t, 3>> triangles;
+  for (int round = 0;; ++round) {
+    FillDepths(f, camera);
+    triangles = GridTriangles(f);
+    const std::vector<std::size_t> pinched = PinchedPixels(triangles);
+    if (pinched.empty() || round > 64) break;
+    for (const std::size_t i : pinched) {
+      const int r = static_cast<int>(i / f.width), c = static_cast<int>(i % f.width);
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          if (!f.inside(r + dr, c + dc)) continue;
+          const std::size_t j = f.Index(r + dr, c + dc);
+          if (f.in[j]) continue;
+          f.in[j] = 1;
+          if (IsValidCameraPoint(cloud.points[j])) f.point[j] = cloud.points[j].cast<double>();
+        }
+      }
+    }
+  }
+  if (triangles.empty()) {
+    throw InputError("keep-out solid: the selection (" + std::to_string(indices.size()) +
+                     " points) covers no 2x2 block of pixels: draw a larger area");
+  }
+  // Compact the used pixels into vertices.
+  std::vector<std::uint32_t> vertex_of(cloud.size(), std::numeric_limits<std::uint32_t>::max());
+  std::vector<Eigen::Vector3d> top;
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  faces.reserve(triangles.size());
+  for (const auto& t : triangles) {
+    std::array<std::uint32_t, 3> face{};
+    for (int k = 0; k < 3; ++k) {
+      std::uint32_t& v = vertex_of[t[k]];
+      if (v == std::numeric_limits<std::uint32_t>::max()) {
+        v = static_cast<std::uint32_t>(top.size());
+        top.push_back(f.point[t[k]]);
+      }
+      face[k] = v;
+    }
+    faces.push_back(face);
+  }
+  return Extrude(std::move(top), faces, params.thickness_m);
+}
+
+TriangleMesh KeepOutSolidMeshFromPoints(const std::vector<Eigen::Vector3f>& points_C,
+                                        const CameraModel& camera,
+                                        const KeepOutSolidParams& params) {
+  camera.Validate();
+  PointCloud grid = PointCloud::Organized(
+      camera.width, camera.height,
+      std::vector<Eigen::Vector3f>(static_cast<std::size_t>(camera.width) * camera.height,
+                                   Eigen::Vector3f::Constant(NAN)));
+  std::vector<std::uint32_t> indices;
+  for (const Eigen::Vector3f& p : points_C) {
+    if (!IsValidCameraPoint(p)) continue;
+    const Eigen::Vector2d px = camera.Project(p.cast<double>());
+    if (!px.allFinite() || !camera.InImage(px)) continue;
+    const auto c = static_cast<std::size_t>(std::lround(px.x()));
+    const auto r = static_cast<std::size_t>(std::lround(px.y()));
+    const std::size_t i = r * grid.width + c;
+    if (!IsValidCameraPoint(grid.points[i])) {
+      indices.push_back(static_cast<std::uint32_t>(i));
+      grid.points[i] = p;
+    } else if (p.z() < grid.points[i].z()) {
+      grid.points[i] = p;
+    }
+  }
+  if (indices.empty()) {
+    throw InputError("keep-out solid: none of the " + std::to_string(points_C.size()) +
+                     " points projects into the camera's image");
+  }
+  return KeepOutSolidMesh(grid, camera, indices, params);
+}
+
+TriangleMesh CloseSurfacePatch(const TriangleMesh& patch, const KeepOutSolidParams& params) {
+  params.Validate();
+  patch.Validate();
+  std::vector<Eigen::Vector3d> top;
+  top.reserve(patch.vertices.size());
+  for (std::size_t i = 0; i < patch.vertices.size(); ++i) {
+    const Eigen::Vector3d p = patch.vertices[i].cast<double>();
+    if (!p.allFinite() || !(p.z() > 0)) {
+      throw InputError("keep-out solid: patch vertex " + std::to_string(i) +
+                       " is not in front of the camera (z > 0)");
+    }
+    top.push_back(p);
+  }
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  faces.reserve(patch.triangles.size());
+  for (const auto& t : patch.triangles) {
+    const Eigen::Vector3d a = top[t[0]], b = top[t[1]], c = top[t[2]];
+    const Eigen::Vector3d normal = (b - a).cross(c - a);
+    if (!(normal.squaredNorm() > 0)) continue;
+    const Eigen::Vector3d centroid = (a + b + c) / 3;
+    faces.push_back(normal.dot(-centroid) >= 0 ? t : std::array<std::uint32_t, 3>{t[0], t[2], t[1]});
+  }
+  if (faces.empty()) throw InputError("keep-out solid: the patch has no triangle of non-zero area");
+  std::vector<std::array<std::size_t, 3>> as_size;
+  as_size.reserve(faces.size());
+  std::unordered_map<std::uint64_t, int> edge_faces;
+  std::unordered_map<std::uint64_t, int> directed;
+  for (const auto& t : faces) {
+    as_size.push_back({t[0], t[1], t[2]});
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t a = t[i], b = t[(i + 1) % 3];
+      if (++edge_faces[EdgeKey(a, b)] > 2) {
+        throw InputError("keep-out solid: the patch has an edge with more than two faces");
+      }
+      if (++directed[(static_cast<std::uint64_t>(a) << 32) | b] > 1) {
+        throw InputError(
+            "keep-out solid: the patch folds over as seen from the camera (two faces run the "
+            "same way along an edge once turned to face it)");
+      }
+    }
+  }
+  if (!PinchedPixels(as_size).empty()) {
+    throw InputError("keep-out solid: the patch has a vertex where two fans of faces meet");
+  }
+  return Extrude(std::move(top), faces, params.thickness_m);
+}
+
+std::unique_ptr<MeshVolume> MakeKeepOutSolid(const TriangleMesh& closed_solid) {
+  return std::make_unique<MeshVolume>(closed_solid, Eigen::Vector3d::Zero(),
+                                      MeshVolume::Orientation::kWinding);
+}
+
+}  // namespace keepout

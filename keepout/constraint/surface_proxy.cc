@@ -1,0 +1,117 @@
+#include "keepout/constraint/surface_proxy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace keepout {
+namespace {
+
+constexpr double kTolerance_m = 1e-9;
+// Closer than this to the boundary the proxy is in contact (1 um: 1 mN at kp = 1000 N/m).
+constexpr double kContact_m = 1e-6;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Grown {
+  double g;  // signed distance to the grown boundary (+inf: no surface here)
+  Eigen::Vector3d n;
+};
+
+Grown QueryGrown(const SafetyVolume& volume, const Eigen::Vector3d& x, double offset) noexcept {
+  const SurfaceQuery q = volume.Query(x);
+  if (!std::isfinite(q.d_m) || !q.n_C.allFinite()) return {kInf, Eigen::Vector3d::UnitZ()};
+  return {q.d_m - offset, q.n_C};
+}
+
+}  // namespace
+
+void SurfaceProxy::Seat(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                        double offset_m) noexcept {
+  seated_ = true;
+  const Grown at = QueryGrown(volume, x_C, offset_m);
+  p_C_ = at.g < 0 ? Eigen::Vector3d(x_C - at.g * at.n) : x_C;
+  bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
+  exact_ = std::isfinite(at.g);
+}
+
+double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_m) noexcept {
+  const Grown at = QueryGrown(volume, p_C_, offset_m);
+  bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
+  exact_ = true;
+  return std::isfinite(at.g) ? std::max(at.g, 0.0) : kInf;
+}
+
+void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                          double offset_m) noexcept {
+  if (!x_C.allFinite()) return;
+  if (!seated_) {
+    Seat(volume, x_C, offset_m);
+    return;
+  }
+  // Far from the volume: the bound alone proves the straight move stays outside.
+  const double first = (x_C - p_C_).norm();
+  if (first < bound_m_ - kTolerance_m) {
+    p_C_ = x_C;
+    bound_m_ -= first;
+    exact_ = false;
+    return;
+  }
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    const Eigen::Vector3d delta = x_C - p_C_;
+    const double distance = delta.norm();
+    if (distance <= kTolerance_m) {
+      p_C_ = x_C;
+      return;
+    }
+    const Grown at = QueryGrown(volume, p_C_, offset_m);
+    exact_ = true;
+    if (!std::isfinite(at.g)) {
+      // No surface near the proxy (an open patch, past its edge): it moves freely, and is pushed
+      // out if that lands it inside.
+      p_C_ = x_C;
+      const Grown landed = QueryGrown(volume, p_C_, offset_m);
+      if (landed.g < 0) p_C_ -= landed.g * landed.n;
+      bound_m_ = 0;
+      return;
+    }
+    if (at.g < 0) {
+      // Inside (the volume moved, or rounding): back onto the boundary first.
+      p_C_ -= at.g * at.n;
+      bound_m_ = 0;
+      continue;
+    }
+    if (at.g > kContact_m) {
+      // Free: a step no longer than the clearance cannot cross the boundary.
+      const double step = std::min(distance, at.g);
+      p_C_ += delta * (step / distance);
+      bound_m_ = at.g - step;
+      exact_ = step == 0;
+      if (step == distance) return;
+      continue;
+    }
+    // In contact: keep the part of the step that does not go in, then land on the boundary.
+    const double inwards = delta.dot(at.n);
+    const Eigen::Vector3d slide = inwards < 0 ? Eigen::Vector3d(delta - inwards * at.n) : delta;
+    if (slide.norm() <= kTolerance_m) {
+      bound_m_ = 0;
+      return;
+    }
+    Eigen::Vector3d next = p_C_ + slide;
+    const Grown landed = QueryGrown(volume, next, offset_m);
+    double bound = std::isfinite(landed.g) ? std::max(landed.g, 0.0) : 0.0;
+    if (landed.g < 0) {
+      next -= landed.g * landed.n;
+      bound = 0;
+    }
+    // A step that brings the proxy no nearer the tool point: it rests (a corner, a local
+    // minimum of the distance on the boundary).
+    if (!((x_C - next).norm() < distance - kTolerance_m)) {
+      bound_m_ = 0;
+      return;
+    }
+    p_C_ = next;
+    bound_m_ = bound;
+  }
+}
+
+}  // namespace keepout

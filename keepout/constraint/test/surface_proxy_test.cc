@@ -1,0 +1,137 @@
+#include "keepout/constraint/surface_proxy.h"
+
+#include <cmath>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/test_utilities/allocation_guard.h"
+#include "keepout/constraint/keep_out_solid.h"
+
+namespace keepout {
+namespace {
+
+using V = Eigen::Vector3d;
+
+const CameraModel kCamera = CameraModel::Pinhole(64, 48, 60, 60, 31.5, 23.5);
+constexpr double kTop = 0.1;  // the surface's depth
+
+// The keep-out solid behind a flat patch at z = 0.1 over pixel columns 20-40, rows 10-30, 20 mm
+// deep. Its left wall is the plane through the camera centre and pixel column 20: x = a z.
+std::unique_ptr<MeshVolume> Box() {
+  std::vector<Eigen::Vector3f> points;
+  for (int r = 0; r < kCamera.height; ++r) {
+    for (int c = 0; c < kCamera.width; ++c)
+      points.push_back((*kCamera.Unproject(Eigen::Vector2d(c, r)) * kTop).cast<float>());
+  }
+  const PointCloud cloud = PointCloud::Organized(64, 48, std::move(points));
+  std::vector<std::uint32_t> indices;
+  for (int r = 10; r <= 30; ++r) {
+    for (int c = 20; c <= 40; ++c) indices.push_back(r * 64 + c);
+  }
+  return MakeKeepOutSolid(KeepOutSolidMesh(cloud, kCamera, indices));
+}
+const double kWallSlope = (20 - 31.5) / 60.0;                              // x / z on the wall
+const V kWallOut = V(-1, 0, kWallSlope).normalized();                      // out of the solid
+double WallGap(const V& p) { return (kWallSlope * p.z() - p.x()) / std::hypot(1.0, kWallSlope); }
+
+// The tool's path, one tick at a time, and the proxy's answer at its end.
+V Track(SurfaceProxy& proxy, const SafetyVolume& volume, const V& from, const V& to, int ticks,
+        double offset = 0) {
+  for (int i = 0; i <= ticks; ++i) proxy.Follow(volume, from + (to - from) * i / ticks, offset);
+  return proxy.position();
+}
+
+TEST(SurfaceProxyTest, FreeItIsTheToolPoint) {
+  const auto box = Box();
+  SurfaceProxy proxy;
+  const V p = Track(proxy, *box, V(0, 0, 0.09), V(0.003, 0.002, 0.095), 50);
+  EXPECT_EQ(p, V(0.003, 0.002, 0.095));
+}
+
+TEST(SurfaceProxyTest, BarelyInsideTheTopItIsTheClosestPoint) {
+  const auto box = Box();
+  SurfaceProxy proxy;
+  // In through the top, obliquely: it slides to the foot of the tool on the face.
+  const V tool(0.001, -0.001, kTop + 0.0005);
+  const V p = Track(proxy, *box, V(-0.002, 0.001, 0.097), tool, 40);
+  const SurfaceQuery nearest = box->Query(tool);
+  EXPECT_NEAR((p - nearest.c_C).norm(), 0, 2e-6);  // the contact tolerance, 1 um
+  EXPECT_NEAR((p - V(tool.x(), tool.y(), kTop)).norm(), 0, 2e-6);
+}
+
+TEST(SurfaceProxyTest, AToolCrossingAWallAtTissueLevelIsPushedBackThroughTheWall) {
+  const auto box = Box();
+  // 0.3 mm below the surface, moving sideways into the solid through its left wall, 1 mm in.
+  const double z = kTop + 0.0003;
+  const V outside(kWallSlope * z - 0.002, 0, z), inside(kWallSlope * z + 0.001, 0, z);
+  SurfaceProxy proxy;
+  const V p = Track(proxy, *box, outside, inside, 100);
+  // The nearest boundary point is on the top (0.3 mm), and would push up; the proxy stays on the
+  // wall, where the tool came in.
+  const SurfaceQuery nearest = box->Query(inside);
+  EXPECT_LT(nearest.n_C.z(), -0.99);
+  EXPECT_NEAR(WallGap(p), 0, 2e-6);
+  const V push = p - inside;
+  EXPECT_NEAR(push.normalized().dot(kWallOut), 1, 1e-5);
+  EXPECT_NEAR(push.norm(), -WallGap(inside), 2e-6);
+  const V f = ProxyForce(p, inside, V::Zero(), ForceLawParams{});
+  EXPECT_LT(f.x(), 0);
+  EXPECT_LT(std::abs(f.z()), 0.25 * std::abs(f.x()));  // lateral, not lifting
+}
+
+TEST(SurfaceProxyTest, DeeperInItDoesNotPopThroughWhenTheNearestFaceFlips) {
+  const auto box = Box();
+  // 1 mm below the surface and 4 mm in (the 4 N cap at kp = 1000 N/m): the top face is nearer
+  // (1 mm) than the wall (3.9 mm), and the proxy stays on the wall. (The wall leans with the
+  // camera ray, so the foot of the tool on it rises by 0.19 of the depth; a tool pushed so deep
+  // that the foot passes the top edge has its proxy slide over the edge, as a god-object does.)
+  const double z = kTop + 0.001;
+  const V outside(kWallSlope * z - 0.001, 0.002, z), deep(kWallSlope * z + 0.004, 0.002, z);
+  SurfaceProxy proxy;
+  const V p = Track(proxy, *box, outside, deep, 300);
+  EXPECT_LT(box->Query(deep).n_C.z(), -0.99);  // nearest: the top
+  EXPECT_NEAR(WallGap(p), 0, 2e-6);
+  EXPECT_GT(p.z(), kTop);
+  EXPECT_NEAR((p - deep).normalized().dot(kWallOut), 1, 1e-5);
+}
+
+TEST(SurfaceProxyTest, ItSlidesAlongTheFaceAndOverTheEdge) {
+  const auto box = Box();
+  SurfaceProxy proxy;
+  // Pressed 1 mm into the top and dragged sideways: the proxy stays above the tool on the face.
+  const V a(0.0, 0.0, kTop - 0.001), b(0.0, 0.0, kTop + 0.001), c(0.004, 0.001, kTop + 0.001);
+  Track(proxy, *box, a, b, 20);
+  const V p = Track(proxy, *box, b, c, 200);
+  EXPECT_NEAR((p - V(c.x(), c.y(), kTop)).norm(), 0, 2e-6);
+  // Back out and away over the edge of the left wall: free again.
+  const V away(kWallSlope * 0.1 - 0.003, 0, 0.105);
+  EXPECT_EQ(Track(proxy, *box, c, V(c.x(), c.y(), 0.095), 10), V(c.x(), c.y(), 0.095));
+  EXPECT_EQ(Track(proxy, *box, V(c.x(), c.y(), 0.095), away, 50), away);
+}
+
+TEST(SurfaceProxyTest, SeatingInsideTakesTheNearestExteriorPoint) {
+  const auto box = Box();
+  SurfaceProxy proxy;
+  const V tool(0.001, 0.0, kTop + 0.002);
+  proxy.Seat(*box, tool, 0);
+  EXPECT_NEAR((proxy.position() - V(0.001, 0, kTop)).norm(), 0, 1e-8);  // 0.1 as a float
+  // With an offset (margin plus tool radius) the grown solid's boundary.
+  proxy.Seat(*box, tool, 0.0005);
+  EXPECT_NEAR((proxy.position() - V(0.001, 0, kTop - 0.0005)).norm(), 0, 1e-8);
+}
+
+TEST(SurfaceProxyTest, FollowingAllocatesNothing) {
+  const auto box = Box();
+  SurfaceProxy proxy;
+  const testing::AllocationGuard guard;
+  for (int i = 0; i < 2000; ++i) {
+    const double s = i / 2000.0;
+    proxy.Follow(*box, V(-0.02 + 0.03 * s, 0.001 * std::sin(40 * s), 0.098 + 0.004 * s), 0.0002);
+  }
+  proxy.Follow(*box, V(NAN, 0, 0), 0);
+  EXPECT_EQ(guard.allocations(), 0);
+}
+
+}  // namespace
+}  // namespace keepout
