@@ -1,5 +1,5 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
-add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc csv_rows.cc demo_command.cc pipeline_command.cc
+add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc keep_out_input.cc csv_rows.cc demo_command.cc pipeline_command.cc
                        study_command.cc trial_output.cc bench_command.cc
                        stereo_command.cc calibrate_command.cc
                        reconstruct_command.cc poisson_samples.cc replay_command.cc)

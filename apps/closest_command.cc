@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -12,11 +14,13 @@
 
 #include "apps/commands.h"
 #include "apps/csv_rows.h"
+#include "apps/keep_out_input.h"
 
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/keep_out_solid.h"
 #include "keepout/proximity/mesh_index.h"
 #include "keepout/proximity/point_set_index.h"
 
@@ -40,8 +44,38 @@ std::string Lower(std::string s) {
 
 }  // namespace
 
+// The keep-out solid's boundary: closest point, signed distance (negative inside) and the
+// outward normal, per query.
+static int RunClosestOnSolid(const ClosestOptions& options, const std::vector<Eigen::Vector3d>& queries) {
+  std::string what;
+  const TriangleMesh mesh = BuildSolidFromLasso(options.solid, &what);
+  const auto start = std::chrono::steady_clock::now();
+  const std::unique_ptr<MeshVolume> solid = MakeKeepOutSolid(mesh);
+  std::vector<SurfaceQuery> answers(queries.size());
+  for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = solid->Query(queries[i]);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  WriteFileAtomically(options.out_path, [&](std::ostream& out) {
+    char row[192];
+    for (const SurfaceQuery& a : answers) {
+      if (std::isfinite(a.d_m)) {
+        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", a.c_C.x(),
+                      a.c_C.y(), a.c_C.z(), a.d_m, a.n_C.x(), a.n_C.y(), a.n_C.z());
+      } else {
+        std::snprintf(row, sizeof row, "nan,nan,nan,nan,nan,nan,nan\n");
+      }
+      out << row;
+    }
+  });
+  std::printf("%zu queries against %s in %.3f ms (index build included) -> %s\n", queries.size(),
+              what.c_str(), ms, options.out_path.c_str());
+  return 0;
+}
+
 int RunClosest(const ClosestOptions& options) {
+  const bool solid = WantsSolid(options.solid, options.geometry_path, "--geometry");
   const std::vector<Eigen::Vector3d> queries = ReadQueries(options.queries_path);
+  if (solid) return RunClosestOnSolid(options, queries);
   const std::string ext = Lower(std::filesystem::path(options.geometry_path).extension().string());
   TriangleMesh mesh;
   if (ext == ".ply" || ext == ".obj" || ext == ".stl") {

@@ -8,6 +8,8 @@
 
 #include <Eigen/Core>
 
+#include "apps/keep_out_input.h"
+
 namespace keepout::apps {
 
 struct SelectOptions {
@@ -23,6 +25,7 @@ int RunSelect(const SelectOptions& options);
 
 struct ClosestOptions {
   std::string geometry_path;
+  SolidSource solid;  ///< instead of geometry_path: the keep-out solid of a lasso
   std::string queries_path;
   std::string out_path;
 };
@@ -30,10 +33,12 @@ int RunClosest(const ClosestOptions& options);
 
 struct ForceOptions {
   std::string volume_path;
+  SolidSource solid;  ///< instead of volume_path: the keep-out solid of a lasso
   std::string trajectory_path;
   std::string out_path;
   Eigen::Vector3d camera_origin{0, 0, 0};
-  double kp = 1000, kd = 10, f_max = 4, margin = 0, thickness = 0.010, rate_hz = 1000;
+  double kp = 1000, kd = 10, f_max = 4, margin = 0, thickness = 0.020, rate_hz = 1000;
+  double jaw_m = 0.010, tool_radius_m = 0;
   bool passivity = true;
 };
 int RunForce(const ForceOptions& options);

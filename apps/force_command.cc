@@ -2,21 +2,25 @@
 // time, against a safety volume made of selected points or a mesh. For checking what the surgeon
 // would feel, offline.
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
 #include "apps/csv_rows.h"
+#include "apps/keep_out_input.h"
 
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/keep_out_solid.h"
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/haptics/haptic_controller.h"
 
@@ -25,19 +29,48 @@ namespace {
 
 struct Row {
   double t, x, y, z;
+  bool has_axis;
+  double ax, ay, az;
 };
 
-// Rows t,x,y,z; x, y, z may be nan or inf (a non-finite pose); t must be finite and not decrease.
+// Commas in the first non-blank line: 3 for t,x,y,z, 6 with the jaw axis.
+int FirstLineCommas(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    return static_cast<int>(std::count(line.begin(), line.end(), ','));
+  }
+  return 3;
+}
+
+// Rows t,x,y,z or t,x,y,z,ax,ay,az; x, y, z may be nan or inf (a non-finite pose); t must be
+// finite and not decrease; the axis, when given, is normalised (a zero or non-finite axis is a
+// broken pose).
 std::vector<Row> ReadTrajectory(const std::string& path) {
   std::vector<Row> rows;
   int number = 0;
-  for (const std::vector<double>& v : ReadNumberRows(path, 4, "t,x,y,z")) {
+  const bool axis = FirstLineCommas(path) == 6;
+  for (const std::vector<double>& v :
+       ReadNumberRows(path, axis ? 7 : 4, axis ? "t,x,y,z,ax,ay,az" : "t,x,y,z")) {
     ++number;
     if (!std::isfinite(v[0]) || (!rows.empty() && v[0] < rows.back().t)) {
       throw InputError(path + ": row " + std::to_string(number) +
                        ": time must be finite and not decrease");
     }
-    rows.push_back({v[0], v[1], v[2], v[3]});
+    Row row{v[0], v[1], v[2], v[3], axis, 0, 0, 0};
+    if (axis) {
+      const double norm = std::sqrt(v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+      // A zero axis stays zero: the controller takes it as a broken pose.
+      if (norm > 0) {
+        row.ax = v[4] / norm;
+        row.ay = v[5] / norm;
+        row.az = v[6] / norm;
+      } else {
+        row.ax = row.ay = row.az = NAN;
+      }
+    }
+    rows.push_back(row);
   }
   if (rows.empty()) throw InputError(path + ": no trajectory rows");
   return rows;
@@ -46,6 +79,7 @@ std::vector<Row> ReadTrajectory(const std::string& path) {
 }  // namespace
 
 int RunForce(const ForceOptions& options) {
+  const bool solid = WantsSolid(options.solid, options.volume_path, "--volume");
   HapticConfig config;
   config.rate_hz = options.rate_hz;
   config.law.kp_N_per_m = options.kp;
@@ -53,15 +87,23 @@ int RunForce(const ForceOptions& options) {
   config.law.f_max_N = options.f_max;
   config.law.margin_m = options.margin;
   config.law.thickness_m = options.thickness;
+  config.tool.jaw_length_m = options.jaw_m;
+  config.tool.radius_m = options.tool_radius_m;
   config.passivity.enabled = options.passivity;
   config.Validate();
   const std::vector<Row> rows = ReadTrajectory(options.trajectory_path);
-  // A PLY with faces is a mesh volume; otherwise the selected points are.
   std::unique_ptr<SafetyVolume> volume;
   std::string what;
+  if (solid) {
+    SolidSource source = options.solid;
+    source.thickness_m = options.thickness;
+    const TriangleMesh mesh = BuildSolidFromLasso(source, &what);
+    volume = MakeKeepOutSolid(mesh);
+  }
+  // A PLY with faces is a mesh volume; otherwise the selected points are.
   std::string ext = std::filesystem::path(options.volume_path).extension().string();
   for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  if (ext == ".ply" || ext == ".obj" || ext == ".stl") {
+  if (!solid && (ext == ".ply" || ext == ".obj" || ext == ".stl")) {
     const TriangleMesh mesh = ReadMesh(options.volume_path);
     if (!mesh.triangles.empty()) {
       auto mesh_volume = std::make_unique<MeshVolume>(mesh, options.camera_origin);
@@ -97,6 +139,10 @@ int RunForce(const ForceOptions& options) {
       tool.x = rows[next].x;
       tool.y = rows[next].y;
       tool.z = rows[next].z;
+      tool.has_axis = rows[next].has_axis;
+      tool.ax = rows[next].ax;
+      tool.ay = rows[next].ay;
+      tool.az = rows[next].az;
       ++next;
     }
     const HapticOutput out = controller.Step(t - t0 + kClockOffset, tool, volume.get());

@@ -51,19 +51,42 @@ int Main(int argc, char** argv) {
       ->add_option("--threads", select.threads, "Worker threads (0: all cores for large clouds)")
       ->check(CLI::NonNegativeNumber);
 
+  // The keep-out solid from a lasso, built as the console builds it (force and closest).
+  auto add_solid_options = [](CLI::App* cmd, SolidSource* solid, bool with_thickness) {
+    cmd->add_option("--cloud", solid->cloud_path, "With --camera and --lasso: the keep-out solid")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--camera", solid->camera_path, "The cloud's camera (YAML)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--lasso", solid->lasso_path, "The drawn area (JSON vertices, pixels)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--surface", solid->surface,
+                    "points: the organised selection's grid; grid: the grid mesh (depth jumps "
+                    "left out); poisson: a screened Poisson surface; each closed the same way")
+        ->check(CLI::IsMember({"points", "grid", "poisson"}))
+        ->capture_default_str();
+    if (with_thickness) {
+      cmd->add_option_function<double>(
+             "--thickness-mm", [solid](double mm) { solid->thickness_m = mm * 1e-3; },
+             "How far behind the surface the keep-out solid reaches (mm)")
+          ->default_str("20");
+    }
+  };
+
   ClosestOptions closest;
   CLI::App* closest_cmd = app.add_subcommand(
       "closest", "Exact closest points on a point set (nearest sample) or a triangle mesh");
   closest_cmd
       ->add_option("--geometry", closest.geometry_path,
                    "Point set (.ply or .pcd) or mesh (.ply with faces)")
-      ->required()
       ->check(CLI::ExistingFile);
+  add_solid_options(closest_cmd, &closest.solid, true);
   closest_cmd->add_option("--queries", closest.queries_path, "CSV rows x,y,z in metres, no header")
       ->required()
       ->check(CLI::ExistingFile);
   closest_cmd
-      ->add_option("--out", closest.out_path, "CSV rows cx,cy,cz,distance, one per query, in order")
+      ->add_option("--out", closest.out_path,
+                   "CSV rows cx,cy,cz,distance, one per query, in order (with --cloud/--camera/"
+                   "--lasso: cx,cy,cz,distance,nx,ny,nz on the keep-out solid, distance < 0 inside)")
       ->required();
 
   ForceOptions force;
@@ -73,11 +96,32 @@ int Main(int argc, char** argv) {
   force_cmd
       ->add_option("--volume", force.volume_path,
                    "Selected points (.ply or .pcd; normals estimated if absent), or a .ply mesh")
-      ->required()
       ->check(CLI::ExistingFile);
+  add_solid_options(force_cmd, &force.solid, false);
+  force_cmd
+      ->add_option_function<double>(
+          "--thickness-mm", [&force](double mm) { force.thickness = mm * 1e-3; },
+          "How far behind the surface the keep-out solid reaches (mm)")
+      ->default_str("20");
+  force_cmd
+      ->add_option_function<double>(
+          "--margin-mm", [&force](double mm) { force.margin = mm * 1e-3; },
+          "Grow the solid outwards by this (mm)")
+      ->default_str("0");
+  force_cmd
+      ->add_option_function<double>(
+          "--jaw-mm", [&force](double mm) { force.jaw_m = mm * 1e-3; },
+          "The jaws, from the tip towards the wrist, kept out as a segment (mm)")
+      ->default_str("10");
+  force_cmd
+      ->add_option_function<double>(
+          "--tool-radius-mm", [&force](double mm) { force.tool_radius_m = mm * 1e-3; },
+          "The instrument's radius: the capsule kept out (mm)")
+      ->default_str("0");
   force_cmd
       ->add_option("--trajectory", force.trajectory_path,
-                   "CSV rows t,x,y,z (s, m), no header; nan or inf = bad pose")
+                   "CSV rows t,x,y,z (s, m) or t,x,y,z,ax,ay,az (the jaw axis, tip towards the "
+                   "wrist), no header; nan or inf = bad pose")
       ->required()
       ->check(CLI::ExistingFile);
   force_cmd->add_option("--out", force.out_path, "CSV rows t,fx,fy,fz,d, one per loop tick")

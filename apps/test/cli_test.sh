@@ -65,6 +65,53 @@ p_sel=$(echo "$pj" | sed -E 's/.*"selected": ([0-9]+).*/\1/')
 diff=$((p_sel - ${selected:-0}))
 [ "${diff#-}" -le 20 ] && pass || fail "--project selected $p_sel vs $selected"
 
+# The keep-out solid from a lasso (force and closest): a plane at z = 0.1 m seen by a 64x48
+# camera (f = 60 px), a square lasso over pixel columns and rows 16-48 x 8-40. Its left wall is
+# the plane through the camera centre and column 16 (pixel centres at the outline: 16.5 after
+# selection), so closed forms give the answers.
+pc=$work/plane
+mkdir -p "$pc"
+sed -e 's/image_width: 640/image_width: 64/' -e 's/image_height: 480/image_height: 48/' \
+    -e 's/data: \[560, 0, 319.5, 0, 560, 239.5, 0, 0, 1\]/data: [60, 0, 31.5, 0, 60, 23.5, 0, 0, 1]/' \
+    -e 's/data: \[560, 0, 319.5, 0, 0, 560, 239.5, 0, 0, 0, 1, 0\]/data: [60, 0, 31.5, 0, 0, 60, 23.5, 0, 0, 0, 1, 0]/' \
+    "$d/camera.yaml" >"$pc/camera.yaml"
+{ printf 'VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 64\nHEIGHT 48\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3072\nDATA ascii\n'
+  awk 'BEGIN { for (r = 0; r < 48; r++) for (c = 0; c < 64; c++) printf "%.9g %.9g 0.1\n", (c - 31.5) / 60 * 0.1, (r - 23.5) / 60 * 0.1 }'
+} >"$pc/cloud.pcd"
+echo '{"vertices": [[16, 8], [48, 8], [48, 40], [16, 40]]}' >"$pc/lasso.json"
+# Queries: 2 mm straight behind the centre; 1 mm in front of it; the tool 0.3 mm deep and 0.5 mm
+# inside the left wall (nearest: the top, 0.3 mm).
+printf '0,0,0.102\n0,0,0.099\n%s,0,0.1003\n' "$(awk 'BEGIN { printf "%.9g", (16.5 - 31.5) / 60 * 0.1003 + 0.0005 }')" >"$pc/q.csv"
+if "$keepout" closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+     --queries "$pc/q.csv" --out "$pc/c.csv" >"$work/closest_solid.log" 2>&1; then pass
+else fail "closest on the solid: $(cat "$work/closest_solid.log")"; fi
+awk -F, 'NR == 1 { ok = ($4 + 0.002 < 1e-6 && $4 + 0.002 > -1e-6 && $7 < -0.999999) }
+         NR == 2 { ok = ok && ($4 - 0.001 < 1e-6 && $4 - 0.001 > -1e-6 && $7 < -0.999999) }
+         NR == 3 { ok = ok && ($4 < 0 && $4 > -0.00031 && $7 < -0.99) }
+         END { exit !(ok && NR == 3) }' "$pc/c.csv" && pass || fail "closest on the solid: $(cat "$pc/c.csv")"
+# force: the jaws (10 mm, from the tip along +x towards the wrist) slide in sideways through the
+# left wall 0.5 mm below the surface, the tip stopping 1 mm outside the wall, so the wrist end is
+# 9 mm past it: pushed back out through the wall at the 4 N cap, sideways (the proxy rests on
+# the wall at its top edge, 0.5 mm above the jaws), not lifted by the top.
+wall=$(awk 'BEGIN { printf "%.9g", (16.5 - 31.5) / 60 * 0.1005 }')
+awk -v w="$wall" 'BEGIN { for (i = 0; i <= 500; i++) { t = i * 0.001; x = w - 0.021 + 0.02 * (i / 400 < 1 ? i / 400 : 1)
+                          printf "%.4f,%.9g,0,0.1005,1,0,0\n", t, x } }' >"$pc/traj.csv"
+if "$keepout" force --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+     --trajectory "$pc/traj.csv" --out "$pc/f.csv" >"$work/force_solid.log" 2>&1; then pass
+else fail "force on the solid: $(cat "$work/force_solid.log")"; fi
+tail -1 "$pc/f.csv" | awk -F, '{ n = sqrt($2 * $2 + $3 * $3 + $4 * $4); exit !(n > 3.999999 && n < 4.000001 && $2 / n < -0.99 && $5 < -0.0085) }' \
+  && pass || fail "force on the solid: last row $(tail -1 "$pc/f.csv")"
+# The bare tip (--jaw-mm 0) stays outside: no force at all.
+"$keepout" force --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+  --trajectory "$pc/traj.csv" --out "$pc/f0.csv" --jaw-mm 0 >/dev/null 2>&1 \
+  && awk -F, '$2 != 0 || $3 != 0 || $4 != 0 { bad = 1 } END { exit bad }' "$pc/f0.csv" \
+  && pass || fail "force --jaw-mm 0: the tip alone felt a force"
+expect_error "force: both inputs" "$pc/f2.csv" "alternatives" force --volume "$d/selected.ply" \
+  --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" --trajectory "$pc/traj.csv" --out "$pc/f2.csv"
+expect_error "force: part of the solid" "$pc/f3.csv" "all of --cloud, --camera and --lasso" force \
+  --cloud "$pc/cloud.pcd" --trajectory "$pc/traj.csv" --out "$pc/f3.csv"
+expect_error "closest: no geometry" "$pc/c2.csv" "give --geometry" closest --queries "$pc/q.csv" --out "$pc/c2.csv"
+
 # Errors.
 echo '{"vertices": [[1, 1], [5, 5]]}' >"$work/two.json"
 expect_error "degenerate lasso" "$work/o1.txt" "2 distinct vertices" \

@@ -11,6 +11,8 @@ constexpr double kTolerance_m = 1e-9;
 // Closer than this to the boundary the proxy is in contact (1 um: 1 mN at kp = 1000 N/m).
 constexpr double kContact_m = 1e-6;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// The largest turn of the contact normal from the entry face while the tool is inside: cos 60°.
+constexpr double kMinTurnCosine = 0.5;
 
 struct Grown {
   double g;  // signed distance to the grown boundary (+inf: no surface here)
@@ -32,6 +34,8 @@ void SurfaceProxy::Seat(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   p_C_ = at.g < 0 ? Eigen::Vector3d(x_C - at.g * at.n) : x_C;
   bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
   exact_ = std::isfinite(at.g);
+  in_contact_ = at.g < 0;
+  entry_n_C_ = at.n;
 }
 
 double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_m) noexcept {
@@ -56,11 +60,27 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
     exact_ = false;
     return;
   }
+  // While the tool point is inside, the proxy keeps to the faces whose normal is within
+  // kMaxTurn of the one it came in through: it may slide over the gentle creases of the tissue,
+  // but not over the sharp edge between a wall and the top, so deeper in it does not pop over to
+  // the face that has become the nearest.
+  Eigen::Vector3d accepted = p_C_;
+  // A tool point outside the solid has its proxy on it: the constraint is unilateral, so a
+  // proxy that lags behind a tool that has left would pull it back in.
+  const Grown at_tool = QueryGrown(volume, x_C, offset_m);
+  if (at_tool.g >= 0) {
+    p_C_ = x_C;
+    in_contact_ = false;
+    bound_m_ = std::isfinite(at_tool.g) ? at_tool.g : 0.0;
+    exact_ = std::isfinite(at_tool.g);
+    return;
+  }
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     const Eigen::Vector3d delta = x_C - p_C_;
     const double distance = delta.norm();
     if (distance <= kTolerance_m) {
       p_C_ = x_C;
+      in_contact_ = false;
       return;
     }
     const Grown at = QueryGrown(volume, p_C_, offset_m);
@@ -71,8 +91,21 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
       p_C_ = x_C;
       const Grown landed = QueryGrown(volume, p_C_, offset_m);
       if (landed.g < 0) p_C_ -= landed.g * landed.n;
+      in_contact_ = landed.g < 0;
+      entry_n_C_ = landed.n;
       bound_m_ = 0;
       return;
+    }
+    if (at.g <= kContact_m) {
+      if (!in_contact_) {
+        in_contact_ = true;
+        entry_n_C_ = at.n;
+      } else if (at.n.dot(entry_n_C_) < kMinTurnCosine) {
+        p_C_ = accepted;  // it reached another face of the solid: rest where it last was
+        bound_m_ = 0;
+        return;
+      }
+      accepted = p_C_;
     }
     if (at.g < 0) {
       // Inside (the volume moved, or rounding): back onto the boundary first.
@@ -86,31 +119,52 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
       p_C_ += delta * (step / distance);
       bound_m_ = at.g - step;
       exact_ = step == 0;
-      if (step == distance) return;
+      if (step == distance) {
+        in_contact_ = false;
+        return;
+      }
       continue;
     }
-    // In contact: keep the part of the step that does not go in, then land on the boundary.
+    // In contact: keep the part of the step that does not go in, then land on the boundary; a
+    // landing on a face turned too far from the entry face is shortened (halved) until it is not.
     const double inwards = delta.dot(at.n);
-    const Eigen::Vector3d slide = inwards < 0 ? Eigen::Vector3d(delta - inwards * at.n) : delta;
+    Eigen::Vector3d slide = inwards < 0 ? Eigen::Vector3d(delta - inwards * at.n) : delta;
     if (slide.norm() <= kTolerance_m) {
       bound_m_ = 0;
       return;
     }
-    Eigen::Vector3d next = p_C_ + slide;
-    const Grown landed = QueryGrown(volume, next, offset_m);
-    double bound = std::isfinite(landed.g) ? std::max(landed.g, 0.0) : 0.0;
-    if (landed.g < 0) {
-      next -= landed.g * landed.n;
-      bound = 0;
+    Eigen::Vector3d next;
+    double bound = 0;
+    bool found = false;
+    for (int halving = 0; halving < 5 && !found; ++halving, slide *= 0.5) {
+      next = p_C_ + slide;
+      const Grown landed = QueryGrown(volume, next, offset_m);
+      bound = std::isfinite(landed.g) ? std::max(landed.g, 0.0) : 0.0;
+      if (landed.g < 0) {
+        next -= landed.g * landed.n;
+        bound = 0;
+      }
+      // Pushed in, a landing off the boundary has left the face over a convex edge.
+      const bool off = !std::isfinite(landed.g) || landed.g > kContact_m;
+      found = off ? inwards >= 0 : landed.n.dot(entry_n_C_) >= kMinTurnCosine;
     }
     // A step that brings the proxy no nearer the tool point: it rests (a corner, a local
     // minimum of the distance on the boundary).
-    if (!((x_C - next).norm() < distance - kTolerance_m)) {
+    if (!found || !((x_C - next).norm() < distance - kTolerance_m)) {
       bound_m_ = 0;
       return;
     }
     p_C_ = next;
     bound_m_ = bound;
+  }
+  // Out of iterations: the last move is checked like the others.
+  const Grown at = QueryGrown(volume, p_C_, offset_m);
+  if (in_contact_ && at.g <= kContact_m && at.n.dot(entry_n_C_) < kMinTurnCosine) {
+    p_C_ = accepted;
+    bound_m_ = 0;
+  } else if (at.g < 0) {
+    p_C_ -= at.g * at.n;
+    bound_m_ = 0;
   }
 }
 

@@ -82,18 +82,26 @@ TEST(SurfaceProxyTest, AToolCrossingAWallAtTissueLevelIsPushedBackThroughTheWall
 
 TEST(SurfaceProxyTest, DeeperInItDoesNotPopThroughWhenTheNearestFaceFlips) {
   const auto box = Box();
-  // 1 mm below the surface and 4 mm in (the 4 N cap at kp = 1000 N/m): the top face is nearer
-  // (1 mm) than the wall (3.9 mm), and the proxy stays on the wall. (The wall leans with the
-  // camera ray, so the foot of the tool on it rises by 0.19 of the depth; a tool pushed so deep
-  // that the foot passes the top edge has its proxy slide over the edge, as a god-object does.)
+  // 1 mm below the surface, 4 mm and then 8 mm in: the top face is nearer (1 mm) than the wall.
+  // The wall leans with the camera ray, so a sideways push slides the proxy up it (0.19 of the
+  // depth); it stops at the top edge instead of sliding over onto the top.
   const double z = kTop + 0.001;
-  const V outside(kWallSlope * z - 0.001, 0.002, z), deep(kWallSlope * z + 0.004, 0.002, z);
+  const V outside(kWallSlope * z - 0.001, 0.002, z), deep(kWallSlope * z + 0.004, 0.002, z),
+      deeper(kWallSlope * z + 0.008, 0.002, z);
   SurfaceProxy proxy;
   const V p = Track(proxy, *box, outside, deep, 300);
   EXPECT_LT(box->Query(deep).n_C.z(), -0.99);  // nearest: the top
   EXPECT_NEAR(WallGap(p), 0, 2e-6);
   EXPECT_GT(p.z(), kTop);
   EXPECT_NEAR((p - deep).normalized().dot(kWallOut), 1, 1e-5);
+  // Deeper: the foot on the wall would lie above the top; the proxy rests on the wall at the
+  // edge, still pushing out through the wall (and up), never from the top alone.
+  const V q = Track(proxy, *box, deep, deeper, 300);
+  EXPECT_NEAR(WallGap(q), 0, 2e-6);
+  EXPECT_GT(q.z(), kTop - 1e-4);
+  EXPECT_LT(q.z(), kTop + 1e-4);
+  const V push = (q - deeper).normalized();
+  EXPECT_LT(push.x(), -0.95);
 }
 
 TEST(SurfaceProxyTest, ItSlidesAlongTheFaceAndOverTheEdge) {
