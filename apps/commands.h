@@ -98,6 +98,7 @@ struct DemoOptions {
   std::string out_dir = "out/demo";
   unsigned seed = 1;
   double time_limit_s = 120;  ///< per trial; shorter for a quick check
+  bool reactions = true;      ///< the simulated surgeon reacts to cues
   SceneOptions scene;
 };
 int RunDemo(const DemoOptions& options);

@@ -70,6 +70,7 @@ int RunDemo(const DemoOptions& options) {
   const Participant participant = MakeParticipant(1, options.seed);
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
+  config.reactions = options.reactions;
   std::vector<TrialResult> results;
   TrialRecording unconstrained, constrained;
   for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
@@ -96,6 +97,28 @@ int RunDemo(const DemoOptions& options) {
     std::printf("%-14s %10d %14.2f %12.1f %10.1f %9s %6.2f mm %6.2f N\n", ModalityName(r.modality),
                 r.collisions, r.collision_time_s, r.healthy_removed_pct, r.task_time_s,
                 r.completed ? "yes" : "no", r.max_penetration_m * 1e3, r.peak_force_N);
+  }
+  // Which way the force pushed: along the tissue's normal (out of the kidney, lifting the tool)
+  // or across it (sideways, off the artery's flank), over the ticks with a force.
+  double along = 0, across = 0;
+  std::size_t pushed = 0;
+  for (const TrialSample& sample : constrained.samples) {
+    if (!(sample.force_C.norm() > 0)) continue;
+    const double normal = sample.force_C.dot(task.scene().normal_C);
+    along += normal;
+    across += (sample.force_C - normal * task.scene().normal_C).norm();
+    ++pushed;
+  }
+  if (pushed > 0) {
+    std::printf("\nforce     in %zu of %zu samples; mean %.3f N along the tissue's normal, %.3f N "
+                "across it (sideways)\n",
+                pushed, constrained.samples.size(), along / static_cast<double>(pushed),
+                across / static_cast<double>(pushed));
+  } else {
+    std::printf("\nforce     none in the constrained trial%s\n",
+                options.reactions ? " (the surgeon stepped away at the cues first; try "
+                                    "--reactions off)"
+                                  : "");
   }
   std::printf("\n");
 

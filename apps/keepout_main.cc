@@ -284,6 +284,13 @@ int Main(int argc, char** argv) {
                     "The safety area's cloud: exact, or stereo (SGBM on the rendered pair)")
         ->capture_default_str();
   };
+  demo_cmd
+      ->add_option_function<std::string>(
+          "--reactions", [&demo](const std::string& v) { demo.reactions = v == "on"; },
+          "on: the simulated surgeon reacts to cues; off: never, so only the force keeps the "
+          "tool out")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->default_str("on");
   add_scene_options(demo_cmd, &demo.scene);
 
   StudyOptions study;

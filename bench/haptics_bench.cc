@@ -25,6 +25,7 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 
+#include "keepout/constraint/keep_out_solid.h"
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/haptics/haptic_loop.h"
 #include "keepout/selection/pnpoly.h"
@@ -261,6 +262,63 @@ int Run(const Options& options) {
       "  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
       Median(thesis), Median(thesis_select), Median(thesis_volume));
   std::printf("  ratio: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
+
+  // The tick's cost on the keep-out solid against today's open patch, on the same lasso and the
+  // same tool path (the sweep dips 5 mm in and out once a second), in simulated time, one thread.
+  const SelectionResult selection = SelectPoints(cloud, camera, lasso);
+  std::vector<double> build_solid;
+  TriangleMesh solid_mesh;
+  for (int r = 0; r < std::max(3, options.repeats / 3); ++r) {
+    const auto t0 = Clock::now();
+    solid_mesh = KeepOutSolidMesh(cloud, camera, selection.indices);
+    build_solid.push_back(Ms(t0, Clock::now()));
+  }
+  const auto t0 = Clock::now();
+  const std::unique_ptr<MeshVolume> solid = MakeKeepOutSolid(solid_mesh);
+  const double index_ms = Ms(t0, Clock::now());
+  const std::unique_ptr<PointSetVolume> patch =
+      PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
+  auto tick_times = [&](const SafetyVolume& volume, double jaw_m, double* pushing) {
+    HapticConfig config;
+    config.tool.jaw_length_m = jaw_m;
+    HapticController controller(config);
+    std::vector<double> us;
+    const int ticks = static_cast<int>(options.seconds * 1000);
+    us.reserve(static_cast<std::size_t>(ticks));
+    int pushed = 0;
+    for (int k = 1; k <= ticks; ++k) {
+      const double t = k * 1e-3;
+      const ToolSample tool = ToolAt(cloud, t, t);
+      const auto a = Clock::now();
+      const HapticOutput out = controller.Step(t, tool, &volume);
+      us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+      pushed += out.f_C.norm() > 0;
+    }
+    *pushing = 100.0 * pushed / ticks;
+    std::sort(us.begin(), us.end());
+    return us;
+  };
+  auto at = [](const std::vector<double>& v, double q) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+  };
+  double push_patch = 0, push_point = 0, push_jaws = 0;
+  const std::vector<double> on_patch = tick_times(*patch, 0.0, &push_patch);
+  const std::vector<double> on_solid_point = tick_times(*solid, 0.0, &push_point);
+  const std::vector<double> on_solid_jaws = tick_times(*solid, 0.010, &push_jaws);
+  std::printf("Keep-out solid (%zu triangles; built in %.1f ms median, index %.1f ms), one tick "
+              "of the controller over %.0f s of the sweep:\n",
+              solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds);
+  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
+              "open patch, tip point (before)", at(on_patch, 0.5), at(on_patch, 0.99),
+              at(on_patch, 0.999), on_patch.back(), push_patch);
+  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
+              "keep-out solid, tip point", at(on_solid_point, 0.5), at(on_solid_point, 0.99),
+              at(on_solid_point, 0.999), on_solid_point.back(), push_point);
+  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
+              "keep-out solid, 10 mm jaws (11 proxies)", at(on_solid_jaws, 0.5),
+              at(on_solid_jaws, 0.99), at(on_solid_jaws, 0.999), on_solid_jaws.back(), push_jaws);
+  std::printf("  ratio p99.9, jaws on the solid / tip on the patch: %.2fx\n",
+              at(on_solid_jaws, 0.999) / std::max(1e-9, at(on_patch, 0.999)));
   return 0;
 }
 

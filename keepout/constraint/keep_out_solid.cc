@@ -152,28 +152,40 @@ std::vector<std::array<std::size_t, 3>> GridTriangles(const Footprint& f) {
   return triangles;
 }
 
-// Pixels where the triangles around one vertex form more than one fan: a vertex with more than
-// two boundary edges.
-std::vector<std::size_t> PinchedPixels(const std::vector<std::array<std::size_t, 3>>& triangles) {
-  std::unordered_map<std::uint64_t, int> edge_faces;
-  edge_faces.reserve(triangles.size() * 2);
-  auto key = [](std::size_t a, std::size_t b) {
-    if (a > b) std::swap(a, b);
-    return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint64_t>(b);
-  };
+// Every undirected edge of the triangles as a sorted list of keys (vertex indices below 2^32):
+// a key that occurs once is a boundary edge. Sorting beats hashing at a quarter-million edges.
+std::vector<std::uint64_t> SortedEdgeKeys(const std::vector<std::array<std::size_t, 3>>& triangles) {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(3 * triangles.size());
   for (const auto& t : triangles) {
-    for (int i = 0; i < 3; ++i) ++edge_faces[key(t[i], t[(i + 1) % 3])];
-  }
-  std::unordered_map<std::size_t, int> boundary_edges;
-  for (const auto& [k, n] : edge_faces) {
-    if (n == 1) {
-      ++boundary_edges[static_cast<std::size_t>(k >> 32)];
-      ++boundary_edges[static_cast<std::size_t>(k & 0xffffffffu)];
+    for (int i = 0; i < 3; ++i) {
+      keys.push_back(EdgeKey(static_cast<std::uint32_t>(t[i]),
+                             static_cast<std::uint32_t>(t[(i + 1) % 3])));
     }
   }
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
+// Vertices where the triangles around them form more than one fan: more than two boundary
+// edges meet there. `vertex_count` bounds the vertex indices.
+std::vector<std::size_t> PinchedPixels(const std::vector<std::array<std::size_t, 3>>& triangles,
+                                       std::size_t vertex_count) {
+  const std::vector<std::uint64_t> keys = SortedEdgeKeys(triangles);
+  std::vector<std::uint8_t> boundary(vertex_count, 0);
+  for (std::size_t s = 0; s < keys.size();) {
+    std::size_t e = s + 1;
+    while (e < keys.size() && keys[e] == keys[s]) ++e;
+    if (e - s == 1) {
+      for (const std::uint64_t v : {keys[s] >> 32, keys[s] & 0xffffffffu}) {
+        if (boundary[v] < 255) ++boundary[v];
+      }
+    }
+    s = e;
+  }
   std::vector<std::size_t> pinched;
-  for (const auto& [v, n] : boundary_edges) {
-    if (n > 2) pinched.push_back(v);
+  for (std::size_t v = 0; v < vertex_count; ++v) {
+    if (boundary[v] > 2) pinched.push_back(v);
   }
   return pinched;
 }
@@ -188,23 +200,33 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
   for (const Eigen::Vector3d& p : top) {
     mesh.vertices.push_back((p * ((p.z() + thickness) / p.z())).cast<float>());
   }
-  std::unordered_map<std::uint64_t, std::pair<int, std::array<std::uint32_t, 2>>> edges;
-  edges.reserve(faces.size() * 2);
+  // Directed top edges sorted by their undirected key: a key alone in its run is a boundary
+  // edge, and its direction is the top face's.
+  struct Directed {
+    std::uint64_t key;
+    std::uint32_t a, b;
+  };
+  std::vector<Directed> edges;
+  edges.reserve(3 * faces.size());
   for (const auto& t : faces) {
     mesh.triangles.push_back(t);
     mesh.triangles.push_back({t[0] + n, t[2] + n, t[1] + n});  // the bottom, facing away
     for (int i = 0; i < 3; ++i) {
-      auto& entry = edges[EdgeKey(t[i], t[(i + 1) % 3])];
-      ++entry.first;
-      entry.second = {t[i], t[(i + 1) % 3]};
+      edges.push_back({EdgeKey(t[i], t[(i + 1) % 3]), t[i], t[(i + 1) % 3]});
     }
   }
-  for (const auto& [key, entry] : edges) {
-    if (entry.first != 1) continue;
-    // The top face runs a -> b along this boundary edge; the wall runs b -> a.
-    const std::uint32_t a = entry.second[0], b = entry.second[1];
-    mesh.triangles.push_back({b, a, a + n});
-    mesh.triangles.push_back({b, a + n, b + n});
+  std::sort(edges.begin(), edges.end(),
+            [](const Directed& x, const Directed& y) { return x.key < y.key; });
+  for (std::size_t s = 0; s < edges.size();) {
+    std::size_t e = s + 1;
+    while (e < edges.size() && edges[e].key == edges[s].key) ++e;
+    if (e - s == 1) {
+      // The top face runs a -> b along this boundary edge; the wall runs b -> a.
+      const std::uint32_t a = edges[s].a, b = edges[s].b;
+      mesh.triangles.push_back({b, a, a + n});
+      mesh.triangles.push_back({b, a + n, b + n});
+    }
+    s = e;
   }
   return mesh;
 }
@@ -252,7 +274,7 @@ TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera
   for (int round = 0;; ++round) {
     FillDepths(f, camera);
     triangles = GridTriangles(f);
-    const std::vector<std::size_t> pinched = PinchedPixels(triangles);
+    const std::vector<std::size_t> pinched = PinchedPixels(triangles, f.in.size());
     if (pinched.empty() || round > 64) break;
     for (const std::size_t i : pinched) {
       const int r = static_cast<int>(i / f.width), c = static_cast<int>(i % f.width);
@@ -362,7 +384,7 @@ TriangleMesh CloseSurfacePatch(const TriangleMesh& patch, const KeepOutSolidPara
       }
     }
   }
-  if (!PinchedPixels(as_size).empty()) {
+  if (!PinchedPixels(as_size, top.size()).empty()) {
     throw InputError("keep-out solid: the patch has a vertex where two fans of faces meet");
   }
   return Extrude(std::move(top), faces, params.thickness_m);
