@@ -293,5 +293,42 @@ TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
   EXPECT_EQ(guard.allocations(), 0);
 }
 
+TEST(HapticControllerTest, TheJawsOnTheSolidGiveABoundedForceWithoutAllocating) {
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.radius_m = 0.0005;
+  HapticController controller(config);
+  std::mt19937_64 rng(11);
+  const double specials[] = {NAN, INFINITY, -INFINITY, 1e30, -1e30, 0.0};
+  std::uniform_real_distribution<double> near(-0.015, 0.015), unit(-1, 1);
+  std::uniform_int_distribution<int> pick(0, 40);
+  auto draw = [&](double centre) {
+    const int k = pick(rng);
+    return k < 6 ? specials[k] : centre + near(rng);
+  };
+  const testing::AllocationGuard guard;
+  double t = 0;
+  V last = V::Zero();
+  for (int i = 0; i < 100'000; ++i) {
+    t += 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    // Mostly a smooth path in and out of the box, now and then a wild pose.
+    tool.x = i % 97 == 0 ? draw(0) : 0.012 * std::sin(t * 3);
+    tool.y = 0.004 * std::cos(t * 2);
+    tool.z = i % 89 == 0 ? draw(0.09) : 0.085 + 0.01 * std::sin(t * 5);
+    tool.has_axis = true;
+    tool.ax = i % 83 == 0 ? draw(0) : std::sin(t);
+    tool.ay = unit(rng) * 0.1;
+    tool.az = i % 79 == 0 ? draw(0) : -std::cos(t);
+    const HapticOutput out = controller.Step(t, tool, i % 5000 < 4900 ? &box : nullptr);
+    if (!out.f_C.allFinite() || out.f_C.norm() > 4.0 * (1 + 1e-12))
+      FAIL() << "input " << i << ": " << out.f_C.transpose();
+    last = out.f_C;
+  }
+  EXPECT_EQ(guard.allocations(), 0);
+  EXPECT_TRUE(last.allFinite());
+}
+
 }  // namespace
 }  // namespace keepout
