@@ -106,23 +106,46 @@ std::pair<int, int> TumourCuts(const std::vector<TrialResult>& results) {
 
 // The ablation (issue: the force alone must protect): each variant's protocol, the metrics'
 // medians and rank-sum p-values, and the trials that cut into the tumour.
-void WriteAblation(const std::filesystem::path& out,
-                   const std::vector<std::pair<Variant, std::vector<TrialResult>>>& runs,
-                   const std::vector<TrialResult>& main_results) {
+// The mean over trials of the deepest the jaws went into an artery, in mm.
+std::pair<double, double> MeanPenetrationMm(const std::vector<TrialResult>& results) {
+  double sum[2] = {0, 0};
+  int count[2] = {0, 0};
+  for (const TrialResult& r : results) {
+    const int k = r.modality == Modality::kConstrained;
+    sum[k] += r.max_penetration_m * 1e3;
+    ++count[k];
+  }
+  return {count[0] ? sum[0] / count[0] : 0.0, count[1] ? sum[1] / count[1] : 0.0};
+}
+
+// The main protocol's extras in summary.json: tumour cuts and penetration.
+void AddMainExtras(const std::filesystem::path& out, const std::vector<TrialResult>& results) {
   nlohmann::ordered_json summary = nlohmann::ordered_json::parse(ReadTextFile(out / "summary.json"));
-  const auto [tu, tc] = TumourCuts(main_results);
+  const auto [tu, tc] = TumourCuts(results);
   summary["tumour_cut_trials"] = {{"unconstrained", tu}, {"constrained", tc}};
+  const auto [pu, pc] = MeanPenetrationMm(results);
+  summary["mean_max_penetration_mm"] = {{"unconstrained", pu}, {"constrained", pc}};
+  WriteFileAtomically(out / "summary.json", summary.dump(2) + "\n");
+  std::printf("\ntumour    cut into in %d of %zu unconstrained and %d of %zu constrained trials\n"
+              "arteries  mean deepest penetration of the jaws %.3f mm unconstrained, %.3f mm "
+              "constrained\n",
+              tu, results.size() / 2, tc, results.size() / 2, pu, pc);
+}
+
+void WriteAblation(const std::filesystem::path& out,
+                   const std::vector<std::pair<Variant, std::vector<TrialResult>>>& runs) {
+  nlohmann::ordered_json summary = nlohmann::ordered_json::parse(ReadTextFile(out / "summary.json"));
   std::string md = "\n## Ablation: what produces the effect\n\n"
                    "Each row is the whole protocol again with the force on the master and the "
                    "simulated surgeon's reactions to cues (a visible collision, the red bar, the "
                    "felt force) switched on or off. With reactions off, the force is the only "
                    "difference between the modalities. Medians, unconstrained → constrained, and "
                    "the rank-sum p-value; tumour cuts are the trials whose cut entered the "
-                   "tumour.\n\n| variant |";
+                   "tumour; deepest is the mean over trials of the jaws' deepest penetration into an artery.\n\n| variant |";
   for (const char* metric : kStudyMetrics) md += std::string(" ") + metric + " |";
-  md += " tumour cuts |\n|---|";
+  md += " tumour cuts | deepest (mm) |\n|---|";
   for (std::size_t m = 0; m < kStudyMetrics.size(); ++m) md += "---|";
-  md += "---|\n";
+  md += "---|---|\n";
   nlohmann::ordered_json ablation;
   for (const auto& [variant, results] : runs) {
     const StudySummary s = AnalyzeTrials(Rows(results));
@@ -140,7 +163,9 @@ void WriteAblation(const std::filesystem::path& out,
     }
     const auto [u, c] = TumourCuts(results);
     entry["tumour_cut_trials"] = {{"unconstrained", u}, {"constrained", c}};
-    std::snprintf(cell, sizeof cell, " %d → %d |\n", u, c);
+    const auto [pu, pc] = MeanPenetrationMm(results);
+    entry["mean_max_penetration_mm"] = {{"unconstrained", pu}, {"constrained", pc}};
+    std::snprintf(cell, sizeof cell, " %d → %d | %.3f → %.3f |\n", u, c, pu, pc);
     md += cell;
     ablation[variant.key] = entry;
   }
@@ -187,7 +212,9 @@ int RunStudy(const StudyOptions& options) {
                   " simulated participants, " + std::to_string(options.repetitions) +
                   " repetitions (seed " + std::to_string(options.seed) + ")";
   const int status = RunAnalyze(analyze);
-  if (status != 0 || !options.ablation) return status;
+  if (status != 0) return status;
+  AddMainExtras(out, results);
+  if (!options.ablation) return 0;
   std::vector<std::pair<Variant, std::vector<TrialResult>>> runs;
   for (const Variant& variant : kVariants) {
     if (variant.force && variant.reactions == options.reactions) {
@@ -200,7 +227,7 @@ int RunStudy(const StudyOptions& options) {
     runs.emplace_back(variant, RunProtocol(task, options, v, threads,
                                            (std::string(variant.key) + " ").c_str()));
   }
-  WriteAblation(out, runs, results);
+  WriteAblation(out, runs);
   return 0;
 }
 
