@@ -89,6 +89,16 @@ awk -F, 'NR == 1 { ok = ($4 + 0.002 < 1e-6 && $4 + 0.002 > -1e-6 && $7 < -0.9999
          NR == 2 { ok = ok && ($4 - 0.001 < 1e-6 && $4 - 0.001 > -1e-6 && $7 < -0.999999) }
          NR == 3 { ok = ok && ($4 < 0 && $4 > -0.00031 && $7 < -0.99) }
          END { exit !(ok && NR == 3) }' "$pc/c.csv" && pass || fail "closest on the solid: $(cat "$pc/c.csv")"
+# The grid and Poisson surfaces, closed the same way, agree with the points' solid on the plane
+# for the two queries over its middle (2 mm inside, 1 mm outside).
+for m in grid poisson; do
+  if "$keepout" closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+       --surface $m --queries "$pc/q.csv" --out "$pc/c_$m.csv" >"$work/closest_$m.log" 2>&1; then pass
+  else fail "closest --surface $m: $(cat "$work/closest_$m.log")"; fi
+  paste -d, <(head -2 "$pc/c.csv") <(head -2 "$pc/c_$m.csv") | awk -F, '
+    { for (k = 1; k <= 7; k++) { e = $k - $(k + 7); if (e > 2e-5 || e < -2e-5) bad = 1 } }
+    END { exit bad }' && pass || fail "closest --surface $m disagrees: $(cat "$pc/c_$m.csv")"
+done
 # force: the jaws (10 mm, from the tip along +x towards the wrist) slide in sideways through the
 # left wall 0.5 mm below the surface, the tip stopping 1 mm outside the wall, so the wrist end is
 # 9 mm past it: pushed back out through the wall at the 4 N cap, sideways (the proxy rests on
