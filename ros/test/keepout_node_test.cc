@@ -279,8 +279,17 @@ TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
   PushAndHold(&dvrk, 0.002, 0.4);
   PushAndHold(&dvrk, 0.005, 0.4);
   PushAndHold(&dvrk, -0.003, 0.3);  // out again, slowly: the force falls back to zero
+  // `rosbag record` is a Python wrapper around the C++ recorder, and the bag is complete only
+  // when that child has closed it (renamed from .bag.active). The SIGINT goes to the whole
+  // process group, as a Ctrl-C would, and the test waits for the closed bag itself rather than
+  // for the wrapper's exit (under AddressSanitizer the child can outlive it).
+  const pid_t group = recorder.pid();
+  kill(-group, SIGINT);
   EXPECT_EQ(recorder.Stop(SIGINT, 15), 0);
-  ASSERT_TRUE(std::filesystem::exists(bag));
+  for (int i = 0; i < 300 && !std::filesystem::exists(bag); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(std::filesystem::exists(bag)) << "no closed bag after 30 s";
 
   const auto csv = world_.dir() / "replay.csv";
   Child replay({KeepoutBinary(), "replay", "--bag", bag.string(), "--out", csv.string()},
