@@ -21,4 +21,5 @@ keepout_warnings(keepout-test-board-views)
 
 # End-to-end checks of the command's contract (exit codes, outputs, JSON line).
 add_test(NAME cli_contract COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_test.sh $<TARGET_FILE:keepout>
-                                   ${KEEPOUT_SHARED_DATA_DIR} $<TARGET_FILE:keepout-test-board-views>)
+                                   ${KEEPOUT_SHARED_DATA_DIR} $<TARGET_FILE:keepout-test-board-views>
+                                   ${KEEPOUT_SANITIZE})

@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # The `keepout` command's contract (issue: foundation): outputs, the --json line, and errors as one
 # line on stderr with exit status 2 and no output file left behind.
-#   cli_test.sh KEEPOUT_BINARY [SHARED_DATA_DIR] [BOARD_VIEWS_BINARY]
+#   cli_test.sh KEEPOUT_BINARY [SHARED_DATA_DIR] [BOARD_VIEWS_BINARY] [SANITIZER]
 set -u
 keepout=$1
 data=${2:-}
 board_views=${3:-}
+sanitizer=${4:-}
+# Simulated seconds per trial for the demo and study runs: under a sanitizer (5-10x slower) the
+# same checks run on shorter trials; the plain build runs the long ones.
+if [ -n "$sanitizer" ]; then demo_s=5 study_s=10 ablation_s=4; else demo_s=15 study_s=60 ablation_s=10; fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 passed=0
@@ -302,7 +306,7 @@ fi
 
 # The main job, shortened (15 s of simulated time a trial): the virtual nephrectomy's files,
 # the report's schema and the table.
-if "$keepout" demo --out "$work/demo" --time-limit 15 >"$work/demo.log" 2>"$work/demo.err"; then pass
+if "$keepout" demo --out "$work/demo" --time-limit "$demo_s" >"$work/demo.log" 2>"$work/demo.err"; then pass
 else fail "demo: $(cat "$work/demo.log" "$work/demo.err")"; fi
 for f in report.json overlay_left.png overlay_right.png trajectory.csv; do
   [ -s "$work/demo/$f" ] && pass || fail "demo did not write $f"
@@ -316,14 +320,14 @@ for key in '"participant": [0-9]' '"collisions": [0-9]' '"collision_time_s": [0-
 done
 head -1 "$work/demo/trajectory.csv" | grep -q '^t,x,y,z,fx,fy,fz,distance' && pass || fail "trajectory.csv header"
 if command -v gnuplot >/dev/null; then [ -s "$work/demo/cut_paths.png" ] && pass || fail "demo: no cut_paths.png"; fi
-[ "$(wc -l <"$work/demo/trajectory.csv")" -gt 2000 ] && pass || fail "trajectory.csv is short"
+[ "$(wc -l <"$work/demo/trajectory.csv")" -gt $((demo_s * 130)) ] && pass || fail "trajectory.csv is short"
 grep -q "^unconstrained .*[0-9]" "$work/demo.log" && grep -q "^constrained .*[0-9]" "$work/demo.log" \
   && pass || fail "demo printed no metrics table: $(cat "$work/demo.log")"
 grep -q "trial .*constrained" "$work/demo.err" && pass || fail "demo showed no progress"
 expect_error "demo: bad time limit" "$work/demo2/report.json" "time-limit" demo --out "$work/demo2" --time-limit 0
 
 # study and analyze: the protocol in small, then the statistics on a recorded-style table.
-if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit 60 --no-ablation >"$work/study.log" 2>&1; then pass
+if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit "$study_s" --no-ablation >"$work/study.log" 2>&1; then pass
 else fail "study: $(cat "$work/study.log")"; fi
 [ "$(wc -l <"$work/study/trials.csv")" -eq 7 ] && pass || fail "study: trials.csv has not 6 rows"
 head -1 "$work/study/trials.csv" | grep -q "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,task_time_s,completed" \
@@ -355,7 +359,7 @@ grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_
 printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
 expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
 # The ablation: {force, cues} x {on, off}, each with medians and p-values, and tumour cuts.
-if "$keepout" study --participants 2 --repetitions 1 --out "$work/abl" --time-limit 10 --reactions off \
+if "$keepout" study --participants 2 --repetitions 1 --out "$work/abl" --time-limit "$ablation_s" --reactions off \
      >"$work/abl.log" 2>&1; then pass
 else fail "study --reactions off: $(cat "$work/abl.log")"; fi
 for k in force_and_cues force_only cues_only neither tumour_cut_trials; do
@@ -369,7 +373,7 @@ expect_error "demo: a tumour without a kidney" "$work/demo3/report.json" "need -
   demo --out "$work/demo3" --tumour "$work/recorded.csv"
 # Organ meshes from outside: ATAR's kidney, with a tumour and arteries laid on it.
 if [ -n "$data" ] && [ -f "$data/atar-kidney/kidney.obj" ]; then
-  if "$keepout" demo --out "$work/demo4" --time-limit 20 --kidney "$data/atar-kidney/kidney.obj" >"$work/demo4.log" 2>&1 \
+  if "$keepout" demo --out "$work/demo4" --time-limit "$demo_s" --kidney "$data/atar-kidney/kidney.obj" >"$work/demo4.log" 2>&1 \
      && grep -q "kidney.obj: tumour of" "$work/demo4.log" && [ -s "$work/demo4/report.json" ]; then pass
   else fail "demo --kidney: $(cat "$work/demo4.log")"; fi
 fi

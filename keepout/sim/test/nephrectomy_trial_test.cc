@@ -174,6 +174,11 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
 // The whole trial: a surgeon who never reacts and drifts widely, through the same noise, goes
 // less deep into the arteries when the constraint pushes back.
 TEST_F(NephrectomyTrialTest, TheConstraintReducesPenetration) {
+  if (KEEPOUT_SANITIZER_BUILD) {
+    GTEST_SKIP() << "six 90 s trials take 9 minutes under a sanitizer; the plain build runs this "
+                    "single-threaded test, and TheAreaCanComeFromStereo runs a constrained trial "
+                    "here";
+  }
   TrialConfig config;
   config.reactions = false;  // never reacts: the force alone differs
   config.surgeon.drift_novice_m = config.surgeon.drift_expert_m = 0.0012;
