@@ -85,6 +85,7 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidPa
                 : KeepOutSolidMeshFromPoints(ExtractPoints(cloud, selection.indices).points,
                                              job.frame->camera, solid);
   area.triangles = solid_mesh.triangles.size();
+  area.selected = selection.indices;
   area.volume = MakeKeepOutSolid(solid_mesh);
   area.points_C.reserve(selection.indices.size());
   for (const std::uint32_t i : selection.indices)

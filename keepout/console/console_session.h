@@ -61,6 +61,7 @@ struct AreaJob {
 struct SafetyArea {
   std::shared_ptr<const SafetyVolume> volume;  ///< the closed keep-out solid (DESIGN §2)
   std::size_t triangles = 0;                   ///< of the solid's boundary
+  std::vector<std::uint32_t> selected;    ///< the cloud's indices inside the lasso
   std::vector<Eigen::Vector3d> points_C;  ///< the selected surface points (overlay, RViz)
   std::vector<Eigen::Vector3d> lasso_C;   ///< the lasso's vertices lifted onto the cloud
   std::string summary;                    ///< one line: how many points, from which cloud

@@ -43,7 +43,7 @@ Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_to
 /// u = (p_d − p_c)/|p_d − p_c| only: f = clamp(kp |p_d − p_c| − kd (u·v), 0, f_max) u. The
 /// tangential part of the thesis's damping is left out on purpose: it is a viscous drag on a
 /// tool sliding along the wall (0.5 N at 50 mm/s for kd = 10 N s/m, measured in
-/// force_law_test) that resists the surgeon's motion along the area without keeping the tool
+/// haptic_controller_test) that resists the surgeon's motion along the area without keeping the tool
 /// out. Unilateral (never pulls in), exactly zero when the proxy is the tool point, and zero for
 /// non-finite input.
 Eigen::Vector3d ProxyForce(const Eigen::Vector3d& p_proxy_C, const Eigen::Vector3d& p_tool_C,

@@ -12,7 +12,6 @@
 #include "keepout/console/console_session.h"
 #include "keepout/constraint/keep_out_solid.h"
 #include "keepout/pointer/lasso_pointer.h"
-#include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/trial_metrics.h"
 
@@ -269,7 +268,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     KeepOutSolidParams solid;
     solid.thickness_m = config.haptics.law.thickness_m;
     const SafetyArea area = BuildSafetyArea(AreaJob{1, *rec.lasso, frame}, 1, solid);
-    rec.selected = SelectPoints(area_cloud(), rig_.left, *rec.lasso).indices;
+    rec.selected = area.selected;
     result.volume_points = rec.selected.size();
     if (config.force) volume = area.volume;
     // Without the force the bar still shows the distance to the solid.

@@ -18,7 +18,6 @@ namespace {
 
 constexpr double kKp = 1000, kFMax = 4;
 constexpr bool kTsanBuild = KEEPOUT_TSAN_BUILD;
-constexpr bool kSanitizerBuild = KEEPOUT_SANITIZER_BUILD;
 
 FakeDvrk::Options Dvrk(double rate_hz, bool dvrk1 = false) {
   FakeDvrk::Options o;
@@ -341,7 +340,6 @@ TEST_F(NodeTest, ReplayingTheRecordedBagReproducesTheLiveForces) {
   // more work per tick and on this 2-core VM the p99 moved from 0.008 N to 0.06-0.12 N, all of it
   // where the force rises fastest (40-60 N/s at the push-in). The median and the peak are the
   // logic's check.
-  (void)kSanitizerBuild;
   EXPECT_LT(errors[errors.size() / 2], 0.001);
 }
 

@@ -139,7 +139,7 @@ TEST(HapticControllerTest, ANewVolumeBlendsFromTheForceBeingSentNeverThroughZero
   EXPECT_EQ(controller.Step(1.001, Stream(1.001, +deep), nullptr).f_C, V::Zero());  // cleared
   // After a clear, a volume ramps in from zero.
   const HapticOutput again = controller.Step(1.002, Stream(1.002, +deep), &a);
-  EXPECT_NEAR(again.f_C.norm(), 3.0 * 0.0, 1e-9);
+  EXPECT_EQ(again.f_C.norm(), 0.0);
 }
 
 TEST(HapticControllerTest, ANonFinitePoseGivesZeroOnEveryTickUntilTheReArm) {
