@@ -41,14 +41,18 @@ class NodeTest : public ::testing::Test {
   // ThreadSanitizer every process runs several times slower and the 1 kHz pose stream arrives in
   // bursts with gaps beyond 25 ms, which the watchdog rightly treats as stale: there the config
   // also allows poses up to 250 ms old, so that the tests still exercise every thread of the node.
-  void StartNode(const std::string& yaml = "") {
+  void StartNode(const std::string& yaml = "", bool watchdog_under_test = false) {
     std::vector<std::string> argv = {NodeBinary()};
-    const std::string config = Config(yaml);
+    const std::string config = Config(yaml, watchdog_under_test);
     if (!config.empty()) argv.insert(argv.end(), {"--config", config});
     node_ = std::make_unique<Child>(argv, LogPath());
   }
-  std::string Config(const std::string& yaml) {
-    const std::string text = yaml + (kTsanBuild ? "haptics: {max_pose_age_s: 0.25}\n" : "");
+  // Poses up to 250 ms old count as fresh, except in the test of the watchdog itself: a loaded
+  // machine delivers a pose late now and then, and the watchdog then rightly drops the force and
+  // ramps it back, which says nothing about the force law these tests check.
+  std::string Config(const std::string& yaml, bool watchdog_under_test = false) {
+    const bool tolerant = kTsanBuild || !watchdog_under_test;
+    const std::string text = yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25}\n" : "");
     if (text.empty()) return "";
     const auto path = world_.dir() / (TestName() + ".yaml");
     std::ofstream(path) << text;
@@ -161,7 +165,7 @@ INSTANTIATE_TEST_SUITE_P(PoseRates, CrtkRates, ::testing::Values(100.0, 1000.0),
 TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
   if (kTsanBuild) GTEST_SKIP() << "a 50 ms deadline is not measurable under ThreadSanitizer";
   FakeDvrk dvrk(Dvrk(1000));
-  StartNode();
+  StartNode("", /*watchdog_under_test=*/true);
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
   dvrk.StopPoses();
