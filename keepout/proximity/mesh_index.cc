@@ -35,7 +35,19 @@ MeshIndex::MeshIndex(const TriangleMesh& mesh) {
     sorted.reserve(triangles_.size());
     for (const std::uint32_t t : order_) sorted.push_back(triangles_[t]);
     triangles_ = std::move(sorted);
+    position_.resize(order_.size());
+    for (std::uint32_t i = 0; i < order_.size(); ++i) position_[order_[i]] = i;
   }
+}
+
+double MeshIndex::Node::SquaredDistance(const Eigen::Vector3d& q) const noexcept {
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double below = static_cast<double>(lo[k]) - q[k], above = q[k] - static_cast<double>(hi[k]);
+    const double out = std::max({below, above, 0.0});
+    d2 += out * out;
+  }
+  return d2;
 }
 
 std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth) {
@@ -47,7 +59,14 @@ std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth
     for (const Eigen::Vector3d& v : t) box.extend(v);
     centres.extend(centroids_[order_[i]]);
   }
-  nodes_[index].box = box;
+  for (int k = 0; k < 3; ++k) {
+    // Rounded outwards, so that the float box still holds every vertex.
+    float lo = static_cast<float>(box.min()[k]), hi = static_cast<float>(box.max()[k]);
+    if (static_cast<double>(lo) > box.min()[k]) lo = std::nextafter(lo, -INFINITY);
+    if (static_cast<double>(hi) < box.max()[k]) hi = std::nextafter(hi, INFINITY);
+    nodes_[index].lo[k] = lo;
+    nodes_[index].hi[k] = hi;
+  }
   if (end - begin <= 4 || depth >= kMaxDepth) {
     nodes_[index].first = begin;
     nodes_[index].count = end - begin;
@@ -66,35 +85,45 @@ std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth
   return index;
 }
 
-ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query) const noexcept {
+ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint,
+                                double relative_slack) const noexcept {
   ClosestPoint best;
   if (nodes_.empty() || !query.allFinite()) return best;
   double best2 = std::numeric_limits<double>::infinity();
+  constexpr double kOnMesh2 = kOnMesh_m * kOnMesh_m;
+  // A node is searched only if it may hold a point nearer than best / (1 + s).
+  const double widen = relative_slack > 0 && std::isfinite(relative_slack)
+                           ? (1 + relative_slack) * (1 + relative_slack)
+                           : 1.0;
+  auto test = [&](std::uint32_t i) {
+    const auto& t = triangles_[i];
+    const Eigen::Vector3d c = ClosestPointOnTriangle(query, t[0], t[1], t[2]);
+    const double d2 = (c - query).squaredNorm();
+    if (d2 < best2) {
+      best2 = d2;
+      best.point = c;
+      best.index = order_[i];
+    }
+  };
+  if (hint < position_.size()) {
+    test(position_[hint]);
+  }
   // Depth-first, nearer child first; each level pushes at most one sibling, so a path of at most
   // kMaxDepth + 1 nodes needs no more than this.
   std::array<std::uint32_t, kMaxDepth + 2> stack;
   int top = 0;
   stack[top++] = 0;
-  while (top > 0) {
+  while (top > 0 && best2 > kOnMesh2) {
     const Node& node = nodes_[stack[--top]];
-    if (node.box.squaredExteriorDistance(query) >= best2) continue;
+    if (node.SquaredDistance(query) * widen >= best2) continue;
     if (node.count > 0) {
-      for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
-        const auto& t = triangles_[i];
-        const Eigen::Vector3d c = ClosestPointOnTriangle(query, t[0], t[1], t[2]);
-        const double d2 = (c - query).squaredNorm();
-        if (d2 < best2) {
-          best2 = d2;
-          best.point = c;
-          best.index = order_[i];
-        }
-      }
+      for (std::uint32_t i = node.first; i < node.first + node.count; ++i) test(i);
       continue;
     }
     const std::uint32_t left = static_cast<std::uint32_t>(&node - nodes_.data()) + 1,
                         right = node.first;
-    const double dl = nodes_[left].box.squaredExteriorDistance(query);
-    const double dr = nodes_[right].box.squaredExteriorDistance(query);
+    const double dl = nodes_[left].SquaredDistance(query) * widen;
+    const double dr = nodes_[right].SquaredDistance(query) * widen;
     // Push the farther child first, so the nearer is visited next.
     if (dl <= dr) {
       if (dr < best2) stack[top++] = right;

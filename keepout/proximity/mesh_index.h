@@ -13,7 +13,8 @@
 namespace keepout {
 
 /// Exact closest-point queries on a triangle mesh: a bounding-volume hierarchy (median split on
-/// the longest axis, up to 4 triangles a leaf) over the triangles, in double precision.
+/// the longest axis, up to 4 triangles a leaf) over the triangles, in double precision (the
+/// nodes' boxes are kept in float, rounded outwards, so they still bound their triangles).
 /// Immutable after construction.
 class MeshIndex {
  public:
@@ -21,26 +22,44 @@ class MeshIndex {
   ///         finite.
   explicit MeshIndex(const TriangleMesh& mesh);
 
+  /// A query this close to a triangle is on the mesh: the search stops there. 1 nm is below the
+  /// float vertices' own precision (6e-9 m at 0.1 m), so the answer is exact to that precision.
+  static constexpr double kOnMesh_m = 1e-9;
+
   /// The closest point on the triangles. Allocates nothing and throws nothing: the traversal
   /// keeps a fixed-size stack. An empty mesh or a non-finite query gives found() == false;
   /// ClosestPoint::index is the triangle.
-  ClosestPoint Nearest(const Eigen::Vector3d& query) const noexcept;
+  ///
+  /// `hint`, a triangle (ClosestPoint::index) likely to be near, such as the answer for the
+  /// previous position of a point that moves, starts the search with that triangle's distance as
+  /// the bound: the answer is the same, found sooner. An out-of-range hint is ignored.
+  ///
+  /// With `relative_slack` s > 0 the answer is a point of the mesh no farther than (1 + s) times
+  /// the least distance (the search leaves out every node that cannot be nearer than that): a
+  /// far query (a proximity display, 1-5 cm away) then no longer tests the many triangles that
+  /// are almost as near as the nearest.
+  ClosestPoint Nearest(const Eigen::Vector3d& query, std::uint32_t hint = ClosestPoint::kNone,
+                       double relative_slack = 0) const noexcept;
 
   std::size_t triangle_count() const { return triangles_.size(); }
 
  private:
   struct Node {
-    Eigen::AlignedBox3d box;
+    float lo[3], hi[3];       // the box, rounded outwards to float: 32 bytes a node
     std::uint32_t first = 0;  // leaf: first triangle in order_; inner: right child
     std::uint32_t count = 0;  // leaf: number of triangles; inner: 0 (left child is this + 1)
+    double SquaredDistance(const Eigen::Vector3d& q) const noexcept;
   };
   std::uint32_t Build(std::uint32_t begin, std::uint32_t end, int depth);
 
   std::vector<std::array<Eigen::Vector3d, 3>> triangles_;  // leaf by leaf once built
   std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
+  std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
   std::vector<Eigen::Vector3d> centroids_;  // input order; only while building
   std::vector<Node> nodes_;
   static constexpr int kMaxDepth = 60;  // the stack below holds a path plus siblings
+
+
 };
 
 }  // namespace keepout

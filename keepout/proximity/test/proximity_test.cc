@@ -174,6 +174,59 @@ void ExpectMeshMatchesBruteForce(const TriangleMesh& mesh, std::mt19937& rng, in
   }
 }
 
+// With a hint (right, wrong, or none at all) and with a relative slack, against brute force; and
+// queries on the triangles themselves, where the search stops at the first within 1 nm.
+void ExpectHintsAndSlackMatchBruteForce(const TriangleMesh& mesh, std::mt19937& rng) {
+  const MeshIndex index(mesh);
+  const std::uint32_t n = static_cast<std::uint32_t>(mesh.triangles.size());
+  Eigen::AlignedBox3d box;
+  for (const auto& v : mesh.vertices) box.extend(v.cast<double>());
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::uniform_int_distribution<std::uint32_t> any(0, n - 1);
+  auto corner = [&](std::uint32_t t, int k) { return mesh.vertices[mesh.triangles[t][k]].cast<double>(); };
+  auto brute = [&](const V& q) {
+    double best = INFINITY;
+    for (std::uint32_t t = 0; t < n; ++t)
+      best = std::min(best, (ClosestPointOnTriangle(q, corner(t, 0), corner(t, 1), corner(t, 2)) - q).norm());
+    return best;
+  };
+  for (int q = 0; q < 500; ++q) {
+    const V query = box.min() - 0.3 * box.sizes() +
+                    1.6 * box.sizes().cwiseProduct(V(unit(rng), unit(rng), unit(rng)));
+    const double best = brute(query);
+    const ClosestPoint plain = index.Nearest(query);
+    ASSERT_DOUBLE_EQ(index.Nearest(query, any(rng)).distance, best) << q;
+    ASSERT_DOUBLE_EQ(index.Nearest(query, plain.index).distance, best) << q;
+    ASSERT_DOUBLE_EQ(index.Nearest(query, n + 5).distance, best) << q;  // ignored
+    const ClosestPoint loose = index.Nearest(query, ClosestPoint::kNone, 0.1);
+    ASSERT_GE(loose.distance, best - 1e-15) << q;
+    ASSERT_LE(loose.distance, 1.1 * best + 1e-15) << q;
+    ASSERT_NEAR((loose.point - query).norm(), loose.distance, 1e-15);
+  }
+  for (int q = 0; q < 500; ++q) {
+    const std::uint32_t t = any(rng);
+    double a = unit(rng), b = unit(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    const V on = corner(t, 0) + a * (corner(t, 1) - corner(t, 0)) + b * (corner(t, 2) - corner(t, 0));
+    ASSERT_LE(index.Nearest(on).distance, MeshIndex::kOnMesh_m) << q;
+    ASSERT_LE(index.Nearest(on, any(rng)).distance, MeshIndex::kOnMesh_m) << q;
+  }
+}
+
+TEST(MeshIndexTest, HintsAndSlackEqualBruteForce) {
+  std::mt19937 rng(8);
+  ExpectHintsAndSlackMatchBruteForce(GridMesh(30, rng), rng);
+  TriangleMesh soup;
+  std::uniform_real_distribution<float> coord(-1, 1);
+  for (std::uint32_t t = 0; t < 400; ++t) {
+    const Eigen::Vector3f centre(coord(rng), coord(rng), coord(rng));
+    for (int k = 0; k < 3; ++k)
+      soup.vertices.push_back(centre + 0.2f * Eigen::Vector3f(coord(rng), coord(rng), coord(rng)));
+    soup.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
+  }
+  ExpectHintsAndSlackMatchBruteForce(soup, rng);
+}
+
 TEST(MeshIndexTest, GridMeshEqualsBruteForce) {
   std::mt19937 rng(4);
   ExpectMeshMatchesBruteForce(GridMesh(40, rng), rng, 1000, 0.3);
