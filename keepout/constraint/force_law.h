@@ -1,5 +1,7 @@
 #pragma once
 
+#include <cstdint>
+
 #include <Eigen/Core>
 
 namespace keepout {
@@ -22,9 +24,13 @@ struct ForceLawParams {
 /// normal there (pointing out of the tissue, towards the camera), d = n·(x − c) the signed
 /// distance of tool tip x (positive in front of the surface).
 struct SurfaceQuery {
+  static constexpr std::uint32_t kNoFeature = 0xFFFFFFFFu;
   Eigen::Vector3d c_C{0, 0, 0};
   Eigen::Vector3d n_C{0, 0, 1};
   double d_m = 0;
+  /// Which element of the volume c lies on (a mesh volume's triangle), to pass back to
+  /// SafetyVolume::QueryNear for a nearby point; kNoFeature where the volume has none.
+  std::uint32_t feature = kNoFeature;
 };
 
 /// True where the force acts: −thickness ≤ d < margin.

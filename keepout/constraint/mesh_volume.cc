@@ -108,11 +108,19 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
   }
 }
 
-SurfaceQuery MeshVolume::Query(const Eigen::Vector3d& x_C) const noexcept {
+double MeshVolume::ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+                                 double relative_slack) const noexcept {
+  if (boundary_edges_ > 0) return QueryNear(x_C, hint).d_m;
+  const ClosestPoint closest = index_.Nearest(x_C, hint, relative_slack);
+  return closest.found() ? closest.distance : std::numeric_limits<double>::infinity();
+}
+
+SurfaceQuery MeshVolume::QueryNear(const Eigen::Vector3d& x_C, std::uint32_t hint) const noexcept {
   SurfaceQuery out;
   out.d_m = std::numeric_limits<double>::infinity();
-  const ClosestPoint closest = index_.Nearest(x_C);
+  const ClosestPoint closest = index_.Nearest(x_C, hint);
   if (!closest.found()) return out;
+  out.feature = closest.index;
   const Face& face = faces_[closest.index];
   const Eigen::Vector3d a = Vertex(mesh_, face.v[0]), b = Vertex(mesh_, face.v[1]),
                         c = Vertex(mesh_, face.v[2]);

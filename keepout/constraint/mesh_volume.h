@@ -34,7 +34,14 @@ class MeshVolume final : public SafetyVolume {
                       const Eigen::Vector3d& camera_origin_C = Eigen::Vector3d::Zero(),
                       Orientation orientation = Orientation::kTowardsCamera);
 
-  SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept override;
+  SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept override {
+    return QueryNear(x_C, SurfaceQuery::kNoFeature);
+  }
+  /// `feature` is the triangle c lies on.
+  SurfaceQuery QueryNear(const Eigen::Vector3d& x_C, std::uint32_t hint) const noexcept override;
+  /// Exact (QueryNear) on an open patch, whose edges decide where there is a surface at all.
+  double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+                       double relative_slack) const noexcept override;
 
   std::size_t triangle_count() const { return faces_.size(); }
   std::size_t boundary_edge_count() const { return boundary_edges_; }

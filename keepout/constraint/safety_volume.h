@@ -18,6 +18,20 @@ class SafetyVolume {
  public:
   virtual ~SafetyVolume() = default;
   virtual SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept = 0;
+  /// The same answer as Query, found sooner when `hint` (a SurfaceQuery::feature from a query at
+  /// a nearby point) is near x: a proxy that moves a little each tick passes its last one.
+  virtual SurfaceQuery QueryNear(const Eigen::Vector3d& x_C, std::uint32_t hint) const noexcept {
+    static_cast<void>(hint);
+    return Query(x_C);
+  }
+  /// For x on or outside the volume, its distance d to the boundary within a relative slack: a
+  /// value in [d, (1 + relative_slack) d] (+inf where Query gives +inf). What a proximity display
+  /// needs, found sooner far away. The default is Query's own distance.
+  virtual double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+                               double relative_slack) const noexcept {
+    static_cast<void>(relative_slack);
+    return QueryNear(x_C, hint).d_m;
+  }
 
  protected:
   SafetyVolume() = default;

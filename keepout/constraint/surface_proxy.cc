@@ -8,6 +8,9 @@ namespace keepout {
 namespace {
 
 constexpr double kTolerance_m = 1e-9;
+// A slide shorter than this, or one that brings the proxy no nearer than this, ends the tick's
+// search: 0.1 um is 0.1 mN at kp = 1000 N/m, and the next tick goes on from there.
+constexpr double kConverged_m = 1e-7;
 // Closer than this to the boundary the proxy is in contact (1 um: 1 mN at kp = 1000 N/m).
 constexpr double kContact_m = 1e-6;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -19,8 +22,12 @@ struct Grown {
   Eigen::Vector3d n;
 };
 
-Grown QueryGrown(const SafetyVolume& volume, const Eigen::Vector3d& x, double offset) noexcept {
-  const SurfaceQuery q = volume.Query(x);
+// `hint` carries the feature of the last query near x to the next (MeshVolume starts its search
+// there), which makes a query on or near the boundary cost little more than one triangle.
+Grown QueryGrown(const SafetyVolume& volume, const Eigen::Vector3d& x, double offset,
+                 std::uint32_t* hint) noexcept {
+  const SurfaceQuery q = volume.QueryNear(x, *hint);
+  *hint = q.feature;
   if (!std::isfinite(q.d_m) || !q.n_C.allFinite()) return {kInf, Eigen::Vector3d::UnitZ()};
   return {q.d_m - offset, q.n_C};
 }
@@ -30,23 +37,53 @@ Grown QueryGrown(const SafetyVolume& volume, const Eigen::Vector3d& x, double of
 void SurfaceProxy::Seat(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
                         double offset_m) noexcept {
   seated_ = true;
-  const Grown at = QueryGrown(volume, x_C, offset_m);
+  const Grown at = QueryGrown(volume, x_C, offset_m, &hint_);
+  tool_hint_ = hint_;
+  tool_x_C_ = x_C;
+  tool_depth_m_ = at.g < 0 ? -at.g : 0.0;
   p_C_ = at.g < 0 ? Eigen::Vector3d(x_C - at.g * at.n) : x_C;
+  Remember(&volume, offset_m, at.g >= 0, at.g, at.n);
   bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
   exact_ = std::isfinite(at.g);
   in_contact_ = at.g < 0;
   entry_n_C_ = at.n;
+  refreshed_bound_m_ = bound_m_;
 }
 
-double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_m) noexcept {
-  const Grown at = QueryGrown(volume, p_C_, offset_m);
-  bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
+void SurfaceProxy::Remember(const SafetyVolume* volume, double offset_m, bool valid, double g,
+                            const Eigen::Vector3d& n) noexcept {
+  cached_ = valid;
+  cached_volume_ = volume;
+  cached_offset_m_ = offset_m;
+  cached_g_ = g;
+  cached_n_C_ = n;
+}
+
+double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_m,
+                                      double relative_slack) noexcept {
+  // The slack is asked of the grown distance g = d - offset, but the volume answers for d: a
+  // share s g / (g + offset) of d is s of g. The current bound stands in for g (it is no more).
+  double slack = relative_slack > 0 && std::isfinite(relative_slack) ? relative_slack : 0.0;
+  slack = bound_m_ > 0 ? slack * bound_m_ / (bound_m_ + std::max(offset_m, 0.0)) : 0.0;
+  const double d = volume.ClearanceNear(p_C_, hint_, slack);
   exact_ = true;
-  return std::isfinite(at.g) ? std::max(at.g, 0.0) : kInf;
+  if (!std::isfinite(d)) {
+    bound_m_ = refreshed_bound_m_ = 0;
+    return kInf;
+  }
+  bound_m_ = std::max(d / (1 + slack) - offset_m, 0.0);
+  refreshed_bound_m_ = bound_m_;
+  return bound_m_;
 }
 
 void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
                           double offset_m) noexcept {
+  Move(volume, x_C, offset_m);
+  if (exact_) refreshed_bound_m_ = bound_m_;
+}
+
+void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                        double offset_m) noexcept {
   if (!x_C.allFinite()) return;
   if (!seated_) {
     Seat(volume, x_C, offset_m);
@@ -56,6 +93,7 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
   const double first = (x_C - p_C_).norm();
   if (first < bound_m_ - kTolerance_m) {
     p_C_ = x_C;
+    cached_ = false;
     bound_m_ -= first;
     exact_ = false;
     return;
@@ -67,29 +105,49 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
   Eigen::Vector3d accepted = p_C_;
   // A tool point outside the solid has its proxy on it: the constraint is unilateral, so a
   // proxy that lags behind a tool that has left would pull it back in.
-  const Grown at_tool = QueryGrown(volume, x_C, offset_m);
-  if (at_tool.g >= 0) {
-    p_C_ = x_C;
-    in_contact_ = false;
-    bound_m_ = std::isfinite(at_tool.g) ? at_tool.g : 0.0;
-    exact_ = std::isfinite(at_tool.g);
-    return;
+  // The tool point's depth is 1-Lipschitz too: a point that was this deep and has moved less is
+  // still inside, without a query.
+  const double tool_moved = (x_C - tool_x_C_).norm();
+  tool_x_C_ = x_C;
+  if (in_contact_ && tool_moved < tool_depth_m_ - kTolerance_m) {
+    tool_depth_m_ -= tool_moved;
+  } else {
+    const Grown at_tool = QueryGrown(volume, x_C, offset_m, &tool_hint_);
+    tool_depth_m_ = at_tool.g < 0 ? -at_tool.g : 0.0;
+    if (at_tool.g >= 0) {
+      p_C_ = x_C;
+      Remember(&volume, offset_m, true, at_tool.g, at_tool.n);
+      in_contact_ = false;
+      bound_m_ = std::isfinite(at_tool.g) ? at_tool.g : 0.0;
+      exact_ = std::isfinite(at_tool.g);
+      hint_ = tool_hint_;
+      return;
+    }
   }
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     const Eigen::Vector3d delta = x_C - p_C_;
     const double distance = delta.norm();
     if (distance <= kTolerance_m) {
       p_C_ = x_C;
+      cached_ = false;
       in_contact_ = false;
       return;
     }
-    const Grown at = QueryGrown(volume, p_C_, offset_m);
+    // The proxy's own query: remembered from the landing that put it here, if it has not moved.
+    Grown at;
+    if (cached_ && cached_volume_ == &volume && cached_offset_m_ == offset_m) {
+      at = {cached_g_, cached_n_C_};
+    } else {
+      at = QueryGrown(volume, p_C_, offset_m, &hint_);
+      Remember(&volume, offset_m, true, at.g, at.n);
+    }
     exact_ = true;
     if (!std::isfinite(at.g)) {
       // No surface near the proxy (an open patch, past its edge): it moves freely, and is pushed
       // out if that lands it inside.
       p_C_ = x_C;
-      const Grown landed = QueryGrown(volume, p_C_, offset_m);
+      const Grown landed = QueryGrown(volume, p_C_, offset_m, &hint_);
+      Remember(&volume, offset_m, landed.g >= 0, landed.g, landed.n);
       if (landed.g < 0) p_C_ -= landed.g * landed.n;
       in_contact_ = landed.g < 0;
       entry_n_C_ = landed.n;
@@ -102,14 +160,17 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
         entry_n_C_ = at.n;
       } else if (at.n.dot(entry_n_C_) < kMinTurnCosine) {
         p_C_ = accepted;  // it reached another face of the solid: rest where it last was
+        cached_ = false;
         bound_m_ = 0;
         return;
       }
       accepted = p_C_;
     }
-    if (at.g < 0) {
-      // Inside (the volume moved, or rounding): back onto the boundary first.
+    if (at.g < -kTolerance_m) {
+      // Inside (the volume moved): back onto the boundary first. Within 1 nm it is on it (the
+      // volume's own precision), or rounding would send it round this loop again and again.
       p_C_ -= at.g * at.n;
+      cached_ = false;
       bound_m_ = 0;
       continue;
     }
@@ -117,6 +178,7 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
       // Free: a step no longer than the clearance cannot cross the boundary.
       const double step = std::min(distance, at.g);
       p_C_ += delta * (step / distance);
+      cached_ = false;
       bound_m_ = at.g - step;
       exact_ = step == 0;
       if (step == distance) {
@@ -129,16 +191,20 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
     // landing on a face turned too far from the entry face is shortened (halved) until it is not.
     const double inwards = delta.dot(at.n);
     Eigen::Vector3d slide = inwards < 0 ? Eigen::Vector3d(delta - inwards * at.n) : delta;
-    if (slide.norm() <= kTolerance_m) {
+    if (slide.norm() <= kConverged_m) {
       bound_m_ = 0;
       return;
     }
     Eigen::Vector3d next;
     double bound = 0;
     bool found = false;
+    Grown at_next;
+    bool projected = false;
     for (int halving = 0; halving < 5 && !found; ++halving, slide *= 0.5) {
       next = p_C_ + slide;
-      const Grown landed = QueryGrown(volume, next, offset_m);
+      const Grown landed = QueryGrown(volume, next, offset_m, &hint_);
+      at_next = landed;
+      projected = landed.g < 0;
       bound = std::isfinite(landed.g) ? std::max(landed.g, 0.0) : 0.0;
       if (landed.g < 0) {
         next -= landed.g * landed.n;
@@ -150,20 +216,29 @@ void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C
     }
     // A step that brings the proxy no nearer the tool point: it rests (a corner, a local
     // minimum of the distance on the boundary).
-    if (!found || !((x_C - next).norm() < distance - kTolerance_m)) {
+    if (!found || !((x_C - next).norm() < distance - kConverged_m)) {
       bound_m_ = 0;
       return;
     }
     p_C_ = next;
+    Remember(&volume, offset_m, !projected, at_next.g, at_next.n);
     bound_m_ = bound;
   }
   // Out of iterations: the last move is checked like the others.
-  const Grown at = QueryGrown(volume, p_C_, offset_m);
+  Grown at;
+  if (cached_ && cached_volume_ == &volume && cached_offset_m_ == offset_m) {
+    at = {cached_g_, cached_n_C_};
+  } else {
+    at = QueryGrown(volume, p_C_, offset_m, &hint_);
+    Remember(&volume, offset_m, true, at.g, at.n);
+  }
   if (in_contact_ && at.g <= kContact_m && at.n.dot(entry_n_C_) < kMinTurnCosine) {
     p_C_ = accepted;
+    cached_ = false;
     bound_m_ = 0;
   } else if (at.g < 0) {
     p_C_ -= at.g * at.n;
+    cached_ = false;
     bound_m_ = 0;
   }
 }

@@ -23,15 +23,23 @@ namespace keepout {
 /// whatever face is nearest, however deep; for a tool barely inside a face the proxy settles on
 /// the closest boundary point, as the thesis says.
 ///
-/// Between ticks it keeps a lower bound on the clearance at its position (the signed distance is
-/// 1-Lipschitz), so a proxy far from the volume follows its tool point without a query.
+/// Between ticks it keeps a lower bound on the clearance at its position and on the tool point's
+/// depth inside (the signed distance is 1-Lipschitz), so a proxy far from the volume follows its
+/// tool point without a query, and a tool point deep inside is known to be inside without one.
+/// Each query starts from the boundary element the last one found (SafetyVolume::QueryNear).
 /// Real-time safe: no allocation, no exceptions.
 class SurfaceProxy {
  public:
   static constexpr int kMaxIterations = 8;
 
   /// Forgets the position: the next Follow seats it.
-  void Reset() noexcept { seated_ = false; }
+  void Reset() noexcept {
+    seated_ = false;
+    in_contact_ = false;
+    tool_depth_m_ = 0;
+    hint_ = tool_hint_ = SurfaceQuery::kNoFeature;
+    cached_ = false;
+  }
   bool seated() const noexcept { return seated_; }
 
   /// Puts the proxy at the nearest exterior point of x: x itself if outside, else the closest
@@ -42,22 +50,50 @@ class SurfaceProxy {
   void Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
 
   /// Queries the clearance at the proxy (the grown volume's signed distance there: 0 in
-  /// contact) so that the bound is exact; returns it (+inf where there is no surface).
-  double RefreshClearance(const SafetyVolume& volume, double offset_m) noexcept;
+  /// contact) and returns it (+inf where there is no surface). With a relative slack s the
+  /// volume may answer within (1 + s) of the clearance (SafetyVolume::ClearanceNear, asked with
+  /// the slack scaled so that it is s of the grown distance, not of the ungrown one); the value
+  /// returned, and kept as the bound, is never more than the truth and at least (1 - s)/(1 + s)
+  /// of it. A proxy whose bound is 0 (in contact) gets the exact value.
+  double RefreshClearance(const SafetyVolume& volume, double offset_m,
+                          double relative_slack = 0) noexcept;
 
   const Eigen::Vector3d& position() const noexcept { return p_C_; }
   /// A lower bound on the grown volume's signed distance at the proxy (0 in contact).
   double clearance_bound() const noexcept { return bound_m_; }
-  /// True when the last RefreshClearance or query left the bound exact.
+  /// True when the bound was refreshed (RefreshClearance, or a query) since the proxy last moved.
   bool clearance_exact() const noexcept { return exact_; }
+  /// True when the bound has fallen by no more than `share` of its value at the last refresh
+  /// (the proxy has moved that little since).
+  bool clearance_within(double share) const noexcept {
+    return exact_ || refreshed_bound_m_ - bound_m_ <= share * refreshed_bound_m_;
+  }
 
  private:
+  void Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
+  void Remember(const SafetyVolume* volume, double offset_m, bool valid, double g,
+                const Eigen::Vector3d& n) noexcept;
+
   Eigen::Vector3d p_C_{0, 0, 0};
   Eigen::Vector3d entry_n_C_{0, 0, -1};  // the normal of the face the tool came in through
   bool in_contact_ = false;              // the tool point is inside since it came in
   double bound_m_ = 0;
+  double refreshed_bound_m_ = 0;  // the bound when it was last refreshed
   bool exact_ = false;
   bool seated_ = false;
+  // The tool point of the last Follow, and a lower bound on its depth inside (0: not known inside).
+  Eigen::Vector3d tool_x_C_{0, 0, 0};
+  double tool_depth_m_ = 0;
+  // The features of the last queries near the proxy and near the tool point (search hints).
+  std::uint32_t hint_ = SurfaceQuery::kNoFeature;
+  std::uint32_t tool_hint_ = SurfaceQuery::kNoFeature;
+  // The last query at exactly p_C_ (grown distance and normal), while the proxy has not moved
+  // since: for the same volume and offset it is not asked again.
+  bool cached_ = false;
+  const SafetyVolume* cached_volume_ = nullptr;
+  double cached_offset_m_ = 0;
+  double cached_g_ = 0;
+  Eigen::Vector3d cached_n_C_{0, 0, 1};
 };
 
 }  // namespace keepout

@@ -124,24 +124,30 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
   if (depth > 0) {
     out.d_m = -depth;
   } else {
-    // The exact smallest clearance: refresh the smallest bound, then any bound below the result
-    // (a bound is a lower bound, so a sample whose bound is higher cannot be nearer). Beyond
-    // kExactRange the bound itself is reported.
-    constexpr double kExactRange = 0.05;
+    // The smallest clearance: refresh the smallest bound, then any bound below the result (a
+    // bound is a lower bound, so a sample whose bound is higher cannot be nearer). A refresh
+    // may answer within kClearanceSlack (a far query then costs a few microseconds, not tens),
+    // and is made only once the bound has fallen by that share since the last one (the tool
+    // moved): the report is never more than the truth and at least 1 - 5 x slack of it (90 %;
+    // tested), exact in contact. Beyond kReportRange (the overlay's full scale) the bound itself
+    // is reported: a lower bound, so never a tool nearer than it is shown.
+    constexpr double kReportRange = 0.01;
+    constexpr double kClearanceSlack = 0.02;
+    auto refreshed = [&](SurfaceProxy& proxy) {
+      return proxy.clearance_within(kClearanceSlack)
+                 ? proxy.clearance_bound()
+                 : proxy.RefreshClearance(*volume, offset, kClearanceSlack);
+    };
     int nearest = 0;
     for (int i = 1; i < samples_; ++i) {
       if (proxies_[i].clearance_bound() < proxies_[nearest].clearance_bound()) nearest = i;
     }
     double best = proxies_[nearest].clearance_bound();
-    if (best < kExactRange) {
-      best = proxies_[nearest].clearance_exact() ? best
-                                                 : proxies_[nearest].RefreshClearance(*volume, offset);
+    if (best < kReportRange) {
+      best = refreshed(proxies_[nearest]);
       for (int i = 0; i < samples_; ++i) {
         if (i == nearest || proxies_[i].clearance_bound() >= best) continue;
-        const double exact = proxies_[i].clearance_exact()
-                                 ? proxies_[i].clearance_bound()
-                                 : proxies_[i].RefreshClearance(*volume, offset);
-        best = std::min(best, exact);
+        best = std::min(best, refreshed(proxies_[i]));
       }
     }
     out.d_m = best;

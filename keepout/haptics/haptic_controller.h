@@ -69,7 +69,8 @@ struct HapticOutput {
   Eigen::Vector3d f_C{0, 0, 0};  ///< force on the master, camera frame, newtons
   /// The jaws' clearance: the smallest signed distance of the capsule to the volume (its radius
   /// and the margin counted), negative by the deepest penetration past its proxy when inside;
-  /// +inf where there is no surface.
+  /// +inf where there is no surface. Outside it is never more than the truth and, under 10 mm,
+  /// at least 90 % of it (a cheaper search far away); from 10 mm on it is a lower bound.
   double d_m = 0;
   Eigen::Vector3d proxy_C{0, 0, 0};  ///< the deepest segment point's proxy (p_d)
   Eigen::Vector3d contact_C{0, 0, 0};  ///< that segment point (p_c)

@@ -73,6 +73,36 @@ TEST(MeshVolumeTest, ClosedCubeMatchesTheClosedFormSignedDistance) {
   EXPECT_NEAR(volume.Query(V(2 * kHalf, 2 * kHalf, 0)).d_m, std::sqrt(2.0) * kHalf, 1e-12);
 }
 
+// A proxy's queries start from the triangle of its last one: the same answers, and the cheap
+// clearance for a display stays within its slack of the closed form.
+TEST(MeshVolumeTest, HintedQueriesAndTheSlackClearanceMatchTheClosedForm) {
+  const MeshVolume volume(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf), step(-kHalf / 20, kHalf / 20);
+  std::uniform_int_distribution<std::uint32_t> any(0, 11);
+  V x(0.5 * kHalf, 0.2 * kHalf, -0.3 * kHalf);
+  std::uint32_t hint = SurfaceQuery::kNoFeature;
+  for (int i = 0; i < 20000; ++i) {
+    // A walk (hints from the last step), with a jump now and then (a stale hint).
+    x = i % 50 == 0 ? V(u(rng), u(rng), u(rng)) : V(x + V(step(rng), step(rng), step(rng)));
+    x = x.cwiseMax(-2 * kHalf).cwiseMin(2 * kHalf);
+    const SurfaceQuery q = volume.QueryNear(x, i % 7 == 0 ? any(rng) : hint);
+    ASSERT_NEAR(q.d_m, CubeDistance(x), 1e-12) << x.transpose();
+    ASSERT_LT((q.c_C + q.d_m * q.n_C - x).norm(), 1e-12);
+    ASSERT_LT(q.feature, 12u);
+    hint = q.feature;
+    if (CubeDistance(x) >= 0) {
+      const double d = CubeDistance(x);
+      const double clearance = volume.ClearanceNear(x, hint, 0.05);
+      ASSERT_GE(clearance, d - 1e-12);
+      ASSERT_LE(clearance, 1.05 * d + 1e-12);
+      ASSERT_NEAR(volume.ClearanceNear(x, hint, 0), d, 1e-12);
+    }
+  }
+  // A hint that names no triangle is ignored.
+  EXPECT_NEAR(volume.QueryNear(V::Constant(2 * kHalf), 1000).d_m, std::sqrt(3.0) * kHalf, 1e-12);
+}
+
 TEST(MeshVolumeTest, OpenPatchIsExactInsideAndSilentPastItsEdges) {
   const MeshVolume volume(Patch(20));  // 20 x 20 mm, camera at the origin
   EXPECT_EQ(volume.boundary_edge_count(), 80u);

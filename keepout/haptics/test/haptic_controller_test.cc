@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -223,6 +224,52 @@ TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThrou
     tool.stamp_s = tick * 1e-3;
     EXPECT_EQ(tip_only.Step(tool.stamp_s, tool, &box).f_C, V::Zero());
   }
+}
+
+// The jaws' clearance as reported, against the least distance of the capsule's samples (each
+// the closest-point distance of the box, less the radius): never more than the truth, within
+// 10 % of it under 1 cm (the report's 2 % slack, and the motion since the last refresh), a lower
+// bound beyond; exact when inside.
+TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack) {
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.jaw_length_m = 0.004;
+  config.tool.radius_m = 0.0005;
+  HapticController controller(config);
+  const int samples = config.tool.samples();
+  int near = 0, inside = 0;
+  double worst = 1;
+  for (int tick = 1; tick <= 8000; ++tick) {
+    const double t = tick * 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    // A loop round and into the box's left half, at up to 60 mm/s.
+    tool.x = -0.01 + 0.012 * std::cos(2 * M_PI * 0.5 * t);
+    tool.y = 0.008 * std::sin(2 * M_PI * 0.35 * t);
+    tool.z = 0.083 + 0.009 * std::sin(2 * M_PI * 0.8 * t);
+    const HapticOutput out = controller.Step(t, tool, &box);
+    if (out.fault) continue;  // the first ticks, before the watchdog has armed
+    const V tip = tool.p_C(), axis = -tip.normalized();
+    double truth = INFINITY;
+    for (int i = 0; i < samples; ++i) {
+      const V x = tip + config.tool.jaw_length_m * i / (samples - 1) * axis;
+      truth = std::min(truth, box.Query(x).d_m - config.tool.radius_m);
+    }
+    if (truth < 0) {
+      ++inside;
+      ASSERT_LT(out.d_m, 0) << t;
+      continue;
+    }
+    ASSERT_LE(out.d_m, truth + 1e-12) << t;
+    if (out.d_m < 0.01) {
+      ++near;
+      ASSERT_GE(out.d_m, 0.9 * truth - 1e-12) << t;
+      worst = std::min(worst, out.d_m / truth);
+    }
+  }
+  EXPECT_GT(near, 2000);
+  EXPECT_GT(inside, 500);
+  std::printf("clearance report / truth under 1 cm: worst %.4f over %d ticks\n", worst, near);
 }
 
 TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {
