@@ -278,47 +278,65 @@ int Run(const Options& options) {
   const double index_ms = Ms(t0, Clock::now());
   const std::unique_ptr<PointSetVolume> patch =
       PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
-  auto tick_times = [&](const SafetyVolume& volume, double jaw_m, double* pushing) {
-    HapticConfig config;
-    config.tool.jaw_length_m = jaw_m;
-    HapticController controller(config);
-    std::vector<double> us;
+  // Each sweep runs three times with a fresh controller; the work of a tick is the same each time,
+  // so the least of the three times of each tick is that work without the machine's own
+  // interruptions (a VM's preemptions), and the single run shows what the loop really sees.
+  constexpr int kPasses = 3;
+  struct Times {
+    std::vector<double> one, least;  // sorted, us
+    double mean_us = 0;
+    double pushing = 0;
+  };
+  auto tick_times = [&](const SafetyVolume& volume, double jaw_m) {
     const int ticks = static_cast<int>(options.seconds * 1000);
-    us.reserve(static_cast<std::size_t>(ticks));
+    Times times;
+    times.least.assign(static_cast<std::size_t>(ticks), INFINITY);
     int pushed = 0;
-    for (int k = 1; k <= ticks; ++k) {
-      const double t = k * 1e-3;
-      const ToolSample tool = ToolAt(cloud, t, t);
-      const auto a = Clock::now();
-      const HapticOutput out = controller.Step(t, tool, &volume);
-      us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
-      pushed += out.f_C.norm() > 0;
+    for (int pass = 0; pass < kPasses; ++pass) {
+      HapticConfig config;
+      config.tool.jaw_length_m = jaw_m;
+      HapticController controller(config);
+      std::vector<double> us(static_cast<std::size_t>(ticks));
+      for (int k = 1; k <= ticks; ++k) {
+        const double t = k * 1e-3;
+        const ToolSample tool = ToolAt(cloud, t, t);
+        const auto a = Clock::now();
+        const HapticOutput out = controller.Step(t, tool, &volume);
+        us[static_cast<std::size_t>(k - 1)] =
+            std::chrono::duration<double, std::micro>(Clock::now() - a).count();
+        if (pass == 0) pushed += out.f_C.norm() > 0;
+      }
+      for (std::size_t k = 0; k < us.size(); ++k) times.least[k] = std::min(times.least[k], us[k]);
+      if (pass == 0) times.one = us;
     }
-    *pushing = 100.0 * pushed / ticks;
-    std::sort(us.begin(), us.end());
-    return us;
+    for (const double u : times.least) times.mean_us += u / static_cast<double>(ticks);
+    times.pushing = 100.0 * pushed / ticks;
+    std::sort(times.one.begin(), times.one.end());
+    std::sort(times.least.begin(), times.least.end());
+    return times;
   };
   auto at = [](const std::vector<double>& v, double q) {
     return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
   };
-  double push_patch = 0, push_point = 0, push_jaws = 0;
-  const std::vector<double> on_patch = tick_times(*patch, 0.0, &push_patch);
-  const std::vector<double> on_solid_point = tick_times(*solid, 0.0, &push_point);
-  const std::vector<double> on_solid_jaws = tick_times(*solid, 0.010, &push_jaws);
+  const Times on_patch = tick_times(*patch, 0.0);
+  const Times on_solid_point = tick_times(*solid, 0.0);
+  const Times on_solid_jaws = tick_times(*solid, 0.010);
   std::printf("Keep-out solid (%zu triangles; built in %.1f ms median, index %.1f ms), one tick "
-              "of the controller over %.0f s of the sweep:\n",
-              solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds);
-  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
-              "open patch, tip point (before)", at(on_patch, 0.5), at(on_patch, 0.99),
-              at(on_patch, 0.999), on_patch.back(), push_patch);
-  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
-              "keep-out solid, tip point", at(on_solid_point, 0.5), at(on_solid_point, 0.99),
-              at(on_solid_point, 0.999), on_solid_point.back(), push_point);
-  std::printf("  %-40s p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us  (force on %.0f %%)\n",
-              "keep-out solid, 10 mm jaws (11 proxies)", at(on_solid_jaws, 0.5),
-              at(on_solid_jaws, 0.99), at(on_solid_jaws, 0.999), on_solid_jaws.back(), push_jaws);
-  std::printf("  ratio p99.9, jaws on the solid / tip on the patch: %.2fx\n",
-              at(on_solid_jaws, 0.999) / std::max(1e-9, at(on_patch, 0.999)));
+              "of the controller over %.0f s of the sweep, %d passes:\n",
+              solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds, kPasses);
+  auto row = [&](const char* what, const Times& t) {
+    std::printf("  %-40s one pass: p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us\n", what,
+                at(t.one, 0.5), at(t.one, 0.99), at(t.one, 0.999), t.one.back());
+    std::printf("  %-40s least of %d: p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f  mean %6.2f us"
+                "  (force on %.0f %%)\n",
+                "", kPasses, at(t.least, 0.5), at(t.least, 0.99), at(t.least, 0.999),
+                t.least.back(), t.mean_us, t.pushing);
+  };
+  row("open patch, tip point (before)", on_patch);
+  row("keep-out solid, tip point", on_solid_point);
+  row("keep-out solid, 10 mm jaws (11 proxies)", on_solid_jaws);
+  std::printf("  ratio p99.9 (least of %d), jaws on the solid / tip on the patch: %.2fx\n", kPasses,
+              at(on_solid_jaws.least, 0.999) / std::max(1e-9, at(on_patch.least, 0.999)));
   return 0;
 }
 

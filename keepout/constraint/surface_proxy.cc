@@ -11,6 +11,9 @@ constexpr double kTolerance_m = 1e-9;
 // A slide shorter than this, or one that brings the proxy no nearer than this, ends the tick's
 // search: 0.1 um is 0.1 mN at kp = 1000 N/m, and the next tick goes on from there.
 constexpr double kConverged_m = 1e-7;
+// A slide that lands on a face turned too far is tried this many times, halved each time; one
+// that still fails rests there for this tick (a proxy against an edge; the next tick goes on).
+constexpr int kHalvings = 5;
 // Closer than this to the boundary the proxy is in contact (1 um: 1 mN at kp = 1000 N/m).
 constexpr double kContact_m = 1e-6;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -200,7 +203,7 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
     bool found = false;
     Grown at_next;
     bool projected = false;
-    for (int halving = 0; halving < 5 && !found; ++halving, slide *= 0.5) {
+    for (int halving = 0; halving < kHalvings && !found; ++halving, slide *= 0.5) {
       next = p_C_ + slide;
       const Grown landed = QueryGrown(volume, next, offset_m, &hint_);
       at_next = landed;
