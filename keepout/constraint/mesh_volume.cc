@@ -78,9 +78,29 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
                             static_cast<std::uint32_t>(i)});
     }
   }
-  std::sort(half_edges.begin(), half_edges.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.key != y.key ? x.key < y.key : x.face < y.face;
-  });
+  // Sorted by (key, face): a counting sort on the edge's lower vertex, then each vertex's few
+  // edges by insertion (a full sort of 3n half-edges was a third of the build).
+  {
+    const std::size_t nv = mesh_.vertices.size();
+    std::vector<std::uint32_t> start(nv + 1, 0);
+    for (const HalfEdge& h : half_edges) ++start[(h.key >> 32) + 1];
+    for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    std::vector<HalfEdge> sorted(half_edges.size());
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (const HalfEdge& h : half_edges) sorted[fill[h.key >> 32]++] = h;
+    auto before = [](const HalfEdge& x, const HalfEdge& y) {
+      return x.key != y.key ? x.key < y.key : x.face < y.face;
+    };
+    for (std::size_t v = 0; v < nv; ++v) {
+      for (std::uint32_t i = start[v] + 1; i < start[v + 1]; ++i) {
+        const HalfEdge h = sorted[i];
+        std::uint32_t j = i;
+        for (; j > start[v] && before(h, sorted[j - 1]); --j) sorted[j] = sorted[j - 1];
+        sorted[j] = h;
+      }
+    }
+    half_edges = std::move(sorted);
+  }
   for (std::size_t s = 0; s < half_edges.size();) {
     std::size_t e = s + 1;
     while (e < half_edges.size() && half_edges[e].key == half_edges[s].key) ++e;

@@ -10,33 +10,38 @@ namespace keepout {
 
 MeshIndex::MeshIndex(const TriangleMesh& mesh) {
   mesh.Validate();
-  triangles_.reserve(mesh.triangles.size());
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    std::array<Eigen::Vector3d, 3> corners;
+  const std::size_t n = mesh.triangles.size();
+  // The build works on float copies packed together (the vertices are floats, so each
+  // triangle's float box is exact): a centroid and an index to partition, a box to merge.
+  std::vector<BuildItem> items(n);
+  std::vector<std::array<float, 6>> boxes(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    const Eigen::Vector3f* v[3];
     for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3f& v = mesh.vertices[mesh.triangles[t][k]];
-      if (!v.allFinite()) {
+      v[k] = &mesh.vertices[mesh.triangles[t][k]];
+      if (!v[k]->allFinite()) {
         throw InputError("triangle " + std::to_string(t) + " has a non-finite vertex");
       }
-      corners[k] = v.cast<double>();
     }
-    triangles_.push_back(corners);
+    const Eigen::Vector3f lo = v[0]->cwiseMin(*v[1]).cwiseMin(*v[2]);
+    const Eigen::Vector3f hi = v[0]->cwiseMax(*v[1]).cwiseMax(*v[2]);
+    boxes[t] = {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()};
+    const Eigen::Vector3f c = (*v[0] + *v[1] + *v[2]) / 3.0f;
+    items[t] = {{c.x(), c.y(), c.z()}, static_cast<std::uint32_t>(t)};
   }
-  order_.resize(triangles_.size());
-  for (std::uint32_t i = 0; i < order_.size(); ++i) order_[i] = i;
-  if (!triangles_.empty()) {
-    centroids_.reserve(triangles_.size());
-    for (const auto& t : triangles_) centroids_.push_back((t[0] + t[1] + t[2]) / 3.0);
-    nodes_.reserve(2 * triangles_.size());
-    Build(0, static_cast<std::uint32_t>(triangles_.size()), 0);
-    centroids_ = {};
-    // Store the triangles leaf by leaf, so a leaf's are contiguous in memory.
-    std::vector<std::array<Eigen::Vector3d, 3>> sorted;
-    sorted.reserve(triangles_.size());
-    for (const std::uint32_t t : order_) sorted.push_back(triangles_[t]);
-    triangles_ = std::move(sorted);
-    position_.resize(order_.size());
-    for (std::uint32_t i = 0; i < order_.size(); ++i) position_[order_[i]] = i;
+  if (n > 0) {
+    nodes_.reserve(2 * n);
+    Build(items, boxes, 0, static_cast<std::uint32_t>(n), 0);
+  }
+  // The triangles in double, leaf by leaf, so a leaf's are contiguous in memory.
+  order_.resize(n);
+  position_.resize(n);
+  triangles_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t t = items[i].triangle;
+    order_[i] = t;
+    position_[t] = static_cast<std::uint32_t>(i);
+    for (int k = 0; k < 3; ++k) triangles_[i][k] = mesh.vertices[mesh.triangles[t][k]].cast<double>();
   }
 }
 
@@ -50,38 +55,56 @@ double MeshIndex::Node::SquaredDistance(const Eigen::Vector3d& q) const noexcept
   return d2;
 }
 
-std::uint32_t MeshIndex::Build(std::uint32_t begin, std::uint32_t end, int depth) {
-  const std::uint32_t index = static_cast<std::uint32_t>(nodes_.size());
+std::uint32_t MeshIndex::Build(std::vector<BuildItem>& items,
+                               const std::vector<std::array<float, 6>>& boxes, std::uint32_t begin,
+                               std::uint32_t end, int depth) {
+  const auto index = static_cast<std::uint32_t>(nodes_.size());
   nodes_.emplace_back();
-  Eigen::AlignedBox3d box, centres;
-  for (std::uint32_t i = begin; i < end; ++i) {
-    const auto& t = triangles_[order_[i]];
-    for (const Eigen::Vector3d& v : t) box.extend(v);
-    centres.extend(centroids_[order_[i]]);
-  }
-  for (int k = 0; k < 3; ++k) {
-    // Rounded outwards, so that the float box still holds every vertex.
-    float lo = static_cast<float>(box.min()[k]), hi = static_cast<float>(box.max()[k]);
-    if (static_cast<double>(lo) > box.min()[k]) lo = std::nextafter(lo, -INFINITY);
-    if (static_cast<double>(hi) < box.max()[k]) hi = std::nextafter(hi, INFINITY);
-    nodes_[index].lo[k] = lo;
-    nodes_[index].hi[k] = hi;
-  }
   if (end - begin <= 4 || depth >= kMaxDepth) {
-    nodes_[index].first = begin;
-    nodes_[index].count = end - begin;
+    Node& leaf = nodes_[index];
+    for (int k = 0; k < 3; ++k) {
+      leaf.lo[k] = INFINITY;
+      leaf.hi[k] = -INFINITY;
+    }
+    for (std::uint32_t i = begin; i < end; ++i) {
+      const std::array<float, 6>& b = boxes[items[i].triangle];
+      for (int k = 0; k < 3; ++k) {
+        leaf.lo[k] = std::min(leaf.lo[k], b[k]);
+        leaf.hi[k] = std::max(leaf.hi[k], b[k + 3]);
+      }
+    }
+    leaf.first = begin;
+    leaf.count = end - begin;
     return index;
   }
-  int axis;
-  centres.sizes().maxCoeff(&axis);
+  // Split at the median centroid along the axis where the centroids spread most.
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (std::uint32_t i = begin; i < end; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], items[i].centroid[k]);
+      hi[k] = std::max(hi[k], items[i].centroid[k]);
+    }
+  }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k) {
+    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+  }
   const std::uint32_t middle = begin + (end - begin) / 2;
-  std::nth_element(
-      order_.begin() + begin, order_.begin() + middle, order_.begin() + end,
-      [&](std::uint32_t a, std::uint32_t b) { return centroids_[a][axis] < centroids_[b][axis]; });
-  Build(begin, middle, depth + 1);  // the left child is index + 1
-  const std::uint32_t right = Build(middle, end, depth + 1);
-  nodes_[index].first = right;
-  nodes_[index].count = 0;
+  std::nth_element(items.begin() + begin, items.begin() + middle, items.begin() + end,
+                   [axis](const BuildItem& a, const BuildItem& b) {
+                     return a.centroid[axis] < b.centroid[axis];
+                   });
+  Build(items, boxes, begin, middle, depth + 1);  // the left child is index + 1
+  const std::uint32_t right = Build(items, boxes, middle, end, depth + 1);
+  // The box is the children's (nodes_ may have grown: index afresh).
+  Node& node = nodes_[index];
+  const Node &l = nodes_[index + 1], &r = nodes_[right];
+  for (int k = 0; k < 3; ++k) {
+    node.lo[k] = std::min(l.lo[k], r.lo[k]);
+    node.hi[k] = std::max(l.hi[k], r.hi[k]);
+  }
+  node.first = right;
+  node.count = 0;
   return index;
 }
 

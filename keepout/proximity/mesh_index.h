@@ -13,8 +13,8 @@
 namespace keepout {
 
 /// Exact closest-point queries on a triangle mesh: a bounding-volume hierarchy (median split on
-/// the longest axis, up to 4 triangles a leaf) over the triangles, in double precision (the
-/// nodes' boxes are kept in float, rounded outwards, so they still bound their triangles).
+/// the centroids' longest axis, up to 4 triangles a leaf) over the triangles, queried in double
+/// precision (the nodes' boxes are kept in float, exact for float vertices).
 /// Immutable after construction.
 class MeshIndex {
  public:
@@ -45,17 +45,21 @@ class MeshIndex {
 
  private:
   struct Node {
-    float lo[3], hi[3];       // the box, rounded outwards to float: 32 bytes a node
+    float lo[3], hi[3];       // the box (the vertices are floats: exact): 32 bytes a node
     std::uint32_t first = 0;  // leaf: first triangle in order_; inner: right child
     std::uint32_t count = 0;  // leaf: number of triangles; inner: 0 (left child is this + 1)
     double SquaredDistance(const Eigen::Vector3d& q) const noexcept;
   };
-  std::uint32_t Build(std::uint32_t begin, std::uint32_t end, int depth);
+  struct BuildItem {
+    float centroid[3];
+    std::uint32_t triangle;
+  };
+  std::uint32_t Build(std::vector<BuildItem>& items, const std::vector<std::array<float, 6>>& boxes,
+                      std::uint32_t begin, std::uint32_t end, int depth);
 
   std::vector<std::array<Eigen::Vector3d, 3>> triangles_;  // leaf by leaf once built
   std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
   std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
-  std::vector<Eigen::Vector3d> centroids_;  // input order; only while building
   std::vector<Node> nodes_;
   static constexpr int kMaxDepth = 60;  // the stack below holds a path plus siblings
 
