@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Geometry>
+
 namespace keepout {
 namespace {
 
@@ -11,8 +13,9 @@ constexpr double kTolerance_m = 1e-9;
 // A slide shorter than this, or one that brings the proxy no nearer than this, ends the tick's
 // search: 0.1 um is 0.1 mN at kp = 1000 N/m, and the next tick goes on from there.
 constexpr double kConverged_m = 1e-7;
-// A slide that lands on a face turned too far is tried this many times, halved each time; one
-// that still fails rests there for this tick (a proxy against an edge; the next tick goes on).
+// A slide that lands on a face turned too far is tried this many times (cut at that face's plane,
+// then along the crease, then halved); one that still fails rests there for this tick (a proxy
+// against an edge; the next tick goes on).
 constexpr int kHalvings = 5;
 // Closer than this to the boundary the proxy is in contact (1 um: 1 mN at kp = 1000 N/m).
 constexpr double kContact_m = 1e-6;
@@ -203,19 +206,54 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
     bool found = false;
     Grown at_next;
     bool projected = false;
-    for (int halving = 0; halving < kHalvings && !found; ++halving, slide *= 0.5) {
+    bool cut = false;
+    for (int attempt = 0; attempt < kHalvings; ++attempt) {
       next = p_C_ + slide;
       const Grown landed = QueryGrown(volume, next, offset_m, &hint_);
       at_next = landed;
       projected = landed.g < 0;
       bound = std::isfinite(landed.g) ? std::max(landed.g, 0.0) : 0.0;
+      // Where the landing's closest boundary point is (its foot on the boundary).
+      const Eigen::Vector3d foot =
+          std::isfinite(landed.g) ? Eigen::Vector3d(next - landed.g * landed.n) : next;
       if (landed.g < 0) {
-        next -= landed.g * landed.n;
+        next = foot;
         bound = 0;
       }
-      // Pushed in, a landing off the boundary has left the face over a convex edge.
+      // A landing off the boundary (a slide along the tangent of a convex face, or past a convex
+      // edge) while pushed in goes down onto its foot: on a bulge that is the surface under it,
+      // past an edge the edge itself (the foot of a point beyond an edge is on the edge).
       const bool off = !std::isfinite(landed.g) || landed.g > kContact_m;
-      found = off ? inwards >= 0 : landed.n.dot(entry_n_C_) >= kMinTurnCosine;
+      if (off && inwards < 0 && std::isfinite(landed.g)) {
+        next = foot;
+        bound = 0;
+        projected = true;
+      }
+      found = off && (inwards >= 0 || !std::isfinite(landed.g))
+                  ? inwards >= 0
+                  : landed.n.dot(entry_n_C_) >= kMinTurnCosine;
+      if (found) break;
+      // The next try. Once, the slide is cut where the landing's foot lies along it (just short
+      // of the edge the slide crossed: one query, not a run of halvings towards it); with the
+      // proxy at that edge already, the slide keeps only its part along the edge (the crease
+      // between the face and the landing's). Otherwise, and after that, it is halved.
+      double factor = 0.5;
+      if (!cut && std::isfinite(landed.g)) {
+        cut = true;
+        const double t = (foot - p_C_).dot(slide) / slide.squaredNorm();
+        if (t > 1e-3 && t < 1) {
+          factor = 0.999 * t;
+        } else if (t <= 1e-3) {
+          const Eigen::Vector3d crease = at.n.cross(landed.n);
+          if (crease.norm() > 1e-6) {
+            const Eigen::Vector3d e = crease.normalized();
+            slide = slide.dot(e) * e;
+            factor = 1;
+          }
+        }
+      }
+      slide *= factor;
+      if (slide.norm() <= kConverged_m) break;
     }
     // A step that brings the proxy no nearer the tool point: it rests (a corner, a local
     // minimum of the distance on the boundary).
