@@ -133,27 +133,32 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint
   }
   // Depth-first, nearer child first; each level pushes at most one sibling, so a path of at most
   // kMaxDepth + 1 nodes needs no more than this.
-  std::array<std::uint32_t, kMaxDepth + 2> stack;
+  // Each entry keeps its node's (widened) box distance, computed when it was pushed.
+  struct Entry {
+    std::uint32_t node;
+    double d2;
+  };
+  std::array<Entry, kMaxDepth + 2> stack;
   int top = 0;
-  stack[top++] = 0;
+  stack[top++] = {0, nodes_[0].SquaredDistance(query) * widen};
   while (top > 0 && best2 > kOnMesh2) {
-    const Node& node = nodes_[stack[--top]];
-    if (node.SquaredDistance(query) * widen >= best2) continue;
+    const Entry entry = stack[--top];
+    if (entry.d2 >= best2) continue;
+    const Node& node = nodes_[entry.node];
     if (node.count > 0) {
       for (std::uint32_t i = node.first; i < node.first + node.count; ++i) test(i);
       continue;
     }
-    const std::uint32_t left = static_cast<std::uint32_t>(&node - nodes_.data()) + 1,
-                        right = node.first;
+    const std::uint32_t left = entry.node + 1, right = node.first;
     const double dl = nodes_[left].SquaredDistance(query) * widen;
     const double dr = nodes_[right].SquaredDistance(query) * widen;
     // Push the farther child first, so the nearer is visited next.
     if (dl <= dr) {
-      if (dr < best2) stack[top++] = right;
-      if (dl < best2) stack[top++] = left;
+      if (dr < best2) stack[top++] = {right, dr};
+      if (dl < best2) stack[top++] = {left, dl};
     } else {
-      if (dl < best2) stack[top++] = left;
-      if (dr < best2) stack[top++] = right;
+      if (dl < best2) stack[top++] = {left, dl};
+      if (dr < best2) stack[top++] = {right, dr};
     }
   }
   if (best.found()) best.distance = std::sqrt(best2);
