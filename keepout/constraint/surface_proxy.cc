@@ -65,6 +65,20 @@ void SurfaceProxy::Remember(const SafetyVolume* volume, double offset_m, bool va
   cached_n_C_ = n;
 }
 
+void SurfaceProxy::QueryAtProxy(const SafetyVolume& volume, double offset_m, double* g,
+                                Eigen::Vector3d* n) noexcept {
+  // Remembered from the query that put the proxy here, if it has not moved since.
+  if (cached_ && cached_volume_ == &volume && cached_offset_m_ == offset_m) {
+    *g = cached_g_;
+    *n = cached_n_C_;
+    return;
+  }
+  const Grown at = QueryGrown(volume, p_C_, offset_m, &hint_);
+  Remember(&volume, offset_m, true, at.g, at.n);
+  *g = at.g;
+  *n = at.n;
+}
+
 double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_m,
                                       double relative_slack) noexcept {
   // The slack is asked of the grown distance g = d - offset, but the volume answers for d: a
@@ -139,14 +153,8 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
       in_contact_ = false;
       return;
     }
-    // The proxy's own query: remembered from the landing that put it here, if it has not moved.
     Grown at;
-    if (cached_ && cached_volume_ == &volume && cached_offset_m_ == offset_m) {
-      at = {cached_g_, cached_n_C_};
-    } else {
-      at = QueryGrown(volume, p_C_, offset_m, &hint_);
-      Remember(&volume, offset_m, true, at.g, at.n);
-    }
+    QueryAtProxy(volume, offset_m, &at.g, &at.n);
     exact_ = true;
     if (!std::isfinite(at.g)) {
       // No surface near the proxy (an open patch, past its edge): it moves freely, and is pushed
@@ -267,12 +275,7 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   }
   // Out of iterations: the last move is checked like the others.
   Grown at;
-  if (cached_ && cached_volume_ == &volume && cached_offset_m_ == offset_m) {
-    at = {cached_g_, cached_n_C_};
-  } else {
-    at = QueryGrown(volume, p_C_, offset_m, &hint_);
-    Remember(&volume, offset_m, true, at.g, at.n);
-  }
+  QueryAtProxy(volume, offset_m, &at.g, &at.n);
   if (in_contact_ && at.g <= kContact_m && at.n.dot(entry_n_C_) < kMinTurnCosine) {
     p_C_ = accepted;
     cached_ = false;

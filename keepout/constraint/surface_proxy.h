@@ -73,6 +73,9 @@ class SurfaceProxy {
   void Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
   void Remember(const SafetyVolume* volume, double offset_m, bool valid, double g,
                 const Eigen::Vector3d& n) noexcept;
+  // The grown distance and normal at p_C_: the remembered query, or a new one.
+  void QueryAtProxy(const SafetyVolume& volume, double offset_m, double* g,
+                    Eigen::Vector3d* n) noexcept;
 
   Eigen::Vector3d p_C_{0, 0, 0};
   Eigen::Vector3d entry_n_C_{0, 0, -1};  // the normal of the face the tool came in through
