@@ -202,7 +202,7 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
       continue;
     }
     // In contact: keep the part of the step that does not go in, then land on the boundary; a
-    // landing on a face turned too far from the entry face is shortened (halved) until it is not.
+    // landing on a face turned too far from the entry face is shortened until it is not.
     const double inwards = delta.dot(at.n);
     Eigen::Vector3d slide = inwards < 0 ? Eigen::Vector3d(delta - inwards * at.n) : delta;
     if (slide.norm() <= kConverged_m) {
@@ -228,19 +228,23 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
         next = foot;
         bound = 0;
       }
-      // A landing off the boundary (a slide along the tangent of a convex face, or past a convex
-      // edge) while pushed in goes down onto its foot: on a bulge that is the surface under it,
-      // past an edge the edge itself (the foot of a point beyond an edge is on the edge).
       const bool off = !std::isfinite(landed.g) || landed.g > kContact_m;
-      if (off && inwards < 0 && std::isfinite(landed.g)) {
-        next = foot;
-        bound = 0;
-        projected = true;
+      if (off && inwards >= 0) {
+        found = true;  // a step out of the solid: free, as it is
+        break;
       }
-      found = off && (inwards >= 0 || !std::isfinite(landed.g))
-                  ? inwards >= 0
-                  : landed.n.dot(entry_n_C_) >= kMinTurnCosine;
-      if (found) break;
+      if (std::isfinite(landed.g)) {  // else no surface there while pushed in: not found
+        // A landing off the boundary (a slide along the tangent of a convex face, or past a
+        // convex edge) goes down onto its foot: on a bulge that is the surface under it, past an
+        // edge the edge itself (the foot of a point beyond an edge is on the edge).
+        if (off) {
+          next = foot;
+          bound = 0;
+          projected = true;
+        }
+        found = landed.n.dot(entry_n_C_) >= kMinTurnCosine;
+        if (found) break;
+      }
       // The next try. Once, the slide is cut where the landing's foot lies along it (just short
       // of the edge the slide crossed: one query, not a run of halvings towards it); with the
       // proxy at that edge already, the slide keeps only its part along the edge (the crease
