@@ -37,11 +37,22 @@ MeshIndex::MeshIndex(const TriangleMesh& mesh) {
   order_.resize(n);
   position_.resize(n);
   triangles_.resize(n);
+  planes_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t t = items[i].triangle;
     order_[i] = t;
     position_[t] = static_cast<std::uint32_t>(i);
     for (int k = 0; k < 3; ++k) triangles_[i][k] = mesh.vertices[mesh.triangles[t][k]].cast<double>();
+    const auto& v = triangles_[i];
+    const Eigen::Vector3d normal = (v[1] - v[0]).cross(v[2] - v[0]);
+    const double area2 = normal.norm();
+    // A sliver's normal is not to be trusted: its plane bounds nothing (the triangle is tested).
+    if (area2 > 1e-18 && area2 > 1e-12 * (v[1] - v[0]).squaredNorm()) {
+      const Eigen::Vector3d unit = normal / area2;
+      planes_[i] << unit, unit.dot(v[0]);
+    } else {
+      planes_[i].setZero();
+    }
   }
 }
 
@@ -118,7 +129,13 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint
   const double widen = relative_slack > 0 && std::isfinite(relative_slack)
                            ? (1 + relative_slack) * (1 + relative_slack)
                            : 1.0;
+  // The plane's distance is computed in double from float vertices: this much is left for its
+  // rounding (far below kOnMesh_m).
+  constexpr double kPlaneRounding_m = 1e-12;
   auto test = [&](std::uint32_t i) {
+    const Eigen::Vector4d& plane = planes_[i];
+    const double h = std::fabs(plane.head<3>().dot(query) - plane[3]) - kPlaneRounding_m;
+    if (h > 0 && h * h * widen >= best2) return;
     const auto& t = triangles_[i];
     const Eigen::Vector3d c = ClosestPointOnTriangle(query, t[0], t[1], t[2]);
     const double d2 = (c - query).squaredNorm();

@@ -14,7 +14,8 @@ namespace keepout {
 
 /// Exact closest-point queries on a triangle mesh: a bounding-volume hierarchy (median split on
 /// the centroids' longest axis, up to 4 triangles a leaf) over the triangles, queried in double
-/// precision (the nodes' boxes are kept in float, exact for float vertices).
+/// precision (the nodes' boxes are kept in float, exact for float vertices). A triangle whose
+/// plane is no nearer than the best so far is not tested.
 /// Immutable after construction.
 class MeshIndex {
  public:
@@ -58,6 +59,10 @@ class MeshIndex {
                       std::uint32_t begin, std::uint32_t end, int depth);
 
   std::vector<std::array<Eigen::Vector3d, 3>> triangles_;  // leaf by leaf once built
+  // Each triangle's plane (unit normal n, offset o: n.x = o; zero for a degenerate triangle),
+  // in the same order: |n.q - o| is a lower bound on the distance, and rules most triangles of a
+  // leaf out with one dot product instead of a closest-point test.
+  std::vector<Eigen::Vector4d> planes_;
   std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
   std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
   std::vector<Node> nodes_;
