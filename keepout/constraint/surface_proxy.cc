@@ -96,14 +96,45 @@ double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_
   return bound_m_;
 }
 
+bool SurfaceProxy::ProvenOutside(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                                 double offset_m) noexcept {
+  // The proxy is free at p_C_, outside by at least bound_m_, and x is `moved` from it: the grown
+  // distance g = d - offset is 1-Lipschitz, so g(x) >= bound_m_ - moved. Were x inside (g < 0),
+  // its distance d to the boundary would be below max(offset, moved - bound_m_ - offset) in
+  // magnitude. The unsigned distance found with a slack is at most (1 + s) |d|: one above that
+  // proves x outside, with d >= it / (1 + s). A search with a slack is cheap far from the mesh,
+  // where an exact one must rule out every triangle almost as near as the nearest (13 us at
+  // 1-10 mm); in contact, or near, the exact query decides.
+  const double offset = std::max(offset_m, 0.0);
+  const double moved = (x_C - p_C_).norm();
+  // The slack is for the grown distance, the search's for d: scaled as in RefreshClearance, with
+  // the last refreshed clearance for the grown distance's scale (0 just out of contact: exact).
+  const double scale =
+      std::max(std::isfinite(refreshed_bound_m_) ? refreshed_bound_m_ : 0.0, bound_m_);
+  const double slack = scale > 0 ? kClearanceSlack * scale / (scale + offset) : 0.0;
+  const double u = volume.ClearanceNear(x_C, tool_hint_, slack);
+  if (!std::isfinite(u)) return false;  // no surface: the exact query says what that means
+  const double d = u / (1 + slack);
+  if (!(d > std::max(offset, moved - bound_m_ - offset) + kTolerance_m)) return false;
+  p_C_ = x_C;
+  cached_ = false;
+  tool_depth_m_ = 0;
+  bound_m_ = d - offset;
+  // A refresh if it is at least 1 - s of the grown distance (which is at most u - offset); else
+  // the caller's next RefreshClearance makes it one.
+  exact_ = bound_m_ >= (1 - kClearanceSlack) * (u - offset);
+  refreshed_bound_m_ = exact_ ? bound_m_ : kInf;
+  return true;
+}
+
 void SurfaceProxy::Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
-                          double offset_m) noexcept {
-  Move(volume, x_C, offset_m);
+                          double offset_m, double known_depth_m) noexcept {
+  Move(volume, x_C, offset_m, known_depth_m);
   if (exact_) refreshed_bound_m_ = bound_m_;
 }
 
 void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
-                        double offset_m) noexcept {
+                        double offset_m, double known_depth_m) noexcept {
   if (!x_C.allFinite()) return;
   if (!seated_) {
     Seat(volume, x_C, offset_m);
@@ -126,11 +157,15 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   // A tool point outside the solid has its proxy on it: the constraint is unilateral, so a
   // proxy that lags behind a tool that has left would pull it back in.
   // The tool point's depth is 1-Lipschitz too: a point that was this deep and has moved less is
-  // still inside, without a query.
+  // still inside, without a query; so is one the caller knows to be inside.
   const double tool_moved = (x_C - tool_x_C_).norm();
   tool_x_C_ = x_C;
-  if (in_contact_ && tool_moved < tool_depth_m_ - kTolerance_m) {
-    tool_depth_m_ -= tool_moved;
+  const double own = in_contact_ ? tool_depth_m_ - tool_moved : 0.0;
+  const double known = std::isfinite(known_depth_m) ? known_depth_m : 0.0;
+  if (std::max(own, known) > kTolerance_m) {
+    tool_depth_m_ = std::max(own, known);
+  } else if (!in_contact_ && ProvenOutside(volume, x_C, offset_m)) {
+    return;
   } else {
     const Grown at_tool = QueryGrown(volume, x_C, offset_m, &tool_hint_);
     tool_depth_m_ = at_tool.g < 0 ? -at_tool.g : 0.0;

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <limits>
+
 #include <Eigen/Core>
 
 #include "keepout/constraint/safety_volume.h"
@@ -31,6 +33,9 @@ namespace keepout {
 class SurfaceProxy {
  public:
   static constexpr int kMaxIterations = 8;
+  /// The relative slack of the clearance a free proxy finds for its tool point (see
+  /// RefreshClearance): a bound it calls exact is at least 1 - s of the clearance.
+  static constexpr double kClearanceSlack = 0.02;
 
   /// Forgets the position: the next Follow seats it.
   void Reset() noexcept {
@@ -47,30 +52,44 @@ class SurfaceProxy {
   void Seat(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
 
   /// Moves the proxy towards x without crossing the boundary. Seats it if it is not seated.
-  void Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
+  /// `known_depth_m`, if > 0, is a lower bound the caller knows on x's depth inside the grown
+  /// volume (the depth is 1-Lipschitz: a point of the same rigid jaw at distance s from one
+  /// that is D deep is at least D - s deep); with it, or with the proxy's own bound, x is
+  /// known to be inside without a query.
+  void Follow(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m,
+              double known_depth_m = 0) noexcept;
+  /// A lower bound on the depth of the last Follow's tool point inside the grown volume (0: not
+  /// known to be inside): exact when it was queried this tick.
+  double tool_depth_bound() const noexcept { return tool_depth_m_; }
 
   /// Queries the clearance at the proxy (the grown volume's signed distance there: 0 in
   /// contact) and returns it (+inf where there is no surface). With a relative slack s the
   /// volume may answer within (1 + s) of the clearance (SafetyVolume::ClearanceNear, asked with
   /// the slack scaled so that it is s of the grown distance, not of the ungrown one); the value
-  /// returned, and kept as the bound, is never more than the truth and at least (1 - s)/(1 + s)
-  /// of it. A proxy whose bound is 0 (in contact) gets the exact value.
+  /// returned, and kept as the bound, is never more than the truth and at least 1 - s of it.
+  /// A proxy whose bound is 0 (in contact) gets the exact value.
   double RefreshClearance(const SafetyVolume& volume, double offset_m,
                           double relative_slack = 0) noexcept;
 
   const Eigen::Vector3d& position() const noexcept { return p_C_; }
   /// A lower bound on the grown volume's signed distance at the proxy (0 in contact).
   double clearance_bound() const noexcept { return bound_m_; }
-  /// True when the bound was refreshed (RefreshClearance, or a query) since the proxy last moved.
+  /// True when the bound was refreshed (RefreshClearance, or a query) since the proxy last moved:
+  /// it is then at least 1 - kClearanceSlack of the clearance.
   bool clearance_exact() const noexcept { return exact_; }
   /// True when the bound has fallen by no more than `share` of its value at the last refresh
   /// (the proxy has moved that little since).
   bool clearance_within(double share) const noexcept {
-    return exact_ || refreshed_bound_m_ - bound_m_ <= share * refreshed_bound_m_;
+    return exact_ || (refreshed_bound_m_ < kNotRefreshed &&
+                      refreshed_bound_m_ - bound_m_ <= share * refreshed_bound_m_);
   }
 
  private:
-  void Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m) noexcept;
+  void Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m,
+            double known_depth_m) noexcept;
+  // For a free proxy: proves with a cheap search (a slack) that x is outside and moves there.
+  bool ProvenOutside(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                     double offset_m) noexcept;
   void Remember(const SafetyVolume* volume, double offset_m, bool valid, double g,
                 const Eigen::Vector3d& n) noexcept;
   // The grown distance and normal at p_C_: the remembered query, or a new one.
@@ -81,7 +100,9 @@ class SurfaceProxy {
   Eigen::Vector3d entry_n_C_{0, 0, -1};  // the normal of the face the tool came in through
   bool in_contact_ = false;              // the tool point is inside since it came in
   double bound_m_ = 0;
-  double refreshed_bound_m_ = 0;  // the bound when it was last refreshed
+  // The bound when it was last refreshed; +inf when the last bound found was not within the slack.
+  static constexpr double kNotRefreshed = std::numeric_limits<double>::infinity();
+  double refreshed_bound_m_ = 0;
   bool exact_ = false;
   bool seated_ = false;
   // The tool point of the last Follow, and a lower bound on its depth inside (0: not known inside).

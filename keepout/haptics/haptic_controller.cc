@@ -110,10 +110,15 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
   int deepest = 0;
   double depth = 0;
   Eigen::Vector3d deepest_x = p;
+  // The depth inside is 1-Lipschitz and the samples are `spacing` apart on a rigid segment: a
+  // sample is at least as deep as the one before it, less the spacing. So deep jaws need one
+  // query of their depth, not one per sample.
+  const double spacing = samples_ > 1 ? length / (samples_ - 1) : 0.0;
+  double chained = 0;
   for (int i = 0; i < samples_; ++i) {
-    const double along = samples_ > 1 ? length * i / (samples_ - 1) : 0.0;
-    const Eigen::Vector3d x = p + along * axis;
-    proxies_[i].Follow(*volume, x, offset);
+    const Eigen::Vector3d x = p + (spacing * i) * axis;
+    proxies_[i].Follow(*volume, x, offset, chained);
+    chained = std::max(proxies_[i].tool_depth_bound(), chained) - spacing;
     const double di = (proxies_[i].position() - x).norm();
     if (di > depth) {
       depth = di;
@@ -124,32 +129,52 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
   if (depth > 0) {
     out.d_m = -depth;
   } else {
-    // The smallest clearance: refresh the smallest bound, then any bound below the result (a
-    // bound is a lower bound, so a sample whose bound is higher cannot be nearer). A refresh
-    // may answer within kClearanceSlack (a far query then costs a few microseconds, not tens),
-    // and is made only once the bound has fallen by that share since the last one (the tool
-    // moved): the report is never more than the truth and at least 1 - 5 x slack of it (90 %;
-    // tested), exact in contact. Beyond kReportRange (the overlay's full scale) the bound itself
-    // is reported: a lower bound, so never a tool nearer than it is shown.
+    // The smallest clearance, for the display (the proximity bar, /keepout/distance): never
+    // more than the truth (every bound is a lower bound on its sample's clearance), exact in
+    // contact, and beyond kReportRange (the overlay's full scale) only a lower bound. A refresh
+    // searches with the proxy's slack (a far query costs a few microseconds, not tens), so it is
+    // at least kRefreshed of its sample's clearance until its bound has fallen by that slack. Each tick refreshes at most two bounds: the smallest one, and the smallest of those
+    // below kEnough of it (a sample that could be nearer than the accuracy allows). The 11 bounds
+    // of jaws that move together fall together: refreshing all that are due in one tick was the
+    // tick's tail (80 us); one a tick, they are refreshed in turn, and the report is within
+    // kAccuracy of the truth once the tool has been still for samples x 1 ms.
     constexpr double kReportRange = 0.01;
-    constexpr double kClearanceSlack = 0.02;
-    auto refreshed = [&](SurfaceProxy& proxy) {
-      return proxy.clearance_within(kClearanceSlack)
-                 ? proxy.clearance_bound()
-                 : proxy.RefreshClearance(*volume, offset, kClearanceSlack);
+    constexpr double kNear = 0.001;
+    constexpr double kClearanceSlack = SurfaceProxy::kClearanceSlack;
+    constexpr double kAccuracy = 0.9;
+    // A refresh is at least 1 - s of its sample's clearance d; once its bound r has fallen by
+    // f = s x r, the sample may be up to r / (1 - s) + f r away.
+    constexpr double kRefreshed =
+        (1 - kClearanceSlack) / (1 / (1 - kClearanceSlack) + kClearanceSlack);  // 0.940
+    constexpr double kEnough = (kAccuracy + 0.01) / kRefreshed;  // 0.968: 1 % to spare
+    auto refresh = [&](SurfaceProxy& proxy) {
+      if (!proxy.clearance_within(kClearanceSlack)) {
+        proxy.RefreshClearance(*volume, offset, kClearanceSlack);
+      }
     };
     int nearest = 0;
     for (int i = 1; i < samples_; ++i) {
       if (proxies_[i].clearance_bound() < proxies_[nearest].clearance_bound()) nearest = i;
     }
-    double best = proxies_[nearest].clearance_bound();
-    if (best < kReportRange) {
-      best = refreshed(proxies_[nearest]);
+    if (proxies_[nearest].clearance_bound() < kReportRange) {
+      refresh(proxies_[nearest]);
+      const double enough = std::min(kEnough * proxies_[nearest].clearance_bound(), kReportRange);
+      int next = -1;
       for (int i = 0; i < samples_; ++i) {
-        if (i == nearest || proxies_[i].clearance_bound() >= best) continue;
-        best = std::min(best, refreshed(proxies_[i]));
+        const double bound = proxies_[i].clearance_bound();
+        if (i == nearest || bound >= enough || proxies_[i].clearance_within(kClearanceSlack)) {
+          continue;
+        }
+        if (bound < kNear) {
+          refresh(proxies_[i]);
+        } else if (next < 0 || bound < proxies_[next].clearance_bound()) {
+          next = i;
+        }
       }
+      if (next >= 0) refresh(proxies_[next]);
     }
+    double best = proxies_[0].clearance_bound();
+    for (int i = 1; i < samples_; ++i) best = std::min(best, proxies_[i].clearance_bound());
     out.d_m = best;
   }
   out.proxy_C = proxies_[deepest].position();

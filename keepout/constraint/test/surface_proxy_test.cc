@@ -1,7 +1,9 @@
 #include "keepout/constraint/surface_proxy.h"
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -127,6 +129,55 @@ TEST(SurfaceProxyTest, SeatingInsideTakesTheNearestExteriorPoint) {
   // With an offset (margin plus tool radius) the grown solid's boundary.
   proxy.Seat(*box, tool, 0.0005);
   EXPECT_NEAR((proxy.position() - V(0.001, 0, kTop - 0.0005)).norm(), 0, 1e-8);
+}
+
+// A walk in and out of the solid, near and far, with a 0.3 mm offset, against the volume's own
+// exact query: the proxy is the tool point whenever that is outside, its clearance bound is never
+// more than the grown distance at the proxy, and a bound it calls exact (a free proxy's cheap
+// search with a slack, or a refresh) is at least 1 - slack of it.
+TEST(SurfaceProxyTest, ItsBoundsHoldAgainstTheExactDistance) {
+  const auto box = Box();
+  constexpr double kOffset = 0.0003;
+  constexpr double kSlack = SurfaceProxy::kClearanceSlack;
+  SurfaceProxy proxy;
+  int outside = 0, checked_exact = 0;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jump(-0.002, 0.002);
+  V x(0, 0, 0.09);
+  for (int tick = 0; tick < 9000; ++tick) {
+    const double t = tick * 1e-3;
+    if (tick < 6000) {
+      // Loops round the left wall and the top at up to 40 mm/s, 6 mm in to 9 mm out.
+      x = V(-0.0105 + 0.0075 * std::sin(2 * M_PI * 0.4 * t), 0.004 * std::sin(2 * M_PI * 0.23 * t),
+            kTop - 0.0015 + 0.0045 * std::sin(2 * M_PI * 0.31 * t + 1));
+    } else {
+      // Then jumps of up to 3.5 mm, kept near the left wall and the top: most outrun the bound.
+      x += V(jump(rng), jump(rng), jump(rng));
+      x = x.cwiseMax(V(-0.02, -0.006, kTop - 0.009)).cwiseMin(V(-0.004, 0.006, kTop + 0.004));
+    }
+    proxy.Follow(*box, x, kOffset);
+    const double g_tool = box->Query(x).d_m - kOffset;
+    if (g_tool > 1e-9) {
+      ++outside;
+      ASSERT_EQ(proxy.position(), x) << t;
+    }
+    const double g = box->Query(proxy.position()).d_m - kOffset;
+    ASSERT_LE(proxy.clearance_bound(), std::max(g, 0.0) + 1e-12) << t;
+    if (proxy.clearance_exact() && g > 1e-6) {
+      ++checked_exact;
+      ASSERT_GE(proxy.clearance_bound(), (1 - kSlack) * g - 1e-12) << t;
+    }
+    if (tick % 97 == 0) {  // seldom, so that the free proxy's own searches are seen too
+      const double refreshed = proxy.RefreshClearance(*box, kOffset, kSlack);
+      if (std::isfinite(refreshed)) {
+        ASSERT_LE(refreshed, std::max(g, 0.0) + 1e-12) << t;
+        ASSERT_GE(refreshed, (1 - kSlack) * g - 1e-12) << t;
+      }
+    }
+  }
+  EXPECT_GT(outside, 2000);
+  EXPECT_GT(checked_exact, 500);
+  std::printf("%d ticks outside, %d exact bounds checked\n", outside, checked_exact);
 }
 
 TEST(SurfaceProxyTest, FollowingAllocatesNothing) {

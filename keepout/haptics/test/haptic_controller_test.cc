@@ -226,6 +226,54 @@ TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThrou
   }
 }
 
+// The controller passes each jaw sample a depth it knows from the one before (the depth is
+// 1-Lipschitz), so deep jaws skip most of their depth queries. That must change nothing: the same
+// jaws followed by independent proxies, each querying for itself, give the same proxies and so
+// the same deepest penetration, tick by tick.
+TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
+  const MeshVolume box = BoxSolid();
+  HapticConfig config;
+  config.tool.jaw_length_m = 0.010;
+  config.tool.radius_m = 0.0005;
+  HapticController controller(config);
+  const int samples = config.tool.samples();
+  const double spacing = config.tool.jaw_length_m / (samples - 1);
+  SurfaceProxy independent[ToolShape::kMaxSamples];
+  int deep = 0;
+  for (int tick = 1; tick <= 5000; ++tick) {
+    const double t = tick * 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    // Down through the top and across the left wall, the jaws tilted, up to 8 mm deep.
+    tool.x = -0.008 + 0.006 * std::sin(2 * M_PI * 0.3 * t);
+    tool.y = 0.003 * std::sin(2 * M_PI * 0.5 * t);
+    tool.z = 0.082 + 0.005 * std::sin(2 * M_PI * 0.7 * t);
+    tool.has_axis = true;
+    const V axis = V(0.4 * std::cos(2 * M_PI * 0.2 * t), 0.3, -1).normalized();
+    tool.ax = axis.x();
+    tool.ay = axis.y();
+    tool.az = axis.z();
+    const HapticOutput out = controller.Step(t, tool, &box);
+    if (out.fault) {
+      for (auto& proxy : independent) proxy.Reset();
+      continue;
+    }
+    double depth = 0;
+    for (int i = 0; i < samples; ++i) {
+      const V x = tool.p_C() + (spacing * i) * axis;
+      independent[i].Follow(box, x, config.tool.radius_m);
+      depth = std::max(depth, (independent[i].position() - x).norm());
+    }
+    if (depth > 0.002) ++deep;
+    if (depth > 0) {
+      ASSERT_NEAR(out.d_m, -depth, 1e-12) << t;
+    } else {
+      ASSERT_GE(out.d_m, 0) << t;
+    }
+  }
+  EXPECT_GT(deep, 1000);
+}
+
 // The jaws' clearance as reported, against the least distance of the capsule's samples (each
 // the closest-point distance of the box, less the radius): never more than the truth, within
 // 10 % of it under 1 cm (the report's 2 % slack, and the motion since the last refresh), a lower
@@ -238,7 +286,7 @@ TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack)
   HapticController controller(config);
   const int samples = config.tool.samples();
   int near = 0, inside = 0;
-  double worst = 1;
+  double worst = 1, worst_near = 1;
   for (int tick = 1; tick <= 8000; ++tick) {
     const double t = tick * 1e-3;
     ToolSample tool;
@@ -265,11 +313,12 @@ TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack)
       ++near;
       ASSERT_GE(out.d_m, 0.9 * truth - 1e-12) << t;
       worst = std::min(worst, out.d_m / truth);
+      if (truth < 0.001) worst_near = std::min(worst_near, out.d_m / truth);
     }
   }
   EXPECT_GT(near, 2000);
   EXPECT_GT(inside, 500);
-  std::printf("clearance report / truth under 1 cm: worst %.4f over %d ticks\n", worst, near);
+  std::printf("clearance report / truth under 1 cm: worst %.4f over %d ticks; under 1 mm %.4f\n", worst, near, worst_near);
 }
 
 TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {
