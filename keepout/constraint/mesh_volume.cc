@@ -128,11 +128,17 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
   }
 }
 
-double MeshVolume::ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+double MeshVolume::ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t* hint,
                                  double relative_slack) const noexcept {
-  if (boundary_edges_ > 0) return QueryNear(x_C, hint).d_m;
-  const ClosestPoint closest = index_.Nearest(x_C, hint, relative_slack);
-  return closest.found() ? closest.distance : std::numeric_limits<double>::infinity();
+  if (boundary_edges_ > 0) {
+    const SurfaceQuery q = QueryNear(x_C, *hint);
+    *hint = q.feature;
+    return q.d_m;
+  }
+  const ClosestPoint closest = index_.Nearest(x_C, *hint, relative_slack);
+  if (!closest.found()) return std::numeric_limits<double>::infinity();
+  *hint = closest.index;
+  return closest.distance;
 }
 
 SurfaceQuery MeshVolume::QueryNear(const Eigen::Vector3d& x_C, std::uint32_t hint) const noexcept {

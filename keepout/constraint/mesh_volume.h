@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -40,8 +41,15 @@ class MeshVolume final : public SafetyVolume {
   /// `feature` is the triangle c lies on.
   SurfaceQuery QueryNear(const Eigen::Vector3d& x_C, std::uint32_t hint) const noexcept override;
   /// Exact (QueryNear) on an open patch, whose edges decide where there is a surface at all.
-  double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+  double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t* hint,
                        double relative_slack) const noexcept override;
+
+  /// On a closed mesh, MeshIndex::AnyWithin; an open patch cannot tell (false).
+  bool NoBoundaryWithin(const Eigen::Vector3d& x_C, double radius,
+                        std::uint32_t hint) const noexcept override {
+    return boundary_edges_ == 0 && std::isfinite(radius) && radius >= 0 &&
+           x_C.allFinite() && index_.triangle_count() > 0 && !index_.AnyWithin(x_C, radius, hint);
+  }
 
   std::size_t triangle_count() const { return faces_.size(); }
   std::size_t boundary_edge_count() const { return boundary_edges_; }

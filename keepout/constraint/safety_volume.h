@@ -26,11 +26,27 @@ class SafetyVolume {
   }
   /// For x on or outside the volume, its distance d to the boundary within a relative slack: a
   /// value in [d, (1 + relative_slack) d] (+inf where Query gives +inf). What a proximity display
-  /// needs, found sooner far away. The default is Query's own distance.
-  virtual double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t hint,
+  /// needs, found sooner far away. `hint` is QueryNear's, and is set to the feature found (one
+  /// within the slack of the nearest: a good hint for the next query nearby). The default is
+  /// Query's own distance.
+  virtual double ClearanceNear(const Eigen::Vector3d& x_C, std::uint32_t* hint,
                                double relative_slack) const noexcept {
     static_cast<void>(relative_slack);
-    return QueryNear(x_C, hint).d_m;
+    const SurfaceQuery q = QueryNear(x_C, *hint);
+    *hint = q.feature;
+    return q.d_m;
+  }
+
+  /// True only if the volume is closed and no point of its boundary is within `radius` of x:
+  /// then every point of that ball is on the same side as x (a tool point known inside a tick ago
+  /// and now in the ball is still inside, and deeper than the radius, without a full query).
+  /// False when it cannot tell (the default: an open patch has no inside to keep).
+  virtual bool NoBoundaryWithin(const Eigen::Vector3d& x_C, double radius,
+                                std::uint32_t hint) const noexcept {
+    static_cast<void>(x_C);
+    static_cast<void>(radius);
+    static_cast<void>(hint);
+    return false;
   }
 
  protected:

@@ -46,7 +46,7 @@ void SurfaceProxy::Seat(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   const Grown at = QueryGrown(volume, x_C, offset_m, &hint_);
   tool_hint_ = hint_;
   tool_x_C_ = x_C;
-  tool_depth_m_ = at.g < 0 ? -at.g : 0.0;
+  tool_depth_m_ = tool_queried_depth_m_ = at.g < 0 ? -at.g : 0.0;
   p_C_ = at.g < 0 ? Eigen::Vector3d(x_C - at.g * at.n) : x_C;
   Remember(&volume, offset_m, at.g >= 0, at.g, at.n);
   bound_m_ = std::isfinite(at.g) ? std::max(at.g, 0.0) : 0.0;
@@ -85,7 +85,7 @@ double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_
   // share s g / (g + offset) of d is s of g. The current bound stands in for g (it is no more).
   double slack = relative_slack > 0 && std::isfinite(relative_slack) ? relative_slack : 0.0;
   slack = bound_m_ > 0 ? slack * bound_m_ / (bound_m_ + std::max(offset_m, 0.0)) : 0.0;
-  const double d = volume.ClearanceNear(p_C_, hint_, slack);
+  const double d = volume.ClearanceNear(p_C_, &hint_, slack);
   exact_ = true;
   if (!std::isfinite(d)) {
     bound_m_ = refreshed_bound_m_ = 0;
@@ -94,6 +94,33 @@ double SurfaceProxy::RefreshClearance(const SafetyVolume& volume, double offset_
   bound_m_ = std::max(d / (1 + slack) - offset_m, 0.0);
   refreshed_bound_m_ = bound_m_;
   return bound_m_;
+}
+
+bool SurfaceProxy::ProvenDeep(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
+                              double offset_m, double moved) noexcept {
+  // The last tool point, `moved` from x, was inside the grown volume: its distance d to the
+  // boundary was below the offset. If no boundary is within rho of x, the whole ball around x is
+  // on one side; were it outside, the last point (in the ball) would be at d > rho - moved; so
+  // with rho >= offset + moved x is inside, more than rho deep, and more than rho + offset deep
+  // in the grown volume. The ball is about half the depth: it holds for a while yet, and a
+  // ball clear of the boundary is cheap to prove (only the boxes within it are searched) where
+  // the exact depth must rule out every triangle almost as near as the nearest (25 us, 3-4 mm
+  // in). Else the exact query (near the boundary, where it is cheap).
+  const double offset = std::max(offset_m, 0.0);
+  // The ball must hold the last point; a tool on its way out is nearer the boundary than the
+  // ball: then one half as big, twice. A ball that holds on the first try is tried 1.5 times as
+  // big the next time (a tool on its way in).
+  const double least = offset + moved + kTolerance_m;
+  double rho = std::max(0.5 * (tool_queried_depth_m_ - offset), 2 * least);
+  for (int attempt = 0; attempt < 3 && rho >= least; ++attempt) {
+    if (volume.NoBoundaryWithin(x_C, rho, tool_hint_)) {
+      tool_depth_m_ = rho + offset;
+      tool_queried_depth_m_ = 2 * (attempt == 0 ? 1.5 * rho : rho) + offset;
+      return true;
+    }
+    rho *= 0.5;
+  }
+  return false;
 }
 
 bool SurfaceProxy::ProvenOutside(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
@@ -112,12 +139,13 @@ bool SurfaceProxy::ProvenOutside(const SafetyVolume& volume, const Eigen::Vector
   const double scale =
       std::max(std::isfinite(refreshed_bound_m_) ? refreshed_bound_m_ : 0.0, bound_m_);
   const double slack = scale > 0 ? kClearanceSlack * scale / (scale + offset) : 0.0;
-  const double u = volume.ClearanceNear(x_C, tool_hint_, slack);
+  const double u = volume.ClearanceNear(x_C, &tool_hint_, slack);
   if (!std::isfinite(u)) return false;  // no surface: the exact query says what that means
   const double d = u / (1 + slack);
   if (!(d > std::max(offset, moved - bound_m_ - offset) + kTolerance_m)) return false;
   p_C_ = x_C;
   cached_ = false;
+  hint_ = tool_hint_;
   tool_depth_m_ = 0;
   bound_m_ = d - offset;
   // A refresh if it is at least 1 - s of the grown distance (which is at most u - offset); else
@@ -164,11 +192,17 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   const double known = std::isfinite(known_depth_m) ? known_depth_m : 0.0;
   if (std::max(own, known) > kTolerance_m) {
     tool_depth_m_ = std::max(own, known);
+  } else if (in_contact_ && tool_depth_m_ > kTolerance_m &&
+             ProvenDeep(volume, x_C, offset_m, tool_moved)) {
+    // Still inside (tool_depth_m_ is the ball's bound now).
   } else if (!in_contact_ && ProvenOutside(volume, x_C, offset_m)) {
     return;
   } else {
+    // In contact, the tool point's last query may be many ticks old (its depth bound held):
+    // the proxy's face, found this tick or the last, is the nearer start.
+    if (in_contact_) tool_hint_ = hint_;
     const Grown at_tool = QueryGrown(volume, x_C, offset_m, &tool_hint_);
-    tool_depth_m_ = at_tool.g < 0 ? -at_tool.g : 0.0;
+    tool_depth_m_ = tool_queried_depth_m_ = at_tool.g < 0 ? -at_tool.g : 0.0;
     if (at_tool.g >= 0) {
       p_C_ = x_C;
       Remember(&volume, offset_m, true, at_tool.g, at_tool.n);

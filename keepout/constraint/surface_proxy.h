@@ -41,7 +41,7 @@ class SurfaceProxy {
   void Reset() noexcept {
     seated_ = false;
     in_contact_ = false;
-    tool_depth_m_ = 0;
+    tool_depth_m_ = tool_queried_depth_m_ = 0;
     hint_ = tool_hint_ = SurfaceQuery::kNoFeature;
     cached_ = false;
   }
@@ -87,6 +87,9 @@ class SurfaceProxy {
  private:
   void Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m,
             double known_depth_m) noexcept;
+  // For a tool point that was inside: proves with a ball clear of the boundary that x still is.
+  bool ProvenDeep(const SafetyVolume& volume, const Eigen::Vector3d& x_C, double offset_m,
+                  double moved) noexcept;
   // For a free proxy: proves with a cheap search (a slack) that x is outside and moves there.
   bool ProvenOutside(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
                      double offset_m) noexcept;
@@ -108,6 +111,9 @@ class SurfaceProxy {
   // The tool point of the last Follow, and a lower bound on its depth inside (0: not known inside).
   Eigen::Vector3d tool_x_C_{0, 0, 0};
   double tool_depth_m_ = 0;
+  // About the tool point's depth, from its last query or ball (ProvenDeep): sizes the next
+  // ball. Not a bound.
+  double tool_queried_depth_m_ = 0;
   // The features of the last queries near the proxy and near the tool point (search hints).
   std::uint32_t hint_ = SurfaceQuery::kNoFeature;
   std::uint32_t tool_hint_ = SurfaceQuery::kNoFeature;

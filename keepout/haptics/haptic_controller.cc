@@ -133,13 +133,13 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
     // more than the truth (every bound is a lower bound on its sample's clearance), exact in
     // contact, and beyond kReportRange (the overlay's full scale) only a lower bound. A refresh
     // searches with the proxy's slack (a far query costs a few microseconds, not tens), so it is
-    // at least kRefreshed of its sample's clearance until its bound has fallen by that slack. Each tick refreshes at most two bounds: the smallest one, and the smallest of those
-    // below kEnough of it (a sample that could be nearer than the accuracy allows). The 11 bounds
+    // at least kRefreshed of its sample's clearance until its bound has fallen by that slack. Each tick refreshes at most three bounds: the smallest one, and the smallest two of
+    // those below kEnough of it (a sample that could be nearer than the accuracy allows). The 11 bounds
     // of jaws that move together fall together: refreshing all that are due in one tick was the
     // tick's tail (80 us); one a tick, they are refreshed in turn, and the report is within
     // kAccuracy of the truth once the tool has been still for samples x 1 ms.
     constexpr double kReportRange = 0.01;
-    constexpr double kNear = 0.001;
+    constexpr int kExtraRefreshes = 2;
     constexpr double kClearanceSlack = SurfaceProxy::kClearanceSlack;
     constexpr double kAccuracy = 0.9;
     // A refresh is at least 1 - s of its sample's clearance d; once its bound r has fallen by
@@ -159,19 +159,16 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
     if (proxies_[nearest].clearance_bound() < kReportRange) {
       refresh(proxies_[nearest]);
       const double enough = std::min(kEnough * proxies_[nearest].clearance_bound(), kReportRange);
-      int next = -1;
-      for (int i = 0; i < samples_; ++i) {
-        const double bound = proxies_[i].clearance_bound();
-        if (i == nearest || bound >= enough || proxies_[i].clearance_within(kClearanceSlack)) {
-          continue;
+      for (int extra = 0; extra < kExtraRefreshes; ++extra) {
+        int next = -1;
+        for (int i = 0; i < samples_; ++i) {
+          const double bound = proxies_[i].clearance_bound();
+          if (bound >= enough || proxies_[i].clearance_within(kClearanceSlack)) continue;
+          if (next < 0 || bound < proxies_[next].clearance_bound()) next = i;
         }
-        if (bound < kNear) {
-          refresh(proxies_[i]);
-        } else if (next < 0 || bound < proxies_[next].clearance_bound()) {
-          next = i;
-        }
+        if (next < 0) break;
+        refresh(proxies_[next]);
       }
-      if (next >= 0) refresh(proxies_[next]);
     }
     double best = proxies_[0].clearance_bound();
     for (int i = 1; i < samples_; ++i) best = std::min(best, proxies_[i].clearance_bound());

@@ -71,8 +71,8 @@ struct HapticOutput {
   /// and the margin counted), negative by the deepest penetration past its proxy when inside;
   /// +inf where there is no surface. Outside it is never more than the truth and, under 10 mm,
   /// at least 90 % of it (a cheaper search far away); from 10 mm on it is a lower bound. The
-  /// samples' clearances are refreshed two a tick at most (all that are under 1 mm): jaws that
-  /// move fast alongside the surface 1-10 mm away may read low for up to a tick per sample.
+  /// samples' clearances are refreshed three a tick at most: jaws that move fast alongside the
+  /// surface may read low for a few ticks.
   double d_m = 0;
   Eigen::Vector3d proxy_C{0, 0, 0};  ///< the deepest segment point's proxy (p_d)
   Eigen::Vector3d contact_C{0, 0, 0};  ///< that segment point (p_c)

@@ -182,4 +182,33 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint
   return best;
 }
 
+bool MeshIndex::AnyWithin(const Eigen::Vector3d& query, double radius,
+                          std::uint32_t hint) const noexcept {
+  if (nodes_.empty() || !query.allFinite() || !std::isfinite(radius) || radius < 0) return false;
+  const double r2 = radius * radius;
+  auto within = [&](std::uint32_t i) {
+    const Eigen::Vector4d& plane = planes_[i];
+    if (std::fabs(plane.head<3>().dot(query) - plane[3]) > radius) return false;
+    const auto& t = triangles_[i];
+    return (ClosestPointOnTriangle(query, t[0], t[1], t[2]) - query).squaredNorm() <= r2;
+  };
+  if (hint < position_.size() && within(position_[hint])) return true;
+  std::array<std::uint32_t, kMaxDepth + 2> stack;
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    if (node.SquaredDistance(query) > r2) continue;
+    if (node.count > 0) {
+      for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
+        if (within(i)) return true;
+      }
+      continue;
+    }
+    stack[top++] = node.first;
+    stack[top++] = static_cast<std::uint32_t>(&node - nodes_.data()) + 1;
+  }
+  return false;
+}
+
 }  // namespace keepout

@@ -42,6 +42,12 @@ class MeshIndex {
   ClosestPoint Nearest(const Eigen::Vector3d& query, std::uint32_t hint = ClosestPoint::kNone,
                        double relative_slack = 0) const noexcept;
 
+  /// True if some triangle is within `radius` of the query (false for an empty mesh, or a
+  /// non-finite query or radius). Cheaper than Nearest when nothing is near: only the boxes
+  /// within the radius are searched, and the first triangle found ends it. `hint` is tried first.
+  bool AnyWithin(const Eigen::Vector3d& query, double radius,
+                 std::uint32_t hint = ClosestPoint::kNone) const noexcept;
+
   std::size_t triangle_count() const { return triangles_.size(); }
 
  private:

@@ -93,14 +93,40 @@ TEST(MeshVolumeTest, HintedQueriesAndTheSlackClearanceMatchTheClosedForm) {
     hint = q.feature;
     if (CubeDistance(x) >= 0) {
       const double d = CubeDistance(x);
-      const double clearance = volume.ClearanceNear(x, hint, 0.05);
+      std::uint32_t loose_hint = hint;
+      const double clearance = volume.ClearanceNear(x, &loose_hint, 0.05);
       ASSERT_GE(clearance, d - 1e-12);
       ASSERT_LE(clearance, 1.05 * d + 1e-12);
-      ASSERT_NEAR(volume.ClearanceNear(x, hint, 0), d, 1e-12);
+      ASSERT_LT(loose_hint, 12u);  // the triangle it found
+      std::uint32_t exact_hint = any(rng);
+      ASSERT_NEAR(volume.ClearanceNear(x, &exact_hint, 0), d, 1e-12);
     }
   }
   // A hint that names no triangle is ignored.
   EXPECT_NEAR(volume.QueryNear(V::Constant(2 * kHalf), 1000).d_m, std::sqrt(3.0) * kHalf, 1e-12);
+}
+
+// A closed mesh proves a ball clear of its boundary (inside or out) exactly when the closed form
+// says so; an open patch never does (it has no inside to keep).
+TEST(MeshVolumeTest, OnlyAClosedMeshProvesABallClearOfItsBoundary) {
+  const MeshVolume cube(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf);
+  int clear = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const V x(u(rng), u(rng), u(rng));
+    const double d = std::fabs(CubeDistance(x));
+    for (const double share : {0.5, 0.99, 1.01}) {
+      const bool expected = share * d < d;
+      clear += expected;
+      ASSERT_EQ(cube.NoBoundaryWithin(x, share * d, SurfaceQuery::kNoFeature), expected) << i;
+    }
+  }
+  EXPECT_EQ(clear, 4000);
+  EXPECT_FALSE(cube.NoBoundaryWithin(V(NAN, 0, 0), 0.001, SurfaceQuery::kNoFeature));
+  EXPECT_FALSE(cube.NoBoundaryWithin(V::Zero(), NAN, SurfaceQuery::kNoFeature));
+  const MeshVolume patch(Patch(20));
+  EXPECT_FALSE(patch.NoBoundaryWithin(V(0, 0, 0.05), 0.001, SurfaceQuery::kNoFeature));
 }
 
 TEST(MeshVolumeTest, OpenPatchIsExactInsideAndSilentPastItsEdges) {

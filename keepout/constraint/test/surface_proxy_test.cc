@@ -133,14 +133,15 @@ TEST(SurfaceProxyTest, SeatingInsideTakesTheNearestExteriorPoint) {
 
 // A walk in and out of the solid, near and far, with a 0.3 mm offset, against the volume's own
 // exact query: the proxy is the tool point whenever that is outside, its clearance bound is never
-// more than the grown distance at the proxy, and a bound it calls exact (a free proxy's cheap
-// search with a slack, or a refresh) is at least 1 - slack of it.
+// more than the grown distance at the proxy, a bound it calls exact (a free proxy's cheap
+// search with a slack, or a refresh) is at least 1 - slack of it, and its bound on the tool
+// point's depth is never more than the depth.
 TEST(SurfaceProxyTest, ItsBoundsHoldAgainstTheExactDistance) {
   const auto box = Box();
   constexpr double kOffset = 0.0003;
   constexpr double kSlack = SurfaceProxy::kClearanceSlack;
   SurfaceProxy proxy;
-  int outside = 0, checked_exact = 0;
+  int outside = 0, checked_exact = 0, deep_bounded = 0;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> jump(-0.002, 0.002);
   V x(0, 0, 0.09);
@@ -161,6 +162,12 @@ TEST(SurfaceProxyTest, ItsBoundsHoldAgainstTheExactDistance) {
       ++outside;
       ASSERT_EQ(proxy.position(), x) << t;
     }
+    // Its bound on the tool point's depth (from a query, the last tick's less the motion, or a
+    // ball clear of the boundary) is never more than the depth.
+    if (proxy.tool_depth_bound() > 0) {
+      ASSERT_LE(proxy.tool_depth_bound(), -g_tool + 1e-12) << t;
+      deep_bounded += proxy.tool_depth_bound() < -g_tool - 1e-7;
+    }
     const double g = box->Query(proxy.position()).d_m - kOffset;
     ASSERT_LE(proxy.clearance_bound(), std::max(g, 0.0) + 1e-12) << t;
     if (proxy.clearance_exact() && g > 1e-6) {
@@ -177,7 +184,9 @@ TEST(SurfaceProxyTest, ItsBoundsHoldAgainstTheExactDistance) {
   }
   EXPECT_GT(outside, 2000);
   EXPECT_GT(checked_exact, 500);
-  std::printf("%d ticks outside, %d exact bounds checked\n", outside, checked_exact);
+  EXPECT_GT(deep_bounded, 500);
+  std::printf("%d ticks outside, %d exact clearance bounds and %d depth bounds checked\n",
+              outside, checked_exact, deep_bounded);
 }
 
 TEST(SurfaceProxyTest, FollowingAllocatesNothing) {

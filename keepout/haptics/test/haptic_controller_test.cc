@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -275,34 +276,44 @@ TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
 }
 
 // The jaws' clearance as reported, against the least distance of the capsule's samples (each
-// the closest-point distance of the box, less the radius): never more than the truth, within
-// 10 % of it under 1 cm (the report's 2 % slack, and the motion since the last refresh), a lower
-// bound beyond; exact when inside.
+// the closest-point distance of the box, less the radius): never more than the truth; a lower
+// bound beyond 1 cm; exact when inside. Under 1 cm it is within 10 % of the truth (the refresh's
+// 2 % slack, and the motion since the last refresh) less what the jaws moved in the last few
+// ticks: the controller refreshes three samples a tick at most, so a sample may wait
+// ceil((11 - 1) / 2) ticks for its turn. Held still, the jaws read within 10 %.
 TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack) {
   const MeshVolume box = BoxSolid();
   HapticConfig config;
-  config.tool.jaw_length_m = 0.004;
+  config.tool.jaw_length_m = 0.010;
   config.tool.radius_m = 0.0005;
   HapticController controller(config);
   const int samples = config.tool.samples();
-  int near = 0, inside = 0;
-  double worst = 1, worst_near = 1;
-  for (int tick = 1; tick <= 8000; ++tick) {
-    const double t = tick * 1e-3;
+  const int lag = (samples - 1 + 1) / 2 + 1;
+  std::vector<double> moved(1, 0.0);  // the most any sample moved in each tick
+  std::vector<V> last(samples, V::Zero());
+  int near = 0, inside = 0, still = 0;
+  double worst = 1;
+  for (int tick = 1; tick <= 9000; ++tick) {
+    // A loop round and into the box's left half, at up to 60 mm/s; from 8 s on, held still
+    // 3 mm outside the top (so that the report can catch up).
+    const double t = std::min(tick, 8000) * 1e-3;
     ToolSample tool;
-    tool.stamp_s = t;
-    // A loop round and into the box's left half, at up to 60 mm/s.
+    tool.stamp_s = tick * 1e-3;
     tool.x = -0.01 + 0.012 * std::cos(2 * M_PI * 0.5 * t);
     tool.y = 0.008 * std::sin(2 * M_PI * 0.35 * t);
     tool.z = 0.083 + 0.009 * std::sin(2 * M_PI * 0.8 * t);
-    const HapticOutput out = controller.Step(t, tool, &box);
-    if (out.fault) continue;  // the first ticks, before the watchdog has armed
+    if (tick > 8000) tool.z = 0.077;
+    const HapticOutput out = controller.Step(tool.stamp_s, tool, &box);
     const V tip = tool.p_C(), axis = -tip.normalized();
-    double truth = INFINITY;
+    double truth = INFINITY, step = 0;
     for (int i = 0; i < samples; ++i) {
       const V x = tip + config.tool.jaw_length_m * i / (samples - 1) * axis;
       truth = std::min(truth, box.Query(x).d_m - config.tool.radius_m);
+      step = std::max(step, (x - last[i]).norm());
+      last[i] = x;
     }
+    moved.push_back(tick == 1 ? 0.0 : step);
+    if (out.fault) continue;  // the first ticks, before the watchdog has armed
     if (truth < 0) {
       ++inside;
       ASSERT_LT(out.d_m, 0) << t;
@@ -311,14 +322,20 @@ TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack)
     ASSERT_LE(out.d_m, truth + 1e-12) << t;
     if (out.d_m < 0.01) {
       ++near;
-      ASSERT_GE(out.d_m, 0.9 * truth - 1e-12) << t;
+      double recent = 0;
+      for (int k = 0; k < lag; ++k) recent += moved[moved.size() - 1 - k];
+      ASSERT_GE(out.d_m, 0.9 * truth - recent - 1e-12) << t;
       worst = std::min(worst, out.d_m / truth);
-      if (truth < 0.001) worst_near = std::min(worst_near, out.d_m / truth);
+      if (tick > 8000 + lag) {
+        ++still;
+        ASSERT_GE(out.d_m, 0.9 * truth - 1e-12) << t;
+      }
     }
   }
   EXPECT_GT(near, 2000);
   EXPECT_GT(inside, 500);
-  std::printf("clearance report / truth under 1 cm: worst %.4f over %d ticks; under 1 mm %.4f\n", worst, near, worst_near);
+  EXPECT_GT(still, 900);
+  std::printf("clearance report / truth under 1 cm: worst %.4f over %d ticks\n", worst, near);
 }
 
 TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {

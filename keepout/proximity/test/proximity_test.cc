@@ -211,6 +211,23 @@ void ExpectHintsAndSlackMatchBruteForce(const TriangleMesh& mesh, std::mt19937& 
     ASSERT_LE(index.Nearest(on).distance, MeshIndex::kOnMesh_m) << q;
     ASSERT_LE(index.Nearest(on, any(rng)).distance, MeshIndex::kOnMesh_m) << q;
   }
+  // AnyWithin: some triangle within the radius, exactly when the brute-force least distance is.
+  int within = 0;
+  for (int q = 0; q < 500; ++q) {
+    const V query = box.min() - 0.3 * box.sizes() +
+                    1.6 * box.sizes().cwiseProduct(V(unit(rng), unit(rng), unit(rng)));
+    const double best = brute(query);
+    for (const double share : {0.5, 0.999, 1.001, 2.0}) {
+      const double radius = share * best;
+      const bool expected = best <= radius;
+      within += expected;
+      ASSERT_EQ(index.AnyWithin(query, radius), expected) << q << " " << share;
+      ASSERT_EQ(index.AnyWithin(query, radius, any(rng)), expected) << q << " " << share;
+    }
+  }
+  EXPECT_EQ(within, 1000);
+  EXPECT_FALSE(index.AnyWithin(V(NAN, 0, 0), 1.0));
+  EXPECT_FALSE(index.AnyWithin(box.center(), -1.0));
 }
 
 TEST(MeshIndexTest, HintsAndSlackEqualBruteForce) {
