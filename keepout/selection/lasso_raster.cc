@@ -60,10 +60,13 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
 
   // For each edge, the grid rows whose (widened) band it meets. Used for the row edge lists and
   // for marking boundary cells.
+  // Clamped in double on both sides before converting: an edge far above or below the grid
+  // (a vertex at 1e12 px) gives an empty range, not an out-of-range conversion.
   auto row_range = [&](const Edge& e, int* r_lo, int* r_hi) {
     const double v_lo = std::min(e.vi, e.vj) - margin, v_hi = std::max(e.vi, e.vj) + margin;
-    *r_lo = static_cast<int>(std::max(std::floor(v_lo + 0.5), static_cast<double>(row0_))) - row0_;
-    *r_hi = static_cast<int>(std::min(std::floor(v_hi + 0.5), row0_ + rows_ - 1.0)) - row0_;
+    const double first = row0_, last = row0_ + rows_ - 1.0;
+    *r_lo = static_cast<int>(std::clamp(std::floor(v_lo + 0.5), first, last + 1)) - row0_;
+    *r_hi = static_cast<int>(std::clamp(std::floor(v_hi + 0.5), first - 1, last)) - row0_;
   };
 
   // Row edge lists (CSR), two passes: count, then fill.

@@ -107,6 +107,15 @@ TEST(LassoRasterTest, HugeAndOffImageLassosStayExact) {
                          rng);
   ExpectAgreesWithPnpoly(Lasso::FromVertices({{-100, 100}, {200, -50}, {900, 600}, {100, 700}}),
                          640, 480, rng);
+  // Edges wholly above, below, left and right of the image, 1e12 px and (near the limit) 9e14 px
+  // away: their row range must come out empty, not as an out-of-range conversion (this square
+  // segfaulted `keepout select`).
+  for (const double far : {1e12, 9e14}) {
+    ExpectAgreesWithPnpoly(Lasso::FromVertices({{-far, -far}, {far, -far}, {far, far}, {-far, far}}),
+                           640, 480, rng);
+    ExpectAgreesWithPnpoly(Lasso::FromVertices({{100, 100}, {500, -far}, {600, 400}, {300, far}}),
+                           640, 480, rng);
+  }
   const LassoRaster outside(Lasso::FromVertices({{700, 10}, {900, 10}, {800, 100}}), 640, 480);
   EXPECT_TRUE(outside.grid_empty());
 }
