@@ -16,6 +16,15 @@
 
 namespace keepout::cloud_io {
 
+/// a x b, or false if it does not fit in a size_t (header counts are untrusted).
+inline bool MultiplyCounts(std::size_t a, std::size_t b, std::size_t* out) {
+  return !__builtin_mul_overflow(a, b, out);
+}
+/// a + b, or false if it does not fit in a size_t.
+inline bool AddCounts(std::size_t a, std::size_t b, std::size_t* out) {
+  return !__builtin_add_overflow(a, b, out);
+}
+
 /// Scalar types a file may store.
 enum class Scalar { kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64, kF32, kF64 };
 

@@ -139,13 +139,24 @@ PcdHeader ParseHeader(const std::string& bytes) {
     f.type = types[i][0];
     f.scalar = *PcdScalar(f.type, f.size);
     f.offset = header.record_size;
-    header.record_size += f.size * f.count;
+    std::size_t field_bytes = 0;
+    if (!cloud_io::MultiplyCounts(f.size, f.count, &field_bytes) ||
+        !cloud_io::AddCounts(header.record_size, field_bytes, &header.record_size)) {
+      throw InputError("header: field " + f.name + " (SIZE " + std::to_string(f.size) +
+                       " x COUNT " + std::to_string(f.count) +
+                       ") makes the point record larger than any file");
+    }
     header.fields.push_back(f);
   }
   if (!header.have_width) throw InputError("header has no WIDTH");
   if (!header.have_height) header.height = 1;
-  if (!header.have_points) header.points = header.width * header.height;
-  if (header.width * header.height != header.points) {
+  std::size_t grid = 0;
+  if (!cloud_io::MultiplyCounts(header.width, header.height, &grid)) {
+    throw InputError("header: WIDTH x HEIGHT = " + std::to_string(header.width) + " x " +
+                     std::to_string(header.height) + " is more points than any file holds");
+  }
+  if (!header.have_points) header.points = grid;
+  if (grid != header.points) {
     throw InputError("header: WIDTH x HEIGHT = " + std::to_string(header.width) + " x " +
                      std::to_string(header.height) +
                      " but POINTS = " + std::to_string(header.points));
@@ -284,7 +295,8 @@ PointCloud ParseBody(const std::string& bytes, const PcdHeader& header) {
       std::memcpy(&compressed_size, bytes.data() + header.body_offset, 4);
       std::memcpy(&size, bytes.data() + header.body_offset + 4, 4);
       if (compressed_size > available - 8) throw InputError("binary_compressed data is truncated");
-      if (size != n * header.record_size) {
+      std::size_t expected = 0;
+      if (!cloud_io::MultiplyCounts(n, header.record_size, &expected) || size != expected) {
         throw InputError("binary_compressed: uncompressed size " + std::to_string(size) +
                          " does not match " + std::to_string(n) + " points x " +
                          std::to_string(header.record_size) + " bytes");

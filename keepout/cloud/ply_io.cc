@@ -329,8 +329,10 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
     }
   }
   const std::size_t n = cloud.points.size();
-  if (header.organized_width > 0 && header.organized_width * header.organized_height == n &&
-      header.organized_height > 1) {
+  std::size_t organized = 0;
+  if (header.organized_width > 0 && header.organized_height > 1 &&
+      cloud_io::MultiplyCounts(header.organized_width, header.organized_height, &organized) &&
+      organized == n) {
     cloud.width = header.organized_width;
     cloud.height = header.organized_height;
   } else {

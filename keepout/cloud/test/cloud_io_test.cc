@@ -224,6 +224,13 @@ TEST(CloudIoTest, MalformedPlyFilesSayWhat) {
               "no x, y and z");
   ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 1\nproperty vec3 x\nend_header\n",
               "unknown property type");
+  // An `organized` comment whose width x height wraps round 2^64 to the vertex count
+  // ((2^63 + 1) x 2 = 2 modulo 2^64) is not an organisation: the two points stay a list.
+  const PointCloud wrapped = ParsePly(
+      "ply\nformat ascii 1.0\ncomment keepout organized 9223372036854775809 2\nelement vertex "
+      "2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n4 5 6\n");
+  EXPECT_FALSE(wrapped.organized());
+  EXPECT_EQ(wrapped.size(), 2u);
   // A huge declared count in a tiny binary file is caught before anything is allocated.
   ExpectError(ParsePly,
               "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float "
@@ -251,6 +258,17 @@ TEST(CloudIoTest, MalformedPcdFilesSayWhat) {
               "no x, y and z");
   ExpectError(ParsePcd, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA lzma\n",
               "unknown data type");
+  // Header products and sums that wrap round 2^64 are errors, not small numbers: 2^32 x 2^32
+  // points would be 0 modulo 2^64 (equal to POINTS 0), and a COUNT of 2^64 - 4 one-byte values
+  // would make a 12-byte record 8 bytes long, its fields past the record.
+  ExpectError(ParsePcd,
+              "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4294967296\nHEIGHT 4294967296\nPOINTS "
+              "0\nDATA binary\n",
+              "WIDTH x HEIGHT = 4294967296 x 4294967296 is more points than any file holds");
+  ExpectError(ParsePcd,
+              "FIELDS x y z pad\nSIZE 4 4 4 1\nTYPE F F F U\nCOUNT 1 1 1 18446744073709551612\nWIDTH "
+              "1\nDATA binary\n0123456789ab",
+              "field pad (SIZE 1 x COUNT 18446744073709551612) makes the point record larger");
   const char sizes_and_bad_data[] = "\x05\x00\x00\x00\x0c\x00\x00\x00\x20\x01\x02\x03\x04";
   ExpectError(ParsePcd,
               "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n" +
