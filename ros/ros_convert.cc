@@ -21,7 +21,8 @@ PointCloud FromPointCloud2(const sensor_msgs::PointCloud2& msg) {
         throw InputError(std::string("PointCloud2: field '") + names[k] +
                          "' must be FLOAT32 (datatype 7), got datatype " +
                          std::to_string(field.datatype));
-      if (field.offset + 4 > msg.point_step)
+      // In 64 bits: an offset near 2^32 must not wrap round to a small one.
+      if (std::uint64_t{field.offset} + 4 > msg.point_step)
         throw InputError(std::string("PointCloud2: field '") + names[k] +
                          "' lies beyond point_step " + std::to_string(msg.point_step));
       offset[k] = field.offset;
@@ -111,9 +112,17 @@ cv::Mat FromImage(const sensor_msgs::Image& msg) {
                      "' is not supported (bgr8, rgb8, bgra8, rgba8, mono8)");
   }
   if (msg.width == 0 || msg.height == 0) throw InputError("image: empty (0 pixels)");
-  if (msg.step < msg.width * static_cast<std::uint32_t>(CV_ELEM_SIZE(type)) ||
+  // Far above any endoscope, and within what cv::Mat's int sizes hold.
+  constexpr std::uint32_t kMaxSide = 32768;
+  if (msg.width > kMaxSide || msg.height > kMaxSide)
+    throw InputError("image: " + std::to_string(msg.width) + " x " + std::to_string(msg.height) +
+                     " pixels is larger than " + std::to_string(kMaxSide) + " on a side");
+  // In 64 bits: width x element size must not wrap round to fit under step.
+  if (msg.step < std::uint64_t{msg.width} * static_cast<std::uint64_t>(CV_ELEM_SIZE(type)) ||
       msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height)
-    throw InputError("image: data shorter than height x step");
+    throw InputError("image: data shorter than height x step (" + std::to_string(msg.height) +
+                     " x " + std::to_string(msg.step) + " for " + std::to_string(msg.width) +
+                     " pixels a row, " + std::to_string(msg.data.size()) + " bytes)");
   const cv::Mat view(static_cast<int>(msg.height), static_cast<int>(msg.width), type,
                      const_cast<std::uint8_t*>(msg.data.data()), msg.step);
   cv::Mat bgr;

@@ -75,6 +75,45 @@ TEST(RosConvertTest, PointCloud2ErrorsNameTheProblem) {
   auto empty = SmallCloud();
   empty.width = 0;
   expect_error(empty, "empty");
+  // An offset whose offset + 4 wraps round 2^32 to 0 lies beyond the point, not at its start
+  // (it segfaulted the node and keepout replay).
+  auto wrapped = SmallCloud();
+  wrapped.fields[1].offset = 0xFFFFFFFCu;
+  expect_error(wrapped, "field 'y' lies beyond point_step 16");
+}
+
+TEST(RosConvertTest, ImageSizesAreCheckedBeforeTheyReachOpenCv) {
+  auto expect_error = [](const sensor_msgs::Image& msg, const std::string& words) {
+    try {
+      FromImage(msg);
+      ADD_FAILURE() << "accepted: " << words;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  sensor_msgs::Image ok;
+  ok.encoding = "rgb8";
+  ok.width = 2;
+  ok.height = 2;
+  ok.step = 6;
+  ok.data = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+  const cv::Mat bgr = FromImage(ok);
+  ASSERT_EQ(bgr.cols, 2);
+  EXPECT_EQ(bgr.at<cv::Vec3b>(1, 1), cv::Vec3b(12, 11, 10));  // RGB to BGR
+  // 2^30 + 1 pixels of 4 bytes is 4 bytes modulo 2^32: it must not pass for a step of 8 (it
+  // crashed cv::cvtColor).
+  sensor_msgs::Image wrapped = ok;
+  wrapped.encoding = "rgba8";
+  wrapped.width = (1u << 30) + 1;
+  wrapped.height = 1;
+  wrapped.step = 8;
+  wrapped.data.assign(8, 0);
+  expect_error(wrapped, "larger than 32768 on a side");
+  wrapped.width = 3;  // 12 bytes a row, 8 declared
+  expect_error(wrapped, "data shorter than height x step");
+  sensor_msgs::Image tall = ok;
+  tall.height = 40000;
+  expect_error(tall, "larger than 32768");
 }
 
 TEST(RosConvertTest, CameraInfoGivesTheRectifiedCameraOfTheCloudsPixels) {
