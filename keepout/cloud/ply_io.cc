@@ -232,6 +232,12 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
     cloud_io::AsciiTokens tokens(bytes, header.body_offset);
     for (const PlyElement& element : header.elements) {
       const bool is_vertex = &element == vertex;
+      // An element with no properties holds no data, whatever its count (10^18 rows of nothing
+      // would take forever to read).
+      if (element.properties.empty()) {
+        if (done(element)) break;
+        continue;
+      }
       if (is_vertex) cloud.points.reserve(std::min(element.count, tokens.remaining() / 2 + 1));
       for (std::size_t r = 0; r < element.count; ++r) {
         values.assign(element.properties.size(), 0.0);
@@ -255,6 +261,11 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
             if (!(n >= 0) || n != std::floor(n)) {
               throw InputError(element.name + " " + std::to_string(r) + ": bad list length");
             }
+            // Each item is a word of the rest of the file: more than it holds is a truncation.
+            if (n > static_cast<double>(tokens.remaining())) {
+              throw InputError(element.name + " " + std::to_string(r) + ": a list of " +
+                               std::to_string(n) + " items, more than the file holds (truncated?)");
+            }
             const bool keep = triangles && IsFaceIndexList(element, p);
             corners.clear();
             for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) {
@@ -277,17 +288,22 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
     for (const PlyElement& element : header.elements) {
       const bool is_vertex = &element == vertex;
       bool fixed = true;
-      std::size_t stride = 0;
+      std::size_t stride = 0;  // a row's size, or without its lists' items its least size
       for (const PlyProperty& p : element.properties) {
         fixed = fixed && !p.is_list;
-        stride += cloud_io::ScalarSize(p.type);
+        stride += cloud_io::ScalarSize(p.is_list ? p.count_type : p.type);
+      }
+      if (element.properties.empty()) {  // no data, whatever its count
+        if (done(element)) break;
+        continue;
       }
       if (fixed && element.count > 0 && (bytes.size() - pos) / element.count < stride) {
         throw InputError(element.name + " data is truncated: " + std::to_string(element.count) +
                          " x " + std::to_string(stride) + " bytes declared, " +
                          std::to_string(bytes.size() - pos) + " present");
       }
-      if (is_vertex) cloud.points.reserve(element.count);
+      // Not more rows than the rest of the file could hold at their least size.
+      if (is_vertex) cloud.points.reserve(std::min(element.count, (bytes.size() - pos) / stride));
       for (std::size_t r = 0; r < element.count; ++r) {
         values.assign(element.properties.size(), 0.0);
         for (std::size_t k = 0; k < element.properties.size(); ++k) {
@@ -306,10 +322,12 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
             const double n = take(p.count_type);
             if (!(n >= 0))
               throw InputError(element.name + " " + std::to_string(r) + ": negative list length");
-            const std::size_t skip = static_cast<std::size_t>(n) * cloud_io::ScalarSize(p.type);
-            if (skip > bytes.size() - pos) {
+            // Compared before converting: a 64-bit count must not overflow the byte count.
+            const std::size_t item_size = cloud_io::ScalarSize(p.type);
+            if (n > static_cast<double>((bytes.size() - pos) / item_size)) {
               throw InputError(element.name + " list data is truncated");
             }
+            const std::size_t skip = static_cast<std::size_t>(n) * item_size;
             if (triangles && IsFaceIndexList(element, p)) {
               corners.clear();
               for (std::size_t item = 0; item < static_cast<std::size_t>(n); ++item) {

@@ -224,6 +224,35 @@ TEST(CloudIoTest, MalformedPlyFilesSayWhat) {
               "no x, y and z");
   ExpectError(ParsePly, "ply\nformat ascii 1.0\nelement vertex 1\nproperty vec3 x\nend_header\n",
               "unknown property type");
+  // An element with no properties holds nothing, whatever its count: 10^18 of them are skipped
+  // at once (the reader looped over them for ever), in ascii and in binary.
+  const std::string points = "property float x\nproperty float y\nproperty float z\n";
+  EXPECT_EQ(ParsePly("ply\nformat ascii 1.0\nelement junk 1000000000000000000\nelement vertex 1\n" +
+                     points + "end_header\n1 2 3\n")
+                .size(),
+            1u);
+  EXPECT_EQ(ParsePly("ply\nformat binary_little_endian 1.0\nelement junk 1000000000000000000\n"
+                     "element vertex 1\n" +
+                     points + "end_header\n" + std::string(12, '\0'))
+                .size(),
+            1u);
+  // List lengths the rest of the file cannot hold are errors before they are converted or
+  // looped over: 1e300 words in ascii, 2^32 - 1 items in binary.
+  ExpectError(ParsePly,
+              "ply\nformat ascii 1.0\nelement vertex 1\n" + points +
+                  "property list uchar int extra\nend_header\n1 2 3 1e300 0\n",
+              "more than the file holds");
+  std::string huge_list = "ply\nformat binary_little_endian 1.0\nelement vertex 1\n" + points +
+                          "property list uint int extra\nend_header\n" + std::string(12, '\0');
+  const std::uint32_t items = 0xFFFFFFFFu;
+  huge_list.append(reinterpret_cast<const char*>(&items), 4);
+  ExpectError(ParsePly, huge_list, "list data is truncated");
+  // A vertex element with a list property and a count of 10^12 in a 20-byte body: an error,
+  // not a reservation of 10^12 points.
+  ExpectError(ParsePly,
+              "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n" + points +
+                  "property list uchar int extra\nend_header\n" + std::string(20, '\0'),
+              "truncated");
   // An `organized` comment whose width x height wraps round 2^64 to the vertex count
   // ((2^63 + 1) x 2 = 2 modulo 2^64) is not an organisation: the two points stay a list.
   const PointCloud wrapped = ParsePly(
