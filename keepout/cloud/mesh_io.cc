@@ -200,6 +200,27 @@ std::size_t VtkCount(const std::string& token, const std::string& what) {
   return static_cast<std::size_t>(n);
 }
 
+// A value read as an index or offset: a whole number in [0, most], checked before it is
+// converted (a negative, NaN or too-large id must not become some other vertex).
+std::size_t VtkIndex(double v, double most, const std::string& what) {
+  if (!(v >= 0 && v <= most) || v != std::floor(v)) {
+    throw InputError("bad " + what + " " + std::to_string(v) + " (must be a whole number in [0, " +
+                     std::to_string(static_cast<std::size_t>(most)) + "])");
+  }
+  return static_cast<std::size_t>(v);
+}
+
+// A count of values in a block: each takes at least 2 bytes in ascii (a digit and a space) and
+// 4 in binary, so one the rest of the file cannot hold is an error before anything is sized
+// from it.
+void VtkCountFits(std::size_t count, std::size_t left, bool binary, const std::string& what) {
+  const std::size_t most = binary ? left / 4 : (left + 1) / 2;  // the last needs no space
+  if (count > most) {
+    throw InputError(what + " declares " + std::to_string(count) + " values, more than the " +
+                     std::to_string(left) + " bytes left can hold (truncated?)");
+  }
+}
+
 // One legacy-VTK cell of a section: a polygon becomes a fan, a strip alternates its winding;
 // lines and vertices hold no surface.
 void AddCell(const std::string& section, const std::vector<std::uint32_t>& cell,
@@ -352,6 +373,7 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
       if (keyword == "POINTS") {
         const std::size_t n = VtkCount(a, "POINTS");
         if (b != "float" && b != "double") throw InputError("POINTS of type '" + b + "'");
+        VtkCountFits(3 * n, bytes.size() - reader.pos, encoding == "binary", "POINTS");
         mesh.vertices.resize(n);
         for (std::size_t i = 0; i < n; ++i) {
           for (int k = 0; k < 3; ++k) {
@@ -378,14 +400,17 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
           std::string word, type;
           offsets_header >> word >> type;
           reader.pos = q;
+          VtkCountFits(cells, bytes.size() - reader.pos, encoding == "binary", "OFFSETS");
           std::vector<std::size_t> offsets(cells);
-          for (auto& o : offsets) o = static_cast<std::size_t>(reader.Next(type));
+          for (auto& o : offsets) o = VtkIndex(reader.Next(type), static_cast<double>(size), "offset");
           reader.EndBlock();
           std::istringstream connectivity_header(VtkLine(bytes, &reader.pos));
           connectivity_header >> word >> type;
           if (word != "CONNECTIVITY") throw InputError("OFFSETS without CONNECTIVITY");
+          VtkCountFits(size, bytes.size() - reader.pos, encoding == "binary", "CONNECTIVITY");
           std::vector<std::uint32_t> ids(size);
-          for (auto& id : ids) id = static_cast<std::uint32_t>(reader.Next(type));
+          for (auto& id : ids)
+            id = static_cast<std::uint32_t>(VtkIndex(reader.Next(type), 4294967295.0, "point id"));
           reader.EndBlock();
           for (std::size_t c = 0; c + 1 < cells; ++c) {
             if (offsets[c] > offsets[c + 1] || offsets[c + 1] > size)
@@ -399,16 +424,15 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
         std::size_t read = 0;
         std::vector<std::uint32_t> cell;
         for (std::size_t c = 0; c < cells; ++c) {
-          const double count = reader.Next("int");
-          if (count < 0 || read + 1 + static_cast<std::size_t>(count) > size) {
+          const std::size_t count = VtkIndex(reader.Next("int"), static_cast<double>(size),
+                                             keyword + " cell " + std::to_string(c) + " size");
+          if (read + 1 + count > size) {
             throw InputError(keyword + " cell " + std::to_string(c) + " overruns the block");
           }
-          cell.resize(static_cast<std::size_t>(count));
+          cell.resize(count);
           for (auto& v : cell) {
-            const double id = reader.Next("int");
-            if (id < 0)
-              throw InputError(keyword + " cell " + std::to_string(c) + " has a negative index");
-            v = static_cast<std::uint32_t>(id);
+            v = static_cast<std::uint32_t>(VtkIndex(reader.Next("int"), 4294967295.0,
+                                                    keyword + " cell " + std::to_string(c) + " index"));
           }
           read += 1 + cell.size();
           AddCell(keyword, cell, &mesh);

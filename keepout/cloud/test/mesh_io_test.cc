@@ -197,7 +197,37 @@ TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
   EXPECT_NE(message(out_of_range).find("uses point 9 of 8"), std::string::npos);
   EXPECT_NE(message(cube.substr(0, cube.find("POLYGONS") + 20)).find("x.vtk: "), std::string::npos);
   const std::string binary = CubeVtk(true);
-  EXPECT_NE(message(binary.substr(0, 90)).find("ends inside"), std::string::npos);
+  EXPECT_NE(message(binary.substr(0, 90)).find("POINTS declares 24 values, more than the"),
+            std::string::npos);
+  EXPECT_NE(message(binary.substr(0, 200)).find("ends inside"), std::string::npos);  // in POLYGONS
+  // Ids and sizes are checked before they are converted: 2^32 would wrap to point 0, -1 and
+  // nan are no index at all.
+  for (const char* bad : {"4 0 3 2 4294967296", "4 0 3 2 -1", "4 0 3 2 nan", "nan 0 3 2 1"}) {
+    std::string text = cube;
+    text.replace(text.find("4 0 3 2 1"), 9, bad);
+    EXPECT_NE(message(text).find("must be a whole number in [0, "), std::string::npos) << bad;
+  }
+  // Counts the file cannot hold are errors before anything is sized from them (2^31 points
+  // were 24 GB of vertices, then an error).
+  std::string many = cube;
+  many.replace(many.find("POINTS 8"), 8, "POINTS 2147483648");
+  EXPECT_NE(message(many).find("more than the"), std::string::npos);
+  // VTK 5.1's OFFSETS and CONNECTIVITY arrays: a too-large offset or id is named.
+  const std::string vtk51_head =
+      "# vtk DataFile Version 5.1\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 "
+      "0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n";
+  EXPECT_EQ(ParseLegacyVtk(vtk51_head + "0 3\nCONNECTIVITY vtktypeint64\n0 1 2\n", "t.vtk")
+                .triangles.size(),
+            1u);
+  EXPECT_NE(message(vtk51_head + "0 1e300\nCONNECTIVITY vtktypeint64\n0 1 2\n").find("bad offset"),
+            std::string::npos);
+  EXPECT_NE(message(vtk51_head + "0 3\nCONNECTIVITY vtktypeint64\n0 1 4294967296\n")
+                .find("bad point id"),
+            std::string::npos);
+  EXPECT_NE(message(vtk51_head.substr(0, vtk51_head.find("POLYGONS")) +
+                    "POLYGONS 2000000000 3\nOFFSETS vtktypeint64\n0 3\n")
+                .find("OFFSETS declares 2000000000 values"),
+            std::string::npos);
 }
 
 // SciKit-Surgery's kidney and tumours: binary legacy VTK, surfaces in millimetres.
