@@ -126,6 +126,15 @@ int RunForce(const ForceOptions& options) {
   constexpr double kClockOffset = 1.0;
   const double period = 1.0 / config.rate_hz;
   const double t0 = rows.front().t, t1 = rows.back().t;
+  // One output row a tick: an hour at 1 kHz is 3.6 M rows (about 200 MB). A longer span (a time
+  // of -1e300, or a 10^5 s gap) is an error before anything is converted or reserved.
+  constexpr double kMaxSpan_s = 3600;
+  if (!(t1 - t0 <= kMaxSpan_s)) {
+    throw InputError(options.trajectory_path + ": the trajectory spans " + std::to_string(t1 - t0) +
+                     " s (from " + std::to_string(t0) + " to " + std::to_string(t1) +
+                     " s); at most " + std::to_string(static_cast<int>(kMaxSpan_s)) +
+                     " s are run at a time: split it");
+  }
   const std::size_t ticks = static_cast<std::size_t>(std::floor((t1 - t0) / period + 1e-9)) + 1;
   std::string csv;
   csv.reserve(ticks * 64);
