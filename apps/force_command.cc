@@ -130,10 +130,11 @@ int RunForce(const ForceOptions& options) {
   // of -1e300, or a 10^5 s gap) is an error before anything is converted or reserved.
   constexpr double kMaxSpan_s = 3600;
   if (!(t1 - t0 <= kMaxSpan_s)) {
-    throw InputError(options.trajectory_path + ": the trajectory spans " + std::to_string(t1 - t0) +
-                     " s (from " + std::to_string(t0) + " to " + std::to_string(t1) +
-                     " s); at most " + std::to_string(static_cast<int>(kMaxSpan_s)) +
-                     " s are run at a time: split it");
+    char span[160];
+    std::snprintf(span, sizeof span, "spans %.6g s (from %.6g to %.6g s); at most %.0f s", t1 - t0,
+                  t0, t1, kMaxSpan_s);
+    throw InputError(options.trajectory_path + ": the trajectory " + span +
+                     " are run at a time: split it");
   }
   const std::size_t ticks = static_cast<std::size_t>(std::floor((t1 - t0) / period + 1e-9)) + 1;
   std::string csv;

@@ -209,7 +209,7 @@ printf -- '-1e300,0,0,0.07\n0,0,0,0.07\n' >"$work/longtraj.csv"
 expect_error "force: a trajectory from -1e300 s" "$work/f2.csv" "at most 3600 s" \
   force --volume "$work/patch.ply" --trajectory "$work/longtraj.csv" --out "$work/f2.csv"
 printf '0,0,0,0.07\n100000,0,0,0.07\n' >"$work/longtraj.csv"
-expect_error "force: a 10^5 s gap" "$work/f2.csv" "spans 100000.000000 s" \
+expect_error "force: a 10^5 s gap" "$work/f2.csv" "spans 100000 s" \
   force --volume "$work/patch.ply" --trajectory "$work/longtraj.csv" --out "$work/f2.csv"
 expect_error "force: bad parameter" "$work/f3.csv" "kd" \
   force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f3.csv" --kd -1
