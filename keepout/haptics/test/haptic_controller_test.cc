@@ -231,11 +231,17 @@ TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThrou
 // 1-Lipschitz), so deep jaws skip most of their depth queries. That must change nothing: the same
 // jaws followed by independent proxies, each querying for itself, give the same proxies and so
 // the same deepest penetration, tick by tick.
-TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
-  const MeshVolume box = BoxSolid();
+// The default jaws (10 mm) with the simulated tool's 0.5 mm radius.
+HapticConfig JawsConfig() {
   HapticConfig config;
   config.tool.jaw_length_m = 0.010;
   config.tool.radius_m = 0.0005;
+  return config;
+}
+
+TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
+  const MeshVolume box = BoxSolid();
+  const HapticConfig config = JawsConfig();
   HapticController controller(config);
   const int samples = config.tool.samples();
   const double spacing = config.tool.jaw_length_m / (samples - 1);
@@ -283,9 +289,7 @@ TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
 // ceil((11 - 1) / 2) ticks for its turn. Held still, the jaws read within 10 %.
 TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack) {
   const MeshVolume box = BoxSolid();
-  HapticConfig config;
-  config.tool.jaw_length_m = 0.010;
-  config.tool.radius_m = 0.0005;
+  const HapticConfig config = JawsConfig();
   HapticController controller(config);
   const int samples = config.tool.samples();
   const int lag = (samples - 1 + 1) / 2 + 1;
