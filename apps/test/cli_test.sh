@@ -203,6 +203,8 @@ fi
 printf '0.0,0,0\n' >"$work/badtraj.csv"
 expect_error "force: bad trajectory row" "$work/f2.csv" "expected t,x,y,z" \
   force --volume "$work/patch.ply" --trajectory "$work/badtraj.csv" --out "$work/f2.csv"
+expect_error "force: a non-finite camera origin" "$work/f2.csv" "camera origin the normals face must be finite" \
+  force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f2.csv" --camera-origin nan,0,0
 # A time of -1e300 (its tick count was an out-of-range conversion) and a 10^5 s gap (minutes and
 # gigabytes) are errors before anything is reserved.
 printf -- '-1e300,0,0,0.07\n0,0,0,0.07\n' >"$work/longtraj.csv"

@@ -45,6 +45,11 @@ TriangleMesh MeshVolume::KeptTriangles(const TriangleMesh& mesh) {
 MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_origin_C,
                        Orientation orientation)
     : mesh_(KeptTriangles(mesh)), index_(mesh_) {
+  if (!camera_origin_C.allFinite()) {
+    throw InputError("mesh volume: the camera origin the normals face must be finite, got (" +
+                     std::to_string(camera_origin_C.x()) + ", " + std::to_string(camera_origin_C.y()) +
+                     ", " + std::to_string(camera_origin_C.z()) + ")");
+  }
   const std::size_t n = mesh_.triangles.size();
   faces_.resize(n);
   vertex_normal_.assign(mesh_.vertices.size(), Eigen::Vector3d::Zero());

@@ -18,6 +18,11 @@ PointSetVolume::PointSetVolume(const std::vector<Eigen::Vector3f>& points_C,
                                const Eigen::Vector3d& camera_origin_C, double edge_factor,
                                const std::vector<Eigen::Vector3f>& normals_C)
     : index_(points_C), edge_factor_(edge_factor) {
+  if (!camera_origin_C.allFinite()) {
+    throw InputError("safety volume: the camera origin the normals face must be finite, got (" +
+                     std::to_string(camera_origin_C.x()) + ", " + std::to_string(camera_origin_C.y()) +
+                     ", " + std::to_string(camera_origin_C.z()) + ")");
+  }
   if (!normals_C.empty() && normals_C.size() != points_C.size()) {
     throw InputError("safety volume: " + std::to_string(normals_C.size()) + " normals for " +
                      std::to_string(points_C.size()) + " points");

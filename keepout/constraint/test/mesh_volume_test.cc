@@ -158,6 +158,8 @@ TEST(MeshVolumeTest, BadMeshesAreRejected) {
   TriangleMesh none = Cube();
   none.triangles.clear();
   EXPECT_THROW(MeshVolume{none}, InputError);
+  // The normals face the camera origin: a NaN one would turn them at random.
+  EXPECT_THROW(MeshVolume(Patch(4), V(NAN, 0, 0)), InputError);
   TriangleMesh flat;
   flat.vertices = {{0, 0, 0.1f}, {0.001f, 0, 0.1f}, {0.002f, 0, 0.1f}};
   flat.triangles = {{0, 1, 2}, {0, 0, 1}};

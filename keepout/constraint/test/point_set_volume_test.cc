@@ -177,6 +177,9 @@ TEST(PointSetVolumeTest, OrganisedGridPathRejectsBadInput) {
   std::vector<std::uint32_t> holes;
   for (std::uint32_t i = 0; i < cloud.size(); i += 7) holes.push_back(i);  // all without depth
   EXPECT_THROW(PointSetVolume::FromOrganisedSelection(cloud, holes), InputError);
+  // The normals face the camera origin: a NaN one would turn them at random.
+  std::mt19937 rng(2);
+  EXPECT_THROW(PointSetVolume(FlatPatch(rng), V(0, NAN, 0)), InputError);
 }
 
 TEST(PointSetVolumeTest, NormalsFaceTheGivenCamera) {
