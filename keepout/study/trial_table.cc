@@ -13,10 +13,23 @@
 namespace keepout {
 namespace {
 
+// RFC 4180 fields: a quoted field is kept as it is (commas, doubled quotes, CR, spaces at its
+// ends); an unquoted one is trimmed of spaces and tabs, and a CR outside quotes (a CRLF line
+// end) is dropped.
 std::vector<std::string> SplitCsvLine(const std::string& line) {
   std::vector<std::string> fields;
   std::string field;
-  bool quoted = false;
+  bool quoted = false, was_quoted = false;
+  auto end_field = [&] {
+    if (!was_quoted) {
+      const auto first = field.find_first_not_of(" \t");
+      const auto last = field.find_last_not_of(" \t");
+      field = first == std::string::npos ? "" : field.substr(first, last - first + 1);
+    }
+    fields.push_back(field);
+    field.clear();
+    was_quoted = false;
+  };
   for (std::size_t i = 0; i < line.size(); ++i) {
     const char c = line[i];
     if (quoted) {
@@ -29,20 +42,16 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
         field += c;
       }
     } else if (c == '"') {
-      quoted = true;
+      // Spaces before the opening quote are not part of the field.
+      if (!was_quoted && field.find_first_not_of(" \t") == std::string::npos) field.clear();
+      quoted = was_quoted = true;
     } else if (c == ',') {
-      fields.push_back(field);
-      field.clear();
-    } else if (c != '\r') {
+      end_field();
+    } else if (c != '\r' && !(was_quoted && (c == ' ' || c == '\t'))) {
       field += c;
     }
   }
-  fields.push_back(field);
-  for (std::string& f : fields) {
-    const auto first = f.find_first_not_of(" \t");
-    const auto last = f.find_last_not_of(" \t");
-    f = first == std::string::npos ? "" : f.substr(first, last - first + 1);
-  }
+  end_field();
   return fields;
 }
 
@@ -67,7 +76,17 @@ std::string FormatTrialsCsv(const std::vector<TrialRow>& rows) {
       "task_time_s,completed\n";
   for (const TrialRow& r : rows) {
     std::string participant = r.participant;
-    if (participant.find_first_of(",\"") != std::string::npos) {
+    // One row a line: a line break cannot be written (a CR can, quoted).
+    if (participant.find('\n') != std::string::npos) {
+      throw InputError("participant '" + participant.substr(0, participant.find('\n')) +
+                       "...' holds a line break");
+    }
+    // Quoted when it holds a comma, a quote or a CR, or starts or ends with a space or tab (an
+    // unquoted field is trimmed).
+    const bool padded = !participant.empty() &&
+                        (std::string(" \t").find(participant.front()) != std::string::npos ||
+                         std::string(" \t").find(participant.back()) != std::string::npos);
+    if (participant.find_first_of(",\"\r") != std::string::npos || padded) {
       std::string escaped = "\"";
       for (const char c : participant)
         escaped += c == '"' ? std::string("\"\"") : std::string(1, c);

@@ -52,6 +52,15 @@ TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
     EXPECT_DOUBLE_EQ(back[i].task_time_s, rows[i].task_time_s);
     EXPECT_EQ(back[i].completed, rows[i].completed);
   }
+  // Names that need quoting come back as they were: a comma, a quote, a CR (it was dropped),
+  // spaces at the ends (they were trimmed). A line break cannot be written.
+  std::vector<TrialRow> odd = rows;
+  const char* names[] = {"a,b", "say \"hi\"", "carriage\rreturn", " padded\t"};
+  for (std::size_t i = 0; i < 4; ++i) odd[i].participant = names[i];
+  const std::vector<TrialRow> odd_back = ParseTrialsCsv(FormatTrialsCsv(odd));
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(odd_back[i].participant, names[i]);
+  odd[0].participant = "two\nlines";
+  EXPECT_THROW(FormatTrialsCsv(odd), InputError);
   // A recorded study with its own column order, an extra column, a quoted name, no repetition.
   const std::vector<TrialRow> recorded = ParseTrialsCsv(
       "participant,notes,task_time_s,modality,collisions,collision_time_s,healthy_removed_pct\n"
