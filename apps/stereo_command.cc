@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "apps/commands.h"
@@ -144,11 +145,23 @@ int RunStereo(const StereoOptions& options) {
   if (!options.camera_out_path.empty()) {
     camera_yaml = FormatCameraYaml(depth.rectified_left(), CameraYamlFlavour::kRos);
   }
-  WritePointCloud(options.out_path, frame.cloud);
-  if (!disparity_png.empty()) WriteFileAtomically(options.disparity_path, disparity_png);
-  if (!picture_png.empty()) WriteFileAtomically(options.picture_path, picture_png);
-  if (!camera_yaml.empty()) WriteFileAtomically(options.camera_out_path, camera_yaml);
+  // All or none: a --disparity that cannot be written leaves no cloud behind either.
+  std::vector<std::pair<std::filesystem::path, std::string>> files;
+  files.emplace_back(options.out_path, FormatPointCloud(options.out_path, frame.cloud));
+  if (!disparity_png.empty()) files.emplace_back(options.disparity_path, std::move(disparity_png));
+  if (!picture_png.empty()) files.emplace_back(options.picture_path, std::move(picture_png));
+  if (!camera_yaml.empty()) files.emplace_back(options.camera_out_path, std::move(camera_yaml));
+  WriteFilesAtomically(files);
 
+  if (frame.valid == 0) {
+    // Not an error (the files are written), but nothing to select from: say which setting to try.
+    std::fprintf(stderr,
+                 "keepout stereo: warning: no pixel has a depth within [%g, %g] m (--min-depth, "
+                 "--max-depth) and a match (--min-disparity %d, --num-disparities %d): check the "
+                 "rig's baseline and the depth range\n",
+                 params.min_depth_m, params.max_depth_m, params.min_disparity,
+                 params.num_disparities);
+  }
   if (options.json) {
     std::printf("{\"width\": %zu, \"height\": %zu, \"valid\": %zu, \"stereo_ms\": %.3f}\n",
                 frame.cloud.width, frame.cloud.height, frame.valid, stereo_ms);

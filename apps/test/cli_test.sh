@@ -247,6 +247,20 @@ if [ -n "$data" ] && [ -f "$data/hamlyn-heart-phantom/calib.l2r.4x4" ]; then
   else
     fail "stereo on the Hamlyn pair"
   fi
+  # All or none: a --disparity that cannot be written leaves no cloud (it used to).
+  expect_error "stereo: an output that cannot be written" "$work/heart2.pcd" "cannot create" \
+    stereo --left "$h/f7_dynamic_deint_L_0100.png" --right "$h/f7_dynamic_deint_R_0100.png" \
+    --calib "$work/hamlyn.yaml" --out "$work/heart2.pcd" --disparity "$work/no/such/dir/d.png"
+  # No depth in range: written, exit 0, and a warning that names the settings.
+  if "$keepout" stereo --left "$h/f7_dynamic_deint_L_0100.png" --right "$h/f7_dynamic_deint_R_0100.png" \
+      --calib "$work/hamlyn.yaml" --out "$work/heart3.pcd" --min-depth 0.00001 --max-depth 0.0001 \
+      --json >"$work/stereo3.json" 2>"$work/stereo3.err"; then
+    grep -q '"valid": 0,' "$work/stereo3.json" && grep -q "warning: no pixel has a depth within" "$work/stereo3.err" \
+      && grep -q -- "--max-depth" "$work/stereo3.err" && [ -s "$work/heart3.pcd" ] \
+      && pass || fail "stereo with no depth in range: $(cat "$work/stereo3.json" "$work/stereo3.err")"
+  else
+    fail "stereo with no depth in range: $(cat "$work/stereo3.err")"
+  fi
   expect_error "stereo: wrong image size" "$work/s2.ply" "calibration is for" \
     stereo --left "$d/selection.png" --right "$d/selection.png" --calib "$work/hamlyn.yaml" --out "$work/s2.ply"
 else

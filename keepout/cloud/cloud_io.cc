@@ -53,6 +53,14 @@ void WritePointCloud(const std::filesystem::path& path, const PointCloud& cloud)
                    "' (expected .ply or .pcd)");
 }
 
+std::string FormatPointCloud(const std::filesystem::path& path, const PointCloud& cloud) {
+  const std::string ext = Extension(path);
+  if (ext == ".ply") return FormatPly(cloud);
+  if (ext == ".pcd") return FormatPcd(cloud);
+  throw InputError(path.string() + ": unsupported point cloud format '" + ext +
+                   "' (expected .ply or .pcd)");
+}
+
 std::string LzfDecompress(const std::string& compressed, std::size_t size) {
   // LZF: a control byte c < 32 starts a literal run of c + 1 bytes; otherwise it is a back
   // reference of length (c >> 5) + 2 (7 means: add the next byte) at distance

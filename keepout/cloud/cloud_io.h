@@ -44,6 +44,8 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format = PcdFormat::kBi
 /// @throws InputError for another extension.
 PointCloud ReadPointCloud(const std::filesystem::path& path);
 void WritePointCloud(const std::filesystem::path& path, const PointCloud& cloud);
+/// The bytes WritePointCloud would write to `path` (its extension picks the format).
+std::string FormatPointCloud(const std::filesystem::path& path, const PointCloud& cloud);
 
 /// Decompresses LZF (the codec of PCD's binary_compressed).
 /// @throws InputError if the data is corrupt or does not decompress to exactly `size` bytes.

@@ -73,5 +73,20 @@ TEST_F(AtomicFileTest, MissingDirectoryNamesThePath) {
   }
 }
 
+TEST_F(AtomicFileTest, SeveralFilesAreAllOrNone) {
+  const fs::path a = dir_ / "a.txt", b = dir_ / "b.txt";
+  WriteFileAtomically(a, std::string_view("old a"));
+  // The third cannot be created: neither the new a nor b appears, and no temporary is left.
+  EXPECT_THROW(WriteFilesAtomically({{a, "new a"}, {b, "b"}, {dir_ / "no_such_dir" / "c", "c"}}),
+               InputError);
+  EXPECT_EQ(ReadAll(a), "old a");
+  EXPECT_FALSE(fs::exists(b));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1);
+  WriteFilesAtomically({{a, "new a"}, {b, "b"}});
+  EXPECT_EQ(ReadAll(a), "new a");
+  EXPECT_EQ(ReadAll(b), "b");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 2);
+}
+
 }  // namespace
 }  // namespace keepout
