@@ -17,6 +17,8 @@ Lasso ParseLassoJson(const std::string& text, const std::string& source) {
       json = nlohmann::json::parse(text);
     } catch (const nlohmann::json::parse_error& e) {
       throw InputError(std::string("not valid JSON: ") + e.what());
+    } catch (const nlohmann::json::exception& e) {  // e.g. a number beyond double (1e400)
+      throw InputError(std::string("not readable JSON: ") + e.what());
     }
     if (!json.is_object() || !json.contains("vertices")) {
       throw InputError("expected an object with \"vertices\": [[u, v], ...]");

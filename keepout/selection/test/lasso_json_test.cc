@@ -34,6 +34,8 @@ TEST(LassoJsonTest, BadFilesSayWhat) {
   expect_error("{\"vertices\": [[1, 2], [3, 4]", "not valid JSON");
   expect_error("[[1, 2], [3, 4], [5, 6]]", "expected an object");
   expect_error("{\"vertices\": 3}", "must be an array");
+  // A number beyond double is nlohmann's out_of_range, not a parse error: it was "internal error".
+  expect_error("{\"vertices\": [[1, 1], [1e400, 2], [3, 5]]}", "number overflow parsing '1e400'");
   expect_error("{\"vertices\": [[1, 2], [3], [5, 6]]}", "vertex 1 is [3]");
   expect_error("{\"vertices\": [[1, 2], [\"a\", 4], [5, 6]]}", "vertex 1");
   expect_error("{\"vertices\": [[1, 2], [3, 4]]}", "2 distinct vertices");
