@@ -1,6 +1,7 @@
 #include "ros/node_config.h"
 
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <set>
@@ -18,6 +19,14 @@ class MapReader {
   MapReader(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
     if (node_ && !node_.IsNull() && !node_.IsMap())
       throw InputError(Where() + "expected a map of settings");
+    // A key that is a list or a map is no setting's name (and yaml-cpp's lookups throw on it).
+    if (node_ && node_.IsMap()) {
+      for (const auto& entry : node_) {
+        if (!entry.first.IsScalar())
+          throw InputError(Where() + "a setting's name must be a word, got '" +
+                           Dump(entry.first) + "'");
+      }
+    }
   }
 
   template <typename T>
@@ -293,6 +302,10 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
 }
 
 NodeConfig LoadNodeConfig(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path + ": is a directory, expected a YAML config file");
+  }
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -304,6 +317,8 @@ NodeConfig LoadNodeConfig(const std::string& path) {
   try {
     return ParseNodeConfig(root);
   } catch (const InputError& e) {
+    throw InputError(path + ": " + e.what());
+  } catch (const YAML::Exception& e) {  // anything the readers above did not word
     throw InputError(path + ": " + e.what());
   }
 }

@@ -104,6 +104,18 @@ TEST(NodeConfigTest, MistakesAreNamed) {
   EXPECT_NE(ErrorOf("haptics: {max_force: -1}"), "");
   EXPECT_NE(ErrorOf("[1, 2]").find("map"), std::string::npos);
   EXPECT_THROW(LoadNodeConfig("/nonexistent/keepout.yaml"), InputError);
+  // A key that is not a name (yaml-cpp's TypedBadConversion escaped and aborted the node), a
+  // value that is a map where a name is expected, and a directory for the file.
+  EXPECT_NE(ErrorOf("[a, b]: 1").find("a setting's name must be a word"), std::string::npos);
+  EXPECT_NE(ErrorOf("haptics: {{x: 1}: 2}").find("haptics: a setting's name must be a word"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("profile: {a: 1}").find("profile: expected a string"), std::string::npos);
+  try {
+    LoadNodeConfig(KEEPOUT_ROS_CONFIG_DIR);
+    ADD_FAILURE() << "a directory was read as a config";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
