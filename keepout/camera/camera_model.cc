@@ -86,6 +86,10 @@ void CameraModel::Validate() const {
     throw InputError("image_width/image_height: the image size " + Str(width) + "x" + Str(height) +
                      " must be positive");
   }
+  if (width > kMaxImageSide || height > kMaxImageSide) {
+    throw InputError("image_width/image_height: the image size " + Str(width) + "x" + Str(height) +
+                     " is larger than " + Str(kMaxImageSide) + " on a side (a typo?)");
+  }
   for (double value : {fx, fy, cx, cy, skew}) {
     if (!std::isfinite(value)) throw InputError("camera_matrix: contains a non-finite value");
   }

@@ -28,6 +28,10 @@ const char* DistortionModelName(DistortionModel model);
 /// own optical frame to the pixels of its own image (distortion applied). For a cloud in a
 /// rectified frame, use the rectified camera (Rectified()).
 struct CameraModel {
+  /// The largest image side accepted (far above any endoscope; an absurd size in a file would
+  /// otherwise size buffers of gigabytes).
+  static constexpr int kMaxImageSide = 32768;
+
   std::string name;
   int width = 0;   ///< image width in pixels
   int height = 0;  ///< image height in pixels

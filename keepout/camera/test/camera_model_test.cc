@@ -111,6 +111,9 @@ TEST(CameraModelTest, ValidateNamesTheField) {
   c.width = 0;
   expect_error(c, "image_width");
   c = good;
+  c.height = 2000000000;  // a stereo YAML's 2e9 sized gigabyte buffers
+  expect_error(c, "larger than 32768 on a side");
+  c = good;
   c.cx = 5000;
   expect_error(c, "principal point");
   c = good;
