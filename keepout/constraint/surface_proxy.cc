@@ -198,9 +198,6 @@ void SurfaceProxy::Move(const SafetyVolume& volume, const Eigen::Vector3d& x_C,
   } else if (!in_contact_ && ProvenOutside(volume, x_C, offset_m)) {
     return;
   } else {
-    // In contact, the tool point's last query may be many ticks old (its depth bound held):
-    // the proxy's face, found this tick or the last, is the nearer start.
-    if (in_contact_) tool_hint_ = hint_;
     const Grown at_tool = QueryGrown(volume, x_C, offset_m, &tool_hint_);
     tool_depth_m_ = tool_queried_depth_m_ = at_tool.g < 0 ? -at_tool.g : 0.0;
     if (at_tool.g >= 0) {

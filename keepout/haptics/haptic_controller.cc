@@ -133,11 +133,12 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
     // more than the truth (every bound is a lower bound on its sample's clearance), exact in
     // contact, and beyond kReportRange (the overlay's full scale) only a lower bound. A refresh
     // searches with the proxy's slack (a far query costs a few microseconds, not tens), so it is
-    // at least kRefreshed of its sample's clearance until its bound has fallen by that slack. Each tick refreshes at most three bounds: the smallest one, and the smallest two of
-    // those below kEnough of it (a sample that could be nearer than the accuracy allows). The 11 bounds
+    // at least kRefreshed of its sample's clearance until its bound has fallen by that slack.
+    // Each tick refreshes at most three bounds: the smallest one, and the smallest two of those
+    // below kEnough of it (a sample that could be nearer than the accuracy allows). The 11 bounds
     // of jaws that move together fall together: refreshing all that are due in one tick was the
-    // tick's tail (80 us); one a tick, they are refreshed in turn, and the report is within
-    // kAccuracy of the truth once the tool has been still for samples x 1 ms.
+    // tick's tail (80 us); three a tick, the report is within kAccuracy of the truth once the
+    // tool has been still for a few ticks, and lags by what it moved in them while it moves.
     constexpr double kReportRange = 0.01;
     constexpr int kExtraRefreshes = 2;
     constexpr double kClearanceSlack = SurfaceProxy::kClearanceSlack;

@@ -129,9 +129,6 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint
   const double widen = relative_slack > 0 && std::isfinite(relative_slack)
                            ? (1 + relative_slack) * (1 + relative_slack)
                            : 1.0;
-  // The plane's distance is computed in double from float vertices: this much is left for its
-  // rounding (far below kOnMesh_m).
-  constexpr double kPlaneRounding_m = 1e-12;
   auto test = [&](std::uint32_t i) {
     const Eigen::Vector4d& plane = planes_[i];
     const double h = std::fabs(plane.head<3>().dot(query) - plane[3]) - kPlaneRounding_m;
@@ -188,7 +185,7 @@ bool MeshIndex::AnyWithin(const Eigen::Vector3d& query, double radius,
   const double r2 = radius * radius;
   auto within = [&](std::uint32_t i) {
     const Eigen::Vector4d& plane = planes_[i];
-    if (std::fabs(plane.head<3>().dot(query) - plane[3]) > radius) return false;
+    if (std::fabs(plane.head<3>().dot(query) - plane[3]) - kPlaneRounding_m > radius) return false;
     const auto& t = triangles_[i];
     return (ClosestPointOnTriangle(query, t[0], t[1], t[2]) - query).squaredNorm() <= r2;
   };

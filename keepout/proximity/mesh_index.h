@@ -26,6 +26,9 @@ class MeshIndex {
   /// A query this close to a triangle is on the mesh: the search stops there. 1 nm is below the
   /// float vertices' own precision (6e-9 m at 0.1 m), so the answer is exact to that precision.
   static constexpr double kOnMesh_m = 1e-9;
+  /// A plane's distance is computed in double from float vertices: this much is allowed for its
+  /// rounding when it rules a triangle out (far below kOnMesh_m).
+  static constexpr double kPlaneRounding_m = 1e-12;
 
   /// The closest point on the triangles. Allocates nothing and throws nothing: the traversal
   /// keeps a fixed-size stack. An empty mesh or a non-finite query gives found() == false;
