@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -14,8 +15,11 @@ namespace keepout {
 
 /// Exact closest-point queries on a triangle mesh: a bounding-volume hierarchy (median split on
 /// the centroids' longest axis, up to 4 triangles a leaf) over the triangles, queried in double
-/// precision (the nodes' boxes are kept in float, exact for float vertices). A triangle whose
-/// plane is no nearer than the best so far is not tested.
+/// precision (the nodes' boxes are kept in float, exact for float vertices). Each node also keeps
+/// a slab: the range of its vertices along the mean normal of its triangles. A patch of tissue
+/// is thin along its normal where its box is not (a tilted or curved patch fills a fraction of
+/// its box), so the larger of the two distances rules out most of the nodes a far query would
+/// otherwise open. A triangle whose plane is no nearer than the best so far is not tested.
 /// Immutable after construction.
 class MeshIndex {
  public:
@@ -54,24 +58,62 @@ class MeshIndex {
   std::size_t triangle_count() const { return triangles_.size(); }
 
  private:
-  struct Node {
-    float lo[3], hi[3];       // the box (the vertices are floats: exact): 32 bytes a node
-    std::uint32_t first = 0;  // leaf: first triangle in order_; inner: right child
-    std::uint32_t count = 0;  // leaf: number of triangles; inner: 0 (left child is this + 1)
-    double SquaredDistance(const Eigen::Vector3d& q) const noexcept;
-  };
   struct BuildItem {
     float centroid[3];
     std::uint32_t triangle;
   };
-  std::uint32_t Build(std::vector<BuildItem>& items, const std::vector<std::array<float, 6>>& boxes,
-                      std::uint32_t begin, std::uint32_t end, int depth);
+  // The points v with lo <= axis.v <= hi, |axis| <= 1 (a zero axis: all of space). Gap(q) is
+  // then a lower bound on the distance from q to any point in it (<= 0: q is in it).
+  struct Slab {
+    float axis[3] = {0, 0, 0};
+    float lo = 0, hi = 0;
+    double Gap(const Eigen::Vector3d& q) const noexcept;
+  };
+  // The slab along `direction` (any length; zero or non-finite gives no slab) holding points.
+  class SlabBuilder {
+   public:
+    explicit SlabBuilder(const Eigen::Vector3d& direction);
+    void Add(const Eigen::Vector3f& point);
+    Slab Finish() const;
 
-  std::vector<std::array<Eigen::Vector3d, 3>> triangles_;  // leaf by leaf once built
-  // Each triangle's plane (unit normal n, offset o: n.x = o; zero for a degenerate triangle),
-  // in the same order: |n.q - o| is a lower bound on the distance, and rules most triangles of a
-  // leaf out with one dot product instead of a closest-point test.
-  std::vector<Eigen::Vector4d> planes_;
+   private:
+    Slab slab_;
+    bool valid_ = false;
+    double lo_ = INFINITY, hi_ = -INFINITY;
+  };
+  struct Node {
+    float lo[3], hi[3];       // the box (the vertices are floats: exact)
+    std::uint32_t first = 0;  // leaf: first triangle in order_; inner: the left child
+    std::uint32_t count = 0;  // leaf: number of triangles; inner: 0 (the right child is first + 1)
+    // The node's vertices along the mean normal of its triangles.
+    Slab slab;
+    // A vertex of the node's middle triangle (`rep`, its place in triangles_): its distance is an
+    // upper bound on the node's, and a close one for a far query (a point off to the side by s
+    // at distance d is only about s^2 / 2d farther), so a search has a good bound from the top
+    // levels down and opens few nodes.
+    float rep_point[3] = {0, 0, 0};
+    std::uint32_t rep = 0;
+    // A lower bound on the squared distance from q to the node's triangles: the larger of the
+    // box's and the slab's.
+    double SquaredDistance(const Eigen::Vector3d& q) const noexcept;
+  };
+  // A triangle as the mesh has it (float vertices: read into double exactly) and its plane, as
+  // a slab along its normal (rounded outwards, so float holds it): the plane's distance rules
+  // most triangles of a leaf out with one dot product instead of a closest-point test. A sliver's
+  // normal is not trusted: it has no slab and is always tested. 56 bytes a triangle.
+  struct Triangle {
+    Eigen::Vector3f v[3];
+    Slab plane;
+  };
+  // Fills node `index` (already in nodes_) with triangles [begin, end) of items.
+  void Build(std::vector<BuildItem>& items, const std::vector<std::array<float, 6>>& boxes,
+             std::uint32_t index, std::uint32_t begin, std::uint32_t end, int depth);
+  // Once the triangles are in leaf order: the slab of the node and of every node below it.
+  // Returns the sum of its triangles' normals (each as long as twice its area) and sets the
+  // range of triangles it holds.
+  Eigen::Vector3d SetSlabs(std::uint32_t index, std::uint32_t* begin, std::uint32_t* end);
+
+  std::vector<Triangle> triangles_;  // leaf by leaf once built
   std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
   std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
   std::vector<Node> nodes_;

@@ -202,6 +202,17 @@ void ExpectHintsAndSlackMatchBruteForce(const TriangleMesh& mesh, std::mt19937& 
     ASSERT_GE(loose.distance, best - 1e-15) << q;
     ASSERT_LE(loose.distance, 1.1 * best + 1e-15) << q;
     ASSERT_NEAR((loose.point - query).norm(), loose.distance, 1e-15);
+    // The point found lies on the triangle named (a node's representative vertex is named by a
+    // triangle that has it), so a caller may classify it on that triangle.
+    for (const ClosestPoint& found : {plain, loose}) {
+      const std::uint32_t t = found.index;
+      ASSERT_LT(t, n);
+      ASSERT_LE((ClosestPointOnTriangle(found.point, corner(t, 0), corner(t, 1), corner(t, 2)) -
+                 found.point)
+                    .norm(),
+                1e-15)
+          << q;
+    }
   }
   for (int q = 0; q < 500; ++q) {
     const std::uint32_t t = any(rng);
@@ -242,6 +253,64 @@ TEST(MeshIndexTest, HintsAndSlackEqualBruteForce) {
     soup.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
   }
   ExpectHintsAndSlackMatchBruteForce(soup, rng);
+}
+
+// Two wavy sheets 0.1 mm apart, tilted (a membrane: each node's slab holds both faces, turned
+// opposite ways), and queries at 1 um to 5 mm from them, above, between and below: the slabs and
+// the representative vertices only rule nodes out, so the answers are brute force's.
+TEST(MeshIndexTest, ThinTiltedSheetsEqualBruteForce) {
+  std::mt19937 rng(11);
+  TriangleMesh mesh;
+  const int n = 40;
+  const Eigen::Matrix3f tilt =
+      Eigen::AngleAxisf(0.6f, Eigen::Vector3f(1, 2, 0.5f).normalized()).toRotationMatrix();
+  for (int sheet = 0; sheet < 2; ++sheet) {
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    for (int r = 0; r < n; ++r) {
+      for (int c = 0; c < n; ++c) {
+        const float x = 0.0005f * static_cast<float>(c), y = 0.0005f * static_cast<float>(r);
+        const float z = 0.0004f * std::sin(x * 400) * std::cos(y * 300) + 1e-4f * static_cast<float>(sheet);
+        mesh.vertices.push_back(tilt * Eigen::Vector3f(x, y, z) + Eigen::Vector3f(0, 0, 0.08f));
+      }
+    }
+    for (int r = 0; r + 1 < n; ++r) {
+      for (int c = 0; c + 1 < n; ++c) {
+        const std::uint32_t i = base + static_cast<std::uint32_t>(r * n + c), right = i + 1,
+                            down = i + static_cast<std::uint32_t>(n);
+        // The lower sheet faces the other way, as the far side of a thin solid does.
+        if (sheet == 0) {
+          mesh.triangles.push_back({i, down, right});
+          mesh.triangles.push_back({right, down, down + 1});
+        } else {
+          mesh.triangles.push_back({i, right, down});
+          mesh.triangles.push_back({right, down + 1, down});
+        }
+      }
+    }
+  }
+  const MeshIndex index(mesh);
+  std::uniform_int_distribution<std::size_t> vertex(0, mesh.vertices.size() - 1);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  const V normal = (tilt * Eigen::Vector3f::UnitZ()).cast<double>();
+  for (int q = 0; q < 2000; ++q) {
+    const double height = std::pow(10.0, -6 + 2.7 * (unit(rng) + 1) / 2) * (q % 2 ? 1 : -1);
+    const V query = mesh.vertices[vertex(rng)].cast<double>() + height * normal +
+                    1e-4 * V(unit(rng), unit(rng), unit(rng));
+    double best = INFINITY;
+    for (const auto& t : mesh.triangles) {
+      best = std::min(best, (ClosestPointOnTriangle(query, mesh.vertices[t[0]].cast<double>(),
+                                                    mesh.vertices[t[1]].cast<double>(),
+                                                    mesh.vertices[t[2]].cast<double>()) -
+                             query)
+                                .norm());
+    }
+    ASSERT_DOUBLE_EQ(index.Nearest(query).distance, best) << q;
+    const double loose = index.Nearest(query, ClosestPoint::kNone, 0.02).distance;
+    ASSERT_GE(loose, best - 1e-15) << q;
+    ASSERT_LE(loose, 1.02 * best + 1e-15) << q;
+    ASSERT_EQ(index.AnyWithin(query, 0.999 * best), false) << q;
+    ASSERT_EQ(index.AnyWithin(query, 1.001 * best), true) << q;
+  }
 }
 
 TEST(MeshIndexTest, GridMeshEqualsBruteForce) {
