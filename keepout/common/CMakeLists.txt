@@ -1,5 +1,6 @@
 keepout_library(keepout_common SOURCES atomic_file.cc)
-keepout_test(keepout_common_test SOURCES test/atomic_file_test.cc LIBS keepout_common)
+keepout_test(keepout_common_test SOURCES test/atomic_file_test.cc test/huge_page_allocator_test.cc
+             LIBS keepout_common)
 
 # Test-only: counts operator new, for tests that prove code allocates nothing.
 add_library(keepout_allocation_guard STATIC test_utilities/allocation_guard.cc)

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "keepout/cloud/triangle_mesh.h"
+#include "keepout/common/huge_page_allocator.h"
 #include "keepout/proximity/closest_point.h"
 
 namespace keepout {
@@ -113,10 +114,11 @@ class MeshIndex {
   // range of triangles it holds.
   Eigen::Vector3d SetSlabs(std::uint32_t index, std::uint32_t* begin, std::uint32_t* end);
 
-  std::vector<Triangle> triangles_;  // leaf by leaf once built
+  // The arrays a search reads at random, on huge pages where the kernel allows.
+  std::vector<Triangle, HugePageAllocator<Triangle>> triangles_;  // leaf by leaf once built
   std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
   std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
-  std::vector<Node> nodes_;
+  std::vector<Node, HugePageAllocator<Node>> nodes_;
   static constexpr int kMaxDepth = 60;  // the stack below holds a path plus siblings
 
 
