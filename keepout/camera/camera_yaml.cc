@@ -164,37 +164,30 @@ std::string FormatRos(const CameraModel& camera) {
 // OpenCV FileStorage YAML
 
 CameraModel ParseOpenCv(const std::string& text) {
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throw InputError("OpenCV YAML syntax error: " + e.msg);
-  }
-  if (!fs.isOpened()) throw InputError("not a readable OpenCV FileStorage YAML");
+  const internal::OpenCvYaml fs(text);
   CameraModel camera;
-  camera.width = internal::OpenCvInt(fs, "image_width");
-  camera.height = internal::OpenCvInt(fs, "image_height");
+  camera.width = fs.Int("image_width");
+  camera.height = fs.Int("image_height");
   std::string name;
-  cv::Mat k = internal::OpenCvMatrix(fs, {"camera_matrix", "K"}, true, &name);
+  cv::Mat k = fs.Matrix({"camera_matrix", "K"}, true, &name);
   if (k.rows != 3 || k.cols != 3) {
     throw InputError(name + ": expected 3x3, got " + std::to_string(k.rows) + "x" +
                      std::to_string(k.cols));
   }
   SetFromK(std::vector<double>(k.begin<double>(), k.end<double>()), &camera);
-  cv::Mat d =
-      internal::OpenCvMatrix(fs, {"distortion_coefficients", "D", "dist_coeffs"}, false, &name);
+  cv::Mat d = fs.Matrix({"distortion_coefficients", "D", "dist_coeffs"}, false, &name);
   if (!d.empty()) {
     if (d.rows != 1 && d.cols != 1) throw InputError(name + ": expected a single row or column");
     camera.distortion.assign(d.begin<double>(), d.end<double>());
   }
-  const std::string model = fs["distortion_model"].empty() ? "" : fs["distortion_model"].string();
+  const std::string model = fs.String("distortion_model");
   camera.distortion_model = ParseDistortionModel(model, camera.distortion.size());
-  cv::Mat r = internal::OpenCvMatrix(fs, {"rectification_matrix", "R"}, false, &name);
+  cv::Mat r = fs.Matrix({"rectification_matrix", "R"}, false, &name);
   if (!r.empty()) {
     if (r.rows != 3 || r.cols != 3) throw InputError(name + ": expected 3x3");
     for (int i = 0; i < 9; ++i) camera.rectification(i / 3, i % 3) = r.at<double>(i / 3, i % 3);
   }
-  cv::Mat p = internal::OpenCvMatrix(fs, {"projection_matrix", "P"}, false, &name);
+  cv::Mat p = fs.Matrix({"projection_matrix", "P"}, false, &name);
   if (!p.empty()) {
     if (p.rows != 3 || p.cols != 4) throw InputError(name + ": expected 3x4");
     for (int i = 0; i < 12; ++i) camera.projection(i / 4, i % 4) = p.at<double>(i / 4, i % 4);

@@ -135,24 +135,16 @@ void StereoRig::Validate() const {
 
 StereoRig ParseStereoRig(const std::string& text, const std::string& source) {
   try {
-    cv::FileStorage fs;
-    try {
-      fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-    } catch (const cv::Exception&) {
-      throw InputError(
-          "not an OpenCV FileStorage YAML (expected %YAML:1.0 and K1, D1, K2, D2, "
-          "R, T)");
-    }
-    if (!fs.isOpened()) throw InputError("not a readable OpenCV FileStorage YAML");
-    const int width = internal::OpenCvInt(fs, "image_width");
-    const int height = internal::OpenCvInt(fs, "image_height");
+    const internal::OpenCvYaml fs(text);
+    const int width = fs.Int("image_width");
+    const int height = fs.Int("image_height");
     std::string k1n, d1n, k2n, d2n, rn, tn;
-    const cv::Mat k1 = internal::OpenCvMatrix(fs, {"K1", "M1"}, true, &k1n);
-    const cv::Mat d1 = internal::OpenCvMatrix(fs, {"D1"}, true, &d1n);
-    const cv::Mat k2 = internal::OpenCvMatrix(fs, {"K2", "M2"}, true, &k2n);
-    const cv::Mat d2 = internal::OpenCvMatrix(fs, {"D2"}, true, &d2n);
-    const cv::Mat r = internal::OpenCvMatrix(fs, {"R"}, true, &rn);
-    const cv::Mat t = internal::OpenCvMatrix(fs, {"T"}, true, &tn);
+    const cv::Mat k1 = fs.Matrix({"K1", "M1"}, true, &k1n);
+    const cv::Mat d1 = fs.Matrix({"D1"}, true, &d1n);
+    const cv::Mat k2 = fs.Matrix({"K2", "M2"}, true, &k2n);
+    const cv::Mat d2 = fs.Matrix({"D2"}, true, &d2n);
+    const cv::Mat r = fs.Matrix({"R"}, true, &rn);
+    const cv::Mat t = fs.Matrix({"T"}, true, &tn);
     StereoRig rig;
     rig.left = CameraFrom(k1, d1, width, height, k1n, d1n);
     rig.right = CameraFrom(k2, d2, width, height, k2n, d2n);

@@ -4,7 +4,9 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
+#include "keepout/camera/opencv_storage.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -137,6 +139,60 @@ TEST(CameraYamlTest, MalformedOpenCvFilesNameTheField) {
   expect_error(Replace(good, "image_width", "image_w"), "image_width");
   expect_error(Replace(good, "camera_matrix", "camera_matrox"), "camera_matrix");
   expect_error("%YAML:1.0\n---\nimage_width: 10\nimage_height: [\n", "syntax");
+  // Hostile headers: a matrix whose cols OpenCV 4.6 read as INT_MAX (and then sized 51 GB for),
+  // absurd sides, a multi-channel type, a data count that does not match, documents that are
+  // not maps. Each is refused before anything is sized from it, naming the field.
+  const std::string k = "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n";
+  expect_error(Replace(good, k, Replace(k, "cols: 3", "cols: =")), "cols must be a whole number");
+  expect_error(Replace(good, k, Replace(k, "rows: 3", "rows: 1e12")), "rows must be a whole number");
+  expect_error(Replace(good, k, Replace(k, "rows: 3", "rows: -3")), "rows");
+  expect_error(Replace(good, k, Replace(k, "rows: 3", "rows: 1000")), "larger than a calibration");
+  expect_error(Replace(good, k, Replace(k, "dt: d", "dt: 3d")), "dt must be one of");
+  expect_error(Replace(good, k, Replace(k, "rows: 3", "rows: 2")), "data has 9 values");
+  expect_error(Replace(good, "image_width: 1280", "image_width: 1e300"), "image_width: not an integer");
+  expect_error(Replace(good, "image_width: 1280", "image_width: [1]"), "image_width: not an integer");
+  expect_error(Replace(good, "distortion_model: plumb_bob", "distortion_model: {a: 1}"),
+               "distortion_model: expected a string");
+  expect_error("%YAML:1.0\n- 1\n- 2\n", "not an OpenCV FileStorage YAML map");
+  expect_error("%YAML:1.0\n", "not an OpenCV FileStorage YAML map");
+  expect_error("", "not an OpenCV FileStorage YAML map");
+  expect_error("%YAML:1.0\n---\nimage_width: 10\nimage_height: [\n", "line 5, column 1");
+}
+
+// The reader is yaml-cpp, not cv::FileStorage (whose parser can hang on malformed bytes). On
+// well-formed files it must read what cv::FileStorage reads: matrices of every element type and
+// of several shapes, written by OpenCV itself, compared value by value.
+TEST(CameraYamlTest, OpenCvReaderAgreesWithFileStorage) {
+  cv::FileStorage out(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  const int types[] = {CV_8U, CV_8S, CV_16U, CV_16S, CV_32S, CV_32F, CV_64F};
+  cv::RNG rng(7);
+  std::vector<cv::Mat> written;
+  for (int t = 0; t < 7; ++t) {
+    const int rows = 1 + t % 3, cols = 1 + (t * 5) % 7;
+    cv::Mat m(rows, cols, CV_64F);
+    rng.fill(m, cv::RNG::UNIFORM, -100, 100);
+    if (types[t] == CV_64F) m.at<double>(0, 0) = 1.0 / 3.0;
+    cv::Mat typed;
+    m.convertTo(typed, types[t]);
+    out << "m" + std::to_string(t) << typed;
+    written.push_back(typed);
+  }
+  out << "width" << 640 << "name" << "left camera";
+  const std::string text = out.releaseAndGetString();
+  cv::FileStorage in(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  const internal::OpenCvYaml ours(text);
+  for (int t = 0; t < 7; ++t) {
+    cv::Mat theirs;
+    in["m" + std::to_string(t)] >> theirs;
+    theirs.convertTo(theirs, CV_64F);
+    std::string name;
+    const cv::Mat mine = ours.Matrix({"m" + std::to_string(t)}, true, &name);
+    ASSERT_EQ(mine.rows, theirs.rows) << name;
+    ASSERT_EQ(mine.cols, theirs.cols) << name;
+    EXPECT_EQ(cv::norm(mine, theirs, cv::NORM_INF), 0.0) << name;
+  }
+  EXPECT_EQ(ours.Int("width"), static_cast<int>(in["width"]));
+  EXPECT_EQ(ours.String("name"), in["name"].string());
 }
 
 TEST(CameraYamlTest, WritesAtomicallyAndReadsBack) {
