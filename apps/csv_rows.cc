@@ -2,15 +2,15 @@
 
 #include <charconv>
 #include <fstream>
+#include <sstream>
 
 #include "keepout/common/error.h"
 
 namespace keepout::apps {
 
-std::vector<std::vector<double>> ReadNumberRows(const std::string& path, int columns,
-                                                const std::string& layout) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open");
+std::vector<std::vector<double>> ParseNumberRows(const std::string& text, const std::string& path,
+                                                 int columns, const std::string& layout) {
+  std::istringstream in(text);
   std::vector<std::vector<double>> rows;
   std::string line;
   int number = 0;
@@ -45,6 +45,16 @@ std::vector<std::vector<double>> ReadNumberRows(const std::string& path, int col
     rows.push_back(std::move(row));
   }
   return rows;
+}
+
+std::vector<std::vector<double>> ReadNumberRows(const std::string& path, int columns,
+                                                const std::string& layout) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read");
+  return ParseNumberRows(text.str(), path, columns, layout);
 }
 
 }  // namespace keepout::apps

@@ -11,5 +11,8 @@ namespace keepout::apps {
 /// @throws InputError naming the file, the line and what was expected.
 std::vector<std::vector<double>> ReadNumberRows(const std::string& path, int columns,
                                                 const std::string& layout);
+/// The same for the file's text; `path` names it in the errors.
+std::vector<std::vector<double>> ParseNumberRows(const std::string& text, const std::string& path,
+                                                 int columns, const std::string& layout);
 
 }  // namespace keepout::apps

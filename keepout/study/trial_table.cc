@@ -1,5 +1,6 @@
 #include "keepout/study/trial_table.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -62,10 +63,13 @@ std::string Join(std::initializer_list<std::string_view> parts) {
   return out;
 }
 
+// The shortest text that reads back as the same double (a table that is read again, by
+// `keepout analyze` or by anyone's script, must hold the values that were measured; "%.6g"
+// rounded 101.2345678 s to 101.235).
 std::string Number(double v) {
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", v);
-  return buffer;
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
+  return std::string(buffer, result.ptr);
 }
 
 }  // namespace

@@ -52,6 +52,18 @@ TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
     EXPECT_DOUBLE_EQ(back[i].task_time_s, rows[i].task_time_s);
     EXPECT_EQ(back[i].completed, rows[i].completed);
   }
+  // Every value comes back as the same double, not rounded to six digits (101.2345678 s was
+  // written as 101.235), however small or large.
+  std::vector<TrialRow> exact = rows;
+  exact[0].task_time_s = 101.2345678901234;
+  exact[1].collision_time_s = 1.0 / 3.0;
+  exact[2].healthy_removed_pct = 1.1e38;
+  exact[3].task_time_s = 5e-324;
+  const std::vector<TrialRow> exact_back = ParseTrialsCsv(FormatTrialsCsv(exact));
+  EXPECT_EQ(exact_back[0].task_time_s, exact[0].task_time_s);
+  EXPECT_EQ(exact_back[1].collision_time_s, exact[1].collision_time_s);
+  EXPECT_EQ(exact_back[2].healthy_removed_pct, exact[2].healthy_removed_pct);
+  EXPECT_EQ(exact_back[3].task_time_s, exact[3].task_time_s);
   // Names that need quoting come back as they were: a comma, a quote, a CR (it was dropped),
   // spaces at the ends (they were trimmed). A line break cannot be written.
   std::vector<TrialRow> odd = rows;
