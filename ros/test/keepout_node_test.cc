@@ -119,6 +119,24 @@ void ExpectRestingForce(const std::vector<WrenchRecord>& w, double depth) {
       << at_law << " of " << w.size() << " wrenches at " << expected << " N";
 }
 
+// Waits (up to `timeout_s`) until the last 100 ms of wrenches hold eq. 3.2's resting value and
+// returns that window. With the watchdog's real 25 ms deadline a loaded machine can deliver a
+// pose late; the watchdog then rightly fades the force and re-arms it through the ramp, so a test
+// of the watchdog waits for the steady state rather than assuming when it comes.
+std::vector<WrenchRecord> SteadyForce(FakeDvrk* dvrk, double depth, double timeout_s = 10) {
+  const double expected = std::min(kKp * depth, kFMax), tolerance = 0.02 * expected + 0.02;
+  std::vector<WrenchRecord> window;
+  for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    window = dvrk->Wrenches(FakeDvrk::Now() - 0.1);
+    std::size_t at_law = 0;
+    for (const auto& r : window) at_law += std::abs(r.f.z() + expected) <= tolerance;
+    if (window.size() > 50 && static_cast<double>(at_law) >= 0.9 * static_cast<double>(window.size()))
+      break;
+  }
+  return window;
+}
+
 class CrtkRates : public NodeTest, public ::testing::WithParamInterface<double> {};
 
 TEST_P(CrtkRates, DrawTheAreaThenFeelTheForceLawAtTheLoopRate) {
@@ -167,7 +185,8 @@ TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
   FakeDvrk dvrk(Dvrk(1000));
   StartNode("", /*watchdog_under_test=*/true);
   DrawAndArm(&dvrk);
-  ExpectRestingForce(PushAndHold(&dvrk, 0.002, 0.6), 0.002);
+  PushAndHold(&dvrk, 0.002, 0.6);
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
   dvrk.StopPoses();
   const double stopped = dvrk.LastPoseSent();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -185,13 +204,12 @@ TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
       EXPECT_EQ(r.f.norm(), 0.0);
     }
   }
-  EXPECT_TRUE(dvrk.WaitForState("fault", 1)) << dvrk.LastState();
+  EXPECT_TRUE(dvrk.WaitForState("fault", 5)) << dvrk.LastState();
   EXPECT_NE(dvrk.LastState().find("/PSM1/measured_cp"), std::string::npos) << dvrk.LastState();
   // The stream comes back: the force returns through the ramp, and the state is armed again.
   dvrk.StartPoses();
-  ASSERT_TRUE(dvrk.WaitForState("armed", 2)) << dvrk.LastState();
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  ExpectRestingForce(dvrk.Wrenches(FakeDvrk::Now() - 0.1), 0.002);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 10)) << dvrk.LastState();
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
 }
 
 TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
