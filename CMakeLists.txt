@@ -21,6 +21,22 @@ elseif(NOT KEEPOUT_SANITIZE STREQUAL "")
   message(FATAL_ERROR "KEEPOUT_SANITIZE must be empty, address or thread, not '${KEEPOUT_SANITIZE}'")
 endif()
 
+# KEEPOUT_FUZZ: the libFuzzer build (`make fuzz`, clang only): every library gets coverage
+# instrumentation with ASan + UBSan, and only the libraries and fuzz/ are built (no tests, apps
+# or benchmarks).
+option(KEEPOUT_FUZZ "Build the libFuzzer targets of fuzz/ (clang)" OFF)
+if(KEEPOUT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "KEEPOUT_FUZZ needs clang (CXX=clang++-14), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(NOT KEEPOUT_SANITIZE STREQUAL "")
+    message(FATAL_ERROR "KEEPOUT_FUZZ brings its own sanitizers: leave KEEPOUT_SANITIZE empty")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 find_package(Threads REQUIRED)
@@ -61,5 +77,8 @@ else()
                  "(scripts/install-deps.sh installs ROS 1)")
 endif()
 
-add_subdirectory(apps)
-add_subdirectory(bench)
+add_subdirectory(fuzz)
+if(NOT KEEPOUT_FUZZ)
+  add_subdirectory(apps)
+  add_subdirectory(bench)
+endif()

@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps build test demo bench test-asan test-tsan format lint clean
+.PHONY: all deps build test demo bench test-asan test-tsan test-load fuzz format lint clean
 
 all: build
 
@@ -48,6 +48,19 @@ test-tsan: deps
 	cmake --build build-tsan -j $(JOBS)
 	TSAN_OPTIONS=halt_on_error=1:suppressions=$(CURDIR)/scripts/tsan.supp \
 	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS)
+
+# Every test with both cores busy (a spinning loop per core): a test must not depend on load.
+test-load: build
+	scripts/with-busy-cores.sh ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+# libFuzzer (clang-14, ASan + UBSan) on every reader of untrusted bytes: fuzz/, scripts/fuzz.sh.
+# FUZZ_SECONDS per target (CI runs 20); a failure names the input and the command that replays it.
+FUZZ_SECONDS ?= 60
+fuzz:
+	@scripts/install-deps.sh fuzz
+	CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_FUZZ=ON
+	cmake --build build-fuzz -j $(JOBS)
+	FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/fuzz.sh build-fuzz
 
 format:
 	@scripts/install-deps.sh dev

@@ -2,7 +2,9 @@
 
 function(keepout_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -Wpedantic -Wshadow -Wconversion
-                                           -Wno-sign-conversion)
+                                           -Wno-sign-conversion
+                                           # the hot loops use & on booleans on purpose
+                                           $<$<CXX_COMPILER_ID:Clang>:-Wno-bitwise-instead-of-logical>)
 endfunction()
 
 # keepout_library(<name> SOURCES ... [PUBLIC deps...] [PRIVATE deps...])
@@ -17,6 +19,9 @@ endfunction()
 
 # keepout_test(<name> SOURCES ... LIBS ...): a GoogleTest binary registered with ctest.
 function(keepout_test name)
+  if(KEEPOUT_FUZZ)
+    return()  # the fuzz build has no tests of its own: fuzz/ is its test
+  endif()
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)

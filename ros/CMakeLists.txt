@@ -27,6 +27,10 @@ keepout_library(keepout_ros_core SOURCES ros_convert.cc node_core.cc replay.cc
 target_include_directories(keepout_ros_core SYSTEM PUBLIC ${KEEPOUT_ROS_INCLUDE_DIRS})
 keepout_ros17(keepout_ros_core)
 
+if(KEEPOUT_FUZZ)
+  return()  # the fuzz build needs only the configuration and the conversions
+endif()
+
 add_executable(keepout_node keepout_node.cc live_node.cc)
 target_link_libraries(keepout_node PRIVATE keepout_ros_core keepout_render opencv_imgproc)
 keepout_warnings(keepout_node)

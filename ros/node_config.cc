@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <set>
@@ -301,26 +302,33 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   return c;
 }
 
+NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source + ": not valid YAML (" + e.what() + ")");
+  }
+  try {
+    return ParseNodeConfig(root);
+  } catch (const InputError& e) {
+    throw InputError(source + ": " + e.what());
+  } catch (const YAML::Exception& e) {  // anything the readers above did not word
+    throw InputError(source + ": " + e.what());
+  }
+}
+
 NodeConfig LoadNodeConfig(const std::string& path) {
   std::error_code error;
   if (std::filesystem::is_directory(path, error)) {
     throw InputError(path + ": is a directory, expected a YAML config file");
   }
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw InputError(path + ": cannot open the config file");
-  } catch (const YAML::Exception& e) {
-    throw InputError(path + ": not valid YAML (" + e.what() + ")");
-  }
-  try {
-    return ParseNodeConfig(root);
-  } catch (const InputError& e) {
-    throw InputError(path + ": " + e.what());
-  } catch (const YAML::Exception& e) {  // anything the readers above did not word
-    throw InputError(path + ": " + e.what());
-  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the config file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read the config file");
+  return ParseNodeConfigText(text.str(), path);
 }
 
 std::string DescribeNodeConfig(const NodeConfig& c) {

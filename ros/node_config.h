@@ -77,6 +77,9 @@ NodeConfig DefaultNodeConfig();
 /// a default in place), and so are values of the wrong type.
 /// @throws InputError naming the key, e.g. "haptics.kp: expected a number, got 'stiff'".
 NodeConfig ParseNodeConfig(const YAML::Node& root);
+/// The config file's text: YAML, then ParseNodeConfig. `source` names it in the errors.
+/// @throws InputError naming the source and the key, or the YAML syntax error.
+NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source);
 /// @throws InputError naming the file and the key.
 NodeConfig LoadNodeConfig(const std::string& path);
 

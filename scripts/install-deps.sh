@@ -5,6 +5,7 @@
 #   scripts/install-deps.sh            build + test dependencies of the library, apps and tests
 #   scripts/install-deps.sh dev        + clang-format, clang-tidy (make format / make lint)
 #   scripts/install-deps.sh bench      + the thesis's baseline libraries for bench/ (VTK, PCL)
+#   scripts/install-deps.sh fuzz       + clang-14 with libFuzzer (make fuzz)
 set -euo pipefail
 
 core=(
@@ -25,13 +26,15 @@ core=(
 )
 dev=(clang-format clang-tidy)
 bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)
+fuzz=(clang-14 libclang-rt-14-dev llvm-14)  # libFuzzer and the sanitizers' runtimes, symbolizer
 
 wanted=("${core[@]}")
 for group in "$@"; do
   case "$group" in
     dev) wanted+=("${dev[@]}") ;;
     bench) wanted+=("${bench[@]}") ;;
-    *) echo "install-deps: unknown group '$group' (expected: dev, bench)" >&2; exit 2 ;;
+    fuzz) wanted+=("${fuzz[@]}") ;;
+    *) echo "install-deps: unknown group '$group' (expected: dev, bench, fuzz)" >&2; exit 2 ;;
   esac
 done
 

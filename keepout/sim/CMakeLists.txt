@@ -9,7 +9,8 @@ keepout_test(keepout_sim_test SOURCES test/scripted_master_test.cc test/nephrect
                       test/nephrectomy_trial_test.cc
              LIBS keepout_sim)
 # Under a sanitizer the longest trial test is skipped (it is single-threaded; the plain build runs it).
-if(KEEPOUT_SANITIZE STREQUAL "")
+if(NOT TARGET keepout_sim_test)  # the fuzz build has no tests
+elseif(KEEPOUT_SANITIZE STREQUAL "")
   target_compile_definitions(keepout_sim_test PRIVATE KEEPOUT_SANITIZER_BUILD=false)
 else()
   target_compile_definitions(keepout_sim_test PRIVATE KEEPOUT_SANITIZER_BUILD=true)
