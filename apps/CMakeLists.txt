@@ -2,7 +2,7 @@
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc keep_out_input.cc csv_rows.cc demo_command.cc pipeline_command.cc
                        study_command.cc trial_output.cc bench_command.cc
                        stereo_command.cc calibrate_command.cc
-                       reconstruct_command.cc poisson_samples.cc replay_command.cc)
+                       reconstruct_command.cc poisson_samples.cc replay_command.cc image_file.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_stereo keepout_surface keepout_study
                                       nlohmann_json::nlohmann_json

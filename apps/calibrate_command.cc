@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/image_file.h"
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -24,8 +25,7 @@ std::vector<cv::Mat> ReadImages(const std::vector<std::filesystem::path>& paths,
                                 std::vector<std::string>* names) {
   std::vector<cv::Mat> images;
   for (const auto& path : paths) {
-    cv::Mat image = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-    if (image.empty()) throw InputError(path.string() + ": not an image OpenCV can read");
+    cv::Mat image = ReadImageFile(path.string(), cv::IMREAD_GRAYSCALE);
     images.push_back(image);
     names->push_back(path.filename().string());
   }

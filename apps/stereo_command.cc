@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/image_file.h"
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/cloud_io.h"
@@ -24,11 +25,7 @@
 namespace keepout::apps {
 namespace {
 
-cv::Mat ReadImage(const std::string& path) {
-  cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-  if (image.empty()) throw InputError(path + ": not an image OpenCV can read");
-  return image;
-}
+cv::Mat ReadImage(const std::string& path) { return ReadImageFile(path, cv::IMREAD_COLOR); }
 
 std::string Extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();

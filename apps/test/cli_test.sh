@@ -310,6 +310,17 @@ expect_error "calibrate: bad board" "$work/cal.yaml" "SX,SY" \
 mkdir -p "$work/empty"
 expect_error "calibrate: no images" "$work/cal.yaml" "no images" \
   calibrate --images "$work/empty" --board "$board" --out "$work/cal.yaml"
+# A truncated PNG and one with a corrupted byte: one line that names the file and the fault, not
+# libpng's own line first.
+mkdir -p "$work/truncated" "$work/corrupted"
+head -c 300 "$work/board.png" >"$work/truncated/view.png"
+expect_error "calibrate: truncated PNG" "$work/cal.yaml" "view.png: truncated PNG" \
+  calibrate --images "$work/truncated" --board "$board" --out "$work/cal.yaml"
+cp "$work/board.png" "$work/corrupted/view.png"
+python3 -c 'import sys; b = bytearray(open(sys.argv[1], "rb").read()); b[200] ^= 0x5a; open(sys.argv[1], "wb").write(b)' \
+  "$work/corrupted/view.png"
+expect_error "calibrate: corrupted PNG" "$work/cal.yaml" "view.png: corrupted PNG" \
+  calibrate --images "$work/corrupted" --board "$board" --out "$work/cal.yaml"
 if [ -n "$board_views" ]; then
   "$board_views" "$work/views" && "$board_views" "$work/pairs" --stereo
   if "$keepout" calibrate --images "$work/views" --board "$board" --out "$work/cal.yaml" >"$work/cal.log"; then
@@ -381,6 +392,10 @@ else fail "analyze: $(cat "$work/an.log")"; fi
 grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_constrained": 0' "$work/an/summary.json" \
   && pass || fail "analyze medians: $(cat "$work/an/summary.json")"
 printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
+# replay: a file that is not a bag is the one error line (the "replaying" progress line came
+# first); progress is shown only at a terminal.
+printf 'not a bag\n' >"$work/bad.bag"
+expect_error "replay: not a bag" "$work/replay.csv" "bad.bag" replay --bag "$work/bad.bag" --out "$work/replay.csv"
 expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
 # The ablation: {force, cues} x {on, off}, each with medians and p-values, and tumour cuts.
 if "$keepout" study --participants 2 --repetitions 1 --out "$work/abl" --time-limit "$ablation_s" --reactions off \
