@@ -224,12 +224,22 @@ void LiveNode::SetVolume(std::shared_ptr<const SafetyVolume> volume) {
 void LiveNode::StateChanged(ConsoleState state, const std::string& reason,
                             const std::shared_ptr<const SafetyArea>& /*area*/) {
   std_msgs::String msg;
-  msg.data = std::string(ConsoleStateName(state)) + ": " + reason;
-  state_pub_.publish(msg);
+  {
+    const std::lock_guard<std::mutex> lock(state_mutex_);
+    state_text_ = std::string(ConsoleStateName(state)) + ": " + reason;
+    msg.data = StateText();
+    state_pub_.publish(msg);
+  }
   if (state == ConsoleState::kFault)
     ROS_WARN_STREAM("keepout: " << msg.data);
   else
     ROS_INFO_STREAM("keepout: " << msg.data);
+}
+
+std::string LiveNode::StateText() const {
+  if (dropped_ == 0) return state_text_;
+  return state_text_ + " [dropped " + std::to_string(dropped_) + " bad message" +
+         (dropped_ == 1 ? "" : "s") + "; last: " + last_drop_ + "]";
 }
 
 void LiveNode::Build(AreaJob job) {
@@ -253,7 +263,20 @@ void LiveNode::BuilderThread() {
   }
 }
 
-void LiveNode::Warn(const std::string& what) { ROS_WARN_STREAM_THROTTLE(2.0, "keepout: " << what); }
+void LiveNode::Warn(const std::string& what) {
+  ROS_WARN_STREAM_THROTTLE(2.0, "keepout: " << what);
+  // The count goes out with the state at most once a second (a bad stream at 30 Hz must not
+  // flood /keepout/state), and with every state change.
+  const std::lock_guard<std::mutex> lock(state_mutex_);
+  ++dropped_;
+  last_drop_ = what;
+  const double now = ros::WallTime::now().toSec();
+  if (now - last_drop_published_ < 1.0) return;
+  last_drop_published_ = now;
+  std_msgs::String msg;
+  msg.data = StateText();
+  state_pub_.publish(msg);
+}
 
 void LiveNode::PublishMarker() {
   const NodeCore::Snapshot snap = core_->Read();

@@ -75,6 +75,16 @@ class LiveNode final : public NodeOutputs {
   std::atomic<bool> publishing_{false};
   std::thread publisher_;
 
+  // /keepout/state: the console's state and reason, then how many bad messages were dropped
+  // since the start and the last reason (a researcher sees a broken stream there, not only in a
+  // throttled log line).
+  std::string StateText() const;  // with state_mutex_ held
+  std::mutex state_mutex_;
+  std::string state_text_ = "idle: starting";
+  std::size_t dropped_ = 0;
+  std::string last_drop_;
+  double last_drop_published_ = -1e9;  // wall time
+
   std::mutex build_mutex_;
   std::condition_variable build_cv_;
   std::optional<AreaJob> build_job_;

@@ -262,6 +262,24 @@ TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
       << NodeLog();
 }
 
+// A broken cloud stream (data shorter than its header says) is dropped, message by message, and
+// counted on /keepout/state with the reason; the node stays up, and when the stream heals the
+// area can be drawn and felt as usual.
+TEST_F(NodeTest, BadCloudsAreDroppedAndCountedOnTheState) {
+  FakeDvrk dvrk(Dvrk(1000));
+  dvrk.SendBadClouds(true);
+  StartNode();
+  ASSERT_TRUE(dvrk.WaitForStateText("bytes of data", 20)) << dvrk.LastState() << "\n" << NodeLog();
+  const std::string state = dvrk.LastState();
+  EXPECT_NE(state.find("[dropped "), std::string::npos) << state;
+  EXPECT_NE(state.find("/stereo/points2: PointCloud2:"), std::string::npos) << state;
+  EXPECT_TRUE(node_->Running()) << NodeLog();
+  dvrk.SendBadClouds(false);
+  DrawAndArm(&dvrk);
+  PushAndHold(&dvrk, 0.002, 0.4);
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
+}
+
 // The replay CSV: time and force of each tick.
 struct ReplayRow {
   double t;

@@ -302,6 +302,11 @@ void FakeDvrk::CloudThread() {
       images[0].header.stamp = images[1].header.stamp = now;
       left_pub_.publish(images[0]);
       right_pub_.publish(images[1]);
+    } else if (bad_clouds_) {
+      // A cloud whose data is shorter than row_step x height, as a broken driver might send.
+      sensor_msgs::PointCloud2 bad = cloud;
+      bad.data.resize(bad.data.size() / 2);
+      cloud_pub_.publish(bad);
     } else {
       cloud_pub_.publish(cloud);
     }
@@ -429,6 +434,15 @@ bool FakeDvrk::WaitForState(const std::string& prefix, double timeout_s) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
     if (LastState().rfind(prefix, 0) == 0) return true;
+    Sleep(0.005);
+  }
+  return false;
+}
+
+bool FakeDvrk::WaitForStateText(const std::string& part, double timeout_s) {
+  const double end = Now() + timeout_s;
+  while (Now() < end) {
+    if (LastState().find(part) != std::string::npos) return true;
     Sleep(0.005);
   }
   return false;

@@ -97,7 +97,11 @@ class FakeDvrk {
   void StartPoses() { poses_on_ = true; }
   /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
   bool WaitForState(const std::string& prefix, double timeout_s);
+  /// Waits for /keepout/state to contain `part`.
+  bool WaitForStateText(const std::string& part, double timeout_s);
   std::string LastState();
+  /// Publishes malformed clouds (data shorter than the header says) instead of the plane.
+  void SendBadClouds(bool on) { bad_clouds_ = on; }
   std::vector<WrenchRecord> Wrenches(double since_t = 0);
   /// When each PSM pose that differed from the one before was published (wall time).
   std::vector<double> ToolChanges();
@@ -126,7 +130,7 @@ class FakeDvrk {
   std::vector<std::string> states_;
   std::vector<double> tool_changes_;
 
-  std::atomic<bool> running_{true}, poses_on_{true};
+  std::atomic<bool> running_{true}, poses_on_{true}, bad_clouds_{false};
   std::atomic<double> last_pose_sent_{0};
   std::thread pose_thread_, cloud_thread_;
 };
