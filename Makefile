@@ -54,13 +54,16 @@ test-load: build
 	scripts/with-busy-cores.sh ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 # libFuzzer (clang-14, ASan + UBSan) on every reader of untrusted bytes: fuzz/, scripts/fuzz.sh.
-# FUZZ_SECONDS per target (CI runs 20); a failure names the input and the command that replays it.
+# FUZZ_SECONDS per target, or FUZZ_RUNS inputs per target from a fresh corpus with a fixed seed
+# (the same budget on any machine, however busy: CI runs 20000); a failure names the input and
+# the command that replays it.
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS ?=
 fuzz:
 	@scripts/install-deps.sh fuzz
 	CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_FUZZ=ON
 	cmake --build build-fuzz -j $(JOBS)
-	FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/fuzz.sh build-fuzz
+	FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_RUNS=$(FUZZ_RUNS) scripts/fuzz.sh build-fuzz
 
 format:
 	@scripts/install-deps.sh dev

@@ -7,6 +7,10 @@
 # BUILD/fuzz-artifacts with the command that replays it.
 #
 #   scripts/fuzz.sh [BUILD]        FUZZ_SECONDS=60 FUZZ_JOBS=$(nproc)
+#   FUZZ_RUNS=N [FUZZ_SEED=1]      a fixed number of inputs per target from a fresh corpus with a
+#                                  fixed seed instead: the same budget on any machine, however
+#                                  busy (what CI runs; not bit-identical: coverage that depends on
+#                                  addresses varies from run to run)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=$(cd "${1:-$root/build-fuzz}" && pwd)
@@ -20,6 +24,17 @@ logs=$build/fuzz-logs
 # A smaller ASan quarantine than the 256 MB default, so that the 512 MB RSS limit measures what
 # the readers take, not what ASan keeps back.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-quarantine_size_mb=32:malloc_context_size=10}
+
+work=$corpus/work
+if [ -n "${FUZZ_RUNS:-}" ]; then
+  work=$corpus/work-fixed
+  budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")
+  rm -rf "$work"
+  what="${FUZZ_RUNS} inputs each (seed ${FUZZ_SEED:-1}, fresh corpus)"
+else
+  budget=(-max_total_time="$seconds")
+  what="${seconds} s each"
+fi
 
 rm -rf "$corpus/seeds" "$logs"
 mkdir -p "$corpus/seeds" "$artifacts" "$logs"
@@ -48,14 +63,14 @@ for bin in "$build"/fuzz/keepout_fuzz_*; do
   name=${bin##*/keepout_fuzz_}
   [ "$name" = seeds ] || targets+=("$name")
 done
-echo "fuzz: ${#targets[@]} targets, ${seconds} s each, ${jobs} at a time"
+echo "fuzz: ${#targets[@]} targets, ${what}, ${jobs} at a time"
 
 run_one() {
   local name=$1 dirs=()
-  mkdir -p "$corpus/work/$name"
-  dirs+=("$corpus/work/$name" "$corpus/seeds/$name")
+  mkdir -p "$work/$name"
+  dirs+=("$work/$name" "$corpus/seeds/$name")
   [ -d "$root/fuzz/$name/regressions" ] && dirs+=("$root/fuzz/$name/regressions")
-  "$build/fuzz/keepout_fuzz_$name" -max_total_time="$seconds" -timeout=2 -rss_limit_mb=512 \
+  "$build/fuzz/keepout_fuzz_$name" "${budget[@]}" -timeout=2 -rss_limit_mb=512 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$artifacts/$name-" "${dirs[@]}" \
     > "$logs/$name.log" 2>&1
 }
@@ -83,7 +98,7 @@ for name in "${targets[@]}"; do
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   rss=$(sed -n 's/^stat::peak_rss_mb: *//p' "$log" | tail -1)
-  size=$(find "$corpus/work/$name" -type f | wc -l)
+  size=$(find "$work/$name" -type f | wc -l)
   result=ok
   [[ " ${failed[*]} " == *" $name "* ]] && result=FAILED
   printf '%-14s %14s %10s %8s %8s MB  %s\n' "$name" "${runs:-?}" "${rate:-?}" "$size" "${rss:-?}" "$result"
