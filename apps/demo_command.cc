@@ -32,13 +32,14 @@ int RunDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
   if (!(options.time_limit_s > 0)) throw InputError("--time-limit must be > 0 seconds");
   const fs::path out = options.out_dir;
+
+  // 1. The scene and the endoscope's view of it. The organ meshes are read before --out is
+  // made, so that a bad mesh leaves nothing behind.
+  auto start = std::chrono::steady_clock::now();
+  const NephrectomyTask task = MakeTask(options.scene);
   std::error_code error;
   fs::create_directories(out, error);
   if (error) throw InputError("--out " + out.string() + ": " + error.message());
-
-  // 1. The scene and the endoscope's view of it.
-  auto start = std::chrono::steady_clock::now();
-  const NephrectomyTask task = MakeTask(options.scene);
   const SiteMap& map = task.map();
   double narrowest = INFINITY;
   for (const double gap : map.passage) narrowest = std::min(narrowest, gap);

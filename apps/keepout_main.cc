@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "keepout/common/error.h"
+#include "keepout/common/read_limits.h"
 
 namespace {
 
@@ -19,6 +20,13 @@ int Main(int argc, char** argv) {
       "Draw an area with the master arm, select the 3D points inside it, keep the tool out."};
   app.require_subcommand(1);
   std::string active = "keepout";
+  keepout::ReadLimits limits = keepout::GetReadLimits();
+  app.add_option("--max-points", limits.max_points,
+                 "Most points (or mesh vertices) a file may declare (default 50000000)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-faces", limits.max_faces,
+                 "Most triangles a mesh file may declare (default 100000000)")
+      ->check(CLI::PositiveNumber);
 
   SelectOptions select;
   CLI::App* select_cmd = app.add_subcommand(
@@ -397,6 +405,7 @@ int Main(int argc, char** argv) {
     return 2;
   }
 
+  keepout::SetReadLimits(limits);
   try {
     if (*select_cmd) {
       active = "keepout select";

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
+#include "keepout/common/read_limits.h"
 
 namespace keepout::ros_node {
 
@@ -40,6 +41,7 @@ PointCloud FromPointCloud2(const sensor_msgs::PointCloud2& msg) {
   if (msg.data.size() < height * static_cast<std::size_t>(msg.row_step))
     throw InputError("PointCloud2: " + std::to_string(msg.data.size()) + " bytes of data for " +
                      std::to_string(height) + " rows of " + std::to_string(msg.row_step));
+  CheckPointCount(width * height, "PointCloud2: width x height");
   std::vector<Eigen::Vector3f> points(width * height);
   for (std::size_t r = 0; r < height; ++r) {
     const std::uint8_t* row = msg.data.data() + r * msg.row_step;

@@ -298,6 +298,11 @@ expect_error "reconstruct poisson: depth" "$work/r4.ply" "depth 12" \
   reconstruct --cloud "$work/region.ply" --method poisson --depth 12 --out "$work/r4.ply"
 expect_error "reconstruct poisson: time budget" "$work/r5.ply" "time budget" \
   reconstruct --cloud "$work/region.ply" --method poisson --budget-ms 0.001 --out "$work/r5.ply"
+# The read limits: a cloud above --max-points is refused before it is read, naming the option.
+expect_error "reconstruct: above --max-points" "$work/r7.ply" "keepout reads at most 100 (--max-points raises the limit)" \
+  --max-points 100 reconstruct --cloud "$d/cloud.pcd" --out "$work/r7.ply"
+expect_error "demo: a kidney above --max-faces" "$work/r8" "(--max-faces raises the limit)" \
+  --max-faces 10 demo --kidney "$d/selected_mesh.ply" --out "$work/r8"
 expect_error "reconstruct: unknown method" "$work/r6.ply" "method" \
   reconstruct --cloud "$work/region.ply" --method marching --out "$work/r6.ply"
 

@@ -12,6 +12,7 @@
 #include "keepout/cloud/cloud_io_internal.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/read_limits.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -266,6 +267,9 @@ TriangleMesh ParseObj(const std::string& text, const std::string& source) {
         }
         const Eigen::Vector3f p(Float(x, number), Float(y, number), Float(z, number));
         (tag == "v" ? mesh.vertices : vn).push_back(p);
+        if (mesh.vertices.size() > GetReadLimits().max_points) {
+          CheckPointCount(mesh.vertices.size(), "line " + std::to_string(number) + ": the file");
+        }
       } else if (tag == "f") {
         std::vector<std::uint32_t> corners;
         for (std::string token; words >> token;) {
@@ -282,6 +286,9 @@ TriangleMesh ParseObj(const std::string& text, const std::string& source) {
         }
         for (std::size_t k = 1; k + 1 < corners.size(); ++k)
           mesh.triangles.push_back({corners[0], corners[k], corners[k + 1]});
+        if (mesh.triangles.size() > GetReadLimits().max_faces) {
+          CheckFaceCount(mesh.triangles.size(), "line " + std::to_string(number) + ": the file");
+        }
       }
     }
     if (mesh.vertices.empty()) throw InputError("no vertices");
@@ -308,6 +315,7 @@ TriangleMesh ParseStl(const std::string& bytes, const std::string& source) {
       std::memcpy(&count, bytes.data() + 80, 4);
       if constexpr (std::endian::native == std::endian::big) count = __builtin_bswap32(count);
       if (bytes.size() == 84 + 50ull * count) {
+        CheckFaceCount(count, "the binary STL header");
         TriangleMesh mesh;
         VertexMerger merger(&mesh);
         for (std::uint32_t t = 0; t < count; ++t) {
@@ -372,6 +380,7 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
       }
       if (keyword == "POINTS") {
         const std::size_t n = VtkCount(a, "POINTS");
+        CheckPointCount(n, "POINTS");
         if (b != "float" && b != "double") throw InputError("POINTS of type '" + b + "'");
         VtkCountFits(3 * n, bytes.size() - reader.pos, encoding == "binary", "POINTS");
         mesh.vertices.resize(n);
@@ -389,6 +398,7 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
                  keyword == "VERTICES") {
         if (!have_points) throw InputError(keyword + " before POINTS");
         const std::size_t cells = VtkCount(a, keyword);
+        if (keyword == "POLYGONS" || keyword == "TRIANGLE_STRIPS") CheckFaceCount(cells, keyword);
         const std::size_t size = VtkCount(b, keyword + " size");
         // VTK 5.1 writes OFFSETS (`cells` of them: one more than the cells) and CONNECTIVITY
         // (`size` ids) arrays; older files a count before each cell.

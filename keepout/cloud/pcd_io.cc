@@ -7,6 +7,7 @@
 #include "keepout/cloud/cloud_io.h"
 #include "keepout/cloud/cloud_io_internal.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/read_limits.h"
 
 namespace keepout {
 namespace {
@@ -156,6 +157,7 @@ PcdHeader ParseHeader(const std::string& bytes) {
                      std::to_string(header.height) + " is more points than any file holds");
   }
   if (!header.have_points) header.points = grid;
+  CheckPointCount(header.points, "header: POINTS");
   if (grid != header.points) {
     throw InputError("header: WIDTH x HEIGHT = " + std::to_string(header.width) + " x " +
                      std::to_string(header.height) +

@@ -9,6 +9,7 @@
 #include "keepout/cloud/cloud_io_internal.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/read_limits.h"
 
 namespace keepout {
 namespace {
@@ -217,6 +218,12 @@ PointCloud ParseBody(const std::string& bytes, const PlyHeader& header,
     if (e.name == "vertex") vertex = &e;
   }
   if (!vertex) throw InputError("no vertex element");
+  CheckPointCount(vertex->count, "element vertex");
+  if (triangles) {
+    for (const PlyElement& e : header.elements) {
+      if (e.name == "face") CheckFaceCount(e.count, "element face");
+    }
+  }
   const VertexFields fields = MapVertexFields(*vertex);
   const bool normals = AllSet(fields.normal), colours = AllSet(fields.colour);
 

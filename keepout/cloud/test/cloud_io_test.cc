@@ -4,12 +4,14 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/error.h"
+#include "keepout/common/read_limits.h"
 
 namespace keepout {
 namespace {
@@ -74,6 +76,36 @@ TEST(CloudIoTest, RoundTripsEveryFormat) {
       }
     }
   }
+}
+
+// A 4 x 3 organised cloud: every format reads it at a limit of 12 points and refuses it at 11,
+// naming the limit and the option that raises it.
+TEST(CloudIoTest, EveryFormatHonoursThePointLimit) {
+  std::vector<Eigen::Vector3f> points;
+  for (int i = 0; i < 12; ++i) points.emplace_back(0.001f * static_cast<float>(i), 0, 0.05f);
+  const PointCloud cloud = PointCloud::Organized(4, 3, points);
+  const ReadLimits defaults = GetReadLimits();
+  const std::vector<std::pair<std::string, std::function<PointCloud()>>> formats = {
+      {"PLY ascii", [&] { return ParsePly(FormatPly(cloud, PlyFormat::kAscii)); }},
+      {"PLY binary", [&] { return ParsePly(FormatPly(cloud, PlyFormat::kBinaryLittleEndian)); }},
+      {"PCD ascii", [&] { return ParsePcd(FormatPcd(cloud, PcdFormat::kAscii)); }},
+      {"PCD binary", [&] { return ParsePcd(FormatPcd(cloud, PcdFormat::kBinary)); }}};
+  for (const auto& [name, read] : formats) {
+    SCOPED_TRACE(name);
+    SetReadLimits({12, 1});
+    EXPECT_EQ(read().size(), 12u);
+    SetReadLimits({11, 1});
+    try {
+      read();
+      ADD_FAILURE() << "12 points read with a limit of 11";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("declares 12 points; keepout reads at most 11 "
+                                           "(--max-points raises the limit)"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  SetReadLimits(defaults);
 }
 
 TEST(CloudIoTest, OrganisationSurvivesFiles) {

@@ -3,12 +3,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/common/error.h"
+#include "keepout/common/read_limits.h"
 
 namespace keepout {
 namespace {
@@ -54,6 +56,58 @@ TEST(MeshIoTest, RoundTripsThroughPlyObjAndStl) {
     }
   }
   std::filesystem::remove_all(dir);
+}
+
+// The box has 8 vertices and 10 triangles: at the limits every format reads it, one below either
+// limit every format refuses it with an error that names the limit and the option.
+TEST(MeshIoTest, EveryFormatHonoursTheReadLimits) {
+  const TriangleMesh box = Box(false);
+  const std::string vtk =
+      "# vtk DataFile Version 3.0\nbox\nASCII\nDATASET POLYDATA\nPOINTS 8 float\n" +
+      [&] {
+        std::string points;
+        for (const auto& v : box.vertices)
+          points += std::to_string(v.x()) + " " + std::to_string(v.y()) + " " +
+                    std::to_string(v.z()) + "\n";
+        points += "POLYGONS 10 40\n";
+        for (const auto& t : box.triangles)
+          points += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " +
+                    std::to_string(t[2]) + "\n";
+        return points;
+      }();
+  struct Format {
+    const char* name;
+    std::function<TriangleMesh()> read;
+    std::size_t vertices;  // what the format stores (STL's 30 corners become 8 shared vertices)
+  };
+  const std::string ply = FormatPlyMesh(box), obj = FormatObj(box), stl = FormatStl(box);
+  const std::vector<Format> formats = {{"PLY", [&] { return ParsePlyMesh(ply); }, 8},
+                                       {"OBJ", [&] { return ParseObj(obj); }, 8},
+                                       {"STL", [&] { return ParseStl(stl); }, 0},
+                                       {"VTK", [&] { return ParseLegacyVtk(vtk); }, 8}};
+  const ReadLimits defaults = GetReadLimits();
+  for (const Format& f : formats) {
+    SCOPED_TRACE(f.name);
+    SetReadLimits({8, 10});
+    EXPECT_EQ(f.read().triangles.size(), 10u);
+    SetReadLimits({8, 9});
+    try {
+      f.read();
+      ADD_FAILURE() << "10 faces read with a limit of 9";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--max-faces"), std::string::npos) << e.what();
+    }
+    if (f.vertices > 0) {
+      SetReadLimits({7, 10});
+      try {
+        f.read();
+        ADD_FAILURE() << "8 vertices read with a limit of 7";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("--max-points"), std::string::npos) << e.what();
+      }
+    }
+  }
+  SetReadLimits(defaults);
 }
 
 TEST(MeshIoTest, ReadsObjPolygonsNegativeIndicesAndAsciiStl) {
