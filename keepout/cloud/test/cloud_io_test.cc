@@ -2,6 +2,7 @@
 
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <functional>
@@ -242,7 +243,19 @@ void ExpectError(Parse parse, const std::string& bytes, const std::string& words
   }
 }
 
+// The limits off (as `--max-points` could set them), so that the checks against the bytes that
+// are really there are what these tests see.
+class NoReadLimits {
+ public:
+  NoReadLimits() : saved_(GetReadLimits()) { SetReadLimits({SIZE_MAX, SIZE_MAX}); }
+  ~NoReadLimits() { SetReadLimits(saved_); }
+
+ private:
+  ReadLimits saved_;
+};
+
 TEST(CloudIoTest, MalformedPlyFilesSayWhat) {
+  const NoReadLimits no_limits;
   const std::string head =
       "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float "
       "z\nend_header\n";

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -233,6 +234,13 @@ TEST(MeshIoTest, ReadsLegacyVtkAsciiAndBinary) {
 }
 
 TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
+  // The limits off, so that the checks against the bytes present are what this test sees.
+  const ReadLimits saved = GetReadLimits();
+  SetReadLimits({SIZE_MAX, SIZE_MAX});
+  struct Restore {
+    ReadLimits limits;
+    ~Restore() { SetReadLimits(limits); }
+  } restore{saved};
   auto message = [](const std::string& text) {
     try {
       ParseLegacyVtk(text, "x.vtk");
