@@ -402,7 +402,8 @@ TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source)
         const std::size_t size = VtkCount(b, keyword + " size");
         // VTK 5.1 writes OFFSETS (`cells` of them: one more than the cells) and CONNECTIVITY
         // (`size` ids) arrays; older files a count before each cell.
-        std::size_t peek = reader.pos;
+        // (A header line that ends the file without a newline leaves pos one past the end.)
+        std::size_t peek = std::min(reader.pos, bytes.size());
         while (peek < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[peek]))) ++peek;
         if (bytes.compare(peek, 7, "OFFSETS") == 0) {
           std::size_t q = peek;
