@@ -59,11 +59,12 @@ test-load: build
 # the command that replays it.
 FUZZ_SECONDS ?= 60
 FUZZ_RUNS ?=
+FUZZ_TARGETS ?=
 fuzz:
 	@scripts/install-deps.sh fuzz
 	CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_FUZZ=ON
 	cmake --build build-fuzz -j $(JOBS)
-	FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_RUNS=$(FUZZ_RUNS) scripts/fuzz.sh build-fuzz
+	FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_RUNS=$(FUZZ_RUNS) FUZZ_TARGETS="$(FUZZ_TARGETS)" scripts/fuzz.sh build-fuzz
 
 format:
 	@scripts/install-deps.sh dev

@@ -7,6 +7,7 @@
 # BUILD/fuzz-artifacts with the command that replays it.
 #
 #   scripts/fuzz.sh [BUILD]        FUZZ_SECONDS=60 FUZZ_JOBS=$(nproc)
+#   FUZZ_TARGETS="meshes clouds"   only these targets (default: every keepout_fuzz_* in BUILD)
 #   FUZZ_RUNS=N [FUZZ_SEED=1]      a fixed number of inputs per target from a fresh corpus with a
 #                                  fixed seed instead: the same budget on any machine, however
 #                                  busy (what CI runs; not bit-identical: coverage that depends on
@@ -61,8 +62,14 @@ fi
 targets=()
 for bin in "$build"/fuzz/keepout_fuzz_*; do
   name=${bin##*/keepout_fuzz_}
-  [ "$name" = seeds ] || targets+=("$name")
+  [ "$name" = seeds ] && continue
+  if [ -n "${FUZZ_TARGETS:-}" ] && [[ " $FUZZ_TARGETS " != *" $name "* ]]; then continue; fi
+  targets+=("$name")
 done
+if [ ${#targets[@]} -eq 0 ]; then
+  echo "fuzz: no target in $build/fuzz matches FUZZ_TARGETS='${FUZZ_TARGETS:-}'" >&2
+  exit 2
+fi
 echo "fuzz: ${#targets[@]} targets, ${what}, ${jobs} at a time"
 
 run_one() {

@@ -36,6 +36,12 @@ add_dependencies(keepout_node_test keepout_node keepout)
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 
+# `keepout replay` on a bag written with known stamps, against the console and the controller
+# run directly on the same samples (no rosmaster, no timing: it may run beside other tests).
+keepout_test(keepout_replay_test SOURCES replay_test.cc LIBS keepout_ros_harness)
+keepout_ros17(keepout_replay_test)
+add_dependencies(keepout_replay_test keepout)
+
 # Not a test: `keepout bench ros` (pose in -> wrench out latency against a bare roscpp echo).
 add_executable(keepout-bench-ros latency_bench.cc)
 set_target_properties(keepout-bench-ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

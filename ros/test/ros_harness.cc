@@ -237,7 +237,7 @@ void FakeDvrk::PoseThread() {
   }
 }
 
-void FakeDvrk::CloudThread() {
+sensor_msgs::CameraInfo FakeDvrk::PlaneCameraInfo() {
   sensor_msgs::CameraInfo info;
   info.header.frame_id = "camera_left";
   info.width = kWidth;
@@ -248,6 +248,11 @@ void FakeDvrk::CloudThread() {
   info.K = {kF, 0, cx, 0, kF, cy, 0, 0, 1};
   info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
   info.P = {kF, 0, cx, 0, 0, kF, cy, 0, 0, 0, 1, 0};
+  return info;
+}
+
+sensor_msgs::PointCloud2 FakeDvrk::PlaneCloud(double plane_z) {
+  const double cx = (kWidth - 1) / 2.0, cy = (kHeight - 1) / 2.0;
   sensor_msgs::PointCloud2 cloud;
   cloud.header.frame_id = "camera_left";
   cloud.width = kWidth;
@@ -265,11 +270,18 @@ void FakeDvrk::CloudThread() {
   cloud.data.resize(cloud.row_step * kHeight);
   for (int v = 0; v < kHeight; ++v)
     for (int u = 0; u < kWidth; ++u) {
-      const float z = static_cast<float>(options_.plane_z);
+      const float z = static_cast<float>(plane_z);
       const float xyz[3] = {static_cast<float>((u - cx) / kF) * z,
                             static_cast<float>((v - cy) / kF) * z, z};
       std::memcpy(&cloud.data[v * cloud.row_step + u * cloud.point_step], xyz, 12);
     }
+  return cloud;
+}
+
+void FakeDvrk::CloudThread() {
+  sensor_msgs::CameraInfo info = PlaneCameraInfo();
+  sensor_msgs::PointCloud2 cloud = PlaneCloud(options_.plane_z);
+  const double cx = (kWidth - 1) / 2.0, cy = (kHeight - 1) / 2.0;
   // The stereo pair of the same plane, textured (keepout/sim's renderer, a rectified rig).
   constexpr double kBaseline = 0.02;
   sensor_msgs::CameraInfo right_info = info;

@@ -13,6 +13,8 @@
 
 #include <Eigen/Core>
 #include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/PointCloud2.h>
 #include <sys/types.h>
 
 namespace keepout::ros_node::testing {
@@ -108,6 +110,11 @@ class FakeDvrk {
   /// The wall time of the last PSM pose published.
   double LastPoseSent() const { return last_pose_sent_.load(); }
   static double Now() { return ros::WallTime::now().toSec(); }
+
+  /// The plane's camera_info (kWidth x kHeight, fx = fy = kF, principal point at the centre) and
+  /// its organised cloud at depth plane_z (float x y z and a pad per point).
+  static sensor_msgs::CameraInfo PlaneCameraInfo();
+  static sensor_msgs::PointCloud2 PlaneCloud(double plane_z);
 
   static constexpr int kWidth = 160, kHeight = 120;
   static constexpr double kF = 150;
