@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "apps/csv_rows.h"
+#include "fuzz/checks.h"
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/cloud_io.h"
@@ -18,27 +19,6 @@
 
 namespace keepout::fuzz {
 namespace {
-
-// A broken promise: abort with the reason, so that libFuzzer keeps the input and the regression
-// test fails loudly (never an exception, which a caller might take for an InputError).
-[[noreturn]] void Broken(const char* what) {
-  std::fprintf(stderr, "fuzz harness: %s\n", what);
-  std::abort();
-}
-void Expect(bool ok, const char* what) {
-  if (!ok) Broken(what);
-}
-
-// Runs `read` and treats an InputError as the defined outcome for bad bytes.
-template <typename F>
-int Tolerate(F&& read) {
-  try {
-    read();
-    return 1;
-  } catch (const InputError&) {
-    return 0;
-  }
-}
 
 // Equal as stored: bit patterns, so that NaN equals NaN.
 bool SameFloats(const std::vector<Eigen::Vector3f>& a, const std::vector<Eigen::Vector3f>& b) {

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "fuzz/checks.h"
 #include "fuzz/harness.h"
 #include "keepout/common/error.h"
 #include "ros/node_config.h"
@@ -12,13 +13,6 @@
 
 namespace keepout::fuzz {
 namespace {
-
-void Expect(bool ok, const char* what) {
-  if (!ok) {
-    std::fprintf(stderr, "fuzz harness: %s\n", what);
-    std::abort();
-  }
-}
 
 // Reads fixed-size fields from the front of the input; past its end they read as zero, so any
 // input makes some message.
@@ -65,14 +59,11 @@ int PointCloud2(Reader& in) {
     msg.fields.push_back(f);
   }
   msg.data = in.Rest();
-  try {
+  return Tolerate([&] {
     const PointCloud cloud = ros_node::FromPointCloud2(msg);
     Expect(cloud.size() == std::size_t{msg.width} * msg.height, "PointCloud2: points != w x h");
     Expect(cloud.organized() == (msg.height > 1), "PointCloud2: organisation");
-    return 1;
-  } catch (const InputError&) {
-    return 0;
-  }
+  });
 }
 
 int Image(Reader& in) {
@@ -83,15 +74,12 @@ int Image(Reader& in) {
   msg.encoding = kEncodings[in.Get<std::uint8_t>() % 8];
   msg.is_bigendian = in.Get<std::uint8_t>() & 1;
   msg.data = in.Rest();
-  try {
+  return Tolerate([&] {
     const cv::Mat bgr = ros_node::FromImage(msg);
     Expect(bgr.cols == static_cast<int>(msg.width) && bgr.rows == static_cast<int>(msg.height) &&
                bgr.type() == CV_8UC3,
            "Image: not a w x h BGR image");
-    return 1;
-  } catch (const InputError&) {
-    return 0;
-  }
+  });
 }
 
 int CameraInfo(Reader& in) {
@@ -104,25 +92,17 @@ int CameraInfo(Reader& in) {
   for (double& k : msg.K) k = in.Get<double>();
   for (double& r : msg.R) r = in.Get<double>();
   for (double& p : msg.P) p = in.Get<double>();
-  try {
-    ros_node::FromCameraInfo(msg).Validate();
-    return 1;
-  } catch (const InputError&) {
-    return 0;
-  }
+  return Tolerate([&] { ros_node::FromCameraInfo(msg).Validate(); });
 }
 
 }  // namespace
 
 int NodeConfig(std::string_view bytes) {
-  try {
+  return Tolerate([&] {
     const ros_node::NodeConfig config = ros_node::ParseNodeConfigText(std::string(bytes), "config");
     config.Validate();  // what the parser returns is valid
     (void)ros_node::DescribeNodeConfig(config);
-    return 1;
-  } catch (const InputError&) {
-    return 0;
-  }
+  });
 }
 
 int RosMessages(std::string_view bytes) {

@@ -7,6 +7,7 @@
 // `--max-faces` raise them.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace keepout {
@@ -14,11 +15,29 @@ namespace keepout {
 struct ReadLimits {
   std::size_t max_points = 50'000'000;  ///< cloud points, mesh vertices
   std::size_t max_faces = 100'000'000;  ///< mesh triangles (a polygon counts as one face)
+
+  /// No limit: only the checks against the bytes present remain.
+  static ReadLimits None() { return {SIZE_MAX, SIZE_MAX}; }
 };
 
 /// The limits every reader applies (process-wide, thread-safe; set once at start).
 ReadLimits GetReadLimits();
 void SetReadLimits(const ReadLimits& limits);
+
+/// Sets the limits for its lifetime and then restores the ones before it (tests; a caller that
+/// reads one known large file). Not for concurrent use with other readers' settings.
+class ScopedReadLimits {
+ public:
+  explicit ScopedReadLimits(const ReadLimits& limits) : saved_(GetReadLimits()) {
+    SetReadLimits(limits);
+  }
+  ~ScopedReadLimits() { SetReadLimits(saved_); }
+  ScopedReadLimits(const ScopedReadLimits&) = delete;
+  ScopedReadLimits& operator=(const ScopedReadLimits&) = delete;
+
+ private:
+  ReadLimits saved_;
+};
 
 /// @throws InputError "FIELD declares COUNT points; keepout reads at most LIMIT (--max-points
 ///         raises the limit)" when `count` is above the points limit.

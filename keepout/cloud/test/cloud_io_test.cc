@@ -85,7 +85,6 @@ TEST(CloudIoTest, EveryFormatHonoursThePointLimit) {
   std::vector<Eigen::Vector3f> points;
   for (int i = 0; i < 12; ++i) points.emplace_back(0.001f * static_cast<float>(i), 0, 0.05f);
   const PointCloud cloud = PointCloud::Organized(4, 3, points);
-  const ReadLimits defaults = GetReadLimits();
   const std::vector<std::pair<std::string, std::function<PointCloud()>>> formats = {
       {"PLY ascii", [&] { return ParsePly(FormatPly(cloud, PlyFormat::kAscii)); }},
       {"PLY binary", [&] { return ParsePly(FormatPly(cloud, PlyFormat::kBinaryLittleEndian)); }},
@@ -93,9 +92,11 @@ TEST(CloudIoTest, EveryFormatHonoursThePointLimit) {
       {"PCD binary", [&] { return ParsePcd(FormatPcd(cloud, PcdFormat::kBinary)); }}};
   for (const auto& [name, read] : formats) {
     SCOPED_TRACE(name);
-    SetReadLimits({12, 1});
-    EXPECT_EQ(read().size(), 12u);
-    SetReadLimits({11, 1});
+    {
+      const ScopedReadLimits limit({12, 1});
+      EXPECT_EQ(read().size(), 12u);
+    }
+    const ScopedReadLimits limit({11, 1});
     try {
       read();
       ADD_FAILURE() << "12 points read with a limit of 11";
@@ -106,7 +107,6 @@ TEST(CloudIoTest, EveryFormatHonoursThePointLimit) {
           << e.what();
     }
   }
-  SetReadLimits(defaults);
 }
 
 TEST(CloudIoTest, OrganisationSurvivesFiles) {
@@ -243,19 +243,10 @@ void ExpectError(Parse parse, const std::string& bytes, const std::string& words
   }
 }
 
-// The limits off (as `--max-points` could set them), so that the checks against the bytes that
-// are really there are what these tests see.
-class NoReadLimits {
- public:
-  NoReadLimits() : saved_(GetReadLimits()) { SetReadLimits({SIZE_MAX, SIZE_MAX}); }
-  ~NoReadLimits() { SetReadLimits(saved_); }
-
- private:
-  ReadLimits saved_;
-};
-
 TEST(CloudIoTest, MalformedPlyFilesSayWhat) {
-  const NoReadLimits no_limits;
+  // The limits off (as `--max-points` could set them), so that the checks against the bytes
+  // that are really there are what this test sees.
+  const ScopedReadLimits no_limits(ReadLimits::None());
   const std::string head =
       "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float "
       "z\nend_header\n";

@@ -86,20 +86,23 @@ TEST(MeshIoTest, EveryFormatHonoursTheReadLimits) {
                                        {"OBJ", [&] { return ParseObj(obj); }, 8},
                                        {"STL", [&] { return ParseStl(stl); }, 0},
                                        {"VTK", [&] { return ParseLegacyVtk(vtk); }, 8}};
-  const ReadLimits defaults = GetReadLimits();
   for (const Format& f : formats) {
     SCOPED_TRACE(f.name);
-    SetReadLimits({8, 10});
-    EXPECT_EQ(f.read().triangles.size(), 10u);
-    SetReadLimits({8, 9});
-    try {
-      f.read();
-      ADD_FAILURE() << "10 faces read with a limit of 9";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("--max-faces"), std::string::npos) << e.what();
+    {
+      const ScopedReadLimits limit({8, 10});
+      EXPECT_EQ(f.read().triangles.size(), 10u);
+    }
+    {
+      const ScopedReadLimits limit({8, 9});
+      try {
+        f.read();
+        ADD_FAILURE() << "10 faces read with a limit of 9";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("--max-faces"), std::string::npos) << e.what();
+      }
     }
     if (f.vertices > 0) {
-      SetReadLimits({7, 10});
+      const ScopedReadLimits limit({7, 10});
       try {
         f.read();
         ADD_FAILURE() << "8 vertices read with a limit of 7";
@@ -108,7 +111,6 @@ TEST(MeshIoTest, EveryFormatHonoursTheReadLimits) {
       }
     }
   }
-  SetReadLimits(defaults);
 }
 
 TEST(MeshIoTest, ReadsObjPolygonsNegativeIndicesAndAsciiStl) {
@@ -235,12 +237,7 @@ TEST(MeshIoTest, ReadsLegacyVtkAsciiAndBinary) {
 
 TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
   // The limits off, so that the checks against the bytes present are what this test sees.
-  const ReadLimits saved = GetReadLimits();
-  SetReadLimits({SIZE_MAX, SIZE_MAX});
-  struct Restore {
-    ReadLimits limits;
-    ~Restore() { SetReadLimits(limits); }
-  } restore{saved};
+  const ScopedReadLimits no_limits(ReadLimits::None());
   auto message = [](const std::string& text) {
     try {
       ParseLegacyVtk(text, "x.vtk");

@@ -20,11 +20,18 @@ TEST(ReadLimitsTest, CountsAboveTheLimitAreErrorsThatNameTheOption) {
                  "header: POINTS declares 50000001 points; keepout reads at most 50000000 "
                  "(--max-points raises the limit)");
   }
-  SetReadLimits({10, 20});
-  EXPECT_NO_THROW(CheckFaceCount(20, "element face"));
-  EXPECT_THROW(CheckFaceCount(21, "element face"), InputError);
-  EXPECT_THROW(CheckPointCount(11, "POINTS"), InputError);
-  SetReadLimits(defaults);
+  {
+    const ScopedReadLimits limits({10, 20});
+    EXPECT_NO_THROW(CheckFaceCount(20, "element face"));
+    EXPECT_THROW(CheckFaceCount(21, "element face"), InputError);
+    EXPECT_THROW(CheckPointCount(11, "POINTS"), InputError);
+    {
+      const ScopedReadLimits none(ReadLimits::None());
+      EXPECT_NO_THROW(CheckPointCount(SIZE_MAX, "POINTS"));
+    }
+    EXPECT_THROW(CheckPointCount(11, "POINTS"), InputError);  // restored to {10, 20}
+  }
+  EXPECT_EQ(GetReadLimits().max_points, defaults.max_points);  // restored to the defaults
   EXPECT_NO_THROW(CheckPointCount(11, "POINTS"));
 }
 
