@@ -46,21 +46,37 @@ class ToolFeeder {
   std::thread thread_;
 };
 
+// The loop's latest output once `done` holds for it (polled), or the last one seen after
+// `timeout`. On a loaded machine the 100 Hz feeder can miss the watchdog's 25 ms now and then, and
+// the loop then rightly faults and ramps back in: the tests wait for the state they check rather
+// than assume when it comes.
+template <typename Done>
+ForceSample ForceWhen(const HapticLoop& loop, Done done, std::chrono::seconds timeout = 20s) {
+  ForceSample sample;
+  for (const auto until = std::chrono::steady_clock::now() + timeout;
+       std::chrono::steady_clock::now() < until;) {
+    if (loop.LatestForce(&sample) && done(sample)) break;
+    std::this_thread::sleep_for(5ms);
+  }
+  return sample;
+}
+bool Settled(const ForceSample& s) { return !s.fault && s.scale >= 1.0; }
+
 // These tests check behaviour on a real thread; they assert no timing (the machine may be
-// loaded, or a sanitizer build may be slow), only what the force is after generous waits.
+// loaded, or a sanitizer build may be slow), only what the force is once the loop has settled.
 TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
   HapticLoop loop(HapticConfig{}, /*request_realtime=*/false);
   loop.SetVolume(FlatVolume());
   loop.Start();
   ToolFeeder feeder(&loop, 0.002);  // 2 mm deep: 2 N
-  std::this_thread::sleep_for(600ms);
-  ForceSample sample;
-  ASSERT_TRUE(loop.LatestForce(&sample));
+  std::this_thread::sleep_for(300ms);  // past the ramp-in
+  const ForceSample sample = ForceWhen(loop, Settled);
   EXPECT_FALSE(sample.fault);
   EXPECT_NEAR(sample.fz, -2.0, 0.05);
+  ForceSample last;
   loop.Stop();
-  ASSERT_TRUE(loop.LatestForce(&sample));
-  EXPECT_EQ(sample.fz, 0.0);  // the last word to the master is zero force
+  ASSERT_TRUE(loop.LatestForce(&last));
+  EXPECT_EQ(last.fz, 0.0);  // the last word to the master is zero force
   const LoopStats stats = loop.Stats();
   EXPECT_GT(stats.ticks, 10u);
   EXPECT_LE(stats.period_p50_us, stats.period_p99_us);
@@ -80,10 +96,15 @@ TEST(HapticLoopTest, AStaleStreamBringsTheForceToZero) {
   loop.SetVolume(FlatVolume());
   loop.Start();
   ToolFeeder feeder(&loop, 0.002);
-  std::this_thread::sleep_for(500ms);
-  feeder.Stop();  // the pose stream dies, the tool still inside
   std::this_thread::sleep_for(300ms);
-  ForceSample sample;
+  EXPECT_NEAR(ForceWhen(loop, Settled).fz, -2.0, 0.05);
+  feeder.Stop();  // the pose stream dies, the tool still inside
+  // The watchdog's 25 ms are checked in simulated time (haptic_controller_test); here the real
+  // loop must come to zero force and stay there.
+  ForceSample sample = ForceWhen(loop, [](const ForceSample& s) { return s.fault; });
+  EXPECT_TRUE(sample.fault);
+  EXPECT_EQ(sample.fz, 0.0);
+  std::this_thread::sleep_for(300ms);
   ASSERT_TRUE(loop.LatestForce(&sample));
   EXPECT_TRUE(sample.fault);
   EXPECT_EQ(sample.fz, 0.0);
@@ -103,10 +124,8 @@ TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
         FlatVolume(static_cast<float>(kSurfaceZ - 0.003)));  // the tool 3 mm deep in this one
   });
   swapper.join();
-  std::this_thread::sleep_for(600ms);  // re-arm and ramp in on the last volume
-  ForceSample sample;
-  ASSERT_TRUE(loop.LatestForce(&sample));
-  EXPECT_NEAR(sample.fz, -3.0, 0.1);
+  std::this_thread::sleep_for(300ms);  // the ramp-in on the last volume
+  EXPECT_NEAR(ForceWhen(loop, Settled).fz, -3.0, 0.1);
   loop.Stop();
 }
 
