@@ -24,7 +24,7 @@ core=(
   libgeometry-msgs-dev libsensor-msgs-dev libstd-msgs-dev libvisualization-msgs-dev
   python3-rospy python3-roslaunch python3-rosbag python3-rostopic  # rosmaster, roslaunch, rosbag
 )
-dev=(clang-format clang-tidy)
+dev=(clang-format clang-tidy time)  # time: /usr/bin/time -v for scripts/absurd-headers.sh
 bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)
 fuzz=(clang-14 libclang-rt-14-dev llvm-14)  # libFuzzer and the sanitizers' runtimes, symbolizer
 

@@ -196,7 +196,8 @@ std::size_t VtkCount(const std::string& token, const std::string& what) {
   char* end = nullptr;
   const long long n = std::strtoll(token.c_str(), &end, 10);
   if (token.empty() || *end != '\0' || n < 0 || n > (1ll << 31)) {
-    throw InputError("bad " + what + " count '" + token + "'");
+    throw InputError("bad " + what + " count '" + token + "' (must be a whole number from 0 to " +
+                     std::to_string(1ll << 31) + ")");
   }
   return static_cast<std::size_t>(n);
 }

@@ -271,6 +271,12 @@ TEST(MeshIoTest, RejectsBadLegacyVtkByName) {
   std::string many = cube;
   many.replace(many.find("POINTS 8"), 8, "POINTS 2147483648");
   EXPECT_NE(message(many).find("more than the"), std::string::npos);
+  many = cube;
+  many.replace(many.find("POINTS 8"), 8, "POINTS 1000000000000");
+  EXPECT_NE(message(many).find("bad POINTS count '1000000000000' (must be a whole number from 0 "
+                               "to 2147483648)"),
+            std::string::npos)
+      << message(many);
   // VTK 5.1's OFFSETS and CONNECTIVITY arrays: a too-large offset or id is named.
   const std::string vtk51_head =
       "# vtk DataFile Version 5.1\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 "
