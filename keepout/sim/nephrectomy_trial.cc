@@ -232,15 +232,39 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   TrialRecording& rec = recording ? *recording : local;
   rec = {};
 
-  // 1. Constrained: the surgeon draws the safety area around the arteries with the master.
+  // 1. Constrained: the surgeon draws the safety area around the arteries with the master,
+  //    through the console the ROS node runs (thesis Fig. 3.18): the pointer pedal, the gripper
+  //    closed to draw and opened to close the lasso, the area built from the latest frame and
+  //    armed.
   std::shared_ptr<const SafetyVolume> volume, bar_volume;
   if (modality == Modality::kConstrained) {
-    PointerConfig pointer_config;
-    pointer_config.workspace = MasterWorkspace::RightMtm();
-    pointer_config.image_width = rig_.left.width;
-    pointer_config.image_height = rig_.left.height;
-    std::string last_reason;
-    for (int attempt = 0; attempt < 3 && !rec.lasso; ++attempt) {
+    ConsoleConfig console;
+    console.pointer.workspace = MasterWorkspace::RightMtm();
+    console.build_threads = 1;  // the study runs its trials in parallel
+    console.solid.thickness_m = config.haptics.law.thickness_m;
+    ConsoleSession session(console);
+    std::uint64_t logged = 0;
+    auto log_console = [&] {
+      if (session.revision() == logged) return;
+      logged = session.revision();
+      rec.console.push_back(std::string(ConsoleStateName(session.state())) + ": " +
+                            session.reason());
+    };
+    // The virtual endoscope streams at 30 Hz. The scene holds still, so every frame is the same
+    // cloud, copied only when a lasso closes on it (as the node's stereo input computes one).
+    constexpr double kFramePeriod = 1.0 / 30;
+    const PointCloud* cloud = &area_cloud();
+    auto frame_at = [&](double t) {
+      auto frame = std::make_shared<CloudFrame>();
+      frame->camera = rig_.left;
+      frame->time_s = t;
+      frame->deferred = [cloud] { return *cloud; };
+      return frame;
+    };
+    double clock = 0;  // the console's clock, over every attempt
+    double next_frame = 0;
+    std::shared_ptr<const SafetyArea> area;
+    for (int attempt = 0; attempt < 3 && !area; ++attempt) {
       const std::vector<Eigen::Vector2d> outline = IntendedOutline(
           left_.object,
           BySkill(body.outline_margin_novice_px, body.outline_margin_expert_px, skill),
@@ -249,30 +273,48 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       script.seed = static_cast<std::uint32_t>(rng());
       script.tremor_amplitude_m = BySkill(0.00015, 0.00005, skill);
       ScriptSummary summary;
+      PointerConfig trace = console.pointer;
+      trace.image_width = rig_.left.width;
+      trace.image_height = rig_.left.height;
       const std::vector<MasterSample> samples =
-          TraceOutlineWithMaster(outline, pointer_config, script, &summary);
-      LassoPointer pointer(pointer_config);
+          TraceOutlineWithMaster(outline, trace, script, &summary);
+      auto frames_until = [&](double t) {
+        for (; next_frame <= t; next_frame += kFramePeriod) session.OnCloud(frame_at(next_frame));
+      };
+      frames_until(clock);
+      session.OnPointerPedal(true, clock);  // a tap of the pointer pedal
+      session.OnPointerPedal(false, clock);
+      log_console();
       for (const MasterSample& sample : samples) {
-        const PointerUpdate update = pointer.Update(sample);
-        if (update.event == PointerEvent::kLassoClosed) rec.lasso = update.lasso;
-        if (update.event == PointerEvent::kLassoRejected) last_reason = update.reason;
+        const double t = clock + sample.time_s;
+        frames_until(t);
+        session.OnClutch(sample.clutch);
+        session.OnGripper(sample.gripper_rad);
+        std::optional<AreaJob> job = session.OnMaster(t, sample.p_M);
+        log_console();
+        if (job) {
+          rec.lasso = job->lasso;
+          try {
+            session.OnAreaBuilt(job->id, std::make_shared<const SafetyArea>(BuildSafetyArea(
+                                             *job, console.build_threads, console.solid)));
+          } catch (const InputError& e) {
+            session.OnAreaFailed(job->id, e.what());
+            throw;  // the drawn area holds nothing to protect: the trial cannot be run
+          }
+          log_console();
+          area = session.area();
+        }
       }
       result.drawing_time_s += summary.duration_s;
+      clock += samples.empty() ? 1.0 : samples.back().time_s + 1.0;
     }
-    if (!rec.lasso)
-      throw InputError("the simulated surgeon could not draw the area: " + last_reason);
-    // The console's own path: selection, then the closed keep-out solid.
-    auto frame = std::make_shared<CloudFrame>();
-    frame->cloud = area_cloud();
-    frame->camera = rig_.left;
-    KeepOutSolidParams solid;
-    solid.thickness_m = config.haptics.law.thickness_m;
-    const SafetyArea area = BuildSafetyArea(AreaJob{1, *rec.lasso, frame}, 1, solid);
-    rec.selected = area.selected;
+    if (!area)
+      throw InputError("the simulated surgeon could not draw the area: " + session.reason());
+    rec.selected = area->selected;
     result.volume_points = rec.selected.size();
-    if (config.force) volume = area.volume;
+    if (config.force) volume = session.volume();
     // Without the force the bar still shows the distance to the solid.
-    bar_volume = area.volume;
+    bar_volume = area->volume;
   }
 
   // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -75,6 +76,10 @@ struct TrialRecording {
   std::vector<TrialSample> samples;     ///< every trajectory_period_s
   std::optional<Lasso> lasso;           ///< the drawn safety area (constrained)
   std::vector<std::uint32_t> selected;  ///< its pixels in the left image
+  /// The console's state and reason each time they changed while the area was drawn and built
+  /// ("drawing: pointer mode: ...", ..., "armed: safety area armed: ..."), as /keepout/state
+  /// would have said them (constrained).
+  std::vector<std::string> console;
   std::vector<Eigen::Vector3d> cut_C;   ///< the cut line, in order
   std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where the tool lifted and resumed
   /// The overlay's moment: the tool's closest approach to an artery, and how much of the cut
@@ -85,9 +90,11 @@ struct TrialRecording {
 
 /// The virtual partial nephrectomy: a scene seen by the virtual endoscope, and trials in it by a
 /// simulated surgeon through the library's own pipeline. A constrained trial draws the area
-/// with the master through LassoPointer, selects the left cloud's points inside it, builds the
-/// point-set volume from them and runs the cut through HapticController at the loop's rate; the
-/// force moves the master, which moves the tool.
+/// with the master through the console the ROS node runs (ConsoleSession: the pointer pedal, the
+/// gripper, the latest frame of the 30 Hz endoscope), builds it with BuildSafetyArea (the left
+/// cloud's points inside the lasso, the closed keep-out solid behind them) and runs the cut
+/// through HapticController at the loop's rate; the force moves the master, which moves the
+/// tool.
 /// Where the safety area's points come from: the endoscope's exact depth, or the stereo
 /// pipeline (keepout/stereo: SGBM on the rendered pair), as on a real console.
 enum class DepthSource { kExact, kStereo };

@@ -7,6 +7,7 @@
 
 #include "keepout/common/error.h"
 #include "keepout/constraint/point_set_volume.h"
+#include "keepout/selection/pnpoly.h"
 #include "keepout/sim/trial_metrics.h"
 
 namespace keepout {
@@ -169,6 +170,34 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
       free_hand.Step(aim, Eigen::Vector3d::Zero(), {0, 0, 0}, 1e-3);
     EXPECT_NEAR((free_hand.tool_C() - aim).norm(), 0, 1e-6);
   }
+}
+
+// The constrained trial draws its area through the console the node runs: pointer mode, the
+// stroke, the build, armed, in that order, and the armed area is exactly the recorded lasso's
+// selection by the thesis's own algorithm (PNPOLY on every point's pixel).
+TEST_F(NephrectomyTrialTest, TheAreaIsDrawnThroughTheConsole) {
+  TrialConfig config;
+  config.time_limit_s = 1;  // the drawing is what this test looks at
+  TrialRecording rec;
+  const TrialResult r =
+      Task().Run(Modality::kConstrained, MakeParticipant(2, 1), 1, config, &rec);
+  ASSERT_GE(rec.console.size(), 4u);
+  const auto starts = [&](std::size_t i, const std::string& text) {
+    return rec.console[i].rfind(text, 0) == 0;
+  };
+  EXPECT_TRUE(starts(0, "drawing: pointer mode: close the gripper")) << rec.console[0];
+  EXPECT_TRUE(starts(1, "drawing: drawing the safety area")) << rec.console[1];
+  const std::size_t n = rec.console.size();
+  EXPECT_TRUE(starts(n - 2, "drawing: building the safety area")) << rec.console[n - 2];
+  EXPECT_TRUE(starts(n - 1, "armed: safety area armed")) << rec.console[n - 1];
+  ASSERT_TRUE(rec.lasso.has_value());
+  const std::vector<std::uint32_t> pnpoly =
+      SelectPointsPnpoly(Task().area_cloud(), Task().rig().left, *rec.lasso,
+                         /*organised_pixels=*/true);
+  EXPECT_GT(pnpoly.size(), 10000u);
+  EXPECT_EQ(rec.selected, pnpoly);
+  EXPECT_EQ(r.volume_points, pnpoly.size());
+  EXPECT_GT(r.drawing_time_s, 0);
 }
 
 // The whole trial: a surgeon who never reacts and drifts widely, through the same noise, goes
