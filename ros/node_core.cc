@@ -46,28 +46,20 @@ void NodeCore::OnGripper(double /*t*/, const sensor_msgs::JointState& msg) {
   session_.OnGripper(angle);
 }
 
-void NodeCore::Pedal(double t, const sensor_msgs::Joy& msg,
-                     void (ConsoleSession::*press)(bool, double)) {
-  const int value = PedalValue(msg);
+void NodeCore::OnPedal(double t, const sensor_msgs::Joy& msg, keepout::Pedal pedal) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  if (value == 2) {  // a quick tap: press and release
-    (session_.*press)(true, t);
-    (session_.*press)(false, t);
-  } else {
-    (session_.*press)(value == 1, t);
-  }
+  session_.OnPedal(pedal, FromJoy(msg), t);
   AfterSessionCall();
 }
 
-void NodeCore::OnClutch(double /*t*/, const sensor_msgs::Joy& msg) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  session_.OnClutch(PedalValue(msg) == 1);
+void NodeCore::OnClutch(double t, const sensor_msgs::Joy& msg) {
+  OnPedal(t, msg, keepout::Pedal::kClutch);
 }
 void NodeCore::OnCoag(double t, const sensor_msgs::Joy& msg) {
-  Pedal(t, msg, &ConsoleSession::OnPointerPedal);
+  OnPedal(t, msg, keepout::Pedal::kPointer);
 }
 void NodeCore::OnCameraPedal(double t, const sensor_msgs::Joy& msg) {
-  Pedal(t, msg, &ConsoleSession::OnCameraPedal);
+  OnPedal(t, msg, keepout::Pedal::kCamera);
 }
 
 void NodeCore::OnPsmPose(double t, const Eigen::Vector3d& p_P,

@@ -99,7 +99,7 @@ class NodeCore {
     double t = 0;
     double x = 0, y = 0, z = 0;
   };
-  void Pedal(double t, const sensor_msgs::Joy& msg, void (ConsoleSession::*press)(bool, double));
+  void OnPedal(double t, const sensor_msgs::Joy& msg, keepout::Pedal pedal);
   void AfterSessionCall(std::optional<AreaJob> job = std::nullopt);
   /// camera_info to *camera (under the lock), or a warning naming the topic.
   void StoreCamera(const sensor_msgs::CameraInfo& msg, const std::string& topic,

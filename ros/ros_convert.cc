@@ -139,9 +139,9 @@ double GripperAngle(const sensor_msgs::JointState& msg) {
   return msg.position.empty() ? NAN : msg.position[0];
 }
 
-int PedalValue(const sensor_msgs::Joy& msg) {
-  if (msg.buttons.empty()) return 0;
-  return msg.buttons[0] == 2 ? 2 : (msg.buttons[0] != 0 ? 1 : 0);
+PedalEvent FromJoy(const sensor_msgs::Joy& msg) {
+  if (msg.buttons.empty() || msg.buttons[0] == 0) return PedalEvent::kReleased;
+  return msg.buttons[0] == 2 ? PedalEvent::kTapped : PedalEvent::kPressed;
 }
 
 }  // namespace keepout::ros_node

@@ -15,6 +15,7 @@
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
+#include "keepout/console/pedal.h"
 
 namespace keepout::ros_node {
 
@@ -51,8 +52,7 @@ inline Eigen::Quaterniond Orientation(const geometry_msgs::TransformStamped& msg
 double GripperAngle(const sensor_msgs::JointState& msg);
 
 /// A dVRK foot pedal: buttons[0] is 1 while pressed, 0 released, and 2 for a quick tap (dVRK 2.x
-/// sends it for a press shorter than its debounce). Returns the presses to replay: 0 (released),
-/// 1 (held) or 2 (a tap: press then release).
-int PedalValue(const sensor_msgs::Joy& msg);
+/// sends it for a press shorter than its debounce). No buttons reads as released.
+PedalEvent FromJoy(const sensor_msgs::Joy& msg);
 
 }  // namespace keepout::ros_node

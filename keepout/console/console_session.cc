@@ -122,6 +122,27 @@ void ConsoleSession::LeavePointerMode(std::string reason) {
   Changed(std::move(reason));
 }
 
+void ConsoleSession::OnPedal(Pedal pedal, PedalEvent event, double t) {
+  const bool held = event == PedalEvent::kPressed;
+  switch (pedal) {
+    case Pedal::kClutch:
+      OnClutch(held);
+      return;
+    case Pedal::kPointer:
+    case Pedal::kCamera: {
+      const auto press = pedal == Pedal::kPointer ? &ConsoleSession::OnPointerPedal
+                                                  : &ConsoleSession::OnCameraPedal;
+      if (event == PedalEvent::kTapped) {
+        (this->*press)(true, t);
+        (this->*press)(false, t);
+      } else {
+        (this->*press)(held, t);
+      }
+      return;
+    }
+  }
+}
+
 void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
   const bool press = pressed && !pointer_pedal_;
   pointer_pedal_ = pressed;

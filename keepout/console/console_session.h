@@ -11,6 +11,7 @@
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
+#include "keepout/console/pedal.h"
 #include "keepout/constraint/keep_out_solid.h"
 #include "keepout/constraint/safety_volume.h"
 #include "keepout/pointer/lasso_pointer.h"
@@ -101,6 +102,9 @@ class ConsoleSession {
   /// @throws InputError for a bad configuration.
   explicit ConsoleSession(const ConsoleConfig& config);
 
+  /// A pedal message from any front end. A tap of the pointer or camera pedal is a press and its
+  /// release at t; a tap of the clutch leaves it released (the clutch acts only while held).
+  void OnPedal(Pedal pedal, PedalEvent event, double t);
   void OnPointerPedal(bool pressed, double t);
   void OnClutch(bool pressed) { clutch_ = pressed; }
   void OnCameraPedal(bool pressed, double t);

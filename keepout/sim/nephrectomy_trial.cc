@@ -282,8 +282,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
         for (; next_frame <= t; next_frame += kFramePeriod) session.OnCloud(frame_at(next_frame));
       };
       frames_until(clock);
-      session.OnPointerPedal(true, clock);  // a tap of the pointer pedal
-      session.OnPointerPedal(false, clock);
+      session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, clock);
       log_console();
       for (const MasterSample& sample : samples) {
         const double t = clock + sample.time_s;

@@ -144,11 +144,13 @@ TEST(RosConvertTest, CameraInfoGivesTheRectifiedCameraOfTheCloudsPixels) {
 
 TEST(RosConvertTest, PedalsAndGripper) {
   sensor_msgs::Joy joy;
-  EXPECT_EQ(PedalValue(joy), 0);
+  EXPECT_EQ(FromJoy(joy), PedalEvent::kReleased);
   joy.buttons = {1};
-  EXPECT_EQ(PedalValue(joy), 1);
+  EXPECT_EQ(FromJoy(joy), PedalEvent::kPressed);
   joy.buttons = {2};
-  EXPECT_EQ(PedalValue(joy), 2);
+  EXPECT_EQ(FromJoy(joy), PedalEvent::kTapped);
+  joy.buttons = {0, 1};
+  EXPECT_EQ(FromJoy(joy), PedalEvent::kReleased);
   sensor_msgs::JointState js;
   EXPECT_TRUE(std::isnan(GripperAngle(js)));
   js.position = {0.3};

@@ -155,6 +155,49 @@ TEST(ConsoleSessionTest, CameraPedalDoubleTapClearsButTwoSlowTapsDoNot) {
   EXPECT_NE(d.session.reason().find("cleared"), std::string::npos);
 }
 
+// What a pedal message says (PedalEvent) is the same for every front end: a tap (the dVRK's 2)
+// is a press and its release, a clutch tap does not hold the clutch, and a held pedal is one
+// press however many messages repeat it.
+TEST(ConsoleSessionTest, PedalEventsTapPressAndHold) {
+  Driver d;
+  d.session.OnCloud(FlatFrame(d.t));
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, d.t);
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, d.t + 0.1);  // the second tap leaves
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  // Held: the repeated messages of one press enter pointer mode once, not on and off.
+  for (int i = 0; i < 3; ++i) d.session.OnPedal(Pedal::kPointer, PedalEvent::kPressed, d.t + 0.2);
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kReleased, d.t + 0.3);
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kPressed, d.t + 0.4);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kReleased, d.t + 0.5);
+
+  // The clutch freezes the pointer only while held: after a tap the pointer follows again.
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, d.t);
+  ASSERT_EQ(d.session.state(), ConsoleState::kDrawing);
+  d.Move(20, 20);
+  const Eigen::Vector2d at = d.session.pointer()->pixel();
+  d.session.OnPedal(Pedal::kClutch, PedalEvent::kPressed, d.t);
+  d.Move(40, 30);
+  EXPECT_EQ(d.session.pointer()->pixel(), at);  // frozen while the clutch is held
+  d.session.OnPedal(Pedal::kClutch, PedalEvent::kTapped, d.t);
+  d.Move(41, 30);
+  EXPECT_NE(d.session.pointer()->pixel(), at);  // released by the tap
+  d.session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, d.t);
+
+  // Two taps of the camera pedal within double_tap_s clear the area.
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job);
+  d.session.OnAreaBuilt(job->id, std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1)));
+  ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
+  d.session.OnPedal(Pedal::kCamera, PedalEvent::kTapped, 20.0);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  d.session.OnPedal(Pedal::kCamera, PedalEvent::kTapped, 20.2);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+}
+
 TEST(ConsoleSessionTest, ToolFaultsShowWhileArmedAndAStaleJobIsDropped) {
   Driver d;
   d.session.SetToolFault("PSM1 pose stale");
