@@ -37,6 +37,12 @@ if(KEEPOUT_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# KEEPOUT_DASSERT (keepout/common/contract.h) checks internal invariants in Debug, and in the
+# sanitizer and fuzz builds too (RelWithDebInfo there defines NDEBUG).
+if(NOT KEEPOUT_SANITIZE STREQUAL "" OR KEEPOUT_FUZZ)
+  add_compile_definitions(KEEPOUT_DASSERT_ON=1)
+endif()
+
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 find_package(Threads REQUIRED)

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/stereo/stereo_depth.h"
 
@@ -118,11 +119,6 @@ class MapReader {
   std::set<std::string> used_;
 };
 
-void Positive(const char* name, double value) {
-  if (!(value > 0 && std::isfinite(value)))
-    throw InputError(std::string(name) + " = " + std::to_string(value) + " must be finite and > 0");
-}
-
 }  // namespace
 
 void NodeConfig::ResolveTopics() {
@@ -157,16 +153,15 @@ void NodeConfig::ResolveTopics() {
 
 void NodeConfig::Validate() const {
   const double close = console.pointer.close_below_rad;
-  if (!(close > 0 && close < 0.8))
-    throw InputError("pointer.gripper_close_below_rad = " + std::to_string(close) +
-                     " must be in (0, 0.8) rad");
-  console.Validate();
-  haptics.Validate();
-  Positive("frames.motion_scale", motion_scale);
-  Positive("haptics.master_max_age_s", master_max_age_s);
-  Positive("publish.distance_rate_hz", distance_rate_hz);
-  Positive("publish.marker_rate_hz", marker_rate_hz);
-  Positive("publish.overlay_full_scale_m", overlay_full_scale_m);
+  Require(close > 0 && close < 0.8, "pointer.gripper_close_below_rad",
+          "in (0, 0.8) rad (the dVRK gripper's range)", close);
+  console.Validate("pointer");
+  haptics.Validate("haptics");
+  RequireAbove("frames.motion_scale", motion_scale, 0);
+  RequireAbove("haptics.master_max_age_s", master_max_age_s, 0);
+  RequireAbove("publish.distance_rate_hz", distance_rate_hz, 0);
+  RequireAbove("publish.marker_rate_hz", marker_rate_hz, 0);
+  RequireAbove("publish.overlay_full_scale_m", overlay_full_scale_m, 0);
   const Eigen::Matrix3d R = X_CP.linear();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
     throw InputError("frames.X_CP: the upper-left 3x3 must be a rotation");
@@ -177,11 +172,7 @@ void NodeConfig::Validate() const {
     SgbmParams sgbm;
     sgbm.num_disparities = stereo_num_disparities;
     sgbm.block_size = stereo_block_size;
-    try {
-      sgbm.Validate();
-    } catch (const InputError& e) {
-      throw InputError(std::string("stereo: ") + e.what());
-    }
+    sgbm.Validate("stereo");
   }
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <utility>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/selection/select_points.h"
 
@@ -24,14 +25,13 @@ const char* ConsoleStateName(ConsoleState state) {
   return "unknown";
 }
 
-void ConsoleConfig::Validate() const {
-  pointer.Validate();
-  if (!(double_tap_s > 0 && double_tap_s <= 2))
-    throw InputError("double_tap_s = " + std::to_string(double_tap_s) + " must be in (0, 2] s");
-  if (!(max_cloud_age_s > 0))
-    throw InputError("max_cloud_age_s = " + std::to_string(max_cloud_age_s) + " must be > 0");
-  if (build_threads < 1 || build_threads > 64)
-    throw InputError("build_threads = " + std::to_string(build_threads) + " must be in [1, 64]");
+void ConsoleConfig::Validate(std::string_view where) const {
+  const std::string at(where);
+  pointer.Validate(where);
+  Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s",
+          double_tap_s);
+  RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
+  RequireWithin(at + ".build_threads", build_threads, 1, 64);
   solid.Validate();
 }
 

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <vector>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -35,8 +36,9 @@ struct ConsoleConfig {
   int build_threads = 2;         ///< threads that build the volume
   KeepOutSolidParams solid;      ///< the keep-out solid behind the drawn area (thickness)
 
-  /// @throws InputError naming the bad setting.
-  void Validate() const;
+  /// @throws InputError naming the bad setting as the node config does (pointer.double_tap_s,
+  ///        pointer.build_threads, ...).
+  void Validate(std::string_view where = "pointer") const;
 };
 
 /// The latest cloud from the stereo camera and the camera its pixels belong to (for an organised

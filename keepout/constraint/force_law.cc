@@ -4,22 +4,17 @@
 #include <cmath>
 #include <string>
 
-#include "keepout/common/error.h"
+#include "keepout/common/contract.h"
 
 namespace keepout {
 
-void ForceLawParams::Validate() const {
-  const std::pair<const char*, double> values[] = {{"kp", kp_N_per_m},
-                                                   {"kd", kd_Ns_per_m},
-                                                   {"f_max", f_max_N},
-                                                   {"margin", margin_m},
-                                                   {"thickness", thickness_m}};
-  for (const auto& [name, value] : values) {
-    if (!std::isfinite(value) || value < 0) {
-      throw InputError(std::string("force law: ") + name + " = " + std::to_string(value) +
-                       " must be finite and >= 0");
-    }
-  }
+void ForceLawParams::Validate(std::string_view where) const {
+  const std::string at(where);
+  RequireAtLeast(at + ".kp", kp_N_per_m, 0);
+  RequireAtLeast(at + ".kd", kd_Ns_per_m, 0);
+  RequireAtLeast(at + ".max_force", f_max_N, 0);
+  RequireAtLeast(at + ".margin_m", margin_m, 0);
+  RequireAtLeast(at + ".thickness_m", thickness_m, 0);
 }
 
 bool InsideVolume(const SurfaceQuery& query, const ForceLawParams& params) noexcept {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -17,7 +18,10 @@ struct ForceLawParams {
   double thickness_m = 0.020;
 
   /// @throws InputError naming the first parameter that is negative or not finite.
-  void Validate() const;
+  /// @param where how the settings are named where they came from (the node config names them
+  ///        haptics.kp, haptics.kd, haptics.max_force, haptics.margin_m, haptics.thickness_m).
+  /// @throws InputError "WHERE.kp must be finite and >= 0, got -1".
+  void Validate(std::string_view where = "haptics") const;
 };
 
 /// Where the tool is relative to the safety surface: c is the closest surface point, n the unit

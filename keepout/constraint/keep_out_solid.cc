@@ -8,6 +8,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -233,11 +234,8 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
 
 }  // namespace
 
-void KeepOutSolidParams::Validate() const {
-  if (!std::isfinite(thickness_m) || !(thickness_m > 0)) {
-    throw InputError("keep-out solid: thickness must be finite and > 0 m, got " +
-                     std::to_string(thickness_m));
-  }
+void KeepOutSolidParams::Validate(std::string_view where) const {
+  RequireAbove(std::string(where) + ".thickness_m", thickness_m, 0);
 }
 
 TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera,

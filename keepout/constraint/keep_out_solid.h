@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <vector>
+#include <string_view>
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
@@ -15,7 +16,9 @@ struct KeepOutSolidParams {
   double thickness_m = 0.020;  ///< how far behind the surface the solid reaches, along each ray
 
   /// @throws InputError naming the bad setting.
-  void Validate() const;
+  /// @throws InputError "WHERE.thickness_m must be finite and > 0, got ..." (the node config
+  ///        sets it from haptics.thickness_m).
+  void Validate(std::string_view where = "haptics") const;
 };
 
 /// The keep-out solid of DESIGN §2 as a closed, consistently wound triangle mesh (outward

@@ -5,25 +5,21 @@
 #include <limits>
 #include <string>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
 
-void ToolShape::Validate() const {
-  if (!std::isfinite(jaw_length_m) || jaw_length_m < 0 || jaw_length_m > 0.064) {
-    throw InputError("haptics: tool jaw length must be in [0, 0.064] m, got " +
-                     std::to_string(jaw_length_m));
-  }
-  if (!std::isfinite(radius_m) || radius_m < 0 || radius_m > 0.02) {
-    throw InputError("haptics: tool radius must be in [0, 0.02] m, got " +
-                     std::to_string(radius_m));
-  }
-  if (!std::isfinite(sample_spacing_m) || !(sample_spacing_m >= jaw_length_m / (kMaxSamples - 1)) ||
-      !(sample_spacing_m > 0)) {
-    throw InputError("haptics: tool sample spacing must be > 0 and give at most " +
-                     std::to_string(kMaxSamples) + " samples over the jaws, got " +
-                     std::to_string(sample_spacing_m) + " m");
-  }
+void ToolShape::Validate(std::string_view where) const {
+  const std::string at(where);
+  RequireWithin(at + ".jaw_length_m", jaw_length_m, 0.0, 0.064);
+  RequireWithin(at + ".tool_radius_m", radius_m, 0.0, 0.02);
+  Require(std::isfinite(sample_spacing_m) && sample_spacing_m > 0 &&
+              sample_spacing_m >= jaw_length_m / (kMaxSamples - 1),
+          at + ".tool_sample_spacing_m",
+          "finite, > 0 and give at most " + std::to_string(kMaxSamples) +
+              " samples over the jaws (>= " + ShowValue(jaw_length_m / (kMaxSamples - 1)) + ")",
+          sample_spacing_m);
 }
 
 int ToolShape::samples() const {
@@ -31,23 +27,16 @@ int ToolShape::samples() const {
   return std::min(kMaxSamples, 1 + static_cast<int>(std::ceil(jaw_length_m / sample_spacing_m - 1e-9)));
 }
 
-void HapticConfig::Validate() const {
-  law.Validate();
-  tool.Validate();
-  if (!(rate_hz >= 10 && rate_hz <= 20000)) {
-    throw InputError("haptics: rate " + std::to_string(rate_hz) + " Hz is outside [10, 20000]");
-  }
-  if (!(ramp_s >= 0) || !std::isfinite(ramp_s)) throw InputError("haptics: ramp must be >= 0 s");
-  if (!(velocity_cutoff_hz > 0) || !std::isfinite(velocity_cutoff_hz)) {
-    throw InputError("haptics: velocity_cutoff_hz must be finite and > 0, got " +
-                     std::to_string(velocity_cutoff_hz));
-  }
-  if (!(passivity.reserve_J >= 0) || !std::isfinite(passivity.reserve_J)) {
-    throw InputError("haptics: the passivity reserve must be finite and >= 0 J");
-  }
-  if (!(watchdog.max_age_s > 0) || watchdog.rearm_samples < 1) {
-    throw InputError("haptics: watchdog needs max_age > 0 and rearm_samples >= 1");
-  }
+void HapticConfig::Validate(std::string_view where) const {
+  const std::string at(where);
+  law.Validate(where);
+  tool.Validate(where);
+  RequireWithin(at + ".rate_hz", rate_hz, 10.0, 20000.0);
+  RequireAtLeast(at + ".ramp_s", ramp_s, 0);
+  RequireAbove(at + ".velocity_cutoff_hz", velocity_cutoff_hz, 0);
+  RequireAtLeast(at + ".passivity_reserve_J", passivity.reserve_J, 0);
+  RequireAbove(at + ".max_pose_age_s", watchdog.max_age_s, 0);
+  RequireWithin(at + ".rearm_samples", watchdog.rearm_samples, 1, 1000);
 }
 
 HapticController::HapticController(const HapticConfig& config)

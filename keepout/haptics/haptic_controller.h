@@ -1,5 +1,7 @@
 #pragma once
 
+#include <string_view>
+
 #include <Eigen/Core>
 
 #include "keepout/constraint/force_law.h"
@@ -44,8 +46,9 @@ struct ToolShape {
   double sample_spacing_m = 0.001;
   static constexpr int kMaxSamples = 65;
 
-  /// @throws InputError naming the bad setting.
-  void Validate() const;
+  /// @throws InputError naming the bad setting (WHERE.jaw_length_m, WHERE.tool_radius_m,
+  ///         WHERE.tool_sample_spacing_m).
+  void Validate(std::string_view where = "haptics") const;
   int samples() const;
 };
 
@@ -61,7 +64,8 @@ struct HapticConfig {
   PassivityParams passivity;  ///< on by default
 
   /// @throws InputError naming the bad setting.
-  void Validate() const;
+  /// @throws InputError naming the bad setting as the node config does (haptics.rate_hz, ...).
+  void Validate(std::string_view where = "haptics") const;
 };
 
 /// What one tick decided.

@@ -3,26 +3,21 @@
 #include <cmath>
 #include <sstream>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
 
-void PointerConfig::Validate() const {
-  workspace.Validate();
-  if (image_width < 2 || image_height < 2) {
-    throw InputError("pointer: image size " + std::to_string(image_width) + "x" +
-                     std::to_string(image_height) + " is too small");
-  }
-  if (!(std::isfinite(close_below_rad) && std::isfinite(open_above_rad) &&
-        close_below_rad < open_above_rad)) {
-    std::ostringstream s;
-    s << "pointer: gripper thresholds need close_below (" << close_below_rad << ") < open_above ("
-      << open_above_rad << ")";
-    throw InputError(s.str());
-  }
-  if (!(min_vertex_spacing_px >= 0) || !std::isfinite(min_vertex_spacing_px)) {
-    throw InputError("pointer: min_vertex_spacing_px must be >= 0");
-  }
+void PointerConfig::Validate(std::string_view where) const {
+  const std::string at(where);
+  workspace.Validate(at + ".workspace");
+  RequireWithin(at + ": the image width", image_width, 2, 1 << 15);
+  RequireWithin(at + ": the image height", image_height, 2, 1 << 15);
+  RequireFinite(at + ".gripper_close_below_rad", close_below_rad);
+  RequireFinite(at + ".gripper_open_above_rad", open_above_rad);
+  Require(open_above_rad > close_below_rad, at + ".gripper_open_above_rad",
+          "above gripper_close_below_rad (" + ShowValue(close_below_rad) + ")", open_above_rad);
+  RequireAtLeast(at + ".min_vertex_spacing_px", min_vertex_spacing_px, 0);
 }
 
 LassoPointer::LassoPointer(const PointerConfig& config) : config_(config) {

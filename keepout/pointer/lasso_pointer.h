@@ -3,6 +3,7 @@
 #include <optional>
 #include <string>
 #include <vector>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -24,8 +25,9 @@ struct PointerConfig {
   double min_vertex_spacing_px = 2.0;
   double min_lasso_area_px2 = Lasso::kDefaultMinAreaPx2;
 
-  /// @throws InputError naming the bad setting.
-  void Validate() const;
+  /// @throws InputError naming the bad setting as the node config does
+  ///        (pointer.gripper_close_below_rad, pointer.workspace, ...).
+  void Validate(std::string_view where = "pointer") const;
 };
 
 /// One reading of the master arm.

@@ -3,20 +3,19 @@
 #include <cmath>
 #include <sstream>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
 
-void MasterWorkspace::Validate() const {
-  for (double v : {x_min_m, x_max_m, y_min_m, y_max_m}) {
-    if (!std::isfinite(v)) throw InputError("master workspace: limits must be finite");
-  }
-  if (!(x_min_m < x_max_m) || !(y_min_m < y_max_m)) {
-    std::ostringstream s;
-    s << "master workspace: x [" << x_min_m << ", " << x_max_m << "] and y [" << y_min_m << ", "
-      << y_max_m << "] need min < max";
-    throw InputError(s.str());
-  }
+void MasterWorkspace::Validate(std::string_view where) const {
+  const std::string at(where);
+  RequireFinite(at + " x_min", x_min_m);
+  RequireFinite(at + " x_max", x_max_m);
+  RequireFinite(at + " y_min", y_min_m);
+  RequireFinite(at + " y_max", y_max_m);
+  Require(x_max_m > x_min_m, at + " x_max", "above x_min (" + ShowValue(x_min_m) + " m)", x_max_m);
+  Require(y_max_m > y_min_m, at + " y_max", "above y_min (" + ShowValue(y_min_m) + " m)", y_max_m);
 }
 
 Eigen::Vector2d MasterWorkspace::Normalise(const Eigen::Vector3d& p_M) const {

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <string_view>
+
 #include <Eigen/Core>
 
 namespace keepout {
@@ -15,7 +17,8 @@ struct MasterWorkspace {
   static MasterWorkspace RightMtm() { return {0.04, 0.36, -0.03, 0.16}; }
 
   /// @throws InputError unless both ranges are finite with min < max.
-  void Validate() const;
+  /// @throws InputError naming the bad limit (WHERE: its x and y ranges).
+  void Validate(std::string_view where = "pointer.workspace") const;
 
   /// Thesis appendix A.2: the linear map of [min, max] onto [-1, 1] per axis (not clamped).
   Eigen::Vector2d Normalise(const Eigen::Vector3d& p_M) const;

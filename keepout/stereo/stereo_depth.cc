@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/camera/opencv_storage.h"
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -26,22 +27,22 @@ cv::Mat Gray(const cv::Mat& image) {
 
 }  // namespace
 
-void SgbmParams::Validate() const {
-  auto fail = [](const std::string& what) { throw InputError("stereo: " + what); };
-  if (num_disparities <= 0 || num_disparities % 16 != 0 || num_disparities > 1024) {
-    fail("num_disparities = " + std::to_string(num_disparities) +
-         " must be a positive multiple of 16 (at most 1024)");
-  }
-  if (min_disparity < -1024 || min_disparity > 1024) fail("min_disparity out of [-1024, 1024]");
-  if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
-    fail("block_size = " + std::to_string(block_size) + " must be odd, 1 to 11");
-  }
-  if (p1 < 0 || p2 < 0 || (p2 > 0 && p2 <= p1)) fail("needs 0 <= p1 < p2 (or both 0)");
-  if (uniqueness_percent < 0 || uniqueness_percent > 100) fail("uniqueness must be 0 to 100");
-  if (speckle_window < 0 || speckle_range < 0) fail("speckle settings must be >= 0");
-  if (!(min_depth_m > 0) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
-    fail("needs 0 < min_depth < max_depth");
-  }
+void SgbmParams::Validate(std::string_view where) const {
+  const std::string at(where);
+  Require(num_disparities > 0 && num_disparities % 16 == 0 && num_disparities <= 1024,
+          at + ".num_disparities", "a positive multiple of 16, at most 1024", num_disparities);
+  RequireWithin(at + ".min_disparity", min_disparity, -1024, 1024);
+  Require(block_size >= 1 && block_size <= 11 && block_size % 2 == 1, at + ".block_size",
+          "odd, from 1 to 11", block_size);
+  RequireWithin(at + ".p1", p1, 0, 1 << 20);
+  Require(p2 >= 0 && (p2 == 0 || p2 > p1), at + ".p2",
+          "0 (OpenCV's default) or above p1 (" + ShowValue(p1) + ")", p2);
+  RequireWithin(at + ".uniqueness_percent", uniqueness_percent, 0, 100);
+  RequireWithin(at + ".speckle_window", speckle_window, 0, 1 << 20);
+  RequireWithin(at + ".speckle_range", speckle_range, 0, 1 << 20);
+  RequireAbove(at + ".min_depth_m", min_depth_m, 0);
+  Require(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, at + ".max_depth_m",
+          "finite and above min_depth_m (" + ShowValue(min_depth_m) + ")", max_depth_m);
 }
 
 StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool rectified)

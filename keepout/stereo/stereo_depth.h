@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string_view>
 
 #include <Eigen/Core>
 #include <opencv2/calib3d.hpp>
@@ -30,7 +31,8 @@ struct SgbmParams {
   double max_depth_m = 0.30;
 
   /// @throws InputError naming the parameter.
-  void Validate() const;
+  /// @throws InputError naming the bad setting (WHERE.num_disparities, WHERE.block_size, ...).
+  void Validate(std::string_view where = "stereo") const;
 };
 
 /// What one stereo pair gives.

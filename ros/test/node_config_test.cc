@@ -87,8 +87,8 @@ TEST(NodeConfigTest, StereoInputNamesTheImagePair) {
   EXPECT_EQ(c.topics.right_camera_info, "/stereo/right/camera_info");
   EXPECT_FALSE(DefaultNodeConfig().stereo_input);
   EXPECT_TRUE(DefaultNodeConfig().topics.left_image.empty());  // no overlay unless asked for
-  EXPECT_NE(ErrorOf("input: stereo\nstereo: {num_disparities: 50}").find("stereo: "),
-            std::string::npos);
+  EXPECT_EQ(ErrorOf("input: stereo\nstereo: {num_disparities: 50}"),
+            "stereo.num_disparities must be a positive multiple of 16, at most 1024, got 50");
 }
 
 TEST(NodeConfigTest, MistakesAreNamed) {
@@ -101,7 +101,26 @@ TEST(NodeConfigTest, MistakesAreNamed) {
             std::string::npos);
   EXPECT_NE(ErrorOf("frames: {X_CP: [1, 2]}").find("list of 16 numbers"), std::string::npos);
   EXPECT_NE(ErrorOf("topics: {cloud: points}").find("absolute"), std::string::npos);
-  EXPECT_NE(ErrorOf("haptics: {max_force: -1}"), "");
+  // Each setting's rule is named with the key as the file spells it, and the value as written.
+  EXPECT_EQ(ErrorOf("haptics: {max_force: -1}"), "haptics.max_force must be finite and >= 0, got -1");
+  EXPECT_EQ(ErrorOf("haptics: {kp: -1}"), "haptics.kp must be finite and >= 0, got -1");
+  EXPECT_EQ(ErrorOf("haptics: {rate_hz: 5}"), "haptics.rate_hz must be in [10, 20000], got 5");
+  EXPECT_EQ(ErrorOf("haptics: {velocity_cutoff_hz: 0}"),
+            "haptics.velocity_cutoff_hz must be finite and > 0, got 0");
+  EXPECT_EQ(ErrorOf("haptics: {jaw_length_m: 0.1}"),
+            "haptics.jaw_length_m must be in [0, 0.064], got 0.1");
+  EXPECT_EQ(ErrorOf("haptics: {rearm_samples: 0}"),
+            "haptics.rearm_samples must be a whole number in [1, 1000], got 0");
+  EXPECT_EQ(ErrorOf("haptics: {thickness_m: 0}"),
+            "haptics.thickness_m must be finite and > 0, got 0");
+  EXPECT_EQ(ErrorOf("pointer: {build_threads: 0}"),
+            "pointer.build_threads must be a whole number in [1, 64], got 0");
+  EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"), "pointer.double_tap_s must be in (0, 2] s, got 3");
+  EXPECT_EQ(ErrorOf("pointer: {gripper_open_above_rad: 0.2}"),
+            "pointer.gripper_open_above_rad must be above gripper_close_below_rad (0.25), got 0.2");
+  EXPECT_EQ(ErrorOf("pointer: {workspace: [0.1, 0.05, 0, 0.1]}"),
+            "pointer.workspace x_max must be above x_min (0.1 m), got 0.05");
+  EXPECT_EQ(ErrorOf("frames: {motion_scale: 0}"), "frames.motion_scale must be finite and > 0, got 0");
   EXPECT_NE(ErrorOf("[1, 2]").find("map"), std::string::npos);
   EXPECT_THROW(LoadNodeConfig("/nonexistent/keepout.yaml"), InputError);
   // A key that is not a name (yaml-cpp's TypedBadConversion escaped and aborted the node), a
