@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/render/triangle_raster.h"
@@ -242,21 +243,17 @@ void NephrectomyScene::Validate() const {
 }
 
 void ProceduralScene::Validate() const {
-  auto positive = [](double value, const char* name) {
-    if (!(value > 0) || !std::isfinite(value)) {
-      throw InputError(std::string(name) + " = " + std::to_string(value) + " must be > 0");
-    }
-  };
-  positive(camera_distance_m, "camera_distance_m");
-  for (int k = 0; k < 3; ++k) positive(kidney_semi_axes_m[k], "kidney_semi_axes_m");
-  positive(tumour_radius_m, "tumour_radius_m");
-  positive(tumour_protrusion_m, "tumour_protrusion_m");
-  positive(artery_radius_m, "artery_radius_m");
-  positive(passage_below_m, "passage_below_m");
-  positive(passage_right_m, "passage_right_m");
-  if (tumour_protrusion_m >= 2 * tumour_radius_m) {
-    throw InputError("tumour_protrusion_m must be less than the tumour's diameter");
-  }
+  RequireAbove("scene.camera_distance_m", camera_distance_m, 0);
+  for (int k = 0; k < 3; ++k)
+    RequireAbove("scene.kidney_semi_axes_m[" + std::to_string(k) + "]", kidney_semi_axes_m[k], 0);
+  RequireAbove("scene.tumour_radius_m", tumour_radius_m, 0);
+  RequireAbove("scene.tumour_protrusion_m", tumour_protrusion_m, 0);
+  Require(tumour_protrusion_m < 2 * tumour_radius_m, "scene.tumour_protrusion_m",
+          "less than the tumour's diameter (" + ShowValue(2 * tumour_radius_m) + " m)",
+          tumour_protrusion_m);
+  RequireAbove("scene.artery_radius_m", artery_radius_m, 0);
+  RequireAbove("scene.passage_below_m", passage_below_m, 0);
+  RequireAbove("scene.passage_right_m", passage_right_m, 0);
 }
 
 TriangleMesh EllipsoidMesh(const Eigen::Vector3d& centre, const Eigen::Vector3d& semi_axes,

@@ -8,6 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/console/console_session.h"
 #include "keepout/constraint/keep_out_solid.h"
@@ -151,19 +152,14 @@ const char* ModalityName(Modality modality) {
 }
 
 void TrialConfig::Validate() const {
-  auto positive = [](double v, const char* name) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      throw InputError(std::string(name) + " = " + std::to_string(v) + " must be > 0");
-    }
-  };
-  positive(time_limit_s, "time_limit_s");
-  positive(tick_s, "tick_s");
-  positive(tool_radius_m, "tool_radius_m");
-  positive(jaw_length_m, "jaw_length_m");
-  positive(contact_tolerance_m, "contact_tolerance_m");
-  positive(trajectory_period_s, "trajectory_period_s");
-  if (!(collision_debounce_s >= 0)) throw InputError("collision_debounce_s must be >= 0");
-  haptics.Validate();
+  RequireAbove("trial.time_limit_s", time_limit_s, 0);
+  RequireAbove("trial.tick_s", tick_s, 0);
+  RequireAbove("trial.tool_radius_m", tool_radius_m, 0);
+  RequireAbove("trial.jaw_length_m", jaw_length_m, 0);
+  RequireAbove("trial.contact_tolerance_m", contact_tolerance_m, 0);
+  RequireAbove("trial.trajectory_period_s", trajectory_period_s, 0);
+  RequireAtLeast("trial.collision_debounce_s", collision_debounce_s, 0);
+  haptics.Validate("trial.haptics");
   surgeon.Validate();
 }
 

@@ -4,6 +4,7 @@
 #include <random>
 #include <string>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -40,50 +41,38 @@ void HandOnMaster::Step(const Eigen::Vector3d& aim_C, const Eigen::Vector3d& aim
 }
 
 void SurgeonModel::Validate() const {
-  auto positive = [](double v, const char* name) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      throw InputError(std::string("surgeon ") + name + " = " + std::to_string(v) + " must be > 0");
-    }
-  };
-  auto non_negative = [](double v, const char* name) {
-    if (!(v >= 0) || !std::isfinite(v)) {
-      throw InputError(std::string("surgeon ") + name + " = " + std::to_string(v) +
-                       " must be >= 0");
-    }
-  };
-  positive(master_mass_kg, "master_mass_kg");
-  positive(hand_stiffness_N_per_m, "hand_stiffness_N_per_m");
-  positive(hand_damping_ratio, "hand_damping_ratio");
-  positive(motion_scale, "motion_scale");
-  positive(margin_novice_m, "margin_novice_m");
-  positive(margin_expert_m, "margin_expert_m");
-  non_negative(press_depth_m, "press_depth_m");
-  non_negative(passage_awareness, "passage_awareness");
-  if (passage_awareness > 1) throw InputError("surgeon passage_awareness must be <= 1");
-  non_negative(drift_novice_m, "drift_novice_m");
-  non_negative(drift_expert_m, "drift_expert_m");
-  positive(drift_time_s, "drift_time_s");
-  non_negative(depth_drift_m, "depth_drift_m");
-  non_negative(tremor_novice_m, "tremor_novice_m");
-  non_negative(tremor_expert_m, "tremor_expert_m");
-  positive(speed_novice_m_per_s, "speed_novice_m_per_s");
-  positive(speed_expert_m_per_s, "speed_expert_m_per_s");
-  non_negative(speed_variation, "speed_variation");
-  if (speed_variation >= 1) throw InputError("surgeon speed_variation must be < 1");
-  positive(full_speed_width_m, "full_speed_width_m");
-  non_negative(reaction_novice_s, "reaction_novice_s");
-  non_negative(reaction_expert_s, "reaction_expert_s");
-  non_negative(pause_novice_s, "pause_novice_s");
-  non_negative(pause_expert_s, "pause_expert_s");
-  non_negative(warn_distance_m, "warn_distance_m");
-  non_negative(haptic_reaction_s, "haptic_reaction_s");
-  non_negative(avoid_step_m, "avoid_step_m");
-  positive(avoid_memory_s, "avoid_memory_s");
-  non_negative(force_cue_N, "force_cue_N");
-  non_negative(outline_margin_novice_px, "outline_margin_novice_px");
-  non_negative(outline_margin_expert_px, "outline_margin_expert_px");
-  non_negative(outline_error_novice_px, "outline_error_novice_px");
-  non_negative(outline_error_expert_px, "outline_error_expert_px");
+  RequireAbove("surgeon.master_mass_kg", master_mass_kg, 0);
+  RequireAbove("surgeon.hand_stiffness_N_per_m", hand_stiffness_N_per_m, 0);
+  RequireAbove("surgeon.hand_damping_ratio", hand_damping_ratio, 0);
+  RequireAbove("surgeon.motion_scale", motion_scale, 0);
+  RequireAbove("surgeon.margin_novice_m", margin_novice_m, 0);
+  RequireAbove("surgeon.margin_expert_m", margin_expert_m, 0);
+  RequireAtLeast("surgeon.press_depth_m", press_depth_m, 0);
+  RequireWithin("surgeon.passage_awareness", passage_awareness, 0.0, 1.0);
+  RequireAtLeast("surgeon.drift_novice_m", drift_novice_m, 0);
+  RequireAtLeast("surgeon.drift_expert_m", drift_expert_m, 0);
+  RequireAbove("surgeon.drift_time_s", drift_time_s, 0);
+  RequireAtLeast("surgeon.depth_drift_m", depth_drift_m, 0);
+  RequireAtLeast("surgeon.tremor_novice_m", tremor_novice_m, 0);
+  RequireAtLeast("surgeon.tremor_expert_m", tremor_expert_m, 0);
+  RequireAbove("surgeon.speed_novice_m_per_s", speed_novice_m_per_s, 0);
+  RequireAbove("surgeon.speed_expert_m_per_s", speed_expert_m_per_s, 0);
+  Require(speed_variation >= 0 && speed_variation < 1, "surgeon.speed_variation", "in [0, 1)",
+          speed_variation);
+  RequireAbove("surgeon.full_speed_width_m", full_speed_width_m, 0);
+  RequireAtLeast("surgeon.reaction_novice_s", reaction_novice_s, 0);
+  RequireAtLeast("surgeon.reaction_expert_s", reaction_expert_s, 0);
+  RequireAtLeast("surgeon.pause_novice_s", pause_novice_s, 0);
+  RequireAtLeast("surgeon.pause_expert_s", pause_expert_s, 0);
+  RequireAtLeast("surgeon.warn_distance_m", warn_distance_m, 0);
+  RequireAtLeast("surgeon.haptic_reaction_s", haptic_reaction_s, 0);
+  RequireAtLeast("surgeon.avoid_step_m", avoid_step_m, 0);
+  RequireAbove("surgeon.avoid_memory_s", avoid_memory_s, 0);
+  RequireAtLeast("surgeon.force_cue_N", force_cue_N, 0);
+  RequireAtLeast("surgeon.outline_margin_novice_px", outline_margin_novice_px, 0);
+  RequireAtLeast("surgeon.outline_margin_expert_px", outline_margin_expert_px, 0);
+  RequireAtLeast("surgeon.outline_error_novice_px", outline_error_novice_px, 0);
+  RequireAtLeast("surgeon.outline_error_expert_px", outline_error_expert_px, 0);
 }
 
 }  // namespace keepout

@@ -172,6 +172,40 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
   }
 }
 
+// A bad setting of the simulation is named with its value.
+TEST(TrialConfigTest, BadSettingsAreNamedWithTheirValue) {
+  const auto error_of = [](const TrialConfig& c) {
+    try {
+      c.Validate();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  TrialConfig config;
+  EXPECT_EQ(error_of(config), "no error");
+  config.time_limit_s = 0;
+  EXPECT_EQ(error_of(config), "trial.time_limit_s must be finite and > 0, got 0");
+  config = {};
+  config.surgeon.speed_variation = 1;
+  EXPECT_EQ(error_of(config), "surgeon.speed_variation must be in [0, 1), got 1");
+  config = {};
+  config.haptics.law.kd_Ns_per_m = NAN;
+  EXPECT_EQ(error_of(config), "trial.haptics.kd must be finite and >= 0, got nan");
+  ProceduralScene scene;
+  scene.tumour_protrusion_m = 2 * scene.tumour_radius_m;
+  try {
+    scene.Validate();
+    ADD_FAILURE() << "a tumour protruding by its diameter was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("scene.tumour_protrusion_m must be less than the "
+                                          "tumour's diameter (",
+                                          0),
+              0u)
+        << e.what();
+  }
+}
+
 // The constrained trial draws its area through the console the node runs: pointer mode, the
 // stroke, the build, armed, in that order, and the armed area is exactly the recorded lasso's
 // selection by the thesis's own algorithm (PNPOLY on every point's pixel).
