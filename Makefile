@@ -70,9 +70,12 @@ format:
 	@scripts/install-deps.sh dev
 	git ls-files '*.h' '*.cc' | xargs clang-format -i
 
+# clang-tidy over our code, ROS node and fuzz harnesses included (fuzz_target.cc is built only in
+# the fuzz build, whose compile commands lint does not read).
 lint: build
 	@scripts/install-deps.sh dev
-	git ls-files 'keepout/*.cc' 'apps/*.cc' 'bench/*.cc' | xargs -P $(JOBS) -n 1 clang-tidy -p $(BUILD) --quiet \
+	git ls-files 'keepout/*.cc' 'apps/*.cc' 'bench/*.cc' 'ros/*.cc' 'fuzz/*.cc' ':!fuzz/fuzz_target.cc' \
+	  | xargs -P $(JOBS) -n 1 clang-tidy -p $(BUILD) --quiet \
 	  --extra-arg=-Wno-bitwise-instead-of-logical
 
 clean:

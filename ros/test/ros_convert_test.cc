@@ -26,7 +26,7 @@ sensor_msgs::PointCloud2 SmallCloud() {
     f.count = 1;
     msg.fields.push_back(f);
   }
-  msg.data.assign(msg.row_step * 2, 0);
+  msg.data.assign(std::size_t{msg.row_step} * 2, 0);
   for (int r = 0; r < 2; ++r)
     for (int c = 0; c < 3; ++c) {
       const float xyz[3] = {static_cast<float>(c), static_cast<float>(r),
@@ -52,7 +52,7 @@ TEST(RosConvertTest, PointCloud2KeepsTheGridThePaddingAndTheHoles) {
 }
 
 TEST(RosConvertTest, PointCloud2ErrorsNameTheProblem) {
-  auto expect_error = [](sensor_msgs::PointCloud2 msg, const std::string& words) {
+  auto expect_error = [](const sensor_msgs::PointCloud2& msg, const std::string& words) {
     try {
       FromPointCloud2(msg);
       ADD_FAILURE() << "accepted: " << words;

@@ -68,6 +68,7 @@ Child::Child(const std::vector<std::string>& argv, const std::filesystem::path& 
       dup2(fd, 2);
     }
     std::vector<char*> args;
+    args.reserve(argv.size() + 1);
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
     execvp(args[0], args.data());
@@ -267,7 +268,7 @@ sensor_msgs::PointCloud2 FakeDvrk::PlaneCloud(double plane_z) {
     f.count = 1;
     cloud.fields.push_back(f);
   }
-  cloud.data.resize(cloud.row_step * kHeight);
+  cloud.data.resize(std::size_t{cloud.row_step} * kHeight);
   for (int v = 0; v < kHeight; ++v)
     for (int u = 0; u < kWidth; ++u) {
       const float z = static_cast<float>(plane_z);
