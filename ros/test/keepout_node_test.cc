@@ -291,27 +291,6 @@ TEST_F(NodeTest, BadCloudsAreDroppedAndCountedOnTheState) {
   ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
 }
 
-// The replay CSV: time and force of each tick.
-struct ReplayRow {
-  double t;
-  Eigen::Vector3d f;
-};
-std::vector<ReplayRow> ReadReplay(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_EQ(line, "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault");
-  std::vector<ReplayRow> rows;
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string field[8];
-    for (auto& f : field) std::getline(s, f, ',');
-    rows.push_back(
-        {std::stod(field[0]), {std::stod(field[2]), std::stod(field[3]), std::stod(field[4])}});
-  }
-  return rows;
-}
-
 // A bag recorded from a live session (rosbag record beside the node) replays, and reaches the
 // same capped peak.
 TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
@@ -349,7 +328,7 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
   int status = -1;
   for (int i = 0; i < 600 && status == -1; ++i) status = replay.Stop(0, 0.1);
   ASSERT_EQ(status, 0);
-  const std::vector<ReplayRow> rows = ReadReplay(csv);
+  const std::vector<ReplayRow> rows = ReadReplayCsv(csv);
   ASSERT_GT(rows.size(), 1000u);
 
   rosbag::Bag recorded(bag.string());

@@ -152,39 +152,11 @@ void WriteBag(const std::filesystem::path& path, const std::vector<Event>& event
   bag.close();
 }
 
-struct Row {
-  double t = 0;
-  std::string state;
-  Eigen::Vector3d f{0, 0, 0};
-  double d = 0, scale = 0;
-  bool fault = false;
-};
-
-std::vector<Row> ReadRows(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_EQ(line, "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault");
-  std::vector<Row> rows;
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string f[8];
-    for (auto& field : f) std::getline(s, field, ',');
-    rows.push_back({std::stod(f[0]),
-                    f[1],
-                    {std::stod(f[2]), std::stod(f[3]), std::stod(f[4])},
-                    std::stod(f[5]),
-                    std::stod(f[6]),
-                    f[7] == "1"});
-  }
-  return rows;
-}
-
 // The same session without the node: the console and the controller called directly, the plane
 // and the camera built from their definitions (not from the messages), the tool sample formed
 // as the node's frames define it (X_CP and R_MC are the identity by default; the master's port is
 // the motion scale times its position; an identity orientation puts the jaws along -z).
-std::vector<Row> RunDirectly(const std::vector<Event>& events, const NodeConfig& config) {
+std::vector<ReplayRow> RunDirectly(const std::vector<Event>& events, const NodeConfig& config) {
   const int w = FakeDvrk::kWidth, h = FakeDvrk::kHeight;
   const double cx = (w - 1) / 2.0, cy = (h - 1) / 2.0, f = FakeDvrk::kF;
   std::vector<Eigen::Vector3f> points;
@@ -203,7 +175,7 @@ std::vector<Row> RunDirectly(const std::vector<Event>& events, const NodeConfig&
   bool have_camera = false;
   std::optional<Eigen::Vector3d> master;
   double master_t = -1;
-  std::vector<Row> rows;
+  std::vector<ReplayRow> rows;
   const double period = 1.0 / config.haptics.rate_hz;
   int tick = 0;
   for (const Event& e : events) {
@@ -287,8 +259,8 @@ TEST(ReplayTest, AScriptedBagReplaysExactlyAsTheControllerRunDirectlyOnItsSample
                               " --out " + (dir / "replay.csv").string() + " 2> " +
                               (dir / "replay.log").string();
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
-  const std::vector<Row> replayed = ReadRows(dir / "replay.csv");
-  const std::vector<Row> direct = RunDirectly(events, config);
+  const std::vector<ReplayRow> replayed = ReadReplayCsv(dir / "replay.csv");
+  const std::vector<ReplayRow> direct = RunDirectly(events, config);
 
   // Tick for tick: the same times, states, forces (the master's frame), clearances, blend and
   // fault flags.
@@ -296,7 +268,7 @@ TEST(ReplayTest, AScriptedBagReplaysExactlyAsTheControllerRunDirectlyOnItsSample
   ASSERT_EQ(direct.size(), 3800u);  // 0 ms to 3799 ms
   std::size_t force_mismatches = 0;
   for (std::size_t k = 0; k < direct.size(); ++k) {
-    const Row &r = replayed[k], &d = direct[k];
+    const ReplayRow &r = replayed[k], &d = direct[k];
     ASSERT_NEAR(r.t, d.t, 1e-6) << "tick " << k;
     EXPECT_EQ(r.state, d.state) << "tick " << k;
     EXPECT_EQ(r.fault, d.fault) << "tick " << k;

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <sstream>
+#include <fstream>
 #include <stdexcept>
 
 #include <geometry_msgs/PoseStamped.h>
@@ -53,6 +55,27 @@ void Sleep(double s) { std::this_thread::sleep_for(std::chrono::duration<double>
 }  // namespace
 
 std::string NodeBinary() { return KEEPOUT_NODE_BINARY; }
+std::vector<ReplayRow> ReadReplayCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  if (line != "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault")
+    throw std::runtime_error(path.string() + ": not a keepout replay CSV (header '" + line + "')");
+  std::vector<ReplayRow> rows;
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string f[8];
+    for (auto& field : f) std::getline(s, field, ',');
+    rows.push_back({std::stod(f[0]),
+                    f[1],
+                    {std::stod(f[2]), std::stod(f[3]), std::stod(f[4])},
+                    std::stod(f[5]),
+                    std::stod(f[6]),
+                    f[7] == "1"});
+  }
+  return rows;
+}
+
 std::string KeepoutBinary() { return KEEPOUT_BINARY; }
 std::string ConfigDir() { return KEEPOUT_ROS_CONFIG_DIR; }
 std::string RosPackageDir() { return KEEPOUT_ROS_PACKAGE_DIR; }

@@ -142,6 +142,18 @@ class FakeDvrk {
   std::thread pose_thread_, cloud_thread_;
 };
 
+/// One row of `keepout replay`'s CSV: a haptic tick.
+struct ReplayRow {
+  double t = 0;  ///< bag time, s
+  std::string state;
+  Eigen::Vector3d f{0, 0, 0};  ///< the wrench in the MTM's base frame, N
+  double d = 0;                ///< signed distance (inf with no surface), m
+  double scale = 0;
+  bool fault = false;
+};
+/// Reads a replay CSV. @throws std::runtime_error if its header is not the replay's.
+std::vector<ReplayRow> ReadReplayCsv(const std::filesystem::path& path);
+
 /// Paths of the binaries under test (compile definitions).
 std::string NodeBinary();
 std::string KeepoutBinary();

@@ -86,30 +86,25 @@ TEST(MeshIoTest, EveryFormatHonoursTheReadLimits) {
                                        {"OBJ", [&] { return ParseObj(obj); }, 8},
                                        {"STL", [&] { return ParseStl(stl); }, 0},
                                        {"VTK", [&] { return ParseLegacyVtk(vtk); }, 8}};
+  // With `limits`, reading must fail with an error that names `option`.
+  const auto expect_refused = [](const Format& f, const ReadLimits& limits, const char* option) {
+    const ScopedReadLimits limit(limits);
+    try {
+      f.read();
+      ADD_FAILURE() << "read with limits of " << limits.max_points << " points, "
+                    << limits.max_faces << " faces";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(option), std::string::npos) << e.what();
+    }
+  };
   for (const Format& f : formats) {
     SCOPED_TRACE(f.name);
     {
       const ScopedReadLimits limit({8, 10});
       EXPECT_EQ(f.read().triangles.size(), 10u);
     }
-    {
-      const ScopedReadLimits limit({8, 9});
-      try {
-        f.read();
-        ADD_FAILURE() << "10 faces read with a limit of 9";
-      } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("--max-faces"), std::string::npos) << e.what();
-      }
-    }
-    if (f.vertices > 0) {
-      const ScopedReadLimits limit({7, 10});
-      try {
-        f.read();
-        ADD_FAILURE() << "8 vertices read with a limit of 7";
-      } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("--max-points"), std::string::npos) << e.what();
-      }
-    }
+    expect_refused(f, {8, 9}, "--max-faces");                      // 10 faces
+    if (f.vertices > 0) expect_refused(f, {7, 10}, "--max-points");  // 8 vertices
   }
 }
 
