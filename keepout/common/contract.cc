@@ -8,12 +8,9 @@
 namespace keepout {
 
 std::string ShowValue(double value) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  char text[32];
-  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
-  if (error != std::errc()) return std::to_string(value);
-  return std::string(text, end);
+  char text[32];  // the longest shortest form, -2.2250738585072014e-308, is 24 characters
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);  // nan, inf, -inf too
+  return error == std::errc() ? std::string(text, end) : std::to_string(value);
 }
 
 std::string ShowValue(std::string_view value) {

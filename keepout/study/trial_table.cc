@@ -1,6 +1,5 @@
 #include "keepout/study/trial_table.h"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -9,6 +8,7 @@
 #include <string_view>
 
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -63,14 +63,10 @@ std::string Join(std::initializer_list<std::string_view> parts) {
   return out;
 }
 
-// The shortest text that reads back as the same double (a table that is read again, by
-// `keepout analyze` or by anyone's script, must hold the values that were measured; "%.6g"
-// rounded 101.2345678 s to 101.235).
-std::string Number(double v) {
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
-  return std::string(buffer, result.ptr);
-}
+// Values are written as the shortest text that reads back as the same double (ShowValue): a
+// table that is read again, by `keepout analyze` or by anyone's script, must hold the values that
+// were measured ("%.6g" rounded 101.2345678 s to 101.235).
+std::string Number(double v) { return ShowValue(v); }
 
 }  // namespace
 
