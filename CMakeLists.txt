@@ -63,24 +63,40 @@ set(KEEPOUT_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "S
 
 add_subdirectory(keepout)
 
-# ROS 1 (Debian's packages, catkin-style configs; no catkin needed): the node and `keepout replay`.
-# rosbag's config reaches ament (via pluginlib), which runs Python: it needs Debian's interpreter,
-# which has ament_package, not whatever python3 comes first on PATH (a pyenv shim, say).
-if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
-  set(Python3_EXECUTABLE /usr/bin/python3)
-endif()
-set(KEEPOUT_ROS_FOUND ON)
-foreach(pkg roscpp rosbag geometry_msgs sensor_msgs std_msgs visualization_msgs)
-  find_package(${pkg} CONFIG QUIET)
-  if(NOT ${pkg}_FOUND)
-    set(KEEPOUT_ROS_FOUND OFF)
+# ROS 1 is optional (KEEPOUT_ROS): the library, the keepout command and their tests build and pass
+# without it. On a first configure KEEPOUT_ROS is ON where ROS 1 is found and OFF otherwise;
+# -DKEEPOUT_ROS=OFF leaves it out on a machine that has it (`make test-noros`), and
+# -DKEEPOUT_ROS=ON insists on it. With it: keepout_node, keepout-replay (`keepout replay`) and
+# their tests (ros/).
+# ROS 1 comes as Debian's packages with catkin-style configs (no catkin needed). rosbag's config
+# reaches ament (via pluginlib), which runs Python: it needs Debian's interpreter, which has
+# ament_package, not whatever python3 comes first on PATH (a pyenv shim, say).
+set(keepout_ros_packages roscpp rosbag geometry_msgs sensor_msgs std_msgs visualization_msgs)
+if(NOT DEFINED KEEPOUT_ROS OR KEEPOUT_ROS)
+  if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
+    set(Python3_EXECUTABLE /usr/bin/python3)
   endif()
-endforeach()
-if(KEEPOUT_ROS_FOUND)
+  set(keepout_ros_found ON)
+  set(keepout_ros_missing "")
+  foreach(pkg ${keepout_ros_packages})
+    find_package(${pkg} CONFIG QUIET)
+    if(NOT ${pkg}_FOUND)
+      set(keepout_ros_found OFF)
+      list(APPEND keepout_ros_missing ${pkg})
+    endif()
+  endforeach()
+  if(DEFINED KEEPOUT_ROS AND NOT keepout_ros_found)
+    message(FATAL_ERROR "KEEPOUT_ROS is ON but ROS 1 is missing (${keepout_ros_missing}): run "
+                        "scripts/install-deps.sh, or configure with -DKEEPOUT_ROS=OFF")
+  endif()
+  set(KEEPOUT_ROS ${keepout_ros_found} CACHE BOOL "Build the ROS 1 node and keepout replay")
+endif()
+if(KEEPOUT_ROS)
+  message(STATUS "ROS 1: on (keepout_node, keepout-replay and their tests)")
   add_subdirectory(ros)
 else()
-  message(STATUS "ROS 1 not found: keepout_node and `keepout replay` are not built "
-                 "(scripts/install-deps.sh installs ROS 1)")
+  message(STATUS "ROS 1: off; keepout_node, `keepout replay` and the node tests are not built "
+                 "(scripts/install-deps.sh installs ROS 1; then configure with -DKEEPOUT_ROS=ON)")
 endif()
 
 add_subdirectory(fuzz)

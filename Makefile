@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps build test demo bench test-asan test-tsan test-load fuzz format lint clean
+.PHONY: all deps build test demo bench test-asan test-tsan test-load test-noros fuzz format lint clean
 
 all: build
 
@@ -49,6 +49,13 @@ test-tsan: deps
 	TSAN_OPTIONS=halt_on_error=1:suppressions=$(CURDIR)/scripts/tsan.supp \
 	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS)
 
+# Without ROS 1, as a machine without it builds keepout: the library, the keepout command and their
+# tests (no node, no `keepout replay`), even where ROS 1 is installed.
+test-noros: deps
+	cmake -S . -B build-noros -DCMAKE_BUILD_TYPE=Release -DKEEPOUT_ROS=OFF $(CMAKE_FLAGS)
+	cmake --build build-noros -j $(JOBS)
+	ctest --test-dir build-noros --output-on-failure -j $(JOBS)
+
 # Every test with both cores busy (a spinning loop per core): a test must not depend on load.
 test-load: build
 	scripts/with-busy-cores.sh ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
@@ -79,4 +86,4 @@ lint: build
 	  --extra-arg=-Wno-bitwise-instead-of-logical
 
 clean:
-	rm -rf $(BUILD) build-asan build-tsan out
+	rm -rf $(BUILD) build-asan build-tsan build-noros build-fuzz out

@@ -1,18 +1,16 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc keep_out_input.cc csv_rows.cc demo_command.cc pipeline_command.cc
-                       study_command.cc trial_output.cc bench_command.cc
+                       study_command.cc trial_output.cc sibling_program.cc
                        stereo_command.cc calibrate_command.cc
-                       reconstruct_command.cc poisson_samples.cc replay_command.cc image_file.cc)
+                       reconstruct_command.cc poisson_samples.cc image_file.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_stereo keepout_surface keepout_study
                                       nlohmann_json::nlohmann_json
                                       opencv_imgcodecs opencv_imgproc opencv_calib3d
                                       CLI11::CLI11)
 keepout_warnings(keepout)
-if(TARGET keepout_ros_core)
-  target_link_libraries(keepout PRIVATE keepout_ros_core)
-  set_source_files_properties(replay_command.cc PROPERTIES COMPILE_DEFINITIONS KEEPOUT_HAVE_ROS)
-endif()
+# `keepout replay` runs keepout-replay (ros/), built beside this executable with ROS 1: the keepout
+# command itself links no ROS.
 
 # Renders board views with known intrinsics for the calibrate checks below.
 add_executable(keepout-test-board-views test/board_views.cc)

@@ -122,10 +122,11 @@ int RunAnalyze(const AnalyzeOptions& options);
 struct ReplayCommandOptions {
   std::string bag_path, config_path, out_csv;
 };
-/// `keepout replay`: a recorded dVRK session through the node's logic (needs ROS 1 at build time).
+/// `keepout replay`: a recorded dVRK session through the node's logic. Runs keepout-replay
+/// (ros/replay_main.cc), which the ROS 1 build puts beside this executable.
 int RunReplay(const ReplayCommandOptions& options);
 
-/// Runs a benchmark program that sits beside the keepout executable.
+/// Runs a benchmark program that sits beside the keepout executable (keepout-bench-NAME).
 int RunBench(const std::string& name, const std::vector<std::string>& args);
 
 }  // namespace keepout::apps

@@ -1,7 +1,6 @@
 # The ROS 1 node (DESIGN §3): built only where ROS 1 is installed (scripts/install-deps.sh does).
 # Debian packages ROS 1 with catkin-style CMake configs: they set <pkg>_INCLUDE_DIRS and
 # <pkg>_LIBRARIES, no targets.
-set(keepout_ros_packages roscpp rosbag geometry_msgs sensor_msgs std_msgs visualization_msgs)
 set(KEEPOUT_ROS_INCLUDE_DIRS "")
 set(KEEPOUT_ROS_LIBRARIES "")
 foreach(pkg ${keepout_ros_packages})
@@ -35,6 +34,12 @@ add_executable(keepout_node keepout_node.cc live_node.cc)
 target_link_libraries(keepout_node PRIVATE keepout_ros_core keepout_render opencv_imgproc)
 keepout_warnings(keepout_node)
 keepout_ros17(keepout_node)
+
+# `keepout replay` runs this program (the keepout command links no ROS).
+add_executable(keepout-replay replay_main.cc)
+target_link_libraries(keepout-replay PRIVATE keepout_ros_core)
+keepout_warnings(keepout-replay)
+keepout_ros17(keepout-replay)
 
 # The ROS package roslaunch resolves (`<node pkg="keepout" type="keepout_node">`): a package.xml,
 # the node and the launch and config files, linked into build/ros_package/keepout. Put

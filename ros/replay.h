@@ -1,7 +1,7 @@
 #pragma once
 
-// `keepout replay`: a recorded dVRK session run offline through the node's own logic. This
-// header is free of ROS so that the keepout command can include it.
+// `keepout replay`: a recorded dVRK session run offline through the node's own logic
+// (keepout-replay, replay_main.cc, is its program).
 
 #include <cstddef>
 #include <functional>

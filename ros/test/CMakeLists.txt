@@ -32,7 +32,7 @@ if(KEEPOUT_SANITIZE STREQUAL "")
 else()
   target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_SANITIZER_BUILD=true)
 endif()
-add_dependencies(keepout_node_test keepout_node keepout)
+add_dependencies(keepout_node_test keepout_node keepout keepout-replay)
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 
@@ -40,7 +40,7 @@ gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIA
 # run directly on the same samples (no rosmaster, no timing: it may run beside other tests).
 keepout_test(keepout_replay_test SOURCES replay_test.cc LIBS keepout_ros_harness)
 keepout_ros17(keepout_replay_test)
-add_dependencies(keepout_replay_test keepout)
+add_dependencies(keepout_replay_test keepout keepout-replay)
 
 # Not a test: `keepout bench ros` (pose in -> wrench out latency against a bare roscpp echo).
 add_executable(keepout-bench-ros latency_bench.cc)
