@@ -17,7 +17,7 @@
 #include "apps/keep_out_input.h"
 
 #include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/keep_out_solid.h"

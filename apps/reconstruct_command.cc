@@ -13,7 +13,7 @@
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/surface/grid_mesh.h"

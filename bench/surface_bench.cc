@@ -30,7 +30,7 @@
 #include <pcl/surface/organized_fast_mesh.h>
 
 #include "keepout/cloud/point_cloud.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/proximity/mesh_index.h"
 #include "keepout/proximity/point_set_index.h"
 #include "keepout/surface/grid_mesh.h"

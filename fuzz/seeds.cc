@@ -10,7 +10,7 @@
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/selection/lasso_json.h"
 #include "keepout/study/trial_table.h"
 

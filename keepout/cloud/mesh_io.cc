@@ -1,3 +1,5 @@
+#include "keepout/cloud/mesh_io.h"
+
 #include <algorithm>
 #include <bit>
 #include <cctype>

@@ -4,7 +4,7 @@
 #include <optional>
 #include <sstream>
 
-#include "keepout/cloud/cloud_io.h"
+#include "keepout/cloud/pcd_io.h"
 #include "keepout/cloud/cloud_io_internal.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/read_limits.h"
@@ -395,6 +395,47 @@ std::string FormatPcd(const PointCloud& cloud, PcdFormat format) {
 void WritePcd(const std::filesystem::path& path, const PointCloud& cloud, PcdFormat format) {
   const std::string bytes = FormatPcd(cloud, format);
   WriteFileAtomically(path, bytes);
+}
+
+std::string LzfDecompress(const std::string& compressed, std::size_t size) {
+  // LZF: a control byte c < 32 starts a literal run of c + 1 bytes; otherwise it is a back
+  // reference of length (c >> 5) + 2 (7 means: add the next byte) at distance
+  // ((c & 31) << 8) + next byte + 1.
+  std::string out(size, '\0');
+  const auto* in = reinterpret_cast<const unsigned char*>(compressed.data());
+  const std::size_t in_size = compressed.size();
+  std::size_t ip = 0, op = 0;
+  auto corrupt = [&](const char* what) {
+    return InputError(std::string("binary_compressed data is corrupt (") + what + " at byte " +
+                      std::to_string(ip) + ")");
+  };
+  while (ip < in_size) {
+    const unsigned ctrl = in[ip++];
+    if (ctrl < 32) {
+      const std::size_t length = ctrl + 1;
+      if (ip + length > in_size) throw corrupt("literal past the input");
+      if (op + length > size) throw corrupt("literal past the output");
+      std::memcpy(out.data() + op, in + ip, length);
+      ip += length;
+      op += length;
+    } else {
+      std::size_t length = ctrl >> 5;
+      if (length == 7) {
+        if (ip >= in_size) throw corrupt("missing length byte");
+        length += in[ip++];
+      }
+      if (ip >= in_size) throw corrupt("missing distance byte");
+      const std::size_t distance = ((ctrl & 31u) << 8) + in[ip++] + 1;
+      if (distance > op) throw corrupt("reference before the start");
+      length += 2;
+      if (op + length > size) throw corrupt("reference past the output");
+      for (std::size_t k = 0; k < length; ++k, ++op) out[op] = out[op - distance];
+    }
+  }
+  if (op != size)
+    throw InputError("binary_compressed data is corrupt (decompressed " + std::to_string(op) +
+                     " of " + std::to_string(size) + " bytes)");
+  return out;
 }
 
 }  // namespace keepout

@@ -2,8 +2,6 @@
 
 #include <array>
 #include <cstdint>
-#include <filesystem>
-#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,26 +26,5 @@ struct TriangleMesh {
   /// closed mesh wound counter-clockwise seen from outside, negative for the opposite winding.
   double SignedVolume() const;
 };
-
-/// Reads a PLY's vertices and faces; polygons with more than 3 corners are split into a fan.
-/// A PLY without a face element gives a mesh without triangles.
-/// @throws InputError naming the file and the problem.
-TriangleMesh ReadPlyMesh(const std::filesystem::path& path);
-TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& source = "PLY");
-
-/// Reads a mesh by its extension: .ply, .obj (v, vn, f; polygons split into fans; negative
-/// indices) or .stl (ascii or binary; coincident corners merged into shared vertices).
-/// @throws InputError naming the file, the line or the problem.
-TriangleMesh ReadMesh(const std::filesystem::path& path);
-TriangleMesh ParseObj(const std::string& text, const std::string& source = "OBJ");
-TriangleMesh ParseStl(const std::string& bytes, const std::string& source = "STL");
-TriangleMesh ParseLegacyVtk(const std::string& bytes, const std::string& source = "VTK");
-
-/// Writes a mesh by its extension (.ply binary little-endian with normals if any, .obj, .stl
-/// binary), atomically. @throws InputError for another extension.
-void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh);
-std::string FormatPlyMesh(const TriangleMesh& mesh);
-std::string FormatObj(const TriangleMesh& mesh);
-std::string FormatStl(const TriangleMesh& mesh);
 
 }  // namespace keepout

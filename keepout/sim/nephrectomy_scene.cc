@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/mesh_volume.h"

@@ -9,7 +9,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/error.h"
 #include "keepout/common/read_limits.h"
 

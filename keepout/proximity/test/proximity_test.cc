@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/error.h"
 #include "keepout/common/test_utilities/allocation_guard.h"
 #include "keepout/proximity/closest_point.h"
