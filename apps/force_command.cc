@@ -17,7 +17,7 @@
 #include "apps/keep_out_input.h"
 
 #include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/keep_out_solid.h"
@@ -146,13 +146,13 @@ int RunForce(const ForceOptions& options) {
     const double t = t0 + static_cast<double>(k) * period;
     while (next < rows.size() && rows[next].t <= t + 1e-12) {
       tool.stamp_s = rows[next].t - t0 + kClockOffset;
-      tool.x = rows[next].x;
-      tool.y = rows[next].y;
-      tool.z = rows[next].z;
+      tool.p_CT.x = rows[next].x;
+      tool.p_CT.y = rows[next].y;
+      tool.p_CT.z = rows[next].z;
       tool.has_axis = rows[next].has_axis;
-      tool.ax = rows[next].ax;
-      tool.ay = rows[next].ay;
-      tool.az = rows[next].az;
+      tool.axis_C.x = rows[next].ax;
+      tool.axis_C.y = rows[next].ay;
+      tool.axis_C.z = rows[next].az;
       ++next;
     }
     const HapticOutput out = controller.Step(t - t0 + kClockOffset, tool, volume.get());

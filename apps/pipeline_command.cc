@@ -18,7 +18,7 @@
 
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/cloud/cloud_io.h"
-#include "keepout/cloud/triangle_mesh.h"
+#include "keepout/cloud/mesh_io.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/mesh_volume.h"
@@ -65,7 +65,8 @@ std::vector<double> Probe(const SafetyVolume& volume, const Eigen::Vector3d& p_C
     if (tick % 10 == 0) {
       const double depth = t < 0.3 ? -0.005 : std::min(0.005, -0.005 + 0.02 * (t - 0.3));
       const Eigen::Vector3d x = p_C + depth * ray;
-      tool = {1.0 + t, x.x(), x.y(), x.z()};
+      tool.stamp_s = 1.0 + t;
+      tool.p_CT = x;
     }
     const HapticOutput out = controller.Step(1.0 + t, tool, &volume);
     force.push_back(out.f_C.norm());

@@ -109,18 +109,17 @@ void StopLoad(const std::vector<pid_t>& children) {
 }
 
 // What the loop's sink saw (the sink runs on the loop thread: atomics only).
-struct SinkCounts {
+struct SinkCounts final : ForceSink {
   std::atomic<std::uint64_t> ticks{0}, pushing{0}, faults{0};
-};
 
-void CountForce(const ForceSample& sample, void* user) {
-  auto* counts = static_cast<SinkCounts*>(user);
-  counts->ticks.fetch_add(1, std::memory_order_relaxed);
-  if (sample.fx != 0 || sample.fy != 0 || sample.fz != 0) {
-    counts->pushing.fetch_add(1, std::memory_order_relaxed);
+  void OnForce(const ForceSample& sample) noexcept override {
+    ticks.fetch_add(1, std::memory_order_relaxed);
+    if (sample.f_C.x != 0 || sample.f_C.y != 0 || sample.f_C.z != 0) {
+      pushing.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (sample.faulted()) faults.fetch_add(1, std::memory_order_relaxed);
   }
-  if (sample.fault) counts->faults.fetch_add(1, std::memory_order_relaxed);
-}
+};
 
 // The tool: a Lissajous sweep over the image (about 50 mm/s at 90 mm), dipping 5 mm into the
 // tissue and rising 5 mm out of it once a second, along the pixel's ray.
@@ -138,13 +137,13 @@ ToolSample ToolAt(const PointCloud& cloud, double t, double stamp) {
     const Eigen::Vector3d ray = p.cast<double>();
     const Eigen::Vector3d x =
         ray + 0.005 * std::sin(2 * std::numbers::pi * 1.0 * t) * ray.normalized();
-    tool.x = x.x();
-    tool.y = x.y();
-    tool.z = x.z();
+    tool.p_CT.x = x.x();
+    tool.p_CT.y = x.y();
+    tool.p_CT.z = x.z();
     return tool;
   }
-  tool.x = tool.y = 0;
-  tool.z = 0.09;
+  tool.p_CT.x = tool.p_CT.y = 0;
+  tool.p_CT.z = 0.09;
   return tool;
 }
 
@@ -182,7 +181,7 @@ int Run(const Options& options) {
   std::shared_ptr<const SafetyVolume> full = PointSetVolume::FromOrganisedSelection(cloud, all);
 
   SinkCounts counts;
-  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &CountForce, &counts);
+  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts);
   loop.SetVolume(full);
   const std::vector<pid_t> load = StartLoad(options.load);
   loop.Start();

@@ -32,7 +32,7 @@ ros::Subscriber SubscribeOn(ros::NodeHandle& nh, const std::string& topic,
 }  // namespace
 
 LiveNode::LiveNode(const NodeConfig& config)
-    : config_(config), loop_(config.haptics, config.realtime, &LiveNode::OnTick, this) {
+    : config_(config), loop_(config.haptics, config.realtime, this) {
   sem_init(&tick_, 0, 0);
   const Topics& t = config_.topics;
   if (config_.wrench_stamped)
@@ -171,9 +171,7 @@ void LiveNode::Shutdown() {
   core_.reset();
 }
 
-void LiveNode::OnTick(const ForceSample& /*sample*/, void* self) noexcept {
-  sem_post(&static_cast<LiveNode*>(self)->tick_);
-}
+void LiveNode::OnForce(const ForceSample& /*sample*/) noexcept { sem_post(&tick_); }
 
 void LiveNode::PublisherThread() {
   double next_distance_s = 0;

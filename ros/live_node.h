@@ -28,9 +28,9 @@ namespace keepout::ros_node {
 ///   thread, so that a cloud being converted never delays the tool's pose.
 /// - Clouds, camera_info, images (the overlay) and the RViz marker timer run on the global queue.
 /// - The haptic loop (keepout/haptics) ticks at the configured rate; each tick wakes the wrench
-///   publisher thread through an atomic (no lock, no allocation on the loop).
+///   publisher thread through a semaphore (no lock, no allocation on the loop).
 /// - A lasso's area is built on a worker thread.
-class LiveNode final : public NodeOutputs {
+class LiveNode final : public NodeOutputs, private ForceSink {
  public:
   explicit LiveNode(const NodeConfig& config);
   ~LiveNode() override;
@@ -48,7 +48,8 @@ class LiveNode final : public NodeOutputs {
   void Warn(const std::string& what) override;
 
  private:
-  static void OnTick(const ForceSample& sample, void* self) noexcept;
+  // ForceSink: each tick wakes the publisher (sem_post is async-signal-safe and lock-free).
+  void OnForce(const ForceSample& sample) noexcept override;
   void PublisherThread();
   void BuilderThread();
   void PublishWrench(const Eigen::Vector3d& f_M);

@@ -151,6 +151,19 @@ void NodeConfig::ResolveTopics() {
   }
 }
 
+LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
+  LiveConsoleConfig c;
+  c.console = console;
+  c.frames = {X_CP, R_MC, motion_scale, master_max_age_s};
+  c.stereo_input = stereo_input;
+  c.stereo.num_disparities = stereo_num_disparities;
+  c.stereo.block_size = stereo_block_size;
+  c.pose_max_age_s = haptics.watchdog.max_age_s;
+  c.sources = {topics.psm_pose,   topics.cloud,      topics.camera_info,
+               topics.right_camera_info, topics.left_image, topics.right_image};
+  return c;
+}
+
 void NodeConfig::Validate() const {
   const double close = console.pointer.close_below_rad;
   Require(close > 0 && close < 0.8, "pointer.gripper_close_below_rad",

@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "keepout/console/console_session.h"
+#include "keepout/console/live_console.h"
 #include "keepout/haptics/haptic_controller.h"
 
 namespace keepout::ros_node {
@@ -64,6 +65,8 @@ struct NodeConfig {
   double marker_rate_hz = 10;
   double overlay_full_scale_m = 0.01;  ///< the proximity bar's range
 
+  /// The ROS-free console's part of it, its inputs named by their topics.
+  LiveConsoleConfig ToLiveConsoleConfig() const;
   /// Fills the topic names the config left empty from the profile and arm names.
   void ResolveTopics();
   /// @throws InputError naming the bad setting.

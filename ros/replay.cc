@@ -90,13 +90,12 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
   auto tick_until = [&](double until) {
     for (; next_tick <= until; next_tick += period) {
       const HapticOutput out = controller.Step(next_tick, outputs.tool_, outputs.volume_.get());
-      const ForceSample sample{next_tick, out.f_C.x(), out.f_C.y(), out.f_C.z(),
-                               out.d_m,   out.scale,   out.fault};
+      const ForceSample sample{next_tick, out.f_C, out.d_m, out.scale, out.fault};
       const Eigen::Vector3d f_M = core.OnForce(next_tick, sample);
       summary.peak_force_N = std::max(summary.peak_force_N, f_M.norm());
       csv << next_tick - 1.0 + t0 << ',' << ConsoleStateName(outputs.state_) << ',' << f_M.x()
           << ',' << f_M.y() << ',' << f_M.z() << ',' << out.d_m << ',' << out.scale << ','
-          << (out.fault ? 1 : 0) << '\n';
+          << (out.faulted() ? 1 : 0) << '\n';
       ++summary.ticks;
     }
   };

@@ -66,24 +66,30 @@ std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const Camera
   return lifted;
 }
 
-SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid) {
-  if (!job.frame) throw InputError("no point cloud has arrived yet: check the cloud topic");
+AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid) {
+  if (!job.frame) return {nullptr, "no point cloud has arrived yet: check the cloud topic"};
   PointCloud computed;
   const bool deferred = job.frame->cloud.empty() && job.frame->deferred;
   if (deferred) computed = job.frame->deferred();
   const PointCloud& cloud = deferred ? computed : job.frame->cloud;
   const SelectionResult selection =
       SelectPoints(cloud, job.frame->camera, job.lasso, {.threads = threads});
-  if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
+  if (selection.outcome != SelectionOutcome::kSelected) return {nullptr, selection.Describe()};
 
-  SafetyArea area;
+  auto built = std::make_shared<SafetyArea>();
+  SafetyArea& area = *built;
   const bool same_grid = cloud.organized() &&
                          cloud.width == static_cast<std::size_t>(job.frame->camera.width) &&
                          cloud.height == static_cast<std::size_t>(job.frame->camera.height);
-  const TriangleMesh solid_mesh =
-      same_grid ? KeepOutSolidMesh(cloud, job.frame->camera, selection.indices, solid)
-                : KeepOutSolidMeshFromPoints(ExtractPoints(cloud, selection.indices).points,
-                                             job.frame->camera, solid);
+  TriangleMesh solid_mesh;
+  try {
+    solid_mesh = same_grid ? KeepOutSolidMesh(cloud, job.frame->camera, selection.indices, solid)
+                           : KeepOutSolidMeshFromPoints(
+                                 ExtractPoints(cloud, selection.indices).points, job.frame->camera,
+                                 solid);
+  } catch (const InputError& e) {
+    return {nullptr, e.what()};  // the selected points make no solid (too few, degenerate)
+  }
   area.triangles = solid_mesh.triangles.size();
   area.selected = selection.indices;
   area.volume = MakeKeepOutSolid(solid_mesh);
@@ -97,7 +103,7 @@ SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidPa
           << " valid points selected; keep-out solid of " << area.triangles << " triangles, "
           << solid.thickness_m * 1000 << " mm deep";
   area.summary = summary.str();
-  return area;
+  return {std::move(built), {}};
 }
 
 ConsoleSession::ConsoleSession(const ConsoleConfig& config) : config_(config) {
@@ -223,6 +229,14 @@ void ConsoleSession::OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const Saf
 void ConsoleSession::OnAreaFailed(std::uint64_t job_id, const std::string& reason) {
   if (job_id != pending_job_) return;
   LeavePointerMode("no safety area could be built: " + reason);
+}
+
+void ConsoleSession::OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome) {
+  if (outcome.area) {
+    OnAreaBuilt(job_id, std::move(outcome.area));
+  } else {
+    OnAreaFailed(job_id, outcome.refusal);
+  }
 }
 
 void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {

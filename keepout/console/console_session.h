@@ -76,13 +76,21 @@ struct SafetyArea {
 std::vector<Eigen::Vector3d> LiftOntoCloud(const PointCloud& cloud, const CameraModel& camera,
                                            const std::vector<Eigen::Vector2d>& pixels);
 
+/// What a closed lasso gave: an area, or why there is none. A lasso around nothing is an outcome
+/// the surgeon is told about, not an error.
+struct AreaOutcome {
+  std::shared_ptr<const SafetyArea> area;  ///< null: refused
+  std::string refusal;  ///< why not (nothing inside the lasso, too few points, no cloud yet)
+  explicit operator bool() const { return area != nullptr; }
+};
+
 /// Selection and volume for a closed lasso: SelectPoints on the job's cloud (computed first if
 /// it is deferred), then the closed keep-out solid behind the selected surface
 /// (KeepOutSolidMesh for an organised cloud, KeepOutSolidMeshFromPoints for an unorganised one)
 /// as a MeshVolume. Milliseconds; never on the haptic thread.
-/// @throws InputError saying why there is no area (nothing inside the lasso, too few points, a
-///         lasso outside the image).
-SafetyArea BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid = {});
+/// @return the area, or the refusal saying why there is none (nothing inside the lasso, too few
+///         points, a lasso outside the image, no cloud yet).
+AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidParams& solid = {});
 
 /// The console's state machine (thesis Fig. 3.18), free of any middleware so that the ROS node
 /// and the offline replay run exactly the same logic.
@@ -120,6 +128,8 @@ class ConsoleSession {
   /// The job's area: armed, unless the job is no longer current (pointer mode was re-entered).
   void OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area);
   void OnAreaFailed(std::uint64_t job_id, const std::string& reason);
+  /// OnAreaBuilt or OnAreaFailed, as the outcome says.
+  void OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome);
   /// nullopt: the tool's stream is fine; otherwise why the loop does not trust it.
   void SetToolFault(const std::optional<std::string>& reason);
 

@@ -53,18 +53,18 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
                                     const SafetyVolume* volume) noexcept {
   HapticOutput out;
   out.d_m = std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d p = tool.p_C();
-  const Eigen::Vector3d axis_in = tool.axis_C();
+  const Eigen::Vector3d p = tool.p_CT.eigen();
+  const Eigen::Vector3d axis_in = tool.axis_C.eigen();
   const bool axis_ok = !tool.has_axis || (axis_in.allFinite() && axis_in.norm() > 0.5);
   const bool finite =
-      p.allFinite() && axis_ok && (!tool.has_master || tool.master_C().allFinite());
+      p.allFinite() && axis_ok && (!tool.has_master || tool.p_CM.eigen().allFinite());
   const PoseWatchdog::Output guard = watchdog_.Tick(now_s, tool.stamp_s, finite);
   if (finite) {
     velocity_.Update(p, tool.stamp_s);
   } else {
     velocity_.Reset();
   }
-  out.fault = watchdog_.fault();
+  out.fault = guard.fault;
   auto release = [&] {
     // Nothing to push with: zero now, and whatever comes next starts from zero.
     for (int i = 0; i < samples_; ++i) proxies_[i].Reset();
@@ -178,7 +178,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
   // motion: the passivity observer may give that back.
   const double charged_J = std::max(0.0, s - last_blend_) * std::max(0.0, spring_J - blend_from_J_);
   last_blend_ = s;
-  const Eigen::Vector3d port = tool.has_master ? tool.master_C() : p;
+  const Eigen::Vector3d port = tool.has_master ? tool.p_CM.eigen() : p;
   const Eigen::Vector3d passive = passivity_.Apply(f, port, stored_J, charged_J);
   const double f_norm = f.norm();
   out.passivity_scale = f_norm > 0 ? passive.norm() / f_norm : 1.0;

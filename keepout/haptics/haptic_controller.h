@@ -12,28 +12,9 @@
 #include "keepout/constraint/surface_proxy.h"
 #include "keepout/constraint/velocity_estimator.h"
 #include "keepout/haptics/pose_watchdog.h"
+#include "keepout/haptics/samples.h"
 
 namespace keepout {
-
-/// The tool tip as the pose stream delivers it (trivially copyable, for LatestValueSlot).
-struct ToolSample {
-  double stamp_s = 0;          ///< 0: no pose yet
-  double x = 0, y = 0, z = 0;  ///< p_CT, metres
-  /// The master's own position, rotated into the camera frame and multiplied by the
-  /// teleoperation's motion scale (so that it moves as far as the tool does), if the stream has
-  /// it: the passivity observer sums the energy at the master's port from its displacements and
-  /// compares it with what the wall's spring stores, so the port must be in the tool's units. A teleoperated tool's pose arrives late and at 100 Hz, and an observer fed
-  /// with it sees a delayed wall as a perfect one. Without it, the tool position stands in.
-  bool has_master = false;
-  double mx = 0, my = 0, mz = 0;
-  /// The jaw axis, a unit vector from the tip towards the wrist (from the PSM's orientation, or
-  /// the simulated tool's). Without it the jaws point from the tip at the camera centre.
-  bool has_axis = false;
-  double ax = 0, ay = 0, az = 0;
-  Eigen::Vector3d p_C() const { return {x, y, z}; }
-  Eigen::Vector3d master_C() const { return {mx, my, mz}; }
-  Eigen::Vector3d axis_C() const { return {ax, ay, az}; }
-};
 
 /// The part of the instrument the constraint keeps out (DESIGN §2): a capsule, the segment from
 /// the tip back along the jaw axis by `jaw_length` with the instrument's `radius`. Zero length and
@@ -82,7 +63,10 @@ struct HapticOutput {
   Eigen::Vector3d contact_C{0, 0, 0};  ///< that segment point (p_c)
   double scale = 0;  ///< the share of the new volume's force in the blend, 0 during a fault
   double passivity_scale = 1;    ///< what the passivity controller kept of the force, [0, 1]
-  bool fault = true;             ///< the pose stream is not trusted: the force is fading or 0
+  /// The watchdog's verdict: anything but kOk means the pose stream is not trusted and the
+  /// force is 0.
+  PoseFault fault = PoseFault::kNoPose;
+  bool faulted() const noexcept { return fault != PoseFault::kOk; }
 };
 
 /// One tick of the haptic loop, shared by the real-time thread and the simulated-time tools:

@@ -31,13 +31,8 @@ void SleepUntil(std::int64_t deadline_ns) noexcept {
 
 double HapticLoop::Now() noexcept { return static_cast<double>(MonotonicNs()) * 1e-9; }
 
-HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink sink,
-                       void* user)
-    : config_(config),
-      request_realtime_(request_realtime),
-      sink_(sink),
-      user_(user),
-      controller_(config) {}
+HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink* sink)
+    : config_(config), request_realtime_(request_realtime), sink_(sink), controller_(config) {}
 
 HapticLoop::~HapticLoop() { Stop(); }
 
@@ -109,9 +104,9 @@ void HapticLoop::Run() noexcept {
     const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
     const HapticOutput out = controller_.Step(now_s, tool, volume);
-    sample = {now_s, out.f_C.x(), out.f_C.y(), out.f_C.z(), out.d_m, out.scale, out.fault};
+    sample = {now_s, out.f_C, out.d_m, out.scale, out.fault};
     output_.Write(sample);
-    if (sink_) sink_(sample, user_);
+    if (sink_) sink_->OnForce(sample);
     const std::int64_t step_ns = MonotonicNs() - now_ns;
     step_histogram_[std::min<std::size_t>(kBins - 1, static_cast<std::size_t>(step_ns / 1000))]
         .fetch_add(1, std::memory_order_relaxed);
@@ -126,9 +121,9 @@ void HapticLoop::Run() noexcept {
     SleepUntil(deadline);
   }
   // Leave the master without force.
-  sample = {Now(), 0, 0, 0, sample.d_m, 0, true};
+  sample = {Now(), Vec3{}, sample.d_m, 0, PoseFault::kStopped};
   output_.Write(sample);
-  if (sink_) sink_(sample, user_);
+  if (sink_) sink_->OnForce(sample);
   in_use_.store(nullptr, std::memory_order_seq_cst);
 }
 

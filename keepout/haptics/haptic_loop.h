@@ -13,15 +13,6 @@
 
 namespace keepout {
 
-/// What the loop last applied, for readers outside it (trivially copyable, for the slot).
-struct ForceSample {
-  double time_s = 0;
-  double fx = 0, fy = 0, fz = 0;  ///< newtons, camera frame
-  double d_m = 0;
-  double scale = 0;
-  bool fault = true;
-};
-
 /// Timing of the loop, from a lock-free histogram the loop fills.
 struct LoopStats {
   std::uint64_t ticks = 0;
@@ -46,11 +37,10 @@ struct LoopStats {
 /// safe itself) and to a slot that LatestForce() reads. Tool stamps must be in Now()'s clock.
 class HapticLoop {
  public:
-  using ForceSink = void (*)(const ForceSample& sample, void* user);
-
+  /// `sink` (may be null) gets every tick's sample on the loop thread; it must outlive the loop.
   /// @throws InputError for a bad configuration.
   explicit HapticLoop(const HapticConfig& config, bool request_realtime = true,
-                      ForceSink sink = nullptr, void* user = nullptr);
+                      ForceSink* sink = nullptr);
   ~HapticLoop();
   HapticLoop(const HapticLoop&) = delete;
   HapticLoop& operator=(const HapticLoop&) = delete;
@@ -78,8 +68,7 @@ class HapticLoop {
   static constexpr std::size_t kBins = 20000;  // period histogram, 1 us bins up to 20 ms
   HapticConfig config_;
   bool request_realtime_;
-  ForceSink sink_;
-  void* user_;
+  ForceSink* sink_;
   HapticController controller_;
   LatestValueSlot<ToolSample> tool_;
   LatestValueSlot<ForceSample> output_;

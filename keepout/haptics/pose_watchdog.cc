@@ -22,7 +22,40 @@ PoseWatchdog::Output PoseWatchdog::Tick(double now_s, double stamp_s, bool pose_
     out.rearmed = true;
   }
   out.scale = armed_ ? 1.0 : 0.0;
+  if (armed_) {
+    out.fault = PoseFault::kOk;
+  } else if (good) {
+    out.fault = PoseFault::kRearming;
+  } else if (stamp_s == 0) {
+    out.fault = PoseFault::kNoPose;
+  } else if (!pose_finite) {
+    out.fault = PoseFault::kNonFinite;
+  } else if (went_back || !std::isfinite(stamp_s) || !std::isfinite(now_s)) {
+    out.fault = PoseFault::kBadStamp;
+  } else {
+    out.fault = PoseFault::kStale;
+  }
   return out;
+}
+
+const char* PoseFaultName(PoseFault fault) noexcept {
+  switch (fault) {
+    case PoseFault::kOk:
+      return "ok";
+    case PoseFault::kNoPose:
+      return "no pose yet";
+    case PoseFault::kNonFinite:
+      return "non-finite pose";
+    case PoseFault::kBadStamp:
+      return "stamp went backwards";
+    case PoseFault::kStale:
+      return "stale";
+    case PoseFault::kRearming:
+      return "re-arming";
+    case PoseFault::kStopped:
+      return "haptic loop stopped";
+  }
+  return "unknown";
 }
 
 }  // namespace keepout

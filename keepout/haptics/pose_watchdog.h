@@ -1,5 +1,7 @@
 #pragma once
 
+#include "keepout/haptics/samples.h"
+
 namespace keepout {
 
 struct PoseWatchdogParams {
@@ -13,7 +15,7 @@ struct PoseWatchdogParams {
 ///
 /// Each tick it takes the latest pose's stamp and whether the pose is finite. A zero stamp (no
 /// pose yet), a non-finite pose, a stamp that went backwards, or a pose older than max_age is a
-/// fault: the scale it returns is 0 from that tick on and fault() is raised (a pose that cannot be
+/// fault: the scale it returns is 0 from that tick on and Output::fault says which (a pose that cannot be
 /// trusted says nothing about where the tool is, so no force is faded out from it). The force
 /// comes back only after rearm_samples fresh poses (distinct, good, recent stamps), and
 /// then through the caller's ramp-in: `rearmed` says when to start it. Real-time safe.
@@ -24,10 +26,11 @@ class PoseWatchdog {
   struct Output {
     double scale = 0;      ///< 1 while armed, 0 on every tick of a fault until the re-arm
     bool rearmed = false;  ///< true on the tick the stream became trustworthy again
+    PoseFault fault = PoseFault::kNoPose;  ///< kOk while armed, else why not
   };
   Output Tick(double now_s, double stamp_s, bool pose_finite) noexcept;
 
-  bool fault() const noexcept { return !armed_; }
+  bool armed() const noexcept { return armed_; }
 
  private:
   PoseWatchdogParams params_;

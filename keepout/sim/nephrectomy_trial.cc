@@ -289,13 +289,11 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
         log_console();
         if (job) {
           rec.lasso = job->lasso;
-          try {
-            session.OnAreaBuilt(job->id, std::make_shared<const SafetyArea>(BuildSafetyArea(
-                                             *job, console.build_threads, console.solid)));
-          } catch (const InputError& e) {
-            session.OnAreaFailed(job->id, e.what());
-            throw;  // the drawn area holds nothing to protect: the trial cannot be run
-          }
+          AreaOutcome outcome = BuildSafetyArea(*job, console.build_threads, console.solid);
+          const std::string refusal = outcome.refusal;
+          session.OnAreaOutcome(job->id, std::move(outcome));
+          // The drawn area holds nothing to protect: the trial cannot be run.
+          if (!session.area()) throw InputError(refusal);
           log_console();
           area = session.area();
         }
@@ -370,12 +368,8 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const Eigen::Vector3d port = body.motion_scale * hand.master();  // in the tool's units
 
     // The haptic loop's tick, on the library's own code.
-    ToolSample pose{1.0 + t, tool.x(), tool.y(), tool.z(), true, port.x(), port.y(), port.z()};
-    const Eigen::Vector3d axis = JawAxis(tool);
-    pose.has_axis = true;
-    pose.ax = axis.x();
-    pose.ay = axis.y();
-    pose.az = axis.z();
+    const ToolSample pose{.stamp_s = 1.0 + t, .p_CT = tool, .has_master = true, .p_CM = port,
+                          .has_axis = true, .axis_C = JawAxis(tool)};
     const HapticOutput out = controller.Step(1.0 + t, pose, volume.get());
     const Eigen::Vector3d force = out.f_C;
     const double bar_d = volume || !bar_volume ? out.d_m : bar.Step(1.0 + t, pose, bar_volume.get()).d_m;

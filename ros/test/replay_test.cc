@@ -184,9 +184,9 @@ std::vector<ReplayRow> RunDirectly(const std::vector<Event>& events, const NodeC
       const double t = 1.0 + tick * period;
       const std::shared_ptr<const SafetyVolume> volume = session.volume();
       const HapticOutput out = controller.Step(t, tool, volume.get());
-      session.SetToolFault(out.fault ? std::optional<std::string>("fault") : std::nullopt);
+      session.SetToolFault(out.faulted() ? std::optional<std::string>("fault") : std::nullopt);
       rows.push_back({kBegin + tick * period, ConsoleStateName(session.state()),
-                      config.R_MC * out.f_C, out.d_m, out.scale, out.fault});
+                      config.R_MC * out.f_C, out.d_m, out.scale, out.faulted()});
     }
     switch (e.kind) {
       case Event::kCameraInfo:
@@ -211,33 +211,20 @@ std::vector<ReplayRow> RunDirectly(const std::vector<Event>& events, const NodeC
         master = e.p;
         master_t = now;
         if (auto job = session.OnMaster(now, e.p)) {
-          try {
-            session.OnAreaBuilt(job->id, std::make_shared<SafetyArea>(BuildSafetyArea(
-                                             *job, config.console.build_threads,
-                                             config.console.solid)));
-          } catch (const InputError& error) {
-            session.OnAreaFailed(job->id, error.what());
-          }
+          session.OnAreaOutcome(job->id, BuildSafetyArea(*job, config.console.build_threads,
+                                                         config.console.solid));
         }
         break;
       case Event::kPsm: {
         const Eigen::Vector3d p_C = config.X_CP * e.p;
         tool = ToolSample{};
         tool.stamp_s = now;
-        tool.x = p_C.x();
-        tool.y = p_C.y();
-        tool.z = p_C.z();
-        const Eigen::Vector3d axis = config.X_CP.linear() * Eigen::Vector3d(0, 0, -1);
+        tool.p_CT = p_C;
         tool.has_axis = true;
-        tool.ax = axis.x();
-        tool.ay = axis.y();
-        tool.az = axis.z();
+        tool.axis_C = Eigen::Vector3d(config.X_CP.linear() * Eigen::Vector3d(0, 0, -1));
         if (master && now - master_t <= config.master_max_age_s) {
-          const Eigen::Vector3d m = config.motion_scale * (config.R_MC.transpose() * *master);
           tool.has_master = true;
-          tool.mx = m.x();
-          tool.my = m.y();
-          tool.mz = m.z();
+          tool.p_CM = Eigen::Vector3d(config.motion_scale * (config.R_MC.transpose() * *master));
         }
         break;
       }

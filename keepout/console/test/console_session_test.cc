@@ -6,31 +6,20 @@
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
+#include "keepout/console/test/console_fixtures.h"
 
 namespace keepout {
 namespace {
 
-// A flat tissue plane at z = 0.1 m filling a 64 x 48 pinhole image.
-std::shared_ptr<CloudFrame> FlatFrame(double t, double z = 0.1) {
-  auto frame = std::make_shared<CloudFrame>();
-  frame->camera = CameraModel::Pinhole(64, 48, 60, 60, 31.5, 23.5);
-  std::vector<Eigen::Vector3f> points;
-  for (int v = 0; v < 48; ++v)
-    for (int u = 0; u < 64; ++u)
-      points.emplace_back(static_cast<float>((u - 31.5) / 60 * z),
-                          static_cast<float>((v - 23.5) / 60 * z), static_cast<float>(z));
-  frame->cloud = PointCloud::Organized(64, 48, std::move(points));
-  frame->time_s = t;
-  return frame;
-}
+using testing::FlatFrame;
+using testing::MasterAt;
 
-// The master position that places the pointer at pixel (u, v) of a 64 x 48 image (y up), by the
-// inverse of thesis appendix A.2-A.3 on the default workspace.
-Eigen::Vector3d MasterAt(double u, double v) {
-  const MasterWorkspace w = MasterWorkspace::LeftMtm();
-  const double nx = u / 63.0 * 2 - 1, ny = 1 - v / 47.0 * 2;
-  return {w.x_min_m + (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
-          w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
+// The job's area, which the test's lasso must give.
+std::shared_ptr<const SafetyArea> Built(const AreaJob& job, int threads) {
+  AreaOutcome outcome = BuildSafetyArea(job, threads);
+  EXPECT_TRUE(outcome) << outcome.refusal;
+  if (!outcome) throw std::runtime_error("no area: " + outcome.refusal);
+  return outcome.area;
 }
 
 struct Driver {
@@ -66,7 +55,7 @@ TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
   EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);  // still no force while it builds
   EXPECT_EQ(d.session.volume(), nullptr);
 
-  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1));
+  auto area = Built(*job, 1);
   // Brute force: the pixel centres strictly inside the square (the even-odd rule on its edges
   // is tested in selection); every point of the area lies on the plane inside it.
   for (const auto& p : area->points_C) {
@@ -106,9 +95,9 @@ TEST(ConsoleSessionTest, ADeferredCloudIsComputedForTheLassoAndGivesTheSameArea)
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
   EXPECT_EQ(calls, 0);  // nothing is computed before a lasso closes
-  const SafetyArea area = BuildSafetyArea(*job, 1);
+  const SafetyArea area = *Built(*job, 1);
   EXPECT_EQ(calls, 1);
-  const SafetyArea reference = BuildSafetyArea(AreaJob{job->id, job->lasso, direct}, 1);
+  const SafetyArea reference = *Built(AreaJob{job->id, job->lasso, direct}, 1);
   EXPECT_EQ(area.points_C, reference.points_C);
   EXPECT_EQ(area.lasso_C, reference.lasso_C);
 }
@@ -118,7 +107,7 @@ TEST(ConsoleSessionTest, PointerModeTurnsTheForceOffAndARejectedLassoKeepsThePre
   d.session.OnCloud(FlatFrame(d.t));
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
-  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 2));
+  auto area = Built(*job, 2);
   d.session.OnAreaBuilt(job->id, area);
   ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
 
@@ -143,7 +132,7 @@ TEST(ConsoleSessionTest, CameraPedalDoubleTapClearsButTwoSlowTapsDoNot) {
   d.session.OnCloud(FlatFrame(d.t));
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
-  d.session.OnAreaBuilt(job->id, std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1)));
+  d.session.OnAreaBuilt(job->id, Built(*job, 1));
   d.session.OnCameraPedal(true, 10.0);
   d.session.OnCameraPedal(false, 10.1);
   d.session.OnCameraPedal(true, 10.7);  // 0.7 s later: two single taps
@@ -190,7 +179,7 @@ TEST(ConsoleSessionTest, PedalEventsTapPressAndHold) {
   // Two taps of the camera pedal within double_tap_s clear the area.
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
-  d.session.OnAreaBuilt(job->id, std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1)));
+  d.session.OnAreaBuilt(job->id, Built(*job, 1));
   ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
   d.session.OnPedal(Pedal::kCamera, PedalEvent::kTapped, 20.0);
   EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
@@ -205,7 +194,7 @@ TEST(ConsoleSessionTest, ToolFaultsShowWhileArmedAndAStaleJobIsDropped) {
   d.session.OnCloud(FlatFrame(d.t));
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
-  auto area = std::make_shared<SafetyArea>(BuildSafetyArea(*job, 1));
+  auto area = Built(*job, 1);
   // Pointer mode re-entered (pedal) before the build finished: the old job is dropped.
   d.session.OnPointerPedal(true, d.t);  // cancels the pending build
   d.session.OnPointerPedal(false, d.t);
@@ -245,12 +234,10 @@ TEST(ConsoleSessionTest, NoCloudStaleCloudAndEmptySelectionSayWhy) {
     d.session.OnCloud(frame);
     const auto job = d.DrawSquare(10, 10, 30, 25);
     ASSERT_TRUE(job);
-    try {
-      BuildSafetyArea(*job, 1);
-      FAIL() << "an all-NaN cloud built an area";
-    } catch (const InputError& e) {
-      d.session.OnAreaFailed(job->id, e.what());
-    }
+    AreaOutcome outcome = BuildSafetyArea(*job, 1);  // an outcome, not an exception
+    EXPECT_FALSE(outcome) << "an all-NaN cloud built an area";
+    EXPECT_NE(outcome.refusal.find("no valid point"), std::string::npos) << outcome.refusal;
+    d.session.OnAreaOutcome(job->id, std::move(outcome));
     EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
     EXPECT_NE(d.session.reason().find("no safety area could be built"), std::string::npos);
   }

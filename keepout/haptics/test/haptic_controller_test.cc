@@ -33,7 +33,7 @@ const double kSurfaceZ = static_cast<double>(0.08f);
 ToolSample Stream(double t, double (*depth_at)(double)) {
   ToolSample s;
   s.stamp_s = std::floor(t * 100 + 1e-9) / 100;
-  s.z = kSurfaceZ + depth_at(s.stamp_s);  // +z is into the tissue
+  s.p_CT.z = kSurfaceZ + depth_at(s.stamp_s);  // +z is into the tissue
   return s;
 }
 
@@ -71,7 +71,7 @@ void ExpectApproachMatchesTheForceLaw(const SafetyVolume& volume) {
       EXPECT_EQ(out.f_C, V::Zero()) << t;
     }
     if (t > 0.25) {  // armed at 0.03, ramped in by 0.23, the velocity estimate settled
-      EXPECT_FALSE(out.fault);
+      EXPECT_FALSE(out.faulted());
       EXPECT_NEAR(out.f_C.norm(), std::min(1000 * depth + 10 * 0.02, 4.0), 1e-6) << t;
       EXPECT_NEAR(out.f_C.normalized().z(), -1.0, 1e-9);  // out of the tissue, towards the camera
     }
@@ -96,8 +96,8 @@ TEST(HapticControllerTest, AStaleStreamIsZeroOnEveryTickUntilTheReArmThenRampsIn
     // The stream stops between 0.5 s and 0.8 s.
     ToolSample tool = Stream(t < 0.5 ? t : (t < 0.8 ? 0.499 : t), +hold);
     const HapticOutput out = controller.Step(t, tool, &volume);
-    if (out.fault && t > 0.4 && fault_at < 0) fault_at = t;
-    if (fault_at > 0 && !out.fault && rearm_at < 0) rearm_at = t;
+    if (out.faulted() && t > 0.4 && fault_at < 0) fault_at = t;
+    if (fault_at > 0 && !out.faulted() && rearm_at < 0) rearm_at = t;
     if (fault_at > 0 && rearm_at < 0) {
       EXPECT_EQ(out.f_C, V::Zero()) << t;  // every tick of the fault
     }
@@ -151,16 +151,16 @@ TEST(HapticControllerTest, ANonFinitePoseGivesZeroOnEveryTickUntilTheReArm) {
   for (int tick = 1; tick <= 400; ++tick)
     controller.Step(tick * 1e-3, Stream(tick * 1e-3, +deep), &volume);
   ToolSample bad = Stream(0.401, +deep);
-  bad.x = NAN;
+  bad.p_CT.x = NAN;
   const HapticOutput out = controller.Step(0.401, bad, &volume);
   EXPECT_EQ(out.f_C, V::Zero());
-  EXPECT_TRUE(out.fault);
+  EXPECT_TRUE(out.faulted());
   // Then good poses again at 100 Hz: zero until the third fresh one (0.43), then the ramp.
   bool rearmed = false;
   for (int tick = 402; tick <= 700; ++tick) {
     const double t = tick * 1e-3;
     const HapticOutput o = controller.Step(t, Stream(t, +deep), &volume);
-    if (!o.fault && !rearmed) {
+    if (!o.faulted() && !rearmed) {
       rearmed = true;
       EXPECT_NEAR(t, 0.43, 1.5e-3);
     }
@@ -200,10 +200,10 @@ TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThrou
     ToolSample tool;
     tool.stamp_s = t;
     const double tip_x = -0.03 + std::min(t, 0.5) * 0.03;  // ends at -0.015: 5 mm outside
-    tool.x = tip_x;
-    tool.z = 0.09;
+    tool.p_CT.x = tip_x;
+    tool.p_CT.z = 0.09;
     tool.has_axis = true;
-    tool.ax = 1;  // wrist to the right: jaws span [tip_x, tip_x + 10 mm]
+    tool.axis_C.x = 1;  // wrist to the right: jaws span [tip_x, tip_x + 10 mm]
     const HapticOutput out = controller.Step(t, tool, &box);
     last_f = out.f_C;
     if (tip_x + 0.010 < -0.01) {
@@ -219,8 +219,8 @@ TEST(HapticControllerTest, JawsThatCrossAWallWithTheTipOutsideArePushedBackThrou
   point.tool.jaw_length_m = 0;
   HapticController tip_only(point);
   ToolSample tool;
-  tool.x = -0.015;
-  tool.z = 0.09;
+  tool.p_CT.x = -0.015;
+  tool.p_CT.z = 0.09;
   for (int tick = 1; tick <= 400; ++tick) {
     tool.stamp_s = tick * 1e-3;
     EXPECT_EQ(tip_only.Step(tool.stamp_s, tool, &box).f_C, V::Zero());
@@ -252,22 +252,22 @@ TEST(HapticControllerTest, TheChainedDepthsChangeNoProxy) {
     ToolSample tool;
     tool.stamp_s = t;
     // Down through the top and across the left wall, the jaws tilted, up to 8 mm deep.
-    tool.x = -0.008 + 0.006 * std::sin(2 * M_PI * 0.3 * t);
-    tool.y = 0.003 * std::sin(2 * M_PI * 0.5 * t);
-    tool.z = 0.082 + 0.005 * std::sin(2 * M_PI * 0.7 * t);
+    tool.p_CT.x = -0.008 + 0.006 * std::sin(2 * M_PI * 0.3 * t);
+    tool.p_CT.y = 0.003 * std::sin(2 * M_PI * 0.5 * t);
+    tool.p_CT.z = 0.082 + 0.005 * std::sin(2 * M_PI * 0.7 * t);
     tool.has_axis = true;
     const V axis = V(0.4 * std::cos(2 * M_PI * 0.2 * t), 0.3, -1).normalized();
-    tool.ax = axis.x();
-    tool.ay = axis.y();
-    tool.az = axis.z();
+    tool.axis_C.x = axis.x();
+    tool.axis_C.y = axis.y();
+    tool.axis_C.z = axis.z();
     const HapticOutput out = controller.Step(t, tool, &box);
-    if (out.fault) {
+    if (out.faulted()) {
       for (auto& proxy : independent) proxy.Reset();
       continue;
     }
     double depth = 0;
     for (int i = 0; i < samples; ++i) {
-      const V x = tool.p_C() + (spacing * i) * axis;
+      const V x = tool.p_CT.eigen() + (spacing * i) * axis;
       independent[i].Follow(box, x, config.tool.radius_m);
       depth = std::max(depth, (independent[i].position() - x).norm());
     }
@@ -303,12 +303,12 @@ TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack)
     const double t = std::min(tick, 8000) * 1e-3;
     ToolSample tool;
     tool.stamp_s = tick * 1e-3;
-    tool.x = -0.01 + 0.012 * std::cos(2 * M_PI * 0.5 * t);
-    tool.y = 0.008 * std::sin(2 * M_PI * 0.35 * t);
-    tool.z = 0.083 + 0.009 * std::sin(2 * M_PI * 0.8 * t);
-    if (tick > 8000) tool.z = 0.077;
+    tool.p_CT.x = -0.01 + 0.012 * std::cos(2 * M_PI * 0.5 * t);
+    tool.p_CT.y = 0.008 * std::sin(2 * M_PI * 0.35 * t);
+    tool.p_CT.z = 0.083 + 0.009 * std::sin(2 * M_PI * 0.8 * t);
+    if (tick > 8000) tool.p_CT.z = 0.077;
     const HapticOutput out = controller.Step(tool.stamp_s, tool, &box);
-    const V tip = tool.p_C(), axis = -tip.normalized();
+    const V tip = tool.p_CT.eigen(), axis = -tip.normalized();
     double truth = INFINITY, step = 0;
     for (int i = 0; i < samples; ++i) {
       const V x = tip + config.tool.jaw_length_m * i / (samples - 1) * axis;
@@ -317,7 +317,7 @@ TEST(HapticControllerTest, TheClearanceIsNeverMoreThanTheTruthAndWithinItsSlack)
       last[i] = x;
     }
     moved.push_back(tick == 1 ? 0.0 : step);
-    if (out.fault) continue;  // the first ticks, before the watchdog has armed
+    if (out.faulted()) continue;  // the first ticks, before the watchdog has armed
     if (truth < 0) {
       ++inside;
       ASSERT_LT(out.d_m, 0) << t;
@@ -353,7 +353,7 @@ TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {
   for (int tick = 1; tick <= 400; ++tick) {
     ToolSample tool;
     tool.stamp_s = tick * 1e-3;
-    tool.z = 0.08 - 0.0005;  // 0.5 mm in front of the top face: 0.5 mm inside the grown solid
+    tool.p_CT.z = 0.08 - 0.0005;  // 0.5 mm in front of the top face: 0.5 mm inside the grown solid
     out = controller.Step(tool.stamp_s, tool, &box);
   }
   EXPECT_NEAR(out.f_C.z(), -0.5, 1e-5);  // the box's corners are floats
@@ -372,8 +372,8 @@ TEST(HapticControllerTest, DampingActsAlongThePushOnlyOnASlidingContact) {
     const double t = tick * 1e-3;
     ToolSample tool;
     tool.stamp_s = t;
-    tool.x = -0.005 + 0.05 * std::max(0.0, t - 0.2);  // walls 5+ mm away
-    tool.z = 0.082;
+    tool.p_CT.x = -0.005 + 0.05 * std::max(0.0, t - 0.2);  // walls 5+ mm away
+    tool.p_CT.z = 0.082;
     out = controller.Step(t, tool, &box);
   }
   const V v(0.05, 0, 0);
@@ -400,9 +400,9 @@ TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
     t += 1e-3;
     ToolSample tool;
     tool.stamp_s = pick(rng) == 0 ? draw(t) : std::floor(t * 100) / 100;
-    tool.x = draw(0);
-    tool.y = draw(0);
-    tool.z = draw(0.08);
+    tool.p_CT.x = draw(0);
+    tool.p_CT.y = draw(0);
+    tool.p_CT.z = draw(0.08);
     const HapticOutput out = controller.Step(t, tool, i % 1000 < 900 ? &volume : nullptr);
     if (!out.f_C.allFinite() || out.f_C.norm() > 4.0 * (1 + 1e-12))
       FAIL() << "input " << i << ": " << out.f_C.transpose();
@@ -431,13 +431,13 @@ TEST(HapticControllerTest, TheJawsOnTheSolidGiveABoundedForceWithoutAllocating) 
     ToolSample tool;
     tool.stamp_s = t;
     // Mostly a smooth path in and out of the box, now and then a wild pose.
-    tool.x = i % 97 == 0 ? draw(0) : 0.012 * std::sin(t * 3);
-    tool.y = 0.004 * std::cos(t * 2);
-    tool.z = i % 89 == 0 ? draw(0.09) : 0.085 + 0.01 * std::sin(t * 5);
+    tool.p_CT.x = i % 97 == 0 ? draw(0) : 0.012 * std::sin(t * 3);
+    tool.p_CT.y = 0.004 * std::cos(t * 2);
+    tool.p_CT.z = i % 89 == 0 ? draw(0.09) : 0.085 + 0.01 * std::sin(t * 5);
     tool.has_axis = true;
-    tool.ax = i % 83 == 0 ? draw(0) : std::sin(t);
-    tool.ay = unit(rng) * 0.1;
-    tool.az = i % 79 == 0 ? draw(0) : -std::cos(t);
+    tool.axis_C.x = i % 83 == 0 ? draw(0) : std::sin(t);
+    tool.axis_C.y = unit(rng) * 0.1;
+    tool.axis_C.z = i % 79 == 0 ? draw(0) : -std::cos(t);
     const HapticOutput out = controller.Step(t, tool, i % 5000 < 4900 ? &box : nullptr);
     if (!out.f_C.allFinite() || out.f_C.norm() > 4.0 * (1 + 1e-12))
       FAIL() << "input " << i << ": " << out.f_C.transpose();

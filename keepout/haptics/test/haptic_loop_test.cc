@@ -30,7 +30,7 @@ class ToolFeeder {
           while (!stop_.load()) {
             ToolSample tool;
             tool.stamp_s = HapticLoop::Now();
-            tool.z = kSurfaceZ + depth_m;
+            tool.p_CT.z = kSurfaceZ + depth_m;
             loop->SetTool(tool);
             std::this_thread::sleep_for(10ms);
           }
@@ -60,7 +60,7 @@ ForceSample ForceWhen(const HapticLoop& loop, Done done, std::chrono::seconds ti
   }
   return sample;
 }
-bool Settled(const ForceSample& s) { return !s.fault && s.scale >= 1.0; }
+bool Settled(const ForceSample& s) { return !s.faulted() && s.scale >= 1.0; }
 
 // These tests check behaviour on a real thread; they assert no timing (the machine may be
 // loaded, or a sanitizer build may be slow), only what the force is once the loop has settled.
@@ -71,12 +71,12 @@ TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
   ToolFeeder feeder(&loop, 0.002);  // 2 mm deep: 2 N
   std::this_thread::sleep_for(300ms);  // past the ramp-in
   const ForceSample sample = ForceWhen(loop, Settled);
-  EXPECT_FALSE(sample.fault);
-  EXPECT_NEAR(sample.fz, -2.0, 0.05);
+  EXPECT_FALSE(sample.faulted());
+  EXPECT_NEAR(sample.f_C.z, -2.0, 0.05);
   ForceSample last;
   loop.Stop();
   ASSERT_TRUE(loop.LatestForce(&last));
-  EXPECT_EQ(last.fz, 0.0);  // the last word to the master is zero force
+  EXPECT_EQ(last.f_C.z, 0.0);  // the last word to the master is zero force
   const LoopStats stats = loop.Stats();
   EXPECT_GT(stats.ticks, 10u);
   EXPECT_LE(stats.period_p50_us, stats.period_p99_us);
@@ -97,17 +97,17 @@ TEST(HapticLoopTest, AStaleStreamBringsTheForceToZero) {
   loop.Start();
   ToolFeeder feeder(&loop, 0.002);
   std::this_thread::sleep_for(300ms);
-  EXPECT_NEAR(ForceWhen(loop, Settled).fz, -2.0, 0.05);
+  EXPECT_NEAR(ForceWhen(loop, Settled).f_C.z, -2.0, 0.05);
   feeder.Stop();  // the pose stream dies, the tool still inside
   // The watchdog's 25 ms are checked in simulated time (haptic_controller_test); here the real
   // loop must come to zero force and stay there.
-  ForceSample sample = ForceWhen(loop, [](const ForceSample& s) { return s.fault; });
-  EXPECT_TRUE(sample.fault);
-  EXPECT_EQ(sample.fz, 0.0);
+  ForceSample sample = ForceWhen(loop, [](const ForceSample& s) { return s.faulted(); });
+  EXPECT_TRUE(sample.faulted());
+  EXPECT_EQ(sample.f_C.z, 0.0);
   std::this_thread::sleep_for(300ms);
   ASSERT_TRUE(loop.LatestForce(&sample));
-  EXPECT_TRUE(sample.fault);
-  EXPECT_EQ(sample.fz, 0.0);
+  EXPECT_TRUE(sample.faulted());
+  EXPECT_EQ(sample.f_C.z, 0.0);
 }
 
 TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
@@ -125,7 +125,7 @@ TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
   });
   swapper.join();
   std::this_thread::sleep_for(300ms);  // the ramp-in on the last volume
-  EXPECT_NEAR(ForceWhen(loop, Settled).fz, -3.0, 0.1);
+  EXPECT_NEAR(ForceWhen(loop, Settled).f_C.z, -3.0, 0.1);
   loop.Stop();
 }
 

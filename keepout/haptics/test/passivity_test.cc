@@ -61,11 +61,11 @@ Trace PushIntoTheWall(bool passivity, bool master_port = true, double start_dept
     history.push_back(z);
     if (step % per_pose == 0 && step >= delay_steps) {  // a pose, measured 5 ms ago, arrives
       tool.stamp_s = t - delay + 1.0;  // the loop's clock starts at 1 s: a zero stamp is "none"
-      tool.z = history[step - delay_steps];
+      tool.p_CT.z = history[step - delay_steps];
     }
     if (step % substeps == 0) {
       tool.has_master = master_port;
-      tool.mz = z;
+      tool.p_CM.z = z;
       const HapticOutput out = controller.Step(t + 1.0, tool, &volume);
       force = out.f_C.z();
       trace.t.push_back(t);

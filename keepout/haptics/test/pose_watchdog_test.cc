@@ -24,7 +24,7 @@ TEST(PoseWatchdogTest, HealthyStreamArmsAfterThreeFreshPoses) {
     }
     if (t > 0.0305) {
       EXPECT_EQ(out.scale, 1.0) << t;
-      EXPECT_FALSE(watchdog.fault());
+      EXPECT_TRUE(watchdog.armed());
     }
   }
   EXPECT_EQ(rearms, 1);
@@ -40,7 +40,7 @@ TEST(PoseWatchdogTest, StaleStreamFadesToZeroWithinTenMilliseconds) {
     if (t > 0.0305 && t < 1.0245) {
       EXPECT_EQ(out.scale, 1.0) << t;
     }
-    if (watchdog.fault() && fault_at < 0 && t > 0.5) fault_at = t;  // after it had armed
+    if (!watchdog.armed() && fault_at < 0 && t > 0.5) fault_at = t;  // after it had armed
     if (fault_at > 0) {
       EXPECT_LE(out.scale, std::max(0.0, 1.0 - (t - fault_at + 1e-3) / 0.010) + 1e-9) << t;
       if (t >= fault_at + 0.010 - 1e-9) {
@@ -49,7 +49,7 @@ TEST(PoseWatchdogTest, StaleStreamFadesToZeroWithinTenMilliseconds) {
     }
   }
   EXPECT_NEAR(fault_at, 1.026, 1.5e-3);  // first tick with age > 25 ms
-  EXPECT_TRUE(watchdog.fault());
+  EXPECT_FALSE(watchdog.armed());
 }
 
 TEST(PoseWatchdogTest, NonFinitePoseFaultsAndThreeFreshPosesRearm) {
@@ -69,28 +69,50 @@ TEST(PoseWatchdogTest, NonFinitePoseFaultsAndThreeFreshPosesRearm) {
   };
   EXPECT_EQ(run_until(0.5, true, -1).scale, 1.0);
   run_until(0.505, false, 0.505);  // one NaN pose
-  EXPECT_TRUE(watchdog.fault());
+  EXPECT_FALSE(watchdog.armed());
   EXPECT_EQ(run_until(0.515, true, -1).scale, 0.0);  // faded, 1 fresh pose (0.51) since
-  EXPECT_TRUE(watchdog.fault());
-  EXPECT_TRUE(watchdog.fault() && run_until(0.525, true, -1).scale == 0.0);  // 2 fresh (0.52)
+  EXPECT_FALSE(watchdog.armed());
+  EXPECT_TRUE(!watchdog.armed() && run_until(0.525, true, -1).scale == 0.0);  // 2 fresh (0.52)
   const auto out = run_until(0.531, true, -1);  // 3rd fresh pose at 0.53
   EXPECT_EQ(out.scale, 1.0);
   EXPECT_TRUE(out.rearmed);
-  EXPECT_FALSE(watchdog.fault());
+  EXPECT_TRUE(watchdog.armed());
 }
 
 TEST(PoseWatchdogTest, ZeroAndBackwardStampsFault) {
   PoseWatchdog watchdog;
   for (int tick = 1; tick <= 100; ++tick) watchdog.Tick(tick * 1e-3, Stamp100Hz(tick * 1e-3), true);
-  EXPECT_FALSE(watchdog.fault());
+  EXPECT_TRUE(watchdog.armed());
   watchdog.Tick(0.101, 0.0, true);
-  EXPECT_TRUE(watchdog.fault());
+  EXPECT_FALSE(watchdog.armed());
 
   PoseWatchdog other;
   for (int tick = 1; tick <= 100; ++tick) other.Tick(tick * 1e-3, Stamp100Hz(tick * 1e-3), true);
   other.Tick(0.101, 0.05, true);  // an older pose than the last one
-  EXPECT_TRUE(other.fault());
+  EXPECT_FALSE(other.armed());
   EXPECT_EQ(other.Tick(0.102, NAN, true).scale < 1.0, true);
+}
+
+// The verdict is one value that says which fault it is, by the rules of the class comment.
+TEST(PoseWatchdogTest, TheVerdictNamesTheFault) {
+  PoseWatchdog watchdog;  // max age 25 ms, 3 fresh samples to re-arm
+  EXPECT_EQ(watchdog.Tick(0.001, 0.0, true).fault, PoseFault::kNoPose);
+  EXPECT_EQ(watchdog.Tick(0.010, 0.010, true).fault, PoseFault::kRearming);  // 1 fresh
+  EXPECT_EQ(watchdog.Tick(0.011, 0.010, true).fault, PoseFault::kRearming);  // not fresh
+  EXPECT_EQ(watchdog.Tick(0.020, 0.020, true).fault, PoseFault::kRearming);  // 2
+  const PoseWatchdog::Output armed = watchdog.Tick(0.030, 0.030, true);      // 3: armed
+  EXPECT_EQ(armed.fault, PoseFault::kOk);
+  EXPECT_TRUE(armed.rearmed);
+  EXPECT_EQ(watchdog.Tick(0.031, 0.030, false).fault, PoseFault::kNonFinite);
+  EXPECT_EQ(watchdog.Tick(0.032, 0.020, true).fault, PoseFault::kBadStamp);  // went backwards
+  EXPECT_EQ(watchdog.Tick(0.033, NAN, true).fault, PoseFault::kBadStamp);
+  EXPECT_EQ(watchdog.Tick(0.060, 0.050, true).fault, PoseFault::kRearming);  // fresh again
+  EXPECT_EQ(watchdog.Tick(0.070, 0.050, true).fault, PoseFault::kRearming);  // 20 ms old
+  EXPECT_EQ(watchdog.Tick(0.076, 0.050, true).fault, PoseFault::kStale);     // 26 ms old
+  for (PoseFault f : {PoseFault::kOk, PoseFault::kNoPose, PoseFault::kNonFinite,
+                      PoseFault::kBadStamp, PoseFault::kStale, PoseFault::kRearming,
+                      PoseFault::kStopped})
+    EXPECT_STRNE(PoseFaultName(f), "unknown");
 }
 
 TEST(PoseWatchdogTest, TickAllocatesNothing) {

@@ -149,8 +149,11 @@ TEST(HandOnMasterTest, RestsWhereTheHandAndTheWallBalance) {
     for (int tick = 0; tick < 4000; ++tick, t += 1e-3) {
       const Eigen::Vector3d tool = hand.tool_C();
       const Eigen::Vector3d port = scale * hand.master();  // in the tool's units
-      const ToolSample pose{1 + t, tool.x(), tool.y(), tool.z(),
-                            true,  port.x(), port.y(), port.z()};
+      ToolSample pose;
+      pose.stamp_s = 1 + t;
+      pose.p_CT = tool;
+      pose.has_master = true;
+      pose.p_CM = port;
       force = controller.Step(1 + t, pose, &wall).f_C;
       hand.Step(aim, Eigen::Vector3d::Zero(), force, 1e-3);
       deepest = std::max(deepest, hand.tool_C().z() - 0.08);

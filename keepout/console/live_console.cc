@@ -1,0 +1,214 @@
+#include "keepout/console/live_console.h"
+
+#include <cmath>
+#include <new>
+#include <sstream>
+
+#include "keepout/common/error.h"
+
+namespace keepout {
+
+std::string DescribePoseFault(PoseFault fault, std::string_view source, double max_age_s) {
+  if (fault == PoseFault::kOk) return {};
+  std::ostringstream words;
+  words << source << ": ";
+  switch (fault) {
+    case PoseFault::kStale:
+      words << "stale (no pose for more than " << std::lround(max_age_s * 1000) << " ms)";
+      break;
+    case PoseFault::kRearming:
+      words << "pose stream re-arming";
+      break;
+    default:
+      words << PoseFaultName(fault);
+      break;
+  }
+  return words.str();
+}
+
+LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
+    : config_(config), outputs_(outputs), session_(config.console) {
+  if (config_.stereo_input) config_.stereo.Validate("stereo");
+  const std::lock_guard<std::mutex> lock(mutex_);
+  AfterSessionCall();
+}
+
+void LiveConsole::AfterSessionCall(std::optional<AreaJob> job) {
+  if (session_.revision() != published_revision_) {
+    published_revision_ = session_.revision();
+    auto volume = session_.volume();
+    if (volume != published_volume_) {
+      published_volume_ = volume;
+      outputs_->SetVolume(std::move(volume));
+    }
+    outputs_->StateChanged(session_.state(), session_.reason(), session_.area());
+  }
+  if (job) outputs_->Build(std::move(*job));
+}
+
+void LiveConsole::OnMasterPose(double t, const Eigen::Vector3d& p_M) {
+  master_.Write({t, p_M});
+  const std::lock_guard<std::mutex> lock(mutex_);
+  auto job = session_.OnMaster(t, p_M);
+  AfterSessionCall(std::move(job));
+}
+
+void LiveConsole::OnGripper(double /*t*/, double angle_rad) {
+  if (!std::isfinite(angle_rad)) {
+    outputs_->Warn("gripper message without a finite position[0]: ignored");
+    return;
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnGripper(angle_rad);
+}
+
+void LiveConsole::OnPedal(double t, Pedal pedal, PedalEvent event) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnPedal(pedal, event, t);
+  AfterSessionCall();
+}
+
+void LiveConsole::OnToolPose(double t, const Eigen::Vector3d& p_P,
+                             const Eigen::Quaterniond* q_PT) noexcept {
+  const ConsoleFrames& frames = config_.frames;
+  ToolSample tool;
+  tool.stamp_s = t;
+  tool.p_CT = Eigen::Vector3d(frames.X_CP * p_P);
+  if (q_PT && q_PT->coeffs().allFinite() && std::abs(q_PT->norm() - 1.0) < 1e-2) {
+    tool.has_axis = true;
+    tool.axis_C =
+        Eigen::Vector3d(frames.X_CP.linear() * (q_PT->normalized() * Eigen::Vector3d(0, 0, -1)));
+  }
+  MasterPose master;
+  if (master_.Read(&master) && t - master.t <= frames.master_max_age_s &&
+      master.p_M.eigen().allFinite()) {
+    tool.has_master = true;
+    tool.p_CM = Eigen::Vector3d(frames.motion_scale * (frames.R_MC.transpose() * master.p_M.eigen()));
+  }
+  tool_.Write(tool);
+  outputs_->SetTool(tool);
+}
+
+Eigen::Vector3d LiveConsole::ToolPosition() const {
+  ToolSample tool;
+  if (!tool_.Read(&tool)) return Eigen::Vector3d::Constant(NAN);
+  return tool.p_CT.eigen();
+}
+
+void LiveConsole::OnCamera(const CameraModel& camera) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  camera_ = camera;
+}
+
+void LiveConsole::OnRightCamera(const CameraModel& camera) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  right_camera_ = camera;
+}
+
+std::optional<CameraModel> LiveConsole::RightCamera() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return right_camera_;
+}
+
+void LiveConsole::Drop(const std::string& source, const std::string& why) {
+  outputs_->Warn(source + ": " + why + ": dropped");
+}
+
+void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool left) {
+  if (!config_.stereo_input) return;
+  const ConsoleSources& sources = config_.sources;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  (left ? left_ : right_) = {image, stamp_s};
+  if (left_.stamp != right_.stamp || left_.image.empty() || right_.image.empty()) return;
+  if (!camera_ || !right_camera_) {
+    outputs_->Warn("stereo input: waiting for both camera_info topics (" + sources.camera + ", " +
+                   sources.right_camera + ")");
+    return;
+  }
+  if (!stereo_ || stereo_->rectified_left().width != camera_->width ||
+      stereo_->rectified_left().fx != camera_->fx) {
+    // The rectified right camera's projection is [fx 0 cx −fx b; ...]: the baseline is in it.
+    const auto P = right_camera_->ProjectionOrDefault();
+    const double baseline = -P(0, 3) / P(0, 0);
+    try {
+      stereo_ = std::make_shared<const StereoDepth>(StereoRig::Rectified(*camera_, baseline),
+                                                    config_.stereo, /*rectified=*/true);
+    } catch (const InputError& e) {
+      outputs_->Warn(std::string("stereo input: ") + e.what() +
+                     " (the right camera_info's P must carry the baseline, P[3] = -fx b)");
+      return;
+    }
+  }
+  auto frame = std::make_shared<CloudFrame>();
+  frame->camera = *camera_;
+  frame->time_s = t;
+  frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
+    return stereo->Compute(l, r).cloud;
+  };
+  session_.OnCloud(std::move(frame));
+}
+
+void LiveConsole::OnCloud(double t, PointCloud cloud) {
+  if (config_.stereo_input) return;
+  std::optional<CameraModel> camera;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    camera = camera_;
+  }
+  if (!camera) {
+    outputs_->Warn(config_.sources.cloud + ": no camera_info on " + config_.sources.camera +
+                   " yet: the cloud is dropped");
+    return;
+  }
+  auto frame = std::make_shared<CloudFrame>();
+  frame->cloud = std::move(cloud);
+  frame->camera = *camera;
+  frame->time_s = t;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnCloud(std::move(frame));
+}
+
+void LiveConsole::RunJob(const AreaJob& job) {
+  AreaOutcome outcome;
+  try {
+    outcome = BuildSafetyArea(job, config_.console.build_threads, config_.console.solid);
+  } catch (const std::bad_alloc&) {
+    outcome.refusal = "out of memory while building the safety area";
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnAreaOutcome(job.id, std::move(outcome));
+  AfterSessionCall();
+}
+
+Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {
+  // The verdict is compared every tick; its words are written, and the lock taken, only when
+  // it changes.
+  if (sample.fault != last_fault_) {
+    last_fault_ = sample.fault;
+    std::optional<std::string> why;
+    if (sample.faulted()) {
+      why = DescribePoseFault(sample.fault, config_.sources.tool, config_.pose_max_age_s);
+    }
+    const std::lock_guard<std::mutex> lock(mutex_);
+    session_.SetToolFault(why);
+    AfterSessionCall();
+  }
+  return ToMaster(sample.f_C.eigen());
+}
+
+LiveConsole::Snapshot LiveConsole::Read() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  Snapshot s;
+  s.state = session_.state();
+  s.reason = session_.reason();
+  s.area = session_.area();
+  s.cloud = session_.cloud();
+  if (const LassoPointer* pointer = session_.pointer()) {
+    s.pointing = true;
+    s.pointer_px = pointer->pixel();
+    s.stroke_px = pointer->stroke();
+  }
+  return s;
+}
+
+}  // namespace keepout

@@ -1,0 +1,168 @@
+#pragma once
+
+// The console as a live front end drives it: inputs arriving on several threads, in plain types
+// (no middleware), with the cameras, the stereo pairing and the frames that turn a robot's poses
+// into the camera frame. keepout_node and `keepout replay` (ros/) convert ROS messages and call
+// this; a ROS 2 node, a desktop window or a test harness does the same (docs/ros2.md).
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "keepout/camera/camera_model.h"
+#include "keepout/cloud/point_cloud.h"
+#include "keepout/console/console_session.h"
+#include "keepout/console/pedal.h"
+#include "keepout/haptics/latest_value_slot.h"
+#include "keepout/haptics/samples.h"
+#include "keepout/stereo/stereo_depth.h"
+
+namespace keepout {
+
+/// How the robot's poses reach the camera frame C.
+struct ConsoleFrames {
+  /// p_C = X_CP p_P: the tool arm's base frame P to the camera's optical frame.
+  Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+  /// v_M = R_MC v_C: camera frame to the master's base frame (the force's direction on it).
+  Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
+  /// Tool motion per master motion (the teleoperation's scale): the passivity port is the
+  /// master's displacement in tool units.
+  double motion_scale = 0.2;
+  double master_max_age_s = 0.025;  ///< an older master pose is not used for passivity
+};
+
+/// What the warnings call each input (the node gives its topic names).
+struct ConsoleSources {
+  std::string tool = "tool pose", cloud = "cloud", camera = "camera", right_camera = "right camera",
+              left_image = "left image", right_image = "right image";
+};
+
+struct LiveConsoleConfig {
+  ConsoleConfig console;
+  ConsoleFrames frames;
+  /// false: organised clouds arrive (OnCloud). true: rectified left and right images with their
+  /// cameras (OnImage, OnCamera, OnRightCamera), matched by keepout's stereo pipeline only when
+  /// a lasso closes.
+  bool stereo_input = false;
+  SgbmParams stereo;
+  double pose_max_age_s = 0.025;  ///< the haptic watchdog's, to word a stale pose stream
+  ConsoleSources sources;
+};
+
+/// The pose fault in words for the console's reason line, e.g. "/PSM1/measured_cp: stale (no pose
+/// for more than 25 ms)". Empty for PoseFault::kOk.
+std::string DescribePoseFault(PoseFault fault, std::string_view source, double max_age_s);
+
+/// Where a LiveConsole's decisions go: the live node (haptic loop, publishers, a build thread),
+/// the offline replay (a controller stepped in bag time, builds inline), a window.
+class ConsoleOutputs {
+ public:
+  virtual ~ConsoleOutputs() = default;
+  /// The tool's latest sample, from the tool pose's thread: must be quick and lock-free.
+  virtual void SetTool(const ToolSample& tool) noexcept = 0;
+  /// The volume the haptic loop must hold from now on (null: zero force).
+  virtual void SetVolume(std::shared_ptr<const SafetyVolume> volume) = 0;
+  /// state, reason or area changed (called with the console's lock held: do not call back).
+  virtual void StateChanged(ConsoleState state, const std::string& reason,
+                            const std::shared_ptr<const SafetyArea>& area) = 0;
+  /// A lasso closed: build its area (then call LiveConsole::RunJob), here or on another thread.
+  virtual void Build(AreaJob job) = 0;
+  /// A bad input that was dropped, and why (rate-limit it).
+  virtual void Warn(const std::string& what) = 0;
+};
+
+/// ConsoleSession for a live front end. Inputs carry their arrival time on the haptic loop's
+/// clock.
+///
+/// Threads: OnToolPose and OnMasterPose may run on a fast thread concurrently with the others;
+/// the tool path never takes the session's lock. OnForce runs on one thread (the publisher).
+class LiveConsole {
+ public:
+  /// @throws InputError for a bad configuration.
+  LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs);
+
+  /// The master's position in its base frame.
+  void OnMasterPose(double t, const Eigen::Vector3d& p_M);
+  /// The gripper's opening angle; a non-finite one is dropped with a warning.
+  void OnGripper(double t, double angle_rad);
+  void OnPedal(double t, Pedal pedal, PedalEvent event);
+  /// The tool tip in its arm's base frame: to the camera frame, with the master's port, to
+  /// ConsoleOutputs::SetTool.
+  /// @param q_PT the tool tip's orientation in P, if known: the jaw axis is its −z (from the tip
+  ///        towards the wrist). A zero or non-unit quaternion (a publisher that leaves it unset)
+  ///        gives no axis: the jaws then point at the camera centre.
+  void OnToolPose(double t, const Eigen::Vector3d& p_P,
+                  const Eigen::Quaterniond* q_PT = nullptr) noexcept;
+  /// The left camera: the one an organised cloud's pixels index (the rectified camera).
+  void OnCamera(const CameraModel& camera);
+  /// The right rectified camera; its projection's P[3] = −fx b carries the baseline.
+  void OnRightCamera(const CameraModel& camera);
+  /// A cloud in the camera frame (ignored with stereo input).
+  void OnCloud(double t, PointCloud cloud);
+  /// A rectified BGR image of the stereo pair, with its capture stamp: a left and a right image
+  /// with the same stamp make the latest cloud, matched only when a lasso closes (ignored
+  /// without stereo input).
+  void OnImage(double t, const cv::Mat& image, double stamp_s, bool left);
+  /// A warning for an input the front end could not convert (named by `source`).
+  void Drop(const std::string& source, const std::string& why);
+
+  /// Builds the job's area and arms it (or says why not). Any thread but the haptic loop's.
+  void RunJob(const AreaJob& job);
+
+  /// The haptic loop's latest output at time t: tells the session when the loop's verdict on
+  /// the tool's pose stream changes, and returns the force in the master's base frame (N).
+  Eigen::Vector3d OnForce(double t, const ForceSample& sample);
+
+  /// The force's direction on the master: f_M = R_MC f_C.
+  Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C) const { return config_.frames.R_MC * f_C; }
+  /// The last tool position in the camera frame (NaN before the first pose).
+  Eigen::Vector3d ToolPosition() const;
+  std::optional<CameraModel> RightCamera() const;
+
+  struct Snapshot {
+    ConsoleState state = ConsoleState::kIdle;
+    std::string reason;
+    std::shared_ptr<const SafetyArea> area;
+    std::shared_ptr<const CloudFrame> cloud;
+    bool pointing = false;
+    Eigen::Vector2d pointer_px{0, 0};
+    std::vector<Eigen::Vector2d> stroke_px;
+  };
+  Snapshot Read() const;
+  const LiveConsoleConfig& config() const { return config_; }
+
+ private:
+  struct MasterPose {
+    double t = 0;
+    Vec3 p_M;
+  };
+  void AfterSessionCall(std::optional<AreaJob> job = std::nullopt);
+
+  LiveConsoleConfig config_;
+  ConsoleOutputs* outputs_;
+  mutable std::mutex mutex_;  // the session, the cameras; never taken on the tool path
+  ConsoleSession session_;
+  std::optional<CameraModel> camera_, right_camera_;
+  struct StereoImage {
+    cv::Mat image;
+    double stamp = -1;
+  };
+  StereoImage left_, right_;                   // stereo input: the latest of each
+  std::shared_ptr<const StereoDepth> stereo_;  // for the current cameras
+  std::uint64_t published_revision_ = 0;
+  std::shared_ptr<const SafetyVolume> published_volume_;
+
+  LatestValueSlot<MasterPose> master_;
+  LatestValueSlot<ToolSample> tool_;
+  PoseFault last_fault_ = PoseFault::kOk;  // OnForce's thread only
+};
+
+}  // namespace keepout

@@ -1,0 +1,199 @@
+#include "keepout/console/live_console.h"
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "keepout/console/test/console_fixtures.h"
+
+namespace keepout {
+namespace {
+
+using testing::FlatFrame;
+using testing::MasterAt;
+
+// Records what the console decided; builds run when the test says so.
+struct Recorder final : ConsoleOutputs {
+  std::vector<ToolSample> tools;
+  std::vector<std::shared_ptr<const SafetyVolume>> volumes;
+  std::vector<std::string> reasons;
+  std::vector<ConsoleState> states;
+  std::vector<AreaJob> jobs;
+  std::vector<std::string> warnings;
+  void SetTool(const ToolSample& tool) noexcept override { tools.push_back(tool); }
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    volumes.push_back(std::move(volume));
+  }
+  void StateChanged(ConsoleState state, const std::string& reason,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {
+    states.push_back(state);
+    reasons.push_back(reason);
+  }
+  void Build(AreaJob job) override { jobs.push_back(std::move(job)); }
+  void Warn(const std::string& what) override { warnings.push_back(what); }
+};
+
+Eigen::Matrix3d RotationZ(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+TEST(LiveConsoleTest, TheToolPoseReachesTheCameraFrameWithItsJawAxisAndTheMastersPort) {
+  LiveConsoleConfig config;
+  config.frames.X_CP.linear() = RotationZ(M_PI / 2);
+  config.frames.X_CP.translation() = Eigen::Vector3d(0.01, -0.02, 0.1);
+  config.frames.R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();  // a dVRK console's R_MC
+  config.frames.motion_scale = 0.25;
+  Recorder out;
+  LiveConsole console(config, &out);
+
+  // Closed forms: p_C = R p_P + t; the jaw axis is the tip's −z turned by R; the port is
+  // scale R_MCᵀ p_M.
+  const Eigen::Vector3d p_P(0.03, 0.004, -0.05), p_M(0.1, -0.2, 0.3);
+  const Eigen::Quaterniond q_PT(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  console.OnMasterPose(1.000, p_M);
+  console.OnToolPose(1.010, p_P, &q_PT);
+  ASSERT_EQ(out.tools.size(), 1u);
+  const ToolSample& tool = out.tools[0];
+  EXPECT_EQ(tool.stamp_s, 1.010);
+  EXPECT_TRUE(tool.p_CT.eigen().isApprox(Eigen::Vector3d(0.01 - 0.004, -0.02 + 0.03, 0.05), 1e-12));
+  ASSERT_TRUE(tool.has_axis);
+  const Eigen::Vector3d wrist = RotationZ(M_PI / 2) * (q_PT * Eigen::Vector3d(0, 0, -1));
+  EXPECT_TRUE(tool.axis_C.eigen().isApprox(wrist, 1e-12));
+  ASSERT_TRUE(tool.has_master);
+  EXPECT_TRUE(tool.p_CM.eigen().isApprox(0.25 * Eigen::Vector3d(-0.1, 0.2, 0.3), 1e-12));
+  EXPECT_TRUE(console.ToolPosition().isApprox(tool.p_CT.eigen()));
+
+  // A master pose older than master_max_age_s is not a port; an unset quaternion is no axis.
+  const Eigen::Quaterniond unset(0, 0, 0, 0);
+  console.OnToolPose(1.030, p_P, &unset);
+  EXPECT_FALSE(out.tools.back().has_master);
+  EXPECT_FALSE(out.tools.back().has_axis);
+  // The force goes back to the master turned by R_MC.
+  ForceSample sample;
+  sample.f_C = Vec3(1, 2, 3);
+  sample.fault = PoseFault::kOk;
+  EXPECT_TRUE(console.OnForce(1.03, sample).isApprox(Eigen::Vector3d(-1, -2, 3)));
+}
+
+TEST(LiveConsoleTest, TheLoopsVerdictIsWordedOnceWhenItChanges) {
+  LiveConsoleConfig config;
+  config.sources.tool = "/PSM1/measured_cp";
+  config.pose_max_age_s = 0.025;
+  Recorder out;
+  LiveConsole console(config, &out);
+  const std::size_t before = out.reasons.size();
+  EXPECT_EQ(DescribePoseFault(PoseFault::kStale, "/PSM1/measured_cp", 0.025),
+            "/PSM1/measured_cp: stale (no pose for more than 25 ms)");
+  EXPECT_EQ(DescribePoseFault(PoseFault::kOk, "x", 0.025), "");
+  EXPECT_EQ(DescribePoseFault(PoseFault::kNonFinite, "x", 0.025), "x: non-finite pose");
+
+  // Arm an area so that the fault shows in the state.
+  console.OnCamera(FlatFrame(1)->camera);
+  console.OnCloud(1.0, FlatFrame(1)->cloud);
+  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  double t = 1.0;
+  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
+  move(10, 10);
+  console.OnGripper(t, 0.1);
+  for (double u = 10; u <= 30; ++u) move(u, 10);
+  for (double v = 10; v <= 25; ++v) move(30, v);
+  for (double u = 30; u >= 10; --u) move(u, 25);
+  for (double v = 25; v >= 10; --v) move(10, v);
+  console.OnGripper(t, 0.6);
+  move(10, 10);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  console.RunJob(out.jobs[0]);
+  ASSERT_EQ(console.Read().state, ConsoleState::kArmed) << console.Read().reason;
+
+  ForceSample sample;
+  sample.fault = PoseFault::kStale;
+  const std::size_t armed = out.reasons.size();
+  for (int i = 0; i < 50; ++i) console.OnForce(2 + i * 1e-3, sample);  // one change, 50 ticks
+  ASSERT_EQ(out.reasons.size(), armed + 1);
+  EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+  EXPECT_NE(out.reasons.back().find("/PSM1/measured_cp: stale (no pose for more than 25 ms)"),
+            std::string::npos)
+      << out.reasons.back();
+  sample.fault = PoseFault::kOk;
+  console.OnForce(2.1, sample);
+  EXPECT_EQ(out.states.back(), ConsoleState::kArmed);
+  EXPECT_GT(out.reasons.size(), before);
+}
+
+TEST(LiveConsoleTest, ALassoAroundNothingIsARefusalNotAnException) {
+  Recorder out;
+  LiveConsole console(LiveConsoleConfig{}, &out);
+  auto frame = FlatFrame(1);
+  for (auto& p : frame->cloud.points) p.setConstant(NAN);
+  console.OnCamera(frame->camera);
+  console.OnCloud(1.0, frame->cloud);
+  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  double t = 1.0;
+  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
+  move(10, 10);
+  console.OnGripper(t, 0.1);
+  for (double u = 10; u <= 30; ++u) move(u, 10);
+  for (double v = 10; v <= 25; ++v) move(30, v);
+  for (double u = 30; u >= 10; --u) move(u, 25);
+  console.OnGripper(t, 0.6);
+  move(10, 10);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  EXPECT_NO_THROW(console.RunJob(out.jobs[0]));
+  EXPECT_EQ(console.Read().state, ConsoleState::kIdle);
+  EXPECT_NE(console.Read().reason.find("no valid point"), std::string::npos)
+      << console.Read().reason;
+}
+
+TEST(LiveConsoleTest, AStereoPairWithOneStampAndTheBaselineFromPMakesTheCloud) {
+  // A rectified pair of a fronto-parallel textured plane: the right image is the left shifted by
+  // d pixels, so the plane is at z = fx b / d (b from the right camera's P[3] = −fx b).
+  const int w = 160, h = 120, d = 16;
+  const double fx = 200, b = 0.005;
+  cv::Mat texture(h, w + d, CV_8UC3);
+  cv::RNG rng(7);
+  rng.fill(texture, cv::RNG::UNIFORM, 0, 255);
+  const cv::Mat left = texture(cv::Rect(0, 0, w, h)).clone();
+  const cv::Mat right = texture(cv::Rect(d, 0, w, h)).clone();  // x_R = x_L − d
+  const CameraModel camera = CameraModel::Pinhole(w, h, fx, fx, (w - 1) / 2.0, (h - 1) / 2.0);
+  CameraModel right_camera = camera;
+  Eigen::Matrix<double, 3, 4> P = camera.ProjectionOrDefault();
+  P(0, 3) = -fx * b;
+  right_camera.projection = P;
+
+  LiveConsoleConfig config;
+  config.stereo_input = true;
+  config.sources.camera = "/left/camera_info";
+  config.sources.right_camera = "/right/camera_info";
+  Recorder out;
+  LiveConsole console(config, &out);
+  console.OnImage(1.0, left, 5.0, /*left=*/true);
+  console.OnImage(1.0, right, 5.0, /*left=*/false);
+  EXPECT_EQ(console.Read().cloud, nullptr);  // no cameras yet: a warning names both topics
+  ASSERT_FALSE(out.warnings.empty());
+  EXPECT_NE(out.warnings.back().find("/left/camera_info, /right/camera_info"), std::string::npos);
+
+  console.OnCamera(camera);
+  console.OnRightCamera(right_camera);
+  console.OnImage(1.1, left, 6.0, true);
+  console.OnImage(1.1, right, 6.5, false);  // another stamp: not a pair
+  EXPECT_EQ(console.Read().cloud, nullptr);
+  console.OnImage(1.2, right, 6.0, false);
+  const auto frame = console.Read().cloud;
+  ASSERT_NE(frame, nullptr);
+  EXPECT_TRUE(frame->cloud.empty());  // deferred: matched only when a lasso closes
+  ASSERT_TRUE(frame->deferred);
+  const PointCloud cloud = frame->deferred();
+  std::vector<float> z;
+  for (const auto& p : cloud.points)
+    if (std::isfinite(p.z())) z.push_back(p.z());
+  ASSERT_GT(z.size(), cloud.points.size() / 3);  // all but the left band of 64 disparities
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  EXPECT_NEAR(z[z.size() / 2], fx * b / d, 0.01 * fx * b / d);
+}
+
+}  // namespace
+}  // namespace keepout

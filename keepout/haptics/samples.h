@@ -1,0 +1,83 @@
+#pragma once
+
+// The real-time boundary's plain values: what a front end hands the haptic loop (ToolSample) and
+// what the loop hands back (ForceSample). Both are trivially copyable, so LatestValueSlot copies
+// them as raw words between threads. Vectors are named for their frame (Drake's monogram
+// notation, DESIGN §2): p_CT is the tool tip T's position in the camera frame C, f_C a force
+// expressed in C.
+
+#include <cstdint>
+#include <type_traits>
+
+#include <Eigen/Core>
+
+namespace keepout {
+
+/// A 3-vector that can cross threads as raw words (Eigen's vectors are not trivially copyable).
+struct Vec3 {
+  double x = 0, y = 0, z = 0;
+
+  constexpr Vec3() = default;
+  constexpr Vec3(double x_in, double y_in, double z_in) : x(x_in), y(y_in), z(z_in) {}
+  // NOLINTNEXTLINE(google-explicit-constructor): a Vec3 is an Eigen vector at rest
+  Vec3(const Eigen::Vector3d& v) : x(v.x()), y(v.y()), z(v.z()) {}
+  Eigen::Vector3d eigen() const { return {x, y, z}; }
+};
+
+/// The haptic loop's verdict on the tool's pose stream (PoseWatchdog decides it once a tick). It
+/// travels unchanged through HapticOutput and ForceSample to every front end, which only words
+/// it: one value, after ruckig's Result, instead of a flag that each reader classifies again.
+enum class PoseFault : std::uint8_t {
+  kOk,         ///< trusted: the force may act
+  kNoPose,     ///< no pose has arrived yet
+  kNonFinite,  ///< the latest pose (tip, jaw axis or master port) is not finite
+  kBadStamp,   ///< the latest pose's stamp went backwards, or is not finite
+  kStale,      ///< no pose for longer than the watchdog's max_age_s
+  kRearming,   ///< fresh again: waiting for the re-arm samples before the force returns
+  kStopped,    ///< the loop has stopped (HapticLoop's last sample, a zero force)
+};
+/// "ok", "no pose yet", "non-finite pose", "stamp went backwards", "stale", "re-arming",
+/// "haptic loop stopped".
+const char* PoseFaultName(PoseFault fault) noexcept;
+
+/// The tool as the pose stream delivers it.
+struct ToolSample {
+  double stamp_s = 0;  ///< 0: no pose yet
+  Vec3 p_CT;           ///< the tool tip, metres
+  /// The master's own position M, rotated into the camera frame and multiplied by the
+  /// teleoperation's motion scale (so that it moves as far as the tool does), if the stream has
+  /// it: the passivity observer sums the energy at the master's port from its displacements and
+  /// compares it with what the wall's spring stores, so the port must be in the tool's units. A
+  /// teleoperated tool's pose arrives late and at 100 Hz, and an observer fed with it sees a
+  /// delayed wall as a perfect one. Without it, the tool position stands in.
+  bool has_master = false;
+  Vec3 p_CM;
+  /// The jaw axis, a unit vector from the tip towards the wrist (from the PSM's orientation, or
+  /// the simulated tool's). Without it the jaws point from the tip at the camera centre.
+  bool has_axis = false;
+  Vec3 axis_C;
+};
+
+/// What the loop applied on one tick.
+struct ForceSample {
+  double time_s = 0;
+  Vec3 f_C;  ///< newtons, camera frame
+  double d_m = 0;
+  double scale = 0;
+  PoseFault fault = PoseFault::kNoPose;
+  bool faulted() const noexcept { return fault != PoseFault::kOk; }
+};
+
+/// Where the haptic loop sends each tick's force (the node's wrench publisher, a test's recorder).
+/// Called on the loop thread: an implementation must be real-time safe itself (no allocation, no
+/// locks shared with other threads, no I/O, no exceptions).
+class ForceSink {
+ public:
+  virtual ~ForceSink() = default;
+  virtual void OnForce(const ForceSample& sample) noexcept = 0;
+};
+
+static_assert(std::is_trivially_copyable_v<ToolSample>);
+static_assert(std::is_trivially_copyable_v<ForceSample>);
+
+}  // namespace keepout
