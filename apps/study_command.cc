@@ -2,7 +2,6 @@
 // its statistics on any trials table, simulated or recorded.
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -11,7 +10,6 @@
 #include <sstream>
 #include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "apps/commands.h"
@@ -21,6 +19,7 @@
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 #include "keepout/sim/nephrectomy_trial.h"
 #include "keepout/study/box_plots.h"
 #include "keepout/study/study_analysis.h"
@@ -56,25 +55,13 @@ std::vector<TrialResult> RunProtocol(const NephrectomyTask& task, const StudyOpt
     }
   }
   std::vector<TrialResult> results(jobs.size());
-  std::atomic<std::size_t> next{0}, done{0};
+  std::size_t done = 0;
   std::mutex progress;
-  std::exception_ptr failure;
-  auto worker = [&] {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) {
-      try {
-        results[i] = task.Run(jobs[i].modality, jobs[i].participant, jobs[i].repetition, config);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(progress);
-        if (!failure) failure = std::current_exception();
-      }
-      const std::lock_guard<std::mutex> lock(progress);
-      Progress(label, ++done, jobs.size());
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
-  for (std::thread& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  ParallelFor(static_cast<int>(threads), jobs.size(), 1, [&](std::size_t i) {
+    results[i] = task.Run(jobs[i].modality, jobs[i].participant, jobs[i].repetition, config);
+    const std::lock_guard<std::mutex> lock(progress);
+    Progress(label, ++done, jobs.size());
+  });
   return results;
 }
 
@@ -192,8 +179,7 @@ int RunStudy(const StudyOptions& options) {
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
-  const unsigned threads = options.threads > 0 ? static_cast<unsigned>(options.threads)
-                                               : std::max(1u, std::thread::hardware_concurrency());
+  const auto threads = static_cast<unsigned>(ResolveThreads(options.threads));
   std::printf("study     %d participants x %d repetitions x 2 modalities = %d trials (seed %u, "
               "reactions %s)\n",
               options.participants, options.repetitions,

@@ -6,11 +6,11 @@
 #include <exception>
 #include <limits>
 #include <string>
-#include <thread>
 
 #include <Eigen/Eigenvalues>
 
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 
 namespace keepout {
 
@@ -158,23 +158,12 @@ std::unique_ptr<PointSetVolume> PointSetVolume::FromOrganisedSelection(
   };
   std::unique_ptr<PointSetVolume> volume;
   auto build = [&] { volume.reset(new PointSetVolume(Estimated{}, points, {}, {}, edge_factor)); };
-  if (threads >= 2) {
-    std::exception_ptr failure;
-    std::thread builder([&] {
-      try {
-        build();
-        normals_until_done();
-      } catch (...) {
-        failure = std::current_exception();
-      }
-    });
-    normals_until_done();
-    builder.join();
-    if (failure) std::rethrow_exception(failure);
-  } else {
-    normals_until_done();
-    build();
-  }
+  // One thread builds the tree and then joins the others on the normals.
+  ForEachPart(std::max(1, threads), static_cast<std::size_t>(std::max(1, threads)),
+              [&](int part, std::size_t, std::size_t) {
+                if (part == 0) build();
+                normals_until_done();
+              });
   // A point without a normal (isolated, or on a line of pixels) carries no tangent plane; the
   // query passes over it.
   const auto kept = std::count(usable.begin(), usable.end(), 1);

@@ -4,13 +4,13 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <thread>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
 
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 #include "keepout/selection/lasso_raster.h"
 #include "keepout/selection/pnpoly.h"
 
@@ -31,7 +31,7 @@ constexpr std::size_t kParallelThreshold = 100'000;
 int ThreadCount(const SelectionOptions& options, std::size_t work) {
   if (options.threads > 0) return options.threads;
   if (work < kParallelThreshold) return 1;
-  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+  return ResolveThreads(0, 8);
 }
 
 // AVX-512 for the lookups below, where the CPU has it (checked once).
@@ -44,25 +44,6 @@ bool UseAvx512(bool vector_lookup) {
   (void)vector_lookup;
   return false;
 #endif
-}
-
-// Runs body(part, begin, end) over [0, count) split into `parts` contiguous ranges, part 0 on the
-// calling thread.
-template <typename Body>
-void ForEachPart(int parts, std::size_t count, const Body& body) {
-  auto range = [&](int part) {
-    return std::make_pair(count * part / parts, count * (part + 1) / parts);
-  };
-  std::vector<std::thread> workers;
-  for (int part = 1; part < parts; ++part) {
-    workers.emplace_back([&, part] {
-      const auto [begin, end] = range(part);
-      body(part, begin, end);
-    });
-  }
-  const auto [begin, end] = range(0);
-  body(0, begin, end);
-  for (std::thread& worker : workers) worker.join();
 }
 
 // Per-thread output: indices in ascending order within the part (a region of one scratch buffer

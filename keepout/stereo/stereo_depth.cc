@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <limits>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <opencv2/calib3d.hpp>
@@ -14,6 +13,7 @@
 #include "keepout/camera/opencv_storage.h"
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 
 namespace keepout {
 namespace {
@@ -174,12 +174,11 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
       }
     }
   };
-  // Two threads share the rows (std::thread, so ThreadSanitizer sees the hand-over; OpenCV's
-  // pool is TBB, which it cannot).
-  const int half = height_ / 2;
-  std::thread second(convert, half, height_);
-  convert(0, half);
-  second.join();
+  // The machine's cores share the rows (common/parallel.h); each row counts its own points.
+  ForEachPart(std::min(MachineThreads(), std::max(1, height_ / 16)),
+              static_cast<std::size_t>(height_), [&](int, std::size_t begin, std::size_t end) {
+                convert(static_cast<int>(begin), static_cast<int>(end));
+              });
   for (const std::size_t n : valid_in_row) frame.valid += n;
   frame.cloud = PointCloud::Organized(static_cast<std::size_t>(width_),
                                       static_cast<std::size_t>(height_), std::move(points));

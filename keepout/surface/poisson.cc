@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <numbers>
 #include <string>
-#include <thread>
+#include "keepout/common/parallel.h"
 #include <utility>
 
 #include <Eigen/Cholesky>
@@ -49,15 +49,11 @@ class Deadline {
   double budget_s_;
 };
 
-// f(i) for i in [0, count) on two threads (the machine's two cores); f must be thread-safe.
+// f(i) for i in [0, count) on the machine's cores; f must be thread-safe (each i writes its own
+// outputs, so the result does not depend on the thread count).
 template <typename F>
-void ParallelFor(std::size_t count, F&& f) {
-  const std::size_t half = count / 2;
-  std::thread second([&] {
-    for (std::size_t i = half; i < count; ++i) f(i);
-  });
-  for (std::size_t i = 0; i < half; ++i) f(i);
-  second.join();
+void OnCores(std::size_t count, F&& f) {
+  keepout::ParallelFor(MachineThreads(), count, std::max<std::size_t>(1, count / 64), f);
 }
 
 // A grid of nodes; node (i, j, k) is at origin + cell * (i, j, k) on the finest level.
@@ -498,7 +494,7 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   if (areas_m2.empty()) {
     // A disc reaching the 8th neighbour holds about 8 samples.
     constexpr std::size_t kK = 8;
-    ParallelFor(count, [&](std::size_t i) {
+    OnCores(count, [&](std::size_t i) {
       std::uint32_t ids[kK + 1];
       double d2[kK + 1];
       const std::size_t found = index.KNearest(points_m[i].cast<double>(), kK + 1, ids, d2);
@@ -739,7 +735,7 @@ TriangleMesh ReconstructPoisson(const std::vector<Eigen::Vector3f>& points_m,
   if (params.refine) {
     constexpr std::size_t kK = 6;   // as the point-set volume blends (kQueryNeighbours)
     constexpr double kTrust = 0.1;  // cells of spread that shrink a move to 37 %
-    ParallelFor(mesh.vertices.size(), [&](std::size_t vi) {
+    OnCores(mesh.vertices.size(), [&](std::size_t vi) {
       Eigen::Vector3f& vertex = mesh.vertices[vi];
       std::uint32_t ids[kK];
       double d2[kK];
