@@ -4,7 +4,7 @@ add_executable(keepout keepout_main.cc select_command.cc closest_command.cc forc
                        stereo_command.cc calibrate_command.cc
                        reconstruct_command.cc poisson_samples.cc image_file.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_stereo keepout_surface keepout_study
+target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_fixtures keepout_stereo keepout_surface keepout_study
                                       nlohmann_json::nlohmann_json
                                       opencv_imgcodecs opencv_imgproc opencv_calib3d
                                       CLI11::CLI11)
@@ -14,7 +14,7 @@ keepout_warnings(keepout)
 
 # Renders board views with known intrinsics for the calibrate checks below.
 add_executable(keepout-test-board-views test/board_views.cc)
-target_link_libraries(keepout-test-board-views PRIVATE keepout_camera keepout_sim opencv_imgcodecs opencv_imgproc)
+target_link_libraries(keepout-test-board-views PRIVATE keepout_camera keepout_fixtures opencv_imgcodecs opencv_imgproc)
 keepout_warnings(keepout-test-board-views)
 
 # End-to-end checks of the command's contract (exit codes, outputs, JSON line).

@@ -30,7 +30,7 @@
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/scripted_master.h"
-#include "keepout/sim/synthetic_scene.h"
+#include "keepout/fixtures/synthetic_scene.h"
 #include "keepout/surface/grid_mesh.h"
 #include "keepout/surface/poisson.h"
 

@@ -1,15 +1,15 @@
 # Benchmarks: keepout against the thesis's algorithms and peer libraries (PCL and VTK baselines
 # join here, never in the library).
 add_executable(keepout-bench-selection selection_bench.cc)
-target_link_libraries(keepout-bench-selection PRIVATE keepout_selection keepout_sim benchmark::benchmark)
+target_link_libraries(keepout-bench-selection PRIVATE keepout_selection keepout_fixtures benchmark::benchmark)
 keepout_warnings(keepout-bench-selection)
 
 add_executable(keepout-bench-haptics haptics_bench.cc)
-target_link_libraries(keepout-bench-haptics PRIVATE keepout_haptics keepout_selection keepout_sim)
+target_link_libraries(keepout-bench-haptics PRIVATE keepout_haptics keepout_selection keepout_fixtures)
 keepout_warnings(keepout-bench-haptics)
 
 add_executable(keepout-bench-stereo stereo_bench.cc)
-target_link_libraries(keepout-bench-stereo PRIVATE keepout_stereo keepout_sim opencv_calib3d)
+target_link_libraries(keepout-bench-stereo PRIVATE keepout_stereo keepout_fixtures opencv_calib3d)
 keepout_warnings(keepout-bench-stereo)
 
 # Closest points against VTK's locators. VTK is a bench-only dependency (scripts/install-deps.sh

@@ -30,7 +30,7 @@
 #include "keepout/haptics/haptic_loop.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
-#include "keepout/sim/synthetic_scene.h"
+#include "keepout/fixtures/synthetic_scene.h"
 
 namespace keepout {
 namespace {

@@ -14,7 +14,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
-#include "keepout/sim/synthetic_stereo.h"
+#include "keepout/fixtures/synthetic_stereo.h"
 #include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {

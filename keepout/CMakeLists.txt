@@ -2,12 +2,13 @@
 add_subdirectory(common)
 add_subdirectory(camera)
 add_subdirectory(cloud)
+add_subdirectory(fixtures)  # test and demo fixtures on camera and cloud
 add_subdirectory(stereo)
 add_subdirectory(selection)
 add_subdirectory(pointer)
 add_subdirectory(proximity)
+add_subdirectory(surface)  # its Poisson solver uses proximity's k nearest neighbours
 add_subdirectory(constraint)
-add_subdirectory(surface)
 add_subdirectory(haptics)
 add_subdirectory(render)
 add_subdirectory(console)

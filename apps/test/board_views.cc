@@ -15,7 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/camera/charuco.h"
-#include "keepout/sim/synthetic_board.h"
+#include "keepout/fixtures/synthetic_board.h"
 
 int main(int argc, char** argv) {
   using namespace keepout;

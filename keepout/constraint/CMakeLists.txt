@@ -5,4 +5,6 @@ keepout_library(keepout_constraint SOURCES force_law.cc velocity_estimator.cc po
 keepout_test(keepout_constraint_test SOURCES test/force_law_test.cc test/point_set_volume_test.cc
                      test/passivity_controller_test.cc test/mesh_volume_test.cc
                      test/keep_out_solid_test.cc test/surface_proxy_test.cc
-             LIBS keepout_constraint keepout_selection keepout_allocation_guard)
+                     test/surface_volumes_test.cc
+             LIBS keepout_constraint keepout_selection keepout_surface keepout_fixtures
+                  keepout_allocation_guard)

@@ -1,5 +1,4 @@
-keepout_library(keepout_sim SOURCES synthetic_scene.cc synthetic_stereo.cc synthetic_board.cc
-                        scripted_master.cc nephrectomy_scene.cc site_map.cc virtual_endoscope.cc
+keepout_library(keepout_sim SOURCES scripted_master.cc nephrectomy_scene.cc site_map.cc virtual_endoscope.cc
                         trial_metrics.cc simulated_surgeon.cc nephrectomy_trial.cc
                 PUBLIC keepout_camera keepout_cloud keepout_pointer keepout_constraint keepout_render
                        keepout_selection keepout_haptics keepout_stereo keepout_console
@@ -7,7 +6,7 @@ keepout_library(keepout_sim SOURCES synthetic_scene.cc synthetic_stereo.cc synth
                 PRIVATE opencv_imgproc)
 keepout_test(keepout_sim_test SOURCES test/scripted_master_test.cc test/nephrectomy_scene_test.cc
                       test/nephrectomy_trial_test.cc
-             LIBS keepout_sim)
+             LIBS keepout_sim keepout_fixtures)
 # Under a sanitizer the longest trial test is skipped (it is single-threaded; the plain build runs it).
 if(NOT TARGET keepout_sim_test)  # the fuzz build has no tests
 elseif(KEEPOUT_SANITIZE STREQUAL "")

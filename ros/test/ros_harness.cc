@@ -29,7 +29,7 @@
 
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/pointer/master_workspace.h"
-#include "keepout/sim/synthetic_stereo.h"
+#include "keepout/fixtures/synthetic_stereo.h"
 
 namespace keepout::ros_node::testing {
 namespace {

@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
-#include "keepout/sim/synthetic_board.h"
+#include "keepout/fixtures/synthetic_board.h"
 
 namespace keepout {
 namespace {

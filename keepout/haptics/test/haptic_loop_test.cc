@@ -6,21 +6,16 @@
 
 #include <gtest/gtest.h>
 
+#include "keepout/haptics/test/flat_volume.h"
+
 namespace keepout {
 namespace {
+
+using testing::SharedFlatVolume;
 
 using namespace std::chrono_literals;
 
 const double kSurfaceZ = static_cast<double>(0.08f);
-
-std::shared_ptr<const PointSetVolume> FlatVolume(float z = 0.08f) {
-  std::vector<Eigen::Vector3f> points;
-  for (int r = -20; r <= 20; ++r) {
-    for (int c = -20; c <= 20; ++c)
-      points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), z);
-  }
-  return std::make_shared<const PointSetVolume>(points);
-}
 
 // Feeds the tool at 100 Hz, `depth_m` into the tissue, until told to stop.
 class ToolFeeder {
@@ -66,7 +61,7 @@ bool Settled(const ForceSample& s) { return !s.faulted() && s.scale >= 1.0; }
 // loaded, or a sanitizer build may be slow), only what the force is once the loop has settled.
 TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
   HapticLoop loop(HapticConfig{}, /*request_realtime=*/false);
-  loop.SetVolume(FlatVolume());
+  loop.SetVolume(SharedFlatVolume());
   loop.Start();
   ToolFeeder feeder(&loop, 0.002);  // 2 mm deep: 2 N
   std::this_thread::sleep_for(300ms);  // past the ramp-in
@@ -93,7 +88,7 @@ TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
 
 TEST(HapticLoopTest, AStaleStreamBringsTheForceToZero) {
   HapticLoop loop(HapticConfig{}, false);
-  loop.SetVolume(FlatVolume());
+  loop.SetVolume(SharedFlatVolume());
   loop.Start();
   ToolFeeder feeder(&loop, 0.002);
   std::this_thread::sleep_for(300ms);
@@ -117,11 +112,11 @@ TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
   std::thread swapper([&] {
     for (int i = 0; i < 60; ++i) {
       loop.SetVolume(i % 7 == 3 ? nullptr
-                                : FlatVolume(0.08f - 0.0001f * static_cast<float>(i % 5)));
+                                : SharedFlatVolume(0.08f - 0.0001f * static_cast<float>(i % 5)));
       std::this_thread::sleep_for(2ms);
     }
     loop.SetVolume(
-        FlatVolume(static_cast<float>(kSurfaceZ - 0.003)));  // the tool 3 mm deep in this one
+        SharedFlatVolume(static_cast<float>(kSurfaceZ - 0.003)));  // the tool 3 mm deep in this one
   });
   swapper.join();
   std::this_thread::sleep_for(300ms);  // the ramp-in on the last volume

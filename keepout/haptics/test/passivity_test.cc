@@ -8,19 +8,12 @@
 #include <gtest/gtest.h>
 
 #include "keepout/haptics/haptic_controller.h"
+#include "keepout/haptics/test/flat_volume.h"
 
 namespace keepout {
 namespace {
 
-// A flat patch 80 mm from the camera, facing it (normal -z), 20 x 20 mm at 0.5 mm spacing.
-PointSetVolume FlatVolume() {
-  std::vector<Eigen::Vector3f> points;
-  for (int r = -20; r <= 20; ++r) {
-    for (int c = -20; c <= 20; ++c)
-      points.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r), 0.08f);
-  }
-  return PointSetVolume(points);
-}
+using testing::FlatVolume;
 const double kSurfaceZ = static_cast<double>(0.08f);
 
 struct Trace {

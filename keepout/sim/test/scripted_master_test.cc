@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "keepout/sim/synthetic_scene.h"
+#include "keepout/fixtures/synthetic_scene.h"
 
 namespace keepout {
 namespace {

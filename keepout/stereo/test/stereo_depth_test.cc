@@ -12,7 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "keepout/common/error.h"
-#include "keepout/sim/synthetic_stereo.h"
+#include "keepout/fixtures/synthetic_stereo.h"
 
 namespace keepout {
 namespace {

@@ -7,8 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
-#include "keepout/constraint/mesh_volume.h"
-#include "keepout/constraint/point_set_volume.h"
+#include "keepout/fixtures/surface_samples.h"
 
 namespace keepout {
 namespace {
@@ -18,17 +17,7 @@ using V = Eigen::Vector3d;
 // An organised view (f = 150 px) of depth(x, y) along each pixel's ray; NaN where depth is NaN.
 template <typename Depth>
 PointCloud View(std::size_t w, std::size_t h, Depth depth) {
-  std::vector<Eigen::Vector3f> points(w * h);
-  for (std::size_t r = 0; r < h; ++r) {
-    for (std::size_t c = 0; c < w; ++c) {
-      const V ray((static_cast<double>(c) - static_cast<double>(w - 1) / 2.0) / 150,
-                  (static_cast<double>(r) - static_cast<double>(h - 1) / 2.0) / 150, 1);
-      const double z = depth(r, c);
-      const V p = z * ray;
-      points[r * w + c] = p.cast<float>();
-    }
-  }
-  return PointCloud::Organized(w, h, std::move(points));
+  return testing::OrganisedView(w, h, 150, depth);
 }
 
 void ExpectFacesTheCamera(const TriangleMesh& mesh) {
@@ -109,37 +98,6 @@ TEST(GridMeshTest, BadInputIsNamed) {
   bad.max_relative_jump = 0;
   EXPECT_THROW(TriangulateGrid(cloud, {}, bad), InputError);
   EXPECT_TRUE(TriangulateGrid(cloud, {0, 1, 2}).triangles.empty());  // a row makes no face
-}
-
-TEST(GridMeshTest, AMeshVolumeFeelsLikeThePointSetVolume) {
-  // A sphere cap (radius 30 mm, centre 110 mm away) seen by a 160 x 120 camera: the grid mesh
-  // and the point set make the same wall within 0.05 mm.
-  const V centre(0, 0, 0.11);
-  const double radius = 0.03;
-  const PointCloud cloud = View(160, 120, [&](std::size_t r, std::size_t c) {
-    const V ray =
-        V((static_cast<double>(c) - 79.5) / 150, (static_cast<double>(r) - 59.5) / 150, 1);
-    const V u = ray.normalized();
-    const double b = u.dot(centre), disc = b * b - centre.squaredNorm() + radius * radius;
-    return disc >= 0 ? (b - std::sqrt(disc)) * u.z() : NAN;  // depth along z, as View scales rays
-  });
-  std::vector<std::uint32_t> all;
-  for (std::uint32_t i = 0; i < cloud.size(); ++i) {
-    if (cloud.points[i].allFinite()) all.push_back(i);
-  }
-  const MeshVolume mesh(TriangulateGrid(cloud, all));
-  const auto points = PointSetVolume::FromOrganisedSelection(cloud, all);
-  const ForceLawParams law;
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> unit(-1, 1), depth(-0.003, 0.003);
-  for (int i = 0; i < 300; ++i) {
-    const V dir = V(0.4 * unit(rng), 0.4 * unit(rng), -1).normalized();
-    const V x = centre + (radius + depth(rng)) * dir;
-    const SurfaceQuery a = mesh.Query(x), b = points->Query(x);
-    ASSERT_NEAR(a.d_m, (x - centre).norm() - radius, 5e-5) << x.transpose();
-    ASSERT_NEAR(a.d_m, b.d_m, 5e-5) << x.transpose();
-    EXPECT_NEAR((WallForce(a, V::Zero(), law) - WallForce(b, V::Zero(), law)).norm(), 0.0, 0.05);
-  }
 }
 
 }  // namespace

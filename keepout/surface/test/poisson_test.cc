@@ -12,36 +12,15 @@
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
-#include "keepout/constraint/force_law.h"
-#include "keepout/constraint/mesh_volume.h"
-#include "keepout/constraint/point_set_volume.h"
+#include "keepout/fixtures/surface_samples.h"
 
 namespace keepout {
 namespace {
 
 using V = Eigen::Vector3d;
 
-struct Samples {
-  std::vector<Eigen::Vector3f> points, normals;
-};
-
-// n samples of the sphere (centre, radius) with outward normals, spread by a Fibonacci spiral
-// over the directions whose angle to `axis` is at most max_angle (pi: the whole sphere).
-Samples SphereSamples(std::size_t n, const V& centre, double radius, double max_angle = M_PI,
-                      const V& axis = V(0, 0, -1)) {
-  const Eigen::Quaterniond to_axis = Eigen::Quaterniond::FromTwoVectors(V(0, 0, 1), axis);
-  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-  const double z_min = std::cos(max_angle);
-  Samples s;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double z = 1 - (1 - z_min) * (static_cast<double>(i) + 0.5) / static_cast<double>(n);
-    const double r = std::sqrt(std::max(0.0, 1 - z * z)), phi = golden * static_cast<double>(i);
-    const V dir = to_axis * V(r * std::cos(phi), r * std::sin(phi), z);
-    s.points.push_back((centre + radius * dir).cast<float>());
-    s.normals.push_back(dir.cast<float>());
-  }
-  return s;
-}
+using Samples = testing::SurfaceSamples;
+using testing::SphereSamples;
 
 // Edge use: each undirected edge with the number of faces on it, and whether every directed
 // edge appears at most once (consistent winding).
@@ -277,27 +256,6 @@ TEST(PoissonTest, BadInputIsRejectedByName) {
   hurried.time_budget_s = 1e-6;
   EXPECT_THROW(ReconstructPoisson(sphere.points, sphere.normals, {}, hurried),
                PoissonBudgetExceeded);
-}
-
-TEST(PoissonTest, AMeshVolumeFeelsLikeThePointSetVolume) {
-  // The same dense cap as a reconstructed mesh and as a point set: the same wall, away from the
-  // rim, within 0.1 mm and 0.1 N.
-  const V centre(0, 0, 0.11);
-  const double radius = 0.03;
-  const Samples s = SphereSamples(20000, centre, radius, 0.6);
-  const MeshVolume mesh(ReconstructPoisson(s.points, s.normals, {}, Unhurried()));
-  const PointSetVolume points(s.points, V::Zero(), PointSetVolume::kDefaultEdgeFactor, s.normals);
-  const ForceLawParams law;
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> unit(-1, 1), depth(-0.003, 0.003);
-  for (int i = 0; i < 300; ++i) {
-    const V dir = V(0.3 * unit(rng), 0.3 * unit(rng), -1).normalized();
-    const V x = centre + (radius + depth(rng)) * dir;
-    const SurfaceQuery a = mesh.Query(x), b = points.Query(x);
-    ASSERT_NEAR(a.d_m, (x - centre).norm() - radius, 0.1e-3) << x.transpose();
-    ASSERT_NEAR(a.d_m, b.d_m, 0.1e-3) << x.transpose();
-    EXPECT_NEAR((WallForce(a, V::Zero(), law) - WallForce(b, V::Zero(), law)).norm(), 0.0, 0.1);
-  }
 }
 
 }  // namespace
