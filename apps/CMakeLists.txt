@@ -1,6 +1,6 @@
 # The `keepout` command, installed in the build tree at build/bin/keepout.
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc keep_out_input.cc csv_rows.cc demo_command.cc pipeline_command.cc
-                       study_command.cc trial_output.cc sibling_program.cc
+                       study_command.cc scene_task.cc trial_files.cc trial_overlay.cc progress.cc sibling_program.cc
                        stereo_command.cc calibrate_command.cc
                        reconstruct_command.cc poisson_samples.cc image_file.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})

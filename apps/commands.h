@@ -10,6 +10,11 @@
 
 #include "apps/keep_out_input.h"
 
+#include "keepout/haptics/haptic_controller.h"
+#include "keepout/sim/nephrectomy_trial.h"
+#include "keepout/stereo/stereo_depth.h"
+#include "keepout/surface/poisson.h"
+
 namespace keepout::apps {
 
 struct SelectOptions {
@@ -37,9 +42,10 @@ struct ForceOptions {
   std::string trajectory_path;
   std::string out_path;
   Eigen::Vector3d camera_origin{0, 0, 0};
-  double kp = 1000, kd = 10, f_max = 4, margin = 0, thickness = 0.020, rate_hz = 1000;
-  double jaw_m = 0.010, tool_radius_m = 0;
-  bool passivity = true;
+  /// The loop's settings, the library's defaults (thesis eq. 3.2, DESIGN §2) unless given: --kp,
+  /// --kd, --fmax, --margin(-mm), --thickness(-mm), --rate, --jaw-mm, --tool-radius-mm,
+  /// --no-passivity.
+  HapticConfig haptics;
 };
 int RunForce(const ForceOptions& options);
 
@@ -47,9 +53,7 @@ struct StereoOptions {
   std::string left_path, right_path, calib_path, out_path;
   std::string disparity_path, camera_out_path, picture_path;
   bool rectified = false;
-  int min_disparity = 0, num_disparities = 64;
-  int block_size = 5, uniqueness = 5, speckle_window = 100;
-  double min_depth = 0.01, max_depth = 0.30;
+  SgbmParams sgbm;  ///< the library's defaults unless given (--num-disparities, ...)
   bool json = false;
 };
 int RunStereo(const StereoOptions& options);
@@ -72,11 +76,12 @@ struct BoardOptions {
 };
 int RunBoard(const BoardOptions& options);
 
+enum class MeshMethod { kGrid, kPoisson };
 struct ReconstructOptions {
-  std::string cloud_path, method = "grid", out_path, camera_path;
-  int depth = 6;            // poisson: 2^depth cells along the longest side
-  double trim_mm = 2.0;     // poisson: no vertex farther from the points (0: keep it closed)
-  double budget_ms = 2000;  // poisson: stop and report past this
+  std::string cloud_path, out_path, camera_path;
+  MeshMethod method = MeshMethod::kGrid;
+  /// poisson: the library's defaults unless given (--depth, --trim-mm, --budget-ms).
+  PoissonParams poisson;
   bool json = false;
 };
 int RunReconstruct(const ReconstructOptions& options);
@@ -92,7 +97,7 @@ struct SceneOptions {
   std::string kidney, tumour, arteries;  ///< organ meshes; none: the built-in scene
   double scale = 0;                      ///< metres per mesh unit (0: guess metres or mm)
   double focal_px = 700, baseline_mm = 5;
-  std::string depth = "exact";  ///< the safety area's cloud: "exact" or "stereo"
+  DepthSource depth = DepthSource::kExact;  ///< the safety area's cloud
 };
 struct DemoOptions {
   std::string out_dir = "out/demo";

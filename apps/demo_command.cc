@@ -11,7 +11,10 @@
 #include <vector>
 
 #include "apps/commands.h"
-#include "apps/trial_output.h"
+#include "apps/progress.h"
+#include "apps/scene_task.h"
+#include "apps/trial_files.h"
+#include "apps/trial_overlay.h"
 
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
@@ -51,7 +54,7 @@ int RunDemo(const DemoOptions& options) {
       task.scene().site_C.norm() * 1e3, SecondsSince(start));
   // The stereo pipeline on the pair, against the exact depth (computed once: with --depth
   // stereo the task already holds it).
-  const PointCloud stereo = options.scene.depth == "stereo"
+  const PointCloud stereo = options.scene.depth == DepthSource::kStereo
                                 ? task.area_cloud()
                                 : StereoCloud(task.rig(), task.left(), task.right());
   std::vector<double> dz;
@@ -65,7 +68,7 @@ int RunDemo(const DemoOptions& options) {
       "endoscope %dx%d stereo pair, %.0f mm baseline; SGBM on it recovers %zu depths, median "
       "error %.2f mm against the exact cloud; the safety area uses the %s cloud\n",
       task.rig().left.width, task.rig().left.height, task.rig().baseline_m() * 1e3, dz.size(),
-      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, options.scene.depth.c_str());
+      dz.empty() ? NAN : dz[dz.size() / 2] * 1e3, options.scene.depth == DepthSource::kStereo ? "stereo" : "exact");
 
   // 2. The two trials.
   const Participant participant = MakeParticipant(1, options.seed);

@@ -80,23 +80,14 @@ std::vector<Row> ReadTrajectory(const std::string& path) {
 
 int RunForce(const ForceOptions& options) {
   const bool solid = WantsSolid(options.solid, options.volume_path, "--volume");
-  HapticConfig config;
-  config.rate_hz = options.rate_hz;
-  config.law.kp_N_per_m = options.kp;
-  config.law.kd_Ns_per_m = options.kd;
-  config.law.f_max_N = options.f_max;
-  config.law.margin_m = options.margin;
-  config.law.thickness_m = options.thickness;
-  config.tool.jaw_length_m = options.jaw_m;
-  config.tool.radius_m = options.tool_radius_m;
-  config.passivity.enabled = options.passivity;
+  const HapticConfig& config = options.haptics;
   config.Validate();
   const std::vector<Row> rows = ReadTrajectory(options.trajectory_path);
   std::unique_ptr<SafetyVolume> volume;
   std::string what;
   if (solid) {
     SolidSource source = options.solid;
-    source.thickness_m = options.thickness;
+    source.thickness_m = config.law.thickness_m;
     const TriangleMesh mesh = BuildSolidFromLasso(source, &what);
     volume = MakeKeepOutSolid(mesh);
   }

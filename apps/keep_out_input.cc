@@ -33,10 +33,19 @@ bool WantsSolid(const SolidSource& source, const std::string& other_input,
   if (!other_input.empty()) {
     throw InputError(std::string(other_flag) + " and --cloud/--camera/--lasso are alternatives");
   }
-  if (source.surface != "points" && source.surface != "grid" && source.surface != "poisson") {
-    throw InputError("--surface '" + source.surface + "' is not points, grid or poisson");
-  }
   return true;
+}
+
+const char* SolidSurfaceName(SolidSurface surface) {
+  switch (surface) {
+    case SolidSurface::kGrid:
+      return "grid";
+    case SolidSurface::kPoisson:
+      return "poisson";
+    case SolidSurface::kPoints:
+      break;
+  }
+  return "points";
 }
 
 TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary) {
@@ -51,11 +60,11 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
                          cloud.width == static_cast<std::size_t>(camera.width) &&
                          cloud.height == static_cast<std::size_t>(camera.height);
   TriangleMesh solid;
-  if (source.surface == "points") {
+  if (source.surface == SolidSurface::kPoints) {
     solid = same_grid ? KeepOutSolidMesh(cloud, camera, selection.indices, params)
                       : KeepOutSolidMeshFromPoints(ExtractPoints(cloud, selection.indices).points,
                                                    camera, params);
-  } else if (source.surface == "grid") {
+  } else if (source.surface == SolidSurface::kGrid) {
     if (!cloud.organized()) {
       throw InputError(source.cloud_path + ": --surface grid needs an organised cloud");
     }
@@ -64,12 +73,12 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
     const PointCloud selected = ExtractPoints(cloud, selection.indices);
     ReconstructOptions poisson;
     poisson.cloud_path = source.cloud_path;
-    poisson.method = "poisson";
+    poisson.method = MeshMethod::kPoisson;
     std::size_t used = 0;
     solid = CloseSurfacePatch(ReconstructWithPoisson(selected, poisson, &used), params);
   }
   if (summary) {
-    *summary = std::to_string(selection.indices.size()) + " points selected, " + source.surface +
+    *summary = std::to_string(selection.indices.size()) + " points selected, " + SolidSurfaceName(source.surface) +
                " surface, keep-out solid of " + std::to_string(solid.triangles.size()) +
                " triangles";
   }

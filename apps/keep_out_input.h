@@ -9,10 +9,15 @@
 
 namespace keepout::apps {
 
+/// The surface the keep-out solid closes: the organised selection's grid (as the console), the
+/// grid mesh (depth jumps left out), or a screened Poisson surface.
+enum class SolidSurface { kPoints, kGrid, kPoisson };
+const char* SolidSurfaceName(SolidSurface surface);
+
 struct SolidSource {
   std::string cloud_path, camera_path, lasso_path;
   double thickness_m = 0.020;
-  std::string surface = "points";  ///< points | grid | poisson
+  SolidSurface surface = SolidSurface::kPoints;
 };
 
 /// @param summary one line: points selected, surface, triangles.

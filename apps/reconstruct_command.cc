@@ -73,12 +73,10 @@ TriangleMesh ReconstructWithPoisson(const PointCloud& cloud, const ReconstructOp
     areas = std::move(samples.areas_m2);
     *used = points.size();
   }
-  PoissonParams params;
-  params.depth = options.depth;
-  params.trim_distance_m = options.trim_mm * 1e-3;
-  params.time_budget_s = options.budget_ms * 1e-3;
-  if (!(options.trim_mm >= 0) || !std::isfinite(options.trim_mm)) {
-    throw InputError("--trim-mm " + std::to_string(options.trim_mm) + ": expected >= 0");
+  const PoissonParams& params = options.poisson;
+  if (!(params.trim_distance_m >= 0) || !std::isfinite(params.trim_distance_m)) {
+    throw InputError("--trim-mm " + std::to_string(params.trim_distance_m * 1e3) +
+                     ": expected >= 0");
   }
   return ReconstructPoisson(points, normals, areas, params);
 }
@@ -88,11 +86,11 @@ int RunReconstruct(const ReconstructOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   TriangleMesh mesh;
   std::size_t points = 0;
-  if (options.method == "poisson") {
+  if (options.method == MeshMethod::kPoisson) {
     mesh = ReconstructWithPoisson(cloud, options, &points);
     if (mesh.triangles.empty()) {
       throw InputError(options.cloud_path + ": the Poisson surface has no face within --trim-mm " +
-                       std::to_string(options.trim_mm) + " of the points");
+                       std::to_string(options.poisson.trim_distance_m * 1e3) + " of the points");
     }
   } else {
     if (!options.camera_path.empty()) {
@@ -122,7 +120,7 @@ int RunReconstruct(const ReconstructOptions& options) {
                 points, mesh.vertices.size(), mesh.triangles.size(), ms);
   } else {
     std::printf("%zu points -> %zu vertices, %zu triangles (%s) in %.2f ms -> %s\n", points,
-                mesh.vertices.size(), mesh.triangles.size(), options.method.c_str(), ms,
+                mesh.vertices.size(), mesh.triangles.size(), options.method == MeshMethod::kPoisson ? "poisson" : "grid", ms,
                 options.out_path.c_str());
   }
   return 0;

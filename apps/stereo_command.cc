@@ -108,14 +108,7 @@ int RunStereo(const StereoOptions& options) {
     }
     rig = StereoRig::Rectified(rig.left, rig.baseline_m());
   }
-  SgbmParams params;
-  params.min_disparity = options.min_disparity;
-  params.num_disparities = options.num_disparities;
-  params.block_size = options.block_size;
-  params.uniqueness_percent = options.uniqueness;
-  params.speckle_window = options.speckle_window;
-  params.min_depth_m = options.min_depth;
-  params.max_depth_m = options.max_depth;
+  const SgbmParams& params = options.sgbm;
   const cv::Mat left = ReadImage(options.left_path), right = ReadImage(options.right_path);
   const StereoDepth depth(rig, params, options.rectified || comma != std::string::npos);
   const auto start = std::chrono::steady_clock::now();

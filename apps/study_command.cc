@@ -13,7 +13,10 @@
 #include <vector>
 
 #include "apps/commands.h"
-#include "apps/trial_output.h"
+#include "apps/progress.h"
+#include "apps/scene_task.h"
+#include "apps/trial_files.h"
+#include "apps/trial_overlay.h"
 
 #include <nlohmann/json.hpp>
 

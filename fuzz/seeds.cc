@@ -167,8 +167,8 @@ std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target
   }
   if (target == "csv") {
     std::vector<TrialRow> rows(2);
-    rows[0] = {"unconstrained", "P01", 1, 6, 1.25, 3.5, 92.0, true};
-    rows[1] = {"constrained", "P 02, \"left\"", 2, 0, 0.0, 1.75, 101.5, false};
+    rows[0] = {Modality::kUnconstrained, "P01", 1, 6, 1.25, 3.5, 92.0, true};
+    rows[1] = {Modality::kConstrained, "P 02, \"left\"", 2, 0, 0.0, 1.75, 101.5, false};
     return {{"trials.csv", FormatTrialsCsv(rows)},
             {"trajectory.csv", "0, 0.01, 0.02, 0.05\n0.001,0.0101,0.02,0.0499\n\n0.002,nan,inf,-0\n"},
             {"axis.csv", "0,0,0,0.05,0,0,1\n0.5,0.001,0,0.05,0,0.7071,0.7071\n"}};

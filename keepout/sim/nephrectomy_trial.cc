@@ -147,10 +147,6 @@ std::uint64_t TrialSeed(const Participant& p, int repetition, Modality modality)
 
 }  // namespace
 
-const char* ModalityName(Modality modality) {
-  return modality == Modality::kConstrained ? "constrained" : "unconstrained";
-}
-
 void TrialConfig::Validate() const {
   RequireAbove("trial.time_limit_s", time_limit_s, 0);
   RequireAbove("trial.tick_s", tick_s, 0);

@@ -12,6 +12,7 @@
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/haptics/haptic_controller.h"
 #include "keepout/selection/lasso.h"
+#include "keepout/common/modality.h"
 #include "keepout/sim/nephrectomy_scene.h"
 #include "keepout/sim/simulated_surgeon.h"
 #include "keepout/sim/site_map.h"
@@ -19,9 +20,6 @@
 
 namespace keepout {
 
-/// Thesis §4.1: without the safety area, force or visual aids; or with all three.
-enum class Modality { kUnconstrained, kConstrained };
-const char* ModalityName(Modality modality);
 
 struct TrialConfig {
   double time_limit_s = 120.0;  ///< then the trial stops with completed = false

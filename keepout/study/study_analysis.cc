@@ -58,7 +58,7 @@ StudySummary AnalyzeTrials(const std::vector<TrialRow>& rows) {
   StudySummary summary;
   summary.trials = rows.size();
   // Per (modality, participant): sums over repetitions, in order of first appearance.
-  std::map<std::pair<std::string, std::string>, std::pair<std::array<double, 4>, int>> sums;
+  std::map<std::pair<Modality, std::string>, std::pair<std::array<double, 4>, int>> sums;
   for (const TrialRow& row : rows) {
     if (!row.completed) ++summary.incomplete;
     if (std::find(summary.participants.begin(), summary.participants.end(), row.participant) ==
@@ -72,8 +72,8 @@ StudySummary AnalyzeTrials(const std::vector<TrialRow>& rows) {
   for (std::size_t m = 0; m < 4; ++m) {
     MetricSummary& metric = summary.metrics[m];
     for (const std::string& p : summary.participants) {
-      for (const char* modality : {"unconstrained", "constrained"}) {
-        const bool constrained = std::string(modality) == "constrained";
+      for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
+        const bool constrained = modality == Modality::kConstrained;
         const auto it = sums.find({modality, p});
         const double mean = it == sums.end() ? NAN : it->second.first[m] / it->second.second;
         (constrained ? metric.by_participant_constrained : metric.by_participant_unconstrained)

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string_view>
 
@@ -92,7 +93,7 @@ std::string FormatTrialsCsv(const std::vector<TrialRow>& rows) {
         escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
       participant = escaped + "\"";
     }
-    out += r.modality + "," + participant + "," + std::to_string(r.repetition) + "," +
+    out += std::string(ModalityName(r.modality)) + "," + participant + "," + std::to_string(r.repetition) + "," +
            std::to_string(r.collisions) + "," + Number(r.collision_time_s) + "," +
            Number(r.healthy_removed_pct) + "," + Number(r.task_time_s) + "," +
            (r.completed ? "true" : "false") + "\n";
@@ -148,11 +149,12 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
       return static_cast<int>(v);
     };
     TrialRow row;
-    row.modality = field("modality");
-    if (row.modality != "unconstrained" && row.modality != "constrained") {
-      throw InputError(where + ": modality '" + row.modality +
+    const std::optional<Modality> modality = ParseModality(field("modality"));
+    if (!modality) {
+      throw InputError(where + ": modality '" + field("modality") +
                        "' is neither 'unconstrained' nor 'constrained'");
     }
+    row.modality = *modality;
     row.participant = field("participant");
     if (row.participant.empty()) throw InputError(where + ": the participant is empty");
     if (column.count("repetition")) row.repetition = count("repetition");

@@ -4,11 +4,13 @@
 #include <string>
 #include <vector>
 
+#include "keepout/common/modality.h"
+
 namespace keepout {
 
 /// One trial of a user study, simulated or recorded from real users (thesis §4.2).
 struct TrialRow {
-  std::string modality;     ///< "unconstrained" or "constrained"
+  Modality modality = Modality::kUnconstrained;
   std::string participant;  ///< any label: "3", "P03"
   int repetition = 1;
   int collisions = 0;

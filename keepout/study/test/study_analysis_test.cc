@@ -18,7 +18,8 @@ namespace {
 
 TrialRow Row(const std::string& modality, const std::string& participant, int repetition,
              int collisions, double time, double healthy, double task, bool completed = true) {
-  return {modality, participant, repetition, collisions, time, healthy, task, completed};
+  return {*ParseModality(modality), participant, repetition, collisions, time, healthy, task,
+          completed};
 }
 
 // Three participants, two repetitions each; unconstrained means 3, 4, 5 collisions and
@@ -80,7 +81,7 @@ TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
       "\"Rossi, M.\",,33.0,constrained,0,0,19.5\n");
   ASSERT_EQ(recorded.size(), 2u);
   EXPECT_EQ(recorded[0].participant, "Rossi, M.");
-  EXPECT_EQ(recorded[1].modality, "constrained");
+  EXPECT_EQ(recorded[1].modality, Modality::kConstrained);
   EXPECT_DOUBLE_EQ(recorded[0].task_time_s, 41.5);
   EXPECT_TRUE(recorded[0].completed);
 }

@@ -1,0 +1,12 @@
+#pragma once
+// The nephrectomy task the scene options ask for (demo, study).
+
+#include "keepout/sim/nephrectomy_trial.h"
+
+namespace keepout::apps {
+
+struct SceneOptions;
+/// The task the options ask for: the built-in scene, or organ meshes, seen by the endoscope.
+NephrectomyTask MakeTask(const SceneOptions& options);
+
+}  // namespace keepout::apps
