@@ -400,7 +400,13 @@ printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,tas
 # replay: a file that is not a bag is the one error line (the "replaying" progress line came
 # first); progress is shown only at a terminal.
 printf 'not a bag\n' >"$work/bad.bag"
-expect_error "replay: not a bag" "$work/replay.csv" "bad.bag" replay --bag "$work/bad.bag" --out "$work/replay.csv"
+# Without ROS 1 (no keepout-replay beside keepout) replay says how to get it, in one line.
+if [ -x "$(dirname "$keepout")/keepout-replay" ]; then
+  expect_error "replay: not a bag" "$work/replay.csv" "bad.bag" replay --bag "$work/bad.bag" --out "$work/replay.csv"
+else
+  expect_error "replay: built without ROS 1" "$work/replay.csv" "built without ROS 1" \
+    replay --bag "$work/bad.bag" --out "$work/replay.csv"
+fi
 expect_error "analyze: bad modality" "$work/an2/summary.json" "modality 'free'" analyze --trials "$work/bad.csv" --out "$work/an2"
 # The ablation: {force, cues} x {on, off}, each with medians and p-values, and tumour cuts.
 if "$keepout" study --participants 2 --repetitions 1 --out "$work/abl" --time-limit "$ablation_s" --reactions off \

@@ -37,6 +37,22 @@ struct Recorder final : ConsoleOutputs {
   void Warn(const std::string& what) override { warnings.push_back(what); }
 };
 
+// Pointer pedal, gripper closed, the square (10, 10)-(30, 25) px with the master, gripper open:
+// the lasso closes and a job goes to Recorder::Build.
+void DrawSquare(LiveConsole& console) {
+  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  double t = 1.0;
+  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
+  move(10, 10);
+  console.OnGripper(t, 0.1);
+  for (double u = 10; u <= 30; ++u) move(u, 10);
+  for (double v = 10; v <= 25; ++v) move(30, v);
+  for (double u = 30; u >= 10; --u) move(u, 25);
+  for (double v = 25; v >= 10; --v) move(10, v);
+  console.OnGripper(t, 0.6);
+  move(10, 10);
+}
+
 Eigen::Matrix3d RotationZ(double a) {
   return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }
@@ -94,17 +110,7 @@ TEST(LiveConsoleTest, TheLoopsVerdictIsWordedOnceWhenItChanges) {
   // Arm an area so that the fault shows in the state.
   console.OnCamera(FlatFrame(1)->camera);
   console.OnCloud(1.0, FlatFrame(1)->cloud);
-  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
-  double t = 1.0;
-  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
-  move(10, 10);
-  console.OnGripper(t, 0.1);
-  for (double u = 10; u <= 30; ++u) move(u, 10);
-  for (double v = 10; v <= 25; ++v) move(30, v);
-  for (double u = 30; u >= 10; --u) move(u, 25);
-  for (double v = 25; v >= 10; --v) move(10, v);
-  console.OnGripper(t, 0.6);
-  move(10, 10);
+  DrawSquare(console);
   ASSERT_EQ(out.jobs.size(), 1u);
   console.RunJob(out.jobs[0]);
   ASSERT_EQ(console.Read().state, ConsoleState::kArmed) << console.Read().reason;
@@ -131,16 +137,7 @@ TEST(LiveConsoleTest, ALassoAroundNothingIsARefusalNotAnException) {
   for (auto& p : frame->cloud.points) p.setConstant(NAN);
   console.OnCamera(frame->camera);
   console.OnCloud(1.0, frame->cloud);
-  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
-  double t = 1.0;
-  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
-  move(10, 10);
-  console.OnGripper(t, 0.1);
-  for (double u = 10; u <= 30; ++u) move(u, 10);
-  for (double v = 10; v <= 25; ++v) move(30, v);
-  for (double u = 30; u >= 10; --u) move(u, 25);
-  console.OnGripper(t, 0.6);
-  move(10, 10);
+  DrawSquare(console);
   ASSERT_EQ(out.jobs.size(), 1u);
   EXPECT_NO_THROW(console.RunJob(out.jobs[0]));
   EXPECT_EQ(console.Read().state, ConsoleState::kIdle);
