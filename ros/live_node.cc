@@ -41,6 +41,8 @@ LiveNode::LiveNode(const NodeConfig& config)
     wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(t.wrench, 10);
   if (!t.wrench_orientation_absolute.empty())
     orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
+  if (t.gravity_compensation != "none")
+    gravity_pub_ = nh_.advertise<std_msgs::Bool>(t.gravity_compensation, 1, true);
   state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
   distance_pub_ = nh_.advertise<std_msgs::Float64>(t.distance, 10);
   marker_pub_ = nh_.advertise<visualization_msgs::Marker>(t.volume, 2, true);
@@ -91,6 +93,15 @@ void LiveNode::Start() {
   subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
       nh_, t.camera_pedal, &fast_queue_,
       [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCameraPedal(now(), *m); }));
+  // The arm's readiness for a force (the wrench gate), on the fast queue too.
+  if (t.master_state != "none")
+    subscribers_.push_back(SubscribeOn<CrtkOperatingState>(
+        nh_, t.master_state, &fast_queue_,
+        [core, now](const CrtkOperatingStateConstPtr& m) { core->OnMasterState(now(), *m); }));
+  if (t.following != "none")
+    subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
+        nh_, t.following, &fast_queue_,
+        [core, now](const std_msgs::BoolConstPtr& m) { core->OnFollowing(now(), *m); }));
   // The global queue: the camera.
   subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
       t.camera_info, 2,
@@ -123,11 +134,12 @@ void LiveNode::Start() {
   marker_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / config_.marker_rate_hz),
                                       [this](const ros::WallTimerEvent&) { PublishMarker(); });
 
-  if (orientation_pub_) {  // the wrench is in the MTM's base frame, not the handle's
-    std_msgs::Bool absolute;
-    absolute.data = true;
-    orientation_pub_.publish(absolute);
-  }
+  std_msgs::Bool on;
+  on.data = true;
+  // The wrench is in the MTM's base frame, not the handle's; in effort mode the arm carries its
+  // own weight (both latched: a dVRK that starts later still gets them).
+  if (orientation_pub_) orientation_pub_.publish(on);
+  if (gravity_pub_) gravity_pub_.publish(on);
   builder_ = std::thread([this] { BuilderThread(); });
   publishing_ = true;
   publisher_ = std::thread([this] { PublisherThread(); });
@@ -188,8 +200,10 @@ void LiveNode::PublisherThread() {
     }
     ForceSample sample;
     if (!loop_.LatestForce(&sample)) continue;
-    const Eigen::Vector3d f_M = core_->OnForce(HapticLoop::Now(), sample);
-    PublishWrench(f_M);
+    // Only while a force may be due and the arm can take it, and one zero at the end: each
+    // servo_cf takes the MTM into effort mode (WrenchGate).
+    const LiveConsole::MasterWrench command = core_->CommandMaster(HapticLoop::Now(), sample);
+    if (command.send != WrenchGate::Send::kNothing) PublishWrench(command.f_M);
     if (sample.time_s >= next_distance_s) {
       next_distance_s = sample.time_s + 1.0 / config_.distance_rate_hz;
       std_msgs::Float64 distance;

@@ -28,7 +28,9 @@ namespace keepout::ros_node {
 ///   thread, so that a cloud being converted never delays the tool's pose.
 /// - Clouds, camera_info, images (the overlay) and the RViz marker timer run on the global queue.
 /// - The haptic loop (keepout/haptics) ticks at the configured rate; each tick wakes the wrench
-///   publisher thread through a semaphore (no lock, no allocation on the loop).
+///   publisher thread through a semaphore (no lock, no allocation on the loop), which sends the
+///   wrench only while a force may be due and the arm can take it (LiveConsole::CommandMaster):
+///   an idle node leaves the MTM alone.
 /// - A lasso's area is built on a worker thread.
 class LiveNode final : public NodeOutputs, private ForceSink {
  public:
@@ -64,7 +66,8 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   ros::NodeHandle nh_;
   ros::CallbackQueue fast_queue_;
   std::unique_ptr<ros::AsyncSpinner> fast_spinner_, slow_spinner_;
-  ros::Publisher wrench_pub_, orientation_pub_, state_pub_, distance_pub_, marker_pub_;
+  ros::Publisher wrench_pub_, orientation_pub_, gravity_pub_, state_pub_, distance_pub_,
+      marker_pub_;
   ros::Publisher overlay_left_pub_, overlay_right_pub_;
   std::vector<ros::Subscriber> subscribers_;
   ros::WallTimer marker_timer_;

@@ -4,9 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
@@ -142,6 +144,11 @@ void NodeConfig::ResolveTopics() {
     fill(&topics.wrench, m + "/set_wrench_body");
   fill(&topics.wrench_orientation_absolute,
        v2 ? m + "/body/set_cf_orientation_absolute" : m + "/set_wrench_body_orientation_absolute");
+  const std::string teleop = "/" + mtm + "_" + psm;
+  fill(&topics.master_state, v2 ? m + "/operating_state" : "none");
+  fill(&topics.following, v2 && through_teleop ? teleop + "/following" : "none");
+  fill(&topics.gravity_compensation,
+       v2 && !through_teleop ? m + "/use_gravity_compensation" : "none");
   fill(&topics.cloud, "/stereo/points2");
   fill(&topics.camera_info, "/stereo/left/camera_info");
   if (stereo_input) {
@@ -159,8 +166,8 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.stereo.num_disparities = stereo_num_disparities;
   c.stereo.block_size = stereo_block_size;
   c.pose_max_age_s = haptics.watchdog.max_age_s;
-  c.sources = {topics.psm_pose,   topics.cloud,      topics.camera_info,
-               topics.right_camera_info, topics.left_image, topics.right_image};
+  c.sources = {topics.psm_pose,   topics.cloud,       topics.camera_info,  topics.right_camera_info,
+               topics.left_image, topics.right_image, topics.master_state, topics.following};
   return c;
 }
 
@@ -192,6 +199,13 @@ void NodeConfig::Validate() const {
         &topics.camera_info, &topics.state})
     if (topic->empty() || (*topic)[0] != '/')
       throw InputError("topic '" + *topic + "' must be an absolute name starting with '/'");
+  for (const auto& [key, topic] : std::initializer_list<std::pair<const char*, const std::string*>>{
+           {"topics.master_state", &topics.master_state},
+           {"topics.following", &topics.following},
+           {"topics.gravity_compensation", &topics.gravity_compensation}})
+    if (*topic != "none" && (topic->empty() || (*topic)[0] != '/'))
+      throw InputError(std::string(key) + ": '" + *topic +
+                       "' must be an absolute name starting with '/', or none");
 }
 
 NodeConfig DefaultNodeConfig() { return ParseNodeConfig(YAML::Node()); }
@@ -234,6 +248,9 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
            {"psm_pose", &t.psm_pose},
            {"wrench", &t.wrench},
            {"wrench_orientation_absolute", &t.wrench_orientation_absolute},
+           {"master_state", &t.master_state},
+           {"following", &t.following},
+           {"gravity_compensation", &t.gravity_compensation},
            {"cloud", &t.cloud},
            {"camera_info", &t.camera_info},
            {"left_image", &t.left_image},
@@ -346,7 +363,9 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
               ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image + ")"
               : std::string())
       << "; force out: " << c.topics.wrench << " ("
-      << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz << " Hz";
+      << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
+      << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
+      << c.topics.following;
   return out.str();
 }
 

@@ -22,6 +22,13 @@ enum class Profile {
 struct Topics {
   std::string mtm_pose, gripper, clutch, coag, camera_pedal, psm_pose;
   std::string wrench, wrench_orientation_absolute;
+  /// The gates on the wrench ("none": not gated): the MTM's crtk_msgs/operating_state (dVRK 2.x:
+  /// /MTMR/operating_state) and, through teleop, the teleoperation's std_msgs/Bool following
+  /// (/MTMR_PSM1/following).
+  std::string master_state, following;
+  /// std_msgs/Bool, sent once (true) when the node drives the MTM directly (dVRK 2.x:
+  /// /MTMR/use_gravity_compensation): the arm carries its own weight in effort mode.
+  std::string gravity_compensation;
   std::string cloud, camera_info;
   std::string left_image, right_image, right_camera_info;  ///< for the overlay ("": none)
   std::string state = "/keepout/state", distance = "/keepout/distance", volume = "/keepout/volume",

@@ -2,6 +2,7 @@
 
 #include <optional>
 
+#include "ros/crtk_operating_state.h"
 #include "ros/node_config.h"
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -10,6 +11,7 @@
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Bool.h>
 
 #include "keepout/console/live_console.h"
 
@@ -48,6 +50,16 @@ class NodeCore {
   void RunJob(const AreaJob& job) { console_.RunJob(job); }
   Eigen::Vector3d OnForce(double t, const ForceSample& sample) {
     return console_.OnForce(t, sample);
+  }
+  /// The MTM's crtk_msgs/operating_state: the force goes to it only while ENABLED and homed.
+  void OnMasterState(double t, const CrtkOperatingState& msg) {
+    console_.OnMasterState(t, msg.state, msg.is_homed);
+  }
+  /// The teleoperation's following flag (/MTMR_PSM1/following, through teleop).
+  void OnFollowing(double t, const std_msgs::Bool& msg) { console_.OnTeleopFollowing(t, msg.data); }
+  /// OnForce, gated (LiveConsole::CommandMaster): what to publish on the wrench topic.
+  LiveConsole::MasterWrench CommandMaster(double t, const ForceSample& sample) {
+    return console_.CommandMaster(t, sample);
   }
   Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C) const { return console_.ToMaster(f_C); }
   Eigen::Vector3d ToolPosition() const { return console_.ToolPosition(); }

@@ -113,7 +113,13 @@ ConsoleSession::ConsoleSession(const ConsoleConfig& config) : config_(config) {
 ConsoleState ConsoleSession::state() const {
   if (drawing()) return ConsoleState::kDrawing;
   if (!area_) return ConsoleState::kIdle;
-  return tool_fault_ ? ConsoleState::kFault : ConsoleState::kArmed;
+  return tool_fault_ || master_fault_ ? ConsoleState::kFault : ConsoleState::kArmed;
+}
+
+std::optional<std::string> ConsoleSession::ForceOffReason() const {
+  if (tool_fault_) return *tool_fault_ + ": zero force until the pose stream is back";
+  if (master_fault_) return *master_fault_ + ": no force is sent until the master can take it";
+  return std::nullopt;
 }
 
 void ConsoleSession::Changed(std::string reason) {
@@ -219,9 +225,8 @@ void ConsoleSession::OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const Saf
   if (job_id != pending_job_ || !area) return;
   pending_job_ = 0;
   area_ = std::move(area);
-  if (tool_fault_)
-    Changed("safety area built (" + area_->summary + "), but " + *tool_fault_ +
-            ": zero force until the pose stream is back");
+  if (const auto why = ForceOffReason())
+    Changed("safety area built (" + area_->summary + "), but " + *why);
   else
     Changed("safety area armed: " + area_->summary);
 }
@@ -244,10 +249,21 @@ void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {
   const bool mattered = area_ && !drawing();
   tool_fault_ = reason;
   if (!mattered) return;
-  if (reason)
-    Changed(*reason + ": zero force until the pose stream is back");
+  if (const auto why = ForceOffReason())
+    Changed(*why);
   else
     Changed("pose stream back: safety area armed");
+}
+
+void ConsoleSession::SetMasterFault(const std::optional<std::string>& reason) {
+  if (reason == master_fault_) return;
+  const bool mattered = area_ && !drawing();
+  master_fault_ = reason;
+  if (!mattered) return;
+  if (const auto why = ForceOffReason())
+    Changed(*why);
+  else
+    Changed("master ready: safety area armed");
 }
 
 }  // namespace keepout

@@ -103,8 +103,9 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
 /// - A lasso that is rejected, or whose area cannot be built, keeps the previous area (if any)
 ///   and says why in reason().
 /// - Two presses of the camera pedal within double_tap_s clear the area.
-/// - SetToolFault() reports the haptic loop's view of the tool's pose stream: armed becomes fault
-///   and back.
+/// - SetToolFault() reports the haptic loop's view of the tool's pose stream, SetMasterFault()
+///   why the master cannot take a force (the arm disabled, the teleoperation not following):
+///   armed becomes fault and back.
 ///
 /// Not thread-safe: the caller serialises calls. Times are seconds on one increasing clock.
 class ConsoleSession {
@@ -132,6 +133,8 @@ class ConsoleSession {
   void OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome);
   /// nullopt: the tool's stream is fine; otherwise why the loop does not trust it.
   void SetToolFault(const std::optional<std::string>& reason);
+  /// nullopt: the master can take the force; otherwise why not (no force is sent to it).
+  void SetMasterFault(const std::optional<std::string>& reason);
 
   ConsoleState state() const;
   const std::string& reason() const { return reason_; }
@@ -152,12 +155,14 @@ class ConsoleSession {
  private:
   void Changed(std::string reason);
   void LeavePointerMode(std::string reason);
+  /// Why an armed area gives no force now (the tool's fault first), or nullopt.
+  std::optional<std::string> ForceOffReason() const;
 
   ConsoleConfig config_;
   std::optional<LassoPointer> pointer_;
   std::shared_ptr<const CloudFrame> cloud_;
   std::shared_ptr<const SafetyArea> area_;
-  std::optional<std::string> tool_fault_;
+  std::optional<std::string> tool_fault_, master_fault_;
   std::string reason_ = "no safety area: press the pointer pedal to draw one";
   std::uint64_t revision_ = 1;
   std::uint64_t next_job_ = 1;

@@ -196,6 +196,42 @@ Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {
   return ToMaster(sample.f_C.eigen());
 }
 
+LiveConsole::MasterWrench LiveConsole::CommandMaster(double t, const ForceSample& sample) {
+  MasterWrench out;
+  const Eigen::Vector3d f_M = OnForce(t, sample);
+  out.send = gate_.Decide(sample, MasterReady());
+  if (out.send == WrenchGate::Send::kForce) out.f_M = f_M;
+  return out;
+}
+
+void LiveConsole::OnMasterState(double /*t*/, std::string_view state, bool homed) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (state == master_state_ && homed == master_homed_) return;
+  master_state_ = std::string(state);
+  master_homed_ = homed;
+  master_enabled_.store(state == "ENABLED" && homed, std::memory_order_relaxed);
+  MasterChanged();
+}
+
+void LiveConsole::OnTeleopFollowing(double /*t*/, bool following) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (following == following_.load(std::memory_order_relaxed)) return;
+  following_.store(following, std::memory_order_relaxed);
+  MasterChanged();
+}
+
+void LiveConsole::MasterChanged() {
+  std::optional<std::string> why;
+  if (!master_enabled_.load(std::memory_order_relaxed)) {
+    why =
+        config_.sources.master_state + ": " + master_state_ + (master_homed_ ? "" : ", not homed");
+  } else if (!following_.load(std::memory_order_relaxed)) {
+    why = config_.sources.following + ": not following";
+  }
+  session_.SetMasterFault(why);
+  AfterSessionCall();
+}
+
 LiveConsole::Snapshot LiveConsole::Read() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   Snapshot s;

@@ -23,6 +23,7 @@
 #include "keepout/console/pedal.h"
 #include "keepout/haptics/latest_value_slot.h"
 #include "keepout/haptics/samples.h"
+#include "keepout/haptics/wrench_gate.h"
 #include "keepout/stereo/stereo_depth.h"
 
 namespace keepout {
@@ -42,7 +43,8 @@ struct ConsoleFrames {
 /// What the warnings call each input (the node gives its topic names).
 struct ConsoleSources {
   std::string tool = "tool pose", cloud = "cloud", camera = "camera", right_camera = "right camera",
-              left_image = "left image", right_image = "right image";
+              left_image = "left image", right_image = "right image",
+              master_state = "master operating state", following = "teleoperation following";
 };
 
 struct LiveConsoleConfig {
@@ -121,6 +123,28 @@ class LiveConsole {
   /// the tool's pose stream changes, and returns the force in the master's base frame (N).
   Eigen::Vector3d OnForce(double t, const ForceSample& sample);
 
+  /// The master arm's operating state (CRTK: "ENABLED", "DISABLED", "PAUSED", "FAULT") and
+  /// whether it is homed: a force is sent to it only while it is ENABLED and homed. Until the
+  /// first report it is taken as ready (the dVRK publishes it only when it changes).
+  void OnMasterState(double t, std::string_view state, bool homed);
+  /// Whether the teleoperation is following (when the force goes through it): the force is sent
+  /// only while it is. Until the first report it is taken as following.
+  void OnTeleopFollowing(double t, bool following);
+  /// The master can take a force now (OnMasterState, OnTeleopFollowing). Lock-free.
+  bool MasterReady() const noexcept {
+    return master_enabled_.load(std::memory_order_relaxed) &&
+           following_.load(std::memory_order_relaxed);
+  }
+
+  /// What to send the master for one of the loop's outputs.
+  struct MasterWrench {
+    WrenchGate::Send send = WrenchGate::Send::kNothing;
+    Eigen::Vector3d f_M{0, 0, 0};  ///< newtons, master base frame (zero for kZero, kNothing)
+  };
+  /// OnForce, then WrenchGate with MasterReady(): the wrench goes out only while a force may be
+  /// due and the master can take it, and each stretch ends with one zero. OnForce's thread.
+  MasterWrench CommandMaster(double t, const ForceSample& sample);
+
   /// The force's direction on the master: f_M = R_MC f_C.
   Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C) const { return config_.frames.R_MC * f_C; }
   /// The last tool position in the camera frame (NaN before the first pose).
@@ -163,6 +187,12 @@ class LiveConsole {
   LatestValueSlot<MasterPose> master_;
   LatestValueSlot<ToolSample> tool_;
   PoseFault last_fault_ = PoseFault::kOk;  // OnForce's thread only
+  WrenchGate gate_;                        // OnForce's thread only
+
+  void MasterChanged();  // with mutex_ held
+  std::atomic<bool> master_enabled_{true}, following_{true};
+  std::string master_state_ = "ENABLED";  // as reported (mutex_)
+  bool master_homed_ = true;              // (mutex_)
 };
 
 }  // namespace keepout

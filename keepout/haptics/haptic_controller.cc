@@ -78,6 +78,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
     return out;
   };
   if (!volume || !finite || !(guard.scale > 0)) return release();
+  out.engaged = true;
 
   if (volume != last_volume_) {
     const bool from_zero = last_volume_ == nullptr;

@@ -66,6 +66,9 @@ struct HapticOutput {
   /// The watchdog's verdict: anything but kOk means the pose stream is not trusted and the
   /// force is 0.
   PoseFault fault = PoseFault::kNoPose;
+  /// A volume is held and the pose is trusted: a force may act on any tick from here on (the
+  /// wrench stream to the master must run). False whenever the force is released to zero.
+  bool engaged = false;
   bool faulted() const noexcept { return fault != PoseFault::kOk; }
 };
 

@@ -104,7 +104,7 @@ void HapticLoop::Run() noexcept {
     const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
     const HapticOutput out = controller_.Step(now_s, tool, volume);
-    sample = {now_s, out.f_C, out.d_m, out.scale, out.fault};
+    sample = {now_s, out.f_C, out.d_m, out.scale, out.fault, out.engaged};
     output_.Write(sample);
     if (sink_) sink_->OnForce(sample);
     const std::int64_t step_ns = MonotonicNs() - now_ns;
@@ -121,7 +121,7 @@ void HapticLoop::Run() noexcept {
     SleepUntil(deadline);
   }
   // Leave the master without force.
-  sample = {Now(), Vec3{}, sample.d_m, 0, PoseFault::kStopped};
+  sample = {Now(), Vec3{}, sample.d_m, 0, PoseFault::kStopped, false};
   output_.Write(sample);
   if (sink_) sink_->OnForce(sample);
   in_use_.store(nullptr, std::memory_order_seq_cst);

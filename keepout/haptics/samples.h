@@ -65,6 +65,8 @@ struct ForceSample {
   double d_m = 0;
   double scale = 0;
   PoseFault fault = PoseFault::kNoPose;
+  /// A volume is held and the pose is trusted: a force may act on any tick (HapticOutput).
+  bool engaged = false;
   bool faulted() const noexcept { return fault != PoseFault::kOk; }
 };
 

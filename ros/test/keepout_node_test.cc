@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -171,11 +172,13 @@ TEST_P(CrtkRates, DrawTheAreaThenFeelTheForceLawAtTheLoopRate) {
   const auto deep = PushAndSettle(&dvrk, 0.006);  // 6 N by the spring: capped at 4 N
   ExpectRestingForce(deep, 0.006);
 
-  // Pointer mode again with the tool inside: the force is off while the pointer is in use.
+  // Pointer mode again with the tool inside: the force is off while the pointer is in use, and
+  // the stream stops (the MTM holds the closing zero).
   dvrk.TapPedal("coag");
   ASSERT_TRUE(dvrk.WaitForState("drawing", 2));
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_EQ(MaxForce(dvrk.Wrenches(FakeDvrk::Now() - 0.02)), 0.0);
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+  EXPECT_TRUE(dvrk.Wrenches(FakeDvrk::Now() - 0.02).empty()) << "servo_cf in pointer mode";
   dvrk.TapPedal("coag");  // leave pointer mode: the previous area comes back
   ASSERT_TRUE(dvrk.WaitForState("armed", 2)) << dvrk.LastState();
   ExpectRestingForce(SteadyForce(&dvrk, 0.006), 0.006);
@@ -185,7 +188,8 @@ TEST_P(CrtkRates, DrawTheAreaThenFeelTheForceLawAtTheLoopRate) {
   dvrk.TapPedal("camera");
   ASSERT_TRUE(dvrk.WaitForState("idle", 2)) << dvrk.LastState();
   std::this_thread::sleep_for(std::chrono::milliseconds(30));
-  EXPECT_EQ(MaxForce(dvrk.Wrenches(FakeDvrk::Now() - 0.02)), 0.0);
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+  EXPECT_TRUE(dvrk.Wrenches(FakeDvrk::Now() - 0.02).empty()) << "servo_cf after the clear";
 }
 
 INSTANTIATE_TEST_SUITE_P(PoseRates, CrtkRates, ::testing::Values(100.0, 1000.0),
@@ -211,17 +215,75 @@ TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
       break;
     }
   EXPECT_LT(first_zero - stopped, 0.050) << "the force outlived the pose stream";
+  // One zero ends the stream: the MTM holds it, and hears nothing more during the fault.
   for (const auto& r : after) {
-    if (r.t > first_zero) {
-      EXPECT_EQ(r.f.norm(), 0.0);
-    }
+    EXPECT_LE(r.t, first_zero) << "a servo_cf after the fault's zero: " << r.f.transpose();
   }
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
   EXPECT_TRUE(dvrk.WaitForState("fault", 5)) << dvrk.LastState();
   EXPECT_NE(dvrk.LastState().find("/PSM1/measured_cp"), std::string::npos) << dvrk.LastState();
   // The stream comes back: the force returns through the ramp, and the state is armed again.
   dvrk.StartPoses();
   ASSERT_TRUE(dvrk.WaitForState("armed", 10)) << dvrk.LastState();
   ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
+}
+
+// Every servo_cf takes the dVRK's MTM into effort mode and cancels a running move (the
+// teleoperation's alignment): an idle node must leave the arm alone, and each stretch of force
+// ends with exactly one zero wrench, which the MTM then holds.
+TEST_F(NodeTest, AnIdleNodeSendsNoWrenchAndEachStretchEndsWithOneZero) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  ASSERT_TRUE(dvrk.WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  const double idle_from = FakeDvrk::Now();
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // poses and clouds flowing, no area
+  const std::size_t idle = dvrk.Wrenches(idle_from).size();
+  std::printf("idle: %zu servo_cf in %.1f s\n", idle, FakeDvrk::Now() - idle_from);
+  EXPECT_EQ(idle, 0u) << "servo_cf messages while nothing is armed";
+
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  dvrk.TapPedal("camera");  // a double tap clears the area
+  dvrk.TapPedal("camera");
+  ASSERT_TRUE(dvrk.WaitForState("idle", 2)) << dvrk.LastState();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const double quiet_from = FakeDvrk::Now();
+  const auto stretch = dvrk.Wrenches(idle_from);
+  ASSERT_FALSE(stretch.empty());
+  EXPECT_EQ(stretch.back().f.norm(), 0.0);  // the stream's last word
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  EXPECT_TRUE(dvrk.Wrenches(quiet_from).empty()) << "servo_cf after the area was cleared";
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+}
+
+// The MTM's CRTK operating state gates the wrench: a disabled (or unhomed) arm gets one zero and
+// then nothing, the state says why, and the force returns when the arm is ENABLED again. The node
+// drives the MTM directly here, so it turns the arm's gravity compensation on.
+TEST_F(NodeTest, ADisabledMtmGetsNoWrenchAndTheStateSaysWhy) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  DrawAndArm(&dvrk);
+  EXPECT_TRUE(dvrk.GravityCompensation());
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  const double disabled_at = FakeDvrk::Now();
+  dvrk.SetMtmState("DISABLED", true);
+  ASSERT_TRUE(dvrk.WaitForStateText("/MTMR/operating_state: DISABLED", 5)) << dvrk.LastState();
+  EXPECT_TRUE(dvrk.LastState().rfind("fault", 0) == 0) << dvrk.LastState();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto after = dvrk.Wrenches(disabled_at);
+  ASSERT_FALSE(after.empty());
+  EXPECT_EQ(after.back().f.norm(), 0.0) << "the last wrench to a disabled MTM must be zero";
+  const double quiet_from = FakeDvrk::Now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_TRUE(dvrk.Wrenches(quiet_from).empty()) << "servo_cf to a disabled MTM";
+  EXPECT_LE(dvrk.RefusedWrenches(), after.size());
+
+  dvrk.SetMtmState("ENABLED", false);  // homing: enabled, not homed yet
+  ASSERT_TRUE(dvrk.WaitForStateText("not homed", 5)) << dvrk.LastState();
+  dvrk.SetMtmState("ENABLED", true);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState();
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
+  EXPECT_GT(dvrk.AppliedForce().norm(), 1.9);
 }
 
 TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
@@ -354,7 +416,8 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
       std::printf("t %.4f live %.4f %.4f %.4f err %.4f\n", t, live.x(), live.y(), live.z(), error);
     live_peak = std::max(live_peak, live.norm());
   }
-  ASSERT_GT(errors.size(), 1000u);
+  // The node streams only while the area is armed (about 1.5 s of this session).
+  ASSERT_GT(errors.size(), 500u);
   std::sort(errors.begin(), errors.end());
   const double p99 = errors[errors.size() * 99 / 100];
   std::printf(

@@ -6,7 +6,8 @@
 // pose's stamp): the transport's own round trip. Ours: keepout_node with an armed safety area;
 // the fake PSM steps between 1 and 3 mm inside it every 20 ms at 1 kHz, and the latency is from
 // the step's pose being published to the first wrench that shows it (|Δf| > 0.5 N). Both run in
-// this process's private ROS world, on the same machine, one after the other.
+// this process's private ROS world, on the same machine, one after the other. Before the area is
+// drawn, the node idles for the same time, and the servo_cf messages the MTM got are counted.
 
 #include <algorithm>
 #include <cmath>
@@ -100,13 +101,20 @@ int main(int argc, char** argv) {
 
   // keepout_node, passivity off (the step is a jump the master did not make: not a hand's motion).
   Quantiles ours;
-  double loop_rate = 0;
+  double loop_rate = 0, idle_s = 0;
+  std::size_t idle_messages = 0;
   {
     const auto config = world.dir() / "bench.yaml";
     std::ofstream(config) << "haptics: {passivity: false, realtime: true}\n";
     FakeDvrk dvrk(options);
     Child node({NodeBinary(), "--config", config.string()}, world.dir() / "node.log");
     if (!dvrk.WaitForNode(20)) return std::fprintf(stderr, "keepout_node did not start\n"), 1;
+    // Idle first: poses and clouds flowing, nothing armed. Each servo_cf would switch the MTM to
+    // effort mode and cancel its moves (the teleoperation's alignment): the goal is none.
+    const double idle_from = FakeDvrk::Now();
+    Sleep(seconds);
+    idle_messages = dvrk.Wrenches(idle_from).size();
+    idle_s = FakeDvrk::Now() - idle_from;
     dvrk.PlaceTool({0, 0, 0.09});
     dvrk.DrawRectangle(40, 30, 120, 90);
     if (!dvrk.WaitForState("armed", 5))
@@ -148,5 +156,7 @@ int main(int argc, char** argv) {
               1e3 * ours.p50, 1e3 * ours.p99, 1e3 * ours.max, ours.n);
   std::printf("ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz\n",
               ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate);
+  std::printf("servo_cf messages to the MTM while idle: %zu in %.1f s (goal: at most one)\n",
+              idle_messages, idle_s);
   return 0;
 }

@@ -70,6 +70,11 @@ haptics: {kp: 500, passivity: false}
   EXPECT_EQ(c.topics.mtm_pose, "/MTML/measured_cp");
   EXPECT_EQ(c.topics.psm_pose, "/PSM2/measured_cp");
   EXPECT_EQ(c.topics.wrench, "/MTML_PSM2/following/mtm/body/servo_cf");
+  // Through teleop the wrench is gated on the arm and on the pair following; the teleoperation
+  // owns the MTM's gravity compensation.
+  EXPECT_EQ(c.topics.master_state, "/MTML/operating_state");
+  EXPECT_EQ(c.topics.following, "/MTML_PSM2/following");
+  EXPECT_EQ(c.topics.gravity_compensation, "none");
   EXPECT_EQ(c.topics.cloud, "/endoscope/points");
   EXPECT_TRUE(c.pose_is_transform);
   EXPECT_EQ(c.console.pointer.workspace.x_max_m, MasterWorkspace::LeftMtm().x_max_m);
@@ -77,6 +82,20 @@ haptics: {kp: 500, passivity: false}
   EXPECT_TRUE((c.R_MC * Eigen::Vector3d(0, 1, 1)).isApprox(Eigen::Vector3d(0, -1, -1)));
   EXPECT_EQ(c.haptics.law.kp_N_per_m, 500);
   EXPECT_FALSE(c.haptics.passivity.enabled);
+}
+
+TEST(NodeConfigTest, TheWrenchGatesFollowTheProfile) {
+  const NodeConfig direct = DefaultNodeConfig();
+  EXPECT_EQ(direct.topics.master_state, "/MTMR/operating_state");
+  EXPECT_EQ(direct.topics.following, "none");  // not through teleop
+  EXPECT_EQ(direct.topics.gravity_compensation, "/MTMR/use_gravity_compensation");
+  const NodeConfig one = ParseNodeConfig(YAML::Load("profile: dvrk1"));
+  EXPECT_EQ(one.topics.master_state, "none");  // dVRK 1.x has no CRTK operating state
+  const NodeConfig off = ParseNodeConfig(YAML::Load("topics: {master_state: none}"));
+  EXPECT_EQ(off.topics.master_state, "none");
+  EXPECT_EQ(ErrorOf("topics: {following: MTMR_PSM1/following}"),
+            "topics.following: 'MTMR_PSM1/following' must be an absolute name starting with '/', "
+            "or none");
 }
 
 TEST(NodeConfigTest, StereoInputNamesTheImagePair) {

@@ -1,9 +1,19 @@
 #include "ros/ros_convert.h"
 
-#include <cmath>
-#include <cstring>
+#include <unistd.h>
 
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "ros/crtk_operating_state.h"
 #include <gtest/gtest.h>
+#include <ros/serialization.h>
+#include <std_msgs/Header.h>
 
 #include "keepout/common/error.h"
 
@@ -155,6 +165,56 @@ TEST(RosConvertTest, PedalsAndGripper) {
   EXPECT_TRUE(std::isnan(GripperAngle(js)));
   js.position = {0.3};
   EXPECT_EQ(GripperAngle(js), 0.3);
+}
+
+// crtk_msgs/operating_state's MD5 as genmsg computes it (the message text with the embedded
+// Header replaced by Header's own MD5), by coreutils' md5sum: a real dVRK's publisher connects
+// only if this matches.
+TEST(CrtkOperatingState, Md5IsGenmsgsOfTheDefinition) {
+  const std::string text = std::string(ros::message_traits::md5sum<std_msgs::Header>()) +
+                           " header\nstring state\nbool is_homed\nbool is_busy";
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("keepout_crtk_md5_" + std::to_string(::getpid()) + ".txt");
+  std::ofstream(path, std::ios::binary) << text;
+  FILE* pipe = ::popen(("md5sum " + path.string()).c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char digest[33] = {};
+  ASSERT_EQ(std::fread(digest, 1, 32, pipe), 32u);
+  ::pclose(pipe);
+  std::filesystem::remove(path);
+  EXPECT_STREQ(ros::message_traits::md5sum<CrtkOperatingState>(), digest);
+  EXPECT_STREQ(ros::message_traits::datatype<CrtkOperatingState>(), "crtk_msgs/operating_state");
+}
+
+// The wire layout, byte by byte: Header (seq, stamp sec, nsec, frame_id), state, two bools.
+TEST(CrtkOperatingState, SerialisesAsTheRosWireFormat) {
+  CrtkOperatingState m;
+  m.header.seq = 7;
+  m.header.stamp = ros::Time(5, 6);
+  m.header.frame_id = "f";
+  m.state = "ENABLED";
+  m.is_homed = true;
+  m.is_busy = false;
+  const std::uint32_t n = ros::serialization::serializationLength(m);
+  std::vector<std::uint8_t> bytes(n);
+  ros::serialization::OStream out(bytes.data(), n);
+  ros::serialization::serialize(out, m);
+  // clang-format off
+  const std::vector<std::uint8_t> expected = {
+      7, 0, 0, 0,                                     // header.seq
+      5, 0, 0, 0, 6, 0, 0, 0,                         // header.stamp: sec, nsec
+      1, 0, 0, 0, 'f',                                // header.frame_id: length, bytes
+      7, 0, 0, 0, 'E', 'N', 'A', 'B', 'L', 'E', 'D',  // state
+      1, 0};                                          // is_homed, is_busy
+  // clang-format on
+  EXPECT_EQ(bytes, expected);
+  CrtkOperatingState back;
+  ros::serialization::IStream in(bytes.data(), n);
+  ros::serialization::deserialize(in, back);
+  EXPECT_EQ(back.state, "ENABLED");
+  EXPECT_TRUE(back.is_homed);
+  EXPECT_FALSE(back.is_busy);
+  EXPECT_EQ(back.header.stamp, ros::Time(5, 6));
 }
 
 }  // namespace

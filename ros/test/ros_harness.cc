@@ -9,10 +9,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <sstream>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
+#include "ros/crtk_operating_state.h"
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Wrench.h>
 #include <geometry_msgs/WrenchStamped.h>
@@ -23,13 +24,14 @@
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Bool.h>
 #include <std_msgs/String.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 
 #include "keepout/camera/stereo_rig.h"
-#include "keepout/pointer/master_workspace.h"
 #include "keepout/fixtures/synthetic_stereo.h"
+#include "keepout/pointer/master_workspace.h"
 
 namespace keepout::ros_node::testing {
 namespace {
@@ -190,20 +192,24 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
     wrench_sub_ = nh_.subscribe<geometry_msgs::Wrench>(
         m + "/set_wrench_body", 2000,
         [this](const geometry_msgs::WrenchConstPtr& w) {
-          const std::lock_guard<std::mutex> lock(mutex_);
-          wrenches_.push_back({Now(), {w->force.x, w->force.y, w->force.z}});
+          OnWrench({Now(), {w->force.x, w->force.y, w->force.z}});
         },
         ros::VoidConstPtr(), hints);
   } else {
     wrench_sub_ = nh_.subscribe<geometry_msgs::WrenchStamped>(
         m + "/body/servo_cf", 2000,
         [this](const geometry_msgs::WrenchStampedConstPtr& w) {
-          const std::lock_guard<std::mutex> lock(mutex_);
-          wrenches_.push_back({Now(),
-                               {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
-                               w->header.stamp.toSec()});
+          OnWrench({Now(),
+                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                    w->header.stamp.toSec()});
         },
         ros::VoidConstPtr(), hints);
+    operating_state_pub_ = nh_.advertise<CrtkOperatingState>(m + "/operating_state", 10);
+    gravity_sub_ = nh_.subscribe<std_msgs::Bool>(m + "/use_gravity_compensation", 10,
+                                                 [this](const std_msgs::BoolConstPtr& b) {
+                                                   const std::lock_guard<std::mutex> lock(mutex_);
+                                                   gravity_compensation_ = b->data;
+                                                 });
   }
   state_sub_ = nh_.subscribe<std_msgs::String>("/keepout/state", 100,
                                                [this](const std_msgs::StringConstPtr& s) {
@@ -500,6 +506,44 @@ std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t) {
   for (const auto& w : wrenches_)
     if (w.t >= since_t) out.push_back(w);
   return out;
+}
+
+Eigen::Vector3d FakeDvrk::AppliedForce() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return applied_;
+}
+
+void FakeDvrk::OnWrench(const WrenchRecord& record) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  wrenches_.push_back(record);
+  if (mtm_state_ == "ENABLED" && mtm_homed_)
+    applied_ = record.f;  // effort mode, this wrench, until the next one
+  else
+    ++refused_;
+}
+
+void FakeDvrk::SetMtmState(const std::string& state, bool homed) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    mtm_state_ = state;
+    mtm_homed_ = homed;
+    if (state != "ENABLED") applied_.setZero();  // a disabled arm applies no effort
+  }
+  CrtkOperatingState msg;
+  msg.header.stamp = ros::Time::now();
+  msg.state = state;
+  msg.is_homed = homed;
+  operating_state_pub_.publish(msg);
+}
+
+std::size_t FakeDvrk::RefusedWrenches() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return refused_;
+}
+
+bool FakeDvrk::GravityCompensation() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return gravity_compensation_;
 }
 
 }  // namespace keepout::ros_node::testing

@@ -104,7 +104,20 @@ class FakeDvrk {
   std::string LastState();
   /// Publishes malformed clouds (data shorter than the header says) instead of the plane.
   void SendBadClouds(bool on) { bad_clouds_ = on; }
+  /// Every wrench (servo_cf) the MTM received since `since_t`: on the dVRK each one switches the
+  /// MTM to effort mode and cancels a running move, so their number is part of the contract.
   std::vector<WrenchRecord> Wrenches(double since_t = 0);
+  /// The force the MTM applies now: the last wrench it received while ENABLED, held with no
+  /// timeout (as the dVRK does); zero before the first.
+  Eigen::Vector3d AppliedForce();
+  /// The MTM's CRTK operating state (dVRK 2.x): published on /MTMR/operating_state when it
+  /// changes, as the dVRK's ROS bridge does (an event, not latched). A servo_cf that arrives while
+  /// the arm is not ENABLED and homed is refused (recorded, not applied). Starts ENABLED, homed.
+  void SetMtmState(const std::string& state, bool homed);
+  /// servo_cf messages refused because the arm was not ENABLED and homed.
+  std::size_t RefusedWrenches();
+  /// What keepout_node last sent on /MTMR/use_gravity_compensation (false: nothing).
+  bool GravityCompensation();
   /// When each PSM pose that differed from the one before was published (wall time).
   std::vector<double> ToolChanges();
   /// The wall time of the last PSM pose published.
@@ -127,13 +140,19 @@ class FakeDvrk {
   ros::NodeHandle nh_;
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
-  ros::Subscriber wrench_sub_, state_sub_;
+  ros::Publisher operating_state_pub_;
+  ros::Subscriber wrench_sub_, state_sub_, gravity_sub_;
+  void OnWrench(const WrenchRecord& record);
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 
   mutable std::mutex mutex_;
   Eigen::Vector3d mtm_{0.2, 0.065, 0};
   Eigen::Vector3d psm_offset_{0, 0, 0.09};
   std::vector<WrenchRecord> wrenches_;
+  Eigen::Vector3d applied_{0, 0, 0};
+  std::string mtm_state_ = "ENABLED";
+  bool mtm_homed_ = true, gravity_compensation_ = false;
+  std::size_t refused_ = 0;
   std::vector<std::string> states_;
   std::vector<double> tool_changes_;
 

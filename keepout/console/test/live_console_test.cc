@@ -130,6 +130,73 @@ TEST(LiveConsoleTest, TheLoopsVerdictIsWordedOnceWhenItChanges) {
   EXPECT_GT(out.reasons.size(), before);
 }
 
+// The wrench to the master: only while a force may be due and the arm can take it, each stretch
+// ending with one zero; a disabled, unhomed or not-following master shows as a fault that names
+// its source, and the force returns with it.
+TEST(LiveConsoleTest, TheMastersReadinessGatesTheWrenchAndIsWorded) {
+  LiveConsoleConfig config;
+  config.sources.master_state = "/MTMR/operating_state";
+  config.sources.following = "/MTMR_PSM1/following";
+  config.frames.R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  Recorder out;
+  LiveConsole console(config, &out);
+  using Send = WrenchGate::Send;
+  ForceSample idle;
+  idle.fault = PoseFault::kOk;
+  EXPECT_TRUE(console.MasterReady());  // unknown until the first report: ready
+  EXPECT_EQ(console.CommandMaster(1.0, idle).send, Send::kNothing);  // no area: nothing due
+
+  console.OnCamera(FlatFrame(1)->camera);
+  console.OnCloud(1.0, FlatFrame(1)->cloud);
+  DrawSquare(console);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  console.RunJob(out.jobs[0]);
+  ASSERT_EQ(console.Read().state, ConsoleState::kArmed);
+
+  ForceSample pushing = idle;
+  pushing.engaged = true;
+  pushing.f_C = Vec3(0, 0, -2);
+  const LiveConsole::MasterWrench sent = console.CommandMaster(2.0, pushing);
+  EXPECT_EQ(sent.send, Send::kForce);
+  EXPECT_TRUE(sent.f_M.isApprox(Eigen::Vector3d(0, 0, -2)));  // R_MC leaves z alone
+
+  console.OnMasterState(2.1, "DISABLED", true);
+  EXPECT_FALSE(console.MasterReady());
+  EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+  EXPECT_EQ(out.reasons.back(),
+            "/MTMR/operating_state: DISABLED: no force is sent until the master can take it");
+  const LiveConsole::MasterWrench zero = console.CommandMaster(2.1, pushing);
+  EXPECT_EQ(zero.send, Send::kZero);
+  EXPECT_TRUE(zero.f_M.isZero(0));
+  EXPECT_EQ(console.CommandMaster(2.2, pushing).send, Send::kNothing);
+
+  console.OnMasterState(2.3, "ENABLED", false);  // homing
+  EXPECT_EQ(out.reasons.back(),
+            "/MTMR/operating_state: ENABLED, not homed: no force is sent until the master can "
+            "take it");
+  console.OnMasterState(2.4, "ENABLED", true);
+  EXPECT_EQ(out.states.back(), ConsoleState::kArmed);
+  EXPECT_EQ(console.CommandMaster(2.4, pushing).send, Send::kForce);
+
+  console.OnTeleopFollowing(2.5, false);
+  EXPECT_EQ(out.reasons.back(),
+            "/MTMR_PSM1/following: not following: no force is sent until the master can take it");
+  EXPECT_EQ(console.CommandMaster(2.5, pushing).send, Send::kZero);
+  console.OnTeleopFollowing(2.6, true);
+  EXPECT_EQ(out.reasons.back(), "master ready: safety area armed");
+
+  // A stale tool and a disabled master at once: the tool's fault is named first, and clearing it
+  // leaves the master's.
+  ForceSample stale;
+  stale.fault = PoseFault::kStale;
+  console.OnMasterState(2.7, "DISABLED", true);
+  console.OnForce(2.7, stale);
+  EXPECT_NE(out.reasons.back().find("stale"), std::string::npos) << out.reasons.back();
+  console.OnForce(2.8, idle);
+  EXPECT_NE(out.reasons.back().find("DISABLED"), std::string::npos) << out.reasons.back();
+  EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+}
+
 TEST(LiveConsoleTest, ALassoAroundNothingIsARefusalNotAnException) {
   Recorder out;
   LiveConsole console(LiveConsoleConfig{}, &out);
