@@ -41,6 +41,8 @@ LiveNode::LiveNode(const NodeConfig& config)
     wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(t.wrench, 10);
   if (!t.wrench_orientation_absolute.empty())
     orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
+  if (config_.teleop_pause && t.teleop_enable != "none")
+    teleop_pub_ = nh_.advertise<std_msgs::Bool>(t.teleop_enable, 2);
   if (t.gravity_compensation != "none")
     gravity_pub_ = nh_.advertise<std_msgs::Bool>(t.gravity_compensation, 1, true);
   state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
@@ -98,6 +100,10 @@ void LiveNode::Start() {
     subscribers_.push_back(SubscribeOn<CrtkOperatingState>(
         nh_, t.master_state, &fast_queue_,
         [core, now](const CrtkOperatingStateConstPtr& m) { core->OnMasterState(now(), *m); }));
+  if (config_.teleop_pause && t.teleop_enabled != "none")
+    subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
+        nh_, t.teleop_enabled, &fast_queue_,
+        [core, now](const std_msgs::BoolConstPtr& m) { core->OnTeleopEnabled(now(), *m); }));
   if (t.following != "none")
     subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
         nh_, t.following, &fast_queue_,
@@ -288,6 +294,16 @@ void LiveNode::Warn(const std::string& what) {
   std_msgs::String msg;
   msg.data = StateText();
   state_pub_.publish(msg);
+}
+
+void LiveNode::SetTeleop(bool enable) {
+  if (!teleop_pub_) return;
+  std_msgs::Bool msg;
+  msg.data = enable;
+  teleop_pub_.publish(msg);
+  ROS_INFO_STREAM("keepout: " << (enable ? "resumed" : "paused") << " the teleoperation ("
+                              << config_.topics.teleop_enable << " " << (enable ? "true" : "false")
+                              << ")" << (enable ? "" : ": the master is the pointer"));
 }
 
 void LiveNode::PublishMarker() {

@@ -48,6 +48,8 @@ class LiveNode final : public NodeOutputs, private ForceSink {
                     const std::shared_ptr<const SafetyArea>& area) override;
   void Build(AreaJob job) override;
   void Warn(const std::string& what) override;
+  /// Publishes the teleoperation's enable (std_msgs/Bool on topics.teleop_enable).
+  void SetTeleop(bool enable) override;
 
  private:
   // ForceSink: each tick wakes the publisher (sem_post is async-signal-safe and lock-free).
@@ -68,7 +70,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   std::unique_ptr<ros::AsyncSpinner> fast_spinner_, slow_spinner_;
   ros::Publisher wrench_pub_, orientation_pub_, gravity_pub_, state_pub_, distance_pub_,
       marker_pub_;
-  ros::Publisher overlay_left_pub_, overlay_right_pub_;
+  ros::Publisher overlay_left_pub_, overlay_right_pub_, teleop_pub_;
   std::vector<ros::Subscriber> subscribers_;
   ros::WallTimer marker_timer_;
 

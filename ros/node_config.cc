@@ -149,6 +149,8 @@ void NodeConfig::ResolveTopics() {
   fill(&topics.following, v2 && through_teleop ? teleop + "/following" : "none");
   fill(&topics.gravity_compensation,
        v2 && !through_teleop ? m + "/use_gravity_compensation" : "none");
+  fill(&topics.teleop_enable, v2 ? "/console/teleop/enable" : "/dvrk/console/teleop/enable");
+  fill(&topics.teleop_enabled, v2 ? "/console/teleop/enabled" : "/dvrk/console/teleop/enabled");
   fill(&topics.cloud, "/stereo/points2");
   fill(&topics.camera_info, "/stereo/left/camera_info");
   if (stereo_input) {
@@ -166,6 +168,8 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.stereo.num_disparities = stereo_num_disparities;
   c.stereo.block_size = stereo_block_size;
   c.pose_max_age_s = haptics.watchdog.max_age_s;
+  c.teleop_pause =
+      teleop_pause && topics.teleop_enable != "none" && topics.teleop_enabled != "none";
   c.sources = {topics.psm_pose,   topics.cloud,       topics.camera_info,  topics.right_camera_info,
                topics.left_image, topics.right_image, topics.master_state, topics.following};
   return c;
@@ -202,7 +206,9 @@ void NodeConfig::Validate() const {
   for (const auto& [key, topic] : std::initializer_list<std::pair<const char*, const std::string*>>{
            {"topics.master_state", &topics.master_state},
            {"topics.following", &topics.following},
-           {"topics.gravity_compensation", &topics.gravity_compensation}})
+           {"topics.gravity_compensation", &topics.gravity_compensation},
+           {"topics.teleop_enable", &topics.teleop_enable},
+           {"topics.teleop_enabled", &topics.teleop_enabled}})
     if (*topic != "none" && (topic->empty() || (*topic)[0] != '/'))
       throw InputError(std::string(key) + ": '" + *topic +
                        "' must be an absolute name starting with '/', or none");
@@ -229,6 +235,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   top.Choice("wrench_type", {"WrenchStamped", "Wrench"}, &wrench_type);
   c.wrench_stamped = wrench_type == "WrenchStamped";
   top.Get("through_teleop", &c.through_teleop);
+  top.Get("teleop_pause", &c.teleop_pause);
   std::string input = "cloud";
   top.Choice("input", {"cloud", "stereo"}, &input);
   c.stereo_input = input == "stereo";
@@ -251,6 +258,8 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
            {"master_state", &t.master_state},
            {"following", &t.following},
            {"gravity_compensation", &t.gravity_compensation},
+           {"teleop_enable", &t.teleop_enable},
+           {"teleop_enabled", &t.teleop_enabled},
            {"cloud", &t.cloud},
            {"camera_info", &t.camera_info},
            {"left_image", &t.left_image},

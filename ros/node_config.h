@@ -29,6 +29,9 @@ struct Topics {
   /// std_msgs/Bool, sent once (true) when the node drives the MTM directly (dVRK 2.x:
   /// /MTMR/use_gravity_compensation): the arm carries its own weight in effort mode.
   std::string gravity_compensation;
+  /// The console's teleoperation (std_msgs/Bool): paused on teleop_enable in pointer mode when
+  /// teleop_enabled last said true (dVRK 2.x: /console/teleop/enable and /enabled).
+  std::string teleop_enable, teleop_enabled;
   std::string cloud, camera_info;
   std::string left_image, right_image, right_camera_info;  ///< for the overlay ("": none)
   std::string state = "/keepout/state", distance = "/keepout/distance", volume = "/keepout/volume",
@@ -46,6 +49,8 @@ struct NodeConfig {
   bool pose_is_transform = false;
   /// Send the force through dVRK teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf).
   bool through_teleop = false;
+  /// Pause the teleoperation in pointer mode (LiveConsoleConfig::teleop_pause).
+  bool teleop_pause = true;
   /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.
   bool wrench_stamped = true;
   /// false: an organised PointCloud2 (topics.cloud). true: rectified left and right images with

@@ -57,6 +57,10 @@ class NodeCore {
   }
   /// The teleoperation's following flag (/MTMR_PSM1/following, through teleop).
   void OnFollowing(double t, const std_msgs::Bool& msg) { console_.OnTeleopFollowing(t, msg.data); }
+  /// /console/teleop/enabled: whether pointer mode has a teleoperation to pause.
+  void OnTeleopEnabled(double t, const std_msgs::Bool& msg) {
+    console_.OnTeleopEnabled(t, msg.data);
+  }
   /// OnForce, gated (LiveConsole::CommandMaster): what to publish on the wrench topic.
   LiveConsole::MasterWrench CommandMaster(double t, const ForceSample& sample) {
     return console_.CommandMaster(t, sample);

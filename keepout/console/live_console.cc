@@ -34,6 +34,16 @@ LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* output
 }
 
 void LiveConsole::AfterSessionCall(std::optional<AreaJob> job) {
+  // Pointer mode (and the build after it) holds the teleoperation paused: the master is the
+  // pointer, and closing its gripper to draw must not close the tool's jaws.
+  const bool drawing = session_.drawing();
+  if (drawing && !teleop_paused_ && config_.teleop_pause && teleop_enabled_.value_or(false)) {
+    teleop_paused_ = true;
+    outputs_->SetTeleop(false);
+  } else if (!drawing && teleop_paused_) {
+    teleop_paused_ = false;
+    outputs_->SetTeleop(true);
+  }
   if (session_.revision() != published_revision_) {
     published_revision_ = session_.revision();
     auto volume = session_.volume();
@@ -218,6 +228,18 @@ void LiveConsole::OnTeleopFollowing(double /*t*/, bool following) {
   if (following == following_.load(std::memory_order_relaxed)) return;
   following_.store(following, std::memory_order_relaxed);
   MasterChanged();
+}
+
+void LiveConsole::OnTeleopEnabled(double /*t*/, bool enabled) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  // Only recorded: a teleoperation that someone enables again during pointer mode is not
+  // fought over (the console may use the same pedal).
+  teleop_enabled_ = enabled;
+}
+
+bool LiveConsole::TeleopPaused() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return teleop_paused_;
 }
 
 void LiveConsole::MasterChanged() {

@@ -56,6 +56,10 @@ struct LiveConsoleConfig {
   bool stereo_input = false;
   SgbmParams stereo;
   double pose_max_age_s = 0.025;  ///< the haptic watchdog's, to word a stale pose stream
+  /// Pause the teleoperation while the master is the pointer (ConsoleOutputs::SetTeleop), so
+  /// that drawing neither moves the tool nor closes its jaws; resumed afterwards only if it was
+  /// enabled before.
+  bool teleop_pause = true;
   ConsoleSources sources;
 };
 
@@ -79,6 +83,10 @@ class ConsoleOutputs {
   virtual void Build(AreaJob job) = 0;
   /// A bad input that was dropped, and why (rate-limit it).
   virtual void Warn(const std::string& what) = 0;
+  /// Enable or disable the teleoperation (LiveConsoleConfig::teleop_pause): false when pointer
+  /// mode starts with the teleoperation enabled, true when it ends. Called with the console's
+  /// lock held. A front end without a teleoperation ignores it.
+  virtual void SetTeleop(bool /*enable*/) {}
 };
 
 /// ConsoleSession for a live front end. Inputs carry their arrival time on the haptic loop's
@@ -130,6 +138,11 @@ class LiveConsole {
   /// Whether the teleoperation is following (when the force goes through it): the force is sent
   /// only while it is. Until the first report it is taken as following.
   void OnTeleopFollowing(double t, bool following);
+  /// Whether the teleoperation is enabled (the dVRK's /console/teleop/enabled): pointer mode
+  /// pauses it only if it last said true (LiveConsoleConfig::teleop_pause).
+  void OnTeleopEnabled(double t, bool enabled);
+  /// True while pointer mode holds the teleoperation paused.
+  bool TeleopPaused() const;
   /// The master can take a force now (OnMasterState, OnTeleopFollowing). Lock-free.
   bool MasterReady() const noexcept {
     return master_enabled_.load(std::memory_order_relaxed) &&
@@ -193,6 +206,8 @@ class LiveConsole {
   std::atomic<bool> master_enabled_{true}, following_{true};
   std::string master_state_ = "ENABLED";  // as reported (mutex_)
   bool master_homed_ = true;              // (mutex_)
+  std::optional<bool> teleop_enabled_;    // as last reported (mutex_)
+  bool teleop_paused_ = false;            // by pointer mode (mutex_)
 };
 
 }  // namespace keepout

@@ -8,6 +8,8 @@ psm: PSM1                 # the tool the safety area protects against: PSM1, PSM
 pose_type: PoseStamped    # dVRK 2.2: PoseStamped; dVRK 2.0 and 2.1: TransformStamped
 wrench_type: WrenchStamped
 through_teleop: false     # true: the force goes to /MTMR_PSM1/following/mtm/body/servo_cf
+teleop_pause: true        # pointer mode pauses the teleoperation (if it was enabled), so that
+                          # drawing neither moves the PSM nor closes its jaws
 input: cloud              # cloud (topics.cloud) or stereo (rectified images, matched per lasso)
 stereo:                   # input: stereo only
   num_disparities: 64
@@ -22,6 +24,12 @@ topics:                   # leave empty (or out) for the profile's names
   psm_pose: ""            # /PSM1/measured_cp
   wrench: ""              # /MTMR/body/servo_cf
   wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
+  master_state: ""        # /MTMR/operating_state (crtk_msgs): no wrench unless ENABLED, homed
+  following: ""           # through teleop: /MTMR_PSM1/following (std_msgs/Bool); else none
+  gravity_compensation: ""  # not through teleop: /MTMR/use_gravity_compensation (sent once: true)
+  teleop_enable: ""       # /console/teleop/enable (std_msgs/Bool): pointer mode pauses it
+  teleop_enabled: ""      # /console/teleop/enabled: whether there is a teleoperation to pause
+                          # (any of these five: none to switch it off)
   cloud: /stereo/points2  # organised sensor_msgs/PointCloud2, left rectified camera frame
   camera_info: /stereo/left/camera_info
   left_image: ""          # e.g. /stereo/left/image_rect_color: the left AR overlay

@@ -286,6 +286,54 @@ TEST_F(NodeTest, ADisabledMtmGetsNoWrenchAndTheStateSaysWhy) {
   EXPECT_GT(dvrk.AppliedForce().norm(), 1.9);
 }
 
+// Drawing must not move the instrument: in pointer mode the node pauses the dVRK's teleoperation
+// (it had heard it enabled), so the PSM stays put while the MTM draws and its jaws do not close
+// with the gripper; the teleoperation is enabled again once the area is armed. The ablation,
+// teleop_pause: false, shows what the pause prevents: the PSM follows the drawing hand and the
+// jaws close.
+TEST_F(NodeTest, PointerModePausesTheTeleoperationSoDrawingMovesNoInstrument) {
+  for (const bool pause : {true, false}) {
+    SCOPED_TRACE(pause ? "teleop_pause: true (default)" : "teleop_pause: false");
+    FakeDvrk dvrk(Dvrk(1000));
+    StartNode(pause ? "" : "teleop_pause: false\n");
+    ASSERT_TRUE(dvrk.WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+    dvrk.SetTeleopEnabled(true);  // the operator starts the teleoperation
+    dvrk.PlaceTool({0, 0, 0.09});
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const Eigen::Vector3d before = dvrk.Tool();
+    const double from = FakeDvrk::Now();
+    dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
+    ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+    const double excursion = dvrk.ToolExcursion(before, from);
+    std::printf("teleop_pause %s: the PSM moved up to %.1f mm while drawing, %d jaw closings\n",
+                pause ? "on" : "off", 1e3 * excursion, dvrk.JawClosings());
+    if (pause) {
+      // The jaws: the gripper closes 0.2 s after the pedal, long after the pause. The PSM: the
+      // hand starts moving as soon as the state says drawing, and the pause (another topic)
+      // reaches the fake a transport's delay apart, so a few ticks of following are possible:
+      // up to 2 mm, against 19 mm without the pause (not bounded under ThreadSanitizer, where
+      // that delay is tens of milliseconds).
+      EXPECT_EQ(dvrk.JawClosings(), 0);
+      if (!kTsanBuild) {
+        EXPECT_LT(excursion, 0.002);
+      }
+      for (int i = 0; i < 100 && dvrk.TeleopRequests().size() < 2; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      EXPECT_EQ(dvrk.TeleopRequests(), (std::vector<bool>{false, true}));
+      EXPECT_TRUE(dvrk.TeleopEnabled());
+      // Following again, from where the PSM stood.
+      const Eigen::Vector3d armed = dvrk.Tool();
+      dvrk.MoveMtm(dvrk.Mtm() + Eigen::Vector3d(0.01, 0, 0), 0.05);
+      EXPECT_NEAR((dvrk.Tool() - armed).norm(), 0.002, 1e-6);
+    } else {
+      EXPECT_GT(excursion, 0.005);
+      EXPECT_EQ(dvrk.JawClosings(), 1);
+      EXPECT_TRUE(dvrk.TeleopRequests().empty());
+    }
+    node_.reset();
+  }
+}
+
 TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
   FakeDvrk dvrk(Dvrk(1000));
   StartNode();

@@ -211,6 +211,23 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
                                                    gravity_compensation_ = b->data;
                                                  });
   }
+  const std::string console = v1 ? "/dvrk/console/teleop/" : "/console/teleop/";
+  teleop_enabled_pub_ = nh_.advertise<std_msgs::Bool>(console + "enabled", 10);
+  teleop_enable_sub_ = nh_.subscribe<std_msgs::Bool>(
+      console + "enable", 10, [this](const std_msgs::BoolConstPtr& b) {
+        bool changed;
+        {
+          const std::lock_guard<std::mutex> lock(mutex_);
+          teleop_requests_.push_back(b->data);
+          changed = b->data != teleop_enabled_;
+          SwitchTeleop(b->data);
+        }
+        if (changed) {
+          std_msgs::Bool enabled;
+          enabled.data = b->data;
+          teleop_enabled_pub_.publish(enabled);
+        }
+      });
   state_sub_ = nh_.subscribe<std_msgs::String>("/keepout/state", 100,
                                                [this](const std_msgs::StringConstPtr& s) {
                                                  const std::lock_guard<std::mutex> lock(mutex_);
@@ -243,7 +260,7 @@ void FakeDvrk::PoseThread() {
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       mtm = mtm_;
-      psm = psm_offset_ + options_.scale * mtm_;
+      psm = PsmPosition();
     }
     geometry_msgs::PoseStamped pose;
     pose.header.seq = seq++;
@@ -262,6 +279,7 @@ void FakeDvrk::PoseThread() {
     if (psm != last_psm) {
       const std::lock_guard<std::mutex> lock(mutex_);
       tool_changes_.push_back(sent);
+      tool_path_.emplace_back(sent, psm);
     }
     last_psm = psm;
   }
@@ -396,6 +414,11 @@ void FakeDvrk::TapPedal(const std::string& pedal) {
 }
 
 void FakeDvrk::SetGripper(double rad) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (teleop_enabled_ && rad < 0.25 && gripper_ >= 0.25) ++jaw_closings_;
+    gripper_ = rad;
+  }
   sensor_msgs::JointState js;
   js.name = {"gripper"};
   js.position = {rad};
@@ -428,6 +451,54 @@ Eigen::Vector3d FakeDvrk::MtmForPixel(double u, double v) {
 void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_C) {
   const std::lock_guard<std::mutex> lock(mutex_);
   psm_offset_ = p_C - options_.scale * mtm_;
+  psm_held_ = p_C;
+}
+
+Eigen::Vector3d FakeDvrk::PsmPosition() const {
+  return teleop_enabled_ ? Eigen::Vector3d(psm_offset_ + options_.scale * mtm_) : psm_held_;
+}
+
+void FakeDvrk::SwitchTeleop(bool enabled) {
+  if (enabled == teleop_enabled_) return;
+  if (enabled)
+    psm_offset_ = psm_held_ - options_.scale * mtm_;  // re-aligned where the PSM stands
+  else
+    psm_held_ = PsmPosition();
+  teleop_enabled_ = enabled;
+}
+
+double FakeDvrk::ToolExcursion(const Eigen::Vector3d& from, double since_t) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  double most = 0;
+  for (const auto& [t, p] : tool_path_)
+    if (t >= since_t) most = std::max(most, (p - from).norm());
+  return most;
+}
+
+void FakeDvrk::SetTeleopEnabled(bool enabled) {
+  for (int i = 0; i < 200 && teleop_enabled_pub_.getNumSubscribers() == 0; ++i) Sleep(0.05);
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    SwitchTeleop(enabled);
+  }
+  std_msgs::Bool msg;
+  msg.data = enabled;
+  teleop_enabled_pub_.publish(msg);
+}
+
+bool FakeDvrk::TeleopEnabled() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return teleop_enabled_;
+}
+
+std::vector<bool> FakeDvrk::TeleopRequests() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return teleop_requests_;
+}
+
+int FakeDvrk::JawClosings() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return jaw_closings_;
 }
 
 Eigen::Vector3d FakeDvrk::Mtm() const {
@@ -437,7 +508,7 @@ Eigen::Vector3d FakeDvrk::Mtm() const {
 
 Eigen::Vector3d FakeDvrk::Tool() const {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return psm_offset_ + options_.scale * mtm_;
+  return PsmPosition();
 }
 
 void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1) {

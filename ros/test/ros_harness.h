@@ -118,8 +118,22 @@ class FakeDvrk {
   std::size_t RefusedWrenches();
   /// What keepout_node last sent on /MTMR/use_gravity_compensation (false: nothing).
   bool GravityCompensation();
+  /// The console's teleoperation, as the dVRK's: while enabled the PSM follows the MTM and its
+  /// jaws the MTM's gripper; while disabled the PSM stays where it is, and enabling it again
+  /// re-aligns without a jump. It starts enabled; /console/teleop/enable (std_msgs/Bool) switches
+  /// it, and /console/teleop/enabled reports each change (an event, not latched).
+  /// The operator switching it (the console's own button): reported on /enabled, once the node
+  /// listens there (up to 10 s).
+  void SetTeleopEnabled(bool enabled);
+  bool TeleopEnabled();
+  /// What keepout_node asked on /console/teleop/enable, in order.
+  std::vector<bool> TeleopRequests();
+  /// How often the PSM's jaws closed (the MTM's gripper closing while the teleoperation follows).
+  int JawClosings();
   /// When each PSM pose that differed from the one before was published (wall time).
   std::vector<double> ToolChanges();
+  /// The largest distance of a published PSM position from `from`, since wall time `since_t`.
+  double ToolExcursion(const Eigen::Vector3d& from, double since_t);
   /// The wall time of the last PSM pose published.
   double LastPoseSent() const { return last_pose_sent_.load(); }
   static double Now() { return ros::WallTime::now().toSec(); }
@@ -140,9 +154,11 @@ class FakeDvrk {
   ros::NodeHandle nh_;
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
-  ros::Publisher operating_state_pub_;
-  ros::Subscriber wrench_sub_, state_sub_, gravity_sub_;
+  ros::Publisher operating_state_pub_, teleop_enabled_pub_;
+  ros::Subscriber wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
   void OnWrench(const WrenchRecord& record);
+  void SwitchTeleop(bool enabled);      // with mutex_ held
+  Eigen::Vector3d PsmPosition() const;  // with mutex_ held
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 
   mutable std::mutex mutex_;
@@ -153,8 +169,14 @@ class FakeDvrk {
   std::string mtm_state_ = "ENABLED";
   bool mtm_homed_ = true, gravity_compensation_ = false;
   std::size_t refused_ = 0;
+  bool teleop_enabled_ = true;
+  Eigen::Vector3d psm_held_{0, 0, 0};  // where the PSM stays while the teleoperation is off
+  std::vector<bool> teleop_requests_;
+  double gripper_ = 0.6;
+  int jaw_closings_ = 0;
   std::vector<std::string> states_;
   std::vector<double> tool_changes_;
+  std::vector<std::pair<double, Eigen::Vector3d>> tool_path_;  // at each change
 
   std::atomic<bool> running_{true}, poses_on_{true}, bad_clouds_{false};
   std::atomic<double> last_pose_sent_{0};

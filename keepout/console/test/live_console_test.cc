@@ -24,6 +24,8 @@ struct Recorder final : ConsoleOutputs {
   std::vector<ConsoleState> states;
   std::vector<AreaJob> jobs;
   std::vector<std::string> warnings;
+  std::vector<bool> teleop;  // SetTeleop's calls
+  void SetTeleop(bool enable) override { teleop.push_back(enable); }
   void SetTool(const ToolSample& tool) noexcept override { tools.push_back(tool); }
   void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
     volumes.push_back(std::move(volume));
@@ -195,6 +197,43 @@ TEST(LiveConsoleTest, TheMastersReadinessGatesTheWrenchAndIsWorded) {
   console.OnForce(2.8, idle);
   EXPECT_NE(out.reasons.back().find("DISABLED"), std::string::npos) << out.reasons.back();
   EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+}
+
+// Pointer mode pauses an enabled teleoperation and resumes it when the area is built (or pointer
+// mode is left); a disabled or unknown teleoperation is left alone, and so is everything with
+// teleop_pause off.
+TEST(LiveConsoleTest, PointerModePausesAnEnabledTeleoperationAndResumesIt) {
+  for (const bool pause : {true, false}) {
+    LiveConsoleConfig config;
+    config.teleop_pause = pause;
+    Recorder out;
+    LiveConsole console(config, &out);
+    console.OnCamera(FlatFrame(1)->camera);
+    console.OnCloud(1.0, FlatFrame(1)->cloud);
+    // Unknown (no report yet): pointer mode leaves the teleoperation alone.
+    console.OnPedal(0.5, Pedal::kPointer, PedalEvent::kTapped);
+    console.OnPedal(0.6, Pedal::kPointer, PedalEvent::kTapped);
+    EXPECT_TRUE(out.teleop.empty());
+    console.OnTeleopEnabled(0.7, true);
+    DrawSquare(console);  // pointer mode, the lasso closes, a build is pending
+    ASSERT_EQ(out.jobs.size(), 1u);
+    if (!pause) {
+      EXPECT_TRUE(out.teleop.empty());
+      continue;
+    }
+    ASSERT_EQ(out.teleop, std::vector<bool>{false});
+    EXPECT_TRUE(console.TeleopPaused());
+    console.OnTeleopEnabled(1.1, false);  // the dVRK's echo
+    console.RunJob(out.jobs[0]);          // armed: the teleoperation resumes
+    ASSERT_EQ(console.Read().state, ConsoleState::kArmed);
+    EXPECT_EQ(out.teleop, (std::vector<bool>{false, true}));
+    EXPECT_FALSE(console.TeleopPaused());
+    // Disabled by the operator: pointer mode does not enable it on the way out.
+    console.OnTeleopEnabled(2.0, false);
+    console.OnPedal(2.1, Pedal::kPointer, PedalEvent::kTapped);
+    console.OnPedal(2.2, Pedal::kPointer, PedalEvent::kTapped);
+    EXPECT_EQ(out.teleop.size(), 2u);
+  }
 }
 
 TEST(LiveConsoleTest, ALassoAroundNothingIsARefusalNotAnException) {
