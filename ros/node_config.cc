@@ -234,7 +234,12 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   std::string wrench_type = c.wrench_stamped ? "WrenchStamped" : "Wrench";
   top.Choice("wrench_type", {"WrenchStamped", "Wrench"}, &wrench_type);
   c.wrench_stamped = wrench_type == "WrenchStamped";
+  // dVRK 2.2 on (PoseStamped poses) composes an outside wrench with its teleoperation: through
+  // it by default, so that the node never fights the teleoperation for the MTM.
+  c.through_teleop = c.profile == Profile::kDvrk2 && !c.pose_is_transform;
   top.Get("through_teleop", &c.through_teleop);
+  if (c.through_teleop && c.profile != Profile::kDvrk2)
+    throw InputError("through_teleop: dVRK 1.x has no /MTMR_PSM1/following/mtm/body/servo_cf");
   top.Get("teleop_pause", &c.teleop_pause);
   std::string input = "cloud";
   top.Choice("input", {"cloud", "stereo"}, &input);

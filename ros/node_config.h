@@ -47,8 +47,10 @@ struct NodeConfig {
   std::string psm = "PSM1";
   /// dVRK 2.2 publishes measured_cp as PoseStamped; 2.0 and 2.1 as TransformStamped.
   bool pose_is_transform = false;
-  /// Send the force through dVRK teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf).
-  bool through_teleop = false;
+  /// Send the force through dVRK teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf): the
+  /// default for dVRK 2.2 and later (PoseStamped poses), which adds it to the teleoperation's
+  /// own command while following; false for 2.0/2.1 and 1.x.
+  bool through_teleop = true;
   /// Pause the teleoperation in pointer mode (LiveConsoleConfig::teleop_pause).
   bool teleop_pause = true;
   /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.

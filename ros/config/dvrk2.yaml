@@ -7,7 +7,9 @@ mtm: MTMR                 # the master that draws and feels the force: MTMR or M
 psm: PSM1                 # the tool the safety area protects against: PSM1, PSM2, PSM3
 pose_type: PoseStamped    # dVRK 2.2: PoseStamped; dVRK 2.0 and 2.1: TransformStamped
 wrench_type: WrenchStamped
-through_teleop: false     # true: the force goes to /MTMR_PSM1/following/mtm/body/servo_cf
+through_teleop: true      # the force goes to /MTMR_PSM1/following/mtm/body/servo_cf (the
+                          # teleoperation adds it while following; default from dVRK 2.2 on);
+                          # false: to /MTMR/body/servo_cf (the default with TransformStamped)
 teleop_pause: true        # pointer mode pauses the teleoperation (if it was enabled), so that
                           # drawing neither moves the PSM nor closes its jaws
 input: cloud              # cloud (topics.cloud) or stereo (rectified images, matched per lasso)
@@ -22,7 +24,8 @@ topics:                   # leave empty (or out) for the profile's names
   coag: ""                # /footpedals/coag: a press enters (or leaves) pointer mode
   camera_pedal: ""        # /footpedals/camera: a double tap clears the safety area
   psm_pose: ""            # /PSM1/measured_cp
-  wrench: ""              # /MTMR/body/servo_cf
+  wrench: ""              # /MTMR_PSM1/following/mtm/body/servo_cf (through_teleop: false:
+                          # /MTMR/body/servo_cf)
   wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
   master_state: ""        # /MTMR/operating_state (crtk_msgs): no wrench unless ENABLED, homed
   following: ""           # through teleop: /MTMR_PSM1/following (std_msgs/Bool); else none

@@ -258,10 +258,11 @@ TEST_F(NodeTest, AnIdleNodeSendsNoWrenchAndEachStretchEndsWithOneZero) {
 
 // The MTM's CRTK operating state gates the wrench: a disabled (or unhomed) arm gets one zero and
 // then nothing, the state says why, and the force returns when the arm is ENABLED again. The node
-// drives the MTM directly here, so it turns the arm's gravity compensation on.
+// drives the MTM directly here (through_teleop: false), so it turns the arm's gravity
+// compensation on.
 TEST_F(NodeTest, ADisabledMtmGetsNoWrenchAndTheStateSaysWhy) {
   FakeDvrk dvrk(Dvrk(1000));
-  StartNode();
+  StartNode("through_teleop: false\n");
   DrawAndArm(&dvrk);
   EXPECT_TRUE(dvrk.GravityCompensation());
   ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
@@ -284,6 +285,32 @@ TEST_F(NodeTest, ADisabledMtmGetsNoWrenchAndTheStateSaysWhy) {
   ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState();
   ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
   EXPECT_GT(dvrk.AppliedForce().norm(), 1.9);
+}
+
+// Through the teleoperation (the default from dVRK 2.2 on) the wrench is gated on the pair
+// following: the operator stopping the teleoperation gives one zero and then nothing, worded on
+// the state, and the force returns when it follows again. The teleoperation owns the MTM's
+// gravity compensation, so the node leaves it alone.
+TEST_F(NodeTest, ThroughTeleopTheWrenchFlowsOnlyWhileThePairFollows) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  EXPECT_FALSE(dvrk.GravityCompensation());
+  const double stopped_at = FakeDvrk::Now();
+  dvrk.SetTeleopEnabled(false);  // the operator lifts the head: the pair stops following
+  ASSERT_TRUE(dvrk.WaitForStateText("/MTMR_PSM1/following: not following", 5)) << dvrk.LastState();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto after = dvrk.Wrenches(stopped_at);
+  ASSERT_FALSE(after.empty());
+  EXPECT_EQ(after.back().f.norm(), 0.0);
+  const double quiet_from = FakeDvrk::Now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_TRUE(dvrk.Wrenches(quiet_from).empty()) << "servo_cf while not following";
+  dvrk.PlaceTool({0, 0, 0.102});  // still 2 mm in when it follows again
+  dvrk.SetTeleopEnabled(true);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState();
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
 }
 
 // Drawing must not move the instrument: in pointer mode the node pauses the dVRK's teleoperation
@@ -412,7 +439,7 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
       {"/usr/bin/python3", "/usr/bin/rosbag", "record", "--tcpnodelay", "-O", bag.string(),
        "/MTMR/measured_cp", "/MTMR/gripper/measured_js", "/footpedals/clutch", "/footpedals/coag",
        "/footpedals/camera", "/PSM1/measured_cp", "/stereo/points2", "/stereo/left/camera_info",
-       "/MTMR/body/servo_cf"},
+       "/MTMR_PSM1/following/mtm/body/servo_cf"},
       world_.dir() / "rosbag.log");
   ASSERT_TRUE(dvrk.WaitForSubscribers(2, 20)) << "rosbag record did not subscribe";
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -442,7 +469,7 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
   ASSERT_GT(rows.size(), 1000u);
 
   rosbag::Bag recorded(bag.string());
-  rosbag::View wrenches(recorded, rosbag::TopicQuery("/MTMR/body/servo_cf"));
+  rosbag::View wrenches(recorded, rosbag::TopicQuery("/MTMR_PSM1/following/mtm/body/servo_cf"));
   std::vector<double> errors;
   double live_peak = 0, replay_peak = 0;
   std::size_t j = 0;

@@ -25,7 +25,7 @@ TEST(NodeConfigTest, DefaultsAreTheContract) {
   EXPECT_EQ(c.topics.clutch, "/footpedals/clutch");
   EXPECT_EQ(c.topics.coag, "/footpedals/coag");
   EXPECT_EQ(c.topics.camera_pedal, "/footpedals/camera");
-  EXPECT_EQ(c.topics.wrench, "/MTMR/body/servo_cf");
+  EXPECT_EQ(c.topics.wrench, "/MTMR_PSM1/following/mtm/body/servo_cf");
   EXPECT_EQ(c.topics.cloud, "/stereo/points2");
   EXPECT_EQ(c.topics.camera_info, "/stereo/left/camera_info");
   EXPECT_TRUE(c.wrench_stamped);
@@ -85,10 +85,25 @@ haptics: {kp: 500, passivity: false}
 }
 
 TEST(NodeConfigTest, TheWrenchGatesFollowTheProfile) {
-  const NodeConfig direct = DefaultNodeConfig();
-  EXPECT_EQ(direct.topics.master_state, "/MTMR/operating_state");
-  EXPECT_EQ(direct.topics.following, "none");  // not through teleop
+  const NodeConfig teleop = DefaultNodeConfig();  // dVRK 2.2: through the teleoperation
+  EXPECT_TRUE(teleop.through_teleop);
+  EXPECT_EQ(teleop.topics.wrench, "/MTMR_PSM1/following/mtm/body/servo_cf");
+  EXPECT_EQ(teleop.topics.master_state, "/MTMR/operating_state");
+  EXPECT_EQ(teleop.topics.following, "/MTMR_PSM1/following");
+  EXPECT_EQ(teleop.topics.gravity_compensation, "none");  // the teleoperation's business
+  const NodeConfig direct = ParseNodeConfig(YAML::Load("through_teleop: false"));
+  EXPECT_EQ(direct.topics.wrench, "/MTMR/body/servo_cf");
+  EXPECT_EQ(direct.topics.following, "none");
   EXPECT_EQ(direct.topics.gravity_compensation, "/MTMR/use_gravity_compensation");
+  // dVRK 2.0 and 2.1 (TransformStamped poses): directly, unless told otherwise.
+  EXPECT_FALSE(ParseNodeConfig(YAML::Load("pose_type: TransformStamped")).through_teleop);
+  EXPECT_EQ(ErrorOf("profile: dvrk1\nthrough_teleop: true"),
+            "through_teleop: dVRK 1.x has no /MTMR_PSM1/following/mtm/body/servo_cf");
+  EXPECT_EQ(DefaultNodeConfig().topics.teleop_enable, "/console/teleop/enable");
+  EXPECT_TRUE(DefaultNodeConfig().ToLiveConsoleConfig().teleop_pause);
+  EXPECT_FALSE(ParseNodeConfig(YAML::Load("topics: {teleop_enable: none}"))
+                   .ToLiveConsoleConfig()
+                   .teleop_pause);
   const NodeConfig one = ParseNodeConfig(YAML::Load("profile: dvrk1"));
   EXPECT_EQ(one.topics.master_state, "none");  // dVRK 1.x has no CRTK operating state
   const NodeConfig off = ParseNodeConfig(YAML::Load("topics: {master_state: none}"));

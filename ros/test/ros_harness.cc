@@ -204,6 +204,18 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
                     w->header.stamp.toSec()});
         },
         ros::VoidConstPtr(), hints);
+    // Through the teleoperation (dVRK 2.2 on): its own servo_cf, added to the MTM's command
+    // only while the pair follows.
+    teleop_wrench_sub_ = nh_.subscribe<geometry_msgs::WrenchStamped>(
+        "/MTMR_PSM1/following/mtm/body/servo_cf", 2000,
+        [this](const geometry_msgs::WrenchStampedConstPtr& w) {
+          OnWrench({Now(),
+                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                    w->header.stamp.toSec()},
+                   /*through_teleop=*/true);
+        },
+        ros::VoidConstPtr(), hints);
+    following_pub_ = nh_.advertise<std_msgs::Bool>("/MTMR_PSM1/following", 10);
     operating_state_pub_ = nh_.advertise<CrtkOperatingState>(m + "/operating_state", 10);
     gravity_sub_ = nh_.subscribe<std_msgs::Bool>(m + "/use_gravity_compensation", 10,
                                                  [this](const std_msgs::BoolConstPtr& b) {
@@ -226,6 +238,7 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
           std_msgs::Bool enabled;
           enabled.data = b->data;
           teleop_enabled_pub_.publish(enabled);
+          following_pub_.publish(enabled);
         }
       });
   state_sub_ = nh_.subscribe<std_msgs::String>("/keepout/state", 100,
@@ -379,7 +392,8 @@ bool FakeDvrk::WaitForNode(double timeout_s) {
   while (Now() < end) {
     const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
     if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
-        coag_pub_.getNumSubscribers() > 0 && wrench_sub_.getNumPublishers() > 0) {
+        coag_pub_.getNumSubscribers() > 0 &&
+        (wrench_sub_.getNumPublishers() > 0 || teleop_wrench_sub_.getNumPublishers() > 0)) {
       Sleep(0.3);  // let the cloud and the camera_info arrive
       return true;
     }
@@ -460,10 +474,12 @@ Eigen::Vector3d FakeDvrk::PsmPosition() const {
 
 void FakeDvrk::SwitchTeleop(bool enabled) {
   if (enabled == teleop_enabled_) return;
-  if (enabled)
+  if (enabled) {
     psm_offset_ = psm_held_ - options_.scale * mtm_;  // re-aligned where the PSM stands
-  else
+  } else {
     psm_held_ = PsmPosition();
+    if (applied_through_teleop_) applied_.setZero();  // the teleoperation no longer adds it
+  }
   teleop_enabled_ = enabled;
 }
 
@@ -484,6 +500,7 @@ void FakeDvrk::SetTeleopEnabled(bool enabled) {
   std_msgs::Bool msg;
   msg.data = enabled;
   teleop_enabled_pub_.publish(msg);
+  following_pub_.publish(msg);
 }
 
 bool FakeDvrk::TeleopEnabled() {
@@ -584,13 +601,15 @@ Eigen::Vector3d FakeDvrk::AppliedForce() {
   return applied_;
 }
 
-void FakeDvrk::OnWrench(const WrenchRecord& record) {
+void FakeDvrk::OnWrench(const WrenchRecord& record, bool through_teleop) {
   const std::lock_guard<std::mutex> lock(mutex_);
   wrenches_.push_back(record);
-  if (mtm_state_ == "ENABLED" && mtm_homed_)
+  if (mtm_state_ == "ENABLED" && mtm_homed_ && (!through_teleop || teleop_enabled_)) {
     applied_ = record.f;  // effort mode, this wrench, until the next one
-  else
+    applied_through_teleop_ = through_teleop;
+  } else {
     ++refused_;
+  }
 }
 
 void FakeDvrk::SetMtmState(const std::string& state, bool homed) {

@@ -104,8 +104,10 @@ class FakeDvrk {
   std::string LastState();
   /// Publishes malformed clouds (data shorter than the header says) instead of the plane.
   void SendBadClouds(bool on) { bad_clouds_ = on; }
-  /// Every wrench (servo_cf) the MTM received since `since_t`: on the dVRK each one switches the
-  /// MTM to effort mode and cancels a running move, so their number is part of the contract.
+  /// Every wrench (servo_cf) the MTM received since `since_t`, on /MTMR/body/servo_cf or through
+  /// the teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf, applied only while following):
+  /// on the dVRK each direct one switches the MTM to effort mode and cancels a running move, so
+  /// their number is part of the contract.
   std::vector<WrenchRecord> Wrenches(double since_t = 0);
   /// The force the MTM applies now: the last wrench it received while ENABLED, held with no
   /// timeout (as the dVRK does); zero before the first.
@@ -121,7 +123,8 @@ class FakeDvrk {
   /// The console's teleoperation, as the dVRK's: while enabled the PSM follows the MTM and its
   /// jaws the MTM's gripper; while disabled the PSM stays where it is, and enabling it again
   /// re-aligns without a jump. It starts enabled; /console/teleop/enable (std_msgs/Bool) switches
-  /// it, and /console/teleop/enabled reports each change (an event, not latched).
+  /// it, and /console/teleop/enabled and /MTMR_PSM1/following report each change (events, not
+  /// latched).
   /// The operator switching it (the console's own button): reported on /enabled, once the node
   /// listens there (up to 10 s).
   void SetTeleopEnabled(bool enabled);
@@ -154,9 +157,9 @@ class FakeDvrk {
   ros::NodeHandle nh_;
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
-  ros::Publisher operating_state_pub_, teleop_enabled_pub_;
-  ros::Subscriber wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
-  void OnWrench(const WrenchRecord& record);
+  ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_;
+  ros::Subscriber wrench_sub_, teleop_wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
+  void OnWrench(const WrenchRecord& record, bool through_teleop = false);
   void SwitchTeleop(bool enabled);      // with mutex_ held
   Eigen::Vector3d PsmPosition() const;  // with mutex_ held
   std::unique_ptr<ros::AsyncSpinner> spinner_;
@@ -166,6 +169,7 @@ class FakeDvrk {
   Eigen::Vector3d psm_offset_{0, 0, 0.09};
   std::vector<WrenchRecord> wrenches_;
   Eigen::Vector3d applied_{0, 0, 0};
+  bool applied_through_teleop_ = false;
   std::string mtm_state_ = "ENABLED";
   bool mtm_homed_ = true, gravity_compensation_ = false;
   std::size_t refused_ = 0;
