@@ -1,12 +1,20 @@
 #include "ros/live_node.h"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 
 #include "ros/ros_convert.h"
 #include <geometry_msgs/Wrench.h>
 #include <geometry_msgs/WrenchStamped.h>
 #include <opencv2/imgproc.hpp>
+#include <ros/network.h>
+#include <ros/xmlrpc_manager.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Float64.h>
 #include <std_msgs/String.h>
@@ -63,14 +71,19 @@ LiveNode::~LiveNode() {
 template <typename Pose>
 void LiveNode::SubscribePoses() {
   NodeCore* core = core_.get();
+  InputWatch* watch = watch_.get();
   subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.mtm_pose, &fast_queue_,
-                                           [core](const boost::shared_ptr<const Pose>& m) {
-                                             core->OnMtmPose(HapticLoop::Now(), Position(*m));
+                                           [core, watch](const boost::shared_ptr<const Pose>& m) {
+                                             const double t = HapticLoop::Now();
+                                             watch->Heard(kMtmPose, t);
+                                             core->OnMtmPose(t, Position(*m));
                                            }));
   subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.psm_pose, &fast_queue_,
-                                           [core](const boost::shared_ptr<const Pose>& m) {
+                                           [core, watch](const boost::shared_ptr<const Pose>& m) {
+                                             const double t = HapticLoop::Now();
+                                             watch->Heard(kPsmPose, t);
                                              const Eigen::Quaterniond q = Orientation(*m);
-                                             core->OnPsmPose(HapticLoop::Now(), Position(*m), &q);
+                                             core->OnPsmPose(t, Position(*m), &q);
                                            }));
 }
 
@@ -78,14 +91,30 @@ void LiveNode::Start() {
   const Topics& t = config_.topics;
   NodeCore* core = core_.get();
   auto now = [] { return HapticLoop::Now(); };
+  // The streams that must keep talking (the pedals and the arm's states speak only on change).
+  std::vector<std::string> streams(kStreams);
+  streams[kMtmPose] = t.mtm_pose;
+  streams[kPsmPose] = t.psm_pose;
+  streams[kGripper] = t.gripper;
+  streams[kCameraInfo] = t.camera_info;
+  streams[kCloud] = config_.stereo_input ? "" : t.cloud;
+  streams[kLeftImage] = t.left_image;
+  streams[kRightImage] = t.right_image;
+  streams[kRightCameraInfo] = t.right_camera_info;
+  watch_ = std::make_unique<InputWatch>(streams, kSilentAfterS, now());
+  for (std::size_t i = 0; i < kStreams; ++i)
+    if (streams[i].empty()) watch_->Heard(i, std::numeric_limits<double>::infinity());
+  InputWatch* watch = watch_.get();
   // The fast queue: the arms and the pedals.
   if (config_.pose_is_transform)
     SubscribePoses<geometry_msgs::TransformStamped>();
   else
     SubscribePoses<geometry_msgs::PoseStamped>();
   subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
-      nh_, t.gripper, &fast_queue_,
-      [core, now](const sensor_msgs::JointStateConstPtr& m) { core->OnGripper(now(), *m); }));
+      nh_, t.gripper, &fast_queue_, [core, now, watch](const sensor_msgs::JointStateConstPtr& m) {
+        watch->Heard(kGripper, now());
+        core->OnGripper(now(), *m);
+      }));
   subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
       nh_, t.clutch, &fast_queue_,
       [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnClutch(now(), *m); }));
@@ -110,35 +139,43 @@ void LiveNode::Start() {
         [core, now](const std_msgs::BoolConstPtr& m) { core->OnFollowing(now(), *m); }));
   // The global queue: the camera.
   subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
-      t.camera_info, 2,
-      [core, now](const sensor_msgs::CameraInfoConstPtr& m) { core->OnCameraInfo(now(), *m); }));
+      t.camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
+        watch->Heard(kCameraInfo, now());
+        core->OnCameraInfo(now(), *m);
+      }));
   if (!config_.stereo_input)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
-        t.cloud, 2, [this, core, now](const sensor_msgs::PointCloud2ConstPtr& m) {
+        t.cloud, 2, [this, core, now, watch](const sensor_msgs::PointCloud2ConstPtr& m) {
+          watch->Heard(kCloud, now());
           SetFrameId(m->header.frame_id);
           core->OnCloud(now(), *m);
         }));
   // Images: the stereo input (matched when a lasso closes) and the overlays.
   if (!t.left_image.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
-        t.left_image, 2, [this, core, now](const sensor_msgs::ImageConstPtr& m) {
+        t.left_image, 2, [this, core, now, watch](const sensor_msgs::ImageConstPtr& m) {
+          watch->Heard(kLeftImage, now());
           if (config_.stereo_input) SetFrameId(m->header.frame_id);
           core->OnImage(now(), *m, true);
           OnImage(*m, true);
         }));
   if (!t.right_image.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
-        t.right_image, 2, [this, core, now](const sensor_msgs::ImageConstPtr& m) {
+        t.right_image, 2, [this, core, now, watch](const sensor_msgs::ImageConstPtr& m) {
+          watch->Heard(kRightImage, now());
           core->OnImage(now(), *m, false);
           OnImage(*m, false);
         }));
   if (!t.right_camera_info.empty())
     subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
-        t.right_camera_info, 2, [core, now](const sensor_msgs::CameraInfoConstPtr& m) {
+        t.right_camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
+          watch->Heard(kRightCameraInfo, now());
           core->OnRightCameraInfo(now(), *m);
         }));
   marker_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / config_.marker_rate_hz),
                                       [this](const ros::WallTimerEvent&) { PublishMarker(); });
+  silence_timer_ = nh_.createWallTimer(ros::WallDuration(0.5),
+                                       [this](const ros::WallTimerEvent&) { CheckSilence(); });
 
   std_msgs::Bool on;
   on.data = true;
@@ -155,6 +192,31 @@ void LiveNode::Start() {
   fast_spinner_->start();
   slow_spinner_->start();
   ROS_INFO_STREAM("keepout: " << DescribeNodeConfig(config_));
+  // Publishers connect back to this address: if the other machine cannot reach it, topics are
+  // listed but never arrive (set ROS_IP, or ROS_HOSTNAME, to an address it can reach).
+  const char* ros_ip = std::getenv("ROS_IP");
+  const char* ros_hostname = std::getenv("ROS_HOSTNAME");
+  ROS_INFO_STREAM("keepout: advertised as "
+                  << ros::XMLRPCManager::instance()->getServerURI() << " (host "
+                  << ros::network::getHost() << "; ROS_IP " << (ros_ip ? ros_ip : "unset")
+                  << ", ROS_HOSTNAME " << (ros_hostname ? ros_hostname : "unset") << "), master "
+                  << ros::master::getURI());
+}
+
+void LiveNode::CheckSilence() {
+  const std::string silent = watch_->Describe(HapticLoop::Now());
+  std_msgs::String msg;
+  {
+    const std::lock_guard<std::mutex> lock(state_mutex_);
+    if (silent == silent_text_) return;
+    silent_text_ = silent;
+    msg.data = StateText();
+    state_pub_.publish(msg);
+  }
+  if (silent.empty())
+    ROS_INFO("keepout: every input stream is talking again");
+  else
+    ROS_WARN_STREAM("keepout: " << silent);
 }
 
 void LiveNode::Shutdown() {
@@ -162,6 +224,7 @@ void LiveNode::Shutdown() {
   if (fast_spinner_) fast_spinner_->stop();
   if (slow_spinner_) slow_spinner_->stop();
   marker_timer_.stop();
+  silence_timer_.stop();
   loop_.Stop();  // its last tick is zero force
   const LoopStats stats = loop_.Stats();
   ROS_INFO(
@@ -170,6 +233,8 @@ void LiveNode::Shutdown() {
       static_cast<unsigned long long>(stats.ticks), static_cast<unsigned long long>(stats.overruns),
       stats.period_p50_us, stats.period_p99_us, stats.period_max_us, stats.step_p99_us,
       stats.realtime_priority ? "granted" : "not granted (no rtprio)");
+  ROS_INFO("keepout: wrench publisher SCHED_FIFO %s",
+           publisher_realtime_.load() ? "granted" : "not granted");
   publishing_ = false;
   sem_post(&tick_);
   if (publisher_.joinable()) publisher_.join();
@@ -192,6 +257,12 @@ void LiveNode::Shutdown() {
 void LiveNode::OnForce(const ForceSample& /*sample*/) noexcept { sem_post(&tick_); }
 
 void LiveNode::PublisherThread() {
+  // The wrench is the loop's last step: as urgent as the loop, one priority below it.
+  if (config_.realtime) {
+    sched_param param{};
+    param.sched_priority = std::min(79, sched_get_priority_max(SCHED_FIFO));
+    publisher_realtime_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0;
+  }
   double next_distance_s = 0;
   while (publishing_.load()) {
     timespec deadline;
@@ -255,9 +326,12 @@ void LiveNode::StateChanged(ConsoleState state, const std::string& reason,
 }
 
 std::string LiveNode::StateText() const {
-  if (dropped_ == 0) return state_text_;
-  return state_text_ + " [dropped " + std::to_string(dropped_) + " bad message" +
-         (dropped_ == 1 ? "" : "s") + "; last: " + last_drop_ + "]";
+  std::string text = state_text_;
+  if (dropped_ != 0)
+    text += " [dropped " + std::to_string(dropped_) + " bad message" + (dropped_ == 1 ? "" : "s") +
+            "; last: " + last_drop_ + "]";
+  if (!silent_text_.empty()) text += " [" + silent_text_ + "]";
+  return text;
 }
 
 void LiveNode::Build(AreaJob job) {

@@ -18,6 +18,7 @@
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 
+#include "keepout/console/input_watch.h"
 #include "keepout/haptics/haptic_loop.h"
 
 namespace keepout::ros_node {
@@ -58,6 +59,21 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   void BuilderThread();
   void PublishWrench(const Eigen::Vector3d& f_M);
   void PublishMarker();
+  /// Names the input streams silent for kSilentAfterS on /keepout/state and in the log (a wrong
+  /// topic, a PoseStamped/TransformStamped mix-up, a ROS_IP the publisher cannot reach).
+  void CheckSilence();
+  enum Stream : std::size_t {
+    kMtmPose,
+    kPsmPose,
+    kGripper,
+    kCameraInfo,
+    kCloud,
+    kLeftImage,
+    kRightImage,
+    kRightCameraInfo,
+    kStreams
+  };
+  static constexpr double kSilentAfterS = 2.0;
   void OnImage(const sensor_msgs::Image& msg, bool left);
   void SetFrameId(const std::string& frame_id);
   /// The MTM and PSM pose subscriptions, on the fast queue (PoseStamped or TransformStamped).
@@ -72,13 +88,14 @@ class LiveNode final : public NodeOutputs, private ForceSink {
       marker_pub_;
   ros::Publisher overlay_left_pub_, overlay_right_pub_, teleop_pub_;
   std::vector<ros::Subscriber> subscribers_;
-  ros::WallTimer marker_timer_;
+  ros::WallTimer marker_timer_, silence_timer_;
+  std::unique_ptr<InputWatch> watch_;
 
   HapticLoop loop_;
   std::unique_ptr<NodeCore> core_;
 
   sem_t tick_;  // posted by the loop (sem_post: lock-free, async-signal-safe)
-  std::atomic<bool> publishing_{false};
+  std::atomic<bool> publishing_{false}, publisher_realtime_{false};
   std::thread publisher_;
 
   // /keepout/state: the console's state and reason, then how many bad messages were dropped
@@ -90,6 +107,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   std::size_t dropped_ = 0;
   std::string last_drop_;
   double last_drop_published_ = -1e9;  // wall time
+  std::string silent_text_;            // InputWatch::Describe, "" while all talk
 
   std::mutex build_mutex_;
   std::condition_variable build_cv_;

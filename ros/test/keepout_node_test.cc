@@ -411,6 +411,24 @@ TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
       << NodeLog();
 }
 
+// The commonest set-up mistakes are silent in ROS: a message type that does not match the
+// publisher's (roscpp never connects) and a misspelt topic. Each input that says nothing for 2 s
+// is named on /keepout/state and in the log; the log gives the node's advertised URI.
+TEST_F(NodeTest, SilentInputsAreNamedOnTheState) {
+  FakeDvrk dvrk(Dvrk(1000));  // publishes PoseStamped
+  StartNode("pose_type: TransformStamped\ntopics: {gripper: /MTMR/gripper/measured_jss}\n");
+  ASSERT_TRUE(
+      dvrk.WaitForStateText("silent for 2 s: /MTMR/measured_cp, /PSM1/measured_cp, "
+                            "/MTMR/gripper/measured_jss (check",
+                            kTsanBuild ? 60 : 15))
+      << dvrk.LastState() << "\n"
+      << NodeLog();
+  EXPECT_EQ(dvrk.LastState().find("/stereo/points2"), std::string::npos) << dvrk.LastState();
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("keepout: advertised as http://"), std::string::npos) << log;
+  EXPECT_NE(log.find("silent for 2 s: /MTMR/measured_cp"), std::string::npos) << log;
+}
+
 // A broken cloud stream (data shorter than its header says) is dropped, message by message, and
 // counted on /keepout/state with the reason; the node stays up, and when the stream heals the
 // area can be drawn and felt as usual.
