@@ -1,5 +1,6 @@
 #include "ros/replay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -45,6 +46,67 @@ class ReplayOutputs final : public NodeOutputs {
   std::size_t armed_ = 0;
 };
 
+// A message and when the session saw it: an arm message (poses, gripper, pedals) at its header
+// stamp, moved onto the recorder's clock by the smallest receipt - stamp over the arm messages
+// (the two machines' clocks need not agree; the smallest delay is the transport's, and any more
+// is the recorder falling behind, which must not change the replayed forces); anything without a
+// stamp, clouds and camera_infos at their receipt (bag) times.
+struct Schedule {
+  std::vector<rosbag::MessageInstance> messages;  // in the bag's order
+  std::vector<double> t;                          // when the session saw each
+  std::vector<std::size_t> order;                 // indices by t (the bag's order for ties)
+};
+
+// The arm message's header stamp (s), or NaN if it has none (zero) or is not an arm message.
+double ArmStamp(const rosbag::MessageInstance& m, const Topics& t) {
+  const std::string& topic = m.getTopic();
+  ros::Time stamp;
+  if (topic == t.psm_pose || topic == t.mtm_pose) {
+    if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>())
+      stamp = pose->header.stamp;
+    else if (const auto tf = m.instantiate<geometry_msgs::TransformStamped>())
+      stamp = tf->header.stamp;
+  } else if (topic == t.gripper) {
+    if (const auto js = m.instantiate<sensor_msgs::JointState>()) stamp = js->header.stamp;
+  } else if (topic == t.clutch || topic == t.coag || topic == t.camera_pedal) {
+    if (const auto joy = m.instantiate<sensor_msgs::Joy>()) stamp = joy->header.stamp;
+  }
+  return stamp.isZero() ? std::numeric_limits<double>::quiet_NaN() : stamp.toSec();
+}
+
+Schedule MakeSchedule(rosbag::View& view, const Topics& t, const std::string& bag_path,
+                      ReplaySummary* summary) {
+  Schedule schedule;
+  std::vector<double> stamps;
+  double offset = std::numeric_limits<double>::infinity();
+  for (const rosbag::MessageInstance& m : view) {
+    double stamp;
+    try {
+      stamp = ArmStamp(m, t);
+    } catch (const rosbag::BagException& e) {
+      throw InputError(bag_path + ": a " + m.getTopic() + " message cannot be read (" + e.what() +
+                       ")");
+    }
+    const double receipt = m.getTime().toSec();
+    if (std::isfinite(stamp)) offset = std::min(offset, receipt - stamp);
+    stamps.push_back(stamp);
+    schedule.t.push_back(receipt);
+    schedule.messages.push_back(m);
+  }
+  for (std::size_t i = 0; i < stamps.size(); ++i) {
+    if (!std::isfinite(stamps[i])) continue;
+    const double lag = schedule.t[i] - stamps[i] - offset;
+    schedule.t[i] = stamps[i] + offset;
+    summary->max_recorder_lag_s = std::max(summary->max_recorder_lag_s, lag);
+    if (lag > kLateRecordS) ++summary->late_messages;
+  }
+  schedule.order.resize(stamps.size());
+  for (std::size_t i = 0; i < stamps.size(); ++i) schedule.order[i] = i;
+  std::stable_sort(schedule.order.begin(), schedule.order.end(),
+                   [&](std::size_t a, std::size_t b) { return schedule.t[a] < schedule.t[b]; });
+  return schedule;
+}
+
 }  // namespace
 
 ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(double)>& progress) {
@@ -72,17 +134,17 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
                      " messages: nothing to compute a "
                      "force from");
 
+  ReplaySummary summary;
+  const Schedule schedule = MakeSchedule(view, t, options.bag_path, &summary);
   ReplayOutputs outputs;
   NodeCore core(config, &outputs);
   HapticController controller(config.haptics);
-  const ros::Time begin = view.getBeginTime();
-  const double t0 = begin.toSec();
+  const double t0 = schedule.t[schedule.order.front()];
   // The session's clock starts at 1 s (0 means "no pose yet" to the watchdog).
-  auto clock = [&](const ros::Time& stamp) { return 1.0 + (stamp - begin).toSec(); };
+  auto clock = [&](double time) { return 1.0 + (time - t0); };
   const double period = 1.0 / config.haptics.rate_hz;
-  const double total_s = (view.getEndTime() - begin).toSec();
+  const double total_s = schedule.t[schedule.order.back()] - t0;
 
-  ReplaySummary summary;
   std::ostringstream csv;
   csv << std::fixed << std::setprecision(6);  // microseconds, micronewtons, micrometres
   csv << "t_s,state,fx_N,fy_N,fz_N,d_m,scale,fault\n";
@@ -101,8 +163,9 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
   };
 
   double last_report = 0;
-  for (const rosbag::MessageInstance& m : view) {
-    const double now = clock(m.getTime());
+  for (const std::size_t i : schedule.order) {
+    const rosbag::MessageInstance& m = schedule.messages[i];
+    const double now = clock(schedule.t[i]);
     tick_until(now);
     const std::string& topic = m.getTopic();
     try {

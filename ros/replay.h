@@ -21,11 +21,22 @@ struct ReplaySummary {
   double duration_s = 0;
   double peak_force_N = 0;
   std::size_t areas_armed = 0;
+  /// Arm messages the recorder received more than kLateRecordS after their stamps (beyond the
+  /// smallest delay of all): it fell behind. They are replayed at their stamps all the same.
+  std::size_t late_messages = 0;
+  double max_recorder_lag_s = 0;
 };
 
-/// Reads the configured input topics from the bag in recorded order, feeds them to NodeCore at
-/// their recording times, and steps a HapticController at the configured rate in bag time, as
-/// the live node's loop does. Writes one CSV row per tick (written atomically):
+/// A recorder that receives an arm message later than this after its stamp fell behind.
+inline constexpr double kLateRecordS = 0.050;
+
+/// Reads the configured input topics from the bag and feeds them to NodeCore in time order: the
+/// arm's messages (poses, gripper, pedals) at their header stamps, moved onto the bag's clock by
+/// the smallest receipt - stamp of them all (so the two machines' clocks need not agree, and a
+/// recorder that fell behind does not change the forces), the rest (clouds, camera_info, and any
+/// message without a stamp) at their receipt times. It steps a HapticController at the
+/// configured rate on that clock, as the live node's loop does. Writes one CSV row per tick
+/// (written atomically):
 ///   t_s (bag time, s), state, fx_N, fy_N, fz_N (the wrench the node sends, MTM base frame),
 ///   d_m (signed distance, inf with no surface), scale, fault
 /// @throws InputError for a missing or unreadable bag, a bag without the configured pose topic,

@@ -67,6 +67,13 @@ int Run(int argc, char** argv) {
               summary.duration_s, summary.ticks);
   std::printf("areas     %zu armed; peak force %.3f N\n", summary.areas_armed,
               summary.peak_force_N);
+  if (summary.late_messages > 0)
+    std::fprintf(stderr,
+                 "warning: the recorder fell behind: %zu arm messages arrived more than %.0f ms "
+                 "after their stamps (up to %.0f ms); they were replayed at their stamps, but "
+                 "record on the dVRK's PC or with fewer topics next time\n",
+                 summary.late_messages, 1e3 * keepout::ros_node::kLateRecordS,
+                 1e3 * summary.max_recorder_lag_s);
   std::printf("wrote     %s\n", options.out_csv.c_str());
   return 0;
 }

@@ -103,22 +103,33 @@ std::vector<Event> Script() {
   return e;
 }
 
+// How the recorder received the arm's messages: `lag(t)` after they were sent, with the dVRK's
+// clock `clock_behind_s` behind the recorder's. Clouds and camera_infos arrive on time.
+struct Recorder {
+  double clock_behind_s = 0;
+  double (*lag)(double t) = nullptr;
+};
+
 void WriteBag(const std::filesystem::path& path, const std::vector<Event>& events,
-              const Topics& topics) {
+              const Topics& topics, const Recorder& recorder = {}) {
   rosbag::Bag bag(path.string(), rosbag::bagmode::Write);
   sensor_msgs::CameraInfo info = FakeDvrk::PlaneCameraInfo();
   sensor_msgs::PointCloud2 cloud = FakeDvrk::PlaneCloud(kPlaneZ);
   std::uint32_t seq = 0;
   for (const Event& e : events) {
-    const ros::Time stamp(kBegin + e.t);
+    const bool arm = e.kind == Event::kMtm || e.kind == Event::kPsm || e.kind == Event::kGripper ||
+                     e.kind == Event::kCoag;
+    // The header's stamp (the sender's clock) and the bag's time (the recorder's receipt).
+    const ros::Time stamp(kBegin + e.t - (arm ? recorder.clock_behind_s : 0.0));
+    const ros::Time received(kBegin + e.t + (arm && recorder.lag ? recorder.lag(e.t) : 0.0));
     switch (e.kind) {
       case Event::kCameraInfo:
         info.header.stamp = stamp;
-        bag.write(topics.camera_info, stamp, info);
+        bag.write(topics.camera_info, received, info);
         break;
       case Event::kCloud:
         cloud.header.stamp = stamp;
-        bag.write(topics.cloud, stamp, cloud);
+        bag.write(topics.cloud, received, cloud);
         break;
       case Event::kMtm:
       case Event::kPsm: {
@@ -129,7 +140,7 @@ void WriteBag(const std::filesystem::path& path, const std::vector<Event>& event
         pose.pose.position.y = e.p.y();
         pose.pose.position.z = e.p.z();
         pose.pose.orientation.w = 1;
-        bag.write(e.kind == Event::kMtm ? topics.mtm_pose : topics.psm_pose, stamp, pose);
+        bag.write(e.kind == Event::kMtm ? topics.mtm_pose : topics.psm_pose, received, pose);
         break;
       }
       case Event::kGripper: {
@@ -137,14 +148,14 @@ void WriteBag(const std::filesystem::path& path, const std::vector<Event>& event
         js.header.stamp = stamp;
         js.name = {"gripper"};
         js.position = {e.p.x()};
-        bag.write(topics.gripper, stamp, js);
+        bag.write(topics.gripper, received, js);
         break;
       }
       case Event::kCoag: {
         sensor_msgs::Joy joy;
         joy.header.stamp = stamp;
         joy.buttons = {static_cast<int>(e.p.x())};
-        bag.write(topics.coag, stamp, joy);
+        bag.write(topics.coag, received, joy);
         break;
       }
     }
@@ -294,6 +305,64 @@ TEST(ReplayTest, AScriptedBagReplaysExactlyAsTheControllerRunDirectlyOnItsSample
   EXPECT_EQ(row_at(3.101).f.norm(), 0.0);
   // Out in front of the plane again: no force.
   for (double t = 3.6; t < 3.8; t += 0.001) EXPECT_EQ(row_at(t).f.norm(), 0.0) << t;
+  std::filesystem::remove_all(dir);
+}
+
+// The recorder falls behind while the tool pushes in (up to 120 ms from 1.7 s to 2.7 s, then
+// catches up), and the dVRK's clock runs 2.5 s behind the recorder's: replayed on the stamps,
+// the forces are those of the on-time bag, tick for tick, and the lag is reported. The
+// sensitivity check: the same session with the arm's messages at their receipt times (as a
+// replay on bag time would see them) gives different forces.
+double RecorderLag(double t) {
+  if (t < 1.7 || t > 2.7) return 0.0;
+  return 0.12 * std::sin(M_PI * (t - 1.7));  // 0 at 1.7 s, 120 ms at 2.2 s, 0 at 2.7 s
+}
+
+TEST(ReplayTest, ARecorderThatFellBehindOnAnotherClockReplaysToTheSameForces) {
+  const NodeConfig config = DefaultNodeConfig();
+  char dir_template[] = "/tmp/keepout-replay-XXXXXX";
+  ASSERT_NE(mkdtemp(dir_template), nullptr);
+  const std::filesystem::path dir = dir_template;
+  const std::vector<Event> events = Script();
+  WriteBag(dir / "on_time.bag", events, config.topics);
+  WriteBag(dir / "late.bag", events, config.topics, Recorder{2.5, RecorderLag});
+  auto replay = [&](const std::string& name) {
+    const std::string command =
+        KeepoutBinary() + " replay --bag " + (dir / (name + ".bag")).string() + " --out " +
+        (dir / (name + ".csv")).string() + " 2> " + (dir / (name + ".log")).string();
+    EXPECT_EQ(std::system(command.c_str()), 0) << command;
+    std::ifstream log(dir / (name + ".log"));
+    std::stringstream text;
+    text << log.rdbuf();
+    return std::make_pair(ReadReplayCsv(dir / (name + ".csv")), text.str());
+  };
+  const auto [on_time, on_time_log] = replay("on_time");
+  const auto [late, late_log] = replay("late");
+  EXPECT_EQ(on_time_log.find("fell behind"), std::string::npos) << on_time_log;
+  EXPECT_NE(late_log.find("the recorder fell behind"), std::string::npos) << late_log;
+  EXPECT_NE(late_log.find("up to 120 ms"), std::string::npos) << late_log;
+  ASSERT_EQ(late.size(), on_time.size());
+  std::size_t mismatches = 0;
+  for (std::size_t k = 0; k < on_time.size(); ++k) {
+    ASSERT_NEAR(late[k].t, on_time[k].t, 1e-6) << "tick " << k;
+    EXPECT_EQ(late[k].state, on_time[k].state) << "tick " << k;
+    mismatches += (late[k].f - on_time[k].f).cwiseAbs().maxCoeff() > 2e-6;
+  }
+  EXPECT_EQ(mismatches, 0u);
+
+  std::vector<Event> received = events;
+  for (Event& e : received)
+    if (e.kind != Event::kCloud && e.kind != Event::kCameraInfo) e.t += RecorderLag(e.t);
+  std::stable_sort(received.begin(), received.end(),
+                   [](const Event& a, const Event& b) { return a.t < b.t; });
+  const std::vector<ReplayRow> at_receipt = RunDirectly(received, config);
+  const std::vector<ReplayRow> at_stamps = RunDirectly(events, config);
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < std::min(at_receipt.size(), at_stamps.size()); ++k)
+    differ += (at_receipt[k].f - at_stamps[k].f).norm() > 0.05;
+  std::printf("replayed at receipt times, %zu of %zu ticks differ by more than 0.05 N\n", differ,
+              at_stamps.size());
+  EXPECT_GT(differ, 100u);
   std::filesystem::remove_all(dir);
 }
 
