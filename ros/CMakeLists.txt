@@ -35,6 +35,12 @@ target_link_libraries(keepout_node PRIVATE keepout_ros_core keepout_render openc
 keepout_warnings(keepout_node)
 keepout_ros17(keepout_node)
 
+# The guard on the dVRK's PC: relays the wrench, zeroes the MTM when the stream stops.
+add_executable(keepout_guard guard_main.cc)
+target_link_libraries(keepout_guard PRIVATE keepout_ros_core)
+keepout_warnings(keepout_guard)
+keepout_ros17(keepout_guard)
+
 # `keepout replay` runs this program (the keepout command links no ROS).
 add_executable(keepout-replay replay_main.cc)
 target_link_libraries(keepout-replay PRIVATE keepout_ros_core)

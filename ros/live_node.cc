@@ -43,10 +43,11 @@ LiveNode::LiveNode(const NodeConfig& config)
     : config_(config), loop_(config.haptics, config.realtime, this) {
   sem_init(&tick_, 0, 0);
   const Topics& t = config_.topics;
+  const std::string& wrench = config_.node_wrench_topic();  // the guard's input, or the MTM's
   if (config_.wrench_stamped)
-    wrench_pub_ = nh_.advertise<geometry_msgs::WrenchStamped>(t.wrench, 10);
+    wrench_pub_ = nh_.advertise<geometry_msgs::WrenchStamped>(wrench, 10);
   else
-    wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(t.wrench, 10);
+    wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(wrench, 10);
   if (!t.wrench_orientation_absolute.empty())
     orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
   if (config_.teleop_pause && t.teleop_enable != "none")

@@ -151,6 +151,7 @@ void NodeConfig::ResolveTopics() {
        v2 && !through_teleop ? m + "/use_gravity_compensation" : "none");
   fill(&topics.teleop_enable, v2 ? "/console/teleop/enable" : "/dvrk/console/teleop/enable");
   fill(&topics.teleop_enabled, v2 ? "/console/teleop/enabled" : "/dvrk/console/teleop/enabled");
+  fill(&topics.guard_input, "/keepout/guard/" + mtm + "/" + (v2 ? "servo_cf" : "set_wrench_body"));
   fill(&topics.cloud, "/stereo/points2");
   fill(&topics.camera_info, "/stereo/left/camera_info");
   if (stereo_input) {
@@ -200,7 +201,7 @@ void NodeConfig::Validate() const {
   }
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
-        &topics.camera_info, &topics.state})
+        &topics.camera_info, &topics.state, &topics.guard_input})
     if (topic->empty() || (*topic)[0] != '/')
       throw InputError("topic '" + *topic + "' must be an absolute name starting with '/'");
   for (const auto& [key, topic] : std::initializer_list<std::pair<const char*, const std::string*>>{
@@ -241,6 +242,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   if (c.through_teleop && c.profile != Profile::kDvrk2)
     throw InputError("through_teleop: dVRK 1.x has no /MTMR_PSM1/following/mtm/body/servo_cf");
   top.Get("teleop_pause", &c.teleop_pause);
+  top.Get("guard", &c.guard);
   std::string input = "cloud";
   top.Choice("input", {"cloud", "stereo"}, &input);
   c.stereo_input = input == "stereo";
@@ -265,6 +267,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
            {"gravity_compensation", &t.gravity_compensation},
            {"teleop_enable", &t.teleop_enable},
            {"teleop_enabled", &t.teleop_enabled},
+           {"guard_input", &t.guard_input},
            {"cloud", &t.cloud},
            {"camera_info", &t.camera_info},
            {"left_image", &t.left_image},
@@ -376,7 +379,8 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.stereo_input
               ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image + ")"
               : std::string())
-      << "; force out: " << c.topics.wrench << " ("
+      << "; force out: " << c.node_wrench_topic()
+      << (c.guard ? " (keepout_guard relays it to " + c.topics.wrench + ")" : std::string()) << " ("
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
       << c.topics.following;

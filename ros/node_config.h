@@ -32,6 +32,10 @@ struct Topics {
   /// The console's teleoperation (std_msgs/Bool): paused on teleop_enable in pointer mode when
   /// teleop_enabled last said true (dVRK 2.x: /console/teleop/enable and /enabled).
   std::string teleop_enable, teleop_enabled;
+  /// With guard: true, keepout_node publishes its wrench here, and keepout_guard (on the dVRK's
+  /// PC) relays it to `wrench`, zeroing the MTM when the stream stops
+  /// (/keepout/guard/MTMR/servo_cf).
+  std::string guard_input;
   std::string cloud, camera_info;
   std::string left_image, right_image, right_camera_info;  ///< for the overlay ("": none)
   std::string state = "/keepout/state", distance = "/keepout/distance", volume = "/keepout/volume",
@@ -53,6 +57,12 @@ struct NodeConfig {
   bool through_teleop = true;
   /// Pause the teleoperation in pointer mode (LiveConsoleConfig::teleop_pause).
   bool teleop_pause = true;
+  /// keepout_guard relays the wrench (topics.guard_input to topics.wrench).
+  bool guard = false;
+  /// The topic keepout_node publishes its wrench on: the guard's input, or the MTM's.
+  const std::string& node_wrench_topic() const {
+    return guard ? topics.guard_input : topics.wrench;
+  }
   /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.
   bool wrench_stamped = true;
   /// false: an organised PointCloud2 (topics.cloud). true: rectified left and right images with

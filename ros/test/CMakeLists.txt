@@ -11,6 +11,7 @@ target_include_directories(keepout_ros_harness PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout_ros_harness PUBLIC keepout_ros_core keepout_pointer keepout_fixtures)
 target_compile_definitions(keepout_ros_harness PRIVATE
                            KEEPOUT_NODE_BINARY="$<TARGET_FILE:keepout_node>"
+                           KEEPOUT_GUARD_BINARY="$<TARGET_FILE:keepout_guard>"
                            KEEPOUT_BINARY="${PROJECT_BINARY_DIR}/bin/keepout"
                            KEEPOUT_ROS_CONFIG_DIR="${PROJECT_SOURCE_DIR}/ros/config"
                            KEEPOUT_ROS_PACKAGE_DIR="${PROJECT_BINARY_DIR}/ros_package")
@@ -32,7 +33,7 @@ if(KEEPOUT_SANITIZE STREQUAL "")
 else()
   target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_SANITIZER_BUILD=true)
 endif()
-add_dependencies(keepout_node_test keepout_node keepout keepout-replay)
+add_dependencies(keepout_node_test keepout_node keepout_guard keepout keepout-replay)
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 

@@ -374,6 +374,49 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
   EXPECT_GT(MaxForce(all), 2.9);  // the force was there until the end
 }
 
+// SIGKILL cannot be caught: killed, keepout_node leaves the dVRK holding its last wrench. With
+// keepout_guard relaying the stream (guard: true), the MTM gets a zero wrench within 20 ms of
+// the last good one. The ablation, the same kill without the guard, leaves the force standing.
+TEST_F(NodeTest, TheGuardZeroesTheMtmWhenTheNodeIsKilled) {
+  for (const bool guarded : {true, false}) {
+    SCOPED_TRACE(guarded ? "with keepout_guard" : "without keepout_guard");
+    FakeDvrk dvrk(Dvrk(1000));
+    std::unique_ptr<Child> guard;
+    if (guarded) {
+      guard = std::make_unique<Child>(
+          std::vector<std::string>{GuardBinary(), "--config", Config("guard: true\n")},
+          world_.dir() / "guard.log");
+    }
+    StartNode(guarded ? "guard: true\n" : "");
+    DrawAndArm(&dvrk);
+    ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+    const double killed = FakeDvrk::Now();
+    ASSERT_NE(node_->Stop(SIGKILL, 5), -1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto all = dvrk.Wrenches(killed - 0.1);
+    ASSERT_FALSE(all.empty());
+    double last_good = -1, first_zero = INFINITY;
+    for (const auto& r : all) {
+      if (r.f.norm() > 0 && r.t > last_good) last_good = r.t;
+    }
+    for (const auto& r : all)
+      if (r.t > last_good && r.f.norm() == 0) first_zero = std::min(first_zero, r.t);
+    if (!guarded) {
+      EXPECT_GT(dvrk.AppliedForce().norm(), 1.9) << "the force stands after a SIGKILL";
+      continue;
+    }
+    std::printf("guard: zero wrench %.1f ms after the last good one (SIGKILL)\n",
+                1e3 * (first_zero - last_good));
+    EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+    ASSERT_TRUE(std::isfinite(first_zero));
+    if (!kTsanBuild) {
+      EXPECT_LT(first_zero - last_good, 0.020);
+    }
+    EXPECT_EQ(guard->Stop(SIGINT, 10), 0);
+    node_.reset();
+  }
+}
+
 TEST_F(NodeTest, Dvrk1ProfileThroughItsConfigFile) {
   FakeDvrk dvrk(Dvrk(1000, true));
   StartNode(ReadFile(ConfigDir() + "/dvrk1.yaml"));

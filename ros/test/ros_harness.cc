@@ -57,6 +57,7 @@ void Sleep(double s) { std::this_thread::sleep_for(std::chrono::duration<double>
 }  // namespace
 
 std::string NodeBinary() { return KEEPOUT_NODE_BINARY; }
+std::string GuardBinary() { return KEEPOUT_GUARD_BINARY; }
 std::vector<ReplayRow> ReadReplayCsv(const std::filesystem::path& path) {
   std::ifstream in(path);
   std::string line;

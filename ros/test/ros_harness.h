@@ -201,6 +201,7 @@ std::vector<ReplayRow> ReadReplayCsv(const std::filesystem::path& path);
 
 /// Paths of the binaries under test (compile definitions).
 std::string NodeBinary();
+std::string GuardBinary();
 std::string KeepoutBinary();
 std::string ConfigDir();
 std::string RosPackageDir();
