@@ -378,6 +378,9 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
 // keepout_guard relaying the stream (guard: true), the MTM gets a zero wrench within 20 ms of
 // the last good one. The ablation, the same kill without the guard, leaves the force standing.
 TEST_F(NodeTest, TheGuardZeroesTheMtmWhenTheNodeIsKilled) {
+  // Under ThreadSanitizer the node's 1 kHz stream reaches the guard in bursts with gaps beyond
+  // its 10 ms: the guard rightly zeroes and holds back, which says nothing about the kill.
+  if (kTsanBuild) GTEST_SKIP() << "a 10 ms silence is not measurable under ThreadSanitizer";
   for (const bool guarded : {true, false}) {
     SCOPED_TRACE(guarded ? "with keepout_guard" : "without keepout_guard");
     FakeDvrk dvrk(Dvrk(1000));
@@ -409,9 +412,7 @@ TEST_F(NodeTest, TheGuardZeroesTheMtmWhenTheNodeIsKilled) {
                 1e3 * (first_zero - last_good));
     EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
     ASSERT_TRUE(std::isfinite(first_zero));
-    if (!kTsanBuild) {
-      EXPECT_LT(first_zero - last_good, 0.020);
-    }
+    EXPECT_LT(first_zero - last_good, 0.020);
     EXPECT_EQ(guard->Stop(SIGINT, 10), 0);
     node_.reset();
   }
