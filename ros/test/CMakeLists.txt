@@ -37,6 +37,21 @@ add_dependencies(keepout_node_test keepout_node keepout_guard keepout keepout-re
 # Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
 gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 
+# Two hosts as two network namespaces (root only; it skips otherwise): a link cut between the
+# dVRK's PC and keepout's, and the guard that zeroes the MTM.
+add_executable(keepout_two_hosts_test two_hosts_test.cc)
+set_target_properties(keepout_two_hosts_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+target_link_libraries(keepout_two_hosts_test PRIVATE keepout_ros_harness GTest::gtest)
+keepout_warnings(keepout_two_hosts_test)
+keepout_ros17(keepout_two_hosts_test)
+if(KEEPOUT_SANITIZE STREQUAL "thread")
+  target_compile_definitions(keepout_two_hosts_test PRIVATE KEEPOUT_TSAN_BUILD=true)
+else()
+  target_compile_definitions(keepout_two_hosts_test PRIVATE KEEPOUT_TSAN_BUILD=false)
+endif()
+add_dependencies(keepout_two_hosts_test keepout_node keepout_guard)
+gtest_discover_tests(keepout_two_hosts_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+
 # `keepout replay` on a bag written with known stamps, against the console and the controller
 # run directly on the same samples (no rosmaster, no timing: it may run beside other tests).
 keepout_test(keepout_replay_test SOURCES replay_test.cc LIBS keepout_ros_harness)

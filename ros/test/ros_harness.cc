@@ -139,9 +139,13 @@ RosWorld::RosWorld() {
   char pattern[] = "/tmp/keepout-ros-XXXXXX";
   dir_ = mkdtemp(pattern);
   const int port = FreePort();
-  master_uri_ = "http://127.0.0.1:" + std::to_string(port);
+  // KEEPOUT_TEST_ROS_IP: this process's address on a network the other hosts reach (the
+  // two-host test runs in a network namespace); loopback otherwise.
+  const char* ip_env = std::getenv("KEEPOUT_TEST_ROS_IP");
+  const std::string ip = ip_env ? ip_env : "127.0.0.1";
+  master_uri_ = "http://" + ip + ":" + std::to_string(port);
   setenv("ROS_MASTER_URI", master_uri_.c_str(), 1);
-  setenv("ROS_IP", "127.0.0.1", 1);
+  setenv("ROS_IP", ip.c_str(), 1);
   setenv("ROS_HOME", dir_.c_str(), 1);
   setenv("ROS_LOG_DIR", (dir_ / "log").c_str(), 1);
   setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
