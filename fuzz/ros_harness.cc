@@ -7,9 +7,11 @@
 
 #include "fuzz/checks.h"
 #include "fuzz/harness.h"
-#include "keepout/common/error.h"
+#include "ros/crtk_operating_state.h"
 #include "ros/node_config.h"
 #include "ros/ros_convert.h"
+
+#include "keepout/common/error.h"
 
 namespace keepout::fuzz {
 namespace {
@@ -105,9 +107,27 @@ int NodeConfig(std::string_view bytes) {
   });
 }
 
+// crtk_msgs/operating_state off the wire (ros/crtk_operating_state.h's serializer): a short or
+// lying input is a StreamOverrunException, never a read past the buffer.
+int OperatingState(Reader& in) {
+  std::vector<std::uint8_t> wire = in.Rest();
+  ros_node::CrtkOperatingState msg;
+  try {
+    ros::serialization::IStream stream(wire.data(), static_cast<std::uint32_t>(wire.size()));
+    ros::serialization::deserialize(stream, msg);
+  } catch (const ros::serialization::StreamOverrunException&) {
+    return 0;
+  }
+  Expect(msg.state.size() + 4 + 12 + 4 + msg.header.frame_id.size() + 2 <= wire.size(),
+         "operating_state: fields longer than the message");
+  return 0;
+}
+
 int RosMessages(std::string_view bytes) {
   Reader in(bytes);
-  switch (in.Get<std::uint8_t>() % 3) {
+  const std::uint8_t kind = in.Get<std::uint8_t>();
+  if (kind == 0xff) return OperatingState(in);  // (the other kinds keep their seeds' mapping)
+  switch (kind % 3) {
     case 0: return PointCloud2(in);
     case 1: return Image(in);
     default: return CameraInfo(in);

@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "ros/node_config.h"
+#include "ros/program_args.h"
 #include <geometry_msgs/Wrench.h>
 #include <geometry_msgs/WrenchStamped.h>
 #include <ros/callback_queue.h>
@@ -170,18 +171,9 @@ class Guard {
 int main(int argc, char** argv) {
   ros::init(argc, argv, "keepout_guard", ros::init_options::NoSigintHandler);
   std::string config_path;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (arg == "--config" && i + 1 < argc) {
-      config_path = argv[++i];
-    } else {
-      std::cerr << "keepout_guard: error: unexpected argument '" << arg << "'\n" << kUsage;
-      return 2;
-    }
-  }
+  if (const auto status =
+          keepout::ros_node::ParseConfigArgs(argc, argv, "keepout_guard", kUsage, &config_path))
+    return *status;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   try {

@@ -15,6 +15,7 @@
 
 #include "ros/live_node.h"
 #include "ros/node_config.h"
+#include "ros/program_args.h"
 #include <ros/ros.h>
 
 #include "keepout/common/error.h"
@@ -63,18 +64,9 @@ constexpr const char* kUsage =
 int main(int argc, char** argv) {
   ros::init(argc, argv, "keepout", ros::init_options::NoSigintHandler);
   std::string config_path;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (arg == "--config" && i + 1 < argc) {
-      config_path = argv[++i];
-    } else {
-      std::cerr << "keepout_node: error: unexpected argument '" << arg << "'\n" << kUsage;
-      return 2;
-    }
-  }
+  if (const auto status =
+          keepout::ros_node::ParseConfigArgs(argc, argv, "keepout_node", kUsage, &config_path))
+    return *status;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
 

@@ -244,26 +244,24 @@ void ConsoleSession::OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome) {
   }
 }
 
-void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {
-  if (reason == tool_fault_) return;
+void ConsoleSession::SetFault(std::optional<std::string>* slot,
+                              const std::optional<std::string>& reason, const char* cleared) {
+  if (reason == *slot) return;
   const bool mattered = area_ && !drawing();
-  tool_fault_ = reason;
+  *slot = reason;
   if (!mattered) return;
   if (const auto why = ForceOffReason())
     Changed(*why);
   else
-    Changed("pose stream back: safety area armed");
+    Changed(cleared);
+}
+
+void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {
+  SetFault(&tool_fault_, reason, "pose stream back: safety area armed");
 }
 
 void ConsoleSession::SetMasterFault(const std::optional<std::string>& reason) {
-  if (reason == master_fault_) return;
-  const bool mattered = area_ && !drawing();
-  master_fault_ = reason;
-  if (!mattered) return;
-  if (const auto why = ForceOffReason())
-    Changed(*why);
-  else
-    Changed("master ready: safety area armed");
+  SetFault(&master_fault_, reason, "master ready: safety area armed");
 }
 
 }  // namespace keepout

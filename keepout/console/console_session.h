@@ -157,6 +157,9 @@ class ConsoleSession {
   void LeavePointerMode(std::string reason);
   /// Why an armed area gives no force now (the tool's fault first), or nullopt.
   std::optional<std::string> ForceOffReason() const;
+  /// Sets one of the faults; while armed, the reason says what is wrong now, or `cleared`.
+  void SetFault(std::optional<std::string>* slot, const std::optional<std::string>& reason,
+                const char* cleared);
 
   ConsoleConfig config_;
   std::optional<LassoPointer> pointer_;

@@ -18,39 +18,34 @@ target_compile_definitions(keepout_ros_harness PRIVATE
 keepout_warnings(keepout_ros_harness)
 keepout_ros17(keepout_ros_harness)
 
-add_executable(keepout_node_test keepout_node_test.cc)
-set_target_properties(keepout_node_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-target_link_libraries(keepout_node_test PRIVATE keepout_ros_harness GTest::gtest_main)
-keepout_warnings(keepout_node_test)
-keepout_ros17(keepout_node_test)
-if(KEEPOUT_SANITIZE STREQUAL "thread")
-  target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_TSAN_BUILD=true)
-else()
-  target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_TSAN_BUILD=false)
-endif()
+# A test of the node through a real rosmaster: timing is part of what it checks, so it runs alone
+# (RUN_SERIAL), and KEEPOUT_TSAN_BUILD says whether ThreadSanitizer slows every process down.
+function(keepout_ros_world_test target source gtest_library)
+  add_executable(${target} ${source})
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  target_link_libraries(${target} PRIVATE keepout_ros_harness ${gtest_library})
+  keepout_warnings(${target})
+  keepout_ros17(${target})
+  if(KEEPOUT_SANITIZE STREQUAL "thread")
+    target_compile_definitions(${target} PRIVATE KEEPOUT_TSAN_BUILD=true)
+  else()
+    target_compile_definitions(${target} PRIVATE KEEPOUT_TSAN_BUILD=false)
+  endif()
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+endfunction()
+
+keepout_ros_world_test(keepout_node_test keepout_node_test.cc GTest::gtest_main)
 if(KEEPOUT_SANITIZE STREQUAL "")
   target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_SANITIZER_BUILD=false)
 else()
   target_compile_definitions(keepout_node_test PRIVATE KEEPOUT_SANITIZER_BUILD=true)
 endif()
 add_dependencies(keepout_node_test keepout_node keepout_guard keepout keepout-replay)
-# Timing is part of what these tests check: they run alone (RUN_SERIAL), not beside other tests.
-gtest_discover_tests(keepout_node_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 
 # Two hosts as two network namespaces (root only; it skips otherwise): a link cut between the
 # dVRK's PC and keepout's, and the guard that zeroes the MTM.
-add_executable(keepout_two_hosts_test two_hosts_test.cc)
-set_target_properties(keepout_two_hosts_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-target_link_libraries(keepout_two_hosts_test PRIVATE keepout_ros_harness GTest::gtest)
-keepout_warnings(keepout_two_hosts_test)
-keepout_ros17(keepout_two_hosts_test)
-if(KEEPOUT_SANITIZE STREQUAL "thread")
-  target_compile_definitions(keepout_two_hosts_test PRIVATE KEEPOUT_TSAN_BUILD=true)
-else()
-  target_compile_definitions(keepout_two_hosts_test PRIVATE KEEPOUT_TSAN_BUILD=false)
-endif()
+keepout_ros_world_test(keepout_two_hosts_test two_hosts_test.cc GTest::gtest)
 add_dependencies(keepout_two_hosts_test keepout_node keepout_guard)
-gtest_discover_tests(keepout_two_hosts_test DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 
 # `keepout replay` on a bag written with known stamps, against the console and the controller
 # run directly on the same samples (no rosmaster, no timing: it may run beside other tests).
