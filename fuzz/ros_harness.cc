@@ -111,6 +111,8 @@ int NodeConfig(std::string_view bytes) {
 // lying input is a StreamOverrunException, never a read past the buffer.
 int OperatingState(Reader& in) {
   std::vector<std::uint8_t> wire = in.Rest();
+  wire.push_back(0);  // roscpp's buffers are never null (an empty vector's data() may be); the
+  wire.pop_back();    // capacity keeps data() valid, the size is the input's
   ros_node::CrtkOperatingState msg;
   try {
     ros::serialization::IStream stream(wire.data(), static_cast<std::uint32_t>(wire.size()));
