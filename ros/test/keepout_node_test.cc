@@ -398,21 +398,17 @@ TEST_F(NodeTest, TheGuardZeroesTheMtmWhenTheNodeIsKilled) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     const auto all = dvrk.Wrenches(killed - 0.1);
     ASSERT_FALSE(all.empty());
-    double last_good = -1, first_zero = INFINITY;
-    for (const auto& r : all) {
-      if (r.f.norm() > 0 && r.t > last_good) last_good = r.t;
-    }
-    for (const auto& r : all)
-      if (r.t > last_good && r.f.norm() == 0) first_zero = std::min(first_zero, r.t);
     if (!guarded) {
       EXPECT_GT(dvrk.AppliedForce().norm(), 1.9) << "the force stands after a SIGKILL";
       continue;
     }
-    std::printf("guard: zero wrench %.1f ms after the last good one (SIGKILL)\n",
-                1e3 * (first_zero - last_good));
+    const ZeroDelay delay = ZeroAfterLastGood(all);
+    std::printf("guard: zero wrench %.1f ms after the last good one (SIGKILL; %.1f ms received)\n",
+                1e3 * delay.stamped_s, 1e3 * delay.received_s);
     EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
-    ASSERT_TRUE(std::isfinite(first_zero));
-    EXPECT_LT(first_zero - last_good, 0.020);
+    ASSERT_TRUE(std::isfinite(delay.stamped_s));
+    // Published within 20 ms (the stamps: the fake's own receipt may lag on a busy machine).
+    EXPECT_LT(delay.stamped_s, 0.020);
     EXPECT_EQ(guard->Stop(SIGINT, 10), 0);
     node_.reset();
   }

@@ -79,6 +79,21 @@ std::vector<ReplayRow> ReadReplayCsv(const std::filesystem::path& path) {
   return rows;
 }
 
+ZeroDelay ZeroAfterLastGood(const std::vector<WrenchRecord>& wrenches) {
+  std::size_t last_good = wrenches.size();
+  for (std::size_t i = 0; i < wrenches.size(); ++i)
+    if (wrenches[i].f.norm() > 0) last_good = i;
+  ZeroDelay delay;
+  if (last_good == wrenches.size()) return delay;
+  for (std::size_t i = last_good + 1; i < wrenches.size(); ++i) {
+    if (wrenches[i].f.norm() != 0) continue;
+    delay.received_s = wrenches[i].t - wrenches[last_good].t;
+    delay.stamped_s = wrenches[i].stamp - wrenches[last_good].stamp;
+    break;
+  }
+  return delay;
+}
+
 std::string KeepoutBinary() { return KEEPOUT_BINARY; }
 std::string ConfigDir() { return KEEPOUT_ROS_CONFIG_DIR; }
 std::string RosPackageDir() { return KEEPOUT_ROS_PACKAGE_DIR; }

@@ -4,6 +4,7 @@
 // loopback port, keepout_node (and rosbag) as child processes, and a fake dVRK in this process.
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -186,6 +187,14 @@ class FakeDvrk {
   std::atomic<double> last_pose_sent_{0};
   std::thread pose_thread_, cloud_thread_;
 };
+
+/// How long after the last non-zero wrench the first zero came, in `wrenches` (in receipt
+/// order): by the fake's receipt times, and by the two messages' header stamps (when each was
+/// published: on one machine's clock, so free of the fake's own delays). NaN without a zero.
+struct ZeroDelay {
+  double received_s = NAN, stamped_s = NAN;
+};
+ZeroDelay ZeroAfterLastGood(const std::vector<WrenchRecord>& wrenches);
 
 /// One row of `keepout replay`'s CSV: a haptic tick.
 struct ReplayRow {

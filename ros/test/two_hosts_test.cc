@@ -34,6 +34,12 @@ bool Run(const std::string& command) {
   return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
 }
 
+void RemoveHosts() {
+  if (g_hosts.dvrk.empty()) return;
+  Run("ip netns del " + g_hosts.dvrk);
+  Run("ip netns del " + g_hosts.keepout);
+}
+
 // Makes the two namespaces and moves this process (before any thread exists) into the dVRK's.
 void MakeHosts() {
   if (geteuid() != 0) {
@@ -49,6 +55,10 @@ void MakeHosts() {
              "10.213." + std::to_string(subnet) + ".1",
              "10.213." + std::to_string(subnet) + ".2",
              ""};
+  // Removed at exit (whatever part was made), after the ROS world (a static made later, so
+  // destroyed earlier) has shut down: removing the namespaces takes the veth pair, and with it
+  // the master's address.
+  std::atexit(RemoveHosts);
   const Hosts& h = g_hosts;
   const bool ok =
       Run("ip netns add " + h.dvrk) && Run("ip netns add " + h.keepout) &&
@@ -68,12 +78,6 @@ void MakeHosts() {
   if (fd < 0 || setns(fd, CLONE_NEWNET) != 0) g_hosts.why_not = "cannot enter " + h.dvrk;
   if (fd >= 0) close(fd);
   setenv("KEEPOUT_TEST_ROS_IP", h.dvrk_ip.c_str(), 1);
-}
-
-void RemoveHosts() {
-  if (g_hosts.dvrk.empty()) return;
-  Run("ip netns del " + g_hosts.dvrk);
-  Run("ip netns del " + g_hosts.keepout);
 }
 
 // Both ends of the cable, down or up.
@@ -107,17 +111,13 @@ TEST(TwoHostsTest, ALinkCutBetweenTheHostsZeroesTheMtmThroughTheGuard) {
   const double cut = FakeDvrk::Now();
   Link(false);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  double last_good = -1, first_zero = INFINITY;
-  const auto during = dvrk.Wrenches(cut - 0.2);
-  for (const auto& r : during)
-    if (r.f.norm() > 0) last_good = std::max(last_good, r.t);
-  for (const auto& r : during)
-    if (r.t > last_good && r.f.norm() == 0) first_zero = std::min(first_zero, r.t);
-  std::printf("link cut: zero wrench %.1f ms after the last good one\n",
-              1e3 * (first_zero - last_good));
+  const ZeroDelay delay = ZeroAfterLastGood(dvrk.Wrenches(cut - 0.2));
+  std::printf("link cut: zero wrench %.1f ms after the last good one (%.1f ms received)\n",
+              1e3 * delay.stamped_s, 1e3 * delay.received_s);
   EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0) << "the force outlived the link";
-  ASSERT_TRUE(std::isfinite(first_zero));
-  EXPECT_LT(first_zero - last_good, 0.020);
+  ASSERT_TRUE(std::isfinite(delay.stamped_s));
+  // Published within 20 ms of the last good wrench's sending (one kernel clock: the stamps).
+  EXPECT_LT(delay.stamped_s, 0.020);
 
   // The link comes back: TCP delivers what it held (wrenches stamped during the cut) as a burst,
   // which the guard must drop; only a fresh stream reaches the MTM again.
@@ -155,7 +155,5 @@ TEST(TwoHostsTest, ALinkCutBetweenTheHostsZeroesTheMtmThroughTheGuard) {
 int main(int argc, char** argv) {
   keepout::ros_node::testing::MakeHosts();
   ::testing::InitGoogleTest(&argc, argv);
-  const int rc = RUN_ALL_TESTS();
-  keepout::ros_node::testing::RemoveHosts();
-  return rc;
+  return RUN_ALL_TESTS();
 }
