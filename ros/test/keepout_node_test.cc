@@ -330,7 +330,9 @@ TEST_F(NodeTest, PointerModePausesTheTeleoperationSoDrawingMovesNoInstrument) {
     const Eigen::Vector3d before = dvrk.Tool();
     const double from = FakeDvrk::Now();
     dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
-    ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+    // Armed once the area is built and the teleoperation follows again (a loaded machine has
+    // been seen to take more than 5 s here once: the wait is generous, a hang still fails).
+    ASSERT_TRUE(dvrk.WaitForState("armed", 20)) << dvrk.LastState() << "\n" << NodeLog();
     const double excursion = dvrk.ToolExcursion(before, from);
     std::printf("teleop_pause %s: the PSM moved up to %.1f mm while drawing, %d jaw closings\n",
                 pause ? "on" : "off", 1e3 * excursion, dvrk.JawClosings());
