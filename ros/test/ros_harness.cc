@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <unistd.h>
 
 #include <array>
@@ -99,21 +100,29 @@ std::string ConfigDir() { return KEEPOUT_ROS_CONFIG_DIR; }
 std::string RosPackageDir() { return KEEPOUT_ROS_PACKAGE_DIR; }
 
 Child::Child(const std::vector<std::string>& argv, const std::filesystem::path& log) {
-  pid_ = fork();
-  if (pid_ < 0) throw std::runtime_error("fork failed");
-  if (pid_ == 0) {
-    setpgid(0, 0);
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-    }
-    std::vector<char*> args;
-    args.reserve(argv.size() + 1);
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execvp(args[0], args.data());
-    _exit(127);
+  // posix_spawn, not fork + exec: this process runs ROS threads that allocate, and a forked child
+  // of a threaded process may only call async-signal-safe functions until it execs. Building the
+  // argument list after fork once left a child (under AddressSanitizer) waiting forever on an
+  // allocator lock that a thread of the parent held at the fork. Everything the child needs is
+  // prepared here; the spawn itself only opens the log, joins a new process group and execs.
+  std::vector<char*> args;
+  args.reserve(argv.size() + 1);
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawnattr_t attr;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&files, 1, 2);
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);
+  const int err = posix_spawnp(&pid_, args[0], &files, &attr, args.data(), environ);
+  posix_spawnattr_destroy(&attr);
+  posix_spawn_file_actions_destroy(&files);
+  if (err != 0) {
+    pid_ = -1;
+    throw std::runtime_error("cannot start " + argv[0] + ": " + std::strerror(err));
   }
 }
 
@@ -139,7 +148,7 @@ int Child::Stop(int signal, double timeout_s) {
 }
 
 Child::~Child() {
-  if (Stop(SIGINT, 5) == -1) {
+  if (pid_ > 0 && Stop(SIGINT, 5) == -1) {
     kill(-pid_, SIGKILL);
     waitpid(pid_, nullptr, 0);
   }
