@@ -97,6 +97,7 @@ int main(int argc, char** argv) {
         config = keepout::ros_node::DefaultNodeConfig();
       }
     }
+    config.RequireFrames();
     keepout::ros_node::LiveNode node(config);
     node.Start();
     while (!g_stop.load() && ros::ok()) std::this_thread::sleep_for(std::chrono::milliseconds(5));

@@ -217,7 +217,94 @@ void NodeConfig::Validate() const {
 
 NodeConfig DefaultNodeConfig() { return ParseNodeConfig(YAML::Node()); }
 
-NodeConfig ParseNodeConfig(const YAML::Node& root) {
+Eigen::Matrix3d DvrkCameraToOpenCv() { return Eigen::Vector3d(-1, -1, 1).asDiagonal(); }
+
+Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
+                                         const std::string& convention, const std::string& key) {
+  const std::string name = file.filename().string();
+  auto ends_with = [&](const std::string& tail) {
+    return name.size() >= tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  std::string conv = convention;
+  if (conv.empty()) {
+    if (ends_with("-open-cv.json")) conv = "open-cv";
+    else if (ends_with("-dVRK.json")) conv = "dVRK";
+    else
+      throw InputError(key + ": cannot tell the convention of '" + name +
+                       "' from its name (dvrk_camera_registration writes PSMx-registration-open-cv"
+                       ".json and PSMx-registration-dVRK.json): set "
+                       "frames.registration_convention to open-cv or dVRK");
+  }
+  const std::string where = key + ": " + file.string() + ": ";
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error))
+    throw InputError(where + "no such file (run dvrk_camera_registration's camera_registration.py; "
+                     "it writes PSMx-registration-open-cv.json in its working directory)");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());  // JSON is YAML; so is the -dVRK file's bare
+                                           // "base-frame": {...} fragment
+  } catch (const YAML::Exception& e) {
+    throw InputError(where + "not valid JSON (" + e.what() + ")");
+  }
+  if (!root.IsMap()) throw InputError(where + "expected a JSON object with \"base-frame\"");
+  if (root["measured_cp"] && !root["base-frame"])
+    throw InputError(where + "this is the registration for a Fixed SUJ (camera_registration.py "
+                     "-e ECM: the PSM in the ECM's base frame, for suj-fixed.json). Paste it into "
+                     "suj-fixed.json; the dVRK then reports the PSM in the camera frame: set "
+                     "frames.psm_in_camera: true instead");
+  YAML::Node base = root["base-frame"] ? root["base-frame"] : root["base_frame"];
+  if (!base || !base.IsMap() || !base["transform"])
+    throw InputError(where + "no \"base-frame\": {\"transform\": [[...], ...]} in it");
+  const YAML::Node t = base["transform"];
+  Eigen::Matrix4d T;
+  if (!t.IsSequence() || t.size() != 4)
+    throw InputError(where + "base-frame.transform: expected 4 rows of 4 numbers");
+  for (int r = 0; r < 4; ++r) {
+    if (!t[r].IsSequence() || t[r].size() != 4)
+      throw InputError(where + "base-frame.transform: expected 4 rows of 4 numbers");
+    for (int c = 0; c < 4; ++c) {
+      try {
+        T(r, c) = t[r][c].as<double>();
+      } catch (const YAML::Exception&) {
+        throw InputError(where + "base-frame.transform[" + std::to_string(r) + "][" +
+                         std::to_string(c) + "]: expected a number");
+      }
+      if (!std::isfinite(T(r, c)))
+        throw InputError(where + "base-frame.transform: the numbers must be finite");
+    }
+  }
+  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw InputError(where + "base-frame.transform: the last row must be 0 0 0 1");
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-5 || R.determinant() < 0)
+    throw InputError(where + "base-frame.transform: the upper-left 3x3 is not a rotation");
+  const double distance = T.topRightCorner<3, 1>().norm();
+  if (distance > 2.0)
+    throw InputError(where + "the camera is " + std::to_string(distance) +
+                     " from the PSM's RCM: keepout works in metres (was the camera calibrated in "
+                     "millimetres?)");
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = R;
+  X.translation() = T.topRightCorner<3, 1>();
+  if (conv == "dVRK") X = Eigen::Isometry3d(DvrkCameraToOpenCv()) * X;  // undo its x, y flip
+  return X;
+}
+
+void NodeConfig::RequireFrames() const {
+  if (frames_source != FramesSource::kMissing) return;
+  throw InputError(
+      "frames: no PSM-to-camera transform, and keepout will not guess one (identity frames put "
+      "the tool in the wrong place and push the hand the wrong way). Register the PSM to the "
+      "camera with dvrk_camera_registration (rosrun dvrk_camera_registration "
+      "camera_registration.py -p PSM1 -m 0.01 -c /stereo/left -M manual) and set "
+      "frames.registration: PSM1-registration-open-cv.json; or, if the dVRK already reports the "
+      "PSM in the camera frame (SUJ, or that registration pasted as its base-frame), set "
+      "frames.psm_in_camera: true; or give frames.X_CP. For a simulator or a test whose poses are "
+      "already in the camera frame: frames: {identity: true}");
+}
+
+NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& base_dir) {
   NodeConfig c;
   MapReader top(root, "");
   std::string profile = "dvrk2";
@@ -282,12 +369,58 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   topics.Finish();
 
   MapReader frames = top.Sub("frames");
-  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Identity();
+  // X_CP comes from exactly one of four settings.
+  bool identity = false, psm_in_camera = false, have_matrix = false;
+  std::string registration, convention;
+  frames.Get("identity", &identity);
+  frames.Get("psm_in_camera", &psm_in_camera);
+  frames.Get("registration", &registration);
+  frames.Get("registration_convention", &convention);
+  if (!convention.empty() && convention != "open-cv" && convention != "dVRK")
+    throw InputError("frames.registration_convention: '" + convention +
+                     "' is not one of open-cv, dVRK");
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Constant(NAN);
   frames.Numbers("X_CP", 16, X.data());
-  if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    throw InputError("frames.X_CP: the last row must be 0 0 0 1");
-  c.X_CP.matrix() = X;
-  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Eigen::Matrix3d::Identity();
+  have_matrix = !std::isnan(X(0, 0));
+  const int sources = int{identity} + int{psm_in_camera} + int{!registration.empty()} +
+                      int{have_matrix};
+  if (sources > 1)
+    throw InputError("frames: give one of identity, psm_in_camera, registration and X_CP");
+  if (!convention.empty() && registration.empty())
+    throw InputError("frames.registration_convention: only with frames.registration");
+  double lens[3] = {0, 0, 0};
+  frames.Numbers("left_lens_m", 3, lens);
+  const Eigen::Vector3d left_lens(lens[0], lens[1], lens[2]);
+  if (!left_lens.isZero() && (identity || have_matrix))
+    throw InputError("frames.left_lens_m: only with registration or psm_in_camera (X_CP is "
+                     "already to the left lens)");
+  if (have_matrix) {
+    if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+      throw InputError("frames.X_CP: the last row must be 0 0 0 1");
+    c.X_CP.matrix() = X;
+    c.frames_source = FramesSource::kMatrix;
+    c.frames_origin = "frames.X_CP";
+  } else if (identity) {
+    c.frames_source = FramesSource::kIdentity;
+    c.frames_origin = "identity (frames.identity: true; PSM poses taken as camera-frame)";
+  } else if (psm_in_camera) {
+    c.X_CP.linear() = DvrkCameraToOpenCv();
+    c.frames_source = FramesSource::kPsmInCamera;
+    c.frames_origin = "the dVRK's camera frame (frames.psm_in_camera: true)";
+  } else if (!registration.empty()) {
+    std::filesystem::path file(registration);
+    if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
+    c.X_CP = ReadCameraRegistration(file, convention, "frames.registration");
+    c.frames_source = FramesSource::kRegistration;
+    c.frames_origin = "dvrk_camera_registration's " + file.string();
+  }
+  // The cloud's frame is the left lens's; a camera frame between the lenses (the ECM tip, or a
+  // registration against the other eye) is moved onto it.
+  c.X_CP.pretranslate(-left_lens);
+  if (!left_lens.isZero())
+    c.frames_origin += ", left lens at (" + std::to_string(left_lens.x()) + ", " +
+                       std::to_string(left_lens.y()) + ", " + std::to_string(left_lens.z()) + ") m";
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = c.R_MC;
   frames.Numbers("R_MC", 9, R.data());
   c.R_MC = R;
   frames.Get("motion_scale", &c.motion_scale);
@@ -302,6 +435,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   pointer.Numbers("workspace", 4, ws);
   pc.workspace = {ws[0], ws[1], ws[2], ws[3]};
   pointer.Get("y_up", &pc.y_up);
+  pointer.Get("x_left", &pc.x_left);
   pointer.Get("min_vertex_spacing_px", &pc.min_vertex_spacing_px);
   pointer.Get("double_tap_s", &c.console.double_tap_s);
   pointer.Get("max_cloud_age_s", &c.console.max_cloud_age_s);
@@ -340,7 +474,8 @@ NodeConfig ParseNodeConfig(const YAML::Node& root) {
   return c;
 }
 
-NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source) {
+NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source,
+                               const std::filesystem::path& base_dir) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -348,7 +483,7 @@ NodeConfig ParseNodeConfigText(const std::string& text, const std::string& sourc
     throw InputError(source + ": not valid YAML (" + e.what() + ")");
   }
   try {
-    return ParseNodeConfig(root);
+    return ParseNodeConfig(root, base_dir);
   } catch (const InputError& e) {
     throw InputError(source + ": " + e.what());
   } catch (const YAML::Exception& e) {  // anything the readers above did not word
@@ -366,7 +501,7 @@ NodeConfig LoadNodeConfig(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(path + ": cannot read the config file");
-  return ParseNodeConfigText(text.str(), path);
+  return ParseNodeConfigText(text.str(), path, std::filesystem::path(path).parent_path());
 }
 
 std::string DescribeNodeConfig(const NodeConfig& c) {
@@ -383,7 +518,7 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.guard ? " (keepout_guard relays it to " + c.topics.wrench + ")" : std::string()) << " ("
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
-      << c.topics.following;
+      << c.topics.following << "; X_CP from " << c.frames_origin;
   return out.str();
 }
 

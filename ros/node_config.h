@@ -1,5 +1,6 @@
 #pragma once
 
+#include <filesystem>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -15,6 +16,16 @@ namespace keepout::ros_node {
 enum class Profile {
   kDvrk2,  ///< dVRK 2.x, CRTK names: /MTMR/measured_cp, /MTMR/body/servo_cf, /footpedals/*
   kDvrk1,  ///< dVRK 1.x: /dvrk/MTMR/position_cartesian_current, /dvrk/MTMR/set_wrench_body
+};
+
+/// Where the PSM-to-camera transform X_CP came from. The node refuses kMissing: identity frames on
+/// a real dVRK mean a tool in the wrong place and forces in the wrong direction.
+enum class FramesSource {
+  kMissing,      ///< nothing said: the node does not start (RequireFrames)
+  kIdentity,     ///< frames.identity: true (simulators and tests)
+  kMatrix,       ///< frames.X_CP given
+  kRegistration, ///< frames.registration: dvrk_camera_registration's JSON, applied by keepout
+  kPsmInCamera,  ///< frames.psm_in_camera: the dVRK already reports the PSM in the camera frame
 };
 
 /// Every topic the node uses. Defaults come from the profile and the arm names; the config
@@ -73,10 +84,16 @@ struct NodeConfig {
   int stereo_block_size = 5;
   Topics topics;
 
-  /// p_C = X_CP p_P: the PSM's base frame to the camera's optical frame.
+  /// p_C = X_CP p_P: the frame the PSM's poses come in (P) to the left camera's optical frame C
+  /// (OpenCV: x right, y down, z forward; the cloud's frame).
   Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
-  /// v_M = R_MC v_C: camera frame to the MTM's base frame (the force's direction on the master).
-  Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
+  FramesSource frames_source = FramesSource::kMissing;
+  std::string frames_origin = "none";  ///< for the log: which setting gave X_CP, and how
+  /// v_M = R_MC v_C: camera frame to the frame of the MTM's poses (the force's direction on the
+  /// master). The default is a dVRK console's: MTM poses and forces (set_cf_orientation_absolute)
+  /// in HRSV (x to the operator's left, y up, z away from the operator), the camera's image
+  /// upright in the eyepieces: diag(-1, -1, 1).
+  Eigen::Matrix3d R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();
   /// Tool motion per master motion (dVRK teleoperation's scale): the passivity port is the
   /// master's displacement in tool units.
   double motion_scale = 0.2;
@@ -95,7 +112,22 @@ struct NodeConfig {
   void ResolveTopics();
   /// @throws InputError naming the bad setting.
   void Validate() const;
+  /// @throws InputError, saying how to obtain the frames, unless X_CP was given (frames.X_CP,
+  /// registration, psm_in_camera) or identity frames were asked for (frames.identity: true).
+  void RequireFrames() const;
 };
+
+/// The dVRK's camera convention (an ECM-tip or registered camera frame): OpenCV's optical frame
+/// with x and y negated.
+Eigen::Matrix3d DvrkCameraToOpenCv();
+
+/// Reads dvrk_camera_registration's output (PSMx-registration-open-cv.json or
+/// PSMx-registration-dVRK.json: "base-frame": {"reference-frame", "transform": 4x4}), the PSM's
+/// RCM frame in the registration's camera frame, and returns it in OpenCV's convention.
+/// `convention` is "open-cv", "dVRK", or "" (from the file's name). `key` names the setting in
+/// errors. @throws InputError naming the file and what is wrong with it.
+Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
+                                         const std::string& convention, const std::string& key);
 
 /// The built-in defaults, topics resolved.
 NodeConfig DefaultNodeConfig();
@@ -103,10 +135,13 @@ NodeConfig DefaultNodeConfig();
 /// Applies a YAML map onto the defaults. Unknown keys are errors (a typo must not silently leave
 /// a default in place), and so are values of the wrong type.
 /// @throws InputError naming the key, e.g. "haptics.kp: expected a number, got 'stiff'".
-NodeConfig ParseNodeConfig(const YAML::Node& root);
+/// A relative frames.registration is taken from `base_dir` (the config file's folder; empty: the
+/// working directory).
+NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& base_dir = {});
 /// The config file's text: YAML, then ParseNodeConfig. `source` names it in the errors.
 /// @throws InputError naming the source and the key, or the YAML syntax error.
-NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source);
+NodeConfig ParseNodeConfigText(const std::string& text, const std::string& source,
+                               const std::filesystem::path& base_dir = {});
 /// @throws InputError naming the file and the key.
 NodeConfig LoadNodeConfig(const std::string& path);
 

@@ -112,6 +112,9 @@ Schedule MakeSchedule(rosbag::View& view, const Topics& t, const std::string& ba
 ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(double)>& progress) {
   const NodeConfig config =
       options.config_path.empty() ? DefaultNodeConfig() : LoadNodeConfig(options.config_path);
+  // The session's config must name its frames, as the node's did; without one the replay takes
+  // the defaults, identity X_CP included (a bag of camera-frame poses).
+  if (!options.config_path.empty()) config.RequireFrames();
   const Topics& t = config.topics;
   rosbag::Bag bag;
   try {

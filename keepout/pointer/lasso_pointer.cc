@@ -24,7 +24,7 @@ LassoPointer::LassoPointer(const PointerConfig& config) : config_(config) {
   config_.Validate();
   const MasterWorkspace& w = config_.workspace;
   pixel_per_m_ = {
-      (config_.image_width - 1) / (w.x_max_m - w.x_min_m),
+      (config_.x_left ? -1.0 : 1.0) * (config_.image_width - 1) / (w.x_max_m - w.x_min_m),
       (config_.y_up ? -1.0 : 1.0) * (config_.image_height - 1) / (w.y_max_m - w.y_min_m)};
 }
 
@@ -51,7 +51,7 @@ PointerUpdate LassoPointer::Update(const MasterSample& sample) {
   // Move the pointer.
   if (!placed_) {
     pixel_ = Clamp(NormalisedToPixel(config_.workspace.Normalise(sample.p_M), config_.image_width,
-                                     config_.image_height, config_.y_up));
+                                     config_.image_height, config_.y_up, config_.x_left));
     placed_ = true;
   } else if (!sample.clutch) {
     const Eigen::Vector3d delta = sample.p_M - last_p_M_;

@@ -16,7 +16,8 @@ struct PointerConfig {
   MasterWorkspace workspace = MasterWorkspace::LeftMtm();
   int image_width = 640;
   int image_height = 480;
-  bool y_up = true;  ///< +y of the master moves the pointer up the image
+  bool y_up = true;    ///< +y of the master moves the pointer up the image
+  bool x_left = true;  ///< +x of the master moves the pointer left (HRSV: x to the operator's left)
   /// Gripper hysteresis (rad): it closes below `close_below_rad` and opens again only above
   /// `open_above_rad`, so a hand hovering at the threshold does not stutter strokes.
   double close_below_rad = 0.25;

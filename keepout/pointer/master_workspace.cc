@@ -24,9 +24,10 @@ Eigen::Vector2d MasterWorkspace::Normalise(const Eigen::Vector3d& p_M) const {
 }
 
 Eigen::Vector2d NormalisedToPixel(const Eigen::Vector2d& normalised, int width, int height,
-                                  bool y_up) {
+                                  bool y_up, bool x_left) {
+  const double nx = x_left ? -normalised.x() : normalised.x();
   const double ny = y_up ? -normalised.y() : normalised.y();
-  return {0.5 * (normalised.x() + 1.0) * (width - 1), 0.5 * (ny + 1.0) * (height - 1)};
+  return {0.5 * (nx + 1.0) * (width - 1), 0.5 * (ny + 1.0) * (height - 1)};
 }
 
 }  // namespace keepout

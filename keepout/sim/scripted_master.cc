@@ -13,11 +13,12 @@ std::vector<MasterSample> TraceOutlineWithMaster(const std::vector<Eigen::Vector
   const MasterWorkspace& w = config.workspace;
   // Metres of hand per pixel of pointer, per axis (the inverse of the pointer's gain).
   const Eigen::Vector2d m_per_px(
-      (w.x_max_m - w.x_min_m) / (config.image_width - 1),
+      (config.x_left ? -1.0 : 1.0) * (w.x_max_m - w.x_min_m) / (config.image_width - 1),
       (config.y_up ? -1.0 : 1.0) * (w.y_max_m - w.y_min_m) / (config.image_height - 1));
   // The absolute map's inverse for the first vertex.
   const Eigen::Vector2d& first = outline_px.front();
-  const double nx = 2.0 * first.x() / (config.image_width - 1) - 1.0;
+  double nx = 2.0 * first.x() / (config.image_width - 1) - 1.0;
+  if (config.x_left) nx = -nx;
   double ny = 2.0 * first.y() / (config.image_height - 1) - 1.0;
   if (config.y_up) ny = -ny;
   Eigen::Vector3d hand(w.x_min_m + 0.5 * (nx + 1.0) * (w.x_max_m - w.x_min_m),

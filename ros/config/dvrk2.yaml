@@ -46,22 +46,35 @@ topics:                   # leave empty (or out) for the profile's names
   overlay_right: /keepout/overlay/right/image_raw
 
 frames:
-  # p_C = X_CP p_P: the PSM base frame to the camera's optical frame (4x4, row-major, metres).
-  X_CP: [1, 0, 0, 0,
-         0, 1, 0, 0,
-         0, 0, 1, 0,
-         0, 0, 0, 1]
-  # v_M = R_MC v_C: the camera frame to the MTM base frame (3x3, row-major): the force direction.
-  R_MC: [1, 0, 0,
-         0, 1, 0,
-         0, 0, 1]
+  # Where the PSM's poses are, relative to the camera: the node does not start until one of
+  # these four is set (identity frames on a real dVRK put the tool in the wrong place).
+  #  registration: PSM1-registration-open-cv.json  # dvrk_camera_registration's output (or its
+  #                          # -dVRK.json), applied by keepout to PSM poses in the RCM frame;
+  #                          # a relative path is taken from this file's folder
+  #  registration_convention: open-cv   # open-cv or dVRK, when the file's name does not say
+  #  psm_in_camera: true     # the dVRK already reports the PSM in its camera frame (SUJ, or the
+  #                          # registration pasted as the PSM's base-frame): x and y negated
+  #  X_CP: [1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]  # p_C = X_CP p_P, row-major, m
+  #  identity: true          # simulators and tests: PSM poses already in the camera frame
+  left_lens_m: [0, 0, 0]    # the left lens (the cloud's frame) in the registration's camera
+                            # frame (OpenCV axes, m): e.g. [-0.0025, 0, 0] for an ECM-tip frame
+                            # midway between lenses 5 mm apart
+  # v_M = R_MC v_C: the camera frame to the frame of the MTM's poses and forces (3x3,
+  # row-major). A dVRK console's HRSV (x to the operator's left, y up, z away from the operator)
+  # against an upright camera image: diag(-1, -1, 1).
+  R_MC: [-1, 0, 0,
+          0, -1, 0,
+          0, 0, 1]
   motion_scale: 0.2       # the teleoperation's scale: tool motion per master motion
 
 pointer:
   gripper_close_below_rad: 0.25   # the gripper counts as closed below this (0 < x < 0.8)
   gripper_open_above_rad: 0.45    # ... and open again above this (hysteresis)
-  workspace: [0.04, 0.36, -0.03, 0.16]  # x min, x max, y min, y max of the MTM (m) -> the image
-  y_up: true
+  workspace: [-0.36, -0.04, -0.03, 0.16]  # x min, x max, y min, y max of the MTM (m, HRSV) ->
+                          # the image: the thesis's right-MTM ranges with x mirrored (MTML:
+                          # [-0.10, 0.22, -0.03, 0.16], its default with mtm: MTML)
+  x_left: true            # +x moves the pointer left (HRSV: x to the operator's left)
+  y_up: true              # +y moves the pointer up
   min_vertex_spacing_px: 2.0
   double_tap_s: 0.5
   max_cloud_age_s: 1.0    # a lasso closed on an older cloud is refused

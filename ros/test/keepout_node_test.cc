@@ -69,10 +69,13 @@ class NodeTest : public ::testing::Test {
   // Poses up to 250 ms old count as fresh, except in the test of the watchdog itself: a loaded
   // machine delivers a pose late now and then, and the watchdog then rightly drops the force and
   // ramps it back, which says nothing about the force law these tests check.
+  // The fake dVRK is a registered one (PSM poses in its camera frame): unless the test says
+  // otherwise, the node is told so.
   std::string Config(const std::string& yaml, bool watchdog_under_test = false) {
     const bool tolerant = kTsanBuild || !watchdog_under_test;
-    const std::string text = yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25}\n" : "");
-    if (text.empty()) return "";
+    const bool frames = yaml.find("frames:") != std::string::npos;
+    const std::string text = yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25}\n" : "") +
+                             (frames ? "" : "frames: {psm_in_camera: true}\n");
     const auto path = world_.dir() / (TestName() + ".yaml");
     std::ofstream(path) << text;
     return path.string();
@@ -127,7 +130,7 @@ class NodeTest : public ::testing::Test {
 };
 
 // Thesis eq. 3.2 at rest: f = min(kp e, f_max) along the plane's normal (towards the camera,
-// -z in the camera frame; R_MC = identity, so the same in the MTM frame).
+// -z in the camera frame; R_MC = diag(-1, -1, 1) from the camera to HRSV leaves z alone).
 //
 // Every wrench points along the normal and none exceeds the law. On a loaded machine (the
 // sanitizer builds) a pose can arrive more than 25 ms late; the watchdog then rightly fades the
@@ -453,6 +456,40 @@ TEST_F(NodeTest, ABadConfigIsRefusedWithTheKeyNamed) {
       << NodeLog();
 }
 
+// Identity frames on a real dVRK would put the tool in the wrong place: a config that names no
+// PSM-to-camera transform stops the node, and the message says how to obtain one.
+TEST_F(NodeTest, TheNodeRefusesToStartWithoutFrames) {
+  StartNode("frames: {motion_scale: 0.2}\n");
+  int status = -1;
+  for (int i = 0; i < 100 && status == -1; ++i) status = node_->Stop(0, 0.1);
+  EXPECT_EQ(status, 2);
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("frames: no PSM-to-camera transform"), std::string::npos) << log;
+  EXPECT_NE(log.find("camera_registration.py"), std::string::npos) << log;
+}
+
+// On the real console the hand moves in HRSV (x to the operator's left) and the PSM is reported
+// in the dVRK's camera frame (x and y negated): an area drawn off the image's centre must land
+// there, under the tool the hand brought to it, and not at its mirror image. The fake states
+// both conventions itself (MtmForPixel, HandToCamera, the published PSM pose).
+TEST_F(NodeTest, AnAreaDrawnLeftOfCentreIsLeftOfCentre) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  ASSERT_TRUE(dvrk.WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  // Pixel (30, 60) is 49.5 px left of the principal point: x = -49.5 / 150 x 0.1 m at the plane.
+  const double x_left = -49.5 / FakeDvrk::kF * 0.1;
+  dvrk.PlaceTool({x_left, 0, 0.09});
+  dvrk.DrawRectangle(10, 30, 50, 90);  // u 10..50 of 160: the image's left quarter
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  // Back out, then over to the mirror image (u 130): no area there, no force.
+  PushAndHold(&dvrk, -0.01, 0.3);
+  dvrk.PlaceTool({-x_left, 0, dvrk.Tool().z()});
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.4);
+  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+}
+
 // The commonest set-up mistakes are silent in ROS: a message type that does not match the
 // publisher's (roscpp never connects) and a misspelt topic. Each input that says nothing for 2 s
 // is named on /keepout/state and in the log; the log gives the node's advertised URI.
@@ -520,7 +557,8 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
   ASSERT_TRUE(std::filesystem::exists(bag)) << "no closed bag after 30 s";
 
   const auto csv = world_.dir() / "replay.csv";
-  Child replay({KeepoutBinary(), "replay", "--bag", bag.string(), "--out", csv.string()},
+  Child replay({KeepoutBinary(), "replay", "--bag", bag.string(), "--config", Config(""), "--out",
+                csv.string()},
                world_.dir() / "replay.log");
   int status = -1;
   for (int i = 0; i < 600 && status == -1; ++i) status = replay.Stop(0, 0.1);

@@ -105,7 +105,8 @@ int main(int argc, char** argv) {
   std::size_t idle_messages = 0;
   {
     const auto config = world.dir() / "bench.yaml";
-    std::ofstream(config) << "haptics: {passivity: false, realtime: true}\n";
+    std::ofstream(config) << "haptics: {passivity: false, realtime: true}\n"
+                             "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
     FakeDvrk dvrk(options);
     Child node({NodeBinary(), "--config", config.string()}, world.dir() / "node.log");
     if (!dvrk.WaitForNode(20)) return std::fprintf(stderr, "keepout_node did not start\n"), 1;

@@ -1,5 +1,11 @@
 #include "ros/node_config.h"
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
@@ -31,7 +37,12 @@ TEST(NodeConfigTest, DefaultsAreTheContract) {
   EXPECT_TRUE(c.wrench_stamped);
   EXPECT_FALSE(c.pose_is_transform);
   EXPECT_TRUE(c.X_CP.matrix().isIdentity());
-  EXPECT_TRUE(c.R_MC.isIdentity());
+  EXPECT_EQ(c.frames_source, FramesSource::kMissing);
+  // A dVRK console's force frame: HRSV (x to the operator's left, y up, z away from the
+  // operator) against the camera's optical frame (x right, y down, z into the scene).
+  EXPECT_TRUE(c.R_MC.isApprox(Eigen::Vector3d(-1, -1, 1).asDiagonal().toDenseMatrix()));
+  EXPECT_TRUE(c.console.pointer.x_left);
+  EXPECT_EQ(c.console.pointer.workspace.x_max_m, MasterWorkspace::RightMtm().x_max_m);
   EXPECT_GT(c.console.pointer.close_below_rad, 0);
   EXPECT_LT(c.console.pointer.close_below_rad, 0.8);
   EXPECT_GT(c.console.pointer.open_above_rad, c.console.pointer.close_below_rad);
@@ -169,6 +180,153 @@ TEST(NodeConfigTest, MistakesAreNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
   }
+}
+
+// The node will not start on frames nobody gave it; the message says how to get them.
+TEST(NodeConfigTest, MissingFramesAreRefusedWithHowToGetThem) {
+  const NodeConfig none = DefaultNodeConfig();
+  try {
+    none.RequireFrames();
+    ADD_FAILURE() << "missing frames were accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("dvrk_camera_registration"), std::string::npos) << m;
+    EXPECT_NE(m.find("frames.registration"), std::string::npos) << m;
+    EXPECT_NE(m.find("frames.psm_in_camera: true"), std::string::npos) << m;
+    EXPECT_NE(m.find("frames: {identity: true}"), std::string::npos) << m;
+  }
+  const NodeConfig identity = ParseNodeConfig(YAML::Load("frames: {identity: true}"));
+  EXPECT_NO_THROW(identity.RequireFrames());
+  EXPECT_TRUE(identity.X_CP.matrix().isIdentity());
+  const NodeConfig matrix =
+      ParseNodeConfig(YAML::Load("frames: {X_CP: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}"));
+  EXPECT_NO_THROW(matrix.RequireFrames());  // an identity given on purpose is given
+  // A registered dVRK reports the PSM in its camera frame, OpenCV's with x and y negated.
+  const NodeConfig registered = ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true}"));
+  EXPECT_NO_THROW(registered.RequireFrames());
+  EXPECT_TRUE((registered.X_CP * Eigen::Vector3d(0.01, 0.02, 0.1))
+                  .isApprox(Eigen::Vector3d(-0.01, -0.02, 0.1)));
+  // The ECM tip's frame sits between the lenses; the cloud's is the left lens's, 2.5 mm to the
+  // left (OpenCV x is right): a point on the camera's axis is 2.5 mm right of the left lens.
+  const NodeConfig lens = ParseNodeConfig(
+      YAML::Load("frames: {psm_in_camera: true, left_lens_m: [-0.0025, 0, 0]}"));
+  EXPECT_TRUE((lens.X_CP * Eigen::Vector3d(0, 0, 0.1)).isApprox(Eigen::Vector3d(0.0025, 0, 0.1)));
+  EXPECT_NE(ErrorOf("frames: {identity: true, psm_in_camera: true}").find("give one of"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("frames: {identity: true, left_lens_m: [0.01, 0, 0]}").find("only with"),
+            std::string::npos);
+}
+
+// dvrk_camera_registration's two output files, written as its camera_registration.py writes
+// them (the -open-cv one a JSON object; the -dVRK one a bare "base-frame": {...} fragment, meant
+// for pasting into the dVRK's configuration, with x and y negated). Both give the same X_CP, and
+// X_CP maps a point of the PSM's RCM frame where the registration's transform (R p + t) does.
+class RegistrationFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("keepout_registration_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir_);
+    T_ = Eigen::Isometry3d::Identity();
+    T_.linear() = (Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()) *
+                   Eigen::AngleAxisd(2.0, Eigen::Vector3d::UnitX()))
+                      .toRotationMatrix();
+    T_.translation() = Eigen::Vector3d(0.05, -0.02, 0.15);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  static std::string Rows(const Eigen::Matrix4d& M) {
+    std::ostringstream out;
+    out.precision(17);
+    out << "[";
+    for (int r = 0; r < 4; ++r) {
+      out << (r ? ", [" : "[");
+      for (int c = 0; c < 4; ++c) out << (c ? ", " : "") << M(r, c);
+      out << "]";
+    }
+    out << "]";
+    return out.str();
+  }
+  std::filesystem::path Write(const std::string& name, const std::string& text) {
+    const auto path = dir_ / name;
+    std::ofstream(path) << text;
+    return path;
+  }
+  std::filesystem::path OpenCvFile(const std::string& name = "PSM1-registration-open-cv.json") {
+    return Write(name, "{\n\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": " +
+                           Rows(T_.matrix()) + "}\n}\n");
+  }
+  std::filesystem::path DvrkFile(double scale = 1) {
+    Eigen::Matrix4d M = T_.matrix();
+    M.row(0) *= -1;
+    M.row(1) *= -1;
+    M(0, 3) *= scale;
+    M(1, 3) *= scale;
+    M(2, 3) *= scale;
+    return Write("PSM1-registration-dVRK.json",
+                 "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": " + Rows(M) +
+                     "}\n");
+  }
+  std::string ErrorOfFile(const std::filesystem::path& file, const std::string& extra = "") {
+    try {
+      ParseNodeConfig(YAML::Load("frames: {registration: " + file.string() + extra + "}"));
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  std::filesystem::path dir_;
+  Eigen::Isometry3d T_;
+};
+
+TEST_F(RegistrationFileTest, BothVariantsGiveTheRegistrationsTransform) {
+  const NodeConfig cv = ParseNodeConfig(YAML::Load("frames: {registration: " +
+                                                   OpenCvFile().string() + "}"));
+  const NodeConfig dvrk =
+      ParseNodeConfig(YAML::Load("frames: {registration: " + DvrkFile().string() + "}"));
+  EXPECT_EQ(cv.frames_source, FramesSource::kRegistration);
+  EXPECT_NO_THROW(cv.RequireFrames());
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.01, -0.03, 0.12),
+                                   Eigen::Vector3d(-0.05, 0.02, 0.2)}) {
+    const Eigen::Vector3d expected = T_.linear() * p + T_.translation();
+    EXPECT_TRUE((cv.X_CP * p).isApprox(expected, 1e-12)) << (cv.X_CP * p).transpose();
+    EXPECT_TRUE((dvrk.X_CP * p).isApprox(expected, 1e-12)) << (dvrk.X_CP * p).transpose();
+  }
+  EXPECT_NE(DescribeNodeConfig(cv).find("PSM1-registration-open-cv.json"), std::string::npos);
+}
+
+TEST_F(RegistrationFileTest, ARelativePathIsTheConfigFilesNeighbour) {
+  OpenCvFile();
+  const auto config = Write("keepout.yaml", "frames: {registration: PSM1-registration-open-cv.json}\n");
+  const NodeConfig c = LoadNodeConfig(config.string());
+  EXPECT_TRUE((c.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
+}
+
+TEST_F(RegistrationFileTest, BadFilesAreNamed) {
+  EXPECT_NE(ErrorOfFile(dir_ / "PSM1-registration-open-cv.json").find("no such file"),
+            std::string::npos);
+  // An unknown name needs the convention said.
+  const auto renamed = OpenCvFile("psm1.json");
+  EXPECT_NE(ErrorOfFile(renamed).find("registration_convention"), std::string::npos);
+  const NodeConfig said = ParseNodeConfig(YAML::Load(
+      "frames: {registration: " + renamed.string() + ", registration_convention: open-cv}"));
+  EXPECT_TRUE((said.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
+  // A camera calibrated in millimetres gives a registration in millimetres.
+  EXPECT_NE(ErrorOfFile(DvrkFile(1000)).find("millimetres"), std::string::npos);
+  // The Fixed-SUJ variant (-e ECM) belongs in suj-fixed.json.
+  const auto suj = Write("PSM1-registration-dVRK.json",
+                         "{\"name\": \"PSM1\", \"measured_cp\": " + Rows(T_.matrix()) + "}\n");
+  EXPECT_NE(ErrorOfFile(suj).find("psm_in_camera"), std::string::npos) << ErrorOfFile(suj);
+  EXPECT_NE(ErrorOfFile(Write("PSM1-registration-open-cv.json", "{\"base-frame\": ")).find("JSON"),
+            std::string::npos);
+  EXPECT_NE(ErrorOfFile(Write("PSM1-registration-open-cv.json",
+                              "{\"base-frame\": {\"transform\": [[1, 0, 0, 0], [0, 1, 0, 0]]}}"))
+                .find("4 rows"),
+            std::string::npos);
+  EXPECT_NE(ErrorOfFile(Write("PSM1-registration-open-cv.json",
+                              "{\"base-frame\": {\"transform\": [[2, 0, 0, 0], [0, 1, 0, 0], "
+                              "[0, 0, 1, 0], [0, 0, 0, 1]]}}"))
+                .find("not a rotation"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -68,7 +68,8 @@ std::vector<Event> Script() {
   e.push_back({Event::kGripper, quarter(1600), {0.6, 0, 0}});
 
   // The master's path while drawing (its base frame; the pointer follows it absolutely).
-  const Eigen::Vector3d start(0.2, 0.065, 0);
+  // HRSV (x to the operator's left): the right hand at the workspace's centre.
+  const Eigen::Vector3d start(-0.2, 0.065, 0);
   const Eigen::Vector3d c[] = {FakeDvrk::MtmForPixel(40, 30), FakeDvrk::MtmForPixel(120, 30),
                                FakeDvrk::MtmForPixel(120, 90), FakeDvrk::MtmForPixel(40, 90)};
   struct Leg {

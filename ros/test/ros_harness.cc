@@ -32,7 +32,6 @@
 
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/fixtures/synthetic_stereo.h"
-#include "keepout/pointer/master_workspace.h"
 
 namespace keepout::ros_node::testing {
 namespace {
@@ -313,9 +312,13 @@ void FakeDvrk::PoseThread() {
     pose.pose.position.y = mtm.y();
     pose.pose.position.z = mtm.z();
     mtm_pub_.publish(pose);
-    pose.pose.position.x = psm.x();
-    pose.pose.position.y = psm.y();
+    // A registered dVRK reports the PSM in its camera frame: OpenCV's with x and y negated (a
+    // half turn about z), the tool's own axes turned with it.
+    pose.pose.position.x = -psm.x();
+    pose.pose.position.y = -psm.y();
     pose.pose.position.z = psm.z();
+    pose.pose.orientation.w = 0;
+    pose.pose.orientation.z = 1;
     psm_pub_.publish(pose);
     last_pose_sent_ = Now();
     if (psm != last_psm) {
@@ -485,26 +488,36 @@ void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s) {
 }
 
 Eigen::Vector3d FakeDvrk::MtmForPixel(double u, double v) {
-  const MasterWorkspace w = MasterWorkspace::RightMtm();
-  const double nx = u / (kWidth - 1) * 2 - 1, ny = 1 - v / (kHeight - 1) * 2;
-  return {w.x_min_m + (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
-          w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
+  // The right MTM's thesis workspace (x 0.04..0.36 m, y -0.03..0.16 m, its x to the operator's
+  // right) in HRSV, whose x points to the operator's left: the image's left border is the hand
+  // furthest left, x = -0.04 m; its right border x = -0.36 m.
+  const double x_left = -0.04, x_right = -0.36, y_bottom = -0.03, y_top = 0.16;
+  const double fu = u / (kWidth - 1), fv = v / (kHeight - 1);
+  return {x_left + fu * (x_right - x_left), y_top + fv * (y_bottom - y_top), 0};
+}
+
+Eigen::Vector3d FakeDvrk::HandToCamera(const Eigen::Vector3d& v_M) {
+  // HRSV (x left, y up, z away from the operator) to the camera's optical frame (x right, y down,
+  // z into the scene), for an upright image in the eyepieces: the hand moving right moves the
+  // tool right on the screen.
+  return {-v_M.x(), -v_M.y(), v_M.z()};
 }
 
 void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_C) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  psm_offset_ = p_C - options_.scale * mtm_;
+  psm_offset_ = p_C - options_.scale * HandToCamera(mtm_);
   psm_held_ = p_C;
 }
 
 Eigen::Vector3d FakeDvrk::PsmPosition() const {
-  return teleop_enabled_ ? Eigen::Vector3d(psm_offset_ + options_.scale * mtm_) : psm_held_;
+  return teleop_enabled_ ? Eigen::Vector3d(psm_offset_ + options_.scale * HandToCamera(mtm_))
+                         : psm_held_;
 }
 
 void FakeDvrk::SwitchTeleop(bool enabled) {
   if (enabled == teleop_enabled_) return;
   if (enabled) {
-    psm_offset_ = psm_held_ - options_.scale * mtm_;  // re-aligned where the PSM stands
+    psm_offset_ = psm_held_ - options_.scale * HandToCamera(mtm_);  // re-aligned where it stands
   } else {
     psm_held_ = PsmPosition();
     if (applied_through_teleop_) applied_.setZero();  // the teleoperation no longer adds it

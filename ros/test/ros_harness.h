@@ -64,6 +64,11 @@ struct WrenchRecord {
 /// The fake dVRK: MTM and PSM poses at `rate_hz` (dVRK teleoperation: the PSM follows the MTM
 /// at `scale` from an offset), gripper and pedals, and a 10 Hz organised cloud of a flat plane at
 /// depth `plane_z` (160 x 120, fx = fy = 150) with its camera_info.
+///
+/// Its frames are a registered dVRK's: MTM poses in the console's HRSV frame (x to the operator's
+/// left, y up, z away from the operator); PSM poses in the dVRK's camera frame (OpenCV's optical
+/// frame with x and y negated), which keepout_node reads with frames.psm_in_camera: true. Tool
+/// positions in this class's interface (PlaceTool, Tool) are in the OpenCV camera frame C.
 class FakeDvrk {
  public:
   struct Options {
@@ -88,9 +93,12 @@ class FakeDvrk {
   void SetGripper(double rad);
   /// Moves the MTM (base frame) to p over `duration_s`, the PSM following.
   void MoveMtm(const Eigen::Vector3d& p, double duration_s);
-  /// The MTM position that places the node's pointer at pixel (u, v) (inverse of appendix A).
+  /// The MTM position (HRSV) that places the node's pointer at pixel (u, v): the inverse of
+  /// appendix A on the thesis's right-MTM workspace, restated in HRSV.
   static Eigen::Vector3d MtmForPixel(double u, double v);
-  /// Sets the PSM's offset so that the tool is at p_C (X_CP = identity) for the current MTM.
+  /// A hand motion (HRSV) as the tool's motion in C, before the teleoperation's scale.
+  static Eigen::Vector3d HandToCamera(const Eigen::Vector3d& v_M);
+  /// Sets the PSM's offset so that the tool is at p_C (OpenCV camera frame) for the current MTM.
   void PlaceTool(const Eigen::Vector3d& p_C);
   Eigen::Vector3d Tool() const;
   Eigen::Vector3d Mtm() const;
@@ -166,7 +174,7 @@ class FakeDvrk {
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 
   mutable std::mutex mutex_;
-  Eigen::Vector3d mtm_{0.2, 0.065, 0};
+  Eigen::Vector3d mtm_{-0.2, 0.065, 0};  // HRSV: the right hand, right of the eyepieces' centre
   Eigen::Vector3d psm_offset_{0, 0, 0.09};
   std::vector<WrenchRecord> wrenches_;
   Eigen::Vector3d applied_{0, 0, 0};

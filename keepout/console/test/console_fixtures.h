@@ -27,12 +27,13 @@ inline std::shared_ptr<CloudFrame> FlatFrame(double t, double z = 0.1) {
   return frame;
 }
 
-// The master position that places the pointer at pixel (u, v) of a 64 x 48 image (y up), by the
-// inverse of thesis appendix A.2-A.3 on the default workspace.
+// The master position (HRSV: x to the operator's left, y up) that places the pointer at pixel
+// (u, v) of a 64 x 48 image, by the inverse of thesis appendix A.2-A.3 on the default workspace:
+// the left image border is the workspace's largest x.
 inline Eigen::Vector3d MasterAt(double u, double v) {
   const MasterWorkspace w = MasterWorkspace::LeftMtm();
   const double nx = u / 63.0 * 2 - 1, ny = 1 - v / 47.0 * 2;
-  return {w.x_min_m + (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
+  return {w.x_max_m - (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
           w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
 }
 

@@ -14,8 +14,11 @@ namespace {
 using V2 = Eigen::Vector2d;
 using V3 = Eigen::Vector3d;
 
+// The thesis's own frame and map (x to the operator's right), which most tests below restate.
 PointerConfig Config() {
   PointerConfig config;
+  config.workspace = MasterWorkspace::ThesisLeftMtm();
+  config.x_left = false;
   config.image_width = 640;
   config.image_height = 480;
   return config;
@@ -32,15 +35,16 @@ MasterSample Sample(double t, const V3& p, double gripper = 1.0, bool clutch = f
 
 // The absolute map of the thesis (A.2 then A.3), the reference for the pointer's motion.
 V2 AbsolutePixel(const PointerConfig& c, const V3& p) {
-  return NormalisedToPixel(c.workspace.Normalise(p), c.image_width, c.image_height, c.y_up);
+  return NormalisedToPixel(c.workspace.Normalise(p), c.image_width, c.image_height, c.y_up,
+                           c.x_left);
 }
 
 TEST(MasterWorkspaceTest, ThesisRangesMapOntoMinusOneToOne) {
-  const MasterWorkspace left = MasterWorkspace::LeftMtm();
+  const MasterWorkspace left = MasterWorkspace::ThesisLeftMtm();
   EXPECT_TRUE(left.Normalise({-0.22, -0.03, 0.5}).isApprox(V2(-1, -1)));
   EXPECT_TRUE(left.Normalise({0.10, 0.16, -0.2}).isApprox(V2(1, 1)));
   EXPECT_NEAR(left.Normalise({-0.06, 0.065, 0}).norm(), 0.0, 1e-12);
-  const MasterWorkspace right = MasterWorkspace::RightMtm();
+  const MasterWorkspace right = MasterWorkspace::ThesisRightMtm();
   EXPECT_TRUE(right.Normalise({0.04, -0.03, 0}).isApprox(V2(-1, -1)));
   EXPECT_TRUE(right.Normalise({0.36, 0.16, 0}).isApprox(V2(1, 1)));
   EXPECT_THROW((MasterWorkspace{0.1, 0.1, 0, 1}.Validate()), InputError);
@@ -48,10 +52,49 @@ TEST(MasterWorkspaceTest, ThesisRangesMapOntoMinusOneToOne) {
 }
 
 TEST(MasterWorkspaceTest, NormalisedToPixelCentres) {
-  EXPECT_EQ(NormalisedToPixel({-1, 1}, 640, 480, true), V2(0, 0));
-  EXPECT_EQ(NormalisedToPixel({1, -1}, 640, 480, true), V2(639, 479));
-  EXPECT_EQ(NormalisedToPixel({1, 1}, 640, 480, false), V2(639, 479));  // thesis A.3 orientation
-  EXPECT_EQ(NormalisedToPixel({0, 0}, 641, 481, true), V2(320, 240));
+  EXPECT_EQ(NormalisedToPixel({-1, 1}, 640, 480, true, false), V2(0, 0));
+  EXPECT_EQ(NormalisedToPixel({1, -1}, 640, 480, true, false), V2(639, 479));
+  EXPECT_EQ(NormalisedToPixel({1, 1}, 640, 480, false, false), V2(639, 479));  // thesis A.3
+  EXPECT_EQ(NormalisedToPixel({0, 0}, 641, 481, true, false), V2(320, 240));
+  EXPECT_EQ(NormalisedToPixel({1, 1}, 640, 480, true, true), V2(0, 0));  // HRSV: +x is left
+}
+
+// On a dVRK console the MTM's poses are in HRSV: x to the operator's left, y up. The default
+// workspaces are the thesis's ranges mirrored in x (its frame's x points to the right: the left
+// arm's range lies at smaller x), so each hand sits on its own side of the eyepiece's centre
+// (HRSV's origin), and a hand moving right moves the pointer right.
+TEST(MasterWorkspaceTest, TheDefaultsAreTheThesisRangesInHrsv) {
+  const MasterWorkspace left = MasterWorkspace::LeftMtm(), right = MasterWorkspace::RightMtm();
+  EXPECT_DOUBLE_EQ(left.x_min_m, -0.10);
+  EXPECT_DOUBLE_EQ(left.x_max_m, 0.22);
+  EXPECT_DOUBLE_EQ(right.x_min_m, -0.36);
+  EXPECT_DOUBLE_EQ(right.x_max_m, -0.04);
+  EXPECT_GT(left.x_min_m + left.x_max_m, 0);    // the left hand on the operator's left (+x)
+  EXPECT_LT(right.x_min_m + right.x_max_m, 0);  // the right hand on the right (-x)
+  // The same hand position, seen in either frame (x negated), gives the same pixel.
+  PointerConfig thesis = Config();
+  PointerConfig hrsv;
+  hrsv.image_width = 640;
+  hrsv.image_height = 480;
+  ASSERT_TRUE(hrsv.x_left && hrsv.y_up);
+  const V3 hand_thesis(0.03, 0.1, 0);
+  EXPECT_TRUE(AbsolutePixel(hrsv, V3(-hand_thesis.x(), hand_thesis.y(), 0))
+                  .isApprox(AbsolutePixel(thesis, hand_thesis)));
+}
+
+TEST(LassoPointerTest, AHandMovingRightInHrsvMovesThePointerRight) {
+  PointerConfig config;  // the defaults: HRSV
+  config.image_width = 640;
+  config.image_height = 480;
+  LassoPointer pointer(config);
+  const V2 start = pointer.Update(Sample(0, {0.06, 0.065, 0})).pixel;
+  EXPECT_NEAR((start - V2(319.5, 239.5)).norm(), 0, 1e-9);  // the workspace's centre
+  // 1 cm to the operator's right is -x in HRSV: the pointer moves right by 1 cm of gain.
+  const V2 right = pointer.Update(Sample(0.01, {0.05, 0.065, 0})).pixel;
+  EXPECT_NEAR(right.x() - start.x(), 0.01 * 639 / 0.32, 1e-9);
+  EXPECT_NEAR(right.y(), start.y(), 1e-12);
+  const V2 up = pointer.Update(Sample(0.02, {0.05, 0.075, 0})).pixel;  // 1 cm up
+  EXPECT_LT(up.y(), right.y());
 }
 
 TEST(LassoPointerTest, FollowsTheAbsoluteMapWithoutClutchOrBorder) {
