@@ -104,6 +104,19 @@ int NodeConfig(std::string_view bytes) {
     const ros_node::NodeConfig config = ros_node::ParseNodeConfigText(std::string(bytes), "config");
     config.Validate();  // what the parser returns is valid
     (void)ros_node::DescribeNodeConfig(config);
+  }) | Tolerate([&] {
+    // The same bytes as dvrk_camera_registration's JSON: what it returns is a rigid transform in
+    // metres (the reader refuses the rest).
+    for (const char* convention : {"open-cv", "dVRK"}) {
+      const Eigen::Isometry3d X =
+          ros_node::ParseCameraRegistration(std::string(bytes), convention, "registration: ");
+      const Eigen::Matrix3d R = X.linear();
+      Expect(X.matrix().allFinite(), "registration: a non-finite transform");
+      Expect((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
+                 R.determinant() > 0,
+             "registration: not a rotation");
+      Expect(X.translation().norm() <= 2.0, "registration: more than 2 m");
+    }
   });
 }
 

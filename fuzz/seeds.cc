@@ -176,7 +176,14 @@ std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target
   if (target == "node_config") {
     return {{"empty.yaml", "{}\n"},
             {"dvrk1.yaml", "profile: dvrk1\nmtm: MTML\npsm: PSM2\nhaptics:\n  kp: 500\n  kd: 5\n"},
-            {"stereo.yaml", "input: stereo\nstereo:\n  num_disparities: 32\n  block_size: 7\n"}};
+            {"stereo.yaml", "input: stereo\nstereo:\n  num_disparities: 32\n  block_size: 7\n"},
+            // dvrk_camera_registration's two files (the -dVRK one a bare fragment).
+            {"registration-open-cv.json",
+             "{\n\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, -1.0, "
+             "0.0, 0.05], [1.0, 0.0, 0.0, -0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n}\n"},
+            {"registration-dVRK.json",
+             "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, 1.0, 0.0, "
+             "-0.05], [-1.0, 0.0, 0.0, 0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n"}};
   }
   if (target == "ros_messages") {
     return {{"cloud.bin", RosCloudSeed()},

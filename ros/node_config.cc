@@ -240,20 +240,36 @@ Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
   if (!std::filesystem::is_regular_file(file, error))
     throw InputError(where + "no such file (run dvrk_camera_registration's camera_registration.py; "
                      "it writes PSMx-registration-open-cv.json in its working directory)");
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in && !in.eof()) throw InputError(where + "cannot read the file");
+  return ParseCameraRegistration(text.str(), conv, where);
+}
+
+Eigen::Isometry3d ParseCameraRegistration(const std::string& text, const std::string& conv,
+                                          const std::string& where) {
+  if (conv != "open-cv" && conv != "dVRK")
+    throw InputError(where + "the convention must be open-cv or dVRK, got '" + conv + "'");
   YAML::Node root;
   try {
-    root = YAML::LoadFile(file.string());  // JSON is YAML; so is the -dVRK file's bare
-                                           // "base-frame": {...} fragment
+    root = YAML::Load(text);  // JSON is YAML; so is the -dVRK file's bare
+                              // "base-frame": {...} fragment
   } catch (const YAML::Exception& e) {
     throw InputError(where + "not valid JSON (" + e.what() + ")");
   }
   if (!root.IsMap()) throw InputError(where + "expected a JSON object with \"base-frame\"");
+  for (const auto& entry : root)  // yaml-cpp's lookups throw on a key that is a list or a map
+    if (!entry.first.IsScalar()) throw InputError(where + "a key is not a name");
   if (root["measured_cp"] && !root["base-frame"])
     throw InputError(where + "this is the registration for a Fixed SUJ (camera_registration.py "
                      "-e ECM: the PSM in the ECM's base frame, for suj-fixed.json). Paste it into "
                      "suj-fixed.json; the dVRK then reports the PSM in the camera frame: set "
                      "frames.psm_in_camera: true instead");
   YAML::Node base = root["base-frame"] ? root["base-frame"] : root["base_frame"];
+  if (base && base.IsMap())
+    for (const auto& entry : base)
+      if (!entry.first.IsScalar()) throw InputError(where + "base-frame: a key is not a name");
   if (!base || !base.IsMap() || !base["transform"])
     throw InputError(where + "no \"base-frame\": {\"transform\": [[...], ...]} in it");
   const YAML::Node t = base["transform"];

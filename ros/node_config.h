@@ -128,6 +128,9 @@ Eigen::Matrix3d DvrkCameraToOpenCv();
 /// errors. @throws InputError naming the file and what is wrong with it.
 Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
                                          const std::string& convention, const std::string& key);
+/// The same from the file's text; `convention` is "open-cv" or "dVRK"; `where` starts each error.
+Eigen::Isometry3d ParseCameraRegistration(const std::string& text, const std::string& convention,
+                                          const std::string& where);
 
 /// The built-in defaults, topics resolved.
 NodeConfig DefaultNodeConfig();
