@@ -116,15 +116,22 @@ void LiveNode::Start() {
         watch->Heard(kGripper, now());
         core->OnGripper(now(), *m);
       }));
-  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
-      nh_, t.clutch, &fast_queue_,
-      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnClutch(now(), *m); }));
-  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
-      nh_, t.coag, &fast_queue_,
-      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCoag(now(), *m); }));
-  subscribers_.push_back(SubscribeOn<sensor_msgs::Joy>(
-      nh_, t.camera_pedal, &fast_queue_,
-      [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCameraPedal(now(), *m); }));
+  pedals_.emplace_back(t.clutch, SubscribeOn<sensor_msgs::Joy>(
+                                     nh_, t.clutch, &fast_queue_,
+                                     [core, now](const sensor_msgs::JoyConstPtr& m) {
+                                       core->OnClutch(now(), *m);
+                                     }));
+  pedals_.emplace_back(t.coag, SubscribeOn<sensor_msgs::Joy>(
+                                   nh_, t.coag, &fast_queue_,
+                                   [core, now](const sensor_msgs::JoyConstPtr& m) {
+                                     core->OnCoag(now(), *m);
+                                   }));
+  pedals_.emplace_back(t.camera_pedal, SubscribeOn<sensor_msgs::Joy>(
+                                           nh_, t.camera_pedal, &fast_queue_,
+                                           [core, now](const sensor_msgs::JoyConstPtr& m) {
+                                             core->OnCameraPedal(now(), *m);
+                                           }));
+  started_s_ = now();
   // The arm's readiness for a force (the wrench gate), on the fast queue too.
   if (t.master_state != "none")
     subscribers_.push_back(SubscribeOn<CrtkOperatingState>(
@@ -205,7 +212,17 @@ void LiveNode::Start() {
 }
 
 void LiveNode::CheckSilence() {
-  const std::string silent = watch_->Describe(HapticLoop::Now());
+  const double now = HapticLoop::Now();
+  std::string silent = watch_->Describe(now);
+  if (now - started_s_ >= kSilentAfterS) {
+    std::string unpublished;
+    for (const auto& [topic, subscriber] : pedals_)
+      if (subscriber.getNumPublishers() == 0) unpublished += (unpublished.empty() ? "" : ", ") + topic;
+    if (!unpublished.empty())
+      silent += (silent.empty() ? "" : "; ") + std::string("no publisher for 2 s: ") + unpublished +
+                " (a pedal: check the topic's name; dVRK 2.4 publishes raw pedals only with "
+                "dvrk_system -K)";
+  }
   std_msgs::String msg;
   {
     const std::lock_guard<std::mutex> lock(state_mutex_);
@@ -215,7 +232,7 @@ void LiveNode::CheckSilence() {
     state_pub_.publish(msg);
   }
   if (silent.empty())
-    ROS_INFO("keepout: every input stream is talking again");
+    ROS_INFO("keepout: every input is talking again");
   else
     ROS_WARN_STREAM("keepout: " << silent);
 }
@@ -252,6 +269,7 @@ void LiveNode::Shutdown() {
   state_pub_.publish(state);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   subscribers_.clear();
+  pedals_.clear();
   core_.reset();
 }
 

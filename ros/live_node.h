@@ -89,6 +89,10 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   ros::Publisher overlay_left_pub_, overlay_right_pub_, teleop_pub_;
   std::vector<ros::Subscriber> subscribers_;
   ros::WallTimer marker_timer_, silence_timer_;
+  // The pedals speak only when pressed, so silence says nothing; a pedal topic that nobody
+  // publishes after kSilentAfterS (a misspelt name, or dVRK 2.4 without -K) is named instead.
+  std::vector<std::pair<std::string, ros::Subscriber>> pedals_;
+  double started_s_ = 0;
   std::unique_ptr<InputWatch> watch_;
 
   HapticLoop loop_;

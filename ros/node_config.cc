@@ -124,17 +124,20 @@ class MapReader {
 }  // namespace
 
 void NodeConfig::ResolveTopics() {
-  const bool v2 = profile == Profile::kDvrk2;
+  const bool v2 = profile != Profile::kDvrk1;
+  const bool v24 = profile == Profile::kDvrk24;
   const std::string m = v2 ? "/" + mtm : "/dvrk/" + mtm;
   const std::string p = v2 ? "/" + psm : "/dvrk/" + psm;
-  const std::string pedals = v2 ? "/footpedals/" : "/dvrk/footpedals/";
+  // dVRK 2.4 publishes the console's clutch and camera (and operator_present) under the
+  // console's name; the raw pedals only with dvrk_system -K, under its IO component's name.
+  const std::string pedals = v24 ? "/console/" : v2 ? "/footpedals/" : "/dvrk/footpedals/";
   auto fill = [](std::string* topic, const std::string& value) {
     if (topic->empty()) *topic = value;
   };
   fill(&topics.mtm_pose, v2 ? m + "/measured_cp" : m + "/position_cartesian_current");
   fill(&topics.gripper, v2 ? m + "/gripper/measured_js" : m + "/state_gripper_current");
   fill(&topics.clutch, pedals + "clutch");
-  fill(&topics.coag, pedals + "coag");
+  if (!v24) fill(&topics.coag, pedals + "coag");
   fill(&topics.camera_pedal, pedals + "camera");
   fill(&topics.psm_pose, v2 ? p + "/measured_cp" : p + "/position_cartesian_current");
   if (v2)
@@ -177,6 +180,13 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
 }
 
 void NodeConfig::Validate() const {
+  if (profile == Profile::kDvrk24 && topics.coag.empty())
+    throw InputError(
+        "topics.coag: profile dvrk24 needs the pointer-mode pedal's topic. dVRK 2.4 publishes "
+        "raw pedals only when dvrk_system runs with -K (read-only IO topics): start it so, find "
+        "the pedal with `rostopic list | grep -i coag`, and set topics.coag (e.g. the BICOAG "
+        "pedal's topic). Not /console/operator_present: on a console without a head sensor that "
+        "is the COAG pedal held as the deadman switch");
   const double close = console.pointer.close_below_rad;
   Require(close > 0 && close < 0.8, "pointer.gripper_close_below_rad",
           "in (0, 0.8) rad (the dVRK gripper's range)", close);
@@ -324,9 +334,11 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   NodeConfig c;
   MapReader top(root, "");
   std::string profile = "dvrk2";
-  top.Choice("profile", {"dvrk2", "dvrk1"}, &profile);
-  c.profile = profile == "dvrk2" ? Profile::kDvrk2 : Profile::kDvrk1;
-  c.wrench_stamped = c.profile == Profile::kDvrk2;
+  top.Choice("profile", {"dvrk2", "dvrk24", "dvrk1"}, &profile);
+  c.profile = profile == "dvrk2"    ? Profile::kDvrk2
+              : profile == "dvrk24" ? Profile::kDvrk24
+                                    : Profile::kDvrk1;
+  c.wrench_stamped = c.profile != Profile::kDvrk1;
   top.Get("mtm", &c.mtm);
   top.Get("psm", &c.psm);
   if (c.mtm.empty() || c.psm.empty()) throw InputError("mtm and psm must name the arms");
@@ -340,9 +352,9 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   c.wrench_stamped = wrench_type == "WrenchStamped";
   // dVRK 2.2 on (PoseStamped poses) composes an outside wrench with its teleoperation: through
   // it by default, so that the node never fights the teleoperation for the MTM.
-  c.through_teleop = c.profile == Profile::kDvrk2 && !c.pose_is_transform;
+  c.through_teleop = c.profile != Profile::kDvrk1 && !c.pose_is_transform;
   top.Get("through_teleop", &c.through_teleop);
-  if (c.through_teleop && c.profile != Profile::kDvrk2)
+  if (c.through_teleop && c.profile == Profile::kDvrk1)
     throw InputError("through_teleop: dVRK 1.x has no /MTMR_PSM1/following/mtm/body/servo_cf");
   top.Get("teleop_pause", &c.teleop_pause);
   top.Get("guard", &c.guard);
@@ -522,7 +534,11 @@ NodeConfig LoadNodeConfig(const std::string& path) {
 
 std::string DescribeNodeConfig(const NodeConfig& c) {
   std::ostringstream out;
-  out << "profile " << (c.profile == Profile::kDvrk2 ? "dVRK 2.x (CRTK)" : "dVRK 1.x") << ", "
+  out << "profile "
+      << (c.profile == Profile::kDvrk2    ? "dVRK 2.0-2.3 (CRTK)"
+          : c.profile == Profile::kDvrk24 ? "dVRK 2.4 (CRTK, /console pedals)"
+                                          : "dVRK 1.x")
+      << ", "
       << c.mtm << " + " << c.psm << "; in: " << c.topics.mtm_pose << " ("
       << (c.pose_is_transform ? "TransformStamped" : "PoseStamped") << "), " << c.topics.gripper
       << ", " << c.topics.clutch << ", " << c.topics.coag << ", " << c.topics.camera_pedal << ", "

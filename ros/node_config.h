@@ -14,8 +14,10 @@ namespace keepout::ros_node {
 
 /// The dVRK's topic layouts.
 enum class Profile {
-  kDvrk2,  ///< dVRK 2.x, CRTK names: /MTMR/measured_cp, /MTMR/body/servo_cf, /footpedals/*
-  kDvrk1,  ///< dVRK 1.x: /dvrk/MTMR/position_cartesian_current, /dvrk/MTMR/set_wrench_body
+  kDvrk2,   ///< dVRK 2.0-2.3, CRTK names: /MTMR/measured_cp, /MTMR/body/servo_cf, /footpedals/*
+  kDvrk24,  ///< dVRK 2.4 (dvrk_system): CRTK arms, the console's /console/{clutch,camera}; the
+            ///< pointer pedal's topic must be given (raw pedals exist only with dvrk_system -K)
+  kDvrk1,   ///< dVRK 1.x: /dvrk/MTMR/position_cartesian_current, /dvrk/MTMR/set_wrench_body
 };
 
 /// Where the PSM-to-camera transform X_CP came from. The node refuses kMissing: identity frames on
@@ -31,6 +33,8 @@ enum class FramesSource {
 /// Every topic the node uses. Defaults come from the profile and the arm names; the config
 /// overrides any of them.
 struct Topics {
+  /// `coag` is the pointer-mode pedal (the dVRK's COAG by default on 2.0-2.3 and 1.x; any
+  /// sensor_msgs/Joy pedal, e.g. /footpedals/bicoag).
   std::string mtm_pose, gripper, clutch, coag, camera_pedal, psm_pose;
   std::string wrench, wrench_orientation_absolute;
   /// The gates on the wrench ("none": not gated): the MTM's crtk_msgs/operating_state (dVRK 2.x:

@@ -27,6 +27,12 @@ FakeDvrk::Options Dvrk(double rate_hz, bool dvrk1 = false) {
   return o;
 }
 
+FakeDvrk::Options Dvrk24() {
+  FakeDvrk::Options o;
+  o.dvrk24 = true;
+  return o;
+}
+
 // The rectangle the surgeon draws (pixels of the 160 x 120 image) and a tool inside it.
 constexpr double kU0 = 40, kV0 = 30, kU1 = 120, kV1 = 90;
 
@@ -424,6 +430,31 @@ TEST_F(NodeTest, Dvrk1ProfileThroughItsConfigFile) {
   StartNode(ReadFile(ConfigDir() + "/dvrk1.yaml"));
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+}
+
+// dVRK 2.4: the console's /console/{clutch,camera} and a raw pointer pedal (dvrk_system -K).
+TEST_F(NodeTest, Dvrk24ProfileThroughItsConfigFile) {
+  FakeDvrk dvrk(Dvrk24());
+  StartNode(ReadFile(ConfigDir() + "/dvrk24.yaml"));
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  // A double tap of the console's camera pedal clears the area.
+  dvrk.TapPedal("camera");
+  dvrk.TapPedal("camera");
+  EXPECT_TRUE(dvrk.WaitForState("idle", 5)) << dvrk.LastState();
+}
+
+// Pedals speak only when pressed, so their silence means nothing; a pedal topic that nobody
+// publishes (dVRK 2.4 started without -K, or a misspelt name) is named on the state instead.
+TEST_F(NodeTest, APedalNobodyPublishesIsNamedOnTheState) {
+  FakeDvrk dvrk(Dvrk24());
+  StartNode("profile: dvrk24\ntopics: {coag: /IO/IO1/coagg}\n");
+  ASSERT_TRUE(dvrk.WaitForStateText("no publisher for 2 s: /IO/IO1/coagg (a pedal",
+                                    kTsanBuild ? 60 : 15))
+      << dvrk.LastState() << "\n"
+      << NodeLog();
+  EXPECT_EQ(dvrk.LastState().find("/console/clutch"), std::string::npos) << dvrk.LastState();
+  EXPECT_NE(NodeLog().find("no publisher for 2 s: /IO/IO1/coagg"), std::string::npos);
 }
 
 TEST_F(NodeTest, StereoImagesInThroughKeepoutsStereoPipeline) {

@@ -140,7 +140,7 @@ TEST(NodeConfigTest, MistakesAreNamed) {
   EXPECT_EQ(ErrorOf("haptics: {kp: stiff}"), "haptics.kp: expected a number, got 'stiff'");
   EXPECT_EQ(ErrorOf("hapitcs: {kp: 3}"), "hapitcs: unknown setting (a typo?)");
   EXPECT_EQ(ErrorOf("topics: {clouds: /x}"), "topics.clouds: unknown setting (a typo?)");
-  EXPECT_EQ(ErrorOf("profile: dvrk3"), "profile: 'dvrk3' is not one of dvrk2, dvrk1");
+  EXPECT_EQ(ErrorOf("profile: dvrk3"), "profile: 'dvrk3' is not one of dvrk2, dvrk24, dvrk1");
   EXPECT_NE(ErrorOf("pointer: {gripper_close_below_rad: 0.9}").find("(0, 0.8)"), std::string::npos);
   EXPECT_NE(ErrorOf("frames: {R_MC: [1, 0, 0, 0, 1, 0, 0, 0, 2]}").find("rotation"),
             std::string::npos);
@@ -180,6 +180,28 @@ TEST(NodeConfigTest, MistakesAreNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
   }
+}
+
+// dVRK 2.4 (sawIntuitiveResearchKit 2.4.0, system_ROS::add_topics_console): the console's
+// events are <console>/clutch, /camera and /operator_present (sensor_msgs/Joy); raw pedals only
+// with dvrk_system -K, so the pointer pedal must be named; the arms and teleop are 2.2's.
+TEST(NodeConfigTest, TheDvrk24ProfileUsesTheConsolesPedalsAndAsksForThePointerPedal) {
+  const std::string missing = ErrorOf("profile: dvrk24");
+  EXPECT_NE(missing.find("topics.coag"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("-K"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("operator_present"), std::string::npos) << missing;
+  const NodeConfig c = LoadNodeConfig(std::string(KEEPOUT_ROS_CONFIG_DIR) + "/dvrk24.yaml");
+  EXPECT_EQ(c.profile, Profile::kDvrk24);
+  EXPECT_EQ(c.topics.clutch, "/console/clutch");
+  EXPECT_EQ(c.topics.camera_pedal, "/console/camera");
+  EXPECT_EQ(c.topics.coag, "/IO/IO1/bicoag");
+  EXPECT_EQ(c.topics.mtm_pose, "/MTMR/measured_cp");
+  EXPECT_TRUE(c.through_teleop);
+  EXPECT_EQ(c.topics.wrench, "/MTMR_PSM1/following/mtm/body/servo_cf");
+  EXPECT_EQ(c.topics.following, "/MTMR_PSM1/following");
+  EXPECT_EQ(c.topics.teleop_enable, "/console/teleop/enable");
+  EXPECT_TRUE(c.wrench_stamped);
+  EXPECT_NE(DescribeNodeConfig(c).find("dVRK 2.4"), std::string::npos);
 }
 
 // The node will not start on frames nobody gave it; the message says how to get them.

@@ -73,6 +73,10 @@ class FakeDvrk {
  public:
   struct Options {
     bool dvrk1 = false;
+    /// dVRK 2.4 (dvrk_system): the console's /console/{clutch,camera,operator_present}, and the
+    /// raw pedals (dvrk_system -K) under /IO/IO1/; the pointer pedal is `pointer_pedal`.
+    bool dvrk24 = false;
+    std::string pointer_pedal = "/IO/IO1/bicoag";
     double rate_hz = 1000;
     double scale = 0.2;
     double plane_z = 0.1;
@@ -166,7 +170,7 @@ class FakeDvrk {
   ros::NodeHandle nh_;
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
-  ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_;
+  ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_, operator_present_pub_;
   ros::Subscriber wrench_sub_, teleop_wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
   void OnWrench(const WrenchRecord& record, bool through_teleop = false);
   void SwitchTeleop(bool enabled);      // with mutex_ held
