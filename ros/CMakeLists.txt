@@ -58,5 +58,8 @@ file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/config ${pkg_dir}/config SYMBOLIC)
 add_custom_command(TARGET keepout_node POST_BUILD
                    COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:keepout_node>
                            ${pkg_dir}/keepout_node)
+add_custom_command(TARGET keepout_guard POST_BUILD
+                   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:keepout_guard>
+                           ${pkg_dir}/keepout_guard)
 
 add_subdirectory(test)

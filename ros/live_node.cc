@@ -44,15 +44,16 @@ LiveNode::LiveNode(const NodeConfig& config)
   sem_init(&tick_, 0, 0);
   const Topics& t = config_.topics;
   const std::string& wrench = config_.node_wrench_topic();  // the guard's input, or the MTM's
-  if (config_.wrench_stamped)
+  if (config_.node_wrench_stamped())
     wrench_pub_ = nh_.advertise<geometry_msgs::WrenchStamped>(wrench, 10);
   else
     wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(wrench, 10);
-  if (!t.wrench_orientation_absolute.empty())
+  // A dry run sends the MTM nothing at all.
+  if (!config_.dry_run && !t.wrench_orientation_absolute.empty())
     orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
   if (config_.teleop_pause && t.teleop_enable != "none")
     teleop_pub_ = nh_.advertise<std_msgs::Bool>(t.teleop_enable, 2);
-  if (t.gravity_compensation != "none")
+  if (!config_.dry_run && t.gravity_compensation != "none")
     gravity_pub_ = nh_.advertise<std_msgs::Bool>(t.gravity_compensation, 1, true);
   state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
   distance_pub_ = nh_.advertise<std_msgs::Float64>(t.distance, 10);
@@ -314,7 +315,7 @@ void LiveNode::PublishWrench(const Eigen::Vector3d& f_M) {
   wrench.force.x = f_M.x();
   wrench.force.y = f_M.y();
   wrench.force.z = f_M.z();
-  if (config_.wrench_stamped) {
+  if (config_.node_wrench_stamped()) {
     geometry_msgs::WrenchStamped stamped;
     stamped.header.stamp = ros::Time::now();
     stamped.header.frame_id = config_.mtm + "_base";
@@ -350,6 +351,8 @@ std::string LiveNode::StateText() const {
     text += " [dropped " + std::to_string(dropped_) + " bad message" + (dropped_ == 1 ? "" : "s") +
             "; last: " + last_drop_ + "]";
   if (!silent_text_.empty()) text += " [" + silent_text_ + "]";
+  if (config_.dry_run) text += " [dry run: the wrench goes to " + config_.topics.wrench_preview +
+                              ", the MTM gets none]";
   return text;
 }
 

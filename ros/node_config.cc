@@ -211,7 +211,7 @@ void NodeConfig::Validate() const {
   }
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
-        &topics.camera_info, &topics.state, &topics.guard_input})
+        &topics.camera_info, &topics.state, &topics.guard_input, &topics.wrench_preview})
     if (topic->empty() || (*topic)[0] != '/')
       throw InputError("topic '" + *topic + "' must be an absolute name starting with '/'");
   for (const auto& [key, topic] : std::initializer_list<std::pair<const char*, const std::string*>>{
@@ -358,6 +358,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
     throw InputError("through_teleop: dVRK 1.x has no /MTMR_PSM1/following/mtm/body/servo_cf");
   top.Get("teleop_pause", &c.teleop_pause);
   top.Get("guard", &c.guard);
+  top.Get("dry_run", &c.dry_run);
   std::string input = "cloud";
   top.Choice("input", {"cloud", "stereo"}, &input);
   c.stereo_input = input == "stereo";
@@ -383,6 +384,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
            {"teleop_enable", &t.teleop_enable},
            {"teleop_enabled", &t.teleop_enabled},
            {"guard_input", &t.guard_input},
+           {"wrench_preview", &t.wrench_preview},
            {"cloud", &t.cloud},
            {"camera_info", &t.camera_info},
            {"left_image", &t.left_image},
@@ -547,6 +549,7 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
               ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image + ")"
               : std::string())
       << "; force out: " << c.node_wrench_topic()
+      << (c.dry_run ? " (dry run: the MTM gets no wrench)" : "")
       << (c.guard ? " (keepout_guard relays it to " + c.topics.wrench + ")" : std::string()) << " ("
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "

@@ -51,6 +51,9 @@ struct Topics {
   /// PC) relays it to `wrench`, zeroing the MTM when the stream stops
   /// (/keepout/guard/MTMR/servo_cf).
   std::string guard_input;
+  /// With dry_run: true, the would-be wrench (WrenchStamped, the MTM's frame) goes here and the
+  /// MTM gets nothing (/keepout/wrench_preview).
+  std::string wrench_preview = "/keepout/wrench_preview";
   std::string cloud, camera_info;
   std::string left_image, right_image, right_camera_info;  ///< for the overlay ("": none)
   std::string state = "/keepout/state", distance = "/keepout/distance", volume = "/keepout/volume",
@@ -74,10 +77,17 @@ struct NodeConfig {
   bool teleop_pause = true;
   /// keepout_guard relays the wrench (topics.guard_input to topics.wrench).
   bool guard = false;
-  /// The topic keepout_node publishes its wrench on: the guard's input, or the MTM's.
+  /// Compute everything, and publish the wrench on topics.wrench_preview instead of sending it
+  /// to the MTM (nor set_cf_orientation_absolute or gravity compensation): a first session's
+  /// rehearsal. The teleoperation is still paused while drawing.
+  bool dry_run = false;
+  /// The topic keepout_node publishes its wrench on: the preview, the guard's input, or the
+  /// MTM's.
   const std::string& node_wrench_topic() const {
-    return guard ? topics.guard_input : topics.wrench;
+    return dry_run ? topics.wrench_preview : guard ? topics.guard_input : topics.wrench;
   }
+  /// The preview is always stamped; the MTM's topic is as its profile says.
+  bool node_wrench_stamped() const { return dry_run || wrench_stamped; }
   /// dVRK 1.x's set_wrench_body takes geometry_msgs/Wrench; 2.x's servo_cf WrenchStamped.
   bool wrench_stamped = true;
   /// false: an organised PointCloud2 (topics.cloud). true: rectified left and right images with

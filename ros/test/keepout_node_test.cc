@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include "ros/test/ros_harness.h"
@@ -99,8 +100,8 @@ class NodeTest : public ::testing::Test {
   }
   std::string NodeLog() { return ReadFile(LogPath()); }
   // Draws the area with the tool 10 mm in front of the plane, and waits for "armed".
-  void DrawAndArm(FakeDvrk* dvrk) {
-    ASSERT_TRUE(dvrk->WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  void DrawAndArm(FakeDvrk* dvrk, bool wrench_to_mtm = true) {
+    ASSERT_TRUE(dvrk->WaitForNode(kTsanBuild ? 60 : 20, wrench_to_mtm)) << NodeLog();
     dvrk->PlaceTool({0, 0, 0.09});
     const double drawing_from = FakeDvrk::Now();
     dvrk->DrawRectangle(kU0, kV0, kU1, kV1);
@@ -388,6 +389,43 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
 // SIGKILL cannot be caught: killed, keepout_node leaves the dVRK holding its last wrench. With
 // keepout_guard relaying the stream (guard: true), the MTM gets a zero wrench within 20 ms of
 // the last good one. The ablation, the same kill without the guard, leaves the force standing.
+// A first session's rehearsal: with dry_run the node computes everything and publishes the
+// would-be wrench on /keepout/wrench_preview; the MTM receives no servo_cf, no gravity
+// compensation, nothing.
+TEST_F(NodeTest, ADryRunPreviewsTheWrenchAndSendsTheMtmNothing) {
+  FakeDvrk dvrk(Dvrk(1000));
+  std::mutex mutex;
+  std::vector<WrenchRecord> preview;
+  ros::NodeHandle nh;
+  const ros::Subscriber sub = nh.subscribe<geometry_msgs::WrenchStamped>(
+      "/keepout/wrench_preview", 4000, [&](const geometry_msgs::WrenchStampedConstPtr& w) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        preview.push_back({FakeDvrk::Now(),
+                           {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                           w->header.stamp.toSec()});
+      });
+  StartNode("dry_run: true\nthrough_teleop: false\n");  // direct: gravity compensation is due
+  DrawAndArm(&dvrk, /*wrench_to_mtm=*/false);
+  EXPECT_NE(dvrk.LastState().find("[dry run: the wrench goes to /keepout/wrench_preview"),
+            std::string::npos)
+      << dvrk.LastState();
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.6);
+  std::vector<WrenchRecord> seen;
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& r : preview)
+      if (r.t >= from) seen.push_back(r);
+  }
+  // The last half of the hold is the law's resting force.
+  ASSERT_GT(seen.size(), 100u);
+  const std::vector<WrenchRecord> rest(seen.end() - 100, seen.end());
+  ExpectRestingForce(rest, 0.002);
+  EXPECT_TRUE(dvrk.Wrenches().empty()) << dvrk.Wrenches().size() << " servo_cf reached the MTM";
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+  EXPECT_FALSE(dvrk.GravityCompensation());
+}
+
 TEST_F(NodeTest, TheGuardZeroesTheMtmWhenTheNodeIsKilled) {
   // Under ThreadSanitizer the node's 1 kHz stream reaches the guard in bursts with gaps beyond
   // its 10 ms: the guard rightly zeroes and holds back, which says nothing about the kill.
@@ -653,6 +691,33 @@ TEST_F(NodeTest, RoslaunchStartsTheNodeWithTheConfigOnTheParameterServer) {
   // roslaunch passes SIGINT on to the node: a zero wrench is the last word.
   EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
   ros::param::del("/keepout");  // the next test's node must not find this launch's settings
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_FALSE(dvrk.Wrenches().empty());
+  EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
+}
+
+// The bring-up for a real console: bringup.launch runs the node from its config file and the
+// guard beside it, with the endoscope's topics in a dvrk_video rig's namespace (the fake
+// publishes its cloud under /jhu_daVinci, which the node's default /stereo/points2 reaches only
+// through the launch's remap). The force reaches the MTM through the guard.
+TEST_F(NodeTest, TheBringUpLaunchRunsTheNodeAndTheGuard) {
+  FakeDvrk::Options options = Dvrk(1000);
+  options.camera = "/jhu_daVinci";
+  FakeDvrk dvrk(options);
+  const char* old_path = std::getenv("ROS_PACKAGE_PATH");
+  const std::string path = RosPackageDir() + (old_path ? std::string(":") + old_path : "");
+  setenv("ROS_PACKAGE_PATH", path.c_str(), 1);
+  node_ = std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/python3", "/usr/bin/roslaunch", "keepout",
+                               "bringup.launch", "config:=" + Config("guard: true\n"),
+                               "guard:=true", "camera:=/jhu_daVinci"},
+      LogPath());
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("keepout_guard"), std::string::npos) << log;
+  EXPECT_NE(log.find("/keepout/guard/MTMR/servo_cf"), std::string::npos) << log;
+  EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   ASSERT_FALSE(dvrk.Wrenches().empty());
   EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);

@@ -214,8 +214,8 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   if (options_.dvrk24)
     operator_present_pub_ = nh_.advertise<sensor_msgs::Joy>("/console/operator_present", 10);
   camera_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "camera", 10);
-  cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("/stereo/points2", 2);
-  info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/left/camera_info", 2);
+  cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>(options_.camera + "/points2", 2);
+  info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>(options_.camera + "/left/camera_info", 2);
   if (options_.stereo) {
     left_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/left/image_rect", 2);
     right_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/right/image_rect", 2);
@@ -425,13 +425,14 @@ void FakeDvrk::CloudThread() {
   }
 }
 
-bool FakeDvrk::WaitForNode(double timeout_s) {
+bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
     const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
     if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
         coag_pub_.getNumSubscribers() > 0 &&
-        (wrench_sub_.getNumPublishers() > 0 || teleop_wrench_sub_.getNumPublishers() > 0)) {
+        (!wrench || wrench_sub_.getNumPublishers() > 0 ||
+         teleop_wrench_sub_.getNumPublishers() > 0)) {
       Sleep(0.3);  // let the cloud and the camera_info arrive
       return true;
     }

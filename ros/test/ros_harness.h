@@ -77,6 +77,9 @@ class FakeDvrk {
     /// raw pedals (dvrk_system -K) under /IO/IO1/; the pointer pedal is `pointer_pedal`.
     bool dvrk24 = false;
     std::string pointer_pedal = "/IO/IO1/bicoag";
+    /// The endoscope's namespace: the cloud on CAMERA/points2, the camera_info on
+    /// CAMERA/left/camera_info (a dvrk_video rig publishes under its own name).
+    std::string camera = "/stereo";
     double rate_hz = 1000;
     double scale = 0.2;
     double plane_z = 0.1;
@@ -88,7 +91,8 @@ class FakeDvrk {
   ~FakeDvrk();
 
   /// Waits until keepout_node subscribes to the PSM pose and the cloud and advertises the wrench.
-  bool WaitForNode(double timeout_s);
+  /// `wrench`: and that its wrench reaches the MTM (false for a dry run, whose MTM gets none).
+  bool WaitForNode(double timeout_s, bool wrench = true);
   /// Waits until `count` subscribers listen to the PSM pose, the coag pedal and the cloud (the
   /// node, and rosbag record when it runs).
   bool WaitForSubscribers(int count, double timeout_s);
