@@ -5,8 +5,9 @@
 // Baseline: a bare roscpp echo node (the wrench is published inside the pose callback, with the
 // pose's stamp): the transport's own round trip. Ours: keepout_node with an armed safety area;
 // the fake PSM steps between 1 and 3 mm inside it every 20 ms at 1 kHz, and the latency is from
-// the step's pose being published to the first wrench that shows it (|Δf| > 0.5 N). Both run in
-// this process's private ROS world, on the same machine, one after the other. Before the area is
+// the step's pose being published to the first wrench that shows it (|Δf| > 0.5 N), without and
+// then with keepout_guard relaying the wrench. All run in this process's private ROS world, on
+// the same machine, one after the other. Before the area is
 // drawn, the node idles for the same time, and the servo_cf messages the MTM got are counted.
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,7 @@ namespace {
 
 using keepout::ros_node::testing::Child;
 using keepout::ros_node::testing::FakeDvrk;
+using keepout::ros_node::testing::GuardBinary;
 using keepout::ros_node::testing::NodeBinary;
 using keepout::ros_node::testing::RosWorld;
 using keepout::ros_node::testing::WrenchRecord;
@@ -99,27 +102,45 @@ int main(int argc, char** argv) {
     echo = Of(latency);
   }
 
-  // keepout_node, passivity off (the step is a jump the master did not make: not a hand's motion).
-  Quantiles ours;
-  double loop_rate = 0, idle_s = 0;
-  std::size_t idle_messages = 0;
-  {
-    const auto config = world.dir() / "bench.yaml";
+  // keepout_node, passivity off (the step is a jump the master did not make: not a hand's motion),
+  // alone and then through keepout_guard (the node publishes to the guard's input; the guard
+  // relays to the MTM), each from a fresh node.
+  struct NodeRun {
+    Quantiles latency;
+    Quantiles wire;  // the wrench's header stamp (the node's publish) to the MTM's receipt
+    double loop_rate = 0, idle_s = 0;
+    std::size_t idle_messages = 0;
+    bool ok = false;
+  };
+  auto run_node = [&](bool guarded) {
+    NodeRun run;
+    const auto config = world.dir() / (guarded ? "bench_guarded.yaml" : "bench.yaml");
     std::ofstream(config) << "haptics: {passivity: false, realtime: true}\n"
-                             "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
+                             "frames: {psm_in_camera: true}\n"  // the fake is a registered dVRK
+                          << (guarded ? "guard: true\n" : "");
     FakeDvrk dvrk(options);
+    std::unique_ptr<Child> guard;
+    if (guarded)
+      guard = std::make_unique<Child>(
+          std::vector<std::string>{GuardBinary(), "--config", config.string()},
+          world.dir() / "guard.log");
     Child node({NodeBinary(), "--config", config.string()}, world.dir() / "node.log");
-    if (!dvrk.WaitForNode(20)) return std::fprintf(stderr, "keepout_node did not start\n"), 1;
+    if (!dvrk.WaitForNode(20)) {
+      std::fprintf(stderr, "keepout_node%s did not start\n", guarded ? " (guarded)" : "");
+      return run;
+    }
     // Idle first: poses and clouds flowing, nothing armed. Each servo_cf would switch the MTM to
     // effort mode and cancel its moves (the teleoperation's alignment): the goal is none.
     const double idle_from = FakeDvrk::Now();
     Sleep(seconds);
-    idle_messages = dvrk.Wrenches(idle_from).size();
-    idle_s = FakeDvrk::Now() - idle_from;
+    run.idle_messages = dvrk.Wrenches(idle_from).size();
+    run.idle_s = FakeDvrk::Now() - idle_from;
     dvrk.PlaceTool({0, 0, 0.09});
     dvrk.DrawRectangle(40, 30, 120, 90);
-    if (!dvrk.WaitForState("armed", 5))
-      return std::fprintf(stderr, "no area: %s\n", dvrk.LastState().c_str()), 1;
+    if (!dvrk.WaitForState("armed", 5)) {
+      std::fprintf(stderr, "no area: %s\n", dvrk.LastState().c_str());
+      return run;
+    }
     dvrk.PlaceTool({0, 0, 0.101});
     Sleep(0.5);
     const double from = FakeDvrk::Now();
@@ -145,19 +166,45 @@ int main(int argc, char** argv) {
           break;
         }
     }
-    ours = Of(latency);
+    run.latency = Of(latency);
+    std::vector<double> wire;
+    for (const WrenchRecord& w : wrenches) wire.push_back(w.t - w.stamp);
+    run.wire = Of(wire);
     const auto all = dvrk.Wrenches(from);
     if (all.size() > 1)
-      loop_rate = static_cast<double>(all.size() - 1) / (all.back().t - all.front().t);
-  }
+      run.loop_rate = static_cast<double>(all.size() - 1) / (all.back().t - all.front().t);
+    run.ok = true;
+    return run;
+  };
+  const NodeRun direct = run_node(false);
+  const NodeRun guarded = run_node(true);
+  if (!direct.ok || !guarded.ok) return 1;
+  const Quantiles& ours = direct.latency;
+  const double loop_rate = direct.loop_rate, idle_s = direct.idle_s;
+  const std::size_t idle_messages = direct.idle_messages;
   std::printf("%-34s %8s %8s %8s %7s\n", "", "p50 ms", "p99 ms", "max ms", "n");
   std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "roscpp echo (baseline)", 1e3 * echo.p50,
               1e3 * echo.p99, 1e3 * echo.max, echo.n);
   std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node (pose -> loop -> wrench)",
               1e3 * ours.p50, 1e3 * ours.p99, 1e3 * ours.max, ours.n);
+  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node -> keepout_guard -> MTM",
+              1e3 * guarded.latency.p50, 1e3 * guarded.latency.p99, 1e3 * guarded.latency.max,
+              guarded.latency.n);
   std::printf("ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz\n",
               ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate);
-  std::printf("servo_cf messages to the MTM while idle: %zu in %.1f s (goal: at most one)\n",
-              idle_messages, idle_s);
+  // The pose-to-wrench latency includes where in the loop's 1 ms tick the pose lands; the hop the
+  // guard adds shows better from the node's publish (the stamp, which the guard keeps) to the MTM.
+  std::printf("\n%-34s %8s %8s %8s %7s\n", "node's publish -> MTM receipt", "p50 ms", "p99 ms",
+              "max ms", "n");
+  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "direct", 1e3 * direct.wire.p50,
+              1e3 * direct.wire.p99, 1e3 * direct.wire.max, direct.wire.n);
+  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "through keepout_guard", 1e3 * guarded.wire.p50,
+              1e3 * guarded.wire.p99, 1e3 * guarded.wire.max, guarded.wire.n);
+  std::printf("the guard's hop: p50 %+.3f ms, p99 %+.3f ms; wrenches at %.0f Hz through it\n",
+              1e3 * (guarded.wire.p50 - direct.wire.p50), 1e3 * (guarded.wire.p99 - direct.wire.p99),
+              guarded.loop_rate);
+  std::printf("servo_cf messages to the MTM while idle: %zu in %.1f s, %zu in %.1f s through the "
+              "guard (goal: at most one)\n",
+              idle_messages, idle_s, guarded.idle_messages, guarded.idle_s);
   return 0;
 }
