@@ -87,6 +87,13 @@ void LiveNode::SubscribePoses() {
                                              const Eigen::Quaterniond q = Orientation(*m);
                                              core->OnPsmPose(t, Position(*m), &q);
                                            }));
+  // The camera: if it moves, the area no longer lies on the anatomy (the session clears it).
+  if (config_.topics.ecm_pose != "none")
+    subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.ecm_pose, &fast_queue_,
+                                             [core](const boost::shared_ptr<const Pose>& m) {
+                                               core->OnEcmPose(HapticLoop::Now(), Position(*m),
+                                                               Orientation(*m));
+                                             }));
 }
 
 void LiveNode::Start() {

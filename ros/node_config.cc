@@ -140,6 +140,7 @@ void NodeConfig::ResolveTopics() {
   if (!v24) fill(&topics.coag, pedals + "coag");
   fill(&topics.camera_pedal, pedals + "camera");
   fill(&topics.psm_pose, v2 ? p + "/measured_cp" : p + "/position_cartesian_current");
+  fill(&topics.ecm_pose, v2 ? "/ECM/measured_cp" : "/dvrk/ECM/position_cartesian_current");
   if (v2)
     fill(&topics.wrench, through_teleop ? "/" + mtm + "_" + psm + "/following/mtm/body/servo_cf"
                                         : m + "/body/servo_cf");
@@ -217,6 +218,7 @@ void NodeConfig::Validate() const {
   for (const auto& [key, topic] : std::initializer_list<std::pair<const char*, const std::string*>>{
            {"topics.master_state", &topics.master_state},
            {"topics.following", &topics.following},
+           {"topics.ecm_pose", &topics.ecm_pose},
            {"topics.gravity_compensation", &topics.gravity_compensation},
            {"topics.teleop_enable", &topics.teleop_enable},
            {"topics.teleop_enabled", &topics.teleop_enabled}})
@@ -376,6 +378,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
            {"coag", &t.coag},
            {"camera_pedal", &t.camera_pedal},
            {"psm_pose", &t.psm_pose},
+           {"ecm_pose", &t.ecm_pose},
            {"wrench", &t.wrench},
            {"wrench_orientation_absolute", &t.wrench_orientation_absolute},
            {"master_state", &t.master_state},
@@ -468,6 +471,14 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   pointer.Get("x_left", &pc.x_left);
   pointer.Get("min_vertex_spacing_px", &pc.min_vertex_spacing_px);
   pointer.Get("double_tap_s", &c.console.double_tap_s);
+  // A registered fixed camera (dvrk_camera_registration without an ECM) does not move with the
+  // camera pedal; an ECM does.
+  c.console.camera_pedal_clears = c.frames_source != FramesSource::kRegistration;
+  pointer.Get("camera_pedal_clears", &c.console.camera_pedal_clears);
+  pointer.Get("camera_motion_m", &c.console.camera_motion_m);
+  double motion_deg = c.console.camera_motion_rad * 180 / M_PI;
+  pointer.Get("camera_motion_deg", &motion_deg);
+  c.console.camera_motion_rad = motion_deg * M_PI / 180;
   pointer.Get("max_cloud_age_s", &c.console.max_cloud_age_s);
   pointer.Get("build_threads", &c.console.build_threads);
   pointer.Finish();

@@ -36,6 +36,9 @@ struct Topics {
   /// `coag` is the pointer-mode pedal (the dVRK's COAG by default on 2.0-2.3 and 1.x; any
   /// sensor_msgs/Joy pedal, e.g. /footpedals/bicoag).
   std::string mtm_pose, gripper, clutch, coag, camera_pedal, psm_pose;
+  /// The ECM's pose, as the arms' (/ECM/measured_cp; "none": no ECM): a camera that moves
+  /// clears the area.
+  std::string ecm_pose;
   std::string wrench, wrench_orientation_absolute;
   /// The gates on the wrench ("none": not gated): the MTM's crtk_msgs/operating_state (dVRK 2.x:
   /// /MTMR/operating_state) and, through teleop, the teleoperation's std_msgs/Bool following

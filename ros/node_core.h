@@ -40,6 +40,10 @@ class NodeCore {
                  const Eigen::Quaterniond* q_PT = nullptr) noexcept {
     console_.OnToolPose(t, p_P, q_PT);
   }
+  /// The ECM's pose: a camera that moves clears the area (LiveConsole::OnCameraPose).
+  void OnEcmPose(double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+    console_.OnCameraPose(t, p, q);
+  }
   void OnCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnRightCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnCloud(double t, const sensor_msgs::PointCloud2& msg);

@@ -61,7 +61,7 @@ struct Schedule {
 double ArmStamp(const rosbag::MessageInstance& m, const Topics& t) {
   const std::string& topic = m.getTopic();
   ros::Time stamp;
-  if (topic == t.psm_pose || topic == t.mtm_pose) {
+  if (topic == t.psm_pose || topic == t.mtm_pose || topic == t.ecm_pose) {
     if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>())
       stamp = pose->header.stamp;
     else if (const auto tf = m.instantiate<geometry_msgs::TransformStamped>())
@@ -122,8 +122,9 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
   } catch (const rosbag::BagException& e) {
     throw InputError(options.bag_path + ": cannot read the bag (" + e.what() + ")");
   }
-  const std::vector<std::string> topics = {t.mtm_pose, t.psm_pose,     t.gripper, t.clutch,
-                                           t.coag,     t.camera_pedal, t.cloud,   t.camera_info};
+  std::vector<std::string> topics = {t.mtm_pose, t.psm_pose,     t.gripper, t.clutch,
+                                     t.coag,     t.camera_pedal, t.cloud,   t.camera_info};
+  if (t.ecm_pose != "none") topics.push_back(t.ecm_pose);
   rosbag::View view(bag, rosbag::TopicQuery(topics));
   if (view.size() == 0)
     throw InputError(options.bag_path + ": none of the configured input topics is in the bag (" +
@@ -172,7 +173,7 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
     tick_until(now);
     const std::string& topic = m.getTopic();
     try {
-      if (topic == t.psm_pose || topic == t.mtm_pose) {
+      if (topic == t.psm_pose || topic == t.mtm_pose || topic == t.ecm_pose) {
         Eigen::Vector3d p;
         Eigen::Quaterniond q;
         if (const auto pose = m.instantiate<geometry_msgs::PoseStamped>()) {
@@ -186,8 +187,10 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
                            ", not PoseStamped or TransformStamped");
         if (topic == t.psm_pose)
           core.OnPsmPose(now, p, &q);
-        else
+        else if (topic == t.mtm_pose)
           core.OnMtmPose(now, p);
+        else
+          core.OnEcmPose(now, p, q);
       } else if (topic == t.gripper) {
         if (const auto js = m.instantiate<sensor_msgs::JointState>()) core.OnGripper(now, *js);
       } else if (topic == t.clutch || topic == t.coag || topic == t.camera_pedal) {

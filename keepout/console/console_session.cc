@@ -31,6 +31,8 @@ void ConsoleConfig::Validate(std::string_view where) const {
   Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s",
           double_tap_s);
   RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
+  RequireAbove(at + ".camera_motion_m", camera_motion_m, 0);
+  RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / 3.14159265358979323846, 0);
   RequireWithin(at + ".build_threads", build_threads, 1, 64);
   solid.Validate();
 }
@@ -176,19 +178,50 @@ void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
   Changed("pointer mode: close the gripper to draw, open it to close the area");
 }
 
+void ConsoleSession::Clear(std::string reason) {
+  pointer_.reset();
+  pending_job_ = 0;
+  area_.reset();
+  area_camera_pose_.reset();
+  Changed(std::move(reason));
+}
+
 void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   const bool press = pressed && !camera_pedal_;
   camera_pedal_ = pressed;
   if (!press) return;
+  if (config_.camera_pedal_clears && (area_ || pending_job_ != 0 || pointer_)) {
+    last_camera_press_s_ = -1e300;
+    Clear("safety area cleared: the camera pedal moves the camera, and the area was drawn for "
+          "where it was; draw it again once the camera is still");
+    return;
+  }
   if (t - last_camera_press_s_ <= config_.double_tap_s) {
     last_camera_press_s_ = -1e300;
-    pointer_.reset();
-    pending_job_ = 0;
-    area_.reset();
-    Changed("safety area cleared (camera pedal double tap)");
+    Clear("safety area cleared (camera pedal double tap)");
     return;
   }
   last_camera_press_s_ = t;
+}
+
+void ConsoleSession::OnCameraPose(double /*t*/, const Eigen::Isometry3d& X_BE) {
+  if (!X_BE.matrix().allFinite()) return;
+  camera_pose_ = X_BE;
+  if (!area_ && pending_job_ == 0) return;
+  if (!area_camera_pose_) {  // the first pose since the lasso closed is the reference
+    area_camera_pose_ = X_BE;
+    return;
+  }
+  const Eigen::Isometry3d moved = area_camera_pose_->inverse() * X_BE;
+  const double metres = moved.translation().norm();
+  const double radians = Eigen::AngleAxisd(moved.linear()).angle();
+  if (metres <= config_.camera_motion_m && radians <= config_.camera_motion_rad) return;
+  std::ostringstream why;
+  why.precision(2);
+  why << std::fixed << "safety area cleared: the camera moved " << metres * 1e3 << " mm and "
+      << radians * 180 / 3.14159265358979323846
+      << " deg since the area was drawn, so it no longer lies on the anatomy; draw it again";
+  Clear(why.str());
 }
 
 std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d& p_M) {
@@ -211,6 +244,7 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
         return std::nullopt;
       }
       pending_job_ = next_job_++;
+      area_camera_pose_ = camera_pose_;  // where the camera was (nullopt: the next pose)
       Changed("building the safety area");
       return AreaJob{pending_job_, *update.lasso, cloud_};
     }

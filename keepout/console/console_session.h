@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
@@ -32,6 +33,14 @@ const char* ConsoleStateName(ConsoleState state);
 struct ConsoleConfig {
   PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
   double double_tap_s = 0.5;     ///< two camera-pedal presses within this clear the area
+  /// The area is drawn in the camera frame of one instant, and keepout does not yet follow a
+  /// moving camera: with an ECM (the camera pedal moves it), a press of the camera pedal clears
+  /// the area. false (a fixed camera): only a double tap clears it.
+  bool camera_pedal_clears = true;
+  /// A camera pose (OnCameraPose) further than this from where it was when the area's lasso
+  /// closed clears the area, whatever moved it.
+  double camera_motion_m = 0.001;
+  double camera_motion_rad = 0.5 * 3.14159265358979323846 / 180;
   double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
   int build_threads = 2;         ///< threads that build the volume
   KeepOutSolidParams solid;      ///< the keep-out solid behind the drawn area (thickness)
@@ -102,7 +111,10 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
 ///   area.
 /// - A lasso that is rejected, or whose area cannot be built, keeps the previous area (if any)
 ///   and says why in reason().
-/// - Two presses of the camera pedal within double_tap_s clear the area.
+/// - Two presses of the camera pedal within double_tap_s clear the area; with
+///   camera_pedal_clears (an ECM), one press does, since the camera may then move.
+/// - A camera pose (OnCameraPose: the ECM's) that moved more than camera_motion_m or
+///   camera_motion_rad from the one when the area's lasso closed clears the area.
 /// - SetToolFault() reports the haptic loop's view of the tool's pose stream, SetMasterFault()
 ///   why the master cannot take a force (the arm disabled, the teleoperation not following):
 ///   armed becomes fault and back.
@@ -119,6 +131,9 @@ class ConsoleSession {
   void OnPointerPedal(bool pressed, double t);
   void OnClutch(bool pressed) { clutch_ = pressed; }
   void OnCameraPedal(bool pressed, double t);
+  /// The camera arm's pose (the ECM's measured_cp in any fixed base): non-finite ones are
+  /// ignored.
+  void OnCameraPose(double t, const Eigen::Isometry3d& X_BE);
   void OnGripper(double angle_rad) { gripper_rad_ = angle_rad; }
   /// The master's position in its base frame. Returns a job when a lasso closed.
   std::optional<AreaJob> OnMaster(double t, const Eigen::Vector3d& p_M);
@@ -154,6 +169,7 @@ class ConsoleSession {
 
  private:
   void Changed(std::string reason);
+  void Clear(std::string reason);
   void LeavePointerMode(std::string reason);
   /// Why an armed area gives no force now (the tool's fault first), or nullopt.
   std::optional<std::string> ForceOffReason() const;
@@ -173,6 +189,8 @@ class ConsoleSession {
   bool pointer_pedal_ = false;
   bool camera_pedal_ = false;
   double last_camera_press_s_ = -1e300;
+  std::optional<Eigen::Isometry3d> camera_pose_;       // the latest
+  std::optional<Eigen::Isometry3d> area_camera_pose_;  // when the area's lasso closed
   bool clutch_ = false;
   double gripper_rad_ = 1.0;
 };

@@ -214,6 +214,18 @@ LiveConsole::MasterWrench LiveConsole::CommandMaster(double t, const ForceSample
   return out;
 }
 
+void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_BE,
+                               const Eigen::Quaterniond& q_BE) {
+  if (!p_BE.allFinite() || !q_BE.coeffs().allFinite() || std::abs(q_BE.norm() - 1.0) > 1e-2)
+    return;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = q_BE.normalized().toRotationMatrix();
+  X.translation() = p_BE;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  session_.OnCameraPose(t, X);
+  AfterSessionCall();
+}
+
 void LiveConsole::OnMasterState(double /*t*/, std::string_view state, bool homed) {
   const std::lock_guard<std::mutex> lock(mutex_);
   if (state == master_state_ && homed == master_homed_) return;

@@ -135,6 +135,9 @@ class LiveConsole {
   /// whether it is homed: a force is sent to it only while it is ENABLED and homed. Until the
   /// first report it is taken as ready (the dVRK publishes it only when it changes).
   void OnMasterState(double t, std::string_view state, bool homed);
+  /// The camera arm's (ECM's) pose in any fixed base: a camera that moves clears the area
+  /// (ConsoleSession::OnCameraPose). A non-finite or non-unit orientation is ignored.
+  void OnCameraPose(double t, const Eigen::Vector3d& p_BE, const Eigen::Quaterniond& q_BE);
   /// Whether the teleoperation is following (when the force goes through it): the force is sent
   /// only while it is. Until the first report it is taken as following.
   void OnTeleopFollowing(double t, bool following);

@@ -24,6 +24,7 @@ topics:                   # leave empty (or out) for the profile's names
   coag: ""                # /footpedals/coag: a press enters (or leaves) pointer mode
   camera_pedal: ""        # /footpedals/camera: a double tap clears the safety area
   psm_pose: ""            # /PSM1/measured_cp
+  ecm_pose: ""            # /ECM/measured_cp: a camera that moves clears the area (none: no ECM)
   wrench: ""              # /MTMR_PSM1/following/mtm/body/servo_cf (through_teleop: false:
                           # /MTMR/body/servo_cf)
   wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
@@ -76,7 +77,12 @@ pointer:
   x_left: true            # +x moves the pointer left (HRSV: x to the operator's left)
   y_up: true              # +y moves the pointer up
   min_vertex_spacing_px: 2.0
-  double_tap_s: 0.5
+  double_tap_s: 0.5       # two camera-pedal presses within this clear the area
+  camera_pedal_clears: true   # one press does (the camera pedal moves the ECM, and keepout does
+                          # not follow a moving camera yet); default false with
+                          # frames.registration (a fixed camera)
+  camera_motion_m: 0.001  # the ECM moving more than this (or turning more than camera_motion_deg)
+  camera_motion_deg: 0.5  # from where it was when the lasso closed clears the area
   max_cloud_age_s: 1.0    # a lasso closed on an older cloud is refused
   build_threads: 2
 

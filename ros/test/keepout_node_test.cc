@@ -389,6 +389,33 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
 // SIGKILL cannot be caught: killed, keepout_node leaves the dVRK holding its last wrench. With
 // keepout_guard relaying the stream (guard: true), the MTM gets a zero wrench within 20 ms of
 // the last good one. The ablation, the same kill without the guard, leaves the force standing.
+// The area is drawn in the camera frame of one instant: a camera that moves (the ECM, by the
+// camera pedal or otherwise) would carry the area off the anatomy. keepout does not follow the
+// camera yet, so the area is cleared, the force goes to zero, and the state says why.
+TEST_F(NodeTest, MovingTheCameraClearsTheArea) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  dvrk.MoveEcm({0, 0, 0.003});  // 3 mm along the camera's axis: the tool now 5 mm "deeper"
+  ASSERT_TRUE(dvrk.WaitForState("idle", 5)) << dvrk.LastState();
+  EXPECT_NE(dvrk.LastState().find("the camera moved 3.00 mm"), std::string::npos)
+      << dvrk.LastState();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(dvrk.AppliedForce().norm(), 0.0);
+  ASSERT_FALSE(dvrk.Wrenches().empty());
+  EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
+  // Drawn again where the camera now is, then the camera pedal (which moves the ECM): cleared at
+  // its first press.
+  dvrk.PlaceTool({0, 0, 0.09 + 0.003});  // 10 mm in front of the plane as the camera sees it
+  dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  dvrk.TapPedal("camera");
+  ASSERT_TRUE(dvrk.WaitForState("idle", 5)) << dvrk.LastState();
+  EXPECT_NE(dvrk.LastState().find("the camera pedal moves the camera"), std::string::npos)
+      << dvrk.LastState();
+}
+
 // A first session's rehearsal: with dry_run the node computes everything and publishes the
 // would-be wrench on /keepout/wrench_preview; the MTM receives no servo_cf, no gravity
 // compensation, nothing.

@@ -204,6 +204,8 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
       v1 ? m + "/position_cartesian_current" : m + "/measured_cp", 10);
   psm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
       v1 ? p + "/position_cartesian_current" : p + "/measured_cp", 10);
+  ecm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
+      v1 ? "/dvrk/ECM/position_cartesian_current" : "/ECM/measured_cp", 10);
   gripper_pub_ = nh_.advertise<sensor_msgs::JointState>(
       v1 ? m + "/state_gripper_current" : m + "/gripper/measured_js", 10);
   clutch_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "clutch", 10);
@@ -303,11 +305,12 @@ void FakeDvrk::PoseThread() {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
     std::this_thread::sleep_until(next);
     if (!poses_on_) continue;
-    Eigen::Vector3d mtm, psm;
+    Eigen::Vector3d mtm, psm, ecm;
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       mtm = mtm_;
-      psm = PsmPosition();
+      psm = PsmPosition() - ecm_;  // in the camera frame, which the ECM carries
+      ecm = ecm_;
     }
     geometry_msgs::PoseStamped pose;
     pose.header.seq = seq++;
@@ -326,6 +329,11 @@ void FakeDvrk::PoseThread() {
     pose.pose.orientation.w = 0;
     pose.pose.orientation.z = 1;
     psm_pub_.publish(pose);
+    // The ECM's tip in its base (here the camera's frame at the start, the dVRK's axes).
+    pose.pose.position.x = -ecm.x();
+    pose.pose.position.y = -ecm.y();
+    pose.pose.position.z = ecm.z();
+    ecm_pub_.publish(pose);
     last_pose_sent_ = Now();
     if (psm != last_psm) {
       const std::lock_guard<std::mutex> lock(mutex_);
@@ -508,6 +516,11 @@ Eigen::Vector3d FakeDvrk::HandToCamera(const Eigen::Vector3d& v_M) {
   // z into the scene), for an upright image in the eyepieces: the hand moving right moves the
   // tool right on the screen.
   return {-v_M.x(), -v_M.y(), v_M.z()};
+}
+
+void FakeDvrk::MoveEcm(const Eigen::Vector3d& delta_C) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  ecm_ += delta_C;
 }
 
 void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_C) {

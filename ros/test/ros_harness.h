@@ -112,6 +112,10 @@ class FakeDvrk {
   Eigen::Vector3d Mtm() const;
   /// Draws the rectangle (u0, v0)-(u1, v1): coag tap, gripper closed, trace, gripper open.
   void DrawRectangle(double u0, double v0, double u1, double v1);
+  /// Moves the ECM (the camera) by `delta_C` along its own optical axes, at once: the PSM, fixed
+  /// in the patient, is then reported that much the other way in the camera frame; the ECM's
+  /// pose goes out on /ECM/measured_cp with the arms' (the plane's cloud does not follow).
+  void MoveEcm(const Eigen::Vector3d& delta_C);
   void StopPoses() { poses_on_ = false; }
   void StartPoses() { poses_on_ = true; }
   /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
@@ -172,6 +176,8 @@ class FakeDvrk {
 
   Options options_;
   ros::NodeHandle nh_;
+  ros::Publisher ecm_pub_;
+  Eigen::Vector3d ecm_{0, 0, 0};  // the camera's displacement since the start, in C
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
   ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_, operator_present_pub_;

@@ -22,8 +22,16 @@ std::shared_ptr<const SafetyArea> Built(const AreaJob& job, int threads) {
   return outcome.area;
 }
 
+// A fixed camera: the camera pedal moves nothing, and only its double tap clears the area.
+ConsoleConfig FixedCamera() {
+  ConsoleConfig config;
+  config.camera_pedal_clears = false;
+  return config;
+}
+
 struct Driver {
-  ConsoleSession session{ConsoleConfig{}};
+  explicit Driver(const ConsoleConfig& config = ConsoleConfig{}) : session(config) {}
+  ConsoleSession session;
   double t = 1;
   std::optional<AreaJob> Move(double u, double v) {
     t += 0.01;
@@ -128,7 +136,7 @@ TEST(ConsoleSessionTest, PointerModeTurnsTheForceOffAndARejectedLassoKeepsThePre
 }
 
 TEST(ConsoleSessionTest, CameraPedalDoubleTapClearsButTwoSlowTapsDoNot) {
-  Driver d;
+  Driver d(FixedCamera());
   d.session.OnCloud(FlatFrame(d.t));
   const auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job);
@@ -148,7 +156,7 @@ TEST(ConsoleSessionTest, CameraPedalDoubleTapClearsButTwoSlowTapsDoNot) {
 // is a press and its release, a clutch tap does not hold the clutch, and a held pedal is one
 // press however many messages repeat it.
 TEST(ConsoleSessionTest, PedalEventsTapPressAndHold) {
-  Driver d;
+  Driver d(FixedCamera());
   d.session.OnCloud(FlatFrame(d.t));
   d.session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, d.t);
   EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
@@ -184,6 +192,59 @@ TEST(ConsoleSessionTest, PedalEventsTapPressAndHold) {
   d.session.OnPedal(Pedal::kCamera, PedalEvent::kTapped, 20.0);
   EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
   d.session.OnPedal(Pedal::kCamera, PedalEvent::kTapped, 20.2);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+}
+
+// The area is drawn in the camera frame of one instant. With an ECM, the camera pedal moves the
+// camera: one press clears the area (keepout does not follow the camera yet), as does the ECM's
+// pose moving by more than 1 mm or 0.5 degrees from where it was when the lasso closed, whatever
+// moved it; a pose that stays within those (the arm's noise) keeps the area.
+TEST(ConsoleSessionTest, ACameraThatMayMoveOrMovesClearsTheArea) {
+  Driver d;  // the default: an ECM
+  d.session.OnCloud(FlatFrame(d.t));
+  auto arm = [&] {
+    d.session.OnCloud(FlatFrame(d.t));  // a fresh cloud for each lasso
+    const auto job = d.DrawSquare(10, 10, 30, 25);
+    ASSERT_TRUE(job);
+    d.session.OnAreaBuilt(job->id, Built(*job, 1));
+    ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
+  };
+  arm();
+  d.session.OnCameraPedal(true, 20.0);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_NE(d.session.reason().find("the camera pedal moves the camera"), std::string::npos)
+      << d.session.reason();
+  d.session.OnCameraPedal(false, 20.5);
+
+  Eigen::Isometry3d ecm = Eigen::Isometry3d::Identity();
+  ecm.translation() = Eigen::Vector3d(0.1, 0.2, -0.3);
+  d.session.OnCameraPose(21, ecm);  // the camera before the drawing
+  arm();
+  Eigen::Isometry3d noise = ecm;
+  noise.translation() += Eigen::Vector3d(0.0006, -0.0005, 0.0003);  // 0.84 mm
+  noise.rotate(Eigen::AngleAxisd(0.4 * M_PI / 180, Eigen::Vector3d::UnitX()));
+  d.session.OnCameraPose(22, noise);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed) << d.session.reason();
+  Eigen::Isometry3d nan = ecm;
+  nan.translation().x() = NAN;
+  d.session.OnCameraPose(22.5, nan);  // ignored
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  Eigen::Isometry3d moved = ecm;
+  moved.translation() += Eigen::Vector3d(0, 0, 0.002);  // 2 mm along the camera's axis
+  d.session.OnCameraPose(23, moved);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_NE(d.session.reason().find("the camera moved 2.00 mm and 0.00 deg"), std::string::npos)
+      << d.session.reason();
+  // A turn alone clears it too.
+  d.session.OnCameraPose(24, moved);
+  arm();
+  Eigen::Isometry3d turned = moved;
+  turned.rotate(Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  d.session.OnCameraPose(25, turned);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_NE(d.session.reason().find("1.00 deg"), std::string::npos) << d.session.reason();
+  // With no area, the camera moves freely.
+  d.session.OnCameraPose(26, ecm);
   EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
 }
 
