@@ -39,7 +39,9 @@ TEST(InputWatchTest, HeardIsSafeBesideAReader) {
   for (int i = 0; i < 2000; ++i) silent += watch.Silent(25.0).size();
   writer.join();
   EXPECT_TRUE(watch.Silent(20.5).empty());  // both heard at 19.998 and 19.999
-  EXPECT_LE(silent, 4000u);
+  // Every reading at 25 s finds both streams last heard before 24 s (the writer's times end at
+  // 19.999 s), so each call names both: a torn or garbage time would drop one from the count.
+  EXPECT_EQ(silent, 4000u);
 }
 
 }  // namespace
