@@ -101,23 +101,25 @@ int CameraInfo(Reader& in) {
 
 int NodeConfig(std::string_view bytes) {
   return Tolerate([&] {
-    const ros_node::NodeConfig config = ros_node::ParseNodeConfigText(std::string(bytes), "config");
-    config.Validate();  // what the parser returns is valid
-    (void)ros_node::DescribeNodeConfig(config);
-  }) | Tolerate([&] {
-    // The same bytes as dvrk_camera_registration's JSON: what it returns is a rigid transform in
-    // metres (the reader refuses the rest).
-    for (const char* convention : {"open-cv", "dVRK"}) {
-      const Eigen::Isometry3d X =
-          ros_node::ParseCameraRegistration(std::string(bytes), convention, "registration: ");
-      const Eigen::Matrix3d R = X.linear();
-      Expect(X.matrix().allFinite(), "registration: a non-finite transform");
-      Expect((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
-                 R.determinant() > 0,
-             "registration: not a rotation");
-      Expect(X.translation().norm() <= 2.0, "registration: more than 2 m");
-    }
-  });
+           const ros_node::NodeConfig config =
+               ros_node::ParseNodeConfigText(std::string(bytes), "config");
+           config.Validate();  // what the parser returns is valid
+           (void)ros_node::DescribeNodeConfig(config);
+         }) |
+         Tolerate([&] {
+           // The same bytes as dvrk_camera_registration's JSON: what it returns is a rigid
+           // transform in metres (the reader refuses the rest).
+           for (const char* convention : {"open-cv", "dVRK"}) {
+             const Eigen::Isometry3d X = ros_node::ParseCameraRegistration(
+                 std::string(bytes), convention, "registration: ");
+             const Eigen::Matrix3d R = X.linear();
+             Expect(X.matrix().allFinite(), "registration: a non-finite transform");
+             Expect((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-4 &&
+                        R.determinant() > 0,
+                    "registration: not a rotation");
+             Expect(X.translation().norm() <= 2.0, "registration: more than 2 m");
+           }
+         });
 }
 
 // crtk_msgs/operating_state off the wire (ros/crtk_operating_state.h's serializer): a short or
@@ -143,9 +145,12 @@ int RosMessages(std::string_view bytes) {
   const std::uint8_t kind = in.Get<std::uint8_t>();
   if (kind == 0xff) return OperatingState(in);  // (the other kinds keep their seeds' mapping)
   switch (kind % 3) {
-    case 0: return PointCloud2(in);
-    case 1: return Image(in);
-    default: return CameraInfo(in);
+    case 0:
+      return PointCloud2(in);
+    case 1:
+      return Image(in);
+    default:
+      return CameraInfo(in);
   }
 }
 

@@ -4,9 +4,9 @@
 #include <cstring>
 #include <limits>
 
+#include "fuzz/harness.h"
 #include <Eigen/Geometry>
 
-#include "fuzz/harness.h"
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/cloud_io.h"
@@ -116,10 +116,11 @@ std::string RosCameraInfoSeed() {
 
 const std::vector<Target>& Targets() {
   static const std::vector<Target> targets = {
-      {"clouds", Clouds},           {"meshes", Meshes},         {"camera_yaml", CameraYaml},
-      {"stereo_yaml", StereoYaml},  {"lasso_json", LassoJson},  {"csv", Csv},
+      {"clouds", Clouds},          {"meshes", Meshes},
+      {"camera_yaml", CameraYaml}, {"stereo_yaml", StereoYaml},
+      {"lasso_json", LassoJson},   {"csv", Csv},
 #ifdef KEEPOUT_FUZZ_HAVE_ROS
-      {"node_config", NodeConfig},  {"ros_messages", RosMessages},
+      {"node_config", NodeConfig}, {"ros_messages", RosMessages},
 #endif
   };
   return targets;
@@ -128,8 +129,8 @@ const std::vector<Target>& Targets() {
 std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target) {
   if (target == "clouds") {
     std::vector<std::pair<std::string, std::string>> seeds;
-    for (const auto& [name, cloud] :
-         {std::pair{"organised", SmallOrganisedCloud()}, std::pair{"coloured", SmallColouredCloud()}}) {
+    for (const auto& [name, cloud] : {std::pair{"organised", SmallOrganisedCloud()},
+                                      std::pair{"coloured", SmallColouredCloud()}}) {
       seeds.emplace_back(std::string(name) + "_ascii.ply", FormatPly(cloud, PlyFormat::kAscii));
       seeds.emplace_back(std::string(name) + "_binary.ply",
                          FormatPly(cloud, PlyFormat::kBinaryLittleEndian));
@@ -160,30 +161,38 @@ std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target
   }
   if (target == "lasso_json") {
     return {{"triangle.json", FormatLassoJson(Lasso::FromVertices({{2, 3}, {30.5, 4}, {15, 25}}))},
-            {"star.json",
-             FormatLassoJson(Lasso::FromVertices(
-                 {{20, 2}, {24, 11}, {36, 12}, {27, 18}, {31, 28}, {20, 22}, {9, 28}, {13, 18},
-                  {4, 12}, {16, 11}}))}};
+            {"star.json", FormatLassoJson(Lasso::FromVertices({{20, 2},
+                                                               {24, 11},
+                                                               {36, 12},
+                                                               {27, 18},
+                                                               {31, 28},
+                                                               {20, 22},
+                                                               {9, 28},
+                                                               {13, 18},
+                                                               {4, 12},
+                                                               {16, 11}}))}};
   }
   if (target == "csv") {
     std::vector<TrialRow> rows(2);
     rows[0] = {Modality::kUnconstrained, "P01", 1, 6, 1.25, 3.5, 92.0, true};
     rows[1] = {Modality::kConstrained, "P 02, \"left\"", 2, 0, 0.0, 1.75, 101.5, false};
-    return {{"trials.csv", FormatTrialsCsv(rows)},
-            {"trajectory.csv", "0, 0.01, 0.02, 0.05\n0.001,0.0101,0.02,0.0499\n\n0.002,nan,inf,-0\n"},
-            {"axis.csv", "0,0,0,0.05,0,0,1\n0.5,0.001,0,0.05,0,0.7071,0.7071\n"}};
+    return {
+        {"trials.csv", FormatTrialsCsv(rows)},
+        {"trajectory.csv", "0, 0.01, 0.02, 0.05\n0.001,0.0101,0.02,0.0499\n\n0.002,nan,inf,-0\n"},
+        {"axis.csv", "0,0,0,0.05,0,0,1\n0.5,0.001,0,0.05,0,0.7071,0.7071\n"}};
   }
   if (target == "node_config") {
-    return {{"empty.yaml", "{}\n"},
-            {"dvrk1.yaml", "profile: dvrk1\nmtm: MTML\npsm: PSM2\nhaptics:\n  kp: 500\n  kd: 5\n"},
-            {"stereo.yaml", "input: stereo\nstereo:\n  num_disparities: 32\n  block_size: 7\n"},
-            // dvrk_camera_registration's two files (the -dVRK one a bare fragment).
-            {"registration-open-cv.json",
-             "{\n\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, -1.0, "
-             "0.0, 0.05], [1.0, 0.0, 0.0, -0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n}\n"},
-            {"registration-dVRK.json",
-             "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, 1.0, 0.0, "
-             "-0.05], [-1.0, 0.0, 0.0, 0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n"}};
+    return {
+        {"empty.yaml", "{}\n"},
+        {"dvrk1.yaml", "profile: dvrk1\nmtm: MTML\npsm: PSM2\nhaptics:\n  kp: 500\n  kd: 5\n"},
+        {"stereo.yaml", "input: stereo\nstereo:\n  num_disparities: 32\n  block_size: 7\n"},
+        // dvrk_camera_registration's two files (the -dVRK one a bare fragment).
+        {"registration-open-cv.json",
+         "{\n\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, -1.0, "
+         "0.0, 0.05], [1.0, 0.0, 0.0, -0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n}\n"},
+        {"registration-dVRK.json",
+         "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": [[0.0, 1.0, 0.0, "
+         "-0.05], [-1.0, 0.0, 0.0, 0.02], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]}\n"}};
   }
   if (target == "ros_messages") {
     return {{"cloud.bin", RosCloudSeed()},

@@ -89,11 +89,10 @@ void LiveNode::SubscribePoses() {
                                            }));
   // The camera: if it moves, the area no longer lies on the anatomy (the session clears it).
   if (config_.topics.ecm_pose != "none")
-    subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.ecm_pose, &fast_queue_,
-                                             [core](const boost::shared_ptr<const Pose>& m) {
-                                               core->OnEcmPose(HapticLoop::Now(), Position(*m),
-                                                               Orientation(*m));
-                                             }));
+    subscribers_.push_back(SubscribeOn<Pose>(
+        nh_, config_.topics.ecm_pose, &fast_queue_, [core](const boost::shared_ptr<const Pose>& m) {
+          core->OnEcmPose(HapticLoop::Now(), Position(*m), Orientation(*m));
+        }));
 }
 
 void LiveNode::Start() {
@@ -124,21 +123,19 @@ void LiveNode::Start() {
         watch->Heard(kGripper, now());
         core->OnGripper(now(), *m);
       }));
-  pedals_.emplace_back(t.clutch, SubscribeOn<sensor_msgs::Joy>(
-                                     nh_, t.clutch, &fast_queue_,
-                                     [core, now](const sensor_msgs::JoyConstPtr& m) {
-                                       core->OnClutch(now(), *m);
-                                     }));
-  pedals_.emplace_back(t.coag, SubscribeOn<sensor_msgs::Joy>(
-                                   nh_, t.coag, &fast_queue_,
-                                   [core, now](const sensor_msgs::JoyConstPtr& m) {
-                                     core->OnCoag(now(), *m);
-                                   }));
-  pedals_.emplace_back(t.camera_pedal, SubscribeOn<sensor_msgs::Joy>(
-                                           nh_, t.camera_pedal, &fast_queue_,
-                                           [core, now](const sensor_msgs::JoyConstPtr& m) {
-                                             core->OnCameraPedal(now(), *m);
-                                           }));
+  pedals_.emplace_back(
+      t.clutch, SubscribeOn<sensor_msgs::Joy>(
+                    nh_, t.clutch, &fast_queue_,
+                    [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnClutch(now(), *m); }));
+  pedals_.emplace_back(
+      t.coag, SubscribeOn<sensor_msgs::Joy>(
+                  nh_, t.coag, &fast_queue_,
+                  [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCoag(now(), *m); }));
+  pedals_.emplace_back(
+      t.camera_pedal, SubscribeOn<sensor_msgs::Joy>(nh_, t.camera_pedal, &fast_queue_,
+                                                    [core, now](const sensor_msgs::JoyConstPtr& m) {
+                                                      core->OnCameraPedal(now(), *m);
+                                                    }));
   started_s_ = now();
   // The arm's readiness for a force (the wrench gate), on the fast queue too.
   if (t.master_state != "none")
@@ -225,7 +222,8 @@ void LiveNode::CheckSilence() {
   if (now - started_s_ >= kSilentAfterS) {
     std::string unpublished;
     for (const auto& [topic, subscriber] : pedals_)
-      if (subscriber.getNumPublishers() == 0) unpublished += (unpublished.empty() ? "" : ", ") + topic;
+      if (subscriber.getNumPublishers() == 0)
+        unpublished += (unpublished.empty() ? "" : ", ") + topic;
     if (!unpublished.empty())
       silent += (silent.empty() ? "" : "; ") + std::string("no publisher for 2 s: ") + unpublished +
                 " (a pedal: check the topic's name; dVRK 2.4 publishes raw pedals only with "
@@ -358,8 +356,9 @@ std::string LiveNode::StateText() const {
     text += " [dropped " + std::to_string(dropped_) + " bad message" + (dropped_ == 1 ? "" : "s") +
             "; last: " + last_drop_ + "]";
   if (!silent_text_.empty()) text += " [" + silent_text_ + "]";
-  if (config_.dry_run) text += " [dry run: the wrench goes to " + config_.topics.wrench_preview +
-                              ", the MTM gets none]";
+  if (config_.dry_run)
+    text +=
+        " [dry run: the wrench goes to " + config_.topics.wrench_preview + ", the MTM gets none]";
   return text;
 }
 

@@ -27,8 +27,8 @@ class MapReader {
     if (node_ && node_.IsMap()) {
       for (const auto& entry : node_) {
         if (!entry.first.IsScalar())
-          throw InputError(Where() + "a setting's name must be a word, got '" +
-                           Dump(entry.first) + "'");
+          throw InputError(Where() + "a setting's name must be a word, got '" + Dump(entry.first) +
+                           "'");
       }
     }
   }
@@ -235,12 +235,15 @@ Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
                                          const std::string& convention, const std::string& key) {
   const std::string name = file.filename().string();
   auto ends_with = [&](const std::string& tail) {
-    return name.size() >= tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+    return name.size() >= tail.size() &&
+           name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
   };
   std::string conv = convention;
   if (conv.empty()) {
-    if (ends_with("-open-cv.json")) conv = "open-cv";
-    else if (ends_with("-dVRK.json")) conv = "dVRK";
+    if (ends_with("-open-cv.json"))
+      conv = "open-cv";
+    else if (ends_with("-dVRK.json"))
+      conv = "dVRK";
     else
       throw InputError(key + ": cannot tell the convention of '" + name +
                        "' from its name (dvrk_camera_registration writes PSMx-registration-open-cv"
@@ -250,7 +253,8 @@ Eigen::Isometry3d ReadCameraRegistration(const std::filesystem::path& file,
   const std::string where = key + ": " + file.string() + ": ";
   std::error_code error;
   if (!std::filesystem::is_regular_file(file, error))
-    throw InputError(where + "no such file (run dvrk_camera_registration's camera_registration.py; "
+    throw InputError(where +
+                     "no such file (run dvrk_camera_registration's camera_registration.py; "
                      "it writes PSMx-registration-open-cv.json in its working directory)");
   std::ifstream in(file, std::ios::binary);
   std::ostringstream text;
@@ -274,7 +278,8 @@ Eigen::Isometry3d ParseCameraRegistration(const std::string& text, const std::st
   for (const auto& entry : root)  // yaml-cpp's lookups throw on a key that is a list or a map
     if (!entry.first.IsScalar()) throw InputError(where + "a key is not a name");
   if (root["measured_cp"] && !root["base-frame"])
-    throw InputError(where + "this is the registration for a Fixed SUJ (camera_registration.py "
+    throw InputError(where +
+                     "this is the registration for a Fixed SUJ (camera_registration.py "
                      "-e ECM: the PSM in the ECM's base frame, for suj-fixed.json). Paste it into "
                      "suj-fixed.json; the dVRK then reports the PSM in the camera frame: set "
                      "frames.psm_in_camera: true instead");
@@ -415,8 +420,8 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Constant(NAN);
   frames.Numbers("X_CP", 16, X.data());
   have_matrix = !std::isnan(X(0, 0));
-  const int sources = int{identity} + int{psm_in_camera} + int{!registration.empty()} +
-                      int{have_matrix};
+  const int sources =
+      int{identity} + int{psm_in_camera} + int{!registration.empty()} + int{have_matrix};
   if (sources > 1)
     throw InputError("frames: give one of identity, psm_in_camera, registration and X_CP");
   if (!convention.empty() && registration.empty())
@@ -425,8 +430,9 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   frames.Numbers("left_lens_m", 3, lens);
   const Eigen::Vector3d left_lens(lens[0], lens[1], lens[2]);
   if (!left_lens.isZero() && (identity || have_matrix))
-    throw InputError("frames.left_lens_m: only with registration or psm_in_camera (X_CP is "
-                     "already to the left lens)");
+    throw InputError(
+        "frames.left_lens_m: only with registration or psm_in_camera (X_CP is "
+        "already to the left lens)");
   if (have_matrix) {
     if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
       throw InputError("frames.X_CP: the last row must be 0 0 0 1");
@@ -551,8 +557,7 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.profile == Profile::kDvrk2    ? "dVRK 2.0-2.3 (CRTK)"
           : c.profile == Profile::kDvrk24 ? "dVRK 2.4 (CRTK, /console pedals)"
                                           : "dVRK 1.x")
-      << ", "
-      << c.mtm << " + " << c.psm << "; in: " << c.topics.mtm_pose << " ("
+      << ", " << c.mtm << " + " << c.psm << "; in: " << c.topics.mtm_pose << " ("
       << (c.pose_is_transform ? "TransformStamped" : "PoseStamped") << "), " << c.topics.gripper
       << ", " << c.topics.clutch << ", " << c.topics.coag << ", " << c.topics.camera_pedal << ", "
       << c.topics.psm_pose << ", " << c.topics.cloud << " + " << c.topics.camera_info

@@ -23,11 +23,11 @@ enum class Profile {
 /// Where the PSM-to-camera transform X_CP came from. The node refuses kMissing: identity frames on
 /// a real dVRK mean a tool in the wrong place and forces in the wrong direction.
 enum class FramesSource {
-  kMissing,      ///< nothing said: the node does not start (RequireFrames)
-  kIdentity,     ///< frames.identity: true (simulators and tests)
-  kMatrix,       ///< frames.X_CP given
-  kRegistration, ///< frames.registration: dvrk_camera_registration's JSON, applied by keepout
-  kPsmInCamera,  ///< frames.psm_in_camera: the dVRK already reports the PSM in the camera frame
+  kMissing,       ///< nothing said: the node does not start (RequireFrames)
+  kIdentity,      ///< frames.identity: true (simulators and tests)
+  kMatrix,        ///< frames.X_CP given
+  kRegistration,  ///< frames.registration: dvrk_camera_registration's JSON, applied by keepout
+  kPsmInCamera,   ///< frames.psm_in_camera: the dVRK already reports the PSM in the camera frame
 };
 
 /// Every topic the node uses. Defaults come from the profile and the arm names; the config

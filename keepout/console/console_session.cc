@@ -28,8 +28,7 @@ const char* ConsoleStateName(ConsoleState state) {
 void ConsoleConfig::Validate(std::string_view where) const {
   const std::string at(where);
   pointer.Validate(where);
-  Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s",
-          double_tap_s);
+  Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s", double_tap_s);
   RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
   RequireAbove(at + ".camera_motion_m", camera_motion_m, 0);
   RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / 3.14159265358979323846, 0);
@@ -85,10 +84,10 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
                          cloud.height == static_cast<std::size_t>(job.frame->camera.height);
   TriangleMesh solid_mesh;
   try {
-    solid_mesh = same_grid ? KeepOutSolidMesh(cloud, job.frame->camera, selection.indices, solid)
-                           : KeepOutSolidMeshFromPoints(
-                                 ExtractPoints(cloud, selection.indices).points, job.frame->camera,
-                                 solid);
+    solid_mesh = same_grid
+                     ? KeepOutSolidMesh(cloud, job.frame->camera, selection.indices, solid)
+                     : KeepOutSolidMeshFromPoints(ExtractPoints(cloud, selection.indices).points,
+                                                  job.frame->camera, solid);
   } catch (const InputError& e) {
     return {nullptr, e.what()};  // the selected points make no solid (too few, degenerate)
   }
@@ -192,8 +191,9 @@ void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   if (!press) return;
   if (config_.camera_pedal_clears && (area_ || pending_job_ != 0 || pointer_)) {
     last_camera_press_s_ = -1e300;
-    Clear("safety area cleared: the camera pedal moves the camera, and the area was drawn for "
-          "where it was; draw it again once the camera is still");
+    Clear(
+        "safety area cleared: the camera pedal moves the camera, and the area was drawn for "
+        "where it was; draw it again once the camera is still");
     return;
   }
   if (t - last_camera_press_s_ <= config_.double_tap_s) {

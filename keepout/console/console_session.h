@@ -5,8 +5,8 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <vector>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -32,7 +32,7 @@ const char* ConsoleStateName(ConsoleState state);
 
 struct ConsoleConfig {
   PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
-  double double_tap_s = 0.5;     ///< two camera-pedal presses within this clear the area
+  double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
   /// The area is drawn in the camera frame of one instant, and keepout does not yet follow a
   /// moving camera: with an ECM (the camera pedal moves it), a press of the camera pedal clears
   /// the area. false (a fixed camera): only a double tap clears it.
@@ -73,10 +73,10 @@ struct AreaJob {
 struct SafetyArea {
   std::shared_ptr<const SafetyVolume> volume;  ///< the closed keep-out solid (DESIGN §2)
   std::size_t triangles = 0;                   ///< of the solid's boundary
-  std::vector<std::uint32_t> selected;    ///< the cloud's indices inside the lasso
-  std::vector<Eigen::Vector3d> points_C;  ///< the selected surface points (overlay, RViz)
-  std::vector<Eigen::Vector3d> lasso_C;   ///< the lasso's vertices lifted onto the cloud
-  std::string summary;                    ///< one line: how many points, from which cloud
+  std::vector<std::uint32_t> selected;         ///< the cloud's indices inside the lasso
+  std::vector<Eigen::Vector3d> points_C;       ///< the selected surface points (overlay, RViz)
+  std::vector<Eigen::Vector3d> lasso_C;        ///< the lasso's vertices lifted onto the cloud
+  std::string summary;                         ///< one line: how many points, from which cloud
 };
 
 /// Pixels of the frame's image lifted onto the tissue: the organised cloud's point at each pixel,

@@ -93,7 +93,8 @@ void LiveConsole::OnToolPose(double t, const Eigen::Vector3d& p_P,
   if (master_.Read(&master) && t - master.t <= frames.master_max_age_s &&
       master.p_M.eigen().allFinite()) {
     tool.has_master = true;
-    tool.p_CM = Eigen::Vector3d(frames.motion_scale * (frames.R_MC.transpose() * master.p_M.eigen()));
+    tool.p_CM =
+        Eigen::Vector3d(frames.motion_scale * (frames.R_MC.transpose() * master.p_M.eigen()));
   }
   tool_.Write(tool);
   outputs_->SetTool(tool);
@@ -216,8 +217,7 @@ LiveConsole::MasterWrench LiveConsole::CommandMaster(double t, const ForceSample
 
 void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_BE,
                                const Eigen::Quaterniond& q_BE) {
-  if (!p_BE.allFinite() || !q_BE.coeffs().allFinite() || std::abs(q_BE.norm() - 1.0) > 1e-2)
-    return;
+  if (!p_BE.allFinite() || !q_BE.coeffs().allFinite() || std::abs(q_BE.norm() - 1.0) > 1e-2) return;
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.linear() = q_BE.normalized().toRotationMatrix();
   X.translation() = p_BE;

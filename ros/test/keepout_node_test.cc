@@ -55,7 +55,8 @@ std::vector<WrenchRecord> SteadyForce(FakeDvrk* dvrk, double depth, double timeo
     window = dvrk->Wrenches(FakeDvrk::Now() - 0.1);
     std::size_t at_law = 0;
     for (const auto& r : window) at_law += std::abs(r.f.z() + expected) <= tolerance;
-    if (window.size() > 50 && static_cast<double>(at_law) >= 0.9 * static_cast<double>(window.size()))
+    if (window.size() > 50 &&
+        static_cast<double>(at_law) >= 0.9 * static_cast<double>(window.size()))
       break;
   }
   return window;
@@ -157,7 +158,6 @@ void ExpectRestingForce(const std::vector<WrenchRecord>& w, double depth) {
   EXPECT_GE(static_cast<double>(at_law), 0.9 * static_cast<double>(w.size()))
       << at_law << " of " << w.size() << " wrenches at " << expected << " N";
 }
-
 
 class CrtkRates : public NodeTest, public ::testing::WithParamInterface<double> {};
 
@@ -514,8 +514,8 @@ TEST_F(NodeTest, Dvrk24ProfileThroughItsConfigFile) {
 TEST_F(NodeTest, APedalNobodyPublishesIsNamedOnTheState) {
   FakeDvrk dvrk(Dvrk24());
   StartNode("profile: dvrk24\ntopics: {coag: /IO/IO1/coagg}\n");
-  ASSERT_TRUE(dvrk.WaitForStateText("no publisher for 2 s: /IO/IO1/coagg (a pedal",
-                                    kTsanBuild ? 60 : 15))
+  ASSERT_TRUE(
+      dvrk.WaitForStateText("no publisher for 2 s: /IO/IO1/coagg (a pedal", kTsanBuild ? 60 : 15))
       << dvrk.LastState() << "\n"
       << NodeLog();
   EXPECT_EQ(dvrk.LastState().find("/console/clutch"), std::string::npos) << dvrk.LastState();

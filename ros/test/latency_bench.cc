@@ -168,6 +168,7 @@ int main(int argc, char** argv) {
     }
     run.latency = Of(latency);
     std::vector<double> wire;
+    wire.reserve(wrenches.size());
     for (const WrenchRecord& w : wrenches) wire.push_back(w.t - w.stamp);
     run.wire = Of(wire);
     const auto all = dvrk.Wrenches(from);
@@ -201,10 +202,11 @@ int main(int argc, char** argv) {
   std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "through keepout_guard", 1e3 * guarded.wire.p50,
               1e3 * guarded.wire.p99, 1e3 * guarded.wire.max, guarded.wire.n);
   std::printf("the guard's hop: p50 %+.3f ms, p99 %+.3f ms; wrenches at %.0f Hz through it\n",
-              1e3 * (guarded.wire.p50 - direct.wire.p50), 1e3 * (guarded.wire.p99 - direct.wire.p99),
-              guarded.loop_rate);
-  std::printf("servo_cf messages to the MTM while idle: %zu in %.1f s, %zu in %.1f s through the "
-              "guard (goal: at most one)\n",
-              idle_messages, idle_s, guarded.idle_messages, guarded.idle_s);
+              1e3 * (guarded.wire.p50 - direct.wire.p50),
+              1e3 * (guarded.wire.p99 - direct.wire.p99), guarded.loop_rate);
+  std::printf(
+      "servo_cf messages to the MTM while idle: %zu in %.1f s, %zu in %.1f s through the "
+      "guard (goal: at most one)\n",
+      idle_messages, idle_s, guarded.idle_messages, guarded.idle_s);
   return 0;
 }

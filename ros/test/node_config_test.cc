@@ -147,7 +147,8 @@ TEST(NodeConfigTest, MistakesAreNamed) {
   EXPECT_NE(ErrorOf("frames: {X_CP: [1, 2]}").find("list of 16 numbers"), std::string::npos);
   EXPECT_NE(ErrorOf("topics: {cloud: points}").find("absolute"), std::string::npos);
   // Each setting's rule is named with the key as the file spells it, and the value as written.
-  EXPECT_EQ(ErrorOf("haptics: {max_force: -1}"), "haptics.max_force must be finite and >= 0, got -1");
+  EXPECT_EQ(ErrorOf("haptics: {max_force: -1}"),
+            "haptics.max_force must be finite and >= 0, got -1");
   EXPECT_EQ(ErrorOf("haptics: {kp: -1}"), "haptics.kp must be finite and >= 0, got -1");
   EXPECT_EQ(ErrorOf("haptics: {rate_hz: 5}"), "haptics.rate_hz must be in [10, 20000], got 5");
   EXPECT_EQ(ErrorOf("haptics: {velocity_cutoff_hz: 0}"),
@@ -160,12 +161,14 @@ TEST(NodeConfigTest, MistakesAreNamed) {
             "haptics.thickness_m must be finite and > 0, got 0");
   EXPECT_EQ(ErrorOf("pointer: {build_threads: 0}"),
             "pointer.build_threads must be a whole number in [1, 64], got 0");
-  EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"), "pointer.double_tap_s must be in (0, 2] s, got 3");
+  EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"),
+            "pointer.double_tap_s must be in (0, 2] s, got 3");
   EXPECT_EQ(ErrorOf("pointer: {gripper_open_above_rad: 0.2}"),
             "pointer.gripper_open_above_rad must be above gripper_close_below_rad (0.25), got 0.2");
   EXPECT_EQ(ErrorOf("pointer: {workspace: [0.1, 0.05, 0, 0.1]}"),
             "pointer.workspace x_max must be above x_min (0.1 m), got 0.05");
-  EXPECT_EQ(ErrorOf("frames: {motion_scale: 0}"), "frames.motion_scale must be finite and > 0, got 0");
+  EXPECT_EQ(ErrorOf("frames: {motion_scale: 0}"),
+            "frames.motion_scale must be finite and > 0, got 0");
   EXPECT_NE(ErrorOf("[1, 2]").find("map"), std::string::npos);
   EXPECT_THROW(LoadNodeConfig("/nonexistent/keepout.yaml"), InputError);
   // A key that is not a name (yaml-cpp's TypedBadConversion escaped and aborted the node), a
@@ -230,8 +233,8 @@ TEST(NodeConfigTest, MissingFramesAreRefusedWithHowToGetThem) {
                   .isApprox(Eigen::Vector3d(-0.01, -0.02, 0.1)));
   // The ECM tip's frame sits between the lenses; the cloud's is the left lens's, 2.5 mm to the
   // left (OpenCV x is right): a point on the camera's axis is 2.5 mm right of the left lens.
-  const NodeConfig lens = ParseNodeConfig(
-      YAML::Load("frames: {psm_in_camera: true, left_lens_m: [-0.0025, 0, 0]}"));
+  const NodeConfig lens =
+      ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true, left_lens_m: [-0.0025, 0, 0]}"));
   EXPECT_TRUE((lens.X_CP * Eigen::Vector3d(0, 0, 0.1)).isApprox(Eigen::Vector3d(0.0025, 0, 0.1)));
   EXPECT_NE(ErrorOf("frames: {identity: true, psm_in_camera: true}").find("give one of"),
             std::string::npos);
@@ -269,7 +272,7 @@ class RegistrationFileTest : public ::testing::Test {
     return out.str();
   }
   std::filesystem::path Write(const std::string& name, const std::string& text) {
-    const auto path = dir_ / name;
+    auto path = dir_ / name;
     std::ofstream(path) << text;
     return path;
   }
@@ -284,9 +287,9 @@ class RegistrationFileTest : public ::testing::Test {
     M(0, 3) *= scale;
     M(1, 3) *= scale;
     M(2, 3) *= scale;
-    return Write("PSM1-registration-dVRK.json",
-                 "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": " + Rows(M) +
-                     "}\n");
+    return Write(
+        "PSM1-registration-dVRK.json",
+        "\"base-frame\": {\"reference-frame\": \"camera\", \"transform\": " + Rows(M) + "}\n");
   }
   std::string ErrorOfFile(const std::filesystem::path& file, const std::string& extra = "") {
     try {
@@ -301,8 +304,8 @@ class RegistrationFileTest : public ::testing::Test {
 };
 
 TEST_F(RegistrationFileTest, BothVariantsGiveTheRegistrationsTransform) {
-  const NodeConfig cv = ParseNodeConfig(YAML::Load("frames: {registration: " +
-                                                   OpenCvFile().string() + "}"));
+  const NodeConfig cv =
+      ParseNodeConfig(YAML::Load("frames: {registration: " + OpenCvFile().string() + "}"));
   const NodeConfig dvrk =
       ParseNodeConfig(YAML::Load("frames: {registration: " + DvrkFile().string() + "}"));
   EXPECT_EQ(cv.frames_source, FramesSource::kRegistration);
@@ -318,7 +321,8 @@ TEST_F(RegistrationFileTest, BothVariantsGiveTheRegistrationsTransform) {
 
 TEST_F(RegistrationFileTest, ARelativePathIsTheConfigFilesNeighbour) {
   OpenCvFile();
-  const auto config = Write("keepout.yaml", "frames: {registration: PSM1-registration-open-cv.json}\n");
+  const auto config =
+      Write("keepout.yaml", "frames: {registration: PSM1-registration-open-cv.json}\n");
   const NodeConfig c = LoadNodeConfig(config.string());
   EXPECT_TRUE((c.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
 }
@@ -329,8 +333,8 @@ TEST_F(RegistrationFileTest, BadFilesAreNamed) {
   // An unknown name needs the convention said.
   const auto renamed = OpenCvFile("psm1.json");
   EXPECT_NE(ErrorOfFile(renamed).find("registration_convention"), std::string::npos);
-  const NodeConfig said = ParseNodeConfig(YAML::Load(
-      "frames: {registration: " + renamed.string() + ", registration_convention: open-cv}"));
+  const NodeConfig said = ParseNodeConfig(YAML::Load("frames: {registration: " + renamed.string() +
+                                                     ", registration_convention: open-cv}"));
   EXPECT_TRUE((said.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
   // A camera calibrated in millimetres gives a registration in millimetres.
   EXPECT_NE(ErrorOfFile(DvrkFile(1000)).find("millimetres"), std::string::npos);

@@ -3,6 +3,8 @@
 // bag's clock is the only clock, so the comparison is exact (to the CSV's six decimals) however
 // busy the machine is. The live node's own recording is exercised in keepout_node_test.
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -20,7 +22,6 @@
 #include <rosbag/bag.h>
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/Joy.h>
-#include <unistd.h>
 
 #include "keepout/common/error.h"
 #include "keepout/console/console_session.h"
@@ -76,8 +77,10 @@ std::vector<Event> Script() {
     int from_ms, to_ms;
     Eigen::Vector3d a, b;
   };
-  const std::vector<Leg> draw = {{200, 400, start, c[0]}, {400, 700, c[0], c[1]},
-                                 {700, 1000, c[1], c[2]}, {1000, 1300, c[2], c[3]},
+  const std::vector<Leg> draw = {{200, 400, start, c[0]},
+                                 {400, 700, c[0], c[1]},
+                                 {700, 1000, c[1], c[2]},
+                                 {1000, 1300, c[2], c[3]},
                                  {1300, 1600, c[3], c[0]}};
   const auto lerp = [](const Leg& l, int ms) {
     const double s = std::clamp((ms - l.from_ms) / double(l.to_ms - l.from_ms), 0.0, 1.0);
@@ -223,8 +226,8 @@ std::vector<ReplayRow> RunDirectly(const std::vector<Event>& events, const NodeC
         master = e.p;
         master_t = now;
         if (auto job = session.OnMaster(now, e.p)) {
-          session.OnAreaOutcome(job->id, BuildSafetyArea(*job, config.console.build_threads,
-                                                         config.console.solid));
+          session.OnAreaOutcome(
+              job->id, BuildSafetyArea(*job, config.console.build_threads, config.console.solid));
         }
         break;
       case Event::kPsm: {

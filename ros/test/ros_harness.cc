@@ -198,8 +198,9 @@ RosWorld::~RosWorld() {
 FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   const bool v1 = options_.dvrk1;
   const std::string m = v1 ? "/dvrk/MTMR" : "/MTMR", p = v1 ? "/dvrk/PSM1" : "/PSM1";
-  const std::string pedals =
-      v1 ? "/dvrk/footpedals/" : options_.dvrk24 ? "/console/" : "/footpedals/";
+  const std::string pedals = v1                ? "/dvrk/footpedals/"
+                             : options_.dvrk24 ? "/console/"
+                                               : "/footpedals/";
   mtm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
       v1 ? m + "/position_cartesian_current" : m + "/measured_cp", 10);
   psm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
@@ -209,9 +210,8 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   gripper_pub_ = nh_.advertise<sensor_msgs::JointState>(
       v1 ? m + "/state_gripper_current" : m + "/gripper/measured_js", 10);
   clutch_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "clutch", 10);
-  coag_pub_ = nh_.advertise<sensor_msgs::Joy>(options_.dvrk24 ? options_.pointer_pedal
-                                                                : pedals + "coag",
-                                              10);
+  coag_pub_ = nh_.advertise<sensor_msgs::Joy>(
+      options_.dvrk24 ? options_.pointer_pedal : pedals + "coag", 10);
   // dVRK 2.4's console event (on a console without a head sensor it is the COAG pedal, held).
   if (options_.dvrk24)
     operator_present_pub_ = nh_.advertise<sensor_msgs::Joy>("/console/operator_present", 10);

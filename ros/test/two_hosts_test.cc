@@ -93,7 +93,7 @@ TEST(TwoHostsTest, ALinkCutBetweenTheHostsZeroesTheMtmThroughTheGuard) {
   RosWorld& world = RosWorld::Get();
   const auto config = world.dir() / "two_hosts.yaml";
   std::ofstream(config) << "guard: true\nhaptics: {max_pose_age_s: 0.25}\n"
-                            "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
+                           "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
   FakeDvrk::Options options;
   FakeDvrk dvrk(options);
   Child guard({GuardBinary(), "--config", config.string()}, world.dir() / "guard.log");
