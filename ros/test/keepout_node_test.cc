@@ -598,7 +598,15 @@ TEST_F(NodeTest, SilentInputsAreNamedOnTheState) {
                             kTsanBuild ? 60 : 15))
       << dvrk.LastState() << "\n"
       << NodeLog();
-  EXPECT_EQ(dvrk.LastState().find("/stereo/points2"), std::string::npos) << dvrk.LastState();
+  // The cloud does talk (its type matches): it is not in the silent list. (It may be named
+  // elsewhere on the state: a cloud that arrives before the first camera_info is dropped and
+  // counted.)
+  const std::string state = dvrk.LastState();
+  const std::size_t silent = state.find("[silent for 2 s:");
+  ASSERT_NE(silent, std::string::npos) << state;
+  EXPECT_EQ(state.substr(silent, state.find(']', silent) - silent).find("/stereo/points2"),
+            std::string::npos)
+      << state;
   const std::string log = NodeLog();
   EXPECT_NE(log.find("keepout: advertised as http://"), std::string::npos) << log;
   EXPECT_NE(log.find("silent for 2 s: /MTMR/measured_cp"), std::string::npos) << log;
