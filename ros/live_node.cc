@@ -88,9 +88,11 @@ void LiveNode::SubscribePoses() {
                                              core->OnPsmPose(t, Position(*m), &q);
                                            }));
   // The camera: if it moves, the area no longer lies on the anatomy (the session clears it).
+  // On the global queue: the fast queue's one thread is the PSM pose's path into the loop, and
+  // the ECM's check takes the console's lock.
   if (config_.topics.ecm_pose != "none")
     subscribers_.push_back(SubscribeOn<Pose>(
-        nh_, config_.topics.ecm_pose, &fast_queue_, [core](const boost::shared_ptr<const Pose>& m) {
+        nh_, config_.topics.ecm_pose, nullptr, [core](const boost::shared_ptr<const Pose>& m) {
           core->OnEcmPose(HapticLoop::Now(), Position(*m), Orientation(*m));
         }));
 }

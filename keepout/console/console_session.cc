@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 #include <utility>
 
@@ -31,7 +32,7 @@ void ConsoleConfig::Validate(std::string_view where) const {
   Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s", double_tap_s);
   RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
   RequireAbove(at + ".camera_motion_m", camera_motion_m, 0);
-  RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / 3.14159265358979323846, 0);
+  RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / std::numbers::pi, 0);
   RequireWithin(at + ".build_threads", build_threads, 1, 64);
   solid.Validate();
 }
@@ -219,7 +220,7 @@ void ConsoleSession::OnCameraPose(double /*t*/, const Eigen::Isometry3d& X_BE) {
   std::ostringstream why;
   why.precision(2);
   why << std::fixed << "safety area cleared: the camera moved " << metres * 1e3 << " mm and "
-      << radians * 180 / 3.14159265358979323846
+      << radians * 180 / std::numbers::pi
       << " deg since the area was drawn, so it no longer lies on the anatomy; draw it again";
   Clear(why.str());
 }

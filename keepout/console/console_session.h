@@ -40,7 +40,7 @@ struct ConsoleConfig {
   /// A camera pose (OnCameraPose) further than this from where it was when the area's lasso
   /// closed clears the area, whatever moved it.
   double camera_motion_m = 0.001;
-  double camera_motion_rad = 0.5 * 3.14159265358979323846 / 180;
+  double camera_motion_rad = 0.5 * 3.14159265358979323846 / 180;  // (ros/ is C++17)
   double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
   int build_threads = 2;         ///< threads that build the volume
   KeepOutSolidParams solid;      ///< the keep-out solid behind the drawn area (thickness)
