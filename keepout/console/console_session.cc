@@ -288,7 +288,7 @@ void ConsoleSession::SetFault(std::optional<std::string>* slot,
   if (const auto why = ForceOffReason())
     Changed(*why);
   else
-    Changed(cleared);
+    Changed(std::string(cleared) + ": " + area_->summary);  // the state names what is armed
 }
 
 void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {

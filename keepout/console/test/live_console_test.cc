@@ -185,7 +185,12 @@ TEST(LiveConsoleTest, TheMastersReadinessGatesTheWrenchAndIsWorded) {
             "/MTMR_PSM1/following: not following: no force is sent until the master can take it");
   EXPECT_EQ(console.CommandMaster(2.5, pushing).send, Send::kZero);
   console.OnTeleopFollowing(2.6, true);
-  EXPECT_EQ(out.reasons.back(), "master ready: safety area armed");
+  // The state names the area that is armed again, not only that one is.
+  EXPECT_EQ(out.reasons.back().rfind("master ready: safety area armed: ", 0), 0u)
+      << out.reasons.back();
+  EXPECT_NE(out.reasons.back().find(" valid points selected; keep-out solid of "),
+            std::string::npos)
+      << out.reasons.back();
 
   // A stale tool and a disabled master at once: the tool's fault is named first, and clearing it
   // leaves the master's.
