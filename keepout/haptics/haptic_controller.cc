@@ -37,6 +37,7 @@ void HapticConfig::Validate(std::string_view where) const {
   RequireAtLeast(at + ".passivity_reserve_J", passivity.reserve_J, 0);
   RequireAbove(at + ".max_pose_age_s", watchdog.max_age_s, 0);
   RequireWithin(at + ".rearm_samples", watchdog.rearm_samples, 1, 1000);
+  RequireAbove(at + ".max_camera_pose_age_s", max_camera_pose_age_s, 0);
 }
 
 HapticController::HapticController(const HapticConfig& config)
@@ -49,40 +50,68 @@ HapticController::HapticController(const HapticConfig& config)
   samples_ = config_.tool.samples();
 }
 
-HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
-                                    const SafetyVolume* volume) noexcept {
+namespace {
+
+// The camera's pose as a rigid transform, if it is usable at now_s: present, finite, a unit
+// quaternion, and no older than max_age_s (nor stamped further than that in the future).
+bool CameraPose(const CameraSample* camera, double now_s, double max_age_s,
+                Eigen::Isometry3d* X_WC) noexcept {
+  if (camera == nullptr || !(camera->stamp_s > 0)) return false;
+  const Eigen::Quaterniond q(camera->qw, camera->qx, camera->qy, camera->qz);
+  const Eigen::Vector3d p = camera->p_WC.eigen();
+  if (!p.allFinite() || !q.coeffs().allFinite() || !(std::abs(q.norm() - 1.0) < 1e-3)) return false;
+  if (!(std::abs(now_s - camera->stamp_s) <= max_age_s)) return false;
+  X_WC->linear() = q.normalized().toRotationMatrix();
+  X_WC->translation() = p;
+  return true;
+}
+
+}  // namespace
+
+HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
+                                    const SafetyVolume* volume,
+                                    const CameraSample* camera) noexcept {
   HapticOutput out;
   out.d_m = std::numeric_limits<double>::infinity();
+  // With a moving camera everything below is in the patient frame W; without, W is C.
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  const bool camera_ok =
+      !config_.track_camera || CameraPose(camera, now_s, config_.max_camera_pose_age_s, &X_WC);
+  ToolSample tool = tool_C;
+  tool.p_CT = Eigen::Vector3d(X_WC * tool_C.p_CT.eigen());
+  tool.axis_C = Eigen::Vector3d(X_WC.linear() * tool_C.axis_C.eigen());
+  tool.p_CM = Eigen::Vector3d(X_WC * tool_C.p_CM.eigen());
   const Eigen::Vector3d p = tool.p_CT.eigen();
   const Eigen::Vector3d axis_in = tool.axis_C.eigen();
   const bool axis_ok = !tool.has_axis || (axis_in.allFinite() && axis_in.norm() > 0.5);
   const bool finite =
       p.allFinite() && axis_ok && (!tool.has_master || tool.p_CM.eigen().allFinite());
   const PoseWatchdog::Output guard = watchdog_.Tick(now_s, tool.stamp_s, finite);
-  if (finite) {
+  if (finite && camera_ok) {
     velocity_.Update(p, tool.stamp_s);
   } else {
     velocity_.Reset();
   }
   out.fault = guard.fault;
+  if (!camera_ok && guard.fault == PoseFault::kOk) out.fault = PoseFault::kCameraStale;
   auto release = [&] {
     // Nothing to push with: zero now, and whatever comes next starts from zero.
     for (int i = 0; i < samples_; ++i) proxies_[i].Reset();
     passivity_.Reset();
     last_volume_ = nullptr;
-    last_f_C_.setZero();
+    last_f_W_.setZero();
     last_stored_J_ = 0;
     last_blend_ = 0;
     out.scale = 0;
-    out.proxy_C = out.contact_C = p;
+    out.proxy_C = out.contact_C = tool_C.p_CT.eigen();
     return out;
   };
-  if (!volume || !finite || !(guard.scale > 0)) return release();
+  if (!volume || !finite || !camera_ok || !(guard.scale > 0)) return release();
   out.engaged = true;
 
   if (volume != last_volume_) {
     const bool from_zero = last_volume_ == nullptr;
-    blend_from_f_C_ = from_zero ? Eigen::Vector3d::Zero() : last_f_C_;
+    blend_from_f_W_ = from_zero ? Eigen::Vector3d::Zero() : last_f_W_;
     blend_from_J_ = from_zero ? 0.0 : last_stored_J_;
     if (from_zero) passivity_.Reset();
     for (int i = 0; i < samples_; ++i) proxies_[i].Reset();
@@ -165,15 +194,16 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
     for (int i = 1; i < samples_; ++i) best = std::min(best, proxies_[i].clearance_bound());
     out.d_m = best;
   }
-  out.proxy_C = proxies_[deepest].position();
-  out.contact_C = deepest_x;
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  out.proxy_C = X_CW * proxies_[deepest].position();
+  out.contact_C = X_CW * deepest_x;
 
   const Eigen::Vector3d f_new =
-      ProxyForce(out.proxy_C, deepest_x, velocity_.velocity(), config_.law);
+      ProxyForce(proxies_[deepest].position(), deepest_x, velocity_.velocity(), config_.law);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
   const double s = ramp_.Scale(now_s);
   out.scale = s;
-  const Eigen::Vector3d f = (1 - s) * blend_from_f_C_ + s * f_new;
+  const Eigen::Vector3d f = (1 - s) * blend_from_f_W_ + s * f_new;
   const double stored_J = (1 - s) * blend_from_J_ + s * spring_J;
   // A blend that raises the force with the tool already inside charges the spring without
   // motion: the passivity observer may give that back.
@@ -183,9 +213,10 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool,
   const Eigen::Vector3d passive = passivity_.Apply(f, port, stored_J, charged_J);
   const double f_norm = f.norm();
   out.passivity_scale = f_norm > 0 ? passive.norm() / f_norm : 1.0;
-  out.f_C = passive.allFinite() ? passive : Eigen::Vector3d::Zero();
-  last_f_C_ = out.f_C;
+  const Eigen::Vector3d f_W = passive.allFinite() ? passive : Eigen::Vector3d::Zero();
+  last_f_W_ = f_W;  // a blend starts from it in W: on the tissue, however the camera turns
   last_stored_J_ = stored_J;
+  out.f_C = X_WC.linear().transpose() * f_W;
   return out;
 }
 

@@ -3,6 +3,7 @@
 #include <string_view>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "keepout/constraint/force_law.h"
 #include "keepout/constraint/force_ramp.h"
@@ -43,6 +44,12 @@ struct HapticConfig {
   double ramp_s = 0.2;
   double velocity_cutoff_hz = 30.0;
   PassivityParams passivity;  ///< on by default
+  /// Follow a moving camera: the tool's poses arrive in the camera's current frame C, the
+  /// volume is in a patient-fixed frame W (a PlacedVolume), and each tick maps the tool into W
+  /// with the latest CameraSample and the force back into C. No fresh camera pose: zero force
+  /// (PoseFault::kCameraStale).
+  bool track_camera = false;
+  double max_camera_pose_age_s = 0.1;  ///< an older camera pose is not trusted (track_camera)
 
   /// @throws InputError naming the bad setting.
   /// @throws InputError naming the bad setting as the node config does (haptics.rate_hz, ...).
@@ -84,7 +91,14 @@ class HapticController {
   /// `volume` may be null (no safety volume: zero force). A volume that differs from the last
   /// tick's re-seats the proxies and blends from the force being sent, so a new volume never
   /// steps the force and never drops it; the first volume ramps in from zero.
-  HapticOutput Step(double now_s, const ToolSample& tool, const SafetyVolume* volume) noexcept;
+  ///
+  /// With track_camera, `camera` (may be null: none yet) places the tool's camera frame C in the
+  /// patient frame W of `volume`: the proxies, the velocity, the blend and the passivity port all
+  /// live in W (the tissue's frame, so a camera that moves neither moves the wall nor shows up as
+  /// tool velocity), and the output's vectors are in C. Without track_camera it is ignored and W
+  /// is C.
+  HapticOutput Step(double now_s, const ToolSample& tool, const SafetyVolume* volume,
+                    const CameraSample* camera = nullptr) noexcept;
 
  private:
   HapticConfig config_;
@@ -94,10 +108,10 @@ class HapticController {
   ForceRamp ramp_;
   PassivityController passivity_;
   SurfaceProxy proxies_[ToolShape::kMaxSamples];
-  Eigen::Vector3d blend_from_f_C_{0, 0, 0};
+  Eigen::Vector3d blend_from_f_W_{0, 0, 0};
   double blend_from_J_ = 0;
   double last_blend_ = 0;
-  Eigen::Vector3d last_f_C_{0, 0, 0};
+  Eigen::Vector3d last_f_W_{0, 0, 0};
   double last_stored_J_ = 0;
   const SafetyVolume* last_volume_ = nullptr;
 };

@@ -83,6 +83,7 @@ void HapticLoop::Run() noexcept {
   std::int64_t deadline = MonotonicNs();
   std::int64_t last = 0;
   ToolSample tool;
+  CameraSample camera;  // stamp 0 until the first: no camera pose
   ForceSample sample;
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t now_ns = MonotonicNs();
@@ -101,9 +102,10 @@ void HapticLoop::Run() noexcept {
 
     tool_.Read(
         &tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
+    camera_.Read(&camera);  // likewise: a failed read leaves the last pose, which ages
     const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
-    const HapticOutput out = controller_.Step(now_s, tool, volume);
+    const HapticOutput out = controller_.Step(now_s, tool, volume, &camera);
     sample = {now_s, out.f_C, out.d_m, out.scale, out.fault, out.engaged};
     output_.Write(sample);
     if (sink_) sink_->OnForce(sample);

@@ -30,7 +30,7 @@ struct LoopStats {
 /// The haptic thread (thesis §3.4 "HapticsThread", DESIGN §2): a HapticController ticking at
 /// config.rate_hz on absolute-time sleeps.
 ///
-/// Inputs arrive through lock-free slots (SetTool) and an atomically swapped volume
+/// Inputs arrive through lock-free slots (SetTool, SetCamera) and an atomically swapped volume
 /// (SetVolume). Inside the loop: no allocation, no locks shared with other threads, no I/O. A
 /// volume is handed over with a hazard-pointer handshake and freed by SetVolume's caller, never by
 /// the loop. Each tick's force goes to `sink` (called on the loop thread, so it must be real-time
@@ -52,6 +52,9 @@ class HapticLoop {
 
   /// The latest tool pose (any thread; one writer).
   void SetTool(const ToolSample& tool) noexcept { tool_.Write(tool); }
+  /// The camera's latest pose in the patient frame (any thread; one writer): read each tick
+  /// when the loop follows a moving camera (HapticConfig::track_camera).
+  void SetCamera(const CameraSample& camera) noexcept { camera_.Write(camera); }
   /// A new safety volume, or null for none (any non-loop thread).
   void SetVolume(std::shared_ptr<const SafetyVolume> volume);
 
@@ -71,6 +74,7 @@ class HapticLoop {
   ForceSink* sink_;
   HapticController controller_;
   LatestValueSlot<ToolSample> tool_;
+  LatestValueSlot<CameraSample> camera_;
   LatestValueSlot<ForceSample> output_;
 
   std::atomic<const SafetyVolume*> volume_{nullptr};

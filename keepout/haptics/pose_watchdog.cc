@@ -54,6 +54,8 @@ const char* PoseFaultName(PoseFault fault) noexcept {
       return "re-arming";
     case PoseFault::kStopped:
       return "haptic loop stopped";
+    case PoseFault::kCameraStale:
+      return "camera pose stale";
   }
   return "unknown";
 }

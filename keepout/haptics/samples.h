@@ -35,9 +35,13 @@ enum class PoseFault : std::uint8_t {
   kStale,      ///< no pose for longer than the watchdog's max_age_s
   kRearming,   ///< fresh again: waiting for the re-arm samples before the force returns
   kStopped,    ///< the loop has stopped (HapticLoop's last sample, a zero force)
+  /// The loop follows a moving camera (HapticConfig::track_camera) and the camera's pose is
+  /// missing, not finite, or older than max_camera_pose_age_s: the tool cannot be placed on the
+  /// anatomy, so the force is 0.
+  kCameraStale,
 };
 /// "ok", "no pose yet", "non-finite pose", "stamp went backwards", "stale", "re-arming",
-/// "haptic loop stopped".
+/// "haptic loop stopped", "camera pose stale".
 const char* PoseFaultName(PoseFault fault) noexcept;
 
 /// The tool as the pose stream delivers it.
@@ -56,6 +60,15 @@ struct ToolSample {
   /// the simulated tool's). Without it the jaws point from the tip at the camera centre.
   bool has_axis = false;
   Vec3 axis_C;
+};
+
+/// The camera's pose in a patient-fixed frame W (the ECM's base), as its stream delivers it:
+/// X_WC maps the camera's optical frame C at that instant into W. With a moving camera the tool's
+/// pose arrives in C and the safety volume lives in W (PlacedVolume); the loop composes the two.
+struct CameraSample {
+  double stamp_s = 0;  ///< 0: no pose yet (the loop's clock)
+  Vec3 p_WC;           ///< the camera's origin in W, metres
+  double qw = 1, qx = 0, qy = 0, qz = 0;  ///< R_WC as a unit quaternion
 };
 
 /// What the loop applied on one tick.
@@ -81,5 +94,6 @@ class ForceSink {
 
 static_assert(std::is_trivially_copyable_v<ToolSample>);
 static_assert(std::is_trivially_copyable_v<ForceSample>);
+static_assert(std::is_trivially_copyable_v<CameraSample>);
 
 }  // namespace keepout

@@ -12,6 +12,7 @@
 
 #include "keepout/common/test_utilities/allocation_guard.h"
 #include "keepout/constraint/mesh_volume.h"
+#include "keepout/constraint/placed_volume.h"
 
 namespace keepout {
 namespace {
@@ -439,6 +440,164 @@ TEST(HapticControllerTest, TheJawsOnTheSolidGiveABoundedForceWithoutAllocating) 
   }
   EXPECT_EQ(guard.allocations(), 0);
   EXPECT_TRUE(last.allFinite());
+}
+
+
+// --- A moving camera (HapticConfig::track_camera) ---
+
+CameraSample CameraAt(double t, const Eigen::Isometry3d& X_WC) {
+  CameraSample c;
+  c.stamp_s = t;
+  c.p_WC = Eigen::Vector3d(X_WC.translation());
+  const Eigen::Quaterniond q(X_WC.linear());
+  c.qw = q.w();
+  c.qx = q.x();
+  c.qy = q.y();
+  c.qz = q.z();
+  return c;
+}
+
+// The camera when the area was drawn (A), and where it goes over one second: a 25 degree turn
+// about a slanted axis through a point beyond the tissue, and 12 mm sideways (an ECM's pan and
+// insertion).
+const Eigen::Isometry3d kX_WA = [] {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(0.3, V(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  X.translation() = V(0.01, -0.02, 0.005);
+  return X;
+}();
+Eigen::Isometry3d CameraPath(double t) {
+  const double s = std::clamp(t - 0.4, 0.0, 1.0);  // still until 0.4 s, then moving for 1 s
+  Eigen::Isometry3d move = Eigen::Isometry3d::Identity();
+  move.translate(V(0.012 * s, 0, 0.1));
+  move.rotate(Eigen::AngleAxisd(0.436 * s, V(0.3, -1, 0.2).normalized()));
+  move.translate(V(0, 0, -0.1));
+  return kX_WA * move;
+}
+
+// The tool held still on the tissue, 2 mm deep in the area's patch, while the camera moves: its
+// pose arrives in the moving camera's frame. Followed, the force is the law's 2 N along the
+// patch's normal on every tick, turned into the camera's current frame (closed form:
+// R_CW R_WA (0, 0, -1)). The ablation: the same stream with the volume left in the camera frame
+// (no tracking) feels the wall move away under the still tool.
+TEST(HapticControllerTest, AFollowedCameraLeavesTheWallOnTheTissue) {
+  const V tool_A(0.001, -0.002, kSurfaceZ + 0.002);
+  const V tool_W = kX_WA * tool_A;
+  auto patch = testing::SharedFlatVolume();
+  const PlacedVolume placed(patch, kX_WA);
+  HapticConfig tracking;
+  tracking.track_camera = true;
+  HapticController followed(tracking), fixed{HapticConfig{}};
+  double worst_followed = 0, worst_fixed = 0;
+  const testing::AllocationGuard guard;
+  for (int tick = 1; tick <= 1600; ++tick) {
+    const double t = tick * 1e-3;
+    const Eigen::Isometry3d X_WC = CameraPath(t);
+    ToolSample tool;
+    tool.stamp_s = t;
+    tool.p_CT = Eigen::Vector3d(X_WC.inverse() * tool_W);
+    const CameraSample camera = CameraAt(t, X_WC);
+    const HapticOutput out = followed.Step(t, tool, &placed, &camera);
+    const HapticOutput ablated = fixed.Step(t, tool, patch.get());
+    if (t < 0.3) continue;  // armed at 0.03 s, ramped in by 0.23 s
+    const V expected = X_WC.linear().transpose() * (kX_WA.linear() * V(0, 0, -2.0));
+    ASSERT_FALSE(out.faulted()) << t;
+    worst_followed = std::max(worst_followed, (out.f_C - expected).norm());
+    worst_fixed = std::max(worst_fixed, (ablated.f_C - expected).norm());
+    ASSERT_NEAR(out.d_m, -0.002, 1e-6) << t;
+    // The proxy is reported where the surgeon sees it: in the camera's current frame.
+    ASSERT_LT((X_WC * out.proxy_C - kX_WA * V(tool_A.x(), tool_A.y(), kSurfaceZ)).norm(), 1e-6);
+  }
+  EXPECT_EQ(guard.allocations(), 0);
+  EXPECT_LT(worst_followed, 1e-6);
+  EXPECT_GT(worst_fixed, 1.0) << "without tracking the camera's motion should move the wall";
+}
+
+// With tracking on, the camera's pose is part of the tool's: none yet, a stale one, or a
+// non-finite one give zero force on every tick (PoseFault::kCameraStale), and a fresh one brings
+// the force back through the ramp from zero.
+TEST(HapticControllerTest, NoFreshCameraPoseGivesZeroForceUntilItIsBack) {
+  const PlacedVolume placed(testing::SharedFlatVolume(), Eigen::Isometry3d::Identity());
+  HapticConfig config;
+  config.track_camera = true;
+  config.max_camera_pose_age_s = 0.1;
+  HapticController controller(config);
+  auto deep = [](double) { return 0.002; };
+  CameraSample camera = CameraAt(0, Eigen::Isometry3d::Identity());
+  double fault_at = -1, back_at = -1, before = 0, max_step = 0;
+  for (int tick = 1; tick <= 1500; ++tick) {
+    const double t = tick * 1e-3;
+    const bool streaming = t < 0.5 || t >= 0.9;  // the camera's stream stops for 0.4 s
+    if (streaming) camera.stamp_s = t;
+    if (t < 0.05) camera.stamp_s = 0;  // none yet
+    CameraSample sent = camera;
+    if (tick == 1200) sent.qw = NAN;  // one bad pose
+    const HapticOutput out = controller.Step(t, Stream(t, +deep), &placed, &sent);
+    if (t < 0.05) {  // the tool's own re-arm is named first; then the missing camera
+      if (t < 0.03) {
+        EXPECT_TRUE(out.fault == PoseFault::kNoPose || out.fault == PoseFault::kRearming) << t;
+      } else {
+        EXPECT_EQ(out.fault, PoseFault::kCameraStale) << t;
+      }
+      EXPECT_EQ(out.f_C, V::Zero());
+    }
+    if (t > 0.3 && t < 0.5) {
+      EXPECT_NEAR(out.f_C.norm(), 2.0, 1e-6) << t;
+    }
+    if (out.fault == PoseFault::kCameraStale && t > 0.3 && fault_at < 0) fault_at = t;
+    if (t > 0.6 && t < 0.9) {
+      EXPECT_EQ(out.fault, PoseFault::kCameraStale) << t;
+      EXPECT_EQ(out.f_C, V::Zero()) << t;
+    }
+    if (tick == 1200) {
+      EXPECT_EQ(out.fault, PoseFault::kCameraStale);
+      EXPECT_EQ(out.f_C, V::Zero());
+    }
+    if (t >= 0.9 && t < 1.15) {
+      if (back_at < 0 && out.f_C.norm() > 0) back_at = t;
+      max_step = std::max(max_step, out.f_C.norm() - before);
+    }
+    before = out.f_C.norm();
+  }
+  EXPECT_NEAR(fault_at, 0.499 + 0.1, 1.5e-3);  // the last pose (0.499) became too old
+  EXPECT_NEAR(back_at, 0.9, 1.5e-3);
+  EXPECT_LE(max_step, 2.0 / 200 + 1e-6);  // back through the 200 ms ramp
+  EXPECT_NEAR(before, 2.0, 1e-6);         // and after the bad pose too
+}
+
+// A new area drawn from another camera pose replaces one drawn earlier on the same tissue (the
+// same plane in W, each built in its own camera's frame): the force stays the same vector in W
+// through the swap, as the blend keeps its start on the tissue while the camera turns.
+TEST(HapticControllerTest, ANewAreaFromAnotherCameraPoseBlendsWithoutAJump) {
+  const Eigen::Isometry3d X_WB = CameraPath(1.4);
+  // B's patch is the same plane as A's, resampled in B's frame: its points are A's carried over.
+  std::vector<Eigen::Vector3f> in_B;
+  for (const Eigen::Vector3f& p : testing::FlatPatch())
+    in_B.push_back((X_WB.inverse() * kX_WA * p.cast<double>()).cast<float>());
+  const PlacedVolume a(testing::SharedFlatVolume(), kX_WA);
+  const PlacedVolume b(std::make_shared<const PointSetVolume>(in_B), X_WB);
+  HapticConfig config;
+  config.track_camera = true;
+  HapticController controller(config);
+  const V tool_W = kX_WA * V(0.001, -0.002, kSurfaceZ + 0.002);
+  V before = V::Zero();
+  double worst_step = 0;
+  for (int tick = 1; tick <= 2000; ++tick) {
+    const double t = tick * 1e-3;
+    const Eigen::Isometry3d X_WC = CameraPath(t);
+    ToolSample tool;
+    tool.stamp_s = t;
+    tool.p_CT = Eigen::Vector3d(X_WC.inverse() * tool_W);
+    const CameraSample camera = CameraAt(t, X_WC);
+    const HapticOutput out = controller.Step(t, tool, t < 1.0 ? &a : &b, &camera);
+    const V f_W = X_WC.linear() * out.f_C;
+    if (t > 0.3) {
+      ASSERT_NEAR(f_W.norm(), 2.0, 1e-3) << t;
+      worst_step = std::max(worst_step, (f_W - before).norm());
+    }
+    before = f_W;
+  }
+  EXPECT_LT(worst_step, 1e-3);
 }
 
 }  // namespace

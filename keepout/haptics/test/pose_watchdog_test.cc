@@ -111,7 +111,7 @@ TEST(PoseWatchdogTest, TheVerdictNamesTheFault) {
   EXPECT_EQ(watchdog.Tick(0.076, 0.050, true).fault, PoseFault::kStale);     // 26 ms old
   for (PoseFault f : {PoseFault::kOk, PoseFault::kNoPose, PoseFault::kNonFinite,
                       PoseFault::kBadStamp, PoseFault::kStale, PoseFault::kRearming,
-                      PoseFault::kStopped})
+                      PoseFault::kStopped, PoseFault::kCameraStale})
     EXPECT_STRNE(PoseFaultName(f), "unknown");
 }
 

@@ -1,0 +1,119 @@
+#include "keepout/constraint/placed_volume.h"
+
+#include <cmath>
+#include <memory>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+#include "keepout/common/test_utilities/allocation_guard.h"
+#include "keepout/constraint/mesh_volume.h"
+
+namespace keepout {
+namespace {
+
+using V = Eigen::Vector3d;
+constexpr double kHalf = 0.0078125;  // 2^-7 m: exact in float
+
+// An axis-aligned cube of half-size kHalf about the origin, wound counter-clockwise from outside.
+TriangleMesh Cube() {
+  TriangleMesh mesh;
+  for (int i = 0; i < 8; ++i) {
+    mesh.vertices.emplace_back(static_cast<float>(i & 1 ? kHalf : -kHalf),
+                               static_cast<float>(i & 2 ? kHalf : -kHalf),
+                               static_cast<float>(i & 4 ? kHalf : -kHalf));
+  }
+  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                     {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    mesh.triangles.push_back({q[0], q[1], q[2]});
+    mesh.triangles.push_back({q[0], q[2], q[3]});
+  }
+  return mesh;
+}
+
+// The cube's signed distance in closed form, in its own frame A.
+double CubeDistance(const V& p_A) {
+  const V q = p_A.cwiseAbs() - V::Constant(kHalf);
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+Eigen::Isometry3d SomePose(std::mt19937_64* rng) {
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::Quaterniond(n(*rng), n(*rng), n(*rng), n(*rng)).normalized().toRotationMatrix();
+  X.translation() = 0.05 * V(n(*rng), n(*rng), n(*rng));
+  return X;
+}
+
+// The cube placed anywhere answers as the closed form does at the point brought back into the
+// cube's frame: the same signed distance, and a closest point and normal that are the cube's
+// carried into W (x = c + d n, with c on the moved cube).
+TEST(PlacedVolumeTest, APlacedCubeMatchesTheClosedFormInItsNewPose) {
+  std::mt19937_64 rng(11);
+  auto cube = std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf);
+  for (int pose = 0; pose < 20; ++pose) {
+    const Eigen::Isometry3d X_WA = SomePose(&rng);
+    const PlacedVolume placed(cube, X_WA);
+    for (int i = 0; i < 1000; ++i) {
+      const V x_A(u(rng), u(rng), u(rng));
+      const V x_W = X_WA * x_A;
+      const SurfaceQuery q = placed.Query(x_W);
+      ASSERT_NEAR(q.d_m, CubeDistance(x_A), 1e-12);
+      ASSERT_NEAR(q.n_C.norm(), 1.0, 1e-12);
+      ASSERT_LT((q.c_C + q.d_m * q.n_C - x_W).norm(), 1e-12);
+      ASSERT_NEAR(CubeDistance(X_WA.inverse() * q.c_C), 0.0, 1e-12);
+      const SurfaceQuery near = placed.QueryNear(x_W, q.feature);
+      ASSERT_NEAR(near.d_m, q.d_m, 1e-12);
+      if (q.d_m > 0) {
+        std::uint32_t hint = q.feature;
+        const double clearance = placed.ClearanceNear(x_W, &hint, 0.1);
+        ASSERT_GE(clearance, q.d_m - 1e-12);
+        ASSERT_LE(clearance, 1.1 * q.d_m + 1e-12);
+      }
+      // A ball that the closed form keeps clear of the boundary may be reported clear; one that
+      // reaches it never is.
+      const double r = 0.5 * std::abs(CubeDistance(x_A));
+      EXPECT_FALSE(placed.NoBoundaryWithin(x_W, 2.01 * std::abs(CubeDistance(x_A)), q.feature));
+      EXPECT_EQ(placed.NoBoundaryWithin(x_W, r, q.feature), cube->NoBoundaryWithin(x_A, r, q.feature));
+    }
+  }
+}
+
+TEST(PlacedVolumeTest, OnlyARigidPoseOfAVolumeIsAccepted) {
+  auto cube = std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  EXPECT_THROW(PlacedVolume(nullptr, X), InputError);
+  Eigen::Isometry3d scaled = X;
+  scaled.linear() *= 1.01;
+  EXPECT_THROW(PlacedVolume(cube, scaled), InputError);
+  Eigen::Isometry3d mirrored = X;
+  mirrored.linear()(0, 0) = -1;
+  EXPECT_THROW(PlacedVolume(cube, mirrored), InputError);
+  Eigen::Isometry3d nan = X;
+  nan.translation().x() = NAN;
+  EXPECT_THROW(PlacedVolume(cube, nan), InputError);
+}
+
+TEST(PlacedVolumeTest, QueriesAllocateNothingAndNonFiniteIsOutside) {
+  std::mt19937_64 rng(12);
+  const PlacedVolume placed(
+      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding),
+      SomePose(&rng));
+  const testing::AllocationGuard guard;
+  double sum = 0;
+  std::uint32_t hint = SurfaceQuery::kNoFeature;
+  for (int i = 0; i < 1000; ++i) {
+    const V x = placed.X_WA() * V(4e-5 * i - 0.02, 0.001, 0.012);
+    sum += placed.Query(x).d_m + placed.QueryNear(x, hint).d_m + placed.ClearanceNear(x, &hint, 0.1);
+  }
+  const SurfaceQuery q = placed.Query(V::Constant(NAN));
+  EXPECT_EQ(guard.allocations(), 0);
+  EXPECT_TRUE(std::isfinite(sum));
+  EXPECT_EQ(q.d_m, INFINITY);
+}
+
+}  // namespace
+}  // namespace keepout
