@@ -87,14 +87,20 @@ void LiveNode::SubscribePoses() {
                                              const Eigen::Quaterniond q = Orientation(*m);
                                              core->OnPsmPose(t, Position(*m), &q);
                                            }));
-  // The camera: if it moves, the area no longer lies on the anatomy (the session clears it).
-  // On the global queue: the fast queue's one thread is the PSM pose's path into the loop, and
-  // the ECM's check takes the console's lock.
-  if (config_.topics.ecm_pose != "none")
+  // The camera. Followed (frames.track_camera), its pose is part of the tool's: on the fast
+  // queue, lock-free into the haptic loop, and watched like the PSM's. Otherwise a camera that
+  // moves clears the area: on the global queue, since that check takes the console's lock and
+  // the fast queue's one thread is the PSM pose's path into the loop.
+  if (config_.topics.ecm_pose != "none") {
+    const bool followed = config_.console.track_camera;
     subscribers_.push_back(SubscribeOn<Pose>(
-        nh_, config_.topics.ecm_pose, nullptr, [core](const boost::shared_ptr<const Pose>& m) {
-          core->OnEcmPose(HapticLoop::Now(), Position(*m), Orientation(*m));
+        nh_, config_.topics.ecm_pose, followed ? &fast_queue_ : nullptr,
+        [core, watch](const boost::shared_ptr<const Pose>& m) {
+          const double t = HapticLoop::Now();
+          watch->Heard(kEcmPose, t);
+          core->OnEcmPose(t, Position(*m), Orientation(*m));
         }));
+  }
 }
 
 void LiveNode::Start() {
@@ -111,6 +117,7 @@ void LiveNode::Start() {
   streams[kLeftImage] = t.left_image;
   streams[kRightImage] = t.right_image;
   streams[kRightCameraInfo] = t.right_camera_info;
+  streams[kEcmPose] = config_.console.track_camera ? t.ecm_pose : "";
   watch_ = std::make_unique<InputWatch>(streams, kSilentAfterS, now());
   for (std::size_t i = 0; i < kStreams; ++i)
     if (streams[i].empty()) watch_->Heard(i, std::numeric_limits<double>::infinity());
@@ -435,7 +442,8 @@ void LiveNode::PublishMarker() {
   const Eigen::Vector3d tool = core_->ToolPosition();
   marker.points.reserve(snap.area->points_C.size());
   marker.colors.reserve(snap.area->points_C.size());
-  for (const Eigen::Vector3d& p : snap.area->points_C) {
+  for (const Eigen::Vector3d& p_A : snap.area->points_C) {
+    const Eigen::Vector3d p = snap.X_CA * p_A;  // in the current camera's frame
     geometry_msgs::Point point;
     point.x = p.x();
     point.y = p.y();
@@ -480,8 +488,11 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
       ArOverlay overlay;
       overlay.full_scale_m = config_.overlay_full_scale_m;
       if (snap.area) {
-        overlay.region_C = snap.area->points_C;
-        overlay.lasso_C = snap.area->lasso_C;
+        // Drawn in the camera frame A of its cloud; shown where the camera is now.
+        overlay.region_C.reserve(snap.area->points_C.size());
+        for (const Eigen::Vector3d& p : snap.area->points_C)
+          overlay.region_C.push_back(snap.X_CA * p);
+        for (const Eigen::Vector3d& p : snap.area->lasso_C) overlay.lasso_C.push_back(snap.X_CA * p);
       }
       if (snap.pointing) {
         overlay.stroke_C = LiftOntoCloud(snap.cloud->cloud, snap.cloud->camera, snap.stroke_px);

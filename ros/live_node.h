@@ -45,6 +45,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   // NodeOutputs
   void SetTool(const ToolSample& tool) noexcept override { loop_.SetTool(tool); }
   void SetVolume(std::shared_ptr<const SafetyVolume> volume) override;
+  void SetCamera(const CameraSample& camera) noexcept override { loop_.SetCamera(camera); }
   void StateChanged(ConsoleState state, const std::string& reason,
                     const std::shared_ptr<const SafetyArea>& area) override;
   void Build(AreaJob job) override;
@@ -71,6 +72,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
     kLeftImage,
     kRightImage,
     kRightCameraInfo,
+    kEcmPose,  // watched only when the area follows the camera
     kStreams
   };
   static constexpr double kSilentAfterS = 2.0;

@@ -33,6 +33,13 @@ class MapReader {
     }
   }
 
+  /// Whether the key is set (without reading it).
+  bool Has(const std::string& key) const {
+    if (!node_ || !node_.IsMap()) return false;
+    const YAML::Node& node = node_;
+    return static_cast<bool>(node[key]);
+  }
+
   template <typename T>
   void Get(const std::string& key, T* value) {
     const YAML::Node child = Take(key);
@@ -176,7 +183,8 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.teleop_pause =
       teleop_pause && topics.teleop_enable != "none" && topics.teleop_enabled != "none";
   c.sources = {topics.psm_pose,   topics.cloud,       topics.camera_info,  topics.right_camera_info,
-               topics.left_image, topics.right_image, topics.master_state, topics.following};
+               topics.left_image, topics.right_image, topics.master_state, topics.following,
+               topics.ecm_pose};
   return c;
 }
 
@@ -191,8 +199,8 @@ void NodeConfig::Validate() const {
   const double close = console.pointer.close_below_rad;
   Require(close > 0 && close < 0.8, "pointer.gripper_close_below_rad",
           "in (0, 0.8) rad (the dVRK gripper's range)", close);
+  haptics.Validate("haptics");  // first: the console's camera pose age is a copy of haptics'
   console.Validate("pointer");
-  haptics.Validate("haptics");
   RequireAbove("frames.motion_scale", motion_scale, 0);
   RequireAbove("haptics.master_max_age_s", master_max_age_s, 0);
   RequireAbove("publish.distance_rate_hz", distance_rate_hz, 0);
@@ -463,6 +471,14 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   frames.Numbers("R_MC", 9, R.data());
   c.R_MC = R;
   frames.Get("motion_scale", &c.motion_scale);
+  // A dVRK with its SUJ reports the PSM in the ECM's tip frame, which the ECM carries: the area
+  // follows the camera by the ECM's pose (resolved once the topics are, below).
+  std::optional<bool> track_camera;
+  if (frames.Has("track_camera")) {
+    bool track = false;
+    frames.Get("track_camera", &track);
+    track_camera = track;
+  }
   frames.Finish();
 
   MapReader pointer = top.Sub("pointer");
@@ -500,6 +516,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   haptics.Get("jaw_length_m", &h.tool.jaw_length_m);
   haptics.Get("tool_radius_m", &h.tool.radius_m);
   haptics.Get("max_pose_age_s", &h.watchdog.max_age_s);
+  haptics.Get("max_camera_pose_age_s", &h.max_camera_pose_age_s);
   haptics.Get("rearm_samples", &h.watchdog.rearm_samples);
   haptics.Get("ramp_s", &h.ramp_s);
   haptics.Get("velocity_cutoff_hz", &h.velocity_cutoff_hz);
@@ -517,6 +534,24 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
 
   c.console.solid.thickness_m = h.law.thickness_m;  // one setting for the solid's depth
   c.ResolveTopics();
+  const bool ecm = c.topics.ecm_pose != "none";
+  const bool camera_carries_tool = c.frames_source == FramesSource::kPsmInCamera ||
+                                   c.frames_source == FramesSource::kMatrix ||
+                                   c.frames_source == FramesSource::kIdentity;
+  if (track_camera.value_or(false)) {
+    if (!ecm)
+      throw InputError(
+          "frames.track_camera: needs the camera arm's pose, but topics.ecm_pose is none");
+    if (!camera_carries_tool)
+      throw InputError(
+          "frames.track_camera: the PSM's poses come in its own base (frames.registration), "
+          "which the camera does not carry; follow the camera with frames.psm_in_camera: true "
+          "(a dVRK with its SUJ), or set frames.track_camera: false");
+  }
+  c.console.track_camera =
+      track_camera.value_or(c.frames_source == FramesSource::kPsmInCamera && ecm);
+  h.track_camera = c.console.track_camera;
+  c.console.max_camera_pose_age_s = h.max_camera_pose_age_s;
   c.Validate();
   return c;
 }
@@ -569,7 +604,9 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.guard ? " (keepout_guard relays it to " + c.topics.wrench + ")" : std::string()) << " ("
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
-      << c.topics.following << "; X_CP from " << c.frames_origin;
+      << c.topics.following << "; X_CP from " << c.frames_origin
+      << (c.console.track_camera ? "; the area follows the camera (" + c.topics.ecm_pose + ")"
+                                 : std::string());
   return out.str();
 }
 

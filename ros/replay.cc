@@ -25,6 +25,7 @@ namespace {
 class ReplayOutputs final : public NodeOutputs {
  public:
   void SetTool(const ToolSample& tool) noexcept override { tool_ = tool; }
+  void SetCamera(const CameraSample& camera) noexcept override { camera_ = camera; }
   void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
     volume_ = std::move(volume);
     if (volume_) ++armed_;
@@ -39,6 +40,7 @@ class ReplayOutputs final : public NodeOutputs {
   }
 
   ToolSample tool_;
+  CameraSample camera_;
   std::shared_ptr<const SafetyVolume> volume_;
   ConsoleState state_ = ConsoleState::kIdle;
   std::vector<AreaJob> jobs_;
@@ -131,12 +133,21 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
                      t.psm_pose + ", " + t.mtm_pose +
                      ", ...): was it recorded with another "
                      "profile or arm? pass the session's --config");
-  bool has_psm = false;
-  for (const rosbag::ConnectionInfo* c : view.getConnections()) has_psm |= c->topic == t.psm_pose;
+  bool has_psm = false, has_ecm = false;
+  for (const rosbag::ConnectionInfo* c : view.getConnections()) {
+    has_psm |= c->topic == t.psm_pose;
+    has_ecm |= c->topic == t.ecm_pose;
+  }
   if (!has_psm)
     throw InputError(options.bag_path + ": no " + t.psm_pose +
                      " messages: nothing to compute a "
                      "force from");
+  if (config.console.track_camera && !has_ecm)
+    throw InputError(options.bag_path + ": no " + t.ecm_pose +
+                     " messages, but the config follows the camera (frames.track_camera): the "
+                     "tool's poses are in the moving camera's frame and cannot be placed without "
+                     "it. Record " +
+                     t.ecm_pose + " too, or replay with frames.track_camera: false");
 
   ReplaySummary summary;
   const Schedule schedule = MakeSchedule(view, t, options.bag_path, &summary);
@@ -155,7 +166,8 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
   double next_tick = 1.0;
   auto tick_until = [&](double until) {
     for (; next_tick <= until; next_tick += period) {
-      const HapticOutput out = controller.Step(next_tick, outputs.tool_, outputs.volume_.get());
+      const HapticOutput out = controller.Step(next_tick, outputs.tool_, outputs.volume_.get(),
+                                                  &outputs.camera_);
       const ForceSample sample{next_tick, out.f_C, out.d_m, out.scale, out.fault, out.engaged};
       const Eigen::Vector3d f_M = core.OnForce(next_tick, sample);
       summary.peak_force_N = std::max(summary.peak_force_N, f_M.norm());

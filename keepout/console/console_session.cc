@@ -8,6 +8,7 @@
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/placed_volume.h"
 #include "keepout/selection/select_points.h"
 
 namespace keepout {
@@ -33,6 +34,7 @@ void ConsoleConfig::Validate(std::string_view where) const {
   RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
   RequireAbove(at + ".camera_motion_m", camera_motion_m, 0);
   RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / std::numbers::pi, 0);
+  RequireAbove(at + ".max_camera_pose_age_s", max_camera_pose_age_s, 0);
   RequireWithin(at + ".build_threads", build_threads, 1, 64);
   solid.Validate();
 }
@@ -100,10 +102,15 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
     area.points_C.push_back(cloud.points[i].cast<double>());
 
   area.lasso_C = LiftOntoCloud(cloud, job.frame->camera, job.lasso.vertices());
+  if (job.frame->X_WC) {  // the area follows the camera: the volume lives in the patient frame
+    area.X_WA = *job.frame->X_WC;
+    area.volume = std::make_shared<const PlacedVolume>(area.volume, *area.X_WA);
+  }
   std::ostringstream summary;
   summary << selection.indices.size() << " of " << selection.valid
           << " valid points selected; keep-out solid of " << area.triangles << " triangles, "
           << solid.thickness_m * 1000 << " mm deep";
+  if (area.X_WA) summary << "; follows the camera";
   area.summary = summary.str();
   return {std::move(built), {}};
 }
@@ -175,6 +182,7 @@ void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
   pointer.image_width = cloud_->camera.width;
   pointer.image_height = cloud_->camera.height;
   pointer_.emplace(pointer);
+  stroke_camera_pose_.reset();
   Changed("pointer mode: close the gripper to draw, open it to close the area");
 }
 
@@ -190,7 +198,16 @@ void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   const bool press = pressed && !camera_pedal_;
   camera_pedal_ = pressed;
   if (!press) return;
-  if (config_.camera_pedal_clears && (area_ || pending_job_ != 0 || pointer_)) {
+  const bool followed = config_.track_camera && FreshCameraPose(t);
+  if (config_.track_camera && !followed && (area_ || pending_job_ != 0 || pointer_)) {
+    last_camera_press_s_ = -1e300;
+    Clear(
+        "safety area cleared: the camera pedal moves the camera, and no fresh camera pose (the "
+        "ECM's measured_cp) arrives to follow it; draw it again once the camera's pose is back");
+    return;
+  }
+  if (!config_.track_camera && config_.camera_pedal_clears &&
+      (area_ || pending_job_ != 0 || pointer_)) {
     last_camera_press_s_ = -1e300;
     Clear(
         "safety area cleared: the camera pedal moves the camera, and the area was drawn for "
@@ -205,24 +222,39 @@ void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   last_camera_press_s_ = t;
 }
 
-void ConsoleSession::OnCameraPose(double /*t*/, const Eigen::Isometry3d& X_BE) {
-  if (!X_BE.matrix().allFinite()) return;
-  camera_pose_ = X_BE;
-  if (!area_ && pending_job_ == 0) return;
-  if (!area_camera_pose_) {  // the first pose since the lasso closed is the reference
-    area_camera_pose_ = X_BE;
-    return;
-  }
-  const Eigen::Isometry3d moved = area_camera_pose_->inverse() * X_BE;
+std::optional<std::string> ConsoleSession::Moved(const Eigen::Isometry3d& from,
+                                                 const Eigen::Isometry3d& to) const {
+  const Eigen::Isometry3d moved = from.inverse() * to;
   const double metres = moved.translation().norm();
   const double radians = Eigen::AngleAxisd(moved.linear()).angle();
-  if (metres <= config_.camera_motion_m && radians <= config_.camera_motion_rad) return;
-  std::ostringstream why;
-  why.precision(2);
-  why << std::fixed << "safety area cleared: the camera moved " << metres * 1e3 << " mm and "
-      << radians * 180 / std::numbers::pi
-      << " deg since the area was drawn, so it no longer lies on the anatomy; draw it again";
-  Clear(why.str());
+  if (metres <= config_.camera_motion_m && radians <= config_.camera_motion_rad) return std::nullopt;
+  std::ostringstream words;
+  words.precision(2);
+  words << std::fixed << metres * 1e3 << " mm and " << radians * 180 / std::numbers::pi << " deg";
+  return words.str();
+}
+
+std::optional<Eigen::Isometry3d> ConsoleSession::FreshCameraPose(double t) const {
+  if (!camera_pose_ || !(std::abs(t - camera_pose_s_) <= config_.max_camera_pose_age_s)) {
+    return std::nullopt;
+  }
+  return camera_pose_;
+}
+
+void ConsoleSession::OnCameraPose(double t, const Eigen::Isometry3d& X_WC) {
+  if (!X_WC.matrix().allFinite()) return;
+  camera_pose_ = X_WC;
+  camera_pose_s_ = t;
+  if (config_.track_camera) return;  // the area follows: the haptic loop places the tool
+  if (!area_ && pending_job_ == 0) return;
+  if (!area_camera_pose_) {  // the first pose since the lasso closed is the reference
+    area_camera_pose_ = X_WC;
+    return;
+  }
+  const auto moved = Moved(*area_camera_pose_, X_WC);
+  if (!moved) return;
+  Clear("safety area cleared: the camera moved " + *moved +
+        " since the area was drawn, so it no longer lies on the anatomy; draw it again");
 }
 
 std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d& p_M) {
@@ -230,6 +262,7 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
   const PointerUpdate update = pointer_->Update({t, p_M, gripper_rad_, clutch_});
   switch (update.event) {
     case PointerEvent::kStrokeStarted:
+      stroke_camera_pose_ = camera_pose_;
       Changed("drawing the safety area");
       return std::nullopt;
     case PointerEvent::kLassoRejected:
@@ -243,6 +276,24 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
             << " s old (limit " << config_.max_cloud_age_s << " s): is the stereo camera running?";
         LeavePointerMode(why.str());
         return std::nullopt;
+      }
+      if (config_.track_camera) {
+        // The area is placed by the camera's pose with its cloud; the lasso's pixels were drawn
+        // on the images since the stroke started. All three must be one camera pose.
+        const auto now = FreshCameraPose(t);
+        if (!now || !cloud_->X_WC) {
+          LeavePointerMode(
+              "the lasso closed but no fresh camera pose (the ECM's measured_cp) came with the "
+              "cloud, so the area could not follow the camera: check the ECM's pose topic");
+          return std::nullopt;
+        }
+        auto moved = Moved(*cloud_->X_WC, *now);
+        if (!moved && stroke_camera_pose_) moved = Moved(*stroke_camera_pose_, *now);
+        if (moved) {
+          LeavePointerMode("the lasso was refused: the camera moved " + *moved +
+                           " while it was drawn; hold the camera still and draw again");
+          return std::nullopt;
+        }
       }
       pending_job_ = next_job_++;
       area_camera_pose_ = camera_pose_;  // where the camera was (nullopt: the next pose)

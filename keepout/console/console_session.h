@@ -33,12 +33,21 @@ const char* ConsoleStateName(ConsoleState state);
 struct ConsoleConfig {
   PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
   double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
-  /// The area is drawn in the camera frame of one instant, and keepout does not yet follow a
-  /// moving camera: with an ECM (the camera pedal moves it), a press of the camera pedal clears
-  /// the area. false (a fixed camera): only a double tap clears it.
+  /// Follow a moving camera (an ECM whose pose arrives, with the tool's poses in the camera's
+  /// current frame): each cloud carries the camera's pose when it arrived (CloudFrame::X_WC),
+  /// each area is placed in the patient-fixed frame W by it (SafetyArea::X_WA, a PlacedVolume),
+  /// and the haptic loop maps the tool into W (HapticConfig::track_camera). The camera may then
+  /// move with the area armed. Without a fresh camera pose (max_camera_pose_age_s) the rules
+  /// below for a camera that is not followed apply to the camera pedal.
+  bool track_camera = false;
+  double max_camera_pose_age_s = 0.1;
+  /// An area that is not followed is drawn in the camera frame of one instant: with an ECM (the
+  /// camera pedal moves it), a press of the camera pedal clears the area. false (a fixed
+  /// camera): only a double tap clears it.
   bool camera_pedal_clears = true;
-  /// A camera pose (OnCameraPose) further than this from where it was when the area's lasso
-  /// closed clears the area, whatever moved it.
+  /// Not followed: a camera pose (OnCameraPose) further than this from where it was when the
+  /// area's lasso closed clears the area, whatever moved it. Followed: a lasso is refused if the
+  /// camera moved more than this while it was drawn, or since its cloud arrived.
   double camera_motion_m = 0.001;
   double camera_motion_rad = 0.5 * 3.14159265358979323846 / 180;  // (ros/ is C++17)
   double max_cloud_age_s = 1.0;  ///< a lasso that closes on an older cloud is refused
@@ -56,6 +65,9 @@ struct CloudFrame {
   PointCloud cloud;
   CameraModel camera;
   double time_s = 0;  ///< when it arrived, in the session's clock
+  /// The camera's pose in the patient frame when it arrived (ConsoleConfig::track_camera; unset
+  /// without a fresh one): the area drawn on this cloud is placed by it.
+  std::optional<Eigen::Isometry3d> X_WC;
   /// Set when the cloud is computed only for a closing lasso (stereo images in: matching every
   /// frame would spend the haptic loop's cores); `cloud` is then empty. Called off the session's
   /// thread, one call at a time.
@@ -77,6 +89,11 @@ struct SafetyArea {
   std::vector<Eigen::Vector3d> points_C;       ///< the selected surface points (overlay, RViz)
   std::vector<Eigen::Vector3d> lasso_C;        ///< the lasso's vertices lifted onto the cloud
   std::string summary;                         ///< one line: how many points, from which cloud
+  /// The camera that saw the cloud, in the patient frame, when the area follows the camera
+  /// (then `volume` is a PlacedVolume in W, and points_C and lasso_C are in that camera's frame
+  /// A: X_CA = X_WC⁻¹ X_WA brings them into the current camera's). Unset: all in the camera
+  /// frame.
+  std::optional<Eigen::Isometry3d> X_WA;
 };
 
 /// Pixels of the frame's image lifted onto the tissue: the organised cloud's point at each pixel,
@@ -114,7 +131,10 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
 /// - Two presses of the camera pedal within double_tap_s clear the area; with
 ///   camera_pedal_clears (an ECM), one press does, since the camera may then move.
 /// - A camera pose (OnCameraPose: the ECM's) that moved more than camera_motion_m or
-///   camera_motion_rad from the one when the area's lasso closed clears the area.
+///   camera_motion_rad from the one when the area's lasso closed clears the area, unless the
+///   area follows the camera (track_camera): then the area stays on the anatomy as the camera
+///   moves, one press of the camera pedal clears it only when no fresh camera pose arrives, and
+///   a lasso is refused when the camera moved while it was drawn (or since its cloud).
 /// - SetToolFault() reports the haptic loop's view of the tool's pose stream, SetMasterFault()
 ///   why the master cannot take a force (the arm disabled, the teleoperation not following):
 ///   armed becomes fault and back.
@@ -131,9 +151,11 @@ class ConsoleSession {
   void OnPointerPedal(bool pressed, double t);
   void OnClutch(bool pressed) { clutch_ = pressed; }
   void OnCameraPedal(bool pressed, double t);
-  /// The camera arm's pose (the ECM's measured_cp in any fixed base): non-finite ones are
+  /// The camera's pose in a fixed base W (from the ECM's measured_cp): non-finite ones are
   /// ignored.
-  void OnCameraPose(double t, const Eigen::Isometry3d& X_BE);
+  void OnCameraPose(double t, const Eigen::Isometry3d& X_WC);
+  /// The latest camera pose if it is no older than max_camera_pose_age_s at t.
+  std::optional<Eigen::Isometry3d> FreshCameraPose(double t) const;
   void OnGripper(double angle_rad) { gripper_rad_ = angle_rad; }
   /// The master's position in its base frame. Returns a job when a lasso closed.
   std::optional<AreaJob> OnMaster(double t, const Eigen::Vector3d& p_M);
@@ -189,8 +211,14 @@ class ConsoleSession {
   bool pointer_pedal_ = false;
   bool camera_pedal_ = false;
   double last_camera_press_s_ = -1e300;
+  /// Words for a camera motion beyond camera_motion_m or camera_motion_rad, else nullopt.
+  std::optional<std::string> Moved(const Eigen::Isometry3d& from,
+                                   const Eigen::Isometry3d& to) const;
+
   std::optional<Eigen::Isometry3d> camera_pose_;       // the latest
+  double camera_pose_s_ = -1e300;                      // its arrival
   std::optional<Eigen::Isometry3d> area_camera_pose_;  // when the area's lasso closed
+  std::optional<Eigen::Isometry3d> stroke_camera_pose_;  // when the lasso's stroke started
   bool clutch_ = false;
   double gripper_rad_ = 1.0;
 };

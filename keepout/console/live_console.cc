@@ -19,6 +19,10 @@ std::string DescribePoseFault(PoseFault fault, std::string_view source, double m
     case PoseFault::kRearming:
       words << "pose stream re-arming";
       break;
+    case PoseFault::kCameraStale:
+      words << "no fresh camera pose (none for more than " << std::lround(max_age_s * 1000)
+            << " ms), so the tool cannot be placed on the area that follows the camera";
+      break;
     default:
       words << PoseFaultName(fault);
       break;
@@ -56,9 +60,21 @@ void LiveConsole::AfterSessionCall(std::optional<AreaJob> job) {
   if (job) outputs_->Build(std::move(*job));
 }
 
+void LiveConsole::SyncCamera() {
+  CameraSample c;
+  if (!config_.console.track_camera || !camera_pose_.Read(&c) || c.stamp_s == synced_camera_s_)
+    return;
+  synced_camera_s_ = c.stamp_s;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  X_WC.linear() = Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix();
+  X_WC.translation() = c.p_WC.eigen();
+  session_.OnCameraPose(c.stamp_s, X_WC);
+}
+
 void LiveConsole::OnMasterPose(double t, const Eigen::Vector3d& p_M) {
   master_.Write({t, p_M});
   const std::lock_guard<std::mutex> lock(mutex_);
+  SyncCamera();
   auto job = session_.OnMaster(t, p_M);
   AfterSessionCall(std::move(job));
 }
@@ -74,6 +90,7 @@ void LiveConsole::OnGripper(double /*t*/, double angle_rad) {
 
 void LiveConsole::OnPedal(double t, Pedal pedal, PedalEvent event) {
   const std::lock_guard<std::mutex> lock(mutex_);
+  SyncCamera();
   session_.OnPedal(pedal, event, t);
   AfterSessionCall();
 }
@@ -156,6 +173,8 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
   frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
     return stereo->Compute(l, r).cloud;
   };
+  SyncCamera();
+  if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
   session_.OnCloud(std::move(frame));
 }
 
@@ -176,6 +195,8 @@ void LiveConsole::OnCloud(double t, PointCloud cloud) {
   frame->camera = *camera;
   frame->time_s = t;
   const std::lock_guard<std::mutex> lock(mutex_);
+  SyncCamera();
+  if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
   session_.OnCloud(std::move(frame));
 }
 
@@ -197,7 +218,10 @@ Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {
   if (sample.fault != last_fault_) {
     last_fault_ = sample.fault;
     std::optional<std::string> why;
-    if (sample.faulted()) {
+    if (sample.fault == PoseFault::kCameraStale) {
+      why = DescribePoseFault(sample.fault, config_.sources.camera_pose,
+                              config_.console.max_camera_pose_age_s);
+    } else if (sample.faulted()) {
       why = DescribePoseFault(sample.fault, config_.sources.tool, config_.pose_max_age_s);
     }
     const std::lock_guard<std::mutex> lock(mutex_);
@@ -215,14 +239,29 @@ LiveConsole::MasterWrench LiveConsole::CommandMaster(double t, const ForceSample
   return out;
 }
 
-void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_BE,
-                               const Eigen::Quaterniond& q_BE) {
-  if (!p_BE.allFinite() || !q_BE.coeffs().allFinite() || std::abs(q_BE.norm() - 1.0) > 1e-2) return;
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = q_BE.normalized().toRotationMatrix();
-  X.translation() = p_BE;
+void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_WE,
+                               const Eigen::Quaterniond& q_WE) {
+  if (!p_WE.allFinite() || !q_WE.coeffs().allFinite() || std::abs(q_WE.norm() - 1.0) > 1e-2) return;
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+  X_WE.linear() = q_WE.normalized().toRotationMatrix();
+  X_WE.translation() = p_WE;
+  if (config_.console.track_camera) {
+    const Eigen::Isometry3d X_WC = X_WE * config_.frames.X_CP.inverse();
+    CameraSample c;
+    c.stamp_s = t;
+    c.p_WC = Eigen::Vector3d(X_WC.translation());
+    const Eigen::Quaterniond q(X_WC.linear());
+    c.qw = q.w();
+    c.qx = q.x();
+    c.qy = q.y();
+    c.qz = q.z();
+    camera_pose_.Write(c);
+    outputs_->SetCamera(c);
+    return;  // the session reads it at its next input (SyncCamera): no lock on this path
+  }
+  // Not followed: any fixed base serves to tell that the camera moved.
   const std::lock_guard<std::mutex> lock(mutex_);
-  session_.OnCameraPose(t, X);
+  session_.OnCameraPose(t, X_WE);
   AfterSessionCall();
 }
 
@@ -273,6 +312,13 @@ LiveConsole::Snapshot LiveConsole::Read() const {
   s.reason = session_.reason();
   s.area = session_.area();
   s.cloud = session_.cloud();
+  CameraSample c;
+  if (s.area && s.area->X_WA && camera_pose_.Read(&c)) {
+    Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+    X_WC.linear() = Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix();
+    X_WC.translation() = c.p_WC.eigen();
+    s.X_CA = X_WC.inverse() * *s.area->X_WA;
+  }
   if (const LassoPointer* pointer = session_.pointer()) {
     s.pointing = true;
     s.pointer_px = pointer->pixel();

@@ -30,7 +30,10 @@ namespace keepout {
 
 /// How the robot's poses reach the camera frame C.
 struct ConsoleFrames {
-  /// p_C = X_CP p_P: the tool arm's base frame P to the camera's optical frame.
+  /// p_C = X_CP p_P: the tool arm's base frame P to the camera's optical frame. When the area
+  /// follows the camera (ConsoleConfig::track_camera), P is the camera arm's tip E (a dVRK with
+  /// its SUJ reports the PSM in the ECM's tip frame, which moves with the ECM), so the camera's
+  /// pose in the ECM's base W is X_WC = X_WE X_CP⁻¹.
   Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
   /// v_M = R_MC v_C: camera frame to the master's base frame (the force's direction on it).
   Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
@@ -44,7 +47,8 @@ struct ConsoleFrames {
 struct ConsoleSources {
   std::string tool = "tool pose", cloud = "cloud", camera = "camera", right_camera = "right camera",
               left_image = "left image", right_image = "right image",
-              master_state = "master operating state", following = "teleoperation following";
+              master_state = "master operating state", following = "teleoperation following",
+              camera_pose = "camera pose";
 };
 
 struct LiveConsoleConfig {
@@ -76,6 +80,9 @@ class ConsoleOutputs {
   virtual void SetTool(const ToolSample& tool) noexcept = 0;
   /// The volume the haptic loop must hold from now on (null: zero force).
   virtual void SetVolume(std::shared_ptr<const SafetyVolume> volume) = 0;
+  /// The camera's latest pose in the patient frame, from the camera pose's thread, when the
+  /// area follows the camera (HapticLoop::SetCamera): must be quick and lock-free.
+  virtual void SetCamera(const CameraSample& /*camera*/) noexcept {}
   /// state, reason or area changed (called with the console's lock held: do not call back).
   virtual void StateChanged(ConsoleState state, const std::string& reason,
                             const std::shared_ptr<const SafetyArea>& area) = 0;
@@ -135,9 +142,12 @@ class LiveConsole {
   /// whether it is homed: a force is sent to it only while it is ENABLED and homed. Until the
   /// first report it is taken as ready (the dVRK publishes it only when it changes).
   void OnMasterState(double t, std::string_view state, bool homed);
-  /// The camera arm's (ECM's) pose in any fixed base: a camera that moves clears the area
-  /// (ConsoleSession::OnCameraPose). A non-finite or non-unit orientation is ignored.
-  void OnCameraPose(double t, const Eigen::Vector3d& p_BE, const Eigen::Quaterniond& q_BE);
+  /// The camera arm's (ECM's) tip in its fixed base W. When the area follows the camera
+  /// (ConsoleConfig::track_camera) it goes to the haptic loop (ConsoleOutputs::SetCamera)
+  /// without taking the console's lock, and the session reads it at its next input; otherwise a
+  /// camera that moves clears the area (ConsoleSession::OnCameraPose). A non-finite or non-unit
+  /// orientation is ignored.
+  void OnCameraPose(double t, const Eigen::Vector3d& p_WE, const Eigen::Quaterniond& q_WE);
   /// Whether the teleoperation is following (when the force goes through it): the force is sent
   /// only while it is. Until the first report it is taken as following.
   void OnTeleopFollowing(double t, bool following);
@@ -175,6 +185,10 @@ class LiveConsole {
     bool pointing = false;
     Eigen::Vector2d pointer_px{0, 0};
     std::vector<Eigen::Vector2d> stroke_px;
+    /// The area's camera A as the current camera sees it (X_CA = X_WC⁻¹ X_WA): it brings the
+    /// area's points_C and lasso_C into the current camera's frame. Identity for an area that
+    /// does not follow the camera.
+    Eigen::Isometry3d X_CA = Eigen::Isometry3d::Identity();
   };
   Snapshot Read() const;
   const LiveConsoleConfig& config() const { return config_; }
@@ -185,6 +199,8 @@ class LiveConsole {
     Vec3 p_M;
   };
   void AfterSessionCall(std::optional<AreaJob> job = std::nullopt);
+  /// Hands the session the camera's latest pose from camera_ (with mutex_ held).
+  void SyncCamera();
 
   LiveConsoleConfig config_;
   ConsoleOutputs* outputs_;
@@ -202,6 +218,8 @@ class LiveConsole {
 
   LatestValueSlot<MasterPose> master_;
   LatestValueSlot<ToolSample> tool_;
+  LatestValueSlot<CameraSample> camera_pose_;  // X_WC, when the area follows the camera
+  double synced_camera_s_ = 0;                  // the last one the session has (mutex_)
   PoseFault last_fault_ = PoseFault::kOk;  // OnForce's thread only
   WrenchGate gate_;                        // OnForce's thread only
 

@@ -24,7 +24,8 @@ topics:                   # leave empty (or out) for the profile's names
   coag: ""                # /footpedals/coag: a press enters (or leaves) pointer mode
   camera_pedal: ""        # /footpedals/camera: a double tap clears the safety area
   psm_pose: ""            # /PSM1/measured_cp
-  ecm_pose: ""            # /ECM/measured_cp: a camera that moves clears the area (none: no ECM)
+  ecm_pose: ""            # /ECM/measured_cp: the camera's pose, which the area follows
+                          # (frames.track_camera) or, if not, whose motion clears it (none: no ECM)
   wrench: ""              # /MTMR_PSM1/following/mtm/body/servo_cf (through_teleop: false:
                           # /MTMR/body/servo_cf)
   wrench_orientation_absolute: ""  # /MTMR/body/set_cf_orientation_absolute (sent once: true)
@@ -67,6 +68,9 @@ frames:
           0, -1, 0,
           0, 0, 1]
   motion_scale: 0.2       # the teleoperation's scale: tool motion per master motion
+  # track_camera: true      # the area follows the camera (default: with psm_in_camera and an
+  #                         # ECM pose): the PSM's poses come in the ECM tip's frame, which the
+  #                         # ECM carries; the volume stays on the anatomy by the ECM's pose
 
 pointer:
   gripper_close_below_rad: 0.25   # the gripper counts as closed below this (0 < x < 0.8)
@@ -78,11 +82,13 @@ pointer:
   y_up: true              # +y moves the pointer up
   min_vertex_spacing_px: 2.0
   double_tap_s: 0.5       # two camera-pedal presses within this clear the area
-  camera_pedal_clears: true   # one press does (the camera pedal moves the ECM, and keepout does
-                          # not follow a moving camera yet); default false with
-                          # frames.registration (a fixed camera)
-  camera_motion_m: 0.001  # the ECM moving more than this (or turning more than camera_motion_deg)
-  camera_motion_deg: 0.5  # from where it was when the lasso closed clears the area
+  camera_pedal_clears: true   # an area that does not follow the camera: one press clears it
+                          # (the camera pedal moves the ECM); default false with
+                          # frames.registration (a fixed camera). A followed area is cleared
+                          # by a press only when no fresh ECM pose arrives.
+  camera_motion_m: 0.001  # not followed: the ECM moving more than this (or turning more than
+  camera_motion_deg: 0.5  # camera_motion_deg) since the lasso closed clears the area; followed:
+                          # a lasso is refused if the camera moved this much while drawn
   max_cloud_age_s: 1.0    # a lasso closed on an older cloud is refused
   build_threads: 2
 
@@ -96,6 +102,7 @@ haptics:                  # thesis eq. 3.2
   jaw_length_m: 0.010     # the jaws, from the tip towards the wrist, are kept out (a capsule)
   tool_radius_m: 0.0      # the instrument's radius (e.g. 0.004 for an 8 mm instrument)
   max_pose_age_s: 0.025   # an older PSM pose is stale: the force is zero until 3 fresh poses
+  max_camera_pose_age_s: 0.1  # following the camera: an older ECM pose gives zero force
   rearm_samples: 3
   ramp_s: 0.2             # a new safety area fades in over this
   velocity_cutoff_hz: 30

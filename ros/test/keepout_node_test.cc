@@ -82,7 +82,9 @@ class NodeTest : public ::testing::Test {
   std::string Config(const std::string& yaml, bool watchdog_under_test = false) {
     const bool tolerant = kTsanBuild || !watchdog_under_test;
     const bool frames = yaml.find("frames:") != std::string::npos;
-    const std::string text = yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25}\n" : "") +
+    const std::string text = yaml +
+                             (tolerant ? "haptics: {max_pose_age_s: 0.25, max_camera_pose_age_s: 0.25}\n"
+                                       : "") +
                              (frames ? "" : "frames: {psm_in_camera: true}\n");
     const auto path = world_.dir() / (TestName() + ".yaml");
     std::ofstream(path) << text;
@@ -392,12 +394,14 @@ TEST_F(NodeTest, SigtermLeavesAZeroWrenchAsTheLastMessage) {
 // The area is drawn in the camera frame of one instant: a camera that moves (the ECM, by the
 // camera pedal or otherwise) would carry the area off the anatomy. keepout does not follow the
 // camera yet, so the area is cleared, the force goes to zero, and the state says why.
-TEST_F(NodeTest, MovingTheCameraClearsTheArea) {
+// Without following the camera (frames.track_camera: false), the area is drawn in the camera
+// frame of one instant: a camera that moves clears it, and so does the camera pedal.
+TEST_F(NodeTest, MovingACameraThatIsNotFollowedClearsTheArea) {
   FakeDvrk dvrk(Dvrk(1000));
-  StartNode();
+  StartNode("frames: {psm_in_camera: true, track_camera: false}\n");
   DrawAndArm(&dvrk);
   ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
-  dvrk.MoveEcm({0, 0, 0.003});  // 3 mm along the camera's axis: the tool now 5 mm "deeper"
+  dvrk.MoveEcm({0, 0, 0.003});  // 3 mm along the camera's axis
   ASSERT_TRUE(dvrk.WaitForState("idle", 5)) << dvrk.LastState();
   EXPECT_NE(dvrk.LastState().find("the camera moved 3.00 mm"), std::string::npos)
       << dvrk.LastState();
@@ -407,13 +411,95 @@ TEST_F(NodeTest, MovingTheCameraClearsTheArea) {
   EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
   // Drawn again where the camera now is, then the camera pedal (which moves the ECM): cleared at
   // its first press.
-  dvrk.PlaceTool({0, 0, 0.09 + 0.003});  // 10 mm in front of the plane as the camera sees it
+  dvrk.PlaceTool({0, 0, 0.09});  // 10 mm in front of the plane
   dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
   ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
   dvrk.TapPedal("camera");
   ASSERT_TRUE(dvrk.WaitForState("idle", 5)) << dvrk.LastState();
   EXPECT_NE(dvrk.LastState().find("the camera pedal moves the camera"), std::string::npos)
       << dvrk.LastState();
+}
+
+// The ECM's motion in the two tests below: 4 mm along its view and a 6 degree pan about its own
+// y axis, over half a second, with the tool held 2 mm deep in the patient.
+const Eigen::Vector3d kEcmShift(0, 0, 0.004);
+const Eigen::AngleAxisd kEcmPan(6 * M_PI / 180, Eigen::Vector3d::UnitY());
+
+// What the surgeon should feel once the camera has moved: eq. 3.2's 2 N along the tissue's
+// normal (-z in the patient frame), seen from the moved camera (R_CW) and turned onto the master
+// (R_MC = diag(-1, -1, 1)).
+Eigen::Vector3d FollowedForce(const FakeDvrk& dvrk) {
+  const Eigen::Matrix3d R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  return R_MC * (dvrk.Ecm().linear().transpose() * Eigen::Vector3d(0, 0, -kKp * 0.002));
+}
+
+// The wrenches of the last 100 ms once at least 90 % of them are within 0.05 N of `expected`
+// (or after `timeout_s`): the settled force.
+std::vector<WrenchRecord> SettledAt(FakeDvrk* dvrk, const Eigen::Vector3d& expected,
+                                    double timeout_s = 10) {
+  std::vector<WrenchRecord> window;
+  for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    window = dvrk->Wrenches(FakeDvrk::Now() - 0.1);
+    std::size_t near = 0;
+    for (const auto& r : window) near += (r.f - expected).norm() <= 0.05;
+    if (window.size() > 50 && static_cast<double>(near) >= 0.9 * static_cast<double>(window.size()))
+      break;
+  }
+  return window;
+}
+
+std::size_t NearlyAt(const std::vector<WrenchRecord>& w, const Eigen::Vector3d& expected) {
+  std::size_t near = 0;
+  for (const auto& r : w) near += (r.f - expected).norm() <= 0.05;
+  return near;
+}
+
+// A dVRK with its SUJ (PSM poses in the moving ECM tip's frame) and the ECM's pose: the area
+// follows the camera (frames.track_camera, on by default with psm_in_camera). The camera pedal
+// leaves it armed, the ECM pans and moves in, and the surgeon feels the same wall on the same
+// tissue: the law's force along the tissue's normal as the moved camera sees it.
+TEST_F(NodeTest, AFollowedCameraKeepsTheAreaOnTheAnatomy) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode();
+  DrawAndArm(&dvrk);
+  EXPECT_NE(dvrk.LastState().find("follows the camera"), std::string::npos) << dvrk.LastState();
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  dvrk.TapPedal("camera");  // the surgeon takes the camera: the area stays
+  dvrk.MoveEcm(kEcmShift, kEcmPan, 0.5);
+  const Eigen::Vector3d expected = FollowedForce(dvrk);
+  ASSERT_GT(std::abs(expected.x()), 0.2) << "the pan should turn the force sideways";
+  const auto settled = SettledAt(&dvrk, expected);
+  ASSERT_GT(settled.size(), 50u);
+  EXPECT_GE(static_cast<double>(NearlyAt(settled, expected)),
+            0.9 * static_cast<double>(settled.size()))
+      << "expected " << expected.transpose() << ", last " << settled.back().f.transpose();
+  EXPECT_EQ(dvrk.LastState().rfind("armed", 0), 0u) << dvrk.LastState();
+  // A new area drawn on the moved camera's cloud (the plane as it now sees it) is placed by
+  // that camera's pose: the same wall on the same tissue.
+  dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  EXPECT_NE(dvrk.LastState().find("follows the camera"), std::string::npos) << dvrk.LastState();
+  const auto again = SettledAt(&dvrk, expected);
+  EXPECT_GE(static_cast<double>(NearlyAt(again, expected)), 0.9 * static_cast<double>(again.size()));
+}
+
+// The ablation: the same motion with the area left in the camera frame (frames.track_camera:
+// false, and the camera's motion allowed to leave it armed) no longer gives the tissue's force.
+TEST_F(NodeTest, WithoutFollowingTheCameraTheSameMotionLosesTheWall) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode(
+      "frames: {psm_in_camera: true, track_camera: false}\n"
+      "pointer: {camera_pedal_clears: false, camera_motion_m: 1, camera_motion_deg: 90}\n");
+  DrawAndArm(&dvrk);
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  dvrk.MoveEcm(kEcmShift, kEcmPan, 0.5);
+  const Eigen::Vector3d expected = FollowedForce(dvrk);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto after = dvrk.Wrenches(FakeDvrk::Now() - 0.2);
+  EXPECT_EQ(NearlyAt(after, expected), 0u);
+  EXPECT_LT(dvrk.AppliedForce().norm(), 0.5 * expected.norm())
+      << "the tool is still 2 mm inside the tissue, but the wall moved with the camera";
 }
 
 // A first session's rehearsal: with dry_run the node computes everything and publishes the
@@ -594,7 +680,7 @@ TEST_F(NodeTest, SilentInputsAreNamedOnTheState) {
   StartNode("pose_type: TransformStamped\ntopics: {gripper: /MTMR/gripper/measured_jss}\n");
   ASSERT_TRUE(
       dvrk.WaitForStateText("silent for 2 s: /MTMR/measured_cp, /PSM1/measured_cp, "
-                            "/MTMR/gripper/measured_jss (check",
+                            "/MTMR/gripper/measured_jss, /ECM/measured_cp (check",
                             kTsanBuild ? 60 : 15))
       << dvrk.LastState() << "\n"
       << NodeLog();
@@ -640,7 +726,7 @@ TEST_F(NodeTest, ABagRecordedFromALiveSessionReplaysToTheSamePeak) {
       {"/usr/bin/python3", "/usr/bin/rosbag", "record", "--tcpnodelay", "-O", bag.string(),
        "/MTMR/measured_cp", "/MTMR/gripper/measured_js", "/footpedals/clutch", "/footpedals/coag",
        "/footpedals/camera", "/PSM1/measured_cp", "/stereo/points2", "/stereo/left/camera_info",
-       "/MTMR_PSM1/following/mtm/body/servo_cf"},
+       "/MTMR_PSM1/following/mtm/body/servo_cf", "/ECM/measured_cp"},
       world_.dir() / "rosbag.log");
   ASSERT_TRUE(dvrk.WaitForSubscribers(2, 20)) << "rosbag record did not subscribe";
   std::this_thread::sleep_for(std::chrono::milliseconds(500));

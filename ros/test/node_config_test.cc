@@ -188,6 +188,38 @@ TEST(NodeConfigTest, MistakesAreNamed) {
 // dVRK 2.4 (sawIntuitiveResearchKit 2.4.0, system_ROS::add_topics_console): the console's
 // events are <console>/clutch, /camera and /operator_present (sensor_msgs/Joy); raw pedals only
 // with dvrk_system -K, so the pointer pedal must be named; the arms and teleop are 2.2's.
+
+// The area follows the camera where the tool's poses come in the camera arm's moving tip frame
+// (psm_in_camera: a dVRK with its SUJ) and the ECM's pose is subscribed; it can be asked for
+// with X_CP or identity frames, and refused where the tool's frame is its own fixed base.
+TEST(NodeConfigTest, TheAreaFollowsTheCameraWhereThePsmIsInTheCamerasFrame) {
+  const NodeConfig suj = ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true}"));
+  EXPECT_TRUE(suj.console.track_camera);
+  EXPECT_TRUE(suj.haptics.track_camera);
+  EXPECT_EQ(suj.haptics.max_camera_pose_age_s, 0.1);
+  EXPECT_EQ(suj.ToLiveConsoleConfig().sources.camera_pose, "/ECM/measured_cp");
+  const NodeConfig no_ecm =
+      ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true}\ntopics: {ecm_pose: none}"));
+  EXPECT_FALSE(no_ecm.console.track_camera);
+  EXPECT_FALSE(no_ecm.haptics.track_camera);
+  const NodeConfig off =
+      ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true, track_camera: false}"));
+  EXPECT_FALSE(off.console.track_camera);
+  const NodeConfig identity = ParseNodeConfig(YAML::Load("frames: {identity: true}"));
+  EXPECT_FALSE(identity.console.track_camera);  // a simulator's choice: asked for, not assumed
+  const NodeConfig asked = ParseNodeConfig(
+      YAML::Load("frames: {identity: true, track_camera: true}\nhaptics: {max_camera_pose_age_s: "
+                 "0.05}"));
+  EXPECT_TRUE(asked.haptics.track_camera);
+  EXPECT_EQ(asked.haptics.max_camera_pose_age_s, 0.05);
+  EXPECT_EQ(asked.console.max_camera_pose_age_s, 0.05);
+  EXPECT_NE(ErrorOf("frames: {psm_in_camera: true, track_camera: true}\ntopics: {ecm_pose: none}")
+                .find("frames.track_camera: needs the camera arm's pose"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("haptics: {max_camera_pose_age_s: 0}"),
+            "haptics.max_camera_pose_age_s must be finite and > 0, got 0");
+}
+
 TEST(NodeConfigTest, TheDvrk24ProfileUsesTheConsolesPedalsAndAsksForThePointerPedal) {
   const std::string missing = ErrorOf("profile: dvrk24");
   EXPECT_NE(missing.find("topics.coag"), std::string::npos) << missing;
@@ -325,6 +357,17 @@ TEST_F(RegistrationFileTest, ARelativePathIsTheConfigFilesNeighbour) {
       Write("keepout.yaml", "frames: {registration: PSM1-registration-open-cv.json}\n");
   const NodeConfig c = LoadNodeConfig(config.string());
   EXPECT_TRUE((c.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
+}
+
+
+TEST_F(RegistrationFileTest, ARegisteredPsmInItsOwnBaseCannotFollowTheCamera) {
+  const NodeConfig c =
+      ParseNodeConfig(YAML::Load("frames: {registration: " + OpenCvFile().string() + "}"));
+  EXPECT_FALSE(c.console.track_camera);
+  EXPECT_NE(ErrorOfFile(OpenCvFile(), ", track_camera: true")
+                .find("frames.track_camera: the PSM's poses come in its own base"),
+            std::string::npos)
+      << ErrorOfFile(OpenCvFile(), ", track_camera: true");
 }
 
 TEST_F(RegistrationFileTest, BadFilesAreNamed) {

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -367,6 +368,36 @@ TEST(ReplayTest, ARecorderThatFellBehindOnAnotherClockReplaysToTheSameForces) {
   std::printf("replayed at receipt times, %zu of %zu ticks differ by more than 0.05 N\n", differ,
               at_stamps.size());
   EXPECT_GT(differ, 100u);
+  std::filesystem::remove_all(dir);
+}
+
+
+// A session that follows the camera (frames.track_camera, the default with psm_in_camera) cannot
+// be replayed from a bag without the camera's pose: the replay refuses it and says what to record,
+// instead of computing forces for a tool it cannot place.
+TEST(ReplayTest, ABagWithoutTheCameraPoseIsRefusedWhenTheConfigFollowsTheCamera) {
+  const NodeConfig config = DefaultNodeConfig();
+  char dir_template[] = "/tmp/keepout-replay-XXXXXX";
+  ASSERT_NE(mkdtemp(dir_template), nullptr);
+  const std::filesystem::path dir = dir_template;
+  WriteBag(dir / "scripted.bag", Script(), config.topics);  // no /ECM/measured_cp in it
+  std::ofstream(dir / "followed.yaml") << "frames: {psm_in_camera: true}\n";
+  std::ofstream(dir / "fixed.yaml") << "frames: {psm_in_camera: true, track_camera: false}\n";
+  const auto run = [&](const std::string& yaml) {
+    const std::string command = KeepoutBinary() + " replay --bag " +
+                                (dir / "scripted.bag").string() + " --config " +
+                                (dir / yaml).string() + " --out " + (dir / "replay.csv").string() +
+                                " 2> " + (dir / "replay.log").string();
+    return std::system(command.c_str());
+  };
+  EXPECT_NE(run("followed.yaml"), 0);
+  std::ifstream log(dir / "replay.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("no /ECM/measured_cp messages, but the config follows the camera"),
+            std::string::npos)
+      << text;
+  EXPECT_FALSE(std::filesystem::exists(dir / "replay.csv"));  // no half-written output
+  EXPECT_EQ(run("fixed.yaml"), 0);  // the same bag, the area in the camera frame: replays
   std::filesystem::remove_all(dir);
 }
 

@@ -305,13 +305,17 @@ void FakeDvrk::PoseThread() {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
     std::this_thread::sleep_until(next);
     if (!poses_on_) continue;
-    Eigen::Vector3d mtm, psm, ecm;
+    Eigen::Vector3d mtm, psm;
+    Eigen::Isometry3d ecm;
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       mtm = mtm_;
-      psm = PsmPosition() - ecm_;  // in the camera frame, which the ECM carries
       ecm = ecm_;
+      psm = ecm.inverse() * PsmPosition();  // in the camera frame, which the ECM carries
     }
+    // The dVRK's camera axes E: OpenCV's optical frame C with x and y negated (a half turn F
+    // about z). The ECM's base B is E at the start, so X_BE = F X_WC F.
+    const Eigen::Matrix3d F = Eigen::Vector3d(-1, -1, 1).asDiagonal();
     geometry_msgs::PoseStamped pose;
     pose.header.seq = seq++;
     const double sent = Now();
@@ -321,18 +325,24 @@ void FakeDvrk::PoseThread() {
     pose.pose.position.y = mtm.y();
     pose.pose.position.z = mtm.z();
     mtm_pub_.publish(pose);
-    // A registered dVRK reports the PSM in its camera frame: OpenCV's with x and y negated (a
-    // half turn about z), the tool's own axes turned with it.
-    pose.pose.position.x = -psm.x();
-    pose.pose.position.y = -psm.y();
-    pose.pose.position.z = psm.z();
-    pose.pose.orientation.w = 0;
-    pose.pose.orientation.z = 1;
+    // A dVRK with its SUJ reports the PSM in the ECM's tip frame E (its base frame is the ECM
+    // tip's, updated as the ECM moves: mtsIntuitiveResearchKitSUJ), the tool's own axes (those
+    // of W: the tool is not turned) seen from there.
+    auto put = [&pose](const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
+      const Eigen::Quaterniond q(R);
+      pose.pose.position.x = p.x();
+      pose.pose.position.y = p.y();
+      pose.pose.position.z = p.z();
+      pose.pose.orientation.w = q.w();
+      pose.pose.orientation.x = q.x();
+      pose.pose.orientation.y = q.y();
+      pose.pose.orientation.z = q.z();
+    };
+    const Eigen::Matrix3d R_CW = ecm.linear().transpose();
+    put(F * psm, F * R_CW);
     psm_pub_.publish(pose);
-    // The ECM's tip in its base (here the camera's frame at the start, the dVRK's axes).
-    pose.pose.position.x = -ecm.x();
-    pose.pose.position.y = -ecm.y();
-    pose.pose.position.z = ecm.z();
+    // The ECM's tip E in its base B.
+    put(F * ecm.translation(), F * ecm.linear() * F);
     ecm_pub_.publish(pose);
     last_pose_sent_ = Now();
     if (psm != last_psm) {
@@ -359,6 +369,10 @@ sensor_msgs::CameraInfo FakeDvrk::PlaneCameraInfo() {
 }
 
 sensor_msgs::PointCloud2 FakeDvrk::PlaneCloud(double plane_z) {
+  return PlaneCloud(plane_z, Eigen::Isometry3d::Identity());
+}
+
+sensor_msgs::PointCloud2 FakeDvrk::PlaneCloud(double plane_z, const Eigen::Isometry3d& X_WC) {
   const double cx = (kWidth - 1) / 2.0, cy = (kHeight - 1) / 2.0;
   sensor_msgs::PointCloud2 cloud;
   cloud.header.frame_id = "camera_left";
@@ -375,11 +389,16 @@ sensor_msgs::PointCloud2 FakeDvrk::PlaneCloud(double plane_z) {
     cloud.fields.push_back(f);
   }
   cloud.data.resize(std::size_t{cloud.row_step} * kHeight);
+  // The plane z_W = plane_z as the camera at X_WC sees it: each pixel's ray meets it.
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  const Eigen::Vector3d n_C = X_CW.linear() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d q_C = X_CW * Eigen::Vector3d(0, 0, plane_z);
   for (int v = 0; v < kHeight; ++v)
     for (int u = 0; u < kWidth; ++u) {
-      const float z = static_cast<float>(plane_z);
-      const float xyz[3] = {static_cast<float>((u - cx) / kF) * z,
-                            static_cast<float>((v - cy) / kF) * z, z};
+      const Eigen::Vector3d ray((u - cx) / kF, (v - cy) / kF, 1);
+      const double t = n_C.dot(q_C) / n_C.dot(ray);
+      const Eigen::Vector3f p = (t * ray).cast<float>();
+      const float xyz[3] = {p.x(), p.y(), p.z()};
       std::memcpy(&cloud.data[v * cloud.row_step + u * cloud.point_step], xyz, 12);
     }
   return cloud;
@@ -412,7 +431,13 @@ void FakeDvrk::CloudThread() {
       images[k].data.assign(grey.data, grey.data + grey.total());
     }
   }
+  Eigen::Isometry3d seen_from = Eigen::Isometry3d::Identity();
   while (running_) {
+    const Eigen::Isometry3d camera = Ecm();
+    if (!camera.isApprox(seen_from, 1e-12)) {  // the camera moved: the plane as it sees it now
+      seen_from = camera;
+      cloud = PlaneCloud(options_.plane_z, camera);
+    }
     const ros::Time now = ros::Time::now();
     info.header.stamp = cloud.header.stamp = right_info.header.stamp = now;
     info_pub_.publish(info);
@@ -438,6 +463,7 @@ bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
   while (Now() < end) {
     const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
     if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
+        ecm_pub_.getNumSubscribers() > 0 &&
         coag_pub_.getNumSubscribers() > 0 && gripper_pub_.getNumSubscribers() > 0 &&
         (!wrench || wrench_sub_.getNumPublishers() > 0 ||
          teleop_wrench_sub_.getNumPublishers() > 0)) {
@@ -518,26 +544,51 @@ Eigen::Vector3d FakeDvrk::HandToCamera(const Eigen::Vector3d& v_M) {
   return {-v_M.x(), -v_M.y(), v_M.z()};
 }
 
-void FakeDvrk::MoveEcm(const Eigen::Vector3d& delta_C) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  ecm_ += delta_C;
+void FakeDvrk::MoveEcm(const Eigen::Vector3d& delta_C, const Eigen::AngleAxisd& turn,
+                       double duration_s) {
+  Eigen::Isometry3d from;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    from = ecm_;
+  }
+  const int steps = duration_s > 0 ? std::max(1, static_cast<int>(duration_s * 100)) : 1;
+  for (int i = 1; i <= steps; ++i) {
+    if (i > 1) Sleep(duration_s / steps);
+    const double s = static_cast<double>(i) / steps;
+    Eigen::Isometry3d to = from;
+    to.translate(s * delta_C);
+    to.rotate(Eigen::AngleAxisd(s * turn.angle(), turn.axis()));
+    const std::lock_guard<std::mutex> lock(mutex_);
+    // The PSM stays where it is in the patient while the camera moves (the console hands the
+    // MTM to the ECM), and the teleoperation re-aligns to the new view afterwards.
+    const Eigen::Vector3d tool = PsmPosition();
+    ecm_ = to;
+    psm_offset_ = tool - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
+  }
 }
 
-void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_C) {
+Eigen::Isometry3d FakeDvrk::Ecm() const {
   const std::lock_guard<std::mutex> lock(mutex_);
-  psm_offset_ = p_C - options_.scale * HandToCamera(mtm_);
-  psm_held_ = p_C;
+  return ecm_;
+}
+
+void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_W) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  psm_offset_ = p_W - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
+  psm_held_ = p_W;
 }
 
 Eigen::Vector3d FakeDvrk::PsmPosition() const {
-  return teleop_enabled_ ? Eigen::Vector3d(psm_offset_ + options_.scale * HandToCamera(mtm_))
-                         : psm_held_;
+  // The teleoperation moves the tool along the hand's motion as the camera shows it.
+  return teleop_enabled_
+             ? Eigen::Vector3d(psm_offset_ + ecm_.linear() * (options_.scale * HandToCamera(mtm_)))
+             : psm_held_;
 }
 
 void FakeDvrk::SwitchTeleop(bool enabled) {
   if (enabled == teleop_enabled_) return;
-  if (enabled) {
-    psm_offset_ = psm_held_ - options_.scale * HandToCamera(mtm_);  // re-aligned where it stands
+  if (enabled) {  // re-aligned where it stands
+    psm_offset_ = psm_held_ - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
   } else {
     psm_held_ = PsmPosition();
     if (applied_through_teleop_) applied_.setZero();  // the teleoperation no longer adds it

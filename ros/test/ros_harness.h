@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -68,7 +69,8 @@ struct WrenchRecord {
 /// Its frames are a registered dVRK's: MTM poses in the console's HRSV frame (x to the operator's
 /// left, y up, z away from the operator); PSM poses in the dVRK's camera frame (OpenCV's optical
 /// frame with x and y negated), which keepout_node reads with frames.psm_in_camera: true. Tool
-/// positions in this class's interface (PlaceTool, Tool) are in the OpenCV camera frame C.
+/// positions in this class's interface (PlaceTool, Tool) are in the patient frame W: the OpenCV
+/// camera frame at the start (the camera's own until the ECM moves, MoveEcm).
 class FakeDvrk {
  public:
   struct Options {
@@ -106,16 +108,24 @@ class FakeDvrk {
   static Eigen::Vector3d MtmForPixel(double u, double v);
   /// A hand motion (HRSV) as the tool's motion in C, before the teleoperation's scale.
   static Eigen::Vector3d HandToCamera(const Eigen::Vector3d& v_M);
-  /// Sets the PSM's offset so that the tool is at p_C (OpenCV camera frame) for the current MTM.
-  void PlaceTool(const Eigen::Vector3d& p_C);
+  /// Sets the PSM's offset so that the tool is at p_W (the patient frame W: the camera's OpenCV
+  /// frame at the start) for the current MTM.
+  void PlaceTool(const Eigen::Vector3d& p_W);
   Eigen::Vector3d Tool() const;
   Eigen::Vector3d Mtm() const;
   /// Draws the rectangle (u0, v0)-(u1, v1): coag tap, gripper closed, trace, gripper open.
   void DrawRectangle(double u0, double v0, double u1, double v1);
-  /// Moves the ECM (the camera) by `delta_C` along its own optical axes, at once: the PSM, fixed
-  /// in the patient, is then reported that much the other way in the camera frame; the ECM's
-  /// pose goes out on /ECM/measured_cp with the arms' (the plane's cloud does not follow).
-  void MoveEcm(const Eigen::Vector3d& delta_C);
+  /// Moves the ECM (the camera) by `delta_C` along its own optical axes and turns it by `turn`
+  /// about its own origin (axis in its own frame), over `duration_s` (0: at once; returns when
+  /// done). As a dVRK with its SUJ does, the PSM, fixed in the patient, is reported in the moved
+  /// camera's frame, the ECM's pose goes out on /ECM/measured_cp with the arms', the cloud shows
+  /// the plane as the moved camera sees it, and the teleoperation then moves the tool along the
+  /// hand's motion as the new view shows it.
+  void MoveEcm(const Eigen::Vector3d& delta_C,
+               const Eigen::AngleAxisd& turn = Eigen::AngleAxisd(0, Eigen::Vector3d::UnitZ()),
+               double duration_s = 0);
+  /// The camera's pose X_WC in the patient frame W (OpenCV axes; the camera's frame at the start).
+  Eigen::Isometry3d Ecm() const;
   void StopPoses() { poses_on_ = false; }
   void StartPoses() { poses_on_ = true; }
   /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
@@ -166,6 +176,8 @@ class FakeDvrk {
   /// its organised cloud at depth plane_z (float x y z and a pad per point).
   static sensor_msgs::CameraInfo PlaneCameraInfo();
   static sensor_msgs::PointCloud2 PlaneCloud(double plane_z);
+  /// The plane z_W = plane_z as a camera at X_WC sees it.
+  static sensor_msgs::PointCloud2 PlaneCloud(double plane_z, const Eigen::Isometry3d& X_WC);
 
   static constexpr int kWidth = 160, kHeight = 120;
   static constexpr double kF = 150;
@@ -177,7 +189,7 @@ class FakeDvrk {
   Options options_;
   ros::NodeHandle nh_;
   ros::Publisher ecm_pub_;
-  Eigen::Vector3d ecm_{0, 0, 0};  // the camera's displacement since the start, in C
+  Eigen::Isometry3d ecm_ = Eigen::Isometry3d::Identity();  // X_WC: the camera in the patient
   ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
   ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_, operator_present_pub_;

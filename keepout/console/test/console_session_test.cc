@@ -248,6 +248,89 @@ TEST(ConsoleSessionTest, ACameraThatMayMoveOrMovesClearsTheArea) {
   EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
 }
 
+
+// Followed (track_camera): each cloud carries the camera's pose, the area is placed in the
+// patient frame by it, and the camera may move with the area armed. The camera pedal clears it
+// only when no fresh camera pose arrives; a lasso drawn while the camera moved, or on a cloud
+// without the camera's pose, is refused.
+TEST(ConsoleSessionTest, AFollowedCameraKeepsTheAreaAndRefusesALassoDrawnWhileItMoved) {
+  ConsoleConfig config;
+  config.track_camera = true;
+  config.max_camera_pose_age_s = 5;  // a drawing here takes simulated seconds
+  Driver d(config);
+  Eigen::Isometry3d X0 = Eigen::Isometry3d::Identity();
+  X0.rotate(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  X0.translation() = Eigen::Vector3d(0.05, -0.02, 0.3);
+  auto framed = [&](const Eigen::Isometry3d& X_WC) {
+    auto frame = FlatFrame(d.t);
+    frame->X_WC = X_WC;
+    return frame;
+  };
+  d.session.OnCameraPose(d.t, X0);
+  d.session.OnCloud(framed(X0));
+  auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job) << d.session.reason();
+  const auto area = Built(*job, 1);
+  ASSERT_TRUE(area->X_WA);
+  EXPECT_TRUE(area->X_WA->isApprox(X0));
+  EXPECT_NE(area->summary.find("follows the camera"), std::string::npos) << area->summary;
+  // The volume is in W: 2 mm behind the plane (z = 0.1 in the camera's frame) at the square's
+  // centre, carried into W by X0, is 2 mm inside; the same point in camera coordinates is not.
+  const Eigen::Vector3d inside_A((20 - 31.5) / 60 * 0.1, (17.5 - 23.5) / 60 * 0.1, 0.102);
+  EXPECT_NEAR(area->volume->Query(X0 * inside_A).d_m, -0.002, 1e-6);
+  EXPECT_GT(area->volume->Query(inside_A).d_m, 0.01);
+  d.session.OnAreaBuilt(job->id, area);
+  ASSERT_EQ(d.session.state(), ConsoleState::kArmed);
+
+  // The camera moves far, and its pedal is pressed while its pose is fresh: the area stays.
+  Eigen::Isometry3d X1 = X0;
+  X1.translate(Eigen::Vector3d(0.01, 0, 0.02));
+  X1.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));
+  d.session.OnCameraPose(d.t, X1);
+  d.session.OnCameraPedal(true, d.t);
+  d.session.OnCameraPedal(false, d.t);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed) << d.session.reason();
+  EXPECT_EQ(d.session.area(), area);
+
+  // A lasso drawn on the moved camera's cloud while the camera moves again: refused, and the
+  // armed area stays.
+  d.session.OnCloud(framed(X1));
+  d.session.OnPointerPedal(true, d.t);
+  d.session.OnPointerPedal(false, d.t);
+  EXPECT_EQ(d.Move(10, 10), std::nullopt);
+  d.session.OnGripper(0.1);
+  for (double u = 10; u <= 30; u += 1) EXPECT_EQ(d.Move(u, 10), std::nullopt);
+  Eigen::Isometry3d X2 = X1;
+  X2.translate(Eigen::Vector3d(0, 0.003, 0));  // 3 mm while drawing
+  d.session.OnCameraPose(d.t, X2);
+  for (double v = 10; v <= 25; v += 1) EXPECT_EQ(d.Move(30, v), std::nullopt);
+  for (double u = 30; u >= 10; u -= 1) EXPECT_EQ(d.Move(u, 25), std::nullopt);
+  for (double v = 25; v >= 10; v -= 1) EXPECT_EQ(d.Move(10, v), std::nullopt);
+  d.session.OnGripper(0.6);
+  EXPECT_EQ(d.Move(10, 10), std::nullopt);
+  EXPECT_NE(d.session.reason().find("the camera moved 3.00 mm and 0.00 deg while it was drawn"),
+            std::string::npos)
+      << d.session.reason();
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  EXPECT_EQ(d.session.area(), area);
+
+  // A cloud without the camera's pose (none was fresh when it arrived): refused.
+  d.session.OnCloud(FlatFrame(d.t));
+  EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
+  EXPECT_NE(d.session.reason().find("no fresh camera pose"), std::string::npos)
+      << d.session.reason();
+  EXPECT_EQ(d.session.area(), area);
+
+  // The camera's pose goes stale (its stream stopped): the camera pedal now clears the area,
+  // since a camera that moves could not be followed.
+  d.t += 10;
+  d.session.OnCameraPedal(true, d.t);
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_NE(d.session.reason().find("no fresh camera pose (the ECM's measured_cp) arrives"),
+            std::string::npos)
+      << d.session.reason();
+}
+
 TEST(ConsoleSessionTest, ToolFaultsShowWhileArmedAndAStaleJobIsDropped) {
   Driver d;
   d.session.SetToolFault("PSM1 pose stale");

@@ -25,6 +25,8 @@ struct Recorder final : ConsoleOutputs {
   std::vector<AreaJob> jobs;
   std::vector<std::string> warnings;
   std::vector<bool> teleop;  // SetTeleop's calls
+  std::vector<CameraSample> cameras;
+  void SetCamera(const CameraSample& camera) noexcept override { cameras.push_back(camera); }
   void SetTeleop(bool enable) override { teleop.push_back(enable); }
   void SetTool(const ToolSample& tool) noexcept override { tools.push_back(tool); }
   void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
@@ -239,6 +241,63 @@ TEST(LiveConsoleTest, PointerModePausesAnEnabledTeleoperationAndResumesIt) {
     console.OnPedal(2.2, Pedal::kPointer, PedalEvent::kTapped);
     EXPECT_EQ(out.teleop.size(), 2u);
   }
+}
+
+
+// Followed (track_camera): the ECM's tip pose becomes the camera's, X_WC = X_WE X_CP⁻¹ (the
+// tool's poses are in the ECM tip's frame), and goes to the haptic loop as it arrives; the cloud
+// that arrives next is tagged with it, so the area is placed by it; and the snapshot says where
+// the moved camera sees the area (X_CA) for the overlays.
+TEST(LiveConsoleTest, AFollowedCameraPlacesTheAreaAndTellsTheOverlayWhereItIs) {
+  LiveConsoleConfig config;
+  config.console.track_camera = true;
+  config.console.max_camera_pose_age_s = 5;
+  config.frames.X_CP.linear() = Eigen::Vector3d(-1, -1, 1).asDiagonal();  // dVRK to OpenCV axes
+  config.frames.X_CP.translation() = Eigen::Vector3d(-0.0025, 0, 0);      // the left lens
+  Recorder out;
+  LiveConsole console(config, &out);
+  const Eigen::Quaterniond q_WE(Eigen::AngleAxisd(0.2, Eigen::Vector3d(0, 1, 1).normalized()));
+  const Eigen::Vector3d p_WE(0.1, 0.05, -0.2);
+  console.OnCameraPose(0.9, p_WE, q_WE);
+  ASSERT_EQ(out.cameras.size(), 1u);
+  Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+  X_WE.linear() = q_WE.toRotationMatrix();
+  X_WE.translation() = p_WE;
+  const Eigen::Isometry3d X_WC = X_WE * config.frames.X_CP.inverse();
+  const CameraSample& c = out.cameras[0];
+  EXPECT_DOUBLE_EQ(c.stamp_s, 0.9);
+  EXPECT_LT((c.p_WC.eigen() - X_WC.translation()).norm(), 1e-12);
+  EXPECT_LT((Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix() - X_WC.linear())
+                .norm(),
+            1e-12);
+
+  console.OnCamera(FlatFrame(1)->camera);
+  console.OnCloud(1.0, FlatFrame(1)->cloud);
+  DrawSquare(console);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  ASSERT_TRUE(out.jobs[0].frame->X_WC);
+  EXPECT_TRUE(out.jobs[0].frame->X_WC->isApprox(X_WC, 1e-12));
+  console.RunJob(out.jobs[0]);
+  LiveConsole::Snapshot snap = console.Read();
+  ASSERT_EQ(snap.state, ConsoleState::kArmed) << snap.reason;
+  EXPECT_TRUE(snap.X_CA.isApprox(Eigen::Isometry3d::Identity(), 1e-12));  // not moved yet
+  // The camera backs off 10 mm along its view: the area's points are 10 mm further away.
+  const Eigen::Vector3d back_C(0, 0, -0.01);
+  const Eigen::Vector3d p_WE2 = p_WE + X_WC.linear() * back_C;
+  console.OnCameraPose(1.5, p_WE2, q_WE);
+  snap = console.Read();
+  EXPECT_EQ(snap.state, ConsoleState::kArmed);
+  const Eigen::Vector3d p_A = snap.area->points_C.front();
+  EXPECT_LT((snap.X_CA * p_A - (p_A - back_C)).norm(), 1e-12);
+  // The loop's verdict when the camera's stream stops names the camera, not the tool.
+  ForceSample stale;
+  stale.fault = PoseFault::kCameraStale;
+  console.OnForce(1.6, stale);
+  EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+  EXPECT_NE(out.reasons.back().find("camera pose: no fresh camera pose (none for more than 5000 "
+                                    "ms), so the tool cannot be placed"),
+            std::string::npos)
+      << out.reasons.back();
 }
 
 TEST(LiveConsoleTest, ALassoAroundNothingIsARefusalNotAnException) {
