@@ -93,13 +93,13 @@ void LiveNode::SubscribePoses() {
   // the fast queue's one thread is the PSM pose's path into the loop.
   if (config_.topics.ecm_pose != "none") {
     const bool followed = config_.console.track_camera;
-    subscribers_.push_back(SubscribeOn<Pose>(
-        nh_, config_.topics.ecm_pose, followed ? &fast_queue_ : nullptr,
-        [core, watch](const boost::shared_ptr<const Pose>& m) {
-          const double t = HapticLoop::Now();
-          watch->Heard(kEcmPose, t);
-          core->OnEcmPose(t, Position(*m), Orientation(*m));
-        }));
+    subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.ecm_pose,
+                                             followed ? &fast_queue_ : nullptr,
+                                             [core, watch](const boost::shared_ptr<const Pose>& m) {
+                                               const double t = HapticLoop::Now();
+                                               watch->Heard(kEcmPose, t);
+                                               core->OnEcmPose(t, Position(*m), Orientation(*m));
+                                             }));
   }
 }
 
@@ -492,7 +492,8 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
         overlay.region_C.reserve(snap.area->points_C.size());
         for (const Eigen::Vector3d& p : snap.area->points_C)
           overlay.region_C.push_back(snap.X_CA * p);
-        for (const Eigen::Vector3d& p : snap.area->lasso_C) overlay.lasso_C.push_back(snap.X_CA * p);
+        for (const Eigen::Vector3d& p : snap.area->lasso_C)
+          overlay.lasso_C.push_back(snap.X_CA * p);
       }
       if (snap.pointing) {
         overlay.stroke_C = LiftOntoCloud(snap.cloud->cloud, snap.cloud->camera, snap.stroke_px);

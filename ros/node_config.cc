@@ -182,9 +182,9 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.pose_max_age_s = haptics.watchdog.max_age_s;
   c.teleop_pause =
       teleop_pause && topics.teleop_enable != "none" && topics.teleop_enabled != "none";
-  c.sources = {topics.psm_pose,   topics.cloud,       topics.camera_info,  topics.right_camera_info,
-               topics.left_image, topics.right_image, topics.master_state, topics.following,
-               topics.ecm_pose};
+  c.sources = {topics.psm_pose,          topics.cloud,      topics.camera_info,
+               topics.right_camera_info, topics.left_image, topics.right_image,
+               topics.master_state,      topics.following,  topics.ecm_pose};
   return c;
 }
 

@@ -166,8 +166,8 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
   double next_tick = 1.0;
   auto tick_until = [&](double until) {
     for (; next_tick <= until; next_tick += period) {
-      const HapticOutput out = controller.Step(next_tick, outputs.tool_, outputs.volume_.get(),
-                                                  &outputs.camera_);
+      const HapticOutput out =
+          controller.Step(next_tick, outputs.tool_, outputs.volume_.get(), &outputs.camera_);
       const ForceSample sample{next_tick, out.f_C, out.d_m, out.scale, out.fault, out.engaged};
       const Eigen::Vector3d f_M = core.OnForce(next_tick, sample);
       summary.peak_force_N = std::max(summary.peak_force_N, f_M.norm());

@@ -227,7 +227,8 @@ std::optional<std::string> ConsoleSession::Moved(const Eigen::Isometry3d& from,
   const Eigen::Isometry3d moved = from.inverse() * to;
   const double metres = moved.translation().norm();
   const double radians = Eigen::AngleAxisd(moved.linear()).angle();
-  if (metres <= config_.camera_motion_m && radians <= config_.camera_motion_rad) return std::nullopt;
+  if (metres <= config_.camera_motion_m && radians <= config_.camera_motion_rad)
+    return std::nullopt;
   std::ostringstream words;
   words.precision(2);
   words << std::fixed << metres * 1e3 << " mm and " << radians * 180 / std::numbers::pi << " deg";

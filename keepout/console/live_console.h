@@ -219,7 +219,7 @@ class LiveConsole {
   LatestValueSlot<MasterPose> master_;
   LatestValueSlot<ToolSample> tool_;
   LatestValueSlot<CameraSample> camera_pose_;  // X_WC, when the area follows the camera
-  double synced_camera_s_ = 0;                  // the last one the session has (mutex_)
+  double synced_camera_s_ = 0;                 // the last one the session has (mutex_)
   PoseFault last_fault_ = PoseFault::kOk;  // OnForce's thread only
   WrenchGate gate_;                        // OnForce's thread only
 

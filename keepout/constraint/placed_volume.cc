@@ -6,8 +6,7 @@
 
 namespace keepout {
 
-PlacedVolume::PlacedVolume(std::shared_ptr<const SafetyVolume> inner,
-                           const Eigen::Isometry3d& X_WA)
+PlacedVolume::PlacedVolume(std::shared_ptr<const SafetyVolume> inner, const Eigen::Isometry3d& X_WA)
     : inner_(std::move(inner)), X_WA_(X_WA) {
   if (!inner_) throw InputError("PlacedVolume: no volume to place");
   const Eigen::Matrix3d R = X_WA.linear();

@@ -66,8 +66,8 @@ struct ToolSample {
 /// X_WC maps the camera's optical frame C at that instant into W. With a moving camera the tool's
 /// pose arrives in C and the safety volume lives in W (PlacedVolume); the loop composes the two.
 struct CameraSample {
-  double stamp_s = 0;  ///< 0: no pose yet (the loop's clock)
-  Vec3 p_WC;           ///< the camera's origin in W, metres
+  double stamp_s = 0;                     ///< 0: no pose yet (the loop's clock)
+  Vec3 p_WC;                              ///< the camera's origin in W, metres
   double qw = 1, qx = 0, qy = 0, qz = 0;  ///< R_WC as a unit quaternion
 };
 

@@ -82,10 +82,9 @@ class NodeTest : public ::testing::Test {
   std::string Config(const std::string& yaml, bool watchdog_under_test = false) {
     const bool tolerant = kTsanBuild || !watchdog_under_test;
     const bool frames = yaml.find("frames:") != std::string::npos;
-    const std::string text = yaml +
-                             (tolerant ? "haptics: {max_pose_age_s: 0.25, max_camera_pose_age_s: 0.25}\n"
-                                       : "") +
-                             (frames ? "" : "frames: {psm_in_camera: true}\n");
+    const std::string text =
+        yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25, max_camera_pose_age_s: 0.25}\n" : "") +
+        (frames ? "" : "frames: {psm_in_camera: true}\n");
     const auto path = world_.dir() / (TestName() + ".yaml");
     std::ofstream(path) << text;
     return path.string();
@@ -481,7 +480,8 @@ TEST_F(NodeTest, AFollowedCameraKeepsTheAreaOnTheAnatomy) {
   ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
   EXPECT_NE(dvrk.LastState().find("follows the camera"), std::string::npos) << dvrk.LastState();
   const auto again = SettledAt(&dvrk, expected);
-  EXPECT_GE(static_cast<double>(NearlyAt(again, expected)), 0.9 * static_cast<double>(again.size()));
+  EXPECT_GE(static_cast<double>(NearlyAt(again, expected)),
+            0.9 * static_cast<double>(again.size()));
 }
 
 // The ablation: the same motion with the area left in the camera frame (frames.track_camera:

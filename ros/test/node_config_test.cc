@@ -359,7 +359,6 @@ TEST_F(RegistrationFileTest, ARelativePathIsTheConfigFilesNeighbour) {
   EXPECT_TRUE((c.X_CP * Eigen::Vector3d::Zero()).isApprox(T_.translation()));
 }
 
-
 TEST_F(RegistrationFileTest, ARegisteredPsmInItsOwnBaseCannotFollowTheCamera) {
   const NodeConfig c =
       ParseNodeConfig(YAML::Load("frames: {registration: " + OpenCvFile().string() + "}"));

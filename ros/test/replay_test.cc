@@ -371,7 +371,6 @@ TEST(ReplayTest, ARecorderThatFellBehindOnAnotherClockReplaysToTheSameForces) {
   std::filesystem::remove_all(dir);
 }
 
-
 // A session that follows the camera (frames.track_camera, the default with psm_in_camera) cannot
 // be replayed from a bag without the camera's pose: the replay refuses it and says what to record,
 // instead of computing forces for a tool it cannot place.

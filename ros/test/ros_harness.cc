@@ -463,8 +463,8 @@ bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
   while (Now() < end) {
     const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
     if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
-        ecm_pub_.getNumSubscribers() > 0 &&
-        coag_pub_.getNumSubscribers() > 0 && gripper_pub_.getNumSubscribers() > 0 &&
+        ecm_pub_.getNumSubscribers() > 0 && coag_pub_.getNumSubscribers() > 0 &&
+        gripper_pub_.getNumSubscribers() > 0 &&
         (!wrench || wrench_sub_.getNumPublishers() > 0 ||
          teleop_wrench_sub_.getNumPublishers() > 0)) {
       Sleep(0.3);  // let the cloud and the camera_info arrive

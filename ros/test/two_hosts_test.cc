@@ -92,8 +92,9 @@ TEST(TwoHostsTest, ALinkCutBetweenTheHostsZeroesTheMtmThroughTheGuard) {
   if (KEEPOUT_TSAN_BUILD) GTEST_SKIP() << "a 10 ms silence is not measurable under ThreadSanitizer";
   RosWorld& world = RosWorld::Get();
   const auto config = world.dir() / "two_hosts.yaml";
-  std::ofstream(config) << "guard: true\nhaptics: {max_pose_age_s: 0.25}\n"
-                           "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
+  std::ofstream(config)
+      << "guard: true\nhaptics: {max_pose_age_s: 0.25, max_camera_pose_age_s: 0.25}\n"
+         "frames: {psm_in_camera: true}\n";  // the fake is a registered dVRK
   FakeDvrk::Options options;
   FakeDvrk dvrk(options);
   Child guard({GuardBinary(), "--config", config.string()}, world.dir() / "guard.log");

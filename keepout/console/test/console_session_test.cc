@@ -248,7 +248,6 @@ TEST(ConsoleSessionTest, ACameraThatMayMoveOrMovesClearsTheArea) {
   EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
 }
 
-
 // Followed (track_camera): each cloud carries the camera's pose, the area is placed in the
 // patient frame by it, and the camera may move with the area armed. The camera pedal clears it
 // only when no fresh camera pose arrives; a lasso drawn while the camera moved, or on a cloud

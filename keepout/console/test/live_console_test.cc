@@ -243,7 +243,6 @@ TEST(LiveConsoleTest, PointerModePausesAnEnabledTeleoperationAndResumesIt) {
   }
 }
 
-
 // Followed (track_camera): the ECM's tip pose becomes the camera's, X_WC = X_WE X_CP⁻¹ (the
 // tool's poses are in the ECM tip's frame), and goes to the haptic loop as it arrives; the cloud
 // that arrives next is tagged with it, so the area is placed by it; and the snapshot says where
@@ -267,8 +266,7 @@ TEST(LiveConsoleTest, AFollowedCameraPlacesTheAreaAndTellsTheOverlayWhereItIs) {
   const CameraSample& c = out.cameras[0];
   EXPECT_DOUBLE_EQ(c.stamp_s, 0.9);
   EXPECT_LT((c.p_WC.eigen() - X_WC.translation()).norm(), 1e-12);
-  EXPECT_LT((Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix() - X_WC.linear())
-                .norm(),
+  EXPECT_LT((Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix() - X_WC.linear()).norm(),
             1e-12);
 
   console.OnCamera(FlatFrame(1)->camera);

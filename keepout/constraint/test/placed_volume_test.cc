@@ -42,7 +42,8 @@ double CubeDistance(const V& p_A) {
 Eigen::Isometry3d SomePose(std::mt19937_64* rng) {
   std::normal_distribution<double> n(0, 1);
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::Quaterniond(n(*rng), n(*rng), n(*rng), n(*rng)).normalized().toRotationMatrix();
+  X.linear() =
+      Eigen::Quaterniond(n(*rng), n(*rng), n(*rng), n(*rng)).normalized().toRotationMatrix();
   X.translation() = 0.05 * V(n(*rng), n(*rng), n(*rng));
   return X;
 }
@@ -52,7 +53,8 @@ Eigen::Isometry3d SomePose(std::mt19937_64* rng) {
 // carried into W (x = c + d n, with c on the moved cube).
 TEST(PlacedVolumeTest, APlacedCubeMatchesTheClosedFormInItsNewPose) {
   std::mt19937_64 rng(11);
-  auto cube = std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  auto cube =
+      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
   std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf);
   for (int pose = 0; pose < 20; ++pose) {
     const Eigen::Isometry3d X_WA = SomePose(&rng);
@@ -77,13 +79,15 @@ TEST(PlacedVolumeTest, APlacedCubeMatchesTheClosedFormInItsNewPose) {
       // reaches it never is.
       const double r = 0.5 * std::abs(CubeDistance(x_A));
       EXPECT_FALSE(placed.NoBoundaryWithin(x_W, 2.01 * std::abs(CubeDistance(x_A)), q.feature));
-      EXPECT_EQ(placed.NoBoundaryWithin(x_W, r, q.feature), cube->NoBoundaryWithin(x_A, r, q.feature));
+      EXPECT_EQ(placed.NoBoundaryWithin(x_W, r, q.feature),
+                cube->NoBoundaryWithin(x_A, r, q.feature));
     }
   }
 }
 
 TEST(PlacedVolumeTest, OnlyARigidPoseOfAVolumeIsAccepted) {
-  auto cube = std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  auto cube =
+      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   EXPECT_THROW(PlacedVolume(nullptr, X), InputError);
   Eigen::Isometry3d scaled = X;
@@ -107,7 +111,8 @@ TEST(PlacedVolumeTest, QueriesAllocateNothingAndNonFiniteIsOutside) {
   std::uint32_t hint = SurfaceQuery::kNoFeature;
   for (int i = 0; i < 1000; ++i) {
     const V x = placed.X_WA() * V(4e-5 * i - 0.02, 0.001, 0.012);
-    sum += placed.Query(x).d_m + placed.QueryNear(x, hint).d_m + placed.ClearanceNear(x, &hint, 0.1);
+    sum +=
+        placed.Query(x).d_m + placed.QueryNear(x, hint).d_m + placed.ClearanceNear(x, &hint, 0.1);
   }
   const SurfaceQuery q = placed.Query(V::Constant(NAN));
   EXPECT_EQ(guard.allocations(), 0);

@@ -8,11 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "keepout/haptics/test/flat_volume.h"
-
 #include "keepout/common/test_utilities/allocation_guard.h"
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/constraint/placed_volume.h"
+#include "keepout/haptics/test/flat_volume.h"
 
 namespace keepout {
 namespace {
@@ -441,7 +440,6 @@ TEST(HapticControllerTest, TheJawsOnTheSolidGiveABoundedForceWithoutAllocating) 
   EXPECT_EQ(guard.allocations(), 0);
   EXPECT_TRUE(last.allFinite());
 }
-
 
 // --- A moving camera (HapticConfig::track_camera) ---
 

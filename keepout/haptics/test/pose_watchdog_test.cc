@@ -109,9 +109,9 @@ TEST(PoseWatchdogTest, TheVerdictNamesTheFault) {
   EXPECT_EQ(watchdog.Tick(0.060, 0.050, true).fault, PoseFault::kRearming);  // fresh again
   EXPECT_EQ(watchdog.Tick(0.070, 0.050, true).fault, PoseFault::kRearming);  // 20 ms old
   EXPECT_EQ(watchdog.Tick(0.076, 0.050, true).fault, PoseFault::kStale);     // 26 ms old
-  for (PoseFault f : {PoseFault::kOk, PoseFault::kNoPose, PoseFault::kNonFinite,
-                      PoseFault::kBadStamp, PoseFault::kStale, PoseFault::kRearming,
-                      PoseFault::kStopped, PoseFault::kCameraStale})
+  for (PoseFault f :
+       {PoseFault::kOk, PoseFault::kNoPose, PoseFault::kNonFinite, PoseFault::kBadStamp,
+        PoseFault::kStale, PoseFault::kRearming, PoseFault::kStopped, PoseFault::kCameraStale})
     EXPECT_STRNE(PoseFaultName(f), "unknown");
 }
 
