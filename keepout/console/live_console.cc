@@ -65,10 +65,7 @@ void LiveConsole::SyncCamera() {
   if (!config_.console.track_camera || !camera_pose_.Read(&c) || c.stamp_s == synced_camera_s_)
     return;
   synced_camera_s_ = c.stamp_s;
-  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
-  X_WC.linear() = Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix();
-  X_WC.translation() = c.p_WC.eigen();
-  session_.OnCameraPose(c.stamp_s, X_WC);
+  session_.OnCameraPose(c.stamp_s, c.X_WC());
 }
 
 void LiveConsole::OnMasterPose(double t, const Eigen::Vector3d& p_M) {
@@ -246,15 +243,7 @@ void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_WE,
   X_WE.linear() = q_WE.normalized().toRotationMatrix();
   X_WE.translation() = p_WE;
   if (config_.console.track_camera) {
-    const Eigen::Isometry3d X_WC = X_WE * config_.frames.X_CP.inverse();
-    CameraSample c;
-    c.stamp_s = t;
-    c.p_WC = Eigen::Vector3d(X_WC.translation());
-    const Eigen::Quaterniond q(X_WC.linear());
-    c.qw = q.w();
-    c.qx = q.x();
-    c.qy = q.y();
-    c.qz = q.z();
+    const CameraSample c = CameraSample::At(t, X_WE * config_.frames.X_CP.inverse());
     camera_pose_.Write(c);
     outputs_->SetCamera(c);
     return;  // the session reads it at its next input (SyncCamera): no lock on this path
@@ -313,12 +302,7 @@ LiveConsole::Snapshot LiveConsole::Read() const {
   s.area = session_.area();
   s.cloud = session_.cloud();
   CameraSample c;
-  if (s.area && s.area->X_WA && camera_pose_.Read(&c)) {
-    Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
-    X_WC.linear() = Eigen::Quaterniond(c.qw, c.qx, c.qy, c.qz).toRotationMatrix();
-    X_WC.translation() = c.p_WC.eigen();
-    s.X_CA = X_WC.inverse() * *s.area->X_WA;
-  }
+  if (s.area && s.area->X_WA && camera_pose_.Read(&c)) s.X_CA = c.X_WC().inverse() * *s.area->X_WA;
   if (const LassoPointer* pointer = session_.pointer()) {
     s.pointing = true;
     s.pointer_px = pointer->pixel();

@@ -57,12 +57,12 @@ namespace {
 bool CameraPose(const CameraSample* camera, double now_s, double max_age_s,
                 Eigen::Isometry3d* X_WC) noexcept {
   if (camera == nullptr || !(camera->stamp_s > 0)) return false;
-  const Eigen::Quaterniond q(camera->qw, camera->qx, camera->qy, camera->qz);
-  const Eigen::Vector3d p = camera->p_WC.eigen();
-  if (!p.allFinite() || !q.coeffs().allFinite() || !(std::abs(q.norm() - 1.0) < 1e-3)) return false;
+  const Eigen::Quaterniond q = camera->q_WC();
+  if (!camera->p_WC.eigen().allFinite() || !q.coeffs().allFinite() ||
+      !(std::abs(q.norm() - 1.0) < 1e-3))
+    return false;
   if (!(std::abs(now_s - camera->stamp_s) <= max_age_s)) return false;
-  X_WC->linear() = q.normalized().toRotationMatrix();
-  X_WC->translation() = p;
+  *X_WC = camera->X_WC();
   return true;
 }
 

@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace keepout {
 
@@ -69,6 +70,27 @@ struct CameraSample {
   double stamp_s = 0;                     ///< 0: no pose yet (the loop's clock)
   Vec3 p_WC;                              ///< the camera's origin in W, metres
   double qw = 1, qx = 0, qy = 0, qz = 0;  ///< R_WC as a unit quaternion
+
+  /// The sample of pose X_WC at stamp t.
+  static CameraSample At(double t, const Eigen::Isometry3d& X_WC) {
+    CameraSample c;
+    c.stamp_s = t;
+    c.p_WC = Eigen::Vector3d(X_WC.translation());
+    const Eigen::Quaterniond q(X_WC.linear());
+    c.qw = q.w();
+    c.qx = q.x();
+    c.qy = q.y();
+    c.qz = q.z();
+    return c;
+  }
+  Eigen::Quaterniond q_WC() const { return {qw, qx, qy, qz}; }
+  /// X_WC, its quaternion normalised (the caller checks that it is finite and near unit).
+  Eigen::Isometry3d X_WC() const {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = q_WC().normalized().toRotationMatrix();
+    X.translation() = p_WC.eigen();
+    return X;
+  }
 };
 
 /// What the loop applied on one tick.

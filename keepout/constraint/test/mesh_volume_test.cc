@@ -7,35 +7,16 @@
 
 #include "keepout/common/error.h"
 #include "keepout/common/test_utilities/allocation_guard.h"
+#include "keepout/constraint/test/cube_mesh.h"
 
 namespace keepout {
 namespace {
 
 using V = Eigen::Vector3d;
-constexpr double kHalf = 0.0078125;  // 2^-7 m: exact in float
+constexpr double kHalf = testing::kCubeHalf;
 
-// An axis-aligned cube of half-size kHalf about the origin, wound counter-clockwise from outside.
-TriangleMesh Cube() {
-  TriangleMesh mesh;
-  for (int i = 0; i < 8; ++i) {
-    mesh.vertices.emplace_back(static_cast<float>(i & 1 ? kHalf : -kHalf),
-                               static_cast<float>(i & 2 ? kHalf : -kHalf),
-                               static_cast<float>(i & 4 ? kHalf : -kHalf));
-  }
-  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                                     {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    mesh.triangles.push_back({q[0], q[1], q[2]});
-    mesh.triangles.push_back({q[0], q[2], q[3]});
-  }
-  return mesh;
-}
-
-// The cube's signed distance in closed form.
-double CubeDistance(const V& p) {
-  const V q = p.cwiseAbs() - V::Constant(kHalf);
-  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-}
+using testing::Cube;
+using testing::CubeDistance;
 
 // A flat grid patch at z = 80 mm facing the camera: n x n quads of 1 mm, centred on the axis.
 TriangleMesh Patch(int n) {

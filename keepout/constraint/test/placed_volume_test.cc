@@ -9,35 +9,13 @@
 #include "keepout/common/error.h"
 #include "keepout/common/test_utilities/allocation_guard.h"
 #include "keepout/constraint/mesh_volume.h"
+#include "keepout/constraint/test/cube_mesh.h"
 
 namespace keepout {
 namespace {
 
 using V = Eigen::Vector3d;
-constexpr double kHalf = 0.0078125;  // 2^-7 m: exact in float
-
-// An axis-aligned cube of half-size kHalf about the origin, wound counter-clockwise from outside.
-TriangleMesh Cube() {
-  TriangleMesh mesh;
-  for (int i = 0; i < 8; ++i) {
-    mesh.vertices.emplace_back(static_cast<float>(i & 1 ? kHalf : -kHalf),
-                               static_cast<float>(i & 2 ? kHalf : -kHalf),
-                               static_cast<float>(i & 4 ? kHalf : -kHalf));
-  }
-  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                                     {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    mesh.triangles.push_back({q[0], q[1], q[2]});
-    mesh.triangles.push_back({q[0], q[2], q[3]});
-  }
-  return mesh;
-}
-
-// The cube's signed distance in closed form, in its own frame A.
-double CubeDistance(const V& p_A) {
-  const V q = p_A.cwiseAbs() - V::Constant(kHalf);
-  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-}
+using testing::CubeDistance;
 
 Eigen::Isometry3d SomePose(std::mt19937_64* rng) {
   std::normal_distribution<double> n(0, 1);
@@ -53,9 +31,9 @@ Eigen::Isometry3d SomePose(std::mt19937_64* rng) {
 // carried into W (x = c + d n, with c on the moved cube).
 TEST(PlacedVolumeTest, APlacedCubeMatchesTheClosedFormInItsNewPose) {
   std::mt19937_64 rng(11);
-  auto cube =
-      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
-  std::uniform_real_distribution<double> u(-2 * kHalf, 2 * kHalf);
+  auto cube = std::make_shared<const MeshVolume>(testing::Cube(), V::Zero(),
+                                                 MeshVolume::Orientation::kWinding);
+  std::uniform_real_distribution<double> u(-2 * testing::kCubeHalf, 2 * testing::kCubeHalf);
   for (int pose = 0; pose < 20; ++pose) {
     const Eigen::Isometry3d X_WA = SomePose(&rng);
     const PlacedVolume placed(cube, X_WA);
@@ -86,8 +64,8 @@ TEST(PlacedVolumeTest, APlacedCubeMatchesTheClosedFormInItsNewPose) {
 }
 
 TEST(PlacedVolumeTest, OnlyARigidPoseOfAVolumeIsAccepted) {
-  auto cube =
-      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding);
+  auto cube = std::make_shared<const MeshVolume>(testing::Cube(), V::Zero(),
+                                                 MeshVolume::Orientation::kWinding);
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   EXPECT_THROW(PlacedVolume(nullptr, X), InputError);
   Eigen::Isometry3d scaled = X;
@@ -103,9 +81,9 @@ TEST(PlacedVolumeTest, OnlyARigidPoseOfAVolumeIsAccepted) {
 
 TEST(PlacedVolumeTest, QueriesAllocateNothingAndNonFiniteIsOutside) {
   std::mt19937_64 rng(12);
-  const PlacedVolume placed(
-      std::make_shared<const MeshVolume>(Cube(), V::Zero(), MeshVolume::Orientation::kWinding),
-      SomePose(&rng));
+  const PlacedVolume placed(std::make_shared<const MeshVolume>(testing::Cube(), V::Zero(),
+                                                               MeshVolume::Orientation::kWinding),
+                            SomePose(&rng));
   const testing::AllocationGuard guard;
   double sum = 0;
   std::uint32_t hint = SurfaceQuery::kNoFeature;

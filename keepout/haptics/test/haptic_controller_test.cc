@@ -443,16 +443,14 @@ TEST(HapticControllerTest, TheJawsOnTheSolidGiveABoundedForceWithoutAllocating) 
 
 // --- A moving camera (HapticConfig::track_camera) ---
 
-CameraSample CameraAt(double t, const Eigen::Isometry3d& X_WC) {
-  CameraSample c;
-  c.stamp_s = t;
-  c.p_WC = Eigen::Vector3d(X_WC.translation());
-  const Eigen::Quaterniond q(X_WC.linear());
-  c.qw = q.w();
-  c.qx = q.x();
-  c.qy = q.y();
-  c.qz = q.z();
-  return c;
+CameraSample CameraAt(double t, const Eigen::Isometry3d& X_WC) { return CameraSample::At(t, X_WC); }
+
+// A tool held still at p_W as a camera at X_WC reports it at time t.
+ToolSample StillTool(double t, const V& p_W, const Eigen::Isometry3d& X_WC) {
+  ToolSample tool;
+  tool.stamp_s = t;
+  tool.p_CT = Eigen::Vector3d(X_WC.inverse() * p_W);
+  return tool;
 }
 
 // The camera when the area was drawn (A), and where it goes over one second: a 25 degree turn
@@ -491,9 +489,7 @@ TEST(HapticControllerTest, AFollowedCameraLeavesTheWallOnTheTissue) {
   for (int tick = 1; tick <= 1600; ++tick) {
     const double t = tick * 1e-3;
     const Eigen::Isometry3d X_WC = CameraPath(t);
-    ToolSample tool;
-    tool.stamp_s = t;
-    tool.p_CT = Eigen::Vector3d(X_WC.inverse() * tool_W);
+    const ToolSample tool = StillTool(t, tool_W, X_WC);
     const CameraSample camera = CameraAt(t, X_WC);
     const HapticOutput out = followed.Step(t, tool, &placed, &camera);
     const HapticOutput ablated = fixed.Step(t, tool, patch.get());
@@ -583,9 +579,7 @@ TEST(HapticControllerTest, ANewAreaFromAnotherCameraPoseBlendsWithoutAJump) {
   for (int tick = 1; tick <= 2000; ++tick) {
     const double t = tick * 1e-3;
     const Eigen::Isometry3d X_WC = CameraPath(t);
-    ToolSample tool;
-    tool.stamp_s = t;
-    tool.p_CT = Eigen::Vector3d(X_WC.inverse() * tool_W);
+    const ToolSample tool = StillTool(t, tool_W, X_WC);
     const CameraSample camera = CameraAt(t, X_WC);
     const HapticOutput out = controller.Step(t, tool, t < 1.0 ? &a : &b, &camera);
     const V f_W = X_WC.linear() * out.f_C;
