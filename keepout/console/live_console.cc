@@ -21,7 +21,8 @@ std::string DescribePoseFault(PoseFault fault, std::string_view source, double m
       break;
     case PoseFault::kCameraStale:
       words << "no fresh camera pose (none for more than " << std::lround(max_age_s * 1000)
-            << " ms), so the tool cannot be placed on the area that follows the camera";
+            << " ms), so the tool cannot be placed on the area that follows the camera (a camera "
+               "without an ECM: set frames.track_camera: false)";
       break;
     default:
       words << PoseFaultName(fault);

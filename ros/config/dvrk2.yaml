@@ -70,7 +70,8 @@ frames:
   motion_scale: 0.2       # the teleoperation's scale: tool motion per master motion
   # track_camera: true      # the area follows the camera (default: with psm_in_camera and an
   #                         # ECM pose): the PSM's poses come in the ECM tip's frame, which the
-  #                         # ECM carries; the volume stays on the anatomy by the ECM's pose
+  #                         # ECM carries (an SUJ); the volume stays on the anatomy by the ECM's
+  #                         # pose. false for a PSM base-frame pasted from a fixed registration
 
 pointer:
   gripper_close_below_rad: 0.25   # the gripper counts as closed below this (0 < x < 0.8)
