@@ -11,7 +11,7 @@ namespace keepout {
 /// A safety volume built in the frame A of one camera pose (the camera when its cloud was
 /// captured), seen from a patient-fixed frame W: X_WA places it. When the camera moves, the
 /// haptic loop maps the tool into W with the camera's current pose and queries this, so the
-/// volume stays on the anatomy with no rebuild (DESIGN §2, "A moving camera").
+/// volume stays on the anatomy with no rebuild (docs/architecture.md, "A moving camera").
 ///
 /// Every answer is the inner volume's at X_AW x, with its closest point and normal carried back
 /// into W: a rigid map keeps distances, so d, the feature and NoBoundaryWithin are the inner
