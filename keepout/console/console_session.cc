@@ -102,8 +102,8 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
     area.points_C.push_back(cloud.points[i].cast<double>());
 
   area.lasso_C = LiftOntoCloud(cloud, job.frame->camera, job.lasso.vertices());
-  if (job.frame->X_WC) {  // the area follows the camera: the volume lives in the patient frame
-    area.X_WA = *job.frame->X_WC;
+  if (job.X_WC) {  // the area follows the camera: the volume lives in the patient frame
+    area.X_WA = *job.X_WC;
     area.volume = std::make_shared<const PlacedVolume>(area.volume, *area.X_WA);
   }
   std::ostringstream summary;
@@ -194,24 +194,28 @@ void ConsoleSession::Clear(std::string reason) {
   Changed(std::move(reason));
 }
 
+void ConsoleSession::OnCloud(std::shared_ptr<const CloudFrame> frame) {
+  if (!frame) return;
+  cloud_ = std::move(frame);
+  cloud_camera_pose_.reset();
+  if (config_.track_camera) cloud_camera_pose_ = FreshCameraPose(cloud_->time_s);
+}
+
 void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   const bool press = pressed && !camera_pedal_;
   camera_pedal_ = pressed;
   if (!press) return;
-  const bool followed = config_.track_camera && FreshCameraPose(t);
-  if (config_.track_camera && !followed && (area_ || pending_job_ != 0 || pointer_)) {
+  // A press moves the camera. An area that cannot follow it (not followed, or no fresh pose
+  // to follow it with) no longer lies on the anatomy.
+  const bool lost = config_.track_camera ? !FreshCameraPose(t) : config_.camera_pedal_clears;
+  if (lost && (area_ || pending_job_ != 0 || pointer_)) {
     last_camera_press_s_ = -1e300;
-    Clear(
-        "safety area cleared: the camera pedal moves the camera, and no fresh camera pose (the "
-        "ECM's measured_cp) arrives to follow it; draw it again once the camera's pose is back");
-    return;
-  }
-  if (!config_.track_camera && config_.camera_pedal_clears &&
-      (area_ || pending_job_ != 0 || pointer_)) {
-    last_camera_press_s_ = -1e300;
-    Clear(
-        "safety area cleared: the camera pedal moves the camera, and the area was drawn for "
-        "where it was; draw it again once the camera is still");
+    Clear(config_.track_camera
+              ? "safety area cleared: the camera pedal moves the camera, and no fresh camera pose "
+                "(the ECM's measured_cp) arrives to follow it; draw it again once the camera's "
+                "pose is back"
+              : "safety area cleared: the camera pedal moves the camera, and the area was drawn "
+                "for where it was; draw it again once the camera is still");
     return;
   }
   if (t - last_camera_press_s_ <= config_.double_tap_s) {
@@ -282,13 +286,13 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
         // The area is placed by the camera's pose with its cloud; the lasso's pixels were drawn
         // on the images since the stroke started. All three must be one camera pose.
         const auto now = FreshCameraPose(t);
-        if (!now || !cloud_->X_WC) {
+        if (!now || !cloud_camera_pose_) {
           LeavePointerMode(
               "the lasso closed but no fresh camera pose (the ECM's measured_cp) came with the "
               "cloud, so the area could not follow the camera: check the ECM's pose topic");
           return std::nullopt;
         }
-        auto moved = Moved(*cloud_->X_WC, *now);
+        auto moved = Moved(*cloud_camera_pose_, *now);
         if (!moved && stroke_camera_pose_) moved = Moved(*stroke_camera_pose_, *now);
         if (moved) {
           LeavePointerMode("the lasso was refused: the camera moved " + *moved +
@@ -299,7 +303,7 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
       pending_job_ = next_job_++;
       area_camera_pose_ = camera_pose_;  // where the camera was (nullopt: the next pose)
       Changed("building the safety area");
-      return AreaJob{pending_job_, *update.lasso, cloud_};
+      return AreaJob{pending_job_, *update.lasso, cloud_, cloud_camera_pose_};
     }
     case PointerEvent::kNone:
     case PointerEvent::kSampleIgnored:

@@ -34,7 +34,7 @@ struct ConsoleConfig {
   PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
   double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
   /// Follow a moving camera (an ECM whose pose arrives, with the tool's poses in the camera's
-  /// current frame): each cloud carries the camera's pose when it arrived (CloudFrame::X_WC),
+  /// current frame): each cloud is paired with the camera's pose when it arrived (AreaJob::X_WC),
   /// each area is placed in the patient-fixed frame W by it (SafetyArea::X_WA, a PlacedVolume),
   /// and the haptic loop maps the tool into W (HapticConfig::track_camera). The camera may then
   /// move with the area armed. Without a fresh camera pose (max_camera_pose_age_s) the rules
@@ -65,9 +65,6 @@ struct CloudFrame {
   PointCloud cloud;
   CameraModel camera;
   double time_s = 0;  ///< when it arrived, in the session's clock
-  /// The camera's pose in the patient frame when it arrived (ConsoleConfig::track_camera; unset
-  /// without a fresh one): the area drawn on this cloud is placed by it.
-  std::optional<Eigen::Isometry3d> X_WC;
   /// Set when the cloud is computed only for a closing lasso (stereo images in: matching every
   /// frame would spend the haptic loop's cores); `cloud` is then empty. Called off the session's
   /// thread, one call at a time.
@@ -79,6 +76,9 @@ struct AreaJob {
   std::uint64_t id = 0;
   Lasso lasso;
   std::shared_ptr<const CloudFrame> frame;
+  /// The camera's pose in the patient frame when the frame arrived, when the area follows the
+  /// camera (ConsoleConfig::track_camera): the area is placed by it.
+  std::optional<Eigen::Isometry3d> X_WC;
 };
 
 /// A safety area ready for the haptic loop.
@@ -160,9 +160,7 @@ class ConsoleSession {
   /// The master's position in its base frame. Returns a job when a lasso closed.
   std::optional<AreaJob> OnMaster(double t, const Eigen::Vector3d& p_M);
   /// The latest cloud (a null frame is ignored: the last one stays).
-  void OnCloud(std::shared_ptr<const CloudFrame> frame) {
-    if (frame) cloud_ = std::move(frame);
-  }
+  void OnCloud(std::shared_ptr<const CloudFrame> frame);
   /// The job's area: armed, unless the job is no longer current (pointer mode was re-entered).
   void OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area);
   void OnAreaFailed(std::uint64_t job_id, const std::string& reason);
@@ -202,6 +200,7 @@ class ConsoleSession {
   ConsoleConfig config_;
   std::optional<LassoPointer> pointer_;
   std::shared_ptr<const CloudFrame> cloud_;
+  std::optional<Eigen::Isometry3d> cloud_camera_pose_;  // fresh when cloud_ arrived (followed)
   std::shared_ptr<const SafetyArea> area_;
   std::optional<std::string> tool_fault_, master_fault_;
   std::string reason_ = "no safety area: press the pointer pedal to draw one";

@@ -172,7 +172,6 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
     return stereo->Compute(l, r).cloud;
   };
   SyncCamera();
-  if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
   session_.OnCloud(std::move(frame));
 }
 
@@ -194,7 +193,6 @@ void LiveConsole::OnCloud(double t, PointCloud cloud) {
   frame->time_s = t;
   const std::lock_guard<std::mutex> lock(mutex_);
   SyncCamera();
-  if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
   session_.OnCloud(std::move(frame));
 }
 

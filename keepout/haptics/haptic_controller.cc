@@ -77,10 +77,12 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
   const bool camera_ok =
       !config_.track_camera || CameraPose(camera, now_s, config_.max_camera_pose_age_s, &X_WC);
-  ToolSample tool = tool_C;
-  tool.p_CT = Eigen::Vector3d(X_WC * tool_C.p_CT.eigen());
-  tool.axis_C = Eigen::Vector3d(X_WC.linear() * tool_C.axis_C.eigen());
-  tool.p_CM = Eigen::Vector3d(X_WC * tool_C.p_CM.eigen());
+  ToolSample tool = tool_C;  // with track_camera its vectors are in W from here on
+  if (config_.track_camera) {
+    tool.p_CT = Eigen::Vector3d(X_WC * tool_C.p_CT.eigen());
+    tool.axis_C = Eigen::Vector3d(X_WC.linear() * tool_C.axis_C.eigen());
+    tool.p_CM = Eigen::Vector3d(X_WC * tool_C.p_CM.eigen());
+  }
   const Eigen::Vector3d p = tool.p_CT.eigen();
   const Eigen::Vector3d axis_in = tool.axis_C.eigen();
   const bool axis_ok = !tool.has_axis || (axis_in.allFinite() && axis_in.norm() > 0.5);
@@ -194,9 +196,13 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
     for (int i = 1; i < samples_; ++i) best = std::min(best, proxies_[i].clearance_bound());
     out.d_m = best;
   }
-  const Eigen::Isometry3d X_CW = X_WC.inverse();
-  out.proxy_C = X_CW * proxies_[deepest].position();
-  out.contact_C = X_CW * deepest_x;
+  out.proxy_C = proxies_[deepest].position();
+  out.contact_C = deepest_x;
+  if (config_.track_camera) {  // reported where the surgeon sees them: the current camera's frame
+    const Eigen::Isometry3d X_CW = X_WC.inverse();
+    out.proxy_C = X_CW * out.proxy_C;
+    out.contact_C = X_CW * out.contact_C;
+  }
 
   const Eigen::Vector3d f_new =
       ProxyForce(proxies_[deepest].position(), deepest_x, velocity_.velocity(), config_.law);
@@ -216,7 +222,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   const Eigen::Vector3d f_W = passive.allFinite() ? passive : Eigen::Vector3d::Zero();
   last_f_W_ = f_W;  // a blend starts from it in W: on the tissue, however the camera turns
   last_stored_J_ = stored_J;
-  out.f_C = X_WC.linear().transpose() * f_W;
+  out.f_C = config_.track_camera ? Eigen::Vector3d(X_WC.linear().transpose() * f_W) : f_W;
   return out;
 }
 

@@ -102,7 +102,7 @@ void HapticLoop::Run() noexcept {
 
     tool_.Read(
         &tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
-    camera_.Read(&camera);  // likewise: a failed read leaves the last pose, which ages
+    if (config_.track_camera) camera_.Read(&camera);  // a failed read leaves the last, aging
     const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
     const HapticOutput out = controller_.Step(now_s, tool, volume, &camera);

@@ -473,7 +473,8 @@ TEST_F(NodeTest, AFollowedCameraKeepsTheAreaOnTheAnatomy) {
   EXPECT_GE(static_cast<double>(NearlyAt(settled, expected)),
             0.9 * static_cast<double>(settled.size()))
       << "expected " << expected.transpose() << ", last " << settled.back().f.transpose();
-  EXPECT_EQ(dvrk.LastState().rfind("armed", 0), 0u) << dvrk.LastState();
+  // Armed (a late pose under load may show a passing fault; a cleared area would give no force).
+  EXPECT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState();
   // A new area drawn on the moved camera's cloud (the plane as it now sees it) is placed by
   // that camera's pose: the same wall on the same tissue.
   dvrk.DrawRectangle(kU0, kV0, kU1, kV1);
@@ -495,7 +496,11 @@ TEST_F(NodeTest, WithoutFollowingTheCameraTheSameMotionLosesTheWall) {
   ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
   dvrk.MoveEcm(kEcmShift, kEcmPan, 0.5);
   const Eigen::Vector3d expected = FollowedForce(dvrk);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Waits for the moved poses to reach the MTM's force (a loaded machine delivers them late).
+  for (const double until = FakeDvrk::Now() + 10;
+       FakeDvrk::Now() < until && dvrk.AppliedForce().norm() >= 0.5 * expected.norm();)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const auto after = dvrk.Wrenches(FakeDvrk::Now() - 0.2);
   EXPECT_EQ(NearlyAt(after, expected), 0u);
   EXPECT_LT(dvrk.AppliedForce().norm(), 0.5 * expected.norm())

@@ -105,7 +105,7 @@ TEST(ConsoleSessionTest, ADeferredCloudIsComputedForTheLassoAndGivesTheSameArea)
   EXPECT_EQ(calls, 0);  // nothing is computed before a lasso closes
   const SafetyArea area = *Built(*job, 1);
   EXPECT_EQ(calls, 1);
-  const SafetyArea reference = *Built(AreaJob{job->id, job->lasso, direct}, 1);
+  const SafetyArea reference = *Built(AreaJob{job->id, job->lasso, direct, std::nullopt}, 1);
   EXPECT_EQ(area.points_C, reference.points_C);
   EXPECT_EQ(area.lasso_C, reference.lasso_C);
 }
@@ -260,13 +260,8 @@ TEST(ConsoleSessionTest, AFollowedCameraKeepsTheAreaAndRefusesALassoDrawnWhileIt
   Eigen::Isometry3d X0 = Eigen::Isometry3d::Identity();
   X0.rotate(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
   X0.translation() = Eigen::Vector3d(0.05, -0.02, 0.3);
-  auto framed = [&](const Eigen::Isometry3d& X_WC) {
-    auto frame = FlatFrame(d.t);
-    frame->X_WC = X_WC;
-    return frame;
-  };
   d.session.OnCameraPose(d.t, X0);
-  d.session.OnCloud(framed(X0));
+  d.session.OnCloud(FlatFrame(d.t));  // paired with X0, the fresh pose when it arrives
   auto job = d.DrawSquare(10, 10, 30, 25);
   ASSERT_TRUE(job) << d.session.reason();
   const auto area = Built(*job, 1);
@@ -293,7 +288,7 @@ TEST(ConsoleSessionTest, AFollowedCameraKeepsTheAreaAndRefusesALassoDrawnWhileIt
 
   // A lasso drawn on the moved camera's cloud while the camera moves again: refused, and the
   // armed area stays.
-  d.session.OnCloud(framed(X1));
+  d.session.OnCloud(FlatFrame(d.t));  // paired with X1
   d.session.OnPointerPedal(true, d.t);
   d.session.OnPointerPedal(false, d.t);
   EXPECT_EQ(d.Move(10, 10), std::nullopt);
@@ -313,8 +308,11 @@ TEST(ConsoleSessionTest, AFollowedCameraKeepsTheAreaAndRefusesALassoDrawnWhileIt
   EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
   EXPECT_EQ(d.session.area(), area);
 
-  // A cloud without the camera's pose (none was fresh when it arrived): refused.
+  // A cloud without the camera's pose (none was fresh when it arrived, one is when the lasso
+  // closes): refused.
+  d.t += 10;
   d.session.OnCloud(FlatFrame(d.t));
+  d.session.OnCameraPose(d.t, X2);
   EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
   EXPECT_NE(d.session.reason().find("no fresh camera pose"), std::string::npos)
       << d.session.reason();

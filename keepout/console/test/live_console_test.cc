@@ -273,8 +273,8 @@ TEST(LiveConsoleTest, AFollowedCameraPlacesTheAreaAndTellsTheOverlayWhereItIs) {
   console.OnCloud(1.0, FlatFrame(1)->cloud);
   DrawSquare(console);
   ASSERT_EQ(out.jobs.size(), 1u);
-  ASSERT_TRUE(out.jobs[0].frame->X_WC);
-  EXPECT_TRUE(out.jobs[0].frame->X_WC->isApprox(X_WC, 1e-12));
+  ASSERT_TRUE(out.jobs[0].X_WC);
+  EXPECT_TRUE(out.jobs[0].X_WC->isApprox(X_WC, 1e-12));
   console.RunJob(out.jobs[0]);
   LiveConsole::Snapshot snap = console.Read();
   ASSERT_EQ(snap.state, ConsoleState::kArmed) << snap.reason;
