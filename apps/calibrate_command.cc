@@ -11,6 +11,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "keepout/common/contract.h"
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/charuco.h"
 #include "keepout/camera/opencv_storage.h"
@@ -119,9 +120,7 @@ int RunCalibrate(const CalibrateOptions& options) {
 
 int RunBoard(const BoardOptions& options) {
   const CharucoBoardSpec board = CharucoBoardSpec::Parse(options.board);
-  if (options.width_px < 100 || options.width_px > 20000) {
-    throw InputError("--width-px must be 100 to 20000");
-  }
+  RequireWithin("--width-px", options.width_px, 100, 20000);
   std::vector<std::uint8_t> png;
   if (!cv::imencode(".png", board.Draw(options.width_px), png)) {
     throw InputError("cannot encode the board as PNG");

@@ -16,6 +16,7 @@
 #include "apps/trial_files.h"
 #include "apps/trial_overlay.h"
 
+#include "keepout/common/contract.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/render/selection_view.h"
@@ -33,7 +34,7 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 
 int RunDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
-  if (!(options.time_limit_s > 0)) throw InputError("--time-limit must be > 0 seconds");
+  RequireAbove("--time-limit", options.time_limit_s, 0);
   const fs::path out = options.out_dir;
 
   // 1. The scene and the endoscope's view of it. The organ meshes are read before --out is

@@ -2,6 +2,7 @@
 // slow to compile); each subcommand's work lives in its own file (commands.h).
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <functional>
@@ -52,6 +53,22 @@ CLI::Option* AddChoice(CLI::App* cmd, const std::string& flag, Enum* value,
       ->check(CLI::IsMember(names))
       ->default_str(current);
 }
+
+/// A number that must lie in [lo, hi] (finite), checked as CLI11 parses it, so that the error
+/// names the option ("--kp: must be finite and >= 0, got -1"), not the library's setting.
+CLI::Validator FiniteWithin(double lo, double hi) {
+  const std::string rule = hi < HUGE_VAL ? "in [" + ShowValue(lo) + ", " + ShowValue(hi) + "]"
+                                         : "finite and >= " + ShowValue(lo);
+  return CLI::Validator(
+      [lo, hi, rule](std::string& text) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(text, value)) return "not a number: " + text;
+        if (std::isfinite(value) && value >= lo && value <= hi) return {};
+        return "must be " + rule + ", got " + text;
+      },
+      rule);
+}
+CLI::Validator FiniteAtLeast(double lo) { return FiniteWithin(lo, HUGE_VAL); }
 
 /// A length given in millimetres, stored in metres.
 CLI::Option* AddMillimetres(CLI::App* cmd, const std::string& flag, double* metres,
@@ -134,12 +151,16 @@ void RegisterForce(CLI::App& app, Commands* commands) {
       ->check(CLI::ExistingFile);
   AddSolidOptions(cmd, &o->solid, false);
   AddMillimetres(cmd, "--thickness-mm", &law.thickness_m,
-                 "How far behind the surface the keep-out solid reaches (mm)");
-  AddMillimetres(cmd, "--margin-mm", &law.margin_m, "Grow the solid outwards by this (mm)");
+                 "How far behind the surface the keep-out solid reaches (mm)")
+      ->check(FiniteAtLeast(0));
+  AddMillimetres(cmd, "--margin-mm", &law.margin_m, "Grow the solid outwards by this (mm)")
+      ->check(FiniteAtLeast(0));
   AddMillimetres(cmd, "--jaw-mm", &o->haptics.tool.jaw_length_m,
-                 "The jaws, from the tip towards the wrist, kept out as a segment (mm)");
+                 "The jaws, from the tip towards the wrist, kept out as a segment (mm)")
+      ->check(FiniteWithin(0, 64));
   AddMillimetres(cmd, "--tool-radius-mm", &o->haptics.tool.radius_m,
-                 "The instrument's radius: the capsule kept out (mm)");
+                 "The instrument's radius: the capsule kept out (mm)")
+      ->check(FiniteWithin(0, 20));
   cmd->add_option("--trajectory", o->trajectory_path,
                   "CSV rows t,x,y,z (s, m) or t,x,y,z,ax,ay,az (the jaw axis, tip towards the "
                   "wrist), no header; nan or inf = bad pose")
@@ -152,14 +173,24 @@ void RegisterForce(CLI::App& app, Commands* commands) {
          "Normals face this point: x,y,z (m)")
       ->delimiter(',')
       ->expected(3);
-  cmd->add_option("--kp", law.kp_N_per_m, "Stiffness (N/m)")->capture_default_str();
-  cmd->add_option("--kd", law.kd_Ns_per_m, "Damping (N s/m)")->capture_default_str();
-  cmd->add_option("--fmax", law.f_max_N, "Force limit (N)")->capture_default_str();
+  cmd->add_option("--kp", law.kp_N_per_m, "Stiffness (N/m)")
+      ->capture_default_str()
+      ->check(FiniteAtLeast(0));
+  cmd->add_option("--kd", law.kd_Ns_per_m, "Damping (N s/m)")
+      ->capture_default_str()
+      ->check(FiniteAtLeast(0));
+  cmd->add_option("--fmax", law.f_max_N, "Force limit (N)")
+      ->capture_default_str()
+      ->check(FiniteAtLeast(0));
   cmd->add_option("--margin", law.margin_m, "Wall in front of the surface (m)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(FiniteAtLeast(0));
   cmd->add_option("--thickness", law.thickness_m, "Volume behind the surface (m)")
-      ->capture_default_str();
-  cmd->add_option("--rate", o->haptics.rate_hz, "Loop rate (Hz)")->capture_default_str();
+      ->capture_default_str()
+      ->check(FiniteAtLeast(0));
+  cmd->add_option("--rate", o->haptics.rate_hz, "Loop rate (Hz)")
+      ->capture_default_str()
+      ->check(FiniteWithin(10, 20000));
   cmd->add_flag("!--no-passivity", o->haptics.passivity.enabled,
                 "Turn the passivity observer/controller off (the plain law)");
   commands->push_back({cmd, "keepout force", [o] { return RunForce(*o); }});

@@ -2,14 +2,14 @@
 
 #include "apps/commands.h"
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout::apps {
 
 NephrectomyTask MakeTask(const SceneOptions& options) {
-  if (!(options.focal_px > 0) || !(options.baseline_mm > 0)) {
-    throw InputError("--focal-px and --baseline-mm must be > 0");
-  }
+  RequireAbove("--focal-px", options.focal_px, 0);
+  RequireAbove("--baseline-mm", options.baseline_mm, 0);
   const StereoRig rig = DefaultEndoscopeRig(options.focal_px, options.baseline_mm * 1e-3);
   const DepthSource depth = options.depth;
   if (options.kidney.empty()) {

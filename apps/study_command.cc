@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/common/parallel.h"
@@ -169,9 +170,9 @@ void WriteAblation(const std::filesystem::path& out,
 
 int RunStudy(const StudyOptions& options) {
   namespace fs = std::filesystem;
-  if (options.participants < 2) throw InputError("--participants must be at least 2");
-  if (options.repetitions < 1) throw InputError("--repetitions must be at least 1");
-  if (!(options.time_limit_s > 0)) throw InputError("--time-limit must be > 0 seconds");
+  Require(options.participants >= 2, "--participants", "at least 2", options.participants);
+  Require(options.repetitions >= 1, "--repetitions", "at least 1", options.repetitions);
+  RequireAbove("--time-limit", options.time_limit_s, 0);
   const fs::path out = options.out_dir;
   std::error_code error;
   fs::create_directories(out, error);

@@ -213,8 +213,13 @@ expect_error "force: a trajectory from -1e300 s" "$work/f2.csv" "at most 3600 s"
 printf '0,0,0,0.07\n100000,0,0,0.07\n' >"$work/longtraj.csv"
 expect_error "force: a 10^5 s gap" "$work/f2.csv" "spans 100000 s" \
   force --volume "$work/patch.ply" --trajectory "$work/longtraj.csv" --out "$work/f2.csv"
-expect_error "force: bad parameter" "$work/f3.csv" "kd" \
+# A bad setting is named by its option, with the rule and the value.
+expect_error "force: bad parameter" "$work/f3.csv" "--kd: must be finite and >= 0, got -1" \
   force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f3.csv" --kd -1
+expect_error "force: non-finite stiffness" "$work/f3.csv" "--kp: must be finite and >= 0, got nan" \
+  force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f3.csv" --kp nan
+expect_error "force: loop rate" "$work/f3.csv" "--rate: must be in \\[10, 20000\\], got 5" \
+  force --volume "$work/patch.ply" --trajectory "$work/traj.csv" --out "$work/f3.csv" --rate 5
 
 # A real OpenCV FileStorage calibration (the thesis lab's ECM) is read; the demo cloud is then
 # projected into its 720x576 image.
@@ -364,7 +369,7 @@ if command -v gnuplot >/dev/null; then [ -s "$work/demo/cut_paths.png" ] && pass
 grep -q "^unconstrained .*[0-9]" "$work/demo.log" && grep -q "^constrained .*[0-9]" "$work/demo.log" \
   && pass || fail "demo printed no metrics table: $(cat "$work/demo.log")"
 grep -q "trial .*constrained" "$work/demo.err" && pass || fail "demo showed no progress"
-expect_error "demo: bad time limit" "$work/demo2/report.json" "time-limit" demo --out "$work/demo2" --time-limit 0
+expect_error "demo: bad time limit" "$work/demo2/report.json" "--time-limit must be finite and > 0, got 0" demo --out "$work/demo2" --time-limit 0
 
 # study and analyze: the protocol in small, then the statistics on a recorded-style table.
 if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit "$study_s" --no-ablation >"$work/study.log" 2>&1; then pass
@@ -418,7 +423,7 @@ done
 grep -q "reactions off" "$work/abl.log" && grep -q "## Ablation" "$work/abl/report.md" \
   && pass || fail "study --reactions off: no ablation in report.md"
 expect_error "study: bad reactions" "$work/abl2/trials.csv" "reactions" study --reactions maybe --out "$work/abl2"
-expect_error "study: one participant" "$work/st2/trials.csv" "participants" study --participants 1 --out "$work/st2"
+expect_error "study: one participant" "$work/st2/trials.csv" "--participants must be at least 2, got 1" study --participants 1 --out "$work/st2"
 expect_error "demo: a tumour without a kidney" "$work/demo3/report.json" "need --kidney" \
   demo --out "$work/demo3" --tumour "$work/recorded.csv"
 # Organ meshes from outside: ATAR's kidney, with a tumour and arteries laid on it.

@@ -96,6 +96,7 @@ template <typename... Values>
 }  // namespace internal
 }  // namespace keepout
 
+#if __cplusplus >= 202002L  // __VA_OPT__; ros/ builds as C++17 and includes only the rest
 /// Always on: throws InputError naming the failed condition and each listed value.
 #define KEEPOUT_THROW_UNLESS(condition, ...)                                               \
   do {                                                                                     \
@@ -103,6 +104,7 @@ template <typename... Values>
       ::keepout::internal::ThrowFailedCheck(#condition, #__VA_ARGS__ __VA_OPT__(, )        \
                                                 __VA_ARGS__);                              \
   } while (false)
+#endif
 
 /// An internal invariant: aborts with the expression, file and line in Debug, sanitizer and fuzz
 /// builds (KEEPOUT_DASSERT_ON); not evaluated in release builds. Never for input.

@@ -1,3 +1,4 @@
+#include "keepout/common/contract.h"
 #include "keepout/console/input_watch.h"
 
 #include <cmath>
@@ -12,8 +13,7 @@ InputWatch::InputWatch(std::vector<std::string> names, double silent_after_s, do
       count_(names_.size()),
       last_(std::make_unique<std::atomic<double>[]>(count_)),
       silent_after_s_(silent_after_s) {
-  if (!(std::isfinite(silent_after_s) && silent_after_s > 0))
-    throw InputError("the silence threshold must be positive and finite");
+  RequireAbove("the silence threshold (s)", silent_after_s, 0);
   for (std::size_t i = 0; i < count_; ++i) last_[i].store(start_s, std::memory_order_relaxed);
 }
 

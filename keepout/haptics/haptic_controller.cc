@@ -208,6 +208,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
       ProxyForce(proxies_[deepest].position(), deepest_x, velocity_.velocity(), config_.law);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
   const double s = ramp_.Scale(now_s);
+  KEEPOUT_DASSERT(s >= 0 && s <= 1);
   out.scale = s;
   const Eigen::Vector3d f = (1 - s) * blend_from_f_W_ + s * f_new;
   const double stored_J = (1 - s) * blend_from_J_ + s * spring_J;
@@ -220,6 +221,8 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   const double f_norm = f.norm();
   out.passivity_scale = f_norm > 0 ? passive.norm() / f_norm : 1.0;
   const Eigen::Vector3d f_W = passive.allFinite() ? passive : Eigen::Vector3d::Zero();
+  // Both ends of the blend are capped and the passivity controller only scales down.
+  KEEPOUT_DASSERT(f_W.norm() <= config_.law.f_max_N * (1 + 1e-12));
   last_f_W_ = f_W;  // a blend starts from it in W: on the tissue, however the camera turns
   last_stored_J_ = stored_J;
   out.f_C = config_.track_camera ? Eigen::Vector3d(X_WC.linear().transpose() * f_W) : f_W;

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <type_traits>
 
+#include "keepout/common/contract.h"
+
 namespace keepout {
 
 /// Hands the latest value of a small trivially copyable type from one writer thread (a ROS
@@ -27,6 +29,7 @@ class LatestValueSlot {
     std::array<std::uint64_t, kWords> words{};
     std::memcpy(words.data(), &value, sizeof(T));
     const std::uint64_t seq = sequence_.load(std::memory_order_relaxed);
+    KEEPOUT_DASSERT((seq & 1) == 0);  // odd here: a second writer is half-way through
     sequence_.store(seq + 1, std::memory_order_relaxed);  // odd: a write is under way
     // Release stores: a reader that sees any new word also sees the odd sequence before it.
     for (std::size_t i = 0; i < kWords; ++i) words_[i].store(words[i], std::memory_order_release);

@@ -360,9 +360,8 @@ NephrectomyScene LoadNephrectomyScene(const SceneMeshes& files, const Procedural
   for (const auto& v : scene.kidney.vertices) box.extend(v.cast<double>());
   double scale = files.scale;
   if (scale == 0) scale = box.sizes().maxCoeff() > 0.5 ? 1e-3 : 1.0;
-  if (!(scale > 0) || !std::isfinite(scale)) {
-    throw InputError("scale = " + std::to_string(files.scale) + " must be > 0 (or 0: guess)");
-  }
+  Require(scale > 0 && std::isfinite(scale), "the mesh scale", "finite and > 0 (or 0: guess)",
+          files.scale);
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   Transform(&scene.kidney, I, Eigen::Vector3d::Zero(), scale);
   CloseHoles(&scene.kidney);

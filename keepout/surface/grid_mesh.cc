@@ -1,3 +1,4 @@
+#include "keepout/common/contract.h"
 #include "keepout/surface/grid_mesh.h"
 
 #include <algorithm>
@@ -25,9 +26,7 @@ void TriangulateGrid(const PointCloud& cloud, const std::vector<std::uint32_t>& 
     throw InputError("grid mesh: the cloud is not organised (it needs WIDTH x HEIGHT, height > 1)");
   }
   cloud.Validate();
-  if (!(params.max_relative_jump > 0) || !std::isfinite(params.max_relative_jump)) {
-    throw InputError("grid mesh: max_relative_jump must be > 0");
-  }
+  RequireAbove("grid mesh: max_relative_jump", params.max_relative_jump, 0);
   const std::size_t w = cloud.width, n = cloud.size();
   for (const std::uint32_t i : selected) {
     if (i >= n) {
