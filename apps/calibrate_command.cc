@@ -11,12 +11,12 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "keepout/common/contract.h"
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/charuco.h"
 #include "keepout/camera/opencv_storage.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout::apps {

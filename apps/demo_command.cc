@@ -16,8 +16,8 @@
 #include "apps/trial_files.h"
 #include "apps/trial_overlay.h"
 
-#include "keepout/common/contract.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/render/selection_view.h"
 #include "keepout/sim/nephrectomy_trial.h"

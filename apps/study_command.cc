@@ -7,8 +7,8 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,11 +17,10 @@
 #include "apps/scene_task.h"
 #include "apps/trial_files.h"
 #include "apps/trial_overlay.h"
-
 #include <nlohmann/json.hpp>
 
-#include "keepout/common/contract.h"
 #include "keepout/common/atomic_file.h"
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/common/parallel.h"
 #include "keepout/sim/nephrectomy_trial.h"

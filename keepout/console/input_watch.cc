@@ -1,9 +1,9 @@
-#include "keepout/common/contract.h"
 #include "keepout/console/input_watch.h"
 
 #include <cmath>
 #include <sstream>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {

@@ -1,4 +1,3 @@
-#include "keepout/common/contract.h"
 #include "keepout/surface/grid_mesh.h"
 
 #include <algorithm>
@@ -9,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
