@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -169,25 +170,20 @@ void RegisterForce(CLI::App& app, Commands* commands) {
   cmd->add_option("--out", o->out_path, "CSV rows t,fx,fy,fz,d, one per loop tick")->required();
   cmd->add_option_function<std::vector<double>>(
          "--camera-origin",
-         [o](const std::vector<double>& v) { o->camera_origin = {v[0], v[1], v[2]}; },
+         [o](const std::vector<double>& v) {
+           o->camera_origin = {v[0], v[1], v[2]};
+         },
          "Normals face this point: x,y,z (m)")
       ->delimiter(',')
       ->expected(3);
-  cmd->add_option("--kp", law.kp_N_per_m, "Stiffness (N/m)")
-      ->capture_default_str()
-      ->check(FiniteAtLeast(0));
-  cmd->add_option("--kd", law.kd_Ns_per_m, "Damping (N s/m)")
-      ->capture_default_str()
-      ->check(FiniteAtLeast(0));
-  cmd->add_option("--fmax", law.f_max_N, "Force limit (N)")
-      ->capture_default_str()
-      ->check(FiniteAtLeast(0));
-  cmd->add_option("--margin", law.margin_m, "Wall in front of the surface (m)")
-      ->capture_default_str()
-      ->check(FiniteAtLeast(0));
-  cmd->add_option("--thickness", law.thickness_m, "Volume behind the surface (m)")
-      ->capture_default_str()
-      ->check(FiniteAtLeast(0));
+  for (const auto& [flag, value, help] :
+       {std::tuple{"--kp", &law.kp_N_per_m, "Stiffness (N/m)"},
+        {"--kd", &law.kd_Ns_per_m, "Damping (N s/m)"},
+        {"--fmax", &law.f_max_N, "Force limit (N)"},
+        {"--margin", &law.margin_m, "Wall in front of the surface (m)"},
+        {"--thickness", &law.thickness_m, "Volume behind the surface (m)"}}) {
+    cmd->add_option(flag, *value, help)->capture_default_str()->check(FiniteAtLeast(0));
+  }
   cmd->add_option("--rate", o->haptics.rate_hz, "Loop rate (Hz)")
       ->capture_default_str()
       ->check(FiniteWithin(10, 20000));
@@ -320,8 +316,7 @@ void AddSceneOptions(CLI::App* cmd, SceneOptions* scene) {
   cmd->add_option("--scale", scene->scale, "Metres per mesh unit (0: guess metres or mm)")
       ->capture_default_str();
   cmd->add_option("--focal-px", scene->focal_px, "Endoscope focal length")->capture_default_str();
-  cmd->add_option("--baseline-mm", scene->baseline_mm, "Endoscope baseline")
-      ->capture_default_str();
+  cmd->add_option("--baseline-mm", scene->baseline_mm, "Endoscope baseline")->capture_default_str();
   AddChoice(cmd, "--depth", &scene->depth,
             {{"exact", DepthSource::kExact}, {"stereo", DepthSource::kStereo}},
             "The safety area's cloud: exact, or stereo (SGBM on the rendered pair)");
@@ -410,11 +405,14 @@ void RegisterPipeline(CLI::App& app, Commands* commands) {
 
 // `keepout bench NAME [ARGS]`: the benchmark programs beside this one take ARGS as they are.
 void RegisterBench(CLI::App& app, Commands* commands) {
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
+  CLI::App* bench =
+      app.add_subcommand("bench", "Benchmarks: keepout against the thesis's baselines");
   bench->require_subcommand(1);
   const std::pair<const char*, const char*> programs[] = {
-      {"selection", "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)"},
-      {"closest", "keepout k-d tree and BVH vs VTK's locators (10 k to 1 M points, 100 k triangles)"},
+      {"selection",
+       "PNPOLY vs keepout selection (thesis Table 3.1 sizes, 640x480 to 1.31 M points)"},
+      {"closest",
+       "keepout k-d tree and BVH vs VTK's locators (10 k to 1 M points, 100 k triangles)"},
       {"haptics",
        "The real 1 kHz loop on a 640x480 volume with a moving tool, and draw-to-feel vs the thesis "
        "path ([--seconds N] [--load P] [--pose-rate HZ] [--repeats R])"},
@@ -430,8 +428,9 @@ void RegisterBench(CLI::App& app, Commands* commands) {
     CLI::App* cmd = bench->add_subcommand(name, help);
     cmd->allow_extras();
     cmd->prefix_command();
-    commands->push_back({cmd, std::string("keepout bench ") + name,
-                         [cmd, name = std::string(name)] { return RunBench(name, cmd->remaining()); }});
+    commands->push_back(
+        {cmd, std::string("keepout bench ") + name,
+         [cmd, name = std::string(name)] { return RunBench(name, cmd->remaining()); }});
   }
 }
 
