@@ -50,6 +50,8 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
                      std::to_string(camera_origin_C.x()) + ", " + std::to_string(camera_origin_C.y()) +
                      ", " + std::to_string(camera_origin_C.z()) + ")");
   }
+  for (const auto& t : mesh_.triangles)
+    for (const std::uint32_t v : t) bounds_.extend(Vertex(mesh_, v));
   const std::size_t n = mesh_.triangles.size();
   faces_.resize(n);
   vertex_normal_.assign(mesh_.vertices.size(), Eigen::Vector3d::Zero());

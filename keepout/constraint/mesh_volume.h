@@ -51,6 +51,12 @@ class MeshVolume final : public SafetyVolume {
            x_C.allFinite() && index_.triangle_count() > 0 && !index_.AnyWithin(x_C, radius, hint);
   }
 
+  /// A closed mesh: the box of its vertices. An open patch: the whole space (behind it, d < 0
+  /// however far away).
+  Eigen::AlignedBox3d Bounds() const noexcept override {
+    return boundary_edges_ == 0 ? bounds_ : SafetyVolume::Bounds();
+  }
+
   std::size_t triangle_count() const { return faces_.size(); }
   std::size_t boundary_edge_count() const { return boundary_edges_; }
 
@@ -69,6 +75,7 @@ class MeshVolume final : public SafetyVolume {
   std::vector<Eigen::Vector3d> vertex_normal_;  // angle-weighted pseudo-normals
   std::vector<char> vertex_on_boundary_;
   std::size_t boundary_edges_ = 0;
+  Eigen::AlignedBox3d bounds_;  // empty until the constructor fills it
 };
 
 }  // namespace keepout

@@ -28,6 +28,9 @@ class PlacedVolume final : public SafetyVolume {
   bool NoBoundaryWithin(const Eigen::Vector3d& x_W, double radius,
                         std::uint32_t hint) const noexcept override;
 
+  /// The inner volume's box, carried into W (the box of its eight corners).
+  Eigen::AlignedBox3d Bounds() const noexcept override;
+
   const Eigen::Isometry3d& X_WA() const { return X_WA_; }
   const SafetyVolume& inner() const { return *inner_; }
 

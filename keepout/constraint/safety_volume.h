@@ -1,6 +1,9 @@
 #pragma once
 
+#include <limits>
+
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "keepout/constraint/force_law.h"
 
@@ -47,6 +50,14 @@ class SafetyVolume {
     static_cast<void>(radius);
     static_cast<void>(hint);
     return false;
+  }
+
+  /// A box outside which the volume has neither boundary nor inside: a point at distance r > 0
+  /// from it has d >= r (or +inf), so UnionVolume can skip the part without a query. The
+  /// default, the whole space, says nothing (an open patch, whose "behind" is unbounded).
+  virtual Eigen::AlignedBox3d Bounds() const noexcept {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    return Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-inf), Eigen::Vector3d::Constant(inf));
   }
 
  protected:
