@@ -39,8 +39,9 @@ cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& re
       if (cloud.points[i].allFinite()) overlay.region_C.push_back(cloud.points[i].cast<double>());
     }
     // The outline on the tissue: each vertex at the nearest pixel with depth.
+    std::vector<Eigen::Vector3d>& outline = overlay.outlines_C.emplace_back();
     for (const Eigen::Vector2d& v : recording.lasso->vertices()) {
-      if (const auto p = PointNear(cloud, v)) overlay.lasso_C.push_back(*p);
+      if (const auto p = PointNear(cloud, v)) outline.push_back(*p);
     }
   }
   const std::size_t cut = std::min(recording.snapshot_cut_points, recording.cut_C.size());

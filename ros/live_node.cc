@@ -21,6 +21,7 @@
 #include <visualization_msgs/Marker.h>
 
 #include "keepout/common/error.h"
+#include "keepout/constraint/union_volume.h"
 #include "keepout/render/ar_overlay.h"
 
 namespace keepout::ros_node {
@@ -57,7 +58,10 @@ LiveNode::LiveNode(const NodeConfig& config)
     gravity_pub_ = nh_.advertise<std_msgs::Bool>(t.gravity_compensation, 1, true);
   state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
   distance_pub_ = nh_.advertise<std_msgs::Float64>(t.distance, 10);
-  marker_pub_ = nh_.advertise<visualization_msgs::Marker>(t.volume, 2, true);
+  // Two markers per area (its points, its outline), republished at marker_rate_hz; latched, a
+  // late subscriber gets the last at once and the rest at the next round.
+  marker_pub_ =
+      nh_.advertise<visualization_msgs::Marker>(t.volume, 4 * UnionVolume::kMaxParts, true);
   if (!t.left_image.empty())
     overlay_left_pub_ = nh_.advertise<sensor_msgs::Image>(t.overlay_left, 2);
   if (!t.right_image.empty())
@@ -419,36 +423,16 @@ void LiveNode::SetTeleop(bool enable) {
 
 void LiveNode::PublishMarker() {
   const NodeCore::Snapshot snap = core_->Read();
-  visualization_msgs::Marker marker;
+  std::string frame_id;
   {
     const std::lock_guard<std::mutex> lock(frame_mutex_);
-    marker.header.frame_id = frame_id_;
+    frame_id = frame_id_;
   }
-  marker.header.stamp = ros::Time::now();
-  marker.ns = "keepout_safety_area";
-  marker.id = 0;
-  if (!snap.area) {
-    if (!marker_shown_) return;
-    marker.action = visualization_msgs::Marker::DELETE;
-    marker_pub_.publish(marker);
-    marker_shown_ = false;
-    return;
-  }
-  marker.type = visualization_msgs::Marker::POINTS;
-  marker.action = visualization_msgs::Marker::ADD;
-  marker.pose.orientation.w = 1;
-  marker.scale.x = marker.scale.y = 0.001;
-  marker.color.a = 1;
+  // One marker per area (ids 0, 1, ...): its selected points coloured by the tool's distance,
+  // and its outline on the tissue. Markers of areas no longer there are deleted.
   const Eigen::Vector3d tool = core_->ToolPosition();
-  marker.points.reserve(snap.area->points_C.size());
-  marker.colors.reserve(snap.area->points_C.size());
-  for (const Eigen::Vector3d& p_A : snap.area->points_C) {
-    const Eigen::Vector3d p = snap.X_CA * p_A;  // in the current camera's frame
-    geometry_msgs::Point point;
-    point.x = p.x();
-    point.y = p.y();
-    point.z = p.z();
-    marker.points.push_back(point);
+  const ros::Time now = ros::Time::now();
+  auto colour_at = [&](const Eigen::Vector3d& p) {
     const double d = (p - tool).norm();  // NaN before the first tool pose: green
     const cv::Vec3b bgr = ProximityColour(d / config_.overlay_full_scale_m);
     std_msgs::ColorRGBA colour;
@@ -456,10 +440,48 @@ void LiveNode::PublishMarker() {
     colour.g = static_cast<float>(bgr[1] / 255.0);
     colour.b = static_cast<float>(bgr[0] / 255.0);
     colour.a = 0.8f;
-    marker.colors.push_back(colour);
+    return colour;
+  };
+  auto to_point = [](const Eigen::Vector3d& p) {
+    geometry_msgs::Point point;
+    point.x = p.x();
+    point.y = p.y();
+    point.z = p.z();
+    return point;
+  };
+  const int shown = static_cast<int>(snap.areas.size());
+  for (int id = 0; id < std::max(shown, markers_shown_); ++id) {
+    for (const bool outline : {false, true}) {
+      visualization_msgs::Marker marker;
+      marker.header.frame_id = frame_id;
+      marker.header.stamp = now;
+      marker.ns = outline ? "keepout_safety_area_outline" : "keepout_safety_area";
+      marker.id = id;
+      if (id >= shown) {
+        marker.action = visualization_msgs::Marker::DELETE;
+        marker_pub_.publish(marker);
+        continue;
+      }
+      const auto& [area, X_CA] = snap.areas[static_cast<std::size_t>(id)];
+      marker.type =
+          outline ? visualization_msgs::Marker::LINE_STRIP : visualization_msgs::Marker::POINTS;
+      marker.action = visualization_msgs::Marker::ADD;
+      marker.pose.orientation.w = 1;
+      marker.scale.x = marker.scale.y = outline ? 0.0005 : 0.001;
+      marker.color.r = marker.color.g = 0.9f;  // the outline: yellow, as in the overlay
+      marker.color.a = 1;
+      const std::vector<Eigen::Vector3d>& points = outline ? area->lasso_C : area->points_C;
+      marker.points.reserve(points.size() + 1);
+      for (const Eigen::Vector3d& p_A : points) {
+        const Eigen::Vector3d p = X_CA * p_A;  // in the current camera's frame
+        marker.points.push_back(to_point(p));
+        if (!outline) marker.colors.push_back(colour_at(p));
+      }
+      if (outline && !marker.points.empty()) marker.points.push_back(marker.points.front());
+      marker_pub_.publish(marker);
+    }
   }
-  marker_pub_.publish(marker);
-  marker_shown_ = true;
+  markers_shown_ = shown;
 }
 
 void LiveNode::SetFrameId(const std::string& frame_id) {
@@ -487,13 +509,11 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
       }
       ArOverlay overlay;
       overlay.full_scale_m = config_.overlay_full_scale_m;
-      if (snap.area) {
+      for (const auto& [area, X_CA] : snap.areas) {
         // Drawn in the camera frame A of its cloud; shown where the camera is now.
-        overlay.region_C.reserve(snap.area->points_C.size());
-        for (const Eigen::Vector3d& p : snap.area->points_C)
-          overlay.region_C.push_back(snap.X_CA * p);
-        for (const Eigen::Vector3d& p : snap.area->lasso_C)
-          overlay.lasso_C.push_back(snap.X_CA * p);
+        for (const Eigen::Vector3d& p : area->points_C) overlay.region_C.push_back(X_CA * p);
+        std::vector<Eigen::Vector3d>& outline = overlay.outlines_C.emplace_back();
+        for (const Eigen::Vector3d& p : area->lasso_C) outline.push_back(X_CA * p);
       }
       if (snap.pointing) {
         overlay.stroke_C = LiftOntoCloud(snap.cloud->cloud, snap.cloud->camera, snap.stroke_px);

@@ -123,7 +123,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
 
   std::mutex frame_mutex_;  // the camera frame's id, for the marker
   std::string frame_id_ = "camera";
-  bool marker_shown_ = false;
+  int markers_shown_ = 0;  // areas whose markers are up
 };
 
 }  // namespace keepout::ros_node

@@ -493,6 +493,8 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   pointer.Get("x_left", &pc.x_left);
   pointer.Get("min_vertex_spacing_px", &pc.min_vertex_spacing_px);
   pointer.Get("double_tap_s", &c.console.double_tap_s);
+  pointer.Get("long_press_s", &c.console.long_press_s);
+  pointer.Get("max_areas", &c.console.max_areas);
   // A registered fixed camera (dvrk_camera_registration without an ECM) does not move with the
   // camera pedal; an ECM does.
   c.console.camera_pedal_clears = c.frames_source != FramesSource::kRegistration;

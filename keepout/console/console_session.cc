@@ -9,6 +9,8 @@
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/constraint/placed_volume.h"
+#include "keepout/constraint/union_volume.h"
+#include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
 
 namespace keepout {
@@ -31,6 +33,9 @@ void ConsoleConfig::Validate(std::string_view where) const {
   const std::string at(where);
   pointer.Validate(where);
   Require(double_tap_s > 0 && double_tap_s <= 2, at + ".double_tap_s", "in (0, 2] s", double_tap_s);
+  Require(long_press_s > 0 && long_press_s <= 10, at + ".long_press_s", "in (0, 10] s",
+          long_press_s);
+  RequireWithin(at + ".max_areas", max_areas, 1, static_cast<int>(UnionVolume::kMaxParts));
   RequireAbove(at + ".max_cloud_age_s", max_cloud_age_s, 0);
   RequireAbove(at + ".camera_motion_m", camera_motion_m, 0);
   RequireAbove(at + ".camera_motion_deg", camera_motion_rad * 180 / std::numbers::pi, 0);
@@ -101,6 +106,7 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
   for (const std::uint32_t i : selection.indices)
     area.points_C.push_back(cloud.points[i].cast<double>());
 
+  area.lasso_px = job.lasso.vertices();
   area.lasso_C = LiftOntoCloud(cloud, job.frame->camera, job.lasso.vertices());
   if (job.X_WC) {  // the area follows the camera: the volume lives in the patient frame
     area.X_WA = *job.X_WC;
@@ -121,7 +127,7 @@ ConsoleSession::ConsoleSession(const ConsoleConfig& config) : config_(config) {
 
 ConsoleState ConsoleSession::state() const {
   if (drawing()) return ConsoleState::kDrawing;
-  if (!area_) return ConsoleState::kIdle;
+  if (areas_.empty()) return ConsoleState::kIdle;
   return tool_fault_ || master_fault_ ? ConsoleState::kFault : ConsoleState::kArmed;
 }
 
@@ -139,7 +145,9 @@ void ConsoleSession::Changed(std::string reason) {
 void ConsoleSession::LeavePointerMode(std::string reason) {
   pointer_.reset();
   pending_job_ = 0;
-  if (area_) reason += "; the previous safety area stays armed";
+  if (areas_.size() == 1) reason += "; the previous safety area stays armed";
+  if (areas_.size() > 1)
+    reason += "; the " + std::to_string(areas_.size()) + " safety areas stay armed";
   Changed(std::move(reason));
 }
 
@@ -189,9 +197,64 @@ void ConsoleSession::OnPointerPedal(bool pressed, double /*t*/) {
 void ConsoleSession::Clear(std::string reason) {
   pointer_.reset();
   pending_job_ = 0;
-  area_.reset();
+  areas_.clear();
+  AreasChanged();
   area_camera_pose_.reset();
   Changed(std::move(reason));
+}
+
+void ConsoleSession::ClearArea(std::size_t i, std::string reason) {
+  areas_.erase(areas_.begin() + static_cast<std::ptrdiff_t>(i));
+  AreasChanged();
+  if (areas_.empty()) {
+    area_camera_pose_.reset();
+    reason += pointer_ ? "; no safety area is left"
+                       : "; no safety area is left: press the pointer pedal to draw one";
+  } else {
+    reason += "; armed: " + AreasText();
+  }
+  Changed(std::move(reason));
+}
+
+void ConsoleSession::AreasChanged() {
+  if (areas_.empty()) {
+    volume_.reset();
+  } else if (areas_.size() == 1) {
+    volume_ = areas_.front()->volume;  // one area is its own volume, exactly as it was built
+  } else {
+    std::vector<std::shared_ptr<const SafetyVolume>> parts;
+    for (const auto& area : areas_) parts.push_back(area->volume);
+    volume_ = std::make_shared<const UnionVolume>(std::move(parts));
+  }
+}
+
+std::string ConsoleSession::AreasText() const {
+  if (areas_.size() == 1) return areas_.front()->summary;
+  std::string text = std::to_string(areas_.size()) + " safety areas:";
+  for (std::size_t i = 0; i < areas_.size(); ++i)
+    text += " [" + std::to_string(i + 1) + "] " + areas_[i]->summary;
+  return text;
+}
+
+std::optional<std::size_t> ConsoleSession::PointedArea(double t) const {
+  if (!pointer_ || !cloud_) return std::nullopt;
+  const Eigen::Vector2d px = pointer_->pixel();
+  const auto camera = config_.track_camera ? FreshCameraPose(t) : std::nullopt;
+  for (std::size_t k = areas_.size(); k-- > 0;) {  // the newest first, where outlines overlap
+    const SafetyArea& area = *areas_[k];
+    std::vector<Eigen::Vector2d> outline = area.lasso_px;
+    if (area.X_WA && camera) {  // where the current camera sees the outline on the tissue
+      const Eigen::Isometry3d X_CA = camera->inverse() * *area.X_WA;
+      outline.clear();
+      for (const Eigen::Vector3d& p_A : area.lasso_C) {
+        const Eigen::Vector3d p_C = X_CA * p_A;
+        if (p_C.z() > 0) outline.push_back(cloud_->camera.Project(p_C));
+      }
+    }
+    if (outline.size() >= 3 && PnpolyContains(outline.data(), outline.size(), px.x(), px.y()))
+      return k;
+  }
+  return std::nullopt;
 }
 
 void ConsoleSession::OnCloud(std::shared_ptr<const CloudFrame> frame) {
@@ -203,12 +266,29 @@ void ConsoleSession::OnCloud(std::shared_ptr<const CloudFrame> frame) {
 
 void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   const bool press = pressed && !camera_pedal_;
+  const bool release = !pressed && camera_pedal_;
   camera_pedal_ = pressed;
+  if (release) {
+    // Held long with the camera still: a command, not a camera move.
+    const bool still =
+        !camera_press_pose_ || !camera_pose_ || !Moved(*camera_press_pose_, *camera_pose_);
+    if (t - camera_press_s_ >= config_.long_press_s && still && !areas_.empty()) {
+      last_camera_press_s_ = -1e300;
+      std::ostringstream why;
+      why.precision(1);
+      why << std::fixed << "all safety areas cleared (camera pedal held " << t - camera_press_s_
+          << " s)";
+      Clear(why.str());
+    }
+    return;
+  }
   if (!press) return;
+  camera_press_s_ = t;
+  camera_press_pose_ = camera_pose_;
   // A press moves the camera. An area that cannot follow it (not followed, or no fresh pose
   // to follow it with) no longer lies on the anatomy.
   const bool lost = config_.track_camera ? !FreshCameraPose(t) : config_.camera_pedal_clears;
-  if (lost && (area_ || pending_job_ != 0 || pointer_)) {
+  if (lost && (!areas_.empty() || pending_job_ != 0 || pointer_)) {
     last_camera_press_s_ = -1e300;
     Clear(config_.track_camera
               ? "safety area cleared: the camera pedal moves the camera, and no fresh camera pose "
@@ -220,7 +300,15 @@ void ConsoleSession::OnCameraPedal(bool pressed, double t) {
   }
   if (t - last_camera_press_s_ <= config_.double_tap_s) {
     last_camera_press_s_ = -1e300;
-    Clear("safety area cleared (camera pedal double tap)");
+    if (const auto pointed = PointedArea(t)) {
+      ClearArea(*pointed, "safety area " + std::to_string(*pointed + 1) +
+                              " cleared (camera pedal double tap, pointing inside it)");
+    } else if (areas_.size() > 1 && pending_job_ == 0) {
+      ClearArea(areas_.size() - 1, "safety area " + std::to_string(areas_.size()) +
+                                       " cleared (camera pedal double tap: the newest)");
+    } else {
+      Clear("safety area cleared (camera pedal double tap)");
+    }
     return;
   }
   last_camera_press_s_ = t;
@@ -251,8 +339,8 @@ void ConsoleSession::OnCameraPose(double t, const Eigen::Isometry3d& X_WC) {
   camera_pose_ = X_WC;
   camera_pose_s_ = t;
   if (config_.track_camera) return;  // the area follows: the haptic loop places the tool
-  if (!area_ && pending_job_ == 0) return;
-  if (!area_camera_pose_) {  // the first pose since the lasso closed is the reference
+  if (areas_.empty() && pending_job_ == 0) return;
+  if (!area_camera_pose_) {  // the first pose since the first lasso closed is the reference
     area_camera_pose_ = X_WC;
     return;
   }
@@ -300,8 +388,16 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
           return std::nullopt;
         }
       }
+      if (config_.max_areas > 1 && areas_.size() >= static_cast<std::size_t>(config_.max_areas)) {
+        LeavePointerMode("the lasso was refused: " + std::to_string(areas_.size()) +
+                         " safety areas are armed, the most there may be (pointer.max_areas); "
+                         "double-tap the camera pedal while pointing inside one to clear it");
+        return std::nullopt;
+      }
       pending_job_ = next_job_++;
-      area_camera_pose_ = camera_pose_;  // where the camera was (nullopt: the next pose)
+      // Where the camera was when the first area was drawn (nullopt: the next pose); every
+      // area of a camera that is not followed is drawn from there.
+      if (areas_.empty() || config_.max_areas == 1) area_camera_pose_ = camera_pose_;
       Changed("building the safety area");
       return AreaJob{pending_job_, *update.lasso, cloud_, cloud_camera_pose_};
     }
@@ -315,11 +411,15 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
 void ConsoleSession::OnAreaBuilt(std::uint64_t job_id, std::shared_ptr<const SafetyArea> area) {
   if (job_id != pending_job_ || !area) return;
   pending_job_ = 0;
-  area_ = std::move(area);
+  if (config_.max_areas == 1) areas_.clear();
+  areas_.push_back(std::move(area));
+  AreasChanged();
+  const std::string which =
+      areas_.size() == 1 ? "safety area" : "safety area " + std::to_string(areas_.size());
   if (const auto why = ForceOffReason())
-    Changed("safety area built (" + area_->summary + "), but " + *why);
+    Changed(which + " built (" + AreasText() + "), but " + *why);
   else
-    Changed("safety area armed: " + area_->summary);
+    Changed(which + " armed: " + AreasText());
 }
 
 void ConsoleSession::OnAreaFailed(std::uint64_t job_id, const std::string& reason) {
@@ -338,13 +438,13 @@ void ConsoleSession::OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome) {
 void ConsoleSession::SetFault(std::optional<std::string>* slot,
                               const std::optional<std::string>& reason, const char* cleared) {
   if (reason == *slot) return;
-  const bool mattered = area_ && !drawing();
+  const bool mattered = !areas_.empty() && !drawing();
   *slot = reason;
   if (!mattered) return;
   if (const auto why = ForceOffReason())
     Changed(*why);
   else
-    Changed(std::string(cleared) + ": " + area_->summary);  // the state names what is armed
+    Changed(std::string(cleared) + ": " + AreasText());  // the state names what is armed
 }
 
 void ConsoleSession::SetToolFault(const std::optional<std::string>& reason) {

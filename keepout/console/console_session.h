@@ -32,7 +32,12 @@ const char* ConsoleStateName(ConsoleState state);
 
 struct ConsoleConfig {
   PointerConfig pointer;  ///< workspace, gripper hysteresis; the image size comes from the cloud
-  double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear the area
+  double double_tap_s = 0.5;  ///< two camera-pedal presses within this clear an area
+  /// The camera pedal held this long, with the camera still, clears every area.
+  double long_press_s = 1.0;
+  /// Each closed lasso adds an area, up to this many (a lasso beyond is refused); 1: each new
+  /// area replaces the last.
+  int max_areas = 8;
   /// Follow a moving camera (an ECM whose pose arrives, with the tool's poses in the camera's
   /// current frame): each cloud is paired with the camera's pose when it arrived (AreaJob::X_WC),
   /// each area is placed in the patient-fixed frame W by it (SafetyArea::X_WA, a PlacedVolume),
@@ -88,6 +93,7 @@ struct SafetyArea {
   std::vector<std::uint32_t> selected;         ///< the cloud's indices inside the lasso
   std::vector<Eigen::Vector3d> points_C;       ///< the selected surface points (overlay, RViz)
   std::vector<Eigen::Vector3d> lasso_C;        ///< the lasso's vertices lifted onto the cloud
+  std::vector<Eigen::Vector2d> lasso_px;       ///< the lasso as drawn, in its cloud's image
   std::string summary;                         ///< one line: how many points, from which cloud
   /// The camera that saw the cloud, in the patient frame, when the area follows the camera
   /// (then `volume` is a PlacedVolume in W, and points_C and lasso_C are in that camera's frame
@@ -126,10 +132,15 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
 ///   opening it closes the lasso, and OnMaster returns an AreaJob for the latest cloud. When it
 ///   is built (OnAreaBuilt) the area is armed. Another press leaves pointer mode without a new
 ///   area.
-/// - A lasso that is rejected, or whose area cannot be built, keeps the previous area (if any)
-///   and says why in reason().
-/// - Two presses of the camera pedal within double_tap_s clear the area; with
-///   camera_pedal_clears (an ECM), one press does, since the camera may then move.
+/// - Each area built is added to those armed (up to max_areas; with max_areas 1 it replaces the
+///   last): the haptic loop holds their union (UnionVolume), reason() lists them.
+/// - A lasso that is rejected, or whose area cannot be built, keeps the areas there are and
+///   says why in reason().
+/// - Two presses of the camera pedal within double_tap_s clear one area: in pointer mode with
+///   the pointer inside an area's outline, that area (pointer mode goes on); otherwise the
+///   newest. The camera pedal held for long_press_s without the camera moving clears them all.
+///   With camera_pedal_clears (an ECM that is not followed), one press clears them all, since
+///   the camera may then move.
 /// - A camera pose (OnCameraPose: the ECM's) that moved more than camera_motion_m or
 ///   camera_motion_rad from the one when the area's lasso closed clears the area, unless the
 ///   area follows the camera (track_camera): then the area stays on the anatomy as the camera
@@ -173,13 +184,16 @@ class ConsoleSession {
 
   ConsoleState state() const;
   const std::string& reason() const { return reason_; }
-  /// The armed area, or null (idle, drawing, a build pending).
-  std::shared_ptr<const SafetyArea> area() const { return drawing() ? nullptr : area_; }
-  /// The volume the haptic loop should hold now (null: zero force).
-  std::shared_ptr<const SafetyVolume> volume() const {
-    const auto a = area();
-    return a ? a->volume : nullptr;
+  /// The newest armed area, or null (none, drawing, a build pending).
+  std::shared_ptr<const SafetyArea> area() const {
+    return drawing() || areas_.empty() ? nullptr : areas_.back();
   }
+  /// Every area, oldest first, also while drawing (the overlay shows what is protected, and
+  /// the pointer picks one to clear); the loop holds none of them while drawing.
+  const std::vector<std::shared_ptr<const SafetyArea>>& areas() const { return areas_; }
+  /// The volume the haptic loop should hold now: the union of the areas (null: zero force,
+  /// also while drawing). The same pointer until the areas change.
+  std::shared_ptr<const SafetyVolume> volume() const { return drawing() ? nullptr : volume_; }
   bool drawing() const { return pointer_.has_value() || pending_job_ != 0; }
   /// The pointer in pointer mode (pixel, open stroke), else null.
   const LassoPointer* pointer() const { return pointer_ ? &*pointer_ : nullptr; }
@@ -190,6 +204,14 @@ class ConsoleSession {
  private:
   void Changed(std::string reason);
   void Clear(std::string reason);
+  /// Removes area i; pointer mode, if on, goes on.
+  void ClearArea(std::size_t i, std::string reason);
+  /// areas_ changed: the union for the loop.
+  void AreasChanged();
+  /// The areas, one by one: "[1] summary [2] summary" (one area: its summary).
+  std::string AreasText() const;
+  /// The area whose outline holds the pointer (in pointer mode), as the camera sees it at t.
+  std::optional<std::size_t> PointedArea(double t) const;
   void LeavePointerMode(std::string reason);
   /// Why an armed area gives no force now (the tool's fault first), or nullopt.
   std::optional<std::string> ForceOffReason() const;
@@ -201,7 +223,8 @@ class ConsoleSession {
   std::optional<LassoPointer> pointer_;
   std::shared_ptr<const CloudFrame> cloud_;
   std::optional<Eigen::Isometry3d> cloud_camera_pose_;  // fresh when cloud_ arrived (followed)
-  std::shared_ptr<const SafetyArea> area_;
+  std::vector<std::shared_ptr<const SafetyArea>> areas_;
+  std::shared_ptr<const SafetyVolume> volume_;  // their union
   std::optional<std::string> tool_fault_, master_fault_;
   std::string reason_ = "no safety area: press the pointer pedal to draw one";
   std::uint64_t revision_ = 1;
@@ -210,13 +233,15 @@ class ConsoleSession {
   bool pointer_pedal_ = false;
   bool camera_pedal_ = false;
   double last_camera_press_s_ = -1e300;
+  double camera_press_s_ = 0;                           // when the camera pedal went down
+  std::optional<Eigen::Isometry3d> camera_press_pose_;  // the camera's pose then
   /// Words for a camera motion beyond camera_motion_m or camera_motion_rad, else nullopt.
   std::optional<std::string> Moved(const Eigen::Isometry3d& from,
                                    const Eigen::Isometry3d& to) const;
 
   std::optional<Eigen::Isometry3d> camera_pose_;       // the latest
   double camera_pose_s_ = -1e300;                      // its arrival
-  std::optional<Eigen::Isometry3d> area_camera_pose_;  // when the area's lasso closed
+  std::optional<Eigen::Isometry3d> area_camera_pose_;  // when the first area's lasso closed
   std::optional<Eigen::Isometry3d> stroke_camera_pose_;  // when the lasso's stroke started
   bool clutch_ = false;
   double gripper_rad_ = 1.0;

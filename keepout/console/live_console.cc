@@ -298,10 +298,14 @@ LiveConsole::Snapshot LiveConsole::Read() const {
   Snapshot s;
   s.state = session_.state();
   s.reason = session_.reason();
-  s.area = session_.area();
   s.cloud = session_.cloud();
   CameraSample c;
-  if (s.area && s.area->X_WA && camera_pose_.Read(&c)) s.X_CA = c.X_WC().inverse() * *s.area->X_WA;
+  const bool camera = camera_pose_.Read(&c);
+  for (const auto& area : session_.areas()) {
+    Snapshot::ShownArea& shown = s.areas.emplace_back();
+    shown.area = area;
+    if (area->X_WA && camera) shown.X_CA = c.X_WC().inverse() * *area->X_WA;
+  }
   if (const LassoPointer* pointer = session_.pointer()) {
     s.pointing = true;
     s.pointer_px = pointer->pixel();

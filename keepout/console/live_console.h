@@ -180,15 +180,20 @@ class LiveConsole {
   struct Snapshot {
     ConsoleState state = ConsoleState::kIdle;
     std::string reason;
-    std::shared_ptr<const SafetyArea> area;
+    /// An area as the current camera sees it.
+    struct ShownArea {
+      std::shared_ptr<const SafetyArea> area;
+      /// The area's camera A as the current camera sees it (X_CA = X_WC⁻¹ X_WA): it brings the
+      /// area's points_C and lasso_C into the current camera's frame. Identity for an area
+      /// that does not follow the camera.
+      Eigen::Isometry3d X_CA = Eigen::Isometry3d::Identity();
+    };
+    /// Every area, oldest first (also while drawing: ConsoleSession::areas()).
+    std::vector<ShownArea> areas;
     std::shared_ptr<const CloudFrame> cloud;
     bool pointing = false;
     Eigen::Vector2d pointer_px{0, 0};
     std::vector<Eigen::Vector2d> stroke_px;
-    /// The area's camera A as the current camera sees it (X_CA = X_WC⁻¹ X_WA): it brings the
-    /// area's points_C and lasso_C into the current camera's frame. Identity for an area that
-    /// does not follow the camera.
-    Eigen::Isometry3d X_CA = Eigen::Isometry3d::Identity();
   };
   Snapshot Read() const;
   const LiveConsoleConfig& config() const { return config_; }

@@ -63,9 +63,8 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
                     cv::LINE_AA);
     }
   };
-  if (!overlay.lasso_C.empty()) {
-    polyline(overlay.lasso_C, 0, overlay.lasso_C.size(), true, cv::Scalar(0, 230, 255), 1);
-  }
+  for (const std::vector<Eigen::Vector3d>& outline : overlay.outlines_C)
+    polyline(outline, 0, outline.size(), true, cv::Scalar(0, 230, 255), 1);
   if (!overlay.stroke_C.empty()) {
     polyline(overlay.stroke_C, 0, overlay.stroke_C.size(), false, cv::Scalar(0, 230, 255), 2);
   }

@@ -16,7 +16,8 @@ struct ArOverlay {
   /// The safety area's surface points: each is tinted from green (the tool `full_scale_m` or
   /// farther away) to red (touching), by its distance to the tool. Empty: no area, no aids.
   std::vector<Eigen::Vector3d> region_C;
-  std::vector<Eigen::Vector3d> lasso_C;   ///< the drawn outline on the tissue (closed), yellow
+  /// Each area's drawn outline on the tissue (closed), yellow.
+  std::vector<std::vector<Eigen::Vector3d>> outlines_C;
   std::vector<Eigen::Vector3d> stroke_C;  ///< a lasso being drawn (open), yellow
   bool has_pointer = false;               ///< the surgeon's pointer, a yellow cross (pointer mode)
   Eigen::Vector3d pointer_C{0, 0, 0};

@@ -82,7 +82,10 @@ pointer:
   x_left: true            # +x moves the pointer left (HRSV: x to the operator's left)
   y_up: true              # +y moves the pointer up
   min_vertex_spacing_px: 2.0
-  double_tap_s: 0.5       # two camera-pedal presses within this clear the area
+  double_tap_s: 0.5       # two camera-pedal presses within this clear an area: the one the
+                          # pointer is inside (pointer mode), else the newest
+  long_press_s: 1.0       # the camera pedal held this long, the camera still, clears them all
+  max_areas: 8            # each lasso adds an area, up to this many (1: each replaces the last)
   camera_pedal_clears: true   # an area that does not follow the camera: one press clears it
                           # (the camera pedal moves the ECM); default false with
                           # frames.registration (a fixed camera). A followed area is cleared

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -14,6 +15,7 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <visualization_msgs/Marker.h>
 
 namespace keepout::ros_node::testing {
 namespace {
@@ -672,6 +674,79 @@ TEST_F(NodeTest, AnAreaDrawnLeftOfCentreIsLeftOfCentre) {
   // Back out, then over to the mirror image (u 130): no area there, no force.
   PushAndHold(&dvrk, -0.01, 0.3);
   dvrk.PlaceTool({-x_left, 0, dvrk.Tool().z()});
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.4);
+  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+}
+
+// Several areas (issue 20, point 3): a second lasso adds an area instead of replacing the first;
+// the tool is held out of each, and free between them; the state lists both; RViz gets each
+// area's points and outline as markers of their own (ids 0 and 1).
+TEST_F(NodeTest, TwoAreasEachHoldTheToolOutAndEachHasItsMarkers) {
+  FakeDvrk dvrk(Dvrk(1000));
+  std::mutex mutex;
+  std::map<std::pair<std::string, int>, std::size_t> shown;  // (ns, id) -> points, while added
+  ros::NodeHandle nh;
+  const ros::Subscriber markers = nh.subscribe<visualization_msgs::Marker>(
+      "/keepout/volume", 100, [&](const visualization_msgs::Marker::ConstPtr& m) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (m->action == visualization_msgs::Marker::ADD)
+          shown[{m->ns, m->id}] = m->points.size();
+        else
+          shown.erase({m->ns, m->id});
+      });
+  StartNode();
+  ASSERT_TRUE(dvrk.WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  const double x_left = -49.5 / FakeDvrk::kF * 0.1;  // pixel 30 of 160, at the plane
+  dvrk.PlaceTool({x_left, 0, 0.09});
+  dvrk.DrawRectangle(10, 30, 50, 90);  // the image's left quarter
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  dvrk.DrawRectangle(110, 30, 150, 90);  // and its right quarter
+  ASSERT_TRUE(dvrk.WaitForStateText("safety area 2 armed: 2 safety areas: [1] ", 5))
+      << dvrk.LastState() << "\n"
+      << NodeLog();
+  EXPECT_NE(dvrk.LastState().find(" [2] "), std::string::npos) << dvrk.LastState();
+  // The left area holds the tool out, as it did alone.
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  // Over to the right quarter (pixel 130): the second area holds it out too.
+  PushAndHold(&dvrk, -0.01, 0.3);
+  dvrk.PlaceTool({-x_left, 0, dvrk.Tool().z()});
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  // Between them (pixel 80): nothing to keep out.
+  PushAndHold(&dvrk, -0.01, 0.3);
+  dvrk.PlaceTool({0, 0, dvrk.Tool().z()});
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.4);
+  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+  // Each area's two markers (at marker_rate_hz: wait for a round).
+  bool all = false;
+  for (const double until = FakeDvrk::Now() + 5; !all && FakeDvrk::Now() < until;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const std::lock_guard<std::mutex> lock(mutex);
+    all = shown.size() == 4;
+    for (const auto& [key, points] : shown) all &= key.second <= 1 && points >= 4;
+  }
+  const std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_TRUE(all) << shown.size() << " markers";
+  EXPECT_TRUE(shown.count({"keepout_safety_area", 1}) &&
+              shown.count({"keepout_safety_area_outline", 1}));
+}
+
+// The ablation of the test above: with one area at a time (pointer.max_areas: 1, the console
+// before several areas) the second lasso replaces the first, and the left quarter no longer
+// holds the tool out: the union is what protects both.
+TEST_F(NodeTest, WithOneAreaAtATimeTheSecondLassoReplacesTheFirst) {
+  FakeDvrk dvrk(Dvrk(1000));
+  StartNode("pointer: {max_areas: 1}\n");
+  ASSERT_TRUE(dvrk.WaitForNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  const double x_left = -49.5 / FakeDvrk::kF * 0.1;
+  dvrk.PlaceTool({x_left, 0, 0.09});
+  dvrk.DrawRectangle(10, 30, 50, 90);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  dvrk.DrawRectangle(110, 30, 150, 90);
+  // (DrawRectangle saw "drawing" before it traced: the next "armed" is the second area's.)
+  ASSERT_TRUE(dvrk.WaitForState("armed", 5)) << dvrk.LastState() << "\n" << NodeLog();
+  EXPECT_EQ(dvrk.LastState().find("2 safety areas"), std::string::npos) << dvrk.LastState();
   const double from = FakeDvrk::Now();
   PushAndHold(&dvrk, 0.002, 0.4);
   EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();

@@ -58,6 +58,8 @@ TEST(NodeConfigTest, TheShippedFilesRestateTheDefaultsAndTheOneXProfile) {
   EXPECT_EQ(DescribeNodeConfig(two), DescribeNodeConfig(d));
   EXPECT_EQ(two.console.pointer.workspace.x_min_m, d.console.pointer.workspace.x_min_m);
   EXPECT_EQ(two.motion_scale, d.motion_scale);
+  EXPECT_EQ(two.console.max_areas, d.console.max_areas);
+  EXPECT_EQ(two.console.long_press_s, d.console.long_press_s);
   const NodeConfig one = LoadNodeConfig(std::string(KEEPOUT_ROS_CONFIG_DIR) + "/dvrk1.yaml");
   EXPECT_EQ(one.topics.mtm_pose, "/dvrk/MTMR/position_cartesian_current");
   EXPECT_EQ(one.topics.gripper, "/dvrk/MTMR/state_gripper_current");
@@ -163,6 +165,10 @@ TEST(NodeConfigTest, MistakesAreNamed) {
             "pointer.build_threads must be a whole number in [1, 64], got 0");
   EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"),
             "pointer.double_tap_s must be in (0, 2] s, got 3");
+  EXPECT_EQ(ErrorOf("pointer: {max_areas: 17}"),
+            "pointer.max_areas must be a whole number in [1, 16], got 17");
+  EXPECT_EQ(ErrorOf("pointer: {long_press_s: 0}"),
+            "pointer.long_press_s must be in (0, 10] s, got 0");
   EXPECT_EQ(ErrorOf("pointer: {gripper_open_above_rad: 0.2}"),
             "pointer.gripper_open_above_rad must be above gripper_close_below_rad (0.25), got 0.2");
   EXPECT_EQ(ErrorOf("pointer: {workspace: [0.1, 0.05, 0, 0.1]}"),

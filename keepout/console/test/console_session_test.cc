@@ -387,5 +387,209 @@ TEST(ConsoleSessionTest, NoCloudStaleCloudAndEmptySelectionSayWhy) {
   EXPECT_THROW(ConsoleSession{bad}, InputError);
 }
 
+// Several areas (issue 20, point 3): each closed lasso adds one; the loop holds their union,
+// whose answer at any point is the nearest area's (brute force over the areas' own volumes), and
+// the state lists them.
+TEST(ConsoleSessionTest, EachLassoAddsAnAreaAndTheLoopHoldsTheirUnion) {
+  Driver d(FixedCamera());
+  auto add = [&](double u0, double v0, double u1, double v1) {
+    d.session.OnCloud(FlatFrame(d.t));
+    const auto job = d.DrawSquare(u0, v0, u1, v1);
+    EXPECT_TRUE(job) << d.session.reason();
+    if (!job) return std::shared_ptr<const SafetyArea>();
+    auto area = Built(*job, 1);
+    d.session.OnAreaBuilt(job->id, area);
+    return area;
+  };
+  const auto left = add(4, 8, 20, 30), right = add(40, 8, 58, 30);
+  ASSERT_TRUE(left && right);
+  ASSERT_EQ(d.session.areas().size(), 2u);
+  EXPECT_EQ(d.session.area(), right);  // the newest
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  EXPECT_NE(d.session.reason().find("safety area 2 armed: 2 safety areas: [1] "), std::string::npos)
+      << d.session.reason();
+  EXPECT_NE(d.session.reason().find(" [2] " + right->summary), std::string::npos);
+  const auto volume = d.session.volume();
+  ASSERT_TRUE(volume);
+  EXPECT_NE(volume, left->volume);
+  EXPECT_NE(volume, right->volume);
+  int near_left = 0, near_right = 0;
+  for (double u = -5; u <= 68; u += 1.5) {
+    for (double z = 0.09; z <= 0.115; z += 0.0025) {
+      const Eigen::Vector3d x((u - 31.5) / 60 * 0.1, (19 - 23.5) / 60 * 0.1, z);
+      const double a = left->volume->Query(x).d_m, b = right->volume->Query(x).d_m;
+      ASSERT_NEAR(volume->Query(x).d_m, std::min(a, b), 1e-12) << u << " " << z;
+      near_left += a < b;
+      near_right += b < a;
+    }
+  }
+  EXPECT_GT(near_left, 50);
+  EXPECT_GT(near_right, 50);
+  // Pointer mode turns the force off for all of them, and shows them still.
+  d.session.OnPointerPedal(true, d.t);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  EXPECT_EQ(d.session.areas().size(), 2u);
+  d.session.OnPointerPedal(true, d.t + 0.1);  // (held: one press)
+  d.session.OnPointerPedal(false, d.t + 0.2);
+  d.session.OnPointerPedal(true, d.t + 0.3);  // out again, nothing drawn
+  d.session.OnPointerPedal(false, d.t + 0.3);
+  EXPECT_EQ(d.session.volume(), volume);  // the same union: no swap for nothing
+  EXPECT_NE(d.session.reason().find("the 2 safety areas stay armed"), std::string::npos)
+      << d.session.reason();
+}
+
+// Clearing: a double tap with the pointer inside an area's outline clears that one (and pointer
+// mode goes on); a double tap otherwise clears the newest; the pedal held for long_press_s
+// clears all, unless the camera moved while it was held (a camera move, not a command).
+TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
+  ConsoleConfig config;
+  config.track_camera = true;  // the camera pedal then moves the camera with the areas on
+  config.max_camera_pose_age_s = 1000;
+  Driver d(config);
+  d.session.OnCameraPose(d.t, Eigen::Isometry3d::Identity());
+  auto add = [&](double u0, double v0, double u1, double v1) {
+    d.session.OnCloud(FlatFrame(d.t));
+    const auto job = d.DrawSquare(u0, v0, u1, v1);
+    EXPECT_TRUE(job) << d.session.reason();
+    if (!job) return std::shared_ptr<const SafetyArea>();
+    auto area = Built(*job, 1);
+    d.session.OnAreaBuilt(job->id, area);
+    return area;
+  };
+  auto double_tap = [&](double t) {
+    d.session.OnCameraPedal(true, t);
+    d.session.OnCameraPedal(false, t + 0.05);
+    d.session.OnCameraPedal(true, t + 0.2);
+    d.session.OnCameraPedal(false, t + 0.25);
+  };
+  const auto a1 = add(4, 8, 20, 30), a2 = add(24, 8, 38, 30), a3 = add(42, 8, 58, 30);
+  ASSERT_EQ(d.session.areas().size(), 3u);
+
+  // Point inside the first area and double-tap: it goes, the others stay, pointer mode goes on.
+  d.session.OnPointerPedal(true, d.t);
+  d.session.OnPointerPedal(false, d.t);
+  d.Move(12, 19);
+  double_tap(d.t);
+  ASSERT_EQ(d.session.areas().size(), 2u);
+  EXPECT_EQ(d.session.areas()[0], a2);
+  EXPECT_EQ(d.session.areas()[1], a3);
+  EXPECT_EQ(d.session.state(), ConsoleState::kDrawing);
+  EXPECT_NE(d.session.reason().find("safety area 1 cleared (camera pedal double tap, pointing "
+                                    "inside it); armed: 2 safety areas"),
+            std::string::npos)
+      << d.session.reason();
+  // The camera moves (followed): the outlines move on the image with it. The camera turns so
+  // that the second area (pixels 24-38) is where the pointer at pixel 12 looks.
+  Eigen::Isometry3d turned = Eigen::Isometry3d::Identity();
+  turned.translation() = Eigen::Vector3d((31 - 12) / 60.0 * 0.1, 0, 0);  // 31.7 mm to the right
+  d.session.OnCameraPose(d.t, turned);
+  d.Move(12, 19);  // pixel 12 now sees what pixel 31 saw: inside the second area
+  double_tap(d.t + 1);
+  ASSERT_EQ(d.session.areas().size(), 1u);
+  EXPECT_EQ(d.session.areas()[0], a3);
+  d.session.OnCameraPose(d.t, Eigen::Isometry3d::Identity());
+  d.session.OnPointerPedal(true, d.t + 2);  // out of pointer mode
+  d.session.OnPointerPedal(false, d.t + 2);
+  EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  EXPECT_EQ(d.session.volume(), a3->volume);  // one area left: its own volume again
+
+  // Not pointing: a double tap clears the newest.
+  d.t += 3;
+  const auto a4 = add(4, 8, 20, 30);
+  ASSERT_EQ(d.session.areas().size(), 2u);
+  double_tap(d.t + 1);
+  ASSERT_EQ(d.session.areas().size(), 1u);
+  EXPECT_EQ(d.session.areas()[0], a3);
+  EXPECT_NE(d.session.reason().find("safety area 2 cleared (camera pedal double tap: the newest)"),
+            std::string::npos)
+      << d.session.reason();
+
+  // Held 1.5 s while the camera moved 5 mm: a camera move, the areas stay.
+  d.t += 3;
+  add(4, 8, 20, 30);
+  ASSERT_EQ(d.session.areas().size(), 2u);
+  d.session.OnCameraPedal(true, d.t);
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  moved.translation().y() = 0.005;
+  d.session.OnCameraPose(d.t + 1, moved);
+  d.session.OnCameraPedal(false, d.t + 1.5);
+  EXPECT_EQ(d.session.areas().size(), 2u) << d.session.reason();
+  // Held 1.5 s with the camera still: all cleared.
+  d.session.OnCameraPedal(true, d.t + 3);
+  d.session.OnCameraPedal(false, d.t + 4.5);
+  EXPECT_TRUE(d.session.areas().empty());
+  EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+  EXPECT_EQ(d.session.volume(), nullptr);
+  EXPECT_NE(d.session.reason().find("all safety areas cleared (camera pedal held 1.5 s)"),
+            std::string::npos)
+      << d.session.reason();
+  EXPECT_TRUE(a1 && a4);
+}
+
+// max_areas: a lasso beyond it is refused and says what to do; max_areas 1 is the old console
+// (each area replaces the last). An ECM that is not followed measures its motion from where the
+// first area was drawn, so small moves between lassos cannot add up unnoticed.
+TEST(ConsoleSessionTest, TheMostAreasTheOneAreaConsoleAndMotionSinceTheFirst) {
+  {
+    ConsoleConfig config = FixedCamera();
+    config.max_areas = 2;
+    Driver d(config);
+    for (int i = 0; i < 2; ++i) {
+      d.session.OnCloud(FlatFrame(d.t));
+      const auto job = d.DrawSquare(10, 10, 30, 25);
+      ASSERT_TRUE(job);
+      d.session.OnAreaBuilt(job->id, Built(*job, 1));
+    }
+    d.session.OnCloud(FlatFrame(d.t));
+    EXPECT_EQ(d.DrawSquare(10, 10, 30, 25), std::nullopt);
+    EXPECT_NE(d.session.reason().find("the lasso was refused: 2 safety areas are armed, the most "
+                                      "there may be (pointer.max_areas)"),
+              std::string::npos)
+        << d.session.reason();
+    EXPECT_EQ(d.session.areas().size(), 2u);
+    EXPECT_EQ(d.session.state(), ConsoleState::kArmed);
+  }
+  {
+    ConsoleConfig config = FixedCamera();
+    config.max_areas = 1;
+    Driver d(config);
+    std::shared_ptr<const SafetyArea> last;
+    for (int i = 0; i < 3; ++i) {
+      d.session.OnCloud(FlatFrame(d.t));
+      const auto job = d.DrawSquare(10, 10, 30, 25);
+      ASSERT_TRUE(job);
+      last = Built(*job, 1);
+      d.session.OnAreaBuilt(job->id, last);
+    }
+    ASSERT_EQ(d.session.areas().size(), 1u);
+    EXPECT_EQ(d.session.volume(), last->volume);
+    EXPECT_NE(d.session.reason().find("safety area armed: " + last->summary), std::string::npos);
+  }
+  {
+    Driver d;  // an ECM, not followed
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    d.session.OnCameraPose(d.t, pose);
+    for (int i = 0; i < 2; ++i) {
+      d.session.OnCloud(FlatFrame(d.t));
+      const auto job = d.DrawSquare(10, 10, 30, 25);
+      ASSERT_TRUE(job);
+      d.session.OnAreaBuilt(job->id, Built(*job, 1));
+      ASSERT_EQ(d.session.areas().size(), i + 1u);
+      pose.translation().x() += 0.0007;  // 0.7 mm from where this area was drawn: allowed
+      d.session.OnCameraPose(d.t, pose);
+    }
+    // 1.4 mm from where the first area was drawn: all are cleared.
+    EXPECT_EQ(d.session.state(), ConsoleState::kIdle);
+    EXPECT_TRUE(d.session.areas().empty());
+    EXPECT_NE(d.session.reason().find("the camera moved 1.40 mm"), std::string::npos)
+        << d.session.reason();
+  }
+  ConsoleConfig bad;
+  bad.max_areas = 17;
+  EXPECT_THROW(ConsoleSession{bad}, InputError);
+  bad.max_areas = 0;
+  EXPECT_THROW(ConsoleSession{bad}, InputError);
+}
+
 }  // namespace
 }  // namespace keepout

@@ -278,15 +278,17 @@ TEST(LiveConsoleTest, AFollowedCameraPlacesTheAreaAndTellsTheOverlayWhereItIs) {
   console.RunJob(out.jobs[0]);
   LiveConsole::Snapshot snap = console.Read();
   ASSERT_EQ(snap.state, ConsoleState::kArmed) << snap.reason;
-  EXPECT_TRUE(snap.X_CA.isApprox(Eigen::Isometry3d::Identity(), 1e-12));  // not moved yet
+  ASSERT_EQ(snap.areas.size(), 1u);
+  EXPECT_TRUE(snap.areas[0].X_CA.isApprox(Eigen::Isometry3d::Identity(), 1e-12));  // not moved
   // The camera backs off 10 mm along its view: the area's points are 10 mm further away.
   const Eigen::Vector3d back_C(0, 0, -0.01);
   const Eigen::Vector3d p_WE2 = p_WE + X_WC.linear() * back_C;
   console.OnCameraPose(1.5, p_WE2, q_WE);
   snap = console.Read();
   EXPECT_EQ(snap.state, ConsoleState::kArmed);
-  const Eigen::Vector3d p_A = snap.area->points_C.front();
-  EXPECT_LT((snap.X_CA * p_A - (p_A - back_C)).norm(), 1e-12);
+  ASSERT_EQ(snap.areas.size(), 1u);
+  const Eigen::Vector3d p_A = snap.areas[0].area->points_C.front();
+  EXPECT_LT((snap.areas[0].X_CA * p_A - (p_A - back_C)).norm(), 1e-12);
   // The loop's verdict when the camera's stream stops names the camera, not the tool.
   ForceSample stale;
   stale.fault = PoseFault::kCameraStale;

@@ -55,7 +55,7 @@ TEST(ArOverlayTest, DrawsTheCutInBlueAndTheLassoInYellowInEitherEye) {
   const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   ArOverlay overlay;
   for (int u = 40; u <= 120; ++u) overlay.cut_C.push_back(At(u, 200, 0.08));
-  overlay.lasso_C = {At(200, 40, 0.08), At(300, 40, 0.08), At(300, 100, 0.08)};
+  overlay.outlines_C = {{At(200, 40, 0.08), At(300, 40, 0.08), At(300, 100, 0.08)}};
   const cv::Mat left = RenderArOverlay(black, kCamera, overlay);
   const cv::Vec3b& cut = left.at<cv::Vec3b>(200, 80);
   EXPECT_GT(cut[0], 200);  // blue
@@ -73,6 +73,22 @@ TEST(ArOverlayTest, DrawsTheCutInBlueAndTheLassoInYellowInEitherEye) {
   EXPECT_GT(right.at<cv::Vec3b>(200, 80 - shift)[0], 200);
   EXPECT_EQ(right.at<cv::Vec3b>(200, 121), cv::Vec3b(0, 0, 0));
   EXPECT_THROW(RenderArOverlay(cv::Mat(10, 10, CV_8UC3), kCamera, overlay), InputError);
+}
+
+// Several areas: each outline is drawn closed, on its own (nothing joins one to the next).
+TEST(ArOverlayTest, DrawsEachAreasOutlineClosedAndApart) {
+  const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
+  ArOverlay overlay;
+  overlay.outlines_C = {{At(20, 40, 0.08), At(100, 40, 0.08), At(100, 100, 0.08)},
+                        {At(200, 140, 0.08), At(300, 140, 0.08), At(300, 200, 0.08)}};
+  const cv::Mat out = RenderArOverlay(black, kCamera, overlay);
+  auto yellow = [](const cv::Vec3b& c) { return c[1] > 150 && c[2] > 150 && c[0] < 60; };
+  EXPECT_TRUE(yellow(out.at<cv::Vec3b>(40, 60)));    // the first's top edge
+  EXPECT_TRUE(yellow(out.at<cv::Vec3b>(70, 60)));    // its closing edge (100,100)-(20,40)
+  EXPECT_TRUE(yellow(out.at<cv::Vec3b>(140, 250)));  // the second's top edge
+  EXPECT_TRUE(yellow(out.at<cv::Vec3b>(170, 250)));  // its closing edge
+  // Nothing from the end of the first to the start of the second: (100,100)-(200,140).
+  EXPECT_EQ(out.at<cv::Vec3b>(120, 150), cv::Vec3b(0, 0, 0));
 }
 
 TEST(ArOverlayTest, DrawsTheOpenStrokeAndThePointerWhileDrawing) {
