@@ -26,11 +26,13 @@
 #include <sys/wait.h>
 
 #include "keepout/constraint/keep_out_solid.h"
+#include "keepout/constraint/placed_volume.h"
 #include "keepout/constraint/point_set_volume.h"
+#include "keepout/constraint/union_volume.h"
+#include "keepout/fixtures/synthetic_scene.h"
 #include "keepout/haptics/haptic_loop.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
-#include "keepout/fixtures/synthetic_scene.h"
 
 namespace keepout {
 namespace {
@@ -320,6 +322,19 @@ int Run(const Options& options) {
   const Times on_patch = tick_times(*patch, 0.0);
   const Times on_solid_point = tick_times(*solid, 0.0);
   const Times on_solid_jaws = tick_times(*solid, 0.010);
+  // Several areas: the same solid and a copy 10 mm beyond either side of it, as one union.
+  const std::shared_ptr<const SafetyVolume> shared_solid = MakeKeepOutSolid(solid_mesh);
+  const double gap = shared_solid->Bounds().sizes().x() + 0.01;
+  auto beside = [&](double dx) {
+    return std::make_shared<const PlacedVolume>(shared_solid,
+                                                Eigen::Isometry3d(Eigen::Translation3d(dx, 0, 0)));
+  };
+  const UnionVolume three_areas({shared_solid, beside(-gap), beside(gap)});
+  const Times on_three_jaws = tick_times(three_areas, 0.010);
+  // The worst case: copies 30 mm to either side overlap the first, and the tool is in all three
+  // at once (each part it is near is searched without its own hint).
+  const UnionVolume overlapping({shared_solid, beside(-0.03), beside(0.03)});
+  const Times on_overlap_jaws = tick_times(overlapping, 0.010);
   std::printf("Keep-out solid (%zu triangles; built in %.1f ms median, index %.1f ms), one tick "
               "of the controller over %.0f s of the sweep, %d passes:\n",
               solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds, kPasses);
@@ -334,8 +349,17 @@ int Run(const Options& options) {
   row("open patch, tip point (before)", on_patch);
   row("keep-out solid, tip point", on_solid_point);
   row("keep-out solid, 10 mm jaws (11 proxies)", on_solid_jaws);
+  std::printf("  (three areas: the solid, %.0f mm wide, and a copy 10 mm beyond either side)\n",
+              1e3 * (gap - 0.01));
+  row("three areas (a union), 10 mm jaws", on_three_jaws);
+  row("three overlapping areas, 10 mm jaws", on_overlap_jaws);
   std::printf("  ratio p99.9 (least of %d), jaws on the solid / tip on the patch: %.2fx\n", kPasses,
               at(on_solid_jaws.least, 0.999) / std::max(1e-9, at(on_patch.least, 0.999)));
+  std::printf("  ratio p99.9 (least of %d), jaws among three areas / on one: %.2fx\n", kPasses,
+              at(on_three_jaws.least, 0.999) / std::max(1e-9, at(on_solid_jaws.least, 0.999)));
+  std::printf("  ratio p99.9 (least of %d), jaws among three overlapping areas / on one: %.2fx\n",
+              kPasses,
+              at(on_overlap_jaws.least, 0.999) / std::max(1e-9, at(on_solid_jaws.least, 0.999)));
   return 0;
 }
 
