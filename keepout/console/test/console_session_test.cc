@@ -51,6 +51,16 @@ struct Driver {
     session.OnGripper(0.6);
     return Move(u0, v0);
   }
+  // A fresh cloud, the square drawn, and its area built and handed to the session.
+  std::shared_ptr<const SafetyArea> AddArea(double u0, double v0, double u1, double v1) {
+    session.OnCloud(testing::FlatFrame(t));
+    const auto job = DrawSquare(u0, v0, u1, v1);
+    EXPECT_TRUE(job) << session.reason();
+    if (!job) return nullptr;
+    auto area = Built(*job, 1);
+    session.OnAreaBuilt(job->id, area);
+    return area;
+  }
 };
 
 TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
@@ -392,16 +402,7 @@ TEST(ConsoleSessionTest, NoCloudStaleCloudAndEmptySelectionSayWhy) {
 // the state lists them.
 TEST(ConsoleSessionTest, EachLassoAddsAnAreaAndTheLoopHoldsTheirUnion) {
   Driver d(FixedCamera());
-  auto add = [&](double u0, double v0, double u1, double v1) {
-    d.session.OnCloud(FlatFrame(d.t));
-    const auto job = d.DrawSquare(u0, v0, u1, v1);
-    EXPECT_TRUE(job) << d.session.reason();
-    if (!job) return std::shared_ptr<const SafetyArea>();
-    auto area = Built(*job, 1);
-    d.session.OnAreaBuilt(job->id, area);
-    return area;
-  };
-  const auto left = add(4, 8, 20, 30), right = add(40, 8, 58, 30);
+  const auto left = d.AddArea(4, 8, 20, 30), right = d.AddArea(40, 8, 58, 30);
   ASSERT_TRUE(left && right);
   ASSERT_EQ(d.session.areas().size(), 2u);
   EXPECT_EQ(d.session.area(), right);  // the newest
@@ -447,22 +448,14 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
   config.max_camera_pose_age_s = 1000;
   Driver d(config);
   d.session.OnCameraPose(d.t, Eigen::Isometry3d::Identity());
-  auto add = [&](double u0, double v0, double u1, double v1) {
-    d.session.OnCloud(FlatFrame(d.t));
-    const auto job = d.DrawSquare(u0, v0, u1, v1);
-    EXPECT_TRUE(job) << d.session.reason();
-    if (!job) return std::shared_ptr<const SafetyArea>();
-    auto area = Built(*job, 1);
-    d.session.OnAreaBuilt(job->id, area);
-    return area;
-  };
   auto double_tap = [&](double t) {
     d.session.OnCameraPedal(true, t);
     d.session.OnCameraPedal(false, t + 0.05);
     d.session.OnCameraPedal(true, t + 0.2);
     d.session.OnCameraPedal(false, t + 0.25);
   };
-  const auto a1 = add(4, 8, 20, 30), a2 = add(24, 8, 38, 30), a3 = add(42, 8, 58, 30);
+  const auto a1 = d.AddArea(4, 8, 20, 30), a2 = d.AddArea(24, 8, 38, 30),
+             a3 = d.AddArea(42, 8, 58, 30);
   ASSERT_EQ(d.session.areas().size(), 3u);
 
   // Point inside the first area and double-tap: it goes, the others stay, pointer mode goes on.
@@ -495,7 +488,7 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
 
   // Not pointing: a double tap clears the newest.
   d.t += 3;
-  const auto a4 = add(4, 8, 20, 30);
+  const auto a4 = d.AddArea(4, 8, 20, 30);
   ASSERT_EQ(d.session.areas().size(), 2u);
   double_tap(d.t + 1);
   ASSERT_EQ(d.session.areas().size(), 1u);
@@ -506,7 +499,7 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
 
   // Held 1.5 s while the camera moved 5 mm: a camera move, the areas stay.
   d.t += 3;
-  add(4, 8, 20, 30);
+  d.AddArea(4, 8, 20, 30);
   ASSERT_EQ(d.session.areas().size(), 2u);
   d.session.OnCameraPedal(true, d.t);
   Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
