@@ -46,10 +46,7 @@ bool PlacedVolume::NoBoundaryWithin(const Eigen::Vector3d& x_W, double radius,
 Eigen::AlignedBox3d PlacedVolume::Bounds() const noexcept {
   const Eigen::AlignedBox3d inner = inner_->Bounds();
   if (inner.isEmpty() || !inner.min().allFinite() || !inner.max().allFinite()) return inner;
-  Eigen::AlignedBox3d placed;
-  for (int corner = 0; corner < 8; ++corner)
-    placed.extend(X_WA_ * inner.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)));
-  return placed;
+  return inner.transformed(X_WA_);
 }
 
 }  // namespace keepout

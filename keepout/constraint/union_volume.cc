@@ -37,12 +37,9 @@ std::uint32_t UnionVolume::InnerHint(std::uint32_t hint) noexcept {
 }
 
 double UnionVolume::BoxDistance(std::size_t i, const Eigen::Vector3d& x) const noexcept {
-  const Eigen::AlignedBox3d& box = boxes_[i];
-  if (box.isEmpty()) return 0;
-  const Eigen::Vector3d below = (box.min() - x).cwiseMax(0.0);
-  const Eigen::Vector3d above = (x - box.max()).cwiseMax(0.0);
-  const double r = (below + above).norm();  // one of each pair is 0
-  return std::isfinite(r) ? r : 0;
+  if (boxes_[i].isEmpty()) return 0;
+  const double r = boxes_[i].exteriorDistance(x);
+  return std::isfinite(r) ? r : 0;  // a non-finite x tells nothing
 }
 
 SurfaceQuery UnionVolume::QueryNear(const Eigen::Vector3d& x, std::uint32_t hint) const noexcept {

@@ -454,8 +454,8 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
     d.session.OnCameraPedal(true, t + 0.2);
     d.session.OnCameraPedal(false, t + 0.25);
   };
-  const auto a1 = d.AddArea(4, 8, 20, 30), a2 = d.AddArea(24, 8, 38, 30),
-             a3 = d.AddArea(42, 8, 58, 30);
+  d.AddArea(4, 8, 20, 30);  // the first, cleared below by pointing at it
+  const auto a2 = d.AddArea(24, 8, 38, 30), a3 = d.AddArea(42, 8, 58, 30);
   ASSERT_EQ(d.session.areas().size(), 3u);
 
   // Point inside the first area and double-tap: it goes, the others stay, pointer mode goes on.
@@ -488,7 +488,7 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
 
   // Not pointing: a double tap clears the newest.
   d.t += 3;
-  const auto a4 = d.AddArea(4, 8, 20, 30);
+  ASSERT_TRUE(d.AddArea(4, 8, 20, 30));  // the newest, cleared by the next double tap
   ASSERT_EQ(d.session.areas().size(), 2u);
   double_tap(d.t + 1);
   ASSERT_EQ(d.session.areas().size(), 1u);
@@ -516,7 +516,6 @@ TEST(ConsoleSessionTest, DoubleTapPointingClearsOneLongPressClearsAll) {
   EXPECT_NE(d.session.reason().find("all safety areas cleared (camera pedal held 1.5 s)"),
             std::string::npos)
       << d.session.reason();
-  EXPECT_TRUE(a1 && a4);
 }
 
 // max_areas: a lasso beyond it is refused and says what to do; max_areas 1 is the old console
