@@ -98,6 +98,8 @@ struct SceneOptions {
   double scale = 0;                      ///< metres per mesh unit (0: guess metres or mm)
   double focal_px = 700, baseline_mm = 5;
   DepthSource depth = DepthSource::kExact;  ///< the safety area's cloud
+  // The anatomy's motion (TissueMotion), off by default.
+  double breathing_mm = 0, breathing_hz = 0.25, deform_mm = 0, camera_hz = 30;
 };
 struct DemoOptions {
   std::string out_dir = "out/demo";

@@ -35,6 +35,7 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 int RunDemo(const DemoOptions& options) {
   namespace fs = std::filesystem;
   RequireAbove("--time-limit", options.time_limit_s, 0);
+  const TissueMotion motion = MakeMotion(options.scene);
   const fs::path out = options.out_dir;
 
   // 1. The scene and the endoscope's view of it. The organ meshes are read before --out is
@@ -76,6 +77,8 @@ int RunDemo(const DemoOptions& options) {
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
+  config.motion = motion;
+  PrintMotion(motion);
   std::vector<TrialResult> results;
   TrialRecording unconstrained, constrained;
   for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
@@ -103,6 +106,12 @@ int RunDemo(const DemoOptions& options) {
                 r.collisions, r.collision_time_s, r.healthy_removed_pct, r.task_time_s,
                 r.completed ? "yes" : "no", r.max_penetration_m * 1e3, r.peak_force_N);
   }
+  if (motion.moving()) {
+    std::printf(
+        "\nvolume    the protected artery surface lay up to %.2f mm (p95) from the keep-out "
+        "solid's surface while the tissue moved\n",
+        results[1].volume_error_p95_m * 1e3);
+  }
   // Which way the force pushed: along the tissue's normal (out of the kidney, lifting the tool)
   // or across it (sideways, off the artery's flank), over the ticks with a force.
   double along = 0, across = 0;
@@ -129,7 +138,7 @@ int RunDemo(const DemoOptions& options) {
 
   // 4. Files.
   WriteFileAtomically(out / "report.json",
-                      FormatReportJson(results, participant.skill, options.seed));
+                      FormatReportJson(results, participant.skill, options.seed, motion));
   WriteFileAtomically(out / "trajectory.csv",
                       FormatTrajectoryCsv(results[0], unconstrained, true) +
                           FormatTrajectoryCsv(results[1], constrained, false));

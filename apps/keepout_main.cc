@@ -320,6 +320,16 @@ void AddSceneOptions(CLI::App* cmd, SceneOptions* scene) {
   AddChoice(cmd, "--depth", &scene->depth,
             {{"exact", DepthSource::kExact}, {"stereo", DepthSource::kStereo}},
             "The safety area's cloud: exact, or stereo (SGBM on the rendered pair)");
+  cmd->add_option("--breathing-mm", scene->breathing_mm,
+                  "Breathing: the anatomy's peak-to-peak excursion along the task plane (0: still)")
+      ->capture_default_str();
+  cmd->add_option("--breathing-hz", scene->breathing_hz, "Breaths a second (Lujan's waveform)")
+      ->capture_default_str();
+  cmd->add_option("--deform-mm", scene->deform_mm,
+                  "A smooth bulge at the task site, with the breathing's phase (0: none)")
+      ->capture_default_str();
+  cmd->add_option("--camera-hz", scene->camera_hz, "The endoscope's frame rate")
+      ->capture_default_str();
 }
 
 void AddReactions(CLI::App* cmd, bool* reactions, const std::string& help) {

@@ -1,5 +1,7 @@
 #include "apps/scene_task.h"
 
+#include <cstdio>
+
 #include "apps/commands.h"
 
 #include "keepout/common/contract.h"
@@ -24,6 +26,29 @@ NephrectomyTask MakeTask(const SceneOptions& options) {
   files.arteries = options.arteries;
   files.scale = options.scale;
   return NephrectomyTask(LoadNephrectomyScene(files), rig, depth);
+}
+
+void PrintMotion(const TissueMotion& motion) {
+  if (!motion.moving()) return;
+  std::printf(
+      "motion    breathing %.1f mm peak to peak at %.2f Hz, bulge %.1f mm, endoscope at "
+      "%.0f Hz; the safety area stays where it was drawn (no tracking yet)\n",
+      motion.breathing_amplitude_m * 1e3, motion.breathing_hz, motion.bulge_m * 1e3,
+      motion.camera_hz);
+}
+
+TissueMotion MakeMotion(const SceneOptions& options) {
+  RequireAtLeast("--breathing-mm", options.breathing_mm, 0);
+  RequireWithin("--breathing-hz", options.breathing_hz, 0.01, 5.0);
+  RequireAtLeast("--deform-mm", options.deform_mm, 0);
+  RequireWithin("--camera-hz", options.camera_hz, 1.0, 1000.0);
+  TissueMotion motion;
+  motion.breathing_amplitude_m = options.breathing_mm * 1e-3;
+  motion.breathing_hz = options.breathing_hz;
+  motion.bulge_m = options.deform_mm * 1e-3;
+  motion.camera_hz = options.camera_hz;
+  motion.Validate();  // the bulge's slope
+  return motion;
 }
 
 }  // namespace keepout::apps

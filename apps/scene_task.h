@@ -8,5 +8,9 @@ namespace keepout::apps {
 struct SceneOptions;
 /// The task the options ask for: the built-in scene, or organ meshes, seen by the endoscope.
 NephrectomyTask MakeTask(const SceneOptions& options);
+/// One line on stdout saying how the anatomy moves (nothing when it holds still).
+void PrintMotion(const TissueMotion& motion);
+/// The motion the options ask for. @throws InputError naming the option.
+TissueMotion MakeMotion(const SceneOptions& options);
 
 }  // namespace keepout::apps

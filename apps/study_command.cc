@@ -172,6 +172,7 @@ int RunStudy(const StudyOptions& options) {
   Require(options.participants >= 2, "--participants", "at least 2", options.participants);
   Require(options.repetitions >= 1, "--repetitions", "at least 1", options.repetitions);
   RequireAbove("--time-limit", options.time_limit_s, 0);
+  const TissueMotion motion = MakeMotion(options.scene);
   const fs::path out = options.out_dir;
   std::error_code error;
   fs::create_directories(out, error);
@@ -182,12 +183,14 @@ int RunStudy(const StudyOptions& options) {
   TrialConfig config;
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
+  config.motion = motion;
   const auto threads = static_cast<unsigned>(ResolveThreads(options.threads));
   std::printf("study     %d participants x %d repetitions x 2 modalities = %d trials (seed %u, "
               "reactions %s)\n",
               options.participants, options.repetitions,
               2 * options.participants * options.repetitions, options.seed,
               options.reactions ? "on" : "off");
+  PrintMotion(motion);
   const std::vector<TrialResult> results =
       RunProtocol(task, options, config, threads, "trials   ");
   WriteTrialsCsv(out / "trials.csv", Rows(results));

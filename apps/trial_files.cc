@@ -12,7 +12,8 @@ TrialRow ToRow(const TrialResult& r) {
           r.collision_time_s,       r.healthy_removed_pct,         r.task_time_s, r.completed};
 }
 
-std::string FormatReportJson(const std::vector<TrialResult>& results, double skill, unsigned seed) {
+std::string FormatReportJson(const std::vector<TrialResult>& results, double skill, unsigned seed,
+                             const TissueMotion& motion) {
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
   for (const TrialResult& r : results) {
     nlohmann::ordered_json t;
@@ -28,12 +29,19 @@ std::string FormatReportJson(const std::vector<TrialResult>& results, double ski
     t["peak_force_N"] = r.peak_force_N;
     t["drawing_time_s"] = r.drawing_time_s;
     t["volume_points"] = r.volume_points;
+    t["volume_error_p95_mm"] = r.volume_error_p95_m * 1e3;
     trials.push_back(t);
   }
   nlohmann::ordered_json json;
   json["trials"] = trials;
   json["participant_skill"] = skill;
   json["seed"] = seed;
+  nlohmann::ordered_json m;
+  m["breathing_mm"] = motion.breathing_amplitude_m * 1e3;
+  m["breathing_hz"] = motion.breathing_hz;
+  m["deform_mm"] = motion.bulge_m * 1e3;
+  m["camera_hz"] = motion.camera_hz;
+  json["motion"] = m;
   return json.dump(2) + "\n";
 }
 

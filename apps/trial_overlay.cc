@@ -50,7 +50,7 @@ cv::Mat RenderTrialOverlay(const NephrectomyTask& task, const TrialRecording& re
     if (b < cut) overlay.cut_breaks.push_back(b);
   }
   overlay.has_tool = true;
-  overlay.tool_C = recording.snapshot.tool_C;
+  overlay.tool_C = recording.snapshot.tool_rest;  // on the left image: the tissue at rest
   overlay.tool_in_contact = recording.snapshot.cutting;
   overlay.proximity_m = recording.snapshot.volume_distance_m;
   if (!right) return RenderArOverlay(task.left().colour, task.rig().left, overlay);

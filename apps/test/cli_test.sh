@@ -370,6 +370,14 @@ grep -q "^unconstrained .*[0-9]" "$work/demo.log" && grep -q "^constrained .*[0-
   && pass || fail "demo printed no metrics table: $(cat "$work/demo.log")"
 grep -q "trial .*constrained" "$work/demo.err" && pass || fail "demo showed no progress"
 expect_error "demo: bad time limit" "$work/demo2/report.json" "--time-limit must be finite and > 0, got 0" demo --out "$work/demo2" --time-limit 0
+# Moving tissue: the motion goes into report.json, and a bad motion is refused before anything is
+# written.
+if "$keepout" demo --out "$work/demo5" --time-limit "$demo_s" --breathing-mm 4 --deform-mm 1.5 >"$work/demo5.log" 2>/dev/null \
+   && grep -q "^motion    breathing 4.0 mm peak to peak at 0.25 Hz, bulge 1.5 mm" "$work/demo5.log" \
+   && grep -q '"breathing_mm": 4' "$work/demo5/report.json"; then pass
+else fail "demo --breathing-mm: $(cat "$work/demo5.log")"; fi
+expect_error "demo: negative breathing" "$work/demo6/report.json" "--breathing-mm must be finite and >= 0, got -1" demo --out "$work/demo6" --breathing-mm -1
+expect_error "study: a folding bulge" "$work/st3/trials.csv" "motion.bulge_m: a bulge of 20 mm over a radius of 15 mm is too steep (slope 0.809, must be < 0.5)" study --out "$work/st3" --deform-mm 20
 
 # study and analyze: the protocol in small, then the statistics on a recorded-style table.
 if "$keepout" study --participants 3 --repetitions 1 --out "$work/study" --time-limit "$study_s" --no-ablation >"$work/study.log" 2>&1; then pass

@@ -157,6 +157,7 @@ void TrialConfig::Validate() const {
   RequireAtLeast("trial.collision_debounce_s", collision_debounce_s, 0);
   haptics.Validate("trial.haptics");
   surgeon.Validate();
+  motion.Validate();
 }
 
 NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, DepthSource depth)
@@ -210,6 +211,34 @@ double NephrectomyTask::ArteryClearance(const Eigen::Vector3d& tip_C,
   return nearest - config.tool_radius_m;
 }
 
+double NephrectomyTask::ArteryClearanceAt(const Eigen::Vector3d& tip_C,
+                                          const MovingAnatomy& anatomy, double t,
+                                          const TrialConfig& config) const {
+  if (!anatomy.moving()) return ArteryClearance(tip_C, config);
+  // The jaws in C (the line of sight does not move with the tissue), each sample taken to the
+  // tissue's rest frame, where the arteries' meshes are.
+  const Eigen::Vector3d back = JawAxis(tip_C);
+  const int samples = 1 + static_cast<int>(std::ceil(config.jaw_length_m / 0.0003));
+  // A jaw sample lies within jaw_length / (1 − L) of the tip in the rest frame.
+  const double reach = config.jaw_length_m / (1 - anatomy.Lipschitz()) + 0.001;
+  std::vector<Eigen::Vector3d> rest;  // the jaw samples in the rest frame, mapped when needed
+  double nearest = kInf;
+  const Eigen::Vector3d tip_rest = anatomy.ToRest(tip_C, t);
+  for (const auto& artery : arteries_) {
+    const double at_tip = artery->Query(tip_rest).d_m;
+    nearest = std::min(nearest, at_tip);
+    if (at_tip > reach) continue;
+    if (rest.empty()) {
+      for (int k = 1; k < samples; ++k) {
+        const double s = config.jaw_length_m * k / (samples - 1);
+        rest.push_back(anatomy.ToRest(tip_C + s * back, t));
+      }
+    }
+    for (const Eigen::Vector3d& q : rest) nearest = std::min(nearest, artery->Query(q).d_m);
+  }
+  return nearest - config.tool_radius_m;
+}
+
 TrialResult NephrectomyTask::Run(Modality modality, const Participant& participant, int repetition,
                                  const TrialConfig& config, TrialRecording* recording) const {
   config.Validate();
@@ -223,12 +252,16 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   TrialRecording local;
   TrialRecording& rec = recording ? *recording : local;
   rec = {};
+  // The tissue's clock runs from the first frame on, through the drawing and the cut.
+  const MovingAnatomy anatomy(config.motion, scene_);
+  double tissue_start = 0;  // the tissue's time when the cut begins
 
   // 1. Constrained: the surgeon draws the safety area around the arteries with the master,
   //    through the console the ROS node runs (thesis Fig. 3.18): the pointer pedal, the gripper
   //    closed to draw and opened to close the lasso, the area built from the latest frame and
   //    armed.
   std::shared_ptr<const SafetyVolume> volume, bar_volume;
+  std::vector<Eigen::Vector3d> guarded;  // artery points of the area, in the rest frame
   if (modality == Modality::kConstrained) {
     ConsoleConfig console;
     console.pointer.workspace = MasterWorkspace::RightMtm();
@@ -242,20 +275,31 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       rec.console.push_back(std::string(ConsoleStateName(session.state())) + ": " +
                             session.reason());
     };
-    // The virtual endoscope streams at 30 Hz. The scene holds still, so every frame is the same
-    // cloud, copied only when a lasso closes on it (as the node's stereo input computes one).
-    constexpr double kFramePeriod = 1.0 / 30;
+    // The virtual endoscope streams at the camera's rate (30 Hz). Each frame's cloud is computed
+    // only when a lasso closes on it, as the node's stereo input computes one. While the scene
+    // holds still every frame is the same cloud; while it moves, the frame shows the scene where
+    // it is at the frame's time.
+    const double frame_period = 1.0 / config.motion.camera_hz;
     const PointCloud* cloud = &area_cloud();
+    const bool stereo = stereo_cloud_.has_value();
     auto frame_at = [&](double t) {
       auto frame = std::make_shared<CloudFrame>();
       frame->camera = rig_.left;
       frame->time_s = t;
-      frame->deferred = [cloud] { return *cloud; };
+      if (!anatomy.moving()) {
+        frame->deferred = [cloud] { return *cloud; };
+      } else {
+        frame->deferred = [this, &anatomy, t, stereo] {
+          auto [left, right] = RenderEndoscopePairAt(scene_, anatomy, t, rig_);
+          return stereo ? StereoCloud(rig_, left, right) : std::move(left.cloud);
+        };
+      }
       return frame;
     };
     double clock = 0;  // the console's clock, over every attempt
     double next_frame = 0;
     std::shared_ptr<const SafetyArea> area;
+    double area_time = 0;  // the frame the area was selected from
     for (int attempt = 0; attempt < 3 && !area; ++attempt) {
       const std::vector<Eigen::Vector2d> outline = IntendedOutline(
           left_.object,
@@ -271,7 +315,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       const std::vector<MasterSample> samples =
           TraceOutlineWithMaster(outline, trace, script, &summary);
       auto frames_until = [&](double t) {
-        for (; next_frame <= t; next_frame += kFramePeriod) session.OnCloud(frame_at(next_frame));
+        for (; next_frame <= t; next_frame += frame_period) session.OnCloud(frame_at(next_frame));
       };
       frames_until(clock);
       session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, clock);
@@ -285,6 +329,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
         log_console();
         if (job) {
           rec.lasso = job->lasso;
+          area_time = job->frame->time_s;
           AreaOutcome outcome = BuildSafetyArea(*job, console.build_threads, console.solid);
           const std::string refusal = outcome.refusal;
           session.OnAreaOutcome(job->id, std::move(outcome));
@@ -304,7 +349,24 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     if (config.force) volume = session.volume();
     // Without the force the bar still shows the distance to the solid.
     bar_volume = area->volume;
+    tissue_start = clock;
+    for (const Eigen::Vector3d& p : area->points_C) {
+      const Eigen::Vector3d q = anatomy.ToRest(p, area_time);
+      for (const auto& artery : arteries_) {
+        if (std::abs(artery->Query(q).d_m) < 1e-4) {
+          guarded.push_back(q);
+          break;
+        }
+      }
+    }
+    if (guarded.size() > 64) {  // evenly along the area's points
+      std::vector<Eigen::Vector3d> some;
+      for (std::size_t k = 0; k < 64; ++k) some.push_back(guarded[k * guarded.size() / 64]);
+      guarded = std::move(some);
+    }
   }
+  std::vector<double> volume_errors;
+  double next_error = 0;
 
   // 2. The cut. The intended path runs round the tumour's footprint at the planned margin,
   //    counter-clockwise from near the top.
@@ -332,7 +394,13 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     return scene_.FromPlane(uv, last_surface - body.press_depth_m);
   };
 
-  HandOnMaster hand(body, intended(theta, 0));
+  // A point of the tissue carried to where the surgeon sees it (a moment ago), as much as the
+  // surgeon compensates the motion.
+  auto followed = [&](const Eigen::Vector3d& q, double tissue_t) {
+    const Eigen::Vector3d seen = anatomy.ToCamera(q, tissue_t - body.tissue_follow_lag_s);
+    return Eigen::Vector3d(q + body.tissue_following * (seen - q));
+  };
+  HandOnMaster hand(body, followed(intended(theta, 0), tissue_start));
   Eigen::Vector3d aim_prev = hand.tool_C();
 
   HapticConfig haptics = config.haptics;
@@ -355,8 +423,11 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const double offset = across.Step(dt, &rng);
     const double lift = depth.Step(dt, &rng);
     const double pace_now = pace.Step(dt, &rng);
-    const Eigen::Vector3d aim = intended(theta, offset + avoid) + lift * scene_.normal_C +
-                                Eigen::Vector3d(tremor_x.At(t), tremor_y.At(t), tremor_z.At(t));
+    const double tissue_t = tissue_start + t;
+    // Where on the tissue the surgeon means the tool to be, where the surgeon sees that tissue.
+    const Eigen::Vector3d aim =
+        followed(intended(theta, offset + avoid) + lift * scene_.normal_C, tissue_t) +
+        Eigen::Vector3d(tremor_x.At(t), tremor_y.At(t), tremor_z.At(t));
     const Eigen::Vector3d aim_velocity =
         t > 0 ? Eigen::Vector3d((aim - aim_prev) / dt) : Eigen::Vector3d::Zero();
     aim_prev = aim;
@@ -371,23 +442,30 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const double bar_d = volume || !bar_volume ? out.d_m : bar.Step(1.0 + t, pose, bar_volume.get()).d_m;
     result.peak_force_N = std::max(result.peak_force_N, force.norm());
 
-    // What happens in the scene.
-    const double clearance = ArteryClearance(tool, config);
+    // What happens in the scene: on the tissue where it is now.
+    const Eigen::Vector3d tool_rest = anatomy.ToRest(tool, tissue_t);
+    const double clearance = ArteryClearanceAt(tool, anatomy, tissue_t, config);
     const bool colliding = clearance < 0;
-    const bool cutting = KidneyDistance(tool) <= config.contact_tolerance_m;
+    const bool cutting = KidneyDistance(tool_rest) <= config.contact_tolerance_m;
     collisions.Update(t, colliding);
     result.max_penetration_m = std::max(result.max_penetration_m, -clearance);
     if (cutting && !was_cutting && !rec.cut_C.empty()) rec.cut_breaks.push_back(rec.cut_C.size());
-    if (cutting) rec.cut_C.push_back(tool);
+    if (cutting) rec.cut_C.push_back(tool_rest);
     was_cutting = cutting;
-    cut.Update(scene_.ToPlane(tool), cutting);
-    if (cutting && TumourDistance(tool) < 0) result.cut_tumour = true;
+    cut.Update(scene_.ToPlane(tool_rest), cutting);
+    if (cutting && TumourDistance(tool_rest) < 0) result.cut_tumour = true;
     const double volume_d = bar_d;  // +inf without a volume
-    const TrialSample sample{t, tool, force, clearance, volume_d, cutting, colliding};
+    const TrialSample sample{t, tool, force, tool_rest, clearance, volume_d, cutting, colliding};
     if (clearance < best_clearance) {
       best_clearance = clearance;
       rec.snapshot_cut_points = rec.cut_C.size();
       rec.snapshot = sample;
+    }
+    if (!guarded.empty() && t >= next_error) {
+      for (const Eigen::Vector3d& q : guarded) {
+        volume_errors.push_back(std::abs(bar_volume->Query(anatomy.ToCamera(q, tissue_t)).d_m));
+      }
+      next_error += 0.1;
     }
     if (t >= next_sample) {
       rec.samples.push_back(sample);
@@ -435,6 +513,11 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   result.collision_time_s = collisions.total_time_s();
   result.healthy_removed_pct = cut.healthy_removed_pct();
   result.task_time_s = result.completed ? t : config.time_limit_s;
+  if (!volume_errors.empty()) {
+    const auto p95 = volume_errors.begin() + static_cast<long>(volume_errors.size() * 95 / 100);
+    std::nth_element(volume_errors.begin(), p95, volume_errors.end());
+    result.volume_error_p95_m = *p95;
+  }
   return result;
 }
 

@@ -9,13 +9,14 @@
 #include <Eigen/Core>
 
 #include "keepout/camera/stereo_rig.h"
+#include "keepout/common/modality.h"
 #include "keepout/constraint/mesh_volume.h"
 #include "keepout/haptics/haptic_controller.h"
 #include "keepout/selection/lasso.h"
-#include "keepout/common/modality.h"
 #include "keepout/sim/nephrectomy_scene.h"
 #include "keepout/sim/simulated_surgeon.h"
 #include "keepout/sim/site_map.h"
+#include "keepout/sim/tissue_motion.h"
 #include "keepout/sim/virtual_endoscope.h"
 
 namespace keepout {
@@ -40,6 +41,10 @@ struct TrialConfig {
   double trajectory_period_s = 0.01;
   HapticConfig haptics;  ///< the library's defaults: kp 1000 N/m, kd 10 N s/m, 4 N
   SurgeonModel surgeon;
+  /// The anatomy's motion (breathing, a bulge), off by default. The endoscope's frames, the
+  /// collisions, the contact and the cut are all measured on the moving tissue; the safety
+  /// area is drawn on one frame and stays where it was drawn (nothing tracks it yet).
+  TissueMotion motion;
   /// @throws InputError naming the bad setting.
   void Validate() const;
 };
@@ -59,11 +64,19 @@ struct TrialResult {
   double peak_force_N = 0;
   double drawing_time_s = 0;      ///< constrained: drawing the safety area
   std::size_t volume_points = 0;  ///< constrained: points in the safety volume
+  /// Constrained: how far the protected artery surface is from the keep-out solid's surface,
+  /// p95 over the cut (every 0.1 s) and over up to 64 of the area's points that lie on an artery,
+  /// each where its tissue is at the moment. 0 on still tissue; with moving tissue it is what a
+  /// volume that stays where it was drawn gets wrong (0 when the area has no artery point).
+  double volume_error_p95_m = 0;
 };
 
 struct TrialSample {
   double t = 0;
   Eigen::Vector3d tool_C{0, 0, 0}, force_C{0, 0, 0};
+  /// The tool tip in the tissue's rest frame (the scene's own coordinates, which are C when the
+  /// tissue holds still): where on the anatomy the tool is.
+  Eigen::Vector3d tool_rest{0, 0, 0};
   double artery_clearance_m = 0;  ///< jaws to the nearest artery wall (negative: inside)
   double volume_distance_m = 0;   ///< signed distance to the safety volume (+inf: none)
   bool cutting = false, colliding = false;
@@ -78,7 +91,9 @@ struct TrialRecording {
   /// ("drawing: pointer mode: ...", ..., "armed: safety area armed: ..."), as /keepout/state
   /// would have said them (constrained).
   std::vector<std::string> console;
-  std::vector<Eigen::Vector3d> cut_C;   ///< the cut line, in order
+  /// The cut line, in order, on the tissue: in its rest frame (C when it holds still), as the
+  /// left image shows it.
+  std::vector<Eigen::Vector3d> cut_C;
   std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where the tool lifted and resumed
   /// The overlay's moment: the tool's closest approach to an artery, and how much of the cut
   /// was done then.
@@ -120,6 +135,12 @@ class NephrectomyTask {
   /// Signed clearance between a tool (tip at p_C, jaws back towards the camera) and the nearest
   /// artery wall; negative inside.
   double ArteryClearance(const Eigen::Vector3d& tip_C, const TrialConfig& config) const;
+  /// The same while the tissue moves: the tool at tip_C at time t against the arteries where
+  /// they are then. Each jaw sample is mapped to the rest frame exactly, so the sign (a
+  /// collision or not) is exact; the clearance's size is within the bulge's factor
+  /// [1 − L, 1 + L] (exact for breathing alone, which is rigid).
+  double ArteryClearanceAt(const Eigen::Vector3d& tip_C, const MovingAnatomy& anatomy, double t,
+                           const TrialConfig& config) const;
   /// Signed distance of p_C from the kidney's surface (positive outside).
   double KidneyDistance(const Eigen::Vector3d& p_C) const;
   /// Signed distance of p_C from the tumour's surface (positive outside).

@@ -66,6 +66,8 @@ void SurgeonModel::Validate() const {
   RequireAtLeast("surgeon.pause_expert_s", pause_expert_s, 0);
   RequireAtLeast("surgeon.warn_distance_m", warn_distance_m, 0);
   RequireAtLeast("surgeon.haptic_reaction_s", haptic_reaction_s, 0);
+  RequireWithin("surgeon.tissue_following", tissue_following, 0.0, 1.0);
+  RequireWithin("surgeon.tissue_follow_lag_s", tissue_follow_lag_s, 0.0, 2.0);
   RequireAtLeast("surgeon.avoid_step_m", avoid_step_m, 0);
   RequireAbove("surgeon.avoid_memory_s", avoid_memory_s, 0);
   RequireAtLeast("surgeon.force_cue_N", force_cue_N, 0);

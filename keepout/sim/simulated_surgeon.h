@@ -72,6 +72,13 @@ struct SurgeonModel {
   double outline_margin_novice_px = 9.0, outline_margin_expert_px = 5.0;
   double outline_error_novice_px = 4.0, outline_error_expert_px = 1.5;
 
+  // Moving tissue (TissueMotion): the surgeon sees it move in the endoscope and keeps the tool
+  // on the moving cut, compensating `tissue_following` of the motion (1: all of it, 0: none)
+  // as it was `tissue_follow_lag_s` ago (perceiving the image and moving the hand; breathing is
+  // smooth and predictable, so the lag is shorter than a reaction to a surprise).
+  double tissue_following = 1.0;
+  double tissue_follow_lag_s = 0.1;
+
   /// @throws InputError naming the bad setting.
   void Validate() const;
 };

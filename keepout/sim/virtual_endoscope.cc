@@ -56,10 +56,11 @@ Eigen::Vector3d BaseColour(SceneObject object) {
   return {20, 10, 10};
 }
 
-}  // namespace
-
-EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel& camera,
-                               const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
+// `anatomy` (optional): the scene is the rest scene moved to time t, and the texture is that of
+// the tissue point at each pixel, so it moves with the tissue.
+EndoscopeImage Render(const NephrectomyScene& scene, const CameraModel& camera,
+                      const Eigen::Matrix3d& R, const Eigen::Vector3d& T,
+                      const MovingAnatomy* anatomy, double time_s) {
   camera.Validate();
   if (camera.HasDistortion()) {
     throw InputError("the virtual endoscope renders rectified (distortion-free) cameras only");
@@ -127,7 +128,8 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
       const auto object = static_cast<SceneObject>(raster.object()[i]);
       image.object.at<std::uint8_t>(row, col) = raster.object()[i];
       // Texture at the surface point in the scene's frame: the same in both eyes.
-      const Eigen::Vector3d p_C = R_inv * (p - T);
+      const Eigen::Vector3d p_C =
+          anatomy ? anatomy->ToRest(R_inv * (p - T), time_s) : Eigen::Vector3d(R_inv * (p - T));
       const double texture = 0.55 * ValueNoise(p_C, 0.0004) + 0.45 * ValueNoise(p_C, 0.0015);
       const double lambert = std::abs(face_normal[face].dot(ray.normalized()));
       const double shade = (0.35 + 0.65 * lambert) * (0.7 + 0.6 * texture);
@@ -140,10 +142,28 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
   return image;
 }
 
+}  // namespace
+
+EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel& camera,
+                               const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
+  return Render(scene, camera, R, T, nullptr, 0);
+}
+
 std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyScene& scene,
                                                               const StereoRig& rig) {
   rig.Validate();
   return {RenderEndoscope(scene, rig.left), RenderEndoscope(scene, rig.right, rig.R, rig.T)};
+}
+
+std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const NephrectomyScene& rest,
+                                                                const MovingAnatomy& anatomy,
+                                                                double t, const StereoRig& rig) {
+  if (!anatomy.moving()) return RenderEndoscopePair(rest, rig);
+  rig.Validate();
+  const NephrectomyScene moved = anatomy.SceneAt(rest, t);
+  return {
+      Render(moved, rig.left, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), &anatomy, t),
+      Render(moved, rig.right, rig.R, rig.T, &anatomy, t)};
 }
 
 PointCloud StereoCloud(const StereoRig& rig, const EndoscopeImage& left,

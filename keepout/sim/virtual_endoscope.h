@@ -9,6 +9,7 @@
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/point_cloud.h"
 #include "keepout/sim/nephrectomy_scene.h"
+#include "keepout/sim/tissue_motion.h"
 
 namespace keepout {
 
@@ -31,6 +32,13 @@ EndoscopeImage RenderEndoscope(const NephrectomyScene& scene, const CameraModel&
 /// Both eyes of a rig (the right one at x_R = R x_L + T).
 std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyScene& scene,
                                                               const StereoRig& rig);
+
+/// Both eyes at time t of the scene `rest` moving with `anatomy`: the meshes where the tissue is
+/// then, and the texture carried with the tissue (each pixel shows its tissue point's texture),
+/// so the images move as a recording of living tissue would.
+std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const NephrectomyScene& rest,
+                                                                const MovingAnatomy& anatomy,
+                                                                double t, const StereoRig& rig);
 
 /// The depth pipeline (keepout/stereo: SGBM with its defaults) on a rendered pair of a rectified
 /// rig, as a real console would compute it.

@@ -2,10 +2,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
+#include "keepout/constraint/mesh_volume.h"
 #include "keepout/constraint/point_set_volume.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/sim/trial_metrics.h"
@@ -302,6 +305,138 @@ TEST(NephrectomyTaskTest, TheAreaCanComeFromStereo) {
   const TrialResult r = task.Run(Modality::kConstrained, MakeParticipant(1, 1), 1, config);
   EXPECT_GT(r.volume_points, 10000u);
   EXPECT_GT(r.peak_force_N, 0.1);
+}
+
+}  // namespace
+}  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// Collisions are judged on the arteries where they are at the moment: ArteryClearanceAt against
+// brute force on the moved meshes (MovingAnatomy::SceneAt, each artery's vertices moved), with
+// the jaws sampled in C as the trial samples them. Breathing is rigid, so the two agree exactly;
+// with a bulge they agree on the sign and within the bulge's stretch.
+TEST(NephrectomyTaskTest, ClearanceIsMeasuredOnTheMovingArteries) {
+  const NephrectomyTask task(MakeNephrectomyScene());
+  const TrialConfig config;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.003, 0.003), time(0.5, 7.5);
+  for (const double bulge : {0.0, 0.002}) {
+    TissueMotion motion;
+    motion.breathing_amplitude_m = 0.005;
+    motion.bulge_m = bulge;
+    const MovingAnatomy anatomy(motion, task.scene());
+    int inside = 0, compared = 0;
+    for (int k = 0; k < 4; ++k) {
+      const double t = time(rng);
+      const NephrectomyScene moved = anatomy.SceneAt(task.scene(), t);
+      std::vector<MeshVolume> arteries;
+      for (const TriangleMesh& mesh : moved.arteries) {
+        arteries.emplace_back(mesh, Eigen::Vector3d::Zero(), MeshVolume::Orientation::kWinding);
+      }
+      for (int j = 0; j < 40; ++j) {
+        const TriangleMesh& artery = task.scene().arteries[static_cast<std::size_t>(j) % 2];
+        const Eigen::Vector3d on = artery.vertices[rng() % artery.vertices.size()].cast<double>();
+        const Eigen::Vector3d tip =
+            anatomy.ToCamera(on + Eigen::Vector3d(u(rng), u(rng), u(rng)), t);
+        const Eigen::Vector3d back = NephrectomyTask::JawAxis(tip);
+        const int samples = 1 + static_cast<int>(std::ceil(config.jaw_length_m / 0.0003));
+        double brute = INFINITY;
+        for (int s = 0; s < samples; ++s) {
+          const Eigen::Vector3d x = tip + config.jaw_length_m * s / (samples - 1) * back;
+          for (const MeshVolume& v : arteries) brute = std::min(brute, v.Query(x).d_m);
+        }
+        brute -= config.tool_radius_m;
+        const double got = task.ArteryClearanceAt(tip, anatomy, t, config);
+        ++compared;
+        if (brute < 0) ++inside;
+        if (bulge == 0) {
+          EXPECT_NEAR(got, brute, 1e-9) << t;
+        } else {
+          // The moved mesh's flat triangles against the bulging surface: tens of micrometres.
+          EXPECT_LE(std::abs(got - brute),
+                    anatomy.Lipschitz() * std::abs(brute + config.tool_radius_m) + 5e-5)
+              << t << " " << got << " " << brute;
+          if (std::abs(brute) > 1e-4) {
+            EXPECT_EQ(got < 0, brute < 0) << t << " " << got << " " << brute;
+          }
+        }
+      }
+    }
+    EXPECT_GT(inside, compared / 10);  // both collisions and clear tips were compared
+    EXPECT_LT(inside, compared * 9 / 10);
+  }
+}
+
+// The purpose: with the tissue breathing 5 mm under a still endoscope, the metrics follow the
+// tissue. A surgeon who follows the motion (as people do) cuts much as on still tissue; the
+// ablation, a surgeon who ignores it, slides across the anatomy: deeper into the arteries, more
+// often, and slower.
+TEST_F(NephrectomyTrialTest, TheSurgeonFollowsTheBreathingTissue) {
+  if (KEEPOUT_SANITIZER_BUILD) {
+    GTEST_SKIP() << "three 60 s trials; the plain build runs this single-threaded test";
+  }
+  TrialConfig still;
+  still.time_limit_s = 60;
+  TrialConfig breathing = still;
+  breathing.motion.breathing_amplitude_m = 0.005;
+  TrialConfig ignoring = breathing;
+  ignoring.surgeon.tissue_following = 0;
+  const Participant p = MakeParticipant(3, 1);
+  TrialRecording rec;
+  const TrialResult a = Task().Run(Modality::kUnconstrained, p, 1, still);
+  const TrialResult b = Task().Run(Modality::kUnconstrained, p, 1, breathing, &rec);
+  const TrialResult c = Task().Run(Modality::kUnconstrained, p, 1, ignoring);
+  std::printf(
+      "still: healthy %.1f %%, %d collisions, deepest %.2f mm, %.1f s; following: %.1f %%, "
+      "%d, %.2f mm, %.1f s; ignoring: %.1f %%, %d, %.2f mm, %.1f s\n",
+      a.healthy_removed_pct, a.collisions, a.max_penetration_m * 1e3, a.task_time_s,
+      b.healthy_removed_pct, b.collisions, b.max_penetration_m * 1e3, b.task_time_s,
+      c.healthy_removed_pct, c.collisions, c.max_penetration_m * 1e3, c.task_time_s);
+  EXPECT_TRUE(a.completed);
+  EXPECT_TRUE(b.completed);
+  EXPECT_NEAR(b.healthy_removed_pct, a.healthy_removed_pct, 10);
+  EXPECT_NEAR(b.task_time_s, a.task_time_s, 0.2 * a.task_time_s);
+  // The tool moved with the tissue in C (by up to the 5 mm), while the cut recorded on the
+  // tissue stayed near the tumour.
+  double lo = INFINITY, hi = -INFINITY;
+  for (const TrialSample& s : rec.samples) {
+    const double v = Task().scene().v_C.dot(s.tool_C - s.tool_rest);
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  EXPECT_GT(hi - lo, 0.004);
+  EXPECT_GT(c.max_penetration_m, 1.5 * b.max_penetration_m);
+  EXPECT_GT(c.collisions, b.collisions);
+  EXPECT_TRUE(!c.completed || c.task_time_s > 1.1 * b.task_time_s);
+}
+
+}  // namespace
+}  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// The volume's error on moving tissue. The area's artery points are vertices of the solid's front
+// surface, so on still tissue the error is 0. Under 5 mm of breathing the volume stays where it was
+// drawn: a point's distance to the solid is at most how far it moved since (the triangle
+// inequality), so the error lies within the excursion, and well above nothing.
+TEST_F(NephrectomyTrialTest, AVolumeThatStaysWhereItWasDrawnMissesBreathingTissue) {
+  TrialConfig still;
+  still.time_limit_s = 15;
+  TrialConfig breathing = still;
+  breathing.motion.breathing_amplitude_m = 0.005;
+  const Participant p = MakeParticipant(2, 1);
+  const TrialResult a = Task().Run(Modality::kConstrained, p, 1, still);
+  const TrialResult b = Task().Run(Modality::kConstrained, p, 1, breathing);
+  std::printf("volume error p95: %.3f mm still, %.3f mm breathing 5 mm\n",
+              a.volume_error_p95_m * 1e3, b.volume_error_p95_m * 1e3);
+  EXPECT_LT(a.volume_error_p95_m, 1e-6);
+  EXPECT_LE(b.volume_error_p95_m, 0.005 + 1e-9);
+  EXPECT_GT(b.volume_error_p95_m, 0.0015);
+  // Unconstrained trials have no volume.
+  EXPECT_EQ(Task().Run(Modality::kUnconstrained, p, 1, breathing).volume_error_p95_m, 0);
 }
 
 }  // namespace
