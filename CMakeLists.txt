@@ -50,7 +50,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs aruco video)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 

@@ -5,6 +5,7 @@ add_subdirectory(cloud)
 add_subdirectory(fixtures)  # test and demo fixtures on camera and cloud
 add_subdirectory(stereo)
 add_subdirectory(selection)
+add_subdirectory(tracking)  # follows a drawn area through the image stream
 add_subdirectory(pointer)
 add_subdirectory(proximity)
 add_subdirectory(surface)  # its Poisson solver uses proximity's k nearest neighbours
