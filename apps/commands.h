@@ -6,14 +6,14 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "apps/keep_out_input.h"
+#include <Eigen/Core>
 
 #include "keepout/haptics/haptic_controller.h"
 #include "keepout/sim/nephrectomy_trial.h"
 #include "keepout/stereo/stereo_depth.h"
 #include "keepout/surface/poisson.h"
+#include "keepout/tracking/area_tracker.h"
 
 namespace keepout::apps {
 
@@ -57,6 +57,18 @@ struct StereoOptions {
   bool json = false;
 };
 int RunStereo(const StereoOptions& options);
+/// --calib as `keepout stereo` takes it: a stereo YAML, or LEFT.yaml,RIGHT.yaml (ROS camera_info
+/// of a rectified pair). `rectified`: --rectified was given (the YAML's R must be the identity).
+/// `images_rectified` says whether the images need no rectification.
+StereoRig ReadCalibOption(const std::string& calib_path, bool rectified, bool* images_rectified);
+
+struct TrackOptions {
+  std::string left_dir, right_dir, calib_path, lasso_path, out_dir, truth_path;
+  bool rectified = false;
+  TrackerConfig::Model model = TrackerConfig::Model::kLocalAffine;
+  bool json = false;
+};
+int RunTrack(const TrackOptions& options);
 
 struct ConvertCalibOptions {
   std::string hamlyn_dir, out_path;
@@ -120,6 +132,12 @@ struct StudyOptions {
   SceneOptions scene;
 };
 int RunStudy(const StudyOptions& options);
+struct FramesOptions {
+  std::string out_dir = "out/frames";
+  double seconds = 4;
+  SceneOptions scene;
+};
+int RunFrames(const FramesOptions& options);
 struct AnalyzeOptions {
   std::string trials_path, out_dir;
   std::string title = "keepout study: constrained against unconstrained";

@@ -78,7 +78,7 @@ int RunDemo(const DemoOptions& options) {
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
   config.motion = motion;
-  PrintMotion(motion);
+  PrintMotion(motion, kFrozenAreaNote);
   std::vector<TrialResult> results;
   TrialRecording unconstrained, constrained;
   for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {

@@ -232,6 +232,38 @@ void RegisterStereo(CLI::App& app, Commands* commands) {
   commands->push_back({cmd, "keepout stereo", [o] { return RunStereo(*o); }});
 }
 
+void RegisterTrack(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<TrackOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "track",
+      "Follow a drawn area through a recorded stereo sequence: each frame's area and the cloud's "
+      "points inside it");
+  cmd->add_option("--left-dir", o->left_dir, "Left images (read in name order)")->required();
+  cmd->add_option("--right-dir", o->right_dir, "Right images, as many")->required();
+  cmd->add_option("--calib", o->calib_path,
+                  "Stereo YAML, or LEFT.yaml,RIGHT.yaml (ROS camera_info of a rectified pair)")
+      ->required();
+  cmd->add_flag("--rectified", o->rectified,
+                "The pairs are already rectified (K1 is the rectified camera)");
+  cmd->add_option("--lasso", o->lasso_path,
+                  "The area, drawn on the first frame (JSON vertices, left rectified pixels)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", o->out_dir, "Output folder")->required();
+  cmd->add_option("--truth", o->truth_path,
+                  "CSV rows frame,t_s,vertex,u,v (keepout frames): report the lasso's error")
+      ->check(CLI::ExistingFile);
+  AddChoice(cmd, "--model", &o->model,
+            {{"local", TrackerConfig::Model::kLocalAffine},
+             {"affine", TrackerConfig::Model::kAffine},
+             {"similarity", TrackerConfig::Model::kSimilarity}},
+            "How the lasso follows the features: local (an affine fit near each vertex), affine "
+            "or similarity (one for the whole area)");
+  cmd->add_flag("--json", o->json,
+                "Print one JSON line: frames, tracked, vertex_error_p95_px, vertex_error_max_px");
+  commands->push_back({cmd, "keepout track", [o] { return RunTrack(*o); }});
+}
+
 void RegisterConvertCalib(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<ConvertCalibOptions>();
   CLI::App* cmd = app.add_subcommand(
@@ -376,6 +408,18 @@ void RegisterStudy(CLI::App& app, Commands* commands) {
   commands->push_back({cmd, "keepout study", [o] { return RunStudy(*o); }});
 }
 
+void RegisterFrames(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<FramesOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "frames",
+      "The virtual endoscope's stereo sequence of the (moving) scene, an area round the "
+      "arteries and its ground truth, for keepout track");
+  cmd->add_option("--out", o->out_dir, "Output folder")->capture_default_str();
+  cmd->add_option("--seconds", o->seconds, "Length of the sequence")->capture_default_str();
+  AddSceneOptions(cmd, &o->scene);
+  commands->push_back({cmd, "keepout frames", [o] { return RunFrames(*o); }});
+}
+
 void RegisterAnalyze(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<AnalyzeOptions>();
   CLI::App* cmd = app.add_subcommand(
@@ -458,10 +502,10 @@ int Main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
 
   Commands commands;
-  for (auto* registrar :
-       {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo, RegisterConvertCalib,
-        RegisterCalibrate, RegisterBoard, RegisterReconstruct, RegisterDemo, RegisterStudy,
-        RegisterAnalyze, RegisterReplay, RegisterPipeline, RegisterBench}) {
+  for (auto* registrar : {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo,
+                          RegisterTrack, RegisterConvertCalib, RegisterCalibrate, RegisterBoard,
+                          RegisterReconstruct, RegisterDemo, RegisterStudy, RegisterFrames,
+                          RegisterAnalyze, RegisterReplay, RegisterPipeline, RegisterBench}) {
     registrar(app, &commands);
   }
 

@@ -28,13 +28,13 @@ NephrectomyTask MakeTask(const SceneOptions& options) {
   return NephrectomyTask(LoadNephrectomyScene(files), rig, depth);
 }
 
-void PrintMotion(const TissueMotion& motion) {
+void PrintMotion(const TissueMotion& motion, const char* note) {
   if (!motion.moving()) return;
   std::printf(
       "motion    breathing %.1f mm peak to peak at %.2f Hz, bulge %.1f mm, endoscope at "
-      "%.0f Hz; the safety area stays where it was drawn (no tracking yet)\n",
+      "%.0f Hz%s\n",
       motion.breathing_amplitude_m * 1e3, motion.breathing_hz, motion.bulge_m * 1e3,
-      motion.camera_hz);
+      motion.camera_hz, note);
 }
 
 TissueMotion MakeMotion(const SceneOptions& options) {

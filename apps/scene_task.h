@@ -9,7 +9,10 @@ struct SceneOptions;
 /// The task the options ask for: the built-in scene, or organ meshes, seen by the endoscope.
 NephrectomyTask MakeTask(const SceneOptions& options);
 /// One line on stdout saying how the anatomy moves (nothing when it holds still).
-void PrintMotion(const TissueMotion& motion);
+void PrintMotion(const TissueMotion& motion, const char* note = "");
+/// What the trials do with a moving area, for PrintMotion.
+inline constexpr const char* kFrozenAreaNote =
+    "; the safety area stays where it was drawn (no tracking in the trials yet)";
 /// The motion the options ask for. @throws InputError naming the option.
 TissueMotion MakeMotion(const SceneOptions& options);
 

@@ -82,6 +82,22 @@ cv::Mat Picture(const StereoFrame& frame) {
 
 }  // namespace
 
+StereoRig ReadCalibOption(const std::string& calib_path, bool rectified, bool* images_rectified) {
+  // One stereo YAML, or two ROS camera_info files "left.yaml,right.yaml" (a rectified pair).
+  const std::size_t comma = calib_path.find(',');
+  if (comma != std::string::npos) {
+    *images_rectified = true;
+    return ReadRosStereoPair(calib_path.substr(0, comma), calib_path.substr(comma + 1));
+  }
+  StereoRig rig = ReadStereoRig(calib_path);
+  *images_rectified = rectified;
+  if (!rectified) return rig;
+  if ((rig.R - Eigen::Matrix3d::Identity()).norm() > 1e-9) {
+    throw InputError(calib_path + ": --rectified needs R = identity (and T = (-baseline, 0, 0))");
+  }
+  return StereoRig::Rectified(rig.left, rig.baseline_m());
+}
+
 int RunStereo(const StereoOptions& options) {
   const std::string ext = Extension(options.out_path);
   if (ext != ".ply" && ext != ".pcd") {
@@ -92,25 +108,11 @@ int RunStereo(const StereoOptions& options) {
       throw InputError(*path + ": expected a .png file");
     }
   }
-  // The calibration: one stereo YAML, or two ROS camera_info files "left.yaml,right.yaml".
-  StereoRig rig;
-  const std::size_t comma = options.calib_path.find(',');
-  if (comma != std::string::npos) {
-    rig = ReadRosStereoPair(options.calib_path.substr(0, comma),
-                            options.calib_path.substr(comma + 1));
-  } else {
-    rig = ReadStereoRig(options.calib_path);
-  }
-  if (options.rectified && comma == std::string::npos) {
-    if ((rig.R - Eigen::Matrix3d::Identity()).norm() > 1e-9) {
-      throw InputError(options.calib_path +
-                       ": --rectified needs R = identity (and T = (-baseline, 0, 0))");
-    }
-    rig = StereoRig::Rectified(rig.left, rig.baseline_m());
-  }
+  bool rectified = false;
+  const StereoRig rig = ReadCalibOption(options.calib_path, options.rectified, &rectified);
   const SgbmParams& params = options.sgbm;
   const cv::Mat left = ReadImage(options.left_path), right = ReadImage(options.right_path);
-  const StereoDepth depth(rig, params, options.rectified || comma != std::string::npos);
+  const StereoDepth depth(rig, params, rectified);
   const auto start = std::chrono::steady_clock::now();
   const StereoFrame frame = depth.Compute(left, right);
   const double stereo_ms =

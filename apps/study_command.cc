@@ -190,7 +190,7 @@ int RunStudy(const StudyOptions& options) {
               options.participants, options.repetitions,
               2 * options.participants * options.repetitions, options.seed,
               options.reactions ? "on" : "off");
-  PrintMotion(motion);
+  PrintMotion(motion, kFrozenAreaNote);
   const std::vector<TrialResult> results =
       RunProtocol(task, options, config, threads, "trials   ");
   WriteTrialsCsv(out / "trials.csv", Rows(results));

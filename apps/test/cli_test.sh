@@ -377,6 +377,28 @@ if "$keepout" demo --out "$work/demo5" --time-limit "$demo_s" --breathing-mm 4 -
    && grep -q '"breathing_mm": 4' "$work/demo5/report.json"; then pass
 else fail "demo --breathing-mm: $(cat "$work/demo5.log")"; fi
 expect_error "demo: negative breathing" "$work/demo6/report.json" "--breathing-mm must be finite and >= 0, got -1" demo --out "$work/demo6" --breathing-mm -1
+# frames and track: a breathing sequence with its ground truth, then the tracker on it through the
+# stereo pipeline; the lasso stays within 2 px of the tissue it was drawn on (p95).
+if "$keepout" frames --out "$work/frames" --seconds 1 --breathing-mm 5 >"$work/frames.log" 2>&1 \
+   && [ "$(ls "$work/frames/left" | wc -l)" -eq 31 ] && [ "$(ls "$work/frames/right" | wc -l)" -eq 31 ] \
+   && [ -s "$work/frames/stereo.yaml" ] && [ -s "$work/frames/lasso.json" ] && [ -s "$work/frames/truth.csv" ]; then pass
+else fail "frames: $(cat "$work/frames.log")"; fi
+if "$keepout" track --left-dir "$work/frames/left" --right-dir "$work/frames/right" --calib "$work/frames/stereo.yaml" \
+     --rectified --lasso "$work/frames/lasso.json" --truth "$work/frames/truth.csv" --out "$work/track" --json \
+     >"$work/track.json" 2>"$work/track.err"; then
+  if python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if j['frames']==31 and j['tracked']==31 and j['vertex_error_p95_px']<2 else 1)" "$work/track.json"; then pass
+  else fail "track: $(cat "$work/track.json")"; fi
+  [ "$(wc -l <"$work/track/track.csv")" -eq 32 ] && [ -s "$work/track/lasso_0030.json" ] && [ -s "$work/track/selected_0030.ply" ] \
+    && pass || fail "track: missing outputs"
+else fail "track: $(cat "$work/track.err")"; fi
+mkdir -p "$work/fewer"
+cp "$work/frames/right/0000.png" "$work/fewer/"
+expect_error "track: unpaired images" "$work/track2/track.csv" "--left-dir holds 31 images and --right-dir 1" \
+  track --left-dir "$work/frames/left" --right-dir "$work/fewer" --calib "$work/frames/stereo.yaml" --rectified \
+  --lasso "$work/frames/lasso.json" --out "$work/track2"
+expect_error "track: no images" "$work/track3/track.csv" "no image files" \
+  track --left-dir "$work/frames" --right-dir "$work/fewer" --calib "$work/frames/stereo.yaml" --rectified \
+  --lasso "$work/frames/lasso.json" --out "$work/track3"
 expect_error "study: a folding bulge" "$work/st3/trials.csv" "motion.bulge_m: a bulge of 20 mm over a radius of 15 mm is too steep (slope 0.809, must be < 0.5)" study --out "$work/st3" --deform-mm 20
 
 # study and analyze: the protocol in small, then the statistics on a recorded-style table.

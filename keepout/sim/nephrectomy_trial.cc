@@ -101,31 +101,17 @@ std::array<double, SiteMap::kBins> PlannedMargin(const SiteMap& map, double marg
 // by a smooth error of up to `error_px`.
 std::vector<Eigen::Vector2d> IntendedOutline(const cv::Mat& object, double margin_px,
                                              double error_px, std::mt19937_64* rng) {
-  cv::Mat mask = object == static_cast<int>(SceneObject::kArtery);
-  const int grow = std::max(0, static_cast<int>(std::lround(margin_px)));
-  if (grow > 0) {
-    cv::dilate(mask, mask,
-               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
-  }
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (contours.empty()) throw InputError("no artery is in view: there is no safety area to draw");
-  const auto& largest = *std::max_element(
-      contours.begin(), contours.end(),
-      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
-  std::vector<cv::Point> simple;
-  cv::approxPolyDP(largest, simple, 1.0, true);
+  const std::vector<Eigen::Vector2d> simple = ArteryOutline(object, margin_px, 1.0);
   const std::size_t n = simple.size();
-  if (n < 3) throw InputError("the arteries' outline is degenerate");
   // A smooth error along the outline's normal: a few harmonics of its length.
   std::uniform_real_distribution<double> phase(0, 2 * kPi);
   const double p1 = phase(*rng), p2 = phase(*rng), p3 = phase(*rng);
   std::vector<Eigen::Vector2d> outline;
   outline.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d prev(simple[(i + n - 1) % n].x, simple[(i + n - 1) % n].y);
-    const Eigen::Vector2d here(simple[i].x, simple[i].y);
-    const Eigen::Vector2d next(simple[(i + 1) % n].x, simple[(i + 1) % n].y);
+    const Eigen::Vector2d& prev = simple[(i + n - 1) % n];
+    const Eigen::Vector2d& here = simple[i];
+    const Eigen::Vector2d& next = simple[(i + 1) % n];
     Eigen::Vector2d tangent = next - prev;
     if (tangent.norm() < 1e-9) tangent = {1, 0};
     const Eigen::Vector2d normal(tangent.y(), -tangent.x());

@@ -166,6 +166,29 @@ std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const Nephrectom
       Render(moved, rig.right, rig.R, rig.T, &anatomy, t)};
 }
 
+std::vector<Eigen::Vector2d> ArteryOutline(const cv::Mat& object, double margin_px,
+                                           double tolerance_px) {
+  cv::Mat mask = object == static_cast<int>(SceneObject::kArtery);
+  const int grow = std::max(0, static_cast<int>(std::lround(margin_px)));
+  if (grow > 0) {
+    cv::dilate(mask, mask,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
+  }
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (contours.empty()) throw InputError("no artery is in view: there is no safety area to draw");
+  const auto& largest = *std::max_element(
+      contours.begin(), contours.end(),
+      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
+  std::vector<cv::Point> simple;
+  cv::approxPolyDP(largest, simple, tolerance_px, true);
+  if (simple.size() < 3) throw InputError("the arteries' outline is degenerate");
+  std::vector<Eigen::Vector2d> outline;
+  outline.reserve(simple.size());
+  for (const cv::Point& p : simple) outline.emplace_back(p.x, p.y);
+  return outline;
+}
+
 PointCloud StereoCloud(const StereoRig& rig, const EndoscopeImage& left,
                        const EndoscopeImage& right) {
   cv::Mat left_grey, right_grey;

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -39,6 +40,13 @@ std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePair(const NephrectomyS
 std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const NephrectomyScene& rest,
                                                                 const MovingAnatomy& anatomy,
                                                                 double t, const StereoRig& rig);
+
+/// The outline of the arteries in an image's object map (EndoscopeImage::object): their pixels
+/// grown by `margin_px`, the outer contour of the largest piece, simplified to within
+/// `tolerance_px` (Douglas-Peucker), in pixels. It is the area a surgeon draws to protect them.
+/// @throws InputError when no artery is in view or the outline is degenerate.
+std::vector<Eigen::Vector2d> ArteryOutline(const cv::Mat& object, double margin_px,
+                                           double tolerance_px);
 
 /// The depth pipeline (keepout/stereo: SGBM with its defaults) on a rendered pair of a rectified
 /// rig, as a real console would compute it.

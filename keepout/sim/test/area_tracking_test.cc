@@ -41,21 +41,13 @@ TrackingRun TrackBreathing(const TissueMotion& motion, double seconds, bool tool
   const StereoRig rig = DefaultEndoscopeRig();
   const MovingAnatomy anatomy(motion, scene);
   const EndoscopeImage first = RenderEndoscopePairAt(scene, anatomy, 0, rig).first;
-  cv::Mat mask = first.object == static_cast<int>(SceneObject::kArtery);
-  cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(17, 17)));
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-  const auto& outline = *std::max_element(
-      contours.begin(), contours.end(),
-      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
-  std::vector<cv::Point> simple;
-  cv::approxPolyDP(outline, simple, 2.0, true);
-  std::vector<Eigen::Vector2d> vertices;
+  const std::vector<Eigen::Vector2d> vertices = ArteryOutline(first.object, 8, 2);
   std::vector<Eigen::Vector3d> tissue;  // the tissue point under each vertex (NaN: none)
-  for (const cv::Point& p : simple) {
-    vertices.emplace_back(p.x, p.y);
-    tissue.push_back(
-        first.cloud.points[static_cast<std::size_t>(p.y) * first.cloud.width + p.x].cast<double>());
+  for (const Eigen::Vector2d& p : vertices) {
+    tissue.push_back(first.cloud
+                         .points[static_cast<std::size_t>(p.y()) * first.cloud.width +
+                                 static_cast<std::size_t>(p.x())]
+                         .cast<double>());
   }
   const Lasso drawn = Lasso::FromVertices(vertices);
   AreaTracker tracker(Grey(first), drawn);
