@@ -14,6 +14,8 @@ constexpr double kPi = 3.14159265358979323846;
 
 }  // namespace
 
+double TissueMotion::BulgeSlope() const { return bulge_m / bulge_radius_m * std::exp(-0.5); }
+
 void TissueMotion::Validate() const {
   RequireAtLeast("motion.breathing_amplitude_m", breathing_amplitude_m, 0);
   RequireWithin("motion.breathing_hz", breathing_hz, 0.01, 5.0);
@@ -21,8 +23,7 @@ void TissueMotion::Validate() const {
   RequireAtLeast("motion.bulge_m", bulge_m, 0);
   RequireAbove("motion.bulge_radius_m", bulge_radius_m, 0);
   RequireWithin("motion.camera_hz", camera_hz, 1.0, 1000.0);
-  // The bulge's steepest slope, at |q − site| = σ: bulge / σ · e^(−1/2).
-  const double slope = bulge_m / bulge_radius_m * std::exp(-0.5);
+  const double slope = BulgeSlope();
   if (!(slope < 0.5)) {
     std::ostringstream message;
     message << std::setprecision(3) << "motion.bulge_m: a bulge of " << bulge_m * 1000
@@ -38,7 +39,11 @@ MovingAnatomy::MovingAnatomy(const TissueMotion& motion, const NephrectomyScene&
       normal_(rest.normal_C.normalized()),
       axis_(rest.v_C.normalized()) {
   motion_.Validate();
-  lipschitz_ = motion_.bulge_m / motion_.bulge_radius_m * std::exp(-0.5);
+}
+
+double MovingAnatomy::Bump(const Eigen::Vector3d& q) const {
+  const double sigma = motion_.bulge_radius_m;
+  return std::exp(-0.5 * (q - site_).squaredNorm() / (sigma * sigma));
 }
 
 double MovingAnatomy::Phase(double t) const {
@@ -57,10 +62,7 @@ double MovingAnatomy::PhaseRate(double t) const {
 Eigen::Vector3d MovingAnatomy::ToCamera(const Eigen::Vector3d& q, double t) const {
   if (!moving()) return q;
   const double s = Phase(t);
-  const double r2 = (q - site_).squaredNorm();
-  const double sigma2 = motion_.bulge_radius_m * motion_.bulge_radius_m;
-  return q + s * motion_.breathing_amplitude_m * axis_ +
-         s * motion_.bulge_m * std::exp(-0.5 * r2 / sigma2) * normal_;
+  return q + s * (motion_.breathing_amplitude_m * axis_ + motion_.bulge_m * Bump(q) * normal_);
 }
 
 Eigen::Vector3d MovingAnatomy::ToRest(const Eigen::Vector3d& p_C, double t) const {
@@ -68,12 +70,10 @@ Eigen::Vector3d MovingAnatomy::ToRest(const Eigen::Vector3d& p_C, double t) cons
   const double s = Phase(t);
   const Eigen::Vector3d r = p_C - s * motion_.breathing_amplitude_m * axis_;
   if (motion_.bulge_m == 0 || s == 0) return r;
-  const double sigma2 = motion_.bulge_radius_m * motion_.bulge_radius_m;
   const double lift = s * motion_.bulge_m;
   Eigen::Vector3d q = r;
-  for (int k = 0; k < 100; ++k) {  // contracts by lipschitz_ < 0.5 a step: ~40 steps at most
-    const Eigen::Vector3d next =
-        r - lift * std::exp(-0.5 * (q - site_).squaredNorm() / sigma2) * normal_;
+  for (int k = 0; k < 100; ++k) {  // contracts by the slope (< 0.5) a step: ~40 steps at most
+    const Eigen::Vector3d next = r - lift * Bump(q) * normal_;
     const double step = (next - q).norm();
     q = next;
     if (step < 1e-12) break;
@@ -83,10 +83,8 @@ Eigen::Vector3d MovingAnatomy::ToRest(const Eigen::Vector3d& p_C, double t) cons
 
 Eigen::Vector3d MovingAnatomy::Velocity(const Eigen::Vector3d& q, double t) const {
   if (!moving()) return Eigen::Vector3d::Zero();
-  const double sigma2 = motion_.bulge_radius_m * motion_.bulge_radius_m;
   return PhaseRate(t) *
-         (motion_.breathing_amplitude_m * axis_ +
-          motion_.bulge_m * std::exp(-0.5 * (q - site_).squaredNorm() / sigma2) * normal_);
+         (motion_.breathing_amplitude_m * axis_ + motion_.bulge_m * Bump(q) * normal_);
 }
 
 NephrectomyScene MovingAnatomy::SceneAt(const NephrectomyScene& rest, double t) const {

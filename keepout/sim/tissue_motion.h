@@ -28,6 +28,8 @@ struct TissueMotion {
   double camera_hz = 30;             ///< how often the endoscope sees the moving scene
 
   bool moving() const { return breathing_amplitude_m > 0 || bulge_m > 0; }
+  /// The bulge's steepest slope |∇u|, at |q − site| = σ: bulge / σ · e^(−1/2).
+  double BulgeSlope() const;
   /// @throws InputError naming the bad setting (negative, not finite, a frequency out of
   /// [0.01, 5] Hz, or a bulge so steep that |∇u| ≥ 0.5 and the motion could fold the tissue).
   void Validate() const;
@@ -55,15 +57,17 @@ class MovingAnatomy {
   Eigen::Vector3d Velocity(const Eigen::Vector3d& q, double t) const;
   /// The bound on |∇u| (the bulge's steepest slope at its peak): distances measured in the rest
   /// frame are within a factor [1 − L, 1 + L] of the moving tissue's.
-  double Lipschitz() const { return lipschitz_; }
+  double Lipschitz() const { return motion_.BulgeSlope(); }
   /// `rest` (the scene this was made with) as it is at time t: every mesh vertex moved; the task
   /// frame stays at rest.
   NephrectomyScene SceneAt(const NephrectomyScene& rest, double t) const;
 
  private:
+  /// exp(−|q − site|² / 2σ²): the bulge's profile at q.
+  double Bump(const Eigen::Vector3d& q) const;
+
   TissueMotion motion_;
   Eigen::Vector3d site_, normal_, axis_;
-  double lipschitz_ = 0;
 };
 
 }  // namespace keepout
