@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps build test demo bench test-asan test-tsan test-load test-noros fuzz format lint clean
+.PHONY: all deps build test demo bench test-asan test-tsan test-load test-noros test-all fuzz format lint clean
 
 all: build
 
@@ -37,14 +37,17 @@ bench: deps
 	$(BUILD)/bin/keepout bench ros
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
+# Line tables only (-g1): a report still names file and line, and the build is much quicker.
+SAN_FLAGS = -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG" \
+  "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG"
 test-asan: deps
-	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_SANITIZE=address
+	cmake -S . -B build-asan $(SAN_FLAGS) -DKEEPOUT_SANITIZE=address
 	cmake --build build-asan -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
 test-tsan: deps
-	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEEPOUT_SANITIZE=thread
+	cmake -S . -B build-tsan $(SAN_FLAGS) -DKEEPOUT_SANITIZE=thread
 	cmake --build build-tsan -j $(JOBS)
 	TSAN_OPTIONS=halt_on_error=1:suppressions=$(CURDIR)/scripts/tsan.supp \
 	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS)
@@ -59,6 +62,11 @@ test-noros: deps
 # Every test with both cores busy (a spinning loop per core): a test must not depend on load.
 test-load: build
 	scripts/with-busy-cores.sh ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+# Everything CI runs, and the two suites it leaves to the developer (they would take CI past its
+# 90 minutes): run before resolving an issue.
+test-all: test test-noros test-load test-asan test-tsan
+	$(MAKE) fuzz FUZZ_RUNS=20000
 
 # libFuzzer (clang-14, ASan + UBSan) on every reader of untrusted bytes: fuzz/, scripts/fuzz.sh.
 # FUZZ_SECONDS per target, or FUZZ_RUNS inputs per target from a fresh corpus with a fixed seed

@@ -378,6 +378,9 @@ std::string LiveNode::StateText() const {
 void LiveNode::Build(AreaJob job) {
   {
     const std::lock_guard<std::mutex> lock(build_mutex_);
+    // A followed area's refresh (one a frame) never displaces a new area waiting to be built:
+    // the next frame brings another.
+    if (!job.refresh.empty() && build_job_ && build_job_->refresh.empty()) return;
     build_job_ = std::move(job);
   }
   build_cv_.notify_one();
@@ -527,6 +530,7 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
       if (overlay.has_tool) overlay.tool_C = tool;
       ForceSample latest;
       overlay.proximity_m = loop_.LatestForce(&latest) ? latest.d_m : INFINITY;
+      overlay.warning = snap.warning;
       out = RenderArOverlay(bgr, eye, overlay, Eigen::Matrix3d::Identity(), T);
     }
     sensor_msgs::Image image;

@@ -179,6 +179,10 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.stereo_input = stereo_input;
   c.stereo.num_disparities = stereo_num_disparities;
   c.stereo.block_size = stereo_block_size;
+  c.follow_tissue = follow_tissue;
+  c.follow_hold_s = follow_hold_s;
+  c.fade_out_s = haptics.ramp_s;
+  c.tracker = tracker;
   c.pose_max_age_s = haptics.watchdog.max_age_s;
   c.teleop_pause =
       teleop_pause && topics.teleop_enable != "none" && topics.teleop_enabled != "none";
@@ -217,6 +221,13 @@ void NodeConfig::Validate() const {
     sgbm.num_disparities = stereo_num_disparities;
     sgbm.block_size = stereo_block_size;
     sgbm.Validate("stereo");
+  }
+  if (follow_tissue) {
+    if (topics.left_image.empty())
+      throw InputError(
+          "tracker.follow_tissue: the area is followed in the left image: set topics.left_image "
+          "(the cloud's rectified left image, e.g. /stereo/left/image_rect_color)");
+    ToLiveConsoleConfig().Validate();  // tracker.*, and not with frames.track_camera
   }
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
@@ -381,6 +392,17 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   stereo.Get("num_disparities", &c.stereo_num_disparities);
   stereo.Get("block_size", &c.stereo_block_size);
   stereo.Finish();
+  MapReader tracker = top.Sub("tracker");
+  tracker.Get("follow_tissue", &c.follow_tissue);
+  tracker.Get("hold_s", &c.follow_hold_s);
+  std::string model = "local";
+  tracker.Choice("model", {"local", "affine", "similarity"}, &model);
+  c.tracker.model = model == "affine"       ? TrackerConfig::Model::kAffine
+                    : model == "similarity" ? TrackerConfig::Model::kSimilarity
+                                            : TrackerConfig::Model::kLocalAffine;
+  tracker.Get("max_features", &c.tracker.max_features);
+  tracker.Get("min_inliers", &c.tracker.min_inliers);
+  tracker.Finish();
 
   MapReader topics = top.Sub("topics");
   Topics& t = c.topics;
@@ -608,7 +630,9 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
       << c.topics.following << "; X_CP from " << c.frames_origin
       << (c.console.track_camera ? "; the area follows the camera (" + c.topics.ecm_pose + ")"
-                                 : std::string());
+                                 : std::string())
+      << (c.follow_tissue ? "; each area follows the tissue in " + c.topics.left_image
+                          : std::string());
   return out.str();
 }
 

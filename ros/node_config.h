@@ -99,6 +99,12 @@ struct NodeConfig {
   bool stereo_input = false;
   int stereo_num_disparities = 64;
   int stereo_block_size = 5;
+  /// tracker.follow_tissue: each area follows the tissue it was drawn on (the left image tracked,
+  /// the area rebuilt from each new cloud; LiveConsoleConfig::follow_tissue). With cloud input
+  /// it needs topics.left_image (the cloud's rectified left image).
+  bool follow_tissue = false;
+  double follow_hold_s = 0.5;  ///< tracker.hold_s
+  TrackerConfig tracker;       ///< tracker.model, tracker.max_features, tracker.min_inliers
   Topics topics;
 
   /// p_C = X_CP p_P: the frame the PSM's poses come in (P) to the left camera's optical frame C

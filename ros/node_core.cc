@@ -40,7 +40,9 @@ void NodeCore::OnRightCameraInfo(double /*t*/, const sensor_msgs::CameraInfo& ms
 }
 
 void NodeCore::OnImage(double t, const sensor_msgs::Image& msg, bool left) {
-  if (!config_.stereo_input) return;
+  // Without stereo input the left image only serves the followed areas (the overlay has its own
+  // subscription).
+  if (!config_.stereo_input && !(config_.follow_tissue && left)) return;
   try {
     console_.OnImage(t, FromImage(msg), msg.header.stamp.toSec(), left);
   } catch (const InputError& e) {

@@ -216,6 +216,34 @@ void ConsoleSession::ClearArea(std::size_t i, std::string reason) {
   Changed(std::move(reason));
 }
 
+bool ConsoleSession::ReplaceArea(const SafetyArea* old, std::shared_ptr<const SafetyArea> area) {
+  if (!area || drawing()) return false;
+  for (auto& a : areas_) {
+    if (a.get() != old) continue;
+    a = std::move(area);
+    AreasChanged();
+    return true;
+  }
+  return false;
+}
+
+std::size_t ConsoleSession::AreaNumber(const SafetyArea* area) const {
+  for (std::size_t i = 0; i < areas_.size(); ++i)
+    if (areas_[i].get() == area) return i + 1;
+  return 0;
+}
+
+void ConsoleSession::DropArea(const SafetyArea* area, std::string reason) {
+  if (const std::size_t k = AreaNumber(area)) ClearArea(k - 1, std::move(reason));
+}
+
+void ConsoleSession::Note(const std::string& note) {
+  if (areas_.empty() || drawing()) return;
+  std::string reason = note + "; armed: " + AreasText();
+  if (const auto why = ForceOffReason()) reason += ", but " + *why;
+  Changed(std::move(reason));
+}
+
 void ConsoleSession::AreasChanged() {
   if (areas_.empty()) {
     volume_.reset();
@@ -399,7 +427,7 @@ std::optional<AreaJob> ConsoleSession::OnMaster(double t, const Eigen::Vector3d&
       // area of a camera that is not followed is drawn from there.
       if (areas_.empty() || config_.max_areas == 1) area_camera_pose_ = camera_pose_;
       Changed("building the safety area");
-      return AreaJob{pending_job_, *update.lasso, cloud_, cloud_camera_pose_};
+      return AreaJob{pending_job_, *update.lasso, cloud_, cloud_camera_pose_, {}};
     }
     case PointerEvent::kNone:
     case PointerEvent::kSampleIgnored:

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
@@ -74,6 +75,16 @@ struct CloudFrame {
   /// frame would spend the haptic loop's cores); `cloud` is then empty. Called off the session's
   /// thread, one call at a time.
   std::function<PointCloud()> deferred;
+  /// The left image the cloud belongs to, 8-bit grey, when the console follows the tissue
+  /// (LiveConsoleConfig::follow_tissue): what an area's tracker finds it in. Empty otherwise.
+  cv::Mat grey;
+};
+
+/// A followed area found again in a new frame: rebuilt from that frame inside the tracked lasso,
+/// it replaces the area (LiveConsole's tissue following).
+struct AreaRefresh {
+  std::uint64_t key = 0;  ///< which followed area (LiveConsole's key, not the session's index)
+  Lasso lasso;            ///< where the area is in the frame's image
 };
 
 /// A lasso that closed, to be turned into a safety area off the session's thread.
@@ -84,6 +95,9 @@ struct AreaJob {
   /// The camera's pose in the patient frame when the frame arrived, when the area follows the
   /// camera (ConsoleConfig::track_camera): the area is placed by it.
   std::optional<Eigen::Isometry3d> X_WC;
+  /// Not empty: a refresh of followed areas from `frame` (id 0, no lasso of its own), not a new
+  /// area.
+  std::vector<AreaRefresh> refresh;
 };
 
 /// A safety area ready for the haptic loop.
@@ -177,6 +191,18 @@ class ConsoleSession {
   void OnAreaFailed(std::uint64_t job_id, const std::string& reason);
   /// OnAreaBuilt or OnAreaFailed, as the outcome says.
   void OnAreaOutcome(std::uint64_t job_id, AreaOutcome outcome);
+  /// Puts `area` where `old` was (a followed area rebuilt in a new frame), keeping the state and
+  /// its reason: the loop's union changes (volume()), revision() does not. False, and nothing
+  /// changes, if `old` is no longer an area (cleared meanwhile) or while drawing.
+  bool ReplaceArea(const SafetyArea* old, std::shared_ptr<const SafetyArea> area);
+  /// Clears `area` (if it is still there) and says why.
+  void DropArea(const SafetyArea* area, std::string reason);
+  /// `area`'s number as reason() counts them (1 for the oldest), 0 if it is not an area.
+  std::size_t AreaNumber(const SafetyArea* area) const;
+  /// Says something about the areas without changing them (a followed area lost for a moment):
+  /// reason() becomes `note`, then the list of armed areas.
+  void Note(const std::string& note);
+
   /// nullopt: the tool's stream is fine; otherwise why the loop does not trust it.
   void SetToolFault(const std::optional<std::string>& reason);
   /// nullopt: the master can take the force; otherwise why not (no force is sent to it).

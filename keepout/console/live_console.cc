@@ -1,9 +1,13 @@
 #include "keepout/console/live_console.h"
 
+#include <algorithm>
 #include <cmath>
 #include <new>
 #include <sstream>
 
+#include <opencv2/imgproc.hpp>
+
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -31,9 +35,34 @@ std::string DescribePoseFault(PoseFault fault, std::string_view source, double m
   return words.str();
 }
 
+void LiveConsoleConfig::Validate() const {
+  if (stereo_input) stereo.Validate("stereo");
+  RequireWithin("tracker.hold_s", follow_hold_s, 0.0, 10.0);
+  RequireWithin("fade_out_s", fade_out_s, 0.0, 10.0);
+  Require(!(follow_tissue && console.track_camera), "tracker.follow_tissue",
+          "not yet with a camera that is followed (frames.track_camera: true)", "true");
+  tracker.Validate();
+}
+
+namespace {
+
+cv::Mat ToGrey(const cv::Mat& image) {
+  cv::Mat grey;
+  if (image.type() == CV_8UC1) {
+    grey = image.clone();
+  } else if (image.type() == CV_8UC3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else if (image.type() == CV_8UC4) {
+    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+  }
+  return grey;  // empty for any other type: that frame is not followed
+}
+
+}  // namespace
+
 LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
     : config_(config), outputs_(outputs), session_(config.console) {
-  if (config_.stereo_input) config_.stereo.Validate("stereo");
+  config_.Validate();
   const std::lock_guard<std::mutex> lock(mutex_);
   AfterSessionCall();
 }
@@ -49,13 +78,29 @@ void LiveConsole::AfterSessionCall(std::optional<AreaJob> job) {
     teleop_paused_ = false;
     outputs_->SetTeleop(true);
   }
+  auto volume = session_.volume();
+  if (!volume && fade_until_s_ >= 0) {
+    // A followed area lost for good fades out: the loop blends to an empty volume's zero force
+    // for fade_out_s before it is released.
+    if (now_s_ < fade_until_s_)
+      volume = published_volume_;
+    else
+      fade_until_s_ = -1;
+  } else if (!volume && published_volume_ && fade_next_ && config_.fade_out_s > 0) {
+    volume = std::make_shared<const EmptyVolume>();
+    fade_until_s_ = now_s_ + config_.fade_out_s;
+  } else {
+    fade_until_s_ = -1;
+  }
+  fade_next_ = false;
+  // A followed area's refresh changes the volume alone: the state is republished only when it
+  // changes.
+  if (volume != published_volume_) {
+    published_volume_ = volume;
+    outputs_->SetVolume(std::move(volume));
+  }
   if (session_.revision() != published_revision_) {
     published_revision_ = session_.revision();
-    auto volume = session_.volume();
-    if (volume != published_volume_) {
-      published_volume_ = volume;
-      outputs_->SetVolume(std::move(volume));
-    }
     outputs_->StateChanged(session_.state(), session_.reason(), session_.area());
   }
   if (job) outputs_->Build(std::move(*job));
@@ -141,15 +186,31 @@ void LiveConsole::Drop(const std::string& source, const std::string& why) {
 }
 
 void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool left) {
-  if (!config_.stereo_input) return;
+  if (!config_.stereo_input) {
+    // Clouds come from elsewhere: the left image is only what the followed areas are found in.
+    if (!config_.follow_tissue || !left) return;
+    cv::Mat grey = ToGrey(image);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    latest_grey_ = std::move(grey);
+    return;
+  }
+  std::shared_ptr<const CloudFrame> made;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    made = PairImages(t, image, stamp_s, left);
+  }
+  if (made) Follow(made);
+}
+
+std::shared_ptr<const CloudFrame> LiveConsole::PairImages(double t, const cv::Mat& image,
+                                                          double stamp_s, bool left) {
   const ConsoleSources& sources = config_.sources;
-  const std::lock_guard<std::mutex> lock(mutex_);
   (left ? left_ : right_) = {image, stamp_s};
-  if (left_.stamp != right_.stamp || left_.image.empty() || right_.image.empty()) return;
+  if (left_.stamp != right_.stamp || left_.image.empty() || right_.image.empty()) return nullptr;
   if (!camera_ || !right_camera_) {
     outputs_->Warn("stereo input: waiting for both camera_info topics (" + sources.camera + ", " +
                    sources.right_camera + ")");
-    return;
+    return nullptr;
   }
   if (!stereo_ || stereo_->rectified_left().width != camera_->width ||
       stereo_->rectified_left().fx != camera_->fx) {
@@ -162,7 +223,7 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
     } catch (const InputError& e) {
       outputs_->Warn(std::string("stereo input: ") + e.what() +
                      " (the right camera_info's P must carry the baseline, P[3] = -fx b)");
-      return;
+      return nullptr;
     }
   }
   auto frame = std::make_shared<CloudFrame>();
@@ -171,8 +232,10 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
   frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
     return stereo->Compute(l, r).cloud;
   };
+  if (config_.follow_tissue) frame->grey = ToGrey(left_.image);
   SyncCamera();
-  session_.OnCloud(std::move(frame));
+  session_.OnCloud(frame);
+  return frame;
 }
 
 void LiveConsole::OnCloud(double t, PointCloud cloud) {
@@ -191,21 +254,183 @@ void LiveConsole::OnCloud(double t, PointCloud cloud) {
   frame->cloud = std::move(cloud);
   frame->camera = *camera;
   frame->time_s = t;
-  const std::lock_guard<std::mutex> lock(mutex_);
-  SyncCamera();
-  session_.OnCloud(std::move(frame));
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (config_.follow_tissue) frame->grey = latest_grey_;
+    SyncCamera();
+    session_.OnCloud(frame);
+  }
+  if (!frame->grey.empty()) Follow(frame);
 }
 
 void LiveConsole::RunJob(const AreaJob& job) {
+  if (!job.refresh.empty()) {
+    RefreshAreas(job);
+    return;
+  }
   AreaOutcome outcome;
   try {
     outcome = BuildSafetyArea(job, config_.console.build_threads, config_.console.solid);
   } catch (const std::bad_alloc&) {
     outcome.refusal = "out of memory while building the safety area";
   }
+  const std::shared_ptr<const SafetyArea> area = outcome.area;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    session_.OnAreaOutcome(job.id, std::move(outcome));
+    AfterSessionCall();
+  }
+  if (area && config_.follow_tissue) StartFollowing(job, area);
+}
+
+void LiveConsole::StartFollowing(const AreaJob& job,
+                                 const std::shared_ptr<const SafetyArea>& area) {
+  std::string refusal;
+  if (!job.frame || job.frame->grey.empty()) {
+    refusal = "no image came with its cloud (" + config_.sources.left_image + ")";
+  } else {
+    const std::lock_guard<std::mutex> follow(follow_mutex_);
+    try {
+      Followed f;
+      f.key = next_follow_key_++;
+      f.area = area;
+      f.tracker = std::make_unique<AreaTracker>(job.frame->grey, job.lasso, config_.tracker);
+      f.seen_s = job.frame->time_s;
+      followed_.push_back(std::move(f));
+      return;
+    } catch (const InputError& e) {
+      refusal = e.what();
+    } catch (const std::bad_alloc&) {
+      refusal = "out of memory";
+    }
+  }
   const std::lock_guard<std::mutex> lock(mutex_);
-  session_.OnAreaOutcome(job.id, std::move(outcome));
-  AfterSessionCall();
+  if (const std::size_t k = session_.AreaNumber(area.get())) {
+    session_.Note("safety area " + std::to_string(k) +
+                  " stays where it was drawn (not followed: " + refusal + ")");
+    AfterSessionCall();
+  }
+}
+
+void LiveConsole::RefreshAreas(const AreaJob& job) {
+  // One cloud for every followed area (a deferred one is matched once).
+  auto frame = std::make_shared<CloudFrame>(*job.frame);
+  try {
+    if (frame->deferred) {
+      frame->cloud = frame->deferred();
+      frame->deferred = nullptr;
+    }
+  } catch (const std::exception& e) {
+    outputs_->Warn(std::string("following the tissue: this frame's cloud failed: ") + e.what());
+    return;
+  }
+  for (const AreaRefresh& r : job.refresh) {
+    const AreaJob one{0, r.lasso, frame, job.X_WC, {}};
+    AreaOutcome outcome;
+    try {
+      outcome = BuildSafetyArea(one, config_.console.build_threads, config_.console.solid);
+    } catch (const std::bad_alloc&) {
+      outcome.refusal = "out of memory";
+    }
+    if (!outcome) {
+      // The area keeps its last volume; if it goes on failing, the tracker's hold decides.
+      outputs_->Warn("following the tissue: the area could not be rebuilt in this frame (" +
+                     outcome.refusal + "): its last volume is kept");
+      continue;
+    }
+    const std::lock_guard<std::mutex> follow(follow_mutex_);
+    for (Followed& f : followed_) {
+      if (f.key != r.key) continue;
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (session_.ReplaceArea(f.area.get(), outcome.area)) f.area = outcome.area;
+      AfterSessionCall();
+    }
+  }
+}
+
+void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
+  const double t = frame->time_s;
+  std::vector<const SafetyArea*> areas;
+  bool drawing = false;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    now_s_ = std::max(now_s_, t);
+    for (const auto& a : session_.areas()) areas.push_back(a.get());
+    drawing = session_.drawing();
+  }
+  std::vector<AreaRefresh> refresh;
+  struct Lost {
+    const SafetyArea* area;
+    std::string why;
+    bool drop;
+  };
+  std::vector<Lost> lost;
+  std::vector<const SafetyArea*> found;
+  struct LostNow {
+    const SafetyArea* area;
+    double seen_s;
+  };
+  std::vector<LostNow> lost_now;  // every area not found in this frame and still held
+  {
+    const std::lock_guard<std::mutex> follow(follow_mutex_);
+    // Areas cleared meanwhile (a pedal, a new area replacing it) are no longer followed.
+    std::erase_if(followed_, [&](const Followed& f) {
+      return std::find(areas.begin(), areas.end(), f.area.get()) == areas.end();
+    });
+    for (Followed& f : followed_) {
+      const TrackStatus& s = f.tracker->Update(frame->grey);
+      if (s.tracked) {
+        f.seen_s = t;
+        if (f.lost) found.push_back(f.area.get());
+        f.lost = false;
+        if (!drawing) refresh.push_back({f.key, f.tracker->lasso()});
+        continue;
+      }
+      const bool drop = t - f.seen_s > config_.follow_hold_s;
+      if (drop || !f.lost) lost.push_back({f.area.get(), s.reason, drop});
+      if (!drop) lost_now.push_back({f.area.get(), f.seen_s});
+      f.lost = true;
+    }
+  }
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    std::ostringstream hold;
+    hold << config_.follow_hold_s;
+    for (const Lost& l : lost) {
+      const std::size_t k = session_.AreaNumber(l.area);
+      if (k == 0) continue;
+      const std::string which = "safety area " + std::to_string(k);
+      if (l.drop) {
+        fade_next_ = true;
+        session_.DropArea(l.area, which + " lost for more than " + hold.str() + " s (" + l.why +
+                                      "): cleared, its force fades out; draw it again");
+      } else {
+        session_.Note(which + " lost (" + l.why + "): its last volume holds for at most " +
+                      hold.str() + " s");
+      }
+    }
+    // The overlay's warning: every area lost now (the hold counts from when it was last found).
+    follow_warning_.clear();
+    for (const LostNow& f : lost_now) {
+      const std::size_t k = session_.AreaNumber(f.area);
+      if (k == 0) continue;
+      std::ostringstream w;
+      w.precision(1);
+      w << std::fixed << (follow_warning_.empty() ? "" : "; ") << "safety area " << k
+        << " lost: its volume holds " << std::max(0.0, config_.follow_hold_s - (t - f.seen_s))
+        << " s more";
+      follow_warning_ += w.str();
+    }
+    for (const SafetyArea* a : found) {
+      if (const std::size_t k = session_.AreaNumber(a))
+        session_.Note("safety area " + std::to_string(k) + " found again");
+    }
+    AfterSessionCall();
+  }
+  if (refresh.empty()) return;
+  // The job's own lasso is unused (a refresh carries one per area).
+  AreaJob job{0, refresh.front().lasso, frame, std::nullopt, std::move(refresh)};
+  outputs_->Build(std::move(job));
 }
 
 Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {
@@ -311,6 +536,7 @@ LiveConsole::Snapshot LiveConsole::Read() const {
     s.pointer_px = pointer->pixel();
     s.stroke_px = pointer->stroke();
   }
+  s.warning = follow_warning_;
   return s;
 }
 

@@ -25,6 +25,7 @@
 #include "keepout/haptics/samples.h"
 #include "keepout/haptics/wrench_gate.h"
 #include "keepout/stereo/stereo_depth.h"
+#include "keepout/tracking/area_tracker.h"
 
 namespace keepout {
 
@@ -64,7 +65,20 @@ struct LiveConsoleConfig {
   /// that drawing neither moves the tool nor closes its jaws; resumed afterwards only if it was
   /// enabled before.
   bool teleop_pause = true;
+  /// Follow the tissue (issue 20): each area's texture is tracked (AreaTracker) in the left image
+  /// of every new frame, and the area is rebuilt from that frame's cloud inside the tracked lasso
+  /// and handed to the loop (ConsoleOutputs::Build with an AreaJob::refresh; the loop blends to
+  /// it). The images come with the stereo pairs, or with the clouds (OnImage, left, latest with
+  /// latest).
+  bool follow_tissue = false;
+  /// A followed area not found (TrackStatus) keeps its last volume for at most this long, and
+  /// the state says so; then it is cleared and its force fades out over fade_out_s.
+  double follow_hold_s = 0.5;
+  double fade_out_s = 0.2;  ///< the haptic loop's ramp (HapticConfig::ramp_s)
+  TrackerConfig tracker;
   ConsoleSources sources;
+  /// @throws InputError naming the bad setting (follow_hold_s, tracker.window_px, ...).
+  void Validate() const;
 };
 
 /// The pose fault in words for the console's reason line, e.g. "/PSM1/measured_cp: stale (no pose
@@ -131,7 +145,8 @@ class LiveConsole {
   /// A warning for an input the front end could not convert (named by `source`).
   void Drop(const std::string& source, const std::string& why);
 
-  /// Builds the job's area and arms it (or says why not). Any thread but the haptic loop's.
+  /// Builds the job's area and arms it (or says why not); for a refresh, rebuilds the followed
+  /// areas and hands them over. Any thread but the haptic loop's.
   void RunJob(const AreaJob& job);
 
   /// The haptic loop's latest output at time t: tells the session when the loop's verdict on
@@ -194,6 +209,9 @@ class LiveConsole {
     bool pointing = false;
     Eigen::Vector2d pointer_px{0, 0};
     std::vector<Eigen::Vector2d> stroke_px;
+    /// For the overlay (ArOverlay::warning): the followed areas lost now, and for how long their
+    /// volume holds ("" while all are found).
+    std::string warning;
   };
   Snapshot Read() const;
   const LiveConsoleConfig& config() const { return config_; }
@@ -204,6 +222,17 @@ class LiveConsole {
     Vec3 p_M;
   };
   void AfterSessionCall(std::optional<AreaJob> job = std::nullopt);
+  /// A new frame with its grey image: finds each followed area in it, asks for their refresh,
+  /// and holds, then clears, those that are lost (follow_tissue). Not with mutex_ held.
+  void Follow(const std::shared_ptr<const CloudFrame>& frame);
+  /// Starts following a new area drawn on `job`'s frame (follow_tissue). Not with mutex_ held.
+  void StartFollowing(const AreaJob& job, const std::shared_ptr<const SafetyArea>& area);
+  /// Rebuilds the followed areas of a refresh job and hands them to the session.
+  void RefreshAreas(const AreaJob& job);
+  /// Stereo input: pairs the image with the latest of the other eye; the frame made, or null
+  /// (with mutex_ held).
+  std::shared_ptr<const CloudFrame> PairImages(double t, const cv::Mat& image, double stamp_s,
+                                               bool left);
   /// Hands the session the camera's latest pose from camera_ (with mutex_ held).
   void SyncCamera();
 
@@ -220,6 +249,25 @@ class LiveConsole {
   std::shared_ptr<const StereoDepth> stereo_;  // for the current cameras
   std::uint64_t published_revision_ = 0;
   std::shared_ptr<const SafetyVolume> published_volume_;
+  // An area lost for good fades out: the loop gets an EmptyVolume for fade_out_s, then null.
+  bool fade_next_ = false;    // (mutex_) the next loss of the volume fades
+  double fade_until_s_ = -1;  // (mutex_) while the EmptyVolume is out
+  double now_s_ = 0;          // (mutex_) the latest frame's arrival
+
+  // Tissue following. follow_mutex_ is taken by the frame's thread and the builder's, never on
+  // the tool's path, and before mutex_ when both are held.
+  struct Followed {
+    std::uint64_t key = 0;
+    std::shared_ptr<const SafetyArea> area;  // the area as last built
+    std::unique_ptr<AreaTracker> tracker;
+    double seen_s = 0;  // when it was last found
+    bool lost = false;  // said so
+  };
+  std::mutex follow_mutex_;
+  std::vector<Followed> followed_;
+  std::uint64_t next_follow_key_ = 1;
+  cv::Mat latest_grey_;         // (mutex_) cloud input: the latest left image, for the next cloud
+  std::string follow_warning_;  // (mutex_) Snapshot::warning
 
   LatestValueSlot<MasterPose> master_;
   LatestValueSlot<ToolSample> tool_;

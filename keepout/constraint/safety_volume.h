@@ -66,4 +66,18 @@ class SafetyVolume {
   SafetyVolume& operator=(const SafetyVolume&) = default;
 };
 
+/// No boundary and no inside anywhere: d = +inf for every x, so no force. A volume that goes
+/// away is replaced by this one to fade its force out: the haptic loop blends from the force
+/// being sent to this one's (zero) over its ramp (HapticConfig::ramp_s), where a null volume
+/// releases the force at once.
+class EmptyVolume final : public SafetyVolume {
+ public:
+  SurfaceQuery Query(const Eigen::Vector3d& /*x_C*/) const noexcept override {
+    SurfaceQuery q;
+    q.d_m = std::numeric_limits<double>::infinity();
+    return q;
+  }
+  Eigen::AlignedBox3d Bounds() const noexcept override { return Eigen::AlignedBox3d(); }
+};
+
 }  // namespace keepout

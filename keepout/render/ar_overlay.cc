@@ -29,6 +29,8 @@ cv::Vec3b ProximityColour(double t) {
   return {0, static_cast<std::uint8_t>(green), static_cast<std::uint8_t>(red)};
 }
 
+const cv::Scalar kWarningBgr(0, 140, 255);  // orange
+
 cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const ArOverlay& overlay,
                         const Eigen::Matrix3d& R, const Eigen::Vector3d& T) {
   if (eye_bgr.type() != CV_8UC3 || eye_bgr.cols != eye.width || eye_bgr.rows != eye.height) {
@@ -118,6 +120,13 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
     }
     cv::putText(out, label, cv::Point(frame.x + 4, frame.y + frame.height + 16),
                 cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
+  }
+  if (!overlay.warning.empty()) {
+    const int height = 24;
+    const cv::Rect band(0, std::max(0, out.rows - height), out.cols, std::min(height, out.rows));
+    cv::rectangle(out, band, cv::Scalar(30, 30, 30), cv::FILLED);
+    cv::putText(out, overlay.warning, cv::Point(6, band.y + band.height - 7),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, kWarningBgr, 1, cv::LINE_AA);
   }
   return out;
 }

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -30,6 +31,9 @@ struct ArOverlay {
   /// The tool's distance to the safety volume for the proximity bar (+inf: far or none).
   double proximity_m = 0;
   double full_scale_m = 0.01;
+  /// A warning for the surgeon (a followed area lost: "safety area 1 lost: its last volume holds
+  /// for at most 0.5 s"), drawn in orange on a dark band along the bottom. Empty: none.
+  std::string warning;
 };
 
 /// Green (t = 1) through yellow to red (t = 0), BGR.

@@ -6,7 +6,7 @@ keepout_library(keepout_sim SOURCES scripted_master.cc nephrectomy_scene.cc site
                        opencv_core
                 PRIVATE opencv_imgproc)
 keepout_test(keepout_sim_test SOURCES test/scripted_master_test.cc test/nephrectomy_scene_test.cc
-                      test/area_tracking_test.cc
+                      test/area_tracking_test.cc test/live_follow_test.cc
                       test/tissue_motion_test.cc
                       test/nephrectomy_trial_test.cc
              LIBS keepout_sim keepout_fixtures keepout_tracking)

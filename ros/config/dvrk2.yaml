@@ -16,6 +16,10 @@ input: cloud              # cloud (topics.cloud) or stereo (rectified images, ma
 stereo:                   # input: stereo only
   num_disparities: 64
   block_size: 5
+tracker:                  # each area follows the tissue it was drawn on
+  follow_tissue: false    # true: tracked in topics.left_image, rebuilt from each new cloud
+  hold_s: 0.5             # a lost area keeps its last volume this long, then its force fades out
+  model: local            # local (an affine fit per lasso vertex), affine or similarity
 
 topics:                   # leave empty (or out) for the profile's names
   mtm_pose: ""            # /MTMR/measured_cp

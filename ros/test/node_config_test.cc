@@ -138,6 +138,41 @@ TEST(NodeConfigTest, StereoInputNamesTheImagePair) {
             "stereo.num_disparities must be a positive multiple of 16, at most 1024, got 50");
 }
 
+TEST(NodeConfigTest, FollowingTheTissueNeedsTheLeftImageAndNamesItsSettings) {
+  EXPECT_FALSE(DefaultNodeConfig().follow_tissue);
+  const NodeConfig c = ParseNodeConfig(
+      YAML::Load("tracker: {follow_tissue: true, hold_s: 0.3, model: affine, min_inliers: 30}\n"
+                 "topics: {left_image: /stereo/left/image_rect_color}"));
+  EXPECT_NO_THROW(c.Validate());
+  const LiveConsoleConfig live = c.ToLiveConsoleConfig();
+  EXPECT_TRUE(live.follow_tissue);
+  EXPECT_DOUBLE_EQ(live.follow_hold_s, 0.3);
+  EXPECT_DOUBLE_EQ(live.fade_out_s, c.haptics.ramp_s);  // the fade is the loop's ramp
+  EXPECT_EQ(live.tracker.model, TrackerConfig::Model::kAffine);
+  EXPECT_EQ(live.tracker.min_inliers, 30);
+  EXPECT_EQ(live.sources.left_image, "/stereo/left/image_rect_color");
+  EXPECT_NE(DescribeNodeConfig(c).find("each area follows the tissue in /stereo/left/image_rect"),
+            std::string::npos);
+  // With stereo input the left image is the pair's.
+  EXPECT_NO_THROW(
+      ParseNodeConfig(YAML::Load("input: stereo\ntracker: {follow_tissue: true}")).Validate());
+  auto validate = [](const std::string& yaml) {
+    try {
+      ParseNodeConfig(YAML::Load(yaml)).Validate();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(validate("tracker: {follow_tissue: true}").find("set topics.left_image"),
+            std::string::npos);
+  EXPECT_EQ(validate("input: stereo\ntracker: {follow_tissue: true, hold_s: -1}"),
+            "tracker.hold_s must be in [0, 10], got -1");
+  EXPECT_NE(ErrorOf("tracker: {model: rigid}").find("tracker.model"), std::string::npos)
+      << ErrorOf("tracker: {model: rigid}");
+  EXPECT_NE(ErrorOf("tracker: {follow: true}").find("tracker.follow"), std::string::npos);
+}
+
 TEST(NodeConfigTest, MistakesAreNamed) {
   EXPECT_EQ(ErrorOf("haptics: {kp: stiff}"), "haptics.kp: expected a number, got 'stiff'");
   EXPECT_EQ(ErrorOf("hapitcs: {kp: 3}"), "hapitcs: unknown setting (a typo?)");

@@ -115,7 +115,7 @@ TEST(ConsoleSessionTest, ADeferredCloudIsComputedForTheLassoAndGivesTheSameArea)
   EXPECT_EQ(calls, 0);  // nothing is computed before a lasso closes
   const SafetyArea area = *Built(*job, 1);
   EXPECT_EQ(calls, 1);
-  const SafetyArea reference = *Built(AreaJob{job->id, job->lasso, direct, std::nullopt}, 1);
+  const SafetyArea reference = *Built(AreaJob{job->id, job->lasso, direct, std::nullopt, {}}, 1);
   EXPECT_EQ(area.points_C, reference.points_C);
   EXPECT_EQ(area.lasso_C, reference.lasso_C);
 }

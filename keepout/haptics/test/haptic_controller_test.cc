@@ -138,6 +138,35 @@ TEST(HapticControllerTest, ANewVolumeBlendsFromTheForceBeingSentNeverThroughZero
   EXPECT_EQ(again.f_C.norm(), 0.0);
 }
 
+// An area that goes away for good (a followed area lost for longer than its hold) is replaced
+// by an EmptyVolume: the force fades linearly to zero over the ramp instead of dropping at once,
+// and a null volume afterwards releases it.
+TEST(HapticControllerTest, AnEmptyVolumeFadesTheForceOutOverTheRamp) {
+  const PointSetVolume a = FlatVolume();
+  const EmptyVolume empty;
+  HapticController controller{HapticConfig{}};
+  auto deep = [](double) { return 0.003; };  // 3 mm deep: 3 N
+  double before = 0;
+  for (int tick = 1; tick <= 1000; ++tick) {
+    const double t = tick * 1e-3;
+    const SafetyVolume* volume = t < 0.5 ? static_cast<const SafetyVolume*>(&a) : &empty;
+    const HapticOutput out = controller.Step(t, Stream(t, +deep), volume);
+    if (t > 0.25 && t < 0.5) {
+      EXPECT_NEAR(out.f_C.norm(), 3.0, 1e-6) << t;
+    }
+    if (t >= 0.5) {
+      const double s = std::clamp((t - 0.5) / 0.2, 0.0, 1.0);
+      EXPECT_NEAR(out.f_C.norm(), (1 - s) * 3.0, 1e-6) << t;
+      EXPECT_LE(std::abs(out.f_C.norm() - before), 3.0 / 200 + 1e-6) << t;
+    }
+    before = out.f_C.norm();
+  }
+  EXPECT_EQ(before, 0.0);
+  const HapticOutput released = controller.Step(1.001, Stream(1.001, +deep), nullptr);
+  EXPECT_EQ(released.f_C, V::Zero());
+  EXPECT_FALSE(released.engaged);
+}
+
 TEST(HapticControllerTest, ANonFinitePoseGivesZeroOnEveryTickUntilTheReArm) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};

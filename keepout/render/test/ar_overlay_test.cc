@@ -91,6 +91,26 @@ TEST(ArOverlayTest, DrawsEachAreasOutlineClosedAndApart) {
   EXPECT_EQ(out.at<cv::Vec3b>(120, 150), cv::Vec3b(0, 0, 0));
 }
 
+TEST(ArOverlayTest, AWarningIsWrittenInOrangeAlongTheBottomOnlyWhenThereIsOne) {
+  const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
+  ArOverlay overlay;
+  auto orange_pixels = [](const cv::Mat& image, int from_row, int to_row) {
+    int n = 0;
+    for (int v = from_row; v < to_row; ++v)
+      for (int u = 0; u < image.cols; ++u) {
+        const cv::Vec3b c = image.at<cv::Vec3b>(v, u);
+        n += c[2] > 150 && c[1] > 60 && c[1] < c[2] - 40 && c[0] < 60;
+      }
+    return n;
+  };
+  EXPECT_EQ(orange_pixels(RenderArOverlay(black, kCamera, overlay), 0, 240), 0);
+  overlay.warning = "safety area 1 lost: its last volume holds for at most 0.5 s";
+  const cv::Mat out = RenderArOverlay(black, kCamera, overlay);
+  EXPECT_GT(orange_pixels(out, 216, 240), 100);                   // the text, in the band
+  EXPECT_EQ(orange_pixels(out, 0, 216), 0);                       // nowhere else
+  EXPECT_EQ(out.at<cv::Vec3b>(217, 319), cv::Vec3b(30, 30, 30));  // the band behind it
+}
+
 TEST(ArOverlayTest, DrawsTheOpenStrokeAndThePointerWhileDrawing) {
   const cv::Mat black(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   ArOverlay overlay;

@@ -1,0 +1,200 @@
+// The live console following breathing tissue (issue 20, point 2): an area drawn with the master
+// on the virtual endoscope's view is tracked in each new frame, rebuilt from that frame's cloud
+// and handed to the loop; measured against the simulation's ground truth (where the drawn tissue
+// really is), with the frozen area as the ablation, and a lost area held, then faded out.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "keepout/console/live_console.h"
+#include "keepout/pointer/master_workspace.h"
+#include "keepout/sim/tissue_motion.h"
+#include "keepout/sim/virtual_endoscope.h"
+
+namespace keepout {
+namespace {
+
+// Builds inline, in the order the console asked (as the node's builder thread would, when it
+// keeps up).
+struct InlineOutputs final : ConsoleOutputs {
+  LiveConsole* console = nullptr;
+  std::vector<AreaJob> jobs;
+  std::vector<std::shared_ptr<const SafetyVolume>> volumes;
+  std::vector<std::string> reasons;
+  void SetTool(const ToolSample& /*tool*/) noexcept override {}
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    volumes.push_back(std::move(volume));
+  }
+  void StateChanged(ConsoleState /*state*/, const std::string& reason,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {
+    reasons.push_back(reason);
+  }
+  void Build(AreaJob job) override { jobs.push_back(std::move(job)); }
+  void Warn(const std::string& /*what*/) override {}
+  void RunJobs() {
+    while (!jobs.empty()) {
+      const AreaJob job = jobs.front();
+      jobs.erase(jobs.begin());
+      console->RunJob(job);
+    }
+  }
+};
+
+// The master position (HRSV) that puts the pointer on pixel (u, v) of a w x h image: the inverse
+// of thesis appendix A.2-A.3 on the default workspace.
+Eigen::Vector3d MasterAt(double u, double v, int w, int h) {
+  const MasterWorkspace ws = MasterWorkspace::LeftMtm();
+  const double nx = u / (w - 1) * 2 - 1, ny = 1 - v / (h - 1) * 2;
+  return {ws.x_max_m - (nx + 1) / 2 * (ws.x_max_m - ws.x_min_m),
+          ws.y_min_m + (ny + 1) / 2 * (ws.y_max_m - ws.y_min_m), 0};
+}
+
+double P95(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() * 95 / 100];
+}
+
+struct FollowRun {
+  double p95_m = NAN;  // the drawn tissue's distance to the live volume's surface
+  int frames = 0, refreshed = 0;
+  std::vector<std::string> reasons;
+  std::vector<std::shared_ptr<const SafetyVolume>> volumes;
+  std::vector<std::string> warnings;  // the overlay's, after each frame
+};
+
+// Draws the arteries' outline (grown by 8 px) with the master on the frame at tissue time 0, then
+// feeds `seconds` of 30 Hz frames of the breathing scene (left image and its exact cloud) from
+// tissue time 0; frames from `blind_from_s` on are black (the view lost). After each frame, the
+// tissue the area was drawn on (its selected points, moved to where the tissue is) is measured
+// against the volume the loop holds.
+FollowRun RunFollowing(bool follow, double seconds, double blind_from_s = 1e9) {
+  const NephrectomyScene scene = MakeNephrectomyScene();
+  const StereoRig rig = DefaultEndoscopeRig();
+  TissueMotion motion;
+  motion.breathing_amplitude_m = 0.005;
+  const MovingAnatomy anatomy(motion, scene);
+  const int w = rig.left.width, h = rig.left.height;
+
+  LiveConsoleConfig config;
+  config.follow_tissue = follow;
+  InlineOutputs out;
+  LiveConsole console(config, &out);
+  out.console = &console;
+  console.OnCamera(rig.left);
+
+  const double t0 = 10.0;  // the console's clock when the first frame arrives
+  const EndoscopeImage first = RenderEndoscopePairAt(scene, anatomy, 0, rig).first;
+  console.OnImage(t0, first.colour, t0, /*left=*/true);
+  console.OnCloud(t0, first.cloud);
+
+  // Pointer mode, the gripper closed along the outline (2 px steps, 1 ms apart), opened.
+  const std::vector<Eigen::Vector2d> outline = ArteryOutline(first.object, 8, 2);
+  double t = t0;
+  console.OnPedal(t, Pedal::kPointer, PedalEvent::kTapped);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  console.OnGripper(t, 0.1);
+  for (std::size_t i = 0; i <= outline.size(); ++i) {
+    const Eigen::Vector2d a = outline[i % outline.size()], b = outline[(i + 1) % outline.size()];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 2)));
+    for (int s = 1; s <= steps; ++s) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(s) / steps);
+      console.OnMasterPose(t += 0.001, MasterAt(p.x(), p.y(), w, h));
+    }
+  }
+  console.OnGripper(t, 0.6);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  out.RunJobs();
+  FollowRun run;
+  const LiveConsole::Snapshot armed = console.Read();
+  EXPECT_EQ(armed.state, ConsoleState::kArmed) << armed.reason;
+  if (armed.areas.size() != 1) return run;
+  // The tissue under the area when it was drawn, in the tissue's rest frame.
+  std::vector<Eigen::Vector3d> tissue;
+  for (const Eigen::Vector3d& p : armed.areas[0].area->points_C)
+    tissue.push_back(anatomy.ToRest(p, 0));
+
+  std::vector<double> errors;
+  const int frames = static_cast<int>(std::lround(seconds * 30));
+  const double t_draw = t;  // the frames resume after the drawing (the tissue waited)
+  for (int k = 1; k <= frames; ++k) {
+    const double tau = k / 30.0;
+    const double now = t_draw + tau;
+    EndoscopeImage left = RenderEndoscopePairAt(scene, anatomy, tau, rig).first;
+    if (tau >= blind_from_s) left.colour.setTo(cv::Scalar::all(0));
+    console.OnImage(now, left.colour, now, true);
+    const std::size_t jobs_before = out.jobs.size();
+    console.OnCloud(now, left.cloud);
+    run.refreshed += static_cast<int>(out.jobs.size() - jobs_before);
+    out.RunJobs();
+    ++run.frames;
+    run.warnings.push_back(console.Read().warning);
+    if (tau >= blind_from_s || out.volumes.empty() || !out.volumes.back()) continue;
+    const SafetyVolume& volume = *out.volumes.back();
+    for (std::size_t i = 0; i < tissue.size(); i += 7) {
+      const Eigen::Vector3d x = anatomy.ToCamera(tissue[i], tau);
+      errors.push_back(std::abs(volume.Query(x).d_m));
+    }
+  }
+  run.p95_m = P95(errors);
+  run.reasons = out.reasons;
+  run.volumes = out.volumes;
+  return run;
+}
+
+constexpr double kSeconds = KEEPOUT_SANITIZER_BUILD ? 0.4 : 2.0;
+
+// 5 mm of breathing: the followed area's volume stays on the tissue it was drawn on (p95 of the
+// distance from that tissue to the volume's surface, as the loop holds it after each frame),
+// where the frozen area, the ablation, is left behind by the breath.
+TEST(LiveFollowTest, TheFollowedVolumeStaysOnTheBreathingTissue) {
+  const FollowRun followed = RunFollowing(true, kSeconds);
+  const FollowRun frozen = RunFollowing(false, kSeconds);
+  std::printf(
+      "5 mm breathing, %d frames: followed p95 %.2f mm (%d refreshes), frozen p95 %.2f mm\n",
+      followed.frames, followed.p95_m * 1e3, followed.refreshed, frozen.p95_m * 1e3);
+  EXPECT_EQ(followed.refreshed, followed.frames);  // found in every frame
+  EXPECT_EQ(frozen.refreshed, 0);
+  EXPECT_LT(followed.p95_m, 0.001);
+  EXPECT_GT(frozen.p95_m, 2 * followed.p95_m);
+}
+
+// The view goes black: the area is said lost and keeps its last volume for the hold (0.5 s),
+// then it is cleared, the loop gets an empty volume (its force blends to zero over the fade)
+// and, after the fade, none.
+TEST(LiveFollowTest, ALostAreaHoldsItsVolumeThenFadesOut) {
+  const double blind = 0.2;
+  const FollowRun run = RunFollowing(true, blind + 0.5 + 0.2 + 0.2, blind);
+  auto said = [&](const std::string& words) {
+    return std::any_of(run.reasons.begin(), run.reasons.end(),
+                       [&](const std::string& r) { return r.find(words) != std::string::npos; });
+  };
+  EXPECT_TRUE(said("safety area 1 lost (")) << run.reasons.back();
+  EXPECT_TRUE(said("its last volume holds for at most 0.5 s"));
+  EXPECT_TRUE(said("safety area 1 lost for more than 0.5 s ("));
+  EXPECT_TRUE(said("cleared, its force fades out; draw it again"));
+  ASSERT_GE(run.volumes.size(), 3u);
+  // The last two volumes: the empty one of the fade (no force anywhere), then none.
+  EXPECT_EQ(run.volumes.back(), nullptr);
+  const auto& fade = run.volumes[run.volumes.size() - 2];
+  ASSERT_NE(fade, nullptr);
+  EXPECT_TRUE(std::isinf(fade->Query(Eigen::Vector3d(0, 0, 0.08)).d_m));
+  EXPECT_NE(dynamic_cast<const EmptyVolume*>(fade.get()), nullptr);
+  // The overlay: nothing while the area is found, a warning counting the hold down while it is
+  // lost, nothing once it is cleared.
+  const std::size_t blind_frame = static_cast<std::size_t>(std::ceil(blind * 30)) - 1;
+  ASSERT_GT(run.warnings.size(), blind_frame + 20);
+  EXPECT_EQ(run.warnings[blind_frame - 1], "");
+  EXPECT_EQ(run.warnings[blind_frame], "safety area 1 lost: its volume holds 0.5 s more");
+  EXPECT_EQ(run.warnings[blind_frame + 9], "safety area 1 lost: its volume holds 0.2 s more");
+  EXPECT_EQ(run.warnings.back(), "");
+}
+
+}  // namespace
+}  // namespace keepout
