@@ -46,11 +46,15 @@ test-asan: deps
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
+# TSan looks for data races: the test binaries of code that runs on one thread only (the
+# simulation, the study's statistics, rendering, file readers, the pointer, the k-d tree, the
+# tracker) are left out here; ASan and the plain build run them. TSAN_ALL=1 runs every test.
+TSAN_SKIP = keepout_(sim|study|render|cloud|camera|pointer|proximity|tracking|fuzz_regressions)_test
 test-tsan: deps
 	cmake -S . -B build-tsan $(SAN_FLAGS) -DKEEPOUT_SANITIZE=thread
 	cmake --build build-tsan -j $(JOBS)
 	TSAN_OPTIONS=halt_on_error=1:suppressions=$(CURDIR)/scripts/tsan.supp \
-	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS)
+	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS) $(if $(TSAN_ALL),,-LE '$(TSAN_SKIP)')
 
 # Without ROS 1, as a machine without it builds keepout: the library, the keepout command and their
 # tests (no node, no `keepout replay`), even where ROS 1 is installed.

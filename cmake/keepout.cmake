@@ -28,5 +28,7 @@ function(keepout_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE KEEPOUT_SHARED_DATA_DIR="${KEEPOUT_SHARED_DATA_DIR}")
   keepout_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
+  # Labelled by binary: `ctest -L` / `-LE` pick whole stages (make test-tsan leaves out the
+  # single-threaded ones).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${name})
 endfunction()

@@ -31,7 +31,8 @@ function(keepout_ros_world_test target source gtest_library)
   else()
     target_compile_definitions(${target} PRIVATE KEEPOUT_TSAN_BUILD=false)
   endif()
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES RUN_SERIAL TRUE TIMEOUT 300
+                       LABELS ${target})
 endfunction()
 
 keepout_ros_world_test(keepout_node_test keepout_node_test.cc GTest::gtest_main)
