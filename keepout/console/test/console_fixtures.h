@@ -28,11 +28,11 @@ inline std::shared_ptr<CloudFrame> FlatFrame(double t, double z = 0.1) {
 }
 
 // The master position (HRSV: x to the operator's left, y up) that places the pointer at pixel
-// (u, v) of a 64 x 48 image, by the inverse of thesis appendix A.2-A.3 on the default workspace:
-// the left image border is the workspace's largest x.
-inline Eigen::Vector3d MasterAt(double u, double v) {
+// (u, v) of a width x height image (64 x 48 by default), by the inverse of thesis appendix A.2-A.3
+// on the default workspace: the left image border is the workspace's largest x.
+inline Eigen::Vector3d MasterAt(double u, double v, int width = 64, int height = 48) {
   const MasterWorkspace w = MasterWorkspace::LeftMtm();
-  const double nx = u / 63.0 * 2 - 1, ny = 1 - v / 47.0 * 2;
+  const double nx = u / (width - 1) * 2 - 1, ny = 1 - v / (height - 1) * 2;
   return {w.x_max_m - (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
           w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
 }

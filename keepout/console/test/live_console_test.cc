@@ -1,12 +1,18 @@
 #include "keepout/console/live_console.h"
 
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "keepout/console/test/console_fixtures.h"
 
@@ -360,6 +366,141 @@ TEST(LiveConsoleTest, AStereoPairWithOneStampAndTheBaselineFromPMakesTheCloud) {
   ASSERT_GT(z.size(), cloud.points.size() / 3);  // all but the left band of 64 disparities
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
   EXPECT_NEAR(z[z.size() / 2], fx * b / d, 0.01 * fx * b / d);
+}
+
+// Builds on its own thread, as the node does, in the order asked; records the volumes.
+struct ThreadedOutputs final : ConsoleOutputs {
+  LiveConsole* console = nullptr;
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::deque<AreaJob> queue;
+  int running = 0;
+  bool stop = false;
+  std::vector<std::shared_ptr<const SafetyVolume>> volumes;
+  std::thread builder;
+  void Start() {
+    builder = std::thread([this] {
+      std::unique_lock<std::mutex> lock(mutex);
+      while (true) {
+        cv.wait(lock, [this] { return stop || !queue.empty(); });
+        if (queue.empty()) return;
+        const AreaJob job = queue.front();
+        queue.pop_front();
+        ++running;
+        lock.unlock();
+        console->RunJob(job);
+        lock.lock();
+        --running;
+        cv.notify_all();
+      }
+    });
+  }
+  void Drain() {
+    std::unique_lock<std::mutex> lock(mutex);
+    cv.wait(lock, [this] { return queue.empty() && running == 0; });
+  }
+  void Stop() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    cv.notify_all();
+    builder.join();
+  }
+  void SetTool(const ToolSample& /*tool*/) noexcept override {}
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    const std::lock_guard<std::mutex> lock(mutex);
+    volumes.push_back(std::move(volume));
+  }
+  void StateChanged(ConsoleState /*state*/, const std::string& /*reason*/,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {}
+  void Build(AreaJob job) override {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      queue.push_back(std::move(job));
+    }
+    cv.notify_all();
+  }
+  void Warn(const std::string& /*what*/) override {}
+};
+
+// Tissue following with the builds on another thread and a reader (the overlay) on a third, as
+// in the node (ThreadSanitizer runs this): a textured plane slides across the image by 1.5 px
+// right and 0.5 px down a frame, and after 20 frames the area is rebuilt where its texture went.
+TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepComing) {
+  const int w = 160, h = 120;
+  const double z = 0.1, f = 150;
+  cv::Mat noise(h + 40, w + 60, CV_8UC1), texture;
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(noise, texture, cv::Size(0, 0), 2.0);
+  cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
+  auto image_at = [&](int k) {  // the texture shifted by (1.5 k, 0.5 k) px
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1.5 * k - 20, 0, 1, 0.5 * k - 10);
+    cv::Mat out;
+    cv::warpAffine(texture, out, shift, cv::Size(w, h), cv::INTER_LINEAR);
+    return out;
+  };
+  const CameraModel camera = CameraModel::Pinhole(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0);
+  std::vector<Eigen::Vector3f> points;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      points.emplace_back(static_cast<float>((u - camera.cx) / f * z),
+                          static_cast<float>((v - camera.cy) / f * z), static_cast<float>(z));
+  const PointCloud plane = PointCloud::Organized(w, h, std::move(points));
+
+  LiveConsoleConfig config;
+  config.follow_tissue = true;
+  ThreadedOutputs out;
+  LiveConsole console(config, &out);
+  out.console = &console;
+  out.Start();
+  std::atomic<bool> reading{true};
+  std::thread reader([&] {  // the overlay's thread
+    while (reading.load()) {
+      const LiveConsole::Snapshot snap = console.Read();
+      for (const auto& shown : snap.areas) EXPECT_FALSE(shown.area->points_C.empty());
+    }
+  });
+  console.OnCamera(camera);
+  console.OnImage(1.0, image_at(0), 1.0, /*left=*/true);
+  console.OnCloud(1.0, plane);
+  // The square (50, 40)-(100, 80), drawn with the master.
+  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  double t = 1.0;
+  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.001, MasterAt(u, v, w, h)); };
+  move(50, 40);
+  console.OnGripper(t, 0.1);
+  for (double u = 50; u <= 100; ++u) move(u, 40);
+  for (double v = 40; v <= 80; ++v) move(100, v);
+  for (double u = 100; u >= 50; --u) move(u, 80);
+  for (double v = 80; v >= 40; --v) move(50, v);
+  console.OnGripper(t, 0.6);
+  move(50, 40);
+  out.Drain();
+  const LiveConsole::Snapshot armed = console.Read();
+  ASSERT_EQ(armed.state, ConsoleState::kArmed) << armed.reason;
+  ASSERT_EQ(armed.areas.size(), 1u);
+  const std::vector<Eigen::Vector2d> drawn = armed.areas[0].area->lasso_px;
+
+  for (int k = 1; k <= 20; ++k) {
+    const double now = t + k / 30.0;
+    console.OnImage(now, image_at(k), now, true);
+    console.OnCloud(now, plane);
+  }
+  out.Drain();
+  reading = false;
+  reader.join();
+  out.Stop();
+  const LiveConsole::Snapshot last = console.Read();
+  ASSERT_EQ(last.state, ConsoleState::kArmed) << last.reason;
+  ASSERT_EQ(last.areas.size(), 1u);
+  const std::vector<Eigen::Vector2d>& moved = last.areas[0].area->lasso_px;
+  ASSERT_EQ(moved.size(), drawn.size());
+  for (std::size_t i = 0; i < drawn.size(); ++i)
+    EXPECT_LT((moved[i] - (drawn[i] + Eigen::Vector2d(30, 10))).norm(), 0.5) << i;
+  // Every frame's refresh reached the loop: the armed volume, then one for each frame.
+  EXPECT_EQ(out.volumes.size(), 21u);
 }
 
 }  // namespace

@@ -13,12 +13,14 @@
 #include <gtest/gtest.h>
 
 #include "keepout/console/live_console.h"
-#include "keepout/pointer/master_workspace.h"
+#include "keepout/console/test/console_fixtures.h"
 #include "keepout/sim/tissue_motion.h"
 #include "keepout/sim/virtual_endoscope.h"
 
 namespace keepout {
 namespace {
+
+using testing::MasterAt;
 
 // Builds inline, in the order the console asked (as the node's builder thread would, when it
 // keeps up).
@@ -45,15 +47,6 @@ struct InlineOutputs final : ConsoleOutputs {
     }
   }
 };
-
-// The master position (HRSV) that puts the pointer on pixel (u, v) of a w x h image: the inverse
-// of thesis appendix A.2-A.3 on the default workspace.
-Eigen::Vector3d MasterAt(double u, double v, int w, int h) {
-  const MasterWorkspace ws = MasterWorkspace::LeftMtm();
-  const double nx = u / (w - 1) * 2 - 1, ny = 1 - v / (h - 1) * 2;
-  return {ws.x_max_m - (nx + 1) / 2 * (ws.x_max_m - ws.x_min_m),
-          ws.y_min_m + (ny + 1) / 2 * (ws.y_max_m - ws.y_min_m), 0};
-}
 
 double P95(std::vector<double> v) {
   if (v.empty()) return NAN;
