@@ -295,7 +295,7 @@ void LiveConsole::StartFollowing(const AreaJob& job,
       f.key = next_follow_key_++;
       f.area = area;
       f.tracker = std::make_unique<AreaTracker>(job.frame->grey, job.lasso, config_.tracker);
-      f.seen_s = job.frame->time_s;
+      f.seen_s = f.built_s = job.frame->time_s;
       followed_.push_back(std::move(f));
       return;
     } catch (const InputError& e) {
@@ -332,15 +332,16 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
     } catch (const std::bad_alloc&) {
       outcome.refusal = "out of memory";
     }
-    if (!outcome) {
-      // The area keeps its last volume; if it goes on failing, the tracker's hold decides.
-      outputs_->Warn("following the tissue: the area could not be rebuilt in this frame (" +
-                     outcome.refusal + "): its last volume is kept");
-      continue;
-    }
     const std::lock_guard<std::mutex> follow(follow_mutex_);
     for (Followed& f : followed_) {
       if (f.key != r.key) continue;
+      if (!outcome) {
+        // The area keeps its last volume, for at most the hold (Follow).
+        f.refusal = outcome.refusal;
+        continue;
+      }
+      f.built_s = frame->time_s;
+      f.refusal.clear();
       const std::lock_guard<std::mutex> lock(mutex_);
       if (session_.ReplaceArea(f.area.get(), outcome.area)) f.area = outcome.area;
       AfterSessionCall();
@@ -349,7 +350,18 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
 }
 
 void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
-  const double t = frame->time_s;
+  std::vector<AreaRefresh> refresh = FindFollowed(*frame);
+  if (refresh.empty()) return;
+  // The job's own lasso is unused (a refresh carries one per area).
+  AreaJob job{0, refresh.front().lasso, frame, std::nullopt, std::move(refresh)};
+  outputs_->Build(std::move(job));
+}
+
+std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
+  const double t = frame.time_s;
+  // Held throughout, so that the builder (RefreshAreas) cannot swap an area between the
+  // session's list read here and its use below. The trackers run without the console's lock.
+  const std::lock_guard<std::mutex> follow(follow_mutex_);
   std::vector<const SafetyArea*> areas;
   bool drawing = false;
   {
@@ -363,6 +375,7 @@ void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
     const SafetyArea* area;
     std::string why;
     bool drop;
+    bool unbuilt;  // found, but not rebuilt for the hold
   };
   std::vector<Lost> lost;
   std::vector<const SafetyArea*> found;
@@ -372,22 +385,27 @@ void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
   };
   std::vector<LostNow> lost_now;  // every area not found in this frame and still held
   {
-    const std::lock_guard<std::mutex> follow(follow_mutex_);
     // Areas cleared meanwhile (a pedal, a new area replacing it) are no longer followed.
     std::erase_if(followed_, [&](const Followed& f) {
       return std::find(areas.begin(), areas.end(), f.area.get()) == areas.end();
     });
     for (Followed& f : followed_) {
-      const TrackStatus& s = f.tracker->Update(frame->grey);
+      const TrackStatus& s = f.tracker->Update(frame.grey);
       if (s.tracked) {
         f.seen_s = t;
         if (f.lost) found.push_back(f.area.get());
         f.lost = false;
+        // Found, but its rebuilds keep failing (no valid depth there now): the volume the loop
+        // holds is as old as its last build, and is trusted no longer than a lost one.
+        if (!f.refusal.empty() && t - f.built_s > config_.follow_hold_s) {
+          lost.push_back({f.area.get(), f.refusal, true, true});
+          continue;
+        }
         if (!drawing) refresh.push_back({f.key, f.tracker->lasso()});
         continue;
       }
       const bool drop = t - f.seen_s > config_.follow_hold_s;
-      if (drop || !f.lost) lost.push_back({f.area.get(), s.reason, drop});
+      if (drop || !f.lost) lost.push_back({f.area.get(), s.reason, drop, false});
       if (!drop) lost_now.push_back({f.area.get(), f.seen_s});
       f.lost = true;
     }
@@ -402,7 +420,8 @@ void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
       const std::string which = "safety area " + std::to_string(k);
       if (l.drop) {
         fade_next_ = true;
-        session_.DropArea(l.area, which + " lost for more than " + hold.str() + " s (" + l.why +
+        session_.DropArea(l.area, which + (l.unbuilt ? " not rebuilt" : " lost") +
+                                      " for more than " + hold.str() + " s (" + l.why +
                                       "): cleared, its force fades out; draw it again");
       } else {
         session_.Note(which + " lost (" + l.why + "): its last volume holds for at most " +
@@ -427,10 +446,7 @@ void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
     }
     AfterSessionCall();
   }
-  if (refresh.empty()) return;
-  // The job's own lasso is unused (a refresh carries one per area).
-  AreaJob job{0, refresh.front().lasso, frame, std::nullopt, std::move(refresh)};
-  outputs_->Build(std::move(job));
+  return refresh;
 }
 
 Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {

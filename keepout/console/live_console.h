@@ -225,6 +225,8 @@ class LiveConsole {
   /// A new frame with its grey image: finds each followed area in it, asks for their refresh,
   /// and holds, then clears, those that are lost (follow_tissue). Not with mutex_ held.
   void Follow(const std::shared_ptr<const CloudFrame>& frame);
+  /// Follow's work, with follow_mutex_ held throughout: the refreshes to ask for.
+  std::vector<AreaRefresh> FindFollowed(const CloudFrame& frame);
   /// Starts following a new area drawn on `job`'s frame (follow_tissue). Not with mutex_ held.
   void StartFollowing(const AreaJob& job, const std::shared_ptr<const SafetyArea>& area);
   /// Rebuilds the followed areas of a refresh job and hands them to the session.
@@ -260,8 +262,10 @@ class LiveConsole {
     std::uint64_t key = 0;
     std::shared_ptr<const SafetyArea> area;  // the area as last built
     std::unique_ptr<AreaTracker> tracker;
-    double seen_s = 0;  // when it was last found
-    bool lost = false;  // said so
+    double seen_s = 0;    // when it was last found
+    bool lost = false;    // said so
+    double built_s = 0;   // the frame it was last built from
+    std::string refusal;  // why its last rebuild failed ("" after one that did not)
   };
   std::mutex follow_mutex_;
   std::vector<Followed> followed_;

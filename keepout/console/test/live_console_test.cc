@@ -503,5 +503,53 @@ TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepCo
   EXPECT_EQ(out.volumes.size(), 21u);
 }
 
+// The area is found but its rebuilds fail (the depth there is gone: an all-NaN cloud): the loop
+// keeps the last volume for the hold, then the area is cleared with the reason, as a lost one.
+TEST(LiveConsoleTest, AFollowedAreaThatCannotBeRebuiltIsClearedAfterTheHold) {
+  auto frame = FlatFrame(1.0);
+  cv::Mat noise(48, 64, CV_8UC1), grey;
+  cv::RNG rng(5);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(noise, grey, cv::Size(0, 0), 1.2);
+  cv::normalize(grey, grey, 0, 255, cv::NORM_MINMAX);
+  LiveConsoleConfig config;
+  config.follow_tissue = true;
+  config.tracker.min_inliers = 8;  // a small image: few corners
+  config.tracker.window_px = 11;
+  config.tracker.min_feature_distance_px = 2;
+  config.follow_hold_s = 1.5;  // counted from the drawn frame (1.0 s); the frames resume at 2 s
+  Recorder out;
+  LiveConsole console(config, &out);
+  console.OnCamera(frame->camera);
+  console.OnImage(1.0, grey, 1.0, true);
+  console.OnCloud(1.0, frame->cloud);
+  DrawSquare(console);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  console.RunJob(out.jobs[0]);
+  ASSERT_EQ(console.Read().state, ConsoleState::kArmed) << console.Read().reason;
+  const auto armed = out.volumes.back();
+  PointCloud nan_cloud = frame->cloud;
+  for (auto& p : nan_cloud.points) p.setConstant(NAN);
+  std::size_t run = 1;
+  double t = 2.0;
+  for (; t < 3.0; t += 1.0 / 30) {
+    console.OnImage(t, grey, t, true);
+    console.OnCloud(t, nan_cloud);
+    for (; run < out.jobs.size(); ++run) console.RunJob(out.jobs[run]);
+    if (t < 1.0 + 1.5) {
+      EXPECT_EQ(console.Read().state, ConsoleState::kArmed) << t;
+      EXPECT_EQ(out.volumes.back(), armed) << t;  // the last good volume
+    }
+  }
+  EXPECT_GT(run, 10u);  // it was found, and a rebuild asked, in every frame until cleared
+  const std::string reason = console.Read().reason;
+  EXPECT_EQ(console.Read().state, ConsoleState::kIdle) << reason;
+  EXPECT_NE(
+      reason.find("safety area 1 not rebuilt for more than 1.5 s (the cloud has no valid point"),
+      std::string::npos)
+      << reason;
+  EXPECT_NE(reason.find("cleared, its force fades out"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace keepout
