@@ -47,21 +47,27 @@ struct Recorder final : ConsoleOutputs {
   void Warn(const std::string& what) override { warnings.push_back(what); }
 };
 
-// Pointer pedal, gripper closed, the square (10, 10)-(30, 25) px with the master, gripper open:
-// the lasso closes and a job goes to Recorder::Build.
-void DrawSquare(LiveConsole& console) {
+// Pointer pedal at t = 1 s, gripper closed, the rectangle (u0, v0)-(u1, v1) px of a w x h image
+// traced with the master a pixel per `dt`, gripper open: the lasso closes and a job goes to the
+// outputs' Build. Returns the time of the last master pose.
+double DrawRectangle(LiveConsole& console, double u0, double v0, double u1, double v1, int w = 64,
+                     int h = 48, double dt = 0.01) {
   console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
   double t = 1.0;
-  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.01, MasterAt(u, v)); };
-  move(10, 10);
+  auto move = [&](double u, double v) { console.OnMasterPose(t += dt, MasterAt(u, v, w, h)); };
+  move(u0, v0);
   console.OnGripper(t, 0.1);
-  for (double u = 10; u <= 30; ++u) move(u, 10);
-  for (double v = 10; v <= 25; ++v) move(30, v);
-  for (double u = 30; u >= 10; --u) move(u, 25);
-  for (double v = 25; v >= 10; --v) move(10, v);
+  for (double u = u0; u <= u1; ++u) move(u, v0);
+  for (double v = v0; v <= v1; ++v) move(u1, v);
+  for (double u = u1; u >= u0; --u) move(u, v1);
+  for (double v = v1; v >= v0; --v) move(u0, v);
   console.OnGripper(t, 0.6);
-  move(10, 10);
+  move(u0, v0);
+  return t;
 }
+
+// The square (10, 10)-(30, 25) px of the 64 x 48 FlatFrame.
+void DrawSquare(LiveConsole& console) { DrawRectangle(console, 10, 10, 30, 25); }
 
 Eigen::Matrix3d RotationZ(double a) {
   return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -465,18 +471,7 @@ TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepCo
   console.OnCamera(camera);
   console.OnImage(1.0, image_at(0), 1.0, /*left=*/true);
   console.OnCloud(1.0, plane);
-  // The square (50, 40)-(100, 80), drawn with the master.
-  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
-  double t = 1.0;
-  auto move = [&](double u, double v) { console.OnMasterPose(t += 0.001, MasterAt(u, v, w, h)); };
-  move(50, 40);
-  console.OnGripper(t, 0.1);
-  for (double u = 50; u <= 100; ++u) move(u, 40);
-  for (double v = 40; v <= 80; ++v) move(100, v);
-  for (double u = 100; u >= 50; --u) move(u, 80);
-  for (double v = 80; v >= 40; --v) move(50, v);
-  console.OnGripper(t, 0.6);
-  move(50, 40);
+  const double t = DrawRectangle(console, 50, 40, 100, 80, w, h, 0.001);
   out.Drain();
   const LiveConsole::Snapshot armed = console.Read();
   ASSERT_EQ(armed.state, ConsoleState::kArmed) << armed.reason;
