@@ -108,12 +108,7 @@ int RunTrack(const TrackOptions& options) {
   for (std::size_t k = 0; k < lefts.size(); ++k) {
     const StereoFrame frame = depth.Compute(ReadImageFile(lefts[k].string(), cv::IMREAD_COLOR),
                                             ReadImageFile(rights[k].string(), cv::IMREAD_COLOR));
-    cv::Mat grey;
-    if (frame.left_rectified.channels() == 1) {
-      grey = frame.left_rectified;
-    } else {
-      cv::cvtColor(frame.left_rectified, grey, cv::COLOR_BGR2GRAY);
-    }
+    const cv::Mat grey = AreaTracker::Grey(frame.left_rectified);
     if (!tracker) {
       tracker.emplace(grey, drawn, config);  // the area was drawn on the first frame
     } else {

@@ -5,8 +5,6 @@
 #include <new>
 #include <sstream>
 
-#include <opencv2/imgproc.hpp>
-
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 
@@ -43,22 +41,6 @@ void LiveConsoleConfig::Validate() const {
           "not yet with a camera that is followed (frames.track_camera: true)", "true");
   tracker.Validate();
 }
-
-namespace {
-
-cv::Mat ToGrey(const cv::Mat& image) {
-  cv::Mat grey;
-  if (image.type() == CV_8UC1) {
-    grey = image.clone();
-  } else if (image.type() == CV_8UC3) {
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  } else if (image.type() == CV_8UC4) {
-    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
-  }
-  return grey;  // empty for any other type: that frame is not followed
-}
-
-}  // namespace
 
 LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
     : config_(config), outputs_(outputs), session_(config.console) {
@@ -189,7 +171,7 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
   if (!config_.stereo_input) {
     // Clouds come from elsewhere: the left image is only what the followed areas are found in.
     if (!config_.follow_tissue || !left) return;
-    cv::Mat grey = ToGrey(image);
+    cv::Mat grey = AreaTracker::Grey(image).clone();  // the front end may reuse its buffer
     const std::lock_guard<std::mutex> lock(mutex_);
     latest_grey_ = std::move(grey);
     return;
@@ -232,7 +214,7 @@ std::shared_ptr<const CloudFrame> LiveConsole::PairImages(double t, const cv::Ma
   frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
     return stereo->Compute(l, r).cloud;
   };
-  if (config_.follow_tissue) frame->grey = ToGrey(left_.image);
+  if (config_.follow_tissue) frame->grey = AreaTracker::Grey(left_.image).clone();
   SyncCamera();
   session_.OnCloud(frame);
   return frame;
@@ -384,31 +366,29 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
     double seen_s;
   };
   std::vector<LostNow> lost_now;  // every area not found in this frame and still held
-  {
-    // Areas cleared meanwhile (a pedal, a new area replacing it) are no longer followed.
-    std::erase_if(followed_, [&](const Followed& f) {
-      return std::find(areas.begin(), areas.end(), f.area.get()) == areas.end();
-    });
-    for (Followed& f : followed_) {
-      const TrackStatus& s = f.tracker->Update(frame.grey);
-      if (s.tracked) {
-        f.seen_s = t;
-        if (f.lost) found.push_back(f.area.get());
-        f.lost = false;
-        // Found, but its rebuilds keep failing (no valid depth there now): the volume the loop
-        // holds is as old as its last build, and is trusted no longer than a lost one.
-        if (!f.refusal.empty() && t - f.built_s > config_.follow_hold_s) {
-          lost.push_back({f.area.get(), f.refusal, true, true});
-          continue;
-        }
-        if (!drawing) refresh.push_back({f.key, f.tracker->lasso()});
+  // Areas cleared meanwhile (a pedal, a new area replacing it) are no longer followed.
+  std::erase_if(followed_, [&](const Followed& f) {
+    return std::find(areas.begin(), areas.end(), f.area.get()) == areas.end();
+  });
+  for (Followed& f : followed_) {
+    const TrackStatus& s = f.tracker->Update(frame.grey);
+    if (s.tracked) {
+      f.seen_s = t;
+      if (f.lost) found.push_back(f.area.get());
+      f.lost = false;
+      // Found, but its rebuilds keep failing (no valid depth there now): the volume the loop
+      // holds is as old as its last build, and is trusted no longer than a lost one.
+      if (!f.refusal.empty() && t - f.built_s > config_.follow_hold_s) {
+        lost.push_back({f.area.get(), f.refusal, true, true});
         continue;
       }
-      const bool drop = t - f.seen_s > config_.follow_hold_s;
-      if (drop || !f.lost) lost.push_back({f.area.get(), s.reason, drop, false});
-      if (!drop) lost_now.push_back({f.area.get(), f.seen_s});
-      f.lost = true;
+      if (!drawing) refresh.push_back({f.key, f.tracker->lasso()});
+      continue;
     }
+    const bool drop = t - f.seen_s > config_.follow_hold_s;
+    if (drop || !f.lost) lost.push_back({f.area.get(), s.reason, drop, false});
+    if (!drop) lost_now.push_back({f.area.get(), f.seen_s});
+    f.lost = true;
   }
   {
     const std::lock_guard<std::mutex> lock(mutex_);

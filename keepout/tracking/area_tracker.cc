@@ -128,6 +128,18 @@ const TrackStatus& AreaTracker::Lost(std::string reason) {
   return status_;
 }
 
+cv::Mat AreaTracker::Grey(const cv::Mat& image) {
+  cv::Mat grey;
+  if (image.type() == CV_8UC1) {
+    grey = image;
+  } else if (image.type() == CV_8UC3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else if (image.type() == CV_8UC4) {
+    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+  }
+  return grey;
+}
+
 std::vector<Eigen::Vector2d> AreaTracker::Apply(const Eigen::Matrix<double, 2, 3>& from_first,
                                                 const std::vector<Eigen::Vector2d>& vertices) {
   std::vector<Eigen::Vector2d> out;

@@ -83,6 +83,9 @@ class AreaTracker {
   /// was not matched then, where the area's motion put it).
   const std::vector<cv::Point2f>& first_points() const { return first_pts_; }
   const std::vector<cv::Point2f>& last_points() const { return last_pts_; }
+  /// An 8-bit image as the tracker takes it: one channel as it is (shared, not copied), BGR or
+  /// BGRA converted to grey. Empty for any other type (such a frame cannot be followed).
+  static cv::Mat Grey(const cv::Mat& image);
   /// The drawn lasso's vertices moved by `from_first`.
   static std::vector<Eigen::Vector2d> Apply(const Eigen::Matrix<double, 2, 3>& from_first,
                                             const std::vector<Eigen::Vector2d>& vertices);
