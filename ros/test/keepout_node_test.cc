@@ -45,6 +45,20 @@ double MaxForce(const std::vector<WrenchRecord>& w) {
   return m;
 }
 
+// The strongest of `w`, with when it was sent (after `from`) and how late it arrived: what a
+// failed "no force here" check needs to say.
+std::string Strongest(const std::vector<WrenchRecord>& w, double from) {
+  const WrenchRecord* most = nullptr;
+  for (const auto& r : w)
+    if (most == nullptr || r.f.norm() > most->f.norm()) most = &r;
+  if (most == nullptr) return "no wrench";
+  std::ostringstream s;
+  s << w.size() << " wrenches; the strongest, " << most->f.transpose() << " N, was sent "
+    << most->sent() - from << " s after the start and arrived " << most->t - most->sent()
+    << " s later";
+  return s.str();
+}
+
 // Waits (up to `timeout_s`) until the last 100 ms of wrenches hold eq. 3.2's resting value and
 // returns that window. With the watchdog's real 25 ms deadline a loaded machine can deliver a
 // pose late; the watchdog then rightly fades the force and re-arms it through the ramp, so a test
@@ -677,7 +691,8 @@ TEST_F(NodeTest, AnAreaDrawnLeftOfCentreIsLeftOfCentre) {
   dvrk.PlaceTool({-x_left, 0, dvrk.Tool().z()});
   const double from = FakeDvrk::Now();
   PushAndHold(&dvrk, 0.002, 0.4);
-  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+  const auto here = dvrk.WrenchesSentSince(from);
+  EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
 }
 
 // Several areas (issue 20, point 3): a second lasso adds an area instead of replacing the first;
@@ -718,7 +733,8 @@ TEST_F(NodeTest, TwoAreasEachHoldTheToolOutAndEachHasItsMarkers) {
   dvrk.PlaceTool({0, 0, dvrk.Tool().z()});
   const double from = FakeDvrk::Now();
   PushAndHold(&dvrk, 0.002, 0.4);
-  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+  const auto here = dvrk.WrenchesSentSince(from);
+  EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
   // Each area's two markers (at marker_rate_hz: wait for a round).
   bool all = false;
   for (const double until = FakeDvrk::Now() + 5; !all && FakeDvrk::Now() < until;) {
@@ -750,7 +766,8 @@ TEST_F(NodeTest, WithOneAreaAtATimeTheSecondLassoReplacesTheFirst) {
   EXPECT_EQ(dvrk.LastState().find("2 safety areas"), std::string::npos) << dvrk.LastState();
   const double from = FakeDvrk::Now();
   PushAndHold(&dvrk, 0.002, 0.4);
-  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << dvrk.LastState();
+  const auto here = dvrk.WrenchesSentSince(from);
+  EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
 }
 
 // The commonest set-up mistakes are silent in ROS: a message type that does not match the

@@ -345,6 +345,17 @@ void FakeDvrk::PoseThread() {
     put(F * ecm.translation(), F * ecm.linear() * F);
     ecm_pub_.publish(pose);
     last_pose_sent_ = Now();
+    // The dVRK's bridge publishes the gripper's joint state periodically, as it does the poses
+    // (at its ROS period, 10 ms here), not only when it changes.
+    if (seq % 10 == 0) {
+      const std::lock_guard<std::mutex> publishing(gripper_publish_);
+      double rad;
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        rad = gripper_;
+      }
+      PublishGripper(rad);
+    }
     if (psm != last_psm) {
       const std::lock_guard<std::mutex> lock(mutex_);
       tool_changes_.push_back(sent);
@@ -502,15 +513,23 @@ void FakeDvrk::TapPedal(const std::string& pedal) {
 
 void FakeDvrk::SetGripper(double rad) {
   {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    if (teleop_enabled_ && rad < 0.25 && gripper_ >= 0.25) ++jaw_closings_;
-    gripper_ = rad;
+    const std::lock_guard<std::mutex> publishing(gripper_publish_);
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (teleop_enabled_ && rad < 0.25 && gripper_ >= 0.25) ++jaw_closings_;
+      gripper_ = rad;
+    }
+    PublishGripper(rad);
   }
+  Sleep(0.03);
+}
+
+void FakeDvrk::PublishGripper(double rad) {
   sensor_msgs::JointState js;
+  js.header.stamp = ros::Time::now();
   js.name = {"gripper"};
   js.position = {rad};
   gripper_pub_.publish(js);
-  Sleep(0.03);
 }
 
 void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s) {
@@ -706,6 +725,22 @@ std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t) {
   std::vector<WrenchRecord> out;
   for (const auto& w : wrenches_)
     if (w.t >= since_t) out.push_back(w);
+  return out;
+}
+
+std::vector<WrenchRecord> FakeDvrk::WrenchesSentSince(double since_t, double timeout_s) {
+  const double asked = Now();
+  for (const double until = asked + timeout_s; Now() < until;) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (!wrenches_.empty() && wrenches_.back().sent() >= asked) break;
+    }
+    Sleep(0.005);
+  }
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<WrenchRecord> out;
+  for (const auto& w : wrenches_)
+    if (w.sent() >= since_t) out.push_back(w);
   return out;
 }
 

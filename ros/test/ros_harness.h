@@ -60,6 +60,8 @@ struct WrenchRecord {
   double t = 0;  ///< receipt, ros::WallTime seconds
   Eigen::Vector3d f{0, 0, 0};
   double stamp = 0;  ///< the WrenchStamped's header stamp (0 for a plain Wrench)
+  /// When the node sent it: its stamp, or the receipt for a plain Wrench.
+  double sent() const { return stamp > 0 ? stamp : t; }
 };
 
 /// The fake dVRK: MTM and PSM poses at `rate_hz` (dVRK teleoperation: the PSM follows the MTM
@@ -140,6 +142,12 @@ class FakeDvrk {
   /// on the dVRK each direct one switches the MTM to effort mode and cancels a running move, so
   /// their number is part of the contract.
   std::vector<WrenchRecord> Wrenches(double since_t = 0);
+  /// The wrenches the node sent (by their stamps) since `since_t`, once every one sent before
+  /// this call has arrived: it waits (up to `timeout_s`) for one sent after the call. A loaded
+  /// machine delivers the 1 kHz stream late and in bursts, so wrenches received after a moment
+  /// can have been sent, from an earlier pose, before it: a test of what the node did from a
+  /// moment on reads this, not the receipt times.
+  std::vector<WrenchRecord> WrenchesSentSince(double since_t, double timeout_s = 10);
   /// The force the MTM applies now: the last wrench it received while ENABLED, held with no
   /// timeout (as the dVRK does); zero before the first.
   Eigen::Vector3d AppliedForce();
@@ -195,6 +203,7 @@ class FakeDvrk {
   ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_, operator_present_pub_;
   ros::Subscriber wrench_sub_, teleop_wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
   void OnWrench(const WrenchRecord& record, bool through_teleop = false);
+  void PublishGripper(double rad);      // with gripper_publish_ held
   void SwitchTeleop(bool enabled);      // with mutex_ held
   Eigen::Vector3d PsmPosition() const;  // with mutex_ held
   std::unique_ptr<ros::AsyncSpinner> spinner_;
@@ -212,6 +221,8 @@ class FakeDvrk {
   Eigen::Vector3d psm_held_{0, 0, 0};  // where the PSM stays while the teleoperation is off
   std::vector<bool> teleop_requests_;
   double gripper_ = 0.6;
+  /// Held from reading gripper_ to publishing it, so that the stream never goes back in time.
+  std::mutex gripper_publish_;
   int jaw_closings_ = 0;
   std::vector<std::string> states_;
   std::vector<double> tool_changes_;
