@@ -272,6 +272,14 @@ void LiveNode::Shutdown() {
       stats.realtime_priority ? "granted" : "not granted (no rtprio)");
   ROS_INFO("keepout: wrench publisher SCHED_FIFO %s",
            publisher_realtime_.load() ? "granted" : "not granted");
+  if (const LiveConsole::FollowLatency follow = core_->FollowLatency(); follow.live.count > 0) {
+    ROS_INFO(
+        "keepout: following the tissue: %zu frames moved an area, %zu rebuilt one; frame to live "
+        "volume p50 %.1f ms p95 %.1f ms max %.1f ms, to its rebuild p95 %.1f ms (over the last "
+        "%zu)",
+        follow.moved.count, follow.rebuilt.count, 1e3 * follow.live.p50_s, 1e3 * follow.live.p95_s,
+        1e3 * follow.live.max_s, 1e3 * follow.rebuilt.p95_s, LiveConsole::kLatencyWindow);
+  }
   publishing_ = false;
   sem_post(&tick_);
   if (publisher_.joinable()) publisher_.join();

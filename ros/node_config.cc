@@ -181,6 +181,7 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.stereo.block_size = stereo_block_size;
   c.follow_tissue = follow_tissue;
   c.follow_hold_s = follow_hold_s;
+  c.follow_rigid = follow_rigid;
   c.fade_out_s = haptics.ramp_s;
   c.tracker = tracker;
   c.pose_max_age_s = haptics.watchdog.max_age_s;
@@ -395,6 +396,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   MapReader tracker = top.Sub("tracker");
   tracker.Get("follow_tissue", &c.follow_tissue);
   tracker.Get("hold_s", &c.follow_hold_s);
+  tracker.Get("rigid", &c.follow_rigid);
   std::string model = "local";
   tracker.Choice("model", {"local", "affine", "similarity"}, &model);
   c.tracker.model = model == "affine"       ? TrackerConfig::Model::kAffine
@@ -631,7 +633,10 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << c.topics.following << "; X_CP from " << c.frames_origin
       << (c.console.track_camera ? "; the area follows the camera (" + c.topics.ecm_pose + ")"
                                  : std::string())
-      << (c.follow_tissue ? "; each area follows the tissue in " + c.topics.left_image
+      << (c.follow_tissue ? "; each area follows the tissue in " + c.topics.left_image +
+                                (c.follow_rigid && !c.stereo_input
+                                     ? " (moved by its rigid motion each frame, then rebuilt)"
+                                     : " (rebuilt each frame)")
                           : std::string());
   return out.str();
 }

@@ -104,6 +104,9 @@ struct NodeConfig {
   /// it needs topics.left_image (the cloud's rectified left image).
   bool follow_tissue = false;
   double follow_hold_s = 0.5;  ///< tracker.hold_s
+  /// tracker.rigid: with cloud input, each frame first moves the areas by the tissue's rigid
+  /// motion, at once, and the rebuild follows (LiveConsoleConfig::follow_rigid).
+  bool follow_rigid = true;
   TrackerConfig tracker;       ///< tracker.model, tracker.max_features, tracker.min_inliers
   Topics topics;
 

@@ -74,6 +74,7 @@ class NodeCore {
 
   using Snapshot = LiveConsole::Snapshot;
   Snapshot Read() const { return console_.Read(); }
+  LiveConsole::FollowLatency FollowLatency() const { return console_.FollowLatencyStats(); }
   const NodeConfig& config() const { return config_; }
 
  private:

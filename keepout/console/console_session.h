@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -78,6 +79,9 @@ struct CloudFrame {
   /// The left image the cloud belongs to, 8-bit grey, when the console follows the tissue
   /// (LiveConsoleConfig::follow_tissue): what an area's tracker finds it in. Empty otherwise.
   cv::Mat grey;
+  /// When it reached the console, on the machine's monotonic clock: how long its followed areas
+  /// took to be live again (LiveConsole::FollowLatency) is measured from here.
+  std::chrono::steady_clock::time_point arrived{};
 };
 
 /// A followed area found again in a new frame: rebuilt from that frame inside the tracked lasso,
@@ -85,6 +89,9 @@ struct CloudFrame {
 struct AreaRefresh {
   std::uint64_t key = 0;  ///< which followed area (LiveConsole's key, not the session's index)
   Lasso lasso;            ///< where the area is in the frame's image
+  /// The tissue's rigid motion in the camera frame from the frame the area was drawn on to this
+  /// one, where it was fitted (LiveConsoleConfig::follow_rigid).
+  std::optional<Eigen::Isometry3d> X_first;
 };
 
 /// A lasso that closed, to be turned into a safety area off the session's thread.

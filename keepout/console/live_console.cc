@@ -7,6 +7,7 @@
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/placed_volume.h"
 
 namespace keepout {
 
@@ -40,6 +41,9 @@ void LiveConsoleConfig::Validate() const {
   Require(!(follow_tissue && console.track_camera), "tracker.follow_tissue",
           "not yet with a camera that is followed (frames.track_camera: true)", "true");
   tracker.Validate();
+  RequireWithin("tracker.rigid_inlier_m", rigid.inlier_m, 1e-6, 0.1);
+  RequireWithin("tracker.rigid_min_inliers", rigid.min_inliers, 3, 100000);
+  RequireWithin("tracker.rigid_iterations", rigid.ransac_iterations, 1, 100000);
 }
 
 LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
@@ -168,6 +172,7 @@ void LiveConsole::Drop(const std::string& source, const std::string& why) {
 }
 
 void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool left) {
+  const auto arrived = std::chrono::steady_clock::now();
   if (!config_.stereo_input) {
     // Clouds come from elsewhere: the left image is only what the followed areas are found in.
     if (!config_.follow_tissue || !left) return;
@@ -179,13 +184,14 @@ void LiveConsole::OnImage(double t, const cv::Mat& image, double stamp_s, bool l
   std::shared_ptr<const CloudFrame> made;
   {
     const std::lock_guard<std::mutex> lock(mutex_);
-    made = PairImages(t, image, stamp_s, left);
+    made = PairImages(t, image, stamp_s, left, arrived);
   }
   if (made) Follow(made);
 }
 
-std::shared_ptr<const CloudFrame> LiveConsole::PairImages(double t, const cv::Mat& image,
-                                                          double stamp_s, bool left) {
+std::shared_ptr<const CloudFrame> LiveConsole::PairImages(
+    double t, const cv::Mat& image, double stamp_s, bool left,
+    std::chrono::steady_clock::time_point arrived) {
   const ConsoleSources& sources = config_.sources;
   (left ? left_ : right_) = {image, stamp_s};
   if (left_.stamp != right_.stamp || left_.image.empty() || right_.image.empty()) return nullptr;
@@ -211,6 +217,7 @@ std::shared_ptr<const CloudFrame> LiveConsole::PairImages(double t, const cv::Ma
   auto frame = std::make_shared<CloudFrame>();
   frame->camera = *camera_;
   frame->time_s = t;
+  frame->arrived = arrived;
   frame->deferred = [stereo = stereo_, l = left_.image, r = right_.image] {
     return stereo->Compute(l, r).cloud;
   };
@@ -222,6 +229,7 @@ std::shared_ptr<const CloudFrame> LiveConsole::PairImages(double t, const cv::Ma
 
 void LiveConsole::OnCloud(double t, PointCloud cloud) {
   if (config_.stereo_input) return;
+  const auto arrived = std::chrono::steady_clock::now();
   std::optional<CameraModel> camera;
   {
     const std::lock_guard<std::mutex> lock(mutex_);
@@ -236,6 +244,7 @@ void LiveConsole::OnCloud(double t, PointCloud cloud) {
   frame->cloud = std::move(cloud);
   frame->camera = *camera;
   frame->time_s = t;
+  frame->arrived = arrived;
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (config_.follow_tissue) frame->grey = latest_grey_;
@@ -278,6 +287,12 @@ void LiveConsole::StartFollowing(const AreaJob& job,
       f.area = area;
       f.tracker = std::make_unique<AreaTracker>(job.frame->grey, job.lasso, config_.tracker);
       f.seen_s = f.built_s = job.frame->time_s;
+      f.built = area;
+      if (config_.follow_rigid && job.frame->cloud.organized()) {
+        f.first = job.frame;  // the drawn frame is the rigid motion's reference
+        f.X_built = f.X_now = Eigen::Isometry3d::Identity();
+        f.moved_s = job.frame->time_s;
+      }
       followed_.push_back(std::move(f));
       return;
     } catch (const InputError& e) {
@@ -306,6 +321,7 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
     outputs_->Warn(std::string("following the tissue: this frame's cloud failed: ") + e.what());
     return;
   }
+  bool handed_over = false;
   for (const AreaRefresh& r : job.refresh) {
     const AreaJob one{0, r.lasso, frame, job.X_WC, {}};
     AreaOutcome outcome;
@@ -324,11 +340,77 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
       }
       f.built_s = frame->time_s;
       f.refusal.clear();
+      f.built = outcome.area;
+      f.X_built = r.X_first;
+      // The latest motion is placed on it; one fitted before this frame would take it back in
+      // time, and without the motion at its frame there is nothing to place it by.
+      if (!f.X_built || f.moved_s < frame->time_s) {
+        f.X_now = f.X_built;
+        f.moved_s = frame->time_s;
+      }
+      const std::shared_ptr<const SafetyArea> shown = Moved(f, f.tracker->lasso());
       const std::lock_guard<std::mutex> lock(mutex_);
-      if (session_.ReplaceArea(f.area.get(), outcome.area)) f.area = outcome.area;
+      if (session_.ReplaceArea(f.area.get(), shown)) {
+        f.area = shown;
+        handed_over = true;
+      }
       AfterSessionCall();
     }
   }
+  if (!handed_over || frame->arrived == std::chrono::steady_clock::time_point{}) return;
+  const double latency =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - frame->arrived).count();
+  const std::lock_guard<std::mutex> follow(follow_mutex_);
+  rebuilt_latency_.Add(latency);
+  if (frame->time_s > live_frame_s_) {  // no rigid hand-over came first for this frame
+    live_frame_s_ = frame->time_s;
+    live_latency_.Add(latency);
+  }
+}
+
+std::shared_ptr<const SafetyArea> LiveConsole::Moved(const Followed& f, const Lasso& lasso) {
+  if (!f.built || !f.X_built || !f.X_now) return f.built;
+  const Eigen::Isometry3d M = *f.X_now * f.X_built->inverse();
+  auto moved = std::make_shared<SafetyArea>(*f.built);
+  try {
+    moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M);
+  } catch (const InputError&) {
+    return f.built;  // not a rigid motion (FitRigidMotion gives one): the area as built
+  }
+  for (Eigen::Vector3d& p : moved->points_C) p = M * p;
+  for (Eigen::Vector3d& p : moved->lasso_C) p = M * p;
+  moved->lasso_px = lasso.vertices();
+  return moved;
+}
+
+void LiveConsole::LatencyRing::Add(double seconds) {
+  if (s.size() < kLatencyWindow) {
+    s.push_back(seconds);
+  } else {
+    s[count % kLatencyWindow] = seconds;
+  }
+  ++count;
+}
+
+LiveConsole::Latency LiveConsole::LatencyRing::Stats() const {
+  Latency out;
+  out.count = count;
+  if (s.empty()) return out;
+  std::vector<double> sorted = s;
+  std::sort(sorted.begin(), sorted.end());
+  auto at = [&](double q) {
+    return sorted[std::min(sorted.size() - 1,
+                           static_cast<std::size_t>(q * static_cast<double>(sorted.size())))];
+  };
+  out.p50_s = at(0.5);
+  out.p95_s = at(0.95);
+  out.max_s = sorted.back();
+  return out;
+}
+
+LiveConsole::FollowLatency LiveConsole::FollowLatencyStats() const {
+  const std::lock_guard<std::mutex> follow(follow_mutex_);
+  return {moved_latency_.Stats(), rebuilt_latency_.Stats(), live_latency_.Stats()};
 }
 
 void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
@@ -366,6 +448,11 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
     double seen_s;
   };
   std::vector<LostNow> lost_now;  // every area not found in this frame and still held
+  struct MovedArea {
+    Followed* f;
+    std::shared_ptr<const SafetyArea> shown;
+  };
+  std::vector<MovedArea> moved;  // found, and moved by the tissue's rigid motion
   // Areas cleared meanwhile (a pedal, a new area replacing it) are no longer followed.
   std::erase_if(followed_, [&](const Followed& f) {
     return std::find(areas.begin(), areas.end(), f.area.get()) == areas.end();
@@ -382,7 +469,19 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
         lost.push_back({f.area.get(), f.refusal, true, true});
         continue;
       }
-      if (!drawing) refresh.push_back({f.key, f.tracker->lasso()});
+      if (drawing) continue;
+      std::optional<Eigen::Isometry3d> X;
+      if (f.first && frame.cloud.organized()) {
+        const RigidFit fit = FitRigidMotion(f.first->cloud, frame.cloud, f.tracker->first_points(),
+                                            f.tracker->last_points(), config_.rigid);
+        if (fit.ok) X = fit.X;
+      }
+      if (X) {
+        f.X_now = X;
+        f.moved_s = t;
+        moved.push_back({&f, Moved(f, f.tracker->lasso())});
+      }
+      refresh.push_back({f.key, f.tracker->lasso(), X});
       continue;
     }
     const bool drop = t - f.seen_s > config_.follow_hold_s;
@@ -424,7 +523,23 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
       if (const std::size_t k = session_.AreaNumber(a))
         session_.Note("safety area " + std::to_string(k) + " found again");
     }
+    bool handed_over = false;
+    for (const MovedArea& m : moved) {
+      if (session_.ReplaceArea(m.f->area.get(), m.shown)) {
+        m.f->area = m.shown;
+        handed_over = true;
+      }
+    }
     AfterSessionCall();
+    if (handed_over && frame.arrived != std::chrono::steady_clock::time_point{}) {
+      const double latency =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - frame.arrived).count();
+      moved_latency_.Add(latency);
+      if (t > live_frame_s_) {
+        live_frame_s_ = t;
+        live_latency_.Add(latency);
+      }
+    }
   }
   return refresh;
 }

@@ -6,6 +6,7 @@
 // this; a ROS 2 node, a desktop window or a test harness does the same (docs/ros2.md).
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -26,6 +27,7 @@
 #include "keepout/haptics/wrench_gate.h"
 #include "keepout/stereo/stereo_depth.h"
 #include "keepout/tracking/area_tracker.h"
+#include "keepout/tracking/rigid_motion.h"
 
 namespace keepout {
 
@@ -75,6 +77,14 @@ struct LiveConsoleConfig {
   /// the state says so; then it is cleared and its force fades out over fade_out_s.
   double follow_hold_s = 0.5;
   double fade_out_s = 0.2;  ///< the haptic loop's ramp (HapticConfig::ramp_s)
+  /// With clouds in (not stereo): each new frame first moves every followed area by the
+  /// tissue's rigid motion in 3D, fitted to its tracked features lifted onto the drawn frame's
+  /// cloud and this frame's (FitRigidMotion), and hands that to the loop at once (a PlacedVolume:
+  /// no rebuild). The rebuild from the frame's cloud follows when the builder is free, and is
+  /// itself placed by the motion since its frame. So the loop's volume keeps up with the frame
+  /// rate however long a rebuild takes, and the rebuilds bring the non-rigid part (a bulge).
+  bool follow_rigid = true;
+  RigidFitConfig rigid;
   TrackerConfig tracker;
   ConsoleSources sources;
   /// @throws InputError naming the bad setting (follow_hold_s, tracker.window_px, ...).
@@ -216,6 +226,23 @@ class LiveConsole {
   Snapshot Read() const;
   const LiveConsoleConfig& config() const { return config_; }
 
+  /// How long a new frame takes to become the loop's volume while the tissue is followed: from
+  /// the frame's arrival (OnCloud, or the pair's second image) to the hand-over of its last
+  /// rebuilt area (ConsoleOutputs::SetVolume), over the last kLatencyWindow refreshes. It
+  /// includes the tracking, the wait for the builder and the rebuild.
+  struct Latency {
+    std::size_t count = 0;  ///< hand-overs so far (all of them, not only the window's)
+    double p50_s = 0, p95_s = 0, max_s = 0;  ///< over the window; 0 before the first
+  };
+  struct FollowLatency {
+    Latency moved;    ///< the rigid motion's hand-over (LiveConsoleConfig::follow_rigid)
+    Latency rebuilt;  ///< the rebuild's
+    /// Frame arrival to its first hand-over, whichever came first: what the loop waits for.
+    Latency live;
+  };
+  static constexpr std::size_t kLatencyWindow = 512;
+  FollowLatency FollowLatencyStats() const;
+
  private:
   struct MasterPose {
     double t = 0;
@@ -234,7 +261,8 @@ class LiveConsole {
   /// Stereo input: pairs the image with the latest of the other eye; the frame made, or null
   /// (with mutex_ held).
   std::shared_ptr<const CloudFrame> PairImages(double t, const cv::Mat& image, double stamp_s,
-                                               bool left);
+                                               bool left,
+                                               std::chrono::steady_clock::time_point arrived);
   /// Hands the session the camera's latest pose from camera_ (with mutex_ held).
   void SyncCamera();
 
@@ -266,9 +294,26 @@ class LiveConsole {
     bool lost = false;    // said so
     double built_s = 0;   // the frame it was last built from
     std::string refusal;  // why its last rebuild failed ("" after one that did not)
+    // The rigid path (follow_rigid): the frame drawn on (with its cloud), the area as last
+    // built, and the tissue's motion from the drawn frame to the built one and to the latest.
+    std::shared_ptr<const CloudFrame> first;
+    std::shared_ptr<const SafetyArea> built;
+    std::optional<Eigen::Isometry3d> X_built, X_now;
+    double moved_s = -1;  // the frame X_now was fitted in
   };
-  std::mutex follow_mutex_;
+  // The followed area `built` as it is now: its volume placed by X_now X_built⁻¹, its points
+  // moved with it, its lasso the tracked one; `built` itself without both motions.
+  static std::shared_ptr<const SafetyArea> Moved(const Followed& f, const Lasso& lasso);
+  struct LatencyRing {
+    std::vector<double> s;
+    std::size_t count = 0;
+    void Add(double seconds);
+    Latency Stats() const;
+  };
+  mutable std::mutex follow_mutex_;
   std::vector<Followed> followed_;
+  LatencyRing moved_latency_, rebuilt_latency_, live_latency_;  // (follow_mutex_)
+  double live_frame_s_ = -1;  // (follow_mutex_) the latest frame whose first hand-over is timed
   std::uint64_t next_follow_key_ = 1;
   cv::Mat latest_grey_;         // (mutex_) cloud input: the latest left image, for the next cloud
   std::string follow_warning_;  // (mutex_) Snapshot::warning

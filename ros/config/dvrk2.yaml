@@ -19,6 +19,8 @@ stereo:                   # input: stereo only
 tracker:                  # each area follows the tissue it was drawn on
   follow_tissue: false    # true: tracked in topics.left_image, rebuilt from each new cloud
   hold_s: 0.5             # a lost area keeps its last volume this long, then its force fades out
+  rigid: true             # cloud input: each frame moves the areas by the tissue's rigid motion
+                          # at once (frame to loop in ~10 ms), and the rebuild follows
   model: local            # local (an affine fit per lasso vertex), affine or similarity
 
 topics:                   # leave empty (or out) for the profile's names

@@ -153,6 +153,16 @@ TEST(NodeConfigTest, FollowingTheTissueNeedsTheLeftImageAndNamesItsSettings) {
   EXPECT_EQ(live.sources.left_image, "/stereo/left/image_rect_color");
   EXPECT_NE(DescribeNodeConfig(c).find("each area follows the tissue in /stereo/left/image_rect"),
             std::string::npos);
+  // Each frame moves the areas by the tissue's rigid motion first, unless told not to.
+  EXPECT_TRUE(live.follow_rigid);
+  EXPECT_NE(DescribeNodeConfig(c).find("(moved by its rigid motion each frame, then rebuilt)"),
+            std::string::npos);
+  const NodeConfig rebuilt = ParseNodeConfig(YAML::Load(
+      "tracker: {follow_tissue: true, rigid: false}\ntopics: {left_image: /stereo/left/image}"));
+  EXPECT_FALSE(rebuilt.ToLiveConsoleConfig().follow_rigid);
+  EXPECT_NE(DescribeNodeConfig(rebuilt).find("(rebuilt each frame)"), std::string::npos);
+  EXPECT_NE(ErrorOf("tracker: {rigid: sometimes}").find("tracker.rigid"), std::string::npos)
+      << ErrorOf("tracker: {rigid: sometimes}");
   // With stereo input the left image is the pair's.
   EXPECT_NO_THROW(
       ParseNodeConfig(YAML::Load("input: stereo\ntracker: {follow_tissue: true}")).Validate());

@@ -494,8 +494,13 @@ TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepCo
   ASSERT_EQ(moved.size(), drawn.size());
   for (std::size_t i = 0; i < drawn.size(); ++i)
     EXPECT_LT((moved[i] - (drawn[i] + Eigen::Vector2d(30, 10))).norm(), 0.5) << i;
-  // Every frame's refresh reached the loop: the armed volume, then one for each frame.
-  EXPECT_EQ(out.volumes.size(), 21u);
+  // Every frame reached the loop twice: the armed volume, then for each frame the area moved by
+  // the tissue's motion (at once, on the frame's thread) and its rebuild (from the builder).
+  EXPECT_EQ(out.volumes.size(), 41u);
+  const LiveConsole::FollowLatency latency = console.FollowLatencyStats();
+  EXPECT_EQ(latency.moved.count, 20u);
+  EXPECT_EQ(latency.rebuilt.count, 20u);
+  EXPECT_EQ(latency.live.count, 20u);  // the move came first for each
 }
 
 // The area is found but its rebuilds fail (the depth there is gone: an all-NaN cloud): the loop

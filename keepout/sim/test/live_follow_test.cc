@@ -46,6 +46,20 @@ struct InlineOutputs final : ConsoleOutputs {
       console->RunJob(job);
     }
   }
+  // A builder that is busy between its runs: it takes the latest refresh and drops the older
+  // ones, as the node's build slot does (a slow build skips frames, never queues them).
+  void RunLatest() {
+    if (jobs.empty()) return;
+    const AreaJob job = jobs.back();
+    jobs.clear();
+    console->RunJob(job);
+  }
+};
+
+enum class Mode {
+  kFrozen,   // not followed: the area stays where it was drawn
+  kRebuild,  // followed by rebuilds only (follow_rigid off)
+  kRigid,    // moved by the rigid motion each frame, and rebuilt (the default)
 };
 
 double P95(std::vector<double> v) {
@@ -60,6 +74,7 @@ struct FollowRun {
   std::vector<std::string> reasons;
   std::vector<std::shared_ptr<const SafetyVolume>> volumes;
   std::vector<std::string> warnings;  // the overlay's, after each frame
+  LiveConsole::FollowLatency latency;
 };
 
 // Draws the arteries' outline (grown by 8 px) with the master on the frame at tissue time 0, then
@@ -67,7 +82,8 @@ struct FollowRun {
 // tissue time 0; frames from `blind_from_s` on are black (the view lost). After each frame, the
 // tissue the area was drawn on (its selected points, moved to where the tissue is) is measured
 // against the volume the loop holds.
-FollowRun RunFollowing(bool follow, double seconds, double blind_from_s = 1e9) {
+// The builder runs every `build_every` frames (1: after each frame, as a builder that keeps up).
+FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int build_every = 1) {
   const NephrectomyScene scene = MakeNephrectomyScene();
   const StereoRig rig = DefaultEndoscopeRig();
   TissueMotion motion;
@@ -76,7 +92,8 @@ FollowRun RunFollowing(bool follow, double seconds, double blind_from_s = 1e9) {
   const int w = rig.left.width, h = rig.left.height;
 
   LiveConsoleConfig config;
-  config.follow_tissue = follow;
+  config.follow_tissue = mode != Mode::kFrozen;
+  config.follow_rigid = mode == Mode::kRigid;
   InlineOutputs out;
   LiveConsole console(config, &out);
   out.console = &console;
@@ -125,7 +142,10 @@ FollowRun RunFollowing(bool follow, double seconds, double blind_from_s = 1e9) {
     const std::size_t jobs_before = out.jobs.size();
     console.OnCloud(now, left.cloud);
     run.refreshed += static_cast<int>(out.jobs.size() - jobs_before);
-    out.RunJobs();
+    if (build_every == 1)
+      out.RunJobs();
+    else if (k % build_every == 0)
+      out.RunLatest();
     ++run.frames;
     run.warnings.push_back(console.Read().warning);
     if (tau >= blind_from_s || out.volumes.empty() || !out.volumes.back()) continue;
@@ -136,6 +156,7 @@ FollowRun RunFollowing(bool follow, double seconds, double blind_from_s = 1e9) {
     }
   }
   run.p95_m = P95(errors);
+  run.latency = console.FollowLatencyStats();
   run.reasons = out.reasons;
   run.volumes = out.volumes;
   return run;
@@ -147,15 +168,46 @@ constexpr double kSeconds = KEEPOUT_SANITIZER_BUILD ? 0.4 : 2.0;
 // distance from that tissue to the volume's surface, as the loop holds it after each frame),
 // where the frozen area, the ablation, is left behind by the breath.
 TEST(LiveFollowTest, TheFollowedVolumeStaysOnTheBreathingTissue) {
-  const FollowRun followed = RunFollowing(true, kSeconds);
-  const FollowRun frozen = RunFollowing(false, kSeconds);
+  const FollowRun followed = RunFollowing(Mode::kRigid, kSeconds);
+  const FollowRun frozen = RunFollowing(Mode::kFrozen, kSeconds);
+  const LiveConsole::FollowLatency& l = followed.latency;
   std::printf(
-      "5 mm breathing, %d frames: followed p95 %.2f mm (%d refreshes), frozen p95 %.2f mm\n",
-      followed.frames, followed.p95_m * 1e3, followed.refreshed, frozen.p95_m * 1e3);
+      "5 mm breathing, %d frames: followed p95 %.2f mm (%d refreshes), frozen p95 %.2f mm; "
+      "frame to live volume p50 %.1f ms, p95 %.1f ms (rigid move p95 %.1f ms, rebuild inline "
+      "p95 %.1f ms)\n",
+      followed.frames, followed.p95_m * 1e3, followed.refreshed, frozen.p95_m * 1e3,
+      l.live.p50_s * 1e3, l.live.p95_s * 1e3, l.moved.p95_s * 1e3, l.rebuilt.p95_s * 1e3);
   EXPECT_EQ(followed.refreshed, followed.frames);  // found in every frame
+  // Every frame moved the area and rebuilt it, and each hand-over was timed (how long they took
+  // is a benchmark's business, not a test's).
+  const auto frames = static_cast<std::size_t>(followed.frames);
+  EXPECT_EQ(l.moved.count, frames);
+  EXPECT_EQ(l.rebuilt.count, frames);
+  EXPECT_EQ(l.live.count, frames);
+  EXPECT_GT(l.live.p95_s, 0.0);
+  EXPECT_LE(l.live.p50_s, l.live.p95_s);
+  EXPECT_LE(l.moved.p95_s, l.live.max_s + 1e-12);  // the move came first in each frame
+  EXPECT_EQ(frozen.latency.live.count, 0u);
   EXPECT_EQ(frozen.refreshed, 0);
   EXPECT_LT(followed.p95_m, 0.001);
   EXPECT_GT(frozen.p95_m, 2 * followed.p95_m);
+}
+
+// A builder that takes 200 ms (six frames) per rebuild, as a large area does on this machine:
+// the rigid move hands each frame's motion to the loop at once, and the volume stays on the
+// tissue; the ablation, rebuilds alone, lags the breath by what the builder takes.
+TEST(LiveFollowTest, TheRigidMoveKeepsUpWhileTheRebuildLags) {
+  const FollowRun rigid = RunFollowing(Mode::kRigid, kSeconds, 1e9, 6);
+  const FollowRun rebuilt = RunFollowing(Mode::kRebuild, kSeconds, 1e9, 6);
+  std::printf(
+      "5 mm breathing, a rebuild every 6th frame: rigid move and rebuild p95 %.2f mm, rebuilds "
+      "alone p95 %.2f mm\n",
+      rigid.p95_m * 1e3, rebuilt.p95_m * 1e3);
+  EXPECT_EQ(rigid.latency.moved.count, static_cast<std::size_t>(rigid.frames));
+  EXPECT_EQ(rebuilt.latency.moved.count, 0u);
+  EXPECT_EQ(rebuilt.latency.rebuilt.count, static_cast<std::size_t>(rebuilt.frames / 6));
+  EXPECT_LT(rigid.p95_m, 0.001);
+  EXPECT_GT(rebuilt.p95_m, 2 * rigid.p95_m);
 }
 
 // The view goes black: the area is said lost and keeps its last volume for the hold (0.5 s),
@@ -163,7 +215,7 @@ TEST(LiveFollowTest, TheFollowedVolumeStaysOnTheBreathingTissue) {
 // and, after the fade, none.
 TEST(LiveFollowTest, ALostAreaHoldsItsVolumeThenFadesOut) {
   const double blind = 0.2;
-  const FollowRun run = RunFollowing(true, blind + 0.5 + 0.2 + 0.2, blind);
+  const FollowRun run = RunFollowing(Mode::kRigid, blind + 0.5 + 0.2 + 0.2, blind);
   auto said = [&](const std::string& words) {
     return std::any_of(run.reasons.begin(), run.reasons.end(),
                        [&](const std::string& r) { return r.find(words) != std::string::npos; });
