@@ -373,7 +373,7 @@ std::shared_ptr<const SafetyArea> LiveConsole::Moved(const Followed& f, const La
   const Eigen::Isometry3d M = *f.X_now * f.X_built->inverse();
   auto moved = std::make_shared<SafetyArea>(*f.built);
   try {
-    moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M);
+    moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M, f.velocity);
   } catch (const InputError&) {
     return f.built;  // not a rigid motion (FitRigidMotion gives one): the area as built
   }
@@ -476,6 +476,13 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
                                             f.tracker->last_points(), config_.rigid);
         if (fit.ok) X = fit.X;
       }
+      // The tissue's velocity, from this fit and the last one when they are a few frames apart
+      // (not across a pause such as the drawing, or a stretch the fit failed).
+      constexpr double kMaxVelocityGap = 0.2;
+      const double gap = t - f.moved_s;
+      f.velocity = X && f.X_now && gap > 0 && gap <= kMaxVelocityGap
+                       ? LinearVelocity::Of(*X * f.X_now->inverse(), gap)
+                       : LinearVelocity{};
       if (X) {
         f.X_now = X;
         f.moved_s = t;

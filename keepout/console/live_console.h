@@ -22,6 +22,7 @@
 #include "keepout/cloud/point_cloud.h"
 #include "keepout/console/console_session.h"
 #include "keepout/console/pedal.h"
+#include "keepout/constraint/placed_volume.h"
 #include "keepout/haptics/latest_value_slot.h"
 #include "keepout/haptics/samples.h"
 #include "keepout/haptics/wrench_gate.h"
@@ -299,7 +300,8 @@ class LiveConsole {
     std::shared_ptr<const CloudFrame> first;
     std::shared_ptr<const SafetyArea> built;
     std::optional<Eigen::Isometry3d> X_built, X_now;
-    double moved_s = -1;  // the frame X_now was fitted in
+    double moved_s = -1;      // the frame X_now was fitted in
+    LinearVelocity velocity;  // the tissue's, from the last two fits (ṗ_d); zero without them
   };
   // The followed area `built` as it is now: its volume placed by X_now X_built⁻¹, its points
   // moved with it, its lasso the tracked one; `built` itself without both motions.

@@ -38,15 +38,19 @@ Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_to
 }
 
 Eigen::Vector3d ProxyForce(const Eigen::Vector3d& p_proxy_C, const Eigen::Vector3d& p_tool_C,
-                           const Eigen::Vector3d& v_tool_C, const ForceLawParams& params) noexcept {
+                           const Eigen::Vector3d& v_tool_C, const ForceLawParams& params,
+                           const Eigen::Vector3d& v_desired_C) noexcept {
   const auto zero = Eigen::Vector3d::Zero();
-  if (!p_proxy_C.allFinite() || !p_tool_C.allFinite() || !v_tool_C.allFinite()) return zero;
+  if (!p_proxy_C.allFinite() || !p_tool_C.allFinite() || !v_tool_C.allFinite() ||
+      !v_desired_C.allFinite())
+    return zero;
   const Eigen::Vector3d push = p_proxy_C - p_tool_C;
   const double depth = push.norm();
   if (!(depth > 0)) return zero;
   const Eigen::Vector3d u = push / depth;
-  const double magnitude = std::clamp(
-      params.kp_N_per_m * depth - params.kd_Ns_per_m * u.dot(v_tool_C), 0.0, params.f_max_N);
+  const double magnitude =
+      std::clamp(params.kp_N_per_m * depth + params.kd_Ns_per_m * u.dot(v_desired_C - v_tool_C),
+                 0.0, params.f_max_N);
   return magnitude * u;
 }
 

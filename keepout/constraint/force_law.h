@@ -49,14 +49,18 @@ Eigen::Vector3d WallForce(const SurfaceQuery& query, const Eigen::Vector3d& v_to
                           const ForceLawParams& params) noexcept;
 
 /// Thesis eq. 3.2 on a proxy (DESIGN §2): f = kp (p_d − p_c) + kd (ṗ_d − ṗ_c) with p_d the
-/// proxy, ṗ_d = 0 for static tissue, and the damping taken along the push direction
-/// u = (p_d − p_c)/|p_d − p_c| only: f = clamp(kp |p_d − p_c| − kd (u·v), 0, f_max) u. The
+/// proxy, ṗ_d the velocity of the surface there (`v_desired_C`: 0 for still tissue, the
+/// tissue's own where an area follows it), and the damping taken along the push direction
+/// u = (p_d − p_c)/|p_d − p_c| only: f = clamp(kp |p_d − p_c| + kd u·(ṗ_d − v), 0, f_max) u. A
+/// tool that moves with the tissue is not damped; tissue that moves into a still tool pushes
+/// harder. The
 /// tangential part of the thesis's damping is left out on purpose: it is a viscous drag on a
 /// tool sliding along the wall (0.5 N at 50 mm/s for kd = 10 N s/m, measured in
-/// haptic_controller_test) that resists the surgeon's motion along the area without keeping the tool
-/// out. Unilateral (never pulls in), exactly zero when the proxy is the tool point, and zero for
-/// non-finite input.
+/// haptic_controller_test) that resists the surgeon's motion along the area without keeping the
+/// tool out. Unilateral (never pulls in), exactly zero when the proxy is the tool point, and zero
+/// for non-finite input.
 Eigen::Vector3d ProxyForce(const Eigen::Vector3d& p_proxy_C, const Eigen::Vector3d& p_tool_C,
-                           const Eigen::Vector3d& v_tool_C, const ForceLawParams& params) noexcept;
+                           const Eigen::Vector3d& v_tool_C, const ForceLawParams& params,
+                           const Eigen::Vector3d& v_desired_C = Eigen::Vector3d::Zero()) noexcept;
 
 }  // namespace keepout

@@ -6,9 +6,20 @@
 
 namespace keepout {
 
-PlacedVolume::PlacedVolume(std::shared_ptr<const SafetyVolume> inner, const Eigen::Isometry3d& X_WA)
-    : inner_(std::move(inner)), X_WA_(X_WA) {
+LinearVelocity LinearVelocity::Of(const Eigen::Isometry3d& delta, double dt) {
+  LinearVelocity v;
+  if (!(dt > 0)) return v;
+  v.A = (delta.linear() - Eigen::Matrix3d::Identity()) / dt;
+  v.b = delta.translation() / dt;
+  return v;
+}
+
+PlacedVolume::PlacedVolume(std::shared_ptr<const SafetyVolume> inner, const Eigen::Isometry3d& X_WA,
+                           const LinearVelocity& velocity)
+    : inner_(std::move(inner)), X_WA_(X_WA), velocity_(velocity) {
   if (!inner_) throw InputError("PlacedVolume: no volume to place");
+  if (!velocity.A.allFinite() || !velocity.b.allFinite())
+    throw InputError("PlacedVolume: the volume's velocity is not finite");
   const Eigen::Matrix3d R = X_WA.linear();
   if (!X_WA.matrix().allFinite() ||
       !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) ||
@@ -41,6 +52,11 @@ double PlacedVolume::ClearanceNear(const Eigen::Vector3d& x_W, std::uint32_t* hi
 bool PlacedVolume::NoBoundaryWithin(const Eigen::Vector3d& x_W, double radius,
                                     std::uint32_t hint) const noexcept {
   return inner_->NoBoundaryWithin(X_AW_ * x_W, radius, hint);
+}
+
+Eigen::Vector3d PlacedVolume::SurfaceVelocity(const Eigen::Vector3d& c_W,
+                                              std::uint32_t feature) const noexcept {
+  return velocity_.At(c_W) + X_WA_.linear() * inner_->SurfaceVelocity(X_AW_ * c_W, feature);
 }
 
 Eigen::AlignedBox3d PlacedVolume::Bounds() const noexcept {

@@ -52,6 +52,17 @@ class SafetyVolume {
     return false;
   }
 
+  /// How the boundary moves at its point c (m/s, in the volume's frame): eq. 3.2's ṗ_d when the
+  /// desired point is at c. `feature` is that of the query that found c (a union asks the part
+  /// it names). Zero for a volume that holds still, the default; a PlacedVolume given the
+  /// tissue's motion (LinearVelocity) reports it.
+  virtual Eigen::Vector3d SurfaceVelocity(const Eigen::Vector3d& c,
+                                          std::uint32_t feature) const noexcept {
+    static_cast<void>(c);
+    static_cast<void>(feature);
+    return Eigen::Vector3d::Zero();
+  }
+
   /// A box outside which the volume has neither boundary nor inside: a point at distance r > 0
   /// from it has d >= r (or +inf), so UnionVolume can skip the part without a query. The
   /// default, the whole space, says nothing (an open patch, whose "behind" is unbounded).

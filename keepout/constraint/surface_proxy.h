@@ -72,6 +72,9 @@ class SurfaceProxy {
                           double relative_slack = 0) noexcept;
 
   const Eigen::Vector3d& position() const noexcept { return p_C_; }
+  /// The boundary element the proxy was last found at (SurfaceQuery::feature; kNoFeature before
+  /// the first query): what SafetyVolume::SurfaceVelocity is asked with.
+  std::uint32_t feature() const noexcept { return hint_; }
   /// A lower bound on the grown volume's signed distance at the proxy (0 in contact).
   double clearance_bound() const noexcept { return bound_m_; }
   /// True when the bound was refreshed (RefreshClearance, or a query) since the proxy last moved:

@@ -31,6 +31,13 @@ std::uint32_t UnionVolume::Encode(std::size_t part, std::uint32_t feature) noexc
 
 std::size_t UnionVolume::HintPart(std::uint32_t hint) noexcept { return hint >> kPartShift; }
 
+Eigen::Vector3d UnionVolume::SurfaceVelocity(const Eigen::Vector3d& c,
+                                             std::uint32_t feature) const noexcept {
+  const std::size_t part = HintPart(feature);
+  if (feature == SurfaceQuery::kNoFeature || part >= parts_.size()) return Eigen::Vector3d::Zero();
+  return parts_[part]->SurfaceVelocity(c, InnerHint(feature));
+}
+
 std::uint32_t UnionVolume::InnerHint(std::uint32_t hint) noexcept {
   const std::uint32_t inner = hint & kInnerMask;
   return inner == kInnerMask ? SurfaceQuery::kNoFeature : inner;

@@ -45,6 +45,9 @@ class UnionVolume final : public SafetyVolume {
   bool NoBoundaryWithin(const Eigen::Vector3d& x, double radius,
                         std::uint32_t hint) const noexcept override;
   Eigen::AlignedBox3d Bounds() const noexcept override { return bounds_; }
+  /// The velocity of the part `feature` names (zero for a feature that names none).
+  Eigen::Vector3d SurfaceVelocity(const Eigen::Vector3d& c,
+                                  std::uint32_t feature) const noexcept override;
 
   std::size_t size() const { return parts_.size(); }
   const SafetyVolume& part(std::size_t i) const { return *parts_[i]; }

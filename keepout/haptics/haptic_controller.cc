@@ -204,8 +204,15 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
     out.contact_C = X_CW * out.contact_C;
   }
 
-  const Eigen::Vector3d f_new =
-      ProxyForce(proxies_[deepest].position(), deepest_x, velocity_.velocity(), config_.law);
+  // ṗ_d: how the surface moves where the proxy is (zero for still tissue; the tissue's motion
+  // where an area follows it). Asked only in contact: free, there is no force to damp.
+  const Eigen::Vector3d v_surface =
+      depth > 0 ? volume->SurfaceVelocity(proxies_[deepest].position(), proxies_[deepest].feature())
+                : Eigen::Vector3d::Zero();
+  out.v_surface_C =
+      config_.track_camera ? Eigen::Vector3d(X_WC.linear().transpose() * v_surface) : v_surface;
+  const Eigen::Vector3d f_new = ProxyForce(proxies_[deepest].position(), deepest_x,
+                                           velocity_.velocity(), config_.law, v_surface);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
   const double s = ramp_.Scale(now_s);
   KEEPOUT_DASSERT(s >= 0 && s <= 1);

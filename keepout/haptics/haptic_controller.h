@@ -68,6 +68,9 @@ struct HapticOutput {
   double d_m = 0;
   Eigen::Vector3d proxy_C{0, 0, 0};  ///< the deepest segment point's proxy (p_d)
   Eigen::Vector3d contact_C{0, 0, 0};  ///< that segment point (p_c)
+  /// ṗ_d: how the surface moves at the proxy (SafetyVolume::SurfaceVelocity), m/s in the camera
+  /// frame; zero when free or on still tissue.
+  Eigen::Vector3d v_surface_C{0, 0, 0};
   double scale = 0;  ///< the share of the new volume's force in the blend, 0 during a fault
   double passivity_scale = 1;    ///< what the passivity controller kept of the force, [0, 1]
   /// The watchdog's verdict: anything but kOk means the pose stream is not trusted and the

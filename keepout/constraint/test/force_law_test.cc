@@ -165,5 +165,22 @@ TEST(ForceRampTest, FadesInLinearly) {
   EXPECT_EQ(ForceRamp(0.0).Scale(0.0), 1.0);
 }
 
+// Eq. 3.2 with ṗ_d (moving tissue), closed form: f = clamp(kp e + kd u·(ṗ_d − v), 0, f_max) u.
+TEST(ForceLawTest, TheProxyForceDampsTheVelocityRelativeToTheSurface) {
+  const ForceLawParams p;                                      // kp 1000 N/m, kd 10 N s/m, 4 N
+  const Eigen::Vector3d proxy(0, 0, 0.08), tool(0, 0, 0.082);  // 2 mm in; u = -z
+  const Eigen::Vector3d still = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d out(0, 0, -0.05), in(0, 0, 0.05), sideways(0.05, 0, 0);
+  EXPECT_NEAR(ProxyForce(proxy, tool, still, p, out).z(), -2.5, 1e-12);       // the tissue pushes
+  EXPECT_NEAR(ProxyForce(proxy, tool, out, p, out).z(), -2.0, 1e-12);         // moving with it
+  EXPECT_NEAR(ProxyForce(proxy, tool, still, p, in).z(), -1.5, 1e-12);        // it recedes
+  EXPECT_NEAR(ProxyForce(proxy, tool, still, p, sideways).z(), -2.0, 1e-12);  // along u only
+  EXPECT_NEAR(ProxyForce(proxy, tool, still, p, 100 * out).norm(), 4.0, 1e-12);     // capped
+  EXPECT_EQ(ProxyForce(proxy, tool, still, p, 100 * in), Eigen::Vector3d::Zero());  // never pulls
+  EXPECT_EQ(ProxyForce(proxy, tool, still, p, Eigen::Vector3d(NAN, 0, 0)), Eigen::Vector3d::Zero());
+  // The default is the static law.
+  EXPECT_EQ(ProxyForce(proxy, tool, in, p), ProxyForce(proxy, tool, in, p, still));
+}
+
 }  // namespace
 }  // namespace keepout

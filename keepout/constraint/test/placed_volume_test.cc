@@ -98,5 +98,36 @@ TEST(PlacedVolumeTest, QueriesAllocateNothingAndNonFiniteIsOutside) {
   EXPECT_EQ(q.d_m, INFINITY);
 }
 
+// A rigid motion's velocity field, closed form: a turn by theta about z over dt moves
+// x = (r, 0, 0) to (r cos theta, r sin theta, 0); LinearVelocity::Of gives the difference over dt.
+// A placed volume reports the field at a boundary point, and refuses one that is not finite.
+TEST(PlacedVolumeTest, ItsSurfaceVelocityIsTheMotionItWasGiven) {
+  const double theta = 0.01, dt = 0.02, r = 0.03;
+  Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
+  delta.linear() = Eigen::AngleAxisd(theta, V::UnitZ()).toRotationMatrix();
+  delta.translation() = V(0.001, -0.002, 0.0005);
+  const LinearVelocity v = LinearVelocity::Of(delta, dt);
+  const V x(r, 0, 0);
+  EXPECT_NEAR((v.At(x) - (delta * x - x) / dt).norm(), 0, 1e-12);
+  EXPECT_NEAR(v.At(x).y(), (r * std::sin(theta) - 0.002) / dt, 1e-12);
+  EXPECT_EQ(LinearVelocity::Of(delta, 0).At(x), V::Zero());
+  auto cube = std::make_shared<const MeshVolume>(testing::Cube(), V::Zero(),
+                                                 MeshVolume::Orientation::kWinding);
+  std::mt19937_64 rng(5);
+  const Eigen::Isometry3d X_WA = SomePose(&rng);
+  const PlacedVolume placed(cube, X_WA, v);
+  const SurfaceQuery q = placed.Query(X_WA * V(0, 0, 2 * testing::kCubeHalf));
+  EXPECT_NEAR((placed.SurfaceVelocity(q.c_C, q.feature) - v.At(q.c_C)).norm(), 0, 1e-12);
+  // Placed again, the inner volume's velocity is carried along (turned into the outer frame).
+  const auto inner = std::make_shared<const PlacedVolume>(cube, Eigen::Isometry3d::Identity(), v);
+  const PlacedVolume outer(inner, X_WA);
+  const V c = X_WA * x;
+  EXPECT_NEAR((outer.SurfaceVelocity(c, 0) - X_WA.linear() * v.At(x)).norm(), 0, 1e-12);
+  EXPECT_EQ(PlacedVolume(cube, X_WA).SurfaceVelocity(c, 0), V::Zero());
+  LinearVelocity bad;
+  bad.b = V(NAN, 0, 0);
+  EXPECT_THROW(PlacedVolume(cube, X_WA, bad), InputError);
+}
+
 }  // namespace
 }  // namespace keepout

@@ -128,6 +128,35 @@ TEST(UnionVolumeTest, SeparateAreasGiveTheNearestAreasExactAnswer) {
   EXPECT_GT(second_or_third, 5000);  // and the nearest is often not the first
 }
 
+// Each area moves with its own tissue (issue 20): the union's surface velocity at the closest
+// point is that of the part the brute force finds nearest, and a feature that names no part
+// gives none.
+TEST(UnionVolumeTest, TheSurfaceVelocityIsTheNearestPartsOwn) {
+  const Scene cubes = Cubes(3, 4 * kCubeHalf, 21);
+  std::vector<std::shared_ptr<const SafetyVolume>> parts;
+  std::vector<LinearVelocity> velocity(3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    velocity[i].b = V(0.01 * static_cast<double>(i + 1), 0, -0.02);
+    velocity[i].A(0, 1) = 0.1 * static_cast<double>(i);
+    parts.push_back(std::make_shared<const PlacedVolume>(Cube(), cubes.poses[i], velocity[i]));
+  }
+  const UnionVolume all(parts);
+  std::mt19937_64 rng(24);
+  std::uniform_real_distribution<double> ux(-3 * kCubeHalf, 11 * kCubeHalf),
+      uy(-3 * kCubeHalf, 3 * kCubeHalf);
+  for (int i = 0; i < 2000; ++i) {
+    const V x(ux(rng), uy(rng), uy(rng));
+    std::size_t which = 0;
+    Brute(cubes, x, &which);
+    const SurfaceQuery q = all.Query(x);
+    ASSERT_NEAR((all.SurfaceVelocity(q.c_C, q.feature) - velocity[which].At(q.c_C)).norm(), 0,
+                1e-12)
+        << x.transpose();
+  }
+  EXPECT_EQ(all.SurfaceVelocity(V::Zero(), SurfaceQuery::kNoFeature), V::Zero());
+  EXPECT_EQ(all.SurfaceVelocity(V::Zero(), UnionVolume::Encode(7, 0)), V::Zero());
+}
+
 // Overlapping areas: inside both, the answer is the one the point is deepest in (min d), and the
 // pruning by the parts' boxes changes no answer (against the same parts without boxes).
 TEST(UnionVolumeTest, OverlappingAreasAnswerForTheDeepestAndBoxesChangeNothing) {

@@ -406,6 +406,42 @@ TEST(HapticControllerTest, DampingActsAlongThePushOnlyOnASlidingContact) {
   EXPECT_NEAR(out.f_C.x(), 0.0, 1e-5);
 }
 
+// Eq. 3.2's ṗ_d: the tissue moves. The wall's surface moves out, towards the camera, at
+// 50 mm/s (the volume's SurfaceVelocity: a PlacedVolume told the tissue's motion; the volume
+// itself is not moved here, so the depth is the tool's alone). A tool held still 2 mm inside is
+// pushed by kp e + kd ṗ_d = 2 + 0.5 N; one backing out at 10 mm/s, 1 mm inside at the end, by
+// kp e + kd (ṗ_d − v) = 1 + 0.4 N. The ablation, a volume that says nothing of its motion
+// (ṗ_d = 0), gives 2 N and 1 - 0.1 N.
+TEST(HapticControllerTest, ASurfaceThatMovesIsDampedByTheRelativeVelocity) {
+  const auto box = std::make_shared<const MeshVolume>(BoxSolid());
+  LinearVelocity out_of_tissue;
+  out_of_tissue.b = V(0, 0, -0.05);  // -z: out of the tissue, towards the camera
+  const PlacedVolume moving(box, Eigen::Isometry3d::Identity(), out_of_tissue);
+  const PlacedVolume still(box, Eigen::Isometry3d::Identity());
+  HapticConfig config;
+  config.tool.jaw_length_m = 0;
+  auto run = [&](const SafetyVolume& volume, double backing_out) {
+    HapticController controller(config);
+    HapticOutput out;
+    for (int tick = 1; tick <= 400; ++tick) {
+      const double t = tick * 1e-3;
+      ToolSample tool;
+      tool.stamp_s = t;
+      tool.p_CT.z = 0.082 - backing_out * std::max(0.0, t - 0.3);  // 2 mm in, then backing out
+      out = controller.Step(t, tool, &volume);
+    }
+    return out;
+  };
+  const HapticOutput held = run(moving, 0);
+  EXPECT_NEAR(held.f_C.z(), -2.5, 1e-3);
+  EXPECT_NEAR((held.v_surface_C - V(0, 0, -0.05)).norm(), 0, 1e-12);
+  EXPECT_NEAR(run(moving, 0.01).f_C.z(), -1.4, 0.01);
+  const HapticOutput ablation = run(still, 0);
+  EXPECT_NEAR(ablation.f_C.z(), -2.0, 1e-3);
+  EXPECT_EQ(ablation.v_surface_C, V::Zero());
+  EXPECT_NEAR(run(still, 0.01).f_C.z(), -0.9, 0.01);
+}
+
 TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};

@@ -75,6 +75,8 @@ struct FollowRun {
   std::vector<std::shared_ptr<const SafetyVolume>> volumes;
   std::vector<std::string> warnings;  // the overlay's, after each frame
   LiveConsole::FollowLatency latency;
+  double velocity_error_p95 = NAN;  // the volume's ṗ_d against the tissue's velocity, m/s
+  double speed_p95 = NAN;           // the tissue's speed: the error of ṗ_d = 0
 };
 
 // Draws the arteries' outline (grown by 8 px) with the master on the frame at tissue time 0, then
@@ -130,7 +132,7 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
   for (const Eigen::Vector3d& p : armed.areas[0].area->points_C)
     tissue.push_back(anatomy.ToRest(p, 0));
 
-  std::vector<double> errors;
+  std::vector<double> errors, velocity_errors, speeds;
   const int frames = static_cast<int>(std::lround(seconds * 30));
   const double t_draw = t;  // the frames resume after the drawing (the tissue waited)
   for (int k = 1; k <= frames; ++k) {
@@ -152,10 +154,20 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
     const SafetyVolume& volume = *out.volumes.back();
     for (std::size_t i = 0; i < tissue.size(); i += 7) {
       const Eigen::Vector3d x = anatomy.ToCamera(tissue[i], tau);
-      errors.push_back(std::abs(volume.Query(x).d_m));
+      const SurfaceQuery q = volume.Query(x);
+      errors.push_back(std::abs(q.d_m));
+      // ṗ_d there against the tissue's true velocity (a central difference of the ground truth).
+      constexpr double kStep = 1e-4;
+      const Eigen::Vector3d truth =
+          (anatomy.ToCamera(tissue[i], tau + kStep) - anatomy.ToCamera(tissue[i], tau - kStep)) /
+          (2 * kStep);
+      velocity_errors.push_back((volume.SurfaceVelocity(q.c_C, q.feature) - truth).norm());
+      speeds.push_back(truth.norm());
     }
   }
   run.p95_m = P95(errors);
+  run.velocity_error_p95 = P95(velocity_errors);
+  run.speed_p95 = P95(speeds);
   run.latency = console.FollowLatencyStats();
   run.reasons = out.reasons;
   run.volumes = out.volumes;
@@ -188,6 +200,17 @@ TEST(LiveFollowTest, TheFollowedVolumeStaysOnTheBreathingTissue) {
   EXPECT_LE(l.live.p50_s, l.live.p95_s);
   EXPECT_LE(l.moved.p95_s, l.live.max_s + 1e-12);  // the move came first in each frame
   EXPECT_EQ(frozen.latency.live.count, 0u);
+  // Eq. 3.2's ṗ_d: the volume moves as the tissue does (from the last two rigid fits), where
+  // ṗ_d = 0, the frozen volume's, is off by the tissue's whole speed.
+  std::printf("surface velocity p95 error %.2f mm/s, the tissue's speed p95 %.2f mm/s\n",
+              followed.velocity_error_p95 * 1e3, followed.speed_p95 * 1e3);
+  // (The estimate is the motion over the last frame: half a frame old, 1.5 mm/s p95 at the
+  // breath's 5 mm/s. The sanitizer builds' 0.4 s hardly reach the breath's speed.)
+  if (!KEEPOUT_SANITIZER_BUILD) {
+    EXPECT_LT(followed.velocity_error_p95, 0.002);
+    EXPECT_LT(followed.velocity_error_p95, 0.5 * followed.speed_p95);
+  }
+  EXPECT_NEAR(frozen.velocity_error_p95, frozen.speed_p95, 1e-9);
   EXPECT_EQ(frozen.refreshed, 0);
   EXPECT_LT(followed.p95_m, 0.001);
   EXPECT_GT(frozen.p95_m, 2 * followed.p95_m);
