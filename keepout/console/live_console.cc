@@ -39,7 +39,9 @@ void LiveConsoleConfig::Validate() const {
   RequireWithin("tracker.hold_s", follow_hold_s, 0.0, 10.0);
   RequireWithin("fade_out_s", fade_out_s, 0.0, 10.0);
   Require(!(follow_tissue && console.track_camera), "tracker.follow_tissue",
-          "not yet with a camera that is followed (frames.track_camera: true)", "true");
+          "false while the area follows the camera (frames.track_camera: true; both at once "
+          "are not built yet: set frames.track_camera: false)",
+          "true");
   tracker.Validate();
   RequireWithin("tracker.rigid_inlier_m", rigid.inlier_m, 1e-6, 0.1);
   RequireWithin("tracker.rigid_min_inliers", rigid.min_inliers, 3, 100000);

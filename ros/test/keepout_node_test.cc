@@ -770,6 +770,57 @@ TEST_F(NodeTest, WithOneAreaAtATimeTheSecondLassoReplacesTheFirst) {
   EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
 }
 
+// Following the tissue (issue 20, point 2) end to end: the node gets the cloud and its left
+// image; the area drawn on the plane's texture follows the tissue as it slides 10 mm along the
+// plane (15 px in the image) and holds the tool out where the tissue went: 3 mm past the drawn
+// area's right edge, still 7 mm inside the moved one. The ablation, the same slide with the
+// area frozen (follow_tissue off), leaves that tool free.
+class FollowTest : public NodeTest {
+ protected:
+  // Draws the usual rectangle, slides the tissue 10 mm to the image's right, and brings the tool
+  // over pixel (kU1 + 4.5, 60), 10 mm in front of the plane.
+  void DrawSlideAndPlace(FakeDvrk* dvrk) {
+    DrawAndArm(dvrk);
+    ASSERT_EQ(dvrk->LastState().rfind("armed", 0), 0u) << dvrk->LastState() << "\n" << NodeLog();
+    dvrk->SlideTissue({0.01, 0}, 1.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // five frames more
+    const double x = (kU1 + 4.5 - (FakeDvrk::kWidth - 1) / 2.0) / FakeDvrk::kF * 0.1;
+    dvrk->PlaceTool({x, 0, 0.09});
+  }
+  static FakeDvrk::Options WithLeftImage() {
+    FakeDvrk::Options o = Dvrk(1000);
+    o.left_image = true;
+    return o;
+  }
+};
+
+TEST_F(FollowTest, TheAreaGoesWhereTheTissueSlidesAndHoldsTheToolOutThere) {
+  FakeDvrk dvrk(WithLeftImage());
+  StartNode(
+      "tracker: {follow_tissue: true}\ntopics: {left_image: /stereo/left/image_rect}\n"
+      "frames: {psm_in_camera: true, track_camera: false}\n");
+  DrawSlideAndPlace(&dvrk);
+  EXPECT_EQ(dvrk.LastState().find(" lost"), std::string::npos) << dvrk.LastState();
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  node_->Stop(SIGINT, 10);
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("keepout: following the tissue: "), std::string::npos) << log;
+  EXPECT_NE(log.find("frame to live volume p50"), std::string::npos) << log;
+}
+
+TEST_F(FollowTest, AFrozenAreaStaysWhereItWasDrawnAndTheToolThereIsFree) {
+  FakeDvrk dvrk(WithLeftImage());
+  StartNode(
+      "topics: {left_image: /stereo/left/image_rect}\n"
+      "frames: {psm_in_camera: true, track_camera: false}\n");
+  DrawSlideAndPlace(&dvrk);
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.4);
+  const auto here = dvrk.WrenchesSentSince(from);
+  EXPECT_GT(here.size(), 50u);  // the wrench stream runs (the area is armed), with no force
+  EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
+}
+
 // The commonest set-up mistakes are silent in ROS: a message type that does not match the
 // publisher's (roscpp never connects) and a misspelt topic. Each input that says nothing for 2 s
 // is named on /keepout/state and in the log; the log gives the node's advertised URI.

@@ -218,8 +218,9 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   camera_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "camera", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>(options_.camera + "/points2", 2);
   info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>(options_.camera + "/left/camera_info", 2);
-  if (options_.stereo) {
+  if (options_.stereo || options_.left_image)
     left_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/left/image_rect", 2);
+  if (options_.stereo) {
     right_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/right/image_rect", 2);
     right_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/right/camera_info", 2);
   }
@@ -424,11 +425,14 @@ void FakeDvrk::CloudThread() {
   sensor_msgs::CameraInfo right_info = info;
   right_info.P[3] = -kF * kBaseline;
   std::array<sensor_msgs::Image, 2> images;
-  if (options_.stereo) {
+  const bool imaging = options_.stereo || options_.left_image;
+  auto render = [&](const Eigen::Vector2d& offset) {
     StereoScene scene;
     scene.base_depth_m = options_.plane_z;
     scene.wave_amplitude_m = 0;
     scene.texture_cell_m = 0.0015;
+    scene.texture_offset_x_m = offset.x();
+    scene.texture_offset_y_m = offset.y();
     const auto pair = RenderStereoPair(
         StereoRig::Rectified(CameraModel::Pinhole(kWidth, kHeight, kF, kF, cx, cy), kBaseline),
         scene);
@@ -441,9 +445,20 @@ void FakeDvrk::CloudThread() {
       images[k].step = kWidth;
       images[k].data.assign(grey.data, grey.data + grey.total());
     }
-  }
+  };
+  Eigen::Vector2d rendered_offset(0, 0);
+  if (imaging) render(rendered_offset);
   Eigen::Isometry3d seen_from = Eigen::Isometry3d::Identity();
   while (running_) {
+    Eigen::Vector2d offset;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      offset = tissue_offset_;
+    }
+    if (imaging && offset != rendered_offset) {  // the tissue slid: its texture moved
+      rendered_offset = offset;
+      render(offset);
+    }
     const Eigen::Isometry3d camera = Ecm();
     if (!camera.isApprox(seen_from, 1e-12)) {  // the camera moved: the plane as it sees it now
       seen_from = camera;
@@ -463,6 +478,10 @@ void FakeDvrk::CloudThread() {
       bad.data.resize(bad.data.size() / 2);
       cloud_pub_.publish(bad);
     } else {
+      if (options_.left_image) {  // first: the node pairs each cloud with the latest image
+        images[0].header.stamp = now;
+        left_pub_.publish(images[0]);
+      }
       cloud_pub_.publish(cloud);
     }
     Sleep(0.1);
@@ -583,6 +602,20 @@ void FakeDvrk::MoveEcm(const Eigen::Vector3d& delta_C, const Eigen::AngleAxisd& 
     const Eigen::Vector3d tool = PsmPosition();
     ecm_ = to;
     psm_offset_ = tool - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
+  }
+}
+
+void FakeDvrk::SlideTissue(const Eigen::Vector2d& delta_W, double duration_s) {
+  Eigen::Vector2d from;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    from = tissue_offset_;
+  }
+  const int steps = std::max(1, static_cast<int>(std::lround(duration_s * 10)));
+  for (int i = 1; i <= steps; ++i) {
+    Sleep(duration_s / steps);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    tissue_offset_ = from + delta_W * (static_cast<double>(i) / steps);
   }
 }
 

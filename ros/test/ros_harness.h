@@ -90,6 +90,10 @@ class FakeDvrk {
     /// Publish a rectified stereo pair of the textured plane (mono8, baseline 20 mm) on
     /// /stereo/{left,right}/image_rect with both camera_infos, instead of the cloud.
     bool stereo = false;
+    /// With the cloud, also publish the textured plane's left image (mono8) on
+    /// /stereo/left/image_rect, as a stereo rig's driver publishes its rectified left image beside
+    /// the cloud: what the node follows the tissue in (tracker.follow_tissue).
+    bool left_image = false;
   };
   explicit FakeDvrk(const Options& options);
   ~FakeDvrk();
@@ -128,6 +132,10 @@ class FakeDvrk {
                double duration_s = 0);
   /// The camera's pose X_WC in the patient frame W (OpenCV axes; the camera's frame at the start).
   Eigen::Isometry3d Ecm() const;
+  /// The tissue slides along the plane by `delta_W` (x, y in W) over `duration_s`, in ten steps
+  /// a second (returns when done): its texture moves in the images, its depth stays (the cloud
+  /// is unchanged). Shifts accumulate.
+  void SlideTissue(const Eigen::Vector2d& delta_W, double duration_s);
   void StopPoses() { poses_on_ = false; }
   void StartPoses() { poses_on_ = true; }
   /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
@@ -221,6 +229,7 @@ class FakeDvrk {
   Eigen::Vector3d psm_held_{0, 0, 0};  // where the PSM stays while the teleoperation is off
   std::vector<bool> teleop_requests_;
   double gripper_ = 0.6;
+  Eigen::Vector2d tissue_offset_{0, 0};  // SlideTissue's, in W
   /// Held from reading gripper_ to publishing it, so that the stream never goes back in time.
   std::mutex gripper_publish_;
   int jaw_closings_ = 0;
