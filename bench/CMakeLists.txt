@@ -5,7 +5,8 @@ target_link_libraries(keepout-bench-selection PRIVATE keepout_selection keepout_
 keepout_warnings(keepout-bench-selection)
 
 add_executable(keepout-bench-haptics haptics_bench.cc)
-target_link_libraries(keepout-bench-haptics PRIVATE keepout_haptics keepout_selection keepout_fixtures)
+target_link_libraries(keepout-bench-haptics PRIVATE keepout_haptics keepout_selection keepout_fixtures
+                      keepout_console keepout_sim)
 keepout_warnings(keepout-bench-haptics)
 
 add_executable(keepout-bench-stereo stereo_bench.cc)

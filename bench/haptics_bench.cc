@@ -4,6 +4,14 @@
 // over every point, then a neighbour-search volume), in the same process on the same data.
 //
 //   build/bin/keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] [--repeats R]
+//   build/bin/keepout bench haptics --follow 1 [--seconds N] [--load P]
+//
+// --follow: the loop holds an area that follows breathing tissue (issue 20): the live console
+// (LiveConsole, follow_tissue) gets the virtual endoscope's 30 Hz frames of the nephrectomy's
+// kidney breathing 5 mm (left image and exact cloud, rendered beforehand, as a camera would
+// deliver them), tracks the area, moves it by the tissue's rigid motion and rebuilds it on a
+// builder thread, while the loop runs at 1 kHz against it with the tool pressed 1 mm into the
+// breathing tissue. It prints the loop's timing and how long each frame took to be live.
 
 #include <signal.h>
 #include <unistd.h>
@@ -12,11 +20,14 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,6 +36,8 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 
+#include "keepout/console/live_console.h"
+#include "keepout/console/test/console_fixtures.h"
 #include "keepout/constraint/keep_out_solid.h"
 #include "keepout/constraint/placed_volume.h"
 #include "keepout/constraint/point_set_volume.h"
@@ -33,6 +46,9 @@
 #include "keepout/haptics/haptic_loop.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
+#include "keepout/sim/nephrectomy_scene.h"
+#include "keepout/sim/tissue_motion.h"
+#include "keepout/sim/virtual_endoscope.h"
 
 namespace keepout {
 namespace {
@@ -53,13 +69,14 @@ struct Options {
   int load = 0;
   double pose_rate_hz = 1000;
   int repeats = 10;
+  bool follow = false;
 };
 
 [[noreturn]] void Usage(const char* problem) {
   std::fprintf(stderr,
                "keepout bench haptics: %s\n"
                "usage: keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] "
-               "[--repeats R]\n",
+               "[--repeats R] [--follow 1]\n",
                problem);
   std::exit(2);
 }
@@ -82,6 +99,8 @@ Options Parse(int argc, char** argv) {
       o.pose_rate_hz = value;
     } else if (arg == "--repeats") {
       o.repeats = static_cast<int>(value);
+    } else if (arg == "--follow") {
+      o.follow = true;
     } else {
       Usage(("unknown option " + arg).c_str());
     }
@@ -172,7 +191,184 @@ void WaitForTick(const HapticLoop& loop, double after) {
   while (!(loop.LatestForce(&sample) && sample.time_s > after)) std::this_thread::yield();
 }
 
+// The live console's outputs in this process: the volume to the loop, each build on a builder
+// thread that takes the latest job (as the node's build slot: a slow build skips frames).
+class BenchOutputs final : public ConsoleOutputs {
+ public:
+  explicit BenchOutputs(HapticLoop* loop) : loop_(loop) {}
+  ~BenchOutputs() override { Stop(); }
+  void Attach(LiveConsole* console) {
+    console_ = console;
+    builder_ = std::thread([this] { Builder(); });
+  }
+  void Stop() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      running_ = false;
+    }
+    wake_.notify_all();
+    if (builder_.joinable()) builder_.join();
+  }
+  // Waits until no job is pending or running.
+  void Drain() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    idle_.wait(lock, [this] { return !job_ && !busy_; });
+  }
+  void SetTool(const ToolSample& /*tool*/) noexcept override {}
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    loop_->SetVolume(std::move(volume));
+  }
+  void StateChanged(ConsoleState /*state*/, const std::string& /*reason*/,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {}
+  void Build(AreaJob job) override {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (job_ && job.refresh.size() > 0 && job_->refresh.empty()) return;  // a draw waits
+      job_ = std::move(job);
+    }
+    wake_.notify_all();
+  }
+  void Warn(const std::string& /*what*/) override {}
+
+ private:
+  void Builder() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [this] { return job_ || !running_; });
+      if (!running_) return;
+      const AreaJob job = std::move(*job_);
+      job_.reset();
+      busy_ = true;
+      lock.unlock();
+      console_->RunJob(job);
+      lock.lock();
+      busy_ = false;
+      idle_.notify_all();
+    }
+  }
+  HapticLoop* loop_;
+  LiveConsole* console_ = nullptr;
+  std::mutex mutex_;
+  std::condition_variable wake_, idle_;
+  std::optional<AreaJob> job_;
+  bool busy_ = false, running_ = true;
+  std::thread builder_;
+};
+
+int RunFollow(const Options& options) {
+  const NephrectomyScene scene = MakeNephrectomyScene();
+  const StereoRig rig = DefaultEndoscopeRig();
+  TissueMotion motion;
+  motion.breathing_amplitude_m = 0.005;  // at 0.25 Hz: one breath is 4 s
+  const MovingAnatomy anatomy(motion, scene);
+  constexpr int kFrames = 120;  // 4 s at 30 Hz: one breath, played round
+  std::vector<EndoscopeImage> frames;
+  frames.reserve(kFrames);
+  std::printf(
+      "bench haptics --follow: rendering one breath of the virtual endoscope (%d frames "
+      "of 640x480)...\n",
+      kFrames);
+  for (int k = 0; k < kFrames; ++k) {
+    frames.push_back(RenderEndoscopePairAt(scene, anatomy, k / 30.0, rig).first);
+    if ((k + 1) % 30 == 0) std::printf("  ... %d\n", k + 1);
+    std::fflush(stdout);
+  }
+
+  SinkCounts counts;
+  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts);
+  BenchOutputs outputs(&loop);
+  LiveConsoleConfig config;
+  config.follow_tissue = true;
+  LiveConsole console(config, &outputs);
+  outputs.Attach(&console);
+  console.OnCamera(rig.left);
+  const int w = rig.left.width, h = rig.left.height;
+  // The surgeon draws the arteries' outline (grown by 8 px) with the master on frame 0.
+  double t = HapticLoop::Now();  // the console's clock is the loop's
+  console.OnImage(t, frames[0].colour, t, /*left=*/true);
+  console.OnCloud(t, frames[0].cloud);
+  const std::vector<Eigen::Vector2d> outline = ArteryOutline(frames[0].object, 8, 2);
+  using testing::MasterAt;
+  console.OnPedal(t, Pedal::kPointer, PedalEvent::kTapped);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  console.OnGripper(t, 0.1);
+  for (std::size_t i = 0; i <= outline.size(); ++i) {
+    const Eigen::Vector2d a = outline[i % outline.size()], b = outline[(i + 1) % outline.size()];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 2)));
+    for (int k = 1; k <= steps; ++k)
+      console.OnMasterPose(t += 0.001, MasterAt(a.x() + (b.x() - a.x()) * k / steps,
+                                                a.y() + (b.y() - a.y()) * k / steps, w, h));
+  }
+  console.OnGripper(t, 0.6);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  outputs.Drain();
+  const LiveConsole::Snapshot armed = console.Read();
+  if (armed.state != ConsoleState::kArmed || armed.areas.size() != 1) {
+    std::fprintf(stderr, "bench haptics --follow: the area was not armed: %s\n",
+                 armed.reason.c_str());
+    return 1;
+  }
+  // The tool: pressed 1 mm into the tissue at the middle of the area's points, carried by the
+  // breath (the surgeon's hand following it), so that the loop works against the moving wall.
+  const auto& points = armed.areas[0].area->points_C;
+  const Eigen::Vector3d on_tissue = anatomy.ToRest(points[points.size() / 2], 0);
+  const Eigen::Vector3d into = 0.001 * anatomy.ToRest(points[points.size() / 2], 0).normalized();
+  std::printf(
+      "bench haptics --follow: area armed (%zu points); %.0f s of 30 Hz frames against "
+      "the 1 kHz loop, %d loading processes\n",
+      points.size(), options.seconds, options.load);
+
+  const std::vector<pid_t> load = StartLoad(options.load);
+  loop.Start();
+  std::atomic<bool> stop{false};
+  const double start = HapticLoop::Now();
+  std::thread feeder([&] {
+    auto next = Clock::now();
+    while (!stop.load()) {
+      const double now = HapticLoop::Now();
+      ToolSample tool;
+      tool.stamp_s = now;
+      tool.p_CT = Eigen::Vector3d(anatomy.ToCamera(on_tissue, now - start) + into);
+      loop.SetTool(tool);
+      next += std::chrono::microseconds(1000);
+      std::this_thread::sleep_until(next);
+    }
+  });
+  // The camera: a frame every 1/30 s (the driver's thread converts and hands it on).
+  auto next = Clock::now();
+  int k = 0;
+  for (; HapticLoop::Now() - start < options.seconds; ++k) {
+    const EndoscopeImage& frame = frames[static_cast<std::size_t>(k % kFrames)];
+    const double now = HapticLoop::Now();
+    console.OnImage(now, frame.colour, now, true);
+    console.OnCloud(now, frame.cloud);
+    next += std::chrono::microseconds(33333);
+    std::this_thread::sleep_until(next);
+  }
+  stop.store(true);
+  feeder.join();
+  outputs.Drain();
+  loop.Stop();
+  StopLoad(load);
+  outputs.Stop();
+
+  std::printf("Loop timing, following the tissue (%d frames):\n", k);
+  PrintStats(loop.Stats(), counts);
+  const LiveConsole::FollowLatency l = console.FollowLatencyStats();
+  std::printf(
+      "Frame to live volume (the last %zu): p50 %.1f  p95 %.1f  max %.1f ms\n"
+      "  rigid move: %zu frames, p95 %.1f ms; rebuild: %zu frames (the builder skips while "
+      "busy), p50 %.1f  p95 %.1f ms\n",
+      LiveConsole::kLatencyWindow, 1e3 * l.live.p50_s, 1e3 * l.live.p95_s, 1e3 * l.live.max_s,
+      l.moved.count, 1e3 * l.moved.p95_s, l.rebuilt.count, 1e3 * l.rebuilt.p50_s,
+      1e3 * l.rebuilt.p95_s);
+  const LiveConsole::Snapshot last = console.Read();
+  std::printf("  state: %s: %s\n", ConsoleStateName(last.state), last.reason.c_str());
+  return 0;
+}
+
 int Run(const Options& options) {
+  if (options.follow) return RunFollow(options);
   const CameraModel camera = CameraModel::Pinhole(640, 480, 560, 560, 319.5, 239.5);
   const PointCloud cloud = RenderTissueSurface(camera);
   std::vector<std::uint32_t> all;
