@@ -9,15 +9,21 @@ namespace keepout {
 class ForceRamp {
  public:
   explicit ForceRamp(double duration_s = 0.2) noexcept : duration_s_(duration_s) {}
-  void Start(double now_s) noexcept { start_s_ = now_s; }
-  /// 0 at Start, rising linearly to 1 after duration_s.
+  void Start(double now_s) noexcept { Start(now_s, duration_s_); }
+  /// A ramp of its own length (a shorter blend).
+  void Start(double now_s, double duration_s) noexcept {
+    start_s_ = now_s;
+    running_s_ = duration_s;
+  }
+  /// 0 at Start, rising linearly to 1 after the duration.
   double Scale(double now_s) const noexcept {
-    if (!(duration_s_ > 0)) return 1.0;
-    return std::clamp((now_s - start_s_) / duration_s_, 0.0, 1.0);
+    if (!(running_s_ > 0)) return 1.0;
+    return std::clamp((now_s - start_s_) / running_s_, 0.0, 1.0);
   }
 
  private:
   double duration_s_;
+  double running_s_ = duration_s_;
   double start_s_ = 0;
 };
 

@@ -33,6 +33,7 @@ void HapticConfig::Validate(std::string_view where) const {
   tool.Validate(where);
   RequireWithin(at + ".rate_hz", rate_hz, 10.0, 20000.0);
   RequireAtLeast(at + ".ramp_s", ramp_s, 0);
+  RequireAtLeast(at + ".swap_full_jump_N", swap_full_jump_N, 0);
   RequireAbove(at + ".velocity_cutoff_hz", velocity_cutoff_hz, 0);
   RequireAtLeast(at + ".passivity_reserve_J", passivity.reserve_J, 0);
   RequireAbove(at + ".max_pose_age_s", watchdog.max_age_s, 0);
@@ -111,6 +112,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   if (!volume || !finite || !camera_ok || !(guard.scale > 0)) return release();
   out.engaged = true;
 
+  const bool swapped = volume != last_volume_ && last_volume_ != nullptr;
   if (volume != last_volume_) {
     const bool from_zero = last_volume_ == nullptr;
     blend_from_f_W_ = from_zero ? Eigen::Vector3d::Zero() : last_f_W_;
@@ -214,6 +216,10 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   const Eigen::Vector3d f_new = ProxyForce(proxies_[deepest].position(), deepest_x,
                                            velocity_.velocity(), config_.law, v_surface);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
+  if (swapped && config_.swap_full_jump_N > 0) {  // as long as the step it smooths needs
+    const double step = (f_new - blend_from_f_W_).norm();
+    ramp_.Start(now_s, config_.ramp_s * std::min(1.0, step / config_.swap_full_jump_N));
+  }
   const double s = ramp_.Scale(now_s);
   KEEPOUT_DASSERT(s >= 0 && s <= 1);
   out.scale = s;

@@ -42,6 +42,13 @@ struct HapticConfig {
   /// A volume that appears (or the loop re-arming) ramps the force in from zero over this; a
   /// volume that replaces another blends from the force being sent to the new one's over it.
   double ramp_s = 0.2;
+  /// A volume that replaces another blends over ramp_s × min(1, |Δf| / swap_full_jump_N), Δf the
+  /// step in force the swap would make: a new area that changes the force by 1 N or more blends
+  /// over the whole ramp, a followed area's refresh that changes it by 0.05 N in 10 ms, so the
+  /// wall keeps up with the tissue instead of trailing it by the ramp. The blend's rate stays at
+  /// most max(swap_full_jump_N / ramp_s, |Δf| / ramp_s). 0: every swap takes the whole ramp. A
+  /// volume after none (or a fault) always ramps in over the whole ramp.
+  double swap_full_jump_N = 1.0;
   double velocity_cutoff_hz = 30.0;
   PassivityParams passivity;  ///< on by default
   /// Follow a moving camera: the tool's poses arrive in the camera's current frame C, the

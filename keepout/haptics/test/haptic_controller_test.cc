@@ -138,6 +138,37 @@ TEST(HapticControllerTest, ANewVolumeBlendsFromTheForceBeingSentNeverThroughZero
   EXPECT_EQ(again.f_C.norm(), 0.0);
 }
 
+// A refresh of a followed area changes the force a little: the blend takes the share of the
+// ramp that the step is of swap_full_jump_N (1 N). 3 N to 2.9 N (the new surface 0.1 mm deeper)
+// is handed over in 20 ms; with swap_full_jump_N = 0, the whole ramp, as for a new area.
+TEST(HapticControllerTest, ASmallStepIsHandedOverInItsShareOfTheRamp) {
+  const PointSetVolume a = FlatVolume();
+  std::vector<Eigen::Vector3f> deeper;
+  for (int r = -20; r <= 20; ++r) {
+    for (int c = -20; c <= 20; ++c)
+      deeper.emplace_back(0.0005f * static_cast<float>(c), 0.0005f * static_cast<float>(r),
+                          0.0801f);
+  }
+  const PointSetVolume b(deeper);
+  auto deep = [](double) { return 0.003; };
+  const double f_b = 1000 * (kSurfaceZ + 0.003 - static_cast<double>(0.0801f));
+  for (const double full_jump : {1.0, 0.0}) {
+    HapticConfig config;
+    config.swap_full_jump_N = full_jump;
+    HapticController controller(config);
+    const double blend = full_jump > 0 ? 0.2 * (3.0 - f_b) / full_jump : 0.2;
+    for (int tick = 1; tick <= 1000; ++tick) {
+      const double t = tick * 1e-3;
+      const HapticOutput out = controller.Step(t, Stream(t, +deep), t < 0.5 ? &a : &b);
+      if (t >= 0.5) {
+        const double s = std::clamp((t - 0.5) / blend, 0.0, 1.0);
+        EXPECT_NEAR(out.f_C.norm(), (1 - s) * 3.0 + s * f_b, 1e-6) << t << " " << full_jump;
+      }
+    }
+  }
+  EXPECT_NEAR(0.2 * (3.0 - f_b), 0.02, 1e-6);
+}
+
 // An area that goes away for good (a followed area lost for longer than its hold) is replaced
 // by an EmptyVolume: the force fades linearly to zero over the ramp instead of dropping at once,
 // and a null volume afterwards releases it.

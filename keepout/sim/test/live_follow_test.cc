@@ -14,6 +14,7 @@
 
 #include "keepout/console/live_console.h"
 #include "keepout/console/test/console_fixtures.h"
+#include "keepout/haptics/haptic_controller.h"
 #include "keepout/sim/tissue_motion.h"
 #include "keepout/sim/virtual_endoscope.h"
 
@@ -77,6 +78,7 @@ struct FollowRun {
   LiveConsole::FollowLatency latency;
   double velocity_error_p95 = NAN;  // the volume's ṗ_d against the tissue's velocity, m/s
   double speed_p95 = NAN;           // the tissue's speed: the error of ṗ_d = 0
+  double force_error_p95 = NAN;     // the loop's force against the law on the true tissue, N
 };
 
 // Draws the arteries' outline (grown by 8 px) with the master on the frame at tissue time 0, then
@@ -85,7 +87,11 @@ struct FollowRun {
 // tissue the area was drawn on (its selected points, moved to where the tissue is) is measured
 // against the volume the loop holds.
 // The builder runs every `build_every` frames (1: after each frame, as a builder that keeps up).
-FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int build_every = 1) {
+// `loop`: between the frames, the haptic loop (HapticController, 1 kHz in simulated time) holds
+// the latest volume against a tool tip riding the tissue 1 mm inside it, at the area's middle; its
+// force is measured against the law on the tissue where it truly is (FollowRun::force_error_p95).
+FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int build_every = 1,
+                       bool loop = false, double swap_full_jump_N = 1.0) {
   const NephrectomyScene scene = MakeNephrectomyScene();
   const StereoRig rig = DefaultEndoscopeRig();
   TissueMotion motion;
@@ -132,7 +138,16 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
   for (const Eigen::Vector3d& p : armed.areas[0].area->points_C)
     tissue.push_back(anatomy.ToRest(p, 0));
 
-  std::vector<double> errors, velocity_errors, speeds;
+  std::vector<double> errors, velocity_errors, speeds, force_errors;
+  // The loop's tool: a point of the drawn tissue, 1 mm into it along the line of sight.
+  const std::shared_ptr<const SafetyVolume> drawn = armed.areas[0].area->volume;
+  const Eigen::Vector3d tip_rest =
+      tissue[tissue.size() / 2] + 0.001 * tissue[tissue.size() / 2].normalized();
+  HapticConfig haptics;
+  haptics.tool.jaw_length_m = 0;
+  haptics.tool.radius_m = 0;
+  haptics.swap_full_jump_N = swap_full_jump_N;
+  HapticController controller(haptics);
   const int frames = static_cast<int>(std::lround(seconds * 30));
   const double t_draw = t;  // the frames resume after the drawing (the tissue waited)
   for (int k = 1; k <= frames; ++k) {
@@ -150,6 +165,18 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
       out.RunLatest();
     ++run.frames;
     run.warnings.push_back(console.Read().warning);
+    for (int tick = 0; loop && tick < 33; ++tick) {
+      const double tau_tick = tau + tick * 1e-3;
+      ToolSample tool;
+      tool.stamp_s = t_draw + tau_tick;
+      tool.p_CT = Eigen::Vector3d(anatomy.ToCamera(tip_rest, tau_tick));
+      const HapticOutput f = controller.Step(t_draw + tau_tick, tool, out.volumes.back().get());
+      // The law on the tissue where it is: the motion is rigid, so the tip's depth in it is its
+      // rest position's depth in the volume as drawn (and it moves with the tissue: no damping).
+      const double depth = -drawn->Query(tip_rest).d_m;
+      if (tau_tick > 0.3)  // armed and ramped in
+        force_errors.push_back(std::abs(f.f_C.norm() - std::min(1000 * depth, 4.0)));
+    }
     if (tau >= blind_from_s || out.volumes.empty() || !out.volumes.back()) continue;
     const SafetyVolume& volume = *out.volumes.back();
     for (std::size_t i = 0; i < tissue.size(); i += 7) {
@@ -167,6 +194,7 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
   }
   run.p95_m = P95(errors);
   run.velocity_error_p95 = P95(velocity_errors);
+  run.force_error_p95 = P95(force_errors);
   run.speed_p95 = P95(speeds);
   run.latency = console.FollowLatencyStats();
   run.reasons = out.reasons;
@@ -231,6 +259,25 @@ TEST(LiveFollowTest, TheRigidMoveKeepsUpWhileTheRebuildLags) {
   EXPECT_EQ(rebuilt.latency.rebuilt.count, static_cast<std::size_t>(rebuilt.frames / 6));
   EXPECT_LT(rigid.p95_m, 0.001);
   EXPECT_GT(rebuilt.p95_m, 2 * rigid.p95_m);
+}
+
+// What the surgeon feels: a tool riding the breathing tissue 1 mm inside the followed area is
+// pushed by the law's 1 N as if the tissue held still. Two ablations: the frozen area is left
+// behind by the breath; and each refresh blended over the whole 0.2 s ramp (swap_full_jump_N
+// = 0, as a new area is) makes the wall trail the tissue.
+TEST(LiveFollowTest, AToolRidingTheTissueFeelsTheLaw) {
+  const FollowRun followed = RunFollowing(Mode::kRigid, kSeconds, 1e9, 1, /*loop=*/true);
+  const FollowRun trailing = RunFollowing(Mode::kRigid, kSeconds, 1e9, 1, true, /*full=*/0.0);
+  const FollowRun frozen = RunFollowing(Mode::kFrozen, kSeconds, 1e9, 1, /*loop=*/true);
+  std::printf(
+      "a tool 1 mm into the breathing tissue: force off the law by %.3f N p95 "
+      "(followed), %.3f N (each refresh over the whole ramp), %.3f N (frozen)\n",
+      followed.force_error_p95, trailing.force_error_p95, frozen.force_error_p95);
+  EXPECT_LT(followed.force_error_p95, 0.08);
+  if (!KEEPOUT_SANITIZER_BUILD) {  // 0.4 s of a breath that starts at rest: little to trail
+    EXPECT_GT(trailing.force_error_p95, 2 * followed.force_error_p95);
+    EXPECT_GT(frozen.force_error_p95, 0.5);
+  }
 }
 
 // The view goes black: the area is said lost and keeps its last volume for the hold (0.5 s),
