@@ -284,23 +284,10 @@ int RunFollow(const Options& options) {
   console.OnCamera(rig.left);
   const int w = rig.left.width, h = rig.left.height;
   // The surgeon draws the arteries' outline (grown by 8 px) with the master on frame 0.
-  double t = HapticLoop::Now();  // the console's clock is the loop's
+  const double t = HapticLoop::Now();  // the console's clock is the loop's
   console.OnImage(t, frames[0].colour, t, /*left=*/true);
   console.OnCloud(t, frames[0].cloud);
-  const std::vector<Eigen::Vector2d> outline = ArteryOutline(frames[0].object, 8, 2);
-  using testing::MasterAt;
-  console.OnPedal(t, Pedal::kPointer, PedalEvent::kTapped);
-  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
-  console.OnGripper(t, 0.1);
-  for (std::size_t i = 0; i <= outline.size(); ++i) {
-    const Eigen::Vector2d a = outline[i % outline.size()], b = outline[(i + 1) % outline.size()];
-    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 2)));
-    for (int k = 1; k <= steps; ++k)
-      console.OnMasterPose(t += 0.001, MasterAt(a.x() + (b.x() - a.x()) * k / steps,
-                                                a.y() + (b.y() - a.y()) * k / steps, w, h));
-  }
-  console.OnGripper(t, 0.6);
-  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  testing::TraceOutline(console, ArteryOutline(frames[0].object, 8, 2), t, w, h);
   outputs.Drain();
   const LiveConsole::Snapshot armed = console.Read();
   if (armed.state != ConsoleState::kArmed || armed.areas.size() != 1) {

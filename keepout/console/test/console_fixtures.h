@@ -3,12 +3,15 @@
 // Fixtures of the console tests: a flat tissue plane, and the master pose that puts the pointer
 // on a pixel.
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "keepout/console/console_session.h"
+#include "keepout/console/live_console.h"
 #include "keepout/pointer/master_workspace.h"
 
 namespace keepout::testing {
@@ -35,6 +38,28 @@ inline Eigen::Vector3d MasterAt(double u, double v, int width = 64, int height =
   const double nx = u / (width - 1) * 2 - 1, ny = 1 - v / (height - 1) * 2;
   return {w.x_max_m - (nx + 1) / 2 * (w.x_max_m - w.x_min_m),
           w.y_min_m + (ny + 1) / 2 * (w.y_max_m - w.y_min_m), 0};
+}
+
+// Draws `outline` (pixels of a width x height image) with the master through a live console, as
+// a surgeon traces it: pointer mode at t, the gripper closed at the first vertex, the outline
+// traced in 2 px steps 1 ms apart back to its start, the gripper opened. Returns the console's
+// time after the drawing.
+inline double TraceOutline(LiveConsole& console, const std::vector<Eigen::Vector2d>& outline,
+                           double t, int width, int height) {
+  console.OnPedal(t, Pedal::kPointer, PedalEvent::kTapped);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), width, height));
+  console.OnGripper(t, 0.1);
+  for (std::size_t i = 0; i <= outline.size(); ++i) {
+    const Eigen::Vector2d a = outline[i % outline.size()], b = outline[(i + 1) % outline.size()];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 2)));
+    for (int s = 1; s <= steps; ++s) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(s) / steps);
+      console.OnMasterPose(t += 0.001, MasterAt(p.x(), p.y(), width, height));
+    }
+  }
+  console.OnGripper(t, 0.6);
+  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), width, height));
+  return t;
 }
 
 }  // namespace keepout::testing

@@ -21,8 +21,6 @@
 namespace keepout {
 namespace {
 
-using testing::MasterAt;
-
 // Builds inline, in the order the console asked (as the node's builder thread would, when it
 // keeps up).
 struct InlineOutputs final : ConsoleOutputs {
@@ -114,20 +112,7 @@ FollowRun RunFollowing(Mode mode, double seconds, double blind_from_s = 1e9, int
 
   // Pointer mode, the gripper closed along the outline (2 px steps, 1 ms apart), opened.
   const std::vector<Eigen::Vector2d> outline = ArteryOutline(first.object, 8, 2);
-  double t = t0;
-  console.OnPedal(t, Pedal::kPointer, PedalEvent::kTapped);
-  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
-  console.OnGripper(t, 0.1);
-  for (std::size_t i = 0; i <= outline.size(); ++i) {
-    const Eigen::Vector2d a = outline[i % outline.size()], b = outline[(i + 1) % outline.size()];
-    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 2)));
-    for (int s = 1; s <= steps; ++s) {
-      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(s) / steps);
-      console.OnMasterPose(t += 0.001, MasterAt(p.x(), p.y(), w, h));
-    }
-  }
-  console.OnGripper(t, 0.6);
-  console.OnMasterPose(t += 0.001, MasterAt(outline[0].x(), outline[0].y(), w, h));
+  const double t = testing::TraceOutline(console, outline, t0, w, h);
   out.RunJobs();
   FollowRun run;
   const LiveConsole::Snapshot armed = console.Read();
