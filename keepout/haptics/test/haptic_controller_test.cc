@@ -414,6 +414,21 @@ TEST(HapticControllerTest, TheToolRadiusAndTheMarginGrowTheSolid) {
   EXPECT_NEAR(out.d_m, -0.0005, 1e-8);
 }
 
+// Steps `controller` at 1 kHz for 0.4 s, a fresh pose each tick with the tip at tip(t); the last
+// output.
+template <typename Tip>
+HapticOutput Run400(HapticController* controller, const SafetyVolume& volume, Tip tip) {
+  HapticOutput out;
+  for (int tick = 1; tick <= 400; ++tick) {
+    const double t = tick * 1e-3;
+    ToolSample tool;
+    tool.stamp_s = t;
+    tool.p_CT = tip(t);
+    out = controller->Step(t, tool, &volume);
+  }
+  return out;
+}
+
 TEST(HapticControllerTest, DampingActsAlongThePushOnlyOnASlidingContact) {
   // 2 mm into the top face, sliding sideways at 50 mm/s: eq. 3.2 taken literally (ṗ_d = 0, the
   // whole velocity damped) adds a 0.5 N drag along the slide; keepout's law does not.
@@ -421,15 +436,9 @@ TEST(HapticControllerTest, DampingActsAlongThePushOnlyOnASlidingContact) {
   HapticConfig config;
   config.tool.jaw_length_m = 0;
   HapticController controller(config);
-  HapticOutput out;
-  for (int tick = 1; tick <= 400; ++tick) {
-    const double t = tick * 1e-3;
-    ToolSample tool;
-    tool.stamp_s = t;
-    tool.p_CT.x = -0.005 + 0.05 * std::max(0.0, t - 0.2);  // walls 5+ mm away
-    tool.p_CT.z = 0.082;
-    out = controller.Step(t, tool, &box);
-  }
+  const HapticOutput out = Run400(&controller, box, [](double t) {
+    return V(-0.005 + 0.05 * std::max(0.0, t - 0.2), 0, 0.082);  // walls 5+ mm away
+  });
   const V v(0.05, 0, 0);
   const V literal = 1000 * (out.proxy_C - out.contact_C) + 10 * (V::Zero() - v);
   EXPECT_NEAR(literal.x(), -0.5, 1e-3);
@@ -453,15 +462,9 @@ TEST(HapticControllerTest, ASurfaceThatMovesIsDampedByTheRelativeVelocity) {
   config.tool.jaw_length_m = 0;
   auto run = [&](const SafetyVolume& volume, double backing_out) {
     HapticController controller(config);
-    HapticOutput out;
-    for (int tick = 1; tick <= 400; ++tick) {
-      const double t = tick * 1e-3;
-      ToolSample tool;
-      tool.stamp_s = t;
-      tool.p_CT.z = 0.082 - backing_out * std::max(0.0, t - 0.3);  // 2 mm in, then backing out
-      out = controller.Step(t, tool, &volume);
-    }
-    return out;
+    return Run400(&controller, volume, [&](double t) {
+      return V(0, 0, 0.082 - backing_out * std::max(0.0, t - 0.3));  // 2 mm in, backing out
+    });
   };
   const HapticOutput held = run(moving, 0);
   EXPECT_NEAR(held.f_C.z(), -2.5, 1e-3);
