@@ -245,7 +245,9 @@ TEST(LiveFollowTest, TheRigidMoveKeepsUpWhileTheRebuildLags) {
   EXPECT_LT(rigid.p95_m, 0.001);
   // (The sanitizer builds' 0.4 s start at the breath's rest: there is too little motion for the
   // rebuilds to lag behind.)
-  if (!KEEPOUT_SANITIZER_BUILD) EXPECT_GT(rebuilt.p95_m, 2 * rigid.p95_m);
+  if (!KEEPOUT_SANITIZER_BUILD) {
+    EXPECT_GT(rebuilt.p95_m, 2 * rigid.p95_m);
+  }
 }
 
 // What the surgeon feels: a tool riding the breathing tissue 1 mm inside the followed area is
