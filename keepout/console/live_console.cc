@@ -359,15 +359,41 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
       AfterSessionCall();
     }
   }
-  if (!handed_over || frame->arrived == std::chrono::steady_clock::time_point{}) return;
-  const double latency =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - frame->arrived).count();
+  if (!handed_over) return;
   const std::lock_guard<std::mutex> follow(follow_mutex_);
-  rebuilt_latency_.Add(latency);
-  if (frame->time_s > live_frame_s_) {  // no rigid hand-over came first for this frame
-    live_frame_s_ = frame->time_s;
+  TimeHandOver(*frame, &rebuilt_latency_);
+}
+
+void LiveConsole::TimeHandOver(const CloudFrame& frame, LatencyRing* ring) {
+  if (frame.arrived == std::chrono::steady_clock::time_point{}) return;
+  const double latency =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - frame.arrived).count();
+  ring->Add(latency);
+  if (frame.time_s > live_frame_s_) {  // the frame's first hand-over
+    live_frame_s_ = frame.time_s;
     live_latency_.Add(latency);
   }
+}
+
+std::optional<Eigen::Isometry3d> LiveConsole::MoveRigidly(Followed& f, const CloudFrame& frame) {
+  std::optional<Eigen::Isometry3d> X;
+  if (f.first && frame.cloud.organized()) {
+    const RigidFit fit = FitRigidMotion(f.first->cloud, frame.cloud, f.tracker->first_points(),
+                                        f.tracker->last_points(), config_.rigid);
+    if (fit.ok) X = fit.X;
+  }
+  // The tissue's velocity, from this fit and the last one when they are a few frames apart
+  // (not across a pause such as the drawing, or a stretch the fit failed).
+  constexpr double kMaxVelocityGap = 0.2;
+  const double gap = frame.time_s - f.moved_s;
+  f.velocity = X && f.X_now && gap > 0 && gap <= kMaxVelocityGap
+                   ? LinearVelocity::Of(*X * f.X_now->inverse(), gap)
+                   : LinearVelocity{};
+  if (X) {
+    f.X_now = X;
+    f.moved_s = frame.time_s;
+  }
+  return X;
 }
 
 std::shared_ptr<const SafetyArea> LiveConsole::Moved(const Followed& f, const Lasso& lasso) {
@@ -472,24 +498,8 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
         continue;
       }
       if (drawing) continue;
-      std::optional<Eigen::Isometry3d> X;
-      if (f.first && frame.cloud.organized()) {
-        const RigidFit fit = FitRigidMotion(f.first->cloud, frame.cloud, f.tracker->first_points(),
-                                            f.tracker->last_points(), config_.rigid);
-        if (fit.ok) X = fit.X;
-      }
-      // The tissue's velocity, from this fit and the last one when they are a few frames apart
-      // (not across a pause such as the drawing, or a stretch the fit failed).
-      constexpr double kMaxVelocityGap = 0.2;
-      const double gap = t - f.moved_s;
-      f.velocity = X && f.X_now && gap > 0 && gap <= kMaxVelocityGap
-                       ? LinearVelocity::Of(*X * f.X_now->inverse(), gap)
-                       : LinearVelocity{};
-      if (X) {
-        f.X_now = X;
-        f.moved_s = t;
-        moved.push_back({&f, Moved(f, f.tracker->lasso())});
-      }
+      const std::optional<Eigen::Isometry3d> X = MoveRigidly(f, frame);
+      if (X) moved.push_back({&f, Moved(f, f.tracker->lasso())});
       refresh.push_back({f.key, f.tracker->lasso(), X});
       continue;
     }
@@ -540,15 +550,7 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
       }
     }
     AfterSessionCall();
-    if (handed_over && frame.arrived != std::chrono::steady_clock::time_point{}) {
-      const double latency =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - frame.arrived).count();
-      moved_latency_.Add(latency);
-      if (t > live_frame_s_) {
-        live_frame_s_ = t;
-        live_latency_.Add(latency);
-      }
-    }
+    if (handed_over) TimeHandOver(frame, &moved_latency_);
   }
   return refresh;
 }

@@ -306,6 +306,13 @@ class LiveConsole {
   // The followed area `built` as it is now: its volume placed by X_now X_built⁻¹, its points
   // moved with it, its lasso the tracked one; `built` itself without both motions.
   static std::shared_ptr<const SafetyArea> Moved(const Followed& f, const Lasso& lasso);
+  /// Fits the tissue's rigid motion from the drawn frame to `frame` for a found area and updates
+  /// its X_now, moved_s and velocity; the motion, or none (follow_mutex_ held).
+  std::optional<Eigen::Isometry3d> MoveRigidly(Followed& f, const CloudFrame& frame);
+  struct LatencyRing;
+  /// Times a hand-over from `frame`'s arrival into `ring`, and into live_latency_ if it is the
+  /// frame's first (follow_mutex_ held).
+  void TimeHandOver(const CloudFrame& frame, LatencyRing* ring);
   struct LatencyRing {
     std::vector<double> s;
     std::size_t count = 0;
