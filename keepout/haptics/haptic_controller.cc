@@ -119,7 +119,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
     blend_from_J_ = from_zero ? 0.0 : last_stored_J_;
     if (from_zero) passivity_.Reset();
     for (int i = 0; i < samples_; ++i) proxies_[i].Reset();
-    ramp_.Start(now_s);
+    if (from_zero) ramp_.Start(now_s);  // a swap's blend is started once its step is known
     last_blend_ = 0;
   }
   last_volume_ = volume;
@@ -216,9 +216,11 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   const Eigen::Vector3d f_new = ProxyForce(proxies_[deepest].position(), deepest_x,
                                            velocity_.velocity(), config_.law, v_surface);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
-  if (swapped && config_.swap_full_jump_N > 0) {  // as long as the step it smooths needs
+  if (swapped) {  // as long as the step it smooths needs (swap_full_jump_N 0: the whole ramp)
     const double step = (f_new - blend_from_f_W_).norm();
-    ramp_.Start(now_s, config_.ramp_s * std::min(1.0, step / config_.swap_full_jump_N));
+    ramp_.Start(now_s, config_.swap_full_jump_N > 0
+                           ? config_.ramp_s * std::min(1.0, step / config_.swap_full_jump_N)
+                           : config_.ramp_s);
   }
   const double s = ramp_.Scale(now_s);
   KEEPOUT_DASSERT(s >= 0 && s <= 1);
