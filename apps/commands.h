@@ -112,6 +112,9 @@ struct SceneOptions {
   DepthSource depth = DepthSource::kExact;  ///< the safety area's cloud
   // The anatomy's motion (TissueMotion), off by default.
   double breathing_mm = 0, breathing_hz = 0.25, deform_mm = 0, camera_hz = 30;
+  /// The constrained trials' area follows the moving tissue (TrialConfig::follow).
+  bool follow = false;
+  int rebuild_every = 3;  ///< TrialConfig::rebuild_every_frames
 };
 struct DemoOptions {
   std::string out_dir = "out/demo";

@@ -78,7 +78,8 @@ int RunDemo(const DemoOptions& options) {
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
   config.motion = motion;
-  PrintMotion(motion, kFrozenAreaNote);
+  ApplyFollow(options.scene, &config);
+  PrintMotion(motion, AreaMotionNote(options.scene));
   std::vector<TrialResult> results;
   TrialRecording unconstrained, constrained;
   for (const Modality modality : {Modality::kUnconstrained, Modality::kConstrained}) {
@@ -111,6 +112,13 @@ int RunDemo(const DemoOptions& options) {
         "\nvolume    the protected artery surface lay up to %.2f mm (p95) from the keep-out "
         "solid's surface while the tissue moved\n",
         results[1].volume_error_p95_m * 1e3);
+    if (std::isfinite(results[1].volume_latency_p95_s)) {
+      std::printf(
+          "follow    %d frames followed (%d with the area lost); each frame's volume was live "
+          "%.1f ms (p95) after the frame arrived\n",
+          results[1].followed_frames, results[1].lost_frames,
+          results[1].volume_latency_p95_s * 1e3);
+    }
   }
   // Which way the force pushed: along the tissue's normal (out of the kidney, lifting the tool)
   // or across it (sideways, off the artery's flank), over the ticks with a force.

@@ -362,6 +362,14 @@ void AddSceneOptions(CLI::App* cmd, SceneOptions* scene) {
       ->capture_default_str();
   cmd->add_option("--camera-hz", scene->camera_hz, "The endoscope's frame rate")
       ->capture_default_str();
+  cmd->add_flag("--follow", scene->follow,
+                "With moving tissue, the constrained trials' area follows it (the live console's "
+                "tracker, rigid move and rebuilds on each frame); without, it stays where it was "
+                "drawn");
+  cmd->add_option("--rebuild-every", scene->rebuild_every,
+                  "While following: rebuild the area from every Nth frame (0: the rigid moves "
+                  "alone)")
+      ->capture_default_str();
 }
 
 void AddReactions(CLI::App* cmd, bool* reactions, const std::string& help) {

@@ -42,6 +42,7 @@ TissueMotion MakeMotion(const SceneOptions& options) {
   RequireWithin("--breathing-hz", options.breathing_hz, 0.01, 5.0);
   RequireAtLeast("--deform-mm", options.deform_mm, 0);
   RequireWithin("--camera-hz", options.camera_hz, 1.0, 1000.0);
+  RequireAtLeast("--rebuild-every", options.rebuild_every, 0);
   TissueMotion motion;
   motion.breathing_amplitude_m = options.breathing_mm * 1e-3;
   motion.breathing_hz = options.breathing_hz;
@@ -49,6 +50,16 @@ TissueMotion MakeMotion(const SceneOptions& options) {
   motion.camera_hz = options.camera_hz;
   motion.Validate();  // the bulge's slope
   return motion;
+}
+
+const char* AreaMotionNote(const SceneOptions& options) {
+  return options.follow ? "; the safety area follows the tissue (tracked in each frame)"
+                        : "; the safety area stays where it was drawn (try --follow)";
+}
+
+void ApplyFollow(const SceneOptions& options, TrialConfig* config) {
+  config->follow = options.follow;
+  config->rebuild_every_frames = options.rebuild_every;
 }
 
 }  // namespace keepout::apps

@@ -11,9 +11,11 @@ NephrectomyTask MakeTask(const SceneOptions& options);
 /// One line on stdout saying how the anatomy moves (nothing when it holds still).
 void PrintMotion(const TissueMotion& motion, const char* note = "");
 /// What the trials do with a moving area, for PrintMotion.
-inline constexpr const char* kFrozenAreaNote =
-    "; the safety area stays where it was drawn (no tracking in the trials yet)";
-/// The motion the options ask for. @throws InputError naming the option.
+const char* AreaMotionNote(const SceneOptions& options);
+/// The options' follow settings into a trial's configuration (MakeMotion checks them).
+void ApplyFollow(const SceneOptions& options, TrialConfig* config);
+/// The motion the options ask for (and the follow settings checked). @throws InputError naming
+/// the option.
 TissueMotion MakeMotion(const SceneOptions& options);
 
 }  // namespace keepout::apps

@@ -184,13 +184,14 @@ int RunStudy(const StudyOptions& options) {
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
   config.motion = motion;
+  ApplyFollow(options.scene, &config);
   const auto threads = static_cast<unsigned>(ResolveThreads(options.threads));
   std::printf("study     %d participants x %d repetitions x 2 modalities = %d trials (seed %u, "
               "reactions %s)\n",
               options.participants, options.repetitions,
               2 * options.participants * options.repetitions, options.seed,
               options.reactions ? "on" : "off");
-  PrintMotion(motion, kFrozenAreaNote);
+  PrintMotion(motion, AreaMotionNote(options.scene));
   const std::vector<TrialResult> results =
       RunProtocol(task, options, config, threads, "trials   ");
   WriteTrialsCsv(out / "trials.csv", Rows(results));

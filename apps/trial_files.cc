@@ -30,6 +30,14 @@ std::string FormatReportJson(const std::vector<TrialResult>& results, double ski
     t["drawing_time_s"] = r.drawing_time_s;
     t["volume_points"] = r.volume_points;
     t["volume_error_p95_mm"] = r.volume_error_p95_m * 1e3;
+    // Followed areas only (null otherwise): frame arrival to the loop's volume, p95.
+    if (std::isfinite(r.volume_latency_p95_s)) {
+      t["volume_latency_p95_ms"] = r.volume_latency_p95_s * 1e3;
+    } else {
+      t["volume_latency_p95_ms"] = nullptr;
+    }
+    t["followed_frames"] = r.followed_frames;
+    t["lost_frames"] = r.lost_frames;
     trials.push_back(t);
   }
   nlohmann::ordered_json json;

@@ -377,6 +377,22 @@ if "$keepout" demo --out "$work/demo5" --time-limit "$demo_s" --breathing-mm 4 -
    && grep -q '"breathing_mm": 4' "$work/demo5/report.json"; then pass
 else fail "demo --breathing-mm: $(cat "$work/demo5.log")"; fi
 expect_error "demo: negative breathing" "$work/demo6/report.json" "--breathing-mm must be finite and >= 0, got -1" demo --out "$work/demo6" --breathing-mm -1
+# The area followed through the live console: the constrained trial's volume stays on the breathing
+# artery (p95 within 1 mm), each frame is live with its latency in report.json (null for the
+# unconstrained trial, which has no area).
+if "$keepout" demo --out "$work/demo7" --time-limit 3 --breathing-mm 5 --follow --reactions off >"$work/demo7.log" 2>/dev/null \
+   && grep -q "^motion .*the safety area follows the tissue" "$work/demo7.log" \
+   && grep -q "^follow    [0-9]* frames followed (0 with the area lost)" "$work/demo7.log" \
+   && python3 -c "
+import json, sys
+t = {x['modality']: x for x in json.load(open(sys.argv[1]))['trials']}
+c, u = t['constrained'], t['unconstrained']
+ok = (c['volume_latency_p95_ms'] is not None and c['volume_latency_p95_ms'] > 0
+      and c['volume_error_p95_mm'] < 1 and c['followed_frames'] >= 85 and c['lost_frames'] == 0
+      and u['volume_latency_p95_ms'] is None)
+sys.exit(0 if ok else 1)" "$work/demo7/report.json"; then pass
+else fail "demo --follow: $(cat "$work/demo7.log") $(cat "$work/demo7/report.json" 2>/dev/null)"; fi
+expect_error "demo: negative rebuild pace" "$work/demo8/report.json" "--rebuild-every must be finite and >= 0, got -1" demo --out "$work/demo8" --breathing-mm 5 --follow --rebuild-every -1
 # frames and track: a breathing sequence with its ground truth, then the tracker on it through the
 # stereo pipeline; the lasso stays within 2 px of the tissue it was drawn on (p95).
 if "$keepout" frames --out "$work/frames" --seconds 1 --breathing-mm 5 >"$work/frames.log" 2>&1 \

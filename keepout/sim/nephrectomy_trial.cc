@@ -5,12 +5,14 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/console/console_session.h"
+#include "keepout/console/live_console.h"
 #include "keepout/constraint/keep_out_solid.h"
 #include "keepout/pointer/lasso_pointer.h"
 #include "keepout/sim/scripted_master.h"
@@ -131,6 +133,63 @@ std::uint64_t TrialSeed(const Participant& p, int repetition, Modality modality)
   return (static_cast<std::uint64_t>(out[0]) << 32) | out[1];
 }
 
+// The constrained trial's console while the area follows the tissue: the live console, fed the
+// endoscope's frames. A new area is built at once (the surgeon waits for it, as the node's
+// builder is free then); refreshes are taken as a builder busy for `rebuild_every` frames would
+// take them: the latest each time it is free, the older ones dropped (the node's build slot).
+class FollowingConsole final : public ConsoleOutputs {
+ public:
+  FollowingConsole(const LiveConsoleConfig& config, int rebuild_every)
+      : rebuild_every_(rebuild_every), console_(config, this) {}
+  LiveConsole& console() { return console_; }
+  const std::shared_ptr<const SafetyVolume>& volume() const { return volume_; }
+  // The state and reason lines since the last call, as /keepout/state would have said them.
+  std::vector<std::string> TakeLines() { return std::exchange(lines_, {}); }
+
+  void SetTool(const ToolSample& /*tool*/) noexcept override {}
+  void SetVolume(std::shared_ptr<const SafetyVolume> volume) override {
+    volume_ = std::move(volume);
+  }
+  void StateChanged(ConsoleState state, const std::string& reason,
+                    const std::shared_ptr<const SafetyArea>& /*area*/) override {
+    lines_.push_back(std::string(ConsoleStateName(state)) + ": " + reason);
+  }
+  void Build(AreaJob job) override {
+    (job.refresh.empty() ? areas_ : refreshes_).push_back(std::move(job));
+  }
+  void Warn(const std::string& /*what*/) override {}
+
+  // The lassos that closed: built now, in order.
+  void BuildNewAreas() {
+    while (!areas_.empty()) {
+      const AreaJob job = std::move(areas_.front());
+      areas_.erase(areas_.begin());
+      console_.RunJob(job);
+    }
+  }
+  // After each frame: the builder, when it is free, rebuilds from the latest refresh.
+  void AfterFrame() {
+    BuildNewAreas();
+    ++frames_;
+    if (refreshes_.empty()) return;
+    if (rebuild_every_ > 0 && frames_ % rebuild_every_ == 0) {
+      const AreaJob job = std::move(refreshes_.back());
+      refreshes_.clear();
+      console_.RunJob(job);
+    } else if (rebuild_every_ == 0) {
+      refreshes_.clear();
+    }
+  }
+
+ private:
+  int rebuild_every_;
+  int frames_ = 0;
+  std::vector<AreaJob> areas_, refreshes_;
+  std::shared_ptr<const SafetyVolume> volume_;
+  std::vector<std::string> lines_;
+  LiveConsole console_;  // last: it may report to the members above while it is constructed
+};
+
 }  // namespace
 
 void TrialConfig::Validate() const {
@@ -144,6 +203,7 @@ void TrialConfig::Validate() const {
   haptics.Validate("trial.haptics");
   surgeon.Validate();
   motion.Validate();
+  RequireAtLeast("trial.rebuild_every_frames", rebuild_every_frames, 0);
 }
 
 NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, DepthSource depth)
@@ -248,14 +308,47 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
   //    armed.
   std::shared_ptr<const SafetyVolume> volume, bar_volume;
   std::vector<Eigen::Vector3d> guarded;  // artery points of the area, in the rest frame
+  const bool following = modality == Modality::kConstrained && config.follow && anatomy.moving();
+  std::unique_ptr<FollowingConsole> live;  // with `following`: the console, after the drawing
+  const PointCloud* cloud = &area_cloud();
+  const bool stereo = stereo_cloud_.has_value();
+  const double frame_period = 1.0 / config.motion.camera_hz;
+  double next_frame = 0;  // the next frame's time on the tissue's (and the console's) clock
+  // A frame of the moving scene to the live console: the left image and its cloud (the exact
+  // depth, or the stereo pipeline's on the pair).
+  auto feed_live = [&](double t) {
+    if (stereo) {
+      auto [left, right] = RenderEndoscopePairAt(scene_, anatomy, t, rig_);
+      live->console().OnImage(t, left.colour, t, /*left=*/true);
+      live->console().OnCloud(t, StereoCloud(rig_, left, right));
+    } else {
+      EndoscopeImage left = RenderEndoscopeAt(scene_, anatomy, t, rig_.left);
+      live->console().OnImage(t, left.colour, t, /*left=*/true);
+      live->console().OnCloud(t, std::move(left.cloud));
+    }
+  };
   if (modality == Modality::kConstrained) {
     ConsoleConfig console;
     console.pointer.workspace = MasterWorkspace::RightMtm();
     console.build_threads = 1;  // the study runs its trials in parallel
     console.solid.thickness_m = config.haptics.law.thickness_m;
     ConsoleSession session(console);
+    if (following) {
+      LiveConsoleConfig live_config;
+      live_config.console = console;
+      live_config.follow_tissue = true;
+      live_config.follow_rigid = true;  // the clouds come in (the stereo ones computed here)
+      live_config.fade_out_s = config.haptics.ramp_s;
+      live = std::make_unique<FollowingConsole>(live_config, config.rebuild_every_frames);
+      live->console().OnCamera(rig_.left);
+      live->TakeLines();  // the console's first line (idle) is not the drawing's
+    }
     std::uint64_t logged = 0;
     auto log_console = [&] {
+      if (live) {
+        for (std::string& line : live->TakeLines()) rec.console.push_back(std::move(line));
+        return;
+      }
       if (session.revision() == logged) return;
       logged = session.revision();
       rec.console.push_back(std::string(ConsoleStateName(session.state())) + ": " +
@@ -265,9 +358,6 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     // only when a lasso closes on it, as the node's stereo input computes one. While the scene
     // holds still every frame is the same cloud; while it moves, the frame shows the scene where
     // it is at the frame's time.
-    const double frame_period = 1.0 / config.motion.camera_hz;
-    const PointCloud* cloud = &area_cloud();
-    const bool stereo = stereo_cloud_.has_value();
     auto frame_at = [&](double t) {
       auto frame = std::make_shared<CloudFrame>();
       frame->camera = rig_.left;
@@ -283,7 +373,6 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       return frame;
     };
     double clock = 0;  // the console's clock, over every attempt
-    double next_frame = 0;
     std::shared_ptr<const SafetyArea> area;
     double area_time = 0;  // the frame the area was selected from
     for (int attempt = 0; attempt < 3 && !area; ++attempt) {
@@ -300,15 +389,51 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       trace.image_height = rig_.left.height;
       const std::vector<MasterSample> samples =
           TraceOutlineWithMaster(outline, trace, script, &summary);
-      auto frames_until = [&](double t) {
-        for (; next_frame <= t; next_frame += frame_period) session.OnCloud(frame_at(next_frame));
+      // The frames due by time t. The live console is given the latest one whenever a lasso can
+      // close on it (the gripper not fully closed): the frames in between would only be
+      // replaced unseen, as no area is followed while it is drawn.
+      auto frames_until = [&](double t, bool lasso_may_close) {
+        if (!live) {
+          for (; next_frame <= t; next_frame += frame_period) session.OnCloud(frame_at(next_frame));
+          return;
+        }
+        if (next_frame > t || !lasso_may_close) return;
+        const double latest =
+            next_frame + frame_period * std::floor((t - next_frame) / frame_period);
+        feed_live(latest);
+        next_frame = latest + frame_period;
       };
-      frames_until(clock);
-      session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, clock);
+      frames_until(clock, true);
+      if (live) {
+        live->console().OnPedal(clock, Pedal::kPointer, PedalEvent::kTapped);
+      } else {
+        session.OnPedal(Pedal::kPointer, PedalEvent::kTapped, clock);
+      }
       log_console();
+      bool clutched = false;
       for (const MasterSample& sample : samples) {
         const double t = clock + sample.time_s;
-        frames_until(t);
+        frames_until(t, sample.gripper_rad >= console.pointer.close_below_rad);
+        if (live) {
+          LiveConsole& c = live->console();
+          if (sample.clutch != clutched) {
+            c.OnPedal(t, Pedal::kClutch,
+                      sample.clutch ? PedalEvent::kPressed : PedalEvent::kReleased);
+            clutched = sample.clutch;
+          }
+          c.OnGripper(t, sample.gripper_rad);
+          c.OnMasterPose(t, sample.p_M);
+          live->BuildNewAreas();
+          log_console();
+          const LiveConsole::Snapshot now = c.Read();
+          if (!now.areas.empty()) {
+            area = now.areas.back().area;
+            rec.lasso = Lasso::FromVertices(area->lasso_px);
+            area_time = now.cloud ? now.cloud->time_s : t;
+            break;
+          }
+          continue;
+        }
         session.OnClutch(sample.clutch);
         session.OnGripper(sample.gripper_rad);
         std::optional<AreaJob> job = session.OnMaster(t, sample.p_M);
@@ -328,11 +453,13 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       result.drawing_time_s += summary.duration_s;
       clock += samples.empty() ? 1.0 : samples.back().time_s + 1.0;
     }
-    if (!area)
-      throw InputError("the simulated surgeon could not draw the area: " + session.reason());
+    if (!area) {
+      throw InputError("the simulated surgeon could not draw the area: " +
+                       (live ? live->console().Read().reason : session.reason()));
+    }
     rec.selected = area->selected;
     result.volume_points = rec.selected.size();
-    if (config.force) volume = session.volume();
+    if (config.force) volume = live ? live->volume() : session.volume();
     // Without the force the bar still shows the distance to the solid.
     bar_volume = area->volume;
     tissue_start = clock;
@@ -410,6 +537,16 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const double lift = depth.Step(dt, &rng);
     const double pace_now = pace.Step(dt, &rng);
     const double tissue_t = tissue_start + t;
+    // The endoscope's frames reach the live console at the camera's rate; the loop holds what it
+    // hands over.
+    for (; live && next_frame <= tissue_t; next_frame += frame_period) {
+      feed_live(next_frame);
+      live->AfterFrame();
+      if (!live->console().Read().warning.empty()) ++result.lost_frames;
+      bar_volume = live->volume();
+      if (config.force) volume = bar_volume;
+      for (std::string& line : live->TakeLines()) rec.console.push_back(std::move(line));
+    }
     // Where on the tissue the surgeon means the tool to be, where the surgeon sees that tissue.
     const Eigen::Vector3d aim =
         followed(intended(theta, offset + avoid) + lift * scene_.normal_C, tissue_t) +
@@ -447,7 +584,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
       rec.snapshot_cut_points = rec.cut_C.size();
       rec.snapshot = sample;
     }
-    if (!guarded.empty() && t >= next_error) {
+    if (!guarded.empty() && bar_volume && t >= next_error) {
       for (const Eigen::Vector3d& q : guarded) {
         volume_errors.push_back(std::abs(bar_volume->Query(anatomy.ToCamera(q, tissue_t)).d_m));
       }
@@ -503,6 +640,11 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     const auto p95 = volume_errors.begin() + static_cast<long>(volume_errors.size() * 95 / 100);
     std::nth_element(volume_errors.begin(), p95, volume_errors.end());
     result.volume_error_p95_m = *p95;
+  }
+  if (live) {
+    const LiveConsole::FollowLatency latency = live->console().FollowLatencyStats();
+    result.followed_frames = static_cast<int>(latency.live.count);
+    if (latency.live.count > 0) result.volume_latency_p95_s = latency.live.p95_s;
   }
   return result;
 }

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -42,9 +43,18 @@ struct TrialConfig {
   HapticConfig haptics;  ///< the library's defaults: kp 1000 N/m, kd 10 N s/m, 4 N
   SurgeonModel surgeon;
   /// The anatomy's motion (breathing, a bulge), off by default. The endoscope's frames, the
-  /// collisions, the contact and the cut are all measured on the moving tissue; the safety
-  /// area is drawn on one frame and stays where it was drawn (nothing tracks it yet).
+  /// collisions, the contact and the cut are all measured on the moving tissue.
   TissueMotion motion;
+  /// With moving tissue, the constrained trial's area follows it as the live console does
+  /// (LiveConsole with follow_tissue and follow_rigid): the area's texture is tracked in the
+  /// left image of every frame (camera_hz), each frame moves the volume by the tissue's fitted
+  /// rigid motion at once, and the rebuilds from the frames' clouds follow. Off: the area stays
+  /// where it was drawn (the ablation). Ignored while the tissue holds still.
+  bool follow = false;
+  /// The builder's pace while following: it rebuilds from the latest frame every this many
+  /// frames (3 at 30 Hz: a builder busy for about 100 ms a rebuild, as measured live), 0 never
+  /// (the rigid moves alone).
+  int rebuild_every_frames = 3;
   /// @throws InputError naming the bad setting.
   void Validate() const;
 };
@@ -69,6 +79,13 @@ struct TrialResult {
   /// each where its tissue is at the moment. 0 on still tissue; with moving tissue it is what a
   /// volume that stays where it was drawn gets wrong (0 when the area has no artery point).
   double volume_error_p95_m = 0;
+  /// Constrained and followed: how long each frame took, from its arrival at the console to
+  /// its volume's hand-over to the loop, p95 over the trial (the console's own clock: the
+  /// tracking and the rigid move on this machine, as LiveConsole::FollowLatencyStats().live
+  /// measures it). NaN when the area is not followed.
+  double volume_latency_p95_s = std::numeric_limits<double>::quiet_NaN();
+  int followed_frames = 0;  ///< frames the followed area was moved or rebuilt for
+  int lost_frames = 0;      ///< frames on which the area was not found (held, then cleared)
 };
 
 struct TrialSample {
@@ -89,7 +106,8 @@ struct TrialRecording {
   std::vector<std::uint32_t> selected;  ///< its pixels in the left image
   /// The console's state and reason each time they changed while the area was drawn and built
   /// ("drawing: pointer mode: ...", ..., "armed: safety area armed: ..."), as /keepout/state
-  /// would have said them (constrained).
+  /// would have said them (constrained), and, with a followed area, each change during the cut
+  /// (lost, held, cleared).
   std::vector<std::string> console;
   /// The cut line, in order, on the tissue: in its rest frame (C when it holds still), as the
   /// left image shows it.
@@ -107,7 +125,8 @@ struct TrialRecording {
 /// gripper, the latest frame of the 30 Hz endoscope), builds it with BuildSafetyArea (the left
 /// cloud's points inside the lasso, the closed keep-out solid behind them) and runs the cut
 /// through HapticController at the loop's rate; the force moves the master, which moves the
-/// tool.
+/// tool. With TrialConfig::follow and moving tissue the console is LiveConsole, the node's own,
+/// fed the left image and its cloud of every frame, and the area follows the tissue.
 /// Where the safety area's points come from: the endoscope's exact depth, or the stereo
 /// pipeline (keepout/stereo: SGBM on the rendered pair), as on a real console.
 enum class DepthSource { kExact, kStereo };

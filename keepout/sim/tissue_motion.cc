@@ -60,14 +60,20 @@ double MovingAnatomy::PhaseRate(double t) const {
 }
 
 Eigen::Vector3d MovingAnatomy::ToCamera(const Eigen::Vector3d& q, double t) const {
+  return ToCameraAtPhase(q, Phase(t));
+}
+
+Eigen::Vector3d MovingAnatomy::ToCameraAtPhase(const Eigen::Vector3d& q, double s) const {
   if (!moving()) return q;
-  const double s = Phase(t);
   return q + s * (motion_.breathing_amplitude_m * axis_ + motion_.bulge_m * Bump(q) * normal_);
 }
 
 Eigen::Vector3d MovingAnatomy::ToRest(const Eigen::Vector3d& p_C, double t) const {
+  return ToRestAtPhase(p_C, Phase(t));
+}
+
+Eigen::Vector3d MovingAnatomy::ToRestAtPhase(const Eigen::Vector3d& p_C, double s) const {
   if (!moving()) return p_C;
-  const double s = Phase(t);
   const Eigen::Vector3d r = p_C - s * motion_.breathing_amplitude_m * axis_;
   if (motion_.bulge_m == 0 || s == 0) return r;
   const double lift = s * motion_.bulge_m;
@@ -90,8 +96,9 @@ Eigen::Vector3d MovingAnatomy::Velocity(const Eigen::Vector3d& q, double t) cons
 NephrectomyScene MovingAnatomy::SceneAt(const NephrectomyScene& rest, double t) const {
   NephrectomyScene moved = rest;
   if (!moving()) return moved;
+  const double s = Phase(t);
   auto move = [&](TriangleMesh* mesh) {
-    for (auto& v : mesh->vertices) v = ToCamera(v.cast<double>(), t).cast<float>();
+    for (auto& v : mesh->vertices) v = ToCameraAtPhase(v.cast<double>(), s).cast<float>();
   };
   move(&moved.kidney);
   move(&moved.tumour);

@@ -53,6 +53,9 @@ class MovingAnatomy {
   /// The tissue point at p_C at time t: the exact inverse of ToCamera (a fixed-point iteration
   /// that contracts by |∇u| < 0.5 a step, run to 1e-12 m).
   Eigen::Vector3d ToRest(const Eigen::Vector3d& p_C, double t) const;
+  /// ToCamera and ToRest at a phase s = Phase(t) computed once (for many points at one time).
+  Eigen::Vector3d ToCameraAtPhase(const Eigen::Vector3d& q, double s) const;
+  Eigen::Vector3d ToRestAtPhase(const Eigen::Vector3d& p_C, double s) const;
   /// The velocity in C of tissue point q at time t.
   Eigen::Vector3d Velocity(const Eigen::Vector3d& q, double t) const;
   /// The bound on |∇u| (the bulge's steepest slope at its peak): distances measured in the rest

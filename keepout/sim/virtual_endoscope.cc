@@ -109,6 +109,7 @@ EndoscopeImage Render(const NephrectomyScene& scene, const CameraModel& camera,
   image.colour = cv::Mat(camera.height, camera.width, CV_8UC3, cv::Scalar(20, 10, 10));
   image.object = cv::Mat(camera.height, camera.width, CV_8U, cv::Scalar(0));
   const Eigen::Matrix3d R_inv = R.transpose();
+  const double phase = anatomy ? anatomy->Phase(time_s) : 0;
   for (int row = 0; row < camera.height; ++row) {
     for (int col = 0; col < camera.width; ++col) {
       const std::size_t i =
@@ -128,8 +129,8 @@ EndoscopeImage Render(const NephrectomyScene& scene, const CameraModel& camera,
       const auto object = static_cast<SceneObject>(raster.object()[i]);
       image.object.at<std::uint8_t>(row, col) = raster.object()[i];
       // Texture at the surface point in the scene's frame: the same in both eyes.
-      const Eigen::Vector3d p_C =
-          anatomy ? anatomy->ToRest(R_inv * (p - T), time_s) : Eigen::Vector3d(R_inv * (p - T));
+      const Eigen::Vector3d p_C = anatomy ? anatomy->ToRestAtPhase(R_inv * (p - T), phase)
+                                          : Eigen::Vector3d(R_inv * (p - T));
       const double texture = 0.55 * ValueNoise(p_C, 0.0004) + 0.45 * ValueNoise(p_C, 0.0015);
       const double lambert = std::abs(face_normal[face].dot(ray.normalized()));
       const double shade = (0.35 + 0.65 * lambert) * (0.7 + 0.6 * texture);
@@ -164,6 +165,13 @@ std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const Nephrectom
   return {
       Render(moved, rig.left, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), &anatomy, t),
       Render(moved, rig.right, rig.R, rig.T, &anatomy, t)};
+}
+
+EndoscopeImage RenderEndoscopeAt(const NephrectomyScene& rest, const MovingAnatomy& anatomy,
+                                 double t, const CameraModel& camera) {
+  if (!anatomy.moving()) return RenderEndoscope(rest, camera);
+  return Render(anatomy.SceneAt(rest, t), camera, Eigen::Matrix3d::Identity(),
+                Eigen::Vector3d::Zero(), &anatomy, t);
 }
 
 std::vector<Eigen::Vector2d> ArteryOutline(const cv::Mat& object, double margin_px,

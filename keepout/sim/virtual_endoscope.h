@@ -41,6 +41,11 @@ std::pair<EndoscopeImage, EndoscopeImage> RenderEndoscopePairAt(const Nephrectom
                                                                 const MovingAnatomy& anatomy,
                                                                 double t, const StereoRig& rig);
 
+/// The left eye alone at time t (RenderEndoscopePairAt's first): what a tracker that follows the
+/// tissue in the left image, with the exact depth, needs from each frame.
+EndoscopeImage RenderEndoscopeAt(const NephrectomyScene& rest, const MovingAnatomy& anatomy,
+                                 double t, const CameraModel& camera);
+
 /// The outline of the arteries in an image's object map (EndoscopeImage::object): their pixels
 /// grown by `margin_px`, the outer contour of the largest piece, simplified to within
 /// `tolerance_px` (Douglas-Peucker), in pixels. It is the area a surgeon draws to protect them.

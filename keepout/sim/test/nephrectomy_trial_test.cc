@@ -1,8 +1,10 @@
 #include "keepout/sim/nephrectomy_trial.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -195,6 +197,9 @@ TEST(TrialConfigTest, BadSettingsAreNamedWithTheirValue) {
   config = {};
   config.surgeon.speed_variation = 1;
   EXPECT_EQ(error_of(config), "surgeon.speed_variation must be in [0, 1), got 1");
+  config = {};
+  config.rebuild_every_frames = -1;
+  EXPECT_EQ(error_of(config), "trial.rebuild_every_frames must be finite and >= 0, got -1");
   config = {};
   config.haptics.law.kd_Ns_per_m = NAN;
   EXPECT_EQ(error_of(config), "trial.haptics.kd must be finite and >= 0, got nan");
@@ -437,6 +442,74 @@ TEST_F(NephrectomyTrialTest, AVolumeThatStaysWhereItWasDrawnMissesBreathingTissu
   EXPECT_GT(b.volume_error_p95_m, 0.0015);
   // Unconstrained trials have no volume.
   EXPECT_EQ(Task().Run(Modality::kUnconstrained, p, 1, breathing).volume_error_p95_m, 0);
+}
+
+}  // namespace
+}  // namespace keepout
+
+namespace keepout {
+namespace {
+
+// The constrained trial's area followed through the live console (TrialConfig::follow): the
+// area's texture tracked in each 30 Hz frame of the breathing scene, the volume moved by the fitted
+// rigid motion at once and rebuilt every third frame. Measured against the simulation's ground
+// truth (the artery points of the area, where their tissue is at each moment), with the area
+// that stays where it was drawn as the ablation: the same participant, surgeon and noise.
+TEST_F(NephrectomyTrialTest, AFollowedAreaStaysOnTheBreathingTissue) {
+  TrialConfig frozen;
+  frozen.time_limit_s = KEEPOUT_SANITIZER_BUILD ? 2 : 6;
+  frozen.reactions = false;
+  frozen.motion.breathing_amplitude_m = 0.005;
+  TrialConfig followed = frozen;
+  followed.follow = true;
+  const Participant p = MakeParticipant(2, 1);
+  TrialRecording rec;
+  const TrialResult a = Task().Run(Modality::kConstrained, p, 1, frozen);
+  const TrialResult b = Task().Run(Modality::kConstrained, p, 1, followed, &rec);
+  std::printf(
+      "volume error p95: %.3f mm frozen, %.3f mm followed; %d frames followed, %d lost, "
+      "live %.1f ms (p95) after each frame\n",
+      a.volume_error_p95_m * 1e3, b.volume_error_p95_m * 1e3, b.followed_frames, b.lost_frames,
+      b.volume_latency_p95_s * 1e3);
+  // The drawing went through the live console as through the session: pointer mode, the stroke,
+  // the build, armed; and the area holds as many points.
+  ASSERT_GE(rec.console.size(), 4u);
+  EXPECT_EQ(rec.console[0].rfind("drawing: pointer mode", 0), 0u) << rec.console[0];
+  EXPECT_NE(std::find_if(rec.console.begin(), rec.console.end(),
+                         [](const std::string& line) { return line.rfind("armed: ", 0) == 0; }),
+            rec.console.end());
+  ASSERT_TRUE(rec.lasso.has_value());
+  EXPECT_GT(b.volume_points, 10000u);
+  // Every frame of the cut moved the area (none lost: the tool does not cover the view here).
+  const int frames = static_cast<int>(frozen.time_limit_s * frozen.motion.camera_hz);
+  EXPECT_GE(b.followed_frames, frames - 2);
+  EXPECT_EQ(b.lost_frames, 0);
+  EXPECT_GT(b.volume_latency_p95_s, 0);
+  EXPECT_TRUE(std::isnan(a.volume_latency_p95_s));
+  // The goal (within 1 mm, p95), and far closer than the frozen area.
+  EXPECT_LT(b.volume_error_p95_m, 0.001);
+  if (!KEEPOUT_SANITIZER_BUILD) {  // 2 s of trial start at the breath's rest
+    EXPECT_GT(a.volume_error_p95_m, 0.0015);
+    EXPECT_LT(b.volume_error_p95_m, 0.1 * a.volume_error_p95_m);
+  }
+}
+
+// Following is a no-op on still tissue: the trial is the one without it.
+TEST_F(NephrectomyTrialTest, FollowingStillTissueChangesNothing) {
+  TrialConfig plain;
+  plain.time_limit_s = 5;
+  plain.reactions = false;
+  TrialConfig follow = plain;
+  follow.follow = true;
+  const Participant p = MakeParticipant(3, 1);
+  const TrialResult a = Task().Run(Modality::kConstrained, p, 1, plain);
+  const TrialResult b = Task().Run(Modality::kConstrained, p, 1, follow);
+  EXPECT_EQ(a.volume_points, b.volume_points);
+  EXPECT_EQ(a.collisions, b.collisions);
+  EXPECT_EQ(a.peak_force_N, b.peak_force_N);
+  EXPECT_EQ(a.healthy_removed_pct, b.healthy_removed_pct);
+  EXPECT_EQ(b.followed_frames, 0);
+  EXPECT_TRUE(std::isnan(b.volume_latency_p95_s));
 }
 
 }  // namespace
