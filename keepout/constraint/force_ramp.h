@@ -15,6 +15,10 @@ class ForceRamp {
     start_s_ = now_s;
     running_s_ = duration_s;
   }
+  /// How long the ramp still runs at now_s (0 once it is done).
+  double Remaining(double now_s) const noexcept {
+    return running_s_ > 0 ? std::max(0.0, start_s_ + running_s_ - now_s) : 0.0;
+  }
   /// 0 at Start, rising linearly to 1 after the duration.
   double Scale(double now_s) const noexcept {
     if (!(running_s_ > 0)) return 1.0;

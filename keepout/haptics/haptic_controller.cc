@@ -103,6 +103,8 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
     passivity_.Reset();
     last_volume_ = nullptr;
     last_f_W_.setZero();
+    last_target_f_W_.setZero();
+    last_swap_s_ = -std::numeric_limits<double>::infinity();
     last_stored_J_ = 0;
     last_blend_ = 0;
     out.scale = 0;
@@ -112,7 +114,8 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   if (!volume || !finite || !camera_ok || !(guard.scale > 0)) return release();
   out.engaged = true;
 
-  const bool swapped = volume != last_volume_ && last_volume_ != nullptr;
+  const bool volume_changed = volume != last_volume_;
+  const bool swapped = volume_changed && last_volume_ != nullptr;
   if (volume != last_volume_) {
     const bool from_zero = last_volume_ == nullptr;
     blend_from_f_W_ = from_zero ? Eigen::Vector3d::Zero() : last_f_W_;
@@ -217,11 +220,21 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
                                            velocity_.velocity(), config_.law, v_surface);
   const double spring_J = 0.5 * config_.law.kp_N_per_m * depth * depth;
   if (swapped) {  // as long as the step it smooths needs (swap_full_jump_N 0: the whole ramp)
-    const double step = (f_new - blend_from_f_W_).norm();
-    ramp_.Start(now_s, config_.swap_full_jump_N > 0
-                           ? config_.ramp_s * std::min(1.0, step / config_.swap_full_jump_N)
-                           : config_.ramp_s);
+    // The step the swap itself makes: the new volume's law against the old one's, not against
+    // the force sent, which may still lag a blend in progress (refreshes at a camera's rate
+    // would then each blend longer than the frame, and the force would never reach the law).
+    const double step = (f_new - last_target_f_W_).norm();
+    const double full = config_.swap_full_jump_N;
+    double blend = full > 0 ? config_.ramp_s * std::min(1.0, step / full) : config_.ramp_s;
+    // A refresh's step (less than a full jump) is done before the next swap (within 3/4 of the
+    // last interval: a camera's frames jitter), so refreshes at a camera's rate never pile their
+    // blends up behind the tissue; a blend still running (a new area's, the first ramp) keeps
+    // its end: the rest of its step is not rushed.
+    if (full > 0 && step < full) blend = std::min(blend, 0.75 * (now_s - last_swap_s_));
+    blend = std::max(blend, ramp_.Remaining(now_s));
+    ramp_.Start(now_s, blend);
   }
+  if (volume_changed) last_swap_s_ = now_s;
   const double s = ramp_.Scale(now_s);
   KEEPOUT_DASSERT(s >= 0 && s <= 1);
   out.scale = s;
@@ -239,6 +252,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
   // Both ends of the blend are capped and the passivity controller only scales down.
   KEEPOUT_DASSERT(f_W.norm() <= config_.law.f_max_N * (1 + 1e-12));
   last_f_W_ = f_W;  // a blend starts from it in W: on the tissue, however the camera turns
+  last_target_f_W_ = f_new;
   last_stored_J_ = stored_J;
   out.f_C = config_.track_camera ? Eigen::Vector3d(X_WC.linear().transpose() * f_W) : f_W;
   return out;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <limits>
 #include <string_view>
 
 #include <Eigen/Core>
@@ -43,11 +44,13 @@ struct HapticConfig {
   /// volume that replaces another blends from the force being sent to the new one's over it.
   double ramp_s = 0.2;
   /// A volume that replaces another blends over ramp_s × min(1, |Δf| / swap_full_jump_N), Δf the
-  /// step in force the swap would make: a new area that changes the force by 1 N or more blends
-  /// over the whole ramp, a followed area's refresh that changes it by 0.05 N in 10 ms, so the
-  /// wall keeps up with the tissue instead of trailing it by the ramp. The blend's rate stays at
-  /// most max(swap_full_jump_N / ramp_s, |Δf| / ramp_s). 0: every swap takes the whole ramp. A
-  /// volume after none (or a fault) always ramps in over the whole ramp.
+  /// step the swap itself makes in the law's force (the new volume's against the old one's at
+  /// the tool, not against the force being sent, which may still be blending): a new area that
+  /// changes the force by 1 N or more blends over the whole ramp, a followed area's refresh that
+  /// changes it by 0.05 N in 10 ms, so the wall keeps up with the tissue instead of trailing it by
+  /// the ramp. The blend's rate stays at most max(swap_full_jump_N / ramp_s, |Δf| / ramp_s). 0:
+  /// every swap takes the whole ramp. A volume after none (or a fault) always ramps in over the
+  /// whole ramp.
   double swap_full_jump_N = 1.0;
   double velocity_cutoff_hz = 30.0;
   PassivityParams passivity;  ///< on by default
@@ -122,6 +125,8 @@ class HapticController {
   double blend_from_J_ = 0;
   double last_blend_ = 0;
   Eigen::Vector3d last_f_W_{0, 0, 0};
+  Eigen::Vector3d last_target_f_W_{0, 0, 0};  // the last tick's law on its volume, unblended
+  double last_swap_s_ = -std::numeric_limits<double>::infinity();  // the volume last changed
   double last_stored_J_ = 0;
   const SafetyVolume* last_volume_ = nullptr;
 };

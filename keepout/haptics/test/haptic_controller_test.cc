@@ -476,6 +476,58 @@ TEST(HapticControllerTest, ASurfaceThatMovesIsDampedByTheRelativeVelocity) {
   EXPECT_NEAR(run(still, 0.01).f_C.z(), -0.9, 0.01);
 }
 
+// A followed area's volume is refreshed at the camera's rate: every 33 ms a new PlacedVolume,
+// the box moved to where the tissue is at that frame, with its velocity. The tissue breathes
+// towards a tool held still, 0.5 to 3.5 mm deep (1 Hz, 1.5 mm, up to 9.4 mm/s): each refresh
+// steps the law's force by up to 0.31 N. Each step is smoothed, and must be done by the next
+// refresh: on the last tick before each refresh, the force is the law on the volume held (closed
+// form: kp depth plus kd times the surface's speed along the push). Returns that error's p95.
+// The ablation, each refresh blended over the whole ramp (swap_full_jump_N 0), lags by much of
+// the force's swing; so did a blend as long as the step from the force being sent (1.05 N).
+double RefreshedWallLag(double swap_full_jump_N) {
+  const auto box = std::make_shared<const MeshVolume>(BoxSolid());
+  HapticConfig config;
+  config.tool.jaw_length_m = 0;
+  config.swap_full_jump_N = swap_full_jump_N;
+  HapticController controller(config);
+  constexpr double kA = 0.0015, kHz = 1.0, kFrame = 1.0 / 30;
+  auto offset = [](double t) { return -kA * (1 - std::cos(2 * M_PI * kHz * t)); };  // front face
+  auto rate = [](double t) { return -kA * 2 * M_PI * kHz * std::sin(2 * M_PI * kHz * t); };
+  std::vector<std::shared_ptr<const PlacedVolume>> frames;
+  for (int k = 0; k * kFrame < 3.1; ++k) {
+    LinearVelocity v;
+    v.b = V(0, 0, rate(k * kFrame));
+    frames.push_back(std::make_shared<const PlacedVolume>(
+        box, Eigen::Isometry3d(Eigen::Translation3d(0, 0, offset(k * kFrame))), v));
+  }
+  std::vector<double> errors;
+  for (int tick = 1; tick <= 3000; ++tick) {
+    const double t = tick * 1e-3;
+    const int k = static_cast<int>(std::floor(t / kFrame + 1e-9));
+    ToolSample tool;
+    tool.stamp_s = t;
+    tool.p_CT.z = 0.0805;  // 0.5 mm into the box at rest
+    const HapticOutput out = controller.Step(t, tool, frames[static_cast<std::size_t>(k)].get());
+    const double depth = 0.0805 - (0.08 + offset(k * kFrame));
+    const double law = std::min(4.0, 1000 * depth + 10 * -rate(k * kFrame));
+    const bool frame_ends = static_cast<int>(std::floor((t + 1e-3) / kFrame + 1e-9)) != k;
+    if (t > 0.5 && frame_ends) errors.push_back(std::abs(out.f_C.norm() - law));
+  }
+  std::sort(errors.begin(), errors.end());
+  return errors[errors.size() * 95 / 100];
+}
+
+TEST(HapticControllerTest, ARefreshedWallIsFollowedNotLagged) {
+  const double followed = RefreshedWallLag(1.0), ablation = RefreshedWallLag(0.0);
+  std::printf(
+      "force off the law on the held volume at each frame's end, p95: %.4f N (each "
+      "step done by the next refresh), %.3f N (the whole ramp)\n",
+      followed, ablation);
+  // The tool is still, so the law holds once a blend is done (to the box's float vertices).
+  EXPECT_LT(followed, 1e-4);
+  EXPECT_GT(ablation, 0.3);
+}
+
 TEST(HapticControllerTest, AnyInputGivesABoundedForceWithoutAllocating) {
   const PointSetVolume volume = FlatVolume();
   HapticController controller{HapticConfig{}};
