@@ -116,7 +116,7 @@ HapticOutput HapticController::Step(double now_s, const ToolSample& tool_C,
 
   const bool volume_changed = volume != last_volume_;
   const bool swapped = volume_changed && last_volume_ != nullptr;
-  if (volume != last_volume_) {
+  if (volume_changed) {
     const bool from_zero = last_volume_ == nullptr;
     blend_from_f_W_ = from_zero ? Eigen::Vector3d::Zero() : last_f_W_;
     blend_from_J_ = from_zero ? 0.0 : last_stored_J_;

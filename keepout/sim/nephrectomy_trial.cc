@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -564,10 +562,6 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
                           .has_axis = true, .axis_C = JawAxis(tool)};
     const HapticOutput out = controller.Step(1.0 + t, pose, volume.get());
     const Eigen::Vector3d force = out.f_C;
-    if (std::getenv("KDEBUG") && t > 20.14 && t < 20.30 && static_cast<int>(t * 1000) % 5 == 0)
-      std::fprintf(stderr, "t %.3f d %.3f mm f %.3f scale %.2f pass %.2f vs %.1f mm/s\n", t,
-                   out.d_m * 1e3, out.f_C.norm(), out.scale, out.passivity_scale,
-                   out.v_surface_C.norm() * 1e3);
     const double bar_d = volume || !bar_volume ? out.d_m : bar.Step(1.0 + t, pose, bar_volume.get()).d_m;
     result.peak_force_N = std::max(result.peak_force_N, force.norm());
 
