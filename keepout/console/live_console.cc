@@ -46,11 +46,40 @@ void LiveConsoleConfig::Validate() const {
   RequireWithin("tracker.rigid_inlier_m", rigid.inlier_m, 1e-6, 0.1);
   RequireWithin("tracker.rigid_min_inliers", rigid.min_inliers, 3, 100000);
   RequireWithin("tracker.rigid_iterations", rigid.ransac_iterations, 1, 100000);
+  Require(more_arms.size() + 1 <= LiveConsole::kMaxArms, "arms",
+          "at most " + std::to_string(LiveConsole::kMaxArms) + " master-tool pairs",
+          std::to_string(more_arms.size() + 1));
+  for (const ConsoleArm& arm : more_arms) {
+    Require(arm.X_CP.matrix().allFinite() && arm.R_MC.allFinite(), arm.label + ": frames", "finite",
+            "not finite");
+    // With the area following the camera, every PSM's poses come in the camera arm's tip frame:
+    // one X_CP for all, which also places the camera.
+    Require(!console.track_camera || arm.X_CP.isApprox(frames.X_CP, 1e-9), arm.label + ": frames",
+            "the first pair's X_CP while the area follows the camera (every PSM in the ECM "
+            "tip's frame)",
+            "another");
+  }
 }
 
 LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
     : config_(config), outputs_(outputs), session_(config.console) {
   config_.Validate();
+  auto& first = *arms_.emplace_back(std::make_unique<Arm>());
+  first.X_CP = config_.frames.X_CP;
+  first.R_MC = config_.frames.R_MC;
+  first.label = config_.first_label;
+  first.tool_source = config_.sources.tool;
+  first.master_state_source = config_.sources.master_state;
+  first.following_source = config_.sources.following;
+  for (const ConsoleArm& more : config_.more_arms) {
+    auto& arm = *arms_.emplace_back(std::make_unique<Arm>());
+    arm.X_CP = more.X_CP;
+    arm.R_MC = more.R_MC;
+    arm.label = more.label;
+    arm.tool_source = more.tool;
+    arm.master_state_source = more.master_state;
+    arm.following_source = more.following;
+  }
   const std::lock_guard<std::mutex> lock(mutex_);
   AfterSessionCall();
 }
@@ -102,55 +131,101 @@ void LiveConsole::SyncCamera() {
   session_.OnCameraPose(c.stamp_s, c.X_WC());
 }
 
-void LiveConsole::OnMasterPose(double t, const Eigen::Vector3d& p_M) {
-  master_.Write({t, p_M});
+void LiveConsole::OnMasterPose(double t, const Eigen::Vector3d& p_M, std::size_t arm) {
+  if (arm >= arms_.size()) return;
+  Arm& a = *arms_[arm];
+  a.master.Write({t, p_M});
   const std::lock_guard<std::mutex> lock(mutex_);
+  if (p_M.allFinite()) a.last_p_M = p_M;
+  if (arm != pointer_arm_) return;  // the other master is not the pointer
   SyncCamera();
-  auto job = session_.OnMaster(t, p_M);
+  // The session's pointer moves like a mouse from the pointer master's displacements; the
+  // offset carries it on from where the last master left it.
+  auto job = session_.OnMaster(t, p_M + a.pointer_offset);
   AfterSessionCall(std::move(job));
 }
 
-void LiveConsole::OnGripper(double /*t*/, double angle_rad) {
+void LiveConsole::OnGripper(double /*t*/, double angle_rad, std::size_t arm) {
+  if (arm >= arms_.size()) return;
   if (!std::isfinite(angle_rad)) {
-    outputs_->Warn("gripper message without a finite position[0]: ignored");
+    outputs_->Warn((arms_.size() > 1 ? arms_[arm]->label + ": " : std::string()) +
+                   "gripper message without a finite position[0]: ignored");
     return;
   }
   const std::lock_guard<std::mutex> lock(mutex_);
-  session_.OnGripper(angle_rad);
+  if (arm == pointer_arm_) {
+    session_.OnGripper(angle_rad);
+    return;
+  }
+  // Another master's gripper: squeezed and released in pointer mode, with no stroke open, it
+  // takes the pointer (its jaws are still while the teleoperation is paused for pointer mode).
+  Arm& a = *arms_[arm];
+  const PointerConfig& pc = config_.console.pointer;
+  const LassoPointer* pointer = session_.pointer();
+  if (!pointer || pointer->drawing()) {
+    a.squeezed = false;
+    return;
+  }
+  if (angle_rad < pc.close_below_rad) {
+    a.squeezed = true;
+  } else if (a.squeezed && angle_rad > pc.open_above_rad) {
+    a.squeezed = false;
+    Arm& from = *arms_[pointer_arm_];
+    if (a.last_p_M && from.last_p_M)
+      a.pointer_offset = (*from.last_p_M + from.pointer_offset) - *a.last_p_M;
+    pointer_arm_ = arm;
+    session_.OnGripper(angle_rad);
+  }
+}
+
+std::size_t LiveConsole::PointerArm() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return pointer_arm_;
 }
 
 void LiveConsole::OnPedal(double t, Pedal pedal, PedalEvent event) {
   const std::lock_guard<std::mutex> lock(mutex_);
   SyncCamera();
+  const bool pointing = session_.pointer() != nullptr;
   session_.OnPedal(pedal, event, t);
+  if (!pointing && session_.pointer() != nullptr) {
+    // Pointer mode starts with the first pair's master as the pointer, placed by its hand.
+    pointer_arm_ = 0;
+    for (const auto& arm : arms_) {
+      arm->pointer_offset.setZero();
+      arm->squeezed = false;
+    }
+  }
   AfterSessionCall();
 }
 
-void LiveConsole::OnToolPose(double t, const Eigen::Vector3d& p_P,
-                             const Eigen::Quaterniond* q_PT) noexcept {
+void LiveConsole::OnToolPose(double t, const Eigen::Vector3d& p_P, const Eigen::Quaterniond* q_PT,
+                             std::size_t arm) noexcept {
+  if (arm >= arms_.size()) return;
+  Arm& a = *arms_[arm];
   const ConsoleFrames& frames = config_.frames;
   ToolSample tool;
   tool.stamp_s = t;
-  tool.p_CT = Eigen::Vector3d(frames.X_CP * p_P);
+  tool.arm = static_cast<std::uint8_t>(arm);
+  tool.p_CT = Eigen::Vector3d(a.X_CP * p_P);
   if (q_PT && q_PT->coeffs().allFinite() && std::abs(q_PT->norm() - 1.0) < 1e-2) {
     tool.has_axis = true;
     tool.axis_C =
-        Eigen::Vector3d(frames.X_CP.linear() * (q_PT->normalized() * Eigen::Vector3d(0, 0, -1)));
+        Eigen::Vector3d(a.X_CP.linear() * (q_PT->normalized() * Eigen::Vector3d(0, 0, -1)));
   }
   MasterPose master;
-  if (master_.Read(&master) && t - master.t <= frames.master_max_age_s &&
+  if (a.master.Read(&master) && t - master.t <= frames.master_max_age_s &&
       master.p_M.eigen().allFinite()) {
     tool.has_master = true;
-    tool.p_CM =
-        Eigen::Vector3d(frames.motion_scale * (frames.R_MC.transpose() * master.p_M.eigen()));
+    tool.p_CM = Eigen::Vector3d(frames.motion_scale * (a.R_MC.transpose() * master.p_M.eigen()));
   }
-  tool_.Write(tool);
+  a.tool.Write(tool);
   outputs_->SetTool(tool);
 }
 
-Eigen::Vector3d LiveConsole::ToolPosition() const {
+Eigen::Vector3d LiveConsole::ToolPosition(std::size_t arm) const {
   ToolSample tool;
-  if (!tool_.Read(&tool)) return Eigen::Vector3d::Constant(NAN);
+  if (arm >= arms_.size() || !arms_[arm]->tool.Read(&tool)) return Eigen::Vector3d::Constant(NAN);
   return tool.p_CT.eigen();
 }
 
@@ -555,29 +630,45 @@ std::vector<AreaRefresh> LiveConsole::FindFollowed(const CloudFrame& frame) {
   return refresh;
 }
 
+std::optional<std::string> LiveConsole::ToolFaultWords() const {
+  std::string words;
+  std::size_t faulted = 0;
+  for (const auto& arm : arms_) {
+    if (arm->fault == PoseFault::kOk) continue;
+    ++faulted;
+    const std::string why =
+        arm->fault == PoseFault::kCameraStale
+            ? DescribePoseFault(arm->fault, config_.sources.camera_pose,
+                                config_.console.max_camera_pose_age_s)
+            : DescribePoseFault(arm->fault, arm->tool_source, config_.pose_max_age_s);
+    if (!words.empty()) words += "; ";
+    words += arms_.size() > 1 ? arm->label + " has zero force: " + why : why;
+  }
+  if (faulted == 0) return std::nullopt;
+  if (faulted < arms_.size()) words += " (the other pair's force goes on)";
+  return words;
+}
+
 Eigen::Vector3d LiveConsole::OnForce(double /*t*/, const ForceSample& sample) {
+  if (sample.arm >= arms_.size()) return Eigen::Vector3d::Zero();
+  Arm& arm = *arms_[sample.arm];
   // The verdict is compared every tick; its words are written, and the lock taken, only when
   // it changes.
-  if (sample.fault != last_fault_) {
-    last_fault_ = sample.fault;
-    std::optional<std::string> why;
-    if (sample.fault == PoseFault::kCameraStale) {
-      why = DescribePoseFault(sample.fault, config_.sources.camera_pose,
-                              config_.console.max_camera_pose_age_s);
-    } else if (sample.faulted()) {
-      why = DescribePoseFault(sample.fault, config_.sources.tool, config_.pose_max_age_s);
-    }
+  if (sample.fault != arm.fault) {
+    arm.fault = sample.fault;
+    const std::optional<std::string> why = ToolFaultWords();
     const std::lock_guard<std::mutex> lock(mutex_);
     session_.SetToolFault(why);
     AfterSessionCall();
   }
-  return ToMaster(sample.f_C.eigen());
+  return arm.R_MC * sample.f_C.eigen();
 }
 
 LiveConsole::MasterWrench LiveConsole::CommandMaster(double t, const ForceSample& sample) {
   MasterWrench out;
+  if (sample.arm >= arms_.size()) return out;
   const Eigen::Vector3d f_M = OnForce(t, sample);
-  out.send = gate_.Decide(sample, MasterReady());
+  out.send = arms_[sample.arm]->gate.Decide(sample, MasterReady(sample.arm));
   if (out.send == WrenchGate::Send::kForce) out.f_M = f_M;
   return out;
 }
@@ -600,19 +691,23 @@ void LiveConsole::OnCameraPose(double t, const Eigen::Vector3d& p_WE,
   AfterSessionCall();
 }
 
-void LiveConsole::OnMasterState(double /*t*/, std::string_view state, bool homed) {
+void LiveConsole::OnMasterState(double /*t*/, std::string_view state, bool homed, std::size_t arm) {
+  if (arm >= arms_.size()) return;
+  Arm& a = *arms_[arm];
   const std::lock_guard<std::mutex> lock(mutex_);
-  if (state == master_state_ && homed == master_homed_) return;
-  master_state_ = std::string(state);
-  master_homed_ = homed;
-  master_enabled_.store(state == "ENABLED" && homed, std::memory_order_relaxed);
+  if (state == a.master_state && homed == a.master_homed) return;
+  a.master_state = std::string(state);
+  a.master_homed = homed;
+  a.master_enabled.store(state == "ENABLED" && homed, std::memory_order_relaxed);
   MasterChanged();
 }
 
-void LiveConsole::OnTeleopFollowing(double /*t*/, bool following) {
+void LiveConsole::OnTeleopFollowing(double /*t*/, bool following, std::size_t arm) {
+  if (arm >= arms_.size()) return;
+  Arm& a = *arms_[arm];
   const std::lock_guard<std::mutex> lock(mutex_);
-  if (following == following_.load(std::memory_order_relaxed)) return;
-  following_.store(following, std::memory_order_relaxed);
+  if (following == a.following.load(std::memory_order_relaxed)) return;
+  a.following.store(following, std::memory_order_relaxed);
   MasterChanged();
 }
 
@@ -629,14 +724,24 @@ bool LiveConsole::TeleopPaused() const {
 }
 
 void LiveConsole::MasterChanged() {
-  std::optional<std::string> why;
-  if (!master_enabled_.load(std::memory_order_relaxed)) {
-    why =
-        config_.sources.master_state + ": " + master_state_ + (master_homed_ ? "" : ", not homed");
-  } else if (!following_.load(std::memory_order_relaxed)) {
-    why = config_.sources.following + ": not following";
+  std::string words;
+  std::size_t unready = 0;
+  for (const auto& arm : arms_) {
+    std::string why;
+    if (!arm->master_enabled.load(std::memory_order_relaxed)) {
+      why = arm->master_state_source + ": " + arm->master_state +
+            (arm->master_homed ? "" : ", not homed");
+    } else if (!arm->following.load(std::memory_order_relaxed)) {
+      why = arm->following_source + ": not following";
+    } else {
+      continue;
+    }
+    ++unready;
+    if (!words.empty()) words += "; ";
+    words += arms_.size() > 1 ? arm->label + " gets no force: " + why : why;
   }
-  session_.SetMasterFault(why);
+  if (unready > 0 && unready < arms_.size()) words += " (the other pair's force goes on)";
+  session_.SetMasterFault(unready == 0 ? std::nullopt : std::optional<std::string>(words));
   AfterSessionCall();
 }
 
@@ -655,6 +760,7 @@ LiveConsole::Snapshot LiveConsole::Read() const {
   }
   if (const LassoPointer* pointer = session_.pointer()) {
     s.pointing = true;
+    s.pointer_arm = pointer_arm_;
     s.pointer_px = pointer->pixel();
     s.stroke_px = pointer->stroke();
   }

@@ -55,9 +55,26 @@ struct ConsoleSources {
               camera_pose = "camera pose";
 };
 
+/// A further master-tool pair (issue 20: the dVRK's second MTM with its PSM), beside the first
+/// (LiveConsoleConfig::frames and sources). It shares the areas, the pedals, the cameras and the
+/// teleoperation's pause with the first, and has its own tool, master, frames, gates and force.
+struct ConsoleArm {
+  /// p_C = X_CP p_P for this pair's PSM (its own registration), as ConsoleFrames::X_CP.
+  Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+  /// v_M = R_MC v_C for this pair's MTM, as ConsoleFrames::R_MC.
+  Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
+  /// What the warnings and the state call this pair ("MTML + PSM2") and its inputs.
+  std::string label = "pair 2";
+  std::string tool = "second tool pose", master_state = "second master operating state",
+              following = "second teleoperation following";
+};
+
 struct LiveConsoleConfig {
   ConsoleConfig console;
   ConsoleFrames frames;
+  /// The pairs after the first (at most LiveConsole::kMaxArms − 1). Empty: one pair.
+  std::vector<ConsoleArm> more_arms;
+  std::string first_label = "pair 1";  ///< the first pair's name while there are several
   /// false: organised clouds arrive (OnCloud). true: rectified left and right images with their
   /// cameras (OnImage, OnCamera, OnRightCamera), matched by keepout's stereo pipeline only when
   /// a lasso closes.
@@ -126,23 +143,37 @@ class ConsoleOutputs {
 ///
 /// Threads: OnToolPose and OnMasterPose may run on a fast thread concurrently with the others;
 /// the tool path never takes the session's lock. OnForce runs on one thread (the publisher).
+///
+/// Several master-tool pairs (LiveConsoleConfig::more_arms; `arm` 0 is the first): each pair's
+/// tool goes to the loop with its own index (ToolSample::arm), its master's port and frames; its
+/// force is gated on its own master's state and teleoperation. A pair whose tool stream faults
+/// has zero force alone; the state says which pair. Either master can draw: the pointer belongs
+/// to one master at a time: each pointer mode starts with the first pair's. In pointer mode, with
+/// no stroke open, a squeeze of the other master's gripper (closed, then opened) hands the pointer
+/// to it, from where it is: the next close of that gripper draws.
 class LiveConsole {
  public:
+  static constexpr std::size_t kMaxArms = 2;  ///< the dVRK's two master-tool pairs
+
   /// @throws InputError for a bad configuration.
   LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs);
 
-  /// The master's position in its base frame.
-  void OnMasterPose(double t, const Eigen::Vector3d& p_M);
-  /// The gripper's opening angle; a non-finite one is dropped with a warning.
-  void OnGripper(double t, double angle_rad);
+  /// How many master-tool pairs there are (1 + more_arms).
+  std::size_t arms() const { return arms_.size(); }
+  /// Pair `arm`'s master position in its base frame (an arm there is not is ignored).
+  void OnMasterPose(double t, const Eigen::Vector3d& p_M, std::size_t arm = 0);
+  /// Pair `arm`'s gripper opening angle; a non-finite one is dropped with a warning.
+  void OnGripper(double t, double angle_rad, std::size_t arm = 0);
+  /// Which pair's master is the pointer now.
+  std::size_t PointerArm() const;
   void OnPedal(double t, Pedal pedal, PedalEvent event);
   /// The tool tip in its arm's base frame: to the camera frame, with the master's port, to
   /// ConsoleOutputs::SetTool.
   /// @param q_PT the tool tip's orientation in P, if known: the jaw axis is its −z (from the tip
   ///        towards the wrist). A zero or non-unit quaternion (a publisher that leaves it unset)
   ///        gives no axis: the jaws then point at the camera centre.
-  void OnToolPose(double t, const Eigen::Vector3d& p_P,
-                  const Eigen::Quaterniond* q_PT = nullptr) noexcept;
+  void OnToolPose(double t, const Eigen::Vector3d& p_P, const Eigen::Quaterniond* q_PT = nullptr,
+                  std::size_t arm = 0) noexcept;
   /// The left camera: the one an organised cloud's pixels index (the rectified camera).
   void OnCamera(const CameraModel& camera);
   /// The right rectified camera; its projection's P[3] = −fx b carries the baseline.
@@ -160,14 +191,15 @@ class LiveConsole {
   /// areas and hands them over. Any thread but the haptic loop's.
   void RunJob(const AreaJob& job);
 
-  /// The haptic loop's latest output at time t: tells the session when the loop's verdict on
-  /// the tool's pose stream changes, and returns the force in the master's base frame (N).
+  /// The haptic loop's latest output at time t for pair sample.arm: tells the session when the
+  /// loop's verdict on that tool's pose stream changes, and returns the force in that master's
+  /// base frame (N).
   Eigen::Vector3d OnForce(double t, const ForceSample& sample);
 
   /// The master arm's operating state (CRTK: "ENABLED", "DISABLED", "PAUSED", "FAULT") and
   /// whether it is homed: a force is sent to it only while it is ENABLED and homed. Until the
   /// first report it is taken as ready (the dVRK publishes it only when it changes).
-  void OnMasterState(double t, std::string_view state, bool homed);
+  void OnMasterState(double t, std::string_view state, bool homed, std::size_t arm = 0);
   /// The camera arm's (ECM's) tip in its fixed base W. When the area follows the camera
   /// (ConsoleConfig::track_camera) it goes to the haptic loop (ConsoleOutputs::SetCamera)
   /// without taking the console's lock, and the session reads it at its next input; otherwise a
@@ -176,16 +208,16 @@ class LiveConsole {
   void OnCameraPose(double t, const Eigen::Vector3d& p_WE, const Eigen::Quaterniond& q_WE);
   /// Whether the teleoperation is following (when the force goes through it): the force is sent
   /// only while it is. Until the first report it is taken as following.
-  void OnTeleopFollowing(double t, bool following);
+  void OnTeleopFollowing(double t, bool following, std::size_t arm = 0);
   /// Whether the teleoperation is enabled (the dVRK's /console/teleop/enabled): pointer mode
   /// pauses it only if it last said true (LiveConsoleConfig::teleop_pause).
   void OnTeleopEnabled(double t, bool enabled);
   /// True while pointer mode holds the teleoperation paused.
   bool TeleopPaused() const;
-  /// The master can take a force now (OnMasterState, OnTeleopFollowing). Lock-free.
-  bool MasterReady() const noexcept {
-    return master_enabled_.load(std::memory_order_relaxed) &&
-           following_.load(std::memory_order_relaxed);
+  /// Pair `arm`'s master can take a force now (OnMasterState, OnTeleopFollowing). Lock-free.
+  bool MasterReady(std::size_t arm = 0) const noexcept {
+    return arm < arms_.size() && arms_[arm]->master_enabled.load(std::memory_order_relaxed) &&
+           arms_[arm]->following.load(std::memory_order_relaxed);
   }
 
   /// What to send the master for one of the loop's outputs.
@@ -193,14 +225,17 @@ class LiveConsole {
     WrenchGate::Send send = WrenchGate::Send::kNothing;
     Eigen::Vector3d f_M{0, 0, 0};  ///< newtons, master base frame (zero for kZero, kNothing)
   };
-  /// OnForce, then WrenchGate with MasterReady(): the wrench goes out only while a force may be
-  /// due and the master can take it, and each stretch ends with one zero. OnForce's thread.
+  /// OnForce, then pair sample.arm's WrenchGate with its MasterReady(): the wrench goes out only
+  /// while a force may be due and the master can take it, and each stretch ends with one zero.
+  /// OnForce's thread.
   MasterWrench CommandMaster(double t, const ForceSample& sample);
 
-  /// The force's direction on the master: f_M = R_MC f_C.
-  Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C) const { return config_.frames.R_MC * f_C; }
-  /// The last tool position in the camera frame (NaN before the first pose).
-  Eigen::Vector3d ToolPosition() const;
+  /// The force's direction on pair `arm`'s master: f_M = R_MC f_C.
+  Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C, std::size_t arm = 0) const {
+    return arms_[arm < arms_.size() ? arm : 0]->R_MC * f_C;
+  }
+  /// Pair `arm`'s last tool position in the camera frame (NaN before the first pose).
+  Eigen::Vector3d ToolPosition(std::size_t arm = 0) const;
   std::optional<CameraModel> RightCamera() const;
 
   struct Snapshot {
@@ -218,6 +253,7 @@ class LiveConsole {
     std::vector<ShownArea> areas;
     std::shared_ptr<const CloudFrame> cloud;
     bool pointing = false;
+    std::size_t pointer_arm = 0;  ///< whose master is the pointer (several pairs)
     Eigen::Vector2d pointer_px{0, 0};
     std::vector<Eigen::Vector2d> stroke_px;
     /// For the overlay (ArOverlay::warning): the followed areas lost now, and for how long their
@@ -327,17 +363,32 @@ class LiveConsole {
   cv::Mat latest_grey_;         // (mutex_) cloud input: the latest left image, for the next cloud
   std::string follow_warning_;  // (mutex_) Snapshot::warning
 
-  LatestValueSlot<MasterPose> master_;
-  LatestValueSlot<ToolSample> tool_;
+  // One master-tool pair's state.
+  struct Arm {
+    Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+    Eigen::Matrix3d R_MC = Eigen::Matrix3d::Identity();
+    std::string label, tool_source, master_state_source, following_source;
+    LatestValueSlot<MasterPose> master;
+    LatestValueSlot<ToolSample> tool;
+    PoseFault fault = PoseFault::kOk;  // OnForce's thread only
+    WrenchGate gate;                   // OnForce's thread only
+    std::atomic<bool> master_enabled{true}, following{true};
+    std::string master_state = "ENABLED";  // as reported (mutex_)
+    bool master_homed = true;              // (mutex_)
+    // The pointer (mutex_): the master's last position, the offset that makes the session's
+    // one pointer continue from where another master left it, and a squeeze under way.
+    std::optional<Eigen::Vector3d> last_p_M;
+    Eigen::Vector3d pointer_offset{0, 0, 0};
+    bool squeezed = false;
+  };
+  std::vector<std::unique_ptr<Arm>> arms_;  // fixed at construction
+  std::size_t pointer_arm_ = 0;             // (mutex_)
+  /// The session's tool fault from every pair's (OnForce's thread, then mutex_).
+  std::optional<std::string> ToolFaultWords() const;
   LatestValueSlot<CameraSample> camera_pose_;  // X_WC, when the area follows the camera
   double synced_camera_s_ = 0;                 // the last one the session has (mutex_)
-  PoseFault last_fault_ = PoseFault::kOk;  // OnForce's thread only
-  WrenchGate gate_;                        // OnForce's thread only
 
-  void MasterChanged();  // with mutex_ held
-  std::atomic<bool> master_enabled_{true}, following_{true};
-  std::string master_state_ = "ENABLED";  // as reported (mutex_)
-  bool master_homed_ = true;              // (mutex_)
+  void MasterChanged();                   // with mutex_ held
   std::optional<bool> teleop_enabled_;    // as last reported (mutex_)
   bool teleop_paused_ = false;            // by pointer mode (mutex_)
 };

@@ -8,7 +8,10 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
+
+#include "keepout/common/error.h"
 
 namespace keepout {
 namespace {
@@ -31,8 +34,18 @@ void SleepUntil(std::int64_t deadline_ns) noexcept {
 
 double HapticLoop::Now() noexcept { return static_cast<double>(MonotonicNs()) * 1e-9; }
 
-HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink* sink)
-    : config_(config), request_realtime_(request_realtime), sink_(sink), controller_(config) {}
+HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceSink* sink,
+                       std::size_t arms)
+    : config_(config),
+      request_realtime_(request_realtime),
+      sink_(sink),
+      arms_(arms),
+      controllers_{HapticController(config), HapticController(config)} {
+  static_assert(kMaxArms == 2, "controllers_ is initialised for two pairs");
+  if (arms < 1 || arms > kMaxArms)
+    throw InputError("the haptic loop holds 1 to " + std::to_string(kMaxArms) +
+                     " master-tool pairs, not " + std::to_string(arms));
+}
 
 HapticLoop::~HapticLoop() { Stop(); }
 
@@ -82,9 +95,9 @@ void HapticLoop::Run() noexcept {
   const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz));
   std::int64_t deadline = MonotonicNs();
   std::int64_t last = 0;
-  ToolSample tool;
+  std::array<ToolSample, kMaxArms> tools{};
   CameraSample camera;  // stamp 0 until the first: no camera pose
-  ForceSample sample;
+  std::array<ForceSample, kMaxArms> samples{};
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t now_ns = MonotonicNs();
     if (last != 0) {
@@ -100,15 +113,24 @@ void HapticLoop::Run() noexcept {
     last = now_ns;
     ticks_.fetch_add(1, std::memory_order_relaxed);
 
-    tool_.Read(
-        &tool);  // on failure (a write in progress) the previous sample stands; its stamp ages
     if (config_.track_camera) camera_.Read(&camera);  // a failed read leaves the last, aging
     const SafetyVolume* volume = AcquireVolume();
     const double now_s = static_cast<double>(now_ns) * 1e-9;
-    const HapticOutput out = controller_.Step(now_s, tool, volume, &camera);
-    sample = {now_s, out.f_C, out.d_m, out.scale, out.fault, out.engaged};
-    output_.Write(sample);
-    if (sink_) sink_->OnForce(sample);
+    for (std::size_t arm = 0; arm < arms_; ++arm) {
+      // On failure (a write in progress) the previous sample stands; its stamp ages.
+      tools_[arm].Read(&tools[arm]);
+      tools[arm].arm = static_cast<std::uint8_t>(arm);
+      const HapticOutput out = controllers_[arm].Step(now_s, tools[arm], volume, &camera);
+      samples[arm] = {now_s,
+                      out.f_C,
+                      out.d_m,
+                      out.scale,
+                      out.fault,
+                      out.engaged,
+                      static_cast<std::uint8_t>(arm)};
+      outputs_[arm].Write(samples[arm]);
+      if (sink_) sink_->OnForce(samples[arm]);
+    }
     const std::int64_t step_ns = MonotonicNs() - now_ns;
     step_histogram_[std::min<std::size_t>(kBins - 1, static_cast<std::size_t>(step_ns / 1000))]
         .fetch_add(1, std::memory_order_relaxed);
@@ -122,10 +144,19 @@ void HapticLoop::Run() noexcept {
     }
     SleepUntil(deadline);
   }
-  // Leave the master without force.
-  sample = {Now(), Vec3{}, sample.d_m, 0, PoseFault::kStopped, false};
-  output_.Write(sample);
-  if (sink_) sink_->OnForce(sample);
+  // Leave the masters without force.
+  const double stop_s = Now();
+  for (std::size_t arm = 0; arm < arms_; ++arm) {
+    samples[arm] = {stop_s,
+                    Vec3{},
+                    samples[arm].d_m,
+                    0,
+                    PoseFault::kStopped,
+                    false,
+                    static_cast<std::uint8_t>(arm)};
+    outputs_[arm].Write(samples[arm]);
+    if (sink_) sink_->OnForce(samples[arm]);
+  }
   in_use_.store(nullptr, std::memory_order_seq_cst);
 }
 

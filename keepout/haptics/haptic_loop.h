@@ -28,7 +28,9 @@ struct LoopStats {
 };
 
 /// The haptic thread (thesis §3.4 "HapticsThread", DESIGN §2): a HapticController ticking at
-/// config.rate_hz on absolute-time sleeps.
+/// config.rate_hz on absolute-time sleeps, one for each master-tool pair (`arms`, at most
+/// kMaxArms: the dVRK's two). Every pair has its own tool slot, watchdog, jaws and force, held
+/// against the one shared volume in the same tick; a fault on one pair zeroes that pair only.
 ///
 /// Inputs arrive through lock-free slots (SetTool, SetCamera) and an atomically swapped volume
 /// (SetVolume). Inside the loop: no allocation, no locks shared with other threads, no I/O. A
@@ -37,10 +39,12 @@ struct LoopStats {
 /// safe itself) and to a slot that LatestForce() reads. Tool stamps must be in Now()'s clock.
 class HapticLoop {
  public:
-  /// `sink` (may be null) gets every tick's sample on the loop thread; it must outlive the loop.
-  /// @throws InputError for a bad configuration.
+  static constexpr std::size_t kMaxArms = 2;
+  /// `sink` (may be null) gets every tick's sample on the loop thread, one per pair in pair
+  /// order; it must outlive the loop.
+  /// @throws InputError for a bad configuration or a number of arms outside 1..kMaxArms.
   explicit HapticLoop(const HapticConfig& config, bool request_realtime = true,
-                      ForceSink* sink = nullptr);
+                      ForceSink* sink = nullptr, std::size_t arms = 1);
   ~HapticLoop();
   HapticLoop(const HapticLoop&) = delete;
   HapticLoop& operator=(const HapticLoop&) = delete;
@@ -50,15 +54,22 @@ class HapticLoop {
   /// Stops and joins it (a no-op if stopped). The last force it sent is zero.
   void Stop();
 
-  /// The latest tool pose (any thread; one writer).
-  void SetTool(const ToolSample& tool) noexcept { tool_.Write(tool); }
+  /// The latest pose of tool `tool.arm` (any thread; one writer per pair). A pair the loop does
+  /// not have is ignored.
+  void SetTool(const ToolSample& tool) noexcept {
+    if (tool.arm < arms_) tools_[tool.arm].Write(tool);
+  }
   /// The camera's latest pose in the patient frame (any thread; one writer): read each tick
   /// when the loop follows a moving camera (HapticConfig::track_camera).
   void SetCamera(const CameraSample& camera) noexcept { camera_.Write(camera); }
   /// A new safety volume, or null for none (any non-loop thread).
   void SetVolume(std::shared_ptr<const SafetyVolume> volume);
 
-  bool LatestForce(ForceSample* out) const noexcept { return output_.Read(out); }
+  /// Pair `arm`'s latest sample (false: none yet, or no such pair).
+  bool LatestForce(ForceSample* out, std::size_t arm = 0) const noexcept {
+    return arm < arms_ && outputs_[arm].Read(out);
+  }
+  std::size_t arms() const noexcept { return arms_; }
   LoopStats Stats() const;
 
   /// The loop's clock (CLOCK_MONOTONIC), seconds.
@@ -72,10 +83,11 @@ class HapticLoop {
   HapticConfig config_;
   bool request_realtime_;
   ForceSink* sink_;
-  HapticController controller_;
-  LatestValueSlot<ToolSample> tool_;
+  std::size_t arms_;
+  std::array<HapticController, kMaxArms> controllers_;
+  std::array<LatestValueSlot<ToolSample>, kMaxArms> tools_;
   LatestValueSlot<CameraSample> camera_;
-  LatestValueSlot<ForceSample> output_;
+  std::array<LatestValueSlot<ForceSample>, kMaxArms> outputs_;
 
   std::atomic<const SafetyVolume*> volume_{nullptr};
   std::atomic<const SafetyVolume*> in_use_{nullptr};  // the loop's hazard pointer

@@ -61,6 +61,9 @@ struct ToolSample {
   /// the simulated tool's). Without it the jaws point from the tip at the camera centre.
   bool has_axis = false;
   Vec3 axis_C;
+  /// Which master-tool pair this tool is (0: the first; HapticLoop's `arms`): each pair has its
+  /// own watchdog, jaws and force against the shared volume.
+  std::uint8_t arm = 0;
 };
 
 /// The camera's pose in a patient-fixed frame W (the ECM's base), as its stream delivers it:
@@ -102,6 +105,7 @@ struct ForceSample {
   PoseFault fault = PoseFault::kNoPose;
   /// A volume is held and the pose is trusted: a force may act on any tick (HapticOutput).
   bool engaged = false;
+  std::uint8_t arm = 0;  ///< the master-tool pair it is for (ToolSample::arm)
   bool faulted() const noexcept { return fault != PoseFault::kOk; }
 };
 

@@ -43,7 +43,8 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
     for (const Eigen::Vector3d& p : overlay.region_C) {
       const auto px = ToPixel(eye, R, T, p);
       if (!px) continue;
-      const double d = overlay.has_tool ? (p - overlay.tool_C).norm() : overlay.full_scale_m;
+      double d = overlay.has_tool ? (p - overlay.tool_C).norm() : overlay.full_scale_m;
+      for (const Eigen::Vector3d& tool : overlay.more_tools_C) d = std::min(d, (p - tool).norm());
       const cv::Vec3b colour = ProximityColour(d / overlay.full_scale_m);
       for (int dy = 0; dy < 2; ++dy) {  // 2x2 splats leave no holes in the other eye
         for (int dx = 0; dx < 2; ++dx) {
@@ -85,16 +86,17 @@ cv::Mat RenderArOverlay(const cv::Mat& eye_bgr, const CameraModel& eye, const Ar
     if (stop > start) polyline(overlay.cut_C, start, stop, false, cv::Scalar(255, 90, 20), 2);
     start = stop;
   }
-  if (overlay.has_tool) {
-    const auto tip = ToPixel(eye, R, T, overlay.tool_C);
-    const auto top =
-        ToPixel(eye, R, T, overlay.tool_C + 0.03 * overlay.shaft_direction_C.normalized());
-    const cv::Scalar body =
-        overlay.tool_in_contact ? cv::Scalar(60, 220, 60) : cv::Scalar(200, 200, 200);
+  auto draw_tool = [&](const Eigen::Vector3d& tool_C, bool in_contact) {
+    const auto tip = ToPixel(eye, R, T, tool_C);
+    const auto top = ToPixel(eye, R, T, tool_C + 0.03 * overlay.shaft_direction_C.normalized());
+    const cv::Scalar body = in_contact ? cv::Scalar(60, 220, 60) : cv::Scalar(200, 200, 200);
     if (tip && top) cv::line(out, *tip, *top, cv::Scalar(90, 90, 90), 7, cv::LINE_AA);
     if (tip && top) cv::line(out, *tip, *top, body, 3, cv::LINE_AA);
     if (tip) cv::circle(out, *tip, 5, body, cv::FILLED, cv::LINE_AA);
-  }
+  };
+  if (overlay.has_tool) draw_tool(overlay.tool_C, overlay.tool_in_contact);
+  for (const Eigen::Vector3d& tool : overlay.more_tools_C)
+    if (tool.allFinite()) draw_tool(tool, false);
   // The proximity bar along the top: longer and redder as the tool approaches.
   if (!overlay.region_C.empty()) {
     const int height = std::max(8, out.rows / 30), margin = 6;

@@ -26,6 +26,9 @@ struct ArOverlay {
   std::vector<std::size_t> cut_breaks;  ///< indices into cut_C where a new stroke starts
   bool has_tool = false;
   Eigen::Vector3d tool_C{0, 0, 0};
+  /// The other master-tool pairs' tool tips (both arms): drawn like the tool, and the area is
+  /// tinted by its nearest tool.
+  std::vector<Eigen::Vector3d> more_tools_C;
   Eigen::Vector3d shaft_direction_C{0.45, -0.45, -0.77};  ///< from the tip up the instrument
   bool tool_in_contact = false;  ///< the tool is drawn green while it touches the tissue
   /// The tool's distance to the safety volume for the proximity bar (+inf: far or none).

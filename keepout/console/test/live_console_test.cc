@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "keepout/common/error.h"
 #include "keepout/console/test/console_fixtures.h"
 
 namespace keepout {
@@ -216,6 +217,173 @@ TEST(LiveConsoleTest, TheMastersReadinessGatesTheWrenchAndIsWorded) {
   console.OnForce(2.8, idle);
   EXPECT_NE(out.reasons.back().find("DISABLED"), std::string::npos) << out.reasons.back();
   EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+}
+
+// Two master-tool pairs (issue 20, point 4): each tool reaches the loop with its own index and
+// through its own PSM's frames, each force goes back through its own MTM's R_MC, each pair's
+// wrench is gated on its own master, and a fault on one pair is worded with the pair's name while
+// the other pair's wrench goes on.
+TEST(LiveConsoleTest, TwoPairsHaveTheirOwnFramesGatesAndFaults) {
+  LiveConsoleConfig config;
+  config.sources.tool = "/PSM1/measured_cp";
+  config.sources.master_state = "/MTMR/operating_state";
+  config.first_label = "MTMR + PSM1";
+  ConsoleArm& second = config.more_arms.emplace_back();
+  second.label = "MTML + PSM2";
+  second.tool = "/PSM2/measured_cp";
+  second.master_state = "/MTML/operating_state";
+  second.X_CP.linear() = RotationZ(M_PI / 2);
+  second.X_CP.translation() = Eigen::Vector3d(0.01, -0.02, 0.1);
+  second.R_MC = Eigen::Vector3d(-1, 1, -1).asDiagonal();
+  {
+    LiveConsoleConfig three = config;
+    three.more_arms.push_back(second);
+    Recorder out;
+    EXPECT_THROW(LiveConsole(three, &out), InputError);
+  }
+  Recorder out;
+  LiveConsole console(config, &out);
+  ASSERT_EQ(console.arms(), 2u);
+
+  const Eigen::Vector3d p_P(0.03, 0.004, -0.05);
+  console.OnToolPose(1.0, p_P, nullptr, 1);
+  console.OnToolPose(1.0, p_P, nullptr, 0);
+  console.OnToolPose(1.0, p_P, nullptr, 2);  // no third pair: ignored
+  ASSERT_EQ(out.tools.size(), 2u);
+  EXPECT_EQ(out.tools[0].arm, 1);
+  EXPECT_EQ(out.tools[1].arm, 0);
+  // Closed forms: p_C = R p_P + t for the second PSM, identity for the first.
+  EXPECT_TRUE(out.tools[0].p_CT.eigen().isApprox(Eigen::Vector3d(0.006, 0.01, 0.05), 1e-12));
+  EXPECT_TRUE(out.tools[1].p_CT.eigen().isApprox(p_P, 1e-12));
+  EXPECT_TRUE(console.ToolPosition(1).isApprox(Eigen::Vector3d(0.006, 0.01, 0.05), 1e-12));
+  EXPECT_FALSE(console.ToolPosition(2).allFinite());
+
+  console.OnCamera(FlatFrame(1)->camera);
+  console.OnCloud(1.0, FlatFrame(1)->cloud);
+  DrawSquare(console);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  console.RunJob(out.jobs[0]);
+  ASSERT_EQ(console.Read().state, ConsoleState::kArmed);
+
+  using Send = WrenchGate::Send;
+  ForceSample first, other;
+  first.fault = other.fault = PoseFault::kOk;
+  first.engaged = other.engaged = true;
+  first.f_C = other.f_C = Vec3(1, 2, 3);
+  other.arm = 1;
+  const LiveConsole::MasterWrench a = console.CommandMaster(2.0, first);
+  const LiveConsole::MasterWrench b = console.CommandMaster(2.0, other);
+  EXPECT_EQ(a.send, Send::kForce);
+  EXPECT_EQ(b.send, Send::kForce);
+  EXPECT_TRUE(a.f_M.isApprox(Eigen::Vector3d(1, 2, 3)));    // the first MTM's identity R_MC
+  EXPECT_TRUE(b.f_M.isApprox(Eigen::Vector3d(-1, 2, -3)));  // the second's
+
+  // The second PSM's stream goes stale: its pair is named, its wrench ends with one zero, and
+  // the first pair's goes on.
+  ForceSample stale = other;
+  stale.fault = PoseFault::kStale;
+  stale.engaged = false;
+  stale.f_C = Vec3();
+  EXPECT_EQ(console.CommandMaster(2.1, stale).send, Send::kZero);
+  EXPECT_EQ(out.states.back(), ConsoleState::kFault);
+  EXPECT_NE(out.reasons.back().find("MTML + PSM2 has zero force: /PSM2/measured_cp: stale (no "
+                                    "pose for more than 25 ms) (the other pair's force goes on)"),
+            std::string::npos)
+      << out.reasons.back();
+  EXPECT_EQ(out.reasons.back().find("PSM1"), std::string::npos) << out.reasons.back();
+  EXPECT_EQ(console.CommandMaster(2.2, stale).send, Send::kNothing);
+  EXPECT_EQ(console.CommandMaster(2.2, first).send, Send::kForce);
+  console.CommandMaster(2.3, other);  // fresh again
+  EXPECT_EQ(out.states.back(), ConsoleState::kArmed) << out.reasons.back();
+
+  // The first master disabled: its pair gets no wrench, the second's goes on.
+  console.OnMasterState(2.4, "DISABLED", true, 0);
+  EXPECT_FALSE(console.MasterReady(0));
+  EXPECT_TRUE(console.MasterReady(1));
+  EXPECT_FALSE(console.MasterReady(2));
+  EXPECT_NE(out.reasons.back().find("MTMR + PSM1 gets no force: /MTMR/operating_state: DISABLED "
+                                    "(the other pair's force goes on)"),
+            std::string::npos)
+      << out.reasons.back();
+  EXPECT_EQ(console.CommandMaster(2.5, first).send, Send::kZero);
+  EXPECT_EQ(console.CommandMaster(2.5, other).send, Send::kForce);
+  // Both masters disabled: no "other pair" is left to name.
+  console.OnMasterState(2.6, "DISABLED", true, 1);
+  EXPECT_EQ(out.reasons.back().find("goes on"), std::string::npos) << out.reasons.back();
+  EXPECT_EQ(console.CommandMaster(2.6, other).send, Send::kZero);
+}
+
+// Either master draws: a squeeze of the second master's gripper in pointer mode hands it the
+// pointer where it is, the first master then moves nothing, and the second traces a lasso whose
+// vertices are those the first master draws with the same hand motion (a one-pair console).
+TEST(LiveConsoleTest, EitherMasterCanTakeThePointerAndDraw) {
+  auto trace = [](LiveConsole& console, std::size_t arm, const Eigen::Vector3d& offset, double t) {
+    console.OnGripper(t, 0.1, arm);
+    for (double u = 10; u <= 30; ++u)
+      console.OnMasterPose(t += 0.01, MasterAt(u, 10) + offset, arm);
+    for (double v = 10; v <= 25; ++v)
+      console.OnMasterPose(t += 0.01, MasterAt(30, v) + offset, arm);
+    for (double u = 30; u >= 10; --u)
+      console.OnMasterPose(t += 0.01, MasterAt(u, 25) + offset, arm);
+    for (double v = 25; v >= 10; --v)
+      console.OnMasterPose(t += 0.01, MasterAt(10, v) + offset, arm);
+    console.OnGripper(t, 0.6, arm);
+    console.OnMasterPose(t += 0.01, MasterAt(10, 10) + offset, arm);
+  };
+  // The reference: one pair, the first master.
+  Recorder ref_out;
+  LiveConsole reference(LiveConsoleConfig{}, &ref_out);
+  reference.OnCamera(FlatFrame(1)->camera);
+  reference.OnCloud(1.0, FlatFrame(1)->cloud);
+  reference.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  reference.OnMasterPose(1.01, MasterAt(10, 10));
+  trace(reference, 0, Eigen::Vector3d::Zero(), 1.02);
+  ASSERT_EQ(ref_out.jobs.size(), 1u);
+
+  LiveConsoleConfig config;
+  config.more_arms.emplace_back();
+  Recorder out;
+  LiveConsole console(config, &out);
+  console.OnCamera(FlatFrame(1)->camera);
+  console.OnCloud(1.0, FlatFrame(1)->cloud);
+  const Eigen::Vector3d offset(0.07, -0.03, 0.02);  // the second hand is elsewhere
+  console.OnMasterPose(0.9, MasterAt(50, 40) + offset, 1);
+  console.OnPedal(1.0, Pedal::kPointer, PedalEvent::kTapped);
+  console.OnMasterPose(1.01, MasterAt(10, 10), 0);  // the first master places the pointer
+  EXPECT_EQ(console.PointerArm(), 0u);
+  // The second master's motion moves nothing until it takes the pointer.
+  console.OnMasterPose(1.011, MasterAt(45, 40) + offset, 1);
+  EXPECT_TRUE(console.Read().pointer_px.isApprox(Eigen::Vector2d(10, 10), 1e-9));
+  console.OnMasterPose(1.012, MasterAt(10, 10) + offset, 1);
+  console.OnGripper(1.013, 0.1, 1);  // squeezed ...
+  EXPECT_EQ(console.PointerArm(), 0u);
+  EXPECT_TRUE(console.Read().stroke_px.empty());  // ... draws nothing
+  console.OnGripper(1.014, 0.6, 1);  // ... and released: the pointer is the second master's
+  EXPECT_EQ(console.PointerArm(), 1u);
+  EXPECT_EQ(console.Read().pointer_arm, 1u);
+  EXPECT_TRUE(console.Read().pointer_px.isApprox(Eigen::Vector2d(10, 10), 1e-9));  // where it was
+  console.OnMasterPose(1.015, MasterAt(60, 5), 0);  // the first master now moves nothing
+  console.OnGripper(1.016, 0.1, 0);                 // nor draws (its squeeze is not released)
+  EXPECT_TRUE(console.Read().pointer_px.isApprox(Eigen::Vector2d(10, 10), 1e-9));
+  EXPECT_TRUE(console.Read().stroke_px.empty());
+  EXPECT_EQ(console.PointerArm(), 1u);
+  trace(console, 1, offset, 1.02);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  // Vertex spacing is decided at 2 px, so rounding may keep a neighbouring sample: compare the
+  // outlines, not the samples. Every vertex lies on the traced rectangle's outline, and both
+  // lassos enclose its 20 x 15 px but for corners cut between kept samples (1 px² each at most).
+  for (const Lasso& lasso : {out.jobs[0].lasso, ref_out.jobs[0].lasso}) {
+    EXPECT_NEAR(std::abs(Lasso::FanArea(lasso.vertices())), 300.0, 4.0);
+    for (const Eigen::Vector2d& p : lasso.vertices()) {
+      const double off = std::min(
+          {std::abs(p.x() - 10), std::abs(p.x() - 30), std::abs(p.y() - 10), std::abs(p.y() - 25)});
+      EXPECT_LT(off, 1e-9) << p.transpose();
+      EXPECT_TRUE(p.x() > 10 - 1e-9 && p.x() < 30 + 1e-9 && p.y() > 10 - 1e-9 && p.y() < 25 + 1e-9)
+          << p.transpose();
+    }
+  }
+  EXPECT_NEAR(static_cast<double>(out.jobs[0].lasso.vertices().size()),
+              static_cast<double>(ref_out.jobs[0].lasso.vertices().size()), 4);
 }
 
 // Pointer mode pauses an enabled teleoperation and resumes it when the area is built (or pointer

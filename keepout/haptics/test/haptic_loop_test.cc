@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "keepout/common/error.h"
 #include "keepout/haptics/test/flat_volume.h"
 
 namespace keepout {
@@ -20,12 +21,13 @@ const double kSurfaceZ = static_cast<double>(0.08f);
 // Feeds the tool at 100 Hz, `depth_m` into the tissue, until told to stop.
 class ToolFeeder {
  public:
-  ToolFeeder(HapticLoop* loop, double depth_m)
-      : thread_([this, loop, depth_m] {
+  ToolFeeder(HapticLoop* loop, double depth_m, std::uint8_t arm = 0)
+      : thread_([this, loop, depth_m, arm] {
           while (!stop_.load()) {
             ToolSample tool;
             tool.stamp_s = HapticLoop::Now();
             tool.p_CT.z = kSurfaceZ + depth_m;
+            tool.arm = arm;
             loop->SetTool(tool);
             std::this_thread::sleep_for(10ms);
           }
@@ -46,11 +48,12 @@ class ToolFeeder {
 // the loop then rightly faults and ramps back in: the tests wait for the state they check rather
 // than assume when it comes.
 template <typename Done>
-ForceSample ForceWhen(const HapticLoop& loop, Done done, std::chrono::seconds timeout = 20s) {
+ForceSample ForceWhen(const HapticLoop& loop, Done done, std::chrono::seconds timeout = 20s,
+                      std::size_t arm = 0) {
   ForceSample sample;
   for (const auto until = std::chrono::steady_clock::now() + timeout;
        std::chrono::steady_clock::now() < until;) {
-    if (loop.LatestForce(&sample) && done(sample)) break;
+    if (loop.LatestForce(&sample, arm) && done(sample)) break;
     std::this_thread::sleep_for(5ms);
   }
   return sample;
@@ -103,6 +106,45 @@ TEST(HapticLoopTest, AStaleStreamBringsTheForceToZero) {
   ASSERT_TRUE(loop.LatestForce(&sample));
   EXPECT_TRUE(sample.faulted());
   EXPECT_EQ(sample.f_C.z, 0.0);
+}
+
+// Two master-tool pairs in one loop against one volume (issue 20, point 4): each pair's force is
+// its own tool's (eq. 3.2 on its own depth), and a pair whose pose stream dies goes to zero
+// while the other keeps its force.
+TEST(HapticLoopTest, TwoPairsEachHaveTheirOwnForceAndFault) {
+  EXPECT_THROW(HapticLoop(HapticConfig{}, false, nullptr, 0), InputError);
+  EXPECT_THROW(HapticLoop(HapticConfig{}, false, nullptr, 3), InputError);
+  HapticLoop loop(HapticConfig{}, false, nullptr, 2);
+  EXPECT_EQ(loop.arms(), 2u);
+  loop.SetVolume(SharedFlatVolume());
+  loop.Start();
+  ToolFeeder first(&loop, 0.002, 0);   // 2 mm deep: 2 N
+  ToolFeeder second(&loop, 0.001, 1);  // 1 mm deep: 1 N
+  std::this_thread::sleep_for(300ms);
+  const ForceSample a = ForceWhen(loop, Settled, 20s, 0);
+  const ForceSample b = ForceWhen(loop, Settled, 20s, 1);
+  EXPECT_EQ(a.arm, 0);
+  EXPECT_EQ(b.arm, 1);
+  EXPECT_NEAR(a.f_C.z, -2.0, 0.05);
+  EXPECT_NEAR(b.f_C.z, -1.0, 0.05);
+  ForceSample none;
+  EXPECT_FALSE(loop.LatestForce(&none, 2));  // no third pair
+  second.Stop();                             // the second tool's stream dies
+  const ForceSample dead = ForceWhen(
+      loop, [](const ForceSample& s) { return s.faulted(); }, 20s, 1);
+  EXPECT_EQ(dead.fault, PoseFault::kStale);
+  EXPECT_EQ(dead.f_C.z, 0.0);
+  // The first pair's force goes on (its own watchdog may trip on a loaded machine: wait for it
+  // to be settled again rather than assume it never did).
+  EXPECT_NEAR(ForceWhen(loop, Settled, 20s, 0).f_C.z, -2.0, 0.05);
+  first.Stop();
+  loop.Stop();
+  for (std::size_t arm = 0; arm < 2; ++arm) {
+    ForceSample last;
+    ASSERT_TRUE(loop.LatestForce(&last, arm));
+    EXPECT_EQ(last.fault, PoseFault::kStopped);  // both masters' last word is zero force
+    EXPECT_EQ(last.f_C.z, 0.0);
+  }
 }
 
 TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
