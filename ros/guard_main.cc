@@ -20,9 +20,11 @@
 #include <csignal>
 #include <cstdint>
 #include <iostream>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "ros/node_config.h"
 #include "ros/program_args.h"
@@ -53,20 +55,21 @@ constexpr const char* kUsage =
 
 class Guard {
  public:
-  explicit Guard(const keepout::ros_node::NodeConfig& config) : config_(config) {
-    const auto& t = config_.topics;
+  /// Relays pair `arm`'s wrench (NodeConfig::PairAt): its guard_input to its wrench topic.
+  Guard(const keepout::ros_node::NodeConfig& config, std::size_t arm)
+      : config_(config), pair_(config.PairAt(arm)) {
     if (config_.wrench_stamped) {
-      out_ = nh_.advertise<geometry_msgs::WrenchStamped>(t.wrench, 10);
+      out_ = nh_.advertise<geometry_msgs::WrenchStamped>(pair_.wrench, 10);
       Subscribe<geometry_msgs::WrenchStamped>();
     } else {
-      out_ = nh_.advertise<geometry_msgs::Wrench>(t.wrench, 10);
+      out_ = nh_.advertise<geometry_msgs::Wrench>(pair_.wrench, 10);
       Subscribe<geometry_msgs::Wrench>();
     }
     spinner_ = std::make_unique<ros::AsyncSpinner>(1, &queue_);
     spinner_->start();
     watchdog_ = std::thread([this] { Watch(); });
     ROS_INFO_STREAM("keepout_guard: relaying "
-                    << t.guard_input << " to " << t.wrench << "; one zero wrench after "
+                    << pair_.guard_input << " to " << pair_.wrench << "; one zero wrench after "
                     << 1e3 * keepout::LinkGuardConfig{}.silence_s << " ms of silence");
   }
 
@@ -85,7 +88,7 @@ class Guard {
   template <typename Msg>
   void Subscribe() {
     ros::SubscribeOptions ops = ros::SubscribeOptions::create<Msg>(
-        config_.topics.guard_input, 1,  // only the newest: nothing waits in a queue here
+        pair_.guard_input, 1,  // only the newest: nothing waits in a queue here
         boost::function<void(const boost::shared_ptr<const Msg>&)>(
             [this](const boost::shared_ptr<const Msg>& m) { OnWrench(*m); }),
         ros::VoidPtr(), &queue_);
@@ -110,15 +113,14 @@ class Guard {
       if (forward) out_.publish(m);
     }
     if (forward && !was_live)
-      ROS_INFO_STREAM("keepout_guard: " << config_.topics.guard_input
-                                        << " is streaming: relaying it");
+      ROS_INFO_STREAM("keepout_guard: " << pair_.guard_input << " is streaming: relaying it");
   }
 
   void PublishZero() {
     if (config_.wrench_stamped) {
       geometry_msgs::WrenchStamped zero;
       zero.header.stamp = ros::Time::now();
-      zero.header.frame_id = config_.mtm + "_base";
+      zero.header.frame_id = pair_.mtm + "_base";
       out_.publish(zero);
     } else {
       out_.publish(geometry_msgs::Wrench());
@@ -148,13 +150,14 @@ class Guard {
         if (zero) PublishZero();
       }
       if (zero)
-        ROS_WARN_STREAM("keepout_guard: " << config_.topics.guard_input
+        ROS_WARN_STREAM("keepout_guard: " << pair_.guard_input
                                           << " silent for more than 10 ms: zero wrench sent to "
-                                          << config_.topics.wrench);
+                                          << pair_.wrench);
     }
   }
 
   keepout::ros_node::NodeConfig config_;
+  keepout::ros_node::ArmPair pair_;
   ros::NodeHandle nh_;
   ros::CallbackQueue queue_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
@@ -186,7 +189,10 @@ int main(int argc, char** argv) {
     }
     ros::start();
     {
-      Guard guard(config);
+      // One relay, with its own watchdog, per master-tool pair (both arms: each MTM's).
+      std::vector<std::unique_ptr<Guard>> guards;
+      for (std::size_t arm = 0; arm < config.arms(); ++arm)
+        guards.push_back(std::make_unique<Guard>(config, arm));
       while (!g_stop.load() && ros::ok()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   } catch (const keepout::InputError& e) {

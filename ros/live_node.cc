@@ -41,21 +41,29 @@ ros::Subscriber SubscribeOn(ros::NodeHandle& nh, const std::string& topic,
 }  // namespace
 
 LiveNode::LiveNode(const NodeConfig& config)
-    : config_(config), loop_(config.haptics, config.realtime, this) {
+    : config_(config), loop_(config.haptics, config.realtime, this, config.arms()) {
   sem_init(&tick_, 0, 0);
   const Topics& t = config_.topics;
-  const std::string& wrench = config_.node_wrench_topic();  // the guard's input, or the MTM's
-  if (config_.node_wrench_stamped())
-    wrench_pub_ = nh_.advertise<geometry_msgs::WrenchStamped>(wrench, 10);
-  else
-    wrench_pub_ = nh_.advertise<geometry_msgs::Wrench>(wrench, 10);
-  // A dry run sends the MTM nothing at all.
-  if (!config_.dry_run && !t.wrench_orientation_absolute.empty())
-    orientation_pub_ = nh_.advertise<std_msgs::Bool>(t.wrench_orientation_absolute, 1, true);
+  for (std::size_t arm = 0; arm < config_.arms(); ++arm) {
+    const ArmPair pair = config_.PairAt(arm);
+    // The guard's input, the MTM's, or the preview.
+    const std::string wrench = config_.ArmWrenchTopic(arm);
+    if (config_.node_wrench_stamped())
+      wrench_pubs_.push_back(nh_.advertise<geometry_msgs::WrenchStamped>(wrench, 10));
+    else
+      wrench_pubs_.push_back(nh_.advertise<geometry_msgs::Wrench>(wrench, 10));
+    // A dry run sends the MTMs nothing at all.
+    orientation_pubs_.emplace_back();
+    gravity_pubs_.emplace_back();
+    if (!config_.dry_run && !pair.wrench_orientation_absolute.empty() &&
+        pair.wrench_orientation_absolute != "none")
+      orientation_pubs_.back() =
+          nh_.advertise<std_msgs::Bool>(pair.wrench_orientation_absolute, 1, true);
+    if (!config_.dry_run && pair.gravity_compensation != "none")
+      gravity_pubs_.back() = nh_.advertise<std_msgs::Bool>(pair.gravity_compensation, 1, true);
+  }
   if (config_.teleop_pause && t.teleop_enable != "none")
     teleop_pub_ = nh_.advertise<std_msgs::Bool>(t.teleop_enable, 2);
-  if (!config_.dry_run && t.gravity_compensation != "none")
-    gravity_pub_ = nh_.advertise<std_msgs::Bool>(t.gravity_compensation, 1, true);
   state_pub_ = nh_.advertise<std_msgs::String>(t.state, 10, true);
   distance_pub_ = nh_.advertise<std_msgs::Float64>(t.distance, 10);
   // Two markers per area (its points, its outline), republished at marker_rate_hz; latched, a
@@ -74,23 +82,41 @@ LiveNode::~LiveNode() {
   sem_destroy(&tick_);
 }
 
+std::size_t LiveNode::ArmStream(Stream first_arms_stream, std::size_t arm) {
+  if (arm == 0) return first_arms_stream;
+  switch (first_arms_stream) {
+    case kMtmPose:
+      return kMtmPose2;
+    case kPsmPose:
+      return kPsmPose2;
+    default:
+      return kGripper2;
+  }
+}
+
 template <typename Pose>
 void LiveNode::SubscribePoses() {
   NodeCore* core = core_.get();
   InputWatch* watch = watch_.get();
-  subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.mtm_pose, &fast_queue_,
-                                           [core, watch](const boost::shared_ptr<const Pose>& m) {
-                                             const double t = HapticLoop::Now();
-                                             watch->Heard(kMtmPose, t);
-                                             core->OnMtmPose(t, Position(*m));
-                                           }));
-  subscribers_.push_back(SubscribeOn<Pose>(nh_, config_.topics.psm_pose, &fast_queue_,
-                                           [core, watch](const boost::shared_ptr<const Pose>& m) {
-                                             const double t = HapticLoop::Now();
-                                             watch->Heard(kPsmPose, t);
-                                             const Eigen::Quaterniond q = Orientation(*m);
-                                             core->OnPsmPose(t, Position(*m), &q);
-                                           }));
+  for (std::size_t arm = 0; arm < config_.arms(); ++arm) {
+    const ArmPair pair = config_.PairAt(arm);
+    const std::size_t mtm_stream = ArmStream(kMtmPose, arm), psm_stream = ArmStream(kPsmPose, arm);
+    subscribers_.push_back(
+        SubscribeOn<Pose>(nh_, pair.mtm_pose, &fast_queue_,
+                          [core, watch, arm, mtm_stream](const boost::shared_ptr<const Pose>& m) {
+                            const double t = HapticLoop::Now();
+                            watch->Heard(mtm_stream, t);
+                            core->OnMtmPose(t, Position(*m), arm);
+                          }));
+    subscribers_.push_back(
+        SubscribeOn<Pose>(nh_, pair.psm_pose, &fast_queue_,
+                          [core, watch, arm, psm_stream](const boost::shared_ptr<const Pose>& m) {
+                            const double t = HapticLoop::Now();
+                            watch->Heard(psm_stream, t);
+                            const Eigen::Quaterniond q = Orientation(*m);
+                            core->OnPsmPose(t, Position(*m), &q, arm);
+                          }));
+  }
   // The camera. Followed (frames.track_camera), its pose is part of the tool's: on the fast
   // queue, lock-free into the haptic loop, and watched like the PSM's. Otherwise a camera that
   // moves clears the area: on the global queue, since that check takes the console's lock and
@@ -122,6 +148,11 @@ void LiveNode::Start() {
   streams[kRightImage] = t.right_image;
   streams[kRightCameraInfo] = t.right_camera_info;
   streams[kEcmPose] = config_.console.track_camera ? t.ecm_pose : "";
+  if (!config_.more_arms.empty()) {
+    streams[kMtmPose2] = config_.more_arms[0].mtm_pose;
+    streams[kPsmPose2] = config_.more_arms[0].psm_pose;
+    streams[kGripper2] = config_.more_arms[0].gripper;
+  }
   watch_ = std::make_unique<InputWatch>(streams, kSilentAfterS, now());
   for (std::size_t i = 0; i < kStreams; ++i)
     if (streams[i].empty()) watch_->Heard(i, std::numeric_limits<double>::infinity());
@@ -131,11 +162,28 @@ void LiveNode::Start() {
     SubscribePoses<geometry_msgs::TransformStamped>();
   else
     SubscribePoses<geometry_msgs::PoseStamped>();
-  subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
-      nh_, t.gripper, &fast_queue_, [core, now, watch](const sensor_msgs::JointStateConstPtr& m) {
-        watch->Heard(kGripper, now());
-        core->OnGripper(now(), *m);
-      }));
+  for (std::size_t arm = 0; arm < config_.arms(); ++arm) {
+    const ArmPair pair = config_.PairAt(arm);
+    const std::size_t stream = ArmStream(kGripper, arm);
+    subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
+        nh_, pair.gripper, &fast_queue_,
+        [core, now, watch, arm, stream](const sensor_msgs::JointStateConstPtr& m) {
+          watch->Heard(stream, now());
+          core->OnGripper(now(), *m, arm);
+        }));
+    // The arm's readiness for a force (the wrench gate), on the fast queue too.
+    if (pair.master_state != "none")
+      subscribers_.push_back(
+          SubscribeOn<CrtkOperatingState>(nh_, pair.master_state, &fast_queue_,
+                                          [core, now, arm](const CrtkOperatingStateConstPtr& m) {
+                                            core->OnMasterState(now(), *m, arm);
+                                          }));
+    if (pair.following != "none")
+      subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
+          nh_, pair.following, &fast_queue_, [core, now, arm](const std_msgs::BoolConstPtr& m) {
+            core->OnFollowing(now(), *m, arm);
+          }));
+  }
   pedals_.emplace_back(
       t.clutch, SubscribeOn<sensor_msgs::Joy>(
                     nh_, t.clutch, &fast_queue_,
@@ -150,19 +198,10 @@ void LiveNode::Start() {
                                                       core->OnCameraPedal(now(), *m);
                                                     }));
   started_s_ = now();
-  // The arm's readiness for a force (the wrench gate), on the fast queue too.
-  if (t.master_state != "none")
-    subscribers_.push_back(SubscribeOn<CrtkOperatingState>(
-        nh_, t.master_state, &fast_queue_,
-        [core, now](const CrtkOperatingStateConstPtr& m) { core->OnMasterState(now(), *m); }));
   if (config_.teleop_pause && t.teleop_enabled != "none")
     subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
         nh_, t.teleop_enabled, &fast_queue_,
         [core, now](const std_msgs::BoolConstPtr& m) { core->OnTeleopEnabled(now(), *m); }));
-  if (t.following != "none")
-    subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
-        nh_, t.following, &fast_queue_,
-        [core, now](const std_msgs::BoolConstPtr& m) { core->OnFollowing(now(), *m); }));
   // The global queue: the camera.
   subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
       t.camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
@@ -207,8 +246,10 @@ void LiveNode::Start() {
   on.data = true;
   // The wrench is in the MTM's base frame, not the handle's; in effort mode the arm carries its
   // own weight (both latched: a dVRK that starts later still gets them).
-  if (orientation_pub_) orientation_pub_.publish(on);
-  if (gravity_pub_) gravity_pub_.publish(on);
+  for (const ros::Publisher& pub : orientation_pubs_)
+    if (pub) pub.publish(on);
+  for (const ros::Publisher& pub : gravity_pubs_)
+    if (pub) pub.publish(on);
   builder_ = std::thread([this] { BuilderThread(); });
   publishing_ = true;
   publisher_ = std::thread([this] { PublisherThread(); });
@@ -290,7 +331,8 @@ void LiveNode::Shutdown() {
   build_cv_.notify_all();
   if (builder_.joinable()) builder_.join();
   // The last word on the wire is a zero wrench; give the transport time to send it.
-  PublishWrench(Eigen::Vector3d::Zero());
+  for (std::size_t arm = 0; arm < wrench_pubs_.size(); ++arm)
+    PublishWrench(Eigen::Vector3d::Zero(), arm);
   std_msgs::String state;
   state.data = "idle: keepout_node shut down, zero force sent";
   state_pub_.publish(state);
@@ -321,22 +363,29 @@ void LiveNode::PublisherThread() {
     if (sem_timedwait(&tick_, &deadline) != 0) continue;
     while (sem_trywait(&tick_) == 0) {  // behind by several ticks: only the latest matters
     }
-    ForceSample sample;
-    if (!loop_.LatestForce(&sample)) continue;
-    // Only while a force may be due and the arm can take it, and one zero at the end: each
-    // servo_cf takes the MTM into effort mode (WrenchGate).
-    const LiveConsole::MasterWrench command = core_->CommandMaster(HapticLoop::Now(), sample);
-    if (command.send != WrenchGate::Send::kNothing) PublishWrench(command.f_M);
-    if (sample.time_s >= next_distance_s) {
-      next_distance_s = sample.time_s + 1.0 / config_.distance_rate_hz;
+    // Each pair's latest: only while a force may be due and its arm can take it, and one zero
+    // at the end: each servo_cf takes the MTM into effort mode (WrenchGate).
+    double nearest_m = INFINITY, time_s = -INFINITY;
+    for (std::size_t arm = 0; arm < loop_.arms(); ++arm) {
+      ForceSample sample;
+      if (!loop_.LatestForce(&sample, arm)) continue;
+      const LiveConsole::MasterWrench command = core_->CommandMaster(HapticLoop::Now(), sample);
+      if (command.send != WrenchGate::Send::kNothing) PublishWrench(command.f_M, arm);
+      nearest_m = std::min(nearest_m, sample.d_m);
+      time_s = std::max(time_s, sample.time_s);
+    }
+    // The nearest tool's distance (one pair: its own).
+    if (std::isfinite(time_s) && time_s >= next_distance_s) {
+      next_distance_s = time_s + 1.0 / config_.distance_rate_hz;
       std_msgs::Float64 distance;
-      distance.data = sample.d_m;
+      distance.data = nearest_m;
       distance_pub_.publish(distance);
     }
   }
 }
 
-void LiveNode::PublishWrench(const Eigen::Vector3d& f_M) {
+void LiveNode::PublishWrench(const Eigen::Vector3d& f_M, std::size_t arm) {
+  if (arm >= wrench_pubs_.size()) return;
   geometry_msgs::Wrench wrench;
   wrench.force.x = f_M.x();
   wrench.force.y = f_M.y();
@@ -344,11 +393,11 @@ void LiveNode::PublishWrench(const Eigen::Vector3d& f_M) {
   if (config_.node_wrench_stamped()) {
     geometry_msgs::WrenchStamped stamped;
     stamped.header.stamp = ros::Time::now();
-    stamped.header.frame_id = config_.mtm + "_base";
+    stamped.header.frame_id = config_.PairAt(arm).mtm + "_base";
     stamped.wrench = wrench;
-    wrench_pub_.publish(stamped);
+    wrench_pubs_[arm].publish(stamped);
   } else {
-    wrench_pub_.publish(wrench);
+    wrench_pubs_[arm].publish(wrench);
   }
 }
 
@@ -441,10 +490,15 @@ void LiveNode::PublishMarker() {
   }
   // One marker per area (ids 0, 1, ...): its selected points coloured by the tool's distance,
   // and its outline on the tissue. Markers of areas no longer there are deleted.
-  const Eigen::Vector3d tool = core_->ToolPosition();
+  std::vector<Eigen::Vector3d> tools;
+  for (std::size_t arm = 0; arm < core_->arms(); ++arm) tools.push_back(core_->ToolPosition(arm));
   const ros::Time now = ros::Time::now();
   auto colour_at = [&](const Eigen::Vector3d& p) {
-    const double d = (p - tool).norm();  // NaN before the first tool pose: green
+    double d = NAN;  // the nearest tool's distance; before the first tool pose: green
+    for (const Eigen::Vector3d& tool : tools) {
+      const double to = (p - tool).norm();
+      if (std::isfinite(to) && !(d <= to)) d = to;
+    }
     const cv::Vec3b bgr = ProximityColour(d / config_.overlay_full_scale_m);
     std_msgs::ColorRGBA colour;
     colour.r = static_cast<float>(bgr[2] / 255.0);
@@ -536,8 +590,15 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
       const Eigen::Vector3d tool = core_->ToolPosition();
       overlay.has_tool = std::isfinite(tool.sum());
       if (overlay.has_tool) overlay.tool_C = tool;
-      ForceSample latest;
-      overlay.proximity_m = loop_.LatestForce(&latest) ? latest.d_m : INFINITY;
+      for (std::size_t arm = 1; arm < core_->arms(); ++arm)
+        if (const Eigen::Vector3d more = core_->ToolPosition(arm); more.allFinite())
+          overlay.more_tools_C.push_back(more);
+      overlay.proximity_m = INFINITY;  // the nearest tool's
+      for (std::size_t arm = 0; arm < loop_.arms(); ++arm) {
+        ForceSample latest;
+        if (loop_.LatestForce(&latest, arm))
+          overlay.proximity_m = std::min(overlay.proximity_m, latest.d_m);
+      }
       overlay.warning = snap.warning;
       out = RenderArOverlay(bgr, eye, overlay, Eigen::Matrix3d::Identity(), T);
     }

@@ -26,7 +26,9 @@ namespace keepout::ros_node {
 /// keepout_node's ROS side: subscriptions, publishers and threads around NodeCore.
 ///
 /// - The MTM and PSM poses, the gripper and the pedals arrive on their own callback queue and
-///   thread, so that a cloud being converted never delays the tool's pose.
+///   thread, so that a cloud being converted never delays the tool's pose. With both arms
+///   (NodeConfig::more_arms) each pair's poses, gripper and gates are subscribed, each pair's
+///   force is computed in the one loop and published on its own wrench topic.
 /// - Clouds, camera_info, images (the overlay) and the RViz marker timer run on the global queue.
 /// - The haptic loop (keepout/haptics) ticks at the configured rate; each tick wakes the wrench
 ///   publisher thread through a semaphore (no lock, no allocation on the loop), which sends the
@@ -58,7 +60,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   void OnForce(const ForceSample& sample) noexcept override;
   void PublisherThread();
   void BuilderThread();
-  void PublishWrench(const Eigen::Vector3d& f_M);
+  void PublishWrench(const Eigen::Vector3d& f_M, std::size_t arm);
   void PublishMarker();
   /// Names the input streams silent for kSilentAfterS on /keepout/state and in the log (a wrong
   /// topic, a PoseStamped/TransformStamped mix-up, a ROS_IP the publisher cannot reach).
@@ -72,22 +74,29 @@ class LiveNode final : public NodeOutputs, private ForceSink {
     kLeftImage,
     kRightImage,
     kRightCameraInfo,
-    kEcmPose,  // watched only when the area follows the camera
+    kEcmPose,   // watched only when the area follows the camera
+    kMtmPose2,  // the second pair's (NodeConfig::more_arms), watched only when there is one
+    kPsmPose2,
+    kGripper2,
     kStreams
   };
   static constexpr double kSilentAfterS = 2.0;
   void OnImage(const sensor_msgs::Image& msg, bool left);
   void SetFrameId(const std::string& frame_id);
-  /// The MTM and PSM pose subscriptions, on the fast queue (PoseStamped or TransformStamped).
+  /// The MTM and PSM pose subscriptions of every pair, on the fast queue (PoseStamped or
+  /// TransformStamped).
   template <typename Pose>
   void SubscribePoses();
+  /// The stream index of pair `arm`'s MTM pose, PSM pose, gripper.
+  static std::size_t ArmStream(Stream first_arms_stream, std::size_t arm);
 
   NodeConfig config_;
   ros::NodeHandle nh_;
   ros::CallbackQueue fast_queue_;
   std::unique_ptr<ros::AsyncSpinner> fast_spinner_, slow_spinner_;
-  ros::Publisher wrench_pub_, orientation_pub_, gravity_pub_, state_pub_, distance_pub_,
-      marker_pub_;
+  // One per master-tool pair (the orientation and gravity ones may be empty publishers).
+  std::vector<ros::Publisher> wrench_pubs_, orientation_pubs_, gravity_pubs_;
+  ros::Publisher state_pub_, distance_pub_, marker_pub_;
   ros::Publisher overlay_left_pub_, overlay_right_pub_, teleop_pub_;
   std::vector<ros::Subscriber> subscribers_;
   ros::WallTimer marker_timer_, silence_timer_;

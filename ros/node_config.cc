@@ -86,6 +86,9 @@ class MapReader {
   }
 
   MapReader Sub(const std::string& key) { return MapReader(Take(key), Key(key)); }
+  /// The key's node as it is (undefined if unset), marked as used.
+  YAML::Node Raw(const std::string& key) { return Take(key); }
+  std::string KeyName(const std::string& key) const { return Key(key); }
 
   /// @throws InputError for the first key nobody asked for.
   void Finish() const {
@@ -128,41 +131,114 @@ class MapReader {
   std::set<std::string> used_;
 };
 
+// The topics of one master-tool pair from its arms' names, for the fields left empty.
+struct PairTopics {
+  std::string *mtm_pose, *gripper, *psm_pose, *wrench, *wrench_orientation_absolute, *master_state,
+      *following, *gravity_compensation, *guard_input;
+};
+void FillPairTopics(Profile profile, bool through_teleop, const std::string& mtm,
+                    const std::string& psm, const PairTopics& t) {
+  const bool v2 = profile != Profile::kDvrk1;
+  const std::string m = v2 ? "/" + mtm : "/dvrk/" + mtm;
+  const std::string p = v2 ? "/" + psm : "/dvrk/" + psm;
+  auto fill = [](std::string* topic, const std::string& value) {
+    if (topic->empty()) *topic = value;
+  };
+  fill(t.mtm_pose, v2 ? m + "/measured_cp" : m + "/position_cartesian_current");
+  fill(t.gripper, v2 ? m + "/gripper/measured_js" : m + "/state_gripper_current");
+  fill(t.psm_pose, v2 ? p + "/measured_cp" : p + "/position_cartesian_current");
+  if (v2)
+    fill(t.wrench, through_teleop ? "/" + mtm + "_" + psm + "/following/mtm/body/servo_cf"
+                                  : m + "/body/servo_cf");
+  else
+    fill(t.wrench, m + "/set_wrench_body");
+  fill(t.wrench_orientation_absolute,
+       v2 ? m + "/body/set_cf_orientation_absolute" : m + "/set_wrench_body_orientation_absolute");
+  const std::string teleop = "/" + mtm + "_" + psm;
+  fill(t.master_state, v2 ? m + "/operating_state" : "none");
+  fill(t.following, v2 && through_teleop ? teleop + "/following" : "none");
+  fill(t.gravity_compensation, v2 && !through_teleop ? m + "/use_gravity_compensation" : "none");
+  fill(t.guard_input, "/keepout/guard/" + mtm + "/" + (v2 ? "servo_cf" : "set_wrench_body"));
+}
+
+// Where one PSM's poses come from, relative to the left camera (frames: or an arm's frames:).
+struct FramesChoice {
+  Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+  FramesSource source = FramesSource::kMissing;
+  std::string origin = "none";
+};
+// Reads identity, psm_in_camera, registration (+ registration_convention) and X_CP from
+// `frames`, whose keys are named `where`.identity etc. in errors.
+FramesChoice ReadFramesChoice(MapReader& frames, const std::string& where,
+                              const std::filesystem::path& base_dir) {
+  FramesChoice f;
+  bool identity = false, psm_in_camera = false;
+  std::string registration, convention;
+  frames.Get("identity", &identity);
+  frames.Get("psm_in_camera", &psm_in_camera);
+  frames.Get("registration", &registration);
+  frames.Get("registration_convention", &convention);
+  if (!convention.empty() && convention != "open-cv" && convention != "dVRK")
+    throw InputError(where + ".registration_convention: '" + convention +
+                     "' is not one of open-cv, dVRK");
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Constant(NAN);
+  frames.Numbers("X_CP", 16, X.data());
+  const bool have_matrix = !std::isnan(X(0, 0));
+  const int sources =
+      int{identity} + int{psm_in_camera} + int{!registration.empty()} + int{have_matrix};
+  if (sources > 1)
+    throw InputError(where + ": give one of identity, psm_in_camera, registration and X_CP");
+  if (!convention.empty() && registration.empty())
+    throw InputError(where + ".registration_convention: only with " + where + ".registration");
+  if (have_matrix) {
+    if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+      throw InputError(where + ".X_CP: the last row must be 0 0 0 1");
+    f.X_CP.matrix() = X;
+    f.source = FramesSource::kMatrix;
+    f.origin = where + ".X_CP";
+  } else if (identity) {
+    f.source = FramesSource::kIdentity;
+    f.origin = "identity (" + where + ".identity: true; PSM poses taken as camera-frame)";
+  } else if (psm_in_camera) {
+    f.X_CP.linear() = DvrkCameraToOpenCv();
+    f.source = FramesSource::kPsmInCamera;
+    f.origin = "the dVRK's camera frame (" + where + ".psm_in_camera: true)";
+  } else if (!registration.empty()) {
+    std::filesystem::path file(registration);
+    if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
+    f.X_CP = ReadCameraRegistration(file, convention, where + ".registration");
+    f.source = FramesSource::kRegistration;
+    f.origin = "dvrk_camera_registration's " + file.string();
+  }
+  return f;
+}
+
 }  // namespace
 
 void NodeConfig::ResolveTopics() {
   const bool v2 = profile != Profile::kDvrk1;
   const bool v24 = profile == Profile::kDvrk24;
-  const std::string m = v2 ? "/" + mtm : "/dvrk/" + mtm;
-  const std::string p = v2 ? "/" + psm : "/dvrk/" + psm;
   // dVRK 2.4 publishes the console's clutch and camera (and operator_present) under the
   // console's name; the raw pedals only with dvrk_system -K, under its IO component's name.
   const std::string pedals = v24 ? "/console/" : v2 ? "/footpedals/" : "/dvrk/footpedals/";
   auto fill = [](std::string* topic, const std::string& value) {
     if (topic->empty()) *topic = value;
   };
-  fill(&topics.mtm_pose, v2 ? m + "/measured_cp" : m + "/position_cartesian_current");
-  fill(&topics.gripper, v2 ? m + "/gripper/measured_js" : m + "/state_gripper_current");
+  FillPairTopics(profile, through_teleop, mtm, psm,
+                 {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench,
+                  &topics.wrench_orientation_absolute, &topics.master_state, &topics.following,
+                  &topics.gravity_compensation, &topics.guard_input});
+  for (ArmPair& arm : more_arms)
+    FillPairTopics(
+        profile, through_teleop, arm.mtm, arm.psm,
+        {&arm.mtm_pose, &arm.gripper, &arm.psm_pose, &arm.wrench, &arm.wrench_orientation_absolute,
+         &arm.master_state, &arm.following, &arm.gravity_compensation, &arm.guard_input});
   fill(&topics.clutch, pedals + "clutch");
   if (!v24) fill(&topics.coag, pedals + "coag");
   fill(&topics.camera_pedal, pedals + "camera");
-  fill(&topics.psm_pose, v2 ? p + "/measured_cp" : p + "/position_cartesian_current");
   fill(&topics.ecm_pose, v2 ? "/ECM/measured_cp" : "/dvrk/ECM/position_cartesian_current");
-  if (v2)
-    fill(&topics.wrench, through_teleop ? "/" + mtm + "_" + psm + "/following/mtm/body/servo_cf"
-                                        : m + "/body/servo_cf");
-  else
-    fill(&topics.wrench, m + "/set_wrench_body");
-  fill(&topics.wrench_orientation_absolute,
-       v2 ? m + "/body/set_cf_orientation_absolute" : m + "/set_wrench_body_orientation_absolute");
-  const std::string teleop = "/" + mtm + "_" + psm;
-  fill(&topics.master_state, v2 ? m + "/operating_state" : "none");
-  fill(&topics.following, v2 && through_teleop ? teleop + "/following" : "none");
-  fill(&topics.gravity_compensation,
-       v2 && !through_teleop ? m + "/use_gravity_compensation" : "none");
   fill(&topics.teleop_enable, v2 ? "/console/teleop/enable" : "/dvrk/console/teleop/enable");
   fill(&topics.teleop_enabled, v2 ? "/console/teleop/enabled" : "/dvrk/console/teleop/enabled");
-  fill(&topics.guard_input, "/keepout/guard/" + mtm + "/" + (v2 ? "servo_cf" : "set_wrench_body"));
   fill(&topics.cloud, "/stereo/points2");
   fill(&topics.camera_info, "/stereo/left/camera_info");
   if (stereo_input) {
@@ -190,6 +266,16 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.sources = {topics.psm_pose,          topics.cloud,      topics.camera_info,
                topics.right_camera_info, topics.left_image, topics.right_image,
                topics.master_state,      topics.following,  topics.ecm_pose};
+  c.first_label = first_label();
+  for (const ArmPair& arm : more_arms) {
+    ConsoleArm& more = c.more_arms.emplace_back();
+    more.X_CP = arm.X_CP;
+    more.R_MC = arm.R_MC;
+    more.label = arm.label();
+    more.tool = arm.psm_pose;
+    more.master_state = arm.master_state;
+    more.following = arm.following;
+  }
   return c;
 }
 
@@ -230,6 +316,33 @@ void NodeConfig::Validate() const {
           "(the cloud's rectified left image, e.g. /stereo/left/image_rect_color)");
     ToLiveConsoleConfig().Validate();  // tracker.*, and not with frames.track_camera
   }
+  if (more_arms.size() + 1 > LiveConsole::kMaxArms)
+    throw InputError("arms: at most " + std::to_string(LiveConsole::kMaxArms) +
+                     " master-tool pairs (the dVRK has two MTMs)");
+  for (std::size_t i = 0; i < more_arms.size(); ++i) {
+    const ArmPair& arm = more_arms[i];
+    const std::string where = "arms[" + std::to_string(i + 1) + "]";
+    if (arm.mtm == mtm || arm.psm == psm)
+      throw InputError(where + ": " + arm.label() + " shares an arm with arms[0] (" +
+                       first_label() + "): each pair has its own MTM and its own PSM");
+    const Eigen::Matrix3d Ra = arm.X_CP.linear();
+    if ((Ra.transpose() * Ra - Eigen::Matrix3d::Identity()).norm() > 1e-6 || Ra.determinant() < 0)
+      throw InputError(where + ".frames.X_CP: the upper-left 3x3 must be a rotation");
+    if ((arm.R_MC.transpose() * arm.R_MC - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+        arm.R_MC.determinant() < 0)
+      throw InputError(where + ".frames.R_MC must be a rotation");
+    for (const std::string* topic :
+         {&arm.mtm_pose, &arm.gripper, &arm.psm_pose, &arm.wrench, &arm.guard_input})
+      if (topic->empty() || (*topic)[0] != '/')
+        throw InputError(where + ": topic '" + *topic +
+                         "' must be an absolute name starting with '/'");
+    for (const std::string* topic : {&arm.master_state, &arm.following, &arm.gravity_compensation,
+                                     &arm.wrench_orientation_absolute})
+      if (*topic != "none" && (topic->empty() || (*topic)[0] != '/'))
+        throw InputError(where + ": topic '" + *topic +
+                         "' must be an absolute name starting with '/', or none");
+  }
+  if (!more_arms.empty()) ToLiveConsoleConfig().Validate();  // one X_CP with track_camera
   for (const std::string* topic :
        {&topics.mtm_pose, &topics.gripper, &topics.psm_pose, &topics.wrench, &topics.cloud,
         &topics.camera_info, &topics.state, &topics.guard_input, &topics.wrench_preview})
@@ -345,6 +458,12 @@ Eigen::Isometry3d ParseCameraRegistration(const std::string& text, const std::st
 }
 
 void NodeConfig::RequireFrames() const {
+  for (std::size_t i = 0; i < more_arms.size(); ++i)
+    if (more_arms[i].frames_source == FramesSource::kMissing)
+      throw InputError("arms[" + std::to_string(i + 1) + "].frames: no " + more_arms[i].psm +
+                       "-to-camera transform, and keepout will not guess one: register " +
+                       more_arms[i].psm + " and set arms[" + std::to_string(i + 1) +
+                       "].frames.registration (or X_CP, psm_in_camera, or identity: true)");
   if (frames_source != FramesSource::kMissing) return;
   throw InputError(
       "frames: no PSM-to-camera transform, and keepout will not guess one (identity frames put "
@@ -440,24 +559,12 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
 
   MapReader frames = top.Sub("frames");
   // X_CP comes from exactly one of four settings.
-  bool identity = false, psm_in_camera = false, have_matrix = false;
-  std::string registration, convention;
-  frames.Get("identity", &identity);
-  frames.Get("psm_in_camera", &psm_in_camera);
-  frames.Get("registration", &registration);
-  frames.Get("registration_convention", &convention);
-  if (!convention.empty() && convention != "open-cv" && convention != "dVRK")
-    throw InputError("frames.registration_convention: '" + convention +
-                     "' is not one of open-cv, dVRK");
-  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> X = Eigen::Matrix4d::Constant(NAN);
-  frames.Numbers("X_CP", 16, X.data());
-  have_matrix = !std::isnan(X(0, 0));
-  const int sources =
-      int{identity} + int{psm_in_camera} + int{!registration.empty()} + int{have_matrix};
-  if (sources > 1)
-    throw InputError("frames: give one of identity, psm_in_camera, registration and X_CP");
-  if (!convention.empty() && registration.empty())
-    throw InputError("frames.registration_convention: only with frames.registration");
+  const FramesChoice first_frames = ReadFramesChoice(frames, "frames", base_dir);
+  const bool identity = first_frames.source == FramesSource::kIdentity;
+  const bool have_matrix = first_frames.source == FramesSource::kMatrix;
+  c.X_CP = first_frames.X_CP;
+  c.frames_source = first_frames.source;
+  c.frames_origin = first_frames.origin;
   double lens[3] = {0, 0, 0};
   frames.Numbers("left_lens_m", 3, lens);
   const Eigen::Vector3d left_lens(lens[0], lens[1], lens[2]);
@@ -465,26 +572,6 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
     throw InputError(
         "frames.left_lens_m: only with registration or psm_in_camera (X_CP is "
         "already to the left lens)");
-  if (have_matrix) {
-    if ((X.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-      throw InputError("frames.X_CP: the last row must be 0 0 0 1");
-    c.X_CP.matrix() = X;
-    c.frames_source = FramesSource::kMatrix;
-    c.frames_origin = "frames.X_CP";
-  } else if (identity) {
-    c.frames_source = FramesSource::kIdentity;
-    c.frames_origin = "identity (frames.identity: true; PSM poses taken as camera-frame)";
-  } else if (psm_in_camera) {
-    c.X_CP.linear() = DvrkCameraToOpenCv();
-    c.frames_source = FramesSource::kPsmInCamera;
-    c.frames_origin = "the dVRK's camera frame (frames.psm_in_camera: true)";
-  } else if (!registration.empty()) {
-    std::filesystem::path file(registration);
-    if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
-    c.X_CP = ReadCameraRegistration(file, convention, "frames.registration");
-    c.frames_source = FramesSource::kRegistration;
-    c.frames_origin = "dvrk_camera_registration's " + file.string();
-  }
   // The cloud's frame is the left lens's; a camera frame between the lenses (the ECM tip, or a
   // registration against the other eye) is moved onto it.
   c.X_CP.pretranslate(-left_lens);
@@ -494,6 +581,75 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = c.R_MC;
   frames.Numbers("R_MC", 9, R.data());
   c.R_MC = R;
+  // Both arms (issue 20): `arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2, frames: ...}]`.
+  // The first pair is mtm and psm with the top-level topics and frames; each later one has its
+  // own topics (from its names, or its topics:) and frames (its frames:, or the top-level ones
+  // when they do not depend on the PSM: identity, psm_in_camera).
+  if (const YAML::Node arms = top.Raw("arms")) {
+    if (!arms.IsSequence() || arms.size() < 1 || arms.size() > LiveConsole::kMaxArms)
+      throw InputError("arms: expected a list of 1 to " + std::to_string(LiveConsole::kMaxArms) +
+                       " master-tool pairs, e.g. [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]");
+    if (top.Has("mtm") || top.Has("psm"))
+      throw InputError("arms: give the pairs there, not also mtm: and psm: (they are arms[0])");
+    for (std::size_t i = 0; i < arms.size(); ++i) {
+      const std::string where = "arms[" + std::to_string(i) + "]";
+      MapReader entry(arms[i], where);
+      std::string mtm, psm;
+      entry.Get("mtm", &mtm);
+      entry.Get("psm", &psm);
+      if (mtm.empty() || psm.empty())
+        throw InputError(where + ": needs mtm and psm (e.g. {mtm: MTML, psm: PSM2})");
+      if (i == 0) {
+        c.mtm = mtm;
+        c.psm = psm;
+        entry.Finish();  // the first pair's topics and frames are the top-level ones
+        continue;
+      }
+      ArmPair& arm = c.more_arms.emplace_back();
+      arm.mtm = mtm;
+      arm.psm = psm;
+      arm.R_MC = c.R_MC;
+      MapReader arm_topics = entry.Sub("topics");
+      for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
+               {"mtm_pose", &arm.mtm_pose},
+               {"gripper", &arm.gripper},
+               {"psm_pose", &arm.psm_pose},
+               {"wrench", &arm.wrench},
+               {"wrench_orientation_absolute", &arm.wrench_orientation_absolute},
+               {"master_state", &arm.master_state},
+               {"following", &arm.following},
+               {"gravity_compensation", &arm.gravity_compensation},
+               {"guard_input", &arm.guard_input}})
+        arm_topics.Get(key, field);
+      arm_topics.Finish();
+      MapReader arm_frames = entry.Sub("frames");
+      const FramesChoice own = ReadFramesChoice(arm_frames, where + ".frames", base_dir);
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> arm_R = c.R_MC;
+      arm_frames.Numbers("R_MC", 9, arm_R.data());
+      arm.R_MC = arm_R;
+      arm_frames.Finish();
+      entry.Finish();
+      if (own.source != FramesSource::kMissing) {
+        arm.X_CP = own.X_CP;
+        if (own.source == FramesSource::kRegistration || own.source == FramesSource::kPsmInCamera)
+          arm.X_CP.pretranslate(-left_lens);  // the same camera: its left lens
+        arm.frames_source = own.source;
+        arm.frames_origin = own.origin;
+      } else if (c.frames_source == FramesSource::kIdentity ||
+                 c.frames_source == FramesSource::kPsmInCamera) {
+        arm.X_CP = c.X_CP;  // not the PSM's own: the same for every PSM
+        arm.frames_source = c.frames_source;
+        arm.frames_origin = c.frames_origin + ", as the first pair's";
+      } else if (c.frames_source != FramesSource::kMissing) {
+        throw InputError(where + ".frames: " + psm +
+                         " needs its own PSM-to-camera transform (the top-level frames are " +
+                         c.psm + "'s: " + c.frames_origin + "); register " + psm + " too and set " +
+                         where + ".frames.registration (or " + where + ".frames.X_CP)");
+      }
+    }
+    c.console.pointer.workspace =
+        c.mtm == "MTML" ? MasterWorkspace::LeftMtm() : MasterWorkspace::RightMtm();
+  }
   frames.Get("motion_scale", &c.motion_scale);
   // A dVRK with its SUJ reports the PSM in the ECM's tip frame, which the ECM carries: the area
   // follows the camera by the ECM's pose (resolved once the topics are, below).
@@ -561,9 +717,12 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   c.console.solid.thickness_m = h.law.thickness_m;  // one setting for the solid's depth
   c.ResolveTopics();
   const bool ecm = c.topics.ecm_pose != "none";
-  const bool camera_carries_tool = c.frames_source == FramesSource::kPsmInCamera ||
-                                   c.frames_source == FramesSource::kMatrix ||
-                                   c.frames_source == FramesSource::kIdentity;
+  auto carries = [](FramesSource source) {
+    return source == FramesSource::kPsmInCamera || source == FramesSource::kMatrix ||
+           source == FramesSource::kIdentity;
+  };
+  bool camera_carries_tool = carries(c.frames_source);
+  for (const ArmPair& arm : c.more_arms) camera_carries_tool &= carries(arm.frames_source);
   if (track_camera.value_or(false)) {
     if (!ecm)
       throw InputError(
@@ -633,6 +792,19 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << c.topics.following << "; X_CP from " << c.frames_origin
       << (c.console.track_camera ? "; the area follows the camera (" + c.topics.ecm_pose + ")"
                                  : std::string())
+      <<
+      [&] {
+        std::string more;
+        for (const ArmPair& arm : c.more_arms)
+          more += "; and " + arm.label() + ": " + arm.mtm_pose + ", " + arm.gripper + ", " +
+                  arm.psm_pose + ", force out: " +
+                  (c.dry_run ? c.topics.wrench_preview + " (dry run)"
+                   : c.guard ? arm.guard_input + " (relayed to " + arm.wrench + ")"
+                             : arm.wrench) +
+                  ", gated on " + arm.master_state + " and " + arm.following + ", X_CP from " +
+                  arm.frames_origin;
+        return more;
+      }()
       << (c.follow_tissue ? "; each area follows the tissue in " + c.topics.left_image +
                                 (c.follow_rigid && !c.stereo_input
                                      ? " (moved by its rigid motion each frame, then rebuilt)"

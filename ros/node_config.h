@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
@@ -64,6 +65,20 @@ struct Topics {
               overlay_right = "/keepout/overlay/right/image_raw";
 };
 
+/// A master-tool pair after the first (`arms:` in the config; issue 20): the dVRK's other MTM
+/// with its PSM. Its topics come from its arm names as the first pair's do from `mtm` and `psm`
+/// (topics: overrides them), its frames from its own `frames:` (a registration is per PSM).
+struct ArmPair {
+  std::string mtm, psm;
+  std::string mtm_pose, gripper, psm_pose, wrench, wrench_orientation_absolute, master_state,
+      following, gravity_compensation, guard_input;
+  Eigen::Isometry3d X_CP = Eigen::Isometry3d::Identity();
+  FramesSource frames_source = FramesSource::kMissing;
+  std::string frames_origin = "none";
+  Eigen::Matrix3d R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  std::string label() const { return mtm + " + " + psm; }
+};
+
 /// The node's whole configuration: built-in defaults (the issue's contract), overridden by a YAML
 /// file (--config) or by the parameter server (~ namespace, loaded by keepout.launch).
 struct NodeConfig {
@@ -88,6 +103,13 @@ struct NodeConfig {
   /// MTM's.
   const std::string& node_wrench_topic() const {
     return dry_run ? topics.wrench_preview : guard ? topics.guard_input : topics.wrench;
+  }
+  /// The topic keepout_node publishes pair `arm`'s wrench on (0: node_wrench_topic(); a later
+  /// pair's preview is wrench_preview/<its MTM>).
+  std::string ArmWrenchTopic(std::size_t arm) const {
+    if (arm == 0 || arm > more_arms.size()) return node_wrench_topic();
+    const ArmPair& a = more_arms[arm - 1];
+    return dry_run ? topics.wrench_preview + "/" + a.mtm : guard ? a.guard_input : a.wrench;
   }
   /// The preview is always stamped; the MTM's topic is as its profile says.
   bool node_wrench_stamped() const { return dry_run || wrench_stamped; }
@@ -123,6 +145,31 @@ struct NodeConfig {
   /// Tool motion per master motion (dVRK teleoperation's scale): the passivity port is the
   /// master's displacement in tool units.
   double motion_scale = 0.2;
+  /// The pairs after the first (`arms:`, at most one more: the dVRK has two MTMs). Each has its
+  /// own pose watchdog, jaws and force in the one 1 kHz loop against the shared areas, and its
+  /// own wrench topic and gates; either master can draw (LiveConsole).
+  std::vector<ArmPair> more_arms;
+  std::string first_label() const { return mtm + " + " + psm; }
+  /// Pair `arm` (0: mtm, psm, their topics and frames; then more_arms) in one shape.
+  ArmPair PairAt(std::size_t arm) const {
+    if (arm > 0 && arm <= more_arms.size()) return more_arms[arm - 1];
+    return {mtm,
+            psm,
+            topics.mtm_pose,
+            topics.gripper,
+            topics.psm_pose,
+            topics.wrench,
+            topics.wrench_orientation_absolute,
+            topics.master_state,
+            topics.following,
+            topics.gravity_compensation,
+            topics.guard_input,
+            X_CP,
+            frames_source,
+            frames_origin,
+            R_MC};
+  }
+  std::size_t arms() const { return 1 + more_arms.size(); }
 
   ConsoleConfig console;
   HapticConfig haptics;

@@ -9,8 +9,8 @@ namespace keepout::ros_node {
 NodeCore::NodeCore(const NodeConfig& config, NodeOutputs* outputs)
     : config_((config.Validate(), config)), console_(config.ToLiveConsoleConfig(), outputs) {}
 
-void NodeCore::OnGripper(double t, const sensor_msgs::JointState& msg) {
-  console_.OnGripper(t, GripperAngle(msg));
+void NodeCore::OnGripper(double t, const sensor_msgs::JointState& msg, std::size_t arm) {
+  console_.OnGripper(t, GripperAngle(msg), arm);
 }
 
 void NodeCore::OnClutch(double t, const sensor_msgs::Joy& msg) {

@@ -30,15 +30,19 @@ class NodeCore {
  public:
   NodeCore(const NodeConfig& config, NodeOutputs* outputs);
 
-  void OnMtmPose(double t, const Eigen::Vector3d& p_M) { console_.OnMasterPose(t, p_M); }
-  void OnGripper(double t, const sensor_msgs::JointState& msg);
+  /// How many master-tool pairs (1 + NodeConfig::more_arms); `arm` below indexes them.
+  std::size_t arms() const { return console_.arms(); }
+  void OnMtmPose(double t, const Eigen::Vector3d& p_M, std::size_t arm = 0) {
+    console_.OnMasterPose(t, p_M, arm);
+  }
+  void OnGripper(double t, const sensor_msgs::JointState& msg, std::size_t arm = 0);
   void OnClutch(double t, const sensor_msgs::Joy& msg);
   void OnCoag(double t, const sensor_msgs::Joy& msg);
   void OnCameraPedal(double t, const sensor_msgs::Joy& msg);
   /// The PSM tip in its base frame (LiveConsole::OnToolPose).
-  void OnPsmPose(double t, const Eigen::Vector3d& p_P,
-                 const Eigen::Quaterniond* q_PT = nullptr) noexcept {
-    console_.OnToolPose(t, p_P, q_PT);
+  void OnPsmPose(double t, const Eigen::Vector3d& p_P, const Eigen::Quaterniond* q_PT = nullptr,
+                 std::size_t arm = 0) noexcept {
+    console_.OnToolPose(t, p_P, q_PT, arm);
   }
   /// The ECM's pose: a camera that moves clears the area (LiveConsole::OnCameraPose).
   void OnEcmPose(double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
@@ -56,11 +60,13 @@ class NodeCore {
     return console_.OnForce(t, sample);
   }
   /// The MTM's crtk_msgs/operating_state: the force goes to it only while ENABLED and homed.
-  void OnMasterState(double t, const CrtkOperatingState& msg) {
-    console_.OnMasterState(t, msg.state, msg.is_homed);
+  void OnMasterState(double t, const CrtkOperatingState& msg, std::size_t arm = 0) {
+    console_.OnMasterState(t, msg.state, msg.is_homed, arm);
   }
   /// The teleoperation's following flag (/MTMR_PSM1/following, through teleop).
-  void OnFollowing(double t, const std_msgs::Bool& msg) { console_.OnTeleopFollowing(t, msg.data); }
+  void OnFollowing(double t, const std_msgs::Bool& msg, std::size_t arm = 0) {
+    console_.OnTeleopFollowing(t, msg.data, arm);
+  }
   /// /console/teleop/enabled: whether pointer mode has a teleoperation to pause.
   void OnTeleopEnabled(double t, const std_msgs::Bool& msg) {
     console_.OnTeleopEnabled(t, msg.data);
@@ -69,8 +75,10 @@ class NodeCore {
   LiveConsole::MasterWrench CommandMaster(double t, const ForceSample& sample) {
     return console_.CommandMaster(t, sample);
   }
-  Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C) const { return console_.ToMaster(f_C); }
-  Eigen::Vector3d ToolPosition() const { return console_.ToolPosition(); }
+  Eigen::Vector3d ToMaster(const Eigen::Vector3d& f_C, std::size_t arm = 0) const {
+    return console_.ToMaster(f_C, arm);
+  }
+  Eigen::Vector3d ToolPosition(std::size_t arm = 0) const { return console_.ToolPosition(arm); }
 
   using Snapshot = LiveConsole::Snapshot;
   Snapshot Read() const { return console_.Read(); }

@@ -112,8 +112,12 @@ Schedule MakeSchedule(rosbag::View& view, const Topics& t, const std::string& ba
 }  // namespace
 
 ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(double)>& progress) {
-  const NodeConfig config =
+  NodeConfig config =
       options.config_path.empty() ? DefaultNodeConfig() : LoadNodeConfig(options.config_path);
+  ReplaySummary pairs;
+  pairs.pair = config.first_label();
+  pairs.pairs_skipped = config.more_arms.size();
+  config.more_arms.clear();  // one pair: the first
   // The session's config must name its frames, as the node's did; without one the replay takes
   // the defaults, identity X_CP included (a bag of camera-frame poses).
   if (!options.config_path.empty()) config.RequireFrames();
@@ -149,7 +153,7 @@ ReplaySummary ReplayBag(const ReplayOptions& options, const std::function<void(d
                      "it. Record " +
                      t.ecm_pose + " too, or replay with frames.track_camera: false");
 
-  ReplaySummary summary;
+  ReplaySummary summary = pairs;
   const Schedule schedule = MakeSchedule(view, t, options.bag_path, &summary);
   ReplayOutputs outputs;
   NodeCore core(config, &outputs);

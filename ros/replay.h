@@ -25,6 +25,9 @@ struct ReplaySummary {
   /// smallest delay of all): it fell behind. They are replayed at their stamps all the same.
   std::size_t late_messages = 0;
   double max_recorder_lag_s = 0;
+  /// The pair replayed ("MTMR + PSM1"): a config with both arms replays its first pair only.
+  std::string pair;
+  std::size_t pairs_skipped = 0;  ///< the config's other pairs, not replayed
 };
 
 /// A recorder that receives an arm message later than this after its stamp fell behind.
@@ -35,8 +38,9 @@ inline constexpr double kLateRecordS = 0.050;
 /// the smallest receipt - stamp of them all (so the two machines' clocks need not agree, and a
 /// recorder that fell behind does not change the forces), the rest (clouds, camera_info, and any
 /// message without a stamp) at their receipt times. It steps a HapticController at the
-/// configured rate on that clock, as the live node's loop does. Writes one CSV row per tick
-/// (written atomically):
+/// configured rate on that clock, as the live node's loop does. It replays one master-tool
+/// pair, the config's first (arms[0]); further pairs are counted in pairs_skipped. Writes one CSV
+/// row per tick (written atomically):
 ///   t_s (bag time, s), state, fx_N, fy_N, fz_N (the wrench the node sends, MTM base frame),
 ///   d_m (signed distance, inf with no surface), scale, fault
 /// @throws InputError for a missing or unreadable bag, a bag without the configured pose topic,

@@ -74,6 +74,12 @@ int Run(int argc, char** argv) {
                  "record on the dVRK's PC or with fewer topics next time\n",
                  summary.late_messages, 1e3 * keepout::ros_node::kLateRecordS,
                  1e3 * summary.max_recorder_lag_s);
+  if (summary.pairs_skipped > 0)
+    std::fprintf(stderr,
+                 "note: the config has %zu more master-tool pair%s (arms); this replay is of the "
+                 "first, %s, alone\n",
+                 summary.pairs_skipped, summary.pairs_skipped == 1 ? "" : "s",
+                 summary.pair.c_str());
   std::printf("wrote     %s\n", options.out_csv.c_str());
   return 0;
 }

@@ -63,12 +63,13 @@ std::string Strongest(const std::vector<WrenchRecord>& w, double from) {
 // returns that window. With the watchdog's real 25 ms deadline a loaded machine can deliver a
 // pose late; the watchdog then rightly fades the force and re-arms it through the ramp, so a test
 // of the watchdog waits for the steady state rather than assuming when it comes.
-std::vector<WrenchRecord> SteadyForce(FakeDvrk* dvrk, double depth, double timeout_s = 10) {
+std::vector<WrenchRecord> SteadyForce(FakeDvrk* dvrk, double depth, double timeout_s = 10,
+                                      int arm = 0) {
   const double expected = std::min(kKp * depth, kFMax), tolerance = 0.02 * expected + 0.02;
   std::vector<WrenchRecord> window;
   for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    window = dvrk->Wrenches(FakeDvrk::Now() - 0.1);
+    window = dvrk->Wrenches(FakeDvrk::Now() - 0.1, arm);
     std::size_t at_law = 0;
     for (const auto& r : window) at_law += std::abs(r.f.z() + expected) <= tolerance;
     if (window.size() > 50 &&
@@ -129,13 +130,13 @@ class NodeTest : public ::testing::Test {
   // Pushes the tool `depth` into the plane over 0.2 s (the hand moves the MTM), holds it still for
   // `hold_s`, and returns the wrenches of the last half of the hold.
   std::vector<WrenchRecord> PushAndHold(FakeDvrk* dvrk, double depth, double hold_s,
-                                        double scale = 0.2) {
-    const double dz = (0.1 + depth - dvrk->Tool().z()) / scale;
-    dvrk->MoveMtm(dvrk->Mtm() + Eigen::Vector3d(0, 0, dz), 0.2);
+                                        double scale = 0.2, int arm = 0) {
+    const double dz = (0.1 + depth - dvrk->Tool(arm).z()) / scale;
+    dvrk->MoveMtm(dvrk->Mtm(arm) + Eigen::Vector3d(0, 0, dz), 0.2, arm);
     std::this_thread::sleep_for(std::chrono::duration<double>(hold_s / 2));
     const double from = FakeDvrk::Now();
     std::this_thread::sleep_for(std::chrono::duration<double>(hold_s / 2));
-    return dvrk->Wrenches(from);
+    return dvrk->Wrenches(from, arm);
   }
 
   // Pushes the tool `depth` into the plane (over 0.2 s) and returns SteadyForce's settled window:
@@ -143,9 +144,9 @@ class NodeTest : public ::testing::Test {
   // and the velocity term and the passivity observer rightly react for a moment; the resting
   // force is the law's once the stream is steady again, so the tests wait for that state instead
   // of assuming when it comes.
-  std::vector<WrenchRecord> PushAndSettle(FakeDvrk* dvrk, double depth) {
-    PushAndHold(dvrk, depth, 0.2);
-    return SteadyForce(dvrk, depth);
+  std::vector<WrenchRecord> PushAndSettle(FakeDvrk* dvrk, double depth, int arm = 0) {
+    PushAndHold(dvrk, depth, 0.2, 0.2, arm);
+    return SteadyForce(dvrk, depth, 10, arm);
   }
 
   std::filesystem::path LogPath() const { return world_.dir() / (TestName() + ".log"); }
@@ -254,6 +255,49 @@ TEST_F(NodeTest, StoppingThePoseStreamZeroesTheWrenchWithin50ms) {
   dvrk.StartPoses();
   ASSERT_TRUE(dvrk.WaitForState("armed", 10)) << dvrk.LastState();
   ExpectRestingForce(SteadyForce(&dvrk, 0.002), 0.002);
+}
+
+// Both arms (issue 20, point 4), against a fake dVRK with two teleoperated pairs: each pair's
+// force is eq. 3.2 on its own tool's depth, sent to its own MTM through its own teleoperation; a
+// pose stream that dies zeroes its own pair only, and the state names that pair; either master
+// draws (the second takes the pointer with a squeeze of its gripper).
+TEST_F(NodeTest, BothArmsEachFeelTheirOwnForceAndAFaultZeroesOnlyItsPair) {
+  FakeDvrk::Options options = Dvrk(1000);
+  options.second_pair = true;
+  FakeDvrk dvrk(options);
+  StartNode("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]\n");
+  DrawAndArm(&dvrk);
+  dvrk.PlaceTool({0.01, 0.005, 0.09}, 1);  // PSM2 over the area too, 10 mm off
+  const auto first = PushAndSettle(&dvrk, 0.002, 0);
+  const auto second = PushAndSettle(&dvrk, 0.001, 1);
+  ExpectRestingForce(second, 0.001);                            // MTML feels 1 N for PSM2's 1 mm
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002, 10, 0), 0.002);  // MTMR 2 N for PSM1's 2 mm
+  EXPECT_GT(first.size(), 50u);
+  EXPECT_NE(NodeLog().find("and MTML + PSM2: /MTML/measured_cp"), std::string::npos) << NodeLog();
+
+  // PSM2's bridge dies: its pair's force ends with one zero, MTMR's goes on.
+  dvrk.StopPoses(1);
+  ASSERT_TRUE(dvrk.WaitForStateText("MTML + PSM2 has zero force: /PSM2/measured_cp: stale", 10))
+      << dvrk.LastState();
+  EXPECT_EQ(dvrk.LastState().rfind("fault", 0), 0u) << dvrk.LastState();
+  EXPECT_NE(dvrk.LastState().find("the other pair's force goes on"), std::string::npos)
+      << dvrk.LastState();
+  const double faulted = FakeDvrk::Now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(dvrk.AppliedForce(1).norm(), 0.0);
+  EXPECT_TRUE(dvrk.WrenchesSentSince(faulted + 0.05, 1, 1).empty()) << "servo_cf to MTML";
+  ExpectRestingForce(SteadyForce(&dvrk, 0.002, 10, 0), 0.002);
+  // It comes back: armed, and MTML's force returns through the ramp.
+  dvrk.StartPoses(1);
+  ASSERT_TRUE(dvrk.WaitForState("armed", 10)) << dvrk.LastState();
+  ExpectRestingForce(SteadyForce(&dvrk, 0.001, 10, 1), 0.001);
+
+  // MTML draws a second area: the state counts two.
+  dvrk.PlaceTool({0, 0, 0.09}, 0);
+  dvrk.PlaceTool({0.01, 0.005, 0.09}, 1);
+  dvrk.DrawRectangle(kU0, kV0, kU0 + 30, kV0 + 20, 1);
+  ASSERT_TRUE(dvrk.WaitForStateText("[2]", 10)) << dvrk.LastState();
+  EXPECT_EQ(dvrk.LastState().rfind("armed", 0), 0u) << dvrk.LastState();
 }
 
 // Every servo_cf takes the dVRK's MTM into effort mode and cancels a running move (the

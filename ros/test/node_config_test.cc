@@ -97,6 +97,98 @@ haptics: {kp: 500, passivity: false}
   EXPECT_FALSE(c.haptics.passivity.enabled);
 }
 
+// Both arms (issue 20, point 4): `arms:` names the pairs; the second's topics come from its own
+// arm names as the first's do, its frames from its own frames: (or the first's where they do not
+// depend on the PSM), and the mistakes a lab would make are named.
+TEST(NodeConfigTest, BothArmsAreTwoPairsWithTheirOwnTopics) {
+  const NodeConfig c = ParseNodeConfig(
+      YAML::Load("arms: [{mtm: MTML, psm: PSM2}, {mtm: MTMR, psm: PSM1, topics: {gripper: /g}}]\n"
+                 "frames: {psm_in_camera: true}"));
+  EXPECT_EQ(c.mtm, "MTML");
+  EXPECT_EQ(c.psm, "PSM2");
+  EXPECT_EQ(c.topics.mtm_pose, "/MTML/measured_cp");
+  EXPECT_EQ(c.topics.wrench, "/MTML_PSM2/following/mtm/body/servo_cf");
+  // The first pair's master draws first: the pointer's workspace is MTML's.
+  EXPECT_EQ(c.console.pointer.workspace.x_max_m, MasterWorkspace::LeftMtm().x_max_m);
+  ASSERT_EQ(c.more_arms.size(), 1u);
+  EXPECT_EQ(c.arms(), 2u);
+  const ArmPair& r = c.more_arms[0];
+  EXPECT_EQ(r.label(), "MTMR + PSM1");
+  EXPECT_EQ(r.mtm_pose, "/MTMR/measured_cp");
+  EXPECT_EQ(r.gripper, "/g");
+  EXPECT_EQ(r.psm_pose, "/PSM1/measured_cp");
+  EXPECT_EQ(r.wrench, "/MTMR_PSM1/following/mtm/body/servo_cf");
+  EXPECT_EQ(r.master_state, "/MTMR/operating_state");
+  EXPECT_EQ(r.following, "/MTMR_PSM1/following");
+  EXPECT_EQ(r.guard_input, "/keepout/guard/MTMR/servo_cf");
+  EXPECT_EQ(r.frames_source, FramesSource::kPsmInCamera);
+  EXPECT_TRUE(r.X_CP.isApprox(c.X_CP));
+  EXPECT_NO_THROW(c.RequireFrames());
+  EXPECT_EQ(c.ArmWrenchTopic(0), "/MTML_PSM2/following/mtm/body/servo_cf");
+  EXPECT_EQ(c.ArmWrenchTopic(1), "/MTMR_PSM1/following/mtm/body/servo_cf");
+  EXPECT_EQ(c.PairAt(1).mtm, "MTMR");
+  EXPECT_EQ(c.PairAt(0).wrench, c.topics.wrench);
+  const LiveConsoleConfig live = c.ToLiveConsoleConfig();
+  ASSERT_EQ(live.more_arms.size(), 1u);
+  EXPECT_EQ(live.more_arms[0].label, "MTMR + PSM1");
+  EXPECT_EQ(live.more_arms[0].tool, "/PSM1/measured_cp");
+  EXPECT_EQ(live.first_label, "MTML + PSM2");
+  EXPECT_NE(DescribeNodeConfig(c).find("and MTMR + PSM1: /MTMR/measured_cp"), std::string::npos)
+      << DescribeNodeConfig(c);
+  // A dry run previews each pair's wrench on its own topic; with the guard, each goes to its
+  // own relay.
+  const NodeConfig dry = ParseNodeConfig(
+      YAML::Load("dry_run: true\narms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]\n"
+                 "frames: {identity: true}"));
+  EXPECT_EQ(dry.ArmWrenchTopic(0), "/keepout/wrench_preview");
+  EXPECT_EQ(dry.ArmWrenchTopic(1), "/keepout/wrench_preview/MTML");
+  const NodeConfig guarded = ParseNodeConfig(
+      YAML::Load("guard: true\narms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]\n"
+                 "frames: {identity: true}"));
+  EXPECT_EQ(guarded.ArmWrenchTopic(1), "/keepout/guard/MTML/servo_cf");
+
+  // A registration is one PSM's: the second pair needs its own.
+  const std::string own = ErrorOf(
+      "arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]\n"
+      "frames: {X_CP: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}");
+  EXPECT_NE(own.find("arms[1].frames: PSM2 needs its own PSM-to-camera transform"),
+            std::string::npos)
+      << own;
+  const NodeConfig given = ParseNodeConfig(YAML::Load(
+      "arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2, frames: {X_CP: [0, -1, 0, 0.01, "
+      "1, 0, 0, 0, 0, 0, 1, 0.1, 0, 0, 0, 1], R_MC: [1, 0, 0, 0, 1, 0, 0, 0, 1]}}]\n"
+      "frames: {X_CP: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}"));
+  EXPECT_TRUE((given.more_arms[0].X_CP * Eigen::Vector3d(0.02, 0, 0))
+                  .isApprox(Eigen::Vector3d(0.01, 0.02, 0.1)));
+  EXPECT_TRUE(given.more_arms[0].R_MC.isIdentity());
+  EXPECT_TRUE(given.R_MC.isApprox(Eigen::Vector3d(-1, -1, 1).asDiagonal().toDenseMatrix()));
+  // No frames at all: the node refuses both, naming the second.
+  const NodeConfig none =
+      ParseNodeConfig(YAML::Load("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]"));
+  EXPECT_THROW(none.RequireFrames(), InputError);
+
+  EXPECT_NE(ErrorOf("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM1}]\n"
+                    "frames: {identity: true}")
+                .find("arms[1]: MTML + PSM1 shares an arm with arms[0] (MTMR + PSM1)"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}, {mtm: MTMX, "
+                    "psm: PSM3}]")
+                .find("arms: expected a list of 1 to 2 master-tool pairs"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("mtm: MTMR\narms: [{mtm: MTML, psm: PSM2}]").find("not also mtm: and psm:"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("arms: [{mtm: MTMR}]").find("arms[0]: needs mtm and psm"), std::string::npos);
+  EXPECT_NE(ErrorOf("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2, topics: {cloud: /c}}]")
+                .find("arms[1].topics.cloud: unknown setting"),
+            std::string::npos)
+      << ErrorOf("arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2, topics: {cloud: /c}}]");
+  EXPECT_NE(ErrorOf("arms: [{mtm: MTMR, psm: PSM1, frames: {identity: true}}]")
+                .find("arms[0].frames: unknown setting"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("arms: {mtm: MTMR, psm: PSM1}").find("arms: expected a list"),
+            std::string::npos);
+}
+
 TEST(NodeConfigTest, TheWrenchGatesFollowTheProfile) {
   const NodeConfig teleop = DefaultNodeConfig();  // dVRK 2.2: through the teleoperation
   EXPECT_TRUE(teleop.through_teleop);

@@ -313,6 +313,38 @@ TEST(ReplayTest, AScriptedBagReplaysExactlyAsTheControllerRunDirectlyOnItsSample
   std::filesystem::remove_all(dir);
 }
 
+// A config with both arms replays its first pair, tick for tick as the one-pair config does,
+// and says that the second was not replayed.
+TEST(ReplayTest, ABothArmsConfigReplaysItsFirstPairAndSaysSo) {
+  const NodeConfig config = DefaultNodeConfig();
+  char dir_template[] = "/tmp/keepout-replay-XXXXXX";
+  ASSERT_NE(mkdtemp(dir_template), nullptr);
+  const std::filesystem::path dir = dir_template;
+  const std::vector<Event> events = Script();
+  WriteBag(dir / "scripted.bag", events, config.topics);
+  std::ofstream(dir / "both.yaml")
+      << "arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]\nframes: {identity: true}\n";
+  const std::string command = KeepoutBinary() + " replay --bag " + (dir / "scripted.bag").string() +
+                              " --config " + (dir / "both.yaml").string() + " --out " +
+                              (dir / "replay.csv").string() + " 2> " +
+                              (dir / "replay.log").string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream log(dir / "replay.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("1 more master-tool pair (arms); this replay is of the first, MTMR + PSM1"),
+            std::string::npos)
+      << text;
+  const std::vector<ReplayRow> replayed = ReadReplayCsv(dir / "replay.csv");
+  const std::vector<ReplayRow> direct = RunDirectly(events, config);
+  ASSERT_EQ(replayed.size(), direct.size());
+  std::size_t mismatches = 0;
+  for (std::size_t k = 0; k < direct.size(); ++k)
+    mismatches += (replayed[k].f - direct[k].f).cwiseAbs().maxCoeff() > 2e-6 ||
+                  replayed[k].state != direct[k].state;
+  EXPECT_EQ(mismatches, 0u);
+  std::filesystem::remove_all(dir);
+}
+
 // The recorder falls behind while the tool pushes in (up to 120 ms from 1.7 s to 2.7 s, then
 // catches up), and the dVRK's clock runs 2.5 s behind the recorder's: replayed on the stamps,
 // the forces are those of the on-time bag, tick for tick, and the lag is reported. The

@@ -197,18 +197,57 @@ RosWorld::~RosWorld() {
 
 FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
   const bool v1 = options_.dvrk1;
-  const std::string m = v1 ? "/dvrk/MTMR" : "/MTMR", p = v1 ? "/dvrk/PSM1" : "/PSM1";
   const std::string pedals = v1                ? "/dvrk/footpedals/"
                              : options_.dvrk24 ? "/console/"
                                                : "/footpedals/";
-  mtm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
-      v1 ? m + "/position_cartesian_current" : m + "/measured_cp", 10);
-  psm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
-      v1 ? p + "/position_cartesian_current" : p + "/measured_cp", 10);
+  const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
+  // The second pair's left hand, left of the eyepieces' centre (HRSV: +x to the left).
+  pairs_[1].mtm = Eigen::Vector3d(0.2, 0.065, 0);
+  for (int arm = 0; arm < pairs(); ++arm) {
+    Pair& pair = pairs_[arm];
+    const std::string mtm = arm == 0 ? "MTMR" : "MTML", psm = arm == 0 ? "PSM1" : "PSM2";
+    const std::string m = v1 ? "/dvrk/" + mtm : "/" + mtm, p = v1 ? "/dvrk/" + psm : "/" + psm;
+    pair.mtm_pub = nh_.advertise<geometry_msgs::PoseStamped>(
+        v1 ? m + "/position_cartesian_current" : m + "/measured_cp", 10);
+    pair.psm_pub = nh_.advertise<geometry_msgs::PoseStamped>(
+        v1 ? p + "/position_cartesian_current" : p + "/measured_cp", 10);
+    pair.gripper_pub = nh_.advertise<sensor_msgs::JointState>(
+        v1 ? m + "/state_gripper_current" : m + "/gripper/measured_js", 10);
+    if (v1) {
+      pair.wrench_sub = nh_.subscribe<geometry_msgs::Wrench>(
+          m + "/set_wrench_body", 2000,
+          [this, arm](const geometry_msgs::WrenchConstPtr& w) {
+            OnWrench({Now(), {w->force.x, w->force.y, w->force.z}}, false, arm);
+          },
+          ros::VoidConstPtr(), hints);
+      continue;
+    }
+    pair.wrench_sub = nh_.subscribe<geometry_msgs::WrenchStamped>(
+        m + "/body/servo_cf", 2000,
+        [this, arm](const geometry_msgs::WrenchStampedConstPtr& w) {
+          OnWrench({Now(),
+                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                    w->header.stamp.toSec()},
+                   false, arm);
+        },
+        ros::VoidConstPtr(), hints);
+    // Through the teleoperation (dVRK 2.2 on): its own servo_cf, added to the MTM's command
+    // only while the pair follows.
+    const std::string teleop = "/" + mtm + "_" + psm;
+    pair.teleop_wrench_sub = nh_.subscribe<geometry_msgs::WrenchStamped>(
+        teleop + "/following/mtm/body/servo_cf", 2000,
+        [this, arm](const geometry_msgs::WrenchStampedConstPtr& w) {
+          OnWrench({Now(),
+                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
+                    w->header.stamp.toSec()},
+                   /*through_teleop=*/true, arm);
+        },
+        ros::VoidConstPtr(), hints);
+    pair.following_pub = nh_.advertise<std_msgs::Bool>(teleop + "/following", 10);
+    pair.operating_state_pub = nh_.advertise<CrtkOperatingState>(m + "/operating_state", 10);
+  }
   ecm_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(
       v1 ? "/dvrk/ECM/position_cartesian_current" : "/ECM/measured_cp", 10);
-  gripper_pub_ = nh_.advertise<sensor_msgs::JointState>(
-      v1 ? m + "/state_gripper_current" : m + "/gripper/measured_js", 10);
   clutch_pub_ = nh_.advertise<sensor_msgs::Joy>(pedals + "clutch", 10);
   coag_pub_ = nh_.advertise<sensor_msgs::Joy>(
       options_.dvrk24 ? options_.pointer_pedal : pedals + "coag", 10);
@@ -224,42 +263,12 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
     right_pub_ = nh_.advertise<sensor_msgs::Image>("/stereo/right/image_rect", 2);
     right_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("/stereo/right/camera_info", 2);
   }
-  const ros::TransportHints hints = ros::TransportHints().tcpNoDelay();
-  if (v1) {
-    wrench_sub_ = nh_.subscribe<geometry_msgs::Wrench>(
-        m + "/set_wrench_body", 2000,
-        [this](const geometry_msgs::WrenchConstPtr& w) {
-          OnWrench({Now(), {w->force.x, w->force.y, w->force.z}});
-        },
-        ros::VoidConstPtr(), hints);
-  } else {
-    wrench_sub_ = nh_.subscribe<geometry_msgs::WrenchStamped>(
-        m + "/body/servo_cf", 2000,
-        [this](const geometry_msgs::WrenchStampedConstPtr& w) {
-          OnWrench({Now(),
-                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
-                    w->header.stamp.toSec()});
-        },
-        ros::VoidConstPtr(), hints);
-    // Through the teleoperation (dVRK 2.2 on): its own servo_cf, added to the MTM's command
-    // only while the pair follows.
-    teleop_wrench_sub_ = nh_.subscribe<geometry_msgs::WrenchStamped>(
-        "/MTMR_PSM1/following/mtm/body/servo_cf", 2000,
-        [this](const geometry_msgs::WrenchStampedConstPtr& w) {
-          OnWrench({Now(),
-                    {w->wrench.force.x, w->wrench.force.y, w->wrench.force.z},
-                    w->header.stamp.toSec()},
-                   /*through_teleop=*/true);
-        },
-        ros::VoidConstPtr(), hints);
-    following_pub_ = nh_.advertise<std_msgs::Bool>("/MTMR_PSM1/following", 10);
-    operating_state_pub_ = nh_.advertise<CrtkOperatingState>(m + "/operating_state", 10);
-    gravity_sub_ = nh_.subscribe<std_msgs::Bool>(m + "/use_gravity_compensation", 10,
+  if (!v1)
+    gravity_sub_ = nh_.subscribe<std_msgs::Bool>("/MTMR/use_gravity_compensation", 10,
                                                  [this](const std_msgs::BoolConstPtr& b) {
                                                    const std::lock_guard<std::mutex> lock(mutex_);
                                                    gravity_compensation_ = b->data;
                                                  });
-  }
   const std::string console = v1 ? "/dvrk/console/teleop/" : "/console/teleop/";
   teleop_enabled_pub_ = nh_.advertise<std_msgs::Bool>(console + "enabled", 10);
   teleop_enable_sub_ = nh_.subscribe<std_msgs::Bool>(
@@ -275,7 +284,7 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
           std_msgs::Bool enabled;
           enabled.data = b->data;
           teleop_enabled_pub_.publish(enabled);
-          following_pub_.publish(enabled);
+          PublishFollowing(b->data);
         }
       });
   state_sub_ = nh_.subscribe<std_msgs::String>("/keepout/state", 100,
@@ -285,7 +294,7 @@ FakeDvrk::FakeDvrk(const Options& options) : options_(options) {
                                                });
   spinner_ = std::make_unique<ros::AsyncSpinner>(2);
   spinner_->start();
-  SetGripper(0.6);
+  for (int arm = 0; arm < pairs(); ++arm) SetGripper(0.6, arm);
   pose_thread_ = std::thread([this] { PoseThread(); });
   cloud_thread_ = std::thread([this] { CloudThread(); });
 }
@@ -305,64 +314,70 @@ void FakeDvrk::PoseThread() {
   while (running_) {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
     std::this_thread::sleep_until(next);
-    if (!poses_on_) continue;
-    Eigen::Vector3d mtm, psm;
-    Eigen::Isometry3d ecm;
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      mtm = mtm_;
-      ecm = ecm_;
-      psm = ecm.inverse() * PsmPosition();  // in the camera frame, which the ECM carries
-    }
-    // The dVRK's camera axes E: OpenCV's optical frame C with x and y negated (a half turn F
-    // about z). The ECM's base B is E at the start, so X_BE = F X_WC F.
-    const Eigen::Matrix3d F = Eigen::Vector3d(-1, -1, 1).asDiagonal();
-    geometry_msgs::PoseStamped pose;
-    pose.header.seq = seq++;
-    const double sent = Now();
-    pose.header.stamp.fromSec(sent);
-    pose.pose.orientation.w = 1;
-    pose.pose.position.x = mtm.x();
-    pose.pose.position.y = mtm.y();
-    pose.pose.position.z = mtm.z();
-    mtm_pub_.publish(pose);
-    // A dVRK with its SUJ reports the PSM in the ECM's tip frame E (its base frame is the ECM
-    // tip's, updated as the ECM moves: mtsIntuitiveResearchKitSUJ), the tool's own axes (those
-    // of W: the tool is not turned) seen from there.
-    auto put = [&pose](const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
-      const Eigen::Quaterniond q(R);
-      pose.pose.position.x = p.x();
-      pose.pose.position.y = p.y();
-      pose.pose.position.z = p.z();
-      pose.pose.orientation.w = q.w();
-      pose.pose.orientation.x = q.x();
-      pose.pose.orientation.y = q.y();
-      pose.pose.orientation.z = q.z();
-    };
-    const Eigen::Matrix3d R_CW = ecm.linear().transpose();
-    put(F * psm, F * R_CW);
-    psm_pub_.publish(pose);
-    // The ECM's tip E in its base B.
-    put(F * ecm.translation(), F * ecm.linear() * F);
-    ecm_pub_.publish(pose);
-    last_pose_sent_ = Now();
-    // The dVRK's bridge publishes the gripper's joint state periodically, as it does the poses
-    // (at its ROS period, 10 ms here), not only when it changes.
-    if (seq % 10 == 0) {
-      const std::lock_guard<std::mutex> publishing(gripper_publish_);
-      double rad;
+    ++seq;
+    for (int arm = 0; arm < pairs(); ++arm) {
+      Pair& pair = pairs_[arm];
+      if (!pair.poses_on) continue;
+      Eigen::Vector3d mtm, psm;
+      Eigen::Isometry3d ecm;
       {
         const std::lock_guard<std::mutex> lock(mutex_);
-        rad = gripper_;
+        mtm = pair.mtm;
+        ecm = ecm_;
+        psm = ecm.inverse() * PsmPosition(arm);  // in the camera frame, which the ECM carries
       }
-      PublishGripper(rad);
+      // The dVRK's camera axes E: OpenCV's optical frame C with x and y negated (a half turn F
+      // about z). The ECM's base B is E at the start, so X_BE = F X_WC F.
+      const Eigen::Matrix3d F = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+      geometry_msgs::PoseStamped pose;
+      pose.header.seq = seq;
+      const double sent = Now();
+      pose.header.stamp.fromSec(sent);
+      pose.pose.orientation.w = 1;
+      pose.pose.position.x = mtm.x();
+      pose.pose.position.y = mtm.y();
+      pose.pose.position.z = mtm.z();
+      pair.mtm_pub.publish(pose);
+      // A dVRK with its SUJ reports the PSM in the ECM's tip frame E (its base frame is the ECM
+      // tip's, updated as the ECM moves: mtsIntuitiveResearchKitSUJ), the tool's own axes (those
+      // of W: the tool is not turned) seen from there.
+      auto put = [&pose](const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
+        const Eigen::Quaterniond q(R);
+        pose.pose.position.x = p.x();
+        pose.pose.position.y = p.y();
+        pose.pose.position.z = p.z();
+        pose.pose.orientation.w = q.w();
+        pose.pose.orientation.x = q.x();
+        pose.pose.orientation.y = q.y();
+        pose.pose.orientation.z = q.z();
+      };
+      const Eigen::Matrix3d R_CW = ecm.linear().transpose();
+      put(F * psm, F * R_CW);
+      pair.psm_pub.publish(pose);
+      if (arm == 0) {
+        // The ECM's tip E in its base B.
+        put(F * ecm.translation(), F * ecm.linear() * F);
+        ecm_pub_.publish(pose);
+        last_pose_sent_ = Now();
+      }
+      // The dVRK's bridge publishes the gripper's joint state periodically, as it does the
+      // poses (at its ROS period, 10 ms here), not only when it changes.
+      if (seq % 10 == 0) {
+        const std::lock_guard<std::mutex> publishing(gripper_publish_);
+        double rad;
+        {
+          const std::lock_guard<std::mutex> lock(mutex_);
+          rad = pair.gripper;
+        }
+        PublishGripper(rad, arm);
+      }
+      if (arm == 0 && psm != last_psm) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        tool_changes_.push_back(sent);
+        tool_path_.emplace_back(sent, psm);
+      }
+      if (arm == 0) last_psm = psm;
     }
-    if (psm != last_psm) {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      tool_changes_.push_back(sent);
-      tool_path_.emplace_back(sent, psm);
-    }
-    last_psm = psm;
   }
 }
 
@@ -492,11 +507,11 @@ bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
     const ros::Publisher& camera = options_.stereo ? right_pub_ : cloud_pub_;
-    if (psm_pub_.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
+    if (pairs_[pairs() - 1].psm_pub.getNumSubscribers() > 0 && camera.getNumSubscribers() > 0 &&
         ecm_pub_.getNumSubscribers() > 0 && coag_pub_.getNumSubscribers() > 0 &&
-        gripper_pub_.getNumSubscribers() > 0 &&
-        (!wrench || wrench_sub_.getNumPublishers() > 0 ||
-         teleop_wrench_sub_.getNumPublishers() > 0)) {
+        pairs_[pairs() - 1].gripper_pub.getNumSubscribers() > 0 &&
+        (!wrench || pairs_[pairs() - 1].wrench_sub.getNumPublishers() > 0 ||
+         pairs_[pairs() - 1].teleop_wrench_sub.getNumPublishers() > 0)) {
       Sleep(0.3);  // let the cloud and the camera_info arrive
       return true;
     }
@@ -508,7 +523,7 @@ bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
 bool FakeDvrk::WaitForSubscribers(int count, double timeout_s) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
-    if (static_cast<int>(psm_pub_.getNumSubscribers()) >= count &&
+    if (static_cast<int>(pairs_[0].psm_pub.getNumSubscribers()) >= count &&
         static_cast<int>(coag_pub_.getNumSubscribers()) >= count &&
         static_cast<int>(cloud_pub_.getNumSubscribers()) >= count)
       return true;
@@ -530,39 +545,40 @@ void FakeDvrk::TapPedal(const std::string& pedal) {
   Sleep(0.05);
 }
 
-void FakeDvrk::SetGripper(double rad) {
+void FakeDvrk::SetGripper(double rad, int arm) {
+  Pair& pair = pairs_[arm];
   {
     const std::lock_guard<std::mutex> publishing(gripper_publish_);
     {
       const std::lock_guard<std::mutex> lock(mutex_);
-      if (teleop_enabled_ && rad < 0.25 && gripper_ >= 0.25) ++jaw_closings_;
-      gripper_ = rad;
+      if (teleop_enabled_ && rad < 0.25 && pair.gripper >= 0.25) ++pair.jaw_closings;
+      pair.gripper = rad;
     }
-    PublishGripper(rad);
+    PublishGripper(rad, arm);
   }
   Sleep(0.03);
 }
 
-void FakeDvrk::PublishGripper(double rad) {
+void FakeDvrk::PublishGripper(double rad, int arm) {
   sensor_msgs::JointState js;
   js.header.stamp = ros::Time::now();
   js.name = {"gripper"};
   js.position = {rad};
-  gripper_pub_.publish(js);
+  pairs_[arm].gripper_pub.publish(js);
 }
 
-void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s) {
+void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s, int arm) {
   Eigen::Vector3d start;
   {
     const std::lock_guard<std::mutex> lock(mutex_);
-    start = mtm_;
+    start = pairs_[arm].mtm;
   }
   const int steps = std::max(1, static_cast<int>(duration_s * 1000));
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 1; i <= steps; ++i) {
     std::this_thread::sleep_until(t0 + std::chrono::microseconds(1000 * i));
     const std::lock_guard<std::mutex> lock(mutex_);
-    mtm_ = start + (p - start) * (static_cast<double>(i) / steps);
+    pairs_[arm].mtm = start + (p - start) * (static_cast<double>(i) / steps);
   }
 }
 
@@ -599,9 +615,12 @@ void FakeDvrk::MoveEcm(const Eigen::Vector3d& delta_C, const Eigen::AngleAxisd& 
     const std::lock_guard<std::mutex> lock(mutex_);
     // The PSM stays where it is in the patient while the camera moves (the console hands the
     // MTM to the ECM), and the teleoperation re-aligns to the new view afterwards.
-    const Eigen::Vector3d tool = PsmPosition();
+    Eigen::Vector3d tools[2];
+    for (int arm = 0; arm < pairs(); ++arm) tools[arm] = PsmPosition(arm);
     ecm_ = to;
-    psm_offset_ = tool - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
+    for (int arm = 0; arm < pairs(); ++arm)
+      pairs_[arm].psm_offset =
+          tools[arm] - ecm_.linear() * (options_.scale * HandToCamera(pairs_[arm].mtm));
   }
 }
 
@@ -624,28 +643,41 @@ Eigen::Isometry3d FakeDvrk::Ecm() const {
   return ecm_;
 }
 
-void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_W) {
+void FakeDvrk::PlaceTool(const Eigen::Vector3d& p_W, int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  psm_offset_ = p_W - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
-  psm_held_ = p_W;
+  Pair& pair = pairs_[arm];
+  pair.psm_offset = p_W - ecm_.linear() * (options_.scale * HandToCamera(pair.mtm));
+  pair.psm_held = p_W;
 }
 
-Eigen::Vector3d FakeDvrk::PsmPosition() const {
+Eigen::Vector3d FakeDvrk::PsmPosition(int arm) const {
   // The teleoperation moves the tool along the hand's motion as the camera shows it.
+  const Pair& pair = pairs_[arm];
   return teleop_enabled_
-             ? Eigen::Vector3d(psm_offset_ + ecm_.linear() * (options_.scale * HandToCamera(mtm_)))
-             : psm_held_;
+             ? Eigen::Vector3d(pair.psm_offset +
+                               ecm_.linear() * (options_.scale * HandToCamera(pair.mtm)))
+             : pair.psm_held;
 }
 
 void FakeDvrk::SwitchTeleop(bool enabled) {
   if (enabled == teleop_enabled_) return;
-  if (enabled) {  // re-aligned where it stands
-    psm_offset_ = psm_held_ - ecm_.linear() * (options_.scale * HandToCamera(mtm_));
-  } else {
-    psm_held_ = PsmPosition();
-    if (applied_through_teleop_) applied_.setZero();  // the teleoperation no longer adds it
+  // /console/teleop/enable switches every pair's teleoperation.
+  for (int arm = 0; arm < pairs(); ++arm) {
+    Pair& pair = pairs_[arm];
+    if (enabled) {  // re-aligned where it stands
+      pair.psm_offset = pair.psm_held - ecm_.linear() * (options_.scale * HandToCamera(pair.mtm));
+    } else {
+      pair.psm_held = PsmPosition(arm);
+      if (pair.applied_through_teleop) pair.applied.setZero();  // no longer added
+    }
   }
   teleop_enabled_ = enabled;
+}
+
+void FakeDvrk::PublishFollowing(bool following) {
+  std_msgs::Bool msg;
+  msg.data = following;
+  for (int arm = 0; arm < pairs(); ++arm) pairs_[arm].following_pub.publish(msg);
 }
 
 double FakeDvrk::ToolExcursion(const Eigen::Vector3d& from, double since_t) {
@@ -665,7 +697,7 @@ void FakeDvrk::SetTeleopEnabled(bool enabled) {
   std_msgs::Bool msg;
   msg.data = enabled;
   teleop_enabled_pub_.publish(msg);
-  following_pub_.publish(msg);
+  PublishFollowing(enabled);
 }
 
 bool FakeDvrk::TeleopEnabled() {
@@ -678,23 +710,23 @@ std::vector<bool> FakeDvrk::TeleopRequests() {
   return teleop_requests_;
 }
 
-int FakeDvrk::JawClosings() {
+int FakeDvrk::JawClosings(int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return jaw_closings_;
+  return pairs_[arm].jaw_closings;
 }
 
-Eigen::Vector3d FakeDvrk::Mtm() const {
+Eigen::Vector3d FakeDvrk::Mtm(int arm) const {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return mtm_;
+  return pairs_[arm].mtm;
 }
 
-Eigen::Vector3d FakeDvrk::Tool() const {
+Eigen::Vector3d FakeDvrk::Tool(int arm) const {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return PsmPosition();
+  return PsmPosition(arm);
 }
 
-void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1) {
-  const Eigen::Vector3d tool = Tool();
+void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1, int arm) {
+  const Eigen::Vector3d tool = Tool(arm);
   // Pointer mode; the node refuses it until its first cloud (or stereo pair) has arrived.
   // Each tap gets an answer on /keepout/state (drawing, or why not) before the next one.
   for (int attempt = 0; attempt < 30; ++attempt) {
@@ -715,14 +747,26 @@ void FakeDvrk::DrawRectangle(double u0, double v0, double u1, double v1) {
     if (LastState().rfind("drawing", 0) == 0) break;
     Sleep(0.3);
   }
-  MoveMtm(MtmForPixel(u0, v0), 0.2);
-  SetGripper(0.1);
-  MoveMtm(MtmForPixel(u1, v0), 0.3);
-  MoveMtm(MtmForPixel(u1, v1), 0.3);
-  MoveMtm(MtmForPixel(u0, v1), 0.3);
-  MoveMtm(MtmForPixel(u0, v0), 0.3);
-  SetGripper(0.6);
-  PlaceTool(tool);  // the surgeon's hand repositions: the tool is back where it was
+  // The first pair's master is the pointer. Another master takes it with a squeeze of its
+  // gripper, where the pointer is (at the first master's place), and then moves it by its own
+  // displacements: its hand for pixel (u, v) is MtmForPixel(u, v) shifted by where it is.
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  if (arm != 0) {
+    Sleep(0.05);
+    SetGripper(0.1, arm);
+    SetGripper(0.6, arm);
+    Sleep(0.05);
+    shift = Mtm(arm) - Mtm(0);
+  }
+  auto at = [&](double u, double v) { return Eigen::Vector3d(MtmForPixel(u, v) + shift); };
+  MoveMtm(at(u0, v0), 0.2, arm);
+  SetGripper(0.1, arm);
+  MoveMtm(at(u1, v0), 0.3, arm);
+  MoveMtm(at(u1, v1), 0.3, arm);
+  MoveMtm(at(u0, v1), 0.3, arm);
+  MoveMtm(at(u0, v0), 0.3, arm);
+  SetGripper(0.6, arm);
+  PlaceTool(tool, arm);  // the surgeon's hand repositions: the tool is back where it was
 }
 
 bool FakeDvrk::WaitForState(const std::string& prefix, double timeout_s) {
@@ -753,63 +797,66 @@ std::vector<double> FakeDvrk::ToolChanges() {
   return tool_changes_;
 }
 
-std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t) {
+std::vector<WrenchRecord> FakeDvrk::Wrenches(double since_t, int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
   std::vector<WrenchRecord> out;
-  for (const auto& w : wrenches_)
+  for (const auto& w : pairs_[arm].wrenches)
     if (w.t >= since_t) out.push_back(w);
   return out;
 }
 
-std::vector<WrenchRecord> FakeDvrk::WrenchesSentSince(double since_t, double timeout_s) {
+std::vector<WrenchRecord> FakeDvrk::WrenchesSentSince(double since_t, double timeout_s, int arm) {
   const double asked = Now();
+  const Pair& pair = pairs_[arm];
   for (const double until = asked + timeout_s; Now() < until;) {
     {
       const std::lock_guard<std::mutex> lock(mutex_);
-      if (!wrenches_.empty() && wrenches_.back().sent() >= asked) break;
+      if (!pair.wrenches.empty() && pair.wrenches.back().sent() >= asked) break;
     }
     Sleep(0.005);
   }
   const std::lock_guard<std::mutex> lock(mutex_);
   std::vector<WrenchRecord> out;
-  for (const auto& w : wrenches_)
+  for (const auto& w : pair.wrenches)
     if (w.sent() >= since_t) out.push_back(w);
   return out;
 }
 
-Eigen::Vector3d FakeDvrk::AppliedForce() {
+Eigen::Vector3d FakeDvrk::AppliedForce(int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return applied_;
+  return pairs_[arm].applied;
 }
 
-void FakeDvrk::OnWrench(const WrenchRecord& record, bool through_teleop) {
+void FakeDvrk::OnWrench(const WrenchRecord& record, bool through_teleop, int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  wrenches_.push_back(record);
-  if (mtm_state_ == "ENABLED" && mtm_homed_ && (!through_teleop || teleop_enabled_)) {
-    applied_ = record.f;  // effort mode, this wrench, until the next one
-    applied_through_teleop_ = through_teleop;
+  Pair& pair = pairs_[arm];
+  pair.wrenches.push_back(record);
+  if (pair.mtm_state == "ENABLED" && pair.mtm_homed && (!through_teleop || teleop_enabled_)) {
+    pair.applied = record.f;  // effort mode, this wrench, until the next one
+    pair.applied_through_teleop = through_teleop;
   } else {
-    ++refused_;
+    ++pair.refused;
   }
 }
 
-void FakeDvrk::SetMtmState(const std::string& state, bool homed) {
+void FakeDvrk::SetMtmState(const std::string& state, bool homed, int arm) {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
-    mtm_state_ = state;
-    mtm_homed_ = homed;
-    if (state != "ENABLED") applied_.setZero();  // a disabled arm applies no effort
+    Pair& pair = pairs_[arm];
+    pair.mtm_state = state;
+    pair.mtm_homed = homed;
+    if (state != "ENABLED") pair.applied.setZero();  // a disabled arm applies no effort
   }
   CrtkOperatingState msg;
   msg.header.stamp = ros::Time::now();
   msg.state = state;
   msg.is_homed = homed;
-  operating_state_pub_.publish(msg);
+  pairs_[arm].operating_state_pub.publish(msg);
 }
 
-std::size_t FakeDvrk::RefusedWrenches() {
+std::size_t FakeDvrk::RefusedWrenches(int arm) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  return refused_;
+  return pairs_[arm].refused;
 }
 
 bool FakeDvrk::GravityCompensation() {

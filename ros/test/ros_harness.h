@@ -94,7 +94,14 @@ class FakeDvrk {
     /// /stereo/left/image_rect, as a stereo rig's driver publishes its rectified left image beside
     /// the cloud: what the node follows the tissue in (tracker.follow_tissue).
     bool left_image = false;
+    /// Both arms (issue 20): a second teleoperated pair, MTML + PSM2, beside MTMR + PSM1. Each
+    /// pair is its own teleoperation component on the dVRK (/MTML_PSM2/following, its own
+    /// servo_cf, the MTM's own operating_state and gripper); /console/teleop/enable switches
+    /// both. Its PSM is reported in the camera frame too (the SUJ), its poses at the same rate.
+    bool second_pair = false;
   };
+  /// The pairs: 0 is MTMR + PSM1, 1 is MTML + PSM2 (Options::second_pair). Below, `arm` names
+  /// one (default the first).
   explicit FakeDvrk(const Options& options);
   ~FakeDvrk();
 
@@ -106,9 +113,9 @@ class FakeDvrk {
   bool WaitForSubscribers(int count, double timeout_s);
   /// A pedal press and release (sensor_msgs/Joy buttons[0] 1 then 0).
   void TapPedal(const std::string& pedal);  // "coag", "camera", "clutch"
-  void SetGripper(double rad);
+  void SetGripper(double rad, int arm = 0);
   /// Moves the MTM (base frame) to p over `duration_s`, the PSM following.
-  void MoveMtm(const Eigen::Vector3d& p, double duration_s);
+  void MoveMtm(const Eigen::Vector3d& p, double duration_s, int arm = 0);
   /// The MTM position (HRSV) that places the node's pointer at pixel (u, v): the inverse of
   /// appendix A on the thesis's right-MTM workspace, restated in HRSV.
   static Eigen::Vector3d MtmForPixel(double u, double v);
@@ -116,11 +123,12 @@ class FakeDvrk {
   static Eigen::Vector3d HandToCamera(const Eigen::Vector3d& v_M);
   /// Sets the PSM's offset so that the tool is at p_W (the patient frame W: the camera's OpenCV
   /// frame at the start) for the current MTM.
-  void PlaceTool(const Eigen::Vector3d& p_W);
-  Eigen::Vector3d Tool() const;
-  Eigen::Vector3d Mtm() const;
-  /// Draws the rectangle (u0, v0)-(u1, v1): coag tap, gripper closed, trace, gripper open.
-  void DrawRectangle(double u0, double v0, double u1, double v1);
+  void PlaceTool(const Eigen::Vector3d& p_W, int arm = 0);
+  Eigen::Vector3d Tool(int arm = 0) const;
+  Eigen::Vector3d Mtm(int arm = 0) const;
+  /// Draws the rectangle (u0, v0)-(u1, v1): coag tap, gripper closed, trace, gripper open; with
+  /// `arm` 1 the second master takes the pointer first (a squeeze of its gripper) and draws.
+  void DrawRectangle(double u0, double v0, double u1, double v1, int arm = 0);
   /// Moves the ECM (the camera) by `delta_C` along its own optical axes and turns it by `turn`
   /// about its own origin (axis in its own frame), over `duration_s` (0: at once; returns when
   /// done). As a dVRK with its SUJ does, the PSM, fixed in the patient, is reported in the moved
@@ -136,8 +144,9 @@ class FakeDvrk {
   /// a second (returns when done): its texture moves in the images, its depth stays (the cloud
   /// is unchanged). Shifts accumulate.
   void SlideTissue(const Eigen::Vector2d& delta_W, double duration_s);
-  void StopPoses() { poses_on_ = false; }
-  void StartPoses() { poses_on_ = true; }
+  /// Stops (starts) publishing pair `arm`'s MTM and PSM poses (a dead arm's bridge).
+  void StopPoses(int arm = 0) { pairs_[arm].poses_on = false; }
+  void StartPoses(int arm = 0) { pairs_[arm].poses_on = true; }
   /// Waits for /keepout/state to start with `prefix` ("armed", "drawing"...).
   bool WaitForState(const std::string& prefix, double timeout_s);
   /// Waits for /keepout/state to contain `part`.
@@ -149,22 +158,22 @@ class FakeDvrk {
   /// the teleoperation (/MTMR_PSM1/following/mtm/body/servo_cf, applied only while following):
   /// on the dVRK each direct one switches the MTM to effort mode and cancels a running move, so
   /// their number is part of the contract.
-  std::vector<WrenchRecord> Wrenches(double since_t = 0);
+  std::vector<WrenchRecord> Wrenches(double since_t = 0, int arm = 0);
   /// The wrenches the node sent (by their stamps) since `since_t`, once every one sent before
   /// this call has arrived: it waits (up to `timeout_s`) for one sent after the call. A loaded
   /// machine delivers the 1 kHz stream late and in bursts, so wrenches received after a moment
   /// can have been sent, from an earlier pose, before it: a test of what the node did from a
   /// moment on reads this, not the receipt times.
-  std::vector<WrenchRecord> WrenchesSentSince(double since_t, double timeout_s = 10);
+  std::vector<WrenchRecord> WrenchesSentSince(double since_t, double timeout_s = 10, int arm = 0);
   /// The force the MTM applies now: the last wrench it received while ENABLED, held with no
   /// timeout (as the dVRK does); zero before the first.
-  Eigen::Vector3d AppliedForce();
+  Eigen::Vector3d AppliedForce(int arm = 0);
   /// The MTM's CRTK operating state (dVRK 2.x): published on /MTMR/operating_state when it
   /// changes, as the dVRK's ROS bridge does (an event, not latched). A servo_cf that arrives while
   /// the arm is not ENABLED and homed is refused (recorded, not applied). Starts ENABLED, homed.
-  void SetMtmState(const std::string& state, bool homed);
+  void SetMtmState(const std::string& state, bool homed, int arm = 0);
   /// servo_cf messages refused because the arm was not ENABLED and homed.
-  std::size_t RefusedWrenches();
+  std::size_t RefusedWrenches(int arm = 0);
   /// What keepout_node last sent on /MTMR/use_gravity_compensation (false: nothing).
   bool GravityCompensation();
   /// The console's teleoperation, as the dVRK's: while enabled the PSM follows the MTM and its
@@ -179,7 +188,7 @@ class FakeDvrk {
   /// What keepout_node asked on /console/teleop/enable, in order.
   std::vector<bool> TeleopRequests();
   /// How often the PSM's jaws closed (the MTM's gripper closing while the teleoperation follows).
-  int JawClosings();
+  int JawClosings(int arm = 0);
   /// When each PSM pose that differed from the one before was published (wall time).
   std::vector<double> ToolChanges();
   /// The largest distance of a published PSM position from `from`, since wall time `since_t`.
@@ -206,38 +215,48 @@ class FakeDvrk {
   ros::NodeHandle nh_;
   ros::Publisher ecm_pub_;
   Eigen::Isometry3d ecm_ = Eigen::Isometry3d::Identity();  // X_WC: the camera in the patient
-  ros::Publisher mtm_pub_, psm_pub_, gripper_pub_, clutch_pub_, coag_pub_, camera_pub_;
+  ros::Publisher clutch_pub_, coag_pub_, camera_pub_;
   ros::Publisher cloud_pub_, info_pub_, left_pub_, right_pub_, right_info_pub_;
-  ros::Publisher operating_state_pub_, teleop_enabled_pub_, following_pub_, operator_present_pub_;
-  ros::Subscriber wrench_sub_, teleop_wrench_sub_, state_sub_, gravity_sub_, teleop_enable_sub_;
-  void OnWrench(const WrenchRecord& record, bool through_teleop = false);
-  void PublishGripper(double rad);      // with gripper_publish_ held
-  void SwitchTeleop(bool enabled);      // with mutex_ held
-  Eigen::Vector3d PsmPosition() const;  // with mutex_ held
+  ros::Publisher teleop_enabled_pub_, operator_present_pub_;
+  ros::Subscriber state_sub_, gravity_sub_, teleop_enable_sub_;
+  void OnWrench(const WrenchRecord& record, bool through_teleop = false, int arm = 0);
+  void PublishGripper(double rad, int arm);    // with gripper_publish_ held
+  void SwitchTeleop(bool enabled);             // with mutex_ held
+  Eigen::Vector3d PsmPosition(int arm) const;  // with mutex_ held
+  void PublishFollowing(bool following);       // every pair's /MTMx_PSMy/following
+  int pairs() const { return options_.second_pair ? 2 : 1; }
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 
   mutable std::mutex mutex_;
-  Eigen::Vector3d mtm_{-0.2, 0.065, 0};  // HRSV: the right hand, right of the eyepieces' centre
-  Eigen::Vector3d psm_offset_{0, 0, 0.09};
-  std::vector<WrenchRecord> wrenches_;
-  Eigen::Vector3d applied_{0, 0, 0};
-  bool applied_through_teleop_ = false;
-  std::string mtm_state_ = "ENABLED";
-  bool mtm_homed_ = true, gravity_compensation_ = false;
-  std::size_t refused_ = 0;
+  // One teleoperated pair's state (mutex_), and its topics.
+  struct Pair {
+    Eigen::Vector3d mtm{-0.2, 0.065, 0};  // HRSV: the right hand, right of the eyepieces' centre
+    Eigen::Vector3d psm_offset{0, 0, 0.09};
+    Eigen::Vector3d psm_held{0, 0, 0};  // where the PSM stays while the teleoperation is off
+    std::vector<WrenchRecord> wrenches;
+    Eigen::Vector3d applied{0, 0, 0};
+    bool applied_through_teleop = false;
+    std::string mtm_state = "ENABLED";
+    bool mtm_homed = true;
+    std::size_t refused = 0;
+    double gripper = 0.6;
+    int jaw_closings = 0;
+    std::atomic<bool> poses_on{true};
+    ros::Publisher mtm_pub, psm_pub, gripper_pub, operating_state_pub, following_pub;
+    ros::Subscriber wrench_sub, teleop_wrench_sub;
+  };
+  Pair pairs_[2];
+  bool gravity_compensation_ = false;
   bool teleop_enabled_ = true;
-  Eigen::Vector3d psm_held_{0, 0, 0};  // where the PSM stays while the teleoperation is off
   std::vector<bool> teleop_requests_;
-  double gripper_ = 0.6;
   Eigen::Vector2d tissue_offset_{0, 0};  // SlideTissue's, in W
   /// Held from reading gripper_ to publishing it, so that the stream never goes back in time.
   std::mutex gripper_publish_;
-  int jaw_closings_ = 0;
   std::vector<std::string> states_;
   std::vector<double> tool_changes_;
   std::vector<std::pair<double, Eigen::Vector3d>> tool_path_;  // at each change
 
-  std::atomic<bool> running_{true}, poses_on_{true}, bad_clouds_{false};
+  std::atomic<bool> running_{true}, bad_clouds_{false};
   std::atomic<double> last_pose_sent_{0};
   std::thread pose_thread_, cloud_thread_;
 };
