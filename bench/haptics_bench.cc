@@ -4,7 +4,8 @@
 // over every point, then a neighbour-search volume), in the same process on the same data.
 //
 //   build/bin/keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] [--repeats R]
-//   build/bin/keepout bench haptics --follow 1 [--seconds N] [--load P]
+//                                   [--arms 1|2]
+//   build/bin/keepout bench haptics --follow 1 [--seconds N] [--load P] [--arms 1|2]
 //
 // --follow: the loop holds an area that follows breathing tissue (issue 20): the live console
 // (LiveConsole, follow_tissue) gets the virtual endoscope's 30 Hz frames of the nephrectomy's
@@ -12,6 +13,10 @@
 // deliver them), tracks the area, moves it by the tissue's rigid motion and rebuilds it on a
 // builder thread, while the loop runs at 1 kHz against it with the tool pressed 1 mm into the
 // breathing tissue. It prints the loop's timing and how long each frame took to be live.
+//
+// --arms 2: the loop holds two master-tool pairs (both of the dVRK's arms), each with its own
+// tool, watchdog, jaws and force against the shared volume in the one tick. With --follow it
+// runs one pair and then two on the same frames, and prints both loops' timing and the ratio.
 
 #include <signal.h>
 #include <unistd.h>
@@ -70,13 +75,14 @@ struct Options {
   double pose_rate_hz = 1000;
   int repeats = 10;
   bool follow = false;
+  int arms = 1;
 };
 
 [[noreturn]] void Usage(const char* problem) {
   std::fprintf(stderr,
                "keepout bench haptics: %s\n"
                "usage: keepout bench haptics [--seconds N] [--load P] [--pose-rate HZ] "
-               "[--repeats R] [--follow 1]\n",
+               "[--repeats R] [--follow 1] [--arms 1|2]\n",
                problem);
   std::exit(2);
 }
@@ -101,6 +107,9 @@ Options Parse(int argc, char** argv) {
       o.repeats = static_cast<int>(value);
     } else if (arg == "--follow") {
       o.follow = true;
+    } else if (arg == "--arms") {
+      if (value != 1 && value != 2) Usage("--arms is 1 or 2 (the dVRK's two master-tool pairs)");
+      o.arms = static_cast<int>(value);
     } else {
       Usage(("unknown option " + arg).c_str());
     }
@@ -274,83 +283,110 @@ int RunFollow(const Options& options) {
     std::fflush(stdout);
   }
 
-  SinkCounts counts;
-  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts);
-  BenchOutputs outputs(&loop);
-  LiveConsoleConfig config;
-  config.follow_tissue = true;
-  LiveConsole console(config, &outputs);
-  outputs.Attach(&console);
-  console.OnCamera(rig.left);
-  const int w = rig.left.width, h = rig.left.height;
-  // The surgeon draws the arteries' outline (grown by 8 px) with the master on frame 0.
-  const double t = HapticLoop::Now();  // the console's clock is the loop's
-  console.OnImage(t, frames[0].colour, t, /*left=*/true);
-  console.OnCloud(t, frames[0].cloud);
-  testing::TraceOutline(console, ArteryOutline(frames[0].object, 8, 2), t, w, h);
-  outputs.Drain();
-  const LiveConsole::Snapshot armed = console.Read();
-  if (armed.state != ConsoleState::kArmed || armed.areas.size() != 1) {
-    std::fprintf(stderr, "bench haptics --follow: the area was not armed: %s\n",
-                 armed.reason.c_str());
-    return 1;
-  }
-  // The tool: pressed 1 mm into the tissue at the middle of the area's points, carried by the
-  // breath (the surgeon's hand following it), so that the loop works against the moving wall.
-  const auto& points = armed.areas[0].area->points_C;
-  const Eigen::Vector3d on_tissue = anatomy.ToRest(points[points.size() / 2], 0);
-  const Eigen::Vector3d into = 0.001 * anatomy.ToRest(points[points.size() / 2], 0).normalized();
-  std::printf(
-      "bench haptics --follow: area armed (%zu points); %.0f s of 30 Hz frames against "
-      "the 1 kHz loop, %d loading processes\n",
-      points.size(), options.seconds, options.load);
+  // One run with `arms` master-tool pairs: its loop's timing, or none if the area was not armed.
+  auto run = [&](std::size_t arms) -> std::optional<LoopStats> {
+    SinkCounts counts;
+    HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts, arms);
+    BenchOutputs outputs(&loop);
+    LiveConsoleConfig config;
+    config.follow_tissue = true;
+    if (arms == 2) config.more_arms.emplace_back();
+    LiveConsole console(config, &outputs);
+    outputs.Attach(&console);
+    console.OnCamera(rig.left);
+    const int w = rig.left.width, h = rig.left.height;
+    // The surgeon draws the arteries' outline (grown by 8 px) with the master on frame 0.
+    const double t = HapticLoop::Now();  // the console's clock is the loop's
+    console.OnImage(t, frames[0].colour, t, /*left=*/true);
+    console.OnCloud(t, frames[0].cloud);
+    testing::TraceOutline(console, ArteryOutline(frames[0].object, 8, 2), t, w, h);
+    outputs.Drain();
+    const LiveConsole::Snapshot armed = console.Read();
+    if (armed.state != ConsoleState::kArmed || armed.areas.size() != 1) {
+      std::fprintf(stderr, "bench haptics --follow: the area was not armed: %s\n",
+                   armed.reason.c_str());
+      return std::nullopt;
+    }
+    // The tool: pressed 1 mm into the tissue at the middle of the area's points, carried by the
+    // breath (the surgeon's hand following it), so that the loop works against the moving wall.
+    const auto& points = armed.areas[0].area->points_C;
+    // The second pair's tool at another of the area's points, a quarter along.
+    const Eigen::Vector3d on_tissue[2] = {anatomy.ToRest(points[points.size() / 2], 0),
+                                          anatomy.ToRest(points[points.size() / 4], 0)};
+    const Eigen::Vector3d into[2] = {0.001 * on_tissue[0].normalized(),
+                                     0.001 * on_tissue[1].normalized()};
+    std::printf(
+        "bench haptics --follow: area armed (%zu points); %.0f s of 30 Hz frames against "
+        "the 1 kHz loop with %zu master-tool pair%s, %d loading processes\n",
+        points.size(), options.seconds, arms, arms == 1 ? "" : "s", options.load);
 
-  const std::vector<pid_t> load = StartLoad(options.load);
-  loop.Start();
-  std::atomic<bool> stop{false};
-  const double start = HapticLoop::Now();
-  std::thread feeder([&] {
+    const std::vector<pid_t> load = StartLoad(options.load);
+    loop.Start();
+    std::atomic<bool> stop{false};
+    const double start = HapticLoop::Now();
+    std::thread feeder([&] {
+      auto next = Clock::now();
+      while (!stop.load()) {
+        const double now = HapticLoop::Now();
+        for (std::size_t arm = 0; arm < arms; ++arm) {
+          ToolSample tool;
+          tool.stamp_s = now;
+          tool.arm = static_cast<std::uint8_t>(arm);
+          tool.p_CT = Eigen::Vector3d(anatomy.ToCamera(on_tissue[arm], now - start) + into[arm]);
+          loop.SetTool(tool);
+        }
+        next += std::chrono::microseconds(1000);
+        std::this_thread::sleep_until(next);
+      }
+    });
+    // The camera: a frame every 1/30 s (the driver's thread converts and hands it on).
     auto next = Clock::now();
-    while (!stop.load()) {
+    int k = 0;
+    for (; HapticLoop::Now() - start < options.seconds; ++k) {
+      const EndoscopeImage& frame = frames[static_cast<std::size_t>(k % kFrames)];
       const double now = HapticLoop::Now();
-      ToolSample tool;
-      tool.stamp_s = now;
-      tool.p_CT = Eigen::Vector3d(anatomy.ToCamera(on_tissue, now - start) + into);
-      loop.SetTool(tool);
-      next += std::chrono::microseconds(1000);
+      console.OnImage(now, frame.colour, now, true);
+      console.OnCloud(now, frame.cloud);
+      next += std::chrono::microseconds(33333);
       std::this_thread::sleep_until(next);
     }
-  });
-  // The camera: a frame every 1/30 s (the driver's thread converts and hands it on).
-  auto next = Clock::now();
-  int k = 0;
-  for (; HapticLoop::Now() - start < options.seconds; ++k) {
-    const EndoscopeImage& frame = frames[static_cast<std::size_t>(k % kFrames)];
-    const double now = HapticLoop::Now();
-    console.OnImage(now, frame.colour, now, true);
-    console.OnCloud(now, frame.cloud);
-    next += std::chrono::microseconds(33333);
-    std::this_thread::sleep_until(next);
-  }
-  stop.store(true);
-  feeder.join();
-  outputs.Drain();
-  loop.Stop();
-  StopLoad(load);
-  outputs.Stop();
+    stop.store(true);
+    feeder.join();
+    outputs.Drain();
+    loop.Stop();
+    StopLoad(load);
+    outputs.Stop();
 
-  std::printf("Loop timing, following the tissue (%d frames):\n", k);
-  PrintStats(loop.Stats(), counts);
-  const LiveConsole::FollowLatency l = console.FollowLatencyStats();
+    std::printf("Loop timing, following the tissue (%d frames), %zu pair%s:\n", k, arms,
+                arms == 1 ? "" : "s");
+    const LoopStats stats = loop.Stats();
+    PrintStats(stats, counts);
+    const LiveConsole::FollowLatency l = console.FollowLatencyStats();
+    std::printf(
+        "Frame to live volume (the last %zu): p50 %.1f  p95 %.1f  max %.1f ms\n"
+        "  rigid move: %zu frames, p95 %.1f ms; rebuild: %zu frames (the builder skips while "
+        "busy), p50 %.1f  p95 %.1f ms\n",
+        LiveConsole::kLatencyWindow, 1e3 * l.live.p50_s, 1e3 * l.live.p95_s, 1e3 * l.live.max_s,
+        l.moved.count, 1e3 * l.moved.p95_s, l.rebuilt.count, 1e3 * l.rebuilt.p50_s,
+        1e3 * l.rebuilt.p95_s);
+    const LiveConsole::Snapshot last = console.Read();
+    std::printf("  state: %s: %s\n", ConsoleStateName(last.state), last.reason.c_str());
+    return stats;
+  };
+  const std::optional<LoopStats> one = run(1);
+  if (!one) return 1;
+  if (options.arms == 1) return 0;
+  const std::optional<LoopStats> two = run(2);
+  if (!two) return 1;
   std::printf(
-      "Frame to live volume (the last %zu): p50 %.1f  p95 %.1f  max %.1f ms\n"
-      "  rigid move: %zu frames, p95 %.1f ms; rebuild: %zu frames (the builder skips while "
-      "busy), p50 %.1f  p95 %.1f ms\n",
-      LiveConsole::kLatencyWindow, 1e3 * l.live.p50_s, 1e3 * l.live.p95_s, 1e3 * l.live.max_s,
-      l.moved.count, 1e3 * l.moved.p95_s, l.rebuilt.count, 1e3 * l.rebuilt.p50_s,
-      1e3 * l.rebuilt.p95_s);
-  const LiveConsole::Snapshot last = console.Read();
-  std::printf("  state: %s: %s\n", ConsoleStateName(last.state), last.reason.c_str());
+      "Two pairs against one, same frames (one loop, the shared volume):\n"
+      "  tick work p50 %.1f -> %.1f us, p99.9 %.1f -> %.1f us (ratio %.2fx)\n"
+      "  period p99.9 %.1f -> %.1f us, max %.1f -> %.1f us, overruns %llu -> %llu\n",
+      one->step_p50_us, two->step_p50_us, one->step_p999_us, two->step_p999_us,
+      two->step_p999_us / std::max(1e-9, one->step_p999_us), one->period_p999_us,
+      two->period_p999_us, one->period_max_us, two->period_max_us,
+      static_cast<unsigned long long>(one->overruns),
+      static_cast<unsigned long long>(two->overruns));
   return 0;
 }
 
@@ -366,7 +402,8 @@ int Run(const Options& options) {
   std::shared_ptr<const SafetyVolume> full = PointSetVolume::FromOrganisedSelection(cloud, all);
 
   SinkCounts counts;
-  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts);
+  HapticLoop loop(HapticConfig{}, /*request_realtime=*/true, &counts,
+                  static_cast<std::size_t>(options.arms));
   loop.SetVolume(full);
   const std::vector<pid_t> load = StartLoad(options.load);
   loop.Start();
@@ -378,13 +415,21 @@ int Run(const Options& options) {
     while (!stop.load()) {
       const double now = HapticLoop::Now();
       loop.SetTool(ToolAt(cloud, now - start, now));
+      if (options.arms == 2) {  // the second pair's tool: the same sweep, 3.7 s behind
+        ToolSample second = ToolAt(cloud, now - start + 3.7, now);
+        second.arm = 1;
+        loop.SetTool(second);
+      }
       next += std::chrono::duration_cast<Clock::duration>(period);
       std::this_thread::sleep_until(next);
     }
   });
 
-  std::printf("bench haptics: %.0f s at 1 kHz, tool poses at %.0f Hz, %d loading processes\n",
-              options.seconds, options.pose_rate_hz, options.load);
+  std::printf(
+      "bench haptics: %.0f s at 1 kHz, %d master-tool pair%s, tool poses at %.0f Hz, %d loading "
+      "processes\n",
+      options.seconds, options.arms, options.arms == 1 ? "" : "s", options.pose_rate_hz,
+      options.load);
   for (double waited = 0; waited < options.seconds;) {
     const double step = std::min(5.0, options.seconds - waited);
     std::this_thread::sleep_for(std::chrono::duration<double>(step));
