@@ -82,6 +82,10 @@ struct CloudFrame {
   /// When it reached the console, on the machine's monotonic clock: how long its followed areas
   /// took to be live again (LiveConsole::FollowLatency) is measured from here.
   std::chrono::steady_clock::time_point arrived{};
+  /// The camera's pose in the patient frame W when the frame arrived, when the area follows the
+  /// camera (ConsoleConfig::track_camera) and a fresh one was there: a followed area is placed
+  /// in W by it (LiveConsole). Unset otherwise.
+  std::optional<Eigen::Isometry3d> X_WC;
 };
 
 /// A followed area found again in a new frame: rebuilt from that frame inside the tracked lasso,

@@ -38,10 +38,6 @@ void LiveConsoleConfig::Validate() const {
   if (stereo_input) stereo.Validate("stereo");
   RequireWithin("tracker.hold_s", follow_hold_s, 0.0, 10.0);
   RequireWithin("fade_out_s", fade_out_s, 0.0, 10.0);
-  Require(!(follow_tissue && console.track_camera), "tracker.follow_tissue",
-          "false while the area follows the camera (frames.track_camera: true; both at once "
-          "are not built yet: set frames.track_camera: false)",
-          "true");
   tracker.Validate();
   RequireWithin("tracker.rigid_inlier_m", rigid.inlier_m, 1e-6, 0.1);
   RequireWithin("tracker.rigid_min_inliers", rigid.min_inliers, 3, 100000);
@@ -300,6 +296,7 @@ std::shared_ptr<const CloudFrame> LiveConsole::PairImages(
   };
   if (config_.follow_tissue) frame->grey = AreaTracker::Grey(left_.image).clone();
   SyncCamera();
+  if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
   session_.OnCloud(frame);
   return frame;
 }
@@ -326,6 +323,7 @@ void LiveConsole::OnCloud(double t, PointCloud cloud) {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (config_.follow_tissue) frame->grey = latest_grey_;
     SyncCamera();
+    if (config_.console.track_camera) frame->X_WC = session_.FreshCameraPose(t);
     session_.OnCloud(frame);
   }
   if (!frame->grey.empty()) Follow(frame);
@@ -368,6 +366,7 @@ void LiveConsole::StartFollowing(const AreaJob& job,
       if (config_.follow_rigid && job.frame->cloud.organized()) {
         f.first = job.frame;  // the drawn frame is the rigid motion's reference
         f.X_built = f.X_now = Eigen::Isometry3d::Identity();
+        f.X_WC_now = job.X_WC;
         f.moved_s = job.frame->time_s;
       }
       followed_.push_back(std::move(f));
@@ -423,6 +422,7 @@ void LiveConsole::RefreshAreas(const AreaJob& job) {
       // time, and without the motion at its frame there is nothing to place it by.
       if (!f.X_built || f.moved_s < frame->time_s) {
         f.X_now = f.X_built;
+        f.X_WC_now = frame->X_WC;
         f.moved_s = frame->time_s;
       }
       const std::shared_ptr<const SafetyArea> shown = Moved(f, f.tracker->lasso());
@@ -461,11 +461,17 @@ std::optional<Eigen::Isometry3d> LiveConsole::MoveRigidly(Followed& f, const Clo
   // (not across a pause such as the drawing, or a stretch the fit failed).
   constexpr double kMaxVelocityGap = 0.2;
   const double gap = frame.time_s - f.moved_s;
+  // The fits are in each frame's camera frame; with the camera followed, the tissue's motion
+  // between them in W is X_WC' X' X⁻¹ X_WC⁻¹ (the identity camera otherwise).
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
   f.velocity = X && f.X_now && gap > 0 && gap <= kMaxVelocityGap
-                   ? LinearVelocity::Of(*X * f.X_now->inverse(), gap)
+                   ? LinearVelocity::Of(frame.X_WC.value_or(I) * *X * f.X_now->inverse() *
+                                            f.X_WC_now.value_or(I).inverse(),
+                                        gap)
                    : LinearVelocity{};
   if (X) {
     f.X_now = X;
+    f.X_WC_now = frame.X_WC;
     f.moved_s = frame.time_s;
   }
   return X;
@@ -473,10 +479,22 @@ std::optional<Eigen::Isometry3d> LiveConsole::MoveRigidly(Followed& f, const Clo
 
 std::shared_ptr<const SafetyArea> LiveConsole::Moved(const Followed& f, const Lasso& lasso) {
   if (!f.built || !f.X_built || !f.X_now) return f.built;
+  // The fits map the drawn frame's camera coordinates into the built frame's (X_built) and the
+  // latest frame's (X_now): M moves the built area's camera coordinates onto the tissue now.
   const Eigen::Isometry3d M = *f.X_now * f.X_built->inverse();
   auto moved = std::make_shared<SafetyArea>(*f.built);
   try {
-    moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M, f.velocity);
+    if (f.built->X_WA) {
+      // Following the camera too: the built volume is in W (placed by its frame's camera,
+      // X_WA); the tissue's motion in W is X_WC,now M X_WA⁻¹, and the moved area's points are
+      // in the latest frame's camera, which becomes its X_WA.
+      if (!f.X_WC_now) return f.built;  // no camera pose with the latest fit: as built
+      const Eigen::Isometry3d M_W = *f.X_WC_now * M * f.built->X_WA->inverse();
+      moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M_W, f.velocity);
+      moved->X_WA = f.X_WC_now;
+    } else {
+      moved->volume = std::make_shared<const PlacedVolume>(f.built->volume, M, f.velocity);
+    }
   } catch (const InputError&) {
     return f.built;  // not a rigid motion (FitRigidMotion gives one): the area as built
   }
@@ -517,10 +535,14 @@ LiveConsole::FollowLatency LiveConsole::FollowLatencyStats() const {
 }
 
 void LiveConsole::Follow(const std::shared_ptr<const CloudFrame>& frame) {
+  // Following the camera too, a frame without a fresh camera pose cannot be placed in W: it is
+  // skipped (the areas hold; the loop gives no force without a fresh camera pose anyway).
+  if (config_.console.track_camera && !frame->X_WC) return;
   std::vector<AreaRefresh> refresh = FindFollowed(*frame);
   if (refresh.empty()) return;
-  // The job's own lasso is unused (a refresh carries one per area).
-  AreaJob job{0, refresh.front().lasso, frame, std::nullopt, std::move(refresh)};
+  // The job's own lasso is unused (a refresh carries one per area). Following the camera, the
+  // rebuilt areas are placed by the frame's camera pose.
+  AreaJob job{0, refresh.front().lasso, frame, frame->X_WC, std::move(refresh)};
   outputs_->Build(std::move(job));
 }
 

@@ -336,6 +336,7 @@ class LiveConsole {
     std::shared_ptr<const CloudFrame> first;
     std::shared_ptr<const SafetyArea> built;
     std::optional<Eigen::Isometry3d> X_built, X_now;
+    std::optional<Eigen::Isometry3d> X_WC_now;  // that frame's camera pose (track_camera)
     double moved_s = -1;      // the frame X_now was fitted in
     LinearVelocity velocity;  // the tissue's, from the last two fits (ṗ_d); zero without them
   };

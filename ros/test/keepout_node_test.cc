@@ -823,9 +823,14 @@ class FollowTest : public NodeTest {
  protected:
   // Draws the usual rectangle, slides the tissue 10 mm to the image's right, and brings the tool
   // over pixel (kU1 + 4.5, 60), 10 mm in front of the plane.
-  void DrawSlideAndPlace(FakeDvrk* dvrk) {
+  // With `camera_move`, the ECM first moves across the plane (8 mm right, 2 mm down) over 0.5 s:
+  // an area placed by the camera frame instead of the patient one would then be 8 mm off, and
+  // the tool 1 mm beyond its edge.
+  void DrawSlideAndPlace(FakeDvrk* dvrk, bool camera_move = false) {
     DrawAndArm(dvrk);
     ASSERT_EQ(dvrk->LastState().rfind("armed", 0), 0u) << dvrk->LastState() << "\n" << NodeLog();
+    if (camera_move)
+      dvrk->MoveEcm({0.008, 0.002, 0}, Eigen::AngleAxisd(0, Eigen::Vector3d::UnitZ()), 0.5);
     dvrk->SlideTissue({0.01, 0}, 1.0);
     std::this_thread::sleep_for(std::chrono::milliseconds(500));  // five frames more
     const double x = (kU1 + 4.5 - (FakeDvrk::kWidth - 1) / 2.0) / FakeDvrk::kF * 0.1;
@@ -862,6 +867,37 @@ TEST_F(FollowTest, AFrozenAreaStaysWhereItWasDrawnAndTheToolThereIsFree) {
   PushAndHold(&dvrk, 0.002, 0.4);
   const auto here = dvrk.WrenchesSentSince(from);
   EXPECT_GT(here.size(), 50u);  // the wrench stream runs (the area is armed), with no force
+  EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
+}
+
+// Following the tissue and the camera at once (an SUJ: the PSM in the ECM tip's frame): the ECM
+// moves across the plane, then the tissue slides 10 mm. The area, tracked in the moved camera's
+// images and placed in the patient frame by each frame's camera pose, goes with the tissue and
+// holds the tool out 7 mm inside its moved edge; frozen in the patient frame (the ablation), it
+// leaves that tool free.
+TEST_F(FollowTest, WithTheCameraFollowedTooTheAreaGoesWithTheTissue) {
+  FakeDvrk dvrk(WithLeftImage());
+  StartNode(
+      "tracker: {follow_tissue: true}\ntopics: {left_image: /stereo/left/image_rect}\n"
+      "frames: {psm_in_camera: true}\n");
+  DrawSlideAndPlace(&dvrk, /*camera_move=*/true);
+  EXPECT_EQ(dvrk.LastState().find(" lost"), std::string::npos) << dvrk.LastState();
+  ExpectRestingForce(PushAndSettle(&dvrk, 0.002), 0.002);
+  node_->Stop(SIGINT, 10);
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("the area follows the camera"), std::string::npos) << log;
+  EXPECT_NE(log.find("keepout: following the tissue: "), std::string::npos) << log;
+}
+
+TEST_F(FollowTest, WithTheCameraFollowedAFrozenAreaLeavesTheToolFree) {
+  FakeDvrk dvrk(WithLeftImage());
+  StartNode("topics: {left_image: /stereo/left/image_rect}\nframes: {psm_in_camera: true}\n");
+  DrawSlideAndPlace(&dvrk, /*camera_move=*/true);
+  ASSERT_EQ(dvrk.LastState().rfind("armed", 0), 0u) << dvrk.LastState();  // the camera moved
+  const double from = FakeDvrk::Now();
+  PushAndHold(&dvrk, 0.002, 0.4);
+  const auto here = dvrk.WrenchesSentSince(from);
+  EXPECT_GT(here.size(), 50u);
   EXPECT_EQ(MaxForce(here), 0.0) << Strongest(here, from) << "\n" << dvrk.LastState();
 }
 

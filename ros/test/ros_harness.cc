@@ -468,7 +468,9 @@ void FakeDvrk::CloudThread() {
     Eigen::Vector2d offset;
     {
       const std::lock_guard<std::mutex> lock(mutex_);
-      offset = tissue_offset_;
+      // A camera moved across the plane (not turned, nor along its axis) sees the texture move
+      // the other way: its image is the texture's, offset by the slide less the camera's move.
+      offset = tissue_offset_ - ecm_.translation().head<2>();
     }
     if (imaging && offset != rendered_offset) {  // the tissue slid: its texture moved
       rendered_offset = offset;

@@ -142,7 +142,9 @@ class FakeDvrk {
   Eigen::Isometry3d Ecm() const;
   /// The tissue slides along the plane by `delta_W` (x, y in W) over `duration_s`, in ten steps
   /// a second (returns when done): its texture moves in the images, its depth stays (the cloud
-  /// is unchanged). Shifts accumulate.
+  /// is unchanged). Shifts accumulate. The images also follow an ECM moved across the plane
+  /// (MoveEcm along x and y, not turned): a turn or a move along the axis is seen by the cloud
+  /// alone.
   void SlideTissue(const Eigen::Vector2d& delta_W, double duration_s);
   /// Stops (starts) publishing pair `arm`'s MTM and PSM poses (a dead arm's bridge).
   void StopPoses(int arm = 0) { pairs_[arm].poses_on = false; }

@@ -673,6 +673,88 @@ TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepCo
 
 // The area is found but its rebuilds fail (the depth there is gone: an all-NaN cloud): the loop
 // keeps the last volume for the hold, then the area is cleared with the reason, as a lost one.
+// Following the tissue and the camera at once: the camera slides 13 mm across still tissue, so
+// the texture slides the other way in the images and the tracker follows it. With the rebuilds
+// withheld (the rigid path alone), each frame's fit, made in that frame's camera coordinates,
+// is placed in the patient frame W by the frames' camera poses: the volume stays on the still
+// tissue (a point 5 mm inside the drawn edge, 2 mm deep, is inside it), and so do the area's
+// points as the current camera sees them. Moved in W by the camera-frame fit itself (the
+// ablation), the volume would slide 13 mm off and that point would be outside.
+TEST(LiveConsoleTest, AFollowedAreaStaysOnStillTissueWhileTheFollowedCameraMoves) {
+  const int w = 160, h = 120;
+  const double z = 0.1, f = 150;
+  cv::Mat noise(h + 40, w + 60, CV_8UC1), texture;
+  cv::RNG rng(5);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(noise, texture, cv::Size(0, 0), 2.0);
+  cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
+  auto image_at = [&](int k) {  // the camera k px to the right: the texture k px to the left
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, -20.0 - k, 0, 1, -10.0);
+    cv::Mat out;
+    cv::warpAffine(texture, out, shift, cv::Size(w, h), cv::INTER_LINEAR);
+    return out;
+  };
+  const CameraModel camera = CameraModel::Pinhole(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0);
+  std::vector<Eigen::Vector3f> points;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      points.emplace_back(static_cast<float>((u - camera.cx) / f * z),
+                          static_cast<float>((v - camera.cy) / f * z), static_cast<float>(z));
+  const PointCloud plane = PointCloud::Organized(w, h, std::move(points));  // any lateral camera
+
+  LiveConsoleConfig config;
+  config.follow_tissue = true;
+  config.console.track_camera = true;
+  config.console.max_camera_pose_age_s = 10;  // the drawing below sends no camera poses
+  Recorder out;
+  LiveConsole console(config, &out);
+  const Eigen::Quaterniond still = Eigen::Quaterniond::Identity();
+  console.OnCamera(camera);
+  console.OnCameraPose(0.999, Eigen::Vector3d::Zero(), still);
+  console.OnImage(1.0, image_at(0), 1.0, /*left=*/true);
+  console.OnCloud(1.0, plane);
+  const double t = DrawRectangle(console, 50, 40, 100, 80, w, h, 0.001);
+  ASSERT_EQ(out.jobs.size(), 1u);
+  ASSERT_TRUE(out.jobs[0].X_WC.has_value());
+  console.RunJob(out.jobs[0]);
+  const LiveConsole::Snapshot armed = console.Read();
+  ASSERT_EQ(armed.state, ConsoleState::kArmed) << armed.reason;
+  const std::vector<Eigen::Vector3d> drawn = armed.areas[0].area->points_C;  // W: camera at 0
+
+  constexpr int kFrames = 20;
+  for (int k = 1; k <= kFrames; ++k) {
+    const double now = t + k / 30.0;
+    console.OnCameraPose(now - 0.001, Eigen::Vector3d(k * z / f, 0, 0), still);
+    console.OnImage(now, image_at(k), now, true);
+    console.OnCloud(now, plane);
+  }
+  EXPECT_EQ(console.FollowLatencyStats().moved.count, static_cast<std::size_t>(kFrames));
+  EXPECT_EQ(console.FollowLatencyStats().rebuilt.count, 0u);  // no rebuild was run
+  const LiveConsole::Snapshot last = console.Read();
+  ASSERT_EQ(last.state, ConsoleState::kArmed) << last.reason;
+  ASSERT_EQ(last.areas.size(), 1u);
+  ASSERT_TRUE(last.areas[0].area->X_WA.has_value());
+  // The area as the current camera sees it, back in W: where it was drawn.
+  const Eigen::Isometry3d X_WC(Eigen::Translation3d(kFrames * z / f, 0, 0));
+  const auto& shown = last.areas[0];
+  ASSERT_EQ(shown.area->points_C.size(), drawn.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < drawn.size(); ++i)
+    worst = std::max(worst, (X_WC * shown.X_CA * shown.area->points_C[i] - drawn[i]).norm());
+  EXPECT_LT(worst, 3e-4) << "the area's points left the tissue";
+  // The loop's volume (in W): a point 5 mm inside the drawn right edge, 2 mm deep.
+  ASSERT_FALSE(out.volumes.empty());
+  ASSERT_NE(out.volumes.back(), nullptr);
+  const double right_edge = (100 - camera.cx) / f * z;
+  const SurfaceQuery q =
+      out.volumes.back()->Query(Eigen::Vector3d(right_edge - 0.005, 0, z + 0.002));
+  EXPECT_LT(q.d_m, -0.0015) << "the point 2 mm deep is not inside the volume (d " << q.d_m << ")";
+  EXPECT_GT(q.d_m, -0.0025);
+  // The still tissue's ṗ_d is zero in W (the camera's 20 mm/s is not the tissue's).
+  EXPECT_LT(out.volumes.back()->SurfaceVelocity(q.c_C, q.feature).norm(), 1e-3)
+      << out.volumes.back()->SurfaceVelocity(q.c_C, q.feature).transpose();
+}
+
 TEST(LiveConsoleTest, AFollowedAreaThatCannotBeRebuiltIsClearedAfterTheHold) {
   auto frame = FlatFrame(1.0);
   cv::Mat noise(48, 64, CV_8UC1), grey;
