@@ -601,27 +601,42 @@ struct ThreadedOutputs final : ConsoleOutputs {
 // Tissue following with the builds on another thread and a reader (the overlay) on a third, as
 // in the node (ThreadSanitizer runs this): a textured plane slides across the image by 1.5 px
 // right and 0.5 px down a frame, and after 20 frames the area is rebuilt where its texture went.
-TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepComing) {
-  const int w = 160, h = 120;
-  const double z = 0.1, f = 150;
-  cv::Mat noise(h + 40, w + 60, CV_8UC1), texture;
-  cv::RNG rng(3);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
-  cv::GaussianBlur(noise, texture, cv::Size(0, 0), 2.0);
-  cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
-  auto image_at = [&](int k) {  // the texture shifted by (1.5 k, 0.5 k) px
-    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1.5 * k - 20, 0, 1, 0.5 * k - 10);
+// A textured plane 0.1 m in front of a 160 x 120 camera (f = 150 px): its organised cloud, and
+// its blurred-noise texture as the camera sees it shifted by (dx, dy) px.
+struct TexturedPlane {
+  static constexpr int w = 160, h = 120;
+  static constexpr double z = 0.1, f = 150;
+  cv::Mat texture;
+  CameraModel camera = CameraModel::Pinhole(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0);
+  PointCloud plane;
+  explicit TexturedPlane(int seed) {
+    cv::Mat noise(h + 40, w + 60, CV_8UC1);
+    cv::RNG rng(static_cast<std::uint64_t>(seed));
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+    cv::GaussianBlur(noise, texture, cv::Size(0, 0), 2.0);
+    cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
+    std::vector<Eigen::Vector3f> points;
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u)
+        points.emplace_back(static_cast<float>((u - camera.cx) / f * z),
+                            static_cast<float>((v - camera.cy) / f * z), static_cast<float>(z));
+    plane = PointCloud::Organized(w, h, std::move(points));
+  }
+  cv::Mat Shifted(double dx, double dy) const {
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, dx - 20, 0, 1, dy - 10);
     cv::Mat out;
     cv::warpAffine(texture, out, shift, cv::Size(w, h), cv::INTER_LINEAR);
     return out;
-  };
-  const CameraModel camera = CameraModel::Pinhole(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0);
-  std::vector<Eigen::Vector3f> points;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u)
-      points.emplace_back(static_cast<float>((u - camera.cx) / f * z),
-                          static_cast<float>((v - camera.cy) / f * z), static_cast<float>(z));
-  const PointCloud plane = PointCloud::Organized(w, h, std::move(points));
+  }
+};
+
+TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepComing) {
+  const TexturedPlane scene(3);
+  const int w = TexturedPlane::w, h = TexturedPlane::h;
+  const CameraModel& camera = scene.camera;
+  const PointCloud& plane = scene.plane;
+  // The texture shifted by (1.5 k, 0.5 k) px.
+  auto image_at = [&](int k) { return scene.Shifted(1.5 * k, 0.5 * k); };
 
   LiveConsoleConfig config;
   config.follow_tissue = true;
@@ -681,26 +696,13 @@ TEST(LiveConsoleTest, AFollowedAreaIsRebuiltWhereItsTextureWentWhileFramesKeepCo
 // points as the current camera sees them. Moved in W by the camera-frame fit itself (the
 // ablation), the volume would slide 13 mm off and that point would be outside.
 TEST(LiveConsoleTest, AFollowedAreaStaysOnStillTissueWhileTheFollowedCameraMoves) {
-  const int w = 160, h = 120;
-  const double z = 0.1, f = 150;
-  cv::Mat noise(h + 40, w + 60, CV_8UC1), texture;
-  cv::RNG rng(5);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
-  cv::GaussianBlur(noise, texture, cv::Size(0, 0), 2.0);
-  cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
-  auto image_at = [&](int k) {  // the camera k px to the right: the texture k px to the left
-    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, -20.0 - k, 0, 1, -10.0);
-    cv::Mat out;
-    cv::warpAffine(texture, out, shift, cv::Size(w, h), cv::INTER_LINEAR);
-    return out;
-  };
-  const CameraModel camera = CameraModel::Pinhole(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0);
-  std::vector<Eigen::Vector3f> points;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u)
-      points.emplace_back(static_cast<float>((u - camera.cx) / f * z),
-                          static_cast<float>((v - camera.cy) / f * z), static_cast<float>(z));
-  const PointCloud plane = PointCloud::Organized(w, h, std::move(points));  // any lateral camera
+  const TexturedPlane scene(5);
+  const int w = TexturedPlane::w, h = TexturedPlane::h;
+  const double z = TexturedPlane::z, f = TexturedPlane::f;
+  const CameraModel& camera = scene.camera;
+  const PointCloud& plane = scene.plane;  // as any camera moved across it sees it
+  // The camera k px to the right: the texture k px to the left.
+  auto image_at = [&](int k) { return scene.Shifted(-k, 0); };
 
   LiveConsoleConfig config;
   config.follow_tissue = true;
