@@ -5,6 +5,12 @@
 profile: dvrk2            # dvrk2 (CRTK names) or dvrk1 (/dvrk/... names)
 mtm: MTMR                 # the master that draws and feels the force: MTMR or MTML
 psm: PSM1                 # the tool the safety area protects against: PSM1, PSM2, PSM3
+# arms: [{mtm: MTMR, psm: PSM1}, {mtm: MTML, psm: PSM2}]  # both arms, instead of mtm and psm:
+#                         # each pair has its own watchdog, jaws and force in the one loop; the
+#                         # second's topics come from its names (arms[1].topics overrides them),
+#                         # its frames from arms[1].frames (a registration is per PSM; identity
+#                         # and psm_in_camera serve both); its master takes the pointer with a
+#                         # squeeze of its gripper in pointer mode
 pose_type: PoseStamped    # dVRK 2.2: PoseStamped; dVRK 2.0 and 2.1: TransformStamped
 wrench_type: WrenchStamped
 through_teleop: true      # the force goes to /MTMR_PSM1/following/mtm/body/servo_cf (the
