@@ -32,6 +32,7 @@ bench: deps
 	$(BUILD)/bin/keepout bench selection
 	$(BUILD)/bin/keepout bench closest
 	$(BUILD)/bin/keepout bench haptics
+	$(BUILD)/bin/keepout bench haptics --follow 1 --arms 2
 	$(BUILD)/bin/keepout bench stereo
 	$(BUILD)/bin/keepout bench surface
 	$(BUILD)/bin/keepout bench ros
