@@ -922,7 +922,14 @@ TEST_F(NodeTest, SilentInputsAreNamedOnTheState) {
   EXPECT_EQ(state.substr(silent, state.find(']', silent) - silent).find("/stereo/points2"),
             std::string::npos)
       << state;
-  const std::string log = NodeLog();
+  // The node logs the line after it publishes the state: under a sanitizer, or on a loaded
+  // machine, it can reach the log file after the state reached us.
+  std::string log = NodeLog();
+  for (const double until = FakeDvrk::Now() + (kTsanBuild ? 60 : 15);
+       log.find("silent for 2 s: /MTMR/measured_cp") == std::string::npos &&
+       FakeDvrk::Now() < until;
+       log = NodeLog())
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   EXPECT_NE(log.find("keepout: advertised as http://"), std::string::npos) << log;
   EXPECT_NE(log.find("silent for 2 s: /MTMR/measured_cp"), std::string::npos) << log;
 }
