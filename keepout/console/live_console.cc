@@ -60,14 +60,12 @@ void LiveConsoleConfig::Validate() const {
 LiveConsole::LiveConsole(const LiveConsoleConfig& config, ConsoleOutputs* outputs)
     : config_(config), outputs_(outputs), session_(config.console) {
   config_.Validate();
-  auto& first = *arms_.emplace_back(std::make_unique<Arm>());
-  first.X_CP = config_.frames.X_CP;
-  first.R_MC = config_.frames.R_MC;
-  first.label = config_.first_label;
-  first.tool_source = config_.sources.tool;
-  first.master_state_source = config_.sources.master_state;
-  first.following_source = config_.sources.following;
-  for (const ConsoleArm& more : config_.more_arms) {
+  // The first pair in the same shape as the others: frames and sources are its.
+  std::vector<ConsoleArm> pairs{{config_.frames.X_CP, config_.frames.R_MC, config_.first_label,
+                                 config_.sources.tool, config_.sources.master_state,
+                                 config_.sources.following}};
+  pairs.insert(pairs.end(), config_.more_arms.begin(), config_.more_arms.end());
+  for (const ConsoleArm& more : pairs) {
     auto& arm = *arms_.emplace_back(std::make_unique<Arm>());
     arm.X_CP = more.X_CP;
     arm.R_MC = more.R_MC;
