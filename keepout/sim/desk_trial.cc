@@ -1,0 +1,311 @@
+#include "keepout/sim/desk_trial.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "keepout/common/contract.h"
+#include "keepout/common/error.h"
+
+namespace keepout {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+HapticConfig DeskHaptics(const TrialConfig& config) {
+  HapticConfig haptics = config.haptics;
+  haptics.tool.jaw_length_m = config.jaw_length_m;
+  haptics.tool.radius_m = config.tool_radius_m;
+  return haptics;
+}
+
+ConsoleConfig DeskConsole(const NephrectomyTask& task, const TrialConfig& config) {
+  ConsoleConfig console;
+  console.pointer.workspace = MasterWorkspace::RightMtm();
+  console.pointer.image_width = task.rig().left.width;
+  console.pointer.image_height = task.rig().left.height;
+  console.build_threads = 1;
+  console.solid.thickness_m = config.haptics.law.thickness_m;
+  console.max_areas = 8;
+  return console;
+}
+
+// The visible surface's point at a pixel of the left image (the endoscope's exact depth), or
+// none where the pixel shows no surface.
+std::optional<Eigen::Vector3d> SurfaceAt(const NephrectomyTask& task, const Eigen::Vector2d& px) {
+  const PointCloud& cloud = task.left().cloud;
+  const int u = static_cast<int>(std::lround(px.x()));
+  const int v = static_cast<int>(std::lround(px.y()));
+  if (u < 0 || v < 0 || u >= static_cast<int>(cloud.width) ||
+      v >= static_cast<int>(cloud.height)) {
+    return std::nullopt;
+  }
+  const Eigen::Vector3f p = cloud.points[static_cast<std::size_t>(v) * cloud.width +
+                                          static_cast<std::size_t>(u)];
+  if (!p.allFinite()) return std::nullopt;
+  return p.cast<double>();
+}
+
+}  // namespace
+
+void DeskConfig::Validate() const {
+  RequireAbove("desk.hover_m", hover_m, 0);
+  RequireAtLeast("desk.press_m", press_m, 0);
+  RequireAtLeast("desk.notch_m", notch_m, 0);
+  RequireAbove("desk.max_press_m", max_press_m, 0);
+  RequireAtLeast("desk.hand_lag_s", hand_lag_s, 0);
+}
+
+Eigen::Vector3d DeskTrial::MasterForPixel(const PointerConfig& pointer,
+                                          const Eigen::Vector2d& pixel) {
+  // NormalisedToPixel inverted, then MasterWorkspace::Normalise inverted.
+  double nx = 2.0 * pixel.x() / (pointer.image_width - 1) - 1.0;
+  double ny = 2.0 * pixel.y() / (pointer.image_height - 1) - 1.0;
+  if (pointer.x_left) nx = -nx;
+  if (pointer.y_up) ny = -ny;
+  const MasterWorkspace& w = pointer.workspace;
+  return {w.x_min_m + 0.5 * (nx + 1.0) * (w.x_max_m - w.x_min_m),
+          w.y_min_m + 0.5 * (ny + 1.0) * (w.y_max_m - w.y_min_m), 0.0};
+}
+
+DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const TrialConfig& config,
+                     const DeskConfig& desk)
+    : task_(task),
+      modality_(modality),
+      config_(config),
+      desk_(desk),
+      console_config_(DeskConsole(task, config)),
+      hand_(config.surgeon, task.scene().site_C - desk.hover_m * task.scene().normal_C),
+      controller_(DeskHaptics(config)),
+      cut_(task.map().tumour_centre, task.map().tumour_area_m2, &task.map().tumour_radius),
+      collisions_(config.collision_debounce_s) {
+  config_.Validate();
+  desk_.Validate();
+  if (config_.motion.moving()) {
+    throw InputError("the desk trial takes still tissue only (no --breathing or --bulge)");
+  }
+  aim_C_ = aim_smooth_C_ = aim_prev_C_ = hand_.tool_C();
+  last_range_m_ = aim_C_.norm();
+  result_.modality = modality;
+  if (modality == Modality::kConstrained) {
+    session_ = std::make_unique<ConsoleSession>(console_config_);
+    auto frame = std::make_shared<CloudFrame>();
+    frame->camera = task_.rig().left;
+    const PointCloud* cloud = &task_.area_cloud();
+    frame->deferred = [cloud] { return *cloud; };
+    frame_ = std::move(frame);
+  } else {
+    StartTask();
+  }
+}
+
+void DeskTrial::Press(DeskKey key) { key_ = key; }
+
+void DeskTrial::StartTask() {
+  task_running_ = true;
+  task_start_ = t_;
+}
+
+void DeskTrial::Aim(const DeskControls& controls) {
+  const Eigen::Vector2d cursor = controls.cursor_px.allFinite() ? controls.cursor_px
+                                                                : last_cursor_px_;
+  if (!have_cursor_) {
+    last_cursor_px_ = cursor;
+    have_cursor_ = true;
+  }
+  // The clutch parts the hand from the tool: the cursor moves on, the tool holds, and the two
+  // stay that far apart afterwards (as a master repositioned with the clutch). In pointer mode
+  // the tool holds too, but the cursor was the pointer: after it the tool goes back under the
+  // cursor (through the hand's lag, lifted), as a mouse user expects.
+  if (controls.clutch) tool_offset_px_ += cursor - last_cursor_px_;
+  last_cursor_px_ = cursor;
+  if (controls.clutch || (session_ && session_->drawing())) return;  // the master holds
+  const CameraModel& camera = task_.rig().left;
+  const Eigen::Vector2d px =
+      (cursor - tool_offset_px_)
+          .cwiseMax(Eigen::Vector2d::Zero())
+          .cwiseMin(Eigen::Vector2d(camera.width - 1, camera.height - 1));
+  Eigen::Vector3d surface;
+  if (const std::optional<Eigen::Vector3d> seen = SurfaceAt(task_, px)) {
+    surface = *seen;
+    last_range_m_ = surface.norm();
+  } else {
+    // No surface under the cursor: the hand keeps the depth it had.
+    const std::optional<Eigen::Vector3d> ray = camera.Unproject(px);
+    if (!ray) return;
+    surface = last_range_m_ * ray->normalized();
+  }
+  const Eigen::Vector3d along = surface.normalized();  // into the scene
+  const double depth =
+      controls.button
+          ? std::clamp(desk_.press_m + desk_.notch_m * controls.wheel_notches, -desk_.hover_m,
+                       desk_.max_press_m)
+          : -desk_.hover_m;
+  aim_C_ = surface + depth * along;
+}
+
+void DeskTrial::Tick(const DeskControls& controls) {
+  if (finished_) return;
+  const double dt = config_.tick_s;
+  t_ += dt;
+  const double stamp = 1.0 + t_;
+
+  // The console: pointer mode, the lasso, the area.
+  if (session_) {
+    for (; next_frame_ <= t_; next_frame_ += 1.0 / 30) {  // the endoscope at 30 Hz
+      auto frame = std::make_shared<CloudFrame>(*frame_);
+      frame->time_s = t_;
+      frame_ = frame;
+      session_->OnCloud(std::move(frame));
+    }
+    if (key_ == DeskKey::kPointer) session_->OnPedal(Pedal::kPointer, PedalEvent::kTapped, t_);
+    if (key_ == DeskKey::kClear) {
+      const std::vector<std::shared_ptr<const SafetyArea>> areas = session_->areas();
+      for (const auto& area : areas) session_->DropArea(area.get(), "cleared (C)");
+    }
+    session_->OnClutch(controls.clutch);
+    session_->OnGripper(controls.button ? 0.0 : 1.0);
+    const Eigen::Vector2d cursor = controls.cursor_px.allFinite() ? controls.cursor_px
+                                                                  : last_cursor_px_;
+    if (std::optional<AreaJob> job =
+            session_->OnMaster(t_, MasterForPixel(console_config_.pointer, cursor))) {
+      AreaOutcome outcome =
+          BuildSafetyArea(*job, console_config_.build_threads, console_config_.solid);
+      rec_.lasso = job->lasso;
+      session_->OnAreaOutcome(job->id, std::move(outcome));
+    }
+    volume_ = session_->volume();
+    if (!task_running_ && session_->state() == ConsoleState::kArmed) {
+      const std::shared_ptr<const SafetyArea> area = session_->area();
+      rec_.selected = area->selected;
+      result_.volume_points = area->selected.size();
+      result_.drawing_time_s = t_;
+      StartTask();
+    }
+  } else if (key_ == DeskKey::kPointer) {
+    note_ = "an unconstrained trial has no safety area: P does nothing";
+  }
+  key_.reset();
+
+  // The hand aims, through its lag; the loop's tick; the master moves.
+  Aim(controls);
+  const double a = desk_.hand_lag_s > 0 ? 1.0 - std::exp(-dt / desk_.hand_lag_s) : 1.0;
+  aim_smooth_C_ += a * (aim_C_ - aim_smooth_C_);
+  const Eigen::Vector3d aim_velocity = (aim_smooth_C_ - aim_prev_C_) / dt;
+  aim_prev_C_ = aim_smooth_C_;
+  const Eigen::Vector3d tool = hand_.tool_C();
+  const ToolSample pose{.stamp_s = stamp,
+                        .p_CT = tool,
+                        .has_master = true,
+                        .p_CM = Eigen::Vector3d(config_.surgeon.motion_scale * hand_.master()),
+                        .has_axis = true,
+                        .axis_C = NephrectomyTask::JawAxis(tool)};
+  out_ = controller_.Step(stamp, pose, volume_.get());
+  if (!config_.force) out_.f_C.setZero();
+  hand_.Step(aim_smooth_C_, aim_velocity, out_.f_C, dt);
+
+  // What happens in the scene.
+  clearance_m_ = task_.ArteryClearance(tool, config_);
+  colliding_ = clearance_m_ < 0;
+  cutting_ = controls.button && !(session_ && session_->drawing()) &&
+             task_.KidneyDistance(tool) <= config_.contact_tolerance_m;
+  if (!task_running_) return;
+  const double task_t = t_ - task_start_;
+  collisions_.Update(task_t, colliding_);
+  result_.max_penetration_m = std::max(result_.max_penetration_m, -clearance_m_);
+  result_.peak_force_N = std::max(result_.peak_force_N, out_.f_C.norm());
+  if (cutting_ && !was_cutting_ && !rec_.cut_C.empty()) rec_.cut_breaks.push_back(rec_.cut_C.size());
+  if (cutting_) rec_.cut_C.push_back(tool);
+  was_cutting_ = cutting_;
+  cut_.Update(task_.scene().ToPlane(tool), cutting_);
+  if (cutting_ && task_.TumourDistance(tool) < 0) result_.cut_tumour = true;
+  if (task_t >= next_sample_) {
+    rec_.samples.push_back(TrialSample{task_t, tool, out_.f_C, tool, clearance_m_, out_.d_m,
+                                       cutting_, colliding_});
+    next_sample_ += config_.trajectory_period_s;
+  }
+  if (cut_.encloses()) {
+    completed_ = finished_ = true;
+  } else if (task_t >= config_.time_limit_s) {
+    finished_ = true;
+  }
+}
+
+TrialResult DeskTrial::Result(int participant, int repetition) const {
+  TrialResult result = result_;
+  result.participant = participant;
+  result.repetition = repetition;
+  const double task_t = task_running_ ? t_ - task_start_ : 0.0;
+  CollisionCounter collisions = collisions_;
+  collisions.Finish(task_t);
+  result.collisions = collisions.collisions();
+  result.collision_time_s = collisions.total_time_s();
+  result.healthy_removed_pct = cut_.healthy_removed_pct();
+  result.completed = completed_;
+  result.task_time_s = completed_ ? task_t : config_.time_limit_s;
+  return result;
+}
+
+DeskView DeskTrial::View() const {
+  DeskView view;
+  view.time_s = t_;
+  view.task_running = task_running_;
+  view.task_time_s = task_running_ ? t_ - task_start_ : 0.0;
+  view.finished = finished_;
+  view.force_C = out_.f_C;
+  view.force_N = out_.f_C.norm();
+  view.distance_m = volume_ ? out_.d_m : kInf;
+  view.artery_clearance_m = clearance_m_;
+  CollisionCounter collisions = collisions_;
+  collisions.Finish(view.task_time_s);
+  view.collisions = collisions.collisions();
+  view.collision_time_s = collisions.total_time_s();
+  view.coverage = static_cast<double>(cut_.covered_bins()) / CutTracker::kBins;
+  view.healthy_removed_pct = cut_.healthy_removed_pct();
+  view.cutting = cutting_;
+  view.colliding = colliding_;
+
+  ArOverlay& o = view.overlay;
+  o.has_tool = true;
+  o.tool_C = hand_.tool_C();
+  o.shaft_direction_C = NephrectomyTask::JawAxis(o.tool_C);
+  o.tool_in_contact = cutting_;
+  o.cut_C = rec_.cut_C;
+  o.cut_breaks = rec_.cut_breaks;
+  o.proximity_m = view.distance_m;
+  if (session_) {
+    view.state = session_->state();
+    view.reason = session_->reason();
+    for (const auto& area : session_->areas()) {
+      o.region_C.insert(o.region_C.end(), area->points_C.begin(), area->points_C.end());
+      o.outlines_C.push_back(area->lasso_C);
+    }
+    if (const LassoPointer* pointer = session_->pointer()) {
+      const PointCloud& cloud = task_.left().cloud;
+      o.has_pointer = true;
+      const std::vector<Eigen::Vector3d> lifted =
+          LiftOntoCloud(cloud, task_.rig().left, {pointer->pixel()});
+      if (!lifted.empty()) o.pointer_C = lifted.front();
+      if (!pointer->stroke().empty()) {
+        o.stroke_C = LiftOntoCloud(cloud, task_.rig().left, pointer->stroke());
+      }
+    }
+  } else {
+    view.state = ConsoleState::kIdle;
+    view.reason = note_.empty() ? "unconstrained: no safety area" : note_;
+  }
+  if (finished_) {
+    view.hint = completed_ ? "done: the tumour is cut out (R: again, Esc: quit)"
+                           : "time is up (R: again, Esc: quit)";
+  } else if (!task_running_) {
+    view.hint = session_ && session_->drawing()
+                    ? "hold the left button to draw around the arteries, release to close it (P: leave)"
+                    : "draw the safety area first: press P";
+  } else {
+    view.hint = "hold the left button on the kidney to cut around the tumour";
+  }
+  return view;
+}
+
+}  // namespace keepout

@@ -1,0 +1,152 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "keepout/common/modality.h"
+#include "keepout/console/console_session.h"
+#include "keepout/haptics/haptic_controller.h"
+#include "keepout/render/ar_overlay.h"
+#include "keepout/sim/nephrectomy_trial.h"
+#include "keepout/sim/simulated_surgeon.h"
+#include "keepout/sim/trial_metrics.h"
+
+namespace keepout {
+
+/// What a person's controls at a desk are doing at one moment (the mouse as the master).
+struct DeskControls {
+  /// The mouse in the endoscope image's pixels. In pointer mode it moves the master over the
+  /// workspace the pointer maps (so the pointer goes where the mouse goes, until the clutch or
+  /// the image border parts them); in the task it is where the hand aims the tool on the tissue.
+  Eigen::Vector2d cursor_px{320, 240};
+  int wheel_notches = 0;  ///< the wheel's position: each notch up presses the tool deeper
+  bool button = false;    ///< the left button held: the gripper closed (draws, or cuts)
+  bool clutch = false;    ///< Space held: the clutch pedal
+};
+
+/// The keys a desk trial takes (R and Esc are the front end's: a new trial, or the end).
+enum class DeskKey {
+  kPointer,  ///< P: the pointer pedal, entering or leaving pointer mode
+  kClear,    ///< C: clears the safety areas
+};
+
+/// How the mouse becomes the hand.
+struct DeskConfig {
+  double hover_m = 0.002;   ///< button up: the hand holds the tool this far above what it sees
+  double press_m = 0.0006;  ///< button held: this far into it (the simulated surgeon's press)
+  double notch_m = 0.0001;  ///< the wheel: each notch up presses this much deeper (down: less)
+  double max_press_m = 0.004;
+  /// The hand follows the mouse through a first-order lag of this time constant (a mouse
+  /// reports at the display's rate, the hand does not jump).
+  double hand_lag_s = 0.02;
+  /// @throws InputError naming the bad setting.
+  void Validate() const;
+};
+
+/// What the person sees and the panel shows, after the last tick.
+struct DeskView {
+  double time_s = 0;          ///< since the trial began
+  double task_time_s = 0;     ///< the task's clock (0 until it starts)
+  bool task_running = false;  ///< the task's clock runs: drawing is over (constrained)
+  bool finished = false;      ///< the cut encloses the tumour, or the time limit passed
+  ConsoleState state = ConsoleState::kIdle;
+  std::string reason;  ///< the console's (constrained) or the trial's own line
+  std::string hint;    ///< what to do next, for the panel
+  ArOverlay overlay;   ///< for RenderArOverlay on the left image
+  Eigen::Vector3d force_C{0, 0, 0};
+  double force_N = 0;
+  double distance_m = 0;  ///< the jaws' clearance to the safety volume (+inf: none)
+  double artery_clearance_m = 0;
+  int collisions = 0;
+  double collision_time_s = 0;
+  double coverage = 0;  ///< the share of directions around the tumour cut so far, [0, 1]
+  double healthy_removed_pct = 0;
+  bool cutting = false, colliding = false;
+};
+
+/// The virtual partial nephrectomy done by a person (thesis §4.1-4.2, as its volunteers did it),
+/// one 1 ms tick at a time, with the same parts the simulated surgeon's trial uses: the console
+/// (ConsoleSession: pointer mode, the lasso, BuildSafetyArea), the hand on the master
+/// (HandOnMaster, whose aim is the mouse), HapticController at the loop's rate, and the
+/// study's metrics (CollisionCounter, CutTracker). Still tissue only.
+///
+/// Constrained: the person first draws the safety area (P, then the button held to draw and
+/// released to close the lasso, then P again); the task's clock starts once an area is armed and
+/// pointer mode is left. Unconstrained: the clock starts at once, and P does nothing.
+/// The trial's metrics count only while the clock runs; the cut is the tool's path while the
+/// button is held and the tip touches the kidney. Everything is a function of the ticks and
+/// keys given, so a recorded input replays to the same trial.
+class DeskTrial {
+ public:
+  /// @throws InputError for a bad configuration.
+  DeskTrial(const NephrectomyTask& task, Modality modality, const TrialConfig& config = {},
+            const DeskConfig& desk = {});
+
+  /// A key, at the time of the next tick.
+  void Press(DeskKey key);
+  /// One tick of config.tick_s with the controls as they are. Nothing happens once finished.
+  /// A lasso that closes is built here, at once (a few milliseconds).
+  void Tick(const DeskControls& controls);
+
+  bool finished() const { return finished_; }
+  double time_s() const { return t_; }
+  Modality modality() const { return modality_; }
+  /// The trial's row so far (complete once finished): task_time_s is the clock's, or the time
+  /// limit when the task did not complete.
+  TrialResult Result(int participant, int repetition) const;
+  DeskView View() const;
+  /// The trial's samples every config.trajectory_period_s while the clock runs, and the area.
+  const TrialRecording& recording() const { return rec_; }
+
+  /// The master position (the MTM base frame, m) that puts the pointer at `pixel` through the
+  /// console's workspace map (thesis appendix A.2-A.3, inverted).
+  static Eigen::Vector3d MasterForPixel(const PointerConfig& pointer, const Eigen::Vector2d& pixel);
+
+ private:
+  void Aim(const DeskControls& controls);
+  void StartTask();
+
+  const NephrectomyTask& task_;
+  Modality modality_;
+  TrialConfig config_;
+  DeskConfig desk_;
+  ConsoleConfig console_config_;
+  std::unique_ptr<ConsoleSession> session_;  // constrained
+  std::shared_ptr<const CloudFrame> frame_;  // the still scene's latest frame
+  double next_frame_ = 0;
+  std::optional<DeskKey> key_;
+  double t_ = 0;
+  bool task_running_ = false;
+  double task_start_ = 0;
+  bool finished_ = false;
+  bool completed_ = false;
+  std::string note_;  // the trial's own line (unconstrained, or why a lasso gave no area)
+
+  // The hand and the tool.
+  HandOnMaster hand_;
+  HapticController controller_;
+  Eigen::Vector3d aim_C_, aim_smooth_C_, aim_prev_C_;
+  Eigen::Vector2d tool_offset_px_{0, 0};  // clutch: the cursor moved while the tool held
+  Eigen::Vector2d last_cursor_px_{0, 0};
+  bool have_cursor_ = false;
+  double last_range_m_ = 0;
+  bool was_clutched_ = false;
+  HapticOutput out_;
+  std::shared_ptr<const SafetyVolume> volume_;
+
+  // The metrics.
+  CutTracker cut_;
+  CollisionCounter collisions_;
+  TrialResult result_;
+  TrialRecording rec_;
+  double next_sample_ = 0;
+  double clearance_m_ = 0;
+  bool cutting_ = false, colliding_ = false, was_cutting_ = false;
+};
+
+}  // namespace keepout
