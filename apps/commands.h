@@ -156,5 +156,7 @@ int RunReplay(const ReplayCommandOptions& options);
 
 /// Runs a benchmark program that sits beside the keepout executable (keepout-bench-NAME).
 int RunBench(const std::string& name, const std::vector<std::string>& args);
+/// `keepout interactive ARGS`: runs keepout-desk, beside the keepout executable, with ARGS.
+int RunInteractive(const std::vector<std::string>& args);
 
 }  // namespace keepout::apps

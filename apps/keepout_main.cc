@@ -465,6 +465,19 @@ void RegisterPipeline(CLI::App& app, Commands* commands) {
   commands->push_back({cmd, "keepout pipeline", [o] { return RunPipeline(*o); }});
 }
 
+// `keepout interactive [ARGS]`: keepout-desk, beside this program, takes ARGS as they are.
+void RegisterInteractive(CLI::App& app, Commands* commands) {
+  CLI::App* cmd = app.add_subcommand(
+      "interactive",
+      "The virtual partial nephrectomy done by a person in a window, the mouse as the master; "
+      "each finished trial appends a row for `analyze`");
+  cmd->set_help_flag();  // --help is keepout-desk's: it lists the options
+  cmd->allow_extras();
+  cmd->prefix_command();
+  commands->push_back(
+      {cmd, "keepout interactive", [cmd] { return RunInteractive(cmd->remaining()); }});
+}
+
 // `keepout bench NAME [ARGS]`: the benchmark programs beside this one take ARGS as they are.
 void RegisterBench(CLI::App& app, Commands* commands) {
   CLI::App* bench =
@@ -510,10 +523,11 @@ int Main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
 
   Commands commands;
-  for (auto* registrar : {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo,
-                          RegisterTrack, RegisterConvertCalib, RegisterCalibrate, RegisterBoard,
-                          RegisterReconstruct, RegisterDemo, RegisterStudy, RegisterFrames,
-                          RegisterAnalyze, RegisterReplay, RegisterPipeline, RegisterBench}) {
+  for (auto* registrar :
+       {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo, RegisterTrack,
+        RegisterConvertCalib, RegisterCalibrate, RegisterBoard, RegisterReconstruct, RegisterDemo,
+        RegisterStudy, RegisterFrames, RegisterAnalyze, RegisterReplay, RegisterInteractive,
+        RegisterPipeline, RegisterBench}) {
     registrar(app, &commands);
   }
 

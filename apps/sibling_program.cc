@@ -1,5 +1,6 @@
 // Commands whose work is a separate program built beside the keepout executable: the benchmarks
-// (they link Google Benchmark, PCL and VTK) and replay (it links ROS 1's rosbag). The keepout
+// (they link Google Benchmark, PCL and VTK), replay (it links ROS 1's rosbag) and interactive
+// (keepout-desk links GLFW, OpenGL and Dear ImGui). The keepout
 // command itself links neither, so it builds and runs on a machine without them.
 
 #include <unistd.h>
@@ -43,6 +44,13 @@ namespace {
 int RunBench(const std::string& name, const std::vector<std::string>& args) {
   ExecSibling("keepout-bench-" + name, args,
               "`make bench` installs the benchmark's baseline libraries and builds it");
+}
+
+int RunInteractive(const std::vector<std::string>& args) {
+  ExecSibling("keepout-desk", args,
+              "the desk's window needs GLFW, OpenGL and Dear ImGui: run scripts/install-deps.sh "
+              "dev (it installs libglfw3-dev, libgl-dev and libimgui-dev), then configure again "
+              "and rebuild");
 }
 
 int RunReplay(const ReplayCommandOptions& options) {

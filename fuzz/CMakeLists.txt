@@ -2,9 +2,9 @@
 # -DKEEPOUT_FUZZ=ON (clang-14) each harness also becomes a libFuzzer binary, keepout_fuzz_<target>
 # in build-fuzz/fuzz/, which `make fuzz` runs (scripts/fuzz.sh).
 keepout_library(keepout_fuzz_harness SOURCES harness.cc seeds.cc ${PROJECT_SOURCE_DIR}/apps/csv_rows.cc
-                PUBLIC keepout_camera keepout_cloud keepout_selection keepout_study)
+                PUBLIC keepout_camera keepout_cloud keepout_selection keepout_study keepout_sim)
 set(fuzz_targets clouds:Clouds meshes:Meshes camera_yaml:CameraYaml stereo_yaml:StereoYaml
-                 lasso_json:LassoJson csv:Csv)
+                 lasso_json:LassoJson csv:Csv desk_input:DeskInput)
 if(TARGET keepout_ros_core)
   keepout_library(keepout_fuzz_ros_harness SOURCES ros_harness.cc PUBLIC keepout_ros_core)
   keepout_ros17(keepout_fuzz_ros_harness)

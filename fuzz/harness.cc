@@ -7,6 +7,7 @@
 
 #include "apps/csv_rows.h"
 #include "fuzz/checks.h"
+
 #include "keepout/camera/camera_yaml.h"
 #include "keepout/camera/stereo_rig.h"
 #include "keepout/cloud/cloud_io.h"
@@ -15,6 +16,7 @@
 #include "keepout/selection/lasso_json.h"
 #include "keepout/selection/lasso_raster.h"
 #include "keepout/selection/pnpoly.h"
+#include "keepout/sim/desk_input.h"
 #include "keepout/study/trial_table.h"
 
 namespace keepout::fuzz {
@@ -140,6 +142,20 @@ int LassoJson(std::string_view bytes) {
     }
   });
   return accepted;
+}
+
+int DeskInput(std::string_view bytes) {
+  return Tolerate([&] {
+    const std::vector<DeskEvent> events = ParseDeskInput(bytes, "input");
+    for (std::size_t i = 0; i < events.size(); ++i) {
+      const DeskEvent& e = events[i];
+      Expect(std::isfinite(e.t_s) && e.t_s >= 0, "desk input: a time that is not finite");
+      Expect(i == 0 || events[i - 1].t_s <= e.t_s, "desk input: times decrease");
+      Expect(e.px.allFinite(), "desk input: a position that is not finite");
+    }
+    Expect(ParseDeskInput(FormatDeskInput(events), "again") == events,
+           "desk input: round trip through our writer");
+  });
 }
 
 int Csv(std::string_view bytes) {

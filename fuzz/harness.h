@@ -31,6 +31,9 @@ int StereoYaml(std::string_view bytes);
 int LassoJson(std::string_view bytes);
 /// The trials CSV (`keepout analyze`) and the number tables (`keepout force`, `keepout closest`).
 int Csv(std::string_view bytes);
+/// The desk's input scripts (`keepout interactive --input-script`), with a round trip through
+/// our writer.
+int DeskInput(std::string_view bytes);
 /// The node's YAML config.
 int NodeConfig(std::string_view bytes);
 /// PointCloud2, Image and CameraInfo messages built from the bytes, then converted.

@@ -119,6 +119,7 @@ const std::vector<Target>& Targets() {
       {"clouds", Clouds},          {"meshes", Meshes},
       {"camera_yaml", CameraYaml}, {"stereo_yaml", StereoYaml},
       {"lasso_json", LassoJson},   {"csv", Csv},
+      {"desk_input", DeskInput},
 #ifdef KEEPOUT_FUZZ_HAVE_ROS
       {"node_config", NodeConfig}, {"ros_messages", RosMessages},
 #endif
@@ -180,6 +181,12 @@ std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target
         {"trials.csv", FormatTrialsCsv(rows)},
         {"trajectory.csv", "0, 0.01, 0.02, 0.05\n0.001,0.0101,0.02,0.0499\n\n0.002,nan,inf,-0\n"},
         {"axis.csv", "0,0,0,0.05,0,0,1\n0.5,0.001,0,0.05,0,0.7071,0.7071\n"}};
+  }
+  if (target == "desk_input") {
+    return {{"session.txt",
+             "# keepout desk input 1\n0 move 320 240\n0.25 key p\n0.5 button down\n"
+             "0.516 move 330.5 241.25\n0.9 button up\n1 wheel -2\n1.1 clutch down\n"
+             "1.2 clutch up\n1.3 key c\n1.4 key r\n2 key esc\n"}};
   }
   if (target == "node_config") {
     return {

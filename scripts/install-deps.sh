@@ -19,6 +19,9 @@ core=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   gnuplot-nox            # the study's box plots (keepout analyze)
+  # `keepout interactive` (keepout-desk): a window, and its test under Xvfb with real X input.
+  libglfw3-dev libgl-dev libimgui-dev libgl1-mesa-dri  # GLFW, OpenGL, Dear ImGui, Mesa's llvmpipe
+  xvfb xdotool imagemagick                             # the X server, the input, the screenshots
   # ROS 1 for keepout_node and `keepout replay` (ros/); the library itself stays ROS-free.
   libroscpp-dev librosbag-dev
   libgeometry-msgs-dev libsensor-msgs-dev libstd-msgs-dev libvisualization-msgs-dev

@@ -100,7 +100,7 @@ DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const Trial
   }
 }
 
-void DeskTrial::Press(DeskKey key) { key_ = key; }
+void DeskTrial::Press(DeskKey key) { keys_.push_back(key); }
 
 void DeskTrial::StartTask() {
   task_running_ = true;
@@ -159,10 +159,12 @@ void DeskTrial::Tick(const DeskControls& controls) {
       frame_ = frame;
       session_->OnCloud(std::move(frame));
     }
-    if (key_ == DeskKey::kPointer) session_->OnPedal(Pedal::kPointer, PedalEvent::kTapped, t_);
-    if (key_ == DeskKey::kClear) {
-      const std::vector<std::shared_ptr<const SafetyArea>> areas = session_->areas();
-      for (const auto& area : areas) session_->DropArea(area.get(), "cleared (C)");
+    for (const DeskKey key : keys_) {
+      if (key == DeskKey::kPointer) session_->OnPedal(Pedal::kPointer, PedalEvent::kTapped, t_);
+      if (key == DeskKey::kClear) {
+        const std::vector<std::shared_ptr<const SafetyArea>> areas = session_->areas();
+        for (const auto& area : areas) session_->DropArea(area.get(), "cleared (C)");
+      }
     }
     session_->OnClutch(controls.clutch);
     session_->OnGripper(controls.button ? 0.0 : 1.0);
@@ -183,10 +185,10 @@ void DeskTrial::Tick(const DeskControls& controls) {
       result_.drawing_time_s = t_;
       StartTask();
     }
-  } else if (key_ == DeskKey::kPointer) {
+  } else if (std::find(keys_.begin(), keys_.end(), DeskKey::kPointer) != keys_.end()) {
     note_ = "an unconstrained trial has no safety area: P does nothing";
   }
-  key_.reset();
+  keys_.clear();
 
   // The hand aims, through its lag; the loop's tick; the master moves.
   Aim(controls);
@@ -247,6 +249,13 @@ TrialResult DeskTrial::Result(int participant, int repetition) const {
   return result;
 }
 
+ConsoleState DeskTrial::state() const { return session_ ? session_->state() : ConsoleState::kIdle; }
+
+std::string DeskTrial::reason() const {
+  if (session_) return session_->reason();
+  return note_.empty() ? "unconstrained: no safety area" : note_;
+}
+
 DeskView DeskTrial::View() const {
   DeskView view;
   view.time_s = t_;
@@ -274,9 +283,9 @@ DeskView DeskTrial::View() const {
   o.cut_C = rec_.cut_C;
   o.cut_breaks = rec_.cut_breaks;
   o.proximity_m = view.distance_m;
+  view.state = state();
+  view.reason = reason();
   if (session_) {
-    view.state = session_->state();
-    view.reason = session_->reason();
     for (const auto& area : session_->areas()) {
       o.region_C.insert(o.region_C.end(), area->points_C.begin(), area->points_C.end());
       o.outlines_C.push_back(area->lasso_C);
@@ -291,9 +300,6 @@ DeskView DeskTrial::View() const {
         o.stroke_C = LiftOntoCloud(cloud, task_.rig().left, pointer->stroke());
       }
     }
-  } else {
-    view.state = ConsoleState::kIdle;
-    view.reason = note_.empty() ? "unconstrained: no safety area" : note_;
   }
   if (finished_) {
     view.hint = completed_ ? "done: the tumour is cut out (R: again, Esc: quit)"

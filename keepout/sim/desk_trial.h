@@ -87,7 +87,7 @@ class DeskTrial {
   DeskTrial(const NephrectomyTask& task, Modality modality, const TrialConfig& config = {},
             const DeskConfig& desk = {});
 
-  /// A key, at the time of the next tick.
+  /// A key, at the time of the next tick (several keys before a tick are taken in order).
   void Press(DeskKey key);
   /// One tick of config.tick_s with the controls as they are. Nothing happens once finished.
   /// A lasso that closes is built here, at once (a few milliseconds).
@@ -100,6 +100,10 @@ class DeskTrial {
   /// limit when the task did not complete.
   TrialResult Result(int participant, int repetition) const;
   DeskView View() const;
+  /// The console's state and reason now (cheap; View() copies the overlay): idle, pointer mode,
+  /// armed; unconstrained trials stay idle with the trial's own line.
+  ConsoleState state() const;
+  std::string reason() const;
   /// The trial's samples every config.trajectory_period_s while the clock runs, and the area.
   const TrialRecording& recording() const { return rec_; }
 
@@ -119,7 +123,7 @@ class DeskTrial {
   std::unique_ptr<ConsoleSession> session_;  // constrained
   std::shared_ptr<const CloudFrame> frame_;  // the still scene's latest frame
   double next_frame_ = 0;
-  std::optional<DeskKey> key_;
+  std::vector<DeskKey> keys_;  // pressed since the last tick, in order
   double t_ = 0;
   bool task_running_ = false;
   double task_start_ = 0;

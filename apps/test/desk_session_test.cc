@@ -1,0 +1,155 @@
+#include "apps/desk/desk_session.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "keepout/common/error.h"
+
+namespace keepout::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using Kind = DeskEvent::Kind;
+
+const NephrectomyTask& Task() {
+  static const NephrectomyTask task(MakeNephrectomyScene());
+  return task;
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("keepout_desk_session_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void TickFor(DeskSession* session, double seconds) {
+  for (int i = 0; i < static_cast<int>(seconds / DeskSession::kTick + 0.5); ++i) session->Tick();
+}
+
+// Two trials that run out of time: each appends its row (repetition 1, then 2 after R), to a
+// CSV that `keepout analyze` reads.
+TEST(DeskSessionTest, EachFinishedTrialAppendsItsRowAndRestartCountsOn) {
+  const fs::path dir = TempDir("rows");
+  DeskSessionOptions options;
+  options.participant = "P07";
+  options.modality = Modality::kUnconstrained;
+  options.time_limit_s = 0.5;
+  options.record_path = (dir / "trials.csv").string();
+  DeskSession session(Task(), options);
+  session.Apply({.kind = Kind::kMove, .px = {300, 250}});
+  TickFor(&session, 0.6);
+  ASSERT_TRUE(session.trial().finished());
+  session.Apply({.kind = Kind::kRestart});
+  EXPECT_EQ(session.repetition(), 2);
+  EXPECT_FALSE(session.trial().finished());
+  TickFor(&session, 0.6);
+  session.Apply({.kind = Kind::kQuit});
+  EXPECT_TRUE(session.quit());
+  const std::vector<TrialRow> rows = ReadTrialsCsv(options.record_path);
+  ASSERT_EQ(rows.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(rows[static_cast<std::size_t>(i)].participant, "P07");
+    EXPECT_EQ(rows[static_cast<std::size_t>(i)].repetition, i + 1);
+    EXPECT_EQ(rows[static_cast<std::size_t>(i)].modality, Modality::kUnconstrained);
+    EXPECT_FALSE(rows[static_cast<std::size_t>(i)].completed);
+    EXPECT_DOUBLE_EQ(rows[static_cast<std::size_t>(i)].task_time_s, 0.5);  // the limit
+  }
+  std::vector<std::string> messages = session.TakeMessages();
+  // An unconstrained trial's console stays idle: one state line, then the rows.
+  ASSERT_EQ(messages.size(), 6u);
+  EXPECT_EQ(messages[0], "state: idle: unconstrained: no safety area");
+  EXPECT_EQ(messages[1].rfind("trial 1: unconstrained, P07: collisions 0", 0), 0u) << messages[1];
+  EXPECT_EQ(messages[2], "  appended to " + options.record_path);
+  EXPECT_EQ(messages[3], "trial 2: restarted");
+  EXPECT_EQ(messages[4].rfind("trial 2: unconstrained, P07:", 0), 0u) << messages[4];
+  fs::remove_all(dir);
+}
+
+TEST(DeskSessionTest, QuittingAnUnfinishedTrialWritesNoRow) {
+  const fs::path dir = TempDir("quit");
+  DeskSessionOptions options;
+  options.modality = Modality::kUnconstrained;
+  options.record_path = (dir / "trials.csv").string();
+  DeskSession session(Task(), options);
+  TickFor(&session, 0.2);
+  session.Apply({.kind = Kind::kQuit});
+  EXPECT_FALSE(fs::exists(options.record_path));
+  EXPECT_EQ(session.TakeMessages(),
+            (std::vector<std::string>{"state: idle: unconstrained: no safety area",
+                                      "trial 1: left unfinished, no row written"}));
+  // And a restart of an unfinished trial keeps its number.
+  DeskSession again(Task(), options);
+  again.Apply({.kind = Kind::kRestart});
+  EXPECT_EQ(again.repetition(), 1);
+  fs::remove_all(dir);
+}
+
+// A session's recorded input, replayed without a window, gives the same trial rows: the events
+// land on the ticks they were recorded on.
+TEST(DeskSessionTest, ARecordedSessionReplaysToTheSameRows) {
+  const fs::path dir = TempDir("replay");
+  DeskSessionOptions options;
+  options.modality = Modality::kConstrained;
+  options.time_limit_s = 2.0;
+  options.record_input_path = (dir / "input.txt").string();
+  DeskSession live(Task(), options);
+  // Draw round the arteries, then press into the area below the tumour until time is up.
+  const std::vector<Eigen::Vector2d> outline = ArteryOutline(Task().left().object, 4.0, 1.0);
+  live.Apply({.kind = Kind::kPointer});
+  TickFor(&live, 0.05);
+  live.Apply({.kind = Kind::kMove, .px = outline.front()});
+  TickFor(&live, 0.05);
+  live.Apply({.kind = Kind::kButton, .down = true});
+  for (std::size_t i = 1; i <= outline.size(); ++i) {
+    live.Apply({.kind = Kind::kMove, .px = outline[i % outline.size()]});
+    TickFor(&live, 0.017);
+  }
+  live.Apply({.kind = Kind::kButton, .down = false});
+  TickFor(&live, 0.3);
+  ASSERT_EQ(live.trial().View().state, ConsoleState::kArmed);
+  live.Apply({.kind = Kind::kMove, .px = {320, 345}});
+  TickFor(&live, 0.4);
+  live.Apply({.kind = Kind::kButton, .down = true});
+  live.Apply({.kind = Kind::kWheel, .notches = 8});
+  TickFor(&live, 2.2);
+  ASSERT_TRUE(live.trial().finished());
+  live.Apply({.kind = Kind::kQuit});
+  live.Finish();
+  ASSERT_EQ(live.rows().size(), 1u);
+
+  DeskSessionOptions replay_options = options;
+  replay_options.record_input_path.clear();
+  DeskSession replay(Task(), replay_options);
+  const std::vector<TrialRow> rows =
+      ReplayDesk(&replay, ReadDeskInput(options.record_input_path), 0);
+  ASSERT_EQ(rows.size(), 1u);
+  const TrialRow& a = live.rows()[0];
+  const TrialRow& b = rows[0];
+  EXPECT_EQ(a.collisions, b.collisions);
+  EXPECT_EQ(a.collision_time_s, b.collision_time_s);
+  EXPECT_EQ(a.healthy_removed_pct, b.healthy_removed_pct);
+  EXPECT_EQ(a.task_time_s, b.task_time_s);
+  EXPECT_EQ(replay.trial().Result(0, 1).peak_force_N, live.trial().Result(0, 1).peak_force_N);
+  EXPECT_GT(live.trial().Result(0, 1).peak_force_N, 0.1);  // the press met the wall
+  EXPECT_EQ(replay.now_s(), live.now_s());
+  fs::remove_all(dir);
+}
+
+TEST(DeskSessionTest, RefusesAnEmptyParticipantAndNoTime) {
+  DeskSessionOptions options;
+  options.participant = "";
+  EXPECT_THROW(DeskSession(Task(), options), InputError);
+  options.participant = "1";
+  options.time_limit_s = 0;
+  EXPECT_THROW(DeskSession(Task(), options), InputError);
+}
+
+}  // namespace
+}  // namespace keepout::apps
