@@ -142,7 +142,11 @@ struct FramesOptions {
 };
 int RunFrames(const FramesOptions& options);
 struct AnalyzeOptions {
-  std::string trials_path, out_dir;
+  /// One or more trials CSVs, pooled (a person's from keepout interactive with a simulated
+  /// study's, say): when their rows come from more than one source, each participant is named
+  /// with its source ("person/1", "simulated/1"), so that no two are taken for one.
+  std::vector<std::string> trials_paths;
+  std::string out_dir;
   std::string title = "keepout study: constrained against unconstrained";
 };
 int RunAnalyze(const AnalyzeOptions& options);

@@ -432,9 +432,13 @@ void RegisterAnalyze(CLI::App& app, Commands* commands) {
   auto o = std::make_shared<AnalyzeOptions>();
   CLI::App* cmd = app.add_subcommand(
       "analyze",
-      "Thesis Tables 4.1-4.2 from a trials CSV (simulated or recorded): medians, rank-sum and "
+      "Thesis Tables 4.1-4.2 from trials CSVs (simulated, recorded, or both pooled): medians, "
+      "rank-sum and "
       "Lilliefors tests, report.md, summary.json, box plots");
-  cmd->add_option("--trials", o->trials_path, "trials.csv")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--trials", o->trials_paths,
+                  "trials.csv; several are pooled (people's and simulated participants')")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out_dir, "Output folder")->required();
   cmd->add_option("--title", o->title, "The report's title")->capture_default_str();
   commands->push_back({cmd, "keepout analyze", [o] { return RunAnalyze(*o); }});

@@ -7,6 +7,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -199,7 +200,7 @@ int RunStudy(const StudyOptions& options) {
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
               threads);
   AnalyzeOptions analyze;
-  analyze.trials_path = (out / "trials.csv").string();
+  analyze.trials_paths = {(out / "trials.csv").string()};
   analyze.out_dir = out.string();
   analyze.title = "keepout study: " + std::to_string(options.participants) +
                   " simulated participants, " + std::to_string(options.repetitions) +
@@ -226,7 +227,25 @@ int RunStudy(const StudyOptions& options) {
 
 int RunAnalyze(const AnalyzeOptions& options) {
   namespace fs = std::filesystem;
-  const std::vector<TrialRow> rows = ReadTrialsCsv(options.trials_path);
+  std::vector<TrialRow> rows;
+  std::map<std::string, std::size_t> by_source;
+  for (const std::string& path : options.trials_paths) {
+    for (TrialRow& row : ReadTrialsCsv(path)) {
+      ++by_source[row.source.empty() ? "unknown" : row.source];
+      rows.push_back(std::move(row));
+    }
+  }
+  if (by_source.size() > 1) {
+    std::string counts;
+    for (const auto& [source, n] : by_source) {
+      counts += (counts.empty() ? "" : ", ") + std::to_string(n) + " " + source;
+    }
+    std::printf("pooled    %zu trials (%s): participants are named with their source\n",
+                rows.size(), counts.c_str());
+    for (TrialRow& row : rows) {
+      row.participant = (row.source.empty() ? "unknown" : row.source) + "/" + row.participant;
+    }
+  }
   const StudySummary summary = AnalyzeTrials(rows);
   const fs::path out = options.out_dir;
   std::error_code error;

@@ -8,8 +8,9 @@
 namespace keepout::apps {
 
 TrialRow ToRow(const TrialResult& r) {
-  return {r.modality, std::to_string(r.participant), r.repetition,  r.collisions,
-          r.collision_time_s,       r.healthy_removed_pct,         r.task_time_s, r.completed};
+  return {r.modality,         std::to_string(r.participant), r.repetition,  r.collisions,
+          r.collision_time_s, r.healthy_removed_pct,         r.task_time_s, r.completed,
+          "simulated"};
 }
 
 std::string FormatReportJson(const std::vector<TrialResult>& results, double skill, unsigned seed,

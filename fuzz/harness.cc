@@ -178,8 +178,8 @@ int Csv(std::string_view bytes) {
       Expect(a.modality == b.modality && a.participant == b.participant &&
                  a.repetition == b.repetition && a.collisions == b.collisions &&
                  a.collision_time_s == b.collision_time_s &&
-                 a.healthy_removed_pct == b.healthy_removed_pct &&
-                 a.task_time_s == b.task_time_s && a.completed == b.completed,
+                 a.healthy_removed_pct == b.healthy_removed_pct && a.task_time_s == b.task_time_s &&
+                 a.completed == b.completed && a.source == b.source && a.order == b.order,
              "trials: round trip values");
     }
   });

@@ -175,8 +175,8 @@ std::vector<std::pair<std::string, std::string>> Seeds(const std::string& target
   }
   if (target == "csv") {
     std::vector<TrialRow> rows(2);
-    rows[0] = {Modality::kUnconstrained, "P01", 1, 6, 1.25, 3.5, 92.0, true};
-    rows[1] = {Modality::kConstrained, "P 02, \"left\"", 2, 0, 0.0, 1.75, 101.5, false};
+    rows[0] = {Modality::kUnconstrained, "P01", 1, 6, 1.25, 3.5, 92.0, true, "person", 4};
+    rows[1] = {Modality::kConstrained, "P 02, \"left\"", 2, 0, 0.0, 1.75, 101.5, false, "", 0};
     return {
         {"trials.csv", FormatTrialsCsv(rows)},
         {"trajectory.csv", "0, 0.01, 0.02, 0.05\n0.001,0.0101,0.02,0.0499\n\n0.002,nan,inf,-0\n"},

@@ -46,10 +46,9 @@ int Run(const Options& o) {
   std::fflush(stdout);
   const NephrectomyTask task = MakeTask(o.scene);
   DeskSession session(task, session_options);
-  std::printf("participant %s, %s, trial %d, time limit %.0f s: %s\n",
-              session_options.participant.c_str(), ModalityName(session_options.modality),
-              session_options.repetition, session_options.time_limit_s,
-              session.trial().View().hint.c_str());
+  for (const std::string& m : session.TakeMessages()) std::printf("%s\n", m.c_str());
+  std::printf("participant %s, %s, time limit %.0f s: %s\n", session_options.participant.c_str(),
+              session.Label().c_str(), session_options.time_limit_s, session.Hint().c_str());
   std::fflush(stdout);
   if (o.headless) {
     ReplayDesk(&session, std::move(events), o.extra_s);
@@ -89,6 +88,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--modality", o.modality, "constrained or unconstrained")->capture_default_str();
   app.add_option("--repetition", o.session.repetition, "The first trial's repetition number")
+      ->capture_default_str();
+  app.add_flag("--protocol", o.session.protocol,
+               "The thesis's protocol: training, then 3 trials of each modality in a shuffled, "
+               "recorded order (--modality and --repetition are ignored)");
+  app.add_option("--seed", o.session.seed, "The protocol's order (default: 1)")
       ->capture_default_str();
   app.add_option("--record", o.session.record_path,
                  "Trials CSV: each finished trial appends its row (keepout analyze reads it)");

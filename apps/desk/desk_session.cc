@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <random>
 #include <utility>
 
 #include "keepout/common/atomic_file.h"
@@ -10,19 +11,83 @@
 
 namespace keepout::apps {
 
+std::vector<PlannedTrial> ProtocolPlan(unsigned seed) {
+  std::vector<PlannedTrial> test;
+  for (const Modality m : {Modality::kConstrained, Modality::kUnconstrained}) {
+    for (int r = 1; r <= 3; ++r) test.push_back({.modality = m, .repetition = r});
+  }
+  std::mt19937 rng(seed);
+  for (std::size_t i = test.size() - 1; i > 0; --i) {
+    std::swap(test[i], test[rng() % (i + 1)]);
+  }
+  // Each modality's repetitions are numbered in the order they come.
+  int seen[2] = {0, 0};
+  std::vector<PlannedTrial> plan{{.modality = Modality::kConstrained, .training = true}};
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    PlannedTrial t = test[i];
+    t.repetition = ++seen[t.modality == Modality::kConstrained ? 1 : 0];
+    t.order = static_cast<int>(i) + 1;
+    plan.push_back(t);
+  }
+  return plan;
+}
+
 DeskSession::DeskSession(const NephrectomyTask& task, DeskSessionOptions options)
-    : task_(task), options_(std::move(options)), repetition_(options_.repetition) {
+    : task_(task), options_(std::move(options)) {
   if (options_.participant.empty()) throw InputError("--participant: give a name or a number");
   if (!(options_.time_limit_s > 0)) throw InputError("--time-limit: must be above 0 seconds");
+  if (options_.repetition < 1) throw InputError("--repetition: must be 1 or more");
+  if (options_.protocol) {
+    plan_ = ProtocolPlan(options_.seed);
+    std::string order;
+    for (const PlannedTrial& t : plan_) {
+      if (t.training) continue;
+      order += (order.empty() ? "" : ", ") + std::string(ModalityName(t.modality));
+    }
+    messages_.push_back("protocol: training (as long as you need, no row; R ends it), then " +
+                        order + " (seed " + std::to_string(options_.seed) + ")");
+  } else {
+    plan_ = {{.modality = options_.modality, .repetition = options_.repetition}};
+  }
   NewTrial();
 }
 
 void DeskSession::NewTrial() {
   TrialConfig config;
-  config.time_limit_s = options_.time_limit_s;
+  config.time_limit_s = planned().training ? options_.training_limit_s : options_.time_limit_s;
   config.tick_s = kTick;
-  trial_ = std::make_unique<DeskTrial>(task_, options_.modality, config);
+  trial_ = std::make_unique<DeskTrial>(task_, planned().modality, config);
   row_written_ = false;
+}
+
+std::string DeskSession::Label() const {
+  const PlannedTrial& t = planned();
+  if (t.training) return "training (no row)";
+  if (!options_.protocol) {
+    return std::string(ModalityName(t.modality)) + " trial, repetition " +
+           std::to_string(t.repetition);
+  }
+  return "trial " + std::to_string(t.order) + " of " + std::to_string(plan_.size() - 1) + ": " +
+         ModalityName(t.modality) + ", repetition " + std::to_string(t.repetition);
+}
+
+bool DeskSession::done() const {
+  return options_.protocol && current_ + 1 == plan_.size() && row_written_;
+}
+
+std::string DeskSession::Hint() const {
+  if (planned().training && !row_written_) {
+    return "training: " + trial_->hint() + " (R: start the test)";
+  }
+  if (!trial_->finished()) return trial_->hint();
+  if (done()) return "the protocol is done: Esc quits; keepout analyze --trials reads the rows";
+  if (options_.protocol) {
+    const PlannedTrial& next = plan_[current_ + 1];
+    return std::string(trial_->Result(0, 1).completed ? "done" : "time is up") +
+           ": R starts trial " + std::to_string(next.order) + " of " +
+           std::to_string(plan_.size() - 1) + " (" + ModalityName(next.modality) + ")";
+  }
+  return trial_->hint();
 }
 
 void DeskSession::Apply(DeskEvent event) {
@@ -30,18 +95,29 @@ void DeskSession::Apply(DeskEvent event) {
   recorded_.push_back(event);
   if (!ApplyDeskEvent(event, &controls_, trial_.get())) return;
   switch (event.kind) {
-    case DeskEvent::Kind::kRestart:
-      if (row_written_) ++repetition_;
-      messages_.push_back(row_written_ ? "trial " + std::to_string(repetition_) + ": restarted"
-                                       : "trial " + std::to_string(repetition_) +
-                                             ": restarted (the unfinished one has no row)");
+    case DeskEvent::Kind::kRestart: {
+      const bool training = planned().training;
+      if (done()) {
+        messages_.push_back("the protocol is done: Esc quits");
+        break;
+      }
+      if (row_written_ || training) {
+        if (options_.protocol) {
+          ++current_;
+        } else {
+          plan_[current_].repetition += 1;
+        }
+        messages_.push_back(Label() + ": started");
+      } else {
+        messages_.push_back(Label() + ": restarted (the unfinished one has no row)");
+      }
       controls_.wheel_notches = 0;
       NewTrial();
       break;
+    }
     case DeskEvent::Kind::kQuit:
-      if (!row_written_ && trial_->View().task_running) {
-        messages_.push_back("trial " + std::to_string(repetition_) +
-                            ": left unfinished, no row written");
+      if (!row_written_ && !planned().training && trial_->View().task_running) {
+        messages_.push_back(Label() + ": left unfinished, no row written");
       }
       quit_ = true;
       break;
@@ -61,8 +137,19 @@ void DeskSession::Tick() {
     said_ = std::move(line);
   }
   if (trial_->finished() && !row_written_) {
-    WriteRow(trial_->Result(0, repetition_));
+    if (planned().training) {
+      messages_.push_back("training: finished (no row); R starts the test");
+    } else {
+      WriteRow(trial_->Result(0, planned().repetition));
+    }
     row_written_ = true;
+    if (done()) {
+      messages_.push_back("protocol done: " + std::to_string(rows_.size()) + " trials" +
+                          (options_.record_path.empty()
+                               ? std::string(" (no --record: nothing was written)")
+                               : " in " + options_.record_path + "; keepout analyze --trials " +
+                                     options_.record_path + " --out DIR gives Tables 4.1-4.2"));
+    }
   }
 }
 
@@ -70,7 +157,9 @@ void DeskSession::WriteRow(const TrialResult& result) {
   TrialRow row;
   row.modality = result.modality;
   row.participant = options_.participant;
-  row.repetition = repetition_;
+  row.repetition = planned().repetition;
+  row.source = "person";
+  row.order = planned().order;
   row.collisions = result.collisions;
   row.collision_time_s = result.collision_time_s;
   row.healthy_removed_pct = result.healthy_removed_pct;
@@ -79,10 +168,10 @@ void DeskSession::WriteRow(const TrialResult& result) {
   rows_.push_back(row);
   char line[256];
   std::snprintf(line, sizeof line,
-                "trial %d: %s, %s: collisions %d (%.2f s), healthy tissue removed %.1f %%, task "
+                "%s: %s: collisions %d (%.2f s), healthy tissue removed %.1f %%, task "
                 "time %.1f s%s",
-                repetition_, ModalityName(row.modality), row.participant.c_str(), row.collisions,
-                row.collision_time_s, row.healthy_removed_pct, row.task_time_s,
+                Label().c_str(), row.participant.c_str(), row.collisions, row.collision_time_s,
+                row.healthy_removed_pct, row.task_time_s,
                 row.completed ? "" : " (not completed: the time limit)");
   messages_.push_back(line);
   if (options_.record_path.empty()) return;

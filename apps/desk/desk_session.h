@@ -20,7 +20,26 @@ struct DeskSessionOptions {
   double time_limit_s = 120;  ///< the task's, per trial
   std::string record_path;    ///< trials CSV: each finished trial appends a row (atomically)
   std::string record_input_path;  ///< the session's input events, written at the end
+  /// The thesis's protocol (§4.2) for one participant: a free training trial (no row, as long as
+  /// it takes: R ends it), then three repetitions of each modality in an order shuffled with
+  /// `seed` and recorded (each row's `order`). `modality` and `repetition` are then ignored.
+  bool protocol = false;
+  unsigned seed = 1;
+  double training_limit_s = 3600;
 };
+
+/// One trial of a session's plan.
+struct PlannedTrial {
+  Modality modality = Modality::kConstrained;
+  int repetition = 1;  ///< within its modality
+  int order = 0;       ///< its place in the protocol's test (1-based), 0 outside a protocol
+  bool training = false;
+};
+
+/// The protocol's trials: training, then 3 constrained and 3 unconstrained in an order that is a
+/// function of the seed alone (a Fisher-Yates shuffle on std::mt19937's outputs, the same on
+/// every machine).
+std::vector<PlannedTrial> ProtocolPlan(unsigned seed);
 
 /// The session's clock is its ticks (1 ms each): an event applied before tick k is recorded at
 /// k·1 ms, and a replay applies it before the same tick, so a recorded session replays exactly.
@@ -37,8 +56,16 @@ class DeskSession {
   double now_s() const { return static_cast<double>(ticks_) * kTick; }
   bool quit() const { return quit_; }
   const DeskTrial& trial() const { return *trial_; }
-  int repetition() const { return repetition_; }
+  int repetition() const { return planned().repetition; }
   const DeskSessionOptions& options() const { return options_; }
+  /// The trial now: its modality, repetition, order, training.
+  const PlannedTrial& planned() const { return plan_[current_]; }
+  /// One line for the panel: "trial 2 of 6: unconstrained, repetition 1", "training (no row)".
+  std::string Label() const;
+  /// What to do next: the trial's hint, or after a finished trial what R does.
+  std::string Hint() const;
+  /// Every trial of the plan is done (a protocol's last row is written).
+  bool done() const;
   const DeskControls& controls() const { return controls_; }
   /// Rows of this session's finished trials.
   const std::vector<TrialRow>& rows() const { return rows_; }
@@ -54,13 +81,14 @@ class DeskSession {
 
   const NephrectomyTask& task_;
   DeskSessionOptions options_;
+  std::vector<PlannedTrial> plan_;
+  std::size_t current_ = 0;
   std::unique_ptr<DeskTrial> trial_;
   DeskControls controls_;
   std::vector<DeskEvent> recorded_;
   std::vector<TrialRow> rows_;
   std::vector<std::string> messages_;
   std::uint64_t ticks_ = 0;
-  int repetition_ = 1;
   bool row_written_ = false;
   std::string said_;  // the last state line
   bool quit_ = false;

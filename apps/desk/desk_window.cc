@@ -34,7 +34,8 @@ constexpr float kPanelWidth = 340.0f;
 struct Snapshot {
   DeskView view;
   std::uint64_t tick = 0;  // the session's ticks when the view was taken
-  int repetition = 1;
+  std::string label, hint;
+  Modality modality = Modality::kConstrained;
   bool quit = false;
   std::vector<std::string> messages;
 };
@@ -114,7 +115,9 @@ class TrialThread {
       last_publish = now;
       out_.view = session_->trial().View();
       out_.tick = static_cast<std::uint64_t>(std::llround(session_->now_s() / DeskSession::kTick));
-      out_.repetition = session_->repetition();
+      out_.label = session_->Label();
+      out_.hint = session_->Hint();
+      out_.modality = session_->planned().modality;
       out_.quit = session_->quit();
       for (std::string& m : messages) out_.messages.push_back(std::move(m));
       messages.clear();
@@ -254,8 +257,8 @@ void DrawPanel(const Snapshot& s, const DeskSessionOptions& session, double limi
   ImGui::TextUnformatted("keepout: virtual partial nephrectomy");
   ImGui::Separator();
   ImGui::Text("participant  %s", session.participant.c_str());
-  ImGui::Text("modality     %s", ModalityName(session.modality));
-  ImGui::Text("trial        %d", s.repetition);
+  ImGui::Text("modality     %s", ModalityName(s.modality));
+  ImGui::TextWrapped("%s", s.label.c_str());
   ImGui::Text("timer        %.1f / %.0f s", v.task_time_s, limit_s);
   ImGui::Separator();
   const ImVec4 state_colour = v.state == ConsoleState::kArmed     ? ImVec4(0.3f, 1.0f, 0.3f, 1)
@@ -284,7 +287,7 @@ void DrawPanel(const Snapshot& s, const DeskSessionOptions& session, double limi
   }
   if (v.colliding) ImGui::TextColored(ImVec4(1, 0.3f, 0.3f, 1), "touching an artery");
   ImGui::Separator();
-  ImGui::TextWrapped("%s", v.hint.c_str());
+  ImGui::TextWrapped("%s", s.hint.c_str());
   ImGui::Separator();
   auto button = [&](const char* label, DeskEvent::Kind kind) {
     if (ImGui::Button(label, ImVec2((kPanelWidth - 30) / 2, 0))) {

@@ -447,6 +447,20 @@ if "$keepout" analyze --trials "$work/recorded.csv" --out "$work/an" >"$work/an.
 else fail "analyze: $(cat "$work/an.log")"; fi
 grep -q '"median_unconstrained": 2' "$work/an/summary.json" && grep -q '"median_constrained": 0' "$work/an/summary.json" \
   && pass || fail "analyze medians: $(cat "$work/an/summary.json")"
+# Pooled: people's rows (keepout interactive writes source person) with simulated ones; the same
+# label in two sources is two participants.
+cat >"$work/people.csv" <<'CSV'
+modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,task_time_s,completed,source,order
+unconstrained,A,1,4,5.0,33.0,50.0,true,person,1
+constrained,A,1,0,0,18.0,40.0,true,person,2
+CSV
+sed 's/$/,simulated/; 1s/,simulated$/,source/' "$work/recorded.csv" >"$work/simulated.csv"
+if "$keepout" analyze --trials "$work/people.csv" --trials "$work/simulated.csv" --out "$work/pool" \
+     >"$work/pool.log" 2>&1; then pass
+else fail "analyze pooled: $(cat "$work/pool.log")"; fi
+grep -q "pooled    8 trials (2 person, 6 simulated)" "$work/pool.log" && grep -q '"participants": 4' "$work/pool/summary.json" \
+  && grep -q "| person/A |" "$work/pool/report.md" && grep -q "| simulated/A |" "$work/pool/report.md" \
+  && pass || fail "analyze pooled: $(cat "$work/pool.log") $(grep -c person "$work/pool/report.md")"
 printf 'modality,participant,collisions,collision_time_s,healthy_removed_pct,task_time_s\nfree,1,0,0,1,2\n' >"$work/bad.csv"
 # replay: a file that is not a bag is the one error line (the "replaying" progress line came
 # first); progress is shown only at a terminal.

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -65,25 +66,27 @@ TEST(DeskSessionTest, EachFinishedTrialAppendsItsRowAndRestartCountsOn) {
   // An unconstrained trial's console stays idle: one state line, then the rows.
   ASSERT_EQ(messages.size(), 6u);
   EXPECT_EQ(messages[0], "state: idle: unconstrained: no safety area");
-  EXPECT_EQ(messages[1].rfind("trial 1: unconstrained, P07: collisions 0", 0), 0u) << messages[1];
+  EXPECT_EQ(messages[1].rfind("unconstrained trial, repetition 1: P07: collisions 0", 0), 0u)
+      << messages[1];
   EXPECT_EQ(messages[2], "  appended to " + options.record_path);
-  EXPECT_EQ(messages[3], "trial 2: restarted");
-  EXPECT_EQ(messages[4].rfind("trial 2: unconstrained, P07:", 0), 0u) << messages[4];
+  EXPECT_EQ(messages[3], "unconstrained trial, repetition 2: started");
+  EXPECT_EQ(messages[4].rfind("unconstrained trial, repetition 2: P07:", 0), 0u) << messages[4];
   fs::remove_all(dir);
 }
 
 TEST(DeskSessionTest, QuittingAnUnfinishedTrialWritesNoRow) {
   const fs::path dir = TempDir("quit");
   DeskSessionOptions options;
-  options.modality = Modality::kUnconstrained;
   options.record_path = (dir / "trials.csv").string();
+  options.modality = Modality::kUnconstrained;
   DeskSession session(Task(), options);
   TickFor(&session, 0.2);
   session.Apply({.kind = Kind::kQuit});
   EXPECT_FALSE(fs::exists(options.record_path));
   EXPECT_EQ(session.TakeMessages(),
             (std::vector<std::string>{"state: idle: unconstrained: no safety area",
-                                      "trial 1: left unfinished, no row written"}));
+                                      "unconstrained trial, repetition 1: left unfinished, no "
+                                      "row written"}));
   // And a restart of an unfinished trial keeps its number.
   DeskSession again(Task(), options);
   again.Apply({.kind = Kind::kRestart});
@@ -139,6 +142,96 @@ TEST(DeskSessionTest, ARecordedSessionReplaysToTheSameRows) {
   EXPECT_EQ(replay.trial().Result(0, 1).peak_force_N, live.trial().Result(0, 1).peak_force_N);
   EXPECT_GT(live.trial().Result(0, 1).peak_force_N, 0.1);  // the press met the wall
   EXPECT_EQ(replay.now_s(), live.now_s());
+  fs::remove_all(dir);
+}
+
+TEST(DeskSessionTest, TheProtocolIsTrainingThenThreeOfEachInAShuffledOrder) {
+  const std::vector<PlannedTrial> plan = ProtocolPlan(7);
+  ASSERT_EQ(plan.size(), 7u);
+  EXPECT_TRUE(plan[0].training);
+  int count[2] = {0, 0};
+  for (std::size_t i = 1; i < plan.size(); ++i) {
+    EXPECT_FALSE(plan[i].training);
+    EXPECT_EQ(plan[i].order, static_cast<int>(i));
+    int& n = count[plan[i].modality == Modality::kConstrained ? 1 : 0];
+    EXPECT_EQ(plan[i].repetition, ++n);  // each modality's repetitions in the order they come
+  }
+  EXPECT_EQ(count[0], 3);
+  EXPECT_EQ(count[1], 3);
+  // The order is the seed's alone, and the seeds give different orders.
+  auto order = [](unsigned seed) {
+    std::string o;
+    for (const PlannedTrial& t : ProtocolPlan(seed))
+      o += t.training ? 'T' : ModalityName(t.modality)[0];
+    return o;
+  };
+  EXPECT_EQ(order(7), order(7));
+  std::set<std::string> orders;
+  for (unsigned seed = 1; seed <= 20; ++seed) orders.insert(order(seed));
+  EXPECT_GE(orders.size(), 8u);  // 20 possible orders of CCCUUU
+}
+
+// A whole protocol at the desk: training (no row), then six trials, each run out of time and
+// followed by R; the CSV holds the six rows in the plan's order.
+TEST(DeskSessionTest, AProtocolRecordsSixRowsInItsOrder) {
+  const fs::path dir = TempDir("protocol");
+  DeskSessionOptions options;
+  options.participant = "A";
+  options.protocol = true;
+  options.seed = 3;
+  options.time_limit_s = 0.2;
+  options.training_limit_s = 0.1;
+  options.record_path = (dir / "trials.csv").string();
+  DeskSession session(Task(), options);
+  EXPECT_TRUE(session.planned().training);
+  EXPECT_EQ(session.Label(), "training (no row)");
+  const std::vector<std::string> first = session.TakeMessages();
+  ASSERT_FALSE(first.empty());
+  EXPECT_EQ(first[0].rfind("protocol: training (as long as you need, no row; R ends it), then ", 0),
+            0u);
+  session.Apply({.kind = Kind::kRestart});  // the training ends when the person says so
+  const std::vector<PlannedTrial> plan = ProtocolPlan(3);
+  for (std::size_t i = 1; i < plan.size(); ++i) {
+    EXPECT_EQ(session.planned().order, static_cast<int>(i));
+    EXPECT_EQ(session.Label(), "trial " + std::to_string(i) +
+                                   " of 6: " + ModalityName(plan[i].modality) + ", repetition " +
+                                   std::to_string(plan[i].repetition));
+    if (plan[i].modality == Modality::kConstrained) {  // its clock starts with an area
+      const std::vector<Eigen::Vector2d> outline = ArteryOutline(Task().left().object, 4.0, 1.0);
+      session.Apply({.kind = Kind::kPointer});
+      session.Apply({.kind = Kind::kMove, .px = outline.front()});
+      TickFor(&session, 0.01);
+      session.Apply({.kind = Kind::kButton, .down = true});
+      for (std::size_t k = 1; k <= outline.size(); ++k) {
+        session.Apply({.kind = Kind::kMove, .px = outline[k % outline.size()]});
+        TickFor(&session, 0.002);
+      }
+      session.Apply({.kind = Kind::kButton, .down = false});
+    }
+    TickFor(&session, 0.3);
+    ASSERT_TRUE(session.trial().finished()) << session.Label();
+    if (i + 1 < plan.size()) {
+      EXPECT_NE(session.Hint().find("R starts trial " + std::to_string(i + 1) + " of 6"),
+                std::string::npos)
+          << session.Hint();
+      session.Apply({.kind = Kind::kRestart});
+    }
+  }
+  EXPECT_TRUE(session.done());
+  const std::vector<TrialRow> rows = ReadTrialsCsv(options.record_path);
+  ASSERT_EQ(rows.size(), 6u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].order, static_cast<int>(i) + 1);
+    EXPECT_EQ(rows[i].modality, plan[i + 1].modality);
+    EXPECT_EQ(rows[i].repetition, plan[i + 1].repetition);
+    EXPECT_EQ(rows[i].source, "person");
+    EXPECT_EQ(rows[i].participant, "A");
+  }
+  const std::vector<std::string> messages = session.TakeMessages();
+  EXPECT_EQ(messages.back().rfind("protocol done: 6 trials in " + options.record_path, 0), 0u)
+      << messages.back();
+  session.Apply({.kind = Kind::kRestart});  // nothing more to run
+  EXPECT_TRUE(session.done());
   fs::remove_all(dir);
 }
 

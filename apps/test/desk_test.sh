@@ -51,17 +51,17 @@ if [[ $mode == headless ]]; then
   "$keepout" interactive --headless --input-script "$dir/cut.txt" --extra-seconds 2 \
     --participant 5 --modality unconstrained --record "$dir/trials.csv" \
     --screenshot "$dir/view.png" > "$dir/headless.log" 2>&1 || fail "the headless replay failed"
-  grep -q "^trial 1: unconstrained, 5: collisions 0 (0.00 s), healthy tissue removed" \
+  grep -q "^unconstrained trial, repetition 1: 5: collisions 0 (0.00 s), healthy tissue removed" \
     "$dir/headless.log" || fail "no row for the scripted cut"
   grep -q "replayed .* trial finished" "$dir/headless.log" || fail "the cut did not finish"
   row=$(row_of "$dir/trials.csv")
-  [[ $row == unconstrained,5,1,0,0,*,true ]] || fail "row: $row"
+  [[ $row == unconstrained,5,1,0,0,*,true,person,0 ]] || fail "row: $row"
   healthy=$(echo "$row" | cut -d, -f6)
   awk -v h="$healthy" 'BEGIN { exit !(h > 5 && h < 60) }' || fail "healthy tissue removed: $healthy"
   [[ $(head -c 8 "$dir/view.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "no PNG view"
   read -r _ green _ yellow _ blue _ < <("$stats" "$dir/view.png" 0 0 640 480)
   (( blue > 2000 )) || fail "the view shows no cut (blue $blue)"
-  echo "headless: $(grep '^trial 1' "$dir/headless.log")"
+  echo "headless: $(grep '^unconstrained trial' "$dir/headless.log")"
 
   # Bad input names the problem, and writes nothing.
   printf '0 move 1 2\n0.5 jump\n' > "$dir/bad.txt"
@@ -164,7 +164,7 @@ while read -r u v; do
 done < <(circle 2)
 sleep 0.3
 xdotool mouseup --window "$window" 1
-wait_for "^trial 1: constrained, 1: collisions" 120
+wait_for "^constrained trial, repetition 1: 1: collisions" 120
 sleep 0.5
 shot cut
 read -r _ _ _ _ _ blue2 _ < <(view_stats cut)
@@ -175,7 +175,7 @@ kill -0 "$desk" 2>/dev/null && fail "Esc did not end keepout interactive"
 wait "$desk" || fail "keepout interactive exited with an error"
 
 row=$(row_of "$dir/trials.csv")
-[[ $row == constrained,1,1,*,true ]] || fail "row: $row"
+[[ $row == constrained,1,1,*,true,person,0 ]] || fail "row: $row"
 [[ $(head -c 8 "$dir/window.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "no window screenshot"
 grep -q "^input recorded to" "$dir/desk.log" || fail "the input was not recorded"
 grep "^window:" "$dir/desk.log" || fail "no frame rate line"
@@ -186,5 +186,5 @@ grep "^window:" "$dir/desk.log" || fail "no frame rate line"
   fail "the replay failed"
 replayed=$(row_of "$dir/replayed.csv")
 [[ $replayed == "$row" ]] || fail "the replay's row differs: $replayed vs $row"
-echo "window: $(grep '^trial 1' "$dir/desk.log")"
+echo "window: $(grep '^constrained trial' "$dir/desk.log")"
 echo "PASS: keepout interactive in a window under Xvfb (replayed to the same row)"

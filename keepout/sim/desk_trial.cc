@@ -256,6 +256,19 @@ std::string DeskTrial::reason() const {
   return note_.empty() ? "unconstrained: no safety area" : note_;
 }
 
+std::string DeskTrial::hint() const {
+  if (finished_) {
+    return completed_ ? "done: the tumour is cut out (R: again, Esc: quit)"
+                      : "time is up (R: again, Esc: quit)";
+  } else if (!task_running_) {
+    return session_ && session_->drawing()
+               ? "hold the left button to draw around the arteries, release to close it (P: leave)"
+               : "draw the safety area first: press P";
+  } else {
+    return "hold the left button on the kidney to cut around the tumour";
+  }
+}
+
 DeskView DeskTrial::View() const {
   DeskView view;
   view.time_s = t_;
@@ -301,16 +314,7 @@ DeskView DeskTrial::View() const {
       }
     }
   }
-  if (finished_) {
-    view.hint = completed_ ? "done: the tumour is cut out (R: again, Esc: quit)"
-                           : "time is up (R: again, Esc: quit)";
-  } else if (!task_running_) {
-    view.hint = session_ && session_->drawing()
-                    ? "hold the left button to draw around the arteries, release to close it (P: leave)"
-                    : "draw the safety area first: press P";
-  } else {
-    view.hint = "hold the left button on the kidney to cut around the tumour";
-  }
+  view.hint = hint();
   return view;
 }
 

@@ -104,6 +104,8 @@ class DeskTrial {
   /// armed; unconstrained trials stay idle with the trial's own line.
   ConsoleState state() const;
   std::string reason() const;
+  /// What to do next (DeskView::hint).
+  std::string hint() const;
   /// The trial's samples every config.trajectory_period_s while the clock runs, and the area.
   const TrialRecording& recording() const { return rec_; }
 

@@ -69,34 +69,37 @@ std::string Join(std::initializer_list<std::string_view> parts) {
 // were measured ("%.6g" rounded 101.2345678 s to 101.235).
 std::string Number(double v) { return ShowValue(v); }
 
+// A text field as RFC 4180 writes it. One row a line: a line break cannot be written (a CR can,
+// quoted). Quoted when it holds a comma, a quote or a CR, or starts or ends with a space or tab
+// (an unquoted field is trimmed).
+std::string Field(const std::string& text, const char* name) {
+  if (text.find('\n') != std::string::npos) {
+    throw InputError(std::string(name) + " '" + text.substr(0, text.find('\n')) +
+                     "...' holds a line break");
+  }
+  const bool padded =
+      !text.empty() && (std::string(" \t").find(text.front()) != std::string::npos ||
+                        std::string(" \t").find(text.back()) != std::string::npos);
+  if (text.find_first_of(",\"\r") == std::string::npos && !padded) return text;
+  std::string escaped = "\"";
+  for (const char c : text) escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return escaped + "\"";
+}
+
 }  // namespace
 
 std::string FormatTrialsCsv(const std::vector<TrialRow>& rows) {
   std::string out =
       "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,"
-      "task_time_s,completed\n";
+      "task_time_s,completed,source,order\n";
   for (const TrialRow& r : rows) {
-    std::string participant = r.participant;
-    // One row a line: a line break cannot be written (a CR can, quoted).
-    if (participant.find('\n') != std::string::npos) {
-      throw InputError("participant '" + participant.substr(0, participant.find('\n')) +
-                       "...' holds a line break");
-    }
-    // Quoted when it holds a comma, a quote or a CR, or starts or ends with a space or tab (an
-    // unquoted field is trimmed).
-    const bool padded = !participant.empty() &&
-                        (std::string(" \t").find(participant.front()) != std::string::npos ||
-                         std::string(" \t").find(participant.back()) != std::string::npos);
-    if (participant.find_first_of(",\"\r") != std::string::npos || padded) {
-      std::string escaped = "\"";
-      for (const char c : participant)
-        escaped += c == '"' ? std::string("\"\"") : std::string(1, c);
-      participant = escaped + "\"";
-    }
-    out += std::string(ModalityName(r.modality)) + "," + participant + "," + std::to_string(r.repetition) + "," +
-           std::to_string(r.collisions) + "," + Number(r.collision_time_s) + "," +
-           Number(r.healthy_removed_pct) + "," + Number(r.task_time_s) + "," +
-           (r.completed ? "true" : "false") + "\n";
+    const std::string participant = Field(r.participant, "participant");
+    const std::string source = Field(r.source, "source");
+    out += std::string(ModalityName(r.modality)) + "," + participant + "," +
+           std::to_string(r.repetition) + "," + std::to_string(r.collisions) + "," +
+           Number(r.collision_time_s) + "," + Number(r.healthy_removed_pct) + "," +
+           Number(r.task_time_s) + "," + (r.completed ? "true" : "false") + "," + source + "," +
+           std::to_string(r.order) + "\n";
   }
   return out;
 }
@@ -173,6 +176,8 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
         throw InputError(Join({where, ": completed '", c, "' is neither true nor false"}));
       }
     }
+    if (column.count("source")) row.source = field("source");
+    if (column.count("order")) row.order = count("order");
     rows.push_back(row);
   }
   if (rows.empty()) throw InputError(source + ": no trials after the header");

@@ -18,13 +18,18 @@ struct TrialRow {
   double healthy_removed_pct = 0;
   double task_time_s = 0;
   bool completed = true;
+  /// Who did it: "person" (keepout interactive, keepout_node's task mode), "simulated" (the
+  /// study's simulated surgeon); empty when the CSV does not say.
+  std::string source;
+  /// The trial's place in its participant's protocol (1 for the first test trial), 0 when none.
+  int order = 0;
 };
 
 /// CSV with a header: modality, participant, repetition, collisions, collision_time_s,
-/// healthy_removed_pct, task_time_s, completed (true/false).
+/// healthy_removed_pct, task_time_s, completed (true/false), source, order.
 std::string FormatTrialsCsv(const std::vector<TrialRow>& rows);
-/// Columns may come in any order and others are ignored; repetition (default 1) and completed
-/// (default true) may be missing.
+/// Columns may come in any order and others are ignored; repetition (default 1), completed
+/// (default true), source (default empty) and order (default 0) may be missing.
 /// @throws InputError naming the line and column of anything malformed: a missing column, an
 ///         unknown modality, a value that is not a finite number (or not a count), no rows.
 std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string& source = "CSV");

@@ -18,8 +18,16 @@ namespace {
 
 TrialRow Row(const std::string& modality, const std::string& participant, int repetition,
              int collisions, double time, double healthy, double task, bool completed = true) {
-  return {*ParseModality(modality), participant, repetition, collisions, time, healthy, task,
-          completed};
+  return {*ParseModality(modality),
+          participant,
+          repetition,
+          collisions,
+          time,
+          healthy,
+          task,
+          completed,
+          "",
+          0};
 }
 
 // Three participants, two repetitions each; unconstrained means 3, 4, 5 collisions and
@@ -40,7 +48,10 @@ std::vector<TrialRow> Example() {
 }
 
 TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
-  const std::vector<TrialRow> rows = Example();
+  std::vector<TrialRow> rows = Example();
+  rows[0].source = "person";
+  rows[0].order = 4;
+  rows[1].source = "a, \"quoted\" source";
   const std::vector<TrialRow> back = ParseTrialsCsv(FormatTrialsCsv(rows));
   ASSERT_EQ(back.size(), rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -52,7 +63,16 @@ TEST(TrialTableTest, RoundTripsAndReadsColumnsInAnyOrder) {
     EXPECT_DOUBLE_EQ(back[i].healthy_removed_pct, rows[i].healthy_removed_pct);
     EXPECT_DOUBLE_EQ(back[i].task_time_s, rows[i].task_time_s);
     EXPECT_EQ(back[i].completed, rows[i].completed);
+    EXPECT_EQ(back[i].source, rows[i].source);
+    EXPECT_EQ(back[i].order, rows[i].order);
   }
+  // A table without the source and order columns (written before they existed) reads with none.
+  const std::vector<TrialRow> old = ParseTrialsCsv(
+      "modality,participant,repetition,collisions,collision_time_s,healthy_removed_pct,"
+      "task_time_s,completed\nconstrained,P1,1,0,0,20,38,true\n");
+  ASSERT_EQ(old.size(), 1u);
+  EXPECT_EQ(old[0].source, "");
+  EXPECT_EQ(old[0].order, 0);
   // Every value comes back as the same double, not rounded to six digits (101.2345678 s was
   // written as 101.235), however small or large.
   std::vector<TrialRow> exact = rows;
