@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps build test demo bench test-asan test-tsan test-load test-noros test-all fuzz format lint clean
+.PHONY: all deps build test demo bench test-asan test-tsan test-load test-noros test-all fuzz format lint clean desk-screenshot
 
 all: build
 
@@ -70,6 +70,12 @@ test-load: build
 
 # Everything CI runs, and the two suites it leaves to the developer (they would take CI past its
 # 90 minutes): run before resolving an issue.
+# The README's picture of `keepout interactive`: the window test's screenshot after the cut, from
+# a real window under Xvfb driven by xdotool.
+desk-screenshot: build
+	KEEPOUT_DESK_SCREENSHOT=$(CURDIR)/docs/images/desk.jpg apps/test/desk_test.sh window \
+	  $(BUILD)/bin/keepout $(BUILD)/bin/keepout-test-image-stats
+
 test-all: test test-noros test-load test-asan test-tsan
 	$(MAKE) fuzz FUZZ_RUNS=20000
 

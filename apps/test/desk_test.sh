@@ -169,6 +169,10 @@ sleep 0.5
 shot cut
 read -r _ _ _ _ _ blue2 _ < <(view_stats cut)
 (( blue2 > 2000 )) || fail "the cut is not shown (blue $blue2)"
+if [[ -n ${KEEPOUT_DESK_SCREENSHOT:-} ]]; then  # make desk-screenshot: the README's picture
+  convert "$dir/cut.png" -quality 85 "$KEEPOUT_DESK_SCREENSHOT"
+  echo "wrote $KEEPOUT_DESK_SCREENSHOT"
+fi
 xdotool key --window "$window" Escape
 for _ in $(seq 600); do kill -0 "$desk" 2>/dev/null || break; sleep 0.1; done
 kill -0 "$desk" 2>/dev/null && fail "Esc did not end keepout interactive"
