@@ -85,7 +85,7 @@ DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const Trial
   if (config_.motion.moving()) {
     throw InputError("the desk trial takes still tissue only (no --breathing or --bulge)");
   }
-  aim_C_ = aim_smooth_C_ = aim_prev_C_ = hand_.tool_C();
+  aim_C_ = aim_smooth_C_ = aim_prev_C_ = teleop_tool_C_ = tool_C_ = hand_.tool_C();
   last_range_m_ = aim_C_.norm();
   result_.modality = modality;
   if (modality == Modality::kConstrained) {
@@ -147,10 +147,51 @@ void DeskTrial::Aim(const DeskControls& controls) {
 
 void DeskTrial::Tick(const DeskControls& controls) {
   if (finished_) return;
-  const double dt = config_.tick_s;
-  t_ += dt;
-  const double stamp = 1.0 + t_;
+  t_ += config_.tick_s;
+  const Eigen::Vector2d cursor =
+      controls.cursor_px.allFinite() ? controls.cursor_px : last_cursor_px_;
+  Console(MasterForPixel(console_config_.pointer, cursor), controls.button ? 0.0 : 1.0,
+          controls.clutch);
 
+  // The hand aims, through its lag; the loop's tick; the master moves.
+  const double dt = config_.tick_s;
+  Aim(controls);
+  const double a = desk_.hand_lag_s > 0 ? 1.0 - std::exp(-dt / desk_.hand_lag_s) : 1.0;
+  aim_smooth_C_ += a * (aim_C_ - aim_smooth_C_);
+  const Eigen::Vector3d aim_velocity = (aim_smooth_C_ - aim_prev_C_) / dt;
+  aim_prev_C_ = aim_smooth_C_;
+  const Eigen::Vector3d tool = hand_.tool_C();
+  Loop(tool, Eigen::Vector3d(config_.surgeon.motion_scale * hand_.master()));
+  hand_.Step(aim_smooth_C_, aim_velocity, out_.f_C, dt);
+  Scene(tool, controls.button);
+}
+
+void DeskTrial::TickMaster(const MasterSample& master) {
+  if (finished_) return;
+  t_ += config_.tick_s;
+  const bool finite = master.p_M.allFinite() && std::isfinite(master.gripper_rad);
+  Console(finite ? master.p_M : last_p_M_, finite ? master.gripper_rad : 1.0, master.clutch);
+  // The teleoperation (dVRK-style): the tool moves by the master's motion, scaled and rotated
+  // into the camera frame, from where both were when it last engaged. The clutch and pointer
+  // mode disengage it: the tool holds, and it engages again from there.
+  const bool engaged = finite && !master.clutch && !(session_ && session_->drawing());
+  if (engaged && !engaged_) {
+    anchor_M_ = master.p_M;
+    anchor_tool_C_ = teleop_tool_C_;
+  }
+  engaged_ = engaged;
+  if (engaged) {
+    teleop_tool_C_ =
+        anchor_tool_C_ + config_.surgeon.motion_scale * (desk_.R_CM * (master.p_M - anchor_M_));
+  }
+  if (finite) last_p_M_ = master.p_M;
+  const Eigen::Vector3d tool = teleop_tool_C_;
+  // The master's port in the tool's units, for the passivity observer (ToolSample::p_CM).
+  Loop(tool, Eigen::Vector3d(config_.surgeon.motion_scale * (desk_.R_CM * last_p_M_)));
+  Scene(tool, finite && master.gripper_rad < console_config_.pointer.close_below_rad);
+}
+
+void DeskTrial::Console(const Eigen::Vector3d& p_M, double gripper_rad, bool clutch) {
   // The console: pointer mode, the lasso, the area.
   if (session_) {
     for (; next_frame_ <= t_; next_frame_ += 1.0 / 30) {  // the endoscope at 30 Hz
@@ -166,12 +207,9 @@ void DeskTrial::Tick(const DeskControls& controls) {
         for (const auto& area : areas) session_->DropArea(area.get(), "cleared (C)");
       }
     }
-    session_->OnClutch(controls.clutch);
-    session_->OnGripper(controls.button ? 0.0 : 1.0);
-    const Eigen::Vector2d cursor = controls.cursor_px.allFinite() ? controls.cursor_px
-                                                                  : last_cursor_px_;
-    if (std::optional<AreaJob> job =
-            session_->OnMaster(t_, MasterForPixel(console_config_.pointer, cursor))) {
+    session_->OnClutch(clutch);
+    session_->OnGripper(gripper_rad);
+    if (std::optional<AreaJob> job = session_->OnMaster(t_, p_M)) {
       AreaOutcome outcome =
           BuildSafetyArea(*job, console_config_.build_threads, console_config_.solid);
       rec_.lasso = job->lasso;
@@ -189,28 +227,26 @@ void DeskTrial::Tick(const DeskControls& controls) {
     note_ = "an unconstrained trial has no safety area: P does nothing";
   }
   keys_.clear();
+}
 
-  // The hand aims, through its lag; the loop's tick; the master moves.
-  Aim(controls);
-  const double a = desk_.hand_lag_s > 0 ? 1.0 - std::exp(-dt / desk_.hand_lag_s) : 1.0;
-  aim_smooth_C_ += a * (aim_C_ - aim_smooth_C_);
-  const Eigen::Vector3d aim_velocity = (aim_smooth_C_ - aim_prev_C_) / dt;
-  aim_prev_C_ = aim_smooth_C_;
-  const Eigen::Vector3d tool = hand_.tool_C();
+void DeskTrial::Loop(const Eigen::Vector3d& tool, const Eigen::Vector3d& port_C) {
+  const double stamp = 1.0 + t_;
   const ToolSample pose{.stamp_s = stamp,
                         .p_CT = tool,
                         .has_master = true,
-                        .p_CM = Eigen::Vector3d(config_.surgeon.motion_scale * hand_.master()),
+                        .p_CM = port_C,
                         .has_axis = true,
                         .axis_C = NephrectomyTask::JawAxis(tool)};
   out_ = controller_.Step(stamp, pose, volume_.get());
   if (!config_.force) out_.f_C.setZero();
-  hand_.Step(aim_smooth_C_, aim_velocity, out_.f_C, dt);
+}
 
+void DeskTrial::Scene(const Eigen::Vector3d& tool, bool gripper_closed) {
+  tool_C_ = tool;
   // What happens in the scene.
   clearance_m_ = task_.ArteryClearance(tool, config_);
   colliding_ = clearance_m_ < 0;
-  cutting_ = controls.button && !(session_ && session_->drawing()) &&
+  cutting_ = gripper_closed && !(session_ && session_->drawing()) &&
              task_.KidneyDistance(tool) <= config_.contact_tolerance_m;
   if (!task_running_) return;
   const double task_t = t_ - task_start_;
@@ -290,7 +326,7 @@ DeskView DeskTrial::View() const {
 
   ArOverlay& o = view.overlay;
   o.has_tool = true;
-  o.tool_C = hand_.tool_C();
+  o.tool_C = tool_C_;
   o.shaft_direction_C = NephrectomyTask::JawAxis(o.tool_C);
   o.tool_in_contact = cutting_;
   o.cut_C = rec_.cut_C;

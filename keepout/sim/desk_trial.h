@@ -44,6 +44,11 @@ struct DeskConfig {
   /// The hand follows the mouse through a first-order lag of this time constant (a mouse
   /// reports at the display's rate, the hand does not jump).
   double hand_lag_s = 0.02;
+  /// A real master (TickMaster): the rotation from the MTM's frame to the camera's. The default
+  /// takes the dVRK console's HRSV frame (x to the operator's left, y up, z away from the
+  /// operator) to the camera's (x right, y down, z into the scene). The motion scale is
+  /// TrialConfig::surgeon.motion_scale (0.4).
+  Eigen::Matrix3d R_CM = Eigen::Vector3d(-1, -1, 1).asDiagonal();
   /// @throws InputError naming the bad setting.
   void Validate() const;
 };
@@ -92,6 +97,14 @@ class DeskTrial {
   /// One tick of config.tick_s with the controls as they are. Nothing happens once finished.
   /// A lasso that closes is built here, at once (a few milliseconds).
   void Tick(const DeskControls& controls);
+  /// The same tick driven by a real master instead of the mouse (a dVRK console: keepout_node's
+  /// task mode): the sample's pose moves the pointer in pointer mode, and otherwise the virtual
+  /// tool through the teleoperation (DeskConfig::R_CM and the motion scale, from where the two
+  /// were when it last engaged; the clutch holds the tool). The gripper closed below the
+  /// pointer's threshold draws, or cuts. The person's hand is real, so there is no hand model:
+  /// the force (View().force_C, camera frame) is for the master, as the node sends it. A
+  /// non-finite sample holds the tool and the pointer where they were.
+  void TickMaster(const MasterSample& master);
 
   bool finished() const { return finished_; }
   double time_s() const { return t_; }
@@ -104,6 +117,8 @@ class DeskTrial {
   /// armed; unconstrained trials stay idle with the trial's own line.
   ConsoleState state() const;
   std::string reason() const;
+  /// The tool's tip after the last tick (cheap; the same as View().overlay.tool_C).
+  const Eigen::Vector3d& tool_C() const { return tool_C_; }
   /// What to do next (DeskView::hint).
   std::string hint() const;
   /// The trial's samples every config.trajectory_period_s while the clock runs, and the area.
@@ -116,6 +131,11 @@ class DeskTrial {
  private:
   void Aim(const DeskControls& controls);
   void StartTask();
+  // A tick's parts: the console (pointer mode, the lasso, the area), the haptic controller, and
+  // what happens in the scene (the metrics).
+  void Console(const Eigen::Vector3d& p_M, double gripper_rad, bool clutch);
+  void Loop(const Eigen::Vector3d& tool, const Eigen::Vector3d& port_C);
+  void Scene(const Eigen::Vector3d& tool, bool gripper_closed);
 
   const NephrectomyTask& task_;
   Modality modality_;
@@ -143,6 +163,11 @@ class DeskTrial {
   double last_range_m_ = 0;
   bool was_clutched_ = false;
   HapticOutput out_;
+  // A real master's teleoperation.
+  bool engaged_ = false;
+  Eigen::Vector3d anchor_M_{0, 0, 0}, anchor_tool_C_{0, 0, 0}, teleop_tool_C_{0, 0, 0};
+  Eigen::Vector3d last_p_M_{0, 0, 0};
+  Eigen::Vector3d tool_C_{0, 0, 0};  // the tool after the last tick
   std::shared_ptr<const SafetyVolume> volume_;
 
   // The metrics.

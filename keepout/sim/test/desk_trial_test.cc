@@ -9,6 +9,7 @@
 
 #include "keepout/common/error.h"
 #include "keepout/pointer/lasso_pointer.h"
+#include "keepout/sim/scripted_master.h"
 #include "keepout/sim/virtual_endoscope.h"
 
 namespace keepout {
@@ -274,6 +275,162 @@ TEST(DeskTrialTest, TheSameInputGivesTheSameTrial) {
   EXPECT_EQ(a.healthy_removed_pct, b.healthy_removed_pct);
   EXPECT_EQ(a.max_penetration_m, b.max_penetration_m);
   EXPECT_FALSE(a.completed);  // 8 s is too short for the cut
+}
+
+// A real master (TickMaster): the tool moves by the master's motion, scaled by 0.4 and rotated
+// from HRSV into the camera frame (the closed form), and holds while the clutch is pressed.
+TEST(DeskTrialTest, ARealMasterTeleoperatesTheToolWithScaleAndClutch) {
+  DeskTrial trial(Task(), Modality::kUnconstrained);
+  const Eigen::Matrix3d R_CM = DeskConfig{}.R_CM;
+  double t = 0;
+  auto tick = [&](const Eigen::Vector3d& p_M, bool clutch, int n = 1) {
+    for (int i = 0; i < n; ++i) {
+      trial.TickMaster({.time_s = t += 1e-3, .p_M = p_M, .gripper_rad = 1.0, .clutch = clutch});
+    }
+    return trial.tool_C();
+  };
+  const Eigen::Vector3d start_M(0.05, 0.02, -0.01);
+  const Eigen::Vector3d tool0 = tick(start_M, false);
+  const Eigen::Vector3d d1(0.010, -0.004, 0.002);
+  const Eigen::Vector3d tool1 = tick(start_M + d1, false);
+  EXPECT_NEAR((tool1 - (tool0 + 0.4 * R_CM * d1)).norm(), 0, 1e-12);
+  // HRSV's x is the operator's left: the hand moved left (+x) moves the tool left in the image
+  // (-x), and up (+y) moves it up (-y).
+  EXPECT_LT((tool1 - tool0).x(), 0);
+  EXPECT_GT((tool1 - tool0).y(), 0);  // d1 went down (-y)
+  // Clutched, the master moves 3 cm and the tool holds; released, it moves on from there.
+  const Eigen::Vector3d held = tick(start_M + d1 + Eigen::Vector3d(0.03, 0, 0), true, 50);
+  EXPECT_NEAR((held - tool1).norm(), 0, 1e-12);
+  // The tick the clutch is released on engages the teleoperation where the master is.
+  EXPECT_NEAR((tick(start_M + d1 + Eigen::Vector3d(0.03, 0, 0), false) - tool1).norm(), 0, 1e-12);
+  const Eigen::Vector3d d2(-0.002, 0.001, 0.0005);
+  const Eigen::Vector3d tool2 = tick(start_M + d1 + Eigen::Vector3d(0.03, 0, 0) + d2, false);
+  EXPECT_NEAR((tool2 - (tool1 + 0.4 * R_CM * d2)).norm(), 0, 1e-12);
+  // A non-finite sample holds the tool.
+  const Eigen::Vector3d nan(std::nan(""), 0, 0);
+  EXPECT_NEAR((tick(nan, false, 5) - tool2).norm(), 0, 1e-12);
+}
+
+// At a console: the simulation's scripted master draws the area (with its clutch repositioning
+// halfway), then a hand that puts the tool where it means to cuts the tumour out.
+TEST(DeskTrialTest, AtAConsoleTheMasterDrawsTheAreaAndCutsTheTumourOut) {
+  TrialConfig config;
+  config.time_limit_s = 60;
+  DeskTrial trial(Task(), Modality::kConstrained, config);
+  PointerConfig pointer;
+  pointer.workspace = MasterWorkspace::RightMtm();
+  trial.Press(DeskKey::kPointer);
+  const std::vector<MasterSample> samples =
+      TraceOutlineWithMaster(ArteryOutline(Task().left().object, 4.0, 1.0), pointer);
+  ASSERT_FALSE(samples.empty());
+  double t = 0;
+  Eigen::Vector3d p_M = samples.front().p_M;
+  for (const MasterSample& s : samples) {  // each 100 Hz sample held for its 10 ticks
+    for (; t < s.time_s; t += 1e-3) {
+      trial.TickMaster(
+          {.time_s = t, .p_M = s.p_M, .gripper_rad = s.gripper_rad, .clutch = s.clutch});
+    }
+    p_M = s.p_M;
+  }
+  for (int i = 0; i < 100; ++i) trial.TickMaster({.time_s = t += 1e-3, .p_M = p_M});
+  ASSERT_EQ(trial.View().state, ConsoleState::kArmed) << trial.View().reason;
+  ASSERT_TRUE(trial.View().task_running);
+
+  // The cut: each tick the hand moves the master so that the tool goes where it aims (the
+  // teleoperation inverted), round the tumour at 3 mm/s, pressed 0.6 mm into the tissue.
+  const Eigen::Matrix3d R_CM = DeskConfig{}.R_CM;
+  auto aim_at = [&](const Eigen::Vector2d& px) {
+    const PointCloud& cloud = Task().left().cloud;
+    const Eigen::Vector3d surface =
+        cloud
+            .points[static_cast<std::size_t>(std::lround(px.y())) * cloud.width +
+                    static_cast<std::size_t>(std::lround(px.x()))]
+            .cast<double>();
+    return Eigen::Vector3d(surface + 0.0006 * surface.normalized());
+  };
+  auto move_tool_to = [&](const Eigen::Vector3d& target, bool gripper_closed) {
+    const Eigen::Vector3d tool = trial.tool_C();
+    p_M += R_CM.transpose() * (target - tool) / 0.4;
+    trial.TickMaster({.time_s = t += 1e-3, .p_M = p_M, .gripper_rad = gripper_closed ? 0.0 : 1.0});
+  };
+  const double start = kPi / 2;
+  auto at = [&](double theta) {
+    int k = static_cast<int>(std::lround(theta * 180 / kPi)) % 360;
+    if (k < 0) k += 360;
+    const double passage = Task().map().passage[static_cast<std::size_t>(k)];
+    const double m = std::isfinite(passage) ? std::min(0.0012, 0.5 * passage) : 0.0012;
+    return aim_at(AroundTumour(theta, TumourEdge(theta) + m));
+  };
+  // Over to the start, lifted, then down.
+  const Eigen::Vector3d first = at(start);
+  for (int i = 1; i <= 500; ++i) {
+    const Eigen::Vector3d from = trial.tool_C();
+    move_tool_to(from + (first - 0.002 * first.normalized() - from) / (501 - i), false);
+  }
+  for (int i = 0; i < 200; ++i) move_tool_to(first, true);
+  for (double deg = 0; deg <= 370 && !trial.finished(); deg += 0.01) {
+    move_tool_to(at(start + deg * kPi / 180), true);
+  }
+  ASSERT_TRUE(trial.finished());
+  const TrialResult result = trial.Result(1, 1);
+  EXPECT_TRUE(result.completed);
+  EXPECT_EQ(result.collisions, 0);
+  EXPECT_FALSE(result.cut_tumour);
+  // Against the area the aimed path encloses, ½ Σ r² Δθ over one-degree steps, r measured in the
+  // task plane from the aim points themselves (where the rays through the pixels meet the kidney,
+  // 0.6 mm in): the teleoperation is exact, so the cut is the aimed path.
+  double aimed = 0;
+  for (int k = 0; k < 360; ++k) {
+    const double theta = k * kPi / 180;
+    const Eigen::Vector2d uv = Task().scene().ToPlane(at(theta));
+    aimed += 0.5 * (uv - Task().map().tumour_centre).squaredNorm() * kPi / 180;
+  }
+  const double expected = (aimed - Task().map().tumour_area_m2) / Task().map().tumour_area_m2 * 100;
+  EXPECT_NEAR(result.healthy_removed_pct, expected, 0.05 * expected);
+}
+
+// At a console the force is the law's on the tool where the master put it: pressed 1 mm past
+// the armed area's surface (over the artery), the jaws' capsule is 1 mm + its radius in, and the
+// force is kp times that, within the cap, pushing back out.
+TEST(DeskTrialTest, AtAConsoleTheForceIsTheLawsWhereTheMasterPutsTheTool) {
+  DeskTrial trial(Task(), Modality::kConstrained);
+  Person person(&trial);
+  person.DrawArea(ArteryOutline(Task().left().object, 3.0, 1.0));
+  ASSERT_EQ(trial.View().state, ConsoleState::kArmed);
+  const double below = -kPi / 2;
+  const Eigen::Vector2d over = AroundTumour(below, TumourEdge(below) + 0.0015 + 0.0012);
+  const PointCloud& cloud = Task().left().cloud;
+  const Eigen::Vector3d top =
+      cloud
+          .points[static_cast<std::size_t>(std::lround(over.y())) * cloud.width +
+                  static_cast<std::size_t>(std::lround(over.x()))]
+          .cast<double>();
+  const Eigen::Matrix3d R_CM = DeskConfig{}.R_CM;
+  Eigen::Vector3d p_M(0.0, 0.05, 0.0);
+  double t = 10;
+  trial.TickMaster({.time_s = t, .p_M = p_M});
+  std::vector<double> depths, forces, along;
+  for (const double depth : {-0.003, -0.001, 0.0, 0.0005, 0.001}) {
+    const Eigen::Vector3d target = top + depth * top.normalized();
+    for (int i = 0; i < 300; ++i) {  // the tool goes there, and stays for the loop's ramp
+      const Eigen::Vector3d tool = trial.tool_C();
+      p_M += R_CM.transpose() * (target - tool) / 0.4 / std::max(1, 100 - i);
+      trial.TickMaster({.time_s = t += 1e-3, .p_M = p_M});
+    }
+    const DeskView v = trial.View();
+    depths.push_back(-v.distance_m);
+    forces.push_back(v.force_N);
+    along.push_back(v.force_C.dot(top.normalized()));
+  }
+  // Outside (3 mm above), no force; then it grows with the depth, as kp d (1000 N/m), capped at
+  // 4 N, and pushes back out of the tissue (against the line of sight).
+  EXPECT_EQ(forces[0], 0);
+  for (std::size_t i = 1; i < forces.size(); ++i) {
+    if (depths[i] <= 0) continue;
+    EXPECT_NEAR(forces[i], std::min(4.0, 1000 * depths[i]), 0.05) << "depth " << depths[i];
+    EXPECT_LT(along[i], 0) << "depth " << depths[i];
+  }
+  EXPECT_GT(forces.back(), forces[2]);
 }
 
 TEST(DeskTrialTest, RefusesMovingTissueAndBadSettings) {
