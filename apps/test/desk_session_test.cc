@@ -34,6 +34,22 @@ void TickFor(DeskSession* session, double seconds) {
   for (int i = 0; i < static_cast<int>(seconds / DeskSession::kTick + 0.5); ++i) session->Tick();
 }
 
+// P, then the outline round the arteries drawn with the button held (`per_vertex_s` a vertex),
+// released: the lasso closes and the area is built.
+void DrawArea(DeskSession* session, double per_vertex_s) {
+  const std::vector<Eigen::Vector2d> outline = ArteryOutline(Task().left().object, 4.0, 1.0);
+  session->Apply({.kind = Kind::kPointer});
+  TickFor(session, 0.05);
+  session->Apply({.kind = Kind::kMove, .px = outline.front()});
+  TickFor(session, 0.05);
+  session->Apply({.kind = Kind::kButton, .down = true});
+  for (std::size_t i = 1; i <= outline.size(); ++i) {
+    session->Apply({.kind = Kind::kMove, .px = outline[i % outline.size()]});
+    TickFor(session, per_vertex_s);
+  }
+  session->Apply({.kind = Kind::kButton, .down = false});
+}
+
 // Two trials that run out of time: each appends its row (repetition 1, then 2 after R), to a
 // CSV that `keepout analyze` reads.
 TEST(DeskSessionTest, EachFinishedTrialAppendsItsRowAndRestartCountsOn) {
@@ -104,17 +120,7 @@ TEST(DeskSessionTest, ARecordedSessionReplaysToTheSameRows) {
   options.record_input_path = (dir / "input.txt").string();
   DeskSession live(Task(), options);
   // Draw round the arteries, then press into the area below the tumour until time is up.
-  const std::vector<Eigen::Vector2d> outline = ArteryOutline(Task().left().object, 4.0, 1.0);
-  live.Apply({.kind = Kind::kPointer});
-  TickFor(&live, 0.05);
-  live.Apply({.kind = Kind::kMove, .px = outline.front()});
-  TickFor(&live, 0.05);
-  live.Apply({.kind = Kind::kButton, .down = true});
-  for (std::size_t i = 1; i <= outline.size(); ++i) {
-    live.Apply({.kind = Kind::kMove, .px = outline[i % outline.size()]});
-    TickFor(&live, 0.017);
-  }
-  live.Apply({.kind = Kind::kButton, .down = false});
+  DrawArea(&live, 0.017);
   TickFor(&live, 0.3);
   ASSERT_EQ(live.trial().View().state, ConsoleState::kArmed);
   live.Apply({.kind = Kind::kMove, .px = {320, 345}});
@@ -196,18 +202,8 @@ TEST(DeskSessionTest, AProtocolRecordsSixRowsInItsOrder) {
     EXPECT_EQ(session.Label(), "trial " + std::to_string(i) +
                                    " of 6: " + ModalityName(plan[i].modality) + ", repetition " +
                                    std::to_string(plan[i].repetition));
-    if (plan[i].modality == Modality::kConstrained) {  // its clock starts with an area
-      const std::vector<Eigen::Vector2d> outline = ArteryOutline(Task().left().object, 4.0, 1.0);
-      session.Apply({.kind = Kind::kPointer});
-      session.Apply({.kind = Kind::kMove, .px = outline.front()});
-      TickFor(&session, 0.01);
-      session.Apply({.kind = Kind::kButton, .down = true});
-      for (std::size_t k = 1; k <= outline.size(); ++k) {
-        session.Apply({.kind = Kind::kMove, .px = outline[k % outline.size()]});
-        TickFor(&session, 0.002);
-      }
-      session.Apply({.kind = Kind::kButton, .down = false});
-    }
+    // A constrained trial's clock starts once its area is armed.
+    if (plan[i].modality == Modality::kConstrained) DrawArea(&session, 0.002);
     TickFor(&session, 0.3);
     ASSERT_TRUE(session.trial().finished()) << session.Label();
     if (i + 1 < plan.size()) {
