@@ -31,11 +31,12 @@ find_package(OpenGL QUIET)
 find_library(KEEPOUT_IMGUI_LIBRARY imgui)
 find_path(KEEPOUT_IMGUI_INCLUDE imgui.h PATH_SUFFIXES imgui)
 find_library(KEEPOUT_STB_LIBRARY stb)  # Debian's libimgui.a leaves stb_truetype to libstb
-add_library(keepout_desk_session STATIC desk/desk_session.cc)
+add_library(keepout_desk_session STATIC desk/desk_session.cc desk/trial_thread.cc)
 target_include_directories(keepout_desk_session PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(keepout_desk_session PUBLIC keepout_sim keepout_study)
+target_link_libraries(keepout_desk_session PUBLIC keepout_sim keepout_study Threads::Threads)
 keepout_warnings(keepout_desk_session)
-keepout_test(keepout_desk_session_test SOURCES test/desk_session_test.cc LIBS keepout_desk_session)
+keepout_test(keepout_desk_session_test SOURCES test/desk_session_test.cc test/trial_thread_test.cc
+                                     LIBS keepout_desk_session)
 if(glfw3_FOUND AND OPENGL_FOUND AND KEEPOUT_IMGUI_LIBRARY AND KEEPOUT_IMGUI_INCLUDE AND
    KEEPOUT_STB_LIBRARY)
   add_executable(keepout-desk desk/desk_main.cc desk/desk_window.cc scene_task.cc)

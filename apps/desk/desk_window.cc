@@ -10,6 +10,8 @@
 #include <thread>
 #include <vector>
 
+#include "apps/desk/trial_thread.h"
+
 #define GL_GLEXT_PROTOTYPES 1
 #include <imgui.h>
 
@@ -29,117 +31,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr float kPanelWidth = 340.0f;
-
-// What the trial's thread hands the window: its latest view, and what it said.
-struct Snapshot {
-  DeskView view;
-  std::uint64_t tick = 0;  // the session's ticks when the view was taken
-  std::string label, hint;
-  Modality modality = Modality::kConstrained;
-  bool quit = false;
-  std::vector<std::string> messages;
-};
-
-// The window's side of the trial's thread: events in, snapshots out. The trial's thread never
-// waits for the window: it takes the inbox and leaves the snapshot with try_lock.
-class TrialThread {
- public:
-  TrialThread(DeskSession* session, std::vector<DeskEvent> script)
-      : session_(session), script_(std::move(script)), thread_([this] { Run(); }) {}
-  ~TrialThread() {
-    stop_ = true;
-    thread_.join();
-  }
-  void Send(const DeskEvent& event, Clock::time_point arrived) {
-    std::lock_guard<std::mutex> lock(inbox_mutex_);
-    inbox_.push_back({event, arrived});
-  }
-  // The latest snapshot (its messages are handed over once).
-  Snapshot Take() {
-    std::lock_guard<std::mutex> lock(out_mutex_);
-    Snapshot s = out_;
-    out_.messages.clear();
-    return s;
-  }
-  // When each move event reached the window and the tick it was applied on.
-  std::vector<std::pair<Clock::time_point, std::uint64_t>> TakeApplied() {
-    std::lock_guard<std::mutex> lock(out_mutex_);
-    return std::exchange(applied_, {});
-  }
-
- private:
-  struct Pending {
-    DeskEvent event;
-    Clock::time_point arrived;
-  };
-  void Run() {
-    auto next = Clock::now();
-    std::vector<Pending> batch;
-    std::vector<std::string> messages;
-    std::vector<std::pair<Clock::time_point, std::uint64_t>> applied;
-    auto last_publish = Clock::now() - std::chrono::seconds(1);
-    while (!stop_ && !session_->quit()) {
-      std::this_thread::sleep_until(next);
-      next += std::chrono::microseconds(1000);
-      // Behind by more than 50 ticks (the machine was busy): skip ahead rather than run fast.
-      if (Clock::now() - next > std::chrono::milliseconds(50)) next = Clock::now();
-      {
-        std::lock_guard<std::mutex> lock(inbox_mutex_);
-        batch.swap(inbox_);
-      }
-      const bool fresh = !batch.empty();
-      for (const Pending& p : batch) {
-        session_->Apply(p.event);
-        if (p.event.kind == DeskEvent::Kind::kMove) {
-          applied.emplace_back(
-              p.arrived,
-              static_cast<std::uint64_t>(std::llround(session_->now_s() / DeskSession::kTick)));
-        }
-      }
-      batch.clear();
-      for (const double now_s = session_->now_s();
-           next_scripted_ < script_.size() &&
-           script_[next_scripted_].t_s <= now_s + 0.5 * DeskSession::kTick;
-           ++next_scripted_) {
-        session_->Apply(script_[next_scripted_]);
-      }
-      session_->Tick();
-      for (std::string& m : session_->TakeMessages()) messages.push_back(std::move(m));
-      const auto now = Clock::now();
-      // A fresh input is published on its own tick, so the window's next frame shows it.
-      if (!fresh && now - last_publish < std::chrono::milliseconds(8) && !session_->quit()) {
-        continue;
-      }
-      std::unique_lock<std::mutex> lock(out_mutex_, std::try_to_lock);
-      if (!lock.owns_lock()) continue;
-      last_publish = now;
-      out_.view = session_->trial().View();
-      out_.tick = static_cast<std::uint64_t>(std::llround(session_->now_s() / DeskSession::kTick));
-      out_.label = session_->Label();
-      out_.hint = session_->Hint();
-      out_.modality = session_->planned().modality;
-      out_.quit = session_->quit();
-      for (std::string& m : messages) out_.messages.push_back(std::move(m));
-      messages.clear();
-      for (auto& a : applied) applied_.push_back(a);
-      applied.clear();
-    }
-    std::lock_guard<std::mutex> lock(out_mutex_);
-    out_.quit = true;
-    for (std::string& m : session_->TakeMessages()) messages.push_back(std::move(m));
-    for (std::string& m : messages) out_.messages.push_back(std::move(m));
-  }
-
-  DeskSession* session_;
-  std::vector<DeskEvent> script_;
-  std::size_t next_scripted_ = 0;
-  std::atomic<bool> stop_{false};
-  std::mutex inbox_mutex_, out_mutex_;
-  std::vector<Pending> inbox_;
-  Snapshot out_;
-  std::vector<std::pair<Clock::time_point, std::uint64_t>> applied_;
-  std::thread thread_;  // last: it starts with everything above in place
-};
 
 // Where the endoscope image is drawn in the window: 4:3, as large as the space left of the panel.
 struct ViewRect {
