@@ -161,7 +161,6 @@ class DeskTrial {
   Eigen::Vector2d last_cursor_px_{0, 0};
   bool have_cursor_ = false;
   double last_range_m_ = 0;
-  bool was_clutched_ = false;
   HapticOutput out_;
   // A real master's teleoperation.
   bool engaged_ = false;
