@@ -11,11 +11,10 @@
 #include "apps/desk/desk_window.h"
 #include "apps/scene_task.h"
 #include <CLI/CLI.hpp>
-#include <opencv2/imgcodecs.hpp>
 
-#include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/render/ar_overlay.h"
+#include "keepout/render/selection_view.h"
 
 namespace keepout::apps {
 namespace {
@@ -58,11 +57,8 @@ int Run(const Options& o) {
     std::printf("replayed %.3f s: state %s, %s\n", session.now_s(), ConsoleStateName(view.state),
                 view.finished ? "trial finished" : "trial not finished");
     if (!o.window.screenshot_path.empty()) {
-      const cv::Mat image = RenderArOverlay(task.left().colour, task.rig().left, view.overlay);
-      std::vector<unsigned char> png;
-      cv::imencode(".png", image, png);
-      WriteFileAtomically(o.window.screenshot_path,
-                          std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+      WritePng(o.window.screenshot_path,
+               RenderArOverlay(task.left().colour, task.rig().left, view.overlay));
       std::printf("screenshot: %s (the endoscope view)\n", o.window.screenshot_path.c_str());
     }
     return 0;

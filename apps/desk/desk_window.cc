@@ -19,12 +19,11 @@
 #include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "keepout/common/atomic_file.h"
 #include "keepout/common/error.h"
 #include "keepout/render/ar_overlay.h"
+#include "keepout/render/selection_view.h"
 
 namespace keepout::apps {
 namespace {
@@ -137,8 +136,8 @@ const char* StateWord(ConsoleState state) {
   return "?";
 }
 
-void DrawPanel(const Snapshot& s, const DeskSessionOptions& session, double limit_s,
-               TrialThread* trial, int window_w, int window_h) {
+void DrawPanel(const Snapshot& s, const DeskSessionOptions& session, TrialThread* trial,
+               int window_w, int window_h) {
   ImGui::SetNextWindowPos(ImVec2(static_cast<float>(window_w) - kPanelWidth, 0));
   ImGui::SetNextWindowSize(ImVec2(kPanelWidth, static_cast<float>(window_h)));
   ImGui::Begin(
@@ -150,7 +149,7 @@ void DrawPanel(const Snapshot& s, const DeskSessionOptions& session, double limi
   ImGui::Text("participant  %s", session.participant.c_str());
   ImGui::Text("modality     %s", ModalityName(s.modality));
   ImGui::TextWrapped("%s", s.label.c_str());
-  ImGui::Text("timer        %.1f / %.0f s", v.task_time_s, limit_s);
+  ImGui::Text("timer        %.1f / %.0f s", v.task_time_s, session.time_limit_s);
   ImGui::Separator();
   const ImVec4 state_colour = v.state == ConsoleState::kArmed     ? ImVec4(0.3f, 1.0f, 0.3f, 1)
                               : v.state == ConsoleState::kDrawing ? ImVec4(1.0f, 0.9f, 0.2f, 1)
@@ -306,7 +305,7 @@ void RunDeskWindow(const NephrectomyTask& task, DeskSession* session,
         draw->AddTriangleFilled(p1, state.rect.ToWindow(h1), state.rect.ToWindow(h2), orange);
       }
     }
-    DrawPanel(s, session_options, session_options.time_limit_s, &trial, w, h);
+    DrawPanel(s, session_options, &trial, w, h);
     ImGui::Render();
     glViewport(0, 0, w, h);
     glClearColor(0.08f, 0.08f, 0.09f, 1);
@@ -348,10 +347,7 @@ void RunDeskWindow(const NephrectomyTask& task, DeskSession* session,
   if (!options.screenshot_path.empty() && !last_image.empty()) {
     cv::Mat flipped;
     cv::flip(last_image, flipped, 0);
-    std::vector<unsigned char> png;
-    cv::imencode(".png", flipped, png);
-    WriteFileAtomically(options.screenshot_path,
-                        std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+    WritePng(options.screenshot_path, flipped);
     std::printf("screenshot: %s\n", options.screenshot_path.c_str());
   }
   glDeleteTextures(1, &texture);

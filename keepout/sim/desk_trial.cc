@@ -27,7 +27,6 @@ ConsoleConfig DeskConsole(const NephrectomyTask& task, const TrialConfig& config
   console.pointer.image_height = task.rig().left.height;
   console.build_threads = 1;
   console.solid.thickness_m = config.haptics.law.thickness_m;
-  console.max_areas = 8;
   return console;
 }
 
