@@ -126,6 +126,13 @@ void DeskSession::Apply(DeskEvent event) {
   }
 }
 
+void DeskSession::ApplyDue(const std::vector<DeskEvent>& script, std::size_t* next) {
+  const double due = now_s() + 0.5 * kTick;
+  for (; *next < script.size() && script[*next].t_s <= due && !quit_; ++*next) {
+    Apply(script[*next]);
+  }
+}
+
 void DeskSession::Tick() {
   ++ticks_;
   if (quit_) return;
@@ -195,15 +202,10 @@ std::vector<TrialRow> ReplayDesk(DeskSession* session, std::vector<DeskEvent> ev
                                  double extra_s) {
   std::size_t next = 0;
   const double end = (events.empty() ? 0.0 : events.back().t_s) + extra_s;
-  while (!session->quit()) {
-    // The events due before this tick, at the tick the recording put them on.
-    const double now = session->now_s();
-    for (; next < events.size() && events[next].t_s <= now + 0.5 * DeskSession::kTick; ++next) {
-      session->Apply(events[next]);
-      if (session->quit()) break;
-    }
+  while (true) {
+    session->ApplyDue(events, &next);
     if (session->quit()) break;
-    if (next >= events.size() && (session->trial().finished() || now >= end)) break;
+    if (next >= events.size() && (session->trial().finished() || session->now_s() >= end)) break;
     session->Tick();
   }
   return session->rows();

@@ -50,6 +50,10 @@ class DeskSession {
 
   /// An input event, applied before the next tick (its time is taken from the session's clock).
   void Apply(DeskEvent event);
+  /// Applies the events of `script` from `*next` on that are due before the next tick (within
+  /// half a tick of now_s(): the tick a recording put them on), and moves `*next` past them. It
+  /// stops after an Esc.
+  void ApplyDue(const std::vector<DeskEvent>& script, std::size_t* next);
   /// One tick of the current trial. A trial that finishes writes its row.
   void Tick();
   /// Seconds since the session began (the clock the recorded events use).

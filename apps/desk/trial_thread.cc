@@ -28,12 +28,7 @@ void TrialThread::Run() {
       }
     }
     batch.clear();
-    for (const double now_s = session_->now_s();
-         next_scripted_ < script_.size() &&
-         script_[next_scripted_].t_s <= now_s + 0.5 * DeskSession::kTick;
-         ++next_scripted_) {
-      session_->Apply(script_[next_scripted_]);
-    }
+    session_->ApplyDue(script_, &next_scripted_);
     session_->Tick();
     for (std::string& m : session_->TakeMessages()) messages.push_back(std::move(m));
     const auto now = Clock::now();

@@ -128,37 +128,48 @@ std::vector<DeskEvent> ReadDeskInput(const std::string& path) {
   return ParseDeskInput(text, path);
 }
 
+namespace {
+
+// An event without numbers as the format writes it.
+const char* EventWords(const DeskEvent& e) {
+  switch (e.kind) {
+    case DeskEvent::Kind::kButton:
+      return e.down ? "button down" : "button up";
+    case DeskEvent::Kind::kClutch:
+      return e.down ? "clutch down" : "clutch up";
+    case DeskEvent::Kind::kPointer:
+      return "key p";
+    case DeskEvent::Kind::kClear:
+      return "key c";
+    case DeskEvent::Kind::kRestart:
+      return "key r";
+    case DeskEvent::Kind::kQuit:
+      return "key esc";
+    case DeskEvent::Kind::kMove:
+    case DeskEvent::Kind::kWheel:
+      break;
+  }
+  return "";
+}
+
+}  // namespace
+
 std::string FormatDeskInput(const std::vector<DeskEvent>& events) {
   std::string out = "# keepout desk input 1: seconds, event (pixels of the endoscope image)\n";
   char line[128];
   for (const DeskEvent& e : events) {
-    // Times to the microsecond and pixels to 1/1000 px are kept as written: %.17g keeps them
-    // exact, so a recording replays to the same trial.
+    // Times and pixels as %.17g: they read back exactly, so a recording replays to the same
+    // trial.
     int n = 0;
     switch (e.kind) {
       case DeskEvent::Kind::kMove:
         n = std::snprintf(line, sizeof line, "%.17g move %.17g %.17g\n", e.t_s, e.px.x(), e.px.y());
         break;
-      case DeskEvent::Kind::kButton:
-        n = std::snprintf(line, sizeof line, "%.17g button %s\n", e.t_s, e.down ? "down" : "up");
-        break;
-      case DeskEvent::Kind::kClutch:
-        n = std::snprintf(line, sizeof line, "%.17g clutch %s\n", e.t_s, e.down ? "down" : "up");
-        break;
       case DeskEvent::Kind::kWheel:
         n = std::snprintf(line, sizeof line, "%.17g wheel %d\n", e.t_s, e.notches);
         break;
-      case DeskEvent::Kind::kPointer:
-        n = std::snprintf(line, sizeof line, "%.17g key p\n", e.t_s);
-        break;
-      case DeskEvent::Kind::kClear:
-        n = std::snprintf(line, sizeof line, "%.17g key c\n", e.t_s);
-        break;
-      case DeskEvent::Kind::kRestart:
-        n = std::snprintf(line, sizeof line, "%.17g key r\n", e.t_s);
-        break;
-      case DeskEvent::Kind::kQuit:
-        n = std::snprintf(line, sizeof line, "%.17g key esc\n", e.t_s);
+      default:
+        n = std::snprintf(line, sizeof line, "%.17g %s\n", e.t_s, EventWords(e));
         break;
     }
     out.append(line, static_cast<std::size_t>(n));
