@@ -1,6 +1,6 @@
 keepout_library(keepout_sim SOURCES scripted_master.cc nephrectomy_scene.cc site_map.cc virtual_endoscope.cc
                         tissue_motion.cc
-                        trial_metrics.cc simulated_surgeon.cc nephrectomy_trial.cc desk_trial.cc desk_input.cc
+                        trial_metrics.cc simulated_surgeon.cc nephrectomy_trial.cc desk_trial.cc desk_input.cc trial_scorer.cc
                 PUBLIC keepout_camera keepout_cloud keepout_pointer keepout_constraint keepout_render
                        keepout_selection keepout_haptics keepout_stereo keepout_console
                        opencv_core

@@ -77,16 +77,13 @@ DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const Trial
       console_config_(DeskConsole(task, config)),
       hand_(config.surgeon, task.scene().site_C - desk.hover_m * task.scene().normal_C),
       controller_(DeskHaptics(config)),
-      cut_(task.map().tumour_centre, task.map().tumour_area_m2, &task.map().tumour_radius),
-      collisions_(config.collision_debounce_s) {
-  config_.Validate();
+      scorer_(task, modality, config) {
   desk_.Validate();
   if (config_.motion.moving()) {
     throw InputError("the desk trial takes still tissue only (no --breathing or --bulge)");
   }
   aim_C_ = aim_smooth_C_ = aim_prev_C_ = teleop_tool_C_ = tool_C_ = hand_.tool_C();
   last_range_m_ = aim_C_.norm();
-  result_.modality = modality;
   if (modality == Modality::kConstrained) {
     session_ = std::make_unique<ConsoleSession>(console_config_);
     auto frame = std::make_shared<CloudFrame>();
@@ -95,16 +92,11 @@ DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const Trial
     frame->deferred = [cloud] { return *cloud; };
     frame_ = std::move(frame);
   } else {
-    StartTask();
+    scorer_.Start(t_);
   }
 }
 
 void DeskTrial::Press(DeskKey key) { keys_.push_back(key); }
-
-void DeskTrial::StartTask() {
-  task_running_ = true;
-  task_start_ = t_;
-}
 
 void DeskTrial::Aim(const DeskControls& controls) {
   const Eigen::Vector2d cursor = controls.cursor_px.allFinite() ? controls.cursor_px
@@ -145,7 +137,7 @@ void DeskTrial::Aim(const DeskControls& controls) {
 }
 
 void DeskTrial::Tick(const DeskControls& controls) {
-  if (finished_) return;
+  if (scorer_.finished()) return;
   t_ += config_.tick_s;
   const Eigen::Vector2d cursor =
       controls.cursor_px.allFinite() ? controls.cursor_px : last_cursor_px_;
@@ -166,7 +158,7 @@ void DeskTrial::Tick(const DeskControls& controls) {
 }
 
 void DeskTrial::TickMaster(const MasterSample& master) {
-  if (finished_) return;
+  if (scorer_.finished()) return;
   t_ += config_.tick_s;
   const bool finite = master.p_M.allFinite() && std::isfinite(master.gripper_rad);
   Console(finite ? master.p_M : last_p_M_, finite ? master.gripper_rad : 1.0, master.clutch);
@@ -211,16 +203,16 @@ void DeskTrial::Console(const Eigen::Vector3d& p_M, double gripper_rad, bool clu
     if (std::optional<AreaJob> job = session_->OnMaster(t_, p_M)) {
       AreaOutcome outcome =
           BuildSafetyArea(*job, console_config_.build_threads, console_config_.solid);
-      rec_.lasso = job->lasso;
+      scorer_.recording().lasso = job->lasso;
       session_->OnAreaOutcome(job->id, std::move(outcome));
     }
     volume_ = session_->volume();
-    if (!task_running_ && session_->state() == ConsoleState::kArmed) {
+    if (!scorer_.running() && !scorer_.finished() &&
+        session_->state() == ConsoleState::kArmed) {
       const std::shared_ptr<const SafetyArea> area = session_->area();
-      rec_.selected = area->selected;
-      result_.volume_points = area->selected.size();
-      result_.drawing_time_s = t_;
-      StartTask();
+      scorer_.recording().selected = area->selected;
+      scorer_.SetDrawing(t_, area->selected.size());
+      scorer_.Start(t_);
     }
   } else if (std::find(keys_.begin(), keys_.end(), DeskKey::kPointer) != keys_.end()) {
     note_ = "an unconstrained trial has no safety area: P does nothing";
@@ -242,46 +234,12 @@ void DeskTrial::Loop(const Eigen::Vector3d& tool, const Eigen::Vector3d& port_C)
 
 void DeskTrial::Scene(const Eigen::Vector3d& tool, bool gripper_closed) {
   tool_C_ = tool;
-  // What happens in the scene.
-  clearance_m_ = task_.ArteryClearance(tool, config_);
-  colliding_ = clearance_m_ < 0;
-  cutting_ = gripper_closed && !(session_ && session_->drawing()) &&
-             task_.KidneyDistance(tool) <= config_.contact_tolerance_m;
-  if (!task_running_) return;
-  const double task_t = t_ - task_start_;
-  collisions_.Update(task_t, colliding_);
-  result_.max_penetration_m = std::max(result_.max_penetration_m, -clearance_m_);
-  result_.peak_force_N = std::max(result_.peak_force_N, out_.f_C.norm());
-  if (cutting_ && !was_cutting_ && !rec_.cut_C.empty()) rec_.cut_breaks.push_back(rec_.cut_C.size());
-  if (cutting_) rec_.cut_C.push_back(tool);
-  was_cutting_ = cutting_;
-  cut_.Update(task_.scene().ToPlane(tool), cutting_);
-  if (cutting_ && task_.TumourDistance(tool) < 0) result_.cut_tumour = true;
-  if (task_t >= next_sample_) {
-    rec_.samples.push_back(TrialSample{task_t, tool, out_.f_C, tool, clearance_m_, out_.d_m,
-                                       cutting_, colliding_});
-    next_sample_ += config_.trajectory_period_s;
-  }
-  if (cut_.encloses()) {
-    completed_ = finished_ = true;
-  } else if (task_t >= config_.time_limit_s) {
-    finished_ = true;
-  }
+  scorer_.Update(t_, tool, gripper_closed && !(session_ && session_->drawing()), out_.f_C,
+                 out_.d_m);
 }
 
 TrialResult DeskTrial::Result(int participant, int repetition) const {
-  TrialResult result = result_;
-  result.participant = participant;
-  result.repetition = repetition;
-  const double task_t = task_running_ ? t_ - task_start_ : 0.0;
-  CollisionCounter collisions = collisions_;
-  collisions.Finish(task_t);
-  result.collisions = collisions.collisions();
-  result.collision_time_s = collisions.total_time_s();
-  result.healthy_removed_pct = cut_.healthy_removed_pct();
-  result.completed = completed_;
-  result.task_time_s = completed_ ? task_t : config_.time_limit_s;
-  return result;
+  return scorer_.Result(t_, participant, repetition);
 }
 
 ConsoleState DeskTrial::state() const { return session_ ? session_->state() : ConsoleState::kIdle; }
@@ -292,10 +250,10 @@ std::string DeskTrial::reason() const {
 }
 
 std::string DeskTrial::hint() const {
-  if (finished_) {
-    return completed_ ? "done: the tumour is cut out (R: again, Esc: quit)"
+  if (scorer_.finished()) {
+    return scorer_.completed() ? "done: the tumour is cut out (R: again, Esc: quit)"
                       : "time is up (R: again, Esc: quit)";
-  } else if (!task_running_) {
+  } else if (!scorer_.running()) {
     return session_ && session_->drawing()
                ? "hold the left button to draw around the arteries, release to close it (P: leave)"
                : "draw the safety area first: press P";
@@ -307,29 +265,27 @@ std::string DeskTrial::hint() const {
 DeskView DeskTrial::View() const {
   DeskView view;
   view.time_s = t_;
-  view.task_running = task_running_;
-  view.task_time_s = task_running_ ? t_ - task_start_ : 0.0;
-  view.finished = finished_;
+  view.task_running = scorer_.running();
+  view.task_time_s = scorer_.task_time_s(t_);
+  view.finished = scorer_.finished();
   view.force_C = out_.f_C;
   view.force_N = out_.f_C.norm();
   view.distance_m = volume_ ? out_.d_m : kInf;
-  view.artery_clearance_m = clearance_m_;
-  CollisionCounter collisions = collisions_;
-  collisions.Finish(view.task_time_s);
-  view.collisions = collisions.collisions();
-  view.collision_time_s = collisions.total_time_s();
-  view.coverage = static_cast<double>(cut_.covered_bins()) / CutTracker::kBins;
-  view.healthy_removed_pct = cut_.healthy_removed_pct();
-  view.cutting = cutting_;
-  view.colliding = colliding_;
+  view.artery_clearance_m = scorer_.clearance_m();
+  view.collisions = scorer_.collisions(t_);
+  view.collision_time_s = scorer_.collision_time_s(t_);
+  view.coverage = scorer_.coverage();
+  view.healthy_removed_pct = scorer_.healthy_removed_pct();
+  view.cutting = scorer_.cutting();
+  view.colliding = scorer_.colliding();
 
   ArOverlay& o = view.overlay;
   o.has_tool = true;
   o.tool_C = tool_C_;
   o.shaft_direction_C = NephrectomyTask::JawAxis(o.tool_C);
-  o.tool_in_contact = cutting_;
-  o.cut_C = rec_.cut_C;
-  o.cut_breaks = rec_.cut_breaks;
+  o.tool_in_contact = scorer_.cutting();
+  o.cut_C = scorer_.recording().cut_C;
+  o.cut_breaks = scorer_.recording().cut_breaks;
   o.proximity_m = view.distance_m;
   view.state = state();
   view.reason = reason();

@@ -14,7 +14,7 @@
 #include "keepout/render/ar_overlay.h"
 #include "keepout/sim/nephrectomy_trial.h"
 #include "keepout/sim/simulated_surgeon.h"
-#include "keepout/sim/trial_metrics.h"
+#include "keepout/sim/trial_scorer.h"
 
 namespace keepout {
 
@@ -106,7 +106,7 @@ class DeskTrial {
   /// non-finite sample holds the tool and the pointer where they were.
   void TickMaster(const MasterSample& master);
 
-  bool finished() const { return finished_; }
+  bool finished() const { return scorer_.finished(); }
   double time_s() const { return t_; }
   Modality modality() const { return modality_; }
   /// The trial's row so far (complete once finished): task_time_s is the clock's, or the time
@@ -122,7 +122,7 @@ class DeskTrial {
   /// What to do next (DeskView::hint).
   std::string hint() const;
   /// The trial's samples every config.trajectory_period_s while the clock runs, and the area.
-  const TrialRecording& recording() const { return rec_; }
+  const TrialRecording& recording() const { return scorer_.recording(); }
 
   /// The master position (the MTM base frame, m) that puts the pointer at `pixel` through the
   /// console's workspace map (thesis appendix A.2-A.3, inverted).
@@ -130,7 +130,6 @@ class DeskTrial {
 
  private:
   void Aim(const DeskControls& controls);
-  void StartTask();
   // A tick's parts: the console (pointer mode, the lasso, the area), the haptic controller, and
   // what happens in the scene (the metrics).
   void Console(const Eigen::Vector3d& p_M, double gripper_rad, bool clutch);
@@ -147,10 +146,6 @@ class DeskTrial {
   double next_frame_ = 0;
   std::vector<DeskKey> keys_;  // pressed since the last tick, in order
   double t_ = 0;
-  bool task_running_ = false;
-  double task_start_ = 0;
-  bool finished_ = false;
-  bool completed_ = false;
   std::string note_;  // the trial's own line (unconstrained, or why a lasso gave no area)
 
   // The hand and the tool.
@@ -169,14 +164,7 @@ class DeskTrial {
   Eigen::Vector3d tool_C_{0, 0, 0};  // the tool after the last tick
   std::shared_ptr<const SafetyVolume> volume_;
 
-  // The metrics.
-  CutTracker cut_;
-  CollisionCounter collisions_;
-  TrialResult result_;
-  TrialRecording rec_;
-  double next_sample_ = 0;
-  double clearance_m_ = 0;
-  bool cutting_ = false, colliding_ = false, was_cutting_ = false;
+  TrialScorer scorer_;  // the metrics
 };
 
 }  // namespace keepout
