@@ -18,7 +18,7 @@ endfunction()
 
 # ROS-free: the node's configuration.
 keepout_library(keepout_ros_config SOURCES node_config.cc
-                PUBLIC keepout_console keepout_haptics keepout_stereo yaml-cpp)
+                PUBLIC keepout_console keepout_haptics keepout_stereo keepout_sim yaml-cpp)
 
 # The node's logic and the message conversions, shared by keepout_node and `keepout replay`.
 keepout_library(keepout_ros_core SOURCES ros_convert.cc node_core.cc replay.cc
@@ -31,7 +31,8 @@ if(KEEPOUT_FUZZ)
 endif()
 
 add_executable(keepout_node keepout_node.cc live_node.cc)
-target_link_libraries(keepout_node PRIVATE keepout_ros_core keepout_render opencv_imgproc)
+target_link_libraries(keepout_node PRIVATE keepout_ros_core keepout_render keepout_sim keepout_study
+                      opencv_imgproc)
 keepout_warnings(keepout_node)
 keepout_ros17(keepout_node)
 

@@ -23,6 +23,8 @@
 #include "keepout/common/error.h"
 #include "keepout/constraint/union_volume.h"
 #include "keepout/render/ar_overlay.h"
+#include "keepout/sim/virtual_endoscope.h"
+#include "keepout/study/trial_table.h"
 
 namespace keepout::ros_node {
 namespace {
@@ -36,6 +38,31 @@ ros::Subscriber SubscribeOn(ros::NodeHandle& nh, const std::string& topic,
       ros::VoidPtr(), queue);
   ops.transport_hints = ros::TransportHints().tcpNoDelay();
   return nh.subscribe(ops);
+}
+
+// The task mode's virtual partial nephrectomy: the built-in scene or the configured meshes, seen
+// by the built-in endoscope, and the trial on it.
+std::unique_ptr<ConsoleTask> MakeConsoleTask(const NodeConfig& config) {
+  const TaskSettings& s = config.task;
+  std::shared_ptr<const NephrectomyTask> scene;
+  if (s.kidney.empty()) {
+    scene = std::make_shared<const NephrectomyTask>(MakeNephrectomyScene());
+  } else {
+    SceneMeshes files;
+    files.kidney = s.kidney;
+    files.tumour = s.tumour;
+    files.arteries = s.arteries;
+    files.scale = s.scale;
+    scene = std::make_shared<const NephrectomyTask>(LoadNephrectomyScene(files));
+  }
+  ConsoleTaskConfig task;
+  task.modality = s.modality;
+  task.trial.time_limit_s = s.time_limit_s;
+  task.trial.jaw_length_m = config.haptics.tool.jaw_length_m;
+  task.trial.tool_radius_m = config.haptics.tool.radius_m;
+  task.motion_scale = config.motion_scale;
+  task.R_CM = config.R_MC.transpose();
+  return std::make_unique<ConsoleTask>(std::move(scene), task);
 }
 
 }  // namespace
@@ -70,9 +97,15 @@ LiveNode::LiveNode(const NodeConfig& config)
   // late subscriber gets the last at once and the rest at the next round.
   marker_pub_ =
       nh_.advertise<visualization_msgs::Marker>(t.volume, 4 * UnionVolume::kMaxParts, true);
-  if (!t.left_image.empty())
+  const bool task = config_.task.nephrectomy;
+  if (task) {
+    task_ = MakeConsoleTask(config_);
+    task_tool_pub_ = nh_.advertise<geometry_msgs::PoseStamped>(config_.task.tool_topic, 10);
+    task_status_pub_ = nh_.advertise<std_msgs::String>("/keepout/task/status", 2, true);
+  }
+  if (task || !t.left_image.empty())
     overlay_left_pub_ = nh_.advertise<sensor_msgs::Image>(t.overlay_left, 2);
-  if (!t.right_image.empty())
+  if (task || !t.right_image.empty())
     overlay_right_pub_ = nh_.advertise<sensor_msgs::Image>(t.overlay_right, 2);
   core_ = std::make_unique<NodeCore>(config_, this);
 }
@@ -98,6 +131,32 @@ template <typename Pose>
 void LiveNode::SubscribePoses() {
   NodeCore* core = core_.get();
   InputWatch* watch = watch_.get();
+  if (task_) {
+    // The task mode: the master teleoperates the virtual tool, whose pose goes to the console as
+    // the PSM's would (in the camera frame; its jaws towards the camera centre) and out on
+    // trial.tool_topic, stamped with the master pose it follows.
+    ConsoleTask* task = task_.get();
+    ros::Publisher* tool_pub = &task_tool_pub_;
+    subscribers_.push_back(SubscribeOn<Pose>(
+        nh_, config_.topics.mtm_pose, &fast_queue_,
+        [core, watch, task, tool_pub](const boost::shared_ptr<const Pose>& m) {
+          const double t = HapticLoop::Now();
+          watch->Heard(kMtmPose, t);
+          const Eigen::Vector3d p_M = Position(*m);
+          core->OnMtmPose(t, p_M);
+          const Eigen::Vector3d tool = task->OnMasterPose(t, p_M);
+          core->OnPsmPose(t, tool);
+          geometry_msgs::PoseStamped pose;
+          pose.header.stamp = m->header.stamp;
+          pose.header.frame_id = "camera";
+          pose.pose.position.x = tool.x();
+          pose.pose.position.y = tool.y();
+          pose.pose.position.z = tool.z();
+          pose.pose.orientation.w = 1;
+          tool_pub->publish(pose);
+        }));
+    return;
+  }
   for (std::size_t arm = 0; arm < config_.arms(); ++arm) {
     const ArmPair pair = config_.PairAt(arm);
     const std::size_t mtm_stream = ArmStream(kMtmPose, arm), psm_stream = ArmStream(kPsmPose, arm);
@@ -148,6 +207,11 @@ void LiveNode::Start() {
   streams[kRightImage] = t.right_image;
   streams[kRightCameraInfo] = t.right_camera_info;
   streams[kEcmPose] = config_.console.track_camera ? t.ecm_pose : "";
+  if (task_) {  // the virtual endoscope and tool stand in for these
+    for (const Stream virtual_stream :
+         {kPsmPose, kCameraInfo, kCloud, kLeftImage, kRightImage, kRightCameraInfo})
+      streams[virtual_stream] = "";
+  }
   if (!config_.more_arms.empty()) {
     streams[kMtmPose2] = config_.more_arms[0].mtm_pose;
     streams[kPsmPose2] = config_.more_arms[0].psm_pose;
@@ -167,9 +231,10 @@ void LiveNode::Start() {
     const std::size_t stream = ArmStream(kGripper, arm);
     subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
         nh_, pair.gripper, &fast_queue_,
-        [core, now, watch, arm, stream](const sensor_msgs::JointStateConstPtr& m) {
+        [core, now, watch, arm, stream, task = task_.get()](const sensor_msgs::JointStateConstPtr& m) {
           watch->Heard(stream, now());
           core->OnGripper(now(), *m, arm);
+          if (task) task->OnGripper(GripperAngle(*m));
         }));
     // The arm's readiness for a force (the wrench gate), on the fast queue too.
     if (pair.master_state != "none")
@@ -184,14 +249,20 @@ void LiveNode::Start() {
             core->OnFollowing(now(), *m, arm);
           }));
   }
-  pedals_.emplace_back(
-      t.clutch, SubscribeOn<sensor_msgs::Joy>(
-                    nh_, t.clutch, &fast_queue_,
-                    [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnClutch(now(), *m); }));
-  pedals_.emplace_back(
-      t.coag, SubscribeOn<sensor_msgs::Joy>(
-                  nh_, t.coag, &fast_queue_,
-                  [core, now](const sensor_msgs::JoyConstPtr& m) { core->OnCoag(now(), *m); }));
+  ConsoleTask* task = task_.get();
+  pedals_.emplace_back(t.clutch, SubscribeOn<sensor_msgs::Joy>(
+                                     nh_, t.clutch, &fast_queue_,
+                                     [core, now, task](const sensor_msgs::JoyConstPtr& m) {
+                                       core->OnClutch(now(), *m);
+                                       if (task) task->OnClutch(FromJoy(*m) == PedalEvent::kPressed);
+                                     }));
+  // An unconstrained trial has no safety area: its pointer pedal does nothing.
+  const bool pointer_pedal = !task || task->modality() == Modality::kConstrained;
+  pedals_.emplace_back(t.coag, SubscribeOn<sensor_msgs::Joy>(
+                                   nh_, t.coag, &fast_queue_,
+                                   [core, now, pointer_pedal](const sensor_msgs::JoyConstPtr& m) {
+                                     if (pointer_pedal) core->OnCoag(now(), *m);
+                                   }));
   pedals_.emplace_back(
       t.camera_pedal, SubscribeOn<sensor_msgs::Joy>(nh_, t.camera_pedal, &fast_queue_,
                                                     [core, now](const sensor_msgs::JoyConstPtr& m) {
@@ -202,13 +273,16 @@ void LiveNode::Start() {
     subscribers_.push_back(SubscribeOn<std_msgs::Bool>(
         nh_, t.teleop_enabled, &fast_queue_,
         [core, now](const std_msgs::BoolConstPtr& m) { core->OnTeleopEnabled(now(), *m); }));
-  // The global queue: the camera.
-  subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
+  // The global queue: the camera, or the task's virtual endoscope at 30 Hz.
+  if (task_)
+    task_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / 30),
+                                      [this](const ros::WallTimerEvent&) { TaskFrame(); });
+  if (!task_) subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
       t.camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
         watch->Heard(kCameraInfo, now());
         core->OnCameraInfo(now(), *m);
       }));
-  if (!config_.stereo_input)
+  if (!config_.stereo_input && !task_)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
         t.cloud, 2, [this, core, now, watch](const sensor_msgs::PointCloud2ConstPtr& m) {
           watch->Heard(kCloud, now());
@@ -216,7 +290,7 @@ void LiveNode::Start() {
           core->OnCloud(now(), *m);
         }));
   // Images: the stereo input (matched when a lasso closes) and the overlays.
-  if (!t.left_image.empty())
+  if (!t.left_image.empty() && !task_)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
         t.left_image, 2, [this, core, now, watch](const sensor_msgs::ImageConstPtr& m) {
           watch->Heard(kLeftImage, now());
@@ -224,14 +298,14 @@ void LiveNode::Start() {
           core->OnImage(now(), *m, true);
           OnImage(*m, true);
         }));
-  if (!t.right_image.empty())
+  if (!t.right_image.empty() && !task_)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::Image>(
         t.right_image, 2, [this, core, now, watch](const sensor_msgs::ImageConstPtr& m) {
           watch->Heard(kRightImage, now());
           core->OnImage(now(), *m, false);
           OnImage(*m, false);
         }));
-  if (!t.right_camera_info.empty())
+  if (!t.right_camera_info.empty() && !task_)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
         t.right_camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
           watch->Heard(kRightCameraInfo, now());
@@ -303,6 +377,7 @@ void LiveNode::Shutdown() {
   if (slow_spinner_) slow_spinner_->stop();
   marker_timer_.stop();
   silence_timer_.stop();
+  task_timer_.stop();
   loop_.Stop();  // its last tick is zero force
   const LoopStats stats = loop_.Stats();
   ROS_INFO(
@@ -369,6 +444,7 @@ void LiveNode::PublisherThread() {
     for (std::size_t arm = 0; arm < loop_.arms(); ++arm) {
       ForceSample sample;
       if (!loop_.LatestForce(&sample, arm)) continue;
+      if (task_ && arm == 0) task_->OnForce(sample.f_C.eigen(), sample.d_m);
       const LiveConsole::MasterWrench command = core_->CommandMaster(HapticLoop::Now(), sample);
       if (command.send != WrenchGate::Send::kNothing) PublishWrench(command.f_M, arm);
       nearest_m = std::min(nearest_m, sample.d_m);
@@ -406,7 +482,8 @@ void LiveNode::SetVolume(std::shared_ptr<const SafetyVolume> volume) {
 }
 
 void LiveNode::StateChanged(ConsoleState state, const std::string& reason,
-                            const std::shared_ptr<const SafetyArea>& /*area*/) {
+                            const std::shared_ptr<const SafetyArea>& area) {
+  if (task_) task_->OnConsoleState(HapticLoop::Now(), state, area.get());
   std_msgs::String msg;
   {
     const std::lock_guard<std::mutex> lock(state_mutex_);
@@ -559,7 +636,15 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
   const ros::Publisher& pub = left ? overlay_left_pub_ : overlay_right_pub_;
   if (!pub || pub.getNumSubscribers() == 0) return;  // nobody is looking: draw nothing
   try {
-    const cv::Mat bgr = FromImage(msg);
+    PublishOverlay(FromImage(msg), msg.header, left);
+  } catch (const InputError& e) {
+    Warn(std::string(left ? "left" : "right") + " overlay: " + e.what());
+  }
+}
+
+void LiveNode::PublishOverlay(const cv::Mat& bgr, const std_msgs::Header& header, bool left) {
+  const ros::Publisher& pub = left ? overlay_left_pub_ : overlay_right_pub_;
+  {
     const NodeCore::Snapshot snap = core_->Read();
     cv::Mat out = bgr;
     if (snap.cloud) {
@@ -600,18 +685,88 @@ void LiveNode::OnImage(const sensor_msgs::Image& msg, bool left) {
           overlay.proximity_m = std::min(overlay.proximity_m, latest.d_m);
       }
       overlay.warning = snap.warning;
+      if (task_) task_->Decorate(&overlay);
       out = RenderArOverlay(bgr, eye, overlay, Eigen::Matrix3d::Identity(), T);
     }
     sensor_msgs::Image image;
-    image.header = msg.header;
+    image.header = header;
     image.height = static_cast<std::uint32_t>(out.rows);
     image.width = static_cast<std::uint32_t>(out.cols);
     image.encoding = "bgr8";
     image.step = static_cast<std::uint32_t>(out.cols * 3);
     image.data.assign(out.data, out.data + out.total() * 3);
     pub.publish(image);
-  } catch (const InputError& e) {
-    Warn(std::string(left ? "left" : "right") + " overlay: " + e.what());
+  }
+}
+
+void LiveNode::TaskFrame() {
+  const double t = HapticLoop::Now();
+  if (!task_cameras_sent_) {
+    core_->OnSceneCameras(task_->left_camera(), task_->right_camera());
+    task_cameras_sent_ = true;
+  }
+  core_->OnSceneCloud(t, task_->cloud());
+  // Both eyes, only while someone looks (the console's two video feeds, or an image_view).
+  std_msgs::Header header;
+  header.stamp = ros::Time::now();
+  for (const bool left : {true, false}) {
+    const ros::Publisher& pub = left ? overlay_left_pub_ : overlay_right_pub_;
+    if (pub.getNumSubscribers() == 0) continue;
+    header.frame_id = left ? "camera" : "camera_right";
+    try {
+      PublishOverlay(task_->image(left), header, left);
+    } catch (const InputError& e) {
+      Warn(std::string(left ? "left" : "right") + " overlay: " + e.what());
+    }
+  }
+  if (std::optional<TrialResult> result = task_->TakeFinished(t, 0, config_.task.repetition))
+    WriteTaskRow(*result);
+  // The status when its words change, at most twice a second (the clock's tenths change it on
+  // every frame), and at once when the trial ends.
+  const std::string status = task_->Status(t) + task_done_;
+  if (status != task_status_ && (t - task_status_s_ >= 0.5 || !task_done_.empty())) {
+    // The log gets each new phase ("task (constrained): draw the safety area...", "...: cutting").
+    auto phase = [](const std::string& text) {
+      const std::size_t words = text.find("): ");
+      return words == std::string::npos ? text
+                                        : text.substr(0, text.find_first_of(":;,", words + 3));
+    };
+    if (phase(status) != phase(task_status_))
+      ROS_INFO_STREAM("keepout: " << status);
+    task_status_ = status;
+    task_status_s_ = t;
+    std_msgs::String msg;
+    msg.data = status;
+    task_status_pub_.publish(msg);
+  }
+}
+
+void LiveNode::WriteTaskRow(const TrialResult& result) {
+  TrialRow row;
+  row.modality = result.modality;
+  row.participant = config_.task.participant;
+  row.repetition = config_.task.repetition;
+  row.source = "person";
+  row.order = 0;
+  row.collisions = result.collisions;
+  row.collision_time_s = result.collision_time_s;
+  row.healthy_removed_pct = result.healthy_removed_pct;
+  row.task_time_s = result.task_time_s;
+  row.completed = result.completed;
+  try {
+    AppendTrialsCsv(config_.task.record, row);
+    task_done_ = "; the row is appended to " + config_.task.record;
+    ROS_INFO("keepout: trial done (%s, participant %s, repetition %d): collisions %d (%.2f s), "
+             "healthy tissue removed %.1f %%, task time %.1f s%s; appended to %s",
+             ModalityName(row.modality), row.participant.c_str(), row.repetition, row.collisions,
+             row.collision_time_s, row.healthy_removed_pct, row.task_time_s,
+             row.completed ? "" : " (not completed: the time limit)",
+             config_.task.record.c_str());
+  } catch (const std::exception& e) {
+    ROS_ERROR_STREAM("keepout: the trial's row could not be written to "
+                     << config_.task.record << ": " << e.what());
+    Warn(std::string("trial.record: ") + e.what());
+    task_done_ = "; the row could NOT be written to " + config_.task.record + ": " + e.what();
   }
 }
 

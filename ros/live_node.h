@@ -20,6 +20,7 @@
 
 #include "keepout/console/input_watch.h"
 #include "keepout/haptics/haptic_loop.h"
+#include "keepout/sim/console_task.h"
 
 namespace keepout::ros_node {
 
@@ -82,6 +83,12 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   };
   static constexpr double kSilentAfterS = 2.0;
   void OnImage(const sensor_msgs::Image& msg, bool left);
+  /// Draws the overlay on one eye's image (BGR) and publishes it with `header`.
+  void PublishOverlay(const cv::Mat& bgr, const std_msgs::Header& header, bool left);
+  /// The task mode's 30 Hz frame (config_.task): the virtual endoscope's cloud to the console,
+  /// both eyes' overlays, the trial's status, and its row once it finishes.
+  void TaskFrame();
+  void WriteTaskRow(const TrialResult& result);
   void SetFrameId(const std::string& frame_id);
   /// The MTM and PSM pose subscriptions of every pair, on the fast queue (PoseStamped or
   /// TransformStamped).
@@ -108,6 +115,15 @@ class LiveNode final : public NodeOutputs, private ForceSink {
 
   HapticLoop loop_;
   std::unique_ptr<NodeCore> core_;
+
+  // The task mode (config_.task.nephrectomy): the virtual scene and tool, and the trial.
+  std::unique_ptr<ConsoleTask> task_;
+  ros::Publisher task_tool_pub_, task_status_pub_;
+  ros::WallTimer task_timer_;
+  bool task_cameras_sent_ = false;  // (task timer)
+  std::string task_status_;         // (task timer) the last published
+  double task_status_s_ = -1e9;     // (task timer) when
+  std::string task_done_;           // (task timer) where the row went, once written
 
   sem_t tick_;  // posted by the loop (sem_post: lock-free, async-signal-safe)
   std::atomic<bool> publishing_{false}, publisher_realtime_{false};

@@ -12,6 +12,7 @@
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/sim/nephrectomy_trial.h"
 #include "keepout/stereo/stereo_depth.h"
 
 namespace keepout::ros_node {
@@ -293,6 +294,18 @@ void NodeConfig::Validate() const {
   haptics.Validate("haptics");  // first: the console's camera pose age is a copy of haptics'
   console.Validate("pointer");
   RequireAbove("frames.motion_scale", motion_scale, 0);
+  if (task.nephrectomy) {
+    if (task.record.empty())
+      throw InputError(
+          "trial.record: task: nephrectomy needs the trials CSV each trial's row is appended to "
+          "(e.g. trial: {record: trials.csv, participant: 1, modality: constrained})");
+    if (task.participant.empty()) throw InputError("trial.participant: must name the participant");
+    if (task.repetition < 1) throw InputError("trial.repetition: must be 1 or more");
+    RequireAbove("trial.time_limit_s", task.time_limit_s, 0);
+    RequireAtLeast("trial.scale", task.scale, 0);
+    if (task.kidney.empty() && (!task.tumour.empty() || !task.arteries.empty()))
+      throw InputError("trial.tumour and trial.arteries need trial.kidney");
+  }
   RequireAbove("haptics.master_max_age_s", master_max_age_s, 0);
   RequireAbove("publish.distance_rate_hz", distance_rate_hz, 0);
   RequireAbove("publish.marker_rate_hz", marker_rate_hz, 0);
@@ -707,6 +720,63 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   haptics.Get("master_max_age_s", &c.master_max_age_s);
   haptics.Finish();
 
+  // The task mode: the virtual nephrectomy instead of a camera and a PSM.
+  std::string task = "none";
+  top.Choice("task", {"none", "nephrectomy"}, &task);
+  c.task.nephrectomy = task == "nephrectomy";
+  MapReader trial = top.Sub("trial");
+  if (!c.task.nephrectomy && top.Has("trial"))
+    throw InputError("trial: only with task: nephrectomy (the virtual partial nephrectomy)");
+  trial.Get("record", &c.task.record);
+  trial.Get("participant", &c.task.participant);
+  std::string modality = ModalityName(c.task.modality);
+  trial.Choice("modality", {"constrained", "unconstrained"}, &modality);
+  c.task.modality = *ParseModality(modality);
+  trial.Get("repetition", &c.task.repetition);
+  trial.Get("time_limit_s", &c.task.time_limit_s);
+  for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
+           {"kidney", &c.task.kidney}, {"tumour", &c.task.tumour}, {"arteries", &c.task.arteries}}) {
+    trial.Get(key, field);
+    if (!field->empty() && !base_dir.empty() && std::filesystem::path(*field).is_relative())
+      *field = (base_dir / *field).string();
+  }
+  trial.Get("scale", &c.task.scale);
+  trial.Get("tool_topic", &c.task.tool_topic);
+  trial.Finish();
+  if (!c.task.record.empty() && !base_dir.empty() &&
+      std::filesystem::path(c.task.record).is_relative())
+    c.task.record = (base_dir / c.task.record).string();
+  if (c.task.nephrectomy) {
+    // The virtual tool is keepout's own teleoperation, in the camera's frame: no dVRK
+    // teleoperation to send the force through or to pause, no PSM to register, no camera arm.
+    if (top.Has("through_teleop") && c.through_teleop)
+      throw InputError(
+          "through_teleop: not with task: nephrectomy (keepout teleoperates the virtual tool; "
+          "the dVRK's teleoperation must stay off, and the force goes to the MTM directly)");
+    c.through_teleop = false;
+    if (!top.Has("teleop_pause")) c.teleop_pause = false;
+    if (c.frames_source != FramesSource::kMissing)
+      throw InputError(
+          "frames: not with task: nephrectomy (the virtual tool is in the virtual camera's "
+          "frame); leave frames: out");
+    c.frames_source = FramesSource::kIdentity;
+    c.frames_origin = "task: nephrectomy (the virtual tool is in the camera's frame)";
+    if (c.stereo_input)
+      throw InputError("input: stereo: not with task: nephrectomy (the virtual endoscope gives "
+                       "the cloud)");
+    if (c.follow_tissue)
+      throw InputError("tracker.follow_tissue: not with task: nephrectomy (the tissue is still)");
+    if (!c.more_arms.empty())
+      throw InputError("arms: task: nephrectomy takes one master");
+    if (c.topics.ecm_pose.empty()) c.topics.ecm_pose = "none";
+    // The jaws the trial scores are the ones the constraint keeps out.
+    const TrialConfig trial_defaults;
+    if (!top.Has("haptics") || !MapReader(root["haptics"], "haptics").Has("jaw_length_m"))
+      h.tool.jaw_length_m = trial_defaults.jaw_length_m;
+    if (!top.Has("haptics") || !MapReader(root["haptics"], "haptics").Has("tool_radius_m"))
+      h.tool.radius_m = trial_defaults.tool_radius_m;
+  }
+
   MapReader publish = top.Sub("publish");
   publish.Get("distance_rate_hz", &c.distance_rate_hz);
   publish.Get("marker_rate_hz", &c.marker_rate_hz);
@@ -810,6 +880,17 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
                                      ? " (moved by its rigid motion each frame, then rebuilt)"
                                      : " (rebuilt each frame)")
                           : std::string());
+  if (c.task.nephrectomy) {
+    out << "; TASK MODE: the virtual partial nephrectomy ("
+        << (c.task.kidney.empty() ? "built-in scene" : c.task.kidney) << ") instead of "
+        << c.topics.psm_pose << " and " << c.topics.cloud << ": " << c.mtm
+        << " teleoperates the virtual tool (motion scale " << c.motion_scale
+        << "; the dVRK's own teleoperation must stay off), trial "
+        << ModalityName(c.task.modality) << ", participant " << c.task.participant
+        << ", repetition " << c.task.repetition << ", rows to " << c.task.record
+        << "; overlays on " << c.topics.overlay_left << " and " << c.topics.overlay_right
+        << ", the tool on " << c.task.tool_topic << ", the trial on /keepout/task/status";
+  }
   return out.str();
 }
 

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
 
+#include "keepout/common/modality.h"
 #include "keepout/console/console_session.h"
 #include "keepout/console/live_console.h"
 #include "keepout/haptics/haptic_controller.h"
@@ -77,6 +78,26 @@ struct ArmPair {
   std::string frames_origin = "none";
   Eigen::Matrix3d R_MC = Eigen::Vector3d(-1, -1, 1).asDiagonal();
   std::string label() const { return mtm + " + " + psm; }
+};
+
+/// keepout_node's task mode (`task: nephrectomy`, issue 19): the thesis's experiment at a real
+/// console (§4.1, its Fig. 4.4). The virtual partial nephrectomy stands in for the camera and the
+/// PSM: the MTM teleoperates a virtual tool (frames.motion_scale, the clutch; pointer mode holds
+/// it), the node renders both eyes' overlays of the virtual endoscope, the force goes to the MTM
+/// as ever, and each finished trial is appended to `record` (ConsoleTask). The `trial:` settings.
+struct TaskSettings {
+  bool nephrectomy = false;  ///< task: nephrectomy (default none: a real camera and PSM)
+  std::string record;        ///< the trials CSV each finished trial's row is appended to
+  std::string participant = "1";
+  Modality modality = Modality::kConstrained;
+  int repetition = 1;
+  double time_limit_s = 120;
+  /// Organ meshes (none: the built-in scene); scale in metres per file unit, 0 to guess.
+  std::string kidney, tumour, arteries;
+  double scale = 0;
+  /// The virtual tool's pose (geometry_msgs/PoseStamped in the camera frame, stamped with the
+  /// master pose it follows): for rosbag, and for a test.
+  std::string tool_topic = "/keepout/task/tool";
 };
 
 /// The node's whole configuration: built-in defaults (the issue's contract), overridden by a YAML
@@ -171,6 +192,7 @@ struct NodeConfig {
   }
   std::size_t arms() const { return 1 + more_arms.size(); }
 
+  TaskSettings task;
   ConsoleConfig console;
   HapticConfig haptics;
   bool realtime = true;             ///< ask for SCHED_FIFO for the haptic thread

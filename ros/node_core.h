@@ -1,6 +1,7 @@
 #pragma once
 
 #include <optional>
+#include <utility>
 
 #include "ros/crtk_operating_state.h"
 #include "ros/node_config.h"
@@ -48,6 +49,13 @@ class NodeCore {
   void OnEcmPose(double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
     console_.OnCameraPose(t, p, q);
   }
+  /// The task mode's virtual endoscope (ConsoleTask), as its camera_info and cloud would bring
+  /// it: both rectified cameras, and then a cloud each frame.
+  void OnSceneCameras(const CameraModel& left, const CameraModel& right) {
+    console_.OnCamera(left);
+    console_.OnRightCamera(right);
+  }
+  void OnSceneCloud(double t, PointCloud cloud) { console_.OnCloud(t, std::move(cloud)); }
   void OnCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnRightCameraInfo(double t, const sensor_msgs::CameraInfo& msg);
   void OnCloud(double t, const sensor_msgs::PointCloud2& msg);

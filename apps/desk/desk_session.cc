@@ -182,10 +182,7 @@ void DeskSession::WriteRow(const TrialResult& result) {
                 row.completed ? "" : " (not completed: the time limit)");
   messages_.push_back(line);
   if (options_.record_path.empty()) return;
-  std::vector<TrialRow> rows;
-  if (std::filesystem::exists(options_.record_path)) rows = ReadTrialsCsv(options_.record_path);
-  rows.push_back(row);
-  WriteTrialsCsv(options_.record_path, rows);
+  AppendTrialsCsv(options_.record_path, row);
   messages_.push_back("  appended to " + options_.record_path);
 }
 

@@ -196,4 +196,11 @@ void WriteTrialsCsv(const std::filesystem::path& path, const std::vector<TrialRo
   WriteFileAtomically(path, FormatTrialsCsv(rows));
 }
 
+void AppendTrialsCsv(const std::filesystem::path& path, const TrialRow& row) {
+  std::vector<TrialRow> rows;
+  if (std::filesystem::exists(path)) rows = ReadTrialsCsv(path);
+  rows.push_back(row);
+  WriteTrialsCsv(path, rows);
+}
+
 }  // namespace keepout

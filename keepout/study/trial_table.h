@@ -36,5 +36,8 @@ std::vector<TrialRow> ParseTrialsCsv(const std::string& text, const std::string&
 std::vector<TrialRow> ReadTrialsCsv(const std::filesystem::path& path);
 /// Writes atomically.
 void WriteTrialsCsv(const std::filesystem::path& path, const std::vector<TrialRow>& rows);
+/// Appends one row to the CSV at `path` (created when missing), atomically: a crash leaves the
+/// old table or the new one. @throws InputError if the existing file is not a trials CSV.
+void AppendTrialsCsv(const std::filesystem::path& path, const TrialRow& row);
 
 }  // namespace keepout

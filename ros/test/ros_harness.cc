@@ -522,6 +522,33 @@ bool FakeDvrk::WaitForNode(double timeout_s, bool wrench) {
   return false;
 }
 
+bool FakeDvrk::WaitForTaskNode(double timeout_s) {
+  const double end = Now() + timeout_s;
+  while (Now() < end) {
+    if (pairs_[0].mtm_pub.getNumSubscribers() > 0 && coag_pub_.getNumSubscribers() > 0 &&
+        clutch_pub_.getNumSubscribers() > 0 && pairs_[0].gripper_pub.getNumSubscribers() > 0 &&
+        pairs_[0].wrench_sub.getNumPublishers() > 0)
+      return true;
+    Sleep(0.02);
+  }
+  return false;
+}
+
+void FakeDvrk::DrawOutline(const std::vector<Eigen::Vector2d>& outline_px, int width, int height,
+                           double segment_s) {
+  for (int attempt = 0; attempt < 30 && LastState().rfind("drawing", 0) != 0; ++attempt) {
+    TapPedal("coag");
+    const double until = Now() + 2;
+    while (Now() < until && LastState().rfind("drawing", 0) != 0) Sleep(0.005);
+  }
+  auto at = [&](const Eigen::Vector2d& px) { return MtmForPixel(px.x(), px.y(), width, height); };
+  MoveMtm(at(outline_px.front()), 0.2);
+  SetGripper(0.1);
+  for (std::size_t i = 1; i <= outline_px.size(); ++i)
+    MoveMtm(at(outline_px[i % outline_px.size()]), segment_s);
+  SetGripper(0.6);
+}
+
 bool FakeDvrk::WaitForSubscribers(int count, double timeout_s) {
   const double end = Now() + timeout_s;
   while (Now() < end) {
@@ -584,12 +611,12 @@ void FakeDvrk::MoveMtm(const Eigen::Vector3d& p, double duration_s, int arm) {
   }
 }
 
-Eigen::Vector3d FakeDvrk::MtmForPixel(double u, double v) {
+Eigen::Vector3d FakeDvrk::MtmForPixel(double u, double v, int width, int height) {
   // The right MTM's thesis workspace (x 0.04..0.36 m, y -0.03..0.16 m, its x to the operator's
   // right) in HRSV, whose x points to the operator's left: the image's left border is the hand
   // furthest left, x = -0.04 m; its right border x = -0.36 m.
   const double x_left = -0.04, x_right = -0.36, y_bottom = -0.03, y_top = 0.16;
-  const double fu = u / (kWidth - 1), fv = v / (kHeight - 1);
+  const double fu = u / (width - 1), fv = v / (height - 1);
   return {x_left + fu * (x_right - x_left), y_top + fv * (y_bottom - y_top), 0};
 }
 

@@ -116,9 +116,18 @@ class FakeDvrk {
   void SetGripper(double rad, int arm = 0);
   /// Moves the MTM (base frame) to p over `duration_s`, the PSM following.
   void MoveMtm(const Eigen::Vector3d& p, double duration_s, int arm = 0);
-  /// The MTM position (HRSV) that places the node's pointer at pixel (u, v): the inverse of
-  /// appendix A on the thesis's right-MTM workspace, restated in HRSV.
-  static Eigen::Vector3d MtmForPixel(double u, double v);
+  /// The MTM position (HRSV) that places the node's pointer at pixel (u, v) of an image
+  /// `width` x `height` (the plane's by default): the inverse of appendix A on the thesis's
+  /// right-MTM workspace, restated in HRSV.
+  static Eigen::Vector3d MtmForPixel(double u, double v, int width = kWidth, int height = kHeight);
+  /// Waits until keepout_node in its task mode listens to the MTM (its pose, gripper and the
+  /// pointer pedal) and advertises its wrench: it takes no PSM pose and no cloud.
+  bool WaitForTaskNode(double timeout_s);
+  /// Draws a closed outline (pixels of an image `width` x `height`) in pointer mode: coag tap
+  /// until the node says "drawing", the hand to the first vertex, the gripper closed round the
+  /// outline, `segment_s` a side, and opened.
+  void DrawOutline(const std::vector<Eigen::Vector2d>& outline_px, int width, int height,
+                   double segment_s = 0.02);
   /// A hand motion (HRSV) as the tool's motion in C, before the teleoperation's scale.
   static Eigen::Vector3d HandToCamera(const Eigen::Vector3d& v_M);
   /// Sets the PSM's offset so that the tool is at p_W (the patient frame W: the camera's OpenCV

@@ -1,5 +1,7 @@
 #include "keepout/sim/desk_trial.h"
 
+#include "keepout/sim/console_task.h"
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -339,28 +341,13 @@ TEST(DeskTrialTest, AtAConsoleTheMasterDrawsTheAreaAndCutsTheTumourOut) {
   // The cut: each tick the hand moves the master so that the tool goes where it aims (the
   // teleoperation inverted), round the tumour at 3 mm/s, pressed 0.6 mm into the tissue.
   const Eigen::Matrix3d R_CM = DeskConfig{}.R_CM;
-  auto aim_at = [&](const Eigen::Vector2d& px) {
-    const PointCloud& cloud = Task().left().cloud;
-    const Eigen::Vector3d surface =
-        cloud
-            .points[static_cast<std::size_t>(std::lround(px.y())) * cloud.width +
-                    static_cast<std::size_t>(std::lround(px.x()))]
-            .cast<double>();
-    return Eigen::Vector3d(surface + 0.0006 * surface.normalized());
-  };
   auto move_tool_to = [&](const Eigen::Vector3d& target, bool gripper_closed) {
     const Eigen::Vector3d tool = trial.tool_C();
     p_M += R_CM.transpose() * (target - tool) / 0.4;
     trial.TickMaster({.time_s = t += 1e-3, .p_M = p_M, .gripper_rad = gripper_closed ? 0.0 : 1.0});
   };
   const double start = kPi / 2;
-  auto at = [&](double theta) {
-    int k = static_cast<int>(std::lround(theta * 180 / kPi)) % 360;
-    if (k < 0) k += 360;
-    const double passage = Task().map().passage[static_cast<std::size_t>(k)];
-    const double m = std::isfinite(passage) ? std::min(0.0012, 0.5 * passage) : 0.0012;
-    return aim_at(AroundTumour(theta, TumourEdge(theta) + m));
-  };
+  auto at = [&](double theta) { return TumourCutPoint(Task(), theta); };
   // Over to the start, lifted, then down.
   const Eigen::Vector3d first = at(start);
   for (int i = 1; i <= 500; ++i) {
@@ -379,13 +366,7 @@ TEST(DeskTrialTest, AtAConsoleTheMasterDrawsTheAreaAndCutsTheTumourOut) {
   // Against the area the aimed path encloses, ½ Σ r² Δθ over one-degree steps, r measured in the
   // task plane from the aim points themselves (where the rays through the pixels meet the kidney,
   // 0.6 mm in): the teleoperation is exact, so the cut is the aimed path.
-  double aimed = 0;
-  for (int k = 0; k < 360; ++k) {
-    const double theta = k * kPi / 180;
-    const Eigen::Vector2d uv = Task().scene().ToPlane(at(theta));
-    aimed += 0.5 * (uv - Task().map().tumour_centre).squaredNorm() * kPi / 180;
-  }
-  const double expected = (aimed - Task().map().tumour_area_m2) / Task().map().tumour_area_m2 * 100;
+  const double expected = TumourCutHealthyRemovedPct(Task());
   EXPECT_NEAR(result.healthy_removed_pct, expected, 0.05 * expected);
 }
 
