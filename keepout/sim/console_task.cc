@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <utility>
 
 #include "keepout/common/contract.h"
@@ -170,6 +171,31 @@ double TumourCutHealthyRemovedPct(const NephrectomyTask& task, double margin_m, 
     area += 0.5 * (uv - task.map().tumour_centre).squaredNorm() * kPi / 180;
   }
   return (area - task.map().tumour_area_m2) / task.map().tumour_area_m2 * 100;
+}
+
+Eigen::Vector3d ArteryPointNearTumour(const NephrectomyTask& task, double press_m) {
+  const EndoscopeImage& left = task.left();
+  const Eigen::Vector2d centre =
+      task.rig().left.Project(task.scene().FromPlane(task.map().tumour_centre));
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d point{0, 0, 0};
+  for (int v = 0; v < left.object.rows; ++v) {
+    for (int u = 0; u < left.object.cols; ++u) {
+      if (left.object.at<std::uint8_t>(v, u) != static_cast<std::uint8_t>(SceneObject::kArtery))
+        continue;
+      const double d = (Eigen::Vector2d(u, v) - centre).norm();
+      const Eigen::Vector3d p =
+          left.cloud.points[static_cast<std::size_t>(v) * left.cloud.width +
+                            static_cast<std::size_t>(u)]
+              .cast<double>();
+      if (d < best && p.allFinite()) {
+        best = d;
+        point = p + press_m * p.normalized();
+      }
+    }
+  }
+  if (!std::isfinite(best)) throw InputError("ArteryPointNearTumour: no artery in view");
+  return point;
 }
 
 }  // namespace keepout

@@ -111,4 +111,9 @@ Eigen::Vector3d TumourCutPoint(const NephrectomyTask& task, double theta, double
 double TumourCutHealthyRemovedPct(const NephrectomyTask& task, double margin_m = 0.0012,
                                   double press_m = 0.0006);
 
+/// The visible artery surface nearest the tumour in the left image, `press_m` into it along the
+/// camera's ray (camera frame): where a careless cut would hit an artery, for scripts.
+/// @throws InputError when no artery is in view.
+Eigen::Vector3d ArteryPointNearTumour(const NephrectomyTask& task, double press_m = 0.0005);
+
 }  // namespace keepout

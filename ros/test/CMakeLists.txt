@@ -8,7 +8,8 @@ target_compile_definitions(keepout_ros_unit_test PRIVATE
 # The node against a fake dVRK through a real rosmaster (each test starts its own on a free port).
 add_library(keepout_ros_harness STATIC ros_harness.cc)
 target_include_directories(keepout_ros_harness PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(keepout_ros_harness PUBLIC keepout_ros_core keepout_pointer keepout_fixtures)
+target_link_libraries(keepout_ros_harness PUBLIC keepout_ros_core keepout_pointer keepout_fixtures
+                      keepout_sim keepout_study)
 target_compile_definitions(keepout_ros_harness PRIVATE
                            KEEPOUT_NODE_BINARY="$<TARGET_FILE:keepout_node>"
                            KEEPOUT_GUARD_BINARY="$<TARGET_FILE:keepout_guard>"

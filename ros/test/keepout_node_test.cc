@@ -11,11 +11,18 @@
 #include <sstream>
 
 #include "ros/test/ros_harness.h"
+#include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/WrenchStamped.h>
+#include <sensor_msgs/Image.h>
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <visualization_msgs/Marker.h>
+
+#include "keepout/sim/console_task.h"
+#include "keepout/sim/nephrectomy_scene.h"
+#include "keepout/sim/virtual_endoscope.h"
+#include "keepout/study/trial_table.h"
 
 namespace keepout::ros_node::testing {
 namespace {
@@ -98,7 +105,9 @@ class NodeTest : public ::testing::Test {
   // otherwise, the node is told so.
   std::string Config(const std::string& yaml, bool watchdog_under_test = false) {
     const bool tolerant = kTsanBuild || !watchdog_under_test;
-    const bool frames = yaml.find("frames:") != std::string::npos;
+    // The task mode's virtual tool is in the camera frame: it takes no frames.
+    const bool frames = yaml.find("frames:") != std::string::npos ||
+                        yaml.find("task: nephrectomy") != std::string::npos;
     const std::string text =
         yaml + (tolerant ? "haptics: {max_pose_age_s: 0.25, max_camera_pose_age_s: 0.25}\n" : "") +
         (frames ? "" : "frames: {psm_in_camera: true}\n");
@@ -1078,6 +1087,280 @@ TEST_F(NodeTest, TheBringUpLaunchRunsTheNodeAndTheGuard) {
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   ASSERT_FALSE(dvrk.Wrenches().empty());
   EXPECT_EQ(dvrk.Wrenches().back().f.norm(), 0.0);
+}
+
+// ---- The task mode (issue 19): the virtual partial nephrectomy at the console, as the thesis
+// ran its study (§4.1, its Fig. 4.4). The node builds the built-in scene; the test builds the
+// same one (it is deterministic) to script the hand and to know the answers.
+
+const NephrectomyTask& TaskScene() {
+  static const NephrectomyTask task(MakeNephrectomyScene());
+  return task;
+}
+
+// The node's virtual tool, as it reports it on /keepout/task/tool (camera frame), each pose
+// stamped with the master pose it follows.
+class VirtualTool {
+ public:
+  VirtualTool()
+      : sub_(nh_.subscribe<geometry_msgs::PoseStamped>(
+            "/keepout/task/tool", 100, [this](const geometry_msgs::PoseStampedConstPtr& m) {
+              const std::lock_guard<std::mutex> lock(mutex_);
+              stamp_ = m->header.stamp.toSec();
+              tool_ = {m->pose.position.x, m->pose.position.y, m->pose.position.z};
+            })) {}
+  // The tool once the node has followed a master pose sent at or after wall time `since`.
+  std::optional<Eigen::Vector3d> After(double since, double timeout_s = 20) {
+    for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (stamp_ >= since) return tool_;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return std::nullopt;
+  }
+
+ private:
+  ros::NodeHandle nh_;
+  std::mutex mutex_;
+  double stamp_ = -1;
+  Eigen::Vector3d tool_{0, 0, 0};
+  ros::Subscriber sub_;
+};
+
+// One eye's overlay as the console's video feed gets it.
+class Eye {
+ public:
+  explicit Eye(const std::string& topic)
+      : sub_(nh_.subscribe<sensor_msgs::Image>(topic, 2,
+                                               [this](const sensor_msgs::ImageConstPtr& m) {
+                                                 const std::lock_guard<std::mutex> lock(mutex_);
+                                                 last_ = m;
+                                                 ++count_;
+                                               })) {}
+  // The next image to arrive after this call (nullptr on timeout).
+  sensor_msgs::ImageConstPtr Next(double timeout_s = 10) {
+    int seen;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      seen = count_;
+    }
+    for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (count_ > seen) return last_;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return nullptr;
+  }
+
+ private:
+  ros::NodeHandle nh_;
+  std::mutex mutex_;
+  sensor_msgs::ImageConstPtr last_;
+  int count_ = 0;
+  ros::Subscriber sub_;
+};
+
+// The overlay's tint of the safety area: green far from the tool (ProximityColour).
+bool Green(const sensor_msgs::Image& image, int u, int v) {
+  if (u < 0 || v < 0 || u >= static_cast<int>(image.width) || v >= static_cast<int>(image.height))
+    return false;
+  const std::uint8_t* p =
+      &image.data[static_cast<std::size_t>(v) * image.step + 3 * static_cast<std::size_t>(u)];
+  return p[1] > p[2] + 30 && p[1] > p[0] + 30;
+}
+
+// Of the left eye's green pixels (where the scene has a surface), the share the right eye shows
+// green at the same row, `shift` times the disparity f b / z to the left (z the scene's depth
+// there): with shift 1, each point of the area where the right eye sees it.
+double GreenInBothEyes(const sensor_msgs::Image& left, const sensor_msgs::Image& right,
+                       double shift, int* left_green = nullptr) {
+  const StereoRig& rig = TaskScene().rig();
+  const PointCloud& cloud = TaskScene().left().cloud;
+  int n = 0, both = 0;
+  for (int v = 0; v < static_cast<int>(left.height); ++v)
+    for (int u = 0; u < static_cast<int>(left.width); ++u) {
+      const float z = cloud.points[static_cast<std::size_t>(v) * cloud.width +
+                                   static_cast<std::size_t>(u)].z();
+      if (!Green(left, u, v) || !std::isfinite(z)) continue;
+      ++n;
+      const double disparity = rig.left.fx * rig.baseline_m() / z;
+      both += Green(right, static_cast<int>(std::lround(u - shift * disparity)), v);
+    }
+  if (left_green) *left_green = n;
+  return n > 0 ? static_cast<double>(both) / n : 0;
+}
+
+class TaskTest : public NodeTest {
+ protected:
+  static constexpr double kScale = 0.2;  // frames.motion_scale's default
+  // The node's teleoperation: the camera's motion is diag(-1, -1, 1) of the hand's (HRSV).
+  static Eigen::Vector3d CameraToHand(const Eigen::Vector3d& v_C) {
+    return {-v_C.x(), -v_C.y(), v_C.z()};
+  }
+  // Starts the node in its task mode with the trial's settings, and waits for it.
+  void StartTask(FakeDvrk* dvrk, const std::string& trial) {
+    csv_ = world_.dir() / (TestName() + ".csv");
+    std::filesystem::remove(csv_);
+    StartNode("task: nephrectomy\ntrial: {record: " + csv_.string() + ", " + trial + "}\n");
+    ASSERT_TRUE(dvrk->WaitForTaskNode(kTsanBuild ? 60 : 20)) << NodeLog();
+  }
+  // Moves the virtual tool through `targets` by the teleoperation inverted: from the master now
+  // and the tool once it has followed it, each target's master position is
+  // M0 + R_MC (target - T0) / scale; `segment_s` a segment.
+  void Trace(FakeDvrk* dvrk, VirtualTool* tool, const std::vector<Eigen::Vector3d>& targets,
+             double segment_s) {
+    const Eigen::Vector3d M0 = dvrk->Mtm();
+    const std::optional<Eigen::Vector3d> T0 = tool->After(FakeDvrk::Now());
+    ASSERT_TRUE(T0) << "no /keepout/task/tool\n" << NodeLog();
+    for (const Eigen::Vector3d& target : targets)
+      dvrk->MoveMtm(M0 + CameraToHand(target - *T0) / kScale, segment_s);
+  }
+  // The careful cut: over its first point 2 mm up, down with the gripper closed, round the
+  // tumour one point a degree (370 of them: the cut closes), the gripper opened.
+  void CutTheTumourOut(FakeDvrk* dvrk, VirtualTool* tool) {
+    if (HasFatalFailure()) return;
+    const double start = 3.14159265358979323846 / 2;
+    const Eigen::Vector3d first = TumourCutPoint(TaskScene(), start);
+    Trace(dvrk, tool, {first - 0.002 * first.normalized()}, 0.5);
+    dvrk->SetGripper(0.1);
+    std::vector<Eigen::Vector3d> cut;
+    for (int deg = 0; deg <= 370; ++deg)
+      cut.push_back(TumourCutPoint(TaskScene(), start + deg * 3.14159265358979323846 / 180));
+    Trace(dvrk, tool, cut, 0.01);
+    dvrk->SetGripper(0.6);
+  }
+  // The trials CSV once it has `rows` rows (empty on timeout).
+  std::vector<TrialRow> WaitForRows(std::size_t rows, double timeout_s = 20) {
+    for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
+      if (std::filesystem::exists(csv_)) {
+        std::vector<TrialRow> read = ReadTrialsCsv(csv_);
+        if (read.size() >= rows) return read;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return {};
+  }
+  static void ExpectCleanCut(const TrialRow& row) {
+    EXPECT_TRUE(row.completed);
+    EXPECT_EQ(row.collisions, 0);
+    EXPECT_EQ(row.collision_time_s, 0);
+    EXPECT_EQ(row.source, "person");
+    // The teleoperation is exact, so the cut is the aimed path: its closed form (½ Σ r² Δθ).
+    const double expected = TumourCutHealthyRemovedPct(TaskScene());
+    EXPECT_NEAR(row.healthy_removed_pct, expected, 0.05 * expected);
+    EXPECT_GT(row.task_time_s, 0);
+    EXPECT_LT(row.task_time_s, 120);
+  }
+  std::filesystem::path csv_;
+};
+
+// Unconstrained: no area, no pointer mode, no force; the master cuts the tumour out and the
+// trial's row is appended with the study's metrics. The node drives the MTM directly (gravity
+// compensation on) and never touches the dVRK's own teleoperation.
+TEST_F(TaskTest, UnconstrainedTheMasterCutsTheTumourOutAndTheRowIsAppended) {
+  FakeDvrk dvrk(Dvrk(1000));
+  VirtualTool tool;
+  StartTask(&dvrk, "participant: P3, modality: unconstrained, repetition: 2");
+  if (HasFatalFailure()) return;
+  // The pointer pedal does nothing in an unconstrained trial.
+  dvrk.TapPedal("coag");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(dvrk.LastState().rfind("drawing", 0), std::string::npos) << dvrk.LastState();
+  const double from = FakeDvrk::Now();
+  CutTheTumourOut(&dvrk, &tool);
+  const std::vector<TrialRow> rows = WaitForRows(1);
+  ASSERT_EQ(rows.size(), 1u) << NodeLog();
+  EXPECT_EQ(rows[0].modality, Modality::kUnconstrained);
+  EXPECT_EQ(rows[0].participant, "P3");
+  EXPECT_EQ(rows[0].repetition, 2);
+  ExpectCleanCut(rows[0]);
+  EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << Strongest(dvrk.Wrenches(from), from);
+  EXPECT_TRUE(dvrk.GravityCompensation());
+  EXPECT_TRUE(dvrk.TeleopRequests().empty());
+  const std::string log = NodeLog();
+  EXPECT_NE(log.find("TASK MODE"), std::string::npos) << log;
+  EXPECT_NE(log.find("trial done (unconstrained, participant P3, repetition 2)"),
+            std::string::npos)
+      << log;
+}
+
+// Constrained: the master draws the safety area round the arteries in pointer mode (the tool
+// holds meanwhile), the clock starts when it is armed, the cut writes the row; both eyes show the
+// area, the right one shifted by the stereo disparity; pressed into the artery the tool meets
+// the constraint's force on the MTM.
+TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
+  FakeDvrk dvrk(Dvrk(1000));
+  VirtualTool tool;
+  Eye left("/keepout/overlay/left/image_raw"), right("/keepout/overlay/right/image_raw");
+  StartTask(&dvrk, "participant: P7, modality: constrained");
+  if (HasFatalFailure()) return;
+  const std::optional<Eigen::Vector3d> start = tool.After(FakeDvrk::Now());
+  ASSERT_TRUE(start) << NodeLog();
+  const cv::Mat& object = TaskScene().left().object;
+  dvrk.DrawOutline(ArteryOutline(object, 4.0, 1.0), object.cols, object.rows);
+  ASSERT_TRUE(dvrk.WaitForState("armed", kTsanBuild ? 30 : 10)) << dvrk.LastState() << NodeLog();
+  // The tool held while the master drew.
+  const std::optional<Eigen::Vector3d> held = tool.After(FakeDvrk::Now());
+  ASSERT_TRUE(held);
+  EXPECT_LT((*held - *start).norm(), 1e-9);
+
+  // Both eyes: 640 x 480, the area in green; the right eye sees each of its points shifted
+  // left by the disparity f b / z (f = 700 px, b = 5 mm, z about 85 mm: about 41 px). Unshifted,
+  // the two eyes' areas overlap much less (the arteries are about 28 px wide).
+  const sensor_msgs::ImageConstPtr l = left.Next(), r = right.Next();
+  ASSERT_TRUE(l && r);
+  EXPECT_EQ(l->width, 640u);
+  EXPECT_EQ(l->height, 480u);
+  EXPECT_EQ(r->width, 640u);
+  EXPECT_EQ(r->height, 480u);
+  int left_green = 0;
+  const double shifted = GreenInBothEyes(*l, *r, 1.0, &left_green);
+  const double unshifted = GreenInBothEyes(*l, *r, 0.0);
+  EXPECT_GT(left_green, 5000);
+  EXPECT_GE(shifted, 0.95);
+  EXPECT_LT(unshifted, shifted - 0.1);
+  std::printf("the area in the eyes: %d green pixels on the left, %.1f %% of them green on the "
+              "right at the disparity, %.1f %% without it\n",
+              left_green, 100 * shifted, 100 * unshifted);
+
+  CutTheTumourOut(&dvrk, &tool);
+  const std::vector<TrialRow> rows = WaitForRows(1);
+  ASSERT_EQ(rows.size(), 1u) << NodeLog();
+  EXPECT_EQ(rows[0].modality, Modality::kConstrained);
+  EXPECT_EQ(rows[0].participant, "P7");
+  EXPECT_EQ(rows[0].repetition, 1);
+  ExpectCleanCut(rows[0]);
+  std::printf("constrained trial: %d collisions, %.2f %% healthy tissue removed (closed form "
+              "%.2f %%), task time %.2f s\n",
+              rows[0].collisions, rows[0].healthy_removed_pct,
+              TumourCutHealthyRemovedPct(TaskScene()), rows[0].task_time_s);
+
+  // The trial is over; the tool pressed 1 mm into the artery nearest the tumour meets the force
+  // on the MTM (eq. 3.2, within the cap), pushing the hand back out along the line of sight:
+  // towards the operator, -z in HRSV as in the camera.
+  const Eigen::Vector3d artery = ArteryPointNearTumour(TaskScene(), 0.001);
+  Trace(&dvrk, &tool, {artery - 0.004 * artery.normalized(), artery}, 0.3);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const double pressed = FakeDvrk::Now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::vector<WrenchRecord> felt = dvrk.WrenchesSentSince(pressed);
+  ASSERT_FALSE(felt.empty()) << NodeLog();
+  EXPECT_GT(MaxForce(felt), 0.5) << Strongest(felt, pressed);
+  EXPECT_LE(MaxForce(felt), kFMax + 1e-9);
+  // Out of the artery: a step along the force (in the camera frame) moves the jaws away from
+  // its wall, by the scene's own geometry.
+  const Eigen::Vector3d f_C = CameraToHand(felt.back().f);  // diag(-1, -1, 1) is its own inverse
+  ASSERT_GT(f_C.norm(), 0) << Strongest(felt, pressed);
+  const TrialConfig trial;
+  EXPECT_GT(TaskScene().ArteryClearance(artery + 2e-4 * f_C.normalized(), trial),
+            TaskScene().ArteryClearance(artery, trial))
+      << "the force " << f_C.transpose() << " N pushes the tool further in";
+  std::printf("pressed 1 mm into the artery: %.2f N on the MTM\n", felt.back().f.norm());
+  EXPECT_TRUE(dvrk.TeleopRequests().empty());
 }
 
 }  // namespace

@@ -129,25 +129,7 @@ TEST(ConsoleTaskTest, TheConstrainedClockStartsWhenArmedAndAPressIntoAnArteryIsA
   area.selected = {1, 2, 3, 4, 5};
   const double armed_at = master.t;
   task.OnConsoleState(armed_at, ConsoleState::kArmed, &area);
-  // The artery pixel nearest the tumour's centre in the image, pressed 0.5 mm into the surface.
-  const EndoscopeImage& left = Scene()->left();
-  const Eigen::Vector2d centre = Scene()->rig().left.Project(
-      Scene()->scene().FromPlane(Scene()->map().tumour_centre));
-  double best = INFINITY;
-  Eigen::Vector3d in_artery{0, 0, 0};
-  for (int v = 0; v < left.object.rows; ++v)
-    for (int u = 0; u < left.object.cols; ++u) {
-      if (left.object.at<std::uint8_t>(v, u) != static_cast<std::uint8_t>(SceneObject::kArtery))
-        continue;
-      const double d = (Eigen::Vector2d(u, v) - centre).norm();
-      const Eigen::Vector3d p =
-          left.cloud.points[static_cast<std::size_t>(v) * left.cloud.width + u].cast<double>();
-      if (d < best && p.allFinite()) {
-        best = d;
-        in_artery = p + 0.0005 * p.normalized();
-      }
-    }
-  ASSERT_TRUE(std::isfinite(best));
+  const Eigen::Vector3d in_artery = ArteryPointNearTumour(*Scene());
   TrialConfig trial;
   ASSERT_LT(Scene()->ArteryClearance(in_artery, trial), 0);
   const Eigen::Vector3d above = in_artery - 0.004 * in_artery.normalized();
