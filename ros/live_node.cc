@@ -747,7 +747,7 @@ void LiveNode::WriteTaskRow(const TrialResult& result) {
   row.participant = config_.task.participant;
   row.repetition = config_.task.repetition;
   row.source = "person";
-  row.order = 0;
+  row.order = config_.task.order;
   row.collisions = result.collisions;
   row.collision_time_s = result.collision_time_s;
   row.healthy_removed_pct = result.healthy_removed_pct;

@@ -301,6 +301,7 @@ void NodeConfig::Validate() const {
           "(e.g. trial: {record: trials.csv, participant: 1, modality: constrained})");
     if (task.participant.empty()) throw InputError("trial.participant: must name the participant");
     if (task.repetition < 1) throw InputError("trial.repetition: must be 1 or more");
+    if (task.order < 0) throw InputError("trial.order: must be 0 (none) or more");
     RequireAbove("trial.time_limit_s", task.time_limit_s, 0);
     RequireAtLeast("trial.scale", task.scale, 0);
     if (task.kidney.empty() && (!task.tumour.empty() || !task.arteries.empty()))
@@ -733,6 +734,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   trial.Choice("modality", {"constrained", "unconstrained"}, &modality);
   c.task.modality = *ParseModality(modality);
   trial.Get("repetition", &c.task.repetition);
+  trial.Get("order", &c.task.order);
   trial.Get("time_limit_s", &c.task.time_limit_s);
   for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
            {"kidney", &c.task.kidney}, {"tumour", &c.task.tumour}, {"arteries", &c.task.arteries}}) {

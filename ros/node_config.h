@@ -91,6 +91,9 @@ struct TaskSettings {
   std::string participant = "1";
   Modality modality = Modality::kConstrained;
   int repetition = 1;
+  /// The trial's place in its participant's protocol (the row's `order`; 0: none), as
+  /// `keepout protocol` prints it.
+  int order = 0;
   double time_limit_s = 120;
   /// Organ meshes (none: the built-in scene); scale in metres per file unit, 0 to guess.
   std::string kidney, tumour, arteries;

@@ -1363,5 +1363,35 @@ TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
   EXPECT_TRUE(dvrk.TeleopRequests().empty());
 }
 
+// A lab runs one trial per launch: task.launch takes the trial's settings as arguments onto
+// the parameter server, and the row says them.
+TEST_F(TaskTest, TheTaskLaunchRunsATrialWithItsArguments) {
+  FakeDvrk dvrk(Dvrk(1000));
+  VirtualTool tool;
+  csv_ = world_.dir() / (TestName() + ".csv");
+  std::filesystem::remove(csv_);
+  const char* old_path = std::getenv("ROS_PACKAGE_PATH");
+  const std::string path = RosPackageDir() + (old_path ? std::string(":") + old_path : "");
+  setenv("ROS_PACKAGE_PATH", path.c_str(), 1);
+  node_ = std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/python3", "/usr/bin/roslaunch", "keepout", "task.launch",
+                               "config:=" + Config(ReadFile(ConfigDir() + "/task.yaml")),
+                               "participant:=P9", "modality:=unconstrained", "repetition:=3",
+                               "order:=4", "record:=" + csv_.string()},
+      LogPath());
+  ASSERT_TRUE(dvrk.WaitForTaskNode(kTsanBuild ? 60 : 30)) << NodeLog();
+  CutTheTumourOut(&dvrk, &tool);
+  const std::vector<TrialRow> rows = WaitForRows(1);
+  ASSERT_EQ(rows.size(), 1u) << NodeLog();
+  EXPECT_EQ(rows[0].participant, "P9");
+  EXPECT_EQ(rows[0].modality, Modality::kUnconstrained);
+  EXPECT_EQ(rows[0].repetition, 3);
+  EXPECT_EQ(rows[0].order, 4);
+  ExpectCleanCut(rows[0]);
+  EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
+  ros::param::del("/keepout");  // the next test's node must not find this launch's settings
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+}
+
 }  // namespace
 }  // namespace keepout::ros_node::testing

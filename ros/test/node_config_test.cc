@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "keepout/common/error.h"
+#include "keepout/sim/nephrectomy_trial.h"
 
 namespace keepout::ros_node {
 namespace {
@@ -335,6 +336,82 @@ TEST(NodeConfigTest, MistakesAreNamed) {
 // The area follows the camera where the tool's poses come in the camera arm's moving tip frame
 // (psm_in_camera: a dVRK with its SUJ) and the ECM's pose is subscribed; it can be asked for
 // with X_CP or identity frames, and refused where the tool's frame is its own fixed base.
+// The task mode (issue 19): the virtual tool is keepout's own teleoperation in the camera frame,
+// so the node drives the MTM directly, pauses no dVRK teleoperation and needs no frames; the
+// jaws are the trial's.
+TEST(NodeConfigTest, TheTaskModeDrivesTheMtmDirectlyAndNeedsNoFrames) {
+  const NodeConfig c = ParseNodeConfig(YAML::Load(
+      "task: nephrectomy\ntrial: {record: /tmp/t.csv, participant: P1, modality: unconstrained, "
+      "repetition: 2, order: 3, time_limit_s: 90}\n"));
+  EXPECT_TRUE(c.task.nephrectomy);
+  EXPECT_EQ(c.task.record, "/tmp/t.csv");
+  EXPECT_EQ(c.task.participant, "P1");
+  EXPECT_EQ(c.task.modality, Modality::kUnconstrained);
+  EXPECT_EQ(c.task.repetition, 2);
+  EXPECT_EQ(c.task.order, 3);
+  EXPECT_EQ(c.task.time_limit_s, 90);
+  EXPECT_FALSE(c.through_teleop);
+  EXPECT_FALSE(c.teleop_pause);
+  EXPECT_EQ(c.topics.wrench, "/MTMR/body/servo_cf");
+  EXPECT_EQ(c.topics.following, "none");
+  EXPECT_EQ(c.topics.gravity_compensation, "/MTMR/use_gravity_compensation");
+  EXPECT_EQ(c.topics.ecm_pose, "none");
+  EXPECT_EQ(c.frames_source, FramesSource::kIdentity);
+  EXPECT_NO_THROW(c.RequireFrames());
+  const TrialConfig trial;
+  EXPECT_EQ(c.haptics.tool.jaw_length_m, trial.jaw_length_m);
+  EXPECT_EQ(c.haptics.tool.radius_m, trial.tool_radius_m);
+  EXPECT_NE(DescribeNodeConfig(c).find("TASK MODE"), std::string::npos);
+  EXPECT_EQ(DescribeNodeConfig(DefaultNodeConfig()).find("TASK MODE"), std::string::npos);
+  // The defaults: constrained, participant 1, repetition 1, no order, 120 s; a tool set stays.
+  const NodeConfig d = ParseNodeConfig(YAML::Load(
+      "task: nephrectomy\ntrial: {record: t.csv}\nhaptics: {tool_radius_m: 0.001}\n"));
+  EXPECT_EQ(d.task.modality, Modality::kConstrained);
+  EXPECT_EQ(d.task.participant, "1");
+  EXPECT_EQ(d.task.repetition, 1);
+  EXPECT_EQ(d.task.order, 0);
+  EXPECT_EQ(d.task.time_limit_s, 120);
+  EXPECT_EQ(d.haptics.tool.radius_m, 0.001);
+  EXPECT_EQ(d.haptics.tool.jaw_length_m, trial.jaw_length_m);
+  EXPECT_FALSE(DefaultNodeConfig().task.nephrectomy);
+}
+
+TEST(NodeConfigTest, TaskModeMistakesAreNamed) {
+  const std::string task = "task: nephrectomy\n";
+  const std::string record = "trial: {record: t.csv}\n";
+  for (const auto& [yaml, words] : std::vector<std::pair<std::string, std::string>>{
+           {"trial: {record: t.csv}\n", "trial: only with task: nephrectomy"},
+           {"task: kidney\n", "task: 'kidney' is not one of none, nephrectomy"},
+           {task, "trial.record: task: nephrectomy needs the trials CSV"},
+           {task + record + "frames: {psm_in_camera: true}\n", "frames: not with task"},
+           {task + record + "through_teleop: true\n", "through_teleop: not with task"},
+           {task + record + "input: stereo\n", "input: stereo: not with task"},
+           {task + record + "tracker: {follow_tissue: true, }\ntopics: {left_image: /l}\n",
+            "tracker.follow_tissue: not with task"},
+           {task + "trial: {record: t.csv, modality: both}\n",
+            "trial.modality: 'both' is not one of constrained, unconstrained"},
+           {task + "trial: {record: t.csv, repetition: 0}\n", "trial.repetition: must be 1"},
+           {task + "trial: {record: t.csv, order: -1}\n", "trial.order"},
+           {task + "trial: {record: t.csv, time_limit_s: 0}\n", "trial.time_limit_s"},
+           {task + "trial: {record: t.csv, tumour: t.stl}\n", "need trial.kidney"},
+           {task + "trial: {record: t.csv, participnt: 2}\n",
+            "trial.participnt: unknown setting"},
+           {task + "trial: {record: t.csv, participant: ''}\n", "trial.participant"},
+       }) {
+    const std::string error = ErrorOf(yaml);
+    EXPECT_NE(error.find(words), std::string::npos) << yaml << " gave '" << error << "'";
+  }
+}
+
+TEST(NodeConfigTest, TheShippedTaskFileKeepsItsRecordBesideIt) {
+  const std::string dir = KEEPOUT_ROS_CONFIG_DIR;
+  const NodeConfig c = LoadNodeConfig(dir + "/task.yaml");
+  EXPECT_TRUE(c.task.nephrectomy);
+  EXPECT_EQ(std::filesystem::path(c.task.record), std::filesystem::path(dir) / "trials.csv");
+  EXPECT_EQ(c.task.modality, Modality::kConstrained);
+  EXPECT_NO_THROW(c.RequireFrames());
+}
+
 TEST(NodeConfigTest, TheAreaFollowsTheCameraWhereThePsmIsInTheCamerasFrame) {
   const NodeConfig suj = ParseNodeConfig(YAML::Load("frames: {psm_in_camera: true}"));
   EXPECT_TRUE(suj.console.track_camera);
