@@ -2,7 +2,7 @@
 add_executable(keepout keepout_main.cc select_command.cc closest_command.cc force_command.cc keep_out_input.cc csv_rows.cc demo_command.cc pipeline_command.cc
                        study_command.cc scene_task.cc trial_files.cc trial_overlay.cc progress.cc sibling_program.cc
                        stereo_command.cc calibrate_command.cc track_command.cc frames_command.cc
-                       reconstruct_command.cc poisson_samples.cc image_file.cc)
+                       reconstruct_command.cc poisson_samples.cc image_file.cc protocol_command.cc)
 target_include_directories(keepout PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keepout PRIVATE keepout_selection keepout_pointer keepout_proximity keepout_haptics keepout_render keepout_sim keepout_fixtures keepout_stereo keepout_surface keepout_study keepout_tracking
                                       nlohmann_json::nlohmann_json

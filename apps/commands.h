@@ -163,4 +163,15 @@ int RunBench(const std::string& name, const std::vector<std::string>& args);
 /// `keepout interactive ARGS`: runs keepout-desk, beside the keepout executable, with ARGS.
 int RunInteractive(const std::vector<std::string>& args);
 
+/// `keepout protocol`: the thesis's protocol for one participant (ProtocolPlan) as the commands
+/// that run it: at a desk (keepout interactive --protocol) and at a dVRK console, one
+/// task.launch per trial in the seeded order.
+struct ProtocolOptions {
+  std::string participant;
+  unsigned seed = 1;
+  std::string record_path = "trials.csv";
+  std::string config_path;  ///< the task mode's config for task.launch (default: its own)
+};
+int RunProtocolPlan(const ProtocolOptions& options);
+
 }  // namespace keepout::apps

@@ -469,6 +469,24 @@ void RegisterPipeline(CLI::App& app, Commands* commands) {
   commands->push_back({cmd, "keepout pipeline", [o] { return RunPipeline(*o); }});
 }
 
+void RegisterProtocol(CLI::App& app, Commands* commands) {
+  auto o = std::make_shared<ProtocolOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "protocol",
+      "A participant's protocol (training, then 3 + 3 trials in a seeded random order) as the "
+      "commands that run it: at a desk, and at a dVRK console in keepout_node's task mode");
+  cmd->add_option("--participant", o->participant, "The participant's name or number")
+      ->required();
+  cmd->add_option("--seed", o->seed, "The order's seed (one per participant)")
+      ->capture_default_str();
+  cmd->add_option("--record", o->record_path, "The trials CSV the rows go to")
+      ->capture_default_str();
+  cmd->add_option("--config", o->config_path,
+                  "The task mode's config for task.launch (default: its config/task.yaml)")
+      ->check(CLI::ExistingFile);
+  commands->push_back({cmd, "keepout protocol", [o] { return RunProtocolPlan(*o); }});
+}
+
 // `keepout interactive [ARGS]`: keepout-desk, beside this program, takes ARGS as they are.
 void RegisterInteractive(CLI::App& app, Commands* commands) {
   CLI::App* cmd = app.add_subcommand(
@@ -531,6 +549,7 @@ int Main(int argc, char** argv) {
        {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo, RegisterTrack,
         RegisterConvertCalib, RegisterCalibrate, RegisterBoard, RegisterReconstruct, RegisterDemo,
         RegisterStudy, RegisterFrames, RegisterAnalyze, RegisterReplay, RegisterInteractive,
+        RegisterProtocol,
         RegisterPipeline, RegisterBench}) {
     registrar(app, &commands);
   }

@@ -742,6 +742,12 @@ void LiveNode::TaskFrame() {
 }
 
 void LiveNode::WriteTaskRow(const TrialResult& result) {
+  if (config_.task.training) {
+    task_done_ = "; a training trial: no row";
+    ROS_INFO("keepout: training trial done (%s): no row written",
+             result.completed ? "completed" : "the time limit");
+    return;
+  }
   TrialRow row;
   row.modality = result.modality;
   row.participant = config_.task.participant;

@@ -295,7 +295,7 @@ void NodeConfig::Validate() const {
   console.Validate("pointer");
   RequireAbove("frames.motion_scale", motion_scale, 0);
   if (task.nephrectomy) {
-    if (task.record.empty())
+    if (task.record.empty() && !task.training)
       throw InputError(
           "trial.record: task: nephrectomy needs the trials CSV each trial's row is appended to "
           "(e.g. trial: {record: trials.csv, participant: 1, modality: constrained})");
@@ -735,6 +735,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   c.task.modality = *ParseModality(modality);
   trial.Get("repetition", &c.task.repetition);
   trial.Get("order", &c.task.order);
+  trial.Get("training", &c.task.training);
   trial.Get("time_limit_s", &c.task.time_limit_s);
   for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
            {"kidney", &c.task.kidney}, {"tumour", &c.task.tumour}, {"arteries", &c.task.arteries}}) {
@@ -888,7 +889,8 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
         << c.topics.psm_pose << " and " << c.topics.cloud << ": " << c.mtm
         << " teleoperates the virtual tool (motion scale " << c.motion_scale
         << "; the dVRK's own teleoperation must stay off), trial "
-        << ModalityName(c.task.modality) << ", participant " << c.task.participant
+        << ModalityName(c.task.modality) << (c.task.training ? " (training: no row)" : "")
+        << ", participant " << c.task.participant
         << ", repetition " << c.task.repetition << ", rows to " << c.task.record
         << "; overlays on " << c.topics.overlay_left << " and " << c.topics.overlay_right
         << ", the tool on " << c.task.tool_topic << ", the trial on /keepout/task/status";

@@ -94,6 +94,8 @@ struct TaskSettings {
   /// The trial's place in its participant's protocol (the row's `order`; 0: none), as
   /// `keepout protocol` prints it.
   int order = 0;
+  /// A training trial (the protocol's first): run as any other, and no row is written.
+  bool training = false;
   double time_limit_s = 120;
   /// Organ meshes (none: the built-in scene); scale in metres per file unit, 0 to guess.
   std::string kidney, tumour, arteries;

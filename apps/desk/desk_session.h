@@ -9,6 +9,7 @@
 
 #include "keepout/sim/desk_input.h"
 #include "keepout/sim/desk_trial.h"
+#include "keepout/study/protocol.h"
 #include "keepout/study/trial_table.h"
 
 namespace keepout::apps {
@@ -27,19 +28,6 @@ struct DeskSessionOptions {
   unsigned seed = 1;
   double training_limit_s = 3600;
 };
-
-/// One trial of a session's plan.
-struct PlannedTrial {
-  Modality modality = Modality::kConstrained;
-  int repetition = 1;  ///< within its modality
-  int order = 0;       ///< its place in the protocol's test (1-based), 0 outside a protocol
-  bool training = false;
-};
-
-/// The protocol's trials: training, then 3 constrained and 3 unconstrained in an order that is a
-/// function of the seed alone (a Fisher-Yates shuffle on std::mt19937's outputs, the same on
-/// every machine).
-std::vector<PlannedTrial> ProtocolPlan(unsigned seed);
 
 /// The session's clock is its ticks (1 ms each): an event applied before tick k is recorded at
 /// k·1 ms, and a replay applies it before the same tick, so a recorded session replays exactly.

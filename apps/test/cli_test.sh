@@ -493,5 +493,25 @@ if [ -n "$data" ] && [ -f "$data/atar-kidney/kidney.obj" ]; then
   else fail "demo --kidney: $(cat "$work/demo4.log")"; fi
 fi
 
+# protocol: a participant's plan as the launches of keepout_node's task mode, one per trial: a
+# training trial, then 3 + 3 in order 1-6, the rows to one absolute CSV; the seed alone sets it.
+if "$keepout" protocol --participant 3 --seed 7 --record rel.csv >"$work/protocol.log" 2>&1; then pass
+else fail "protocol: $(cat "$work/protocol.log")"; fi
+launches=$(grep -c "roslaunch keepout task.launch participant:=3 " "$work/protocol.log")
+training=$(grep -c "training:=true" "$work/protocol.log")
+constrained=$(grep -c "modality:=constrained repetition:=[123] " "$work/protocol.log")
+unconstrained=$(grep -c "modality:=unconstrained repetition:=[123] " "$work/protocol.log")
+orders=$(grep -o "order:=[0-9]*" "$work/protocol.log" | tr '\n' ' ')
+records=$(grep -c "record:=$PWD/rel.csv" "$work/protocol.log")
+[ "$launches" = 7 ] && [ "$training" = 1 ] && [ "$constrained" = 3 ] && [ "$unconstrained" = 3 ] \
+  && [ "$orders" = "order:=1 order:=2 order:=3 order:=4 order:=5 order:=6 " ] && [ "$records" = 6 ] \
+  && grep -q "keepout interactive --protocol --participant 3 --seed 7" "$work/protocol.log" \
+  && pass || fail "protocol: $launches launches, $training training, $constrained + $unconstrained, $orders, $records records: $(cat "$work/protocol.log")"
+"$keepout" protocol --participant 3 --seed 7 --record rel.csv >"$work/protocol2.log" 2>&1
+cmp -s "$work/protocol.log" "$work/protocol2.log" && pass || fail "protocol: the same seed gave another plan"
+distinct=$(for seed in 1 2 3 4 5 6 7 8; do "$keepout" protocol --participant 3 --seed $seed | head -1 | sed 's/.*then //'; done | sort -u | wc -l)
+[ "$distinct" -ge 4 ] && pass || fail "protocol: only $distinct orders over 8 seeds"
+expect_error "protocol: no participant" "$work/none" "participant" protocol --seed 2
+
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -63,6 +63,15 @@ if [[ $mode == headless ]]; then
   (( blue > 2000 )) || fail "the view shows no cut (blue $blue)"
   echo "headless: $(grep '^unconstrained trial' "$dir/headless.log")"
 
+  # The desk's protocol is the one `keepout protocol` prints for the console (the same seed, the
+  # same order).
+  "$keepout" interactive --headless --protocol --seed 7 --participant 3 --input-script "$dir/cut.txt" \
+    > "$dir/protocol.log" 2>&1 || fail "the headless protocol failed: $(cat "$dir/protocol.log")"
+  desk_order=$(grep -o "then .* (seed 7)" "$dir/protocol.log" | sed 's/^then //; s/ (seed 7)$//')
+  console_order=$("$keepout" protocol --participant 3 --seed 7 | head -1 | sed 's/.*then //')
+  [[ -n $desk_order && $desk_order == "$console_order" ]] ||
+    fail "the desk's order '$desk_order' is not the console's '$console_order'"
+
   # Bad input names the problem, and writes nothing.
   printf '0 move 1 2\n0.5 jump\n' > "$dir/bad.txt"
   if "$keepout" interactive --headless --input-script "$dir/bad.txt" --record "$dir/bad.csv" \

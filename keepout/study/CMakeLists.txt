@@ -1,4 +1,4 @@
-keepout_library(keepout_study SOURCES statistics.cc trial_table.cc study_analysis.cc box_plots.cc
+keepout_library(keepout_study SOURCES statistics.cc trial_table.cc protocol.cc study_analysis.cc box_plots.cc
                         gnuplot.cc cut_plot.cc
                 PUBLIC keepout_common Eigen3::Eigen
                 PRIVATE nlohmann_json::nlohmann_json)

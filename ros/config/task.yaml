@@ -22,6 +22,7 @@ trial:
   modality: constrained    # or unconstrained (no safety area: the pointer pedal does nothing)
   repetition: 1
   order: 0                 # the trial's place in the protocol (0: none)
+  training: false          # a training trial writes no row
   time_limit_s: 120        # then the trial ends, not completed
   # kidney: kidney.stl     # organ meshes instead of the built-in scene (tumour:, arteries:,
   #                        # scale: metres per file unit, 0 to guess)

@@ -9,6 +9,7 @@
   <arg name="modality" default="constrained"/>
   <arg name="repetition" default="1"/>
   <arg name="order" default="0"/>
+  <arg name="training" default="false"/>
   <arg name="time_limit_s" default="120"/>
   <arg name="record" default="$(env HOME)/keepout_trials.csv"/>
   <arg name="output" default="screen"/>
@@ -18,6 +19,7 @@
     <param name="trial/modality" type="str" value="$(arg modality)"/>
     <param name="trial/repetition" type="int" value="$(arg repetition)"/>
     <param name="trial/order" type="int" value="$(arg order)"/>
+    <param name="trial/training" type="bool" value="$(arg training)"/>
     <param name="trial/time_limit_s" type="double" value="$(arg time_limit_s)"/>
     <param name="trial/record" type="str" value="$(arg record)"/>
   </node>
