@@ -700,6 +700,9 @@ void LiveNode::PublishOverlay(const cv::Mat& bgr, const std_msgs::Header& header
 }
 
 void LiveNode::TaskFrame() {
+  // The global queue has two threads: a frame still drawing (a loaded machine) skips this one.
+  const std::unique_lock<std::mutex> frame(task_frame_mutex_, std::try_to_lock);
+  if (!frame.owns_lock()) return;
   const double t = HapticLoop::Now();
   if (!task_cameras_sent_) {
     core_->OnSceneCameras(task_->left_camera(), task_->right_camera());

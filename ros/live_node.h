@@ -120,6 +120,7 @@ class LiveNode final : public NodeOutputs, private ForceSink {
   std::unique_ptr<ConsoleTask> task_;
   ros::Publisher task_tool_pub_, task_status_pub_;
   ros::WallTimer task_timer_;
+  std::mutex task_frame_mutex_;     // one TaskFrame at a time (held by it: the task timer)
   bool task_cameras_sent_ = false;  // (task timer)
   std::string task_status_;         // (task timer) the last published
   double task_status_s_ = -1e9;     // (task timer) when

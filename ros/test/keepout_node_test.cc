@@ -1139,6 +1139,10 @@ class Eye {
                                                  last_ = m;
                                                  ++count_;
                                                })) {}
+  int count() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return count_;
+  }
   // The next image to arrive after this call (nullptr on timeout).
   sensor_msgs::ImageConstPtr Next(double timeout_s = 10) {
     int seen;
@@ -1244,6 +1248,19 @@ class TaskTest : public NodeTest {
     }
     return {};
   }
+  // Cuts the tumour out and returns the trial's row, checked: who and what, and a clean cut.
+  std::optional<TrialRow> CutAndReadRow(FakeDvrk* dvrk, VirtualTool* tool, Modality modality,
+                                        const std::string& participant, int repetition) {
+    CutTheTumourOut(dvrk, tool);
+    const std::vector<TrialRow> rows = WaitForRows(1);
+    EXPECT_EQ(rows.size(), 1u) << NodeLog();
+    if (rows.size() != 1) return std::nullopt;
+    EXPECT_EQ(rows[0].modality, modality);
+    EXPECT_EQ(rows[0].participant, participant);
+    EXPECT_EQ(rows[0].repetition, repetition);
+    ExpectCleanCut(rows[0]);
+    return rows[0];
+  }
   static void ExpectCleanCut(const TrialRow& row) {
     EXPECT_TRUE(row.completed);
     EXPECT_EQ(row.collisions, 0);
@@ -1271,13 +1288,7 @@ TEST_F(TaskTest, UnconstrainedTheMasterCutsTheTumourOutAndTheRowIsAppended) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_EQ(dvrk.LastState().rfind("drawing", 0), std::string::npos) << dvrk.LastState();
   const double from = FakeDvrk::Now();
-  CutTheTumourOut(&dvrk, &tool);
-  const std::vector<TrialRow> rows = WaitForRows(1);
-  ASSERT_EQ(rows.size(), 1u) << NodeLog();
-  EXPECT_EQ(rows[0].modality, Modality::kUnconstrained);
-  EXPECT_EQ(rows[0].participant, "P3");
-  EXPECT_EQ(rows[0].repetition, 2);
-  ExpectCleanCut(rows[0]);
+  ASSERT_TRUE(CutAndReadRow(&dvrk, &tool, Modality::kUnconstrained, "P3", 2));
   EXPECT_EQ(MaxForce(dvrk.Wrenches(from)), 0.0) << Strongest(dvrk.Wrenches(from), from);
   EXPECT_TRUE(dvrk.GravityCompensation());
   EXPECT_TRUE(dvrk.TeleopRequests().empty());
@@ -1327,17 +1338,19 @@ TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
               "right at the disparity, %.1f %% without it\n",
               left_green, 100 * shifted, 100 * unshifted);
 
-  CutTheTumourOut(&dvrk, &tool);
-  const std::vector<TrialRow> rows = WaitForRows(1);
-  ASSERT_EQ(rows.size(), 1u) << NodeLog();
-  EXPECT_EQ(rows[0].modality, Modality::kConstrained);
-  EXPECT_EQ(rows[0].participant, "P7");
-  EXPECT_EQ(rows[0].repetition, 1);
-  ExpectCleanCut(rows[0]);
+  const int images_before = left.count() + right.count();
+  const double cut_from = FakeDvrk::Now();
+  const std::optional<TrialRow> row =
+      CutAndReadRow(&dvrk, &tool, Modality::kConstrained, "P7", 1);
+  ASSERT_TRUE(row);
+  // Measured, not asserted (a loaded machine is slower): the eyes' frame rate during the cut.
+  std::printf("overlays during the cut: %.1f frames/s per eye\n",
+              0.5 * (left.count() + right.count() - images_before) /
+                  (FakeDvrk::Now() - cut_from));
   std::printf("constrained trial: %d collisions, %.2f %% healthy tissue removed (closed form "
               "%.2f %%), task time %.2f s\n",
-              rows[0].collisions, rows[0].healthy_removed_pct,
-              TumourCutHealthyRemovedPct(TaskScene()), rows[0].task_time_s);
+              row->collisions, row->healthy_removed_pct, TumourCutHealthyRemovedPct(TaskScene()),
+              row->task_time_s);
 
   // The trial is over; the tool pressed 1 mm into the artery nearest the tumour meets the force
   // on the MTM (eq. 3.2, within the cap), pushing the hand back out along the line of sight:
@@ -1380,14 +1393,10 @@ TEST_F(TaskTest, TheTaskLaunchRunsATrialWithItsArguments) {
                                "order:=4", "record:=" + csv_.string()},
       LogPath());
   ASSERT_TRUE(dvrk.WaitForTaskNode(kTsanBuild ? 60 : 30)) << NodeLog();
-  CutTheTumourOut(&dvrk, &tool);
-  const std::vector<TrialRow> rows = WaitForRows(1);
-  ASSERT_EQ(rows.size(), 1u) << NodeLog();
-  EXPECT_EQ(rows[0].participant, "P9");
-  EXPECT_EQ(rows[0].modality, Modality::kUnconstrained);
-  EXPECT_EQ(rows[0].repetition, 3);
-  EXPECT_EQ(rows[0].order, 4);
-  ExpectCleanCut(rows[0]);
+  const std::optional<TrialRow> row =
+      CutAndReadRow(&dvrk, &tool, Modality::kUnconstrained, "P9", 3);
+  ASSERT_TRUE(row);
+  EXPECT_EQ(row->order, 4);
   EXPECT_EQ(node_->Stop(SIGINT, 20), 0) << NodeLog();
   ros::param::del("/keepout");  // the next test's node must not find this launch's settings
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
