@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/machine.h"
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/proximity/mesh_index.h"
 #include "keepout/proximity/point_set_index.h"
@@ -203,6 +204,7 @@ void Report(const std::string& name, const std::vector<Timing>& timings) {
 }  // namespace keepout
 
 int main(int argc, char** argv) {
+  keepout::bench::PrintMachine();
   using namespace keepout;
   std::size_t query_count = 20000;
   double max_distance_mm = 10;

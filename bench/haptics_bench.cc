@@ -41,6 +41,7 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 
+#include "bench/machine.h"
 #include "keepout/console/live_console.h"
 #include "keepout/console/test/console_fixtures.h"
 #include "keepout/constraint/keep_out_solid.h"
@@ -594,4 +595,7 @@ int Run(const Options& options) {
 }  // namespace
 }  // namespace keepout
 
-int main(int argc, char** argv) { return keepout::Run(keepout::Parse(argc, argv)); }
+int main(int argc, char** argv) {
+  keepout::bench::PrintMachine();
+  return keepout::Run(keepout::Parse(argc, argv));
+}

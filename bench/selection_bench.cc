@@ -11,6 +11,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/machine.h"
 #include "keepout/camera/camera_model.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
@@ -103,6 +104,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
 }  // namespace keepout
 
 int main(int argc, char** argv) {
+  keepout::bench::PrintMachine();
   using namespace keepout;
   bool quick = false;
   std::vector<char*> args;

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/machine.h"
 #include "bench/pcl_poisson.h"
 #include <Eigen/Geometry>
 #include <pcl/point_types.h>
@@ -221,6 +222,7 @@ void CompareGrid(int repeats) {
 }  // namespace keepout
 
 int main(int argc, char** argv) {
+  keepout::bench::PrintMachine();
   using namespace keepout;
   int repeats = 5;
   bool quick = false;
