@@ -475,8 +475,7 @@ void RegisterProtocol(CLI::App& app, Commands* commands) {
       "protocol",
       "A participant's protocol (training, then 3 + 3 trials in a seeded random order) as the "
       "commands that run it: at a desk, and at a dVRK console in keepout_node's task mode");
-  cmd->add_option("--participant", o->participant, "The participant's name or number")
-      ->required();
+  cmd->add_option("--participant", o->participant, "The participant's name or number")->required();
   cmd->add_option("--seed", o->seed, "The order's seed (one per participant)")
       ->capture_default_str();
   cmd->add_option("--record", o->record_path, "The trials CSV the rows go to")
@@ -549,8 +548,7 @@ int Main(int argc, char** argv) {
        {RegisterSelect, RegisterClosest, RegisterForce, RegisterStereo, RegisterTrack,
         RegisterConvertCalib, RegisterCalibrate, RegisterBoard, RegisterReconstruct, RegisterDemo,
         RegisterStudy, RegisterFrames, RegisterAnalyze, RegisterReplay, RegisterInteractive,
-        RegisterProtocol,
-        RegisterPipeline, RegisterBench}) {
+        RegisterProtocol, RegisterPipeline, RegisterBench}) {
     registrar(app, &commands);
   }
 

@@ -41,17 +41,18 @@ int RunProtocolPlan(const ProtocolOptions& o) {
   std::printf(
       "protocol for participant %s (seed %u; thesis section 4.2): a training trial, then %s\n\n",
       o.participant.c_str(), o.seed, order.c_str());
-  std::printf("at a desk (the mouse as the master), all in one window:\n  keepout interactive "
-              "--protocol --participant %s --seed %u --record %s\n\n",
-              Shell(o.participant).c_str(), o.seed, Shell(record).c_str());
+  std::printf(
+      "at a desk (the mouse as the master), all in one window:\n  keepout interactive "
+      "--protocol --participant %s --seed %u --record %s\n\n",
+      Shell(o.participant).c_str(), o.seed, Shell(record).c_str());
   std::printf(
       "at a dVRK console (keepout_node's task mode; the dVRK's own teleoperation off), one launch "
       "per trial, in this order:\n");
   for (const PlannedTrial& t : plan) {
-    const std::string what =
-        t.training ? "training (no row)"
-                   : std::to_string(t.order) + ". " + ModalityName(t.modality) + " " +
-                         std::to_string(t.repetition);
+    const std::string what = t.training
+                                 ? "training (no row)"
+                                 : std::to_string(t.order) + ". " + ModalityName(t.modality) + " " +
+                                       std::to_string(t.repetition);
     std::string command = "roslaunch keepout task.launch" + config +
                           " participant:=" + Shell(o.participant) +
                           " modality:=" + ModalityName(t.modality);

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "bench/machine.h"
+
 #include "keepout/cloud/triangle_mesh.h"
 #include "keepout/proximity/mesh_index.h"
 #include "keepout/proximity/point_set_index.h"

@@ -37,11 +37,11 @@
 #include <thread>
 #include <vector>
 
+#include "bench/machine.h"
 #include <sys/prctl.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 
-#include "bench/machine.h"
 #include "keepout/console/live_console.h"
 #include "keepout/console/test/console_fixtures.h"
 #include "keepout/constraint/keep_out_solid.h"

@@ -9,13 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "bench/machine.h"
 #include <benchmark/benchmark.h>
 
-#include "bench/machine.h"
 #include "keepout/camera/camera_model.h"
+#include "keepout/fixtures/synthetic_scene.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
-#include "keepout/fixtures/synthetic_scene.h"
 
 namespace keepout {
 namespace {

@@ -15,12 +15,11 @@
 #include <cstring>
 #include <vector>
 
+#include "bench/machine.h"
 #include <Eigen/Core>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/core/utility.hpp>
-
-#include "bench/machine.h"
 #include <opencv2/imgproc.hpp>
 
 #include "keepout/fixtures/synthetic_stereo.h"
@@ -117,8 +116,8 @@ int main(int argc, char** argv) {
       const cv::Ptr<cv::StereoSGBM> plain = cv::StereoSGBM::create(0, disparities, 5);
       cv::Mat out;
       const double baseline = TimeMs(frames, [&] { plain->compute(left, right, out); });
-      std::printf("%4dx%-5d %5d %11.1f ms %23.1f ms %6.2fx %17.1f ms %6.2fx\n", w, h,
-                  disparities, ours, peer, peer / ours, baseline, baseline / ours);
+      std::printf("%4dx%-5d %5d %11.1f ms %23.1f ms %6.2fx %17.1f ms %6.2fx\n", w, h, disparities,
+                  ours, peer, peer / ours, baseline, baseline / ours);
     }
   }
   return 0;

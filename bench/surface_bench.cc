@@ -30,8 +30,8 @@
 #include <pcl/point_types.h>
 #include <pcl/surface/organized_fast_mesh.h>
 
-#include "keepout/cloud/point_cloud.h"
 #include "keepout/cloud/mesh_io.h"
+#include "keepout/cloud/point_cloud.h"
 #include "keepout/proximity/mesh_index.h"
 #include "keepout/proximity/point_set_index.h"
 #include "keepout/surface/grid_mesh.h"

@@ -137,24 +137,24 @@ void LiveNode::SubscribePoses() {
     // trial.tool_topic, stamped with the master pose it follows.
     ConsoleTask* task = task_.get();
     ros::Publisher* tool_pub = &task_tool_pub_;
-    subscribers_.push_back(SubscribeOn<Pose>(
-        nh_, config_.topics.mtm_pose, &fast_queue_,
-        [core, watch, task, tool_pub](const boost::shared_ptr<const Pose>& m) {
-          const double t = HapticLoop::Now();
-          watch->Heard(kMtmPose, t);
-          const Eigen::Vector3d p_M = Position(*m);
-          core->OnMtmPose(t, p_M);
-          const Eigen::Vector3d tool = task->OnMasterPose(t, p_M);
-          core->OnPsmPose(t, tool);
-          geometry_msgs::PoseStamped pose;
-          pose.header.stamp = m->header.stamp;
-          pose.header.frame_id = "camera";
-          pose.pose.position.x = tool.x();
-          pose.pose.position.y = tool.y();
-          pose.pose.position.z = tool.z();
-          pose.pose.orientation.w = 1;
-          tool_pub->publish(pose);
-        }));
+    subscribers_.push_back(
+        SubscribeOn<Pose>(nh_, config_.topics.mtm_pose, &fast_queue_,
+                          [core, watch, task, tool_pub](const boost::shared_ptr<const Pose>& m) {
+                            const double t = HapticLoop::Now();
+                            watch->Heard(kMtmPose, t);
+                            const Eigen::Vector3d p_M = Position(*m);
+                            core->OnMtmPose(t, p_M);
+                            const Eigen::Vector3d tool = task->OnMasterPose(t, p_M);
+                            core->OnPsmPose(t, tool);
+                            geometry_msgs::PoseStamped pose;
+                            pose.header.stamp = m->header.stamp;
+                            pose.header.frame_id = "camera";
+                            pose.pose.position.x = tool.x();
+                            pose.pose.position.y = tool.y();
+                            pose.pose.position.z = tool.z();
+                            pose.pose.orientation.w = 1;
+                            tool_pub->publish(pose);
+                          }));
     return;
   }
   for (std::size_t arm = 0; arm < config_.arms(); ++arm) {
@@ -231,7 +231,8 @@ void LiveNode::Start() {
     const std::size_t stream = ArmStream(kGripper, arm);
     subscribers_.push_back(SubscribeOn<sensor_msgs::JointState>(
         nh_, pair.gripper, &fast_queue_,
-        [core, now, watch, arm, stream, task = task_.get()](const sensor_msgs::JointStateConstPtr& m) {
+        [core, now, watch, arm, stream,
+         task = task_.get()](const sensor_msgs::JointStateConstPtr& m) {
           watch->Heard(stream, now());
           core->OnGripper(now(), *m, arm);
           if (task) task->OnGripper(GripperAngle(*m));
@@ -254,7 +255,8 @@ void LiveNode::Start() {
                                      nh_, t.clutch, &fast_queue_,
                                      [core, now, task](const sensor_msgs::JoyConstPtr& m) {
                                        core->OnClutch(now(), *m);
-                                       if (task) task->OnClutch(FromJoy(*m) == PedalEvent::kPressed);
+                                       if (task)
+                                         task->OnClutch(FromJoy(*m) == PedalEvent::kPressed);
                                      }));
   // An unconstrained trial has no safety area: its pointer pedal does nothing.
   const bool pointer_pedal = !task || task->modality() == Modality::kConstrained;
@@ -277,11 +279,12 @@ void LiveNode::Start() {
   if (task_)
     task_timer_ = nh_.createWallTimer(ros::WallDuration(1.0 / 30),
                                       [this](const ros::WallTimerEvent&) { TaskFrame(); });
-  if (!task_) subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
-      t.camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
-        watch->Heard(kCameraInfo, now());
-        core->OnCameraInfo(now(), *m);
-      }));
+  if (!task_)
+    subscribers_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
+        t.camera_info, 2, [core, now, watch](const sensor_msgs::CameraInfoConstPtr& m) {
+          watch->Heard(kCameraInfo, now());
+          core->OnCameraInfo(now(), *m);
+        }));
   if (!config_.stereo_input && !task_)
     subscribers_.push_back(nh_.subscribe<sensor_msgs::PointCloud2>(
         t.cloud, 2, [this, core, now, watch](const sensor_msgs::PointCloud2ConstPtr& m) {
@@ -734,8 +737,7 @@ void LiveNode::TaskFrame() {
       return words == std::string::npos ? text
                                         : text.substr(0, text.find_first_of(":;,", words + 3));
     };
-    if (phase(status) != phase(task_status_))
-      ROS_INFO_STREAM("keepout: " << status);
+    if (phase(status) != phase(task_status_)) ROS_INFO_STREAM("keepout: " << status);
     task_status_ = status;
     task_status_s_ = t;
     std_msgs::String msg;
@@ -765,15 +767,15 @@ void LiveNode::WriteTaskRow(const TrialResult& result) {
   try {
     AppendTrialsCsv(config_.task.record, row);
     task_done_ = "; the row is appended to " + config_.task.record;
-    ROS_INFO("keepout: trial done (%s, participant %s, repetition %d): collisions %d (%.2f s), "
-             "healthy tissue removed %.1f %%, task time %.1f s%s; appended to %s",
-             ModalityName(row.modality), row.participant.c_str(), row.repetition, row.collisions,
-             row.collision_time_s, row.healthy_removed_pct, row.task_time_s,
-             row.completed ? "" : " (not completed: the time limit)",
-             config_.task.record.c_str());
+    ROS_INFO(
+        "keepout: trial done (%s, participant %s, repetition %d): collisions %d (%.2f s), "
+        "healthy tissue removed %.1f %%, task time %.1f s%s; appended to %s",
+        ModalityName(row.modality), row.participant.c_str(), row.repetition, row.collisions,
+        row.collision_time_s, row.healthy_removed_pct, row.task_time_s,
+        row.completed ? "" : " (not completed: the time limit)", config_.task.record.c_str());
   } catch (const std::exception& e) {
-    ROS_ERROR_STREAM("keepout: the trial's row could not be written to "
-                     << config_.task.record << ": " << e.what());
+    ROS_ERROR_STREAM("keepout: the trial's row could not be written to " << config_.task.record
+                                                                         << ": " << e.what());
     Warn(std::string("trial.record: ") + e.what());
     task_done_ = "; the row could NOT be written to " + config_.task.record + ": " + e.what();
   }

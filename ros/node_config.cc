@@ -738,7 +738,9 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   trial.Get("training", &c.task.training);
   trial.Get("time_limit_s", &c.task.time_limit_s);
   for (auto [key, field] : std::initializer_list<std::pair<const char*, std::string*>>{
-           {"kidney", &c.task.kidney}, {"tumour", &c.task.tumour}, {"arteries", &c.task.arteries}}) {
+           {"kidney", &c.task.kidney},
+           {"tumour", &c.task.tumour},
+           {"arteries", &c.task.arteries}}) {
     trial.Get(key, field);
     if (!field->empty() && !base_dir.empty() && std::filesystem::path(*field).is_relative())
       *field = (base_dir / *field).string();
@@ -765,12 +767,12 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
     c.frames_source = FramesSource::kIdentity;
     c.frames_origin = "task: nephrectomy (the virtual tool is in the camera's frame)";
     if (c.stereo_input)
-      throw InputError("input: stereo: not with task: nephrectomy (the virtual endoscope gives "
-                       "the cloud)");
+      throw InputError(
+          "input: stereo: not with task: nephrectomy (the virtual endoscope gives "
+          "the cloud)");
     if (c.follow_tissue)
       throw InputError("tracker.follow_tissue: not with task: nephrectomy (the tissue is still)");
-    if (!c.more_arms.empty())
-      throw InputError("arms: task: nephrectomy takes one master");
+    if (!c.more_arms.empty()) throw InputError("arms: task: nephrectomy takes one master");
     if (c.topics.ecm_pose.empty()) c.topics.ecm_pose = "none";
     // The jaws the trial scores are the ones the constraint keeps out.
     const TrialConfig trial_defaults;
@@ -888,12 +890,11 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
         << (c.task.kidney.empty() ? "built-in scene" : c.task.kidney) << ") instead of "
         << c.topics.psm_pose << " and " << c.topics.cloud << ": " << c.mtm
         << " teleoperates the virtual tool (motion scale " << c.motion_scale
-        << "; the dVRK's own teleoperation must stay off), trial "
-        << ModalityName(c.task.modality) << (c.task.training ? " (training: no row)" : "")
-        << ", participant " << c.task.participant
-        << ", repetition " << c.task.repetition << ", rows to " << c.task.record
-        << "; overlays on " << c.topics.overlay_left << " and " << c.topics.overlay_right
-        << ", the tool on " << c.task.tool_topic << ", the trial on /keepout/task/status";
+        << "; the dVRK's own teleoperation must stay off), trial " << ModalityName(c.task.modality)
+        << (c.task.training ? " (training: no row)" : "") << ", participant " << c.task.participant
+        << ", repetition " << c.task.repetition << ", rows to " << c.task.record << "; overlays on "
+        << c.topics.overlay_left << " and " << c.topics.overlay_right << ", the tool on "
+        << c.task.tool_topic << ", the trial on /keepout/task/status";
   }
   return out.str();
 }

@@ -148,8 +148,8 @@ Eigen::Vector3d TumourCutPoint(const NephrectomyTask& task, double theta, double
   const double passage = map.passage[static_cast<std::size_t>(k)];
   const double margin = std::isfinite(passage) ? std::min(margin_m, 0.5 * passage) : margin_m;
   const double r = map.tumour_radius[static_cast<std::size_t>(k)] + margin;
-  const Eigen::Vector3d on_plane =
-      task.scene().FromPlane(map.tumour_centre + r * Eigen::Vector2d(std::cos(theta), std::sin(theta)));
+  const Eigen::Vector3d on_plane = task.scene().FromPlane(
+      map.tumour_centre + r * Eigen::Vector2d(std::cos(theta), std::sin(theta)));
   const Eigen::Vector2d px = task.rig().left.Project(on_plane);
   const PointCloud& cloud = task.left().cloud;
   const long u = std::lround(px.x()), v = std::lround(px.y());
@@ -185,8 +185,8 @@ Eigen::Vector3d ArteryPointNearTumour(const NephrectomyTask& task, double press_
         continue;
       const double d = (Eigen::Vector2d(u, v) - centre).norm();
       const Eigen::Vector3d p =
-          left.cloud.points[static_cast<std::size_t>(v) * left.cloud.width +
-                            static_cast<std::size_t>(u)]
+          left.cloud
+              .points[static_cast<std::size_t>(v) * left.cloud.width + static_cast<std::size_t>(u)]
               .cast<double>();
       if (d < best && p.allFinite()) {
         best = d;

@@ -207,8 +207,7 @@ void DeskTrial::Console(const Eigen::Vector3d& p_M, double gripper_rad, bool clu
       session_->OnAreaOutcome(job->id, std::move(outcome));
     }
     volume_ = session_->volume();
-    if (!scorer_.running() && !scorer_.finished() &&
-        session_->state() == ConsoleState::kArmed) {
+    if (!scorer_.running() && !scorer_.finished() && session_->state() == ConsoleState::kArmed) {
       const std::shared_ptr<const SafetyArea> area = session_->area();
       scorer_.recording().selected = area->selected;
       scorer_.SetDrawing(t_, area->selected.size());
@@ -252,7 +251,7 @@ std::string DeskTrial::reason() const {
 std::string DeskTrial::hint() const {
   if (scorer_.finished()) {
     return scorer_.completed() ? "done: the tumour is cut out (R: again, Esc: quit)"
-                      : "time is up (R: again, Esc: quit)";
+                               : "time is up (R: again, Esc: quit)";
   } else if (!scorer_.running()) {
     return session_ && session_->drawing()
                ? "hold the left button to draw around the arteries, release to close it (P: leave)"

@@ -4,8 +4,7 @@
 
 namespace keepout {
 
-TrialScorer::TrialScorer(const NephrectomyTask& task, Modality modality,
-                         const TrialConfig& config)
+TrialScorer::TrialScorer(const NephrectomyTask& task, Modality modality, const TrialConfig& config)
     : task_(task),
       config_((config.Validate(), config)),
       cut_(task.map().tumour_centre, task.map().tumour_area_m2, &task.map().tumour_radius),
@@ -40,14 +39,15 @@ void TrialScorer::Update(double t, const Eigen::Vector3d& tool_C, bool gripper_c
   collisions_.Update(task_t, colliding_);
   result_.max_penetration_m = std::max(result_.max_penetration_m, -clearance_m_);
   result_.peak_force_N = std::max(result_.peak_force_N, f_C.norm());
-  if (cutting_ && !was_cutting_ && !rec_.cut_C.empty()) rec_.cut_breaks.push_back(rec_.cut_C.size());
+  if (cutting_ && !was_cutting_ && !rec_.cut_C.empty())
+    rec_.cut_breaks.push_back(rec_.cut_C.size());
   if (cutting_) rec_.cut_C.push_back(tool_C);
   was_cutting_ = cutting_;
   cut_.Update(task_.scene().ToPlane(tool_C), cutting_);
   if (cutting_ && task_.TumourDistance(tool_C) < 0) result_.cut_tumour = true;
   if (task_t >= next_sample_) {
-    rec_.samples.push_back(TrialSample{task_t, tool_C, f_C, tool_C, clearance_m_,
-                                       volume_distance_m, cutting_, colliding_});
+    rec_.samples.push_back(TrialSample{task_t, tool_C, f_C, tool_C, clearance_m_, volume_distance_m,
+                                       cutting_, colliding_});
     next_sample_ += config_.trajectory_period_s;
   }
   if (cut_.encloses() || task_t >= config_.time_limit_s) {

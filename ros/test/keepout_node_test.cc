@@ -13,10 +13,10 @@
 #include "ros/test/ros_harness.h"
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/WrenchStamped.h>
-#include <sensor_msgs/Image.h>
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/Image.h>
 #include <visualization_msgs/Marker.h>
 
 #include "keepout/sim/console_task.h"
@@ -1187,8 +1187,8 @@ double GreenInBothEyes(const sensor_msgs::Image& left, const sensor_msgs::Image&
   int n = 0, both = 0;
   for (int v = 0; v < static_cast<int>(left.height); ++v)
     for (int u = 0; u < static_cast<int>(left.width); ++u) {
-      const float z = cloud.points[static_cast<std::size_t>(v) * cloud.width +
-                                   static_cast<std::size_t>(u)].z();
+      const float z =
+          cloud.points[static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u)].z();
       if (!Green(left, u, v) || !std::isfinite(z)) continue;
       ++n;
       const double disparity = rig.left.fx * rig.baseline_m() / z;
@@ -1294,8 +1294,7 @@ TEST_F(TaskTest, UnconstrainedTheMasterCutsTheTumourOutAndTheRowIsAppended) {
   EXPECT_TRUE(dvrk.TeleopRequests().empty());
   const std::string log = NodeLog();
   EXPECT_NE(log.find("TASK MODE"), std::string::npos) << log;
-  EXPECT_NE(log.find("trial done (unconstrained, participant P3, repetition 2)"),
-            std::string::npos)
+  EXPECT_NE(log.find("trial done (unconstrained, participant P3, repetition 2)"), std::string::npos)
       << log;
 }
 
@@ -1334,23 +1333,23 @@ TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
   EXPECT_GT(left_green, 5000);
   EXPECT_GE(shifted, 0.95);
   EXPECT_LT(unshifted, shifted - 0.1);
-  std::printf("the area in the eyes: %d green pixels on the left, %.1f %% of them green on the "
-              "right at the disparity, %.1f %% without it\n",
-              left_green, 100 * shifted, 100 * unshifted);
+  std::printf(
+      "the area in the eyes: %d green pixels on the left, %.1f %% of them green on the "
+      "right at the disparity, %.1f %% without it\n",
+      left_green, 100 * shifted, 100 * unshifted);
 
   const int images_before = left.count() + right.count();
   const double cut_from = FakeDvrk::Now();
-  const std::optional<TrialRow> row =
-      CutAndReadRow(&dvrk, &tool, Modality::kConstrained, "P7", 1);
+  const std::optional<TrialRow> row = CutAndReadRow(&dvrk, &tool, Modality::kConstrained, "P7", 1);
   ASSERT_TRUE(row);
   // Measured, not asserted (a loaded machine is slower): the eyes' frame rate during the cut.
   std::printf("overlays during the cut: %.1f frames/s per eye\n",
-              0.5 * (left.count() + right.count() - images_before) /
-                  (FakeDvrk::Now() - cut_from));
-  std::printf("constrained trial: %d collisions, %.2f %% healthy tissue removed (closed form "
-              "%.2f %%), task time %.2f s\n",
-              row->collisions, row->healthy_removed_pct, TumourCutHealthyRemovedPct(TaskScene()),
-              row->task_time_s);
+              0.5 * (left.count() + right.count() - images_before) / (FakeDvrk::Now() - cut_from));
+  std::printf(
+      "constrained trial: %d collisions, %.2f %% healthy tissue removed (closed form "
+      "%.2f %%), task time %.2f s\n",
+      row->collisions, row->healthy_removed_pct, TumourCutHealthyRemovedPct(TaskScene()),
+      row->task_time_s);
 
   // The trial is over; the tool pressed 1 mm into the artery nearest the tumour meets the force
   // on the MTM (eq. 3.2, within the cap), pushing the hand back out along the line of sight:

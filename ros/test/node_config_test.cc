@@ -364,8 +364,8 @@ TEST(NodeConfigTest, TheTaskModeDrivesTheMtmDirectlyAndNeedsNoFrames) {
   EXPECT_NE(DescribeNodeConfig(c).find("TASK MODE"), std::string::npos);
   EXPECT_EQ(DescribeNodeConfig(DefaultNodeConfig()).find("TASK MODE"), std::string::npos);
   // The defaults: constrained, participant 1, repetition 1, no order, 120 s; a tool set stays.
-  const NodeConfig d = ParseNodeConfig(YAML::Load(
-      "task: nephrectomy\ntrial: {record: t.csv}\nhaptics: {tool_radius_m: 0.001}\n"));
+  const NodeConfig d = ParseNodeConfig(
+      YAML::Load("task: nephrectomy\ntrial: {record: t.csv}\nhaptics: {tool_radius_m: 0.001}\n"));
   EXPECT_EQ(d.task.modality, Modality::kConstrained);
   EXPECT_EQ(d.task.participant, "1");
   EXPECT_EQ(d.task.repetition, 1);
@@ -394,8 +394,7 @@ TEST(NodeConfigTest, TaskModeMistakesAreNamed) {
            {task + "trial: {record: t.csv, order: -1}\n", "trial.order"},
            {task + "trial: {record: t.csv, time_limit_s: 0}\n", "trial.time_limit_s"},
            {task + "trial: {record: t.csv, tumour: t.stl}\n", "need trial.kidney"},
-           {task + "trial: {record: t.csv, participnt: 2}\n",
-            "trial.participnt: unknown setting"},
+           {task + "trial: {record: t.csv, participnt: 2}\n", "trial.participnt: unknown setting"},
            {task + "trial: {record: t.csv, participant: ''}\n", "trial.participant"},
        }) {
     const std::string error = ErrorOf(yaml);

@@ -95,7 +95,7 @@ TEST(ConsoleTaskTest, AnUnconstrainedCutIsScoredAsTheStudyScoresIt) {
   const double start = kPi / 2;
   const Eigen::Vector3d first = TumourCutPoint(*Scene(), start);
   master.GlideTo(first - 0.002 * first.normalized(), 500);  // over the start, lifted
-  task.OnGripper(0.1);                                     // closed
+  task.OnGripper(0.1);                                      // closed
   master.GlideTo(first, 200);
   for (double deg = 0; deg <= 370 && !task.TakeFinished(master.t, 0, 0); deg += 0.05)
     master.ToolTo(TumourCutPoint(*Scene(), start + deg * kPi / 180));

@@ -1,7 +1,5 @@
 #include "keepout/sim/desk_trial.h"
 
-#include "keepout/sim/console_task.h"
-
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -11,6 +9,7 @@
 
 #include "keepout/common/error.h"
 #include "keepout/pointer/lasso_pointer.h"
+#include "keepout/sim/console_task.h"
 #include "keepout/sim/scripted_master.h"
 #include "keepout/sim/virtual_endoscope.h"
 
