@@ -1143,17 +1143,14 @@ class Eye {
     const std::lock_guard<std::mutex> lock(mutex_);
     return count_;
   }
-  // The next image to arrive after this call (nullptr on timeout).
-  sensor_msgs::ImageConstPtr Next(double timeout_s = 10) {
-    int seen;
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      seen = count_;
-    }
+  // The first image rendered at or after wall time `since` (its stamp: the node stamps a frame
+  // before it reads the console's state for it), nullptr on timeout. A loaded machine delivers
+  // frames late: one that arrives after a moment can show the state before it.
+  sensor_msgs::ImageConstPtr RenderedAfter(double since, double timeout_s = 30) {
     for (const double until = FakeDvrk::Now() + timeout_s; FakeDvrk::Now() < until;) {
       {
         const std::lock_guard<std::mutex> lock(mutex_);
-        if (count_ > seen) return last_;
+        if (last_ && last_->header.stamp.toSec() >= since) return last_;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
@@ -1321,7 +1318,8 @@ TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
   // Both eyes: 640 x 480, the area in green; the right eye sees each of its points shifted
   // left by the disparity f b / z (f = 700 px, b = 5 mm, z about 85 mm: about 41 px). Unshifted,
   // the two eyes' areas overlap much less (the arteries are about 28 px wide).
-  const sensor_msgs::ImageConstPtr l = left.Next(), r = right.Next();
+  const double armed = FakeDvrk::Now();
+  const sensor_msgs::ImageConstPtr l = left.RenderedAfter(armed), r = right.RenderedAfter(armed);
   ASSERT_TRUE(l && r);
   EXPECT_EQ(l->width, 640u);
   EXPECT_EQ(l->height, 480u);
@@ -1352,26 +1350,32 @@ TEST_F(TaskTest, ConstrainedTheMasterDrawsTheAreaCutsAndFeelsTheArtery) {
       row->task_time_s);
 
   // The trial is over; the tool pressed 1 mm into the artery nearest the tumour meets the force
-  // on the MTM (eq. 3.2, within the cap), pushing the hand back out along the line of sight:
-  // towards the operator, -z in HRSV as in the camera.
+  // on the MTM (eq. 3.2, within the cap), pushing it back out of the artery.
   const Eigen::Vector3d artery = ArteryPointNearTumour(TaskScene(), 0.001);
   Trace(&dvrk, &tool, {artery - 0.004 * artery.normalized(), artery}, 0.3);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Once the node has followed the master there (a loaded machine lags), for 300 ms.
+  const std::optional<Eigen::Vector3d> there = tool.After(FakeDvrk::Now());
+  ASSERT_TRUE(there) << NodeLog();
+  EXPECT_LT((*there - artery).norm(), 1e-6);
   const double pressed = FakeDvrk::Now();
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::vector<WrenchRecord> felt = dvrk.WrenchesSentSince(pressed);
   ASSERT_FALSE(felt.empty()) << NodeLog();
   EXPECT_GT(MaxForce(felt), 0.5) << Strongest(felt, pressed);
   EXPECT_LE(MaxForce(felt), kFMax + 1e-9);
-  // Out of the artery: a step along the force (in the camera frame) moves the jaws away from
-  // its wall, by the scene's own geometry.
-  const Eigen::Vector3d f_C = CameraToHand(felt.back().f);  // diag(-1, -1, 1) is its own inverse
+  // Out of the artery: a step along the strongest force (in the camera frame) moves the jaws
+  // away from its wall, by the scene's own geometry.
+  const WrenchRecord strongest =
+      *std::max_element(felt.begin(), felt.end(), [](const auto& a, const auto& b) {
+        return a.f.norm() < b.f.norm();
+      });
+  const Eigen::Vector3d f_C = CameraToHand(strongest.f);  // diag(-1, -1, 1) is its own inverse
   ASSERT_GT(f_C.norm(), 0) << Strongest(felt, pressed);
   const TrialConfig trial;
   EXPECT_GT(TaskScene().ArteryClearance(artery + 2e-4 * f_C.normalized(), trial),
             TaskScene().ArteryClearance(artery, trial))
       << "the force " << f_C.transpose() << " N pushes the tool further in";
-  std::printf("pressed 1 mm into the artery: %.2f N on the MTM\n", felt.back().f.norm());
+  std::printf("pressed 1 mm into the artery: %.2f N on the MTM\n", strongest.f.norm());
   EXPECT_TRUE(dvrk.TeleopRequests().empty());
 }
 
