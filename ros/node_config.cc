@@ -717,6 +717,8 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   haptics.Get("ramp_s", &h.ramp_s);
   haptics.Get("velocity_cutoff_hz", &h.velocity_cutoff_hz);
   haptics.Get("passivity", &h.passivity.enabled);
+  h.tick_on_pose = true;  // the node's default: a fresh PSM pose is answered at once
+  haptics.Get("tick_on_pose", &h.tick_on_pose);
   haptics.Get("realtime", &c.realtime);
   haptics.Get("master_max_age_s", &c.master_max_age_s);
   haptics.Finish();

@@ -60,6 +60,14 @@ struct HapticConfig {
   /// (PoseFault::kCameraStale).
   bool track_camera = false;
   double max_camera_pose_age_s = 0.1;  ///< an older camera pose is not trusted (track_camera)
+  /// HapticLoop only: a tool pose that arrives (SetTool) wakes the loop for a tick at once,
+  /// besides the rate_hz clock, so a fresh pose reaches the master without waiting up to a
+  /// period for the next tick. The clock re-phases to that tick (its next tick is 1.5 periods
+  /// later, then one each period), so a stream at the clock's rate or faster drives the loop by
+  /// itself, jitter included, and the clock ticks on when the stream stops (the watchdog must
+  /// still see the silence). Any two ticks are at least half a period apart, however fast
+  /// poses come. keepout replay ticks on the clock only.
+  bool tick_on_pose = false;
 
   /// @throws InputError naming the bad setting.
   /// @throws InputError naming the bad setting as the node config does (haptics.rate_hz, ...).

@@ -22,10 +22,15 @@ std::int64_t MonotonicNs() noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-void SleepUntil(std::int64_t deadline_ns) noexcept {
+timespec ToTimespec(std::int64_t ns) noexcept {
   timespec ts;
-  ts.tv_sec = static_cast<time_t>(deadline_ns / 1'000'000'000);
-  ts.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
+  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+  return ts;
+}
+
+void SleepUntil(std::int64_t deadline_ns) noexcept {
+  const timespec ts = ToTimespec(deadline_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
@@ -45,9 +50,39 @@ HapticLoop::HapticLoop(const HapticConfig& config, bool request_realtime, ForceS
   if (arms < 1 || arms > kMaxArms)
     throw InputError("the haptic loop holds 1 to " + std::to_string(kMaxArms) +
                      " master-tool pairs, not " + std::to_string(arms));
+  sem_init(&wake_, 0, 0);
 }
 
-HapticLoop::~HapticLoop() { Stop(); }
+HapticLoop::~HapticLoop() {
+  Stop();
+  sem_destroy(&wake_);
+}
+
+void HapticLoop::Wake() noexcept {
+  // One post per wake: the loop clears the flag when it wakes, so a burst of poses between two
+  // ticks is one tick on the latest, and the semaphore's count never grows while it is stopped.
+  if (!wake_pending_.exchange(true, std::memory_order_acq_rel)) sem_post(&wake_);
+}
+
+bool HapticLoop::WaitForTick(std::int64_t deadline_ns, std::int64_t earliest_ns) noexcept {
+  if (!config_.tick_on_pose) {
+    SleepUntil(deadline_ns);
+    return false;
+  }
+  const timespec ts = ToTimespec(deadline_ns);
+  bool woken = true;
+  while (sem_clockwait(&wake_, CLOCK_MONOTONIC, &ts) != 0) {
+    if (errno != EINTR) {  // ETIMEDOUT: the clock's tick
+      woken = false;
+      break;
+    }
+  }
+  // Cleared before the tick reads the pose: a pose written after this posts again.
+  if (woken) wake_pending_.store(false, std::memory_order_seq_cst);
+  // The floor holds for every tick (a clock tick after a late one too).
+  if (MonotonicNs() < earliest_ns) SleepUntil(earliest_ns);
+  return woken;
+}
 
 void HapticLoop::Start() {
   if (running_.exchange(true)) return;
@@ -56,6 +91,7 @@ void HapticLoop::Start() {
 
 void HapticLoop::Stop() {
   if (!running_.exchange(false)) return;
+  if (config_.tick_on_pose) Wake();  // not a period later
   thread_.join();
 }
 
@@ -93,14 +129,19 @@ void HapticLoop::Run() noexcept {
     realtime_.store(pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0);
   }
   const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz));
+  // tick_on_pose: ticks at least half a period apart (at most 2 × rate_hz), which keeps the
+  // wrench stream inside keepout_guard's idea of its rate (LinkGuardConfig::min_interval_s).
+  const std::int64_t min_gap_ns = period_ns / 2;
   std::int64_t deadline = MonotonicNs();
   std::int64_t last = 0;
+  bool pose_tick = false;  // this tick was woken by a pose, not the clock
   std::array<ToolSample, kMaxArms> tools{};
   CameraSample camera;  // stamp 0 until the first: no camera pose
   std::array<ForceSample, kMaxArms> samples{};
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t now_ns = MonotonicNs();
-    if (last != 0) {
+    if (pose_tick) pose_ticks_.fetch_add(1, std::memory_order_relaxed);
+    if (last != 0 && !pose_tick) {
       const std::int64_t period = now_ns - last;
       const std::size_t bin = std::min<std::size_t>(
           kBins - 1, static_cast<std::size_t>(std::max<std::int64_t>(0, period) / 1000));
@@ -137,12 +178,19 @@ void HapticLoop::Run() noexcept {
     if (step_ns > max_step_ns_.load(std::memory_order_relaxed))
       max_step_ns_.store(step_ns, std::memory_order_relaxed);
 
-    deadline += period_ns;
-    if (MonotonicNs() > deadline + period_ns) {  // more than a period late: skip, do not burst
-      overruns_.fetch_add(1, std::memory_order_relaxed);
-      deadline = MonotonicNs() + period_ns;
+    if (pose_tick) {
+      // The clock re-phases to the pose, and leaves half a period of grace for the next one: a
+      // stream at the clock's own rate then drives the loop alone, its jitter included, instead
+      // of a clock tick landing just before each late pose and holding it to the floor.
+      deadline = now_ns + period_ns + period_ns / 2;
+    } else {
+      deadline += period_ns;
+      if (MonotonicNs() > deadline + period_ns) {  // more than a period late: skip, do not burst
+        overruns_.fetch_add(1, std::memory_order_relaxed);
+        deadline = MonotonicNs() + period_ns;
+      }
     }
-    SleepUntil(deadline);
+    pose_tick = WaitForTick(deadline, now_ns + min_gap_ns);
   }
   // Leave the masters without force.
   const double stop_s = Now();
@@ -182,6 +230,7 @@ LoopStats HapticLoop::Stats() const {
   LoopStats stats;
   stats.ticks = ticks_.load(std::memory_order_relaxed);
   stats.overruns = overruns_.load(std::memory_order_relaxed);
+  stats.pose_ticks = pose_ticks_.load(std::memory_order_relaxed);
   stats.nominal_period_us = 1e6 / config_.rate_hz;
   stats.period_max_us = static_cast<double>(max_period_ns_.load(std::memory_order_relaxed)) * 1e-3;
   stats.step_max_us = static_cast<double>(max_step_ns_.load(std::memory_order_relaxed)) * 1e-3;
@@ -191,7 +240,8 @@ LoopStats HapticLoop::Stats() const {
   for (std::size_t i = 0; i < kBins; ++i) {
     periods[i] = histogram_[i].load(std::memory_order_relaxed);
     steps[i] = step_histogram_[i].load(std::memory_order_relaxed);
-    errors[i > nominal ? i - nominal : nominal - i] += periods[i];
+    // Clamped: below 50 Hz the nominal period itself is past the last bin.
+    errors[std::min(kBins - 1, i > nominal ? i - nominal : nominal - i)] += periods[i];
   }
   stats.period_p50_us = Percentile(periods, 0.5);
   stats.period_p99_us = Percentile(periods, 0.99);

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <semaphore.h>
+
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -17,6 +19,9 @@ namespace keepout {
 struct LoopStats {
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;  ///< ticks that started more than a period late
+  /// Ticks woken by an arriving pose (HapticConfig::tick_on_pose), included in `ticks`; the
+  /// period and its error are measured over the clock's ticks only.
+  std::uint64_t pose_ticks = 0;
   double nominal_period_us = 0;
   /// Time between the starts of successive ticks (1 us bins).
   double period_p50_us = 0, period_p99_us = 0, period_p999_us = 0, period_max_us = 0;
@@ -56,8 +61,11 @@ class HapticLoop {
 
   /// The latest pose of tool `tool.arm` (any thread; one writer per pair). A pair the loop does
   /// not have is ignored.
+  /// With HapticConfig::tick_on_pose it also wakes the loop for a tick (sem_post: lock-free).
   void SetTool(const ToolSample& tool) noexcept {
-    if (tool.arm < arms_) tools_[tool.arm].Write(tool);
+    if (tool.arm >= arms_) return;
+    tools_[tool.arm].Write(tool);
+    if (config_.tick_on_pose) Wake();
   }
   /// The camera's latest pose in the patient frame (any thread; one writer): read each tick
   /// when the loop follows a moving camera (HapticConfig::track_camera).
@@ -77,6 +85,10 @@ class HapticLoop {
 
  private:
   void Run() noexcept;
+  void Wake() noexcept;
+  // Sleeps until deadline_ns, or (tick_on_pose) until a pose wakes it, then no earlier than
+  // earliest_ns. True when a pose woke it.
+  bool WaitForTick(std::int64_t deadline_ns, std::int64_t earliest_ns) noexcept;
   const SafetyVolume* AcquireVolume() noexcept;
 
   static constexpr std::size_t kBins = 20000;  // period histogram, 1 us bins up to 20 ms
@@ -95,10 +107,12 @@ class HapticLoop {
   std::vector<std::shared_ptr<const SafetyVolume>> keep_;
 
   std::atomic<bool> running_{false};
+  sem_t wake_;                            // posted by SetTool (tick_on_pose) and Stop
+  std::atomic<bool> wake_pending_{false};  // one post per wake, however many poses
   std::thread thread_;
   std::array<std::atomic<std::uint32_t>, kBins> histogram_{};
   std::array<std::atomic<std::uint32_t>, kBins> step_histogram_{};
-  std::atomic<std::uint64_t> ticks_{0}, overruns_{0};
+  std::atomic<std::uint64_t> ticks_{0}, overruns_{0}, pose_ticks_{0};
   std::atomic<std::int64_t> max_period_ns_{0}, min_period_ns_{INT64_MAX}, max_step_ns_{0};
   std::atomic<bool> realtime_{false};
 };

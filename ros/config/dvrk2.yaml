@@ -123,6 +123,7 @@ haptics:                  # thesis eq. 3.2
   ramp_s: 0.2             # a new safety area fades in over this
   velocity_cutoff_hz: 30
   passivity: true
+  tick_on_pose: true      # a PSM pose wakes the loop for a tick at once (and the 1 kHz clock ticks on)
   realtime: true          # ask for SCHED_FIFO (needs rtprio; runs without it)
   master_max_age_s: 0.025
 

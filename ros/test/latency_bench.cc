@@ -6,7 +6,8 @@
 // pose's stamp): the transport's own round trip. Ours: keepout_node with an armed safety area;
 // the fake PSM steps between 1 and 3 mm inside it every 20 ms at 1 kHz, and the latency is from
 // the step's pose being published to the first wrench that shows it (|Δf| > 0.5 N), without and
-// then with keepout_guard relaying the wrench. All run in this process's private ROS world, on
+// then with keepout_guard relaying the wrench, then on the loop's clock alone (haptics.tick_on_pose
+// false: the ablation of the pose-woken tick). All run in this process's private ROS world, on
 // the same machine, one after the other. Before the area is
 // drawn, the node idles for the same time, and the servo_cf messages the MTM got are counted.
 
@@ -112,10 +113,11 @@ int main(int argc, char** argv) {
     std::size_t idle_messages = 0;
     bool ok = false;
   };
-  auto run_node = [&](bool guarded) {
+  auto run_node = [&](bool guarded, bool tick_on_pose) {
     NodeRun run;
     const auto config = world.dir() / (guarded ? "bench_guarded.yaml" : "bench.yaml");
-    std::ofstream(config) << "haptics: {passivity: false, realtime: true}\n"
+    std::ofstream(config) << "haptics: {passivity: false, realtime: true, tick_on_pose: "
+                          << (tick_on_pose ? "true" : "false") << "}\n"
                              "frames: {psm_in_camera: true}\n"  // the fake is a registered dVRK
                           << (guarded ? "guard: true\n" : "");
     FakeDvrk dvrk(options);
@@ -177,9 +179,11 @@ int main(int argc, char** argv) {
     run.ok = true;
     return run;
   };
-  const NodeRun direct = run_node(false);
-  const NodeRun guarded = run_node(true);
-  if (!direct.ok || !guarded.ok) return 1;
+  const NodeRun direct = run_node(false, true);
+  const NodeRun guarded = run_node(true, true);
+  // The ablation: the same node on its 1 kHz clock alone (a pose waits for the next tick).
+  const NodeRun clock_only = run_node(false, false);
+  if (!direct.ok || !guarded.ok || !clock_only.ok) return 1;
   const Quantiles& ours = direct.latency;
   const double loop_rate = direct.loop_rate, idle_s = direct.idle_s;
   const std::size_t idle_messages = direct.idle_messages;
@@ -191,8 +195,12 @@ int main(int argc, char** argv) {
   std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node -> keepout_guard -> MTM",
               1e3 * guarded.latency.p50, 1e3 * guarded.latency.p99, 1e3 * guarded.latency.max,
               guarded.latency.n);
-  std::printf("ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz\n",
-              ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate);
+  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node, clock only", 1e3 * clock_only.latency.p50,
+              1e3 * clock_only.latency.p99, 1e3 * clock_only.latency.max, clock_only.latency.n);
+  std::printf("ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz (clock only: p50 %.2f, "
+              "%.0f Hz)\n",
+              ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate,
+              clock_only.latency.p50 / echo.p50, clock_only.loop_rate);
   // The pose-to-wrench latency includes where in the loop's 1 ms tick the pose lands; the hop the
   // guard adds shows better from the node's publish (the stamp, which the guard keeps) to the MTM.
   std::printf("\n%-34s %8s %8s %8s %7s\n", "node's publish -> MTM receipt", "p50 ms", "p99 ms",

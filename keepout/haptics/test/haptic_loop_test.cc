@@ -1,8 +1,11 @@
 #include "keepout/haptics/haptic_loop.h"
 
+#include <array>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -164,6 +167,113 @@ TEST(HapticLoopTest, VolumeSwapsUnderARunningLoop) {
   std::this_thread::sleep_for(300ms);  // the ramp-in on the last volume
   EXPECT_NEAR(ForceWhen(loop, Settled).f_C.z, -3.0, 0.1);
   loop.Stop();
+}
+
+// Each tick's time, on the loop thread; read after Stop (the join orders it).
+class TickRecorder final : public ForceSink {
+ public:
+  void OnForce(const ForceSample& sample) noexcept override {
+    if (n_ < times_.size()) times_[n_++] = sample.time_s;
+  }
+  std::vector<double> Intervals() const {
+    std::vector<double> out;
+    for (std::size_t i = 1; i < n_; ++i) out.push_back(times_[i] - times_[i - 1]);
+    return out;
+  }
+
+ private:
+  std::array<double, 1 << 16> times_{};
+  std::size_t n_ = 0;
+};
+
+// issue 18, point 5: with tick_on_pose, an arriving pose is answered by a tick of its own instead
+// of waiting for the clock. The clock here ticks at 10 Hz, so a pose answered without it shows as
+// an interval shorter than the clock's 100 ms; the clock alone gives one only right after a tick
+// that woke late (its sleeps are absolute), which is rare. Each pose is set once the previous
+// one has been answered, so the loop never has two pending. No duration is asserted, only which
+// tick answered which pose, how many came before the clock's, and the floor the loop keeps
+// between any two ticks (half a period), which a flood of poses must not break.
+TEST(HapticLoopTest, APoseWakesATickOfItsOwnAndTheClockKeepsItsFloor) {
+  HapticConfig config;
+  config.rate_hz = 10;
+  config.tick_on_pose = true;
+  config.watchdog.max_age_s = 5.0;  // a pose waits up to the floor (50 ms) for its tick
+  TickRecorder recorder;
+  HapticLoop loop(config, false, &recorder);
+  loop.SetVolume(SharedFlatVolume());
+  loop.Start();
+  constexpr int kPoses = 30;
+  int answered = 0;
+  for (int k = 0; k < kPoses; ++k) {
+    ToolSample tool;
+    tool.stamp_s = HapticLoop::Now();
+    const double depth = 0.001 + 1e-5 * k;
+    tool.p_CT.z = kSurfaceZ + depth;
+    loop.SetTool(tool);
+    const ForceSample sample =
+        ForceWhen(loop, [&](const ForceSample& s) { return s.time_s >= tool.stamp_s; });
+    ASSERT_GE(sample.time_s, tool.stamp_s) << "pose " << k << " never answered";
+    // The tick that answered it read this pose (the depth is its own).
+    if (!sample.faulted()) {
+      EXPECT_NEAR(sample.d_m, -depth, 1e-5) << "pose " << k;
+      ++answered;
+    }
+  }
+  EXPECT_GE(answered, kPoses - 3);  // the first poses re-arm the watchdog
+  const LoopStats woken = loop.Stats();
+  // A flood: poses as fast as a thread can set them, for a while.
+  std::atomic<bool> stop{false};
+  std::thread flood([&] {
+    ToolSample tool;
+    tool.p_CT.z = kSurfaceZ + 0.001;
+    while (!stop.load()) {
+      tool.stamp_s = HapticLoop::Now();
+      loop.SetTool(tool);
+    }
+  });
+  const std::uint64_t before = loop.Stats().ticks;
+  while (loop.Stats().ticks < before + 10) std::this_thread::sleep_for(10ms);
+  stop.store(true);
+  flood.join();
+  loop.Stop();
+
+  const std::vector<double> intervals = recorder.Intervals();
+  ASSERT_GT(intervals.size(), static_cast<std::size_t>(kPoses));
+  const double period = 1.0 / config.rate_hz;
+  std::size_t sooner = 0;
+  // The last interval ends with Stop's zero-force sample, which is not a tick.
+  for (std::size_t i = 0; i + 1 < intervals.size(); ++i) {
+    EXPECT_GE(intervals[i], period / 2 - 1e-6) << i;  // the floor holds, the flood included
+    sooner += intervals[i] < period - 1e-6;
+  }
+  std::printf("%zu of %zu ticks came sooner than the clock's; %llu woken by a pose\n", sooner,
+              intervals.size(), static_cast<unsigned long long>(loop.Stats().pose_ticks));
+  // One pose tick per pose at the least (a pose that met the clock's tick first needs none).
+  EXPECT_GE(woken.pose_ticks, static_cast<std::uint64_t>(kPoses / 2));
+  EXPECT_GE(sooner, static_cast<std::size_t>(kPoses / 2));
+}
+
+// Without tick_on_pose the same poses are answered by the clock's ticks alone.
+TEST(HapticLoopTest, WithoutTickOnPoseOnlyTheClockTicks) {
+  HapticConfig config;
+  config.rate_hz = 10;
+  config.watchdog.max_age_s = 5.0;
+  TickRecorder recorder;
+  HapticLoop loop(config, false, &recorder);
+  loop.SetVolume(SharedFlatVolume());
+  loop.Start();
+  for (int k = 0; k < 5; ++k) {
+    ToolSample tool;
+    tool.stamp_s = HapticLoop::Now();
+    tool.p_CT.z = kSurfaceZ + 0.001;
+    loop.SetTool(tool);
+    EXPECT_GE(
+        ForceWhen(loop, [&](const ForceSample& s) { return s.time_s >= tool.stamp_s; }).time_s,
+        tool.stamp_s);
+  }
+  loop.Stop();
+  EXPECT_EQ(loop.Stats().pose_ticks, 0u);  // every pose waited for the clock
+  EXPECT_GE(recorder.Intervals().size(), 5u);
 }
 
 }  // namespace
