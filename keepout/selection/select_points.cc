@@ -1,6 +1,7 @@
 #include "keepout/selection/select_points.h"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -34,14 +35,20 @@ int ThreadCount(const SelectionOptions& options, std::size_t work) {
   return ResolveThreads(0, 8);
 }
 
-// AVX-512 for the lookups below, where the CPU has it (checked once).
-// Whether to take the AVX-512 lookups: asked for (tests turn it off) and the CPU has them.
-bool UseAvx512(bool vector_lookup) {
+bool CpuHasAvx512() {
 #if defined(__x86_64__)
   static const bool has = __builtin_cpu_supports("avx512f");
-  return vector_lookup && has;
+  return has;
 #else
-  (void)vector_lookup;
+  return false;
+#endif
+}
+
+bool CpuHasAvx2() {
+#if defined(__x86_64__)
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi2");
+  return has;
+#else
   return false;
 #endif
 }
@@ -54,15 +61,6 @@ struct Part {
   std::size_t selected = 0;
   std::size_t valid = 0;
 };
-
-std::vector<std::uint32_t> Concatenate(const std::vector<Part>& parts) {
-  std::size_t total = 0;
-  for (const Part& part : parts) total += part.selected;
-  std::vector<std::uint32_t> out;
-  out.reserve(total);
-  for (const Part& part : parts) out.insert(out.end(), part.indices, part.indices + part.selected);
-  return out;
-}
 
 KEEPOUT_VECTOR_CLONES
 std::size_t CountValidPoints(const Eigen::Vector3f* __restrict points, std::size_t count) {
@@ -149,18 +147,143 @@ __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint
 #pragma GCC diagnostic pop
 #endif
 
+#if defined(__x86_64__)
+// AVX2 has no compress-store: a table gives, for each 8-bit mask, the lanes of its set bits in
+// order (a nibble each), and a permute gathers them to the front.
+constexpr std::array<std::uint32_t, 256> MakeCompressTable() {
+  std::array<std::uint32_t, 256> table{};
+  for (unsigned mask = 0; mask < 256; ++mask) {
+    unsigned at = 0;
+    for (unsigned lane = 0; lane < 8; ++lane)
+      if ((mask >> lane) & 1u) table[mask] |= lane << (4 * at++);
+  }
+  return table;
+}
+constexpr std::array<std::uint32_t, 256> kCompressTable = MakeCompressTable();
+
+// Writes first + lane for the lanes set in `mask`, in ascending order, to out[0..popcount), and
+// returns the count. It stores all 8 lanes: the caller's buffer must have room for 8 from `out`.
+__attribute__((target("avx2,bmi2"))) inline std::size_t StoreCompressed8(std::uint32_t* out,
+                                                                        std::uint32_t first,
+                                                                        std::uint32_t mask) {
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i shifts = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
+  const __m256i order =
+      _mm256_srlv_epi32(_mm256_set1_epi32(static_cast<int>(kCompressTable[mask])), shifts);
+  const __m256i indices = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(first)), lanes);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out),
+                      _mm256_permutevar8x32_epi32(indices, order));
+  return static_cast<std::size_t>(__builtin_popcount(mask));
+}
+
+// Bit k: float k of v is finite (v - v is 0 for finite v, NaN otherwise), or is > 0. (Functions,
+// not lambdas: a lambda does not inherit its enclosing function's target.)
+__attribute__((target("avx2,bmi2"))) inline std::uint32_t FiniteBits(__m256 v) {
+  return static_cast<std::uint32_t>(
+      _mm256_movemask_ps(_mm256_cmp_ps(_mm256_sub_ps(v, v), _mm256_setzero_ps(), _CMP_EQ_OQ)));
+}
+__attribute__((target("avx2,bmi2"))) inline std::uint32_t PositiveBits(__m256 v) {
+  return static_cast<std::uint32_t>(
+      _mm256_movemask_ps(_mm256_cmp_ps(v, _mm256_setzero_ps(), _CMP_GT_OQ)));
+}
+
+// A pixel-grid row in one pass with AVX2, 8 points at a time: the points' validity from three
+// loads of their 24 floats (a float's finiteness and z > 0 as mask bits, gathered per point with
+// pext), the row's cells as bytes, the exact test for valid points in boundary cells, and the
+// selected indices compressed out. Returns the count; the valid points are added to *valid.
+// Writes up to 8 indices past the count (within `count` of `out`).
+template <typename Exact>
+__attribute__((target("avx2,bmi2"))) std::size_t GridRowAvx2(
+    const Eigen::Vector3f* points, const std::uint8_t* cells, std::uint32_t count,
+    std::uint32_t first, const Exact& exact, std::uint32_t* out, std::size_t* valid) {
+  const __m128i inside = _mm_set1_epi8(LassoRaster::kInside);
+  const __m128i boundary = _mm_set1_epi8(LassoRaster::kBoundary);
+  const float* xyz = points->data();
+  std::size_t n = 0, ok_count = 0;
+  std::uint32_t j = 0;
+  for (; j + 8 <= count; j += 8) {
+    const float* p = xyz + 3 * static_cast<std::size_t>(j);
+    const __m256 a = _mm256_loadu_ps(p), b = _mm256_loadu_ps(p + 8), c = _mm256_loadu_ps(p + 16);
+    // Bit 3k + i is coordinate i of point k.
+    const std::uint32_t fin = FiniteBits(a) | FiniteBits(b) << 8 | FiniteBits(c) << 16;
+    const std::uint32_t pos = PositiveBits(a) | PositiveBits(b) << 8 | PositiveBits(c) << 16;
+    const std::uint32_t ok =
+        _pext_u32(fin & (fin >> 1) & (fin >> 2), 0x249249u) & _pext_u32(pos, 0x924924u);
+    const __m128i code = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(cells + j));
+    std::uint32_t mask = ok & static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(code, inside)));
+    std::uint32_t edge =
+        ok & static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(code, boundary)));
+    while (edge != 0) [[unlikely]] {
+      const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
+      if (exact(j + k)) mask |= 1u << k;
+      edge &= edge - 1;
+    }
+    ok_count += static_cast<std::size_t>(__builtin_popcount(ok));
+    n += StoreCompressed8(out + n, first + j, mask);
+  }
+  for (; j < count; ++j) {
+    const bool ok = IsValidCameraPoint(points[j]);
+    ok_count += ok;
+    const unsigned code = ok ? cells[j] : 0u;
+    out[n] = first + j;
+    n += code == LassoRaster::kInside || (code == LassoRaster::kBoundary && exact(j));
+  }
+  *valid += ok_count;
+  return n;
+}
+
+// The projected path's lookup and append in one pass with AVX2, 8 cells at a time: gather each
+// cell's 32-bit word of the packed mask, shift its 2 bits down, and compress out the inside ones
+// (boundary ones by the exact test). Writes up to 8 indices past the count (within `count`).
+template <typename Exact>
+__attribute__((target("avx2,bmi2"))) std::size_t AppendCellsAvx2(const LassoRaster& raster,
+                                                                 const std::uint32_t* cell,
+                                                                 std::uint32_t count,
+                                                                 std::uint32_t first,
+                                                                 const Exact& exact,
+                                                                 std::uint32_t* out) {
+  const int* words = reinterpret_cast<const int*>(raster.packed_words());
+  const __m256i three = _mm256_set1_epi32(3), fifteen = _mm256_set1_epi32(15);
+  const __m256i inside = _mm256_set1_epi32(LassoRaster::kInside);
+  const __m256i boundary = _mm256_set1_epi32(LassoRaster::kBoundary);
+  std::size_t n = 0;
+  std::uint32_t j = 0;
+  for (; j + 8 <= count; j += 8) {
+    const __m256i index = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cell + j));
+    const __m256i word = _mm256_i32gather_epi32(words, _mm256_srli_epi32(index, 4), 4);
+    const __m256i shift = _mm256_slli_epi32(_mm256_and_si256(index, fifteen), 1);
+    const __m256i code = _mm256_and_si256(_mm256_srlv_epi32(word, shift), three);
+    std::uint32_t mask = static_cast<std::uint32_t>(
+        _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(code, inside))));
+    std::uint32_t edge = static_cast<std::uint32_t>(
+        _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(code, boundary))));
+    while (edge != 0) [[unlikely]] {
+      const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
+      if (exact(j + k)) mask |= 1u << k;
+      edge &= edge - 1;
+    }
+    n += StoreCompressed8(out + n, first + j, mask);
+  }
+  for (; j < count; ++j) {
+    const unsigned code = raster.CellAt(cell[j]);
+    out[n] = first + j;
+    n += code == LassoRaster::kInside || (code == LassoRaster::kBoundary && exact(j));
+  }
+  return n;
+}
+#endif
+
 // Grid rows [row_begin, row_end): selected indices to `out`, their count returned; the valid
 // points of those image rows (grid columns and the rest of the row) added to *valid.
 [[gnu::noinline]] std::size_t SelectPixelGridRows(const PointCloud& cloud,
-                                                  const LassoRaster& raster, bool vector_lookup,
+                                                  const LassoRaster& raster, SelectionIsa isa,
                                                   std::size_t row_begin, std::size_t row_end,
                                                   std::uint32_t* out, std::size_t* valid_out) {
   const std::size_t width = cloud.width;
   const std::uint32_t cols = static_cast<std::uint32_t>(raster.cols());
   const std::size_t col0 = static_cast<std::size_t>(raster.col0());
   const std::size_t row0 = static_cast<std::size_t>(raster.row0());
-  [[maybe_unused]] const bool avx512 = UseAvx512(vector_lookup);
-  std::vector<std::uint8_t> codes(cols);
+  std::vector<std::uint8_t> codes(isa == SelectionIsa::kAvx2 ? 0 : cols);
   std::size_t n = 0, valid = 0;
   for (std::size_t r = row_begin; r < row_end; ++r) {
     const int row = static_cast<int>(r);
@@ -169,14 +292,21 @@ __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint
     valid += CountValid(cloud.points, row_start, row_start + col0);
     valid += CountValid(cloud.points, row_start + col0 + cols, row_start + width);
     const std::size_t base = row_start + col0;
-    valid += EffectiveCodes(cloud.points.data() + base, raster.row_cells(row), cols, codes.data());
     const auto exact = [&](std::uint32_t col) {
       return raster.ContainsInRow(row, static_cast<double>(col0 + col),
                                   static_cast<double>(image_row));
     };
     const std::uint32_t first = static_cast<std::uint32_t>(base);
 #if defined(__x86_64__)
-    if (avx512) {
+    if (isa == SelectionIsa::kAvx2) {
+      n += GridRowAvx2(cloud.points.data() + base, raster.row_cells(row), cols, first, exact,
+                       out + n, &valid);
+      continue;
+    }
+#endif
+    valid += EffectiveCodes(cloud.points.data() + base, raster.row_cells(row), cols, codes.data());
+#if defined(__x86_64__)
+    if (isa == SelectionIsa::kAvx512) {
       n += AppendCodesAvx512(codes.data(), cols, first, exact, out + n);
       continue;
     }
@@ -189,7 +319,7 @@ __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint
 
 // Organised cloud of the camera's size: pixel (col, row), no projection. Only grid rows are
 // classified; image rows above the grid are counted by the first part, rows below by the last.
-void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool vector_lookup,
+void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, SelectionIsa isa,
                      int threads, std::uint32_t* scratch, std::vector<Part>* parts) {
   const std::size_t width = cloud.width;
   const std::size_t grid_rows = static_cast<std::size_t>(raster.rows());
@@ -201,8 +331,8 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, bool ve
     if (p == threads - 1)
       part.valid += CountValid(cloud.points, (row0 + grid_rows) * width, cloud.size());
     part.indices = scratch + row_begin * static_cast<std::size_t>(raster.cols());
-    part.selected = SelectPixelGridRows(cloud, raster, vector_lookup, row_begin, row_end,
-                                        part.indices, &part.valid);
+    part.selected =
+        SelectPixelGridRows(cloud, raster, isa, row_begin, row_end, part.indices, &part.valid);
   });
 }
 
@@ -284,13 +414,12 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
 
 [[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud,
                                                      const CameraModel& camera,
-                                                     const LassoRaster& raster, bool vector_lookup,
+                                                     const LassoRaster& raster, SelectionIsa isa,
                                                      std::size_t begin, std::size_t end,
                                                      std::uint32_t* out, std::size_t* valid_out) {
   const PinholeProjector project(camera);
   const LassoRaster::RingFrame frame = raster.ring_frame();
   const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
-  [[maybe_unused]] const bool avx512 = UseAvx512(vector_lookup);
   const Eigen::Vector3f* points = cloud.points.data();
   std::uint32_t cell[kBlock];
   std::uint8_t codes[kBlock];
@@ -307,7 +436,11 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
       return raster.ContainsExact(u, v);
     };
 #if defined(__x86_64__)
-    if (avx512) {
+    if (isa == SelectionIsa::kAvx2) {
+      n += AppendCellsAvx2(raster, cell, count, first, exact, out + n);
+      continue;
+    }
+    if (isa == SelectionIsa::kAvx512) {
       CodesOfCellsAvx512(raster, cell, count, codes);
       n += AppendCodesAvx512(codes, count, first, exact, out + n);
       continue;
@@ -338,7 +471,7 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
 }
 
 void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
-                     bool vector_lookup, int threads, std::uint32_t* scratch,
+                     SelectionIsa isa, int threads, std::uint32_t* scratch,
                      std::vector<Part>* parts) {
   const bool distorted = camera.HasDistortion();
   ForEachPart(threads, cloud.size(), [&](int p, std::size_t begin, std::size_t end) {
@@ -346,18 +479,16 @@ void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const L
     part.indices = scratch + begin;
     part.selected = distorted ? SelectProjectedDistorted(cloud, camera, raster, begin, end,
                                                          part.indices, &part.valid)
-                              : SelectProjectedPinhole(cloud, camera, raster, vector_lookup, begin,
-                                                       end, part.indices, &part.valid);
+                              : SelectProjectedPinhole(cloud, camera, raster, isa, begin, end,
+                                                       part.indices, &part.valid);
   });
 }
 
 // Few points against few edges: PNPOLY itself is cheaper than building a raster.
-SelectionResult SelectDirect(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso,
-                             bool pixel_grid) {
-  SelectionResult result;
-  result.indices = SelectPointsPnpoly(cloud, camera, lasso, pixel_grid);
-  result.valid = CountValid(cloud.points, 0, cloud.size());
-  return result;
+void SelectDirect(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso,
+                  bool pixel_grid, SelectionResult* result) {
+  result->indices = SelectPointsPnpoly(cloud, camera, lasso, pixel_grid);
+  result->valid = CountValid(cloud.points, 0, cloud.size());
 }
 
 }  // namespace
@@ -382,8 +513,38 @@ std::string SelectionResult::Describe() const {
   return s.str();
 }
 
+const char* SelectionIsaName(SelectionIsa isa) {
+  switch (isa) {
+    case SelectionIsa::kBest:
+      return "best";
+    case SelectionIsa::kAvx512:
+      return "avx512";
+    case SelectionIsa::kAvx2:
+      return "avx2";
+    case SelectionIsa::kScalar:
+      return "scalar";
+  }
+  return "?";
+}
+
+SelectionIsa ResolveSelectionIsa(SelectionIsa requested) {
+  // The best is AVX2 even where AVX-512 is present: its one-pass kernels beat the AVX-512 path's
+  // two passes on the pixel grid (2× on a Zen 4 EPYC) and tie with it on projected clouds
+  // (keepout bench selection).
+  if (requested == SelectionIsa::kAvx512 && CpuHasAvx512()) return SelectionIsa::kAvx512;
+  if (requested != SelectionIsa::kScalar && CpuHasAvx2()) return SelectionIsa::kAvx2;
+  return SelectionIsa::kScalar;
+}
+
 SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso,
                              const SelectionOptions& options) {
+  Selector selector;
+  selector.Select(cloud, camera, lasso, options);
+  return std::move(selector.result_);
+}
+
+const SelectionResult& Selector::Select(const PointCloud& cloud, const CameraModel& camera,
+                                        const Lasso& lasso, const SelectionOptions& options) {
   if (cloud.size() >= std::numeric_limits<std::uint32_t>::max()) {
     throw InputError("point cloud has " + std::to_string(cloud.size()) +
                      " points; selection supports fewer than 2^32");
@@ -404,29 +565,40 @@ SelectionResult SelectPoints(const PointCloud& cloud, const CameraModel& camera,
                           cloud.height == static_cast<std::size_t>(camera.height);
   const double raster_cells = (hi.x() - lo.x() + 1) * (hi.y() - lo.y() + 1);
 
-  SelectionResult result;
+  SelectionResult& result = result_;
+  result.indices.clear();  // keeps its capacity
+  result.valid = 0;
+  result.isa = ResolveSelectionIsa(options.isa);
   if (!pixel_grid &&
       static_cast<double>(cloud.size()) * static_cast<double>(lasso.size()) < raster_cells / 4) {
-    result = SelectDirect(cloud, camera, lasso, pixel_grid);
+    SelectDirect(cloud, camera, lasso, pixel_grid, &result);
+    result.isa = SelectionIsa::kScalar;
   } else {
     const LassoRaster raster(lasso, camera.width, camera.height);
     std::vector<Part> parts;
-    std::unique_ptr<std::uint32_t[]> scratch;  // uninitialised: only written regions are read
+    const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
+    const std::size_t need = pixel_grid ? cells : cloud.size();
+    if (scratch_size_ < need) {
+      scratch_.reset(new std::uint32_t[need]);
+      scratch_size_ = need;
+    }
     if (pixel_grid) {
-      const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
       const int threads =
           std::min(ThreadCount(options, std::max(cells, cloud.size())), raster.rows());
       parts.resize(static_cast<std::size_t>(threads));
-      scratch.reset(new std::uint32_t[cells]);
-      SelectPixelGrid(cloud, raster, options.vector_lookup, threads, scratch.get(), &parts);
+      SelectPixelGrid(cloud, raster, result.isa, threads, scratch_.get(), &parts);
     } else {
       const int threads = ThreadCount(options, cloud.size());
       parts.resize(static_cast<std::size_t>(threads));
-      scratch.reset(new std::uint32_t[cloud.size()]);
-      SelectProjected(cloud, camera, raster, options.vector_lookup, threads, scratch.get(), &parts);
+      SelectProjected(cloud, camera, raster, result.isa, threads, scratch_.get(), &parts);
     }
-    result.indices = Concatenate(parts);
-    for (const Part& part : parts) result.valid += part.valid;
+    std::size_t total = 0;
+    for (const Part& part : parts) total += part.selected;
+    result.indices.reserve(total);
+    for (const Part& part : parts) {
+      result.indices.insert(result.indices.end(), part.indices, part.indices + part.selected);
+      result.valid += part.valid;
+    }
   }
   result.points = cloud.size();
   result.path = pixel_grid ? SelectionPath::kPixelGrid : SelectionPath::kProjected;

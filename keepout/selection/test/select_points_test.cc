@@ -1,6 +1,7 @@
 #include "keepout/selection/select_points.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "lasso_generators.h"
@@ -60,6 +61,24 @@ PointCloud OrganisedCloud(const CameraModel& camera, std::mt19937& rng) {
   return PointCloud::Organized(camera.width, camera.height, std::move(points));
 }
 
+// Every instruction set this CPU runs: the portable path always, AVX2 and AVX-512 where present
+// (each must give PNPOLY's answer; the ones the CPU lacks are said once).
+std::vector<SelectionIsa> Isas() {
+  std::vector<SelectionIsa> isas = {SelectionIsa::kScalar};
+  for (const SelectionIsa isa : {SelectionIsa::kAvx2, SelectionIsa::kAvx512}) {
+    if (ResolveSelectionIsa(isa) == isa) {
+      isas.push_back(isa);
+    } else {
+      static bool said[3] = {};
+      if (!said[static_cast<int>(isa)])
+        std::printf("this CPU has no %s: its selection path is not tested here\n",
+                    SelectionIsaName(isa));
+      said[static_cast<int>(isa)] = true;
+    }
+  }
+  return isas;
+}
+
 std::vector<Lasso> RandomLassos(std::mt19937& rng) {
   std::vector<Lasso> lassos;
   for (int n : {3, 9, 45, 114, 523}) {
@@ -79,14 +98,18 @@ TEST(SelectPointsTest, ProjectedPathEqualsPnpoly) {
     for (const Lasso& lasso : RandomLassos(rng)) {
       const auto expected = SelectPointsPnpoly(cloud, camera, lasso, false);
       for (int threads : {1, 2, 3}) {
-        for (bool vector_lookup : {true, false}) {  // AVX-512 (where the CPU has it) and portable
+        for (const SelectionIsa isa : Isas()) {
           SelectionOptions options;
           options.threads = threads;
-          options.vector_lookup = vector_lookup;
+          options.isa = isa;
           const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
           EXPECT_EQ(result.path, SelectionPath::kProjected);
-          ASSERT_EQ(result.indices, expected)
-              << lasso.size() << " vertices, " << threads << " threads";
+          // The raster path ran with the set asked for (PNPOLY alone for the smallest lassos).
+          if (result.isa != SelectionIsa::kScalar) {
+            EXPECT_EQ(result.isa, isa);
+          }
+          ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << threads
+                                              << " threads, " << SelectionIsaName(isa);
         }
       }
     }
@@ -113,19 +136,77 @@ TEST(SelectPointsTest, OrganisedPixelPathEqualsPnpolyAtPixelCentres) {
   for (const Lasso& lasso : RandomLassos(rng)) {
     const auto expected = SelectPointsPnpoly(cloud, camera, lasso, true);
     for (int threads : {1, 2}) {
-      SelectionOptions options;
-      options.threads = threads;
-      options.vector_lookup = threads == 1;  // AVX-512 (where the CPU has it) and portable
-      const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
-      EXPECT_EQ(result.path, SelectionPath::kPixelGrid);
-      ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices";
-      EXPECT_EQ(result.valid,
-                SelectPointsPnpoly(
-                    cloud, camera,
-                    Lasso::FromVertices({{-1, -1}, {700, -1}, {700, 500}, {-1, 500}}), true)
-                    .size());
+      for (const SelectionIsa isa : Isas()) {
+        SelectionOptions options;
+        options.threads = threads;
+        options.isa = isa;
+        const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
+        EXPECT_EQ(result.path, SelectionPath::kPixelGrid);
+        EXPECT_EQ(result.isa, isa);
+        ASSERT_EQ(result.indices, expected)
+            << lasso.size() << " vertices, " << threads << " threads, " << SelectionIsaName(isa);
+        EXPECT_EQ(result.valid,
+                  SelectPointsPnpoly(
+                      cloud, camera,
+                      Lasso::FromVertices({{-1, -1}, {700, -1}, {700, 500}, {-1, 500}}), true)
+                      .size());
+      }
     }
   }
+}
+
+// The organised path reads each point's validity with vector masks (AVX2: finiteness and z > 0 as
+// bits of three loads): every kind of bad coordinate, in every lane position, must count as the
+// portable test says.
+TEST(SelectPointsTest, OrganisedPathTellsEveryKindOfInvalidPoint) {
+  std::mt19937 rng(16);
+  const CameraModel camera = TestCamera(false);
+  PointCloud cloud = OrganisedCloud(camera, rng);
+  const float specials[] = {NAN, INFINITY, -INFINITY, 0.0f, -0.0f, -0.01f, 1e-40f, 3e38f};
+  std::uniform_int_distribution<int> coordinate(0, 2), special(0, 7);
+  std::uniform_real_distribution<float> pick(0.f, 1.f);
+  for (auto& p : cloud.points)
+    if (pick(rng) < 0.3f) p[coordinate(rng)] = specials[special(rng)];
+  std::size_t valid = 0;
+  for (const auto& p : cloud.points)
+    valid += (std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()) && p.z() > 0);
+  for (const Lasso& lasso : RandomLassos(rng)) {
+    const auto expected = SelectPointsPnpoly(cloud, camera, lasso, true);
+    for (const SelectionIsa isa : Isas()) {
+      SelectionOptions options;
+      options.isa = isa;
+      options.threads = 1;
+      const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
+      ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << SelectionIsaName(isa);
+      EXPECT_EQ(result.valid, valid) << SelectionIsaName(isa);
+    }
+  }
+}
+
+// A Selector keeps its buffers between calls; every answer is still the fresh one, whatever came
+// before (a larger cloud, the other path, a lasso that selects nothing).
+TEST(SelectPointsTest, ASelectorReusedAcrossCallsGivesEachCallsOwnAnswer) {
+  std::mt19937 rng(17);
+  const CameraModel camera = TestCamera(false);
+  const PointCloud organised = OrganisedCloud(camera, rng);
+  const PointCloud small = RandomCloud(rng, 5000), large = RandomCloud(rng, 200000);
+  const std::vector<Lasso> lassos = RandomLassos(rng);
+  Selector selector;
+  for (int round = 0; round < 2; ++round) {
+    for (const PointCloud* cloud : {&large, &organised, &small, &organised, &large}) {
+      for (const Lasso& lasso : lassos) {
+        const SelectionResult fresh = SelectPoints(*cloud, camera, lasso);
+        const SelectionResult& reused = selector.Select(*cloud, camera, lasso);
+        ASSERT_EQ(reused.indices, fresh.indices) << cloud->size() << " points";
+        EXPECT_EQ(reused.valid, fresh.valid);
+        EXPECT_EQ(reused.outcome, fresh.outcome);
+        EXPECT_EQ(reused.path, fresh.path);
+      }
+    }
+  }
+  const Lasso corner = Lasso::FromVertices({{0, 0}, {2, 0}, {0, 2}});
+  EXPECT_EQ(selector.Select(small, camera, corner).indices,
+            SelectPointsPnpoly(small, camera, corner, false));
 }
 
 // The organised shortcut must mean the same as projecting: the cloud was made by back-projecting
