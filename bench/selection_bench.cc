@@ -181,8 +181,9 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   get("avx512_1thread"), best, get("cold"), ratio(base, best), ratio(scan, best),
                   ratio(best, read));
     }
-    std::printf("(-1: not run; an instruction set the CPU lacks is not run. /pnpoly and /scanln: "
-                "the peer's time over best; x read: best over one read of the cloud)\n");
+    std::printf(
+        "(-1: not run; an instruction set the CPU lacks is not run. /pnpoly and /scanln: "
+        "the peer's time over best; x read: best over one read of the cloud)\n");
   }
 
  private:
@@ -244,9 +245,10 @@ int main(int argc, char** argv) {
       std::vector<std::uint32_t> diff;
       std::set_symmetric_difference(scanned.begin(), scanned.end(), expected.begin(),
                                     expected.end(), std::back_inserter(diff));
-      std::printf("%s: the scanline mask (rounded to pixels) differs from PNPOLY in %zu of %zu "
-                  "points\n",
-                  c.name.c_str(), diff.size(), c.cloud.size());
+      std::printf(
+          "%s: the scanline mask (rounded to pixels) differs from PNPOLY in %zu of %zu "
+          "points\n",
+          c.name.c_str(), diff.size(), c.cloud.size());
     }
     const bool slow = c.cloud.size() > 100000;
     add("pnpoly/" + c.name, slow ? std::min(3, repetitions) : repetitions, slow, [&c] {
@@ -272,9 +274,8 @@ int main(int argc, char** argv) {
           });
     }
     auto selector = std::make_shared<Selector>();
-    add("keepout/" + c.name, repetitions, false, [&c, selector] {
-      benchmark::DoNotOptimize(selector->Select(c.cloud, c.camera, c.lasso));
-    });
+    add("keepout/" + c.name, repetitions, false,
+        [&c, selector] { benchmark::DoNotOptimize(selector->Select(c.cloud, c.camera, c.lasso)); });
     add("cold/" + c.name, repetitions, false,
         [&c] { benchmark::DoNotOptimize(SelectPoints(c.cloud, c.camera, c.lasso)); });
   }

@@ -77,8 +77,9 @@ bool HapticLoop::WaitForTick(std::int64_t deadline_ns, std::int64_t earliest_ns)
       break;
     }
   }
-  // Cleared before the tick reads the pose: a pose written after this posts again.
-  if (woken) wake_pending_.store(false, std::memory_order_seq_cst);
+  // Cleared before the tick reads the pose: a pose written after this posts again. An exchange,
+  // so that it acquires the writes of every SetTool whose post it absorbed.
+  if (woken) wake_pending_.exchange(false, std::memory_order_acq_rel);
   // The floor holds for every tick (a clock tick after a late one too).
   if (MonotonicNs() < earliest_ns) SleepUntil(earliest_ns);
   return woken;
@@ -134,14 +135,17 @@ void HapticLoop::Run() noexcept {
   const std::int64_t min_gap_ns = period_ns / 2;
   std::int64_t deadline = MonotonicNs();
   std::int64_t last = 0;
-  bool pose_tick = false;  // this tick was woken by a pose, not the clock
+  bool pose_tick = false;       // this tick was woken by a pose, not the clock
+  bool last_pose_tick = false;  // and the one before
   std::array<ToolSample, kMaxArms> tools{};
   CameraSample camera;  // stamp 0 until the first: no camera pose
   std::array<ForceSample, kMaxArms> samples{};
   while (running_.load(std::memory_order_acquire)) {
     const std::int64_t now_ns = MonotonicNs();
     if (pose_tick) pose_ticks_.fetch_add(1, std::memory_order_relaxed);
-    if (last != 0 && !pose_tick) {
+    // The clock's period is measured between two clock ticks in a row: the interval after a
+    // pose tick is the re-phase's 1.5 periods, not jitter.
+    if (last != 0 && !pose_tick && !last_pose_tick) {
       const std::int64_t period = now_ns - last;
       const std::size_t bin = std::min<std::size_t>(
           kBins - 1, static_cast<std::size_t>(std::max<std::int64_t>(0, period) / 1000));
@@ -152,6 +156,7 @@ void HapticLoop::Run() noexcept {
         min_period_ns_.store(period, std::memory_order_relaxed);
     }
     last = now_ns;
+    last_pose_tick = pose_tick;
     ticks_.fetch_add(1, std::memory_order_relaxed);
 
     if (config_.track_camera) camera_.Read(&camera);  // a failed read leaves the last, aging

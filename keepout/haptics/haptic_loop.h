@@ -20,7 +20,7 @@ struct LoopStats {
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;  ///< ticks that started more than a period late
   /// Ticks woken by an arriving pose (HapticConfig::tick_on_pose), included in `ticks`; the
-  /// period and its error are measured over the clock's ticks only.
+  /// period and its error are measured between two clock ticks in a row only.
   std::uint64_t pose_ticks = 0;
   double nominal_period_us = 0;
   /// Time between the starts of successive ticks (1 us bins).
@@ -107,7 +107,7 @@ class HapticLoop {
   std::vector<std::shared_ptr<const SafetyVolume>> keep_;
 
   std::atomic<bool> running_{false};
-  sem_t wake_;                            // posted by SetTool (tick_on_pose) and Stop
+  sem_t wake_;                             // posted by SetTool (tick_on_pose) and Stop
   std::atomic<bool> wake_pending_{false};  // one post per wake, however many poses
   std::thread thread_;
   std::array<std::atomic<std::uint32_t>, kBins> histogram_{};

@@ -147,6 +147,12 @@ __attribute__((target("avx512f"))) std::size_t AppendCodesAvx512(const std::uint
 #pragma GCC diagnostic pop
 #endif
 
+// The codes of `count` ring cells, portable.
+void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count,
+                  std::uint8_t* codes) {
+  for (std::uint32_t j = 0; j < count; ++j) codes[j] = raster.CellAt(cell[j]);
+}
+
 #if defined(__x86_64__)
 // AVX2 has no compress-store: a table gives, for each 8-bit mask, the lanes of its set bits in
 // order (a nibble each), and a permute gathers them to the front.
@@ -164,15 +170,14 @@ constexpr std::array<std::uint32_t, 256> kCompressTable = MakeCompressTable();
 // Writes first + lane for the lanes set in `mask`, in ascending order, to out[0..popcount), and
 // returns the count. It stores all 8 lanes: the caller's buffer must have room for 8 from `out`.
 __attribute__((target("avx2,bmi2"))) inline std::size_t StoreCompressed8(std::uint32_t* out,
-                                                                        std::uint32_t first,
-                                                                        std::uint32_t mask) {
+                                                                         std::uint32_t first,
+                                                                         std::uint32_t mask) {
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256i shifts = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
   const __m256i order =
       _mm256_srlv_epi32(_mm256_set1_epi32(static_cast<int>(kCompressTable[mask])), shifts);
   const __m256i indices = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(first)), lanes);
-  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out),
-                      _mm256_permutevar8x32_epi32(indices, order));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm256_permutevar8x32_epi32(indices, order));
   return static_cast<std::size_t>(__builtin_popcount(mask));
 }
 
@@ -210,24 +215,23 @@ __attribute__((target("avx2,bmi2"))) std::size_t GridRowAvx2(
     const std::uint32_t ok =
         _pext_u32(fin & (fin >> 1) & (fin >> 2), 0x249249u) & _pext_u32(pos, 0x924924u);
     const __m128i code = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(cells + j));
-    std::uint32_t mask = ok & static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(code, inside)));
+    std::uint32_t mask =
+        ok & static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(code, inside)));
     std::uint32_t edge =
         ok & static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(code, boundary)));
     while (edge != 0) [[unlikely]] {
-      const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
-      if (exact(j + k)) mask |= 1u << k;
-      edge &= edge - 1;
-    }
+        const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
+        if (exact(j + k)) mask |= 1u << k;
+        edge &= edge - 1;
+      }
     ok_count += static_cast<std::size_t>(__builtin_popcount(ok));
     n += StoreCompressed8(out + n, first + j, mask);
   }
-  for (; j < count; ++j) {
-    const bool ok = IsValidCameraPoint(points[j]);
-    ok_count += ok;
-    const unsigned code = ok ? cells[j] : 0u;
-    out[n] = first + j;
-    n += code == LassoRaster::kInside || (code == LassoRaster::kBoundary && exact(j));
-  }
+  // The last few points: the portable passes.
+  std::uint8_t tail[8];
+  ok_count += EffectiveCodes(points + j, cells + j, count - j, tail);
+  n += AppendCodes(
+      tail, count - j, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
   *valid += ok_count;
   return n;
 }
@@ -236,12 +240,9 @@ __attribute__((target("avx2,bmi2"))) std::size_t GridRowAvx2(
 // cell's 32-bit word of the packed mask, shift its 2 bits down, and compress out the inside ones
 // (boundary ones by the exact test). Writes up to 8 indices past the count (within `count`).
 template <typename Exact>
-__attribute__((target("avx2,bmi2"))) std::size_t AppendCellsAvx2(const LassoRaster& raster,
-                                                                 const std::uint32_t* cell,
-                                                                 std::uint32_t count,
-                                                                 std::uint32_t first,
-                                                                 const Exact& exact,
-                                                                 std::uint32_t* out) {
+__attribute__((target("avx2,bmi2"))) std::size_t AppendCellsAvx2(
+    const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count, std::uint32_t first,
+    const Exact& exact, std::uint32_t* out) {
   const int* words = reinterpret_cast<const int*>(raster.packed_words());
   const __m256i three = _mm256_set1_epi32(3), fifteen = _mm256_set1_epi32(15);
   const __m256i inside = _mm256_set1_epi32(LassoRaster::kInside);
@@ -258,18 +259,17 @@ __attribute__((target("avx2,bmi2"))) std::size_t AppendCellsAvx2(const LassoRast
     std::uint32_t edge = static_cast<std::uint32_t>(
         _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(code, boundary))));
     while (edge != 0) [[unlikely]] {
-      const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
-      if (exact(j + k)) mask |= 1u << k;
-      edge &= edge - 1;
-    }
+        const unsigned k = static_cast<unsigned>(__builtin_ctz(edge));
+        if (exact(j + k)) mask |= 1u << k;
+        edge &= edge - 1;
+      }
     n += StoreCompressed8(out + n, first + j, mask);
   }
-  for (; j < count; ++j) {
-    const unsigned code = raster.CellAt(cell[j]);
-    out[n] = first + j;
-    n += code == LassoRaster::kInside || (code == LassoRaster::kBoundary && exact(j));
-  }
-  return n;
+  std::uint8_t tail[8];  // the last few cells: the portable passes
+  CodesOfCells(raster, cell + j, count - j, tail);
+  return n +
+         AppendCodes(
+             tail, count - j, first + j, [&](std::uint32_t k) { return exact(j + k); }, out + n);
 }
 #endif
 
@@ -377,12 +377,6 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
     valid += ok;
   }
   return valid;
-}
-
-// The codes of `count` ring cells, portable.
-void CodesOfCells(const LassoRaster& raster, const std::uint32_t* cell, std::uint32_t count,
-                  std::uint8_t* codes) {
-  for (std::uint32_t j = 0; j < count; ++j) codes[j] = raster.CellAt(cell[j]);
 }
 
 #if defined(__x86_64__)

@@ -117,7 +117,8 @@ int main(int argc, char** argv) {
     NodeRun run;
     const auto config = world.dir() / (guarded ? "bench_guarded.yaml" : "bench.yaml");
     std::ofstream(config) << "haptics: {passivity: false, realtime: true, tick_on_pose: "
-                          << (tick_on_pose ? "true" : "false") << "}\n"
+                          << (tick_on_pose ? "true" : "false")
+                          << "}\n"
                              "frames: {psm_in_camera: true}\n"  // the fake is a registered dVRK
                           << (guarded ? "guard: true\n" : "");
     FakeDvrk dvrk(options);
@@ -195,12 +196,14 @@ int main(int argc, char** argv) {
   std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node -> keepout_guard -> MTM",
               1e3 * guarded.latency.p50, 1e3 * guarded.latency.p99, 1e3 * guarded.latency.max,
               guarded.latency.n);
-  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node, clock only", 1e3 * clock_only.latency.p50,
-              1e3 * clock_only.latency.p99, 1e3 * clock_only.latency.max, clock_only.latency.n);
-  std::printf("ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz (clock only: p50 %.2f, "
-              "%.0f Hz)\n",
-              ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate,
-              clock_only.latency.p50 / echo.p50, clock_only.loop_rate);
+  std::printf("%-34s %8.3f %8.3f %8.3f %7zu\n", "keepout_node, clock only",
+              1e3 * clock_only.latency.p50, 1e3 * clock_only.latency.p99,
+              1e3 * clock_only.latency.max, clock_only.latency.n);
+  std::printf(
+      "ratio keepout / echo: p50 %.2f, p99 %.2f; wrenches at %.0f Hz (clock only: p50 %.2f, "
+      "%.0f Hz)\n",
+      ours.p50 / echo.p50, ours.p99 / echo.p99, loop_rate, clock_only.latency.p50 / echo.p50,
+      clock_only.loop_rate);
   // The pose-to-wrench latency includes where in the loop's 1 ms tick the pose lands; the hop the
   // guard adds shows better from the node's publish (the stamp, which the guard keeps) to the MTM.
   std::printf("\n%-34s %8s %8s %8s %7s\n", "node's publish -> MTM receipt", "p50 ms", "p99 ms",

@@ -69,7 +69,7 @@ TEST(HapticLoopTest, PushesOutOfTheVolumeAndStopsAtZero) {
   HapticLoop loop(HapticConfig{}, /*request_realtime=*/false);
   loop.SetVolume(SharedFlatVolume());
   loop.Start();
-  ToolFeeder feeder(&loop, 0.002);  // 2 mm deep: 2 N
+  ToolFeeder feeder(&loop, 0.002);     // 2 mm deep: 2 N
   std::this_thread::sleep_for(300ms);  // past the ramp-in
   const ForceSample sample = ForceWhen(loop, Settled);
   EXPECT_FALSE(sample.faulted());

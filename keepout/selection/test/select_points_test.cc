@@ -108,8 +108,8 @@ TEST(SelectPointsTest, ProjectedPathEqualsPnpoly) {
           if (result.isa != SelectionIsa::kScalar) {
             EXPECT_EQ(result.isa, isa);
           }
-          ASSERT_EQ(result.indices, expected) << lasso.size() << " vertices, " << threads
-                                              << " threads, " << SelectionIsaName(isa);
+          ASSERT_EQ(result.indices, expected)
+              << lasso.size() << " vertices, " << threads << " threads, " << SelectionIsaName(isa);
         }
       }
     }
