@@ -74,7 +74,7 @@ struct Options {
   double seconds = 10;
   int load = 0;
   double pose_rate_hz = 1000;
-  int repeats = 10;
+  int repeats = 20;
   bool follow = false;
   int arms = 1;
 };
@@ -441,29 +441,43 @@ int Run(const Options& options) {
   std::printf("Loop timing, %zu-point volume:\n", all.size());
   PrintStats(loop.Stats(), counts);
 
-  // Draw-to-feel with the loop running: a lasso over 20 % of the image.
+  // Draw-to-feel with the loop running: a lasso over 20 % of the image, the console's path
+  // (select, the keep-out solid's mesh, its MeshVolume, live at the loop's next tick); beside it
+  // the open patch of the earlier releases and the thesis's path.
   const Lasso lasso = Lasso::FromVertices(HandDrawnLoop(200, {320, 240}, 150, 130, 3));
-  std::vector<double> ours, ours_select, ours_volume, ours_live, thesis, thesis_select,
-      thesis_volume;
-  std::size_t selected = 0;
+  std::vector<double> ours, ours_select, ours_mesh, ours_volume, ours_live, patch_total, thesis,
+      thesis_select, thesis_volume;
+  std::size_t selected = 0, solid_triangles = 0;
   for (int r = 0; r < options.repeats; ++r) {
     {
       const auto t0 = Clock::now();
       const SelectionResult selection = SelectPoints(cloud, camera, lasso);
       const auto t1 = Clock::now();
-      std::shared_ptr<const SafetyVolume> volume =
-          PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
+      const TriangleMesh mesh = KeepOutSolidMesh(cloud, camera, selection.indices);
       const auto t2 = Clock::now();
+      std::shared_ptr<const SafetyVolume> volume = MakeKeepOutSolid(mesh);
+      const auto t3 = Clock::now();
       loop.SetVolume(volume);
       WaitForTick(loop, HapticLoop::Now());
-      const auto t3 = Clock::now();
+      const auto t4 = Clock::now();
       selected = selection.indices.size();
-      ours.push_back(Ms(t0, t3));
+      solid_triangles = mesh.triangles.size();
+      ours.push_back(Ms(t0, t4));
       ours_select.push_back(Ms(t0, t1));
-      ours_volume.push_back(Ms(t1, t2));
-      ours_live.push_back(Ms(t2, t3));
+      ours_mesh.push_back(Ms(t1, t2));
+      ours_volume.push_back(Ms(t2, t3));
+      ours_live.push_back(Ms(t3, t4));
     }
-    if (r < std::max(3, options.repeats / 3)) {  // the baseline is slow: fewer runs
+    {
+      const auto t0 = Clock::now();
+      const SelectionResult selection = SelectPoints(cloud, camera, lasso);
+      std::shared_ptr<const SafetyVolume> volume =
+          PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
+      loop.SetVolume(volume);
+      WaitForTick(loop, HapticLoop::Now());
+      patch_total.push_back(Ms(t0, Clock::now()));
+    }
+    if (r < std::max(3, options.repeats / 4)) {  // the baseline is slow: fewer runs
       const auto t0 = Clock::now();
       const std::vector<std::uint32_t> indices = SelectPointsPnpoly(cloud, camera, lasso, false);
       const auto t1 = Clock::now();
@@ -483,15 +497,25 @@ int Run(const Options& options) {
   loop.Stop();
   StopLoad(load);
 
-  std::printf("Draw-to-feel, lasso over %.1f %% of 640x480 (%zu points), medians of %zu and %zu:\n",
-              100.0 * static_cast<double>(selected) / static_cast<double>(cloud.size()), selected,
-              ours.size(), thesis.size());
-  std::printf("  keepout: %.1f ms (select %.2f, volume %.1f, live in the loop %.2f)\n",
-              Median(ours), Median(ours_select), Median(ours_volume), Median(ours_live));
+  auto p95 = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, (v.size() * 95 + 99) / 100 - 1)];
+  };
+  std::printf(
+      "Draw-to-feel, lasso over %.1f %% of 640x480 (%zu points), %zu runs (thesis path %zu):\n",
+      100.0 * static_cast<double>(selected) / static_cast<double>(cloud.size()), selected,
+      ours.size(), thesis.size());
+  std::printf(
+      "  keepout, keep-out solid (%zu triangles): median %.1f ms, p95 %.1f ms (select %.2f, mesh "
+      "%.1f, volume %.1f, live in the loop %.2f; medians)\n",
+      solid_triangles, Median(ours), p95(ours), Median(ours_select), Median(ours_mesh),
+      Median(ours_volume), Median(ours_live));
+  std::printf("  keepout, open patch (PointSetVolume, earlier releases): median %.1f ms, p95 %.1f ms\n",
+              Median(patch_total), p95(patch_total));
   std::printf(
       "  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
       Median(thesis), Median(thesis_select), Median(thesis_volume));
-  std::printf("  ratio: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
+  std::printf("  ratio, thesis path / keep-out solid: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
 
   // The tick's cost on the keep-out solid against today's open patch, on the same lasso and the
   // same tool path (the sweep dips 5 mm in and out once a second), in simulated time, one thread.

@@ -5,10 +5,13 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <optional>
 #include <string>
 #include <unordered_map>
 
+#include "keepout/common/bucket_sort.h"
 #include "keepout/common/contract.h"
+#include "keepout/common/huge_page_allocator.h"
 #include "keepout/common/error.h"
 
 namespace keepout {
@@ -21,14 +24,21 @@ std::uint64_t EdgeKey(std::uint32_t a, std::uint32_t b) {
   return (static_cast<std::uint64_t>(a) << 32) | b;
 }
 
-// The grid of pixels the solid covers: which pixels are in it, and each one's surface point.
+// The grid of pixels the solid covers, in a window of the image (width x height pixels from
+// pixel (col0, row0); r and c below are the window's): which pixels are in it, and each one's
+// surface point.
 struct Footprint {
   int width = 0, height = 0;
+  int row0 = 0, col0 = 0, image_width = 0;
   std::vector<char> in;                 // pixel is part of the solid's footprint
   std::vector<Eigen::Vector3d> point;   // its surface point (NaN where not yet known)
   bool known(int r, int c) const { return point[Index(r, c)].allFinite(); }
   std::size_t Index(int r, int c) const { return static_cast<std::size_t>(r) * width + c; }
   bool inside(int r, int c) const { return r >= 0 && c >= 0 && r < height && c < width; }
+  // The cloud's index of window pixel (r, c).
+  std::size_t CloudIndex(int r, int c) const {
+    return static_cast<std::size_t>(r + row0) * image_width + (c + col0);
+  }
 };
 
 // Gives every footprint pixel without a surface point one: the mean depth of its known
@@ -66,7 +76,7 @@ void FillDepths(Footprint& f, const CameraModel& camera) {
         }
       }
     }
-    const auto ray = camera.Unproject(Eigen::Vector2d(c, r));
+    const auto ray = camera.Unproject(Eigen::Vector2d(c + f.col0, r + f.row0));
     if (count == 0 || !ray) {
       f.in[i] = 0;  // no ray through this pixel (far outside a distortion's valid range)
       continue;
@@ -86,8 +96,10 @@ void FillDepths(Footprint& f, const CameraModel& camera) {
 }
 
 // Holes of the selection made only of pixels without depth belong to the footprint: flood the
-// unselected pixels from the image border and through every pixel that has depth; what the flood
-// cannot reach is enclosed by selected pixels and has no depth of its own.
+// unselected pixels from the window's border and through every pixel that has depth; what the
+// flood cannot reach is enclosed by selected pixels and has no depth of its own. (The window
+// holds the selection with a margin: everything outside it is reached from the image's border,
+// and so is the margin.)
 void FillCloudHoles(Footprint& f, const PointCloud& cloud) {
   std::vector<char> reached(f.in.size(), 0);
   std::deque<std::size_t> queue;
@@ -107,10 +119,9 @@ void FillCloudHoles(Footprint& f, const PointCloud& cloud) {
     seed(r, f.width - 1);
   }
   // A valid point outside the lasso is outside by the surgeon's drawing: seed it too.
-  for (std::size_t i = 0; i < f.in.size(); ++i) {
-    if (!f.in[i] && !reached[i] && IsValidCameraPoint(cloud.points[i])) {
-      reached[i] = 1;
-      queue.push_back(i);
+  for (int r = 0; r < f.height; ++r) {
+    for (int c = 0; c < f.width; ++c) {
+      if (IsValidCameraPoint(cloud.points[f.CloudIndex(r, c)])) seed(r, c);
     }
   }
   while (!queue.empty()) {
@@ -153,10 +164,13 @@ std::vector<std::array<std::size_t, 3>> GridTriangles(const Footprint& f) {
   return triangles;
 }
 
-// Every undirected edge of the triangles as a sorted list of keys (vertex indices below 2^32):
-// a key that occurs once is a boundary edge. Sorting beats hashing at a quarter-million edges.
-std::vector<std::uint64_t> SortedEdgeKeys(const std::vector<std::array<std::size_t, 3>>& triangles) {
-  std::vector<std::uint64_t> keys;
+// Every undirected edge of the triangles as a sorted list of keys (vertex indices below
+// `vertex_count`): a key that occurs once is a boundary edge. Grouped by the lower vertex, each
+// vertex's few edges then in order (BucketSort): linear, where std::sort was a tenth of the solid.
+using EdgeKeys = std::vector<std::uint64_t, HugePageAllocator<std::uint64_t>>;
+EdgeKeys SortedEdgeKeys(const std::vector<std::array<std::size_t, 3>>& triangles,
+                        std::size_t vertex_count) {
+  EdgeKeys keys;
   keys.reserve(3 * triangles.size());
   for (const auto& t : triangles) {
     for (int i = 0; i < 3; ++i) {
@@ -164,15 +178,16 @@ std::vector<std::uint64_t> SortedEdgeKeys(const std::vector<std::array<std::size
                              static_cast<std::uint32_t>(t[(i + 1) % 3])));
     }
   }
-  std::sort(keys.begin(), keys.end());
-  return keys;
+  return BucketSort(
+      keys, vertex_count, [](std::uint64_t key) { return key >> 32; },
+      [](std::uint64_t x, std::uint64_t y) { return x < y; });
 }
 
 // Vertices where the triangles around them form more than one fan: more than two boundary
 // edges meet there. `vertex_count` bounds the vertex indices.
 std::vector<std::size_t> PinchedPixels(const std::vector<std::array<std::size_t, 3>>& triangles,
                                        std::size_t vertex_count) {
-  const std::vector<std::uint64_t> keys = SortedEdgeKeys(triangles);
+  const EdgeKeys keys = SortedEdgeKeys(triangles, vertex_count);
   std::vector<std::uint8_t> boundary(vertex_count, 0);
   for (std::size_t s = 0; s < keys.size();) {
     std::size_t e = s + 1;
@@ -207,17 +222,28 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
     std::uint64_t key;
     std::uint32_t a, b;
   };
-  std::vector<Directed> edges;
+  std::vector<Directed, HugePageAllocator<Directed>> edges;
   edges.reserve(3 * faces.size());
   for (const auto& t : faces) {
-    mesh.triangles.push_back(t);
-    mesh.triangles.push_back({t[0] + n, t[2] + n, t[1] + n});  // the bottom, facing away
     for (int i = 0; i < 3; ++i) {
       edges.push_back({EdgeKey(t[i], t[(i + 1) % 3]), t[i], t[(i + 1) % 3]});
     }
   }
-  std::sort(edges.begin(), edges.end(),
-            [](const Directed& x, const Directed& y) { return x.key < y.key; });
+  edges = BucketSort(
+      edges, n, [](const Directed& d) { return d.key >> 32; },
+      [](const Directed& x, const Directed& y) { return x.key < y.key; });
+  std::size_t boundary = 0;
+  for (std::size_t s = 0; s < edges.size();) {
+    std::size_t e = s + 1;
+    while (e < edges.size() && edges[e].key == edges[s].key) ++e;
+    boundary += e - s == 1;
+    s = e;
+  }
+  mesh.triangles.reserve(2 * faces.size() + 2 * boundary);
+  for (const auto& t : faces) {
+    mesh.triangles.push_back(t);
+    mesh.triangles.push_back({t[0] + n, t[2] + n, t[1] + n});  // the bottom, facing away
+  }
   for (std::size_t s = 0; s < edges.size();) {
     std::size_t e = s + 1;
     while (e < edges.size() && edges[e].key == edges[s].key) ++e;
@@ -232,38 +258,21 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
   return mesh;
 }
 
-}  // namespace
-
-void KeepOutSolidParams::Validate(std::string_view where) const {
-  RequireAbove(std::string(where) + ".thickness_m", thickness_m, 0);
-}
-
-TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera,
-                              const std::vector<std::uint32_t>& indices,
-                              const KeepOutSolidParams& params) {
-  params.Validate();
-  if (!cloud.organized()) throw InputError("keep-out solid: the cloud is not organised");
-  if (cloud.width != static_cast<std::size_t>(camera.width) ||
-      cloud.height != static_cast<std::size_t>(camera.height)) {
-    throw InputError("keep-out solid: the cloud is " + std::to_string(cloud.width) + "x" +
-                     std::to_string(cloud.height) + " but the camera is " +
-                     std::to_string(camera.width) + "x" + std::to_string(camera.height));
-  }
-  Footprint f;
-  f.width = static_cast<int>(cloud.width);
-  f.height = static_cast<int>(cloud.height);
-  f.in.assign(cloud.size(), 0);
-  f.point.assign(cloud.size(), Eigen::Vector3d::Constant(kNoDepth));
+// The solid over selection `indices` (checked valid) in f's window, f.in and f.point not yet
+// filled. nullopt if mending a pinch needs a pixel outside the window (not `whole`): the caller
+// widens it.
+std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
+                                          const CameraModel& camera,
+                                          const std::vector<std::uint32_t>& indices,
+                                          const KeepOutSolidParams& params, bool whole) {
+  const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
+  f.in.assign(pixels, 0);
+  f.point.assign(pixels, Eigen::Vector3d::Constant(kNoDepth));
   for (const std::uint32_t i : indices) {
-    if (i >= cloud.size()) {
-      throw InputError("keep-out solid: index " + std::to_string(i) + " is out of range (" +
-                       std::to_string(cloud.size()) + " points)");
-    }
-    if (!IsValidCameraPoint(cloud.points[i])) {
-      throw InputError("keep-out solid: point " + std::to_string(i) + " is not a valid point");
-    }
-    f.in[i] = 1;
-    f.point[i] = cloud.points[i].cast<double>();
+    const int r = static_cast<int>(i / cloud.width) - f.row0,
+              c = static_cast<int>(i % cloud.width) - f.col0;
+    f.in[f.Index(r, c)] = 1;
+    f.point[f.Index(r, c)] = cloud.points[i].cast<double>();
   }
   FillCloudHoles(f, cloud);
   // Pinches are mended by adding the pinched pixel's neighbours (their own depth where the cloud
@@ -278,11 +287,19 @@ TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera
       const int r = static_cast<int>(i / f.width), c = static_cast<int>(i % f.width);
       for (int dr = -1; dr <= 1; ++dr) {
         for (int dc = -1; dc <= 1; ++dc) {
-          if (!f.inside(r + dr, c + dc)) continue;
+          if (!f.inside(r + dr, c + dc)) {
+            const int image_r = r + dr + f.row0, image_c = c + dc + f.col0;
+            const bool in_image = image_r >= 0 && image_c >= 0 &&
+                                  image_r < static_cast<int>(cloud.height) &&
+                                  image_c < static_cast<int>(cloud.width);
+            if (in_image && !whole) return std::nullopt;
+            continue;
+          }
           const std::size_t j = f.Index(r + dr, c + dc);
           if (f.in[j]) continue;
           f.in[j] = 1;
-          if (IsValidCameraPoint(cloud.points[j])) f.point[j] = cloud.points[j].cast<double>();
+          const Eigen::Vector3f& p = cloud.points[f.CloudIndex(r + dr, c + dc)];
+          if (IsValidCameraPoint(p)) f.point[j] = p.cast<double>();
         }
       }
     }
@@ -292,7 +309,7 @@ TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera
                      " points) covers no 2x2 block of pixels: draw a larger area");
   }
   // Compact the used pixels into vertices.
-  std::vector<std::uint32_t> vertex_of(cloud.size(), std::numeric_limits<std::uint32_t>::max());
+  std::vector<std::uint32_t> vertex_of(pixels, std::numeric_limits<std::uint32_t>::max());
   std::vector<Eigen::Vector3d> top;
   std::vector<std::array<std::uint32_t, 3>> faces;
   faces.reserve(triangles.size());
@@ -310,6 +327,71 @@ TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera
   }
   return Extrude(std::move(top), faces, params.thickness_m);
 }
+
+}  // namespace
+
+void KeepOutSolidParams::Validate(std::string_view where) const {
+  RequireAbove(std::string(where) + ".thickness_m", thickness_m, 0);
+}
+
+TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera,
+                              const std::vector<std::uint32_t>& indices,
+                              const KeepOutSolidParams& params) {
+  return internal::KeepOutSolidMeshInWindow(cloud, camera, indices, params, 4);
+}
+
+namespace internal {
+
+TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel& camera,
+                                      const std::vector<std::uint32_t>& indices,
+                                      const KeepOutSolidParams& params, int first_margin) {
+  params.Validate();
+  KEEPOUT_THROW_UNLESS(first_margin >= 1, first_margin);
+  if (!cloud.organized()) throw InputError("keep-out solid: the cloud is not organised");
+  if (cloud.width != static_cast<std::size_t>(camera.width) ||
+      cloud.height != static_cast<std::size_t>(camera.height)) {
+    throw InputError("keep-out solid: the cloud is " + std::to_string(cloud.width) + "x" +
+                     std::to_string(cloud.height) + " but the camera is " +
+                     std::to_string(camera.width) + "x" + std::to_string(camera.height));
+  }
+  constexpr int f_max = std::numeric_limits<int>::max();
+  int row_lo = f_max, row_hi = -1, col_lo = f_max, col_hi = -1;
+  for (const std::uint32_t i : indices) {
+    if (i >= cloud.size()) {
+      throw InputError("keep-out solid: index " + std::to_string(i) + " is out of range (" +
+                       std::to_string(cloud.size()) + " points)");
+    }
+    if (!IsValidCameraPoint(cloud.points[i])) {
+      throw InputError("keep-out solid: point " + std::to_string(i) + " is not a valid point");
+    }
+    const int r = static_cast<int>(i / cloud.width), c = static_cast<int>(i % cloud.width);
+    row_lo = std::min(row_lo, r);
+    row_hi = std::max(row_hi, r);
+    col_lo = std::min(col_lo, c);
+    col_hi = std::max(col_hi, c);
+  }
+  if (indices.empty()) {
+    throw InputError(
+        "keep-out solid: the selection (0 points) covers no 2x2 block of pixels: draw a larger "
+        "area");
+  }
+  // The work is done in a window round the selection; a margin too narrow for the pinches' mending
+  // is widened (at the image, the window is the image: the same solid as over the whole image).
+  for (int margin = first_margin;; margin *= 4) {
+    Footprint f;
+    f.image_width = static_cast<int>(cloud.width);
+    f.row0 = std::max(0, row_lo - margin);
+    f.col0 = std::max(0, col_lo - margin);
+    f.height = std::min(static_cast<int>(cloud.height), row_hi + 1 + margin) - f.row0;
+    f.width = std::min(static_cast<int>(cloud.width), col_hi + 1 + margin) - f.col0;
+    const bool whole = f.width == static_cast<int>(cloud.width) &&
+                       f.height == static_cast<int>(cloud.height);
+    std::optional<TriangleMesh> solid = SolidInWindow(f, cloud, camera, indices, params, whole);
+    if (solid) return std::move(*solid);
+  }
+}
+
+}  // namespace internal
 
 TriangleMesh KeepOutSolidMeshFromPoints(const std::vector<Eigen::Vector3f>& points_C,
                                         const CameraModel& camera,

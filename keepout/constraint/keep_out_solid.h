@@ -43,6 +43,15 @@ TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera
                               const std::vector<std::uint32_t>& indices,
                               const KeepOutSolidParams& params = {});
 
+namespace internal {
+/// KeepOutSolidMesh's work, done in a window round the selection `first_margin` (>= 1) pixels
+/// wider on each side, widened 4x until the pinches' mending fits (at most the image). Every
+/// margin gives the same mesh; tests compare small margins with the whole image.
+TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel& camera,
+                                      const std::vector<std::uint32_t>& indices,
+                                      const KeepOutSolidParams& params, int first_margin);
+}  // namespace internal
+
 /// The same solid from an unorganised selection: each point goes to its pixel in `camera` (the
 /// nearest point wins where several share one), then as above.
 TriangleMesh KeepOutSolidMeshFromPoints(const std::vector<Eigen::Vector3f>& points_C,

@@ -5,7 +5,9 @@
 #include <limits>
 #include <string>
 
+#include "keepout/common/bucket_sort.h"
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 
 namespace keepout {
 namespace {
@@ -43,13 +45,29 @@ TriangleMesh MeshVolume::KeptTriangles(const TriangleMesh& mesh) {
 }
 
 MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_origin_C,
-                       Orientation orientation)
-    : mesh_(KeptTriangles(mesh)), index_(mesh_) {
+                       Orientation orientation, int threads)
+    : mesh_(KeptTriangles(mesh)) {
   if (!camera_origin_C.allFinite()) {
     throw InputError("mesh volume: the camera origin the normals face must be finite, got (" +
                      std::to_string(camera_origin_C.x()) + ", " + std::to_string(camera_origin_C.y()) +
                      ", " + std::to_string(camera_origin_C.z()) + ")");
   }
+  // The index and the faces need only mesh_: side by side where there are two threads (the
+  // index, the longer job, splits its own work in two as well). Small meshes are not worth a
+  // thread.
+  const int workers = mesh_.triangles.size() >= 8192 ? ResolveThreads(threads, 2) : 1;
+  ForEachPart(workers, 2, [&](int, std::size_t first, std::size_t last) {
+    for (std::size_t job = first; job < last; ++job) {
+      if (job == 0) {
+        index_ = MeshIndex(mesh_, workers);
+      } else {
+        BuildFaces(camera_origin_C, orientation);
+      }
+    }
+  });
+}
+
+void MeshVolume::BuildFaces(const Eigen::Vector3d& camera_origin_C, Orientation orientation) {
   for (const auto& t : mesh_.triangles)
     for (const std::uint32_t v : t) bounds_.extend(Vertex(mesh_, v));
   const std::size_t n = mesh_.triangles.size();
@@ -62,7 +80,9 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
     std::uint32_t face;
     std::uint32_t local;  // edge (v[local], v[local + 1]) of that face
   };
-  std::vector<HalfEdge> half_edges;
+  // Tens of megabytes for a solid, touched once: on huge pages (see HugePageAllocator).
+  using HalfEdges = std::vector<HalfEdge, HugePageAllocator<HalfEdge>>;
+  HalfEdges half_edges;
   half_edges.reserve(3 * n);
   for (std::size_t f = 0; f < n; ++f) {
     Face& face = faces_[f];
@@ -85,29 +105,13 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
                             static_cast<std::uint32_t>(i)});
     }
   }
-  // Sorted by (key, face): a counting sort on the edge's lower vertex, then each vertex's few
-  // edges by insertion (a full sort of 3n half-edges was a third of the build).
-  {
-    const std::size_t nv = mesh_.vertices.size();
-    std::vector<std::uint32_t> start(nv + 1, 0);
-    for (const HalfEdge& h : half_edges) ++start[(h.key >> 32) + 1];
-    for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<HalfEdge> sorted(half_edges.size());
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (const HalfEdge& h : half_edges) sorted[fill[h.key >> 32]++] = h;
-    auto before = [](const HalfEdge& x, const HalfEdge& y) {
-      return x.key != y.key ? x.key < y.key : x.face < y.face;
-    };
-    for (std::size_t v = 0; v < nv; ++v) {
-      for (std::uint32_t i = start[v] + 1; i < start[v + 1]; ++i) {
-        const HalfEdge h = sorted[i];
-        std::uint32_t j = i;
-        for (; j > start[v] && before(h, sorted[j - 1]); --j) sorted[j] = sorted[j - 1];
-        sorted[j] = h;
-      }
-    }
-    half_edges = std::move(sorted);
-  }
+  // Sorted by (key, face): by the edge's lower vertex, then each vertex's few edges (a full sort
+  // of 3n half-edges was a third of the build).
+  half_edges = BucketSort(
+      half_edges, mesh_.vertices.size(), [](const HalfEdge& h) { return h.key >> 32; },
+      [](const HalfEdge& x, const HalfEdge& y) {
+        return x.key != y.key ? x.key < y.key : x.face < y.face;
+      });
   for (std::size_t s = 0; s < half_edges.size();) {
     std::size_t e = s + 1;
     while (e < half_edges.size() && half_edges[e].key == half_edges[s].key) ++e;

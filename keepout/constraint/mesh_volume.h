@@ -29,11 +29,14 @@ class MeshVolume final : public SafetyVolume {
     kWinding,        ///< the mesh's own counter-clockwise winding is "out": closed organ models
   };
 
-  /// Zero-area triangles are left out. @throws InputError for a mesh that indexes a vertex out of
-  /// range, has a non-finite vertex, or has no triangle of non-zero area.
+  /// Zero-area triangles are left out. The index and the faces' pseudo-normals are built side
+  /// by side on `threads` threads (0: up to two, as the machine has them); the volume is the
+  /// same whatever the count. Never on the haptic thread (it allocates and starts threads).
+  /// @throws InputError for a mesh that indexes a vertex out of range, has a non-finite vertex,
+  /// or has no triangle of non-zero area.
   explicit MeshVolume(const TriangleMesh& mesh,
                       const Eigen::Vector3d& camera_origin_C = Eigen::Vector3d::Zero(),
-                      Orientation orientation = Orientation::kTowardsCamera);
+                      Orientation orientation = Orientation::kTowardsCamera, int threads = 0);
 
   SurfaceQuery Query(const Eigen::Vector3d& x_C) const noexcept override {
     return QueryNear(x_C, SurfaceQuery::kNoFeature);
@@ -68,10 +71,12 @@ class MeshVolume final : public SafetyVolume {
     std::array<bool, 3> boundary;                // whether that edge has only this face
   };
   static TriangleMesh KeptTriangles(const TriangleMesh& mesh);
+  // faces_, vertex_normal_, vertex_on_boundary_ and boundary_edges_ from mesh_.
+  void BuildFaces(const Eigen::Vector3d& camera_origin_C, Orientation orientation);
 
   TriangleMesh mesh_;  // the non-degenerate triangles, in MeshIndex's triangle order
   MeshIndex index_;
-  std::vector<Face> faces_;
+  std::vector<Face, HugePageAllocator<Face>> faces_;  // read at random by the haptic thread
   std::vector<Eigen::Vector3d> vertex_normal_;  // angle-weighted pseudo-normals
   std::vector<char> vertex_on_boundary_;
   std::size_t boundary_edges_ = 0;

@@ -1,64 +1,126 @@
 #include "keepout/proximity/mesh_index.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
+#include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 
 namespace keepout {
 
-MeshIndex::MeshIndex(const TriangleMesh& mesh) {
+namespace {
+
+// Below this many triangles a second thread costs more than it saves.
+constexpr std::size_t kParallelTriangles = 8192;
+
+}  // namespace
+
+MeshIndex::MeshIndex(const TriangleMesh& mesh, int threads) {
   mesh.Validate();
   const std::size_t n = mesh.triangles.size();
-  // The build works on float copies packed together (the vertices are floats, so each
-  // triangle's float box is exact): a centroid and an index to partition, a box to merge.
-  std::vector<BuildItem> items(n);
-  std::vector<std::array<float, 6>> boxes(n);
+  // A non-finite vertex is named by the first triangle that uses it (the passes below then run
+  // on any number of threads without throwing).
   for (std::size_t t = 0; t < n; ++t) {
-    const Eigen::Vector3f* v[3];
     for (int k = 0; k < 3; ++k) {
-      v[k] = &mesh.vertices[mesh.triangles[t][k]];
-      if (!v[k]->allFinite()) {
+      if (!mesh.vertices[mesh.triangles[t][k]].allFinite()) {
         throw InputError("triangle " + std::to_string(t) + " has a non-finite vertex");
       }
     }
-    const Eigen::Vector3f lo = v[0]->cwiseMin(*v[1]).cwiseMin(*v[2]);
-    const Eigen::Vector3f hi = v[0]->cwiseMax(*v[1]).cwiseMax(*v[2]);
-    boxes[t] = {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()};
-    const Eigen::Vector3f c = (*v[0] + *v[1] + *v[2]) / 3.0f;
-    items[t] = {{c.x(), c.y(), c.z()}, static_cast<std::uint32_t>(t)};
   }
+  const int workers = n >= kParallelTriangles ? ResolveThreads(threads, 2) : 1;
+  // The build works on float copies packed together (the vertices are floats, so each
+  // triangle's float box is exact): a centroid and an index to partition, a box to merge.
+  Items items(n);
+  Boxes boxes(n);
+  ForEachPart(workers, n, [&](int, std::size_t first, std::size_t last) {
+    for (std::size_t t = first; t < last; ++t) {
+      const Eigen::Vector3f& a = mesh.vertices[mesh.triangles[t][0]];
+      const Eigen::Vector3f& b = mesh.vertices[mesh.triangles[t][1]];
+      const Eigen::Vector3f& c = mesh.vertices[mesh.triangles[t][2]];
+      const Eigen::Vector3f lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+      boxes[t] = {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()};
+      const Eigen::Vector3f centroid = (a + b + c) / 3.0f;
+      items[t] = {{centroid.x(), centroid.y(), centroid.z()}, static_cast<std::uint32_t>(t)};
+    }
+  });
   if (n > 0) {
-    nodes_.reserve(2 * n);
-    nodes_.emplace_back();
-    Build(items, boxes, 0, 0, static_cast<std::uint32_t>(n), 0);
+    const auto count = static_cast<std::uint32_t>(n);
+    nodes_.resize(NodeCount(count));
+    Items scratch(n);
+    std::uint32_t next = 1;
+    if (workers >= 2 && count > 4) {
+      // The root's split here, its halves side by side. The layout is a single thread's: the
+      // children at 1 and 2, the left one's descendants from 3, the right one's after them.
+      const std::uint32_t middle = Split(items, scratch, 0, count);
+      std::uint32_t next_left = 3, next_right = 3 + NodeCount(middle) - 1;
+      ForEachPart(2, 2, [&](int part, std::size_t, std::size_t) {
+        if (part == 0) {
+          Build(items, scratch, boxes, 1, 0, middle, 1, &next_left);
+        } else {
+          Build(items, scratch, boxes, 2, middle, count, 1, &next_right);
+        }
+      });
+      nodes_[0].first = 1;
+      nodes_[0].count = 0;
+      MergeChildBoxes(0);
+      KEEPOUT_DASSERT(next_left == 3 + NodeCount(middle) - 1);
+      next = next_right;
+    } else {
+      Build(items, scratch, boxes, 0, 0, count, 0, &next);
+    }
+    KEEPOUT_DASSERT(next == nodes_.size());
   }
   // The triangles, leaf by leaf, so a leaf's are contiguous in memory.
   order_.resize(n);
   position_.resize(n);
   triangles_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t t = items[i].triangle;
-    order_[i] = t;
-    position_[t] = static_cast<std::uint32_t>(i);
-    Triangle& triangle = triangles_[i];
-    for (int k = 0; k < 3; ++k) triangle.v[k] = mesh.vertices[mesh.triangles[t][k]];
-    const Eigen::Vector3d a = triangle.v[0].cast<double>(), b = triangle.v[1].cast<double>(),
-                          c = triangle.v[2].cast<double>();
-    const Eigen::Vector3d normal = (b - a).cross(c - a);
-    const double area2 = normal.norm();
-    // A sliver's normal is not to be trusted: its plane bounds nothing (the triangle is tested).
-    if (area2 > 1e-18 && area2 > 1e-12 * (b - a).squaredNorm()) {
-      SlabBuilder plane(normal);
-      for (const Eigen::Vector3f& v : triangle.v) plane.Add(v);
-      triangle.plane = plane.Finish();
+  ForEachPart(workers, n, [&](int, std::size_t first, std::size_t last) {
+    for (std::size_t i = first; i < last; ++i) {
+      const std::uint32_t t = items[i].triangle;
+      order_[i] = t;
+      position_[t] = static_cast<std::uint32_t>(i);
+      Triangle& triangle = triangles_[i];
+      for (int k = 0; k < 3; ++k) triangle.v[k] = mesh.vertices[mesh.triangles[t][k]];
+      const Eigen::Vector3d a = triangle.v[0].cast<double>(), b = triangle.v[1].cast<double>(),
+                            c = triangle.v[2].cast<double>();
+      const Eigen::Vector3d normal = (b - a).cross(c - a);
+      const double area2 = normal.norm();
+      // A sliver's normal is not to be trusted: its plane bounds nothing (the triangle is
+      // tested).
+      if (area2 > 1e-18 && area2 > 1e-12 * (b - a).squaredNorm()) {
+        SlabBuilder plane(normal);
+        for (const Eigen::Vector3f& v : triangle.v) plane.Add(v);
+        triangle.plane = plane.Finish();
+      }
     }
-  }
+  });
   if (n > 0) {
     std::uint32_t begin = 0, end = 0;
-    SetSlabs(0, &begin, &end);
+    if (workers >= 2 && nodes_[0].count == 0) {
+      // The two subtrees' slabs side by side, then the root's from theirs.
+      Eigen::Vector3d sums[2];
+      std::uint32_t ranges[2][2];
+      ForEachPart(2, 2, [&](int part, std::size_t, std::size_t) {
+        sums[part] = SetSlabs(static_cast<std::uint32_t>(1 + part), &ranges[part][0],
+                              &ranges[part][1]);
+      });
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (const Eigen::Vector3d& normal : sums) sum += sum.dot(normal) < 0 ? Eigen::Vector3d(-normal) : normal;
+      FinishSlab(0, sum, ranges[0][0], ranges[1][1]);
+    } else {
+      SetSlabs(0, &begin, &end);
+    }
   }
+}
+
+std::uint32_t MeshIndex::NodeCount(std::uint32_t count) {
+  // A count below 2^32 halves to 4 or fewer within 31 levels: kMaxDepth is never what stops it.
+  if (count <= 4) return 1;
+  return 1 + NodeCount(count / 2) + NodeCount(count - count / 2);
 }
 
 double MeshIndex::Slab::Gap(const Eigen::Vector3d& q) const noexcept {
@@ -134,20 +196,95 @@ Eigen::Vector3d MeshIndex::SetSlabs(std::uint32_t index, std::uint32_t* begin,
     add(SetSlabs(left, begin, &middle));
     add(SetSlabs(left + 1, &right_begin, end));
   }
+  FinishSlab(index, sum, *begin, *end);
+  return sum;
+}
+
+void MeshIndex::FinishSlab(std::uint32_t index, const Eigen::Vector3d& sum, std::uint32_t begin,
+                           std::uint32_t end) {
   SlabBuilder slab(sum);
-  for (std::uint32_t i = *begin; i < *end; ++i) {
+  for (std::uint32_t i = begin; i < end; ++i) {
     for (const Eigen::Vector3f& v : triangles_[i].v) slab.Add(v);
   }
   Node& done = nodes_[index];
   done.slab = slab.Finish();
-  done.rep = *begin + (*end - *begin) / 2;
+  done.rep = begin + (end - begin) / 2;
   for (int k = 0; k < 3; ++k) done.rep_point[k] = triangles_[done.rep].v[0][k];
-  return sum;
 }
 
-void MeshIndex::Build(std::vector<BuildItem>& items,
-                      const std::vector<std::array<float, 6>>& boxes, std::uint32_t index,
-                      std::uint32_t begin, std::uint32_t end, int depth) {
+std::uint32_t MeshIndex::Split(Items& items, Items& scratch, std::uint32_t begin,
+                               std::uint32_t end) {
+  // The median centroid along the axis where the centroids spread most.
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (std::uint32_t i = begin; i < end; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], items[i].centroid[k]);
+      hi[k] = std::max(hi[k], items[i].centroid[k]);
+    }
+  }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k) {
+    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+  }
+  const std::uint32_t middle = begin + (end - begin) / 2;
+  auto select = [&](std::uint32_t first, std::uint32_t last) {
+    auto by = [&](auto along) {
+      std::nth_element(items.begin() + first, items.begin() + middle, items.begin() + last,
+                       [](const BuildItem& a, const BuildItem& b) {
+                         return a.centroid[decltype(along)::value] <
+                                b.centroid[decltype(along)::value];
+                       });
+    };
+    if (axis == 0) by(std::integral_constant<int, 0>{});
+    if (axis == 1) by(std::integral_constant<int, 1>{});
+    if (axis == 2) by(std::integral_constant<int, 2>{});
+  };
+  const float span = hi[axis] - lo[axis];
+  // About 8 items a bin, at most 2048 bins (the histogram stays in L1).
+  const std::uint32_t bins = std::min<std::uint32_t>(2048, (end - begin) / 8);
+  if (bins < 16 || !(span > 0) || !std::isfinite(span)) {
+    select(begin, end);
+    return middle;
+  }
+  // Otherwise a histogram of the centroids in `bins` bins of the span (the bin grows with
+  // the centroid, so every item of a lower bin is no greater than any of a higher one) finds the
+  // median's bin; the items are moved below, into and above it in one stable pass, and only the
+  // median's bin is left to select in. Two streaming passes instead of quickselect's branches.
+  const float scale = static_cast<float>(bins) / span;
+  const float origin = lo[axis];
+  auto bin = [&](const BuildItem& item) {
+    const float x = (item.centroid[axis] - origin) * scale;
+    return std::min(bins - 1, static_cast<std::uint32_t>(std::max(0.0f, x)));
+  };
+  std::array<std::uint32_t, 2048> counts;
+  std::fill_n(counts.begin(), bins, 0u);
+  for (std::uint32_t i = begin; i < end; ++i) ++counts[bin(items[i])];
+  std::uint32_t below = 0, median_bin = 0;
+  while (below + counts[median_bin] <= middle - begin) below += counts[median_bin++];
+  std::uint32_t next_low = begin, next_mid = begin + below,
+                next_high = begin + below + counts[median_bin];
+  const std::uint32_t mid_end = next_high;
+  for (std::uint32_t i = begin; i < end; ++i) {
+    const std::uint32_t b = bin(items[i]);
+    std::uint32_t& to = b < median_bin ? next_low : b == median_bin ? next_mid : next_high;
+    scratch[to++] = items[i];
+  }
+  std::copy(scratch.begin() + begin, scratch.begin() + end, items.begin() + begin);
+  select(begin + below, mid_end);
+  return middle;
+}
+
+void MeshIndex::MergeChildBoxes(std::uint32_t index) {
+  Node& node = nodes_[index];
+  const Node &l = nodes_[node.first], &r = nodes_[node.first + 1];
+  for (int k = 0; k < 3; ++k) {
+    node.lo[k] = std::min(l.lo[k], r.lo[k]);
+    node.hi[k] = std::max(l.hi[k], r.hi[k]);
+  }
+}
+
+void MeshIndex::Build(Items& items, Items& scratch, const Boxes& boxes, std::uint32_t index,
+                      std::uint32_t begin, std::uint32_t end, int depth, std::uint32_t* next) {
   if (end - begin <= 4 || depth >= kMaxDepth) {
     Node& leaf = nodes_[index];
     for (int k = 0; k < 3; ++k) {
@@ -165,38 +302,15 @@ void MeshIndex::Build(std::vector<BuildItem>& items,
     leaf.count = end - begin;
     return;
   }
-  // Split at the median centroid along the axis where the centroids spread most.
-  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (std::uint32_t i = begin; i < end; ++i) {
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min(lo[k], items[i].centroid[k]);
-      hi[k] = std::max(hi[k], items[i].centroid[k]);
-    }
-  }
-  int axis = 0;
-  for (int k = 1; k < 3; ++k) {
-    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-  }
-  const std::uint32_t middle = begin + (end - begin) / 2;
-  std::nth_element(items.begin() + begin, items.begin() + middle, items.begin() + end,
-                   [axis](const BuildItem& a, const BuildItem& b) {
-                     return a.centroid[axis] < b.centroid[axis];
-                   });
+  const std::uint32_t middle = Split(items, scratch, begin, end);
   // The children side by side: a visit reads both boxes from one place.
-  const auto left = static_cast<std::uint32_t>(nodes_.size());
-  nodes_.emplace_back();
-  nodes_.emplace_back();
-  Build(items, boxes, left, begin, middle, depth + 1);
-  Build(items, boxes, left + 1, middle, end, depth + 1);
-  // The box is the children's (nodes_ has grown: index afresh).
-  Node& node = nodes_[index];
-  const Node &l = nodes_[left], &r = nodes_[left + 1];
-  for (int k = 0; k < 3; ++k) {
-    node.lo[k] = std::min(l.lo[k], r.lo[k]);
-    node.hi[k] = std::max(l.hi[k], r.hi[k]);
-  }
-  node.first = left;
-  node.count = 0;
+  const std::uint32_t left = *next;
+  *next += 2;
+  Build(items, scratch, boxes, left, begin, middle, depth + 1, next);
+  Build(items, scratch, boxes, left + 1, middle, end, depth + 1, next);
+  nodes_[index].first = left;
+  nodes_[index].count = 0;
+  MergeChildBoxes(index);
 }
 
 ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint,

@@ -24,9 +24,15 @@ namespace keepout {
 /// Immutable after construction.
 class MeshIndex {
  public:
+  /// An index of no triangles (every query: found() == false).
+  MeshIndex() = default;
+
+  /// `threads` (0: up to two, as the machine has them) share the build: the two halves of the
+  /// root's split are built side by side, into the same layout a single thread makes, so the
+  /// index and every answer are the same whatever the count.
   /// @throws InputError if a triangle uses a vertex that does not exist, or a vertex is not
   ///         finite.
-  explicit MeshIndex(const TriangleMesh& mesh);
+  explicit MeshIndex(const TriangleMesh& mesh, int threads = 0);
 
   /// A query this close to a triangle is on the mesh: the search stops there. 1 nm is below the
   /// float vertices' own precision (6e-9 m at 0.1 m), so the answer is exact to that precision.
@@ -106,13 +112,29 @@ class MeshIndex {
     Eigen::Vector3f v[3];
     Slab plane;
   };
-  // Fills node `index` (already in nodes_) with triangles [begin, end) of items.
-  void Build(std::vector<BuildItem>& items, const std::vector<std::array<float, 6>>& boxes,
-             std::uint32_t index, std::uint32_t begin, std::uint32_t end, int depth);
+  // The build's scratch, large and short-lived: on huge pages too (a 4 KiB page fault costs
+  // microseconds in a VM, and the build touches tens of megabytes).
+  using Items = std::vector<BuildItem, HugePageAllocator<BuildItem>>;
+  using Boxes = std::vector<std::array<float, 6>, HugePageAllocator<std::array<float, 6>>>;
+  // How many nodes Build makes for `count` triangles (a leaf holds up to 4; the median split
+  // halves a node's count, so the shape of the tree depends on the count alone).
+  static std::uint32_t NodeCount(std::uint32_t count);
+  // Splits items [begin, end) at the median of the axis where their centroids spread most;
+  // scratch (as long as items) is used in the same range.
+  static std::uint32_t Split(Items& items, Items& scratch, std::uint32_t begin, std::uint32_t end);
+  // Fills node `index` (already in nodes_) with triangles [begin, end) of items; its
+  // descendants take the nodes from *next on (depth-first, children side by side).
+  void Build(Items& items, Items& scratch, const Boxes& boxes, std::uint32_t index,
+             std::uint32_t begin, std::uint32_t end, int depth, std::uint32_t* next);
+  // Inner node `index`'s box from its children's.
+  void MergeChildBoxes(std::uint32_t index);
   // Once the triangles are in leaf order: the slab of the node and of every node below it.
   // Returns the sum of its triangles' normals (each as long as twice its area) and sets the
   // range of triangles it holds.
   Eigen::Vector3d SetSlabs(std::uint32_t index, std::uint32_t* begin, std::uint32_t* end);
+  // SetSlabs' last step for node `index` holding triangles [begin, end) with summed normal sum.
+  void FinishSlab(std::uint32_t index, const Eigen::Vector3d& sum, std::uint32_t begin,
+                  std::uint32_t end);
 
   // The arrays a search reads at random, on huge pages where the kernel allows.
   std::vector<Triangle, HugePageAllocator<Triangle>> triangles_;  // leaf by leaf once built

@@ -236,6 +236,79 @@ TEST(KeepOutSolidTest, PinchedOutlinesAreMendedIntoAManifold) {
   ExpectQueriesMatchBruteForce(mesh, centre, 0.01, 200, 31);
 }
 
+// The solid is built in a window round the selection (widened when mending a pinch needs more):
+// every first margin gives the mesh the whole image gives, exactly, vertex for vertex.
+TEST(KeepOutSolidTest, AWindowRoundTheSelectionGivesTheWholeImagesSolid) {
+  PointCloud cloud = SurfaceCloud([](double x, double y) { return 0.1 + 0.2 * x + 0.1 * y * y; });
+  for (int r = 30; r < 34; ++r) {
+    for (int c = 12; c < 15; ++c) cloud.points[r * 64 + c].setConstant(NAN);  // no depth
+  }
+  std::mt19937_64 rng(5);
+  std::vector<std::vector<std::uint32_t>> selections;
+  // A lasso, one with a hole without depth, one along the image's border.
+  selections.push_back(Select(cloud, {{18, 8}, {46, 12}, {44, 36}, {20, 34}}));
+  selections.push_back(Select(cloud, {{5, 25}, {25, 25}, {25, 40}, {5, 40}}));
+  selections.push_back(Select(cloud, {{-1, -1}, {30, -1}, {30, 12}, {-1, 12}}));
+  // Pixels picked at random in small blocks, some at the image's edges: pinches everywhere,
+  // mended outwards.
+  for (int trial = 0; trial < 60; ++trial) {
+    const int r0 = trial % 3 == 0 ? 0 : static_cast<int>(rng() % 40);
+    const int c0 = trial % 3 == 1 ? 56 : static_cast<int>(rng() % 56);
+    std::bernoulli_distribution coin(0.3 + 0.4 * static_cast<double>(trial % 5) / 4);
+    std::vector<std::uint32_t> random;
+    for (int r = r0; r < std::min(48, r0 + 8); ++r) {
+      for (int c = c0; c < std::min(64, c0 + 8); ++c) {
+        if (coin(rng) && IsValidCameraPoint(cloud.points[r * 64 + c])) random.push_back(r * 64 + c);
+      }
+    }
+    if (random.size() >= 4) selections.push_back(random);
+  }
+  int mended_outside = 0;
+  for (std::size_t s = 0; s < selections.size(); ++s) {
+    SCOPED_TRACE("selection " + std::to_string(s));
+    const std::vector<std::uint32_t>& indices = selections[s];
+    // The mesh, or the error (a sparse pick may make no 2 x 2 block): the same for every margin.
+    auto solid = [&](int margin, TriangleMesh* mesh) -> std::string {
+      try {
+        *mesh = internal::KeepOutSolidMeshInWindow(cloud, kCamera, indices, {}, margin);
+      } catch (const InputError& e) {
+        return e.what();
+      }
+      return "";
+    };
+    TriangleMesh whole;
+    const std::string whole_error = solid(1 << 20, &whole);
+    for (const int margin : {1, 2, 4}) {
+      TriangleMesh windowed;
+      ASSERT_EQ(solid(margin, &windowed), whole_error) << "margin " << margin;
+      ASSERT_EQ(windowed.vertices.size(), whole.vertices.size()) << "margin " << margin;
+      ASSERT_EQ(windowed.triangles, whole.triangles) << "margin " << margin;
+      for (std::size_t v = 0; v < whole.vertices.size(); ++v) {
+        ASSERT_EQ(windowed.vertices[v], whole.vertices[v]) << "margin " << margin << " vertex " << v;
+      }
+    }
+    if (!whole_error.empty()) continue;
+    ExpectClosedManifold(whole);
+    // Did mending reach beyond the selection's box, into the margin? (In 4,000 random picks it
+    // reached one pixel, the narrowest margin's, and never two; a wider reach widens the window.)
+    int lo_r = 64, hi_r = -1, lo_c = 64, hi_c = -1;
+    for (const std::uint32_t i : indices) {
+      lo_r = std::min(lo_r, static_cast<int>(i / 64));
+      hi_r = std::max(hi_r, static_cast<int>(i / 64));
+      lo_c = std::min(lo_c, static_cast<int>(i % 64));
+      hi_c = std::max(hi_c, static_cast<int>(i % 64));
+    }
+    int reach = 0;
+    for (std::size_t v = 0; v < whole.vertices.size() / 2; ++v) {
+      const Eigen::Vector2d px = kCamera.Project(whole.vertices[v].cast<double>());
+      const int r = static_cast<int>(std::lround(px.y())), c = static_cast<int>(std::lround(px.x()));
+      reach = std::max({reach, lo_r - r, r - hi_r, lo_c - c, c - hi_c});
+    }
+    mended_outside += reach >= 1;
+  }
+  EXPECT_GT(mended_outside, 0) << "no mending reached the margin";
+}
+
 TEST(KeepOutSolidTest, UnorganisedPointsAndClosedPatchesGiveTheSameSolid) {
   const PointCloud cloud = SurfaceCloud([](double x, double) { return 0.1 + 0.2 * x; });
   const std::vector<Eigen::Vector2d> lasso = {{18, 8}, {46, 12}, {44, 36}, {20, 34}};

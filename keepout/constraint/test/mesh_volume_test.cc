@@ -135,6 +135,32 @@ TEST(MeshVolumeTest, OpenPatchIsExactInsideAndSilentPastItsEdges) {
   EXPECT_NEAR(volume.Query(V(0.010, 0.003, surface + 0.001)).d_m, -0.001, 1e-12);
 }
 
+// Large enough for the index and the faces to be built side by side: the volume answers as the
+// one-thread build does, query for query.
+TEST(MeshVolumeTest, TwoThreadsBuildTheVolumeOneThreadBuilds) {
+  TriangleMesh mesh = Patch(70);  // 9,800 triangles
+  for (auto& v : mesh.vertices) v.z() += 0.004f * std::sin(300 * v.x()) * std::cos(200 * v.y());
+  const MeshVolume one(mesh, V::Zero(), MeshVolume::Orientation::kTowardsCamera, 1);
+  const MeshVolume two(mesh, V::Zero(), MeshVolume::Orientation::kTowardsCamera, 2);
+  ASSERT_EQ(one.triangle_count(), two.triangle_count());
+  ASSERT_EQ(one.boundary_edge_count(), two.boundary_edge_count());
+  EXPECT_EQ(one.boundary_edge_count(), 4u * 70);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-0.04, 0.04), dz(-0.01, 0.01);
+  int finite = 0;
+  for (int q = 0; q < 2000; ++q) {
+    const V x(u(rng), u(rng), 0.08 + dz(rng));
+    const SurfaceQuery a = one.Query(x), b = two.Query(x);
+    ASSERT_EQ(a.d_m, b.d_m) << q;
+    ASSERT_EQ(a.feature, b.feature) << q;
+    if (!std::isfinite(a.d_m)) continue;
+    ++finite;
+    ASSERT_EQ(a.n_C, b.n_C) << q;
+    ASSERT_EQ(a.c_C, b.c_C) << q;
+  }
+  EXPECT_GT(finite, 1000);
+}
+
 TEST(MeshVolumeTest, BadMeshesAreRejected) {
   TriangleMesh none = Cube();
   none.triangles.clear();

@@ -318,6 +318,31 @@ TEST(MeshIndexTest, GridMeshEqualsBruteForce) {
   ExpectMeshMatchesBruteForce(GridMesh(40, rng), rng, 1000, 0.3);
 }
 
+// Above MeshIndex's threshold for a second thread: built on two threads, the index answers every
+// query as the one-thread build does (the same triangle, point and distance), and as brute force.
+TEST(MeshIndexTest, TwoThreadsBuildTheIndexOneThreadBuilds) {
+  std::mt19937 rng(17);
+  const TriangleMesh mesh = GridMesh(80, rng);  // 12,482 triangles
+  ASSERT_GT(mesh.triangles.size(), 8192u);
+  const MeshIndex one(mesh, 1), two(mesh, 2);
+  Eigen::AlignedBox3d box;
+  for (const auto& v : mesh.vertices) box.extend(v.cast<double>());
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::uint32_t hint = ClosestPoint::kNone;
+  for (int q = 0; q < 3000; ++q) {
+    const V query = box.min() - 0.2 * box.sizes() +
+                    1.4 * box.sizes().cwiseProduct(V(unit(rng), unit(rng), unit(rng)));
+    const double slack = q % 3 == 0 ? 0.1 : 0.0;
+    const ClosestPoint a = one.Nearest(query, hint, slack), b = two.Nearest(query, hint, slack);
+    ASSERT_EQ(a.index, b.index) << q;
+    ASSERT_EQ(a.point, b.point) << q;
+    ASSERT_EQ(a.distance, b.distance) << q;
+    ASSERT_EQ(one.AnyWithin(query, a.distance * 1.01, hint), two.AnyWithin(query, a.distance * 1.01, hint));
+    hint = a.index;
+  }
+  ExpectMeshMatchesBruteForce(mesh, rng, 150, 0.3);  // the default: two threads where there are
+}
+
 TEST(MeshIndexTest, TriangleSoupEqualsBruteForce) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> coord(-1, 1);
