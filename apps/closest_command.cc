@@ -6,9 +6,9 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
-#include <memory>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -46,7 +46,8 @@ std::string Lower(std::string s) {
 
 // The keep-out solid's boundary: closest point, signed distance (negative inside) and the
 // outward normal, per query.
-static int RunClosestOnSolid(const ClosestOptions& options, const std::vector<Eigen::Vector3d>& queries) {
+static int RunClosestOnSolid(const ClosestOptions& options,
+                             const std::vector<Eigen::Vector3d>& queries) {
   std::string what;
   const TriangleMesh mesh = BuildSolidFromLasso(options.solid, &what);
   const auto start = std::chrono::steady_clock::now();
@@ -59,8 +60,8 @@ static int RunClosestOnSolid(const ClosestOptions& options, const std::vector<Ei
     char row[192];
     for (const SurfaceQuery& a : answers) {
       if (std::isfinite(a.d_m)) {
-        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", a.c_C.x(),
-                      a.c_C.y(), a.c_C.z(), a.d_m, a.n_C.x(), a.n_C.y(), a.n_C.z());
+        std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", a.c_C.x(), a.c_C.y(),
+                      a.c_C.z(), a.d_m, a.n_C.x(), a.n_C.y(), a.n_C.z());
       } else {
         std::snprintf(row, sizeof row, "nan,nan,nan,nan,nan,nan,nan\n");
       }
@@ -89,13 +90,23 @@ int RunClosest(const ClosestOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   std::string what;
   if (!mesh.triangles.empty()) {
+    // Each query starts from the previous answer (a path of queries is found sooner; the
+    // answers are the same either way).
     const MeshIndex index(mesh);
-    for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = index.Nearest(queries[i]);
+    std::uint32_t hint = ClosestPoint::kNone;
+    for (std::size_t i = 0; i < queries.size(); ++i) {
+      answers[i] = index.Nearest(queries[i], hint);
+      if (answers[i].found()) hint = answers[i].index;
+    }
     what = std::to_string(mesh.triangles.size()) + " triangles";
   } else {
     const PointSetIndex index(mesh.vertices);
     if (index.size() == 0) throw InputError(options.geometry_path + ": has no finite point");
-    for (std::size_t i = 0; i < queries.size(); ++i) answers[i] = index.Nearest(queries[i]);
+    std::uint32_t hint = ClosestPoint::kNone;
+    for (std::size_t i = 0; i < queries.size(); ++i) {
+      answers[i] = index.Nearest(queries[i], hint);
+      if (answers[i].found()) hint = answers[i].index;
+    }
     what = std::to_string(index.size()) + " points";
   }
   const double ms =

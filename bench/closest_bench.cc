@@ -1,11 +1,13 @@
-// Closest-point benchmark: keepout's k-d tree and BVH against VTK's locators (vtkCellLocator is
-// the thesis's choice), in one process, on the same data and queries. Prints build time, mean and
-// p99.9 query latency, and the ratio of means.
+// Closest-point benchmark: keepout's k-d tree and BVH against the peers a user would pick, in one
+// process, on the same data and queries: VTK's locators (vtkCellLocator is the thesis's choice),
+// CGAL's k-d tree and AABB tree, and nanoflann as a user would configure it (floats throughout).
+// Prints build time, mean, p99 and p99.9 query latency, and the ratios of means and of p99s.
 //
 //   build/bin/keepout bench closest [--queries N] [--max-distance-mm D]
 //
 // Two query sets: independent random tool positions, and a tool path sampled at 1 kHz (what the
-// haptic loop asks).
+// haptic loop asks). Along the path, keepout passes the last answer as the hint, as the loop does
+// (and so does CGAL's AABB tree, which takes one too).
 
 #include <vtkCellArray.h>
 #include <vtkCellLocator.h>
@@ -25,6 +27,17 @@
 #include <random>
 #include <string>
 #include <vector>
+
+#include <nanoflann.hpp>
+
+#ifdef KEEPOUT_BENCH_CGAL
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Orthogonal_k_neighbor_search.h>
+#include <CGAL/Search_traits_3.h>
+#include <CGAL/Simple_cartesian.h>
+#endif
 
 #include "bench/machine.h"
 
@@ -186,6 +199,105 @@ void AddVtkCellLocators(vtkPolyData* data, const std::vector<Eigen::Vector3d>& q
       CellQuery(static_cell.Get()), queries));
 }
 
+// nanoflann as a user would set it up for a float cloud: float points, float queries, float
+// distances, leaves of 10 (its default). Reported is the double distance to the sample it picks.
+class NanoflannFloat {
+ public:
+  explicit NanoflannFloat(const std::vector<Eigen::Vector3f>& points)
+      : cloud_{points}, tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {}
+  double Distance(const Eigen::Vector3d& q) const {
+    const Eigen::Vector3f query = q.cast<float>();
+    std::uint32_t index = 0;
+    float d2 = 0;
+    nanoflann::KNNResultSet<float, std::uint32_t> result(1);
+    result.init(&index, &d2);
+    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams());
+    return (cloud_.points[index].cast<double>() - q).norm();
+  }
+
+ private:
+  struct Cloud {
+    const std::vector<Eigen::Vector3f>& points;
+    std::size_t kdtree_get_point_count() const { return points.size(); }
+    float kdtree_get_pt(std::size_t i, std::size_t dim) const {
+      return points[i][static_cast<Eigen::Index>(dim)];
+    }
+    template <class Box>
+    bool kdtree_get_bbox(Box&) const {
+      return false;
+    }
+  };
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>,
+                                                   Cloud, 3, std::uint32_t>;
+  Cloud cloud_;
+  Tree tree_;
+};
+
+#ifdef KEEPOUT_BENCH_CGAL
+using CgalKernel = CGAL::Simple_cartesian<double>;
+
+// CGAL's k-d tree (sliding midpoint, buckets of 10) with its exact nearest-neighbour search, as
+// its manual shows it.
+class CgalKdTree {
+ public:
+  explicit CgalKdTree(const std::vector<Eigen::Vector3f>& points) {
+    std::vector<CgalKernel::Point_3> p;
+    p.reserve(points.size());
+    for (const auto& v : points) p.emplace_back(v.x(), v.y(), v.z());
+    tree_.insert(p.begin(), p.end());
+    tree_.build();
+  }
+  double Distance(const Eigen::Vector3d& q) const {
+    const Search search(tree_, CgalKernel::Point_3(q.x(), q.y(), q.z()), 1);
+    return std::sqrt(search.begin()->second);
+  }
+
+ private:
+  using Traits = CGAL::Search_traits_3<CgalKernel>;
+  using Search = CGAL::Orthogonal_k_neighbor_search<Traits>;
+  Search::Tree tree_;
+};
+
+// CGAL's AABB tree over the triangles, with its distance queries accelerated (its internal k-d
+// tree of reference points), as its manual shows it. Along a path it takes the last answer as
+// its hint, like keepout.
+class CgalAabbTree {
+ public:
+  explicit CgalAabbTree(const TriangleMesh& mesh) {
+    const auto point = [&](std::uint32_t i) {
+      const Eigen::Vector3f& v = mesh.vertices[i];
+      return CgalKernel::Point_3(v.x(), v.y(), v.z());
+    };
+    triangles_.reserve(mesh.triangles.size());
+    for (const auto& t : mesh.triangles)
+      triangles_.emplace_back(point(t[0]), point(t[1]), point(t[2]));
+    tree_.insert(triangles_.begin(), triangles_.end());
+    tree_.build();
+    tree_.accelerate_distance_queries();
+  }
+  double Distance(const Eigen::Vector3d& q) const {
+    const CgalKernel::Point_3 p(q.x(), q.y(), q.z());
+    return std::sqrt(CGAL::squared_distance(p, tree_.closest_point(p)));
+  }
+  double DistanceFromLast(const Eigen::Vector3d& q) {
+    const CgalKernel::Point_3 p(q.x(), q.y(), q.z());
+    last_ = have_last_ ? tree_.closest_point_and_primitive(p, last_)
+                       : tree_.closest_point_and_primitive(p);
+    have_last_ = true;
+    return std::sqrt(CGAL::squared_distance(p, last_.first));
+  }
+
+ private:
+  using Triangles = std::vector<CgalKernel::Triangle_3>;
+  using Primitive = CGAL::AABB_triangle_primitive<CgalKernel, Triangles::const_iterator>;
+  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<CgalKernel, Primitive>>;
+  Triangles triangles_;
+  Tree tree_;
+  Tree::Point_and_primitive_id last_;
+  bool have_last_ = false;
+};
+#endif
+
 void Report(const std::string& name, const std::vector<Timing>& timings) {
   const Timing& ours = timings.front();
   for (const Timing& t : timings) {
@@ -195,9 +307,9 @@ void Report(const std::string& name, const std::vector<Timing>& timings) {
     }
     char note[64] = "";
     if (disagree) std::snprintf(note, sizeof note, "(%zu answers differ)", disagree);
-    std::printf("%-22s %-24s %10.1f %10.3f %10.3f %10.3f %8.1fx %s\n", name.c_str(),
+    std::printf("%-22s %-26s %10.1f %10.3f %10.3f %10.3f %8.2fx %8.2fx %s\n", name.c_str(),
                 t.method.c_str(), t.build_ms, t.mean_us, t.p99_us, t.p999_us,
-                t.mean_us / ours.mean_us, note);
+                t.mean_us / ours.mean_us, t.p99_us / ours.p99_us, note);
   }
 }
 
@@ -219,10 +331,11 @@ int main(int argc, char** argv) {
       "process, "
       "same data)\n",
       query_count, max_distance_mm);
-  std::printf("%-22s %-24s %10s %10s %10s %10s %9s\n", "geometry", "method", "build ms", "mean us",
-              "p99 us", "p99.9 us", "vs keepout");
+  std::printf("%-22s %-26s %10s %10s %10s %10s %9s %9s\n", "geometry", "method", "build ms",
+              "mean us", "p99 us", "p99.9 us", "mean/ours", "p99/ours");
   const std::vector<Eigen::Vector3d> path = ToolPath(query_count, max_distance_mm * 1e-3);
-  for (std::size_t n : {10'000u, 100'000u, 1'000'000u}) {
+  // 1,310,720 points: a 1280x1024 cloud.
+  for (std::size_t n : {10'000u, 100'000u, 1'310'720u}) {
     std::fprintf(stderr, "bench closest: %zu points...\n", n);
     const std::vector<Eigen::Vector3f> points = SurfacePoints(n, 7);
     std::unique_ptr<PointSetIndex> ours;
@@ -230,6 +343,16 @@ int main(int argc, char** argv) {
     timings.push_back(Measure(
         "keepout k-d tree", [&] { ours = std::make_unique<PointSetIndex>(points); },
         [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, queries));
+    std::unique_ptr<NanoflannFloat> floats;
+    timings.push_back(Measure(
+        "nanoflann, floats", [&] { floats = std::make_unique<NanoflannFloat>(points); },
+        [&](const Eigen::Vector3d& q) { return floats->Distance(q); }, queries));
+#ifdef KEEPOUT_BENCH_CGAL
+    std::unique_ptr<CgalKdTree> cgal;
+    timings.push_back(Measure(
+        "CGAL k-d tree", [&] { cgal = std::make_unique<CgalKdTree>(points); },
+        [&](const Eigen::Vector3d& q) { return cgal->Distance(q); }, queries));
+#endif
     vtkNew<vtkPolyData> data = ToVtk(points, nullptr);
     AddVtkCellLocators(data, queries, &timings);
     vtkNew<vtkStaticPointLocator> static_point;
@@ -249,11 +372,27 @@ int main(int argc, char** argv) {
     char name[32];
     std::snprintf(name, sizeof name, "%zu points", n);
     Report(name, timings);
-    // Along the tool path, as the haptic loop asks.
+    // Along the tool path, as the haptic loop asks: with the last answer as the hint, and cold.
     std::vector<Timing> along;
+    std::uint32_t last = ClosestPoint::kNone;
     along.push_back(Measure(
-        "keepout k-d tree", [] {},
+        "keepout k-d tree, hinted", [] {},
+        [&](const Eigen::Vector3d& q) {
+          const ClosestPoint c = ours->Nearest(q, last);
+          last = c.index;
+          return c.distance;
+        },
+        path));
+    along.push_back(Measure(
+        "keepout k-d tree, cold", [] {},
         [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path));
+    along.push_back(Measure(
+        "nanoflann, floats", [] {}, [&](const Eigen::Vector3d& q) { return floats->Distance(q); },
+        path));
+#ifdef KEEPOUT_BENCH_CGAL
+    along.push_back(Measure(
+        "CGAL k-d tree", [] {}, [&](const Eigen::Vector3d& q) { return cgal->Distance(q); }, path));
+#endif
     vtkNew<vtkStaticCellLocator> static_cell;
     along.push_back(Measure(
         "vtkStaticCellLocator",
@@ -272,10 +411,49 @@ int main(int argc, char** argv) {
   timings.push_back(Measure(
       "keepout BVH", [&] { ours = std::make_unique<MeshIndex>(mesh); },
       [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, queries));
+#ifdef KEEPOUT_BENCH_CGAL
+  std::unique_ptr<CgalAabbTree> aabb;
+  timings.push_back(Measure(
+      "CGAL AABB tree", [&] { aabb = std::make_unique<CgalAabbTree>(mesh); },
+      [&](const Eigen::Vector3d& q) { return aabb->Distance(q); }, queries));
+#endif
   vtkNew<vtkPolyData> data = ToVtk(mesh.vertices, &mesh.triangles);
   AddVtkCellLocators(data, queries, &timings);
   char name[32];
   std::snprintf(name, sizeof name, "%zu triangles", mesh.triangles.size());
   Report(name, timings);
+  std::vector<Timing> along;
+  std::uint32_t last = ClosestPoint::kNone;
+  along.push_back(Measure(
+      "keepout BVH, hinted", [] {},
+      [&](const Eigen::Vector3d& q) {
+        const ClosestPoint c = ours->Nearest(q, last);
+        last = c.index;
+        return c.distance;
+      },
+      path));
+  along.push_back(Measure(
+      "keepout BVH, cold", [] {},
+      [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path));
+#ifdef KEEPOUT_BENCH_CGAL
+  along.push_back(Measure(
+      "CGAL AABB tree, hinted", [] {},
+      [&](const Eigen::Vector3d& q) { return aabb->DistanceFromLast(q); }, path));
+#endif
+  vtkNew<vtkStaticCellLocator> static_cell;
+  along.push_back(Measure(
+      "vtkStaticCellLocator",
+      [&] {
+        static_cell->SetDataSet(data);
+        static_cell->BuildLocator();
+      },
+      CellQuery(static_cell.Get()), path));
+  std::snprintf(name, sizeof name, "%zu tri, tool path", mesh.triangles.size());
+  Report(name, along);
+#ifndef KEEPOUT_BENCH_CGAL
+  std::printf(
+      "(CGAL not found at build time: its k-d tree and AABB tree were not measured; "
+      "scripts/install-deps.sh bench installs it)\n");
+#endif
   return 0;
 }

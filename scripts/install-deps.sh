@@ -4,7 +4,7 @@
 #
 #   scripts/install-deps.sh            build + test dependencies of the library, apps and tests
 #   scripts/install-deps.sh dev        + clang-format, clang-tidy (make format / make lint)
-#   scripts/install-deps.sh bench      + the thesis's baseline libraries for bench/ (VTK, PCL)
+#   scripts/install-deps.sh bench      + the baselines and peers for bench/ (VTK, PCL, CGAL)
 #   scripts/install-deps.sh fuzz       + clang-14 with libFuzzer (make fuzz)
 set -euo pipefail
 
@@ -28,7 +28,7 @@ core=(
   python3-rospy python3-roslaunch python3-rosbag python3-rostopic  # rosmaster, roslaunch, rosbag
 )
 dev=(clang-format clang-tidy time)  # time: /usr/bin/time -v for scripts/absurd-headers.sh
-bench=(libvtk9-dev libpcl-dev)  # vtkCellLocator, pcl::Poisson: the thesis's baselines (bench/ only)
+bench=(libvtk9-dev libpcl-dev libcgal-dev)  # vtkCellLocator, pcl::Poisson (the thesis's baselines), CGAL (peers); bench/ only
 fuzz=(clang-14 libclang-rt-14-dev llvm-14)  # libFuzzer and the sanitizers' runtimes, symbolizer
 
 wanted=("${core[@]}")

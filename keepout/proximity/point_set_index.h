@@ -11,9 +11,10 @@ namespace keepout {
 
 /// Exact nearest-sample queries over a point set (a k-d tree from nanoflann).
 ///
-/// The points are copied in double precision, so that the distance a query reports is computed
-/// exactly as brute force computes it. Non-finite points are left out (nothing is ever closest
-/// to them); ClosestPoint::index refers to the input order. Immutable after construction.
+/// The points are kept as the floats they arrive in, in the tree's leaf order (a leaf's points
+/// are contiguous), and every distance is computed in double from them, exactly as brute force on
+/// the input computes it. Non-finite points are left out (nothing is ever closest to them);
+/// ClosestPoint::index refers to the input order. Immutable after construction.
 class PointSetIndex {
  public:
   explicit PointSetIndex(const std::vector<Eigen::Vector3f>& points);
@@ -23,7 +24,14 @@ class PointSetIndex {
 
   /// The nearest sample. Allocates nothing and throws nothing; an empty index or a non-finite
   /// query gives an answer with found() == false.
-  ClosestPoint Nearest(const Eigen::Vector3d& query) const noexcept;
+  ///
+  /// `hint`, a sample (ClosestPoint::index) likely to be near, such as the answer for the
+  /// previous position of a moving tool, starts the search with its distance as the bound:
+  /// only samples strictly closer can replace it, so the distance is the same as without a
+  /// hint, found sooner. (Among samples at exactly the same distance, the hint is kept.) An
+  /// out-of-range or left-out hint is ignored.
+  ClosestPoint Nearest(const Eigen::Vector3d& query,
+                       std::uint32_t hint = ClosestPoint::kNone) const noexcept;
 
   /// The k nearest samples, nearest first, into caller-owned buffers of at least k entries:
   /// input indices and squared distances. Returns how many were found (fewer than k only for a

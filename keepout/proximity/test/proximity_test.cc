@@ -90,6 +90,52 @@ TEST(PointSetIndexTest, EqualsBruteForce) {
   }
 }
 
+// A hint (the answer for a nearby earlier query, a random sample, a left-out or out-of-range
+// index) changes how soon the nearest sample is found, never its distance.
+TEST(PointSetIndexTest, AHintGivesBruteForcesDistance) {
+  std::mt19937 rng(21);
+  std::vector<Eigen::Vector3f> points = RandomPoints(rng, 4000);
+  points[11] = Eigen::Vector3f(NAN, 0, 0);  // left out: as a hint, ignored
+  points[12] = points[13];                  // a tie: either may be the answer
+  const PointSetIndex index(points);
+  const auto brute_force = [&](const V& query) {
+    double best = INFINITY;
+    for (const auto& p : points) {
+      if (p.allFinite()) best = std::min(best, (p.cast<double>() - query).norm());
+    }
+    return best;
+  };
+  std::uniform_int_distribution<std::uint32_t> any(0,
+                                                   static_cast<std::uint32_t>(points.size()) - 1);
+  std::uniform_real_distribution<double> step(-0.002, 0.002), coord(-0.07, 0.07);
+  V tool(0, 0, 0.08);
+  std::uint32_t previous = ClosestPoint::kNone;
+  for (int q = 0; q < 2000; ++q) {
+    // A tool wandering through and around the cloud, asking with the last answer as the hint.
+    tool += V(step(rng), step(rng), step(rng));
+    tool = tool.cwiseMax(V(-0.07, -0.07, 0.01)).cwiseMin(V(0.07, 0.07, 0.15));
+    const double best = brute_force(tool);
+    const ClosestPoint warm = index.Nearest(tool, previous);
+    ASSERT_TRUE(warm.found());
+    ASSERT_DOUBLE_EQ(warm.distance, best) << q;
+    ASSERT_DOUBLE_EQ((points[warm.index].cast<double>() - tool).norm(), best) << q;
+    EXPECT_EQ(warm.point, points[warm.index].cast<double>());
+    previous = warm.index;
+    const V far(coord(rng), coord(rng), 0.08 + coord(rng));
+    const double far_best = brute_force(far);
+    for (const std::uint32_t hint :
+         {any(rng), std::uint32_t{11}, std::uint32_t{12}, static_cast<std::uint32_t>(points.size()),
+          ClosestPoint::kNone}) {
+      ASSERT_DOUBLE_EQ(index.Nearest(far, hint).distance, far_best) << q << " hint " << hint;
+    }
+  }
+  // Queried at a sample, with a far hint: the sample itself, at distance 0.
+  const ClosestPoint at = index.Nearest(points[100].cast<double>(), 3000);
+  EXPECT_EQ(at.distance, 0.0);
+  EXPECT_EQ(at.point, points[100].cast<double>());
+  EXPECT_FALSE(index.Nearest({NAN, 0, 0}, 5).found());
+}
+
 TEST(PointSetIndexTest, KNearestEqualsBruteForce) {
   std::mt19937 rng(12);
   const std::vector<Eigen::Vector3f> points = RandomPoints(rng, 3000);
@@ -183,11 +229,14 @@ void ExpectHintsAndSlackMatchBruteForce(const TriangleMesh& mesh, std::mt19937& 
   for (const auto& v : mesh.vertices) box.extend(v.cast<double>());
   std::uniform_real_distribution<double> unit(0, 1);
   std::uniform_int_distribution<std::uint32_t> any(0, n - 1);
-  auto corner = [&](std::uint32_t t, int k) { return mesh.vertices[mesh.triangles[t][k]].cast<double>(); };
+  auto corner = [&](std::uint32_t t, int k) {
+    return mesh.vertices[mesh.triangles[t][k]].cast<double>();
+  };
   auto brute = [&](const V& q) {
     double best = INFINITY;
     for (std::uint32_t t = 0; t < n; ++t)
-      best = std::min(best, (ClosestPointOnTriangle(q, corner(t, 0), corner(t, 1), corner(t, 2)) - q).norm());
+      best = std::min(
+          best, (ClosestPointOnTriangle(q, corner(t, 0), corner(t, 1), corner(t, 2)) - q).norm());
     return best;
   };
   for (int q = 0; q < 500; ++q) {
@@ -218,7 +267,8 @@ void ExpectHintsAndSlackMatchBruteForce(const TriangleMesh& mesh, std::mt19937& 
     const std::uint32_t t = any(rng);
     double a = unit(rng), b = unit(rng);
     if (a + b > 1) a = 1 - a, b = 1 - b;
-    const V on = corner(t, 0) + a * (corner(t, 1) - corner(t, 0)) + b * (corner(t, 2) - corner(t, 0));
+    const V on =
+        corner(t, 0) + a * (corner(t, 1) - corner(t, 0)) + b * (corner(t, 2) - corner(t, 0));
     ASSERT_LE(index.Nearest(on).distance, MeshIndex::kOnMesh_m) << q;
     ASSERT_LE(index.Nearest(on, any(rng)).distance, MeshIndex::kOnMesh_m) << q;
   }
@@ -269,7 +319,8 @@ TEST(MeshIndexTest, ThinTiltedSheetsEqualBruteForce) {
     for (int r = 0; r < n; ++r) {
       for (int c = 0; c < n; ++c) {
         const float x = 0.0005f * static_cast<float>(c), y = 0.0005f * static_cast<float>(r);
-        const float z = 0.0004f * std::sin(x * 400) * std::cos(y * 300) + 1e-4f * static_cast<float>(sheet);
+        const float z =
+            0.0004f * std::sin(x * 400) * std::cos(y * 300) + 1e-4f * static_cast<float>(sheet);
         mesh.vertices.push_back(tilt * Eigen::Vector3f(x, y, z) + Eigen::Vector3f(0, 0, 0.08f));
       }
     }
@@ -337,7 +388,8 @@ TEST(MeshIndexTest, TwoThreadsBuildTheIndexOneThreadBuilds) {
     ASSERT_EQ(a.index, b.index) << q;
     ASSERT_EQ(a.point, b.point) << q;
     ASSERT_EQ(a.distance, b.distance) << q;
-    ASSERT_EQ(one.AnyWithin(query, a.distance * 1.01, hint), two.AnyWithin(query, a.distance * 1.01, hint));
+    ASSERT_EQ(one.AnyWithin(query, a.distance * 1.01, hint),
+              two.AnyWithin(query, a.distance * 1.01, hint));
     hint = a.index;
   }
   ExpectMeshMatchesBruteForce(mesh, rng, 150, 0.3);  // the default: two threads where there are
