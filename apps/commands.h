@@ -65,6 +65,7 @@ StereoRig ReadCalibOption(const std::string& calib_path, bool rectified, bool* i
 struct TrackOptions {
   std::string left_dir, right_dir, calib_path, lasso_path, out_dir, truth_path;
   bool rectified = false;
+  bool half_resolution = false;  ///< match each frame at half resolution (SgbmParams)
   TrackerConfig::Model model = TrackerConfig::Model::kLocalAffine;
   bool json = false;
 };
@@ -129,7 +130,7 @@ struct StudyOptions {
   std::string out_dir = "out/study";
   unsigned seed = 1;
   double time_limit_s = 120;
-  int threads = 0;  ///< 0: one per core
+  int threads = 0;        ///< 0: one per core
   bool reactions = true;  ///< the simulated surgeon reacts to cues (off: the force alone differs)
   bool ablation = true;   ///< also run {force, cues} x {on, off} and report each
   SceneOptions scene;

@@ -228,6 +228,9 @@ void RegisterStereo(CLI::App& app, Commands* commands) {
       ->capture_default_str();
   cmd->add_option("--max-depth", sgbm.max_depth_m, "Farther is not tissue: NaN (m)")
       ->capture_default_str();
+  cmd->add_flag("--half-resolution", sgbm.half_resolution,
+                "Match at half resolution (about 3x faster; the cloud stays full size; about "
+                "twice the depth error)");
   cmd->add_flag("--json", o->json, "Print one JSON line: width, height, valid, stereo_ms");
   commands->push_back({cmd, "keepout stereo", [o] { return RunStereo(*o); }});
 }
@@ -245,6 +248,9 @@ void RegisterTrack(CLI::App& app, Commands* commands) {
       ->required();
   cmd->add_flag("--rectified", o->rectified,
                 "The pairs are already rectified (K1 is the rectified camera)");
+  cmd->add_flag("--half-resolution", o->half_resolution,
+                "Match each pair at half resolution (about 3x faster, about twice the depth "
+                "error)");
   cmd->add_option("--lasso", o->lasso_path,
                   "The area, drawn on the first frame (JSON vertices, left rectified pixels)")
       ->required()

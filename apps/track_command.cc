@@ -74,7 +74,9 @@ int RunTrack(const TrackOptions& options) {
   }
   bool rectified = false;
   const StereoRig rig = ReadCalibOption(options.calib_path, options.rectified, &rectified);
-  const StereoDepth depth(rig, SgbmParams{}, rectified);
+  SgbmParams sgbm;
+  sgbm.half_resolution = options.half_resolution;
+  const StereoDepth depth(rig, sgbm, rectified);
   const Lasso drawn = ReadLassoJson(options.lasso_path);
   // truth.csv (as `keepout frames` writes it): frame, t_s, vertex, u, v.
   std::map<int, std::vector<Eigen::Vector2d>> truth;

@@ -7,7 +7,8 @@
 //
 // Two query sets: independent random tool positions, and a tool path sampled at 1 kHz (what the
 // haptic loop asks). Along the path, keepout passes the last answer as the hint, as the loop does
-// (and so does CGAL's AABB tree, which takes one too).
+// (and so does CGAL's AABB tree, which takes one too). Each method runs the whole path once
+// before it is timed, so that none is timed with the caches another one filled.
 
 #include <vtkCellArray.h>
 #include <vtkCellLocator.h>
@@ -116,14 +117,13 @@ struct Timing {
 
 Timing Measure(const std::string& method, const std::function<void()>& build,
                const std::function<double(const Eigen::Vector3d&)>& query,
-               const std::vector<Eigen::Vector3d>& queries) {
+               const std::vector<Eigen::Vector3d>& queries, std::size_t warm_up = 200) {
   Timing t;
   t.method = method;
   const auto start = Clock::now();
   build();
   t.build_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  for (int warm = 0; warm < 200; ++warm)
-    query(queries[static_cast<std::size_t>(warm) % queries.size()]);
+  for (std::size_t warm = 0; warm < warm_up; ++warm) query(queries[warm % queries.size()]);
   std::vector<double> us;
   us.reserve(queries.size());
   t.distances.reserve(queries.size());
@@ -382,16 +382,17 @@ int main(int argc, char** argv) {
           last = c.index;
           return c.distance;
         },
-        path));
+        path, path.size()));
     along.push_back(Measure(
         "keepout k-d tree, cold", [] {},
-        [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path));
+        [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path, path.size()));
     along.push_back(Measure(
         "nanoflann, floats", [] {}, [&](const Eigen::Vector3d& q) { return floats->Distance(q); },
-        path));
+        path, path.size()));
 #ifdef KEEPOUT_BENCH_CGAL
     along.push_back(Measure(
-        "CGAL k-d tree", [] {}, [&](const Eigen::Vector3d& q) { return cgal->Distance(q); }, path));
+        "CGAL k-d tree", [] {}, [&](const Eigen::Vector3d& q) { return cgal->Distance(q); }, path,
+        path.size()));
 #endif
     vtkNew<vtkStaticCellLocator> static_cell;
     along.push_back(Measure(
@@ -400,7 +401,7 @@ int main(int argc, char** argv) {
           static_cell->SetDataSet(data);
           static_cell->BuildLocator();
         },
-        CellQuery(static_cell.Get()), path));
+        CellQuery(static_cell.Get()), path, path.size()));
     std::snprintf(name, sizeof name, "%zu pts, tool path", n);
     Report(name, along);
   }
@@ -431,14 +432,14 @@ int main(int argc, char** argv) {
         last = c.index;
         return c.distance;
       },
-      path));
+      path, path.size()));
   along.push_back(Measure(
       "keepout BVH, cold", [] {},
-      [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path));
+      [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path, path.size()));
 #ifdef KEEPOUT_BENCH_CGAL
   along.push_back(Measure(
       "CGAL AABB tree, hinted", [] {},
-      [&](const Eigen::Vector3d& q) { return aabb->DistanceFromLast(q); }, path));
+      [&](const Eigen::Vector3d& q) { return aabb->DistanceFromLast(q); }, path, path.size()));
 #endif
   vtkNew<vtkStaticCellLocator> static_cell;
   along.push_back(Measure(
@@ -447,7 +448,7 @@ int main(int argc, char** argv) {
         static_cell->SetDataSet(data);
         static_cell->BuildLocator();
       },
-      CellQuery(static_cell.Get()), path));
+      CellQuery(static_cell.Get()), path, path.size()));
   std::snprintf(name, sizeof name, "%zu tri, tool path", mesh.triangles.size());
   Report(name, along);
 #ifndef KEEPOUT_BENCH_CGAL

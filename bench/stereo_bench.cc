@@ -118,6 +118,13 @@ int main(int argc, char** argv) {
       const double baseline = TimeMs(frames, [&] { plain->compute(left, right, out); });
       std::printf("%4dx%-5d %5d %11.1f ms %23.1f ms %6.2fx %17.1f ms %6.2fx\n", w, h, disparities,
                   ours, peer, peer / ours, baseline, baseline / ours);
+      // Half-resolution matching (SgbmParams::half_resolution), the same full-size cloud out,
+      // against the same full-resolution peer.
+      params.half_resolution = true;
+      const StereoDepth half(rig, params);
+      const double halved = TimeMs(frames, [&] { half.Compute(left, right); });
+      std::printf("%4dx%-5d %5d %11.1f ms %23s %6.2fx   (keepout --half-resolution)\n", w, h,
+                  disparities, halved, "", peer / halved);
     }
   }
   return 0;

@@ -256,6 +256,7 @@ LiveConsoleConfig NodeConfig::ToLiveConsoleConfig() const {
   c.stereo_input = stereo_input;
   c.stereo.num_disparities = stereo_num_disparities;
   c.stereo.block_size = stereo_block_size;
+  c.stereo.half_resolution = stereo_half_resolution;
   c.follow_tissue = follow_tissue;
   c.follow_hold_s = follow_hold_s;
   c.follow_rigid = follow_rigid;
@@ -525,6 +526,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   MapReader stereo = top.Sub("stereo");
   stereo.Get("num_disparities", &c.stereo_num_disparities);
   stereo.Get("block_size", &c.stereo_block_size);
+  stereo.Get("half_resolution", &c.stereo_half_resolution);
   stereo.Finish();
   MapReader tracker = top.Sub("tracker");
   tracker.Get("follow_tissue", &c.follow_tissue);
@@ -859,7 +861,8 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << ", " << c.topics.clutch << ", " << c.topics.coag << ", " << c.topics.camera_pedal << ", "
       << c.topics.psm_pose << ", " << c.topics.cloud << " + " << c.topics.camera_info
       << (c.stereo_input
-              ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image + ")"
+              ? " (input: stereo " + c.topics.left_image + " + " + c.topics.right_image +
+                    (c.stereo_half_resolution ? ", matched at half resolution" : "") + ")"
               : std::string())
       << "; force out: " << c.node_wrench_topic()
       << (c.dry_run ? " (dry run: the MTM gets no wrench)" : "")

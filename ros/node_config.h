@@ -147,6 +147,7 @@ struct NodeConfig {
   bool stereo_input = false;
   int stereo_num_disparities = 64;
   int stereo_block_size = 5;
+  bool stereo_half_resolution = false;  ///< SgbmParams::half_resolution
   /// tracker.follow_tissue: each area follows the tissue it was drawn on (the left image tracked,
   /// the area rebuilt from each new cloud; LiveConsoleConfig::follow_tissue). With cloud input
   /// it needs topics.left_image (the cloud's rectified left image).
@@ -155,7 +156,7 @@ struct NodeConfig {
   /// tracker.rigid: with cloud input, each frame first moves the areas by the tissue's rigid
   /// motion, at once, and the rebuild follows (LiveConsoleConfig::follow_rigid).
   bool follow_rigid = true;
-  TrackerConfig tracker;       ///< tracker.model, tracker.max_features, tracker.min_inliers
+  TrackerConfig tracker;  ///< tracker.model, tracker.max_features, tracker.min_inliers
   Topics topics;
 
   /// p_C = X_CP p_P: the frame the PSM's poses come in (P) to the left camera's optical frame C

@@ -252,6 +252,17 @@ if [ -n "$data" ] && [ -f "$data/hamlyn-heart-phantom/calib.l2r.4x4" ]; then
   else
     fail "stereo on the Hamlyn pair"
   fi
+  # --half-resolution: the same full-size organised cloud, about as many points with depth.
+  if "$keepout" stereo --left "$h/f7_dynamic_deint_L_0100.png" --right "$h/f7_dynamic_deint_R_0100.png" \
+      --calib "$work/hamlyn.yaml" --out "$work/heart_half.pcd" --half-resolution --json >"$work/stereo_half.json"; then
+    full_valid=$(sed -E 's/.*"valid": ([0-9]+).*/\1/' "$work/stereo.json")
+    half_valid=$(sed -E 's/.*"valid": ([0-9]+).*/\1/' "$work/stereo_half.json")
+    grep -q '"width": 360, "height": 288' "$work/stereo_half.json" && grep -q "^WIDTH 360" "$work/heart_half.pcd" \
+      && [ "$half_valid" -gt $((full_valid * 7 / 10)) ] && [ "$half_valid" -lt $((full_valid * 13 / 10)) ] \
+      && pass || fail "stereo --half-resolution: $(cat "$work/stereo_half.json") against $(cat "$work/stereo.json")"
+  else
+    fail "stereo --half-resolution"
+  fi
   # All or none: a --disparity that cannot be written leaves no cloud (it used to).
   expect_error "stereo: an output that cannot be written" "$work/heart2.pcd" "cannot create" \
     stereo --left "$h/f7_dynamic_deint_L_0100.png" --right "$h/f7_dynamic_deint_R_0100.png" \

@@ -1,5 +1,6 @@
 #include "keepout/stereo/stereo_depth.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -50,10 +51,22 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
   rig.Validate();
   params_.Validate();
   const int b = params_.block_size;
+  int min_disparity = params_.min_disparity, num_disparities = params_.num_disparities;
+  int speckle_window = params_.speckle_window, speckle_range = params_.speckle_range;
+  if (params_.half_resolution) {
+    // The full range [min, min + num) in half-resolution pixels, rounded outwards; areas a
+    // quarter as large; disparity steps half as large.
+    min_disparity = static_cast<int>(std::floor(min_disparity / 2.0));
+    const int max_disparity = (params_.min_disparity + params_.num_disparities + 1) / 2;
+    num_disparities = std::max(16, (max_disparity - min_disparity + 15) / 16 * 16);
+    speckle_window /= 4;
+    speckle_range = std::max(1, speckle_range / 2);
+  }
+  match_min_disparity_ = min_disparity;
   matcher_ = cv::StereoSGBM::create(
-      params_.min_disparity, params_.num_disparities, b, params_.p1 > 0 ? params_.p1 : 8 * b * b,
+      min_disparity, num_disparities, b, params_.p1 > 0 ? params_.p1 : 8 * b * b,
       params_.p2 > 0 ? params_.p2 : 32 * b * b, params_.disp12_max_diff, params_.pre_filter_cap,
-      params_.uniqueness_percent, params_.speckle_window, params_.speckle_range,
+      params_.uniqueness_percent, speckle_window, speckle_range,
       params_.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
   const cv::Size size(width_, height_);
   if (rectified) {
@@ -105,17 +118,65 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
 
 cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
                                const cv::Mat& right_rectified) const {
-  cv::Mat fixed;  // 16 x disparity; (min_disparity - 1) x 16 where invalid
-  matcher_->compute(Gray(left_rectified), Gray(right_rectified), fixed);
-  cv::Mat disparity(fixed.size(), CV_32F);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (int r = 0; r < fixed.rows; ++r) {
-    const auto* in = fixed.ptr<std::int16_t>(r);
-    auto* out = disparity.ptr<float>(r);
-    for (int c = 0; c < fixed.cols; ++c) {
-      out[c] = in[c] < params_.min_disparity * 16 ? nan : static_cast<float>(in[c]) / 16.0f;
+  const int invalid_below = match_min_disparity_ * 16;
+  cv::Mat fixed;  // 16 x disparity; (min_disparity - 1) x 16 where invalid
+  if (!params_.half_resolution) {
+    matcher_->compute(Gray(left_rectified), Gray(right_rectified), fixed);
+    cv::Mat disparity(fixed.size(), CV_32F);
+    for (int r = 0; r < fixed.rows; ++r) {
+      const auto* in = fixed.ptr<std::int16_t>(r);
+      auto* out = disparity.ptr<float>(r);
+      for (int c = 0; c < fixed.cols; ++c) {
+        out[c] = in[c] < invalid_below ? nan : static_cast<float>(in[c]) / 16.0f;
+      }
     }
+    return disparity;
   }
+  const int width = left_rectified.cols, height = left_rectified.rows;
+  const cv::Size half((width + 1) / 2, (height + 1) / 2);
+  cv::Mat left_half, right_half;
+  cv::resize(Gray(left_rectified), left_half, half, 0, 0, cv::INTER_AREA);
+  cv::resize(Gray(right_rectified), right_half, half, 0, 0, cv::INTER_AREA);
+  matcher_->compute(left_half, right_half, fixed);
+  // Half-resolution pixel j covers full pixels [j sx, (j + 1) sx): full pixel c's centre is at
+  // u = (c + 0.5) / sx - 0.5 in half pixels, and a disparity of d half pixels is d sx full ones.
+  const double sx = static_cast<double>(width) / half.width;
+  const double sy = static_cast<double>(height) / half.height;
+  const auto at = [&](int r, int c) {
+    const std::int16_t v =
+        fixed.at<std::int16_t>(std::clamp(r, 0, half.height - 1), std::clamp(c, 0, half.width - 1));
+    return v < invalid_below ? nan : static_cast<float>(v) / 16.0f;
+  };
+  cv::Mat disparity(height, width, CV_32F);
+  const auto upsample = [&](int row_begin, int row_end) {
+    for (int r = row_begin; r < row_end; ++r) {
+      const double v = (r + 0.5) / sy - 0.5;
+      const int r0 = static_cast<int>(std::floor(v));
+      const float fy = static_cast<float>(v - r0);
+      const int nearest_r = static_cast<int>(std::lround(v));
+      auto* out = disparity.ptr<float>(r);
+      for (int c = 0; c < width; ++c) {
+        const double u = (c + 0.5) / sx - 0.5;
+        const int c0 = static_cast<int>(std::floor(u));
+        const float fx = static_cast<float>(u - c0);
+        const float a = at(r0, c0), b = at(r0, c0 + 1), d = at(r0 + 1, c0), e = at(r0 + 1, c0 + 1);
+        float value;
+        if (std::isfinite(a) && std::isfinite(b) && std::isfinite(d) && std::isfinite(e) &&
+            std::max(std::max(a, b), std::max(d, e)) - std::min(std::min(a, b), std::min(d, e)) <=
+                1.0f) {
+          value = (a * (1 - fx) + b * fx) * (1 - fy) + (d * (1 - fx) + e * fx) * fy;
+        } else {
+          value = at(nearest_r, static_cast<int>(std::lround(u)));  // NaN stays NaN
+        }
+        out[c] = value * static_cast<float>(sx);
+      }
+    }
+  };
+  ForEachPart(std::min(MachineThreads(), std::max(1, height / 16)),
+              static_cast<std::size_t>(height), [&](int, std::size_t begin, std::size_t end) {
+                upsample(static_cast<int>(begin), static_cast<int>(end));
+              });
   return disparity;
 }
 

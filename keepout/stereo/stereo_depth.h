@@ -26,6 +26,14 @@ struct SgbmParams {
   int disp12_max_diff = 1;
   int pre_filter_cap = 31;
   bool three_way = true;  ///< MODE_SGBM_3WAY: parallel over the cores, about 2x faster
+  /// Match at half the resolution on each axis (the rectified pair shrunk by 2x2 averaging,
+  /// half the disparities, a quarter of the speckle window), for a live view: about an eighth of
+  /// the matching work. The disparity is brought back to the full grid, so the cloud stays
+  /// organised at full resolution and aligned with the image: bilinear where the four nearest
+  /// half-resolution disparities are valid and within one half-resolution pixel of each other,
+  /// the nearest one otherwise (never a point interpolated across a depth edge), NaN where that
+  /// one is invalid. What it costs in accuracy is in README (Measured: stereo).
+  bool half_resolution = false;
   /// Depths outside [min, max] are not tissue in front of an endoscope: NaN.
   double min_depth_m = 0.01;
   double max_depth_m = 0.30;
@@ -72,7 +80,8 @@ class StereoDepth {
   bool rectified_;
   int width_, height_;
   cv::Mat map_l1_, map_l2_, map_r1_, map_r2_;  // fixed-point remap tables
-  cv::Ptr<cv::StereoSGBM> matcher_;
+  cv::Ptr<cv::StereoSGBM> matcher_;            // at the matching resolution (half, if asked)
+  int match_min_disparity_ = 0;                // the matcher's minimum disparity, at its resolution
   CameraModel rectified_left_;
   Eigen::Matrix3d r1_ = Eigen::Matrix3d::Identity();
   double baseline_m_ = 0;

@@ -22,6 +22,7 @@ input: cloud              # cloud (topics.cloud) or stereo (rectified images, ma
 stereo:                   # input: stereo only
   num_disparities: 64
   block_size: 5
+  half_resolution: false  # true: match at half resolution (about 3x faster, twice the error)
 tracker:                  # each area follows the tissue it was drawn on
   follow_tissue: false    # true: tracked in topics.left_image, rebuilt from each new cloud
   hold_s: 0.5             # a lost area keeps its last volume this long, then its force fades out

@@ -229,6 +229,10 @@ TEST(NodeConfigTest, StereoInputNamesTheImagePair) {
   EXPECT_TRUE(DefaultNodeConfig().topics.left_image.empty());  // no overlay unless asked for
   EXPECT_EQ(ErrorOf("input: stereo\nstereo: {num_disparities: 50}"),
             "stereo.num_disparities must be a positive multiple of 16, at most 1024, got 50");
+  EXPECT_FALSE(c.ToLiveConsoleConfig().stereo.half_resolution);
+  const NodeConfig half =
+      ParseNodeConfig(YAML::Load("input: stereo\nstereo: {half_resolution: true}"));
+  EXPECT_TRUE(half.ToLiveConsoleConfig().stereo.half_resolution);
 }
 
 TEST(NodeConfigTest, FollowingTheTissueNeedsTheLeftImageAndNamesItsSettings) {

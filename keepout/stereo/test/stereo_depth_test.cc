@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "keepout/common/error.h"
 #include "keepout/fixtures/synthetic_stereo.h"
@@ -110,6 +111,111 @@ TEST(StereoDepthTest, BadInputIsNamed) {
   EXPECT_THROW(StereoDepth(rig, {}, /*rectified=*/true), InputError);  // R != I
 }
 
+// Half-resolution matching on the synthetic pair: the cloud is still organised at full
+// resolution, every valid point still lies on the true surface (within 2 % at p95), and most
+// pixels still have depth.
+TEST(StereoDepthTest, HalfResolutionKeepsTheFullGridAndTheSurface) {
+  const StereoRig rig = SyntheticRig();
+  StereoScene scene;
+  scene.base_depth_m = 0.07;
+  scene.wave_amplitude_m = 0.005;
+  const auto [left, right] = RenderStereoPair(rig, scene);
+  SgbmParams params;
+  params.half_resolution = true;
+  const StereoDepth depth(rig, params);
+  const StereoFrame frame = depth.Compute(left, right);
+  ASSERT_TRUE(frame.cloud.organized());
+  EXPECT_EQ(frame.cloud.width, 640u);
+  EXPECT_EQ(frame.cloud.height, 480u);
+  EXPECT_EQ(frame.disparity.cols, 640);
+  const Eigen::Matrix3d to_left = depth.R1().transpose();
+  std::vector<double> errors;
+  std::size_t nan = 0;
+  for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+    const Eigen::Vector3f& p = frame.cloud.points[i];
+    const float d = frame.disparity.at<float>(static_cast<int>(i / 640), static_cast<int>(i % 640));
+    if (!p.allFinite()) {
+      ++nan;
+      EXPECT_TRUE(std::isnan(d));
+      continue;
+    }
+    const Eigen::Vector3d x = to_left * p.cast<double>();
+    const std::optional<Eigen::Vector3d> truth = scene.Intersect(Eigen::Vector3d::Zero(), x);
+    ASSERT_TRUE(truth.has_value());
+    errors.push_back(std::abs(x.norm() - truth->norm()) / truth->norm());
+  }
+  const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
+  std::printf(
+      "synthetic pair, half resolution: %.1f %% valid, depth error median %.3f %%, p95 %.3f %%\n",
+      100 * valid, 100 * Percentile(errors, 0.5), 100 * Percentile(errors, 0.95));
+  EXPECT_EQ(nan + frame.valid, frame.cloud.size());
+  EXPECT_GT(valid, 0.7);
+  // Half the disparity resolution: about twice full resolution's error (0.27 % and 0.67 %).
+  EXPECT_LT(Percentile(errors, 0.95), 0.02);
+  EXPECT_LT(Percentile(errors, 0.5), 0.01);
+}
+
+// A random-dot stereogram: a square 40 px away in front of a background 20 px away. Half
+// resolution finds both, and brings no point back in mid-air between them (a disparity
+// interpolated across the edge would be one): no more such pixels than full resolution has.
+TEST(StereoDepthTest, HalfResolutionInterpolatesNoPointAcrossADepthEdge) {
+  const int w = 320, h = 240, near = 40, far = 20;
+  cv::RNG rng(5);
+  cv::Mat back(h, w + near, CV_8U), front(h, w + near, CV_8U);
+  rng.fill(back, cv::RNG::UNIFORM, 0, 256);
+  rng.fill(front, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(back, back, cv::Size(3, 3), 0.7);
+  cv::GaussianBlur(front, front, cv::Size(3, 3), 0.7);
+  const cv::Rect square(130, 70, 100, 100);
+  cv::Mat left(h, w, CV_8U), right(h, w, CV_8U);
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      left.at<std::uint8_t>(r, c) =
+          square.contains({c, r}) ? front.at<std::uint8_t>(r, c) : back.at<std::uint8_t>(r, c);
+      // The right camera sees the left pixel c at c - disparity.
+      const bool in_front = square.contains({c + near, r});
+      right.at<std::uint8_t>(r, c) =
+          in_front ? front.at<std::uint8_t>(r, c + near) : back.at<std::uint8_t>(r, c + far);
+    }
+  }
+  const StereoRig rig =
+      StereoRig::Rectified(CameraModel::Pinhole(w, h, 300, 300, w / 2.0, h / 2.0), 0.005);
+  const auto count = [&](bool half, int* mid_air, int* wrong) {
+    SgbmParams params;
+    params.half_resolution = half;
+    params.max_depth_m = 1e3;
+    params.min_depth_m = 1e-6;
+    const cv::Mat d = StereoDepth(rig, params, true).Disparity(left, right);
+    *mid_air = *wrong = 0;
+    for (int r = 0; r < h; ++r) {
+      for (int c = 64; c < w; ++c) {  // left of 64 px, no match is possible
+        const float v = d.at<float>(r, c);
+        if (!std::isfinite(v)) continue;
+        if (v > far + 2 && v < near - 2) ++*mid_air;
+        // Away from the square's edges (8 px, and the occluded band on its left):
+        cv::Rect inner = square;
+        inner.x += 8;
+        inner.y += 8;
+        inner.width -= 16;
+        inner.height -= 16;
+        cv::Rect outer(square.x - 8 - (near - far), square.y - 8, square.width + 16 + near - far,
+                       square.height + 16);
+        const float truth = inner.contains({c, r}) ? near : far;
+        if ((inner.contains({c, r}) || !outer.contains({c, r})) && std::abs(v - truth) > 2)
+          ++*wrong;
+      }
+    }
+  };
+  int full_mid = 0, full_wrong = 0, half_mid = 0, half_wrong = 0;
+  count(false, &full_mid, &full_wrong);
+  count(true, &half_mid, &half_wrong);
+  std::printf(
+      "depth edge: mid-air pixels full %d, half %d; wrong away from the edge full %d, half %d\n",
+      full_mid, half_mid, full_wrong, half_wrong);
+  EXPECT_LE(half_mid, full_mid + w / 10);
+  EXPECT_LT(half_wrong, w * h / 100);
+}
+
 // Middlebury: bad-pixel rates over pixels with known ground truth, ours next to plain OpenCV SGBM
 // (its default parameters, with enough disparities for the scene).
 struct BadPixels {
@@ -173,6 +279,12 @@ TEST(StereoDepthTest, MiddleburyBadPixelRates) {
     const BadPixels ours =
         Evaluate(StereoDepth(rig, params, true).Disparity(left, right), truth, c.scale);
     const BadPixels plain = Evaluate(PlainSgbm(left, right, c.disparities), truth, c.scale);
+    params.half_resolution = true;
+    const BadPixels half =
+        Evaluate(StereoDepth(rig, params, true).Disparity(left, right), truth, c.scale);
+    std::printf("%s: half resolution bad>1 %.1f %%, bad>2 %.1f %% (invalid %.1f %%)\n", c.name,
+                100 * half.over1, 100 * half.over2, 100 * half.invalid);
+    EXPECT_LT(half.over2, 0.15) << c.name;
     std::printf(
         "%s: keepout bad>1 %.1f %%, bad>2 %.1f %% (invalid %.1f %%); plain SGBM bad>1 "
         "%.1f %%, bad>2 %.1f %% (invalid %.1f %%)\n",
@@ -202,6 +314,24 @@ TEST(StereoDepthTest, HamlynHeartPhantomGivesACloudInFrontOfTheEndoscope) {
               100 * valid, 1e3 * Percentile(z, 0.05), 1e3 * Percentile(z, 0.5),
               1e3 * Percentile(z, 0.95));
   EXPECT_GT(valid, 0.4);
+  // Half resolution against full resolution on the same pair: where both have depth, how far
+  // apart they are.
+  SgbmParams half_params;
+  half_params.half_resolution = true;
+  const StereoFrame half = StereoDepth(rig, half_params).Compute(left, right);
+  std::vector<double> apart;
+  for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+    const Eigen::Vector3f &a = frame.cloud.points[i], &b = half.cloud.points[i];
+    if (a.allFinite() && b.allFinite()) apart.push_back(std::abs(b.z() - a.z()) / a.z());
+  }
+  const double half_valid =
+      static_cast<double>(half.valid) / static_cast<double>(half.cloud.size());
+  std::printf(
+      "Hamlyn phantom, half resolution: %.1f %% valid; depth against full resolution, median "
+      "%.2f %%, p95 %.2f %% apart\n",
+      100 * half_valid, 100 * Percentile(apart, 0.5), 100 * Percentile(apart, 0.95));
+  EXPECT_GT(half_valid, 0.4);
+  EXPECT_LT(Percentile(apart, 0.5), 0.02);
   // The phantom sits a few centimetres in front of the endoscope.
   EXPECT_GT(Percentile(z, 0.05), 0.02);
   EXPECT_LT(Percentile(z, 0.95), 0.2);
