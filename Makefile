@@ -23,19 +23,14 @@ test: build
 demo: build
 	$(BUILD)/bin/keepout demo --out out/demo
 
-# The benchmarks need the thesis's baseline libraries (VTK, PCL): install them, then re-configure so
-# that CMake finds them.
+# The benchmarks need the thesis's baseline libraries and the peers (VTK, PCL, CGAL): install them,
+# then re-configure so that CMake finds them. scripts/bench.sh runs them all and rewrites README's
+# make-bench section with their output.
 bench: deps
 	@scripts/install-deps.sh bench
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
-	$(BUILD)/bin/keepout bench selection
-	$(BUILD)/bin/keepout bench closest
-	$(BUILD)/bin/keepout bench haptics
-	$(BUILD)/bin/keepout bench haptics --follow 1 --arms 2
-	$(BUILD)/bin/keepout bench stereo
-	$(BUILD)/bin/keepout bench surface
-	$(BUILD)/bin/keepout bench ros
+	scripts/bench.sh $(BUILD) README.md
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer, and under ThreadSanitizer.
 # Line tables only (-g1): a report still names file and line, and the build is much quicker.
