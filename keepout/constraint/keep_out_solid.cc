@@ -11,8 +11,8 @@
 
 #include "keepout/common/bucket_sort.h"
 #include "keepout/common/contract.h"
-#include "keepout/common/huge_page_allocator.h"
 #include "keepout/common/error.h"
+#include "keepout/common/huge_page_allocator.h"
 
 namespace keepout {
 namespace {
@@ -30,8 +30,8 @@ std::uint64_t EdgeKey(std::uint32_t a, std::uint32_t b) {
 struct Footprint {
   int width = 0, height = 0;
   int row0 = 0, col0 = 0, image_width = 0;
-  std::vector<char> in;                 // pixel is part of the solid's footprint
-  std::vector<Eigen::Vector3d> point;   // its surface point (NaN where not yet known)
+  std::vector<char> in;                // pixel is part of the solid's footprint
+  std::vector<Eigen::Vector3d> point;  // its surface point (NaN where not yet known)
   bool known(int r, int c) const { return point[Index(r, c)].allFinite(); }
   std::size_t Index(int r, int c) const { return static_cast<std::size_t>(r) * width + c; }
   bool inside(int r, int c) const { return r >= 0 && c >= 0 && r < height && c < width; }
@@ -174,8 +174,8 @@ EdgeKeys SortedEdgeKeys(const std::vector<std::array<std::size_t, 3>>& triangles
   keys.reserve(3 * triangles.size());
   for (const auto& t : triangles) {
     for (int i = 0; i < 3; ++i) {
-      keys.push_back(EdgeKey(static_cast<std::uint32_t>(t[i]),
-                             static_cast<std::uint32_t>(t[(i + 1) % 3])));
+      keys.push_back(
+          EdgeKey(static_cast<std::uint32_t>(t[i]), static_cast<std::uint32_t>(t[(i + 1) % 3])));
     }
   }
   return BucketSort(
@@ -259,12 +259,12 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
 }
 
 // The solid over selection `indices` (checked valid) in f's window, f.in and f.point not yet
-// filled. nullopt if mending a pinch needs a pixel outside the window (not `whole`): the caller
-// widens it.
+// filled. nullopt if mending a pinch needs an image pixel outside the window: the caller widens
+// it. (A window that is the whole image has no such pixel, so it always gives the solid.)
 std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
                                           const CameraModel& camera,
                                           const std::vector<std::uint32_t>& indices,
-                                          const KeepOutSolidParams& params, bool whole) {
+                                          const KeepOutSolidParams& params) {
   const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
   f.in.assign(pixels, 0);
   f.point.assign(pixels, Eigen::Vector3d::Constant(kNoDepth));
@@ -292,7 +292,7 @@ std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
             const bool in_image = image_r >= 0 && image_c >= 0 &&
                                   image_r < static_cast<int>(cloud.height) &&
                                   image_c < static_cast<int>(cloud.width);
-            if (in_image && !whole) return std::nullopt;
+            if (in_image) return std::nullopt;
             continue;
           }
           const std::size_t j = f.Index(r + dr, c + dc);
@@ -354,8 +354,8 @@ TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel
                      std::to_string(cloud.height) + " but the camera is " +
                      std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
-  constexpr int f_max = std::numeric_limits<int>::max();
-  int row_lo = f_max, row_hi = -1, col_lo = f_max, col_hi = -1;
+  constexpr int kUnset = std::numeric_limits<int>::max();
+  int row_lo = kUnset, row_hi = -1, col_lo = kUnset, col_hi = -1;
   for (const std::uint32_t i : indices) {
     if (i >= cloud.size()) {
       throw InputError("keep-out solid: index " + std::to_string(i) + " is out of range (" +
@@ -384,9 +384,7 @@ TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel
     f.col0 = std::max(0, col_lo - margin);
     f.height = std::min(static_cast<int>(cloud.height), row_hi + 1 + margin) - f.row0;
     f.width = std::min(static_cast<int>(cloud.width), col_hi + 1 + margin) - f.col0;
-    const bool whole = f.width == static_cast<int>(cloud.width) &&
-                       f.height == static_cast<int>(cloud.height);
-    std::optional<TriangleMesh> solid = SolidInWindow(f, cloud, camera, indices, params, whole);
+    std::optional<TriangleMesh> solid = SolidInWindow(f, cloud, camera, indices, params);
     if (solid) return std::move(*solid);
   }
 }
@@ -443,7 +441,8 @@ TriangleMesh CloseSurfacePatch(const TriangleMesh& patch, const KeepOutSolidPara
     const Eigen::Vector3d normal = (b - a).cross(c - a);
     if (!(normal.squaredNorm() > 0)) continue;
     const Eigen::Vector3d centroid = (a + b + c) / 3;
-    faces.push_back(normal.dot(-centroid) >= 0 ? t : std::array<std::uint32_t, 3>{t[0], t[2], t[1]});
+    faces.push_back(normal.dot(-centroid) >= 0 ? t
+                                               : std::array<std::uint32_t, 3>{t[0], t[2], t[1]});
   }
   if (faces.empty()) throw InputError("keep-out solid: the patch has no triangle of non-zero area");
   std::vector<std::array<std::size_t, 3>> as_size;

@@ -17,6 +17,12 @@ namespace {
 // Below this many triangles a second thread costs more than it saves.
 constexpr std::size_t kParallelTriangles = 8192;
 
+// A node's slab axis is the sum of its triangles' normals. A normal turned the other way (the far
+// side of a thin part) counts along the same line.
+void AddAlongTheLine(const Eigen::Vector3d& normal, Eigen::Vector3d* sum) {
+  *sum += sum->dot(normal) < 0 ? Eigen::Vector3d(-normal) : normal;
+}
+
 }  // namespace
 
 MeshIndex::MeshIndex(const TriangleMesh& mesh, int threads) {
@@ -99,19 +105,19 @@ MeshIndex::MeshIndex(const TriangleMesh& mesh, int threads) {
     }
   });
   if (n > 0) {
-    std::uint32_t begin = 0, end = 0;
     if (workers >= 2 && nodes_[0].count == 0) {
       // The two subtrees' slabs side by side, then the root's from theirs.
       Eigen::Vector3d sums[2];
       std::uint32_t ranges[2][2];
       ForEachPart(2, 2, [&](int part, std::size_t, std::size_t) {
-        sums[part] = SetSlabs(static_cast<std::uint32_t>(1 + part), &ranges[part][0],
-                              &ranges[part][1]);
+        sums[part] =
+            SetSlabs(static_cast<std::uint32_t>(1 + part), &ranges[part][0], &ranges[part][1]);
       });
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (const Eigen::Vector3d& normal : sums) sum += sum.dot(normal) < 0 ? Eigen::Vector3d(-normal) : normal;
+      for (const Eigen::Vector3d& normal : sums) AddAlongTheLine(normal, &sum);
       FinishSlab(0, sum, ranges[0][0], ranges[1][1]);
     } else {
+      std::uint32_t begin = 0, end = 0;
       SetSlabs(0, &begin, &end);
     }
   }
@@ -162,7 +168,8 @@ MeshIndex::Slab MeshIndex::SlabBuilder::Finish() const {
 double MeshIndex::Node::SquaredDistance(const Eigen::Vector3d& q) const noexcept {
   double d2 = 0;
   for (int k = 0; k < 3; ++k) {
-    const double below = static_cast<double>(lo[k]) - q[k], above = q[k] - static_cast<double>(hi[k]);
+    const double below = static_cast<double>(lo[k]) - q[k],
+                 above = q[k] - static_cast<double>(hi[k]);
     const double out = std::max({below, above, 0.0});
     d2 += out * out;
   }
@@ -170,18 +177,14 @@ double MeshIndex::Node::SquaredDistance(const Eigen::Vector3d& q) const noexcept
   return h > 0 ? std::max(d2, h * h) : d2;
 }
 
-Eigen::Vector3d MeshIndex::SetSlabs(std::uint32_t index, std::uint32_t* begin,
-                                   std::uint32_t* end) {
+Eigen::Vector3d MeshIndex::SetSlabs(std::uint32_t index, std::uint32_t* begin, std::uint32_t* end) {
   // The node's triangles are triangles_[begin, end) (a leaf's own; an inner node's are its
   // children's, side by side). Its axis is their area-weighted mean normal (any axis gives a true
   // bound; this one a thin slab for a patch of a surface, a thick one for a fold or a corner),
   // summed from the children's.
   Node& node = nodes_[index];
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  // A normal turned the other way (the far side of a thin part) counts along the same line.
-  auto add = [&sum](const Eigen::Vector3d& normal) {
-    sum += sum.dot(normal) < 0 ? Eigen::Vector3d(-normal) : normal;
-  };
+  auto add = [&sum](const Eigen::Vector3d& normal) { AddAlongTheLine(normal, &sum); };
   if (node.count > 0) {
     *begin = node.first;
     *end = node.first + node.count;
@@ -348,9 +351,9 @@ ClosestPoint MeshIndex::Nearest(const Eigen::Vector3d& query, std::uint32_t hint
   };
   // A node's representative vertex: a point of the mesh, so its distance is a bound to beat.
   auto represent = [&](const Node& node) {
-    const double d2 = (Eigen::Vector3d(node.rep_point[0], node.rep_point[1], node.rep_point[2]) -
-                       query)
-                          .squaredNorm();
+    const double d2 =
+        (Eigen::Vector3d(node.rep_point[0], node.rep_point[1], node.rep_point[2]) - query)
+            .squaredNorm();
     if (d2 < best2) {
       best2 = d2;
       best.point << node.rep_point[0], node.rep_point[1], node.rep_point[2];
