@@ -178,6 +178,19 @@ std::function<double(const Eigen::Vector3d&)> CellQuery(Locator* locator) {
   };
 }
 
+// VTK's fastest cell locator, built and timed on `queries` (after `warm_up` of them).
+void AddStaticCell(vtkPolyData* data, const std::vector<Eigen::Vector3d>& queries,
+                   std::size_t warm_up, std::vector<Timing>* timings) {
+  vtkNew<vtkStaticCellLocator> static_cell;
+  timings->push_back(Measure(
+      "vtkStaticCellLocator",
+      [&] {
+        static_cell->SetDataSet(data);
+        static_cell->BuildLocator();
+      },
+      CellQuery(static_cell.Get()), queries, warm_up));
+}
+
 // The thesis's vtkCellLocator and VTK's faster vtkStaticCellLocator on the same data.
 void AddVtkCellLocators(vtkPolyData* data, const std::vector<Eigen::Vector3d>& queries,
                         std::vector<Timing>* timings) {
@@ -189,14 +202,7 @@ void AddVtkCellLocators(vtkPolyData* data, const std::vector<Eigen::Vector3d>& q
         cell_locator->BuildLocator();
       },
       CellQuery(cell_locator.Get()), queries));
-  vtkNew<vtkStaticCellLocator> static_cell;
-  timings->push_back(Measure(
-      "vtkStaticCellLocator",
-      [&] {
-        static_cell->SetDataSet(data);
-        static_cell->BuildLocator();
-      },
-      CellQuery(static_cell.Get()), queries));
+  AddStaticCell(data, queries, 200, timings);
 }
 
 // nanoflann as a user would set it up for a float cloud: float points, float queries, float
@@ -298,6 +304,25 @@ class CgalAabbTree {
 };
 #endif
 
+// keepout along the tool path, as the loop asks (the last answer as the hint), then cold. Index is
+// a PointSetIndex or a MeshIndex.
+template <typename Index>
+void AddOursAlongThePath(const Index& index, const std::string& what,
+                         const std::vector<Eigen::Vector3d>& path, std::vector<Timing>* timings) {
+  std::uint32_t last = ClosestPoint::kNone;
+  timings->push_back(Measure(
+      what + ", hinted", [] {},
+      [&](const Eigen::Vector3d& q) {
+        const ClosestPoint c = index.Nearest(q, last);
+        last = c.index;
+        return c.distance;
+      },
+      path, path.size()));
+  timings->push_back(Measure(
+      what + ", cold", [] {}, [&](const Eigen::Vector3d& q) { return index.Nearest(q).distance; },
+      path, path.size()));
+}
+
 void Report(const std::string& name, const std::vector<Timing>& timings) {
   const Timing& ours = timings.front();
   for (const Timing& t : timings) {
@@ -374,18 +399,7 @@ int main(int argc, char** argv) {
     Report(name, timings);
     // Along the tool path, as the haptic loop asks: with the last answer as the hint, and cold.
     std::vector<Timing> along;
-    std::uint32_t last = ClosestPoint::kNone;
-    along.push_back(Measure(
-        "keepout k-d tree, hinted", [] {},
-        [&](const Eigen::Vector3d& q) {
-          const ClosestPoint c = ours->Nearest(q, last);
-          last = c.index;
-          return c.distance;
-        },
-        path, path.size()));
-    along.push_back(Measure(
-        "keepout k-d tree, cold", [] {},
-        [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path, path.size()));
+    AddOursAlongThePath(*ours, "keepout k-d tree", path, &along);
     along.push_back(Measure(
         "nanoflann, floats", [] {}, [&](const Eigen::Vector3d& q) { return floats->Distance(q); },
         path, path.size()));
@@ -394,14 +408,7 @@ int main(int argc, char** argv) {
         "CGAL k-d tree", [] {}, [&](const Eigen::Vector3d& q) { return cgal->Distance(q); }, path,
         path.size()));
 #endif
-    vtkNew<vtkStaticCellLocator> static_cell;
-    along.push_back(Measure(
-        "vtkStaticCellLocator",
-        [&] {
-          static_cell->SetDataSet(data);
-          static_cell->BuildLocator();
-        },
-        CellQuery(static_cell.Get()), path, path.size()));
+    AddStaticCell(data, path, path.size(), &along);
     std::snprintf(name, sizeof name, "%zu pts, tool path", n);
     Report(name, along);
   }
@@ -424,31 +431,13 @@ int main(int argc, char** argv) {
   std::snprintf(name, sizeof name, "%zu triangles", mesh.triangles.size());
   Report(name, timings);
   std::vector<Timing> along;
-  std::uint32_t last = ClosestPoint::kNone;
-  along.push_back(Measure(
-      "keepout BVH, hinted", [] {},
-      [&](const Eigen::Vector3d& q) {
-        const ClosestPoint c = ours->Nearest(q, last);
-        last = c.index;
-        return c.distance;
-      },
-      path, path.size()));
-  along.push_back(Measure(
-      "keepout BVH, cold", [] {},
-      [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, path, path.size()));
+  AddOursAlongThePath(*ours, "keepout BVH", path, &along);
 #ifdef KEEPOUT_BENCH_CGAL
   along.push_back(Measure(
       "CGAL AABB tree, hinted", [] {},
       [&](const Eigen::Vector3d& q) { return aabb->DistanceFromLast(q); }, path, path.size()));
 #endif
-  vtkNew<vtkStaticCellLocator> static_cell;
-  along.push_back(Measure(
-      "vtkStaticCellLocator",
-      [&] {
-        static_cell->SetDataSet(data);
-        static_cell->BuildLocator();
-      },
-      CellQuery(static_cell.Get()), path, path.size()));
+  AddStaticCell(data, path, path.size(), &along);
   std::snprintf(name, sizeof name, "%zu tri, tool path", mesh.triangles.size());
   Report(name, along);
 #ifndef KEEPOUT_BENCH_CGAL
