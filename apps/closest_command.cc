@@ -44,6 +44,18 @@ std::string Lower(std::string s) {
 
 }  // namespace
 
+// Each query starts from the previous answer (a path of queries is found sooner; the answers are
+// the same either way). Index: a MeshIndex or a PointSetIndex.
+template <typename Index>
+void AnswerInTurn(const Index& index, const std::vector<Eigen::Vector3d>& queries,
+                  std::vector<ClosestPoint>* answers) {
+  std::uint32_t hint = ClosestPoint::kNone;
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    (*answers)[i] = index.Nearest(queries[i], hint);
+    if ((*answers)[i].found()) hint = (*answers)[i].index;
+  }
+}
+
 // The keep-out solid's boundary: closest point, signed distance (negative inside) and the
 // outward normal, per query.
 static int RunClosestOnSolid(const ClosestOptions& options,
@@ -90,23 +102,12 @@ int RunClosest(const ClosestOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   std::string what;
   if (!mesh.triangles.empty()) {
-    // Each query starts from the previous answer (a path of queries is found sooner; the
-    // answers are the same either way).
-    const MeshIndex index(mesh);
-    std::uint32_t hint = ClosestPoint::kNone;
-    for (std::size_t i = 0; i < queries.size(); ++i) {
-      answers[i] = index.Nearest(queries[i], hint);
-      if (answers[i].found()) hint = answers[i].index;
-    }
+    AnswerInTurn(MeshIndex(mesh), queries, &answers);
     what = std::to_string(mesh.triangles.size()) + " triangles";
   } else {
     const PointSetIndex index(mesh.vertices);
     if (index.size() == 0) throw InputError(options.geometry_path + ": has no finite point");
-    std::uint32_t hint = ClosestPoint::kNone;
-    for (std::size_t i = 0; i < queries.size(); ++i) {
-      answers[i] = index.Nearest(queries[i], hint);
-      if (answers[i].found()) hint = answers[i].index;
-    }
+    AnswerInTurn(index, queries, &answers);
     what = std::to_string(index.size()) + " points";
   }
   const double ms =

@@ -38,6 +38,43 @@ StereoRig SyntheticRig() {
   return rig;
 }
 
+// Each valid point's relative depth error, signed: rotated back into the left camera's frame and
+// compared with the surface's depth along the same ray.
+std::vector<double> SignedDepthErrors(const StereoFrame& frame, const StereoDepth& depth,
+                                      const StereoScene& scene) {
+  const Eigen::Matrix3d to_left = depth.R1().transpose();
+  std::vector<double> errors;
+  for (const Eigen::Vector3f& p : frame.cloud.points) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3d x = to_left * p.cast<double>();
+    const std::optional<Eigen::Vector3d> truth = scene.Intersect(Eigen::Vector3d::Zero(), x);
+    if (!truth) {
+      ADD_FAILURE() << "a point off the scene: " << x.transpose();
+      continue;
+    }
+    errors.push_back((x.norm() - truth->norm()) / truth->norm());
+  }
+  return errors;
+}
+
+std::vector<double> Magnitudes(std::vector<double> v) {
+  for (double& x : v) x = std::abs(x);
+  return v;
+}
+
+// How many points have no depth; each of them must have a NaN disparity too.
+std::size_t PointsWithoutDepth(const StereoFrame& frame) {
+  std::size_t nan = 0;
+  for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+    if (frame.cloud.points[i].allFinite()) continue;
+    ++nan;
+    const int r = static_cast<int>(i / frame.cloud.width),
+              c = static_cast<int>(i % frame.cloud.width);
+    EXPECT_TRUE(std::isnan(frame.disparity.at<float>(r, c))) << r << "," << c;
+  }
+  return nan;
+}
+
 TEST(StereoDepthTest, ASyntheticPairReconstructsWithinOnePercent) {
   const StereoRig rig = SyntheticRig();
   StereoScene scene;
@@ -48,18 +85,9 @@ TEST(StereoDepthTest, ASyntheticPairReconstructsWithinOnePercent) {
   const StereoFrame frame = depth.Compute(left, right);
   ASSERT_TRUE(frame.cloud.organized());
   EXPECT_EQ(frame.cloud.width, 640u);
-  // Each point must lie on the true surface: rotate it back into the left camera's frame and
-  // compare its depth with the surface's along the same ray.
-  const Eigen::Matrix3d to_left = depth.R1().transpose();
-  std::vector<double> errors, signed_errors;
-  for (const Eigen::Vector3f& p : frame.cloud.points) {
-    if (!p.allFinite()) continue;
-    const Eigen::Vector3d x = to_left * p.cast<double>();
-    const std::optional<Eigen::Vector3d> truth = scene.Intersect(Eigen::Vector3d::Zero(), x);
-    ASSERT_TRUE(truth.has_value());
-    errors.push_back(std::abs(x.norm() - truth->norm()) / truth->norm());
-    signed_errors.push_back((x.norm() - truth->norm()) / truth->norm());
-  }
+  // Each point must lie on the true surface.
+  const std::vector<double> signed_errors = SignedDepthErrors(frame, depth, scene);
+  const std::vector<double> errors = Magnitudes(signed_errors);
   const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
   std::printf(
       "synthetic pair: %.1f %% valid, depth error median %.3f %%, p95 %.3f %% (signed "
@@ -128,22 +156,8 @@ TEST(StereoDepthTest, HalfResolutionKeepsTheFullGridAndTheSurface) {
   EXPECT_EQ(frame.cloud.width, 640u);
   EXPECT_EQ(frame.cloud.height, 480u);
   EXPECT_EQ(frame.disparity.cols, 640);
-  const Eigen::Matrix3d to_left = depth.R1().transpose();
-  std::vector<double> errors;
-  std::size_t nan = 0;
-  for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
-    const Eigen::Vector3f& p = frame.cloud.points[i];
-    const float d = frame.disparity.at<float>(static_cast<int>(i / 640), static_cast<int>(i % 640));
-    if (!p.allFinite()) {
-      ++nan;
-      EXPECT_TRUE(std::isnan(d));
-      continue;
-    }
-    const Eigen::Vector3d x = to_left * p.cast<double>();
-    const std::optional<Eigen::Vector3d> truth = scene.Intersect(Eigen::Vector3d::Zero(), x);
-    ASSERT_TRUE(truth.has_value());
-    errors.push_back(std::abs(x.norm() - truth->norm()) / truth->norm());
-  }
+  const std::size_t nan = PointsWithoutDepth(frame);
+  const std::vector<double> errors = Magnitudes(SignedDepthErrors(frame, depth, scene));
   const double valid = static_cast<double>(frame.valid) / static_cast<double>(frame.cloud.size());
   std::printf(
       "synthetic pair, half resolution: %.1f %% valid, depth error median %.3f %%, p95 %.3f %%\n",
