@@ -18,10 +18,9 @@ namespace keepout::apps {
 TriangleMesh ReconstructWithPoisson(const PointCloud& cloud, const ReconstructOptions& options,
                                     std::size_t* used);
 
-bool WantsSolid(const SolidSource& source, const std::string& other_input,
-                const char* other_flag) {
-  const int given = !source.cloud_path.empty() + !source.camera_path.empty() +
-                    !source.lasso_path.empty();
+bool WantsSolid(const SolidSource& source, const std::string& other_input, const char* other_flag) {
+  const int given =
+      !source.cloud_path.empty() + !source.camera_path.empty() + !source.lasso_path.empty();
   if (given == 0) {
     if (other_input.empty()) {
       throw InputError(std::string("give ") + other_flag +
@@ -56,6 +55,11 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
   if (selection.outcome != SelectionOutcome::kSelected) throw InputError(selection.Describe());
   KeepOutSolidParams params;
   params.thickness_m = source.thickness_m;
+  params.pixel_step = source.pixel_step;
+  if (source.pixel_step != 1 && source.surface != SolidSurface::kPoints) {
+    throw InputError(std::string("--pixel-step applies to --surface points, not ") +
+                     SolidSurfaceName(source.surface));
+  }
   const bool same_grid = cloud.organized() &&
                          cloud.width == static_cast<std::size_t>(camera.width) &&
                          cloud.height == static_cast<std::size_t>(camera.height);
@@ -78,9 +82,9 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
     solid = CloseSurfacePatch(ReconstructWithPoisson(selected, poisson, &used), params);
   }
   if (summary) {
-    *summary = std::to_string(selection.indices.size()) + " points selected, " + SolidSurfaceName(source.surface) +
-               " surface, keep-out solid of " + std::to_string(solid.triangles.size()) +
-               " triangles";
+    *summary = std::to_string(selection.indices.size()) + " points selected, " +
+               SolidSurfaceName(source.surface) + " surface, keep-out solid of " +
+               std::to_string(solid.triangles.size()) + " triangles";
   }
   return solid;
 }

@@ -17,6 +17,7 @@ const char* SolidSurfaceName(SolidSurface surface);
 struct SolidSource {
   std::string cloud_path, camera_path, lasso_path;
   double thickness_m = 0.020;
+  int pixel_step = 1;  ///< KeepOutSolidParams::pixel_step (the points surface only)
   SolidSurface surface = SolidSurface::kPoints;
 };
 
@@ -27,7 +28,6 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
 
 /// True when any of the three inputs was given; then all three must be.
 /// @throws InputError naming what is missing, or a --volume/--geometry given as well.
-bool WantsSolid(const SolidSource& source, const std::string& other_input,
-                const char* other_flag);
+bool WantsSolid(const SolidSource& source, const std::string& other_input, const char* other_flag);
 
 }  // namespace keepout::apps

@@ -18,6 +18,7 @@
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
 #include "keepout/common/read_limits.h"
+#include "keepout/constraint/keep_out_solid.h"
 
 namespace {
 
@@ -118,6 +119,10 @@ void AddSolidOptions(CLI::App* cmd, SolidSource* solid, bool with_thickness) {
              {"poisson", SolidSurface::kPoisson}},
             "points: the organised selection's grid; grid: the grid mesh (depth jumps left out); "
             "poisson: a screened Poisson surface; each closed the same way");
+  cmd->add_option("--pixel-step", solid->pixel_step,
+                  "The points surface takes every n-th pixel (n^2 times fewer triangles; the "
+                  "outline follows the lasso to within n pixels)")
+      ->check(CLI::Range(1, KeepOutSolidParams::kMaxPixelStep));
   if (with_thickness) {
     AddMillimetres(cmd, "--thickness-mm", &solid->thickness_m,
                    "How far behind the surface the keep-out solid reaches (mm)");

@@ -33,6 +33,7 @@
 #include <mutex>
 #include <numbers>
 #include <optional>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -391,6 +392,66 @@ int RunFollow(const Options& options) {
   return 0;
 }
 
+// What pixel step 2 costs in accuracy: how far the step 1 solid's surface points (its top
+// vertices, the cloud's points) are from the step 2 solid, those at least 4 px inside the lasso's
+// outline (the surface flattened between samples) and the others (the outline, followed to within
+// 2 px instead of 1); and at points in and round the solid (its box 5 mm wider on each side, a
+// fixed seed), how much the signed distance changes and how often inside or outside does.
+void PrintPixelStepCost(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso) {
+  const SelectionResult selection = SelectPoints(cloud, camera, lasso);
+  const TriangleMesh full = KeepOutSolidMesh(cloud, camera, selection.indices);
+  const auto fine = MakeKeepOutSolid(full);
+  const auto coarse =
+      MakeKeepOutSolid(KeepOutSolidMesh(cloud, camera, selection.indices, {.pixel_step = 2}));
+  auto outline_px = [&](const Eigen::Vector2d& px) {
+    double best = INFINITY;
+    const std::vector<Eigen::Vector2d>& v = lasso.vertices();
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const Eigen::Vector2d a = v[i], ab = v[(i + 1) % v.size()] - a;
+      const double t = std::clamp((px - a).dot(ab) / std::max(1e-12, ab.squaredNorm()), 0.0, 1.0);
+      best = std::min(best, (a + t * ab - px).norm());
+    }
+    return best;
+  };
+  std::vector<double> inner, edge;
+  for (std::size_t v = 0; v < full.vertices.size() / 2; ++v) {  // the top half: the surface
+    const Eigen::Vector3d p = full.vertices[v].cast<double>();
+    const double d = std::abs(coarse->Query(p).d_m);
+    (outline_px(camera.Project(p)) >= 4 ? inner : edge).push_back(d);
+  }
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3f& v : full.vertices) box.extend(v.cast<double>());
+  const Eigen::Vector3d lo = box.min() - Eigen::Vector3d::Constant(0.005),
+                        size = box.sizes() + Eigen::Vector3d::Constant(0.01);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::vector<double> change;
+  std::size_t disagree = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const Eigen::Vector3d x =
+        lo + size.cwiseProduct(Eigen::Vector3d(unit(rng), unit(rng), unit(rng)));
+    const double a = fine->Query(x).d_m, b = coarse->Query(x).d_m;
+    change.push_back(std::abs(a - b));
+    disagree += (a < 0) != (b < 0);
+  }
+  auto at = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? NAN
+                     : v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+  };
+  std::printf(
+      "  what pixel step 2 costs: the step 1 surface's points from the step 2 solid, p50 / p99 / "
+      "max um: %zu >= 4 px inside the outline %.2f / %.1f / %.1f, %zu nearer it %.1f / %.0f / "
+      "%.0f\n",
+      inner.size(), 1e6 * at(inner, 0.5), 1e6 * at(inner, 0.99), 1e6 * at(inner, 1), edge.size(),
+      1e6 * at(edge, 0.5), 1e6 * at(edge, 0.99), 1e6 * at(edge, 1));
+  std::printf(
+      "    signed distance at %zu points in and round the solid: changes by p50 %.1f / p99 %.0f / "
+      "max %.0f um; inside or outside differs at %.2f %% of them\n",
+      change.size(), 1e6 * at(change, 0.5), 1e6 * at(change, 0.99), 1e6 * at(change, 1),
+      100.0 * static_cast<double>(disagree) / static_cast<double>(change.size()));
+}
+
 int Run(const Options& options) {
   if (options.follow) return RunFollow(options);
   const CameraModel camera = CameraModel::Pinhole(640, 480, 560, 560, 319.5, 239.5);
@@ -445,15 +506,23 @@ int Run(const Options& options) {
   // (select, the keep-out solid's mesh, its MeshVolume, live at the loop's next tick); beside it
   // the open patch of the earlier releases and the thesis's path.
   const Lasso lasso = Lasso::FromVertices(HandDrawnLoop(200, {320, 240}, 150, 130, 3));
-  std::vector<double> ours, ours_select, ours_mesh, ours_volume, ours_live, patch_total, thesis,
-      thesis_select, thesis_volume;
-  std::size_t selected = 0, solid_triangles = 0;
+  // The console's path at pixel step 1 (every pixel) and 2 (KeepOutSolidParams::pixel_step).
+  struct SolidPath {
+    int pixel_step = 1;
+    std::vector<double> total, select, mesh, volume, live;
+    std::size_t triangles = 0;
+  };
+  SolidPath paths[2];
+  paths[1].pixel_step = 2;
+  std::vector<double> patch_total, thesis, thesis_select, thesis_volume;
+  std::size_t selected = 0;
   for (int r = 0; r < options.repeats; ++r) {
-    {
+    for (SolidPath& path : paths) {
       const auto t0 = Clock::now();
       const SelectionResult selection = SelectPoints(cloud, camera, lasso);
       const auto t1 = Clock::now();
-      const TriangleMesh mesh = KeepOutSolidMesh(cloud, camera, selection.indices);
+      const TriangleMesh mesh =
+          KeepOutSolidMesh(cloud, camera, selection.indices, {.pixel_step = path.pixel_step});
       const auto t2 = Clock::now();
       std::shared_ptr<const SafetyVolume> volume = MakeKeepOutSolid(mesh);
       const auto t3 = Clock::now();
@@ -461,12 +530,12 @@ int Run(const Options& options) {
       WaitForTick(loop, HapticLoop::Now());
       const auto t4 = Clock::now();
       selected = selection.indices.size();
-      solid_triangles = mesh.triangles.size();
-      ours.push_back(Ms(t0, t4));
-      ours_select.push_back(Ms(t0, t1));
-      ours_mesh.push_back(Ms(t1, t2));
-      ours_volume.push_back(Ms(t2, t3));
-      ours_live.push_back(Ms(t3, t4));
+      path.triangles = mesh.triangles.size();
+      path.total.push_back(Ms(t0, t4));
+      path.select.push_back(Ms(t0, t1));
+      path.mesh.push_back(Ms(t1, t2));
+      path.volume.push_back(Ms(t2, t3));
+      path.live.push_back(Ms(t3, t4));
     }
     {
       const auto t0 = Clock::now();
@@ -504,18 +573,23 @@ int Run(const Options& options) {
   std::printf(
       "Draw-to-feel, lasso over %.1f %% of 640x480 (%zu points), %zu runs (thesis path %zu):\n",
       100.0 * static_cast<double>(selected) / static_cast<double>(cloud.size()), selected,
-      ours.size(), thesis.size());
-  std::printf(
-      "  keepout, keep-out solid (%zu triangles): median %.1f ms, p95 %.1f ms (select %.2f, mesh "
-      "%.1f, volume %.1f, live in the loop %.2f; medians)\n",
-      solid_triangles, Median(ours), p95(ours), Median(ours_select), Median(ours_mesh),
-      Median(ours_volume), Median(ours_live));
+      paths[0].total.size(), thesis.size());
+  for (const SolidPath& path : paths) {
+    std::printf(
+        "  keepout, keep-out solid, pixel step %d (%zu triangles): median %.1f ms, p95 %.1f ms "
+        "(select %.2f, mesh %.1f, volume %.1f, live in the loop %.2f; medians)\n",
+        path.pixel_step, path.triangles, Median(path.total), p95(path.total), Median(path.select),
+        Median(path.mesh), Median(path.volume), Median(path.live));
+  }
   std::printf("  keepout, open patch (PointSetVolume, earlier releases): median %.1f ms, p95 %.1f ms\n",
               Median(patch_total), p95(patch_total));
   std::printf(
       "  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
       Median(thesis), Median(thesis_select), Median(thesis_volume));
-  std::printf("  ratio, thesis path / keep-out solid: %.1fx\n", Median(thesis) / std::max(1e-9, Median(ours)));
+  std::printf("  ratio, thesis path / keep-out solid: %.1fx at pixel step 1, %.1fx at 2\n",
+              Median(thesis) / std::max(1e-9, Median(paths[0].total)),
+              Median(thesis) / std::max(1e-9, Median(paths[1].total)));
+  PrintPixelStepCost(cloud, camera, lasso);
 
   // The tick's cost on the keep-out solid against today's open patch, on the same lasso and the
   // same tool path (the sweep dips 5 mm in and out once a second), in simulated time, one thread.

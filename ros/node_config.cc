@@ -711,6 +711,7 @@ NodeConfig ParseNodeConfig(const YAML::Node& root, const std::filesystem::path& 
   haptics.Get("max_force", &h.law.f_max_N);
   haptics.Get("margin_m", &h.law.margin_m);
   haptics.Get("thickness_m", &h.law.thickness_m);
+  haptics.Get("pixel_step", &c.console.solid.pixel_step);
   haptics.Get("jaw_length_m", &h.tool.jaw_length_m);
   haptics.Get("tool_radius_m", &h.tool.radius_m);
   haptics.Get("max_pose_age_s", &h.watchdog.max_age_s);

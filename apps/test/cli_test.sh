@@ -103,6 +103,16 @@ for m in grid poisson; do
     { for (k = 1; k <= 7; k++) { e = $k - $(k + 7); if (e > 2e-5 || e < -2e-5) bad = 1 } }
     END { exit bad }' && pass || fail "closest --surface $m disagrees: $(cat "$pc/c_$m.csv")"
 done
+# --pixel-step 2 takes every other pixel: on the plane the same answers over its middle.
+if "$keepout" closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+     --pixel-step 2 --queries "$pc/q.csv" --out "$pc/c_step2.csv" >"$work/closest_step2.log" 2>&1; then pass
+else fail "closest --pixel-step 2: $(cat "$work/closest_step2.log")"; fi
+paste -d, <(head -2 "$pc/c.csv") <(head -2 "$pc/c_step2.csv") | awk -F, '
+  { for (k = 1; k <= 7; k++) { e = $k - $(k + 7); if (e > 1e-6 || e < -1e-6) bad = 1 } }
+  END { exit bad || NR != 2 }' && pass || fail "closest --pixel-step 2 disagrees: $(cat "$pc/c_step2.csv")"
+expect_error "closest: --pixel-step on the grid surface" "$pc/c_step2g.csv" "applies to --surface points" \
+  closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" --surface grid \
+  --pixel-step 2 --queries "$pc/q.csv" --out "$pc/c_step2g.csv"
 # force: the jaws (10 mm, from the tip along +x towards the wrist) slide in sideways through the
 # left wall 0.5 mm below the surface, the tip stopping 1 mm outside the wall, so the wrist end is
 # 9 mm past it: pushed back out through the wall at the 4 N cap, sideways (the proxy rests on

@@ -116,6 +116,7 @@ AreaOutcome BuildSafetyArea(const AreaJob& job, int threads, const KeepOutSolidP
   summary << selection.indices.size() << " of " << selection.valid
           << " valid points selected; keep-out solid of " << area.triangles << " triangles, "
           << solid.thickness_m * 1000 << " mm deep";
+  if (solid.pixel_step > 1) summary << " (every " << solid.pixel_step << " pixels)";
   if (area.X_WA) summary << "; follows the camera";
   area.summary = summary.str();
   return {std::move(built), {}};

@@ -264,7 +264,8 @@ TriangleMesh Extrude(std::vector<Eigen::Vector3d> top,
 std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
                                           const CameraModel& camera,
                                           const std::vector<std::uint32_t>& indices,
-                                          const KeepOutSolidParams& params) {
+                                          const KeepOutSolidParams& params,
+                                          const std::string& selection) {
   const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
   f.in.assign(pixels, 0);
   f.point.assign(pixels, Eigen::Vector3d::Constant(kNoDepth));
@@ -305,8 +306,8 @@ std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
     }
   }
   if (triangles.empty()) {
-    throw InputError("keep-out solid: the selection (" + std::to_string(indices.size()) +
-                     " points) covers no 2x2 block of pixels: draw a larger area");
+    throw InputError("keep-out solid: " + selection + " covers no 2x2 block of pixels: draw a " +
+                     "larger area");
   }
   // Compact the used pixels into vertices.
   std::vector<std::uint32_t> vertex_of(pixels, std::numeric_limits<std::uint32_t>::max());
@@ -328,10 +329,49 @@ std::optional<TriangleMesh> SolidInWindow(Footprint& f, const PointCloud& cloud,
   return Extrude(std::move(top), faces, params.thickness_m);
 }
 
+// The grid of every `step`-th pixel of every `step`-th row: its points, the camera that sees
+// pixel (step c, step r) of `camera` as its pixel (c, r) (intrinsics over step: the same ray), and
+// the selected pixels on it.
+struct CoarseGrid {
+  PointCloud cloud;
+  CameraModel camera;
+  std::vector<std::uint32_t> indices;
+};
+
+CoarseGrid EveryNthPixel(const PointCloud& cloud, const CameraModel& camera,
+                         const std::vector<std::uint32_t>& indices, int step) {
+  CoarseGrid grid;
+  const auto n = static_cast<std::size_t>(step);
+  const std::size_t width = (cloud.width + n - 1) / n, height = (cloud.height + n - 1) / n;
+  std::vector<Eigen::Vector3f> points(width * height);
+  for (std::size_t r = 0; r < height; ++r) {
+    for (std::size_t c = 0; c < width; ++c)
+      points[r * width + c] = cloud.points[(r * n) * cloud.width + c * n];
+  }
+  grid.cloud = PointCloud::Organized(width, height, std::move(points));
+  grid.camera = camera;
+  grid.camera.width = static_cast<int>(width);
+  grid.camera.height = static_cast<int>(height);
+  grid.camera.fx /= step;
+  grid.camera.fy /= step;
+  grid.camera.cx /= step;
+  grid.camera.cy /= step;
+  grid.camera.skew /= step;
+  grid.camera.projection.topRows<2>() /= step;  // NaN (unset) stays NaN
+  for (const std::uint32_t i : indices) {
+    const std::size_t r = i / cloud.width, c = i % cloud.width;
+    if (r % n == 0 && c % n == 0) {
+      grid.indices.push_back(static_cast<std::uint32_t>((r / n) * width + c / n));
+    }
+  }
+  return grid;
+}
+
 }  // namespace
 
 void KeepOutSolidParams::Validate(std::string_view where) const {
   RequireAbove(std::string(where) + ".thickness_m", thickness_m, 0);
+  RequireWithin(std::string(where) + ".pixel_step", pixel_step, 1, kMaxPixelStep);
 }
 
 TriangleMesh KeepOutSolidMesh(const PointCloud& cloud, const CameraModel& camera,
@@ -370,21 +410,42 @@ TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel
     col_lo = std::min(col_lo, c);
     col_hi = std::max(col_hi, c);
   }
-  if (indices.empty()) {
-    throw InputError(
-        "keep-out solid: the selection (0 points) covers no 2x2 block of pixels: draw a larger "
-        "area");
+  // The selection as the errors name it.
+  std::string selection = "the selection (" + std::to_string(indices.size()) + " points)";
+  const PointCloud* grid_cloud = &cloud;
+  const CameraModel* grid_camera = &camera;
+  const std::vector<std::uint32_t>* grid_indices = &indices;
+  CoarseGrid coarse;
+  if (params.pixel_step > 1) {
+    coarse = EveryNthPixel(cloud, camera, indices, params.pixel_step);
+    selection = "the selection (" + std::to_string(indices.size()) + " points, " +
+                std::to_string(coarse.indices.size()) + " of them on the pixel_step " +
+                std::to_string(params.pixel_step) + " grid; pixel_step 1 uses them all)";
+    grid_cloud = &coarse.cloud;
+    grid_camera = &coarse.camera;
+    grid_indices = &coarse.indices;
+    row_lo /= params.pixel_step;
+    col_lo /= params.pixel_step;
+    row_hi /= params.pixel_step;
+    col_hi /= params.pixel_step;
+  }
+  if (grid_indices->empty()) {
+    throw InputError("keep-out solid: " + selection + " covers no 2x2 block of pixels: draw a " +
+                     "larger area");
   }
   // The work is done in a window round the selection; a margin too narrow for the pinches' mending
   // is widened (at the image, the window is the image: the same solid as over the whole image).
+  const int grid_width = static_cast<int>(grid_cloud->width),
+            grid_height = static_cast<int>(grid_cloud->height);
   for (int margin = first_margin;; margin *= 4) {
     Footprint f;
-    f.image_width = static_cast<int>(cloud.width);
+    f.image_width = grid_width;
     f.row0 = std::max(0, row_lo - margin);
     f.col0 = std::max(0, col_lo - margin);
-    f.height = std::min(static_cast<int>(cloud.height), row_hi + 1 + margin) - f.row0;
-    f.width = std::min(static_cast<int>(cloud.width), col_hi + 1 + margin) - f.col0;
-    std::optional<TriangleMesh> solid = SolidInWindow(f, cloud, camera, indices, params);
+    f.height = std::min(grid_height, row_hi + 1 + margin) - f.row0;
+    f.width = std::min(grid_width, col_hi + 1 + margin) - f.col0;
+    std::optional<TriangleMesh> solid =
+        SolidInWindow(f, *grid_cloud, *grid_camera, *grid_indices, params, selection);
     if (solid) return std::move(*solid);
   }
 }

@@ -2,8 +2,8 @@
 
 #include <cstdint>
 #include <memory>
-#include <vector>
 #include <string_view>
+#include <vector>
 
 #include "keepout/camera/camera_model.h"
 #include "keepout/cloud/point_cloud.h"
@@ -14,10 +14,18 @@ namespace keepout {
 
 struct KeepOutSolidParams {
   double thickness_m = 0.020;  ///< how far behind the surface the solid reaches, along each ray
+  /// The surface's grid takes every n-th pixel of every n-th row (PCL OrganizedFastMesh's
+  /// "triangle pixel size"): n^2 times fewer triangles, so the solid is built and made live in the
+  /// loop about n^2 times sooner. Its vertices are still the cloud's own points; what it costs is
+  /// resolution: the outline follows the lasso to within n pixels instead of one, and the surface
+  /// between samples is flat over n pixels (README "Measured" gives the distances it changes).
+  int pixel_step = 1;
+  static constexpr int kMaxPixelStep = 16;
 
   /// @throws InputError naming the bad setting.
   /// @throws InputError "WHERE.thickness_m must be finite and > 0, got ..." (the node config
-  ///        sets it from haptics.thickness_m).
+  ///        sets it from haptics.thickness_m), or "WHERE.pixel_step must be a whole number in
+  ///        [1, 16], got ...".
   void Validate(std::string_view where = "haptics") const;
 };
 
@@ -28,13 +36,14 @@ struct KeepOutSolidParams {
 /// The surface is the organised cloud's pixel grid over the selected pixels: pixel centres are
 /// vertices, a 2 x 2 block with all four corners selected gives two triangles and one with three
 /// gives one, so the outline follows the lasso to within a pixel (0.1 mm at 80 mm for the
-/// nephrectomy's endoscope). A hole in the selection whose pixels all lack depth is a hole in the
-/// cloud, not in the lasso: its pixels are filled (depth interpolated from the rim, position on
-/// the camera's own ray), so the wall has no gap there. A pixel where the outline pinches (two
-/// fans of triangles meeting at one vertex) gets its neighbours added, so the mesh is a manifold
-/// and every closest-point sign is exact. Each bottom vertex is its top vertex pushed along its
-/// own camera ray to depth z + thickness, so each wall quad is planar and contains the camera
-/// centre's rays.
+/// nephrectomy's endoscope). With params.pixel_step n > 1 the grid is that of pixels (n c, n r):
+/// the selected pixels on it, and the camera seeing it (intrinsics divided by n). A hole in the
+/// selection whose pixels all lack depth is a hole in the cloud, not in the lasso: its pixels are
+/// filled (depth interpolated from the rim, position on the camera's own ray), so the wall has no
+/// gap there. A pixel where the outline pinches (two fans of triangles meeting at one vertex) gets
+/// its neighbours added, so the mesh is a manifold and every closest-point sign is exact. Each
+/// bottom vertex is its top vertex pushed along its own camera ray to depth z + thickness, so each
+/// wall quad is planar and contains the camera centre's rays.
 ///
 /// @param camera the organised cloud's own camera (pixel (col, row) is point (row, col)).
 /// @throws InputError if the cloud is not organised or does not match the camera, an index is out

@@ -116,6 +116,8 @@ haptics:                  # thesis eq. 3.2
   max_force: 4            # N
   margin_m: 0.0
   thickness_m: 0.020      # the keep-out solid reaches this far behind the drawn surface
+  pixel_step: 1           # its surface takes every n-th pixel: 2 builds it about 4x sooner, the
+                          # outline then within 2 pixels of the lasso (README: keep-out solid)
   jaw_length_m: 0.010     # the jaws, from the tip towards the wrist, are kept out (a capsule)
   tool_radius_m: 0.0      # the instrument's radius (e.g. 0.004 for an 8 mm instrument)
   max_pose_age_s: 0.025   # an older PSM pose is stale: the force is zero until 3 fresh poses

@@ -303,6 +303,12 @@ TEST(NodeConfigTest, MistakesAreNamed) {
             "haptics.rearm_samples must be a whole number in [1, 1000], got 0");
   EXPECT_EQ(ErrorOf("haptics: {thickness_m: 0}"),
             "haptics.thickness_m must be finite and > 0, got 0");
+  EXPECT_EQ(ErrorOf("haptics: {pixel_step: 0}"),
+            "haptics.pixel_step must be a whole number in [1, 16], got 0");
+  EXPECT_EQ(ErrorOf("haptics: {pixel_step: 1.5}").rfind("haptics.pixel_step", 0), 0u)
+      << ErrorOf("haptics: {pixel_step: 1.5}");
+  EXPECT_EQ(DefaultNodeConfig().console.solid.pixel_step, 1);
+  EXPECT_EQ(ParseNodeConfig(YAML::Load("haptics: {pixel_step: 2}")).console.solid.pixel_step, 2);
   EXPECT_EQ(ErrorOf("pointer: {build_threads: 0}"),
             "pointer.build_threads must be a whole number in [1, 64], got 0");
   EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"),

@@ -98,6 +98,28 @@ TEST(ConsoleSessionTest, DrawingALassoArmsTheAreaOfTheSelectedPixels) {
   EXPECT_NEAR(q.n_C.z(), -1, 1e-6);
 }
 
+TEST(ConsoleSessionTest, APixelStepBuildsTheSolidOnEveryNthPixelAndSaysSo) {
+  Driver d;
+  d.session.OnCloud(FlatFrame(d.t));
+  const auto job = d.DrawSquare(10, 10, 30, 25);
+  ASSERT_TRUE(job.has_value());
+  const AreaOutcome full = BuildSafetyArea(*job, 1);
+  const AreaOutcome stepped = BuildSafetyArea(*job, 1, {.pixel_step = 2});
+  ASSERT_TRUE(full) << full.refusal;
+  ASSERT_TRUE(stepped) << stepped.refusal;
+  // The selection is the same; the solid's surface has a quarter of the grid's cells (the
+  // square's 19 x 14 pixels make 18 x 13 cells at step 1, 9 x 6 at step 2).
+  EXPECT_EQ(stepped.area->selected, full.area->selected);
+  EXPECT_LT(stepped.area->triangles * 3, full.area->triangles);
+  EXPECT_NE(stepped.area->summary.find("(every 2 pixels)"), std::string::npos)
+      << stepped.area->summary;
+  EXPECT_EQ(full.area->summary.find("every"), std::string::npos) << full.area->summary;
+  // The plane's closed form holds on either: 2 mm in front of it, d = 2 mm.
+  const Eigen::Vector3d x(0.1 * (20 - 31.5) / 60, 0.1 * (17 - 23.5) / 60, 0.098);
+  EXPECT_NEAR(stepped.area->volume->Query(x).d_m, 0.002, 1e-6);
+  EXPECT_NEAR(full.area->volume->Query(x).d_m, 0.002, 1e-6);
+}
+
 TEST(ConsoleSessionTest, ADeferredCloudIsComputedForTheLassoAndGivesTheSameArea) {
   Driver d;
   const auto direct = FlatFrame(d.t);

@@ -60,9 +60,8 @@ V Vertex(const TriangleMesh& m, std::uint32_t i) { return m.vertices[i].cast<dou
 double BruteDistance(const TriangleMesh& m, const V& p) {
   double best = INFINITY;
   for (const auto& t : m.triangles) {
-    best = std::min(best, (p - ClosestOnTriangle(p, Vertex(m, t[0]), Vertex(m, t[1]),
-                                                 Vertex(m, t[2])))
-                              .norm());
+    best = std::min(
+        best, (p - ClosestOnTriangle(p, Vertex(m, t[0]), Vertex(m, t[1]), Vertex(m, t[2]))).norm());
   }
   return best;
 }
@@ -92,7 +91,8 @@ void ExpectClosedManifold(const TriangleMesh& m) {
     for (int i = 0; i < 3; ++i) ++directed[{t[i], t[(i + 1) % 3]}];
   }
   for (const auto& [edge, count] : directed) {
-    ASSERT_EQ(count, 1) << "edge " << edge.first << "-" << edge.second << " runs the same way twice";
+    ASSERT_EQ(count, 1) << "edge " << edge.first << "-" << edge.second
+                        << " runs the same way twice";
     ASSERT_EQ(directed.count({edge.second, edge.first}), 1u)
         << "edge " << edge.first << "-" << edge.second << " has no opposite face";
   }
@@ -162,8 +162,8 @@ TEST(KeepOutSolidTest, AFlatRectangleIsTheFrustumSlabBehindIt) {
 
 TEST(KeepOutSolidTest, TiltedCurvedAndRidgedSurfacesMatchBruteForce) {
   const std::vector<std::function<double(double, double)>> surfaces = {
-      [](double x, double y) { return 0.1 + 0.3 * x - 0.2 * y; },           // tilted plane
-      [](double x, double y) { return 0.08 + 8 * (x * x + y * y); },        // curved cap
+      [](double x, double y) { return 0.1 + 0.3 * x - 0.2 * y; },                   // tilted plane
+      [](double x, double y) { return 0.08 + 8 * (x * x + y * y); },                // curved cap
       [](double x, double) { return 0.1 + 0.004 * std::abs(std::sin(400 * x)); }};  // ridges
   const std::vector<Eigen::Vector2d> lasso = {{18, 8}, {46, 12}, {44, 36}, {20, 34}};
   for (std::size_t k = 0; k < surfaces.size(); ++k) {
@@ -177,12 +177,21 @@ TEST(KeepOutSolidTest, TiltedCurvedAndRidgedSurfacesMatchBruteForce) {
 }
 
 TEST(KeepOutSolidTest, ConcaveAndSelfIntersectingLassosMatchBruteForce) {
-  const PointCloud cloud = SurfaceCloud([](double x, double y) { return 0.1 + 0.1 * x + 0.05 * y; });
+  const PointCloud cloud =
+      SurfaceCloud([](double x, double y) { return 0.1 + 0.1 * x + 0.05 * y; });
   const std::vector<std::vector<Eigen::Vector2d>> lassos = {
       {{10, 5}, {50, 5}, {50, 40}, {40, 40}, {40, 15}, {20, 15}, {20, 40}, {10, 40}},  // a U
       {{10, 5}, {50, 40}, {50, 5}, {10, 40}},                                          // a bowtie
-      {{32, 2}, {36, 18}, {54, 18}, {40, 28}, {46, 45}, {32, 34}, {18, 45}, {24, 28},
-       {10, 18}, {28, 18}}};  // a star
+      {{32, 2},
+       {36, 18},
+       {54, 18},
+       {40, 28},
+       {46, 45},
+       {32, 34},
+       {18, 45},
+       {24, 28},
+       {10, 18},
+       {28, 18}}};  // a star
   for (std::size_t k = 0; k < lassos.size(); ++k) {
     SCOPED_TRACE(k);
     const TriangleMesh mesh = KeepOutSolidMesh(cloud, kCamera, Select(cloud, lassos[k]));
@@ -284,7 +293,8 @@ TEST(KeepOutSolidTest, AWindowRoundTheSelectionGivesTheWholeImagesSolid) {
       ASSERT_EQ(windowed.vertices.size(), whole.vertices.size()) << "margin " << margin;
       ASSERT_EQ(windowed.triangles, whole.triangles) << "margin " << margin;
       for (std::size_t v = 0; v < whole.vertices.size(); ++v) {
-        ASSERT_EQ(windowed.vertices[v], whole.vertices[v]) << "margin " << margin << " vertex " << v;
+        ASSERT_EQ(windowed.vertices[v], whole.vertices[v])
+            << "margin " << margin << " vertex " << v;
       }
     }
     if (!whole_error.empty()) continue;
@@ -301,7 +311,8 @@ TEST(KeepOutSolidTest, AWindowRoundTheSelectionGivesTheWholeImagesSolid) {
     int reach = 0;
     for (std::size_t v = 0; v < whole.vertices.size() / 2; ++v) {
       const Eigen::Vector2d px = kCamera.Project(whole.vertices[v].cast<double>());
-      const int r = static_cast<int>(std::lround(px.y())), c = static_cast<int>(std::lround(px.x()));
+      const int r = static_cast<int>(std::lround(px.y())),
+                c = static_cast<int>(std::lround(px.x()));
       reach = std::max({reach, lo_r - r, r - hi_r, lo_c - c, c - hi_c});
     }
     mended_outside += reach >= 1;
@@ -331,6 +342,62 @@ TEST(KeepOutSolidTest, UnorganisedPointsAndClosedPatchesGiveTheSameSolid) {
   EXPECT_NEAR(closed.SignedVolume(), organised.SignedVolume(), 1e-9);
 }
 
+TEST(KeepOutSolidTest, APixelStepIsTheSolidOfEveryNthPixel) {
+  // The reference is built by hand: the cloud of pixels (n c, n r) as an image of its own, seen
+  // by kCamera's intrinsics over n, and selected by the lasso scaled by 1 / n (the even-odd rule
+  // does not change with scale), then the solid at pixel step 1. The second cloud has a hole
+  // without depth, which the camera's rays fill.
+  const PointCloud intact =
+      SurfaceCloud([](double x, double y) { return 0.08 + 8 * (x * x + y * y); });
+  PointCloud holed = intact;
+  for (int r = 17; r < 24; ++r) {
+    for (int c = 27; c < 34; ++c) holed.points[r * 64 + c].setConstant(NAN);
+  }
+  const std::vector<Eigen::Vector2d> lasso = {{17, 7}, {47, 11}, {44, 37}, {33, 24}, {19, 35}};
+  for (const PointCloud* cloud : {&intact, static_cast<const PointCloud*>(&holed)}) {
+    const std::vector<std::uint32_t> selected = Select(*cloud, lasso);
+    const TriangleMesh full = KeepOutSolidMesh(*cloud, kCamera, selected);
+    std::map<std::array<float, 3>, int> full_vertices;
+    for (const Eigen::Vector3f& v : full.vertices) full_vertices[{v.x(), v.y(), v.z()}] = 1;
+    for (const int n : {2, 3}) {
+      SCOPED_TRACE(testing::Message() << "step " << n << (cloud == &holed ? ", holed" : ""));
+      const int width = (kCamera.width + n - 1) / n, height = (kCamera.height + n - 1) / n;
+      const CameraModel coarse_camera = CameraModel::Pinhole(
+          width, height, kCamera.fx / n, kCamera.fy / n, kCamera.cx / n, kCamera.cy / n);
+      std::vector<Eigen::Vector3f> points;
+      for (int r = 0; r < height; ++r) {
+        for (int c = 0; c < width; ++c) {
+          points.push_back(cloud->points[(r * n) * kCamera.width + c * n]);
+        }
+      }
+      const PointCloud coarse = PointCloud::Organized(width, height, std::move(points));
+      std::vector<Eigen::Vector2d> scaled;
+      for (const Eigen::Vector2d& px : lasso) scaled.push_back(px / n);
+      const TriangleMesh reference = KeepOutSolidMesh(
+          coarse, coarse_camera,
+          SelectPoints(coarse, coarse_camera, Lasso::FromVertices(scaled)).indices);
+
+      const TriangleMesh stepped = KeepOutSolidMesh(*cloud, kCamera, selected, {.pixel_step = n});
+      ASSERT_EQ(stepped.vertices.size(), reference.vertices.size());
+      ASSERT_EQ(stepped.triangles, reference.triangles);
+      for (std::size_t v = 0; v < stepped.vertices.size(); ++v) {
+        ASSERT_EQ(stepped.vertices[v], reference.vertices[v]) << v;
+        // Without holes every vertex, top and bottom, is one of the full solid's: the same
+        // cloud point, pushed along the same ray.
+        const Eigen::Vector3f& p = stepped.vertices[v];
+        if (cloud == &intact) {
+          ASSERT_EQ(full_vertices.count({p.x(), p.y(), p.z()}), 1u) << v;
+        }
+      }
+      ExpectClosedManifold(stepped);
+      EXPECT_LT(stepped.triangles.size() * (n * n - 1), full.triangles.size() * n * n / 2)
+          << "about n^2 times fewer triangles";
+      const V centre = *kCamera.Unproject(Eigen::Vector2d(32, 22)) * 0.095;
+      ExpectQueriesMatchBruteForce(stepped, centre, 0.02, 300, 40 + n);
+    }
+  }
+}
+
 TEST(KeepOutSolidTest, BadInputIsAnErrorThatSaysWhy) {
   const PointCloud cloud = SurfaceCloud([](double, double) { return 0.1; });
   auto message = [](const std::function<void()>& f) {
@@ -345,18 +412,33 @@ TEST(KeepOutSolidTest, BadInputIsAnErrorThatSaysWhy) {
             std::string::npos);
   EXPECT_NE(message([&] { KeepOutSolidMesh(cloud, kCamera, {100}); }).find("no 2x2"),
             std::string::npos);
-  EXPECT_NE(message([&] { KeepOutSolidMesh(cloud, kCamera, {100, 101}, {.thickness_m = -1}); })
-                .find("thickness"),
+  EXPECT_NE(message([&] {
+              KeepOutSolidMesh(cloud, kCamera, {100, 101}, {.thickness_m = -1});
+            }).find("thickness"),
             std::string::npos);
+  for (const int step : {0, 17}) {
+    EXPECT_EQ(message([&] {
+                KeepOutSolidMesh(cloud, kCamera, {100, 101}, {.pixel_step = step});
+              }),
+              "haptics.pixel_step must be a whole number in [1, 16], got " + std::to_string(step));
+  }
+  // Four pixels that are a 2x2 block, but one pixel of the pixel step 2 grid.
+  EXPECT_EQ(message([&] {
+              KeepOutSolidMesh(cloud, kCamera, {100, 101, 164, 165}, {.pixel_step = 2});
+            }),
+            "keep-out solid: the selection (4 points, 1 of them on the pixel_step 2 grid; "
+            "pixel_step 1 uses them all) covers no 2x2 block of pixels: draw a larger area");
   PointCloud holes = cloud;
   holes.points[100].setConstant(NAN);
   EXPECT_NE(message([&] { KeepOutSolidMesh(holes, kCamera, {100}); }).find("not a valid point"),
             std::string::npos);
-  EXPECT_NE(message([&] { KeepOutSolidMesh(PointCloud::Unorganized(cloud.points), kCamera, {1}); })
-                .find("not organised"),
+  EXPECT_NE(message([&] {
+              KeepOutSolidMesh(PointCloud::Unorganized(cloud.points), kCamera, {1});
+            }).find("not organised"),
             std::string::npos);
-  EXPECT_NE(message([&] { KeepOutSolidMeshFromPoints({Eigen::Vector3f(0, 0, -1)}, kCamera); })
-                .find("projects into"),
+  EXPECT_NE(message([&] {
+              KeepOutSolidMeshFromPoints({Eigen::Vector3f(0, 0, -1)}, kCamera);
+            }).find("projects into"),
             std::string::npos);
 }
 
