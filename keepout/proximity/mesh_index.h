@@ -16,8 +16,9 @@ namespace keepout {
 
 /// Exact closest-point queries on a triangle mesh: a bounding-volume hierarchy (median split on
 /// the centroids' longest axis, up to 4 triangles a leaf) over the triangles, queried in double
-/// precision (the nodes' boxes are kept in float, exact for float vertices). Each node also keeps
-/// a slab: the range of its vertices along the mean normal of its triangles. A patch of tissue
+/// precision (the nodes' boxes are kept in float, exact for float vertices). Each node of up to
+/// 4096 triangles also keeps a slab: the range of its vertices along the mean normal of its
+/// triangles. A patch of tissue
 /// is thin along its normal where its box is not (a tilted or curved patch fills a fraction of
 /// its box), so the larger of the two distances rules out most of the nodes a far query would
 /// otherwise open. A triangle whose plane is no nearer than the best so far is not tested.
@@ -138,12 +139,10 @@ class MeshIndex {
 
   // The arrays a search reads at random, on huge pages where the kernel allows.
   std::vector<Triangle, HugePageAllocator<Triangle>> triangles_;  // leaf by leaf once built
-  std::vector<std::uint32_t> order_;        // the input index of each, grouped by leaf
-  std::vector<std::uint32_t> position_;     // where each input triangle is in triangles_
+  std::vector<std::uint32_t> order_;     // the input index of each, grouped by leaf
+  std::vector<std::uint32_t> position_;  // where each input triangle is in triangles_
   std::vector<Node, HugePageAllocator<Node>> nodes_;
   static constexpr int kMaxDepth = 60;  // the stack below holds a path plus siblings
-
-
 };
 
 }  // namespace keepout
