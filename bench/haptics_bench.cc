@@ -649,6 +649,9 @@ int Run(const Options& options) {
   const Times on_patch = tick_times(*patch, 0.0);
   const Times on_solid_point = tick_times(*solid, 0.0);
   const Times on_solid_jaws = tick_times(*solid, 0.010);
+  const std::unique_ptr<MeshVolume> stepped_solid =
+      MakeKeepOutSolid(KeepOutSolidMesh(cloud, camera, selection.indices, {.pixel_step = 2}));
+  const Times on_stepped_jaws = tick_times(*stepped_solid, 0.010);
   // Several areas: the same solid and a copy 10 mm beyond either side of it, as one union.
   const std::shared_ptr<const SafetyVolume> shared_solid = MakeKeepOutSolid(solid_mesh);
   const double gap = shared_solid->Bounds().sizes().x() + 0.01;
@@ -676,6 +679,7 @@ int Run(const Options& options) {
   row("open patch, tip point (before)", on_patch);
   row("keep-out solid, tip point", on_solid_point);
   row("keep-out solid, 10 mm jaws (11 proxies)", on_solid_jaws);
+  row("the same at pixel step 2, 10 mm jaws", on_stepped_jaws);
   std::printf("  (three areas: the solid, %.0f mm wide, and a copy 10 mm beyond either side)\n",
               1e3 * (gap - 0.01));
   row("three areas (a union), 10 mm jaws", on_three_jaws);
