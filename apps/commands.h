@@ -116,6 +116,7 @@ struct SceneOptions {
   /// The constrained trials' area follows the moving tissue (TrialConfig::follow).
   bool follow = false;
   int rebuild_every = 3;  ///< TrialConfig::rebuild_every_frames
+  int pixel_step = 1;     ///< TrialConfig::pixel_step
 };
 struct DemoOptions {
   std::string out_dir = "out/demo";

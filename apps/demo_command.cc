@@ -78,7 +78,7 @@ int RunDemo(const DemoOptions& options) {
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
   config.motion = motion;
-  ApplyFollow(options.scene, &config);
+  ApplyAreaOptions(options.scene, &config);
   PrintMotion(motion, AreaMotionNote(options.scene));
   std::vector<TrialResult> results;
   TrialRecording unconstrained, constrained;

@@ -381,6 +381,9 @@ void AddSceneOptions(CLI::App* cmd, SceneOptions* scene) {
                   "While following: rebuild the area from every Nth frame (0: the rigid moves "
                   "alone)")
       ->capture_default_str();
+  cmd->add_option("--pixel-step", scene->pixel_step,
+                  "The constrained trials' keep-out solid on every Nth pixel (1: every pixel)")
+      ->capture_default_str();
 }
 
 void AddReactions(CLI::App* cmd, bool* reactions, const std::string& help) {

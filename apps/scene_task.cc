@@ -6,6 +6,7 @@
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
+#include "keepout/constraint/keep_out_solid.h"
 
 namespace keepout::apps {
 
@@ -57,9 +58,11 @@ const char* AreaMotionNote(const SceneOptions& options) {
                         : "; the safety area stays where it was drawn (try --follow)";
 }
 
-void ApplyFollow(const SceneOptions& options, TrialConfig* config) {
+void ApplyAreaOptions(const SceneOptions& options, TrialConfig* config) {
   config->follow = options.follow;
   config->rebuild_every_frames = options.rebuild_every;
+  RequireWithin("--pixel-step", options.pixel_step, 1, KeepOutSolidParams::kMaxPixelStep);
+  config->pixel_step = options.pixel_step;
 }
 
 }  // namespace keepout::apps

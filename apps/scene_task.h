@@ -12,8 +12,10 @@ NephrectomyTask MakeTask(const SceneOptions& options);
 void PrintMotion(const TissueMotion& motion, const char* note = "");
 /// What the trials do with a moving area, for PrintMotion.
 const char* AreaMotionNote(const SceneOptions& options);
-/// The options' follow settings into a trial's configuration (MakeMotion checks them).
-void ApplyFollow(const SceneOptions& options, TrialConfig* config);
+/// The options' settings of the safety area (following, the solid's pixel step) into a trial's
+/// configuration (MakeMotion checks the follow settings).
+/// @throws InputError naming --pixel-step when it is out of range.
+void ApplyAreaOptions(const SceneOptions& options, TrialConfig* config);
 /// The motion the options ask for (and the follow settings checked). @throws InputError naming
 /// the option.
 TissueMotion MakeMotion(const SceneOptions& options);

@@ -185,7 +185,7 @@ int RunStudy(const StudyOptions& options) {
   config.time_limit_s = options.time_limit_s;
   config.reactions = options.reactions;
   config.motion = motion;
-  ApplyFollow(options.scene, &config);
+  ApplyAreaOptions(options.scene, &config);
   const auto threads = static_cast<unsigned>(ResolveThreads(options.threads));
   std::printf("study     %d participants x %d repetitions x 2 modalities = %d trials (seed %u, "
               "reactions %s)\n",

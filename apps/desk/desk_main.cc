@@ -94,6 +94,10 @@ int main(int argc, char** argv) {
                  "Trials CSV: each finished trial appends its row (keepout analyze reads it)");
   app.add_option("--time-limit", o.session.time_limit_s, "Seconds for the task, per trial")
       ->capture_default_str();
+  app.add_option("--pixel-step", o.session.pixel_step,
+                 "The safety area's keep-out solid on every Nth pixel (2: felt about 4x sooner)")
+      ->check(CLI::Range(1, 16))
+      ->capture_default_str();
   app.add_option("--input-script", o.input_script,
                  "Replay these timestamped input events (as --record-input writes them)")
       ->check(CLI::ExistingFile);

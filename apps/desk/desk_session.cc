@@ -35,6 +35,7 @@ void DeskSession::NewTrial() {
   TrialConfig config;
   config.time_limit_s = planned().training ? options_.training_limit_s : options_.time_limit_s;
   config.tick_s = kTick;
+  config.pixel_step = options_.pixel_step;
   trial_ = std::make_unique<DeskTrial>(task_, planned().modality, config);
   row_written_ = false;
 }

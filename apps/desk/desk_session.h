@@ -19,6 +19,7 @@ struct DeskSessionOptions {
   Modality modality = Modality::kConstrained;
   int repetition = 1;         ///< the first trial's; each restart (R) after a finished one adds 1
   double time_limit_s = 120;  ///< the task's, per trial
+  int pixel_step = 1;         ///< TrialConfig::pixel_step: the safety area's solid
   std::string record_path;    ///< trials CSV: each finished trial appends a row (atomically)
   std::string record_input_path;  ///< the session's input events, written at the end
   /// The thesis's protocol (§4.2) for one participant: a free training trial (no row, as long as

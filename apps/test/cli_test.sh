@@ -414,6 +414,7 @@ ok = (c['volume_latency_p95_ms'] is not None and c['volume_latency_p95_ms'] > 0
 sys.exit(0 if ok else 1)" "$work/demo7/report.json"; then pass
 else fail "demo --follow: $(cat "$work/demo7.log") $(cat "$work/demo7/report.json" 2>/dev/null)"; fi
 expect_error "demo: negative rebuild pace" "$work/demo8/report.json" "--rebuild-every must be finite and >= 0, got -1" demo --out "$work/demo8" --breathing-mm 5 --follow --rebuild-every -1
+expect_error "demo: pixel step 0" "$work/demo9/report.json" "--pixel-step must be a whole number in \[1, 16\], got 0" demo --out "$work/demo9" --pixel-step 0
 # frames and track: a breathing sequence with its ground truth, then the tracker on it through the
 # stereo pipeline; the lasso stays within 2 px of the tissue it was drawn on (p95).
 if "$keepout" frames --out "$work/frames" --seconds 1 --breathing-mm 5 >"$work/frames.log" 2>&1 \

@@ -27,6 +27,7 @@ ConsoleConfig DeskConsole(const NephrectomyTask& task, const TrialConfig& config
   console.pointer.image_height = task.rig().left.height;
   console.build_threads = 1;
   console.solid.thickness_m = config.haptics.law.thickness_m;
+  console.solid.pixel_step = config.pixel_step;
   return console;
 }
 
@@ -36,12 +37,11 @@ std::optional<Eigen::Vector3d> SurfaceAt(const NephrectomyTask& task, const Eige
   const PointCloud& cloud = task.left().cloud;
   const int u = static_cast<int>(std::lround(px.x()));
   const int v = static_cast<int>(std::lround(px.y()));
-  if (u < 0 || v < 0 || u >= static_cast<int>(cloud.width) ||
-      v >= static_cast<int>(cloud.height)) {
+  if (u < 0 || v < 0 || u >= static_cast<int>(cloud.width) || v >= static_cast<int>(cloud.height)) {
     return std::nullopt;
   }
-  const Eigen::Vector3f p = cloud.points[static_cast<std::size_t>(v) * cloud.width +
-                                          static_cast<std::size_t>(u)];
+  const Eigen::Vector3f p =
+      cloud.points[static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u)];
   if (!p.allFinite()) return std::nullopt;
   return p.cast<double>();
 }
@@ -99,8 +99,8 @@ DeskTrial::DeskTrial(const NephrectomyTask& task, Modality modality, const Trial
 void DeskTrial::Press(DeskKey key) { keys_.push_back(key); }
 
 void DeskTrial::Aim(const DeskControls& controls) {
-  const Eigen::Vector2d cursor = controls.cursor_px.allFinite() ? controls.cursor_px
-                                                                : last_cursor_px_;
+  const Eigen::Vector2d cursor =
+      controls.cursor_px.allFinite() ? controls.cursor_px : last_cursor_px_;
   if (!have_cursor_) {
     last_cursor_px_ = cursor;
     have_cursor_ = true;
@@ -113,10 +113,9 @@ void DeskTrial::Aim(const DeskControls& controls) {
   last_cursor_px_ = cursor;
   if (controls.clutch || (session_ && session_->drawing())) return;  // the master holds
   const CameraModel& camera = task_.rig().left;
-  const Eigen::Vector2d px =
-      (cursor - tool_offset_px_)
-          .cwiseMax(Eigen::Vector2d::Zero())
-          .cwiseMin(Eigen::Vector2d(camera.width - 1, camera.height - 1));
+  const Eigen::Vector2d px = (cursor - tool_offset_px_)
+                                 .cwiseMax(Eigen::Vector2d::Zero())
+                                 .cwiseMin(Eigen::Vector2d(camera.width - 1, camera.height - 1));
   Eigen::Vector3d surface;
   if (const std::optional<Eigen::Vector3d> seen = SurfaceAt(task_, px)) {
     surface = *seen;
@@ -128,11 +127,10 @@ void DeskTrial::Aim(const DeskControls& controls) {
     surface = last_range_m_ * ray->normalized();
   }
   const Eigen::Vector3d along = surface.normalized();  // into the scene
-  const double depth =
-      controls.button
-          ? std::clamp(desk_.press_m + desk_.notch_m * controls.wheel_notches, -desk_.hover_m,
-                       desk_.max_press_m)
-          : -desk_.hover_m;
+  const double depth = controls.button
+                           ? std::clamp(desk_.press_m + desk_.notch_m * controls.wheel_notches,
+                                        -desk_.hover_m, desk_.max_press_m)
+                           : -desk_.hover_m;
   aim_C_ = surface + depth * along;
 }
 

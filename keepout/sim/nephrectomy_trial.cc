@@ -204,6 +204,7 @@ void TrialConfig::Validate() const {
   surgeon.Validate();
   motion.Validate();
   RequireAtLeast("trial.rebuild_every_frames", rebuild_every_frames, 0);
+  RequireWithin("trial.pixel_step", pixel_step, 1, KeepOutSolidParams::kMaxPixelStep);
 }
 
 NephrectomyTask::NephrectomyTask(NephrectomyScene scene, const StereoRig& rig, DepthSource depth)
@@ -332,6 +333,7 @@ TrialResult NephrectomyTask::Run(Modality modality, const Participant& participa
     console.pointer.workspace = MasterWorkspace::RightMtm();
     console.build_threads = 1;  // the study runs its trials in parallel
     console.solid.thickness_m = config.haptics.law.thickness_m;
+    console.solid.pixel_step = config.pixel_step;
     ConsoleSession session(console);
     if (following) {
       LiveConsoleConfig live_config;

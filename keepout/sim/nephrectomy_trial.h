@@ -22,7 +22,6 @@
 
 namespace keepout {
 
-
 struct TrialConfig {
   double time_limit_s = 120.0;  ///< then the trial stops with completed = false
   double tick_s = 1e-3;         ///< the haptic loop's period; poses arrive every tick
@@ -55,6 +54,9 @@ struct TrialConfig {
   /// frames (3 at 30 Hz: a builder busy for about 100 ms a rebuild, as measured live), 0 never
   /// (the rigid moves alone).
   int rebuild_every_frames = 3;
+  /// The keep-out solid's KeepOutSolidParams::pixel_step: 2 builds it on every other pixel (the
+  /// console's setting for a faster draw-to-feel).
+  int pixel_step = 1;
   /// @throws InputError naming the bad setting.
   void Validate() const;
 };
@@ -70,7 +72,7 @@ struct TrialResult {
   double task_time_s = 0;  ///< tumour removal only (drawing the area is not counted, as in §4.3)
   bool completed = false;
   double max_penetration_m = 0;  ///< deepest the jaws went into an artery
-  bool cut_tumour = false;  ///< the cut entered the tumour (a positive margin is the point)
+  bool cut_tumour = false;       ///< the cut entered the tumour (a positive margin is the point)
   double peak_force_N = 0;
   double drawing_time_s = 0;      ///< constrained: drawing the safety area
   std::size_t volume_points = 0;  ///< constrained: points in the safety volume

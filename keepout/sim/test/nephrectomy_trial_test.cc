@@ -201,6 +201,9 @@ TEST(TrialConfigTest, BadSettingsAreNamedWithTheirValue) {
   config.rebuild_every_frames = -1;
   EXPECT_EQ(error_of(config), "trial.rebuild_every_frames must be finite and >= 0, got -1");
   config = {};
+  config.pixel_step = 0;
+  EXPECT_EQ(error_of(config), "trial.pixel_step must be a whole number in [1, 16], got 0");
+  config = {};
   config.haptics.law.kd_Ns_per_m = NAN;
   EXPECT_EQ(error_of(config), "trial.haptics.kd must be finite and >= 0, got nan");
   ProceduralScene scene;
@@ -224,8 +227,7 @@ TEST_F(NephrectomyTrialTest, TheAreaIsDrawnThroughTheConsole) {
   TrialConfig config;
   config.time_limit_s = 1;  // the drawing is what this test looks at
   TrialRecording rec;
-  const TrialResult r =
-      Task().Run(Modality::kConstrained, MakeParticipant(2, 1), 1, config, &rec);
+  const TrialResult r = Task().Run(Modality::kConstrained, MakeParticipant(2, 1), 1, config, &rec);
   ASSERT_GE(rec.console.size(), 4u);
   const auto starts = [&](std::size_t i, const std::string& text) {
     return rec.console[i].rfind(text, 0) == 0;
@@ -243,6 +245,17 @@ TEST_F(NephrectomyTrialTest, TheAreaIsDrawnThroughTheConsole) {
   EXPECT_EQ(rec.selected, pnpoly);
   EXPECT_EQ(r.volume_points, pnpoly.size());
   EXPECT_GT(r.drawing_time_s, 0);
+  EXPECT_EQ(rec.console[n - 1].find("every"), std::string::npos) << rec.console[n - 1];
+
+  // TrialConfig::pixel_step reaches the console's solid (its summary says so); the selection is
+  // the same.
+  config.pixel_step = 2;
+  TrialRecording stepped;
+  Task().Run(Modality::kConstrained, MakeParticipant(2, 1), 1, config, &stepped);
+  ASSERT_FALSE(stepped.console.empty());
+  EXPECT_NE(stepped.console.back().find("(every 2 pixels)"), std::string::npos)
+      << stepped.console.back();
+  EXPECT_EQ(stepped.selected, rec.selected);
 }
 
 // The whole trial: a surgeon who never reacts and drifts widely, through the same noise, goes
