@@ -51,6 +51,7 @@
 #include "keepout/constraint/union_volume.h"
 #include "keepout/fixtures/synthetic_scene.h"
 #include "keepout/haptics/haptic_loop.h"
+#include "keepout/proximity/closest_point.h"
 #include "keepout/selection/pnpoly.h"
 #include "keepout/selection/select_points.h"
 #include "keepout/sim/nephrectomy_scene.h"
@@ -397,26 +398,24 @@ int RunFollow(const Options& options) {
 // outline (the surface flattened between samples) and the others (the outline, followed to within
 // 2 px instead of 1); and at points in and round the solid (its box 5 mm wider on each side, a
 // fixed seed), how much the signed distance changes and how often inside or outside does.
-void PrintPixelStepCost(const PointCloud& cloud, const CameraModel& camera, const Lasso& lasso) {
-  const SelectionResult selection = SelectPoints(cloud, camera, lasso);
-  const TriangleMesh full = KeepOutSolidMesh(cloud, camera, selection.indices);
-  const auto fine = MakeKeepOutSolid(full);
-  const auto coarse =
-      MakeKeepOutSolid(KeepOutSolidMesh(cloud, camera, selection.indices, {.pixel_step = 2}));
+void PrintPixelStepCost(const CameraModel& camera, const Lasso& lasso, const TriangleMesh& full,
+                        const SafetyVolume& fine, const SafetyVolume& coarse) {
+  // A pixel's distance to the lasso's outline (its edges in the image plane, z = 0).
   auto outline_px = [&](const Eigen::Vector2d& px) {
     double best = INFINITY;
     const std::vector<Eigen::Vector2d>& v = lasso.vertices();
+    const Eigen::Vector3d p(px.x(), px.y(), 0);
     for (std::size_t i = 0; i < v.size(); ++i) {
-      const Eigen::Vector2d a = v[i], ab = v[(i + 1) % v.size()] - a;
-      const double t = std::clamp((px - a).dot(ab) / std::max(1e-12, ab.squaredNorm()), 0.0, 1.0);
-      best = std::min(best, (a + t * ab - px).norm());
+      const Eigen::Vector3d a(v[i].x(), v[i].y(), 0);
+      const Eigen::Vector2d& next = v[(i + 1) % v.size()];
+      best = std::min(best, (ClosestPointOnSegment(p, a, {next.x(), next.y(), 0}) - p).norm());
     }
     return best;
   };
   std::vector<double> inner, edge;
   for (std::size_t v = 0; v < full.vertices.size() / 2; ++v) {  // the top half: the surface
     const Eigen::Vector3d p = full.vertices[v].cast<double>();
-    const double d = std::abs(coarse->Query(p).d_m);
+    const double d = std::abs(coarse.Query(p).d_m);
     (outline_px(camera.Project(p)) >= 4 ? inner : edge).push_back(d);
   }
   Eigen::AlignedBox3d box;
@@ -430,7 +429,7 @@ void PrintPixelStepCost(const PointCloud& cloud, const CameraModel& camera, cons
   for (int i = 0; i < 100000; ++i) {
     const Eigen::Vector3d x =
         lo + size.cwiseProduct(Eigen::Vector3d(unit(rng), unit(rng), unit(rng)));
-    const double a = fine->Query(x).d_m, b = coarse->Query(x).d_m;
+    const double a = fine.Query(x).d_m, b = coarse.Query(x).d_m;
     change.push_back(std::abs(a - b));
     disagree += (a < 0) != (b < 0);
   }
@@ -589,7 +588,6 @@ int Run(const Options& options) {
   std::printf("  ratio, thesis path / keep-out solid: %.1fx at pixel step 1, %.1fx at 2\n",
               Median(thesis) / std::max(1e-9, Median(paths[0].total)),
               Median(thesis) / std::max(1e-9, Median(paths[1].total)));
-  PrintPixelStepCost(cloud, camera, lasso);
 
   // The tick's cost on the keep-out solid against today's open patch, on the same lasso and the
   // same tool path (the sweep dips 5 mm in and out once a second), in simulated time, one thread.
@@ -651,6 +649,7 @@ int Run(const Options& options) {
   const Times on_solid_jaws = tick_times(*solid, 0.010);
   const std::unique_ptr<MeshVolume> stepped_solid =
       MakeKeepOutSolid(KeepOutSolidMesh(cloud, camera, selection.indices, {.pixel_step = 2}));
+  PrintPixelStepCost(camera, lasso, solid_mesh, *solid, *stepped_solid);
   const Times on_stepped_jaws = tick_times(*stepped_solid, 0.010);
   // Several areas: the same solid and a copy 10 mm beyond either side of it, as one union.
   const std::shared_ptr<const SafetyVolume> shared_solid = MakeKeepOutSolid(solid_mesh);

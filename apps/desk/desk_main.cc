@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "keepout/common/error.h"
+#include "keepout/constraint/keep_out_solid.h"
 #include "keepout/render/ar_overlay.h"
 #include "keepout/render/selection_view.h"
 
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--pixel-step", o.session.pixel_step,
                  "The safety area's keep-out solid on every Nth pixel (2: felt about 4x sooner)")
-      ->check(CLI::Range(1, 16))
+      ->check(CLI::Range(1, keepout::KeepOutSolidParams::kMaxPixelStep))
       ->capture_default_str();
   app.add_option("--input-script", o.input_script,
                  "Replay these timestamped input events (as --record-input writes them)")

@@ -367,6 +367,39 @@ CoarseGrid EveryNthPixel(const PointCloud& cloud, const CameraModel& camera,
   return grid;
 }
 
+// The solid over selection `indices` (checked valid) of an organised cloud and its camera, worked
+// in a window round the selection; a margin too narrow for the pinches' mending is widened (at
+// the image, the window is the image: the same solid as over the whole image). `selection` is
+// how errors name the selection.
+TriangleMesh SolidOverGrid(const PointCloud& cloud, const CameraModel& camera,
+                           const std::vector<std::uint32_t>& indices,
+                           const KeepOutSolidParams& params, int first_margin,
+                           const std::string& selection) {
+  if (indices.empty()) {
+    throw InputError("keep-out solid: " + selection + " covers no 2x2 block of pixels: draw a " +
+                     "larger area");
+  }
+  constexpr int kUnset = std::numeric_limits<int>::max();
+  int row_lo = kUnset, row_hi = -1, col_lo = kUnset, col_hi = -1;
+  for (const std::uint32_t i : indices) {
+    const int r = static_cast<int>(i / cloud.width), c = static_cast<int>(i % cloud.width);
+    row_lo = std::min(row_lo, r);
+    row_hi = std::max(row_hi, r);
+    col_lo = std::min(col_lo, c);
+    col_hi = std::max(col_hi, c);
+  }
+  for (int margin = first_margin;; margin *= 4) {
+    Footprint f;
+    f.image_width = static_cast<int>(cloud.width);
+    f.row0 = std::max(0, row_lo - margin);
+    f.col0 = std::max(0, col_lo - margin);
+    f.height = std::min(static_cast<int>(cloud.height), row_hi + 1 + margin) - f.row0;
+    f.width = std::min(static_cast<int>(cloud.width), col_hi + 1 + margin) - f.col0;
+    std::optional<TriangleMesh> solid = SolidInWindow(f, cloud, camera, indices, params, selection);
+    if (solid) return std::move(*solid);
+  }
+}
+
 }  // namespace
 
 void KeepOutSolidParams::Validate(std::string_view where) const {
@@ -394,8 +427,6 @@ TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel
                      std::to_string(cloud.height) + " but the camera is " +
                      std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
-  constexpr int kUnset = std::numeric_limits<int>::max();
-  int row_lo = kUnset, row_hi = -1, col_lo = kUnset, col_hi = -1;
   for (const std::uint32_t i : indices) {
     if (i >= cloud.size()) {
       throw InputError("keep-out solid: index " + std::to_string(i) + " is out of range (" +
@@ -404,50 +435,16 @@ TriangleMesh KeepOutSolidMeshInWindow(const PointCloud& cloud, const CameraModel
     if (!IsValidCameraPoint(cloud.points[i])) {
       throw InputError("keep-out solid: point " + std::to_string(i) + " is not a valid point");
     }
-    const int r = static_cast<int>(i / cloud.width), c = static_cast<int>(i % cloud.width);
-    row_lo = std::min(row_lo, r);
-    row_hi = std::max(row_hi, r);
-    col_lo = std::min(col_lo, c);
-    col_hi = std::max(col_hi, c);
   }
-  // The selection as the errors name it.
-  std::string selection = "the selection (" + std::to_string(indices.size()) + " points)";
-  const PointCloud* grid_cloud = &cloud;
-  const CameraModel* grid_camera = &camera;
-  const std::vector<std::uint32_t>* grid_indices = &indices;
-  CoarseGrid coarse;
-  if (params.pixel_step > 1) {
-    coarse = EveryNthPixel(cloud, camera, indices, params.pixel_step);
-    selection = "the selection (" + std::to_string(indices.size()) + " points, " +
-                std::to_string(coarse.indices.size()) + " of them on the pixel_step " +
-                std::to_string(params.pixel_step) + " grid; pixel_step 1 uses them all)";
-    grid_cloud = &coarse.cloud;
-    grid_camera = &coarse.camera;
-    grid_indices = &coarse.indices;
-    row_lo /= params.pixel_step;
-    col_lo /= params.pixel_step;
-    row_hi /= params.pixel_step;
-    col_hi /= params.pixel_step;
+  const std::string selection = "the selection (" + std::to_string(indices.size()) + " points";
+  if (params.pixel_step == 1) {
+    return SolidOverGrid(cloud, camera, indices, params, first_margin, selection + ")");
   }
-  if (grid_indices->empty()) {
-    throw InputError("keep-out solid: " + selection + " covers no 2x2 block of pixels: draw a " +
-                     "larger area");
-  }
-  // The work is done in a window round the selection; a margin too narrow for the pinches' mending
-  // is widened (at the image, the window is the image: the same solid as over the whole image).
-  const int grid_width = static_cast<int>(grid_cloud->width),
-            grid_height = static_cast<int>(grid_cloud->height);
-  for (int margin = first_margin;; margin *= 4) {
-    Footprint f;
-    f.image_width = grid_width;
-    f.row0 = std::max(0, row_lo - margin);
-    f.col0 = std::max(0, col_lo - margin);
-    f.height = std::min(grid_height, row_hi + 1 + margin) - f.row0;
-    f.width = std::min(grid_width, col_hi + 1 + margin) - f.col0;
-    std::optional<TriangleMesh> solid =
-        SolidInWindow(f, *grid_cloud, *grid_camera, *grid_indices, params, selection);
-    if (solid) return std::move(*solid);
-  }
+  const CoarseGrid coarse = EveryNthPixel(cloud, camera, indices, params.pixel_step);
+  return SolidOverGrid(coarse.cloud, coarse.camera, coarse.indices, params, first_margin,
+                       selection + ", " + std::to_string(coarse.indices.size()) +
+                           " of them on the pixel_step " + std::to_string(params.pixel_step) +
+                           " grid; pixel_step 1 uses them all)");
 }
 
 }  // namespace internal
