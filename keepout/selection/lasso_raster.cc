@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 namespace keepout {
 
-LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) {
+LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height,
+                         double position_error) {
   const std::vector<Eigen::Vector2d>& vertices = lasso.vertices();
   const std::size_t n = vertices.size();
   edges_.reserve(n);
@@ -16,10 +19,16 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
 
   // The margin keeps rounding (in PNPOLY's intercept and in a point's cell index) far from
   // mattering: a cell is only trusted when no edge comes within `margin` of it. It grows with the
-  // coordinates' magnitude, so that double rounding stays negligible for any finite lasso.
+  // coordinates' magnitude, so that double rounding stays negligible for any finite lasso; and
+  // by the caller's position error (a position within it of a trusted cell is on that cell's side
+  // of every edge).
   const double scale = std::max(
       {1.0, lasso.min_corner().cwiseAbs().maxCoeff(), lasso.max_corner().cwiseAbs().maxCoeff()});
-  const double margin = 1e-3 + 1e-9 * scale;
+  if (!(position_error >= 0.0 && position_error < 1.0)) {
+    throw std::invalid_argument("LassoRaster: position_error must be in [0, 1) pixel, not " +
+                                std::to_string(position_error));
+  }
+  const double margin = 1e-3 + 1e-9 * scale + position_error;
   bound_u0_ = lasso.min_corner().x() - margin;
   bound_u1_ = lasso.max_corner().x() + margin;
   bound_v0_ = lasso.min_corner().y() - margin;
@@ -165,10 +174,10 @@ LassoRaster::LassoRaster(const Lasso& lasso, int image_width, int image_height) 
 
 void LassoRaster::Pack() {
   outside_index_ = cells_.size();
-  // + the always-outside cell (code 0), padded with outside cells to whole 32-bit words, which
-  // the vectorised lookup gathers.
+  // + the always-outside cell (code 0) and the always-boundary cell, padded with outside cells to
+  // whole 32-bit words, which the vectorised lookup gathers.
   const std::size_t cells = cells_.size();
-  packed_.assign(((cells + 1 + 15) / 16) * 4, 0);
+  packed_.assign(((cells + 2 + 15) / 16) * 4, 0);
   // Four cells (each 0..2) read as one little-endian word w = c0 | c1 << 8 | c2 << 16 | c3 << 24
   // pack into one byte as (w | w >> 6 | w >> 12 | w >> 18) & 0xFF; the compiler vectorises this.
   const std::uint8_t* c = cells_.data();
@@ -179,9 +188,11 @@ void LassoRaster::Pack() {
     std::memcpy(&w, c + 4 * k, 4);
     packed[k] = static_cast<std::uint8_t>(w | (w >> 6) | (w >> 12) | (w >> 18));
   }
-  for (std::size_t i = whole * 4; i < cells; ++i) {
-    packed_[i >> 2] = static_cast<std::uint8_t>(packed_[i >> 2] | (cells_[i] << ((i & 3) << 1)));
-  }
+  const auto put = [&](std::size_t i, unsigned code) {
+    packed_[i >> 2] = static_cast<std::uint8_t>(packed_[i >> 2] | (code << ((i & 3) << 1)));
+  };
+  for (std::size_t i = whole * 4; i < cells; ++i) put(i, cells_[i]);
+  put(boundary_index(), kBoundary);
 }
 
 std::size_t LassoRaster::CountCells(Cell kind) const {

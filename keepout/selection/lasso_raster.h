@@ -31,7 +31,13 @@ class LassoRaster {
 
   /// Rasterises `lasso` over the pixels of a width x height image. The grid is empty if the
   /// lasso's bounding box misses the image entirely.
-  LassoRaster(const Lasso& lasso, int image_width, int image_height);
+  ///
+  /// `position_error` (pixels, >= 0) is how far, in u and in v, a position given to Classify() or
+  /// CellIndex() may lie from the pixel the exact test would use (a position computed in float):
+  /// it widens the margin, so that a cell is trusted only if no edge comes within margin +
+  /// position_error of it, and every such position still gets PNPOLY's answer.
+  /// @throws std::invalid_argument unless 0 <= position_error < 1 (a programming error).
+  LassoRaster(const Lasso& lasso, int image_width, int image_height, double position_error = 0.0);
 
   bool grid_empty() const { return cols_ == 0 || rows_ == 0; }
   int col0() const { return col0_; }
@@ -76,6 +82,9 @@ class LassoRaster {
     return {ring_u0_, ring_v0_, ring_max_col_, ring_max_row_, stride_};
   }
   std::size_t outside_index() const { return outside_index_; }
+  /// A cell that is always kBoundary, for positions the caller cannot place (the exact test
+  /// decides them).
+  std::size_t boundary_index() const { return outside_index_ + 1; }
   Cell CellAt(std::size_t index) const {
     return static_cast<Cell>((packed_[index >> 2] >> ((index & 3) << 1)) & 3);
   }
@@ -128,7 +137,7 @@ class LassoRaster {
   // The same cells at 2 bits each, for Classify(): a quarter of the memory, so that randomly
   // ordered points find it in cache.
   std::vector<std::uint8_t> packed_;
-  std::size_t outside_index_ = 0;  // one cell past the ring, always kOutside
+  std::size_t outside_index_ = 0;  // one cell past the ring, always kOutside; the next, kBoundary
   void Pack();
   // CSR: the edges of grid row r are row_edges_[row_offsets_[r], row_offsets_[r + 1]).
   std::vector<std::uint32_t> row_offsets_;

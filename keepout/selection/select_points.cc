@@ -379,6 +379,93 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
   return valid;
 }
 
+// The vector paths project in float: twice the lanes of double, and the exact answer all the same.
+// The raster is built with FloatPositionError() as its position error, so a placed position within
+// that of PinholeProjector's double pixel (in u and in v) classifies as that pixel would.
+//
+// The bound: x, y and z are floats, so x (1 / z) is within two roundings of x / z; fx xn and
+// skew yn carry at most four more each (the float constant, the product, two sums) and cu0 (cx
+// relative to the ring's corner) three, in any order, fused or not. So each coordinate is within
+// 6 u T / (1 - 6 u) of the real value (u = 2^-24, T the sum of the magnitudes of its terms), and
+// PinholeProjector's double value within u T of it: 8 u T / (1 - 8 u) covers both, with T taken
+// at the real value (the denominator pays for bounding it from the float one). T grows without
+// bound near z = 0, so a position whose |cu| + |cv| exceeds a limit (or is not finite) is not
+// placed: it goes to the raster's boundary cell, and the exact test decides it. For a placed
+// position, |fy yn| <= |cv| + |cv0| bounds T_v, then |skew yn| and T_u follow.
+struct FloatProjection {
+  float fx, fy, skew, cu0, cv0;  // cu = fx xn + skew yn + cu0 is u minus the ring's left edge
+  float limit;                   // |cu| + |cv| up to this is placed
+};
+
+// Past 4096 px, or four times the image, a point is far off the image: the exact test is cheap
+// enough for the few there are. Every position on the ring or inside it is placed:
+// |cu| + |cv| <= width + height + 2 there.
+double FloatLimit(const CameraModel& camera) {
+  return std::max(4096.0, 4.0 * (std::max(camera.width, camera.height) + 2.0));
+}
+
+// The bound above for any ring of this camera's image: the ring's corner lies within
+// [-1.5, size + 0.5] px, so |cu0| <= |cx| + width + 2, and the same for v.
+double FloatPositionError(const CameraModel& camera) {
+  constexpr double u = 0x1p-24;
+  const double k = 8.0 * u / (1.0 - 8.0 * u);
+  const double limit = FloatLimit(camera) + 1.0;  // + the rounding of the sum and of the limit
+  const double cu0 = std::abs(camera.cx) + camera.width + 2.0;
+  const double cv0 = std::abs(camera.cy) + camera.height + 2.0;
+  const double error_v = k * (limit + 2.0 * cv0);
+  const double skew_yn = std::abs(camera.skew / camera.fy) * (limit + error_v + cv0);
+  const double error_u = k * (limit + 2.0 * cu0 + 2.0 * skew_yn);
+  return std::max(error_u, error_v);
+}
+
+// Above this bound (pixels) the float projection is not used: the margin would mark too many
+// cells boundary. 640x480 gives 0.003, 1280x1024 0.004, a 16384-wide image 0.055.
+constexpr double kMostFloatError = 1.0 / 16;
+
+FloatProjection MakeFloatProjection(const CameraModel& camera,
+                                    const LassoRaster::RingFrame& frame) {
+  return {static_cast<float>(camera.fx),
+          static_cast<float>(camera.fy),
+          static_cast<float>(camera.skew),
+          static_cast<float>(camera.cx - frame.u0),
+          static_cast<float>(camera.cy - frame.v0),
+          static_cast<float>(FloatLimit(camera))};
+}
+
+// CellIndices() in float (the vector paths): returns the number of valid points of the block.
+KEEPOUT_VECTOR_CLONES
+std::uint32_t CellIndicesFloat(const Eigen::Vector3f* __restrict points, std::uint32_t count,
+                               const FloatProjection& project, const LassoRaster::RingFrame& frame,
+                               std::uint32_t outside_index, std::uint32_t boundary_index,
+                               std::uint32_t* __restrict cell) {
+  const float fx = project.fx, fy = project.fy, skew = project.skew, cu0 = project.cu0,
+              cv0 = project.cv0, limit = project.limit;
+  const float max_col = static_cast<float>(frame.max_col);
+  const float max_row = static_cast<float>(frame.max_row);
+  const std::uint32_t stride = static_cast<std::uint32_t>(frame.stride);
+  std::uint32_t valid = 0;
+  for (std::uint32_t j = 0; j < count; ++j) {
+    const bool ok = IsValidCameraPoint(points[j]);
+    const float x = points[j].x(), y = points[j].y(), z = points[j].z();
+    const float inv_z = 1.0f / z;
+    const float xn = x * inv_z, yn = y * inv_z;
+    float cu = fx * xn + skew * yn + cu0;
+    float cv = fy * yn + cv0;
+    // A NaN in either makes the sum NaN, which fails the comparison: not placed.
+    const bool placed = std::abs(cu) + std::abs(cv) <= limit;
+    cu = cu > 0.0f ? cu : 0.0f;
+    cv = cv > 0.0f ? cv : 0.0f;
+    cu = cu < max_col ? cu : max_col;
+    cv = cv < max_row ? cv : max_row;
+    const std::uint32_t index = static_cast<std::uint32_t>(static_cast<int>(cv)) * stride +
+                                static_cast<std::uint32_t>(static_cast<int>(cu));
+    const std::uint32_t placed_index = placed ? index : boundary_index;
+    cell[j] = ok ? placed_index : outside_index;
+    valid += ok;
+  }
+  return valid;
+}
+
 #if defined(__x86_64__)
 // The same with AVX-512, 16 cells at a time: gather each cell's 32-bit word of the packed mask and
 // shift its 2 bits down.
@@ -409,11 +496,14 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
 [[gnu::noinline]] std::size_t SelectProjectedPinhole(const PointCloud& cloud,
                                                      const CameraModel& camera,
                                                      const LassoRaster& raster, SelectionIsa isa,
-                                                     std::size_t begin, std::size_t end,
-                                                     std::uint32_t* out, std::size_t* valid_out) {
+                                                     bool float_cells, std::size_t begin,
+                                                     std::size_t end, std::uint32_t* out,
+                                                     std::size_t* valid_out) {
   const PinholeProjector project(camera);
   const LassoRaster::RingFrame frame = raster.ring_frame();
   const std::uint32_t outside_index = static_cast<std::uint32_t>(raster.outside_index());
+  const std::uint32_t boundary_index = static_cast<std::uint32_t>(raster.boundary_index());
+  const FloatProjection float_projection = MakeFloatProjection(camera, frame);
   const Eigen::Vector3f* points = cloud.points.data();
   std::uint32_t cell[kBlock];
   std::uint8_t codes[kBlock];
@@ -421,7 +511,9 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
   for (std::size_t block = begin; block < end; block += kBlock) {
     const std::uint32_t count = static_cast<std::uint32_t>(std::min(kBlock, end - block));
     const std::uint32_t first = static_cast<std::uint32_t>(block);
-    valid += CellIndices(points + block, count, project, frame, outside_index, cell);
+    valid += !float_cells ? CellIndices(points + block, count, project, frame, outside_index, cell)
+                          : CellIndicesFloat(points + block, count, float_projection, frame,
+                                             outside_index, boundary_index, cell);
     // Boundary cells: PNPOLY's exact test at the canonical projection.
     const auto exact = [&](std::uint32_t j) {
       const Eigen::Vector3f& p = points[first + j];
@@ -465,7 +557,7 @@ __attribute__((target("avx512f"))) void CodesOfCellsAvx512(const LassoRaster& ra
 }
 
 void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const LassoRaster& raster,
-                     SelectionIsa isa, int threads, std::uint32_t* scratch,
+                     SelectionIsa isa, bool float_cells, int threads, std::uint32_t* scratch,
                      std::vector<Part>* parts) {
   const bool distorted = camera.HasDistortion();
   ForEachPart(threads, cloud.size(), [&](int p, std::size_t begin, std::size_t end) {
@@ -473,8 +565,8 @@ void SelectProjected(const PointCloud& cloud, const CameraModel& camera, const L
     part.indices = scratch + begin;
     part.selected = distorted ? SelectProjectedDistorted(cloud, camera, raster, begin, end,
                                                          part.indices, &part.valid)
-                              : SelectProjectedPinhole(cloud, camera, raster, isa, begin, end,
-                                                       part.indices, &part.valid);
+                              : SelectProjectedPinhole(cloud, camera, raster, isa, float_cells,
+                                                       begin, end, part.indices, &part.valid);
   });
 }
 
@@ -568,7 +660,13 @@ const SelectionResult& Selector::Select(const PointCloud& cloud, const CameraMod
     SelectDirect(cloud, camera, lasso, pixel_grid, &result);
     result.isa = SelectionIsa::kScalar;
   } else {
-    const LassoRaster raster(lasso, camera.width, camera.height);
+    // The vector paths' float projection (undistorted cameras) places points within a bound of
+    // the exact pixel; the raster widens its margin by it. Where the bound is large (a huge image
+    // or skew), the double projection runs instead.
+    const double float_error = FloatPositionError(camera);
+    const bool float_cells = !pixel_grid && !camera.HasDistortion() &&
+                             result.isa != SelectionIsa::kScalar && float_error <= kMostFloatError;
+    const LassoRaster raster(lasso, camera.width, camera.height, float_cells ? float_error : 0.0);
     std::vector<Part> parts;
     const std::size_t cells = static_cast<std::size_t>(raster.rows()) * raster.cols();
     const std::size_t need = pixel_grid ? cells : cloud.size();
@@ -584,7 +682,8 @@ const SelectionResult& Selector::Select(const PointCloud& cloud, const CameraMod
     } else {
       const int threads = ThreadCount(options, cloud.size());
       parts.resize(static_cast<std::size_t>(threads));
-      SelectProjected(cloud, camera, raster, result.isa, threads, scratch_.get(), &parts);
+      SelectProjected(cloud, camera, raster, result.isa, float_cells, threads, scratch_.get(),
+                      &parts);
     }
     std::size_t total = 0;
     for (const Part& part : parts) total += part.selected;

@@ -1,6 +1,8 @@
 #include "keepout/selection/lasso_raster.h"
 
+#include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include "lasso_generators.h"
 #include <gtest/gtest.h>
@@ -111,13 +113,57 @@ TEST(LassoRasterTest, HugeAndOffImageLassosStayExact) {
   // away: their row range must come out empty, not as an out-of-range conversion (this square
   // segfaulted `keepout select`).
   for (const double far : {1e12, 9e14}) {
-    ExpectAgreesWithPnpoly(Lasso::FromVertices({{-far, -far}, {far, -far}, {far, far}, {-far, far}}),
-                           640, 480, rng);
+    ExpectAgreesWithPnpoly(
+        Lasso::FromVertices({{-far, -far}, {far, -far}, {far, far}, {-far, far}}), 640, 480, rng);
     ExpectAgreesWithPnpoly(Lasso::FromVertices({{100, 100}, {500, -far}, {600, 400}, {300, far}}),
                            640, 480, rng);
   }
   const LassoRaster outside(Lasso::FromVertices({{700, 10}, {900, 10}, {800, 100}}), 640, 480);
   EXPECT_TRUE(outside.grid_empty());
+}
+
+// A position error e: a position q within e (in u and in v) of a point p classifies as p's
+// answer, or as boundary (and the exact test then runs at p). Checked at points on and near the
+// edges, where it matters; a raster built without the error must get some of them wrong, or the
+// check could not fail.
+TEST(LassoRasterTest, APositionErrorKeepsPerturbedPositionsExact) {
+  std::mt19937 rng(7);
+  constexpr double kError = 0.02;
+  const auto misclassified = [&](const Lasso& lasso, const LassoRaster& raster) {
+    const auto& vs = lasso.vertices();
+    std::uniform_real_distribution<double> t(0, 1), near(-3 * kError, 3 * kError),
+        shift(-kError, kError);
+    int wrong = 0;
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+      const V& a = vs[i];
+      const V& b = vs[(i + 1) % vs.size()];
+      for (int k = 0; k < 200; ++k) {
+        const V p = a + t(rng) * (b - a) + V(near(rng), near(rng));
+        const V q = p + V(shift(rng), shift(rng));
+        const LassoRaster::Cell code = raster.Classify(q.x(), q.y());
+        if (code == LassoRaster::kBoundary) continue;
+        wrong +=
+            (code == LassoRaster::kInside) != PnpolyContains(vs.data(), vs.size(), p.x(), p.y());
+      }
+    }
+    return wrong;
+  };
+  int wrong_without = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    const Lasso lasso =
+        Lasso::FromVertices(testing::StarLasso(rng, 5 + 20 * trial, {320, 240}, 20, 260));
+    EXPECT_EQ(misclassified(lasso, LassoRaster(lasso, 640, 480, kError)), 0) << "trial " << trial;
+    wrong_without += misclassified(lasso, LassoRaster(lasso, 640, 480));
+  }
+  EXPECT_GT(wrong_without, 0);
+}
+
+TEST(LassoRasterTest, APositionErrorOutsideZeroToOnePixelIsAProgrammingError) {
+  const Lasso lasso = Lasso::FromVertices({{10, 10}, {100, 10}, {50, 80}});
+  for (const double bad : {-1e-9, 1.0, double{NAN}, double{INFINITY}}) {
+    EXPECT_THROW(LassoRaster(lasso, 640, 480, bad), std::invalid_argument) << bad;
+  }
+  EXPECT_NO_THROW(LassoRaster(lasso, 640, 480, 0.5));
 }
 
 }  // namespace

@@ -308,5 +308,73 @@ TEST(SelectPointsTest, LassoPartlyOutsideTheImageFollowsTheRule) {
             SelectPointsPnpoly(cloud, camera, lasso, false));
 }
 
+// The vector paths project in float, which rounds by up to 1.5e-3 px at u = 16400 (float's step
+// there is 2^-9 px). Here a lasso edge runs 1.03e-3 px left of the border between pixels 16400 and
+// 16401 of a 16500-pixel-wide camera: just past the raster's own margin (1e-3), so without the
+// float bound pixel 16401 would be trusted (outside). Points straddle the edge; a point inside it
+// whose float pixel rounds onto the border must still be selected, as PNPOLY at the double pixel
+// says.
+TEST(SelectPointsTest, TheFloatProjectionIsExactWhereFloatRoundsPastTheMargin) {
+  const CameraModel camera = CameraModel::Pinhole(16500, 64, 8250.0, 8250.0, 8250.3, 31.7);
+  const double border = 16400.5, edge = border - 1.03e-3;
+  const Lasso lasso = Lasso::FromVertices({{-20.0, 5.3}, {edge, 5.3}, {edge, 58.6}, {-20.0, 58.6}});
+  std::mt19937 rng(18);
+  std::uniform_real_distribution<double> u(edge - 1e-3, edge + 1e-3), v(10, 50), z(0.05, 0.15);
+  std::vector<Eigen::Vector3f> points;
+  int crossing =
+      0;  // inside points whose float pixel (by a plain float formula) is past the border
+  for (int i = 0; i < 200000; ++i) {
+    const double depth = z(rng);
+    const Eigen::Vector3f p(static_cast<float>((u(rng) - camera.cx) * depth / camera.fx),
+                            static_cast<float>((v(rng) - camera.cy) * depth / camera.fy),
+                            static_cast<float>(depth));
+    const double exact = camera.fx * (double{p.x()} / p.z()) + camera.cx;
+    const float rounded =
+        static_cast<float>(camera.fx) * (p.x() * (1.0f / p.z())) + static_cast<float>(camera.cx);
+    crossing += exact < edge && rounded >= border;
+    points.push_back(p);
+  }
+  EXPECT_GT(crossing, 100) << "the data must exercise float rounding across the border";
+  const PointCloud cloud = PointCloud::Unorganized(std::move(points));
+  const auto expected = SelectPointsPnpoly(cloud, camera, lasso, false);
+  ASSERT_GT(expected.size(), 1000u);
+  ASSERT_LT(expected.size(), cloud.size() - 1000);
+  for (const SelectionIsa isa : Isas()) {
+    for (int threads : {1, 2}) {
+      SelectionOptions options;
+      options.isa = isa;
+      options.threads = threads;
+      const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
+      EXPECT_EQ(result.isa, isa);
+      EXPECT_EQ(result.indices, expected) << SelectionIsaName(isa) << ", " << threads << " threads";
+    }
+  }
+}
+
+// Where float cannot place a point (1 / z overflows at a denormal depth, or the pixel is far off
+// the image), the exact test decides it: a point at depth 1e-40 m on the optical axis projects to
+// the principal point, inside the lasso.
+TEST(SelectPointsTest, PointsFloatCannotPlaceGetTheExactTest) {
+  std::mt19937 rng(19);
+  const CameraModel camera = TestCamera(false);
+  PointCloud cloud = RandomCloud(rng, 100000);
+  const float tiny = 1e-40f;                  // denormal
+  cloud.points[0] = {0.0f, 0.0f, tiny};       // (cx, cy)
+  cloud.points[1] = {1e-30f, 0.0f, tiny};     // u = 5e12: far right
+  cloud.points[2] = {-3e38f, 3e38f, 1e-6f};   // x / z and y / z overflow float
+  cloud.points[3] = {1e-42f, -1e-42f, tiny};  // x / z = 0.01: near (cx, cy), inside
+  const Lasso lasso = Lasso::FromVertices({{200, 150}, {450, 160}, {420, 350}, {190, 330}});
+  const auto expected = SelectPointsPnpoly(cloud, camera, lasso, false);
+  ASSERT_FALSE(expected.empty());
+  EXPECT_EQ(expected[0], 0u);
+  for (const SelectionIsa isa : Isas()) {
+    SelectionOptions options;
+    options.isa = isa;
+    const SelectionResult result = SelectPoints(cloud, camera, lasso, options);
+    EXPECT_EQ(result.isa, isa);
+    EXPECT_EQ(result.indices, expected) << SelectionIsaName(isa);
+  }
+}
+
 }  // namespace
 }  // namespace keepout
