@@ -26,6 +26,16 @@ cv::Mat Gray(const cv::Mat& image) {
   return gray;
 }
 
+// The matcher's fixed-point disparity (16 x pixels) in pixels; NaN below `invalid_below` (OpenCV's
+// invalid value is (min_disparity - 1) x 16).
+inline float FixedToDisparity(std::int16_t fixed, int invalid_below) {
+  return fixed < invalid_below ? std::numeric_limits<float>::quiet_NaN()
+                               : static_cast<float>(fixed) / 16.0f;
+}
+
+// The cores share an image's rows (common/parallel.h), in parts of at least 16 rows.
+int RowParts(int rows) { return std::min(MachineThreads(), std::max(1, rows / 16)); }
+
 }  // namespace
 
 void SgbmParams::Validate(std::string_view where) const {
@@ -118,7 +128,6 @@ StereoDepth::StereoDepth(const StereoRig& rig, const SgbmParams& params, bool re
 
 cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
                                const cv::Mat& right_rectified) const {
-  const float nan = std::numeric_limits<float>::quiet_NaN();
   const int invalid_below = match_min_disparity_ * 16;
   cv::Mat fixed;  // 16 x disparity; (min_disparity - 1) x 16 where invalid
   if (!params_.half_resolution) {
@@ -127,9 +136,7 @@ cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
     for (int r = 0; r < fixed.rows; ++r) {
       const auto* in = fixed.ptr<std::int16_t>(r);
       auto* out = disparity.ptr<float>(r);
-      for (int c = 0; c < fixed.cols; ++c) {
-        out[c] = in[c] < invalid_below ? nan : static_cast<float>(in[c]) / 16.0f;
-      }
+      for (int c = 0; c < fixed.cols; ++c) out[c] = FixedToDisparity(in[c], invalid_below);
     }
     return disparity;
   }
@@ -144,9 +151,9 @@ cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
   const double sx = static_cast<double>(width) / half.width;
   const double sy = static_cast<double>(height) / half.height;
   const auto at = [&](int r, int c) {
-    const std::int16_t v =
-        fixed.at<std::int16_t>(std::clamp(r, 0, half.height - 1), std::clamp(c, 0, half.width - 1));
-    return v < invalid_below ? nan : static_cast<float>(v) / 16.0f;
+    return FixedToDisparity(
+        fixed.at<std::int16_t>(std::clamp(r, 0, half.height - 1), std::clamp(c, 0, half.width - 1)),
+        invalid_below);
   };
   cv::Mat disparity(height, width, CV_32F);
   const auto upsample = [&](int row_begin, int row_end) {
@@ -173,8 +180,8 @@ cv::Mat StereoDepth::Disparity(const cv::Mat& left_rectified,
       }
     }
   };
-  ForEachPart(std::min(MachineThreads(), std::max(1, height / 16)),
-              static_cast<std::size_t>(height), [&](int, std::size_t begin, std::size_t end) {
+  ForEachPart(RowParts(height), static_cast<std::size_t>(height),
+              [&](int, std::size_t begin, std::size_t end) {
                 upsample(static_cast<int>(begin), static_cast<int>(end));
               });
   return disparity;
@@ -202,7 +209,17 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
     cv::remap(left, frame.left_rectified, map_l1_, map_l2_, cv::INTER_LINEAR);
     cv::remap(right, right_rectified, map_r1_, map_r2_, cv::INTER_LINEAR);
   }
-  frame.disparity = Disparity(frame.left_rectified, right_rectified);
+  // At full resolution the matcher's fixed-point disparities go to pixels in the cloud's own
+  // pass (one pass over the image, on every core); at half resolution Disparity() brings them
+  // back to the full grid first.
+  cv::Mat fixed;
+  if (params_.half_resolution) {
+    frame.disparity = Disparity(frame.left_rectified, right_rectified);
+  } else {
+    matcher_->compute(Gray(frame.left_rectified), Gray(right_rectified), fixed);
+    frame.disparity.create(height_, width_, CV_32F);
+  }
+  const int invalid_below = match_min_disparity_ * 16;
   // Z = f b / (d - (cx_l - cx_r)); with zero-disparity rectification the offset is 0. Each point
   // keeps the colour its pixel saw (RGB; grey images give grey).
   const double offset = cx_left_ - cx_right_, fb = f_ * baseline_m_, fy = rectified_left_.fy;
@@ -212,32 +229,42 @@ StereoFrame StereoDepth::Compute(const cv::Mat& left, const cv::Mat& right) cons
   std::vector<std::size_t> valid_in_row(static_cast<std::size_t>(height_), 0);
   const cv::Mat& image = frame.left_rectified;
   const int channels = image.channels();
+  // The ray through each column and row, (c - cx) / f and (r - cy) / fy: one division per point
+  // (its depth) instead of three.
+  std::vector<double> ray_x(static_cast<std::size_t>(width_));
+  for (int c = 0; c < width_; ++c) ray_x[static_cast<std::size_t>(c)] = (c - cx_left_) / f_;
+  const double min_depth = params_.min_depth_m, max_depth = params_.max_depth_m;
   auto convert = [&](int row_begin, int row_end) {
     for (int r = row_begin; r < row_end; ++r) {
       float* d = frame.disparity.ptr<float>(r);
+      const std::int16_t* in = fixed.empty() ? nullptr : fixed.ptr<std::int16_t>(r);
       const std::uint8_t* pixel = image.ptr<std::uint8_t>(r);
       const std::size_t base = static_cast<std::size_t>(r) * static_cast<std::size_t>(width_);
+      const double ray_y = (r - cy_) / fy;
+      std::size_t valid = 0;
       for (int c = 0; c < width_; ++c) {
         const std::uint8_t* px = pixel + static_cast<std::ptrdiff_t>(c) * channels;
         colors[base + c] = channels >= 3 ? std::array<std::uint8_t, 3>{px[2], px[1], px[0]}
                                          : std::array<std::uint8_t, 3>{px[0], px[0], px[0]};
         Eigen::Vector3f& p = points[base + c];
+        if (in != nullptr) d[c] = FixedToDisparity(in[c], invalid_below);
         const double disparity = static_cast<double>(d[c]) - offset;
         const double z = disparity > 0 ? fb / disparity : -1;
-        if (!std::isfinite(d[c]) || !(z >= params_.min_depth_m && z <= params_.max_depth_m)) {
+        if (!std::isfinite(d[c]) || !(z >= min_depth && z <= max_depth)) {
           p.setConstant(nan);
           d[c] = nan;
           continue;
         }
-        p = Eigen::Vector3f(static_cast<float>((c - cx_left_) * z / f_),
-                            static_cast<float>((r - cy_) * z / fy), static_cast<float>(z));
-        ++valid_in_row[static_cast<std::size_t>(r)];
+        p = Eigen::Vector3f(static_cast<float>(ray_x[static_cast<std::size_t>(c)] * z),
+                            static_cast<float>(ray_y * z), static_cast<float>(z));
+        ++valid;
       }
+      valid_in_row[static_cast<std::size_t>(r)] = valid;
     }
   };
   // The machine's cores share the rows (common/parallel.h); each row counts its own points.
-  ForEachPart(std::min(MachineThreads(), std::max(1, height_ / 16)),
-              static_cast<std::size_t>(height_), [&](int, std::size_t begin, std::size_t end) {
+  ForEachPart(RowParts(height_), static_cast<std::size_t>(height_),
+              [&](int, std::size_t begin, std::size_t end) {
                 convert(static_cast<int>(begin), static_cast<int>(end));
               });
   for (const std::size_t n : valid_in_row) frame.valid += n;

@@ -125,6 +125,57 @@ TEST(StereoDepthTest, InvalidPixelsAreNaNNeverFarAway) {
   EXPECT_EQ(nan + frame.valid, frame.cloud.size());
 }
 
+// The cloud is OpenCV's reprojectImageTo3D of the frame's own disparity (Q from the rectified
+// camera and the baseline), pixel for pixel, at full and at half resolution; and that disparity is
+// Disparity()'s (the matcher's, converted once), except where the depth is out of range (NaN).
+TEST(StereoDepthTest, TheCloudIsOpenCvsReprojectionOfItsDisparity) {
+  StereoRig rig;  // an already rectified pair
+  rig.left = CameraModel::Pinhole(640, 480, 560, 560, 321, 238);
+  rig.right = rig.left;
+  rig.T = {-0.005, 0, 0};
+  StereoScene scene;
+  scene.base_depth_m = 0.07;
+  scene.wave_amplitude_m = 0.005;
+  const auto [left, right] = RenderStereoPair(rig, scene);
+  for (const bool half : {false, true}) {
+    SgbmParams params;
+    params.half_resolution = half;
+    params.max_depth_m = 0.072;  // some of the surface lies beyond: NaN there
+    const StereoDepth depth(rig, params, /*rectified=*/true);
+    const StereoFrame frame = depth.Compute(left, right);
+    const cv::Mat matched = depth.Disparity(left, right);
+    const CameraModel& k = depth.rectified_left();
+    cv::Mat q = (cv::Mat_<double>(4, 4) << 1, 0, 0, -k.cx, 0, 1, 0, -k.cy, 0, 0, 0, k.fx, 0, 0,
+                 1.0 / depth.baseline_m(), 0);
+    cv::Mat xyz;
+    cv::reprojectImageTo3D(frame.disparity, xyz, q, false, CV_32F);
+    std::size_t valid = 0, beyond = 0;
+    for (int r = 0; r < 480; ++r) {
+      for (int c = 0; c < 640; ++c) {
+        const Eigen::Vector3f& p =
+            frame.cloud.points[static_cast<std::size_t>(r) * 640 + static_cast<std::size_t>(c)];
+        const float d = frame.disparity.at<float>(r, c), m = matched.at<float>(r, c);
+        if (std::isnan(d)) {
+          ASSERT_FALSE(p.allFinite()) << r << "," << c;
+          beyond += std::isfinite(m);  // matched, but out of the depth range
+          continue;
+        }
+        ++valid;
+        ASSERT_EQ(d, m) << r << "," << c;
+        const cv::Vec3f o = xyz.at<cv::Vec3f>(r, c);
+        ASSERT_TRUE(p.allFinite());
+        EXPECT_NEAR(p.x(), o[0], 1e-6f * std::abs(o[2])) << r << "," << c;
+        EXPECT_NEAR(p.y(), o[1], 1e-6f * std::abs(o[2])) << r << "," << c;
+        EXPECT_NEAR(p.z(), o[2], 1e-6f * std::abs(o[2])) << r << "," << c;
+        EXPECT_LE(p.z(), 0.072f);
+      }
+    }
+    EXPECT_EQ(valid, frame.valid) << (half ? "half" : "full");
+    EXPECT_GT(valid, 640u * 480u / 5) << (half ? "half" : "full");
+    EXPECT_GT(beyond, 1000u) << (half ? "half" : "full");
+  }
+}
+
 TEST(StereoDepthTest, BadInputIsNamed) {
   const StereoRig rig = SyntheticRig();
   const StereoDepth depth(rig);
