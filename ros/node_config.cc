@@ -871,6 +871,10 @@ std::string DescribeNodeConfig(const NodeConfig& c) {
       << (c.wrench_stamped ? "WrenchStamped" : "Wrench") << ") at " << c.haptics.rate_hz
       << " Hz while a force may be due, gated on " << c.topics.master_state << " and "
       << c.topics.following << "; X_CP from " << c.frames_origin
+      << (c.console.solid.pixel_step > 1
+              ? "; the keep-out solid on every " + std::to_string(c.console.solid.pixel_step) +
+                    " pixels (haptics.pixel_step)"
+              : std::string())
       << (c.console.track_camera ? "; the area follows the camera (" + c.topics.ecm_pose + ")"
                                  : std::string())
       <<

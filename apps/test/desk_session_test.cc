@@ -231,6 +231,27 @@ TEST(DeskSessionTest, AProtocolRecordsSixRowsInItsOrder) {
   fs::remove_all(dir);
 }
 
+// --pixel-step reaches the trial's console: the area drawn at the desk is built on every 2nd
+// pixel, and the armed line says so (at the default step 1 it does not).
+TEST(DeskSessionTest, APixelStepBuildsTheDrawnAreaOnEveryNthPixel) {
+  for (const int step : {1, 2}) {
+    DeskSessionOptions options;
+    options.participant = "P01";
+    options.modality = Modality::kConstrained;
+    options.time_limit_s = 30;
+    options.pixel_step = step;
+    DeskSession session(Task(), options);
+    DrawArea(&session, 0.002);
+    TickFor(&session, 0.3);
+    ASSERT_EQ(session.trial().View().state, ConsoleState::kArmed) << "step " << step;
+    std::string armed;
+    for (const std::string& m : session.TakeMessages())
+      if (m.rfind("state: armed", 0) == 0) armed = m;
+    ASSERT_FALSE(armed.empty()) << "step " << step;
+    EXPECT_EQ(armed.find("(every 2 pixels)") != std::string::npos, step == 2) << armed;
+  }
+}
+
 TEST(DeskSessionTest, RefusesAnEmptyParticipantAndNoTime) {
   DeskSessionOptions options;
   options.participant = "";

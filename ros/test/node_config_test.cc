@@ -309,6 +309,11 @@ TEST(NodeConfigTest, MistakesAreNamed) {
       << ErrorOf("haptics: {pixel_step: 1.5}");
   EXPECT_EQ(DefaultNodeConfig().console.solid.pixel_step, 1);
   EXPECT_EQ(ParseNodeConfig(YAML::Load("haptics: {pixel_step: 2}")).console.solid.pixel_step, 2);
+  // The startup line says so when the solid is not on every pixel, and not otherwise.
+  EXPECT_NE(DescribeNodeConfig(ParseNodeConfig(YAML::Load("haptics: {pixel_step: 2}")))
+                .find("; the keep-out solid on every 2 pixels (haptics.pixel_step)"),
+            std::string::npos);
+  EXPECT_EQ(DescribeNodeConfig(DefaultNodeConfig()).find("pixel_step"), std::string::npos);
   EXPECT_EQ(ErrorOf("pointer: {build_threads: 0}"),
             "pointer.build_threads must be a whole number in [1, 64], got 0");
   EXPECT_EQ(ErrorOf("pointer: {double_tap_s: 3}"),
