@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <string>
 
 #include "keepout/common/bucket_sort.h"
@@ -49,8 +50,9 @@ MeshVolume::MeshVolume(const TriangleMesh& mesh, const Eigen::Vector3d& camera_o
     : mesh_(KeptTriangles(mesh)) {
   if (!camera_origin_C.allFinite()) {
     throw InputError("mesh volume: the camera origin the normals face must be finite, got (" +
-                     std::to_string(camera_origin_C.x()) + ", " + std::to_string(camera_origin_C.y()) +
-                     ", " + std::to_string(camera_origin_C.z()) + ")");
+                     std::to_string(camera_origin_C.x()) + ", " +
+                     std::to_string(camera_origin_C.y()) + ", " +
+                     std::to_string(camera_origin_C.z()) + ")");
   }
   // The index and the faces need only mesh_: side by side where there are two threads (the
   // index, the longer job, splits its own work in two as well). Small meshes are not worth a
@@ -89,18 +91,26 @@ void MeshVolume::BuildFaces(const Eigen::Vector3d& camera_origin_C, Orientation 
     face.v = mesh_.triangles[f];
     const Eigen::Vector3d p[3] = {Vertex(mesh_, face.v[0]), Vertex(mesh_, face.v[1]),
                                   Vertex(mesh_, face.v[2])};
-    Eigen::Vector3d normal = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
+    // Edge i runs from corner i to corner i + 1.
+    const Eigen::Vector3d e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
+    const double length[3] = {e[0].norm(), e[1].norm(), e[2].norm()};
+    Eigen::Vector3d normal = e[0].cross(-e[2]).normalized();
     if (orientation == Orientation::kTowardsCamera) {
       const Eigen::Vector3d centroid = (p[0] + p[1] + p[2]) / 3;
       if (normal.dot(camera_origin_C - centroid) < 0) normal = -normal;
     }
     face.normal = normal;
+    // The angle at corner i (between edge i and the reversed edge i + 2) weighs this face's share
+    // of the vertex's pseudo-normal; the third is pi minus the other two (the kept triangles
+    // have no zero-length edge).
+    const auto corner_angle = [&](int i) {
+      const int before = (i + 2) % 3;
+      return std::acos(std::clamp(-e[i].dot(e[before]) / (length[i] * length[before]), -1.0, 1.0));
+    };
+    const double a0 = corner_angle(0), a1 = corner_angle(1);
+    const double angle[3] = {a0, a1, std::max(0.0, std::numbers::pi - a0 - a1)};
     for (int i = 0; i < 3; ++i) {
-      // The angle at corner i weighs this face's share of the vertex's pseudo-normal.
-      const Eigen::Vector3d u = (p[(i + 1) % 3] - p[i]).normalized();
-      const Eigen::Vector3d w = (p[(i + 2) % 3] - p[i]).normalized();
-      const double angle = std::acos(std::clamp(u.dot(w), -1.0, 1.0));
-      vertex_normal_[face.v[i]] += angle * normal;
+      vertex_normal_[face.v[i]] += angle[i] * normal;
       half_edges.push_back({EdgeKey(face.v[i], face.v[(i + 1) % 3]), static_cast<std::uint32_t>(f),
                             static_cast<std::uint32_t>(i)});
     }
