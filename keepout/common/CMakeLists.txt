@@ -1,4 +1,4 @@
-keepout_library(keepout_common SOURCES atomic_file.cc contract.cc parallel.cc read_limits.cc
+keepout_library(keepout_common SOURCES atomic_file.cc contract.cc huge_page_allocator.cc parallel.cc read_limits.cc
                 PUBLIC Threads::Threads)
 keepout_test(keepout_common_test SOURCES test/atomic_file_test.cc test/bucket_sort_test.cc test/contract_test.cc test/huge_page_allocator_test.cc test/parallel_test.cc
                                           test/read_limits_test.cc
