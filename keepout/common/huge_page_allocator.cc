@@ -18,6 +18,9 @@ struct Cache {
   std::mutex mutex;
   std::array<Block, 64> blocks{};  // fixed: freeing a block never allocates
   std::size_t bytes = 0;
+  // Blocks handed out for a smaller class than their own, with their own size, so that freeing
+  // one recycles all of it.
+  std::array<Block, 64> lent{};
 };
 
 Cache& TheCache() {
@@ -39,15 +42,31 @@ std::size_t BlockBytes(std::size_t bytes) noexcept {
 void* TakeCachedBlock(std::size_t block_bytes) noexcept {
   Cache& cache = TheCache();
   const std::lock_guard<std::mutex> lock(cache.mutex);
+  // The smallest block of at least the class, and at most twice it (a larger one is left for a
+  // larger request); one of another class only while its size can be remembered.
+  Cache::Block* best = nullptr;
   for (Cache::Block& b : cache.blocks) {
-    if (b.p != nullptr && b.bytes == block_bytes) {
-      void* p = b.p;
-      b = {};
-      cache.bytes -= block_bytes;
-      return p;
+    if (b.p != nullptr && b.bytes >= block_bytes && b.bytes <= 2 * block_bytes &&
+        (best == nullptr || b.bytes < best->bytes)) {
+      best = &b;
     }
   }
-  return nullptr;
+  if (best == nullptr) return nullptr;
+  if (best->bytes != block_bytes) {
+    Cache::Block* slot = nullptr;
+    for (Cache::Block& l : cache.lent) {
+      if (l.p == nullptr) {
+        slot = &l;
+        break;
+      }
+    }
+    if (slot == nullptr) return nullptr;
+    *slot = *best;
+  }
+  void* p = best->p;
+  cache.bytes -= best->bytes;
+  *best = {};
+  return p;
 }
 
 void RecycleBlock(void* p, std::size_t block_bytes) noexcept {
@@ -56,6 +75,13 @@ void RecycleBlock(void* p, std::size_t block_bytes) noexcept {
   {
     Cache& cache = TheCache();
     const std::lock_guard<std::mutex> lock(cache.mutex);
+    for (Cache::Block& l : cache.lent) {
+      if (l.p == p) {
+        block_bytes = l.bytes;  // lent for a smaller class: it is this large
+        l = {};
+        break;
+      }
+    }
     if (cache.bytes + block_bytes <= kMostCachedBytes) {
       for (Cache::Block& b : cache.blocks) {
         if (b.p == nullptr) {

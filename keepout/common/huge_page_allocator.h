@@ -14,7 +14,8 @@ namespace huge_page_internal {
 /// freed block fits the next request of about its size. Untouched pages of the rounding are never
 /// faulted in.
 std::size_t BlockBytes(std::size_t bytes) noexcept;
-/// A freed block of exactly `block_bytes` (a BlockBytes() value) from the cache, or null.
+/// A freed block of at least `block_bytes` (a BlockBytes() value) and at most twice that from the
+/// cache, or null.
 void* TakeCachedBlock(std::size_t block_bytes) noexcept;
 /// Keeps a block for the next TakeCachedBlock() of its size, or frees it when the cache holds
 /// kMostCachedBytes already.
@@ -34,11 +35,11 @@ std::size_t CachedBytes() noexcept;
 /// operator new as usual.
 ///
 /// Freed huge blocks are kept (up to 512 MiB in all) and handed to the next request of their size
-/// class: a keep-out solid rebuilt for each drawn area reuses the last one's pages, which the
-/// kernel would otherwise zero afresh (a sixth of the build's time at pixel step 1). The haptic
-/// thread never allocates or frees (HapticLoop hands volumes back to SetVolume's caller), so the
-/// cache's lock is never taken there. Under AddressSanitizer nothing is kept, so that a use after
-/// free stays detectable.
+/// class, or of a class at least half theirs: a keep-out solid rebuilt for each drawn area reuses
+/// the last one's pages, which the kernel would otherwise zero afresh (a sixth of the build's time
+/// at pixel step 1). The haptic thread never allocates or frees (HapticLoop hands volumes back to
+/// SetVolume's caller), so the cache's lock is never taken there. Under AddressSanitizer nothing is
+/// kept, so that a use after free stays detectable.
 template <typename T>
 class HugePageAllocator {
  public:

@@ -82,6 +82,20 @@ TEST(HugePageAllocatorTest, AFreedBlockServesTheNextRequestOfItsSize) {
   EXPECT_NE(c, b);
   allocator.deallocate(b, n - 1000);
   allocator.deallocate(c, n);
+  // A request of a smaller class (32 MiB, at least half the block) may take a cached 40 MiB
+  // block; freeing it gives all 40 MiB back, which the next 40 MiB request finds.
+  const std::size_t cached = CachedBytes();
+  const std::size_t smaller = (std::size_t{31} << 20) / sizeof(float);
+  float* d = allocator.allocate(smaller);
+  EXPECT_TRUE(d == b || d == c);
+  EXPECT_EQ(CachedBytes(), cached - kBlock);
+  allocator.deallocate(d, smaller);
+  EXPECT_EQ(CachedBytes(), cached);
+  float* e = allocator.allocate(n);
+  float* f = allocator.allocate(n);
+  EXPECT_TRUE((e == b && f == c) || (e == c && f == b));
+  allocator.deallocate(e, n);
+  allocator.deallocate(f, n);
   // Freeing past the bound keeps the cache within it (the memory is never touched: virtual only).
   const std::size_t big = (std::size_t{200} << 20) / sizeof(float);  // 224 MiB blocks
   std::vector<float*> blocks;
