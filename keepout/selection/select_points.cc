@@ -345,6 +345,19 @@ void SelectPixelGrid(const PointCloud& cloud, const LassoRaster& raster, Selecti
 // test. Distorted cameras project point by point.
 constexpr std::size_t kBlock = 256;
 
+// The ring cell of a position relative to the ring's corner (cu, cv), clamped onto the ring
+// (NaN to 0) without branches, so that the loops calling it vectorise.
+template <typename Real>
+[[gnu::always_inline]] inline std::uint32_t RingCell(Real cu, Real cv, Real max_col, Real max_row,
+                                                     std::uint32_t stride) {
+  cu = cu > Real{0} ? cu : Real{0};
+  cv = cv > Real{0} ? cv : Real{0};
+  cu = cu < max_col ? cu : max_col;
+  cv = cv < max_row ? cv : max_row;
+  return static_cast<std::uint32_t>(static_cast<int>(cv)) * stride +
+         static_cast<std::uint32_t>(static_cast<int>(cu));
+}
+
 // Returns the number of valid points of the block.
 KEEPOUT_VECTOR_CLONES
 std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_t count,
@@ -366,13 +379,7 @@ std::uint32_t CellIndices(const Eigen::Vector3f* __restrict points, std::uint32_
     // every edge, and boundary cells recompute PinholeProjector's exact pixel before testing.
     const double u = fx * xn + skew * yn + cx;
     const double v = fy * yn + cy;
-    double cu = u - u0, cv = v - v0;
-    cu = cu > 0.0 ? cu : 0.0;
-    cv = cv > 0.0 ? cv : 0.0;
-    cu = cu < max_col ? cu : max_col;
-    cv = cv < max_row ? cv : max_row;
-    const std::uint32_t index = static_cast<std::uint32_t>(static_cast<int>(cv)) * stride +
-                                static_cast<std::uint32_t>(static_cast<int>(cu));
+    const std::uint32_t index = RingCell(u - u0, v - v0, max_col, max_row, stride);
     cell[j] = ok ? index : outside_index;
     valid += ok;
   }
@@ -449,16 +456,11 @@ std::uint32_t CellIndicesFloat(const Eigen::Vector3f* __restrict points, std::ui
     const float x = points[j].x(), y = points[j].y(), z = points[j].z();
     const float inv_z = 1.0f / z;
     const float xn = x * inv_z, yn = y * inv_z;
-    float cu = fx * xn + skew * yn + cu0;
-    float cv = fy * yn + cv0;
+    const float cu = fx * xn + skew * yn + cu0;
+    const float cv = fy * yn + cv0;
     // A NaN in either makes the sum NaN, which fails the comparison: not placed.
     const bool placed = std::abs(cu) + std::abs(cv) <= limit;
-    cu = cu > 0.0f ? cu : 0.0f;
-    cv = cv > 0.0f ? cv : 0.0f;
-    cu = cu < max_col ? cu : max_col;
-    cv = cv < max_row ? cv : max_row;
-    const std::uint32_t index = static_cast<std::uint32_t>(static_cast<int>(cv)) * stride +
-                                static_cast<std::uint32_t>(static_cast<int>(cu));
+    const std::uint32_t index = RingCell(cu, cv, max_col, max_row, stride);
     const std::uint32_t placed_index = placed ? index : boundary_index;
     cell[j] = ok ? placed_index : outside_index;
     valid += ok;
