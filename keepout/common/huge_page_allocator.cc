@@ -71,7 +71,9 @@ void* TakeCachedBlock(std::size_t block_bytes) noexcept {
 
 void RecycleBlock(void* p, std::size_t block_bytes) noexcept {
   if (p == nullptr) return;
-#if !defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__)
+  static_cast<void>(block_bytes);  // nothing is kept: every block is freed
+#else
   {
     Cache& cache = TheCache();
     const std::lock_guard<std::mutex> lock(cache.mutex);
