@@ -64,16 +64,17 @@ TEST(HugePageAllocatorTest, AFreedBlockServesTheNextRequestOfItsSize) {
   HugePageAllocator<float> allocator;
   // 37 MiB: the 40 MiB class, which nothing else in this test binary uses.
   const std::size_t n = (std::size_t{37} << 20) / sizeof(float);
-  constexpr std::size_t kBlock = std::size_t{40} << 20;
   float* a = allocator.allocate(n);
   a[0] = 1.0f;
   a[n - 1] = 2.0f;
   const std::size_t without_a = CachedBytes();
   allocator.deallocate(a, n);
 #if defined(__SANITIZE_ADDRESS__)
+  EXPECT_EQ(CachedBytes(), without_a);
   EXPECT_EQ(CachedBytes(), 0u);
   GTEST_SKIP() << "AddressSanitizer: freed blocks are not kept";
 #else
+  constexpr std::size_t kBlock = std::size_t{40} << 20;
   EXPECT_EQ(CachedBytes(), without_a + kBlock);
   float* b = allocator.allocate(n - 1000);  // the same class
   EXPECT_EQ(b, a);
