@@ -75,11 +75,12 @@ TriangleMesh BuildSolidFromLasso(const SolidSource& source, std::string* summary
     solid = CloseSurfacePatch(TriangulateGrid(cloud, selection.indices), params);
   } else {
     const PointCloud selected = ExtractPoints(cloud, selection.indices);
-    ReconstructOptions poisson;
-    poisson.cloud_path = source.cloud_path;
-    poisson.method = MeshMethod::kPoisson;
+    ReconstructOptions reconstruct;
+    reconstruct.cloud_path = source.cloud_path;
+    reconstruct.method = MeshMethod::kPoisson;
+    reconstruct.poisson.time_budget_s = source.poisson_budget_s;
     std::size_t used = 0;
-    solid = CloseSurfacePatch(ReconstructWithPoisson(selected, poisson, &used), params);
+    solid = CloseSurfacePatch(ReconstructWithPoisson(selected, reconstruct, &used), params);
   }
   if (summary) {
     *summary = std::to_string(selection.indices.size()) + " points selected, " +

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "keepout/cloud/triangle_mesh.h"
+#include "keepout/surface/poisson.h"
 
 namespace keepout::apps {
 
@@ -18,6 +19,7 @@ struct SolidSource {
   std::string cloud_path, camera_path, lasso_path;
   double thickness_m = 0.020;
   int pixel_step = 1;  ///< KeepOutSolidParams::pixel_step (the points surface only)
+  double poisson_budget_s = PoissonParams{}.time_budget_s;  ///< the poisson surface's time budget
   SolidSurface surface = SolidSurface::kPoints;
 };
 

@@ -123,6 +123,10 @@ void AddSolidOptions(CLI::App* cmd, SolidSource* solid, bool with_thickness) {
                   "The points surface takes every n-th pixel (n^2 times fewer triangles; the "
                   "outline follows the lasso to within n pixels)")
       ->check(CLI::Range(1, KeepOutSolidParams::kMaxPixelStep));
+  cmd->add_option_function<double>(
+         "--budget-ms", [solid](double ms) { solid->poisson_budget_s = ms * 1e-3; },
+         "poisson: stop with an error past this time (as keepout reconstruct)")
+      ->default_str(ShowValue(solid->poisson_budget_s * 1e3));
   if (with_thickness) {
     AddMillimetres(cmd, "--thickness-mm", &solid->thickness_m,
                    "How far behind the surface the keep-out solid reaches (mm)");

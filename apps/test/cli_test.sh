@@ -95,14 +95,19 @@ awk -F, 'NR == 1 { ok = ($4 + 0.002 < 1e-6 && $4 + 0.002 > -1e-6 && $7 < -0.9999
          END { exit !(ok && NR == 3) }' "$pc/c.csv" && pass || fail "closest on the solid: $(cat "$pc/c.csv")"
 # The grid and Poisson surfaces, closed the same way, agree with the points' solid on the plane
 # for the two queries over its middle (2 mm inside, 1 mm outside).
+# (Poisson's default 2 s budget ran out under ThreadSanitizer on a loaded machine: 60 s here.)
 for m in grid poisson; do
   if "$keepout" closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
-       --surface $m --queries "$pc/q.csv" --out "$pc/c_$m.csv" >"$work/closest_$m.log" 2>&1; then pass
+       --surface $m --budget-ms 60000 --queries "$pc/q.csv" --out "$pc/c_$m.csv" >"$work/closest_$m.log" 2>&1; then pass
   else fail "closest --surface $m: $(cat "$work/closest_$m.log")"; fi
   paste -d, <(head -2 "$pc/c.csv") <(head -2 "$pc/c_$m.csv") | awk -F, '
     { for (k = 1; k <= 7; k++) { e = $k - $(k + 7); if (e > 2e-5 || e < -2e-5) bad = 1 } }
     END { exit bad }' && pass || fail "closest --surface $m disagrees: $(cat "$pc/c_$m.csv")"
 done
+# --budget-ms reaches the Poisson surface: a microsecond is always too little.
+expect_error "closest poisson: time budget" "$pc/c_hurried.csv" "time budget" \
+  closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
+  --surface poisson --budget-ms 0.001 --queries "$pc/q.csv" --out "$pc/c_hurried.csv"
 # --pixel-step 2 takes every other pixel: on the plane the same answers over its middle.
 if "$keepout" closest --cloud "$pc/cloud.pcd" --camera "$pc/camera.yaml" --lasso "$pc/lasso.json" \
      --pixel-step 2 --queries "$pc/q.csv" --out "$pc/c_step2.csv" >"$work/closest_step2.log" 2>&1; then pass
