@@ -20,7 +20,8 @@ void* TakeCachedBlock(std::size_t block_bytes) noexcept;
 /// Keeps a block for the next TakeCachedBlock() of its size, or frees it when the cache holds
 /// kMostCachedBytes already.
 void RecycleBlock(void* p, std::size_t block_bytes) noexcept;
-/// The bytes the cache may hold: two step-1 keep-out solids and their indices.
+/// The bytes the cache may hold: about five step-1 keep-out solids' worth (building one at
+/// 640x480, 246,340 triangles, and freeing it leaves 100 MiB of blocks).
 inline constexpr std::size_t kMostCachedBytes = std::size_t{512} << 20;
 /// The bytes it holds now (for tests).
 std::size_t CachedBytes() noexcept;
@@ -45,6 +46,7 @@ class HugePageAllocator {
  public:
   using value_type = T;
   static constexpr std::size_t kHugePage = std::size_t{2} << 20;
+  static constexpr std::size_t kLargestBlock = std::size_t{1} << 62;
 
   HugePageAllocator() = default;
   template <typename U>
@@ -53,6 +55,8 @@ class HugePageAllocator {
   T* allocate(std::size_t n) {
     if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw std::bad_array_new_length();
     const std::size_t bytes = n * sizeof(T);
+    // No memory is that large, and rounding it up to whole huge pages would wrap.
+    if (bytes > kLargestBlock) throw std::bad_alloc();
     if (bytes < kHugePage)
       return static_cast<T*>(::operator new (bytes, std::align_val_t{alignof(T)}));
     const std::size_t block = huge_page_internal::BlockBytes(bytes);

@@ -37,6 +37,9 @@ TEST(HugePageAllocatorTest, AnImpossibleSizeThrowsInsteadOfWrapping) {
   HugePageAllocator<double> allocator;
   EXPECT_THROW(static_cast<void>(allocator.allocate(static_cast<std::size_t>(-1) / 4)),
                std::bad_array_new_length);
+  // Within a huge page of the largest size_t: rounding it up to whole pages would wrap.
+  EXPECT_THROW(static_cast<void>(allocator.allocate(static_cast<std::size_t>(-1) / 8)),
+               std::bad_alloc);
 }
 
 TEST(HugePageAllocatorTest, BlockSizesAreWholeHugePagesAtMostAQuarterOver) {
