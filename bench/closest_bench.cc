@@ -1,4 +1,4 @@
-// Closest-point benchmark: keepout's k-d tree and BVH against the peers a user would pick, in one
+// Closest-point benchmark: keepout's box tree and BVH against the peers a user would pick, in one
 // process, on the same data and queries: VTK's locators (vtkCellLocator is the thesis's choice),
 // CGAL's k-d tree and AABB tree, and nanoflann as a user would configure it (floats throughout).
 // Prints build time, mean, p99 and p99.9 query latency, and the ratios of means and of p99s.
@@ -366,7 +366,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<PointSetIndex> ours;
     std::vector<Timing> timings;
     timings.push_back(Measure(
-        "keepout k-d tree", [&] { ours = std::make_unique<PointSetIndex>(points); },
+        "keepout box tree", [&] { ours = std::make_unique<PointSetIndex>(points); },
         [&](const Eigen::Vector3d& q) { return ours->Nearest(q).distance; }, queries));
     std::unique_ptr<NanoflannFloat> floats;
     timings.push_back(Measure(
@@ -399,7 +399,7 @@ int main(int argc, char** argv) {
     Report(name, timings);
     // Along the tool path, as the haptic loop asks: with the last answer as the hint, and cold.
     std::vector<Timing> along;
-    AddOursAlongThePath(*ours, "keepout k-d tree", path, &along);
+    AddOursAlongThePath(*ours, "keepout box tree", path, &along);
     along.push_back(Measure(
         "nanoflann, floats", [] {}, [&](const Eigen::Vector3d& q) { return floats->Distance(q); },
         path, path.size()));

@@ -69,7 +69,7 @@ PointSetVolume::PointSetVolume(Estimated, const std::vector<Eigen::Vector3f>& po
                                double edge_factor)
     : normals_(std::move(normals)),
       spacing_(std::move(spacing)),
-      index_(points_C),
+      index_(points_C, 1),  // on this thread: the caller's others estimate the normals meanwhile
       edge_factor_(edge_factor) {
   points_.resize(points_C.size());
   for (std::size_t i = 0; i < points_C.size(); ++i) points_[i] = points_C[i].cast<double>();
@@ -147,7 +147,7 @@ std::unique_ptr<PointSetVolume> PointSetVolume::FromOrganisedSelection(
     }
   };
   for (std::size_t s = 0; s < count; ++s) points[s] = cloud.points[indices[s]];
-  // The k-d tree and the normals at the same time: a second thread builds the tree, then joins
+  // The tree and the normals at the same time: a second thread builds the tree, then joins
   // in on the normals, which both take in chunks.
   std::atomic<std::size_t> next_chunk{0};
   constexpr std::size_t kChunk = 1024;

@@ -1,5 +1,3 @@
-find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 keepout_library(keepout_proximity SOURCES closest_point.cc point_set_index.cc mesh_index.cc
                 PUBLIC Eigen3::Eigen keepout_cloud keepout_common)
-target_include_directories(keepout_proximity SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
 keepout_test(keepout_proximity_test SOURCES test/proximity_test.cc LIBS keepout_proximity keepout_allocation_guard)

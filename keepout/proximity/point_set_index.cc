@@ -1,122 +1,355 @@
 #include "keepout/proximity/point_set_index.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
-#include <nanoflann.hpp>
+#include <Eigen/Eigenvalues>
+
+#include "keepout/common/contract.h"
+#include "keepout/common/error.h"
+#include "keepout/common/parallel.h"
 
 namespace keepout {
 
+namespace {
+
+// A node of at most this many samples is a leaf. 1.31 M samples make leaves of 10: along a tool
+// path that is as fast as leaves of 5 with half the nodes (a harness outside the repository).
+constexpr std::uint32_t kLeafMost = 16;
+
+// A leaf's link: this bit, its count less one in the next four, its first sample in the rest.
+constexpr std::uint32_t kLeafBit = 1u << 31;
+constexpr int kCountShift = 27;
+constexpr std::uint32_t kMostSamples = 1u << kCountShift;
+
+// Below this many samples a second thread costs more than it saves.
+constexpr std::size_t kParallelSamples = 1 << 15;
+
+// A node's axes come from about this many of its samples, evenly strided (its box from all of
+// them): any orthonormal axes give a valid box, and the principal ones of a stride are as tight
+// as those of every sample on the sheets this is for, at a fraction of the build.
+constexpr std::size_t kAxisSamples = 256;
+
+// The stored axes are the floats nearest an orthonormal frame, so they stretch no vector by
+// more than a factor 1 + 1.1e-7 (|R_f - R| <= 2^-24 sqrt(3) in the Frobenius norm), a squared
+// distance by 1 + 2.2e-7. A node is opened unless its box's squared gap exceeds the best
+// squared distance times this, with room to spare.
+constexpr double kStretch2 = 1 + 1e-6;
+
+}  // namespace
+
 struct PointSetIndex::Tree {
-  // nanoflann's dataset adaptor: the points, read in place. They stay floats (half the memory
-  // to stream); nanoflann's L2 adaptor widens each coordinate to double before subtracting, so
-  // every distance is the double-precision one brute force computes.
-  struct Points {
-    std::vector<Eigen::Vector3f> xyz;
-    std::size_t kdtree_get_point_count() const { return xyz.size(); }
-    double kdtree_get_pt(std::size_t i, std::size_t dim) const {
-      return static_cast<double>(xyz[i][static_cast<Eigen::Index>(dim)]);
-    }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-      return false;
-    }
+  struct Sample {
+    float x, y, z;
+    std::uint32_t original;  // input index
   };
-  using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>,
-                                                     Points, 3, std::uint32_t>;
 
-  // nanoflann's result set for one nearest neighbour that may start from a known bound.
-  struct Best {
-    double distance2 = std::numeric_limits<double>::infinity();
-    std::uint32_t index = ClosestPoint::kNone;
-    double worstDist() const { return distance2; }
-    bool addPoint(double d2, std::uint32_t i) {
-      if (d2 < distance2) {
-        distance2 = d2;
-        index = i;
+  // An oriented box: rows of `axes` are its unit axes, `centre` its centre, `half` its half
+  // extents along them, rounded outwards. 64 bytes: one cache line.
+  struct alignas(64) Node {
+    float axes[9];
+    float centre[3];
+    float half[3];
+    std::uint32_t link;  // inner: the second child's index (the first is this + 1); leaf: above
+
+    // A lower bound on the squared distance from q to any sample in the box, up to kStretch2.
+    double Gap2(const double* q) const noexcept {
+      const double d0 = q[0] - static_cast<double>(centre[0]),
+                   d1 = q[1] - static_cast<double>(centre[1]),
+                   d2 = q[2] - static_cast<double>(centre[2]);
+      double sum = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double along = static_cast<double>(axes[3 * k]) * d0 +
+                             static_cast<double>(axes[3 * k + 1]) * d1 +
+                             static_cast<double>(axes[3 * k + 2]) * d2;
+        const double out = std::abs(along) - static_cast<double>(half[k]);
+        if (out > 0) sum += out * out;
       }
-      return true;
+      return sum;
     }
-    bool full() const { return true; }
   };
 
-  Points points;                        // in the tree's order: leaf by leaf
-  std::vector<std::uint32_t> original;  // input index of each indexed point
+  std::vector<Sample> samples;          // leaf by leaf
+  std::vector<Node> nodes;              // depth first
   std::vector<std::uint32_t> position;  // indexed position of each input point, or kNone
-  std::unique_ptr<KdTree> tree;
+
+  // The build's scratch, freed when it is done; a node's split uses its own range of both.
+  struct Keyed {
+    double along;
+    std::uint32_t sample;
+  };
+  std::vector<Keyed> keyed;
+  std::vector<Sample> spare;
+
+  static std::uint32_t NodeCount(std::uint32_t count) {
+    if (count <= kLeafMost) return 1;
+    return 1 + NodeCount(count / 2) + NodeCount(count - count / 2);
+  }
+
+  // The box of samples [begin, end) into `node`; its longest axis first.
+  void Fit(Node* node, std::uint32_t begin, std::uint32_t end) const {
+    const std::uint32_t count = end - begin;
+    const std::uint32_t stride =
+        std::max<std::uint32_t>(1, count / static_cast<std::uint32_t>(kAxisSamples));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    double taken = 0;
+    for (std::uint32_t i = begin; i < end; i += stride, ++taken) {
+      mean += Eigen::Vector3d(samples[i].x, samples[i].y, samples[i].z);
+    }
+    mean /= taken;
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (std::uint32_t i = begin; i < end; i += stride) {
+      const Eigen::Vector3d d = Eigen::Vector3d(samples[i].x, samples[i].y, samples[i].z) - mean;
+      scatter.noalias() += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    solver.computeDirect(scatter);  // eigenvalues ascending
+    // computeDirect's vectors may be far from orthogonal where eigenvalues (nearly) repeat: make
+    // the frame orthonormal (any frame bounds correctly; the principal one bounds tightly).
+    Eigen::Vector3d major = solver.eigenvectors().col(2), middle = solver.eigenvectors().col(1);
+    if (!major.allFinite() || major.norm() < 0.5) major = Eigen::Vector3d::UnitX();
+    major.normalize();
+    middle -= middle.dot(major) * major;
+    if (!middle.allFinite() || middle.norm() < 0.5) {
+      middle = std::abs(major.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+      middle -= middle.dot(major) * major;
+    }
+    middle.normalize();
+    const Eigen::Vector3d minor = major.cross(middle);
+    Eigen::Matrix3d axes;  // the stored floats, as doubles
+    axes.row(0) = major.cast<float>().cast<double>();
+    axes.row(1) = middle.cast<float>().cast<double>();
+    axes.row(2) = minor.cast<float>().cast<double>();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = -lo;
+    for (std::uint32_t i = begin; i < end; ++i) {
+      const Eigen::Vector3d along =
+          axes * Eigen::Vector3d(samples[i].x, samples[i].y, samples[i].z);
+      lo = lo.cwiseMin(along);
+      hi = hi.cwiseMax(along);
+    }
+    // The centre is stored in float, which moves it from the box's middle by at most half a
+    // float step per coordinate (2^-24 of its size, or the least subnormal): the half extents
+    // grow by that shift along each axis, so that the box about the stored centre still holds
+    // every sample. (Bounded, not computed back from the stored floats: GCC 12 at -O3 folded
+    // that round trip into the unrounded doubles, and the boxes then missed samples far from
+    // the origin; the test with a cloud 20 km out caught it.)
+    const Eigen::Vector3d mid = axes.transpose() * (0.5 * (lo + hi));
+    Eigen::Vector3d shift;
+    for (int k = 0; k < 3; ++k) {
+      node->centre[k] = static_cast<float>(mid[k]);
+      shift[k] = std::abs(mid[k]) * 0x1p-24 + 0x1p-149;
+    }
+    // Padded for the rounding of the products above and of Gap2's (each below 1e-15 of the
+    // coordinates' size), and rounded up to float.
+    const double scale = mid.cwiseAbs().maxCoeff() + (hi - lo).maxCoeff() + 1e-3;
+    for (int k = 0; k < 3; ++k) {
+      for (int j = 0; j < 3; ++j) node->axes[3 * k + j] = static_cast<float>(axes(k, j));
+      const double half = 0.5 * (hi[k] - lo[k]) + axes.row(k).cwiseAbs().dot(shift) + 1e-9 * scale;
+      float rounded = static_cast<float>(half);
+      if (static_cast<double>(rounded) < half) {
+        rounded = std::nextafter(rounded, std::numeric_limits<float>::infinity());
+      }
+      node->half[k] = rounded;
+    }
+  }
+
+  // Node `index` over samples [begin, end), and its subtree from *next on.
+  void Build(std::uint32_t index, std::uint32_t begin, std::uint32_t end, std::uint32_t* next) {
+    Node& node = nodes[index];
+    const std::uint32_t middle = Split(&node, begin, end);
+    if (middle == begin) return;  // a leaf
+    const std::uint32_t first = (*next)++;
+    Build(first, begin, middle, next);
+    node.link = (*next)++;
+    Build(node.link, middle, end, next);
+  }
+
+  // Fits the node; a leaf's link, and `begin`, for a small one; for a larger one, its samples
+  // split at the median along its longest axis, and the split.
+  std::uint32_t Split(Node* node, std::uint32_t begin, std::uint32_t end) {
+    Fit(node, begin, end);
+    if (end - begin <= kLeafMost) {
+      node->link = kLeafBit | (end - begin - 1) << kCountShift | begin;
+      return begin;
+    }
+    const std::uint32_t middle = begin + (end - begin) / 2;
+    // The median by each sample's coordinate along the axis, computed once (in a comparison it
+    // would be computed about six times a sample), then the samples moved into that order.
+    const double a0 = node->axes[0], a1 = node->axes[1], a2 = node->axes[2];
+    for (std::uint32_t i = begin; i < end; ++i) {
+      keyed[i] = {a0 * samples[i].x + a1 * samples[i].y + a2 * samples[i].z, i};
+    }
+    std::nth_element(keyed.begin() + begin, keyed.begin() + middle, keyed.begin() + end,
+                     [](const Keyed& a, const Keyed& b) { return a.along < b.along; });
+    for (std::uint32_t i = begin; i < end; ++i) spare[i] = samples[keyed[i].sample];
+    std::copy(spare.begin() + begin, spare.begin() + end, samples.begin() + begin);
+    return middle;
+  }
+
+  double Distance2(std::uint32_t i, const double* q) const noexcept {
+    const double dx = static_cast<double>(samples[i].x) - q[0],
+                 dy = static_cast<double>(samples[i].y) - q[1],
+                 dz = static_cast<double>(samples[i].z) - q[2];
+    return dx * dx + dy * dy + dz * dz;
+  }
+
+  // Depth first, the nearer child first; `visit(first, end, bound)` for each leaf whose box is
+  // within `bound()` (its current squared distance bound), which it may lower.
+  template <typename Bound, typename Visit>
+  void Search(const double* q, const Bound& bound, const Visit& visit) const noexcept {
+    struct Pending {
+      std::uint32_t node;
+      double gap2;
+    };
+    // Depth is at most 24 (2^27 samples, leaves of 16 or fewer): one pending node per level.
+    Pending stack[40];
+    int top = 0;
+    std::uint32_t index = 0;
+    double gap2 = nodes[0].Gap2(q);
+    for (;;) {
+      if (gap2 < bound() * kStretch2) {
+        const Node& node = nodes[index];
+        if (!(node.link & kLeafBit)) {
+          const std::uint32_t a = index + 1, b = node.link;
+          const double gap_a = nodes[a].Gap2(q), gap_b = nodes[b].Gap2(q);
+          KEEPOUT_DASSERT(top < 40);
+          if (gap_a <= gap_b) {
+            stack[top++] = {b, gap_b};
+            index = a;
+            gap2 = gap_a;
+          } else {
+            stack[top++] = {a, gap_a};
+            index = b;
+            gap2 = gap_b;
+          }
+          continue;
+        }
+        const std::uint32_t first = node.link & (kMostSamples - 1);
+        visit(first, first + ((node.link & ~kLeafBit) >> kCountShift) + 1);
+      }
+      if (top == 0) return;
+      --top;
+      index = stack[top].node;
+      gap2 = stack[top].gap2;
+    }
+  }
 };
 
-PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points)
+PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points, int threads)
     : tree_(std::make_unique<Tree>()) {
-  tree_->points.xyz.reserve(points.size());
+  Tree& t = *tree_;
+  std::size_t finite = 0;
+  for (const Eigen::Vector3f& p : points) finite += p.allFinite();
+  if (finite > kMostSamples) {
+    throw InputError("a point set of " + std::to_string(finite) +
+                     " finite points is more than the index takes (" +
+                     std::to_string(kMostSamples) + ")");
+  }
+  t.samples.reserve(finite);
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) continue;
-    tree_->points.xyz.push_back(points[i]);
-    tree_->original.push_back(static_cast<std::uint32_t>(i));
+    t.samples.push_back(
+        {points[i].x(), points[i].y(), points[i].z(), static_cast<std::uint32_t>(i)});
   }
-  if (!tree_->points.xyz.empty()) {
-    // The constructor of nanoflann 1.4 builds the index.
-    tree_->tree = std::make_unique<Tree::KdTree>(3, tree_->points,
-                                                 nanoflann::KDTreeSingleIndexAdaptorParams(10));
-    // Store the points in the order the leaves list them (nanoflann's public vAcc), so that a
-    // leaf's points are read contiguously; vAcc then becomes the identity.
-    std::vector<std::uint32_t>& order = tree_->tree->vAcc;
-    std::vector<Eigen::Vector3f> xyz(order.size());
-    std::vector<std::uint32_t> original(order.size());
-    for (std::size_t i = 0; i < order.size(); ++i) {
-      xyz[i] = tree_->points.xyz[order[i]];
-      original[i] = tree_->original[order[i]];
-      order[i] = static_cast<std::uint32_t>(i);
+  const auto count = static_cast<std::uint32_t>(finite);
+  if (count > 0) {
+    t.nodes.resize(Tree::NodeCount(count));
+    t.keyed.resize(count);
+    t.spare.resize(count);
+    const int workers = finite >= kParallelSamples ? ResolveThreads(threads, 2) : 1;
+    std::uint32_t next = 1;
+    if (workers >= 2) {
+      // The root's split here, its halves side by side; the layout is one thread's: the left
+      // subtree from 1, the right one after it.
+      const std::uint32_t middle = t.Split(&t.nodes[0], 0, count);
+      const std::uint32_t right = 1 + Tree::NodeCount(middle);
+      t.nodes[0].link = right;
+      std::uint32_t next_left = 2, next_right = right + 1;
+      ForEachPart(2, 2, [&](int part, std::size_t, std::size_t) {
+        if (part == 0) {
+          t.Build(1, 0, middle, &next_left);
+        } else {
+          t.Build(right, middle, count, &next_right);
+        }
+      });
+      KEEPOUT_DASSERT(next_left == right);
+      next = next_right;
+    } else {
+      t.Build(0, 0, count, &next);
     }
-    tree_->points.xyz = std::move(xyz);
-    tree_->original = std::move(original);
+    KEEPOUT_DASSERT(next == t.nodes.size());
+    t.keyed = {};
+    t.spare = {};
   }
-  tree_->position.assign(points.size(), ClosestPoint::kNone);
-  for (std::size_t i = 0; i < tree_->original.size(); ++i) {
-    tree_->position[tree_->original[i]] = static_cast<std::uint32_t>(i);
+  t.position.assign(points.size(), ClosestPoint::kNone);
+  for (std::size_t i = 0; i < t.samples.size(); ++i) {
+    t.position[t.samples[i].original] = static_cast<std::uint32_t>(i);
   }
 }
 
 PointSetIndex::~PointSetIndex() = default;
 
-std::size_t PointSetIndex::size() const { return tree_->points.xyz.size(); }
+std::size_t PointSetIndex::size() const { return tree_->samples.size(); }
+
+std::size_t PointSetIndex::node_count() const { return tree_->nodes.size(); }
 
 ClosestPoint PointSetIndex::Nearest(const Eigen::Vector3d& query,
                                     std::uint32_t hint) const noexcept {
   ClosestPoint answer;
-  if (!tree_->tree || !query.allFinite()) return answer;
-  Tree::Best result;
-  if (hint < tree_->position.size() && tree_->position[hint] != ClosestPoint::kNone) {
-    result.index = tree_->position[hint];
-    // The very sum nanoflann forms, so that the hint and an equal sample compare alike.
-    result.distance2 = tree_->tree->distance.evalMetric(query.data(), result.index, 3);
+  const Tree& t = *tree_;
+  if (t.samples.empty() || !query.allFinite()) return answer;
+  const double* q = query.data();
+  double best = std::numeric_limits<double>::infinity();
+  std::uint32_t winner = ClosestPoint::kNone;
+  if (hint < t.position.size() && t.position[hint] != ClosestPoint::kNone) {
+    winner = t.position[hint];
+    best = t.Distance2(winner, q);
   }
-  try {
-    // Throws only for an index that was never built, which the constructor rules out; the catch
-    // keeps the noexcept promise structural (and costs nothing when nothing is thrown).
-    tree_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
-  } catch (...) {
-    return answer;
-  }
-  if (result.index == ClosestPoint::kNone) return answer;  // only for a query at infinity
-  answer.point = tree_->points.xyz[result.index].cast<double>();
-  answer.distance = std::sqrt(result.distance2);
-  answer.index = tree_->original[result.index];
+  t.Search(
+      q, [&] { return best; },
+      [&](std::uint32_t first, std::uint32_t end) {
+        for (std::uint32_t i = first; i < end; ++i) {
+          const double d2 = t.Distance2(i, q);
+          if (d2 < best) {
+            best = d2;
+            winner = i;
+          }
+        }
+      });
+  if (winner == ClosestPoint::kNone) return answer;  // only where every distance overflows
+  const Tree::Sample& s = t.samples[winner];
+  answer.point = Eigen::Vector3d(s.x, s.y, s.z);
+  answer.distance = std::sqrt(best);
+  answer.index = s.original;
   return answer;
 }
 
 std::size_t PointSetIndex::KNearest(const Eigen::Vector3d& query, std::size_t k,
                                     std::uint32_t* indices, double* distances2) const noexcept {
-  if (!tree_->tree || !query.allFinite() || k == 0) return 0;
-  nanoflann::KNNResultSet<double, std::uint32_t> result(k);
-  result.init(indices, distances2);
-  try {
-    tree_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
-  } catch (...) {
-    return 0;
-  }
-  const std::size_t found = result.size();
-  for (std::size_t i = 0; i < found; ++i) indices[i] = tree_->original[indices[i]];
+  const Tree& t = *tree_;
+  if (t.samples.empty() || !query.allFinite() || k == 0) return 0;
+  const double* q = query.data();
+  std::size_t found = 0;
+  const auto worst = [&] {
+    return found < k ? std::numeric_limits<double>::infinity() : distances2[k - 1];
+  };
+  t.Search(q, worst, [&](std::uint32_t first, std::uint32_t end) {
+    for (std::uint32_t i = first; i < end; ++i) {
+      const double d2 = t.Distance2(i, q);
+      if (!(d2 < worst())) continue;
+      // Insert in order; the k-th, if full, drops out.
+      std::size_t at = found < k ? found++ : k - 1;
+      for (; at > 0 && distances2[at - 1] > d2; --at) {
+        distances2[at] = distances2[at - 1];
+        indices[at] = indices[at - 1];
+      }
+      distances2[at] = d2;
+      indices[at] = t.samples[i].original;
+    }
+  });
   return found;
 }
 

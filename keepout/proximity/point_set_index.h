@@ -9,15 +9,25 @@
 
 namespace keepout {
 
-/// Exact nearest-sample queries over a point set (a k-d tree from nanoflann).
+/// Exact nearest-sample queries over a point set: a tree of oriented boxes, our own.
 ///
-/// The points are kept as the floats they arrive in, in the tree's leaf order (a leaf's points
-/// are contiguous), and every distance is computed in double from them, exactly as brute force on
-/// the input computes it. Non-finite points are left out (nothing is ever closest to them);
-/// ClosestPoint::index refers to the input order. Immutable after construction.
+/// Each node bounds its samples with a box along their principal axes, so a node on a sloped or
+/// curved sheet of tissue is as thin as the sheet, not as thick as its slope: a query 10 mm
+/// over a dense cloud rules out almost every node by its box, where an axis-aligned tree (a k-d
+/// tree) must open the few hundred leaves whose thick boxes reach within that distance. The
+/// tree is balanced (each node's samples split at their median along its longest axis), and its
+/// leaves hold at most 16 samples, contiguous in memory.
+///
+/// The samples are kept as the floats they arrive in, and every distance is computed in double
+/// from them, exactly as brute force on the input computes it. A box is a proven lower bound in
+/// spite of rounding (its axes are stored in float, its extents rounded outwards and padded),
+/// so the answers are brute force's. Non-finite points are left out (nothing is ever closest to
+/// them); ClosestPoint::index refers to the input order. Immutable after construction.
 class PointSetIndex {
  public:
-  explicit PointSetIndex(const std::vector<Eigen::Vector3f>& points);
+  /// Builds on up to `threads` threads (0: the machine's; at most 2, for large sets only).
+  /// Throws InputError for more than 2^27 finite points.
+  explicit PointSetIndex(const std::vector<Eigen::Vector3f>& points, int threads = 0);
   ~PointSetIndex();
   PointSetIndex(const PointSetIndex&) = delete;
   PointSetIndex& operator=(const PointSetIndex&) = delete;
@@ -41,6 +51,9 @@ class PointSetIndex {
 
   /// Number of (finite) points indexed.
   std::size_t size() const;
+
+  /// Number of nodes of the tree (for tests and benchmarks).
+  std::size_t node_count() const;
 
  private:
   struct Tree;

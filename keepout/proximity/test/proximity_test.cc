@@ -1,6 +1,8 @@
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -161,6 +163,130 @@ TEST(PointSetIndexTest, KNearestEqualsBruteForce) {
                 .KNearest({0, 0, 0}, 4, ids, d2),
             2u);
   EXPECT_EQ(index.KNearest({NAN, 0, 0}, 4, ids, d2), 0u);
+}
+
+// Brute force's nearest squared distance and its k nearest, sorted.
+double BruteNearest2(const std::vector<Eigen::Vector3f>& points, const V& query) {
+  double best = INFINITY;
+  for (const auto& p : points) {
+    if (p.allFinite()) best = std::min(best, (p.cast<double>() - query).squaredNorm());
+  }
+  return best;
+}
+
+// Every answer of `index` (one or two threads) is brute force's: the nearest, cold and hinted
+// with the last answer, and the k nearest.
+void ExpectIndexMatchesBruteForce(const std::vector<Eigen::Vector3f>& points,
+                                  const std::vector<V>& queries, const std::string& what) {
+  const PointSetIndex one(points, 1), two(points, 2);
+  EXPECT_EQ(one.node_count(), two.node_count()) << what;
+  std::uint32_t last = ClosestPoint::kNone;
+  std::vector<double> all;
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    const V& query = queries[q];
+    const double best = BruteNearest2(points, query);
+    const ClosestPoint cold = one.Nearest(query), warm = two.Nearest(query, last);
+    ASSERT_TRUE(cold.found()) << what << " query " << q;
+    ASSERT_DOUBLE_EQ(cold.distance * cold.distance, best) << what << " query " << q;
+    ASSERT_EQ((points[cold.index].cast<double>() - query).squaredNorm(), best) << what << q;
+    ASSERT_EQ((points[warm.index].cast<double>() - query).squaredNorm(), best) << what << q;
+    EXPECT_EQ(cold.index, two.Nearest(query).index) << what << q;  // the same tree either way
+    last = warm.index;
+    all.clear();
+    for (const auto& p : points) {
+      if (p.allFinite()) all.push_back((p.cast<double>() - query).squaredNorm());
+    }
+    constexpr std::size_t kK = 9;
+    const std::size_t k = std::min(kK, all.size());
+    std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+    std::uint32_t ids[kK];
+    double d2[kK];
+    ASSERT_EQ(one.KNearest(query, kK, ids, d2), k) << what;
+    for (std::size_t i = 0; i < k; ++i) {
+      ASSERT_DOUBLE_EQ(d2[i], all[i]) << what << " query " << q << " neighbour " << i;
+      ASSERT_DOUBLE_EQ((points[ids[i]].cast<double>() - query).squaredNorm(), d2[i]) << what << q;
+    }
+  }
+}
+
+// Where the oriented boxes earn their keep, and where their bound is the thinnest: a dense wavy
+// sheet like tissue (its boxes are as thin as the sheet's curvature makes them), an exactly
+// flat patch of it (boxes of zero thickness, but padded), queries along a tool path over it and
+// at its very samples.
+TEST(PointSetIndexTest, ADenseSheetEqualsBruteForce) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-0.02, 0.02);
+  const auto height = [](double x, double y) {
+    return x > 0.01 ? 0.09 : 0.09 + 0.004 * std::sin(x * 150) * std::cos(y * 110);
+  };
+  std::vector<Eigen::Vector3f> points(60000);
+  for (auto& p : points) {
+    const double x = u(rng), y = u(rng);
+    p = Eigen::Vector3d(x, y, height(x, y)).cast<float>();
+  }
+  std::vector<V> queries;
+  for (int i = 0; i < 1500; ++i) {
+    // Sweeping the sheet, rising and dipping 10 mm about it, as the haptic loop asks.
+    const double t = i * 4e-3;
+    const double x = 0.019 * std::sin(2.1 * t), y = 0.019 * std::sin(1.3 * t + 1);
+    queries.emplace_back(x, y, height(x, y) + 0.01 * std::sin(3.1 * t));
+  }
+  for (int i = 0; i < 200; ++i) queries.push_back(points[rng() % points.size()].cast<double>());
+  for (int i = 0; i < 200; ++i) queries.emplace_back(u(rng), u(rng), 0.09);  // in the flat's plane
+  ExpectIndexMatchesBruteForce(points, queries, "sheet");
+}
+
+// Sets whose principal axes are undefined or ill-conditioned: all one point, a line, an exact
+// plane grid (many ties), a tiny cloud far from the origin (the padding's relative term).
+TEST(PointSetIndexTest, DegenerateSetsEqualBruteForce) {
+  std::mt19937 rng(32);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3f> same(500, Eigen::Vector3f(0.01f, 0.02f, 0.1f)), line, grid, far;
+  for (int i = 0; i < 3000; ++i) line.emplace_back(0.01f * static_cast<float>(i % 700), 0, 0.1f);
+  for (int r = 0; r < 60; ++r) {
+    for (int c = 0; c < 60; ++c)
+      grid.emplace_back(0.001f * static_cast<float>(c), 0.001f * static_cast<float>(r), 0.1f);
+  }
+  for (int i = 0; i < 4000; ++i) {
+    far.push_back(Eigen::Vector3d(1e4 + 1e-3 * u(rng), -2e4 + 1e-3 * u(rng), 3e3 + 1e-6 * u(rng))
+                      .cast<float>());
+  }
+  const auto queries = [&](const std::vector<Eigen::Vector3f>& set, double spread) {
+    std::vector<V> q;
+    for (int i = 0; i < 300; ++i) {
+      const V at = set[rng() % set.size()].cast<double>();
+      q.push_back(i % 3 == 0 ? at : at + spread * V(u(rng), u(rng), i % 2 ? 0.0 : u(rng)));
+    }
+    q.push_back(set[0].cast<double>() + V(0.0005, 0.0005, 0));  // equidistant from four
+    return q;
+  };
+  ExpectIndexMatchesBruteForce(same, queries(same, 0.01), "one point");
+  ExpectIndexMatchesBruteForce(line, queries(line, 0.02), "line");
+  ExpectIndexMatchesBruteForce(grid, queries(grid, 0.003), "grid");
+  ExpectIndexMatchesBruteForce(far, queries(far, 1e-3), "far");
+}
+
+// A node is opened unless its box is farther than the best so far by more than the slack for
+// rounding (a relative 1e-6 of the squared distance). Here the hint lies in one cluster and the
+// nearest sample in another, nearer by only 3e-7 of the squared distance: the box of the nearer
+// one must be opened (a slack applied the wrong way round prunes it).
+TEST(PointSetIndexTest, AHintBarelyFartherIsStillReplaced) {
+  std::vector<Eigen::Vector3f> points(20, Eigen::Vector3f(0.001f, 0, 0));
+  points.resize(40, Eigen::Vector3f(-0.001f, 0, 0));
+  const PointSetIndex index(points);
+  ASSERT_GT(index.node_count(), 3u);  // the clusters in separate subtrees
+  const V query(-7.5e-9, 0, 0.01);
+  const double nearer = (points[39].cast<double>() - query).squaredNorm(),
+               farther = (points[0].cast<double>() - query).squaredNorm();
+  ASSERT_LT(nearer, farther * (1 - 2e-7));
+  ASSERT_GT(nearer, farther * (1 - 4e-7));
+  const ClosestPoint answer = index.Nearest(query, 3);
+  EXPECT_GE(answer.index, 20u);
+  EXPECT_DOUBLE_EQ(answer.distance, std::sqrt(nearer));
+  std::uint32_t ids[1];
+  double d2[1];
+  ASSERT_EQ(index.KNearest(query, 1, ids, d2), 1u);
+  EXPECT_DOUBLE_EQ(d2[0], nearer);
 }
 
 TEST(PointSetIndexTest, EmptyAndNonFiniteGiveNoAnswer) {
