@@ -15,13 +15,16 @@ namespace keepout {
 
 namespace {
 
-// A node of at most this many samples is a leaf. 1.31 M samples make leaves of 10: along a tool
-// path that is as fast as leaves of 5 with half the nodes (a harness outside the repository).
-constexpr std::uint32_t kLeafMost = 16;
+// A node of at most this many samples is a leaf (1.31 M samples make leaves of 20). Measured
+// against 8, 16 and 64 (a harness outside the repository: 1.31 M samples on a wavy sheet for the
+// build, a tool path and random queries; 61 k and 300 k for the 12 nearest of every sample): 16
+// is 10-18 % slower than 32 at each; 64 is 4-12 % faster at all but the 12 nearest, where it is
+// 5-13 % slower (the normals of a point-set volume ask those).
+constexpr std::uint32_t kLeafMost = 32;
 
-// A leaf's link: this bit, its count less one in the next four, its first sample in the rest.
+// A leaf's link: this bit, its count less one in the next five, its first sample in the rest.
 constexpr std::uint32_t kLeafBit = 1u << 31;
-constexpr int kCountShift = 27;
+constexpr int kCountShift = 26;
 constexpr std::uint32_t kMostSamples = 1u << kCountShift;
 
 // Below this many samples a second thread costs more than it saves.
@@ -52,7 +55,14 @@ struct PointSetIndex::Tree {
     float axes[9];
     float centre[3];
     float half[3];
-    std::uint32_t link;  // inner: the second child's index (the first is this + 1); leaf: above
+    std::uint32_t link;  // inner: the first child's index (the second is next to it); leaf: above
+
+    double Centre2(const double* q) const noexcept {
+      const double d0 = q[0] - static_cast<double>(centre[0]),
+                   d1 = q[1] - static_cast<double>(centre[1]),
+                   d2 = q[2] - static_cast<double>(centre[2]);
+      return d0 * d0 + d1 * d1 + d2 * d2;
+    }
 
     // A lower bound on the squared distance from q to any sample in the box, up to kStretch2.
     double Gap2(const double* q) const noexcept {
@@ -156,15 +166,16 @@ struct PointSetIndex::Tree {
     }
   }
 
-  // Node `index` over samples [begin, end), and its subtree from *next on.
+  // Node `index` over samples [begin, end), and its subtree from *next on: its two children
+  // side by side (a search reads both), then the first one's subtree, then the second one's.
   void Build(std::uint32_t index, std::uint32_t begin, std::uint32_t end, std::uint32_t* next) {
     Node& node = nodes[index];
     const std::uint32_t middle = Split(&node, begin, end);
     if (middle == begin) return;  // a leaf
-    const std::uint32_t first = (*next)++;
-    Build(first, begin, middle, next);
-    node.link = (*next)++;
-    Build(node.link, middle, end, next);
+    node.link = *next;
+    *next += 2;
+    Build(node.link, begin, middle, next);
+    Build(node.link + 1, middle, end, next);
   }
 
   // Fits the node; a leaf's link, and `begin`, for a small one; for a larger one, its samples
@@ -204,7 +215,7 @@ struct PointSetIndex::Tree {
       std::uint32_t node;
       double gap2;
     };
-    // Depth is at most 24 (2^27 samples, leaves of 16 or fewer): one pending node per level.
+    // Depth is at most 21 (2^26 samples, leaves of at most 32): one pending node per level.
     Pending stack[40];
     int top = 0;
     std::uint32_t index = 0;
@@ -213,10 +224,12 @@ struct PointSetIndex::Tree {
       if (gap2 < bound() * kStretch2) {
         const Node& node = nodes[index];
         if (!(node.link & kLeafBit)) {
-          const std::uint32_t a = index + 1, b = node.link;
+          const std::uint32_t a = node.link, b = node.link + 1;
           const double gap_a = nodes[a].Gap2(q), gap_b = nodes[b].Gap2(q);
           KEEPOUT_DASSERT(top < 40);
-          if (gap_a <= gap_b) {
+          // Where both boxes hold the query (overlapping boxes, or a query on the samples), the
+          // one whose centre is nearer first.
+          if (gap_a < gap_b || (gap_a == gap_b && nodes[a].Centre2(q) <= nodes[b].Centre2(q))) {
             stack[top++] = {b, gap_b};
             index = a;
             gap2 = gap_a;
@@ -262,20 +275,19 @@ PointSetIndex::PointSetIndex(const std::vector<Eigen::Vector3f>& points, int thr
     const int workers = finite >= kParallelSamples ? ResolveThreads(threads, 2) : 1;
     std::uint32_t next = 1;
     if (workers >= 2) {
-      // The root's split here, its halves side by side; the layout is one thread's: the left
-      // subtree from 1, the right one after it.
+      // The root's split here, its halves side by side; the layout is one thread's: the
+      // children at 1 and 2, the first one's descendants from 3, the second one's after them.
       const std::uint32_t middle = t.Split(&t.nodes[0], 0, count);
-      const std::uint32_t right = 1 + Tree::NodeCount(middle);
-      t.nodes[0].link = right;
-      std::uint32_t next_left = 2, next_right = right + 1;
+      t.nodes[0].link = 1;
+      std::uint32_t next_left = 3, next_right = 2 + Tree::NodeCount(middle);
       ForEachPart(2, 2, [&](int part, std::size_t, std::size_t) {
         if (part == 0) {
           t.Build(1, 0, middle, &next_left);
         } else {
-          t.Build(right, middle, count, &next_right);
+          t.Build(2, middle, count, &next_right);
         }
       });
-      KEEPOUT_DASSERT(next_left == right);
+      KEEPOUT_DASSERT(next_left == 2 + Tree::NodeCount(middle));
       next = next_right;
     } else {
       t.Build(0, 0, count, &next);

@@ -16,7 +16,7 @@ namespace keepout {
 /// over a dense cloud rules out almost every node by its box, where an axis-aligned tree (a k-d
 /// tree) must open the few hundred leaves whose thick boxes reach within that distance. The
 /// tree is balanced (each node's samples split at their median along its longest axis), and its
-/// leaves hold at most 16 samples, contiguous in memory.
+/// leaves hold at most 32 samples, contiguous in memory.
 ///
 /// The samples are kept as the floats they arrive in, and every distance is computed in double
 /// from them, exactly as brute force on the input computes it. A box is a proven lower bound in
@@ -26,7 +26,7 @@ namespace keepout {
 class PointSetIndex {
  public:
   /// Builds on up to `threads` threads (0: the machine's; at most 2, for large sets only).
-  /// Throws InputError for more than 2^27 finite points.
+  /// Throws InputError for more than 2^26 (67 M) finite points.
   explicit PointSetIndex(const std::vector<Eigen::Vector3f>& points, int threads = 0);
   ~PointSetIndex();
   PointSetIndex(const PointSetIndex&) = delete;

@@ -274,7 +274,7 @@ TEST(PointSetIndexTest, AHintBarelyFartherIsStillReplaced) {
   std::vector<Eigen::Vector3f> points(20, Eigen::Vector3f(0.001f, 0, 0));
   points.resize(40, Eigen::Vector3f(-0.001f, 0, 0));
   const PointSetIndex index(points);
-  ASSERT_GT(index.node_count(), 3u);  // the clusters in separate subtrees
+  ASSERT_GE(index.node_count(), 3u);  // the root splits the clusters apart
   const V query(-7.5e-9, 0, 0.01);
   const double nearer = (points[39].cast<double>() - query).squaredNorm(),
                farther = (points[0].cast<double>() - query).squaredNorm();
