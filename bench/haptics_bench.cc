@@ -436,7 +436,8 @@ void PrintPixelStepCost(const CameraModel& camera, const Lasso& lasso, const Tri
   auto at = [](std::vector<double> v, double q) {
     std::sort(v.begin(), v.end());
     return v.empty() ? NAN
-                     : v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+                     : v[std::min(v.size() - 1,
+                                  static_cast<std::size_t>(q * static_cast<double>(v.size())))];
   };
   std::printf(
       "  what pixel step 2 costs: the step 1 surface's points from the step 2 solid, p50 / p99 / "
@@ -536,6 +537,12 @@ int Run(const Options& options) {
       path.volume.push_back(Ms(t2, t3));
       path.live.push_back(Ms(t3, t4));
     }
+  }
+  // Each path in a block of its own, as a console builds only one kind: interleaved, one path's
+  // frees leave glibc's heap in a state that taxes the next one's allocations (with the open
+  // patch's builds between them, the solid's mesh stage took 17-25 ms instead of 8; with the
+  // heap told never to map or trim, 7.6-7.9 ms either way).
+  for (int r = 0; r < options.repeats; ++r) {
     {
       const auto t0 = Clock::now();
       const SelectionResult selection = SelectPoints(cloud, camera, lasso);
@@ -545,6 +552,8 @@ int Run(const Options& options) {
       WaitForTick(loop, HapticLoop::Now());
       patch_total.push_back(Ms(t0, Clock::now()));
     }
+  }
+  for (int r = 0; r < options.repeats; ++r) {
     if (r < std::max(3, options.repeats / 4)) {  // the baseline is slow: fewer runs
       const auto t0 = Clock::now();
       const std::vector<std::uint32_t> indices = SelectPointsPnpoly(cloud, camera, lasso, false);
@@ -580,8 +589,9 @@ int Run(const Options& options) {
         path.pixel_step, path.triangles, Median(path.total), p95(path.total), Median(path.select),
         Median(path.mesh), Median(path.volume), Median(path.live));
   }
-  std::printf("  keepout, open patch (PointSetVolume, earlier releases): median %.1f ms, p95 %.1f ms\n",
-              Median(patch_total), p95(patch_total));
+  std::printf(
+      "  keepout, open patch (PointSetVolume, earlier releases): median %.1f ms, p95 %.1f ms\n",
+      Median(patch_total), p95(patch_total));
   std::printf(
       "  thesis path (PNPOLY + neighbour-search volume): %.1f ms (select %.1f, volume %.1f)\n",
       Median(thesis), Median(thesis_select), Median(thesis_volume));
@@ -664,16 +674,18 @@ int Run(const Options& options) {
   // at once (each part it is near is searched without its own hint).
   const UnionVolume overlapping({shared_solid, beside(-0.03), beside(0.03)});
   const Times on_overlap_jaws = tick_times(overlapping, 0.010);
-  std::printf("Keep-out solid (%zu triangles; built in %.1f ms median, index %.1f ms), one tick "
-              "of the controller over %.0f s of the sweep, %d passes:\n",
-              solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds, kPasses);
+  std::printf(
+      "Keep-out solid (%zu triangles; built in %.1f ms median, index %.1f ms), one tick "
+      "of the controller over %.0f s of the sweep, %d passes:\n",
+      solid_mesh.triangles.size(), Median(build_solid), index_ms, options.seconds, kPasses);
   auto row = [&](const char* what, const Times& t) {
     std::printf("  %-40s one pass: p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f us\n", what,
                 at(t.one, 0.5), at(t.one, 0.99), at(t.one, 0.999), t.one.back());
-    std::printf("  %-40s least of %d: p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f  mean %6.2f us"
-                "  (force on %.0f %%)\n",
-                "", kPasses, at(t.least, 0.5), at(t.least, 0.99), at(t.least, 0.999),
-                t.least.back(), t.mean_us, t.pushing);
+    std::printf(
+        "  %-40s least of %d: p50 %6.2f  p99 %6.2f  p99.9 %6.2f  max %7.2f  mean %6.2f us"
+        "  (force on %.0f %%)\n",
+        "", kPasses, at(t.least, 0.5), at(t.least, 0.99), at(t.least, 0.999), t.least.back(),
+        t.mean_us, t.pushing);
   };
   row("open patch, tip point (before)", on_patch);
   row("keep-out solid, tip point", on_solid_point);
