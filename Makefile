@@ -43,9 +43,10 @@ test-asan: deps
 	  ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
 # TSan looks for data races: the test binaries of code that runs on one thread only (the
-# simulation, the study's statistics, rendering, file readers, the pointer, the k-d tree, the
-# tracker) are left out here; ASan and the plain build run them. TSAN_ALL=1 runs every test.
-TSAN_SKIP = keepout_(sim|study|render|cloud|camera|pointer|proximity|tracking|fuzz_regressions)_test
+# simulation, the study's statistics, rendering, file readers, the pointer, the tracker) are
+# left out here; ASan and the plain build run them. The closest-point indexes build on two
+# threads, so their tests run here. TSAN_ALL=1 runs every test.
+TSAN_SKIP = keepout_(sim|study|render|cloud|camera|pointer|tracking|fuzz_regressions)_test
 test-tsan: deps
 	cmake -S . -B build-tsan $(SAN_FLAGS) -DKEEPOUT_SANITIZE=thread
 	cmake --build build-tsan -j $(JOBS)
