@@ -152,12 +152,16 @@ struct PointSetIndex::Tree {
       node->centre[k] = static_cast<float>(mid[k]);
       shift[k] = std::abs(mid[k]) * 0x1p-24 + 0x1p-149;
     }
-    // Padded for the rounding of the products above and of Gap2's (each below 1e-15 of the
-    // coordinates' size), and rounded up to float.
+    // The extents about `mid` itself along the stored axes, which are orthonormal only to 1e-7
+    // (so axes * mid is not exactly the middle of [lo, hi]); padded for the rounding of the
+    // products above and of Gap2's (each below 1e-15 of the coordinates' size), and rounded up
+    // to float.
+    const Eigen::Vector3d mid_along = axes * mid;
     const double scale = mid.cwiseAbs().maxCoeff() + (hi - lo).maxCoeff() + 1e-3;
     for (int k = 0; k < 3; ++k) {
       for (int j = 0; j < 3; ++j) node->axes[3 * k + j] = static_cast<float>(axes(k, j));
-      const double half = 0.5 * (hi[k] - lo[k]) + axes.row(k).cwiseAbs().dot(shift) + 1e-9 * scale;
+      const double half = std::max(hi[k] - mid_along[k], mid_along[k] - lo[k]) +
+                          axes.row(k).cwiseAbs().dot(shift) + 1e-9 * scale;
       float rounded = static_cast<float>(half);
       if (static_cast<double>(rounded) < half) {
         rounded = std::nextafter(rounded, std::numeric_limits<float>::infinity());

@@ -237,7 +237,7 @@ TEST(PointSetIndexTest, ADenseSheetEqualsBruteForce) {
 }
 
 // Sets whose principal axes are undefined or ill-conditioned: all one point, a line, an exact
-// plane grid (many ties), a tiny cloud far from the origin (the padding's relative term).
+// plane grid (many ties), tiny clouds far from the origin (the padding's relative term).
 TEST(PointSetIndexTest, DegenerateSetsEqualBruteForce) {
   std::mt19937 rng(32);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -250,6 +250,13 @@ TEST(PointSetIndexTest, DegenerateSetsEqualBruteForce) {
   for (int i = 0; i < 4000; ++i) {
     far.push_back(Eigen::Vector3d(1e4 + 1e-3 * u(rng), -2e4 + 1e-3 * u(rng), 3e3 + 1e-6 * u(rng))
                       .cast<float>());
+  }
+  // Far out too, along a tilted line with a little spread: axes that float cannot hold exactly.
+  std::vector<Eigen::Vector3f> far_line;
+  for (int i = 0; i < 4000; ++i) {
+    const double t = u(rng);
+    far_line.push_back((V(1e4, -2e4, 3e3) + t * V(0.3, 0.5, 0.8) + 0.01 * V(u(rng), u(rng), u(rng)))
+                           .cast<float>());
   }
   const auto queries = [&](const std::vector<Eigen::Vector3f>& set, double spread) {
     std::vector<V> q;
@@ -264,6 +271,7 @@ TEST(PointSetIndexTest, DegenerateSetsEqualBruteForce) {
   ExpectIndexMatchesBruteForce(line, queries(line, 0.02), "line");
   ExpectIndexMatchesBruteForce(grid, queries(grid, 0.003), "grid");
   ExpectIndexMatchesBruteForce(far, queries(far, 1e-3), "far");
+  ExpectIndexMatchesBruteForce(far_line, queries(far_line, 0.02), "far line");
 }
 
 // A node is opened unless its box is farther than the best so far by more than the slack for
