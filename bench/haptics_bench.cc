@@ -540,34 +540,32 @@ int Run(const Options& options) {
   }
   // Each path in a block of its own, as a console builds only one kind: interleaved, one path's
   // frees leave glibc's heap in a state that taxes the next one's allocations (with the open
-  // patch's builds between them, the solid's mesh stage took 17-25 ms instead of 8; with the
-  // heap told never to map or trim, 7.6-7.9 ms either way).
+  // patch's builds between them, the solid's mesh stage took 17-25 ms instead of 8; interleaved
+  // with the heap told never to map or trim, 7.6-7.9 ms).
   for (int r = 0; r < options.repeats; ++r) {
-    {
-      const auto t0 = Clock::now();
-      const SelectionResult selection = SelectPoints(cloud, camera, lasso);
-      std::shared_ptr<const SafetyVolume> volume =
-          PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
-      loop.SetVolume(volume);
-      WaitForTick(loop, HapticLoop::Now());
-      patch_total.push_back(Ms(t0, Clock::now()));
-    }
+    const auto t0 = Clock::now();
+    const SelectionResult selection = SelectPoints(cloud, camera, lasso);
+    std::shared_ptr<const SafetyVolume> volume =
+        PointSetVolume::FromOrganisedSelection(cloud, selection.indices);
+    loop.SetVolume(volume);
+    WaitForTick(loop, HapticLoop::Now());
+    patch_total.push_back(Ms(t0, Clock::now()));
   }
-  for (int r = 0; r < options.repeats; ++r) {
-    if (r < std::max(3, options.repeats / 4)) {  // the baseline is slow: fewer runs
-      const auto t0 = Clock::now();
-      const std::vector<std::uint32_t> indices = SelectPointsPnpoly(cloud, camera, lasso, false);
-      const auto t1 = Clock::now();
-      std::shared_ptr<const SafetyVolume> volume =
-          std::make_shared<const PointSetVolume>(ExtractPoints(cloud, indices).points);
-      const auto t2 = Clock::now();
-      loop.SetVolume(volume);
-      WaitForTick(loop, HapticLoop::Now());
-      const auto t3 = Clock::now();
-      thesis.push_back(Ms(t0, t3));
-      thesis_select.push_back(Ms(t0, t1));
-      thesis_volume.push_back(Ms(t1, t2));
-    }
+  // The baseline is slow: fewer runs.
+  const int thesis_runs = std::min(options.repeats, std::max(3, options.repeats / 4));
+  for (int r = 0; r < thesis_runs; ++r) {
+    const auto t0 = Clock::now();
+    const std::vector<std::uint32_t> indices = SelectPointsPnpoly(cloud, camera, lasso, false);
+    const auto t1 = Clock::now();
+    std::shared_ptr<const SafetyVolume> volume =
+        std::make_shared<const PointSetVolume>(ExtractPoints(cloud, indices).points);
+    const auto t2 = Clock::now();
+    loop.SetVolume(volume);
+    WaitForTick(loop, HapticLoop::Now());
+    const auto t3 = Clock::now();
+    thesis.push_back(Ms(t0, t3));
+    thesis_select.push_back(Ms(t0, t1));
+    thesis_volume.push_back(Ms(t1, t2));
   }
   stop.store(true);
   feeder.join();

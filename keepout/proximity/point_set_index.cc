@@ -6,6 +6,7 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include "keepout/common/contract.h"
 #include "keepout/common/error.h"
@@ -31,8 +32,10 @@ constexpr std::uint32_t kMostSamples = 1u << kCountShift;
 constexpr std::size_t kParallelSamples = 1 << 15;
 
 // A node's axes come from about this many of its samples, evenly strided (its box from all of
-// them): any orthonormal axes give a valid box, and the principal ones of a stride are as tight
-// as those of every sample on the sheets this is for, at a fraction of the build.
+// them): any orthonormal axes give a valid box. Against the axes of every sample, two runs each
+// in the same harness (1.31 M samples, two threads): the tool path's p99 within 3 %, random p99
+// 8.0-8.9 us against 8.9-9.3, the build 363-367 ms against 381-383; strides of 16 and 64
+// samples gave random p99 9.4-13.8 us.
 constexpr std::size_t kAxisSamples = 256;
 
 // The stored axes are the floats nearest an orthonormal frame, so they stretch no vector by
@@ -57,23 +60,21 @@ struct PointSetIndex::Tree {
     float half[3];
     std::uint32_t link;  // inner: the first child's index (the second is next to it); leaf: above
 
-    double Centre2(const double* q) const noexcept {
-      const double d0 = q[0] - static_cast<double>(centre[0]),
-                   d1 = q[1] - static_cast<double>(centre[1]),
-                   d2 = q[2] - static_cast<double>(centre[2]);
-      return d0 * d0 + d1 * d1 + d2 * d2;
+    Eigen::Vector3d FromCentre(const double* q) const noexcept {
+      return {q[0] - static_cast<double>(centre[0]), q[1] - static_cast<double>(centre[1]),
+              q[2] - static_cast<double>(centre[2])};
     }
+
+    double Centre2(const double* q) const noexcept { return FromCentre(q).squaredNorm(); }
 
     // A lower bound on the squared distance from q to any sample in the box, up to kStretch2.
     double Gap2(const double* q) const noexcept {
-      const double d0 = q[0] - static_cast<double>(centre[0]),
-                   d1 = q[1] - static_cast<double>(centre[1]),
-                   d2 = q[2] - static_cast<double>(centre[2]);
+      const Eigen::Vector3d d = FromCentre(q);
       double sum = 0;
       for (int k = 0; k < 3; ++k) {
-        const double along = static_cast<double>(axes[3 * k]) * d0 +
-                             static_cast<double>(axes[3 * k + 1]) * d1 +
-                             static_cast<double>(axes[3 * k + 2]) * d2;
+        const double along = static_cast<double>(axes[3 * k]) * d[0] +
+                             static_cast<double>(axes[3 * k + 1]) * d[1] +
+                             static_cast<double>(axes[3 * k + 2]) * d[2];
         const double out = std::abs(along) - static_cast<double>(half[k]);
         if (out > 0) sum += out * out;
       }
@@ -98,7 +99,7 @@ struct PointSetIndex::Tree {
     return 1 + NodeCount(count / 2) + NodeCount(count - count / 2);
   }
 
-  // The box of samples [begin, end) into `node`; its longest axis first.
+  // The box of samples [begin, end) into `node`; its major axis first.
   void Fit(Node* node, std::uint32_t begin, std::uint32_t end) const {
     const std::uint32_t count = end - begin;
     const std::uint32_t stride =
@@ -122,11 +123,11 @@ struct PointSetIndex::Tree {
     if (!major.allFinite() || major.norm() < 0.5) major = Eigen::Vector3d::UnitX();
     major.normalize();
     middle -= middle.dot(major) * major;
-    if (!middle.allFinite() || middle.norm() < 0.5) {
-      middle = std::abs(major.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-      middle -= middle.dot(major) * major;
+    if (middle.allFinite() && middle.norm() >= 0.5) {
+      middle.normalize();
+    } else {
+      middle = major.unitOrthogonal();
     }
-    middle.normalize();
     const Eigen::Vector3d minor = major.cross(middle);
     Eigen::Matrix3d axes;  // the stored floats, as doubles
     axes.row(0) = major.cast<float>().cast<double>();
@@ -183,7 +184,7 @@ struct PointSetIndex::Tree {
   }
 
   // Fits the node; a leaf's link, and `begin`, for a small one; for a larger one, its samples
-  // split at the median along its longest axis, and the split.
+  // split at the median along its major axis, and the split.
   std::uint32_t Split(Node* node, std::uint32_t begin, std::uint32_t end) {
     Fit(node, begin, end);
     if (end - begin <= kLeafMost) {
@@ -211,8 +212,8 @@ struct PointSetIndex::Tree {
     return dx * dx + dy * dy + dz * dz;
   }
 
-  // Depth first, the nearer child first; `visit(first, end, bound)` for each leaf whose box is
-  // within `bound()` (its current squared distance bound), which it may lower.
+  // Depth first, the nearer child first; `visit(first, end)` for each leaf whose box is within
+  // `bound()` (the current squared distance bound, which the visit may lower).
   template <typename Bound, typename Visit>
   void Search(const double* q, const Bound& bound, const Visit& visit) const noexcept {
     struct Pending {

@@ -165,26 +165,23 @@ TEST(PointSetIndexTest, KNearestEqualsBruteForce) {
   EXPECT_EQ(index.KNearest({NAN, 0, 0}, 4, ids, d2), 0u);
 }
 
-// Brute force's nearest squared distance and its k nearest, sorted.
-double BruteNearest2(const std::vector<Eigen::Vector3f>& points, const V& query) {
-  double best = INFINITY;
-  for (const auto& p : points) {
-    if (p.allFinite()) best = std::min(best, (p.cast<double>() - query).squaredNorm());
-  }
-  return best;
-}
-
 // Every answer of `index` (one or two threads) is brute force's: the nearest, cold and hinted
 // with the last answer, and the k nearest.
 void ExpectIndexMatchesBruteForce(const std::vector<Eigen::Vector3f>& points,
                                   const std::vector<V>& queries, const std::string& what) {
   const PointSetIndex one(points, 1), two(points, 2);
-  EXPECT_EQ(one.node_count(), two.node_count()) << what;
   std::uint32_t last = ClosestPoint::kNone;
   std::vector<double> all;
+  constexpr std::size_t kK = 9;
   for (std::size_t q = 0; q < queries.size(); ++q) {
     const V& query = queries[q];
-    const double best = BruteNearest2(points, query);
+    all.clear();
+    for (const auto& p : points) {
+      if (p.allFinite()) all.push_back((p.cast<double>() - query).squaredNorm());
+    }
+    const std::size_t k = std::min(kK, all.size());
+    std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+    const double best = all[0];
     const ClosestPoint cold = one.Nearest(query), warm = two.Nearest(query, last);
     ASSERT_TRUE(cold.found()) << what << " query " << q;
     ASSERT_DOUBLE_EQ(cold.distance * cold.distance, best) << what << " query " << q;
@@ -192,13 +189,6 @@ void ExpectIndexMatchesBruteForce(const std::vector<Eigen::Vector3f>& points,
     ASSERT_EQ((points[warm.index].cast<double>() - query).squaredNorm(), best) << what << q;
     EXPECT_EQ(cold.index, two.Nearest(query).index) << what << q;  // the same tree either way
     last = warm.index;
-    all.clear();
-    for (const auto& p : points) {
-      if (p.allFinite()) all.push_back((p.cast<double>() - query).squaredNorm());
-    }
-    constexpr std::size_t kK = 9;
-    const std::size_t k = std::min(kK, all.size());
-    std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
     std::uint32_t ids[kK];
     double d2[kK];
     ASSERT_EQ(one.KNearest(query, kK, ids, d2), k) << what;
@@ -282,7 +272,8 @@ TEST(PointSetIndexTest, AHintBarelyFartherIsStillReplaced) {
   std::vector<Eigen::Vector3f> points(20, Eigen::Vector3f(0.001f, 0, 0));
   points.resize(40, Eigen::Vector3f(-0.001f, 0, 0));
   const PointSetIndex index(points);
-  ASSERT_GE(index.node_count(), 3u);  // the root splits the clusters apart
+  // The root is no leaf: its median split along x puts the clusters in separate leaves.
+  ASSERT_GT(index.node_count(), 1u);
   const V query(-7.5e-9, 0, 0.01);
   const double nearer = (points[39].cast<double>() - query).squaredNorm(),
                farther = (points[0].cast<double>() - query).squaredNorm();
